@@ -1,0 +1,28 @@
+cmake_minimum_required(VERSION 3.22)
+project(qtrack VERSION 0.1.0 LANGUAGES C)
+
+# QTRACK_CORE_ONLY: build only the portable core (cross builds for Cortex-M).
+option(QTRACK_CORE_ONLY "Build only the portable core library" OFF)
+option(QTRACK_WERROR "Treat warnings as errors" ON)
+
+set(CMAKE_C_STANDARD 11)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+
+add_compile_options(-Wall -Wextra -Wshadow -Wstrict-prototypes -Wmissing-prototypes)
+if(QTRACK_WERROR)
+  add_compile_options(-Werror)
+endif()
+
+add_subdirectory(firmware/core)
+
+if(QTRACK_CORE_ONLY)
+  add_subdirectory(tests/cross)
+  return()
+endif()
+
+enable_testing()
+find_package(Python3 COMPONENTS Interpreter)
+add_subdirectory(hal/sim)
+add_subdirectory(host)
+add_subdirectory(tests)

@@ -1,0 +1,55 @@
+# Thin wrapper over the CMake presets. Every target installs missing Debian packages
+# first (tools/deps.sh), then configures, builds and runs.
+JOBS ?= $(shell nproc 2>/dev/null || echo 2)
+CTEST_FLAGS ?= --output-on-failure -j $(JOBS)
+
+.PHONY: all build demo test test-host test-asan cross bench clean help
+
+all: build
+
+help:
+	@echo "make          build the host tool (build/host/host/qtrack)"
+	@echo "make demo     run the main job on the simulated default"
+	@echo "make test     the whole suite: host, host-asan (ASan+UBSan), Cortex-M0/M4F core builds"
+	@echo "make bench    print accuracy and cost figures (callgrind instruction counts)"
+	@echo "make clean    remove build/"
+
+build:
+	@tools/deps.sh build
+	cmake --preset host
+	cmake --build --preset host -j $(JOBS)
+
+demo: build
+	build/host/host/qtrack demo
+
+test:
+	@tools/deps.sh test
+	$(MAKE) --no-print-directory test-host test-asan cross
+
+test-host:
+	cmake --preset host
+	cmake --build --preset host -j $(JOBS)
+	ctest --preset host $(CTEST_FLAGS)
+
+test-asan:
+	cmake --preset host-asan
+	cmake --build --preset host-asan -j $(JOBS)
+	ctest --preset host-asan $(CTEST_FLAGS)
+
+# The portable core for Cortex-M0 (fixed point, checked free of float and libm) and
+# Cortex-M4F (hard float), with -Wall -Wextra -Werror.
+cross:
+	cmake --preset core-m0
+	cmake --build --preset core-m0 -j $(JOBS)
+	cmake --preset core-m4f
+	cmake --build --preset core-m4f -j $(JOBS)
+
+bench:
+	@tools/deps.sh bench
+	cmake --preset host
+	cmake --build --preset host -j $(JOBS)
+	$(MAKE) --no-print-directory cross
+	/usr/bin/python3 tests/bench/bench.py --build build/host
+
+clean:
+	rm -rf build

@@ -1,0 +1,12 @@
+/* Subcommands of the qtrack tool. Each returns the process exit code:
+ * 0 success, 1 failure of the work (I/O, device), 2 bad usage or bad input. */
+#ifndef QTRACK_HOST_CMD_H
+#define QTRACK_HOST_CMD_H
+
+int cmd_integrate(int argc, char **argv);
+int cmd_demo(int argc, char **argv);
+
+/* Parses "w,x,y,z" (or n comma-separated finite numbers) into v; 0 or -1. */
+int host_parse_list(const char *s, double *v, int n);
+
+#endif

@@ -1,0 +1,50 @@
+/* qtrack: the host tool. */
+#include <stdio.h>
+#include <string.h>
+
+#include "cmd.h"
+
+#ifndef QTRACK_VERSION
+#define QTRACK_VERSION "0"
+#endif
+
+typedef struct {
+    const char *name;
+    int (*run)(int argc, char **argv);
+    const char *summary;
+} cmd_entry_t;
+
+static const cmd_entry_t commands[] = {
+    {"integrate", cmd_integrate, "integrate gyro rates or angle increments to orientations (Tait)"},
+    {"demo", cmd_demo, "simulate motions, integrate with every scheme, print the error against truth"},
+};
+
+static void usage(FILE *f)
+{
+    fprintf(f, "usage: qtrack COMMAND [OPTIONS]   (qtrack COMMAND --help for each)\n\ncommands:\n");
+    for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
+        fprintf(f, "  %-12s %s\n", commands[i].name, commands[i].summary);
+    fprintf(f, "\nConventions: quaternions (w,x,y,z), Hamilton, body -> ENU world; seconds, rad/s.\n"
+               "Exit codes: 0 ok, 1 failure, 2 bad usage or bad input.\n");
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 2) {
+        usage(stderr);
+        return 2;
+    }
+    if (!strcmp(argv[1], "-h") || !strcmp(argv[1], "--help") || !strcmp(argv[1], "help")) {
+        usage(stdout);
+        return 0;
+    }
+    if (!strcmp(argv[1], "--version")) {
+        printf("qtrack %s\n", QTRACK_VERSION);
+        return 0;
+    }
+    for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
+        if (!strcmp(argv[1], commands[i].name)) return commands[i].run(argc - 1, argv + 1);
+    fprintf(stderr, "qtrack: unknown command '%s'\n\n", argv[1]);
+    usage(stderr);
+    return 2;
+}

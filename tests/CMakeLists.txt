@@ -1,0 +1,3 @@
+add_subdirectory(unit)
+add_subdirectory(host)
+add_subdirectory(bench)

@@ -1,0 +1,10 @@
+# Fails when ELF holds a soft-float helper or a libm function.
+execute_process(COMMAND ${NM} ${ELF} OUTPUT_VARIABLE syms RESULT_VARIABLE rc)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "nm failed on ${ELF}")
+endif()
+string(REGEX MATCHALL "__aeabi_[fd][a-z0-9]+|__aeabi_[lu]?[fd]2[a-z0-9]+|[^_a-z](sinf?|cosf?|sqrtf?|atan2f?|hypotf?)\n" bad "${syms}")
+if(bad)
+  message(FATAL_ERROR "fixed-point path uses floating point or libm: ${bad}")
+endif()
+message(STATUS "fixonly: no floating point, no libm")

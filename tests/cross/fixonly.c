@@ -1,0 +1,26 @@
+/* Uses every fixed-point entry point of the core; linked with -nostdlib on Cortex-M0. */
+#include "qtrack/qfix.h"
+#include "qtrack/tait.h"
+
+void fixonly_entry(void);
+volatile int32_t fixonly_sink;
+
+void fixonly_entry(void)
+{
+    qt_qfix_t q = qt_qfix_identity(), r;
+    qt_vfix_t v = {1 << 20, 2 << 20, 3 << 20};
+    qt_taitx_t s;
+    for (int m = QT_TAIT_FIRST; m < QT_TAIT_METHOD_COUNT; m++) {
+        (void)qt_taitx_init(&s, (qt_tait_method_t)m, q);
+        qt_taitx_update_inc(&s, v);
+        qt_taitx_update_rate(&s, v, 1000);
+        q = qt_qfix_mul(q, s.q);
+    }
+    (void)qt_qfix_normalize(q, &r);
+    (void)qt_qfix_from_rotvec(v, &r);
+    r = qt_qfix_from_mat(qt_qfix_to_mat(qt_qfix_hemi(r, qt_qfix_conj(q))));
+    v = qt_qfix_rotate(r, v);
+    fixonly_sink = v.x + (int32_t)qt_fix_isqrt64((uint64_t)qt_qfix_dot(q, r)) + qt_fix_mul30(r.w, q.w);
+    for (;;) {
+    }
+}

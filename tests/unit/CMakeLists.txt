@@ -1,0 +1,22 @@
+# Unit tests mirror firmware/core: test_<module>.c for <module>.c.
+# Reference vectors come from scipy at test time (tests/ref/quat_ref.py); the fixture
+# regenerates them so that no generated file is committed.
+add_compile_definitions(_POSIX_C_SOURCE=200809L)
+set(QUAT_REF ${CMAKE_CURRENT_BINARY_DIR}/quat_ref.txt)
+add_test(NAME ref_quat_scipy
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/ref/quat_ref.py -o ${QUAT_REF})
+set_tests_properties(ref_quat_scipy PROPERTIES FIXTURES_SETUP quat_ref)
+
+add_executable(test_quat test_quat.c)
+target_link_libraries(test_quat PRIVATE qtrack_core)
+add_test(NAME unit_quat COMMAND test_quat ${QUAT_REF})
+set_tests_properties(unit_quat PROPERTIES FIXTURES_REQUIRED quat_ref)
+
+add_executable(test_qfix test_qfix.c)
+target_link_libraries(test_qfix PRIVATE qtrack_core)
+add_test(NAME unit_qfix COMMAND test_qfix ${QUAT_REF})
+set_tests_properties(unit_qfix PROPERTIES FIXTURES_REQUIRED quat_ref)
+
+add_executable(test_tait test_tait.c)
+target_link_libraries(test_tait PRIVATE qtrack_host)
+add_test(NAME unit_tait COMMAND test_tait)
