@@ -1,0 +1,5 @@
+# Benchmarks: built with the host preset, run by `make bench` (tests/bench/bench.py).
+add_executable(bench_cost bench_cost.c)
+target_link_libraries(bench_cost PRIVATE qtrack_core)
+add_executable(bench_tait bench_tait.c)
+target_link_libraries(bench_tait PRIVATE qtrack_host)

@@ -1,0 +1,8 @@
+# Host tool tests: the CLI end to end, and a mutation fuzzer over the CSV reader.
+add_test(NAME host_cli_integrate
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_integrate.py $<TARGET_FILE:qtrack>)
+
+add_executable(test_csv test_csv.c)
+target_compile_definitions(test_csv PRIVATE _POSIX_C_SOURCE=200809L)
+target_link_libraries(test_csv PRIVATE qtrack_host)
+add_test(NAME host_csv_fuzz COMMAND test_csv 3000 WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
