@@ -16,6 +16,7 @@ typedef struct {
 
 static const cmd_entry_t commands[] = {
     {"integrate", cmd_integrate, "integrate gyro rates or angle increments to orientations (Tait)"},
+    {"sim", cmd_sim, "simulated IMU recordings with exact truth (scenarios, noise profiles)"},
     {"demo", cmd_demo, "simulate motions, integrate with every scheme, print the error against truth"},
 };
 

@@ -6,3 +6,11 @@ add_executable(test_csv test_csv.c)
 target_compile_definitions(test_csv PRIVATE _POSIX_C_SOURCE=200809L)
 target_link_libraries(test_csv PRIVATE qtrack_host)
 add_test(NAME host_csv_fuzz COMMAND test_csv 3000 WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+
+add_test(NAME host_cli_sim
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_sim.py $<TARGET_FILE:qtrack>)
+# real recordings from ../shared/data (skipped, not passed, where absent)
+add_test(NAME host_cli_sim_replay
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_sim.py $<TARGET_FILE:qtrack>
+                 --replay ${PROJECT_SOURCE_DIR}/../shared/data/shoulder)
+set_tests_properties(host_cli_sim_replay PROPERTIES SKIP_RETURN_CODE 77)

@@ -20,3 +20,11 @@ set_tests_properties(unit_qfix PROPERTIES FIXTURES_REQUIRED quat_ref)
 add_executable(test_tait test_tait.c)
 target_link_libraries(test_tait PRIVATE qtrack_host)
 add_test(NAME unit_tait COMMAND test_tait)
+
+add_executable(test_sim_scenario test_sim_scenario.c)
+target_link_libraries(test_sim_scenario PRIVATE qtrack_sim)
+add_test(NAME unit_sim_scenario COMMAND test_sim_scenario)
+
+add_executable(test_sim_sensor test_sim_sensor.c)
+target_link_libraries(test_sim_sensor PRIVATE qtrack_sim)
+add_test(NAME unit_sim_sensor COMMAND test_sim_sensor)
