@@ -9,6 +9,7 @@
 #include "cmd.h"
 #include "csv.h"
 #include "out.h"
+#include "poses.h"
 #include "sim_scenario.h"
 #include "sim_sensor.h"
 
@@ -70,69 +71,16 @@ static void scenario_help(const sim_scenario_info_t *in)
 }
 
 /* Loads t,qw,qx,qy,qz of a recording for replay. 0 or exit code. */
-static int load_replay(const char *path, double **tp, qt_quatd_t **qp, int *np)
+static int load_replay(const char *path, host_poses_t *p)
 {
-    host_csv_t c;
-    int rc = host_csv_open(&c, path);
-    int cols[5] = {host_csv_col(&c, "t"), host_csv_col(&c, "qw"), host_csv_col(&c, "qx"), host_csv_col(&c, "qy"),
-                   host_csv_col(&c, "qz")};
-    size_t cap = 0, n = 0;
-    double *t = NULL;
-    qt_quatd_t *q = NULL;
-    unsigned long gaps = 0;
-    if (rc == 0 && (cols[0] < 0 || cols[1] < 0 || cols[2] < 0 || cols[3] < 0 || cols[4] < 0))
-        rc = host_csv_fail(&c, -1, "replay needs columns t,qw,qx,qy,qz");
-    while (rc == 0 && (rc = host_csv_next(&c)) == 1) {
-        double v[5];
-        rc = 0;
-        for (int k = 0; k < 5 && rc == 0; k++) rc = host_csv_num(&c, cols[k], &v[k], k > 0);
-        if (rc) break;
-        if (isnan(v[1]) || isnan(v[2]) || isnan(v[3]) || isnan(v[4])) {
-            gaps++; /* truth lost (empty fields): bridged by the neighbours */
-            continue;
-        }
-        if (n && !(v[0] > t[n - 1])) {
-            rc = host_csv_fail(&c, cols[0], "t not increasing: %.17g after %.17g", v[0], t[n - 1]);
-            break;
-        }
-        if (v[1] * v[1] + v[2] * v[2] + v[3] * v[3] + v[4] * v[4] < 1e-6) {
-            rc = host_csv_fail(&c, cols[1], "orientation is not a unit quaternion");
-            break;
-        }
-        if (n == cap) {
-            cap = cap ? cap * 2 : 1024;
-            double *nt = realloc(t, cap * sizeof *t);
-            qt_quatd_t *nq = realloc(q, cap * sizeof *q);
-            if (!nt || !nq) {
-                free(nt ? nt : t);
-                free(nq ? nq : q);
-                host_csv_close(&c);
-                fprintf(stderr, "qtrack sim: out of memory\n");
-                return 1;
-            }
-            t = nt, q = nq;
-        }
-        t[n] = v[0];
-        q[n] = qt_quatd_make(v[1], v[2], v[3], v[4]);
-        n++;
-    }
-    if (rc < 0) {
-        fprintf(stderr, "qtrack sim: %s\n", c.err);
-        int ex = rc == -EIO ? 1 : 2;
-        host_csv_close(&c);
-        free(t);
-        free(q);
-        return ex;
-    }
-    host_csv_close(&c);
-    if (gaps) fprintf(stderr, "qtrack sim: replay: %lu rows without orientation bridged by interpolation\n", gaps);
-    if (n < 2) {
+    int rc = host_poses_read(p, path, NULL, 1, "qtrack sim");
+    if (rc) return rc;
+    if (p->skipped)
+        fprintf(stderr, "qtrack sim: replay: %zu rows without orientation bridged by interpolation\n", p->skipped);
+    if (p->n < 2) {
         fprintf(stderr, "qtrack sim: %s: replay needs at least two rows with an orientation\n", path);
-        free(t);
-        free(q);
         return 2;
     }
-    *tp = t, *qp = q, *np = (int)n;
     return 0;
 }
 
@@ -278,8 +226,7 @@ int cmd_sim(int argc, char **argv)
                 prof->name, prof->max_odr);
 
     sim_scenario_t *sc = malloc(sizeof *sc);
-    double *rt = NULL;
-    qt_quatd_t *rq = NULL;
+    host_poses_t rec = {0};
     if (!sc) {
         fprintf(stderr, "qtrack sim: out of memory\n");
         return 1;
@@ -287,27 +234,27 @@ int cmd_sim(int argc, char **argv)
     char msg[160];
     int rc;
     if (replay_path) {
-        int n;
-        if ((rc = load_replay(replay_path, &rt, &rq, &n)) != 0) {
+        if ((rc = load_replay(replay_path, &rec)) != 0) {
             free(sc);
+            host_poses_free(&rec);
             return rc;
         }
-        rc = sim_scenario_build_replay(sc, rt, rq, n, msg, sizeof msg);
-        if (duration < 0) duration = rt[n - 1] - rt[0];
+        rc = sim_scenario_build_replay(sc, rec.t, rec.q, (int)rec.n, msg, sizeof msg);
+        if (duration < 0) duration = rec.t[rec.n - 1] - rec.t[0];
     } else {
         if (duration < 0) duration = info->duration;
         rc = sim_scenario_build(sc, info, (const double(*)[3])vals, seed, duration, msg, sizeof msg);
     }
     if (rc) {
         fprintf(stderr, "qtrack sim: %s\n", msg);
-        free(sc), free(rt), free(rq);
+        free(sc), host_poses_free(&rec);
         return 2;
     }
-    double t0 = replay_path ? rt[0] : 0;
+    double t0 = replay_path ? rec.t[0] : 0;
 
     host_out_t out;
     if (host_out_open(&out, outpath) != 0) {
-        free(sc), free(rt), free(rq);
+        free(sc), host_poses_free(&rec);
         return 1;
     }
     fprintf(out.f, "t,gx,gy,gz,ax,ay,az,mx,my,mz,qw,qx,qy,qz%s%s%s\n", incs ? ",dtx,dty,dtz" : "",
@@ -339,6 +286,6 @@ int cmd_sim(int argc, char **argv)
     if (sen.g_sat || sen.a_sat)
         fprintf(stderr, "qtrack sim: %u gyro and %u accelerometer values clipped at full scale\n", sen.g_sat,
                 sen.a_sat);
-    free(sc), free(rt), free(rq);
+    free(sc), host_poses_free(&rec);
     return host_out_commit(&out) == 0 ? 0 : 1;
 }

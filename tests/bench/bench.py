@@ -32,6 +32,63 @@ def callgrind_ir(exe, args):
     raise RuntimeError("no totals in callgrind output")
 
 
+def run_qt(build, *args):
+    return subprocess.run([os.path.join(build, "host", "qtrack"), *args], capture_output=True, text=True,
+                          check=True).stdout
+
+
+def limits(build, bench):
+    """Joint-limit models: leave-one-subject-out on the shared shoulder data (or the
+    simulator when it is absent), and instructions per check."""
+    import glob
+    print("\n== Joint limits (quaternion volumes) ==")
+    data = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..", "shared", "data", "shoulder")
+    files = sorted(glob.glob(os.path.join(data, "cmu*.csv")))
+    tmp = tempfile.mkdtemp(prefix="qtrack-bench-")
+    cols = []
+    if files:
+        subjects = sorted({os.path.basename(f).split("_")[0] for f in files})
+        print("leave one subject out, ../shared/data/shoulder (TPR on the unseen person / share of rotation space):")
+        folds = [([f for f in files if not os.path.basename(f).startswith(s + "_")],
+                  [f for f in files if os.path.basename(f).startswith(s + "_")], s) for s in subjects]
+        all_files = files
+    else:
+        print("(../shared/data absent: simulated shoulders; learn seeds 1-3, check 4-5)")
+        sims = []
+        for seed in range(1, 6):
+            p = os.path.join(tmp, "sh%d.csv" % seed)
+            run_qt(build, "sim", "shoulder", "--seed", str(seed), "--duration", "240", "--rate", "20", "-o", p)
+            sims.append(p)
+        folds = [(sims[:3], sims[3:], "sim")]
+        all_files = sims
+        cols = ["--columns", "rw,rx,ry,rz"]
+    print("  %-9s %s %8s %8s %9s %9s" % ("kind", " ".join("%15s" % f[2] for f in folds), "bytes", "min TPR",
+                                         "ins/float", "ins/fixed"))
+    for kind in ["grid", "cone", "implicit"]:
+        cells, tprs = [], []
+        size = 0
+        for train, test, name in folds:
+            m = os.path.join(tmp, "%s_%s.qvol" % (kind, name))
+            run_qt(build, "learn", *train, "--kind", kind, "-o", m, *cols)
+            out = run_qt(build, "eval-limits", m, *test, "--random", "100000", *cols)
+            tpr = float(re.search(r"true-positive rate ([0-9.]+)", out).group(1))
+            acc = float(re.search(r"accepted fraction ([0-9.]+)", out).group(1))
+            size = int(re.search(r"(\d+) bytes", out).group(1))
+            cells.append("%.4f / %.3f" % (tpr, acc))
+            tprs.append(tpr)
+        m = os.path.join(tmp, "%s_all.qvol" % kind)
+        run_qt(build, "learn", *all_files, "--kind", kind, "-o", m, *cols)
+        cost = []
+        for prec in ["float", "fixed"]:
+            exe = os.path.join(bench, "bench_qvol")
+            c1 = callgrind_ir(exe, [m, prec, "2000"])
+            c2 = callgrind_ir(exe, [m, prec, "4000"])
+            cost.append("%.0f" % ((c2 - c1) / 2000))
+        print("  %-9s %s %8d %8.4f %9s %9s" % (kind, " ".join("%15s" % c for c in cells), size, min(tprs), *cost))
+    print("  (instructions per check on random rotations, x86-64 -O2, callgrind; goal: TPR >= 0.99 at <= 0.30, "
+          "<= 4096 bytes, <= 2000 instructions)")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--build", default="build/host")
@@ -56,6 +113,8 @@ def main():
             c2 = callgrind_ir(exe, [m, p, str(2 * n)])
             row.append("%.0f" % ((c2 - c1) / n))
         print("  %-8s %10s %10s %10s" % (m, *row))
+
+    limits(a.build, bench)
 
     print("\n== Portable core size (arm-none-eabi-size, MinSizeRel) ==")
     for preset in ["core-m0", "core-m4f"]:

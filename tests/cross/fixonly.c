@@ -1,9 +1,12 @@
 /* Uses every fixed-point entry point of the core; linked with -nostdlib on Cortex-M0. */
 #include "qtrack/qfix.h"
+#include "qtrack/qvol.h"
 #include "qtrack/tait.h"
 
 void fixonly_entry(void);
 volatile int32_t fixonly_sink;
+/* a model blob arrives at run time (upload); here a buffer the linker cannot see through */
+volatile uint8_t fixonly_model[4096];
 
 void fixonly_entry(void)
 {
@@ -21,6 +24,10 @@ void fixonly_entry(void)
     r = qt_qfix_from_mat(qt_qfix_to_mat(qt_qfix_hemi(r, qt_qfix_conj(q))));
     v = qt_qfix_rotate(r, v);
     fixonly_sink = v.x + (int32_t)qt_fix_isqrt64((uint64_t)qt_qfix_dot(q, r)) + qt_fix_mul30(r.w, q.w);
+    qt_qvol_t m;
+    int32_t margin;
+    if (qt_qvol_load(&m, (const uint8_t *)fixonly_model, sizeof fixonly_model) == QT_QVOL_OK)
+        fixonly_sink += qt_qvol_checkx(&m, q, &margin) + margin;
     for (;;) {
     }
 }

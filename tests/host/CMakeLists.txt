@@ -14,3 +14,10 @@ add_test(NAME host_cli_sim_replay
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_sim.py $<TARGET_FILE:qtrack>
                  --replay ${PROJECT_SOURCE_DIR}/../shared/data/shoulder)
 set_tests_properties(host_cli_sim_replay PROPERTIES SKIP_RETURN_CODE 77)
+
+add_test(NAME host_limits
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_limits.py $<TARGET_FILE:qtrack>)
+add_test(NAME host_limits_loso
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_limits.py $<TARGET_FILE:qtrack>
+                 --loso ${PROJECT_SOURCE_DIR}/../shared/data/shoulder)
+set_tests_properties(host_limits_loso PROPERTIES SKIP_RETURN_CODE 77)

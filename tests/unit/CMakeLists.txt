@@ -28,3 +28,11 @@ add_test(NAME unit_sim_scenario COMMAND test_sim_scenario)
 add_executable(test_sim_sensor test_sim_sensor.c)
 target_link_libraries(test_sim_sensor PRIVATE qtrack_sim)
 add_test(NAME unit_sim_sensor COMMAND test_sim_sensor)
+
+add_executable(test_crc test_crc.c)
+target_link_libraries(test_crc PRIVATE qtrack_core)
+add_test(NAME unit_crc COMMAND test_crc)
+
+add_executable(test_qvol test_qvol.c)
+target_link_libraries(test_qvol PRIVATE qtrack_sim)
+add_test(NAME unit_qvol COMMAND test_qvol)

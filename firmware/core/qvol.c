@@ -1,0 +1,402 @@
+/* Quaternion-volume joint limits: model loader and the float / fixed-point checks. */
+#include "qtrack/qvol.h"
+
+#include <math.h>
+
+#include "qtrack/crc.h"
+
+uint32_t qt_qvol_get_u32(const uint8_t *p)
+{
+    return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
+}
+
+void qt_qvol_put_u32(uint8_t *p, uint32_t v)
+{
+    p[0] = (uint8_t)v, p[1] = (uint8_t)(v >> 8), p[2] = (uint8_t)(v >> 16), p[3] = (uint8_t)(v >> 24);
+}
+
+static int32_t get_i32(const uint8_t *p) { return (int32_t)qt_qvol_get_u32(p); }
+
+const char *qt_qvol_err_str(qt_qvol_err_t e)
+{
+    switch (e) {
+    case QT_QVOL_OK: return "ok";
+    case QT_QVOL_ERR_SHORT: return "truncated (shorter than its header or payload length)";
+    case QT_QVOL_ERR_MAGIC: return "not a limit model (bad magic)";
+    case QT_QVOL_ERR_VERSION: return "unknown model format version";
+    case QT_QVOL_ERR_KIND: return "unknown model kind";
+    case QT_QVOL_ERR_SIZE: return "payload size does not match the model's parameters";
+    case QT_QVOL_ERR_CRC: return "CRC mismatch (corrupt model)";
+    case QT_QVOL_ERR_PARAM: return "parameter out of range";
+    }
+    return "?";
+}
+
+qt_qvol_err_t qt_qvol_load(qt_qvol_t *m, const uint8_t *b, size_t len)
+{
+    if (!b || len < QT_QVOL_HEADER_LEN) return QT_QVOL_ERR_SHORT;
+    if (b[0] != 'Q' || b[1] != 'V' || b[2] != 'O' || b[3] != 'L') return QT_QVOL_ERR_MAGIC;
+    if (b[4] != QT_QVOL_VERSION) return QT_QVOL_ERR_VERSION;
+    uint8_t kind = b[5];
+    if (kind < QT_QVOL_GRID || kind > QT_QVOL_IMPLICIT) return QT_QVOL_ERR_KIND;
+    if (b[6] || b[7]) return QT_QVOL_ERR_PARAM;
+    uint32_t plen = qt_qvol_get_u32(b + 8);
+    if (plen > QT_QVOL_MAX_LEN || plen > len - QT_QVOL_HEADER_LEN) return QT_QVOL_ERR_SHORT;
+    if (plen != len - QT_QVOL_HEADER_LEN) return QT_QVOL_ERR_SIZE;
+    const uint8_t *pl = b + QT_QVOL_HEADER_LEN;
+    uint32_t crc = qt_crc32(qt_crc32(0, b, 12), pl, plen);
+    if (crc != qt_qvol_get_u32(b + 12)) return QT_QVOL_ERR_CRC;
+    if (plen < QT_QVOL_COMMON_LEN) return QT_QVOL_ERR_SIZE;
+    qt_qfix_t ref = {get_i32(pl), get_i32(pl + 4), get_i32(pl + 8), get_i32(pl + 12)};
+    uint8_t axis = pl[16], p1 = pl[17], p2 = pl[18], p3 = pl[19];
+    int64_t n2 = ((int64_t)ref.w * ref.w >> 2) + ((int64_t)ref.x * ref.x >> 2) + ((int64_t)ref.y * ref.y >> 2) +
+                 ((int64_t)ref.z * ref.z >> 2); /* Q58 */
+    int64_t one = (int64_t)1 << 58, tol = (int64_t)1 << 48;
+    if (axis > 2 || n2 < one - tol || n2 > one + tol) return QT_QVOL_ERR_PARAM;
+    const uint8_t *part = pl + QT_QVOL_COMMON_LEN;
+    uint32_t part_len = plen - QT_QVOL_COMMON_LEN;
+    switch (kind) {
+    case QT_QVOL_GRID:
+        if (p1 < 1 || p1 > QT_QVOL_GRID_MAX_N || p2 != QT_QVOL_GRID_BINS) return QT_QVOL_ERR_PARAM;
+        if (part_len != 6u * p1 * p1 * 4u) return QT_QVOL_ERR_SIZE;
+        break;
+    case QT_QVOL_CONE: {
+        if (part_len != QT_QVOL_CONE_LEN) return QT_QVOL_ERR_SIZE;
+        int32_t a1 = get_i32(part), a2 = get_i32(part + 4), clo = get_i32(part + 8), chi = get_i32(part + 16);
+        if (a1 <= 0 || a2 <= 0 || a1 > QT_Q30_ONE || a2 > QT_Q30_ONE || clo < 0 || chi < 0) return QT_QVOL_ERR_PARAM;
+        break;
+    }
+    case QT_QVOL_IMPLICIT:
+        if (p1 < 1 || p1 > QT_QVOL_IMPLICIT_MAX_K) return QT_QVOL_ERR_PARAM;
+        if (part_len != 4u + (uint32_t)p1 * QT_QVOL_IMPLICIT_PRIM_LEN) return QT_QVOL_ERR_SIZE;
+        for (int k = 0; k < p1; k++) {
+            const uint8_t *pr = part + 4 + k * QT_QVOL_IMPLICIT_PRIM_LEN;
+            if (get_i32(pr + 16) <= 0 || get_i32(pr + 28) <= 0 || get_i32(pr + 36) <= 0) return QT_QVOL_ERR_PARAM;
+        }
+        if (get_i32(part) <= 0) return QT_QVOL_ERR_PARAM;
+        break;
+    }
+    m->kind = (qt_qvol_kind_t)kind;
+    m->axis = axis, m->p1 = p1, m->p2 = p2, m->p3 = p3;
+    m->ref = ref;
+    m->part = part;
+    m->part_len = part_len;
+    m->len = (uint32_t)len;
+    m->crc = crc;
+    return QT_QVOL_OK;
+}
+
+/* ---- shared integer logic ---- */
+
+/* Half-twist bin boundaries phi_k = -pi/2 + k pi/32, k = 1..31, as cos/sin in Q1.30. */
+static const int32_t tw_cos[31] = {105245103,  209476638,  311690799,  410903207,  506158392,  596538995,  681174602,
+                                   759250125,  830013654,  892783698,  946955747,  992008094,  1027506862, 1053110176,
+                                   1068571464, 1073741824, 1068571464, 1053110176, 1027506862, 992008094,  946955747,
+                                   892783698,  830013654,  759250125,  681174602,  596538995,  506158392,  410903207,
+                                   311690799,  209476638,  105245103};
+static const int32_t tw_sin[31] = {-1068571464, -1053110176, -1027506862, -992008094, -946955747, -892783698,
+                                   -830013654,  -759250125,  -681174602,  -596538995, -506158392, -410903207,
+                                   -311690799,  -209476638,  -105245103,  0,          105245103,  209476638,
+                                   311690799,   410903207,   506158392,   596538995,  681174602,  759250125,
+                                   830013654,   892783698,   946955747,   992008094,  1027506862, 1053110176,
+                                   1068571464};
+
+static uint32_t grid_mask(const qt_qvol_t *m, int f, int i, int j)
+{
+    int n = m->p1;
+    return qt_qvol_get_u32(m->part + 4u * (uint32_t)((f * n + i) * n + j));
+}
+
+static int bit(uint32_t mask, int b) { return (int)((mask >> (b & 31)) & 1u); }
+
+/* Steps (1..lim) from bin b in direction dir until bit != want; lim if none. */
+static int twist_steps(uint32_t mask, int b, int dir, int want, int lim)
+{
+    for (int s = 1; s < lim; s++)
+        if (bit(mask, b + dir * s) != want) return s;
+    return lim;
+}
+
+/* Margin of a grid sample in 1/64 degree: cell (f, i, j), twist bin b. */
+static int grid_judge(const qt_qvol_t *m, int f, int i, int j, int b, int32_t *margin)
+{
+    static const int di[4] = {1, -1, 0, 0}, dj[4] = {0, 0, 1, -1};
+    int n = m->p1;
+    uint32_t mask = grid_mask(m, f, i, j);
+    int inside = bit(mask, b);
+    int32_t cell64 = 2880 / n; /* half a cell (90/N deg) in 1/64 deg, times 2k-1 below */
+    if (inside) {
+        int kt = twist_steps(mask, b, 1, 1, 16), k2 = twist_steps(mask, b, -1, 1, 16);
+        if (k2 < kt) kt = k2;
+        int kd = 4;
+        for (int d = 0; d < 4; d++) {
+            int s = 1;
+            for (; s < 4; s++) {
+                int ii = i + s * di[d], jj = j + s * dj[d];
+                if (ii < 0 || jj < 0 || ii >= n || jj >= n) break; /* face edge: no information */
+                if (!bit(grid_mask(m, f, ii, jj), b)) break;
+            }
+            if (s < kd) kd = s;
+        }
+        int32_t mt = (2 * kt - 1) * 360, md = (2 * kd - 1) * cell64;
+        if (margin) *margin = mt < md ? mt : md;
+        return 1;
+    }
+    int32_t best = 4 * 2 * cell64; /* nothing near: beyond 3.5 cells */
+    if (mask) {
+        int kt = twist_steps(mask, b, 1, 0, 17), k2 = twist_steps(mask, b, -1, 0, 17);
+        if (k2 < kt) kt = k2;
+        if ((2 * kt - 1) * 360 < best) best = (2 * kt - 1) * 360;
+    }
+    for (int d = 0; d < 4; d++)
+        for (int s = 1; s < 4; s++) {
+            int ii = i + s * di[d], jj = j + s * dj[d];
+            if (ii < 0 || jj < 0 || ii >= n || jj >= n) break;
+            if (bit(grid_mask(m, f, ii, jj), b)) {
+                if ((2 * s - 1) * cell64 < best) best = (2 * s - 1) * cell64;
+                break;
+            }
+        }
+    if (margin) *margin = -best;
+    return 0;
+}
+
+/* ---- fixed point ---- */
+
+static int64_t rshr(int64_t v, unsigned s) { return (v + ((int64_t)1 << (s - 1))) >> s; }
+
+static int32_t comp(qt_qfix_t q, int a) { return a == 0 ? q.x : a == 1 ? q.y : q.z; }
+
+/* r = ref* q with w >= 0 */
+static qt_qfix_t rel_fix(const qt_qvol_t *m, qt_qfix_t q)
+{
+    qt_qfix_t r = qt_qfix_mul(qt_qfix_conj(m->ref), q);
+    return r.w < 0 ? qt_qfix_neg(r) : r;
+}
+
+static int twist_bin_fix(int32_t w, int32_t ra)
+{
+    int lo = 0, hi = 31; /* largest k with phi > phi_k, 0 if none */
+    while (lo < hi) {
+        int k = (lo + hi + 1) / 2;
+        if ((int64_t)ra * tw_cos[k - 1] - (int64_t)w * tw_sin[k - 1] > 0) lo = k;
+        else hi = k - 1;
+    }
+    return lo;
+}
+
+/* floor((o / mx + 1) n / 2) clamped to [0, n-1], by bisection (no division) */
+static int cell_coord_fix(int32_t o, int32_t mx, int n)
+{
+    int lo = 0, hi = n - 1;
+    while (lo < hi) {
+        int k = (lo + hi + 1) / 2;
+        if (((int64_t)o + mx) * n >= (int64_t)2 * k * mx) lo = k;
+        else hi = k - 1;
+    }
+    return lo;
+}
+
+static int grid_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
+{
+    qt_qfix_t r = rel_fix(m, q);
+    qt_mfix_t R = qt_qfix_to_mat(r);
+    int a = m->axis;
+    int32_t d[3] = {R.m[0][a], R.m[1][a], R.m[2][a]};
+    int fa = 0;
+    for (int k = 1; k < 3; k++)
+        if ((d[k] < 0 ? -(int64_t)d[k] : d[k]) > (d[fa] < 0 ? -(int64_t)d[fa] : d[fa])) fa = k;
+    int32_t mx = d[fa] < 0 ? -d[fa] : d[fa];
+    int f = 2 * fa + (d[fa] > 0);
+    int n = m->p1;
+    int i = cell_coord_fix(d[(fa + 1) % 3], mx, n), j = cell_coord_fix(d[(fa + 2) % 3], mx, n);
+    return grid_judge(m, f, i, j, twist_bin_fix(r.w, comp(r, a)), margin);
+}
+
+static int32_t isqrt_q30(int64_t v) { return v <= 0 ? 0 : (int32_t)qt_fix_isqrt64((uint64_t)v << 30); }
+
+static int cone_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
+{
+    const uint8_t *p = m->part;
+    int64_t a1 = get_i32(p), a2 = get_i32(p + 4);
+    int64_t clo = get_i32(p + 8), slo = get_i32(p + 12), chi = get_i32(p + 16), shi = get_i32(p + 20);
+    int64_t ang1 = get_i32(p + 24), ang2 = get_i32(p + 28); /* Q16.16 deg */
+    qt_qfix_t r = rel_fix(m, q);
+    int a = m->axis, b1 = (a + 1) % 3, b2 = (a + 2) % 3;
+    int64_t w = r.w, ra = comp(r, a), r1 = comp(r, b1), r2 = comp(r, b2);
+    int64_t n2 = rshr(w * w + ra * ra, 30);                 /* |twist part|^2, Q30 */
+    int64_t s1 = rshr(w * r1 - ra * r2, 30), s2 = rshr(w * r2 + ra * r1, 30); /* swing * n, Q30 */
+    int64_t x = rshr(s1 * a2, 30), y = rshr(s2 * a1, 30), pa = rshr(a1 * a2, 30);
+    int64_t lhs = x * x + y * y, rhs = n2 * rshr(pa * pa, 30); /* Q60 */
+    int inside_s = lhs <= rhs;
+    /* rho = sqrt(lhs / rhs) in Q16 (capped at 256: far outside) */
+    int64_t den = rhs >> 16, ratio16 = den > 0 ? lhs / den : ((int64_t)1 << 32);
+    if (ratio16 > ((int64_t)1 << 32)) ratio16 = (int64_t)1 << 32;
+    int64_t rho16 = (int64_t)qt_fix_isqrt64((uint64_t)ratio16 << 16);
+    int64_t angmin = ang1 < ang2 ? ang1 : ang2;
+    int64_t ms = ((65536 - rho16) * angmin) >> 16;          /* Q16.16 deg */
+    int64_t elo = rshr(ra * clo - w * slo, 30), ehi = rshr(w * shi - ra * chi, 30); /* n sin(.), Q30 */
+    int inside_t = elo >= 0 && ehi >= 0;
+    int64_t n = isqrt_q30(n2), e = elo < ehi ? elo : ehi;
+    /* twist margin ~ 2 e / n rad = 114.59 e / n deg */
+    int64_t mt = n > 0 ? (e * 7509842) / n : 0;            /* 114.59 deg in Q16.16 = 7509842 */
+    int64_t mg = ms < mt ? ms : mt;
+    if (margin) *margin = (int32_t)(mg >> 10);               /* Q16.16 -> 1/64 deg */
+    return inside_s && inside_t;
+}
+
+static int implicit_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
+{
+    const uint8_t *p = m->part;
+    int64_t tau = get_i32(p); /* Q16.16 */
+    int64_t best = INT64_MAX, best_scale = 0;
+    for (int k = 0; k < m->p1; k++) {
+        const uint8_t *pr = p + 4 + k * QT_QVOL_IMPLICIT_PRIM_LEN;
+        qt_qfix_t c = {get_i32(pr), get_i32(pr + 4), get_i32(pr + 8), get_i32(pr + 12)};
+        qt_qfix_t v = qt_qfix_mul(qt_qfix_conj(c), q);
+        if (v.w < 0) v = qt_qfix_neg(v);
+        int64_t vx = v.x, vy = v.y, vz = v.z;
+        /* products in Q20 so that six of them times A (< 2^31, Q12.19) fit int64 */
+        int64_t xx = rshr(vx * vx, 40), xy = rshr(vx * vy, 40), xz = rshr(vx * vz, 40);
+        int64_t yy = rshr(vy * vy, 40), yz = rshr(vy * vz, 40), zz = rshr(vz * vz, 40);
+        int64_t mk = xx * get_i32(pr + 16) + 2 * xy * get_i32(pr + 20) + 2 * xz * get_i32(pr + 24) +
+                     yy * get_i32(pr + 28) + 2 * yz * get_i32(pr + 32) + zz * get_i32(pr + 36); /* Q39 */
+        if (mk < best) best = mk, best_scale = get_i32(pr + 40);
+    }
+    int64_t m30 = rshr(best, 9); /* Q30, capped at 8 (far outside) so that the root fits */
+    if (m30 > ((int64_t)8 << 30)) m30 = (int64_t)8 << 30;
+    int64_t root16 = rshr(isqrt_q30(m30), 14); /* sqrt(m), Q16.16 */
+    int64_t mg = ((tau - root16) * best_scale) >> 16;
+    if (margin) *margin = (int32_t)(mg >> 10);
+    return root16 <= tau;
+}
+
+int qt_qvol_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
+{
+    switch (m->kind) {
+    case QT_QVOL_GRID: return grid_checkx(m, q, margin);
+    case QT_QVOL_CONE: return cone_checkx(m, q, margin);
+    case QT_QVOL_IMPLICIT: return implicit_checkx(m, q, margin);
+    }
+    if (margin) *margin = 0;
+    return 0;
+}
+
+/* ---- float ---- */
+
+#define Q30F(v) ((float)(v) * (1.0f / 1073741824.0f))
+
+static float compf(qt_quat_t q, int a) { return a == 0 ? q.x : a == 1 ? q.y : q.z; }
+
+static qt_quat_t rel_float(const qt_qvol_t *m, qt_quat_t q)
+{
+    qt_quat_t ref = qt_quat_make(Q30F(m->ref.w), Q30F(m->ref.x), Q30F(m->ref.y), Q30F(m->ref.z));
+    qt_quat_t r = qt_quat_mul(qt_quat_conj(ref), q);
+    return r.w < 0 ? qt_quat_neg(r) : r;
+}
+
+static int twist_bin_float(float w, float ra)
+{
+    int lo = 0, hi = 31;
+    while (lo < hi) {
+        int k = (lo + hi + 1) / 2;
+        if (ra * Q30F(tw_cos[k - 1]) - w * Q30F(tw_sin[k - 1]) > 0) lo = k;
+        else hi = k - 1;
+    }
+    return lo;
+}
+
+static int cell_coord_float(float o, float mx, int n)
+{
+    int i = (int)((o / mx + 1.0f) * 0.5f * (float)n);
+    return i < 0 ? 0 : i > n - 1 ? n - 1 : i;
+}
+
+void qt_qvol_grid_locate(const qt_qvol_t *m, qt_quat_t q, int *face, int *ci, int *cj, int *bin)
+{
+    qt_quat_t r = rel_float(m, q);
+    qt_mat3_t R = qt_quat_to_mat(r);
+    int a = m->axis;
+    float d[3] = {R.m[0][a], R.m[1][a], R.m[2][a]};
+    int fa = 0;
+    for (int k = 1; k < 3; k++)
+        if ((d[k] < 0 ? -d[k] : d[k]) > (d[fa] < 0 ? -d[fa] : d[fa])) fa = k;
+    float mx = d[fa] < 0 ? -d[fa] : d[fa];
+    int n = m->p1;
+    if (!(mx > 0)) { /* NaN input: a fixed cell */
+        *face = *ci = *cj = *bin = 0;
+        return;
+    }
+    *face = 2 * fa + (d[fa] > 0);
+    *ci = cell_coord_float(d[(fa + 1) % 3], mx, n);
+    *cj = cell_coord_float(d[(fa + 2) % 3], mx, n);
+    *bin = twist_bin_float(r.w, compf(r, a));
+}
+
+static int grid_check(const qt_qvol_t *m, qt_quat_t q, int32_t *margin)
+{
+    int f, i, j, b;
+    qt_qvol_grid_locate(m, q, &f, &i, &j, &b);
+    return grid_judge(m, f, i, j, b, margin);
+}
+
+static int cone_check(const qt_qvol_t *m, qt_quat_t q, float *margin)
+{
+    const uint8_t *p = m->part;
+    float a1 = Q30F(get_i32(p)), a2 = Q30F(get_i32(p + 4));
+    float clo = Q30F(get_i32(p + 8)), slo = Q30F(get_i32(p + 12)), chi = Q30F(get_i32(p + 16)),
+          shi = Q30F(get_i32(p + 20));
+    float ang1 = (float)get_i32(p + 24) / 65536.0f, ang2 = (float)get_i32(p + 28) / 65536.0f;
+    qt_quat_t r = rel_float(m, q);
+    int a = m->axis;
+    float w = r.w, ra = compf(r, a), r1 = compf(r, (a + 1) % 3), r2 = compf(r, (a + 2) % 3);
+    float n2 = w * w + ra * ra, n = sqrtf(n2);
+    float s1 = w * r1 - ra * r2, s2 = w * r2 + ra * r1;
+    float x = s1 * a2, y = s2 * a1, pa = a1 * a2;
+    float lhs = x * x + y * y, rhs = n2 * pa * pa;
+    int inside_s = lhs <= rhs;
+    float rho = rhs > 0 ? sqrtf(lhs / rhs) : 16.0f;
+    float ms = (1.0f - rho) * (ang1 < ang2 ? ang1 : ang2);
+    float elo = ra * clo - w * slo, ehi = w * shi - ra * chi;
+    int inside_t = elo >= 0 && ehi >= 0;
+    float e = elo < ehi ? elo : ehi;
+    float mt = n > 0 ? e / n * 114.591559f : 0;
+    if (margin) *margin = ms < mt ? ms : mt;
+    return inside_s && inside_t;
+}
+
+static int implicit_check(const qt_qvol_t *m, qt_quat_t q, float *margin)
+{
+    const uint8_t *p = m->part;
+    float tau = (float)get_i32(p) / 65536.0f, best = 3.4e38f, scale = 0;
+    const float qa = 1.0f / 524288.0f; /* Q12.19 */
+    for (int k = 0; k < m->p1; k++) {
+        const uint8_t *pr = p + 4 + k * QT_QVOL_IMPLICIT_PRIM_LEN;
+        qt_quat_t c = qt_quat_make(Q30F(get_i32(pr)), Q30F(get_i32(pr + 4)), Q30F(get_i32(pr + 8)), Q30F(get_i32(pr + 12)));
+        qt_quat_t v = qt_quat_mul(qt_quat_conj(c), q);
+        if (v.w < 0) v = qt_quat_neg(v);
+        float mk = qa * (v.x * v.x * (float)get_i32(pr + 16) + 2 * v.x * v.y * (float)get_i32(pr + 20) +
+                         2 * v.x * v.z * (float)get_i32(pr + 24) + v.y * v.y * (float)get_i32(pr + 28) +
+                         2 * v.y * v.z * (float)get_i32(pr + 32) + v.z * v.z * (float)get_i32(pr + 36));
+        if (mk < best) best = mk, scale = (float)get_i32(pr + 40) / 65536.0f;
+    }
+    float root = sqrtf(best > 0 ? best : 0);
+    if (margin) *margin = (tau - root) * scale;
+    return root <= tau;
+}
+
+int qt_qvol_check(const qt_qvol_t *m, qt_quat_t q, float *margin)
+{
+    int32_t m64 = 0;
+    int in = 0;
+    switch (m->kind) {
+    case QT_QVOL_GRID:
+        in = grid_check(m, q, &m64);
+        if (margin) *margin = (float)m64 / 64.0f;
+        return in;
+    case QT_QVOL_CONE: return cone_check(m, q, margin);
+    case QT_QVOL_IMPLICIT: return implicit_check(m, q, margin);
+    }
+    if (margin) *margin = 0;
+    return 0;
+}

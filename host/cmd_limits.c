@@ -1,0 +1,351 @@
+/* qtrack learn / check / eval-limits: quaternion-volume joint limits on the host. */
+#define _POSIX_C_SOURCE 200809L
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "cmd.h"
+#include "learn.h"
+#include "out.h"
+#include "poses.h"
+
+static const char learn_help[] =
+    "usage: qtrack learn POSES.csv... [--kind grid|cone|implicit] [--reference w,x,y,z]\n"
+    "                    [--columns qw,qx,qy,qz] [--axis x|y|z] [-o MODEL.qvol] [kind options]\n"
+    "\n"
+    "Learns a joint-limit model (a closed volume of orientations) from pose samples: the\n"
+    "qw,qx,qy,qz columns of every file (other columns ignored; empty fields skipped). The\n"
+    "samples are first made hemisphere-consistent (each into the hemisphere of its predecessor,\n"
+    "the first into that of --reference). Writes the binary model (docs/model-format.md).\n"
+    "\n"
+    "  --kind K         grid (default): swing-twist occupancy grid, a cube map of the body\n"
+    "                   axis's direction times 32 twist bins, dilated to generalize;\n"
+    "                   cone: elliptical swing cone plus a twist range (the baseline);\n"
+    "                   implicit: Herda-style field of K ellipsoidal primitives and a threshold\n"
+    "  --reference Q    reference orientation (w,x,y,z); default: the axis's mean direction\n"
+    "  --columns C      the four quaternion columns (e.g. rw,rx,ry,rz for qtrack sim shoulder)\n"
+    "  --axis A         twist axis of the body (default: the axis whose direction varies least)\n"
+    "  -o MODEL.qvol    output (default model.qvol)\n"
+    "grid:     --max-share F (0.29): grow the dilation through a fixed schedule, up to this share\n"
+    "          of rotation space, to generalize to new people; or set it yourself with\n"
+    "          --dilate DEG, --pool DEG (twist ranges pooled over neighbours), --twist-margin BINS;\n"
+    "          --cells N (10) per cube-face edge\n"
+    "cone:     --coverage F (0.999)\n"
+    "implicit: --primitives K (32), --growth F (1.0), --coverage F (0.999)\n";
+
+static const char check_help[] =
+    "usage: qtrack check MODEL.qvol POSES.csv [--columns qw,qx,qy,qz] [--fixed] [-o OUT.csv]\n"
+    "\n"
+    "Checks every pose against the model as the device does; writes t,inside,margin_deg per\n"
+    "row (margin: approximate degrees to the boundary, positive inside; t is the row number\n"
+    "when the file has none) and prints the fraction inside. --fixed runs the Q1.30 check.\n";
+
+static const char eval_help[] =
+    "usage: qtrack eval-limits MODEL.qvol HELDOUT.csv... [--columns qw,qx,qy,qz] [--random N]\n"
+    "\n"
+    "Prints the true-positive rate on the held-out poses, the accepted fraction of N uniformly\n"
+    "random rotations (default 200000: the model's share of rotation space, smaller is\n"
+    "tighter), the model's size, the check's time, and how often the fixed-point check agrees\n"
+    "with the float one.\n";
+
+static int parse_cols(const char *s, char buf[4][32], const char *cols[4])
+{
+    const char *p = s;
+    for (int k = 0; k < 4; k++) {
+        const char *e = strchr(p, ',');
+        size_t len = e ? (size_t)(e - p) : strlen(p);
+        if (len == 0 || len >= 32 || (k < 3 && !e) || (k == 3 && e)) return -1;
+        memcpy(buf[k], p, len);
+        buf[k][len] = '\0';
+        cols[k] = buf[k];
+        p = e ? e + 1 : p + len;
+    }
+    return 0;
+}
+
+static int read_model(const char *path, uint8_t *buf, size_t cap, qt_qvol_t *m, const char *who)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) {
+        fprintf(stderr, "%s: %s: cannot open: %s\n", who, path, strerror(errno));
+        return 1;
+    }
+    size_t n = fread(buf, 1, cap, f);
+    int more = fgetc(f) != EOF, err = ferror(f);
+    fclose(f);
+    if (err) {
+        fprintf(stderr, "%s: %s: read error\n", who, path);
+        return 1;
+    }
+    if (more) {
+        fprintf(stderr, "%s: %s: refused: larger than any model (%zu bytes)\n", who, path, cap);
+        return 2;
+    }
+    qt_qvol_err_t e = qt_qvol_load(m, buf, n);
+    if (e != QT_QVOL_OK) {
+        fprintf(stderr, "%s: %s: refused: %s\n", who, path, qt_qvol_err_str(e));
+        return 2;
+    }
+    return 0;
+}
+
+static qt_quat_t to_f(qt_quatd_t q) { return qt_quat_make((float)q.w, (float)q.x, (float)q.y, (float)q.z); }
+static qt_qfix_t to_x(qt_quatd_t q)
+{
+    qt_qfix_t r = {(int32_t)nearbyint(q.w * 1073741824.0), (int32_t)nearbyint(q.x * 1073741824.0),
+                   (int32_t)nearbyint(q.y * 1073741824.0), (int32_t)nearbyint(q.z * 1073741824.0)};
+    return r;
+}
+
+int cmd_learn(int argc, char **argv)
+{
+    host_learn_opts_t o;
+    host_learn_defaults(&o);
+    const char *out = "model.qvol", *cols[4] = {"qw", "qx", "qy", "qz"};
+    char colbuf[4][32];
+    const char *files[256];
+    int nf = 0;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
+        double d[4];
+        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
+            fputs(learn_help, stdout);
+            return 0;
+        }
+        if (a[0] != '-' || !strcmp(a, "-")) {
+            if (nf == 256) {
+                fprintf(stderr, "qtrack learn: at most 256 files\n");
+                return 2;
+            }
+            files[nf++] = a;
+            continue;
+        }
+        if (!v) {
+            fprintf(stderr, "qtrack learn: %s needs a value\n\n%s", a, learn_help);
+            return 2;
+        }
+        i++;
+        int bad = 0;
+        if (!strcmp(a, "--kind")) bad = host_qvol_kind_parse(v, &o.kind);
+        else if (!strcmp(a, "-o") || !strcmp(a, "--output")) out = v;
+        else if (!strcmp(a, "--reference")) {
+            bad = host_parse_list(v, d, 4) || !(d[0] * d[0] + d[1] * d[1] + d[2] * d[2] + d[3] * d[3] > 1e-12);
+            o.ref = qt_quatd_make(d[0], d[1], d[2], d[3]), o.have_ref = 1;
+        } else if (!strcmp(a, "--columns")) bad = parse_cols(v, colbuf, cols);
+        else if (!strcmp(a, "--axis")) {
+            bad = strlen(v) != 1 || v[0] < 'x' || v[0] > 'z';
+            o.axis = v[0] - 'x';
+        } else if (!strcmp(a, "--cells")) bad = host_parse_list(v, d, 1) || d[0] != floor(d[0]), o.grid_n = (int)d[0];
+        else if (!strcmp(a, "--max-share")) bad = host_parse_list(v, &o.max_share, 1) || o.max_share < 0 || o.max_share > 1;
+        else if (!strcmp(a, "--dilate")) bad = host_parse_list(v, &o.dilate_deg, 1) || o.dilate_deg < 0, o.max_share = 0;
+        else if (!strcmp(a, "--pool")) bad = host_parse_list(v, &o.pool_deg, 1) || o.pool_deg < 0, o.max_share = 0;
+        else if (!strcmp(a, "--twist-margin")) bad = host_parse_list(v, d, 1) || d[0] < 0 || d[0] > 16, o.twist_margin = (int)d[0], o.max_share = 0;
+        else if (!strcmp(a, "--coverage")) bad = host_parse_list(v, &o.coverage, 1) || !(o.coverage > 0 && o.coverage <= 1);
+        else if (!strcmp(a, "--primitives")) bad = host_parse_list(v, d, 1) || d[0] < 1, o.k = (int)d[0];
+        else if (!strcmp(a, "--growth")) bad = host_parse_list(v, &o.growth, 1) || !(o.growth > 0);
+        else {
+            fprintf(stderr, "qtrack learn: unknown option '%s'\n\n%s", a, learn_help);
+            return 2;
+        }
+        if (bad) {
+            fprintf(stderr, "qtrack learn: bad value for %s: '%s'\n", a, v);
+            return 2;
+        }
+    }
+    if (!nf) {
+        fprintf(stderr, "qtrack learn: no pose files\n\n%s", learn_help);
+        return 2;
+    }
+    host_poses_t p = {0};
+    for (int k = 0; k < nf; k++) {
+        size_t before = p.n;
+        int rc = host_poses_read(&p, files[k], cols, 0, "qtrack learn");
+        if (rc) {
+            host_poses_free(&p);
+            return rc;
+        }
+        /* each file's chain starts in the reference's (or the first file's) hemisphere */
+        qt_quatd_t r0 = o.have_ref ? o.ref : p.q[0];
+        host_hemi_chain(p.q + before, p.n - before, p.n > before ? &r0 : NULL);
+    }
+    if (p.n == 0) {
+        fprintf(stderr, "qtrack learn: no poses in the input\n");
+        host_poses_free(&p);
+        return 2;
+    }
+    static uint8_t blob[QT_QVOL_HEADER_LEN + QT_QVOL_MAX_LEN];
+    char msg[200];
+    long len = host_learn(p.q, p.n, &o, blob, sizeof blob, msg, sizeof msg);
+    if (len < 0) {
+        fprintf(stderr, "qtrack learn: %s\n", msg);
+        host_poses_free(&p);
+        return 2;
+    }
+    qt_qvol_t m;
+    qt_qvol_err_t e = qt_qvol_load(&m, blob, (size_t)len);
+    if (e != QT_QVOL_OK) {
+        fprintf(stderr, "qtrack learn: internal error: the model does not load: %s\n", qt_qvol_err_str(e));
+        host_poses_free(&p);
+        return 1;
+    }
+    size_t in = 0;
+    for (size_t i = 0; i < p.n; i++) in += (size_t)qt_qvol_check(&m, to_f(p.q[i]), NULL);
+    host_out_t f;
+    if (host_out_open(&f, out) != 0) {
+        host_poses_free(&p);
+        return 1;
+    }
+    fwrite(blob, 1, (size_t)len, f.f);
+    int rc = host_out_commit(&f) == 0 ? 0 : 1;
+    if (rc == 0)
+        printf("%s: %s model, %ld bytes, from %zu poses in %d file(s)%s; holds %.2f%% of them; axis %c%s%s\n", out,
+               host_qvol_kind_name(o.kind), len, p.n, nf, p.skipped ? " (empty rows skipped)" : "",
+               100.0 * (double)in / (double)p.n, 'x' + m.axis, msg[0] ? "; " : "", msg);
+    host_poses_free(&p);
+    return rc;
+}
+
+int cmd_check(int argc, char **argv)
+{
+    const char *files[2] = {0}, *out = NULL, *cols[4] = {"qw", "qx", "qy", "qz"};
+    char colbuf[4][32];
+    int nf = 0, fixed = 0;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
+            fputs(check_help, stdout);
+            return 0;
+        }
+        if (!strcmp(a, "--fixed")) {
+            fixed = 1;
+        } else if ((!strcmp(a, "-o") || !strcmp(a, "--columns")) && i + 1 < argc) {
+            if (a[1] == 'o') out = argv[++i];
+            else if (parse_cols(argv[++i], colbuf, cols)) {
+                fprintf(stderr, "qtrack check: --columns wants four names, e.g. rw,rx,ry,rz\n");
+                return 2;
+            }
+        } else if (a[0] != '-' && nf < 2) {
+            files[nf++] = a;
+        } else {
+            fprintf(stderr, "qtrack check: unexpected '%s'\n\n%s", a, check_help);
+            return 2;
+        }
+    }
+    if (nf != 2) {
+        fprintf(stderr, "%s", check_help);
+        return 2;
+    }
+    static uint8_t blob[QT_QVOL_HEADER_LEN + QT_QVOL_MAX_LEN];
+    qt_qvol_t m;
+    int rc = read_model(files[0], blob, sizeof blob, &m, "qtrack check");
+    if (rc) return rc;
+    host_poses_t p = {0};
+    if ((rc = host_poses_read(&p, files[1], cols, 0, "qtrack check")) != 0) return rc;
+    host_out_t f;
+    if (host_out_open(&f, out) != 0) {
+        host_poses_free(&p);
+        return 1;
+    }
+    fprintf(f.f, "t,inside,margin_deg\n");
+    size_t in = 0;
+    for (size_t i = 0; i < p.n; i++) {
+        float mg;
+        int ins;
+        if (fixed) {
+            int32_t m64;
+            ins = qt_qvol_checkx(&m, to_x(p.q[i]), &m64);
+            mg = (float)m64 / 64.0f;
+        } else {
+            ins = qt_qvol_check(&m, to_f(p.q[i]), &mg);
+        }
+        in += (size_t)ins;
+        fprintf(f.f, "%.17g,%d,%.9g\n", p.t[i], ins, (double)mg);
+    }
+    rc = host_out_commit(&f) == 0 ? 0 : 1;
+    if (rc == 0 && out) printf("%s: ", out);
+    if (rc == 0)
+        fprintf(out ? stdout : stderr, "%zu of %zu poses inside (%.2f%%)\n", in, p.n, p.n ? 100.0 * (double)in / (double)p.n : 0);
+    host_poses_free(&p);
+    return rc;
+}
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+volatile int host_check_sink;
+
+int cmd_eval_limits(int argc, char **argv)
+{
+    const char *files[256], *cols[4] = {"qw", "qx", "qy", "qz"};
+    char colbuf[4][32];
+    int nf = 0;
+    long nrand = 200000;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        double d;
+        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
+            fputs(eval_help, stdout);
+            return 0;
+        }
+        if (!strcmp(a, "--columns") && i + 1 < argc) {
+            if (parse_cols(argv[++i], colbuf, cols)) {
+                fprintf(stderr, "qtrack eval-limits: --columns wants four names\n");
+                return 2;
+            }
+        } else if (!strcmp(a, "--random") && i + 1 < argc) {
+            if (host_parse_list(argv[++i], &d, 1) || d < 1000 || d > 1e8) {
+                fprintf(stderr, "qtrack eval-limits: --random wants 1000 .. 1e8\n");
+                return 2;
+            }
+            nrand = (long)d;
+        } else if (a[0] != '-' && nf < 256) {
+            files[nf++] = a;
+        } else {
+            fprintf(stderr, "qtrack eval-limits: unexpected '%s'\n\n%s", a, eval_help);
+            return 2;
+        }
+    }
+    if (nf < 2) {
+        fprintf(stderr, "%s", eval_help);
+        return 2;
+    }
+    static uint8_t blob[QT_QVOL_HEADER_LEN + QT_QVOL_MAX_LEN];
+    qt_qvol_t m;
+    int rc = read_model(files[0], blob, sizeof blob, &m, "qtrack eval-limits");
+    if (rc) return rc;
+    host_poses_t p = {0};
+    for (int k = 1; k < nf; k++)
+        if ((rc = host_poses_read(&p, files[k], cols, 0, "qtrack eval-limits")) != 0) {
+            host_poses_free(&p);
+            return rc;
+        }
+    size_t in = 0, agree = 0;
+    for (size_t i = 0; i < p.n; i++) {
+        int a = qt_qvol_check(&m, to_f(p.q[i]), NULL), b = qt_qvol_checkx(&m, to_x(p.q[i]), NULL);
+        in += (size_t)a;
+        agree += a == b;
+    }
+    double acc = host_qvol_accept_fraction(&m, nrand, 2024);
+    /* time per check over the held-out poses, repeated to at least 0.2 s */
+    double t0 = now_s(), t1;
+    long reps = 0;
+    do {
+        for (size_t i = 0; i < p.n; i++) host_check_sink += qt_qvol_check(&m, to_f(p.q[i]), NULL);
+        reps++;
+        t1 = now_s();
+    } while (t1 - t0 < 0.2 && p.n);
+    printf("model: %s, %u bytes (CRC %08x)\n", host_qvol_kind_name(m.kind), m.len, m.crc);
+    printf("held-out poses: %zu, true-positive rate %.4f\n", p.n, p.n ? (double)in / (double)p.n : 0);
+    printf("random rotations: %ld, accepted fraction %.4f (+- %.4f)\n", nrand, acc, sqrt(acc * (1 - acc) / (double)nrand));
+    printf("check: %.0f ns per pose (float, this host; instructions in make bench); fixed point agrees on %.4f\n",
+           p.n ? 1e9 * (t1 - t0) / ((double)reps * (double)p.n) : 0, p.n ? (double)agree / (double)p.n : 1);
+    host_poses_free(&p);
+    return 0;
+}

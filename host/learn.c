@@ -1,0 +1,523 @@
+/* Joint-limit learning (see learn.h and docs/limits.md). */
+#include "learn.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "qtrack/crc.h"
+#include "sim_motion.h"
+#include "sim_sensor.h"
+
+#define PI 3.14159265358979323846
+#define DEG (PI / 180)
+
+void host_learn_defaults(host_learn_opts_t *o)
+{
+    memset(o, 0, sizeof *o);
+    o->kind = QT_QVOL_GRID;
+    o->axis = -1;
+    o->ref = qt_quatd_identity();
+    o->max_share = 0.29;
+    o->grid_n = 10;
+    o->dilate_deg = 10;
+    o->pool_deg = 19;
+    o->twist_margin = 2;
+    o->coverage = 0.999;
+    o->k = 32;
+    o->growth = 1.0;
+    o->min_sigma_deg = 3;
+}
+
+const char *host_qvol_kind_name(qt_qvol_kind_t k)
+{
+    return k == QT_QVOL_GRID ? "grid" : k == QT_QVOL_CONE ? "cone" : k == QT_QVOL_IMPLICIT ? "implicit" : "?";
+}
+
+int host_qvol_kind_parse(const char *s, qt_qvol_kind_t *k)
+{
+    if (!strcmp(s, "grid")) *k = QT_QVOL_GRID;
+    else if (!strcmp(s, "cone")) *k = QT_QVOL_CONE;
+    else if (!strcmp(s, "implicit")) *k = QT_QVOL_IMPLICIT;
+    else return -1;
+    return 0;
+}
+
+size_t host_hemi_chain(qt_quatd_t *q, size_t n, const qt_quatd_t *ref)
+{
+    size_t flips = 0;
+    for (size_t i = 0; i < n; i++) {
+        qt_quatd_t want = i ? q[i - 1] : ref ? *ref : q[0];
+        if (qt_quatd_dot(q[i], want) < 0) q[i] = qt_quatd_neg(q[i]), flips++;
+    }
+    return flips;
+}
+
+void host_qvol_seal(uint8_t *b, qt_qvol_kind_t kind, uint32_t plen)
+{
+    memcpy(b, "QVOL", 4);
+    b[4] = QT_QVOL_VERSION;
+    b[5] = (uint8_t)kind;
+    b[6] = b[7] = 0;
+    qt_qvol_put_u32(b + 8, plen);
+    qt_qvol_put_u32(b + 12, qt_crc32(qt_crc32(0, b, 12), b + QT_QVOL_HEADER_LEN, plen));
+}
+
+static int32_t q30(double v)
+{
+    double s = nearbyint(v * 1073741824.0);
+    return s > 2147483647.0 ? INT32_MAX : s < -2147483648.0 ? INT32_MIN : (int32_t)s;
+}
+static int32_t q16(double v) { return q30(v / 16384.0); } /* Q16.16 */
+static int32_t q19(double v) { return q30(v / 2048.0); }  /* Q12.19 */
+
+static qt_vec3d_t axis_vec(int a) { return qt_vec3d_make(a == 0, a == 1, a == 2); }
+static double comp(qt_quatd_t q, int a) { return a == 0 ? q.x : a == 1 ? q.y : q.z; }
+
+/* The common part: reference, axis, parameters. */
+static void put_common(uint8_t *p, qt_quatd_t ref, int axis, int p1, int p2, int p3)
+{
+    ref = qt_quatd_normalize(ref);
+    int32_t v[4] = {q30(ref.w), q30(ref.x), q30(ref.y), q30(ref.z)};
+    for (int k = 0; k < 4; k++) qt_qvol_put_u32(p + 4 * k, (uint32_t)v[k]);
+    p[16] = (uint8_t)axis, p[17] = (uint8_t)p1, p[18] = (uint8_t)p2, p[19] = (uint8_t)p3;
+}
+
+/* Resultant length of each body axis's direction: the twist axis is the one that moves
+ * least (the humerus of a shoulder moves a lot, but its own twist spins the others). */
+static int pick_axis(const qt_quatd_t *q, size_t n, const host_learn_opts_t *o, qt_vec3d_t *mean)
+{
+    double best = -1;
+    int axis = o->axis;
+    for (int a = 0; a < 3; a++) {
+        qt_vec3d_t s = qt_vec3d_make(0, 0, 0);
+        for (size_t i = 0; i < n; i++) s = qt_vec3d_add(s, qt_quatd_rotate(q[i], axis_vec(a)));
+        double len = qt_vec3d_norm(s) / (double)n;
+        if ((o->axis < 0 && len > best) || o->axis == a) {
+            best = len, axis = a;
+            *mean = qt_vec3d_normalize(s);
+        }
+    }
+    return axis;
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+static double quantile(double *v, size_t n, double p)
+{
+    qsort(v, n, sizeof *v, cmp_double);
+    double idx = p * (double)(n - 1);
+    size_t i = (size_t)idx;
+    if (i + 1 >= n) return v[n - 1];
+    return v[i] + (v[i + 1] - v[i]) * (idx - (double)i);
+}
+
+/* ---- grid ---- */
+
+static qt_vec3d_t cell_center(int f, int i, int j, int n)
+{
+    int fa = f / 2;
+    double sgn = (f & 1) ? 1 : -1, d[3];
+    d[fa] = sgn;
+    d[(fa + 1) % 3] = (2.0 * i + 1) / n - 1;
+    d[(fa + 2) % 3] = (2.0 * j + 1) / n - 1;
+    return qt_vec3d_normalize(qt_vec3d_make(d[0], d[1], d[2]));
+}
+
+static uint32_t rotl32(uint32_t v, int k) { return k ? (v << k) | (v >> (32 - k)) : v; }
+
+/* solid angle of the gnomonic rectangle [u0,u1] x [v0,v1] on a cube face at distance 1 */
+static double rect_solid_angle(double u0, double u1, double v0, double v1)
+{
+#define F(u, v) atan((u) * (v) / sqrt(1 + (u) * (u) + (v) * (v)))
+    return F(u1, v1) - F(u0, v1) - F(u1, v0) + F(u0, v0);
+#undef F
+}
+
+double host_qvol_grid_share(const qt_qvol_t *m)
+{
+    int N = m->p1;
+    double s = 0;
+    for (int f = 0; f < 6; f++)
+        for (int i = 0; i < N; i++)
+            for (int j = 0; j < N; j++) {
+                uint32_t mask = qt_qvol_get_u32(m->part + 4u * (uint32_t)((f * N + i) * N + j));
+                int bits = 0;
+                for (int b = 0; b < 32; b++) bits += (mask >> b) & 1u;
+                if (bits)
+                    s += rect_solid_angle(2.0 * i / N - 1, 2.0 * (i + 1) / N - 1, 2.0 * j / N - 1, 2.0 * (j + 1) / N - 1) *
+                         bits / 32.0;
+            }
+    return s / (4 * PI);
+}
+
+static long grid_once(const qt_quatd_t *q, size_t n, int axis, qt_quatd_t ref, const host_learn_opts_t *o,
+                      uint8_t *out, size_t cap, char *msg, size_t msglen)
+{
+    int N = o->grid_n;
+    if (N < 1 || N > QT_QVOL_GRID_MAX_N) {
+        snprintf(msg, msglen, "grid cells per face edge must be 1..%d", QT_QVOL_GRID_MAX_N);
+        return -1;
+    }
+    size_t cells = 6u * (size_t)N * (size_t)N, plen = QT_QVOL_COMMON_LEN + 4 * cells;
+    if (QT_QVOL_HEADER_LEN + plen > cap) {
+        snprintf(msg, msglen, "model too large");
+        return -1;
+    }
+    memset(out, 0, QT_QVOL_HEADER_LEN + plen);
+    put_common(out + QT_QVOL_HEADER_LEN, ref, axis, N, QT_QVOL_GRID_BINS, 0);
+    host_qvol_seal(out, QT_QVOL_GRID, (uint32_t)plen);
+    qt_qvol_t m;
+    if (qt_qvol_load(&m, out, QT_QVOL_HEADER_LEN + plen) != QT_QVOL_OK) {
+        snprintf(msg, msglen, "internal: empty grid does not load");
+        return -1;
+    }
+    uint32_t *occ = calloc(cells, sizeof *occ), *pool = calloc(cells, sizeof *pool);
+    qt_vec3d_t *ctr = malloc(cells * sizeof *ctr);
+    if (!occ || !pool || !ctr) {
+        free(occ), free(pool), free(ctr);
+        snprintf(msg, msglen, "out of memory");
+        return -1;
+    }
+    for (size_t s = 0; s < n; s++) {
+        int f, i, j, b;
+        qt_qvol_grid_locate(&m, qt_quat_make((float)q[s].w, (float)q[s].x, (float)q[s].y, (float)q[s].z), &f, &i, &j, &b);
+        occ[(f * N + i) * N + j] |= 1u << b;
+    }
+    for (int f = 0; f < 6; f++)
+        for (int i = 0; i < N; i++)
+            for (int j = 0; j < N; j++) ctr[(f * N + i) * N + j] = cell_center(f, i, j, N);
+    double cd = cos(o->dilate_deg * DEG), cp = cos(o->pool_deg * DEG);
+    for (size_t c = 0; c < cells; c++) {
+        int near_data = 0;
+        uint32_t pm = 0;
+        for (size_t e = 0; e < cells; e++) {
+            if (!occ[e]) continue;
+            double dot = qt_vec3d_dot(ctr[c], ctr[e]);
+            if (dot >= cd - 1e-12) near_data = 1;
+            if (dot >= cp - 1e-12) pm |= occ[e];
+        }
+        uint32_t mask = pm;
+        for (int k = 1; k <= o->twist_margin; k++) mask |= rotl32(pm, k) | rotl32(pm, 32 - k);
+        pool[c] = near_data ? mask : 0;
+    }
+    for (size_t c = 0; c < cells; c++) qt_qvol_put_u32(out + QT_QVOL_HEADER_LEN + QT_QVOL_COMMON_LEN + 4 * c, pool[c]);
+    host_qvol_seal(out, QT_QVOL_GRID, (uint32_t)plen);
+    free(occ), free(pool), free(ctr);
+    return (long)(QT_QVOL_HEADER_LEN + plen);
+}
+
+/* Growth schedule (dilate deg, pool deg, twist-margin bins), each level looser than the
+ * one before: the learner takes the loosest level whose share of rotation space stays
+ * within max_share, so a tight training set is grown further to generalize to new people
+ * (docs/limits.md has the measurements behind it). */
+static const double grid_levels[][3] = {{6, 12, 1},  {8, 15, 1},  {9, 17, 2},  {10, 19, 2}, {12, 22, 2},
+                                        {14, 24, 3}, {16, 26, 3}, {18, 28, 3}, {20, 30, 3}, {20, 40, 2}};
+
+static long learn_grid(const qt_quatd_t *q, size_t n, int axis, qt_quatd_t ref, const host_learn_opts_t *o,
+                       uint8_t *out, size_t cap, char *msg, size_t msglen)
+{
+    if (!(o->max_share > 0)) return grid_once(q, n, axis, ref, o, out, cap, msg, msglen);
+    host_learn_opts_t t = *o;
+    int nl = (int)(sizeof grid_levels / sizeof grid_levels[0]), best = 0;
+    double best_share = -1;
+    for (int l = 0; l < nl; l++) {
+        t.dilate_deg = grid_levels[l][0], t.pool_deg = grid_levels[l][1], t.twist_margin = (int)grid_levels[l][2];
+        long len = grid_once(q, n, axis, ref, &t, out, cap, msg, msglen);
+        qt_qvol_t m;
+        if (len < 0 || qt_qvol_load(&m, out, (size_t)len) != QT_QVOL_OK) return -1;
+        double sh = host_qvol_grid_share(&m);
+        if ((sh <= o->max_share && sh > best_share) || (l == 0 && sh > o->max_share)) best = l, best_share = sh;
+    }
+    t.dilate_deg = grid_levels[best][0], t.pool_deg = grid_levels[best][1], t.twist_margin = (int)grid_levels[best][2];
+    long len = grid_once(q, n, axis, ref, &t, out, cap, msg, msglen);
+    if (len >= 0)
+        snprintf(msg, msglen, "grid: dilate %.0f deg, pool %.0f deg, twist margin %d bins: %.1f%% of rotation space",
+                 t.dilate_deg, t.pool_deg, t.twist_margin, 100 * best_share);
+    return len;
+}
+
+/* ---- cone ---- */
+
+static long learn_cone(const qt_quatd_t *q, size_t n, int axis, qt_quatd_t ref, const host_learn_opts_t *o,
+                       uint8_t *out, size_t cap, char *msg, size_t msglen)
+{
+    size_t plen = QT_QVOL_COMMON_LEN + QT_QVOL_CONE_LEN;
+    if (QT_QVOL_HEADER_LEN + plen > cap) {
+        snprintf(msg, msglen, "model too large");
+        return -1;
+    }
+    double *s1 = malloc(n * sizeof *s1), *s2 = malloc(n * sizeof *s2), *ph = malloc(n * sizeof *ph),
+           *rho = malloc(n * sizeof *rho);
+    if (!s1 || !s2 || !ph || !rho) {
+        free(s1), free(s2), free(ph), free(rho);
+        snprintf(msg, msglen, "out of memory");
+        return -1;
+    }
+    int b1 = (axis + 1) % 3, b2 = (axis + 2) % 3;
+    /* centre the cone: the mean direction is pulled by where the samples crowd, so move the
+     * reference to the middle of the swing extremes (a few passes) unless one was given */
+    for (int pass = 0; pass < (o->have_ref ? 1 : 4); pass++) {
+        for (size_t i = 0; i < n; i++) {
+            qt_quatd_t r = qt_quatd_mul(qt_quatd_conj(ref), q[i]);
+            if (r.w < 0) r = qt_quatd_neg(r);
+            double w = r.w, ra = comp(r, axis), r1 = comp(r, b1), r2 = comp(r, b2), nt = hypot(w, ra);
+            s1[i] = nt > 0 ? (w * r1 - ra * r2) / nt : r1;
+            s2[i] = nt > 0 ? (w * r2 + ra * r1) / nt : r2;
+            ph[i] = atan2(ra, w);
+        }
+        if (o->have_ref || pass == 3) break;
+        for (size_t i = 0; i < n; i++) rho[i] = s1[i];
+        double c1 = (quantile(rho, n, (1 - o->coverage) / 2) + quantile(rho, n, (1 + o->coverage) / 2)) / 2;
+        for (size_t i = 0; i < n; i++) rho[i] = s2[i];
+        double c2 = (quantile(rho, n, (1 - o->coverage) / 2) + quantile(rho, n, (1 + o->coverage) / 2)) / 2;
+        double v[3] = {0, 0, 0};
+        v[b1] = c1, v[b2] = c2;
+        double w0 = sqrt(fmax(0, 1 - c1 * c1 - c2 * c2));
+        ref = qt_quatd_normalize(qt_quatd_mul(ref, qt_quatd_make(w0, v[0], v[1], v[2])));
+    }
+    /* axis-aligned ellipse: aspect from the per-axis quantiles, size to hold the coverage */
+    double *tmp = rho;
+    for (size_t i = 0; i < n; i++) tmp[i] = fabs(s1[i]);
+    double a1 = fmax(quantile(tmp, n, o->coverage), 1e-3);
+    for (size_t i = 0; i < n; i++) tmp[i] = fabs(s2[i]);
+    double a2 = fmax(quantile(tmp, n, o->coverage), 1e-3);
+    for (size_t i = 0; i < n; i++) rho[i] = hypot(s1[i] / a1, s2[i] / a2);
+    double sc = quantile(rho, n, o->coverage);
+    a1 = fmin(a1 * sc, 1.0), a2 = fmin(a2 * sc, 1.0);
+    double lo = quantile(ph, n, (1 - o->coverage) / 2), hi = quantile(ph, n, (1 + o->coverage) / 2);
+    free(s1), free(s2), free(ph), free(rho);
+    uint8_t *p = out + QT_QVOL_HEADER_LEN;
+    memset(out, 0, QT_QVOL_HEADER_LEN + plen);
+    put_common(p, ref, axis, 0, 0, 0);
+    uint8_t *c = p + QT_QVOL_COMMON_LEN;
+    int32_t v[8] = {q30(a1), q30(a2), q30(cos(lo)), q30(sin(lo)), q30(cos(hi)), q30(sin(hi)),
+                    q16(2 * asin(a1) / DEG), q16(2 * asin(a2) / DEG)};
+    for (int k = 0; k < 8; k++) qt_qvol_put_u32(c + 4 * k, (uint32_t)v[k]);
+    host_qvol_seal(out, QT_QVOL_CONE, (uint32_t)plen);
+    snprintf(msg, msglen, "cone: swing half-angles %.2f, %.2f deg, twist %.2f .. %.2f deg", 2 * asin(a1) / DEG,
+             2 * asin(a2) / DEG, 2 * lo / DEG, 2 * hi / DEG);
+    return (long)(QT_QVOL_HEADER_LEN + plen);
+}
+
+/* ---- implicit ---- */
+
+static double d4(qt_quatd_t a, qt_quatd_t b)
+{
+    double dw = a.w - b.w, dx = a.x - b.x, dy = a.y - b.y, dz = a.z - b.z;
+    return dw * dw + dx * dx + dy * dy + dz * dz;
+}
+
+/* inverse of a symmetric 3x3; 0 if singular */
+static int inv3(const double s[3][3], double o[3][3])
+{
+    double det = s[0][0] * (s[1][1] * s[2][2] - s[1][2] * s[2][1]) - s[0][1] * (s[1][0] * s[2][2] - s[1][2] * s[2][0]) +
+                 s[0][2] * (s[1][0] * s[2][1] - s[1][1] * s[2][0]);
+    if (!(fabs(det) > 1e-30)) return 0;
+    o[0][0] = (s[1][1] * s[2][2] - s[1][2] * s[2][1]) / det;
+    o[0][1] = (s[0][2] * s[2][1] - s[0][1] * s[2][2]) / det;
+    o[0][2] = (s[0][1] * s[1][2] - s[0][2] * s[1][1]) / det;
+    o[1][1] = (s[0][0] * s[2][2] - s[0][2] * s[2][0]) / det;
+    o[1][2] = (s[0][2] * s[1][0] - s[0][0] * s[1][2]) / det;
+    o[2][2] = (s[0][0] * s[1][1] - s[0][1] * s[1][0]) / det;
+    o[1][0] = o[0][1], o[2][0] = o[0][2], o[2][1] = o[1][2];
+    return 1;
+}
+
+static qt_vec3d_t tangent(qt_quatd_t c, qt_quatd_t q)
+{
+    qt_quatd_t v = qt_quatd_mul(qt_quatd_conj(c), q);
+    if (v.w < 0) v = qt_quatd_neg(v);
+    return qt_vec3d_make(v.x, v.y, v.z);
+}
+
+static long learn_implicit(const qt_quatd_t *qin, size_t n, qt_quatd_t ref, const host_learn_opts_t *o, uint8_t *out,
+                           size_t cap, char *msg, size_t msglen)
+{
+    int K = o->k;
+    if (n == 0) return -1;
+    if (K < 1 || K > QT_QVOL_IMPLICIT_MAX_K) {
+        snprintf(msg, msglen, "implicit primitives must be 1..%d", QT_QVOL_IMPLICIT_MAX_K);
+        return -1;
+    }
+    if ((size_t)K > n) K = (int)n;
+    size_t plen = QT_QVOL_COMMON_LEN + 4 + (size_t)K * QT_QVOL_IMPLICIT_PRIM_LEN;
+    if (QT_QVOL_HEADER_LEN + plen > cap) {
+        snprintf(msg, msglen, "model too large");
+        return -1;
+    }
+    qt_quatd_t *q = malloc(n * sizeof *q), c[QT_QVOL_IMPLICIT_MAX_K];
+    int *lab = malloc(n * sizeof *lab);
+    double *dist = malloc(n * sizeof *dist);
+    if (!q || !lab || !dist) {
+        free(q), free(lab), free(dist);
+        snprintf(msg, msglen, "out of memory");
+        return -1;
+    }
+    /* samples in the hemisphere of their mean, then k-means++ in R^4 (seeded) */
+    qt_quatd_t mean = qt_quatd_make(0, 0, 0, 0);
+    for (size_t i = 0; i < n; i++) {
+        q[i] = qt_quatd_hemi(qin[i], qin[0]);
+        mean = qt_quatd_make(mean.w + q[i].w, mean.x + q[i].x, mean.y + q[i].y, mean.z + q[i].z);
+    }
+    mean = qt_quatd_normalize(mean);
+    for (size_t i = 0; i < n; i++) q[i] = qt_quatd_hemi(q[i], mean);
+    uint64_t rng = 12345;
+    c[0] = q[sim_rng_next(&rng) % n];
+    for (size_t i = 0; i < n; i++) dist[i] = d4(q[i], c[0]);
+    for (int k = 1; k < K; k++) {
+        double tot = 0;
+        for (size_t i = 0; i < n; i++) tot += dist[i];
+        double u = sim_rng_uniform(&rng) * tot;
+        size_t pick = n - 1;
+        for (size_t i = 0; i < n; i++)
+            if ((u -= dist[i]) <= 0) {
+                pick = i;
+                break;
+            }
+        c[k] = q[pick];
+        for (size_t i = 0; i < n; i++) dist[i] = fmin(dist[i], d4(q[i], c[k]));
+    }
+    for (int it = 0; it < 30; it++) {
+        qt_quatd_t sum[QT_QVOL_IMPLICIT_MAX_K];
+        memset(sum, 0, sizeof sum);
+        for (size_t i = 0; i < n; i++) {
+            int best = 0;
+            double bd = 1e9;
+            for (int k = 0; k < K; k++) {
+                double d = d4(q[i], c[k]);
+                if (d < bd) bd = d, best = k;
+            }
+            lab[i] = best;
+            sum[best] = qt_quatd_make(sum[best].w + q[i].w, sum[best].x + q[i].x, sum[best].y + q[i].y, sum[best].z + q[i].z);
+        }
+        for (int k = 0; k < K; k++)
+            if (qt_quatd_norm(sum[k]) > 0) c[k] = qt_quatd_normalize(sum[k]);
+    }
+    /* per primitive: covariance of the tangent vectors, regularized, inverted */
+    double A[QT_QVOL_IMPLICIT_MAX_K][3][3], scale[QT_QVOL_IMPLICIT_MAX_K];
+    double s2min = pow(sin(o->min_sigma_deg * DEG / 2), 2);
+    for (int k = 0; k < K; k++) {
+        double S[3][3] = {{0}};
+        size_t cnt = 0;
+        for (size_t i = 0; i < n; i++) {
+            if (lab[i] != k) continue;
+            qt_vec3d_t v = tangent(c[k], q[i]);
+            double vv[3] = {v.x, v.y, v.z};
+            for (int a = 0; a < 3; a++)
+                for (int b = 0; b < 3; b++) S[a][b] += vv[a] * vv[b];
+            cnt++;
+        }
+        for (int a = 0; a < 3; a++) {
+            for (int b = 0; b < 3; b++) S[a][b] = cnt ? S[a][b] / (double)cnt : 0;
+            S[a][a] += s2min;
+        }
+        if (!inv3(S, A[k])) {
+            memset(A[k], 0, sizeof A[k]);
+            for (int a = 0; a < 3; a++) A[k][a][a] = 1 / s2min;
+        }
+        scale[k] = 2 * sqrt((S[0][0] + S[1][1] + S[2][2]) / 3) / DEG; /* deg per unit */
+    }
+    /* threshold: the coverage quantile of the training field, grown to generalize */
+    for (size_t i = 0; i < n; i++) {
+        double best = 1e30;
+        for (int k = 0; k < K; k++) {
+            qt_vec3d_t v = tangent(c[k], q[i]);
+            double vv[3] = {v.x, v.y, v.z}, m = 0;
+            for (int a = 0; a < 3; a++)
+                for (int b = 0; b < 3; b++) m += vv[a] * A[k][a][b] * vv[b];
+            best = fmin(best, m);
+        }
+        dist[i] = sqrt(best);
+    }
+    double tau = quantile(dist, n, o->coverage) * o->growth;
+    uint8_t *p = out + QT_QVOL_HEADER_LEN;
+    memset(out, 0, QT_QVOL_HEADER_LEN + plen);
+    (void)ref; /* the field lives on S^3 itself: no reference */
+    put_common(p, qt_quatd_identity(), 0, K, 0, 0);
+    uint8_t *part = p + QT_QVOL_COMMON_LEN;
+    qt_qvol_put_u32(part, (uint32_t)q16(tau));
+    for (int k = 0; k < K; k++) {
+        uint8_t *pr = part + 4 + k * QT_QVOL_IMPLICIT_PRIM_LEN;
+        int32_t v[11] = {q30(c[k].w),      q30(c[k].x),      q30(c[k].y),      q30(c[k].z),
+                         q19(A[k][0][0]),  q19(A[k][0][1]),  q19(A[k][0][2]),  q19(A[k][1][1]),
+                         q19(A[k][1][2]),  q19(A[k][2][2]),  q16(scale[k])};
+        for (int e = 0; e < 11; e++) qt_qvol_put_u32(pr + 4 * e, (uint32_t)v[e]);
+    }
+    host_qvol_seal(out, QT_QVOL_IMPLICIT, (uint32_t)plen);
+    free(q), free(lab), free(dist);
+    snprintf(msg, msglen, "implicit: %d primitives, threshold %.3f", K, tau);
+    return (long)(QT_QVOL_HEADER_LEN + plen);
+}
+
+long host_learn(const qt_quatd_t *q, size_t n, const host_learn_opts_t *o, uint8_t *out, size_t cap, char *msg,
+                size_t msglen)
+{
+    msg[0] = '\0';
+    if (n < 1) {
+        snprintf(msg, msglen, "no poses to learn from");
+        return -1;
+    }
+    qt_vec3d_t mean = qt_vec3d_make(1, 0, 0);
+    int axis = pick_axis(q, n, o, &mean);
+    if (o->kind == QT_QVOL_CONE && o->axis < 0) {
+        /* cone: the axis whose cone takes the least rotation space */
+        host_learn_opts_t t = *o;
+        double best = 2;
+        for (int a = 0; a < 3; a++) {
+            qt_vec3d_t mn;
+            t.axis = a;
+            (void)pick_axis(q, n, &t, &mn);
+            qt_quatd_t r = o->have_ref ? qt_quatd_normalize(o->ref) : qt_quatd_from_two_vectors(axis_vec(a), mn);
+            qt_qvol_t m;
+            long len = learn_cone(q, n, a, r, &t, out, cap, msg, msglen);
+            if (len < 0 || qt_qvol_load(&m, out, (size_t)len) != QT_QVOL_OK) return -1;
+            double sh = host_qvol_accept_fraction(&m, 20000, 7);
+            if (sh < best) best = sh, axis = a, mean = mn;
+        }
+    }
+    if (o->kind == QT_QVOL_GRID && o->axis < 0) {
+        /* grid: the axis whose grid, at the schedule's middle level, is tightest */
+        host_learn_opts_t t = *o;
+        t.max_share = 0, t.dilate_deg = 10, t.pool_deg = 19, t.twist_margin = 2;
+        double best = 2;
+        for (int a = 0; a < 3; a++) {
+            qt_vec3d_t mn;
+            t.axis = a;
+            (void)pick_axis(q, n, &t, &mn);
+            qt_quatd_t r = o->have_ref ? qt_quatd_normalize(o->ref) : qt_quatd_from_two_vectors(axis_vec(a), mn);
+            qt_qvol_t m;
+            long len = grid_once(q, n, a, r, &t, out, cap, msg, msglen);
+            if (len < 0 || qt_qvol_load(&m, out, (size_t)len) != QT_QVOL_OK) return -1;
+            double sh = host_qvol_grid_share(&m);
+            if (sh < best) best = sh, axis = a, mean = mn;
+        }
+    }
+    /* reference: given, or the shortest arc carrying the axis to its mean direction, so
+     * that the swing-twist singularity (the axis turned half a turn) lies opposite the data */
+    qt_quatd_t ref = o->have_ref ? qt_quatd_normalize(o->ref) : qt_quatd_from_two_vectors(axis_vec(axis), mean);
+    switch (o->kind) {
+    case QT_QVOL_GRID: return learn_grid(q, n, axis, ref, o, out, cap, msg, msglen);
+    case QT_QVOL_CONE: return learn_cone(q, n, axis, ref, o, out, cap, msg, msglen);
+    case QT_QVOL_IMPLICIT: return learn_implicit(q, n, ref, o, out, cap, msg, msglen);
+    }
+    snprintf(msg, msglen, "unknown kind");
+    return -1;
+}
+
+double host_qvol_accept_fraction(const qt_qvol_t *m, long n, uint64_t seed)
+{
+    uint64_t rng = seed;
+    long in = 0;
+    for (long i = 0; i < n; i++) {
+        /* uniform on S^3: four normal deviates, normalized */
+        qt_quatd_t q = qt_quatd_normalize(qt_quatd_make(sim_gauss(&rng), sim_gauss(&rng), sim_gauss(&rng), sim_gauss(&rng)));
+        in += qt_qvol_check(m, qt_quat_make((float)q.w, (float)q.x, (float)q.y, (float)q.z), NULL);
+    }
+    return (double)in / (double)n;
+}

@@ -1,0 +1,57 @@
+/* Learning joint-limit models (quaternion volumes) from pose samples, and writing the
+ * blob the device loads (include/qtrack/qvol.h, docs/model-format.md). Prefix host_. */
+#ifndef QTRACK_HOST_LEARN_H
+#define QTRACK_HOST_LEARN_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "qtrack/qvol.h"
+#include "qtrack/quat.h"
+
+typedef struct {
+    qt_qvol_kind_t kind;  /* default QT_QVOL_GRID */
+    int axis;             /* twist axis 0..2, or -1: the body axis whose direction varies least */
+    int have_ref;
+    qt_quatd_t ref;       /* reference; default: the shortest arc from the axis to its mean direction */
+    /* grid */
+    double max_share;     /* grow the dilation through a schedule up to this share of
+                             rotation space (default 0.29); 0: use the three values below */
+    int grid_n;           /* cells per cube-face edge (default 10) */
+    double dilate_deg;    /* directions within this of a sample's cell are kept (default 10) */
+    double pool_deg;      /* twist ranges are pooled from cells within this (default 19) */
+    int twist_margin;     /* twist bins added on each side (default 2) */
+    /* cone */
+    double coverage;      /* fraction of training samples the cone holds (default 0.999) */
+    /* implicit */
+    int k;                /* primitives (default 32) */
+    double growth;        /* threshold factor beyond the training coverage (default 1.0) */
+    double min_sigma_deg; /* smallest primitive spread (default 3) */
+} host_learn_opts_t;
+
+void host_learn_defaults(host_learn_opts_t *o);
+
+/* Makes samples hemisphere-consistent in place: each into the hemisphere of its
+ * predecessor, the first into that of ref when given. Returns the number flipped. */
+size_t host_hemi_chain(qt_quatd_t *q, size_t n, const qt_quatd_t *ref);
+
+/* Fits a model of o->kind to q[0..n) and writes its blob into out (cap bytes).
+ * Returns the blob length, or -1 with msg. */
+long host_learn(const qt_quatd_t *q, size_t n, const host_learn_opts_t *o, uint8_t *out, size_t cap, char *msg,
+                size_t msglen);
+
+/* Finalizes a blob: header (magic, version, kind, payload length) and CRC. */
+void host_qvol_seal(uint8_t *blob, qt_qvol_kind_t kind, uint32_t payload_len);
+
+const char *host_qvol_kind_name(qt_qvol_kind_t k);
+int host_qvol_kind_parse(const char *s, qt_qvol_kind_t *k);
+
+/* Exact share of rotation space a grid model accepts: sum over cells of the cell's solid
+ * angle times its allowed twist fraction, over 4 pi (the swing direction and the twist
+ * of a uniformly random rotation are uniform and independent). */
+double host_qvol_grid_share(const qt_qvol_t *m);
+
+/* Fraction of n uniformly random rotations (seeded) the model accepts. */
+double host_qvol_accept_fraction(const qt_qvol_t *m, long n, uint64_t seed);
+
+#endif

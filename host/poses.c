@@ -1,0 +1,73 @@
+#include "poses.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+
+#include "csv.h"
+
+static const char *const default_cols[4] = {"qw", "qx", "qy", "qz"};
+
+int host_poses_read(host_poses_t *p, const char *path, const char *const *cols, int need_t, const char *who)
+{
+    if (!cols) cols = default_cols;
+    host_csv_t c;
+    int rc = host_csv_open(&c, path);
+    int ct = rc ? -1 : host_csv_col(&c, "t");
+    int cq[4];
+    for (int k = 0; k < 4; k++) cq[k] = rc ? -1 : host_csv_col(&c, cols[k]);
+    if (rc == 0 && (cq[0] < 0 || cq[1] < 0 || cq[2] < 0 || cq[3] < 0 || (need_t && ct < 0)))
+        rc = host_csv_fail(&c, -1, "missing column: need %s%s,%s,%s,%s", need_t ? "t," : "", cols[0], cols[1], cols[2],
+                           cols[3]);
+    size_t first = p->n;
+    long row = 0;
+    while (rc == 0 && (rc = host_csv_next(&c)) == 1) {
+        double t = (double)row++, v[4];
+        rc = 0;
+        if (ct >= 0 && (rc = host_csv_num(&c, ct, &t, 0)) != 0) break;
+        for (int k = 0; k < 4 && rc == 0; k++) rc = host_csv_num(&c, cq[k], &v[k], 1);
+        if (rc) break;
+        if (isnan(v[0]) || isnan(v[1]) || isnan(v[2]) || isnan(v[3])) {
+            p->skipped++;
+            continue;
+        }
+        if (v[0] * v[0] + v[1] * v[1] + v[2] * v[2] + v[3] * v[3] < 1e-6) {
+            rc = host_csv_fail(&c, cq[0], "not a rotation: the quaternion is zero");
+            break;
+        }
+        if (ct >= 0 && p->n > first && !(t > p->t[p->n - 1])) {
+            rc = host_csv_fail(&c, ct, "t not increasing: %.17g after %.17g", t, p->t[p->n - 1]);
+            break;
+        }
+        if (p->n == p->cap) {
+            size_t nc = p->cap ? 2 * p->cap : 4096;
+            double *nt = realloc(p->t, nc * sizeof *nt);
+            if (nt) p->t = nt;
+            qt_quatd_t *nq = nt ? realloc(p->q, nc * sizeof *nq) : NULL;
+            if (!nt || !nq) {
+                host_csv_close(&c);
+                fprintf(stderr, "%s: out of memory\n", who);
+                return 1;
+            }
+            p->q = nq, p->cap = nc;
+        }
+        p->t[p->n] = t;
+        p->q[p->n] = qt_quatd_normalize(qt_quatd_make(v[0], v[1], v[2], v[3]));
+        p->n++;
+    }
+    if (rc < 0) {
+        fprintf(stderr, "%s: %s\n", who, c.err);
+        host_csv_close(&c);
+        return rc == -EIO ? 1 : 2;
+    }
+    host_csv_close(&c);
+    return 0;
+}
+
+void host_poses_free(host_poses_t *p)
+{
+    free(p->t);
+    free(p->q);
+    p->t = NULL, p->q = NULL, p->n = p->cap = 0;
+}

@@ -1,0 +1,23 @@
+/* Reading orientation samples (t and a quaternion per row) from CSV. Prefix host_. */
+#ifndef QTRACK_HOST_POSES_H
+#define QTRACK_HOST_POSES_H
+
+#include <stddef.h>
+
+#include "qtrack/quat.h"
+
+typedef struct {
+    double *t;       /* s; row index when the file has no t column */
+    qt_quatd_t *q;   /* as read (normalized), NULL rows skipped */
+    size_t n, cap;
+    size_t skipped;  /* rows whose quaternion fields were empty (unknown truth) */
+} host_poses_t;
+
+/* Appends the rows of path: columns cols[0..3] (default qw,qx,qy,qz when cols is NULL),
+ * t optional unless need_t. Empty quaternion fields skip the row (counted); any other bad
+ * field, a non-unit-able quaternion or t not increasing within the file is an error.
+ * Returns 0, or the exit code (1 I/O, 2 bad input) after printing file:line:col. */
+int host_poses_read(host_poses_t *p, const char *path, const char *const *cols, int need_t, const char *who);
+void host_poses_free(host_poses_t *p);
+
+#endif

@@ -1,0 +1,100 @@
+/* qtrack quaternion-volume joint limits: the device-side model and check.
+ *
+ * A model is one binary blob (docs/model-format.md), the same bytes on host and device:
+ *
+ *   offset size  field
+ *   0      4     magic "QVOL"
+ *   4      1     version (QT_QVOL_VERSION)
+ *   5      1     kind (qt_qvol_kind_t)
+ *   6      2     reserved, 0
+ *   8      4     payload length in bytes (u32, little-endian)
+ *   12     4     CRC-32 (qt_crc32) of bytes 0..11 followed by the payload
+ *   16     ...   payload: common part, then the kind's part
+ *
+ * Common part (20 bytes): reference orientation ref (4 x i32, Q1.30, unit), then u8 axis
+ * (the twist axis in the body: 0 x, 1 y, 2 z), u8 p1, u8 p2, u8 p3 (kind parameters).
+ * Every kind judges r = ref* q (w >= 0), decomposed into swing and twist about the axis:
+ * the swing carries the body axis to d = r e_axis, the twist turns about it by tau.
+ *
+ * Kinds (all little-endian i32/u32 after the common part):
+ *   GRID     p1 = N (1..QT_QVOL_GRID_MAX_N), p2 = 32 twist bins. 6 N^2 u32 masks: cube-map
+ *            cell of d (face = largest |component| and its sign, N x N cells uniform in
+ *            the gnomonic coordinates), bit b set = twist bin b allowed (bin b covers
+ *            tau in [-180 + 11.25 b, -180 + 11.25 (b + 1)) degrees).
+ *   CONE     swing ellipse semi-axes a1, a2 (Q1.30, sin of half the swing angle, along the
+ *            body axes axis+1 and axis+2), half-twist bounds cos/sin lo, cos/sin hi (Q1.30),
+ *            semi-axes in degrees (Q16.16) for the margin.
+ *   IMPLICIT p1 = K primitives (1..QT_QVOL_IMPLICIT_MAX_K), i32 tau (Q16.16), then per
+ *            primitive: centre c (4 x Q1.30), A (6 x Q12.19: a00 a01 a02 a11 a12 a22), scale
+ *            (Q16.16 degrees per unit). Field m_k = v' A_k v, v = vec(c_k* q) (sign of
+ *            c_k* q made w >= 0); inside when min_k sqrt(m_k) <= tau.
+ *
+ * The check returns inside (1) or outside (0) and a signed margin, approximate degrees to
+ * the boundary (positive inside). Float (qt_qvol_check) and Q1.30 (qt_qvol_checkx) run the
+ * same integer logic after locating the sample; bounded time, no allocation, no libm on
+ * the fixed path. Prefix qt_qvol_.
+ */
+#ifndef QTRACK_QVOL_H
+#define QTRACK_QVOL_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "qtrack/qfix.h"
+#include "qtrack/quat.h"
+
+#define QT_QVOL_VERSION 1
+#define QT_QVOL_HEADER_LEN 16
+#define QT_QVOL_COMMON_LEN 20
+#define QT_QVOL_MAX_LEN 16384
+#define QT_QVOL_GRID_MAX_N 16
+#define QT_QVOL_GRID_BINS 32
+#define QT_QVOL_IMPLICIT_MAX_K 64
+#define QT_QVOL_CONE_LEN 32
+#define QT_QVOL_IMPLICIT_PRIM_LEN 44
+
+typedef enum { QT_QVOL_GRID = 1, QT_QVOL_CONE = 2, QT_QVOL_IMPLICIT = 3 } qt_qvol_kind_t;
+
+/* Why a blob was refused. */
+typedef enum {
+    QT_QVOL_OK = 0,
+    QT_QVOL_ERR_SHORT,   /* shorter than the header, or than its payload length */
+    QT_QVOL_ERR_MAGIC,
+    QT_QVOL_ERR_VERSION,
+    QT_QVOL_ERR_KIND,
+    QT_QVOL_ERR_SIZE,    /* payload length does not match the kind's parameters */
+    QT_QVOL_ERR_CRC,
+    QT_QVOL_ERR_PARAM,   /* a parameter out of range (N, K, axis, non-unit reference) */
+} qt_qvol_err_t;
+
+const char *qt_qvol_err_str(qt_qvol_err_t e);
+
+/* A validated view of a blob; the blob must outlive it. */
+typedef struct {
+    qt_qvol_kind_t kind;
+    uint8_t axis, p1, p2, p3;
+    qt_qfix_t ref;            /* Q1.30 */
+    const uint8_t *part;      /* the kind's part of the payload */
+    uint32_t part_len;
+    uint32_t len;             /* whole blob, bytes */
+    uint32_t crc;
+} qt_qvol_t;
+
+/* Validates blob[0..len) completely (header, sizes, CRC, parameters) before filling m;
+ * on error m is untouched. Never reads outside blob[0..len). */
+qt_qvol_err_t qt_qvol_load(qt_qvol_t *m, const uint8_t *blob, size_t len);
+
+/* 1 inside, 0 outside; margin in degrees (float) or 1/64 degree (fixed), may be NULL. */
+int qt_qvol_check(const qt_qvol_t *m, qt_quat_t q, float *margin_deg);
+int qt_qvol_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin_64ths);
+
+/* The grid cell (face 0..5, row i, column j) and twist bin (0..31) of q under model m's
+ * reference and axis (m->p1 = N); the learner uses it so that learning and checking
+ * locate a pose identically. */
+void qt_qvol_grid_locate(const qt_qvol_t *m, qt_quat_t q, int *face, int *i, int *j, int *bin);
+
+/* Little-endian field access, shared with the host writer. */
+uint32_t qt_qvol_get_u32(const uint8_t *p);
+void qt_qvol_put_u32(uint8_t *p, uint32_t v);
+
+#endif

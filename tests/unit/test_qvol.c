@@ -1,0 +1,235 @@
+/* firmware/core/qvol.c: the loader refuses every malformed blob for the right reason and
+ * never reads outside it (every truncation, random corruption; run under ASan); the grid
+ * and cone checks against an independent swing-twist computation (acos/atan2 in double)
+ * on random rotations, in float and in Q1.30. Blobs are built byte by byte here from the
+ * format of docs/model-format.md, not with the host learner. */
+#include <stdint.h>
+
+#include "check.h"
+#include "qtrack/crc.h"
+#include "qtrack/qvol.h"
+#include "sim_motion.h"
+#include "sim_sensor.h"
+
+#define PI 3.14159265358979323846
+#define DEG (PI / 180)
+
+static uint8_t blob[QT_QVOL_HEADER_LEN + QT_QVOL_MAX_LEN];
+
+static void put32(uint8_t *p, uint32_t v) { p[0] = (uint8_t)v, p[1] = (uint8_t)(v >> 8), p[2] = (uint8_t)(v >> 16), p[3] = (uint8_t)(v >> 24); }
+static int32_t q30(double v) { return (int32_t)nearbyint(v * 1073741824.0); }
+
+static size_t seal(uint8_t kind, size_t plen)
+{
+    memcpy(blob, "QVOL", 4);
+    blob[4] = 1, blob[5] = kind, blob[6] = blob[7] = 0;
+    put32(blob + 8, (uint32_t)plen);
+    uint32_t c = qt_crc32(0, blob, 12);
+    c = qt_crc32(c, blob + 16, plen);
+    put32(blob + 12, c);
+    return 16 + plen;
+}
+
+static void common(int axis, int p1, int p2)
+{
+    uint8_t *p = blob + 16;
+    put32(p, (uint32_t)q30(1)), put32(p + 4, 0), put32(p + 8, 0), put32(p + 12, 0);
+    p[16] = (uint8_t)axis, p[17] = (uint8_t)p1, p[18] = (uint8_t)p2, p[19] = 0;
+}
+
+/* grid, axis x, N = 4: the cells of face +x allow twist bins 12..19 = tau in [-45, 45) deg */
+static size_t make_grid(void)
+{
+    int N = 4;
+    memset(blob, 0, sizeof blob);
+    common(0, N, 32);
+    for (int f = 0; f < 6; f++)
+        for (int c = 0; c < N * N; c++) put32(blob + 36 + 4 * (f * N * N + c), f == 1 ? 0x000FF000u : 0);
+    return seal(1, 20 + 6 * N * N * 4);
+}
+
+/* cone about z: swing <= 30 deg (a = sin 15 deg), twist in [-20, 20] deg */
+static size_t make_cone(void)
+{
+    memset(blob, 0, sizeof blob);
+    common(2, 0, 0);
+    uint8_t *c = blob + 36;
+    int32_t v[8] = {q30(sin(15 * DEG)), q30(sin(15 * DEG)), q30(cos(-10 * DEG)), q30(sin(-10 * DEG)),
+                    q30(cos(10 * DEG)), q30(sin(10 * DEG)), 30 << 16, 30 << 16};
+    for (int k = 0; k < 8; k++) put32(c + 4 * k, (uint32_t)v[k]);
+    return seal(2, 20 + 32);
+}
+
+static qt_quatd_t rand_q(uint64_t *r)
+{
+    return qt_quatd_normalize(qt_quatd_make(sim_gauss(r), sim_gauss(r), sim_gauss(r), sim_gauss(r)));
+}
+static qt_quat_t qf(qt_quatd_t q) { return qt_quat_make((float)q.w, (float)q.x, (float)q.y, (float)q.z); }
+static qt_qfix_t qx(qt_quatd_t q)
+{
+    qt_qfix_t r = {q30(q.w), q30(q.x), q30(q.y), q30(q.z)};
+    return r;
+}
+
+/* independent swing-twist about body axis a: swing angle and twist angle (deg) */
+static void swing_twist(qt_quatd_t q, int a, double *swing, double *twist, qt_vec3d_t *d)
+{
+    if (q.w < 0) q = qt_quatd_neg(q);
+    qt_vec3d_t e = qt_vec3d_make(a == 0, a == 1, a == 2);
+    *d = qt_quatd_rotate(q, e);
+    *swing = acos(fmax(-1, fmin(1, qt_vec3d_dot(*d, e)))) / DEG;
+    double ra = a == 0 ? q.x : a == 1 ? q.y : q.z;
+    *twist = 2 * atan2(ra, q.w) / DEG;
+}
+
+static void test_loader(void)
+{
+    qt_qvol_t m;
+    size_t len = make_grid();
+    CHECK(qt_qvol_load(&m, blob, len) == QT_QVOL_OK, "valid grid loads");
+    CHECK(m.kind == QT_QVOL_GRID && m.p1 == 4 && m.len == len, "fields");
+    /* every truncation is refused */
+    for (size_t l = 0; l < len; l++) CHECK(qt_qvol_load(&m, blob, l) != QT_QVOL_OK, "truncated to %zu accepted", l);
+    struct {
+        size_t at;
+        uint8_t val;
+        int reseal;
+        qt_qvol_err_t want;
+    } cases[] = {
+        {0, 'X', 1, QT_QVOL_ERR_MAGIC}, {4, 2, 1, QT_QVOL_ERR_VERSION}, {5, 9, 1, QT_QVOL_ERR_KIND},
+        {6, 1, 1, QT_QVOL_ERR_PARAM},   {40, 0xFF, 0, QT_QVOL_ERR_CRC}, {33, 0, 1, QT_QVOL_ERR_PARAM},
+        {33, 17, 1, QT_QVOL_ERR_PARAM}, {34, 16, 1, QT_QVOL_ERR_PARAM}, {32, 3, 1, QT_QVOL_ERR_PARAM},
+        {19, 0x20, 1, QT_QVOL_ERR_PARAM}, /* reference far from unit */
+    };
+    for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
+        len = make_grid();
+        blob[cases[k].at] = cases[k].val;
+        if (cases[k].reseal) {
+            /* keep the header's own fields but recompute the CRC so that the field is judged */
+            uint32_t c = qt_crc32(qt_crc32(0, blob, 12), blob + 16, len - 16);
+            put32(blob + 12, c);
+        }
+        qt_qvol_err_t e = qt_qvol_load(&m, blob, len);
+        CHECK(e == cases[k].want, "case %zu: got '%s', want '%s'", k, qt_qvol_err_str(e), qt_qvol_err_str(cases[k].want));
+    }
+    /* payload length larger / smaller than the blob */
+    len = make_grid();
+    put32(blob + 8, (uint32_t)(len - 16 + 4));
+    CHECK(qt_qvol_load(&m, blob, len) == QT_QVOL_ERR_SHORT, "length beyond the blob");
+    put32(blob + 8, 0xFFFFFFFFu);
+    CHECK(qt_qvol_load(&m, blob, len) == QT_QVOL_ERR_SHORT, "huge length");
+    len = make_grid();
+    CHECK(qt_qvol_load(&m, blob, len + 4) == QT_QVOL_ERR_SIZE, "trailing bytes");
+    /* a grid whose N does not match its payload */
+    len = make_grid();
+    blob[33] = 3;
+    put32(blob + 12, qt_crc32(qt_crc32(0, blob, 12), blob + 16, len - 16));
+    CHECK(qt_qvol_load(&m, blob, len) == QT_QVOL_ERR_SIZE, "N inconsistent with size");
+    /* cone with a zero semi-axis; implicit with K not matching */
+    len = make_cone();
+    CHECK(qt_qvol_load(&m, blob, len) == QT_QVOL_OK, "valid cone loads");
+    put32(blob + 36, 0);
+    put32(blob + 12, qt_crc32(qt_crc32(0, blob, 12), blob + 16, len - 16));
+    CHECK(qt_qvol_load(&m, blob, len) == QT_QVOL_ERR_PARAM, "zero semi-axis");
+    memset(blob, 0, sizeof blob);
+    common(0, 2, 0);
+    len = seal(3, 20 + 4 + 44);
+    CHECK(qt_qvol_load(&m, blob, len) == QT_QVOL_ERR_SIZE, "implicit K=2 with one primitive");
+    /* random corruption: refused, or (CRC collision) still safe to check */
+    uint64_t r = 99;
+    int refused = 0, changed = 0;
+    static uint8_t orig[sizeof blob];
+    for (int it = 0; it < 20000; it++) {
+        len = it % 2 ? make_grid() : make_cone();
+        memcpy(orig, blob, len);
+        int flips = 1 + (int)(sim_rng_next(&r) % 4);
+        for (int f = 0; f < flips; f++) blob[sim_rng_next(&r) % len] ^= (uint8_t)(1u << (sim_rng_next(&r) % 8));
+        size_t l = sim_rng_next(&r) % 8 == 0 ? (size_t)(sim_rng_next(&r) % (len + 8)) : len;
+        int differs = l != len || memcmp(orig, blob, len) != 0; /* two flips of one bit cancel */
+        changed += differs;
+        if (qt_qvol_load(&m, blob, l) != QT_QVOL_OK) {
+            refused++;
+            continue;
+        }
+        CHECK(!differs, "a corrupted blob loaded (iteration %d)", it);
+        float mg;
+        (void)qt_qvol_check(&m, qt_quat_identity(), &mg);
+    }
+    CHECK(refused == changed && changed > 19000, "all %d corrupted blobs refused (%d)", changed, refused);
+}
+
+static void test_grid_semantics(void)
+{
+    qt_qvol_t m;
+    size_t len = make_grid();
+    CHECK(qt_qvol_load(&m, blob, len) == QT_QVOL_OK, "grid");
+    uint64_t r = 5;
+    int wrong_f = 0, wrong_x = 0, near = 0, inside = 0;
+    for (int i = 0; i < 200000; i++) {
+        qt_quatd_t q = rand_q(&r);
+        double sw, tw;
+        qt_vec3d_t d;
+        swing_twist(q, 0, &sw, &tw, &d);
+        int face_px = d.x >= fabs(d.y) && d.x >= fabs(d.z);
+        int want = face_px && tw >= -45 && tw < 45;
+        /* near a boundary (face edge or twist limit) rounding may go either way */
+        double edge = fmin(fmin(d.x - fabs(d.y), d.x - fabs(d.z)), fmin(fabs(tw + 45), fabs(tw - 45)));
+        if (fabs(edge) < 1e-4) {
+            near++;
+            continue;
+        }
+        float mg;
+        int32_t mx;
+        int f = qt_qvol_check(&m, qf(q), &mg), x = qt_qvol_checkx(&m, qx(q), &mx);
+        wrong_f += f != want, wrong_x += x != want;
+        inside += want;
+        CHECK((mg > 0) == f && (mx > 0) == x, "margin sign follows the decision");
+    }
+    CHECK(wrong_f == 0 && wrong_x == 0, "grid decisions: %d float, %d fixed wrong (%d near edges skipped)", wrong_f,
+          wrong_x, near);
+    /* share of rotation space: one face (1/6 of directions) x 8/32 of twist = 1/24 */
+    CHECK(fabs(inside / 200000.0 - 1.0 / 24) < 0.002, "grid share %.4f vs 1/24", inside / 200000.0);
+}
+
+static void test_cone_semantics(void)
+{
+    qt_qvol_t m;
+    size_t len = make_cone();
+    CHECK(qt_qvol_load(&m, blob, len) == QT_QVOL_OK, "cone");
+    uint64_t r = 6;
+    int wrong_f = 0, wrong_x = 0, inside = 0;
+    double worst_margin = 0;
+    for (int i = 0; i < 400000; i++) {
+        /* concentrate samples near the cone so that both sides are exercised */
+        qt_quatd_t q = i % 2 ? rand_q(&r)
+                             : qt_quatd_from_rotvec(qt_vec3d_make(0.6 * sim_gauss(&r), 0.6 * sim_gauss(&r), 0.4 * sim_gauss(&r)));
+        double sw, tw;
+        qt_vec3d_t d;
+        swing_twist(q, 2, &sw, &tw, &d);
+        int want = sw <= 30 && tw >= -20 && tw <= 20;
+        if (fabs(sw - 30) < 1e-3 || fabs(fabs(tw) - 20) < 1e-3) continue;
+        float mg;
+        int32_t mx;
+        int f = qt_qvol_check(&m, qf(q), &mg), x = qt_qvol_checkx(&m, qx(q), &mx);
+        wrong_f += f != want, wrong_x += x != want;
+        inside += want;
+        if (want) {
+            /* margin against the true distance to the boundary: min(30 - swing, 20 - |twist|) */
+            double truth = fmin(30 - sw, 20 - fabs(tw));
+            worst_margin = fmax(worst_margin, fabs(mg - truth));
+            CHECK(fabs(mx / 64.0 - mg) < 0.1, "fixed margin %.3f vs float %.3f", mx / 64.0, mg);
+        }
+    }
+    CHECK(wrong_f == 0 && wrong_x == 0, "cone decisions: %d float, %d fixed wrong", wrong_f, wrong_x);
+    CHECK(inside > 10000, "enough inside samples");
+    CHECK(worst_margin < 3.0, "cone margin within 3 deg of the true distance (worst %.2f)", worst_margin);
+    printf("cone: margin vs true distance to the boundary: worst %.2f deg\n", worst_margin);
+}
+
+int main(void)
+{
+    test_loader();
+    test_grid_semantics();
+    test_cone_semantics();
+    return check_report("test_qvol");
+}
