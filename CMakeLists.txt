@@ -4,6 +4,7 @@ project(qtrack VERSION 0.1.0 LANGUAGES C)
 # QTRACK_CORE_ONLY: build only the portable core (cross builds for Cortex-M).
 option(QTRACK_CORE_ONLY "Build only the portable core library" OFF)
 option(QTRACK_WERROR "Treat warnings as errors" ON)
+option(QTRACK_LIBFUZZER "Build the libFuzzer targets (clang)" OFF)
 
 set(CMAKE_C_STANDARD 11)
 set(CMAKE_C_STANDARD_REQUIRED ON)
@@ -15,6 +16,7 @@ if(QTRACK_WERROR)
 endif()
 
 add_subdirectory(firmware/core)
+add_subdirectory(hal/usb)
 
 if(QTRACK_CORE_ONLY)
   add_subdirectory(tests/cross)

@@ -3,7 +3,7 @@
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 CTEST_FLAGS ?= --output-on-failure -j $(JOBS)
 
-.PHONY: all build demo test test-host test-asan cross bench clean help
+.PHONY: all build demo test test-host test-asan cross bench fuzz clean help
 
 all: build
 
@@ -12,6 +12,7 @@ help:
 	@echo "make demo     run the main job on the simulated default"
 	@echo "make test     the whole suite: host, host-asan (ASan+UBSan), Cortex-M0/M4F core builds"
 	@echo "make bench    print accuracy and cost figures (callgrind instruction counts)"
+	@echo "make fuzz     libFuzzer on the report decoders and model loader (clang)"
 	@echo "make clean    remove build/"
 
 build:
@@ -50,6 +51,15 @@ bench:
 	cmake --build --preset host -j $(JOBS)
 	$(MAKE) --no-print-directory cross
 	/usr/bin/python3 tests/bench/bench.py --build build/host
+
+# libFuzzer on the report decoders and the model loader (clang), FUZZ_SECONDS each.
+FUZZ_SECONDS ?= 60
+fuzz:
+	@tools/deps.sh fuzz
+	cmake --preset fuzz
+	cmake --build --preset fuzz -j $(JOBS) --target fuzz_proto
+	mkdir -p build/fuzz/corpus
+	build/fuzz/tests/fuzz/fuzz_proto -max_total_time=$(FUZZ_SECONDS) build/fuzz/corpus
 
 clean:
 	rm -rf build

@@ -20,6 +20,7 @@ static const cmd_entry_t commands[] = {
     {"learn", cmd_learn, "learn a joint-limit model (quaternion volume) from poses"},
     {"check", cmd_check, "check poses against a joint-limit model"},
     {"eval-limits", cmd_eval_limits, "true positives on held-out poses, share of rotation space, size, cost"},
+    {"descriptor", cmd_descriptor, "print the HID report descriptors the firmware sends"},
     {"demo", cmd_demo, "simulate motions, integrate with every scheme, print the error against truth"},
 };
 

@@ -21,3 +21,7 @@ add_test(NAME host_limits_loso
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_limits.py $<TARGET_FILE:qtrack>
                  --loso ${PROJECT_SOURCE_DIR}/../shared/data/shoulder)
 set_tests_properties(host_limits_loso PROPERTIES SKIP_RETURN_CODE 77)
+
+add_test(NAME host_descriptor
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_descriptor.py $<TARGET_FILE:qtrack>
+                 ${PROJECT_SOURCE_DIR}/include/qtrack/proto.h)

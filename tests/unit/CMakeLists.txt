@@ -36,3 +36,11 @@ add_test(NAME unit_crc COMMAND test_crc)
 add_executable(test_qvol test_qvol.c)
 target_link_libraries(test_qvol PRIVATE qtrack_sim)
 add_test(NAME unit_qvol COMMAND test_qvol)
+
+add_executable(test_proto test_proto.c)
+target_link_libraries(test_proto PRIVATE qtrack_sim)
+add_test(NAME unit_proto COMMAND test_proto)
+
+add_executable(test_usbd test_usbd.c)
+target_link_libraries(test_usbd PRIVATE qtrack_usb)
+add_test(NAME unit_usbd COMMAND test_usbd)

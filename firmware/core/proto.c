@@ -1,0 +1,476 @@
+/* qtrack link protocol: report encoding and checking, model upload, COBS (proto.h). */
+#include "qtrack/proto.h"
+
+#include <string.h>
+
+#include "qtrack/crc.h"
+
+const char *qt_proto_err_str(int e)
+{
+    switch (e) {
+    case QT_PROTO_OK: return "ok";
+    case QT_PROTO_ERR_LEN: return "wrong report length";
+    case QT_PROTO_ERR_ID: return "unexpected report ID";
+    case QT_PROTO_ERR_CRC: return "CRC mismatch";
+    case QT_PROTO_ERR_FIELD: return "field out of range or reserved byte set";
+    case QT_PROTO_UPERR_STATE: return "upload step without BEGIN";
+    case QT_PROTO_UPERR_SIZE: return "upload larger than the device takes";
+    case QT_PROTO_UPERR_ORDER: return "upload chunk out of order";
+    case QT_PROTO_UPERR_INCOMPLETE: return "upload committed before it was complete";
+    case QT_PROTO_UPERR_CRC: return "uploaded model's CRC-32 does not match";
+    }
+    return "unknown error";
+}
+
+uint16_t qt_proto_crc16(const uint8_t *p, size_t n)
+{
+    uint16_t c = 0xFFFF;
+    while (n--) {
+        c ^= (uint16_t)(*p++ << 8);
+        for (int b = 0; b < 8; b++) c = (uint16_t)(c & 0x8000 ? (c << 1) ^ 0x1021 : c << 1);
+    }
+    return c;
+}
+
+static void put16(uint8_t *p, uint16_t v) { p[0] = (uint8_t)v, p[1] = (uint8_t)(v >> 8); }
+static void put32(uint8_t *p, uint32_t v) { put16(p, (uint16_t)v), put16(p + 2, (uint16_t)(v >> 16)); }
+static uint16_t get16(const uint8_t *p) { return (uint16_t)(p[0] | p[1] << 8); }
+static uint32_t get32(const uint8_t *p) { return get16(p) | (uint32_t)get16(p + 2) << 16; }
+
+static int begin(uint8_t *out, uint8_t id)
+{
+    memset(out, 0, QT_PROTO_REPORT_LEN);
+    out[0] = id;
+    return 0;
+}
+
+static int finish(uint8_t *out)
+{
+    put16(out + 62, qt_proto_crc16(out, 62));
+    return QT_PROTO_REPORT_LEN;
+}
+
+/* length, ID, CRC, and zero bytes in [zero_from, 62) */
+static int check(const uint8_t *in, size_t len, uint8_t id, int zero_from)
+{
+    if (!in || len != QT_PROTO_REPORT_LEN) return QT_PROTO_ERR_LEN;
+    if (in[0] != id) return QT_PROTO_ERR_ID;
+    if (get16(in + 62) != qt_proto_crc16(in, 62)) return QT_PROTO_ERR_CRC;
+    for (int i = zero_from; i < 62; i++)
+        if (in[i]) return QT_PROTO_ERR_FIELD;
+    return QT_PROTO_OK;
+}
+
+/* ---- 0x01 samples ---- */
+
+int qt_proto_enc_samples(const qt_proto_samples_t *r, uint8_t *out)
+{
+    if (r->count < 1 || r->count > QT_PROTO_SAMPLES_MAX) return QT_PROTO_ERR_FIELD;
+    begin(out, QT_PROTO_ID_SAMPLES);
+    out[1] = r->count;
+    put16(out + 2, r->seq);
+    put32(out + 4, r->t0_us);
+    put16(out + 8, r->status);
+    for (int k = 0; k < r->count; k++) {
+        uint8_t *p = out + 10 + 13 * k;
+        put16(p, r->s[k].dt_us);
+        for (int i = 0; i < 4; i++) put16(p + 2 + 2 * i, (uint16_t)r->s[k].q[i]);
+        put16(p + 10, (uint16_t)r->s[k].margin);
+        p[12] = r->s[k].flags;
+    }
+    return finish(out);
+}
+
+int qt_proto_dec_samples(const uint8_t *in, size_t len, qt_proto_samples_t *r)
+{
+    int e = check(in, len, QT_PROTO_ID_SAMPLES, 62);
+    if (e) return e;
+    uint8_t n = in[1];
+    if (n < 1 || n > QT_PROTO_SAMPLES_MAX) return QT_PROTO_ERR_FIELD;
+    for (int i = 10 + 13 * n; i < 62; i++)
+        if (in[i]) return QT_PROTO_ERR_FIELD;
+    qt_proto_samples_t t;
+    memset(&t, 0, sizeof t);
+    t.count = n;
+    t.seq = get16(in + 2);
+    t.t0_us = get32(in + 4);
+    t.status = get16(in + 8);
+    uint16_t prev = 0;
+    for (int k = 0; k < n; k++) {
+        const uint8_t *p = in + 10 + 13 * k;
+        t.s[k].dt_us = get16(p);
+        int32_t n2 = 0;
+        for (int i = 0; i < 4; i++) {
+            t.s[k].q[i] = (int16_t)get16(p + 2 + 2 * i);
+            n2 += (int32_t)t.s[k].q[i] * t.s[k].q[i];
+        }
+        t.s[k].margin = (int16_t)get16(p + 10);
+        t.s[k].flags = p[12];
+        /* a unit quaternion in Q1.14 has |q|^2 = 2^28 (+- rounding), times increase */
+        int32_t one = 1 << 28, tol = 1 << 18;
+        if (n2 < one - tol || n2 > one + tol) return QT_PROTO_ERR_FIELD;
+        if ((t.s[k].flags & 0x80) || (k > 0 && t.s[k].dt_us <= prev) || (k == 0 && t.s[k].dt_us != 0))
+            return QT_PROTO_ERR_FIELD;
+        prev = t.s[k].dt_us;
+    }
+    *r = t;
+    return QT_PROTO_OK;
+}
+
+/* ---- 0x02 raw ---- */
+
+int qt_proto_enc_raw(const qt_proto_raw_t *r, uint8_t *out)
+{
+    if (r->count < 1 || r->count > QT_PROTO_RAW_MAX) return QT_PROTO_ERR_FIELD;
+    begin(out, QT_PROTO_ID_RAW);
+    out[1] = r->count;
+    put16(out + 2, r->seq);
+    put32(out + 4, r->t0_us);
+    for (int k = 0; k < r->count; k++) {
+        uint8_t *p = out + 8 + 20 * k;
+        put16(p, r->s[k].dt_us);
+        for (int i = 0; i < 3; i++) {
+            put16(p + 2 + 2 * i, (uint16_t)r->s[k].g[i]);
+            put16(p + 8 + 2 * i, (uint16_t)r->s[k].a[i]);
+            put16(p + 14 + 2 * i, (uint16_t)r->s[k].m[i]);
+        }
+    }
+    return finish(out);
+}
+
+int qt_proto_dec_raw(const uint8_t *in, size_t len, qt_proto_raw_t *r)
+{
+    int e = check(in, len, QT_PROTO_ID_RAW, 48);
+    if (e) return e;
+    uint8_t n = in[1];
+    if (n < 1 || n > QT_PROTO_RAW_MAX) return QT_PROTO_ERR_FIELD;
+    for (int i = 8 + 20 * n; i < 48; i++)
+        if (in[i]) return QT_PROTO_ERR_FIELD;
+    qt_proto_raw_t t;
+    memset(&t, 0, sizeof t);
+    t.count = n, t.seq = get16(in + 2), t.t0_us = get32(in + 4);
+    for (int k = 0; k < n; k++) {
+        const uint8_t *p = in + 8 + 20 * k;
+        t.s[k].dt_us = get16(p);
+        if ((k == 0 && t.s[k].dt_us) || (k > 0 && t.s[k].dt_us <= t.s[k - 1].dt_us)) return QT_PROTO_ERR_FIELD;
+        for (int i = 0; i < 3; i++) {
+            t.s[k].g[i] = (int16_t)get16(p + 2 + 2 * i);
+            t.s[k].a[i] = (int16_t)get16(p + 8 + 2 * i);
+            t.s[k].m[i] = (int16_t)get16(p + 14 + 2 * i);
+        }
+    }
+    *r = t;
+    return QT_PROTO_OK;
+}
+
+/* ---- 0x20 info ---- */
+
+static void put_str(uint8_t *p, const char *s, int n)
+{
+    int i = 0;
+    for (; i < n && s && s[i]; i++) p[i] = (uint8_t)s[i];
+}
+
+/* printable ASCII then NUL padding */
+static int get_str(const uint8_t *p, int n, char *out)
+{
+    int i = 0;
+    for (; i < n && p[i]; i++) {
+        if (p[i] < 0x20 || p[i] > 0x7E) return -1;
+        out[i] = (char)p[i];
+    }
+    out[i] = '\0';
+    for (; i < n; i++)
+        if (p[i]) return -1;
+    return 0;
+}
+
+int qt_proto_enc_info(const qt_proto_info_t *r, uint8_t *out)
+{
+    begin(out, QT_PROTO_ID_INFO);
+    out[1] = r->proto, out[2] = r->fw[0], out[3] = r->fw[1], out[4] = r->fw[2], out[5] = r->mode;
+    put16(out + 6, r->rate_hz);
+    put16(out + 8, r->max_rate_hz);
+    put_str(out + 10, r->board, 16);
+    put_str(out + 26, r->imu, 12);
+    put_str(out + 38, r->serial, 16);
+    out[54] = r->stream, out[55] = r->flags;
+    return finish(out);
+}
+
+int qt_proto_dec_info(const uint8_t *in, size_t len, qt_proto_info_t *r)
+{
+    int e = check(in, len, QT_PROTO_ID_INFO, 56);
+    if (e) return e;
+    qt_proto_info_t t;
+    memset(&t, 0, sizeof t);
+    t.proto = in[1], t.fw[0] = in[2], t.fw[1] = in[3], t.fw[2] = in[4], t.mode = in[5];
+    t.rate_hz = get16(in + 6), t.max_rate_hz = get16(in + 8);
+    t.stream = in[54], t.flags = in[55];
+    if (get_str(in + 10, 16, t.board) || get_str(in + 26, 12, t.imu) || get_str(in + 38, 16, t.serial) ||
+        t.mode > QT_PROTO_MODE_9D || t.stream > 3 || t.flags > 1)
+        return QT_PROTO_ERR_FIELD;
+    *r = t;
+    return QT_PROTO_OK;
+}
+
+/* ---- 0x21 config ---- */
+
+int qt_proto_enc_config(const qt_proto_config_t *r, uint8_t *out)
+{
+    begin(out, QT_PROTO_ID_CONFIG);
+    put16(out + 1, r->rate_hz);
+    out[3] = r->mode, out[4] = r->stream;
+    return finish(out);
+}
+
+int qt_proto_dec_config(const uint8_t *in, size_t len, qt_proto_config_t *r)
+{
+    int e = check(in, len, QT_PROTO_ID_CONFIG, 5);
+    if (e) return e;
+    qt_proto_config_t t = {get16(in + 1), in[3], in[4]};
+    if (t.rate_hz < 1 || t.rate_hz > QT_PROTO_MAX_RATE_HZ || t.mode > QT_PROTO_MODE_9D || t.stream > 3)
+        return QT_PROTO_ERR_FIELD;
+    *r = t;
+    return QT_PROTO_OK;
+}
+
+/* ---- 0x22 tare ---- */
+
+int qt_proto_enc_tare(const qt_proto_tare_t *r, uint8_t *out)
+{
+    begin(out, QT_PROTO_ID_TARE);
+    out[1] = r->op;
+    for (int i = 0; i < 4; i++) put32(out + 2 + 4 * i, (uint32_t)r->q[i]);
+    return finish(out);
+}
+
+int qt_proto_dec_tare(const uint8_t *in, size_t len, qt_proto_tare_t *r)
+{
+    int e = check(in, len, QT_PROTO_ID_TARE, 18);
+    if (e) return e;
+    qt_proto_tare_t t;
+    memset(&t, 0, sizeof t);
+    t.op = in[1];
+    for (int i = 0; i < 4; i++) t.q[i] = (int32_t)get32(in + 2 + 4 * i);
+    if (t.op > QT_PROTO_TARE_CLEAR) return QT_PROTO_ERR_FIELD;
+    *r = t;
+    return QT_PROTO_OK;
+}
+
+/* ---- 0x23 model ---- */
+
+int qt_proto_enc_model(const qt_proto_model_t *r, uint8_t *out)
+{
+    begin(out, QT_PROTO_ID_MODEL);
+    out[1] = r->op;
+    if (r->op == QT_PROTO_MODEL_BEGIN) {
+        put32(out + 2, r->total);
+        put32(out + 6, r->crc32);
+    } else if (r->op == QT_PROTO_MODEL_CHUNK) {
+        if (r->len < 1 || r->len > QT_PROTO_CHUNK_MAX) return QT_PROTO_ERR_FIELD;
+        put32(out + 2, r->offset);
+        out[6] = r->len;
+        memcpy(out + 7, r->data, r->len);
+    } else if (r->op != QT_PROTO_MODEL_COMMIT && r->op != QT_PROTO_MODEL_ABORT) {
+        return QT_PROTO_ERR_FIELD;
+    }
+    return finish(out);
+}
+
+int qt_proto_dec_model(const uint8_t *in, size_t len, qt_proto_model_t *r)
+{
+    int e = check(in, len, QT_PROTO_ID_MODEL, 62);
+    if (e) return e;
+    qt_proto_model_t t;
+    memset(&t, 0, sizeof t);
+    t.op = in[1];
+    int used;
+    switch (t.op) {
+    case QT_PROTO_MODEL_BEGIN:
+        t.total = get32(in + 2), t.crc32 = get32(in + 6), used = 10;
+        if (t.total == 0) return QT_PROTO_ERR_FIELD;
+        break;
+    case QT_PROTO_MODEL_CHUNK:
+        t.offset = get32(in + 2), t.len = in[6], used = 7 + t.len;
+        if (t.len < 1 || t.len > QT_PROTO_CHUNK_MAX) return QT_PROTO_ERR_FIELD;
+        memcpy(t.data, in + 7, t.len);
+        break;
+    case QT_PROTO_MODEL_COMMIT:
+    case QT_PROTO_MODEL_ABORT: used = 2; break;
+    default: return QT_PROTO_ERR_FIELD;
+    }
+    for (int i = used; i < 62; i++)
+        if (in[i]) return QT_PROTO_ERR_FIELD;
+    *r = t;
+    return QT_PROTO_OK;
+}
+
+int qt_proto_enc_model_state(const qt_proto_model_state_t *r, uint8_t *out)
+{
+    begin(out, QT_PROTO_ID_MODEL);
+    out[1] = r->state;
+    put32(out + 2, r->received);
+    put32(out + 6, r->expected);
+    put32(out + 10, r->active_crc);
+    put32(out + 14, r->active_len);
+    out[18] = (uint8_t)r->last_error;
+    return finish(out);
+}
+
+int qt_proto_dec_model_state(const uint8_t *in, size_t len, qt_proto_model_state_t *r)
+{
+    int e = check(in, len, QT_PROTO_ID_MODEL, 19);
+    if (e) return e;
+    qt_proto_model_state_t t = {in[1], get32(in + 2), get32(in + 6), get32(in + 10), get32(in + 14), (int8_t)in[18]};
+    if (t.state > QT_PROTO_UP_RECEIVING || t.received > t.expected) return QT_PROTO_ERR_FIELD;
+    *r = t;
+    return QT_PROTO_OK;
+}
+
+/* ---- 0x24 record, 0x25 status, 0x26 boot ---- */
+
+int qt_proto_enc_record(const qt_proto_record_t *r, uint8_t *out)
+{
+    begin(out, QT_PROTO_ID_RECORD);
+    out[1] = r->op ? r->op : r->state;
+    put32(out + 2, r->stored);
+    put32(out + 6, r->capacity);
+    return finish(out);
+}
+
+int qt_proto_dec_record(const uint8_t *in, size_t len, qt_proto_record_t *r)
+{
+    int e = check(in, len, QT_PROTO_ID_RECORD, 10);
+    if (e) return e;
+    qt_proto_record_t t = {in[1], in[1], get32(in + 2), get32(in + 6)};
+    if (t.op > QT_PROTO_REC_CLEAR || t.stored > t.capacity) return QT_PROTO_ERR_FIELD;
+    *r = t;
+    return QT_PROTO_OK;
+}
+
+int qt_proto_enc_status(const qt_proto_status_t *r, uint8_t *out)
+{
+    begin(out, QT_PROTO_ID_STATUS);
+    for (int k = 0; k < QT_PROTO_NSTATUS; k++) put32(out + 1 + 4 * k, r->c[k]);
+    return finish(out);
+}
+
+int qt_proto_dec_status(const uint8_t *in, size_t len, qt_proto_status_t *r)
+{
+    int e = check(in, len, QT_PROTO_ID_STATUS, 1 + 4 * QT_PROTO_NSTATUS);
+    if (e) return e;
+    for (int k = 0; k < QT_PROTO_NSTATUS; k++) r->c[k] = get32(in + 1 + 4 * k);
+    return QT_PROTO_OK;
+}
+
+int qt_proto_enc_boot(uint8_t *out)
+{
+    begin(out, QT_PROTO_ID_BOOT);
+    put32(out + 1, QT_PROTO_BOOT_MAGIC);
+    return finish(out);
+}
+
+int qt_proto_dec_boot(const uint8_t *in, size_t len)
+{
+    int e = check(in, len, QT_PROTO_ID_BOOT, 5);
+    if (e) return e;
+    return get32(in + 1) == QT_PROTO_BOOT_MAGIC ? QT_PROTO_OK : QT_PROTO_ERR_FIELD;
+}
+
+/* ---- HID sensor input ---- */
+
+int qt_proto_enc_sensor_input(const int16_t q[4], uint8_t state, uint8_t *out)
+{
+    /* Q1.14 -> units of 1e-8, order x, y, z, w: v * 1e8 / 2^14 = v * 6103.515625 */
+    out[0] = QT_PROTO_SENSOR_ID;
+    out[1] = state;
+    static const int order[4] = {1, 2, 3, 0};
+    for (int i = 0; i < 4; i++) {
+        int64_t v = ((int64_t)q[order[i]] * 100000000 + (q[order[i]] >= 0 ? 8192 : -8192)) / 16384;
+        put32(out + 2 + 4 * i, (uint32_t)(int32_t)v);
+    }
+    return QT_PROTO_SENSOR_INPUT_LEN;
+}
+
+/* ---- model upload ---- */
+
+void qt_proto_upload_init(qt_proto_upload_t *u, uint8_t *stage, uint32_t cap)
+{
+    memset(u, 0, sizeof *u);
+    u->stage = stage;
+    u->cap = cap;
+}
+
+static int up_fail(qt_proto_upload_t *u, int e, int abort_upload)
+{
+    u->last_error = (int8_t)e;
+    u->bad++;
+    if (abort_upload) u->receiving = 0;
+    return e;
+}
+
+int qt_proto_upload_step(qt_proto_upload_t *u, const qt_proto_model_t *m)
+{
+    switch (m->op) {
+    case QT_PROTO_MODEL_BEGIN:
+        if (m->total > u->cap) return up_fail(u, QT_PROTO_UPERR_SIZE, 1);
+        u->expected = m->total, u->crc32 = m->crc32, u->received = 0, u->receiving = 1;
+        u->last_error = 0;
+        return 0;
+    case QT_PROTO_MODEL_CHUNK:
+        if (!u->receiving) return up_fail(u, QT_PROTO_UPERR_STATE, 0);
+        if (m->offset != u->received) return up_fail(u, QT_PROTO_UPERR_ORDER, 0); /* resend from received */
+        if (m->len > u->expected - u->received) return up_fail(u, QT_PROTO_UPERR_SIZE, 1);
+        memcpy(u->stage + u->received, m->data, m->len);
+        u->received += m->len;
+        return 0;
+    case QT_PROTO_MODEL_COMMIT:
+        if (!u->receiving) return up_fail(u, QT_PROTO_UPERR_STATE, 0);
+        if (u->received != u->expected) return up_fail(u, QT_PROTO_UPERR_INCOMPLETE, 1);
+        u->receiving = 0;
+        if (qt_crc32(0, u->stage, u->expected) != u->crc32) return up_fail(u, QT_PROTO_UPERR_CRC, 1);
+        return 1;
+    case QT_PROTO_MODEL_ABORT:
+        u->receiving = 0;
+        return 0;
+    }
+    return up_fail(u, QT_PROTO_ERR_FIELD, 0);
+}
+
+/* ---- COBS ---- */
+
+size_t qt_proto_cobs_enc(const uint8_t *in, size_t n, uint8_t *out)
+{
+    size_t o = 1, code_at = 0;
+    uint8_t code = 1;
+    for (size_t i = 0; i < n; i++) {
+        if (in[i] == 0) {
+            out[code_at] = code, code_at = o++, code = 1;
+        } else {
+            out[o++] = in[i];
+            if (++code == 0xFF) out[code_at] = code, code_at = o++, code = 1;
+        }
+    }
+    out[code_at] = code;
+    out[o++] = 0;
+    return o;
+}
+
+long qt_proto_cobs_dec(const uint8_t *in, size_t n, uint8_t *out, size_t cap)
+{
+    size_t i = 0, o = 0;
+    while (i < n) {
+        uint8_t code = in[i++];
+        if (code == 0) return -1;
+        for (uint8_t k = 1; k < code; k++) {
+            if (i >= n || in[i] == 0 || o >= cap) return -1;
+            out[o++] = in[i++];
+        }
+        if (code != 0xFF && i < n) {
+            if (o >= cap) return -1;
+            out[o++] = 0;
+        }
+    }
+    return (long)o;
+}

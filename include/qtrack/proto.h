@@ -1,0 +1,261 @@
+/* qtrack link protocol: the reports the device and the host exchange, on every transport
+ * (USB HID, UART with COBS framing, pipe). docs/protocol.md is the prose version.
+ *
+ * Every vendor report is QT_PROTO_REPORT_LEN = 64 bytes: byte 0 the report ID, bytes
+ * 1..61 the fields below (little-endian), bytes 62..63 a CRC-16/CCITT-FALSE of bytes 0..61
+ * (poly 0x1021, init 0xFFFF). On USB the report ID byte is the HID report ID, so one
+ * report fills one 64-byte full-speed interrupt packet. A report that fails any check
+ * (length, ID, CRC, reserved bytes, field ranges) is rejected with a reason and changes
+ * nothing.
+ *
+ * Input reports (device -> host, interrupt IN):
+ *   0x01 SAMPLES  up to 4 orientation samples
+ *   0x02 RAW      up to 2 raw IMU samples
+ * Feature reports (GET_REPORT / SET_REPORT on the control pipe):
+ *   0x20 INFO     get: board, IMU, firmware, serial, rate, units
+ *   0x21 CONFIG   get/set: rate, mode, what to stream
+ *   0x22 TARE     set: tare now / clear; get: the tare quaternion
+ *   0x23 MODEL    set: begin / chunk / commit / abort a limit-model upload; get: its state
+ *   0x24 RECORD   set: start / stop / clear recording; get: its state
+ *   0x25 STATUS   get: counters
+ *   0x26 BOOT     set: jump to the bootloader (with a magic number)
+ * Prefix qt_proto_.
+ */
+#ifndef QTRACK_PROTO_H
+#define QTRACK_PROTO_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#define QT_PROTO_VERSION 1
+#define QT_PROTO_REPORT_LEN 64
+#define QT_PROTO_SAMPLES_MAX 4
+#define QT_PROTO_RAW_MAX 2
+#define QT_PROTO_CHUNK_MAX 48
+/* 4 samples a report, one 64-byte report a millisecond on a full-speed interrupt
+ * endpoint (bInterval 1): 4000 samples/s at most; the device streams 1 kHz at 25% load. */
+#define QT_PROTO_MAX_RATE_HZ 4000
+
+enum {
+    QT_PROTO_ID_SAMPLES = 0x01,
+    QT_PROTO_ID_RAW = 0x02,
+    QT_PROTO_ID_INFO = 0x20,
+    QT_PROTO_ID_CONFIG = 0x21,
+    QT_PROTO_ID_TARE = 0x22,
+    QT_PROTO_ID_MODEL = 0x23,
+    QT_PROTO_ID_RECORD = 0x24,
+    QT_PROTO_ID_STATUS = 0x25,
+    QT_PROTO_ID_BOOT = 0x26,
+};
+
+/* Why a report was rejected. */
+typedef enum {
+    QT_PROTO_OK = 0,
+    QT_PROTO_ERR_LEN = -1,   /* not QT_PROTO_REPORT_LEN bytes */
+    QT_PROTO_ERR_ID = -2,    /* not the report ID asked for */
+    QT_PROTO_ERR_CRC = -3,
+    QT_PROTO_ERR_FIELD = -4, /* a field out of range or a reserved byte not zero */
+} qt_proto_err_t;
+
+const char *qt_proto_err_str(int e);
+uint16_t qt_proto_crc16(const uint8_t *p, size_t n);
+
+/* Sample flags (qt_proto_sample_t.flags). */
+#define QT_PROTO_F_INSIDE 0x01   /* pose inside the joint-limit model */
+#define QT_PROTO_F_MODEL 0x02    /* a model is loaded: inside and margin are meaningful */
+#define QT_PROTO_F_GSAT 0x04     /* gyro saturated at full scale */
+#define QT_PROTO_F_ASAT 0x08     /* accelerometer saturated */
+#define QT_PROTO_F_MAGDIST 0x10  /* magnetic disturbance detected: heading held */
+#define QT_PROTO_F_BADIN 0x20    /* sensor value rejected (NaN, impossible): sample held */
+#define QT_PROTO_F_GAP 0x40      /* samples were lost before this one (timestamp gap) */
+
+/* Report status (qt_proto_samples_t.status). */
+#define QT_PROTO_S_RECORDING 0x0001
+#define QT_PROTO_S_TARED 0x0002
+#define QT_PROTO_S_UPLOADING 0x0004
+
+typedef struct {
+    uint16_t dt_us;  /* time after t0_us, us */
+    int16_t q[4];    /* orientation w, x, y, z, Q1.14 (body -> world, or -> tare) */
+    int16_t margin;  /* approximate degrees to the limit boundary, 1/64 deg */
+    uint8_t flags;   /* QT_PROTO_F_* */
+} qt_proto_sample_t;
+
+/* 0x01: off 1 count (1..4), 2 u16 seq of the first sample, 4 u32 t0_us, 8 u16 status,
+ * 10 + 13 k: sample k (u16 dt_us, 4 x i16 q, i16 margin, u8 flags), 62 CRC. */
+typedef struct {
+    uint8_t count;
+    uint16_t seq;    /* wraps; sample k has seq + k */
+    uint32_t t0_us;  /* device time, us, wraps */
+    uint16_t status; /* QT_PROTO_S_* */
+    qt_proto_sample_t s[QT_PROTO_SAMPLES_MAX];
+} qt_proto_samples_t;
+
+/* Raw units: gyro 2000/32768 deg/s, accel 16/32768 g, mag 0.1 uT per LSB. */
+#define QT_PROTO_RAW_GYRO_DPS (2000.0 / 32768.0)
+#define QT_PROTO_RAW_ACCEL_G (16.0 / 32768.0)
+#define QT_PROTO_RAW_MAG_UT 0.1
+
+/* 0x02: off 1 count (1..2), 2 u16 seq, 4 u32 t0_us, 8 + 20 k: u16 dt_us, 3 x i16 gyro,
+ * 3 x i16 accel, 3 x i16 mag; 48..61 zero, 62 CRC. */
+typedef struct {
+    uint8_t count;
+    uint16_t seq;
+    uint32_t t0_us;
+    struct {
+        uint16_t dt_us;
+        int16_t g[3], a[3], m[3];
+    } s[QT_PROTO_RAW_MAX];
+} qt_proto_raw_t;
+
+/* 0x20: off 1 proto version, 2 fw major, 3 minor, 4 patch, 5 mode, 6 u16 rate_hz,
+ * 8 u16 max_rate_hz, 10 char board[16], 26 char imu[12], 38 char serial[16] (NUL
+ * padded), 54 u8 stream, 55 u8 flags (bit0 fixed point), 56..61 zero, 62 CRC. */
+typedef struct {
+    uint8_t proto, fw[3], mode, stream, flags;
+    uint16_t rate_hz, max_rate_hz;
+    char board[17], imu[13], serial[17];
+} qt_proto_info_t;
+
+#define QT_PROTO_MODE_GYRO 0
+#define QT_PROTO_MODE_6D 1
+#define QT_PROTO_MODE_9D 2
+#define QT_PROTO_STREAM_ORIENT 0x01
+#define QT_PROTO_STREAM_RAW 0x02
+
+/* 0x21: off 1 u16 rate_hz (1..QT_PROTO_MAX_RATE_HZ), 3 mode (0..2), 4 stream (bits 0..1),
+ * 5..61 zero, 62 CRC. */
+typedef struct {
+    uint16_t rate_hz;
+    uint8_t mode, stream;
+} qt_proto_config_t;
+
+/* 0x22: off 1 op (set: 1 tare now, 2 clear; get: 0), 2 4 x i32 q Q1.30 (get: the tare in
+ * use), 18..61 zero, 62 CRC. */
+typedef struct {
+    uint8_t op;
+    int32_t q[4];
+} qt_proto_tare_t;
+#define QT_PROTO_TARE_NOW 1
+#define QT_PROTO_TARE_CLEAR 2
+
+/* 0x23 set: off 1 op; BEGIN: 2 u32 total length (1..QT_QVOL max), 6 u32 CRC-32 of the
+ * whole model; CHUNK: 2 u32 offset, 6 u8 len (1..48), 7 data[48]; COMMIT, ABORT: nothing.
+ * get: 1 state, 2 u32 received, 6 u32 expected, 10 u32 active model CRC-32, 14 u32 active
+ * length, 18 i8 last error (qt_qvol_err_t or upload error), 19..61 zero, 62 CRC. */
+typedef struct {
+    uint8_t op;
+    uint32_t total, crc32;      /* BEGIN */
+    uint32_t offset;            /* CHUNK */
+    uint8_t len;                /* CHUNK */
+    uint8_t data[QT_PROTO_CHUNK_MAX];
+} qt_proto_model_t;
+#define QT_PROTO_MODEL_BEGIN 1
+#define QT_PROTO_MODEL_CHUNK 2
+#define QT_PROTO_MODEL_COMMIT 3
+#define QT_PROTO_MODEL_ABORT 4
+
+typedef struct {
+    uint8_t state;              /* QT_PROTO_UP_* */
+    uint32_t received, expected, active_crc, active_len;
+    int8_t last_error;
+} qt_proto_model_state_t;
+#define QT_PROTO_UP_IDLE 0
+#define QT_PROTO_UP_RECEIVING 1
+
+/* 0x24 set: off 1 op (1 start, 2 stop, 3 clear); get: 1 state (0 idle, 1 recording),
+ * 2 u32 stored samples, 6 u32 capacity, 10..61 zero, 62 CRC. */
+typedef struct {
+    uint8_t op, state;
+    uint32_t stored, capacity;
+} qt_proto_record_t;
+#define QT_PROTO_REC_START 1
+#define QT_PROTO_REC_STOP 2
+#define QT_PROTO_REC_CLEAR 3
+
+/* 0x25 get: off 1 + 4 k: u32 counters in this order, 1 + 4 QT_PROTO_NSTATUS .. 61 zero. */
+enum {
+    QT_PROTO_ST_SAMPLES, QT_PROTO_ST_DROPPED, QT_PROTO_ST_GSAT, QT_PROTO_ST_ASAT, QT_PROTO_ST_BADIN,
+    QT_PROTO_ST_BADREPORT, QT_PROTO_ST_BADUPLOAD, QT_PROTO_ST_VIOLATIONS, QT_PROTO_ST_UPTIME_MS,
+    QT_PROTO_ST_OVERRUNS, QT_PROTO_NSTATUS
+};
+typedef struct {
+    uint32_t c[QT_PROTO_NSTATUS];
+} qt_proto_status_t;
+
+/* 0x26 set: off 1 u32 magic QT_PROTO_BOOT_MAGIC, 5..61 zero. */
+#define QT_PROTO_BOOT_MAGIC 0xB007B007u
+
+/* Encoders fill out[QT_PROTO_REPORT_LEN] and return QT_PROTO_REPORT_LEN (or
+ * QT_PROTO_ERR_FIELD for values they cannot carry). Decoders return QT_PROTO_OK or an
+ * error and leave *r untouched on error. */
+int qt_proto_enc_samples(const qt_proto_samples_t *r, uint8_t *out);
+int qt_proto_dec_samples(const uint8_t *in, size_t len, qt_proto_samples_t *r);
+int qt_proto_enc_raw(const qt_proto_raw_t *r, uint8_t *out);
+int qt_proto_dec_raw(const uint8_t *in, size_t len, qt_proto_raw_t *r);
+int qt_proto_enc_info(const qt_proto_info_t *r, uint8_t *out);
+int qt_proto_dec_info(const uint8_t *in, size_t len, qt_proto_info_t *r);
+int qt_proto_enc_config(const qt_proto_config_t *r, uint8_t *out);
+int qt_proto_dec_config(const uint8_t *in, size_t len, qt_proto_config_t *r);
+int qt_proto_enc_tare(const qt_proto_tare_t *r, uint8_t *out);
+int qt_proto_dec_tare(const uint8_t *in, size_t len, qt_proto_tare_t *r);
+int qt_proto_enc_model(const qt_proto_model_t *r, uint8_t *out);
+int qt_proto_dec_model(const uint8_t *in, size_t len, qt_proto_model_t *r);
+int qt_proto_enc_model_state(const qt_proto_model_state_t *r, uint8_t *out);
+int qt_proto_dec_model_state(const uint8_t *in, size_t len, qt_proto_model_state_t *r);
+int qt_proto_enc_record(const qt_proto_record_t *r, uint8_t *out);
+int qt_proto_dec_record(const uint8_t *in, size_t len, qt_proto_record_t *r);
+int qt_proto_enc_status(const qt_proto_status_t *r, uint8_t *out);
+int qt_proto_dec_status(const uint8_t *in, size_t len, qt_proto_status_t *r);
+int qt_proto_enc_boot(uint8_t *out);
+int qt_proto_dec_boot(const uint8_t *in, size_t len);
+
+/* Model upload on the device: chunks are staged in a caller buffer; the active model is
+ * replaced only by COMMIT of a complete upload whose CRC-32 matches and which loads
+ * (qt_qvol_load). The previous model stays active through any failure. */
+typedef struct {
+    uint8_t *stage;            /* staging buffer, cap bytes */
+    uint32_t cap;
+    uint32_t expected, crc32, received;
+    uint8_t receiving;
+    int8_t last_error;
+    uint32_t bad;              /* rejected upload steps */
+} qt_proto_upload_t;
+
+#define QT_PROTO_UPERR_STATE (-20)  /* chunk/commit without begin */
+#define QT_PROTO_UPERR_SIZE (-21)   /* total beyond the buffer, chunk beyond total */
+#define QT_PROTO_UPERR_ORDER (-22)  /* chunk not at the next offset */
+#define QT_PROTO_UPERR_INCOMPLETE (-23)
+#define QT_PROTO_UPERR_CRC (-24)
+
+void qt_proto_upload_init(qt_proto_upload_t *u, uint8_t *stage, uint32_t cap);
+/* Applies one MODEL set report. On a successful COMMIT returns 1 and the staged model is
+ * ready (stage[0..expected)) for the caller to validate with qt_qvol_load and swap in;
+ * 0 for an accepted step; a negative QT_PROTO_UPERR_* otherwise. */
+int qt_proto_upload_step(qt_proto_upload_t *u, const qt_proto_model_t *m);
+
+/* COBS framing for byte streams (UART, pipe): a frame is COBS(report) followed by 0x00.
+ * qt_proto_cobs_enc returns the encoded length (including the final 0), at most
+ * n + n/254 + 2; qt_proto_cobs_dec decodes one frame without its 0 into out (cap) and
+ * returns the decoded length or -1 for a malformed frame. */
+size_t qt_proto_cobs_enc(const uint8_t *in, size_t n, uint8_t *out);
+long qt_proto_cobs_dec(const uint8_t *in, size_t n, uint8_t *out, size_t cap);
+
+/* The HID report descriptors the device sends (docs/protocol.md):
+ * interface 0 (vendor collection, usage page 0xFF00) carries the reports above;
+ * interface 1 (HID Sensor page 0x20, Device Orientation) the standard sensor, so that
+ * Linux's hid-sensor-hub and hid-sensor-rotation bind it without claiming interface 0. */
+extern const uint8_t qt_proto_hid_vendor_desc[];
+extern const uint16_t qt_proto_hid_vendor_desc_len;
+extern const uint8_t qt_proto_hid_sensor_desc[];
+extern const uint16_t qt_proto_hid_sensor_desc_len;
+
+/* HID sensor interface reports (report ID 1 on interface 1). Input: u8 sensor state
+ * (selector index), 4 x i32 quaternion x, y, z, w in units of 1e-8 (unit exponent -8).
+ * Feature: u8 reporting state, u8 power state (selector indexes), u32 report interval ms. */
+#define QT_PROTO_SENSOR_ID 1
+#define QT_PROTO_SENSOR_INPUT_LEN 18
+#define QT_PROTO_SENSOR_FEATURE_LEN 7
+int qt_proto_enc_sensor_input(const int16_t q_q14[4], uint8_t state, uint8_t *out);
+
+#endif

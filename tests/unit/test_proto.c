@@ -1,0 +1,272 @@
+/* firmware/core/proto.c: every report round-trips encode -> decode; every single-bit
+ * corruption, wrong length or ID is rejected; reserved bytes and out-of-range fields are
+ * rejected even under a valid CRC; the model upload keeps to its rules; COBS frames
+ * round-trip and malformed ones are refused. CRC-16 against its published check value. */
+#include <stdint.h>
+
+#include "check.h"
+#include "qtrack/crc.h"
+#include "qtrack/proto.h"
+#include "sim_motion.h"
+
+static uint64_t rng = 42;
+static uint32_t rnd(void) { return (uint32_t)sim_rng_next(&rng); }
+
+/* recompute the CRC after editing a report */
+static void reseal(uint8_t *b)
+{
+    uint16_t c = qt_proto_crc16(b, 62);
+    b[62] = (uint8_t)c, b[63] = (uint8_t)(c >> 8);
+}
+
+typedef int (*dec_fn)(const uint8_t *, size_t, void *);
+
+/* every single-bit flip of a valid report is refused */
+static void flips(const uint8_t *good, dec_fn dec, void *scratch, const char *name)
+{
+    uint8_t b[QT_PROTO_REPORT_LEN];
+    int accepted = 0;
+    for (int i = 0; i < QT_PROTO_REPORT_LEN * 8; i++) {
+        memcpy(b, good, sizeof b);
+        b[i / 8] ^= (uint8_t)(1u << (i % 8));
+        accepted += dec(b, sizeof b, scratch) == QT_PROTO_OK;
+    }
+    CHECK(accepted == 0, "%s: %d single-bit corruptions accepted", name, accepted);
+    CHECK(dec(good, QT_PROTO_REPORT_LEN - 1, scratch) == QT_PROTO_ERR_LEN, "%s: short", name);
+    CHECK(dec(good, QT_PROTO_REPORT_LEN + 1, scratch) == QT_PROTO_ERR_LEN, "%s: long", name);
+    CHECK(dec(NULL, QT_PROTO_REPORT_LEN, scratch) == QT_PROTO_ERR_LEN, "%s: NULL", name);
+    memcpy(b, good, sizeof b);
+    b[0] ^= 0x40;
+    reseal(b);
+    CHECK(dec(b, sizeof b, scratch) == QT_PROTO_ERR_ID, "%s: other ID", name);
+    /* the byte before the CRC is reserved in every report: set it under a valid CRC */
+    memcpy(b, good, sizeof b);
+    b[61] ^= 0x01;
+    reseal(b);
+    CHECK(dec(b, sizeof b, scratch) == QT_PROTO_ERR_FIELD, "%s: reserved byte", name);
+}
+
+#define DEC(fn, T) static int fn##_v(const uint8_t *b, size_t n, void *r) { return fn(b, n, (T *)r); }
+DEC(qt_proto_dec_samples, qt_proto_samples_t)
+DEC(qt_proto_dec_raw, qt_proto_raw_t)
+DEC(qt_proto_dec_info, qt_proto_info_t)
+DEC(qt_proto_dec_config, qt_proto_config_t)
+DEC(qt_proto_dec_tare, qt_proto_tare_t)
+DEC(qt_proto_dec_model, qt_proto_model_t)
+DEC(qt_proto_dec_model_state, qt_proto_model_state_t)
+DEC(qt_proto_dec_record, qt_proto_record_t)
+DEC(qt_proto_dec_status, qt_proto_status_t)
+static int boot_v(const uint8_t *b, size_t n, void *r) { (void)r; return qt_proto_dec_boot(b, n); }
+
+static void test_samples(void)
+{
+    uint8_t b[64];
+    for (int it = 0; it < 2000; it++) {
+        qt_proto_samples_t r, d;
+        memset(&r, 0, sizeof r);
+        r.count = (uint8_t)(1 + rnd() % 4), r.seq = (uint16_t)rnd(), r.t0_us = rnd(), r.status = (uint16_t)(rnd() & 7);
+        for (int k = 0; k < r.count; k++) {
+            qt_quatd_t q = qt_quatd_normalize(qt_quatd_make((int)(rnd() % 2001) - 1000, (int)(rnd() % 2001) - 1000,
+                                                            (int)(rnd() % 2001) - 1000, (int)(rnd() % 2001) - 1000));
+            double v[4] = {q.w, q.x, q.y, q.z};
+            for (int i = 0; i < 4; i++) r.s[k].q[i] = (int16_t)lround(v[i] * 16384 * 0.99999);
+            r.s[k].dt_us = (uint16_t)(k * 1000 + (k ? rnd() % 500 : 0));
+            r.s[k].margin = (int16_t)rnd();
+            r.s[k].flags = (uint8_t)(rnd() & 0x7F);
+        }
+        CHECK(qt_proto_enc_samples(&r, b) == 64, "encode");
+        CHECK(qt_proto_dec_samples(b, 64, &d) == QT_PROTO_OK, "decode %d", it);
+        CHECK(!memcmp(&r, &d, sizeof r), "samples round trip %d", it);
+        if (it == 0) {
+            qt_proto_samples_t s;
+            flips(b, qt_proto_dec_samples_v, &s, "samples");
+        }
+    }
+    qt_proto_samples_t r = {0};
+    r.count = 5;
+    CHECK(qt_proto_enc_samples(&r, b) == QT_PROTO_ERR_FIELD, "5 samples refused");
+    /* a non-unit quaternion under a valid CRC is refused */
+    r.count = 1;
+    r.s[0].q[0] = 8000;
+    qt_proto_enc_samples(&r, b);
+    CHECK(qt_proto_dec_samples(b, 64, &r) == QT_PROTO_ERR_FIELD, "non-unit quaternion");
+}
+
+static void test_features(void)
+{
+    uint8_t b[64];
+    union {
+        qt_proto_raw_t raw;
+        qt_proto_info_t info;
+        qt_proto_config_t cfg;
+        qt_proto_tare_t tare;
+        qt_proto_model_t model;
+        qt_proto_model_state_t ms;
+        qt_proto_record_t rec;
+        qt_proto_status_t st;
+    } u;
+
+    qt_proto_raw_t raw = {2, 77, 123456, {{0, {1, -2, 3}, {4, 5, -6}, {7, 8, 9}}, {500, {-1, 2, -3}, {-4, -5, 6}, {-7, -8, -9}}}};
+    qt_proto_enc_raw(&raw, b);
+    uint8_t b2[64];
+    /* fields compared through the encoder (the structs have padding) */
+    CHECK(qt_proto_dec_raw(b, 64, &u.raw) == 0 && qt_proto_enc_raw(&u.raw, b2) == 64 && !memcmp(b, b2, 64) &&
+              u.raw.s[1].g[2] == -3 && u.raw.s[1].dt_us == 500,
+          "raw round trip");
+    flips(b, qt_proto_dec_raw_v, &u, "raw");
+
+    qt_proto_info_t info;
+    memset(&info, 0, sizeof info);
+    info.proto = QT_PROTO_VERSION, info.fw[0] = 0, info.fw[1] = 1, info.fw[2] = 0, info.mode = 2, info.stream = 3;
+    info.rate_hz = 1000, info.max_rate_hz = QT_PROTO_MAX_RATE_HZ, info.flags = 1;
+    strcpy(info.board, "qemu-mps2-an386"), strcpy(info.imu, "icm42688"), strcpy(info.serial, "0123456789ABCDEF");
+    qt_proto_enc_info(&info, b);
+    CHECK(qt_proto_dec_info(b, 64, &u.info) == 0 && !memcmp(&u.info, &info, sizeof info), "info round trip");
+    flips(b, qt_proto_dec_info_v, &u, "info");
+    b[12] = 0x07; /* control character in the board name */
+    reseal(b);
+    CHECK(qt_proto_dec_info(b, 64, &u.info) == QT_PROTO_ERR_FIELD, "non-printable name");
+
+    qt_proto_config_t cfg = {1000, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT};
+    qt_proto_enc_config(&cfg, b);
+    CHECK(qt_proto_dec_config(b, 64, &u.cfg) == 0 && !memcmp(&u.cfg, &cfg, sizeof cfg), "config round trip");
+    flips(b, qt_proto_dec_config_v, &u, "config");
+    qt_proto_config_t bad = {0, 0, 0};
+    qt_proto_enc_config(&bad, b);
+    CHECK(qt_proto_dec_config(b, 64, &u.cfg) == QT_PROTO_ERR_FIELD, "rate 0 refused");
+    bad.rate_hz = QT_PROTO_MAX_RATE_HZ + 1;
+    qt_proto_enc_config(&bad, b);
+    CHECK(qt_proto_dec_config(b, 64, &u.cfg) == QT_PROTO_ERR_FIELD, "rate above the maximum refused");
+    bad.rate_hz = 100, bad.mode = 3;
+    qt_proto_enc_config(&bad, b);
+    CHECK(qt_proto_dec_config(b, 64, &u.cfg) == QT_PROTO_ERR_FIELD, "mode 3 refused");
+
+    qt_proto_tare_t tare = {QT_PROTO_TARE_NOW, {1 << 30, -5, 6, 7}};
+    qt_proto_enc_tare(&tare, b);
+    CHECK(qt_proto_dec_tare(b, 64, &u.tare) == 0 && u.tare.op == tare.op && !memcmp(u.tare.q, tare.q, sizeof tare.q),
+          "tare round trip");
+    flips(b, qt_proto_dec_tare_v, &u, "tare");
+
+    qt_proto_model_t m;
+    memset(&m, 0, sizeof m);
+    m.op = QT_PROTO_MODEL_CHUNK, m.offset = 96, m.len = 48;
+    for (int i = 0; i < 48; i++) m.data[i] = (uint8_t)(i * 7 + 1);
+    qt_proto_enc_model(&m, b);
+    CHECK(qt_proto_dec_model(b, 64, &u.model) == 0 && !memcmp(&u.model, &m, sizeof m), "model chunk round trip");
+    flips(b, qt_proto_dec_model_v, &u, "model chunk");
+    memset(&m, 0, sizeof m);
+    m.op = QT_PROTO_MODEL_BEGIN, m.total = 2436, m.crc32 = 0xDEADBEEF;
+    qt_proto_enc_model(&m, b);
+    CHECK(qt_proto_dec_model(b, 64, &u.model) == 0 && !memcmp(&u.model, &m, sizeof m), "model begin round trip");
+    flips(b, qt_proto_dec_model_v, &u, "model begin");
+    m.op = 9;
+    CHECK(qt_proto_enc_model(&m, b) == QT_PROTO_ERR_FIELD, "unknown op not encoded");
+
+    qt_proto_model_state_t ms = {1, 100, 2436, 0x12345678, 2436, -24};
+    qt_proto_enc_model_state(&ms, b);
+    CHECK(qt_proto_dec_model_state(b, 64, &u.ms) == 0 && u.ms.state == 1 && u.ms.received == 100 &&
+              u.ms.expected == 2436 && u.ms.active_crc == 0x12345678 && u.ms.active_len == 2436 && u.ms.last_error == -24,
+          "model state round trip");
+    flips(b, qt_proto_dec_model_state_v, &u, "model state");
+
+    qt_proto_record_t rec = {1, 1, 500, 4096};
+    qt_proto_enc_record(&rec, b);
+    CHECK(qt_proto_dec_record(b, 64, &u.rec) == 0 && u.rec.stored == 500 && u.rec.capacity == 4096, "record round trip");
+    flips(b, qt_proto_dec_record_v, &u, "record");
+
+    qt_proto_status_t st;
+    for (int k = 0; k < QT_PROTO_NSTATUS; k++) st.c[k] = rnd();
+    qt_proto_enc_status(&st, b);
+    CHECK(qt_proto_dec_status(b, 64, &u.st) == 0 && !memcmp(&u.st, &st, sizeof st), "status round trip");
+    flips(b, qt_proto_dec_status_v, &u, "status");
+
+    qt_proto_enc_boot(b);
+    CHECK(qt_proto_dec_boot(b, 64) == 0, "boot");
+    flips(b, boot_v, &u, "boot");
+}
+
+static void test_upload(void)
+{
+    uint8_t stage[300], model[250];
+    for (int i = 0; i < 250; i++) model[i] = (uint8_t)(i * 13);
+    uint32_t crc = qt_crc32(0, model, sizeof model);
+    qt_proto_upload_t u;
+    qt_proto_upload_init(&u, stage, sizeof stage);
+    qt_proto_model_t m;
+    memset(&m, 0, sizeof m);
+    m.op = QT_PROTO_MODEL_CHUNK, m.len = 10;
+    CHECK(qt_proto_upload_step(&u, &m) == QT_PROTO_UPERR_STATE, "chunk before begin");
+    m.op = QT_PROTO_MODEL_BEGIN, m.total = 400, m.crc32 = crc;
+    CHECK(qt_proto_upload_step(&u, &m) == QT_PROTO_UPERR_SIZE, "larger than the stage");
+    m.total = 250;
+    CHECK(qt_proto_upload_step(&u, &m) == 0, "begin");
+    m.op = QT_PROTO_MODEL_COMMIT;
+    CHECK(qt_proto_upload_step(&u, &m) == QT_PROTO_UPERR_INCOMPLETE, "commit before complete");
+    m.op = QT_PROTO_MODEL_BEGIN;
+    qt_proto_upload_step(&u, &m);
+    for (uint32_t off = 0; off < 250; off += 48) {
+        m.op = QT_PROTO_MODEL_CHUNK, m.offset = off, m.len = (uint8_t)(250 - off < 48 ? 250 - off : 48);
+        memcpy(m.data, model + off, m.len);
+        if (off == 96) {
+            qt_proto_model_t skip = m;
+            skip.offset = 144;
+            CHECK(qt_proto_upload_step(&u, &skip) == QT_PROTO_UPERR_ORDER, "out of order chunk refused");
+            CHECK(u.receiving, "an out-of-order chunk does not abort: the host resends");
+        }
+        CHECK(qt_proto_upload_step(&u, &m) == 0, "chunk at %u", off);
+    }
+    m.op = QT_PROTO_MODEL_CHUNK, m.offset = 250, m.len = 1;
+    CHECK(qt_proto_upload_step(&u, &m) == QT_PROTO_UPERR_SIZE, "chunk beyond the total");
+    /* that aborted the upload: begin again, this time with a wrong CRC */
+    m.op = QT_PROTO_MODEL_BEGIN, m.total = 250, m.crc32 = crc ^ 1;
+    qt_proto_upload_step(&u, &m);
+    for (uint32_t off = 0; off < 250; off += 48) {
+        m.op = QT_PROTO_MODEL_CHUNK, m.offset = off, m.len = (uint8_t)(250 - off < 48 ? 250 - off : 48);
+        memcpy(m.data, model + off, m.len);
+        qt_proto_upload_step(&u, &m);
+    }
+    m.op = QT_PROTO_MODEL_COMMIT;
+    CHECK(qt_proto_upload_step(&u, &m) == QT_PROTO_UPERR_CRC && u.last_error == QT_PROTO_UPERR_CRC, "wrong CRC");
+    m.op = QT_PROTO_MODEL_BEGIN, m.crc32 = crc;
+    qt_proto_upload_step(&u, &m);
+    for (uint32_t off = 0; off < 250; off += 48) {
+        m.op = QT_PROTO_MODEL_CHUNK, m.offset = off, m.len = (uint8_t)(250 - off < 48 ? 250 - off : 48);
+        memcpy(m.data, model + off, m.len);
+        qt_proto_upload_step(&u, &m);
+    }
+    m.op = QT_PROTO_MODEL_COMMIT;
+    CHECK(qt_proto_upload_step(&u, &m) == 1 && !memcmp(stage, model, 250), "complete upload commits");
+    CHECK(u.bad >= 5, "bad steps counted (%u)", u.bad);
+}
+
+static void test_cobs_crc(void)
+{
+    CHECK(qt_proto_crc16((const uint8_t *)"123456789", 9) == 0x29B1, "CRC-16/CCITT-FALSE check value");
+    uint8_t in[600], enc[700], dec[600];
+    for (int it = 0; it < 3000; it++) {
+        size_t n = rnd() % 600;
+        for (size_t i = 0; i < n; i++) in[i] = rnd() % 3 == 0 ? 0 : (uint8_t)rnd();
+        size_t e = qt_proto_cobs_enc(in, n, enc);
+        CHECK(e <= n + n / 254 + 2 && enc[e - 1] == 0, "COBS length/terminator");
+        int zeros = 0;
+        for (size_t i = 0; i + 1 < e; i++) zeros += enc[i] == 0;
+        CHECK(zeros == 0, "no zero inside a frame");
+        long d = qt_proto_cobs_dec(enc, e - 1, dec, sizeof dec);
+        CHECK(d == (long)n && !memcmp(in, dec, n), "COBS round trip n=%zu", n);
+    }
+    const uint8_t bad1[] = {0x05, 1, 2}, bad2[] = {0x03, 1, 0, 1};
+    CHECK(qt_proto_cobs_dec(bad1, sizeof bad1, dec, sizeof dec) < 0, "truncated frame");
+    CHECK(qt_proto_cobs_dec(bad2, sizeof bad2, dec, sizeof dec) < 0, "zero inside a frame");
+    uint8_t small[2];
+    const uint8_t ok[] = {0x04, 1, 2, 3};
+    CHECK(qt_proto_cobs_dec(ok, sizeof ok, small, sizeof small) < 0, "output buffer respected");
+}
+
+int main(void)
+{
+    test_samples();
+    test_features();
+    test_upload();
+    test_cobs_crc();
+    return check_report("test_proto");
+}
