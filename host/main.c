@@ -17,6 +17,8 @@ typedef struct {
 static const cmd_entry_t commands[] = {
     {"integrate", cmd_integrate, "integrate gyro rates or angle increments to orientations (Tait)"},
     {"sim", cmd_sim, "simulated IMU recordings with exact truth (scenarios, noise profiles)"},
+    {"fuse", cmd_fuse, "drift-corrected orientation (bias, gravity, magnetometer) from IMU data"},
+    {"eval-orientation", cmd_eval_orientation, "orientation RMSE against a reference (BROAD definitions)"},
     {"learn", cmd_learn, "learn a joint-limit model (quaternion volume) from poses"},
     {"check", cmd_check, "check poses against a joint-limit model"},
     {"eval-limits", cmd_eval_limits, "true positives on held-out poses, share of rotation space, size, cost"},

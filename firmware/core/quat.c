@@ -25,6 +25,9 @@ int qt_euler_seq_parse(const char *name, qt_euler_seq_t *seq)
     return QT_OK;
 }
 
+#define QT_DEF
+#define QT_LOCAL static
+
 /* ---- float ---- */
 #define R float
 #define Q qt_quat_t

@@ -1,29 +1,30 @@
 /* Body of the quaternion algebra, included by quat.c once per scalar type.
  * The includer defines: R (scalar), Q, V, M (types), F(name) (quaternion function name),
  * FV(name) (vector function name), SQRT, SIN, COS, ATAN2, FABS, HYPOT, EPS (unit roundoff),
- * PI. */
+ * PI, and QT_DEF / QT_LOCAL (storage of the public and the helper functions: empty and
+ * static in quat.c; static inline in a module that wants private inlinable copies). */
 
-V FV(make)(R x, R y, R z) { V v = {x, y, z}; return v; }
-V FV(add)(V a, V b) { return FV(make)(a.x + b.x, a.y + b.y, a.z + b.z); }
-V FV(sub)(V a, V b) { return FV(make)(a.x - b.x, a.y - b.y, a.z - b.z); }
-V FV(scale)(V a, R s) { return FV(make)(a.x * s, a.y * s, a.z * s); }
-R FV(dot)(V a, V b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
-V FV(cross)(V a, V b)
+QT_DEF V FV(make)(R x, R y, R z) { V v = {x, y, z}; return v; }
+QT_DEF V FV(add)(V a, V b) { return FV(make)(a.x + b.x, a.y + b.y, a.z + b.z); }
+QT_DEF V FV(sub)(V a, V b) { return FV(make)(a.x - b.x, a.y - b.y, a.z - b.z); }
+QT_DEF V FV(scale)(V a, R s) { return FV(make)(a.x * s, a.y * s, a.z * s); }
+QT_DEF R FV(dot)(V a, V b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+QT_DEF V FV(cross)(V a, V b)
 {
     return FV(make)(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x);
 }
-R FV(norm)(V a) { return SQRT(FV(dot)(a, a)); }
-V FV(normalize)(V a)
+QT_DEF R FV(norm)(V a) { return SQRT(FV(dot)(a, a)); }
+QT_DEF V FV(normalize)(V a)
 {
     R n = FV(norm)(a);
     if (!(n > (R)0)) return FV(make)(1, 0, 0);
     return FV(scale)(a, (R)1 / n);
 }
 
-Q F(make)(R w, R x, R y, R z) { Q q = {w, x, y, z}; return q; }
-Q F(identity)(void) { return F(make)(1, 0, 0, 0); }
+QT_DEF Q F(make)(R w, R x, R y, R z) { Q q = {w, x, y, z}; return q; }
+QT_DEF Q F(identity)(void) { return F(make)(1, 0, 0, 0); }
 
-Q F(mul)(Q a, Q b)
+QT_DEF Q F(mul)(Q a, Q b)
 {
     return F(make)(a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z,
                    a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y,
@@ -31,12 +32,12 @@ Q F(mul)(Q a, Q b)
                    a.w * b.z + a.x * b.y - a.y * b.x + a.z * b.w);
 }
 
-Q F(conj)(Q q) { return F(make)(q.w, -q.x, -q.y, -q.z); }
-Q F(neg)(Q q) { return F(make)(-q.w, -q.x, -q.y, -q.z); }
-R F(dot)(Q a, Q b) { return a.w * b.w + a.x * b.x + a.y * b.y + a.z * b.z; }
-R F(norm)(Q q) { return SQRT(F(dot)(q, q)); }
+QT_DEF Q F(conj)(Q q) { return F(make)(q.w, -q.x, -q.y, -q.z); }
+QT_DEF Q F(neg)(Q q) { return F(make)(-q.w, -q.x, -q.y, -q.z); }
+QT_DEF R F(dot)(Q a, Q b) { return a.w * b.w + a.x * b.x + a.y * b.y + a.z * b.z; }
+QT_DEF R F(norm)(Q q) { return SQRT(F(dot)(q, q)); }
 
-Q F(inv)(Q q)
+QT_DEF Q F(inv)(Q q)
 {
     R n2 = F(dot)(q, q);
     if (!(n2 > (R)0)) return F(identity)();
@@ -44,7 +45,7 @@ Q F(inv)(Q q)
     return F(make)(q.w * s, -q.x * s, -q.y * s, -q.z * s);
 }
 
-Q F(normalize)(Q q)
+QT_DEF Q F(normalize)(Q q)
 {
     R n = F(norm)(q);
     if (!(n > (R)0)) return F(identity)();
@@ -52,11 +53,11 @@ Q F(normalize)(Q q)
     return F(make)(q.w * s, q.x * s, q.y * s, q.z * s);
 }
 
-Q F(hemi)(Q q, Q ref) { return F(dot)(q, ref) < (R)0 ? F(neg)(q) : q; }
+QT_DEF Q F(hemi)(Q q, Q ref) { return F(dot)(q, ref) < (R)0 ? F(neg)(q) : q; }
 
-static V F(vec)(Q q) { return FV(make)(q.x, q.y, q.z); }
+QT_LOCAL V F(vec)(Q q) { return FV(make)(q.x, q.y, q.z); }
 
-V F(rotate)(Q q, V v)
+QT_DEF V F(rotate)(Q q, V v)
 {
     /* v' = v + w t + u x t with t = 2 u x v: 15 multiplies, no matrix. */
     V u = F(vec)(q);
@@ -64,7 +65,7 @@ V F(rotate)(Q q, V v)
     return FV(add)(FV(add)(v, FV(scale)(t, q.w)), FV(cross)(u, t));
 }
 
-M F(to_mat)(Q q)
+QT_DEF M F(to_mat)(Q q)
 {
     R xx = q.x * q.x, yy = q.y * q.y, zz = q.z * q.z;
     R xy = q.x * q.y, xz = q.x * q.z, yz = q.y * q.z;
@@ -76,14 +77,14 @@ M F(to_mat)(Q q)
     return m;
 }
 
-V F(mat_apply)(M m, V v)
+QT_DEF V F(mat_apply)(M m, V v)
 {
     return FV(make)(m.m[0][0] * v.x + m.m[0][1] * v.y + m.m[0][2] * v.z,
                     m.m[1][0] * v.x + m.m[1][1] * v.y + m.m[1][2] * v.z,
                     m.m[2][0] * v.x + m.m[2][1] * v.y + m.m[2][2] * v.z);
 }
 
-Q F(from_mat)(M m)
+QT_DEF Q F(from_mat)(M m)
 {
     /* Shepperd: build 4|c| * q from the largest of w, x, y, z so that no component is
      * obtained by dividing by a small number, then normalize (no square root of a
@@ -108,21 +109,21 @@ Q F(from_mat)(M m)
 
 /* sin(x)/x, accurate at every x including 0 (series below the point where the direct
  * quotient loses digits). */
-static R F(sinc)(R x)
+QT_LOCAL R F(sinc)(R x)
 {
     R x2 = x * x;
     if (FABS(x) < (R)1e-2) return 1 - x2 / 6 * (1 - x2 / 20 * (1 - x2 / 42));
     return SIN(x) / x;
 }
 
-Q F(exp)(V v)
+QT_DEF Q F(exp)(V v)
 {
     R n = FV(norm)(v);
     R s = F(sinc)(n);
     return F(make)(COS(n), v.x * s, v.y * s, v.z * s);
 }
 
-V F(log)(Q q)
+QT_DEF V F(log)(Q q)
 {
     /* theta = atan2(|u|, w) and u * theta / |u|; theta/|u| -> 1/w as |u| -> 0
      * (series), so tiny rotations keep full relative precision. */
@@ -140,20 +141,20 @@ V F(log)(Q q)
     return FV(scale)(u, f);
 }
 
-Q F(from_rotvec)(V r) { return F(exp)(FV(scale)(r, (R)0.5)); }
+QT_DEF Q F(from_rotvec)(V r) { return F(exp)(FV(scale)(r, (R)0.5)); }
 
-V F(to_rotvec)(Q q)
+QT_DEF V F(to_rotvec)(Q q)
 {
     if (q.w < 0) q = F(neg)(q);
     return FV(scale)(F(log)(q), (R)2);
 }
 
-Q F(from_axis_angle)(V axis, R angle)
+QT_DEF Q F(from_axis_angle)(V axis, R angle)
 {
     return F(from_rotvec)(FV(scale)(FV(normalize)(axis), angle));
 }
 
-R F(to_axis_angle)(Q q, V *axis)
+QT_DEF R F(to_axis_angle)(Q q, V *axis)
 {
     if (q.w < 0) q = F(neg)(q);
     V u = F(vec)(q);
@@ -162,11 +163,11 @@ R F(to_axis_angle)(Q q, V *axis)
     return 2 * ATAN2(n, q.w);
 }
 
-R F(angle)(Q q) { return 2 * ATAN2(FV(norm)(F(vec)(q)), FABS(q.w)); }
+QT_DEF R F(angle)(Q q) { return 2 * ATAN2(FV(norm)(F(vec)(q)), FABS(q.w)); }
 
-R F(dist)(Q a, Q b) { return F(angle)(F(mul)(F(conj)(a), b)); }
+QT_DEF R F(dist)(Q a, Q b) { return F(angle)(F(mul)(F(conj)(a), b)); }
 
-Q F(slerp)(Q a, Q b, R t)
+QT_DEF Q F(slerp)(Q a, Q b, R t)
 {
     /* a (a* b)^t along the shorter arc, via log/exp: both are exact at tiny angles, so
      * no sin(theta) denominator appears. */
@@ -175,7 +176,7 @@ Q F(slerp)(Q a, Q b, R t)
     return F(normalize)(F(mul)(a, F(exp)(FV(scale)(F(log)(d), t))));
 }
 
-Q F(from_reflections)(V a, V b)
+QT_DEF Q F(from_reflections)(V a, V b)
 {
     a = FV(normalize)(a);
     b = FV(normalize)(b);
@@ -183,7 +184,7 @@ Q F(from_reflections)(V a, V b)
     return F(make)(FV(dot)(a, b), c.x, c.y, c.z);
 }
 
-Q F(from_two_vectors)(V from, V to)
+QT_DEF Q F(from_two_vectors)(V from, V to)
 {
     /* angle = atan2(|a x b|, a.b) about a x b. Unlike (1 + a.b, a x b) this has no
      * cancellation as a -> -b; there only the axis is ill-determined (by the inputs), and
@@ -204,7 +205,7 @@ Q F(from_two_vectors)(V from, V to)
     return F(make)(COS(h), c.x * s, c.y * s, c.z * s);
 }
 
-static Q F(axis_rot)(unsigned axis, R angle)
+QT_LOCAL Q F(axis_rot)(unsigned axis, R angle)
 {
     R h = angle / 2, s = SIN(h);
     Q q = F(make)(COS(h), 0, 0, 0);
@@ -214,7 +215,7 @@ static Q F(axis_rot)(unsigned axis, R angle)
     return q;
 }
 
-Q F(from_euler)(qt_euler_seq_t seq, const R e[3])
+QT_DEF Q F(from_euler)(qt_euler_seq_t seq, const R e[3])
 {
     Q q0 = F(axis_rot)(seq.axis[0], e[0]);
     Q q1 = F(axis_rot)(seq.axis[1], e[1]);
@@ -223,16 +224,16 @@ Q F(from_euler)(qt_euler_seq_t seq, const R e[3])
     return F(mul)(F(mul)(q2, q1), q0);
 }
 
-static R F(comp)(Q q, unsigned i) { return i == 0 ? q.x : i == 1 ? q.y : q.z; }
+QT_LOCAL R F(comp)(Q q, unsigned i) { return i == 0 ? q.x : i == 1 ? q.y : q.z; }
 
-static R F(wrap_pi)(R a)
+QT_LOCAL R F(wrap_pi)(R a)
 {
     if (a < -PI) a += 2 * PI;
     else if (a > PI) a -= 2 * PI;
     return a;
 }
 
-int F(to_euler)(Q q, qt_euler_seq_t seq, R e[3])
+QT_DEF int F(to_euler)(Q q, qt_euler_seq_t seq, R e[3])
 {
     /* Bernardes & Viollet (2022), "Quaternion to Euler angles conversion: a direct,
      * general and computationally efficient method": one formula for all 12 orders.

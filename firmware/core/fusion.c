@@ -1,0 +1,264 @@
+/* Drift correction (fusion.h). */
+#include "qtrack/fusion.h"
+
+#include <math.h>
+#include <string.h>
+
+/* private inlinable copies of the float algebra (one source: quat_impl.inc) */
+#define R float
+#define Q qt_quat_t
+#define V qt_vec3_t
+#define M qt_mat3_t
+#define F(n) fq_##n
+#define FV(n) fv_##n
+#define SQRT sqrtf
+#define SIN sinf
+#define COS cosf
+#define ATAN2 atan2f
+#define FABS fabsf
+#define HYPOT hypotf
+#define EPS 1.1920929e-07f
+#define PI 3.14159265358979323846f
+#define QT_DEF static inline __attribute__((unused))
+#define QT_LOCAL static inline __attribute__((unused))
+#include "quat_impl.inc"
+
+void qt_fusion_defaults(qt_fusion_settings_t *s)
+{
+    memset(s, 0, sizeof *s);
+    s->tau_acc = 3.0f;
+    s->tau_mag = 9.0f;
+    s->tau_bias = 60.0f;
+    s->bias_max = 0.35f;
+    s->rest_gyro = 0.035f;
+    s->rest_acc = 0.5f;
+    s->rest_time = 1.5f;
+    s->mag_norm_tol = 0.1f;
+    s->mag_dip_tol = 0.175f;
+    s->mag_new_time = 20.0f;
+    s->corr_rate = 25.0f;
+    s->mag_calib[3] = s->mag_calib[7] = s->mag_calib[11] = 1.0f; /* soft iron identity */
+}
+
+void qt_fusion_init(qt_fusion_t *f, qt_fusion_mode_t mode, const qt_fusion_settings_t *s)
+{
+    memset(f, 0, sizeof *f);
+    if (s) f->set = *s;
+    else qt_fusion_defaults(&f->set);
+    f->mode = mode;
+    f->q_gyr = f->q_acc = f->q_mag = fq_identity();
+}
+
+/* Butterworth second-order low-pass with cut-off sqrt(2)/(2 pi tau), bilinear transform */
+static void lp_design(qt_fusion_t *f, float dt)
+{
+    const float pi = 3.14159265f;
+    float fc = 1.41421356f / (2 * pi * f->set.tau_acc);
+    float K = tanf(pi * fc * dt), K2 = K * K, n = 1 / (K2 + 1.41421356f * K + 1);
+    f->lp_b[0] = K2 * n, f->lp_b[1] = 2 * K2 * n, f->lp_b[2] = K2 * n;
+    f->lp_a[0] = 2 * (K2 - 1) * n, f->lp_a[1] = (K2 - 1.41421356f * K + 1) * n;
+    f->lp_dt = dt;
+}
+
+static float lp_step(qt_fusion_t *f, int c, float x)
+{
+    float y = f->lp_b[0] * x + f->lp_b[1] * f->lp_x[c][0] + f->lp_b[2] * f->lp_x[c][1] - f->lp_a[0] * f->lp_y[c][0] -
+              f->lp_a[1] * f->lp_y[c][1];
+    f->lp_x[c][1] = f->lp_x[c][0], f->lp_x[c][0] = x;
+    f->lp_y[c][1] = f->lp_y[c][0], f->lp_y[c][0] = y;
+    return y;
+}
+
+/* atan2(y, x) to ~0.005 rad, enough for a correction that drives the angle to zero */
+static float atan2_fast(float y, float x)
+{
+    float ax = fabsf(x), ay = fabsf(y), mx = ax > ay ? ax : ay, mn = ax > ay ? ay : ax;
+    if (mx == 0) return 0;
+    float a = mn / mx, s = a * a;
+    float r = ((-0.0464964749f * s + 0.15931422f) * s - 0.327622764f) * s * a + a;
+    if (ay > ax) r = 1.57079637f - r;
+    if (x < 0) r = 3.14159274f - r;
+    return y < 0 ? -r : r;
+}
+
+static int finite3(qt_vec3_t v) { return isfinite(v.x) && isfinite(v.y) && isfinite(v.z); }
+
+static qt_vec3_t calib_mag(const qt_fusion_settings_t *s, qt_vec3_t m)
+{
+    const float *c = s->mag_calib;
+    float x = m.x - c[0], y = m.y - c[1], z = m.z - c[2];
+    return fv_make(c[3] * x + c[4] * y + c[5] * z, c[6] * x + c[7] * y + c[8] * z, c[9] * x + c[10] * y + c[11] * z);
+}
+
+static void start(qt_fusion_t *f, qt_vec3_t acc, float dt)
+{
+    if (dt > 0) lp_design(f, dt); /* else at the first update */
+    /* the low-pass starts in its steady state at the first sample: instant alignment */
+    float a[3] = {acc.x, acc.y, acc.z};
+    for (int c = 0; c < 3; c++) f->lp_x[c][0] = f->lp_x[c][1] = f->lp_y[c][0] = f->lp_y[c][1] = a[c];
+    f->acc_lp = acc;
+    f->rest_a = acc;
+    f->started = 1;
+}
+
+void qt_fusion_align(qt_fusion_t *f, qt_vec3_t acc, const qt_vec3_t *mag)
+{
+    if (!finite3(acc) || f->mode == QT_FUSION_GYRO || fv_norm(acc) == 0) return;
+    start(f, acc, 0);
+    qt_vec3_t ae = fv_normalize(acc);
+    float qw = sqrtf((ae.z + 1) * 0.5f);
+    f->q_gyr = fq_identity();
+    if (qw > 1e-3f) f->q_acc = fq_normalize(fq_make(qw, ae.y * 0.5f / qw, -ae.x * 0.5f / qw, 0));
+    else f->q_acc = fq_make(0, 1, 0, 0); /* upside down */
+    if (f->mode == QT_FUSION_9D && mag && finite3(*mag)) {
+        qt_vec3_t me = fq_rotate(f->q_acc, calib_mag(&f->set, *mag));
+        float h = atan2f(me.x, me.y);
+        f->q_mag = fq_make(cosf(h / 2), 0, 0, sinf(h / 2));
+        f->mag_norm = fv_norm(me), f->mag_dip = atan2f(-me.z, sqrtf(me.x * me.x + me.y * me.y)), f->mag_ref = 1;
+    }
+}
+
+/* Magnetometer heading correction at a correction step (9D). Returns the heading
+ * correction applied (rad, about up). */
+static float mag_step(qt_fusion_t *f, qt_vec3_t mag, float dt)
+{
+    const qt_fusion_settings_t *s = &f->set;
+    qt_vec3_t me = fq_rotate(fq_mul(f->q_acc, f->q_gyr), calib_mag(s, mag));
+    float h2 = me.x * me.x + me.y * me.y, norm = sqrtf(h2 + me.z * me.z);
+    if (!(norm > 0)) return 0;
+    float dip = atan2_fast(-me.z, sqrtf(h2));
+    if (!f->mag_ref) f->mag_norm = norm, f->mag_dip = dip, f->mag_ref = 1;
+    int dist = fabsf(norm - f->mag_norm) > s->mag_norm_tol * f->mag_norm || fabsf(dip - f->mag_dip) > s->mag_dip_tol;
+    if (dist) {
+        f->mag_disturbed++;
+        /* a new, steady field (moved to another room) becomes the reference */
+        int steady = fabsf(norm - f->mag_new_norm) < s->mag_norm_tol * 0.5f * f->mag_new_norm &&
+                     fabsf(dip - f->mag_new_dip) < s->mag_dip_tol * 0.5f;
+        f->mag_dist_t = steady ? f->mag_dist_t + dt : 0;
+        if (!steady) f->mag_new_norm = norm, f->mag_new_dip = dip;
+        if (f->mag_dist_t <= s->mag_new_time) return 0;
+        f->mag_norm = norm, f->mag_dip = dip, f->mag_dist_t = 0;
+    } else {
+        f->mag_dist_t = 0;
+        float kn = dt / (30 + dt);
+        f->mag_norm += (norm - f->mag_norm) * kn, f->mag_dip += (dip - f->mag_dip) * kn;
+    }
+    qt_vec3_t mh = fq_rotate(f->q_mag, me);
+    float head = atan2_fast(mh.x, mh.y); /* from north toward east */
+    /* the first tau_mag seconds average (fast start), then the time constant */
+    float k = dt / s->tau_mag, k0 = 1.0f / (float)(f->nc < 1 ? 1 : f->nc);
+    if ((float)f->nc * dt < s->tau_mag && k0 > k) k = k0;
+    float e = k * head;
+    f->q_mag = fq_normalize(fq_mul(fq_make(1, 0, 0, 0.5f * e), f->q_mag));
+    return e;
+}
+
+/* Rest: the window's mean gyro and accelerometer stay close to their low-passes for
+ * rest_time; the low-passed gyro is then the bias. */
+static void rest_step(qt_fusion_t *f, qt_vec3_t g, qt_vec3_t a, float dt)
+{
+    const qt_fusion_settings_t *s = &f->set;
+    float kr = dt / (0.5f + dt);
+    if (f->nc == 1) f->rest_g = g;
+    f->rest_g = fv_add(f->rest_g, fv_scale(fv_sub(g, f->rest_g), kr));
+    f->rest_a = fv_add(f->rest_a, fv_scale(fv_sub(a, f->rest_a), kr));
+    qt_vec3_t dg = fv_sub(g, f->rest_g), da = fv_sub(a, f->rest_a);
+    int still = fv_dot(dg, dg) < s->rest_gyro * s->rest_gyro && fv_dot(da, da) < s->rest_acc * s->rest_acc &&
+                fv_dot(f->rest_g, f->rest_g) < s->bias_max * s->bias_max;
+    f->rest_t = still ? f->rest_t + dt : 0;
+    if (f->rest_t >= s->rest_time) f->bias = fv_add(f->bias, fv_scale(fv_sub(f->rest_g, f->bias), kr));
+}
+
+/* The correction step, every corr_every samples, on the window's means. */
+static void correct(qt_fusion_t *f, const qt_vec3_t *mag)
+{
+    const qt_fusion_settings_t *s = &f->set;
+    float dt = f->sum_dt, inv = 1.0f / (float)f->sum_n;
+    f->nc++;
+    f->q_gyr = fq_normalize(f->q_gyr);
+    /* the window's mean gyro from the rotation it made: 2 vec(q0* q) / dt + bias */
+    qt_quat_t dq = fq_mul(fq_conj(f->q_win), f->q_gyr);
+    if (dq.w < 0) dq = fq_neg(dq);
+    qt_vec3_t gmean = fv_add(fv_make(2 * dq.x / dt, 2 * dq.y / dt, 2 * dq.z / dt), f->bias);
+    f->q_win = f->q_gyr;
+    /* at rest the inertial frame does not turn against the body: the inertial-frame mean
+     * serves the rest test as well as the body-frame one (gyro mode keeps a body sum) */
+    qt_vec3_t ai = fv_scale(f->mode == QT_FUSION_GYRO ? f->ab_sum : f->acc_sum, inv);
+    float as = ai.x + ai.y + ai.z + (mag ? mag->x + mag->y + mag->z : 0);
+    int ok = as - as == 0;
+    if (ok) rest_step(f, gmean, ai, dt);
+    else f->bad_windows++;
+    f->acc_sum = f->ab_sum = fv_make(0, 0, 0), f->sum_n = 0, f->sum_dt = 0;
+    if (f->mode == QT_FUSION_GYRO || !ok) return;
+    if (fabsf(dt - f->lp_dt) > 0.1f * f->lp_dt) lp_design(f, dt);
+    f->acc_lp = fv_make(lp_step(f, 0, ai.x), lp_step(f, 1, ai.y), lp_step(f, 2, ai.z));
+    /* inclination: align the filtered vector with up */
+    qt_vec3_t ae = fv_normalize(fq_rotate(f->q_acc, f->acc_lp));
+    float qw = sqrtf((ae.z + 1) * 0.5f);
+    qt_vec3_t corr = fv_make(0, 0, 0); /* correction rotation vector, frame E' */
+    if (qw > 1e-3f) {
+        float h = 0.5f / qw;
+        qt_quat_t qc = fq_make(qw, ae.y * h, -ae.x * h, 0);
+        f->q_acc = fq_normalize(fq_mul(qc, f->q_acc));
+        corr = fv_make(2 * qc.x, 2 * qc.y, 0);
+    }
+    if (f->mode == QT_FUSION_9D && mag) corr.z = mag_step(f, *mag, dt);
+    /* motion bias: a bias error b turns q_gyr by b dt, which the corrections undo; the
+     * corrections, taken back into the body frame, estimate -b (slowly, through the lag) */
+    if (f->rest_t < s->rest_time && (float)f->nc * dt > 2 * s->tau_acc) {
+        qt_quat_t qb = fq_mul(f->q_mag, fq_mul(f->q_acc, f->q_gyr));
+        qt_vec3_t cb = fq_rotate(fq_conj(qb), corr);
+        f->bias = fv_sub(f->bias, fv_scale(cb, 1.0f / s->tau_bias));
+        float b2 = fv_dot(f->bias, f->bias);
+        if (b2 > s->bias_max * s->bias_max) f->bias = fv_scale(f->bias, s->bias_max / sqrtf(b2));
+    }
+}
+
+int qt_fusion_update(qt_fusion_t *f, qt_vec3_t gyr, qt_vec3_t acc, const qt_vec3_t *mag, float dt)
+{
+    /* the gyro is checked here (NaN and infinities propagate through the sum); the
+     * accelerometer and magnetometer at the correction, where a bad window is dropped */
+    float gs = gyr.x + gyr.y + gyr.z;
+    if (!(gs - gs == 0) || !(dt > 0 && dt < 1)) return -1;
+    const qt_fusion_settings_t *s = &f->set;
+    if (!f->corr_every) {
+        if (!f->started && f->mode != QT_FUSION_GYRO) start(f, acc, 0);
+        f->started = 1;
+        float r = s->corr_rate > 0 ? s->corr_rate : 25;
+        int k = (int)(1.0f / (dt * r));
+        f->corr_every = (uint16_t)(k < 1 ? 1 : k > 64 ? 64 : k);
+        f->q_win = f->q_gyr;
+    }
+    f->n++;
+
+    /* the hot path is written out in scalars: per sample it is all the filter does */
+    if (f->mode == QT_FUSION_GYRO) f->ab_sum.x += acc.x, f->ab_sum.y += acc.y, f->ab_sum.z += acc.z;
+
+    /* Tait: q_gyr = q_gyr exp((w - b) dt / 2) by its series (|w dt| << 1) */
+    float h = dt * 0.5f;
+    float wx = (gyr.x - f->bias.x) * h, wy = (gyr.y - f->bias.y) * h, wz = (gyr.z - f->bias.z) * h;
+    float t2 = wx * wx + wy * wy + wz * wz, c = 1 - 0.5f * t2, sc = 1 - t2 * (1.0f / 6);
+    wx *= sc, wy *= sc, wz *= sc;
+    qt_quat_t p = f->q_gyr;
+    float qw = p.w * c - p.x * wx - p.y * wy - p.z * wz;
+    float qx = p.w * wx + p.x * c + p.y * wz - p.z * wy;
+    float qy = p.w * wy - p.x * wz + p.y * c + p.z * wx;
+    float qz = p.w * wz + p.x * wy - p.y * wx + p.z * c;
+    /* renormalized at each correction: the series keeps |q| within 1e-7 a step */
+    f->q_gyr.w = qw, f->q_gyr.x = qx, f->q_gyr.y = qy, f->q_gyr.z = qz;
+    if (f->mode != QT_FUSION_GYRO) {
+        /* accelerometer into the inertial frame: a + w t + u x t, t = 2 u x a */
+        float tx = 2 * (qy * acc.z - qz * acc.y), ty = 2 * (qz * acc.x - qx * acc.z), tz = 2 * (qx * acc.y - qy * acc.x);
+        f->acc_sum.x += acc.x + qw * tx + qy * tz - qz * ty;
+        f->acc_sum.y += acc.y + qw * ty + qz * tx - qx * tz;
+        f->acc_sum.z += acc.z + qw * tz + qx * ty - qy * tx;
+    }
+    f->sum_dt += dt;
+    if (++f->sum_n >= f->corr_every) correct(f, mag);
+    return 0;
+}
+
+qt_quat_t qt_fusion_quat(const qt_fusion_t *f)
+{
+    return fq_normalize(fq_mul(f->q_mag, fq_mul(f->q_acc, f->q_gyr)));
+}

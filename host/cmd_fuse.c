@@ -1,0 +1,245 @@
+/* qtrack fuse / eval-orientation: drift-corrected orientation from IMU recordings, and its
+ * error against a reference with the BROAD benchmark's definitions. */
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cmd.h"
+#include "csv.h"
+#include "out.h"
+#include "qtrack/fusion.h"
+
+static const char fuse_help[] =
+    "usage: qtrack fuse IN.csv [--mode gyro|6d|9d] [-o OUT.csv]\n"
+    "\n"
+    "Estimates the orientation (body -> ENU) from t,gx,gy,gz,ax,ay,az[,mx,my,mz] (s, rad/s, m/s^2,\n"
+    "uT) and writes t,qw,qx,qy,qz, one row per input row: gyro integration (Tait) with bias\n"
+    "estimation, inclination from the accelerometer, heading from the magnetometer in 9d.\n"
+    "Default mode: 9d when the file has mx,my,mz, else 6d. The first row aligns the estimate.\n";
+
+static const char eval_help[] =
+    "usage: qtrack eval-orientation EST.csv TRUTH.csv [--keep-heading-offset]\n"
+    "\n"
+    "Total, heading and inclination RMSE in degrees, BROAD benchmark definitions: e = q_est\n"
+    "q_true^-1 (world frame); heading = its rotation about the vertical, 2 atan2(e_z, e_w);\n"
+    "inclination = the rest, 2 acos(sqrt(e_w^2 + e_z^2)); total = its angle. Rows: those with\n"
+    "movement = 1 when TRUTH has that column, and truth present. The constant heading offset\n"
+    "between the reference's frame and magnetic north (the mean heading error) is removed\n"
+    "first, as BROAD does, unless --keep-heading-offset. Rows are matched by t.\n";
+
+int cmd_fuse(int argc, char **argv)
+{
+    const char *in = NULL, *out = NULL, *mode_s = NULL;
+    for (int i = 1; i < argc; i++) {
+        if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
+            fputs(fuse_help, stdout);
+            return 0;
+        } else if (!strcmp(argv[i], "--mode") && i + 1 < argc) mode_s = argv[++i];
+        else if (!strcmp(argv[i], "-o") && i + 1 < argc) out = argv[++i];
+        else if (argv[i][0] != '-' || !strcmp(argv[i], "-")) {
+            if (in) {
+                fprintf(stderr, "qtrack fuse: one input file\n");
+                return 2;
+            }
+            in = argv[i];
+        } else {
+            fprintf(stderr, "qtrack fuse: unexpected '%s'\n\n%s", argv[i], fuse_help);
+            return 2;
+        }
+    }
+    if (!in) {
+        fputs(fuse_help, stderr);
+        return 2;
+    }
+    host_csv_t c;
+    host_out_t o = {0};
+    int rc = host_csv_open(&c, in), status = 2;
+    const char *names[10] = {"t", "gx", "gy", "gz", "ax", "ay", "az", "mx", "my", "mz"};
+    int col[10];
+    for (int k = 0; k < 10; k++) col[k] = rc ? -1 : host_csv_col(&c, names[k]);
+    int has_mag = col[7] >= 0 && col[8] >= 0 && col[9] >= 0;
+    qt_fusion_mode_t mode = has_mag ? QT_FUSION_9D : QT_FUSION_6D;
+    if (mode_s) {
+        if (!strcmp(mode_s, "gyro")) mode = QT_FUSION_GYRO;
+        else if (!strcmp(mode_s, "6d")) mode = QT_FUSION_6D;
+        else if (!strcmp(mode_s, "9d")) mode = QT_FUSION_9D;
+        else {
+            fprintf(stderr, "qtrack fuse: --mode gyro|6d|9d, not '%s'\n", mode_s);
+            host_csv_close(&c);
+            return 2;
+        }
+    }
+    if (rc == 0)
+        for (int k = 0; k < (mode == QT_FUSION_9D ? 10 : 7); k++)
+            if (col[k] < 0) {
+                rc = host_csv_fail(&c, -1, "missing column '%s'", names[k]);
+                break;
+            }
+    if (rc) goto bad;
+    if (host_out_open(&o, out) != 0) {
+        host_csv_close(&c);
+        return 1;
+    }
+    fprintf(o.f, "t,qw,qx,qy,qz\n");
+    qt_fusion_t f;
+    qt_fusion_init(&f, mode, NULL);
+    double tp = 0;
+    unsigned long rows = 0, rejected = 0;
+    while ((rc = host_csv_next(&c)) == 1) {
+        double v[10];
+        int nk = mode == QT_FUSION_9D ? 10 : 7;
+        for (int k = 0; k < nk; k++)
+            if ((rc = host_csv_num(&c, col[k], &v[k], 0)) != 0) goto bad;
+        if (rows && !(v[0] > tp)) {
+            rc = host_csv_fail(&c, col[0], "t not increasing: %.17g after %.17g", v[0], tp);
+            goto bad;
+        }
+        qt_vec3_t g = qt_vec3_make((float)v[1], (float)v[2], (float)v[3]);
+        qt_vec3_t a = qt_vec3_make((float)v[4], (float)v[5], (float)v[6]);
+        qt_vec3_t m = qt_vec3_make((float)v[7 % nk], (float)v[8 % nk], (float)v[9 % nk]);
+        if (rows == 0) qt_fusion_align(&f, a, mode == QT_FUSION_9D ? &m : NULL);
+        else if (qt_fusion_update(&f, g, a, mode == QT_FUSION_9D ? &m : NULL, (float)(v[0] - tp)) != 0) rejected++;
+        qt_quat_t q = qt_fusion_quat(&f);
+        fprintf(o.f, "%.17g,%.9g,%.9g,%.9g,%.9g\n", v[0], (double)q.w, (double)q.x, (double)q.y, (double)q.z);
+        tp = v[0];
+        rows++;
+    }
+    if (rc < 0) goto bad;
+    if (!rows) {
+        rc = host_csv_fail(&c, -1, "no data rows");
+        goto bad;
+    }
+    if (rejected) fprintf(stderr, "qtrack fuse: %lu samples rejected (dt out of range)\n", rejected);
+    host_csv_close(&c);
+    return host_out_commit(&o) == 0 ? 0 : 1;
+bad:
+    fprintf(stderr, "qtrack fuse: %s\n", c.err);
+    if (rc == -EIO) status = 1;
+    host_csv_close(&c);
+    host_out_abort(&o);
+    return status;
+}
+
+typedef struct {
+    double *t;
+    qt_quatd_t *q;
+    signed char *mv; /* movement flag or -1 */
+    size_t n;
+} series_t;
+
+static int read_series(const char *path, series_t *s, const char *who)
+{
+    host_csv_t c;
+    int rc = host_csv_open(&c, path);
+    int col[6] = {-1, -1, -1, -1, -1, -1};
+    const char *nm[6] = {"t", "qw", "qx", "qy", "qz", "movement"};
+    for (int k = 0; k < 6 && rc == 0; k++) col[k] = host_csv_col(&c, nm[k]);
+    if (rc == 0 && (col[0] < 0 || col[1] < 0 || col[2] < 0 || col[3] < 0 || col[4] < 0))
+        rc = host_csv_fail(&c, -1, "need columns t,qw,qx,qy,qz");
+    size_t cap = 0;
+    memset(s, 0, sizeof *s);
+    while (rc == 0 && (rc = host_csv_next(&c)) == 1) {
+        double v[6];
+        rc = 0;
+        for (int k = 0; k < 6 && rc == 0; k++) {
+            v[k] = 0;
+            if (col[k] >= 0) rc = host_csv_num(&c, col[k], &v[k], k > 0);
+        }
+        if (rc) break;
+        if (s->n == cap) {
+            cap = cap ? 2 * cap : 8192;
+            s->t = realloc(s->t, cap * sizeof *s->t);
+            s->q = realloc(s->q, cap * sizeof *s->q);
+            s->mv = realloc(s->mv, cap);
+            if (!s->t || !s->q || !s->mv) {
+                fprintf(stderr, "%s: out of memory\n", who);
+                exit(1);
+            }
+        }
+        s->t[s->n] = v[0];
+        s->q[s->n] = qt_quatd_make(v[1], v[2], v[3], v[4]);
+        s->mv[s->n] = col[5] < 0 ? -1 : isnan(v[5]) ? 0 : (v[5] == 1);
+        s->n++;
+    }
+    if (rc < 0) {
+        fprintf(stderr, "%s: %s\n", who, c.err);
+        host_csv_close(&c);
+        return rc == -EIO ? 1 : 2;
+    }
+    host_csv_close(&c);
+    return 0;
+}
+
+static void free_series(series_t *s) { free(s->t), free(s->q), free(s->mv); }
+
+int cmd_eval_orientation(int argc, char **argv)
+{
+    const char *f[2] = {0};
+    int nf = 0, keep = 0;
+    for (int i = 1; i < argc; i++) {
+        if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
+            fputs(eval_help, stdout);
+            return 0;
+        } else if (!strcmp(argv[i], "--keep-heading-offset")) keep = 1;
+        else if (argv[i][0] != '-' && nf < 2) f[nf++] = argv[i];
+        else {
+            fprintf(stderr, "qtrack eval-orientation: unexpected '%s'\n\n%s", argv[i], eval_help);
+            return 2;
+        }
+    }
+    if (nf != 2) {
+        fputs(eval_help, stderr);
+        return 2;
+    }
+    series_t e, r;
+    int rc = read_series(f[0], &e, "qtrack eval-orientation");
+    if (rc) return rc;
+    if ((rc = read_series(f[1], &r, "qtrack eval-orientation")) != 0) {
+        free_series(&e);
+        return rc;
+    }
+    /* errors in the world frame over the scored rows, matched by t */
+    size_t j = 0, used = 0, unmatched = 0;
+    double sh = 0, ch = 0;
+    qt_quatd_t *err = malloc((r.n + 1) * sizeof *err);
+    if (!err) return 1;
+    for (size_t i = 0; i < r.n; i++) {
+        if (r.mv[i] == 0) continue;
+        qt_quatd_t qt = r.q[i];
+        if (isnan(qt.w) || isnan(qt.x) || isnan(qt.y) || isnan(qt.z)) continue;
+        while (j < e.n && e.t[j] < r.t[i] - 1e-9) j++;
+        if (j >= e.n || fabs(e.t[j] - r.t[i]) > 1e-6 || isnan(e.q[j].w)) {
+            unmatched++;
+            continue;
+        }
+        qt_quatd_t d = qt_quatd_mul(qt_quatd_normalize(e.q[j]), qt_quatd_conj(qt_quatd_normalize(qt)));
+        if (d.w < 0) d = qt_quatd_neg(d);
+        err[used++] = d;
+        double h = 2 * atan2(d.z, d.w);
+        sh += sin(h), ch += cos(h);
+    }
+    if (!used) {
+        fprintf(stderr, "qtrack eval-orientation: no rows to score (movement = 1, truth present, times matching)\n");
+        free(err), free_series(&e), free_series(&r);
+        return 2;
+    }
+    double off = keep ? 0 : atan2(sh, ch); /* circular mean of the heading error */
+    qt_quatd_t rot = qt_quatd_make(cos(-off / 2), 0, 0, sin(-off / 2));
+    double st = 0, shd = 0, si = 0;
+    for (size_t k = 0; k < used; k++) {
+        qt_quatd_t d = qt_quatd_mul(rot, err[k]);
+        if (d.w < 0) d = qt_quatd_neg(d);
+        double tot = qt_quatd_angle(d), head = 2 * atan2(d.z, d.w);
+        double inc = 2 * acos(fmin(1.0, sqrt(d.w * d.w + d.z * d.z)));
+        st += tot * tot, shd += head * head, si += inc * inc;
+    }
+    const double D = 180 / 3.14159265358979323846;
+    printf("rows scored: %zu%s\n", used, unmatched ? " (some truth rows had no estimate at their t)" : "");
+    printf("heading offset removed: %.3f deg\n", off * D);
+    printf("RMSE total %.3f deg, heading %.3f deg, inclination %.3f deg\n", sqrt(st / used) * D, sqrt(shd / used) * D,
+           sqrt(si / used) * D);
+    free(err), free_series(&e), free_series(&r);
+    return 0;
+}

@@ -1,0 +1,87 @@
+/* qtrack drift correction: gyro bias, gravity and magnetometer on top of Tait's integrator.
+ *
+ * The estimate is split into three rotations (after Laidig & Seel's VQF):
+ *   q = q_mag  q_acc  q_gyr
+ *   q_gyr  body -> an inertial frame I: the gyro integrated (bias removed);
+ *   q_acc  I -> a frame E' whose z is up: the inclination correction;
+ *   q_mag  E' -> ENU: a rotation about up (heading), from the magnetometer in 9D.
+ * The accelerometer is rotated into I and low-pass filtered there (time constant tau_acc):
+ * in a frame that does not turn with the body, linear accelerations average out while
+ * gravity stays put, so q_acc can align the filtered vector with up at every step without
+ * following the motion. The magnetometer's horizontal direction in E' corrects the heading
+ * with time constant tau_mag, skipped while the field's norm or dip differs from the
+ * learned reference (a magnetic disturbance). The gyro bias is estimated at rest (gyro and
+ * accelerometer steady for rest_time) from the low-passed gyro, and while moving from the
+ * inclination corrections that the bias causes.
+ *
+ * Units: s, rad/s, m/s^2, uT (any unit for the magnetometer: only its direction and the
+ * ratio to the learned norm are used). Float (qt_fusion_*) with no allocation. Prefix
+ * qt_fusion_.
+ */
+#ifndef QTRACK_FUSION_H
+#define QTRACK_FUSION_H
+
+#include <stdint.h>
+
+#include "qtrack/quat.h"
+
+typedef enum { QT_FUSION_GYRO = 0, QT_FUSION_6D, QT_FUSION_9D } qt_fusion_mode_t;
+
+typedef struct {
+    float tau_acc;          /* s, low-pass of the inertial-frame accelerometer (3) */
+    float tau_mag;          /* s, heading correction time constant (9) */
+    float tau_bias;         /* s, time constant of the motion bias estimate (60) */
+    float bias_max;         /* rad/s, largest bias believed (0.35 = 20 deg/s) */
+    float rest_gyro;        /* rad/s, rest: gyro within this of its low-pass (0.035 = 2 deg/s) */
+    float rest_acc;         /* m/s^2, rest: accelerometer within this of its low-pass (0.5) */
+    float rest_time;        /* s, rest lasts this long before its bias is used (1.5) */
+    float mag_norm_tol;     /* fraction, field norm off by more = disturbed (0.1) */
+    float mag_dip_tol;      /* rad, dip angle off by more = disturbed (0.175 = 10 deg) */
+    float mag_new_time;     /* s, a steady new field is accepted as the reference after (20) */
+    float corr_rate;        /* Hz, the corrections run at about this rate on the mean of the
+                               samples in between (25): the cost per sample stays small */
+    float mag_calib[12];    /* hard iron (3, uT) then soft iron (3x3 row-major): m = S (raw - h) */
+} qt_fusion_settings_t;
+
+void qt_fusion_defaults(qt_fusion_settings_t *s);
+
+typedef struct {
+    qt_fusion_settings_t set;
+    qt_fusion_mode_t mode;
+    int started;
+    qt_quat_t q_gyr, q_acc, q_mag;
+    qt_vec3_t bias;              /* rad/s */
+    /* second-order Butterworth low-pass of the inertial-frame accelerometer */
+    float lp_b[3], lp_a[2], lp_dt;   /* designed for the correction interval lp_dt */
+    qt_vec3_t acc_sum;               /* inertial-frame accelerometer summed since the last correction */
+    qt_vec3_t ab_sum;                /* body-frame accelerometer summed (rest detection, gyro mode) */
+    qt_quat_t q_win;                 /* q_gyr at the start of the window */
+    float sum_dt;                    /* s summed */
+    uint16_t sum_n, corr_every;      /* samples summed; samples per correction */
+    float lp_x[3][2], lp_y[3][2];
+    qt_vec3_t acc_lp;            /* its output, m/s^2, frame I */
+    /* rest detection */
+    qt_vec3_t rest_g, rest_a;    /* first-order low-passes of gyro and accelerometer */
+    float rest_t;                /* s at rest so far */
+    /* magnetometer reference */
+    float mag_norm, mag_dip;     /* learned field norm and dip (rad) */
+    float mag_dist_t, mag_new_norm, mag_new_dip;
+    int mag_ref;                 /* reference learned */
+    uint32_t mag_disturbed;      /* samples judged disturbed */
+    uint32_t n;                  /* updates */
+    uint32_t nc;                 /* corrections */
+    uint32_t bad_windows;        /* correction windows dropped for a non-finite accelerometer or magnetometer */
+} qt_fusion_t;
+
+void qt_fusion_init(qt_fusion_t *f, qt_fusion_mode_t mode, const qt_fusion_settings_t *s);
+/* Initial alignment from the first sample: inclination from the accelerometer, heading
+ * from the magnetometer (9D). Optional: without it the first update aligns. */
+void qt_fusion_align(qt_fusion_t *f, qt_vec3_t acc, const qt_vec3_t *mag);
+/* One sample: gyro (rad/s) over the interval dt (s) that ends now, accelerometer, and
+ * magnetometer (may be NULL outside 9D). A non-finite gyro or a dt outside (0, 1) s is
+ * ignored (returns -1); a non-finite accelerometer or magnetometer drops that correction
+ * window (counted in bad_windows). */
+int qt_fusion_update(qt_fusion_t *f, qt_vec3_t gyr, qt_vec3_t acc, const qt_vec3_t *mag, float dt);
+qt_quat_t qt_fusion_quat(const qt_fusion_t *f); /* body -> ENU */
+
+#endif
