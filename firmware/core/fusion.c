@@ -202,12 +202,13 @@ static void correct(qt_fusion_t *f, const qt_vec3_t *mag)
         f->q_acc = fq_normalize(fq_mul(qc, f->q_acc));
         corr = fv_make(2 * qc.x, 2 * qc.y, 0);
     }
-    if (f->mode == QT_FUSION_9D && mag) corr.z = mag_step(f, *mag, dt);
+    /* the heading correction is not fed to the bias: a magnetic disturbance that slips
+     * through would turn into a gyro bias */
+    if (f->mode == QT_FUSION_9D && mag) (void)mag_step(f, *mag, dt);
     /* motion bias: a bias error b turns q_gyr by b dt, which the corrections undo; the
      * corrections, taken back into the body frame, estimate -b (slowly, through the lag) */
     if (f->rest_t < s->rest_time && (float)f->nc * dt > 2 * s->tau_acc) {
-        qt_quat_t qb = fq_mul(f->q_mag, fq_mul(f->q_acc, f->q_gyr));
-        qt_vec3_t cb = fq_rotate(fq_conj(qb), corr);
+        qt_vec3_t cb = fq_rotate(fq_conj(fq_mul(f->q_acc, f->q_gyr)), corr); /* E' -> body */
         f->bias = fv_sub(f->bias, fv_scale(cb, 1.0f / s->tau_bias));
         float b2 = fv_dot(f->bias, f->bias);
         if (b2 > s->bias_max * s->bias_max) f->bias = fv_scale(f->bias, s->bias_max / sqrtf(b2));

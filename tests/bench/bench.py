@@ -37,6 +37,33 @@ def run_qt(build, *args):
                           check=True).stdout
 
 
+def fusion(build, bench):
+    """Drift correction: BROAD accuracy (when the data is there), the simulator table
+    (test_fusion), and instructions per update."""
+    print("\n== Drift correction (fusion) ==")
+    data = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..", "shared", "data", "broad")
+    p = subprocess.run(["/usr/bin/python3", os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "host",
+                                                           "test_fusion_broad.py"),
+                        os.path.join(build, "host", "qtrack"), data], capture_output=True, text=True)
+    print("BROAD (9D total / 6D inclination RMSE; VQF 1.68 / 0.71, Madgwick 5.48 / 2.84, Fusion 4.98 / 2.69):")
+    for line in p.stdout.splitlines():
+        print("  " + line)
+    print("simulator, 10-minute runs:")
+    p = subprocess.run([os.path.join(build, "tests", "unit", "test_fusion"), "600"], capture_output=True, text=True)
+    for line in p.stdout.splitlines()[:-1]:
+        print("  " + line)
+    print("instructions per update (x86-64 -O2, callgrind; Madgwick ~230 6D / ~470 9D, VQF ~2200 / ~2800):")
+    print("  %-8s %10s %10s %10s" % ("rate", "gyro", "6d", "9d"))
+    for rate in ["100", "286", "1000"]:
+        row = []
+        for mode in ["gyro", "6d", "9d"]:
+            exe = os.path.join(bench, "bench_fusion")
+            c1 = callgrind_ir(exe, [mode, rate, "4000"])
+            c2 = callgrind_ir(exe, [mode, rate, "8000"])
+            row.append("%.0f" % ((c2 - c1) / 4000))
+        print("  %-8s %10s %10s %10s" % (rate + " Hz", *row))
+
+
 def limits(build, bench):
     """Joint-limit models: leave-one-subject-out on the shared shoulder data (or the
     simulator when it is absent), and instructions per check."""
@@ -114,6 +141,7 @@ def main():
             row.append("%.0f" % ((c2 - c1) / n))
         print("  %-8s %10s %10s %10s" % (m, *row))
 
+    fusion(a.build, bench)
     limits(a.build, bench)
 
     print("\n== Portable core size (arm-none-eabi-size, MinSizeRel) ==")

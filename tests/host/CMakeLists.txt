@@ -25,3 +25,8 @@ set_tests_properties(host_limits_loso PROPERTIES SKIP_RETURN_CODE 77)
 add_test(NAME host_descriptor
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_descriptor.py $<TARGET_FILE:qtrack>
                  ${PROJECT_SOURCE_DIR}/include/qtrack/proto.h)
+
+add_test(NAME host_fusion_broad
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_fusion_broad.py $<TARGET_FILE:qtrack>
+                 ${PROJECT_SOURCE_DIR}/../shared/data/broad)
+set_tests_properties(host_fusion_broad PROPERTIES SKIP_RETURN_CODE 77)

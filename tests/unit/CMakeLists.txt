@@ -44,3 +44,7 @@ add_test(NAME unit_proto COMMAND test_proto)
 add_executable(test_usbd test_usbd.c)
 target_link_libraries(test_usbd PRIVATE qtrack_usb)
 add_test(NAME unit_usbd COMMAND test_usbd)
+
+add_executable(test_fusion test_fusion.c)
+target_link_libraries(test_fusion PRIVATE qtrack_sim)
+add_test(NAME unit_fusion COMMAND test_fusion 600)

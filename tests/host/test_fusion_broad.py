@@ -1,0 +1,40 @@
+#!/usr/bin/python3
+"""qtrack fuse + eval-orientation on the two BROAD trials of ../shared/data/broad (IMU with
+optical truth; Laidig et al. 2021, CC BY 4.0): the default settings must reach 9D total
+RMSE <= 1.7 deg and 6D inclination RMSE <= 0.75 deg, averaged over the two trials (VQF:
+1.68 / 0.71). The 9D figure is asserted with the heading offset removed (as BROAD
+evaluates) and also kept. Exit 77 (skipped) when the data is absent.
+
+usage: test_fusion_broad.py QTRACK DATA_DIR
+"""
+import os
+import re
+import subprocess
+import sys
+import tempfile
+
+QT, DATA = sys.argv[1], sys.argv[2]
+TRIALS = ["05_undisturbed_slow_rotation_with_breaks_B", "29_disturbed_stationary_magnet_B"]
+if not all(os.path.exists(os.path.join(DATA, t + ".csv")) for t in TRIALS):
+    print("BROAD trials not found in %s: skipped" % DATA)
+    sys.exit(77)
+tmp = tempfile.mkdtemp(prefix="qtrack-broad-")
+res = {}
+for t in TRIALS:
+    src = os.path.join(DATA, t + ".csv")
+    for mode in ["6d", "9d"]:
+        est = os.path.join(tmp, "%s_%s.csv" % (t, mode))
+        subprocess.run([QT, "fuse", src, "--mode", mode, "-o", est], check=True)
+        for keep in [False, True]:
+            out = subprocess.run([QT, "eval-orientation", est, src] + (["--keep-heading-offset"] if keep else []),
+                                 capture_output=True, text=True, check=True).stdout
+            m = re.search(r"RMSE total ([0-9.]+) deg, heading ([0-9.]+) deg, inclination ([0-9.]+) deg", out)
+            res[(t, mode, keep)] = tuple(map(float, m.groups()))
+            print("%s %s%s: total %.3f, heading %.3f, inclination %.3f" % (t, mode, " (offset kept)" if keep else "",
+                                                                            *res[(t, mode, keep)]))
+avg = lambda mode, keep, k: sum(res[(t, mode, keep)][k] for t in TRIALS) / len(TRIALS)
+t9, t9k, i6 = avg("9d", False, 0), avg("9d", True, 0), avg("6d", False, 2)
+print("average: 9D total %.3f deg (offset kept: %.3f), 6D inclination %.3f deg" % (t9, t9k, i6))
+ok = t9 <= 1.7 and t9k <= 1.7 and i6 <= 0.75
+print("test_fusion_broad: %s" % ("passed" if ok else "FAILED"))
+sys.exit(0 if ok else 1)

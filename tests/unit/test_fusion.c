@@ -1,0 +1,144 @@
+/* firmware/core/fusion.c on the simulator's exact truth: alignment, bias estimation at rest,
+ * rejection of bad input, and the accuracy of 10-minute random and shoulder runs for every
+ * noise profile (with a magnetic disturbance in the shoulder runs), in the BROAD error
+ * definitions. Prints the figures that `make bench` also prints; asserts the bounds
+ * reached (docs/fusion.md). */
+#include "check.h"
+#include "qtrack/fusion.h"
+#include "sim_scenario.h"
+#include "sim_sensor.h"
+
+#define PI 3.14159265358979323846
+#define DEG (PI / 180)
+
+typedef struct {
+    double incl, head, total; /* RMSE, deg */
+    double max_incl;
+} errs_t;
+
+static void err_add(qt_quatd_t est, qt_quatd_t truth, double *si, double *sh, double *st, double *mi)
+{
+    qt_quatd_t e = qt_quatd_mul(est, qt_quatd_conj(truth));
+    if (e.w < 0) e = qt_quatd_neg(e);
+    double h = 2 * atan2(e.z, e.w), inc = 2 * acos(fmin(1, sqrt(e.w * e.w + e.z * e.z)));
+    *si += inc * inc, *sh += h * h, *st += pow(qt_quatd_angle(e), 2);
+    if (inc > *mi) *mi = inc;
+}
+
+/* Simulates scenario name for dur s at rate with profile, fuses in mode; scores after
+ * the first 10 s (initial convergence). */
+static errs_t run(const char *name, const char *profile, qt_fusion_mode_t mode, double dur, double rate, int disturb,
+                  uint64_t seed)
+{
+    static sim_scenario_t sc;
+    const sim_scenario_info_t *in = sim_scenario_find(name);
+    double v[SIM_MAX_PARAMS][3];
+    for (int i = 0; i < in->nparams; i++) memcpy(v[i], in->params[i].def, sizeof v[i]);
+    char msg[128];
+    if (sim_scenario_build(&sc, in, (const double(*)[3])v, seed, dur, msg, sizeof msg)) {
+        fprintf(stderr, "%s\n", msg);
+        exit(2);
+    }
+    sim_mag_env_t env;
+    sim_mag_env_default(&env);
+    if (disturb) env.dist_t0 = dur / 2, env.dist_dur = 20, env.dist_amp = 40, env.dist_dir = qt_vec3d_make(1, 0.3, 0.2);
+    sim_sensor_t sen;
+    sim_sensor_init(&sen, sim_noise_find(profile), &env, rate, seed);
+    qt_fusion_t f;
+    qt_fusion_init(&f, mode, NULL);
+    double si = 0, sh = 0, st = 0, mi = 0;
+    long n = (long)(dur * rate), scored = 0;
+    for (long k = 0; k <= n; k++) {
+        double t = k / rate;
+        qt_quatd_t q = sim_scenario_q(&sc, t);
+        sim_reading_t r;
+        sim_sensor_sample(&sen, t, sim_scenario_rate(&sc, t), qt_vec3d_make(0, 0, 0), q, sim_scenario_acc(&sc, t), &r);
+        qt_vec3_t g = qt_vec3_make((float)r.g[0], (float)r.g[1], (float)r.g[2]);
+        qt_vec3_t a = qt_vec3_make((float)r.a[0], (float)r.a[1], (float)r.a[2]);
+        qt_vec3_t m = qt_vec3_make((float)r.m[0], (float)r.m[1], (float)r.m[2]);
+        if (k == 0) qt_fusion_align(&f, a, &m);
+        else qt_fusion_update(&f, g, a, mode == QT_FUSION_9D ? &m : NULL, (float)(1 / rate));
+        if (t < 10) continue;
+        qt_quat_t e = qt_fusion_quat(&f);
+        err_add(qt_quatd_make(e.w, e.x, e.y, e.z), q, &si, &sh, &st, &mi);
+        scored++;
+    }
+    errs_t r = {sqrt(si / scored) / DEG, sqrt(sh / scored) / DEG, sqrt(st / scored) / DEG, mi / DEG};
+    return r;
+}
+
+static void test_alignment_and_input(void)
+{
+    qt_fusion_t f;
+    qt_fusion_init(&f, QT_FUSION_9D, NULL);
+    /* a body turned 30 deg about x and 40 about z, at rest: gravity and field in body axes */
+    qt_quatd_t q = qt_quatd_mul(qt_quatd_from_axis_angle(qt_vec3d_make(0, 0, 1), 40 * DEG),
+                                qt_quatd_from_axis_angle(qt_vec3d_make(1, 0, 0), 30 * DEG));
+    sim_mag_env_t env;
+    sim_mag_env_default(&env);
+    qt_vec3d_t g = qt_quatd_rotate(qt_quatd_conj(q), qt_vec3d_make(0, 0, 9.81));
+    qt_vec3d_t m = qt_quatd_rotate(qt_quatd_conj(q), sim_mag_world(&env, 0));
+    qt_vec3_t gf = qt_vec3_make((float)g.x, (float)g.y, (float)g.z), mf = qt_vec3_make((float)m.x, (float)m.y, (float)m.z);
+    qt_fusion_align(&f, gf, &mf);
+    qt_quat_t e = qt_fusion_quat(&f);
+    double d = qt_quatd_dist(qt_quatd_make(e.w, e.x, e.y, e.z), q) / DEG;
+    CHECK(d < 0.01, "initial alignment %.4f deg off", d);
+    /* bad input is refused and changes nothing */
+    qt_vec3_t nan3 = qt_vec3_make(NAN, 0, 0), z = qt_vec3_make(0, 0, 0);
+    CHECK(qt_fusion_update(&f, nan3, gf, &mf, 0.01f) == -1, "NaN gyro refused");
+    CHECK(qt_fusion_update(&f, z, gf, &mf, 0) == -1 && qt_fusion_update(&f, z, gf, &mf, 2) == -1, "bad dt refused");
+    qt_quat_t e2 = qt_fusion_quat(&f);
+    CHECK(!memcmp(&e, &e2, sizeof e), "state unchanged");
+    for (int k = 0; k < 100; k++) qt_fusion_update(&f, z, k == 50 ? nan3 : gf, &mf, 0.01f);
+    CHECK(f.bad_windows == 1, "a NaN accelerometer drops its window (%u)", f.bad_windows);
+    e2 = qt_fusion_quat(&f);
+    CHECK(qt_quatd_dist(qt_quatd_make(e2.w, e2.x, e2.y, e2.z), q) / DEG < 0.05, "still aligned after bad input");
+}
+
+static void test_bias_at_rest(void)
+{
+    /* ideal sensors at rest with a 2 deg/s bias added to the gyro: estimated within 0.02 deg/s */
+    qt_fusion_t f;
+    qt_fusion_init(&f, QT_FUSION_6D, NULL);
+    qt_vec3_t b = qt_vec3_make(2 * DEG, -1 * DEG, 0.5 * DEG), a = qt_vec3_make(0, 0, 9.81f);
+    qt_fusion_align(&f, a, NULL);
+    for (int k = 0; k < 3000; k++) qt_fusion_update(&f, b, a, NULL, 0.01f); /* 30 s */
+    qt_vec3_t e = qt_vec3_sub(f.bias, b);
+    CHECK(qt_vec3_norm(e) / DEG < 0.02, "rest bias error %.4f deg/s", qt_vec3_norm(e) / DEG);
+    qt_quat_t q = qt_fusion_quat(&f);
+    /* the first 1.5 s (before rest is declared) tilt the gyro frame by up to 3 deg; the
+     * inclination correction (tau 3 s) has taken that back after 30 s */
+    double inc = 2 * acos(fminf(1, sqrtf(q.w * q.w + q.z * q.z))) / DEG;
+    CHECK(inc < 0.1, "inclination after 30 s at rest with a 2 deg/s bias: %.3f deg", inc);
+}
+
+int main(int argc, char **argv)
+{
+    double dur = argc > 1 ? atof(argv[1]) : 600;
+    test_alignment_and_input();
+    test_bias_at_rest();
+    /* bounds reached (RMSE, deg, 10-minute runs at 100 Hz, seed 3), 15% above the measured
+     * figures (docs/fusion.md): a regression guard, not a goal. They are far above BROAD's
+     * because the simulated parts are uncalibrated: accelerometer offsets of 20-50 mg tilt
+     * the estimate by 1-3 deg unobservably, and the mpu6050's 7 deg/s (1 sigma) turn-on gyro
+     * bias is not learned during these runs' continuous motion. */
+    const char *profiles[] = {"ideal", "mpu6050", "icm42688", "bmi270", "lsm6dso"};
+    const double bound_incl[5][2] = {{0.61, 0.48}, {20.6, 10.1}, {3.34, 2.57}, {3.33, 2.57}, {4.61, 2.96}};
+    const double bound_head[5][2] = {{0.51, 2.52}, {15.9, 56.0}, {2.69, 5.84}, {2.65, 5.85}, {3.51, 7.19}};
+    printf("RMSE (deg) over %.0f s at 100 Hz after 10 s of convergence:\n", dur);
+    printf("%-9s %-9s %8s %8s %8s\n", "profile", "scenario", "6D incl", "9D incl", "9D head");
+    for (int p = 0; p < 5; p++) {
+        for (int s = 0; s < 2; s++) {
+            const char *sc = s ? "shoulder" : "random";
+            errs_t e6 = run(sc, profiles[p], QT_FUSION_6D, dur, 100, 0, 3);
+            errs_t e9 = run(sc, profiles[p], QT_FUSION_9D, dur, 100, s, 3);
+            printf("%-9s %-9s %8.3f %8.3f %8.3f%s\n", profiles[p], sc, e6.incl, e9.incl, e9.head,
+                   s ? "  (with a 40 uT disturbance for 20 s)" : "");
+            if (dur < 600) continue; /* the bounds are for 10-minute runs */
+            CHECK(e6.incl <= bound_incl[p][s] && e9.incl <= bound_incl[p][s], "%s %s inclination %.3f / %.3f > %.2f",
+                  profiles[p], sc, e6.incl, e9.incl, bound_incl[p][s]);
+            CHECK(e9.head <= bound_head[p][s], "%s %s heading %.3f > %.2f", profiles[p], sc, e9.head, bound_head[p][s]);
+        }
+    }
+    return check_report("test_fusion");
+}
