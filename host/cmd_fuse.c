@@ -12,12 +12,14 @@
 #include "qtrack/fusion.h"
 
 static const char fuse_help[] =
-    "usage: qtrack fuse IN.csv [--mode gyro|6d|9d] [-o OUT.csv]\n"
+    "usage: qtrack fuse IN.csv [--mode gyro|6d|9d] [--fixed] [-o OUT.csv]\n"
     "\n"
     "Estimates the orientation (body -> ENU) from t,gx,gy,gz,ax,ay,az[,mx,my,mz] (s, rad/s, m/s^2,\n"
     "uT) and writes t,qw,qx,qy,qz, one row per input row: gyro integration (Tait) with bias\n"
     "estimation, inclination from the accelerometer, heading from the magnetometer in 9d.\n"
-    "Default mode: 9d when the file has mx,my,mz, else 6d. The first row aligns the estimate.\n";
+    "Default mode: 9d when the file has mx,my,mz, else 6d. The first row aligns the estimate.\n"
+    "--fixed runs the device's integer path (gyro Q7.24 rad/s, accelerometer and magnetometer\n"
+    "Q16.16, dt in whole microseconds).\n";
 
 static const char eval_help[] =
     "usage: qtrack eval-orientation EST.csv TRUTH.csv [--keep-heading-offset]\n"
@@ -32,11 +34,13 @@ static const char eval_help[] =
 int cmd_fuse(int argc, char **argv)
 {
     const char *in = NULL, *out = NULL, *mode_s = NULL;
+    int fixed = 0;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
             fputs(fuse_help, stdout);
             return 0;
         } else if (!strcmp(argv[i], "--mode") && i + 1 < argc) mode_s = argv[++i];
+        else if (!strcmp(argv[i], "--fixed")) fixed = 1;
         else if (!strcmp(argv[i], "-o") && i + 1 < argc) out = argv[++i];
         else if (argv[i][0] != '-' || !strcmp(argv[i], "-")) {
             if (in) {
@@ -84,7 +88,9 @@ int cmd_fuse(int argc, char **argv)
     }
     fprintf(o.f, "t,qw,qx,qy,qz\n");
     qt_fusion_t f;
+    qt_fusionx_t fx;
     qt_fusion_init(&f, mode, NULL);
+    qt_fusionx_init(&fx, mode, NULL);
     double tp = 0;
     unsigned long rows = 0, rejected = 0;
     while ((rc = host_csv_next(&c)) == 1) {
@@ -99,10 +105,26 @@ int cmd_fuse(int argc, char **argv)
         qt_vec3_t g = qt_vec3_make((float)v[1], (float)v[2], (float)v[3]);
         qt_vec3_t a = qt_vec3_make((float)v[4], (float)v[5], (float)v[6]);
         qt_vec3_t m = qt_vec3_make((float)v[7 % nk], (float)v[8 % nk], (float)v[9 % nk]);
-        if (rows == 0) qt_fusion_align(&f, a, mode == QT_FUSION_9D ? &m : NULL);
-        else if (qt_fusion_update(&f, g, a, mode == QT_FUSION_9D ? &m : NULL, (float)(v[0] - tp)) != 0) rejected++;
-        qt_quat_t q = qt_fusion_quat(&f);
-        fprintf(o.f, "%.17g,%.9g,%.9g,%.9g,%.9g\n", v[0], (double)q.w, (double)q.x, (double)q.y, (double)q.z);
+        if (fixed) {
+            int32_t gx[3], ax[3], mx[3];
+            for (int k = 0; k < 3; k++) {
+                gx[k] = qt_fix_sat32(llround(v[1 + k] * 16777216.0));
+                ax[k] = qt_fix_sat32(llround(v[4 + k] * 65536.0));
+                mx[k] = qt_fix_sat32(llround(v[(7 + k) % nk] * 65536.0));
+            }
+            if (rows == 0) qt_fusionx_align(&fx, ax, mode == QT_FUSION_9D ? mx : NULL);
+            else if (qt_fusionx_update(&fx, gx, ax, mode == QT_FUSION_9D ? mx : NULL,
+                                       (uint32_t)llround((v[0] - tp) * 1e6)) != 0)
+                rejected++;
+            qt_qfix_t q = qt_fusionx_quat(&fx);
+            fprintf(o.f, "%.17g,%.17g,%.17g,%.17g,%.17g\n", v[0], q.w / 1073741824.0, q.x / 1073741824.0,
+                    q.y / 1073741824.0, q.z / 1073741824.0);
+        } else {
+            if (rows == 0) qt_fusion_align(&f, a, mode == QT_FUSION_9D ? &m : NULL);
+            else if (qt_fusion_update(&f, g, a, mode == QT_FUSION_9D ? &m : NULL, (float)(v[0] - tp)) != 0) rejected++;
+            qt_quat_t q = qt_fusion_quat(&f);
+            fprintf(o.f, "%.17g,%.9g,%.9g,%.9g,%.9g\n", v[0], (double)q.w, (double)q.x, (double)q.y, (double)q.z);
+        }
         tp = v[0];
         rows++;
     }

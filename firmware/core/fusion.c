@@ -52,21 +52,21 @@ void qt_fusion_init(qt_fusion_t *f, qt_fusion_mode_t mode, const qt_fusion_setti
 /* Butterworth second-order low-pass with cut-off sqrt(2)/(2 pi tau), bilinear transform */
 static void lp_design(qt_fusion_t *f, float dt)
 {
-    const float pi = 3.14159265f;
-    float fc = 1.41421356f / (2 * pi * f->set.tau_acc);
-    float K = tanf(pi * fc * dt), K2 = K * K, n = 1 / (K2 + 1.41421356f * K + 1);
+    const double pi = 3.14159265358979;
+    double fc = 1.4142135623731 / (2 * pi * f->set.tau_acc);
+    double K = tan(pi * fc * dt), K2 = K * K, n = 1 / (K2 + 1.4142135623731 * K + 1);
     f->lp_b[0] = K2 * n, f->lp_b[1] = 2 * K2 * n, f->lp_b[2] = K2 * n;
-    f->lp_a[0] = 2 * (K2 - 1) * n, f->lp_a[1] = (K2 - 1.41421356f * K + 1) * n;
+    f->lp_a[0] = 2 * (K2 - 1) * n, f->lp_a[1] = (K2 - 1.4142135623731 * K + 1) * n;
     f->lp_dt = dt;
 }
 
-static float lp_step(qt_fusion_t *f, int c, float x)
+static float lp_step(qt_fusion_t *f, int c, double x)
 {
-    float y = f->lp_b[0] * x + f->lp_b[1] * f->lp_x[c][0] + f->lp_b[2] * f->lp_x[c][1] - f->lp_a[0] * f->lp_y[c][0] -
+    double y = f->lp_b[0] * x + f->lp_b[1] * f->lp_x[c][0] + f->lp_b[2] * f->lp_x[c][1] - f->lp_a[0] * f->lp_y[c][0] -
               f->lp_a[1] * f->lp_y[c][1];
     f->lp_x[c][1] = f->lp_x[c][0], f->lp_x[c][0] = x;
     f->lp_y[c][1] = f->lp_y[c][0], f->lp_y[c][0] = y;
-    return y;
+    return (float)y;
 }
 
 /* atan2(y, x) to ~0.005 rad, enough for a correction that drives the angle to zero */

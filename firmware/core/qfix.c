@@ -136,7 +136,7 @@ static int32_t scale_exp(int32_t v, int32_t y31, int e)
 {
     int64_t p = (int64_t)v * y31; /* Q(30+31) */
     int sh = 31 - e;
-    if (sh <= 0) return qt_fix_sat32(p << (-sh > 30 ? 30 : -sh));
+    if (sh <= 0) return qt_fix_sat32(p * ((int64_t)1 << (-sh > 30 ? 30 : -sh))); /* no shift of a negative */
     if (sh >= 63) return 0;
     return qt_fix_sat32(rshr(p, (unsigned)sh));
 }

@@ -23,6 +23,7 @@
 
 #include <stdint.h>
 
+#include "qtrack/qfix.h"
 #include "qtrack/quat.h"
 
 typedef enum { QT_FUSION_GYRO = 0, QT_FUSION_6D, QT_FUSION_9D } qt_fusion_mode_t;
@@ -52,13 +53,16 @@ typedef struct {
     qt_quat_t q_gyr, q_acc, q_mag;
     qt_vec3_t bias;              /* rad/s */
     /* second-order Butterworth low-pass of the inertial-frame accelerometer */
-    float lp_b[3], lp_a[2], lp_dt;   /* designed for the correction interval lp_dt */
+    /* double: with the cut-off this far below the correction rate the poles sit at 0.99, and
+     * float rounding in the recursion would be amplified ~10^4 times (it runs at 25 Hz) */
+    double lp_b[3], lp_a[2];
+    float lp_dt;                     /* designed for the correction interval lp_dt */
     qt_vec3_t acc_sum;               /* inertial-frame accelerometer summed since the last correction */
     qt_vec3_t ab_sum;                /* body-frame accelerometer summed (rest detection, gyro mode) */
     qt_quat_t q_win;                 /* q_gyr at the start of the window */
     float sum_dt;                    /* s summed */
     uint16_t sum_n, corr_every;      /* samples summed; samples per correction */
-    float lp_x[3][2], lp_y[3][2];
+    double lp_x[3][2], lp_y[3][2];
     qt_vec3_t acc_lp;            /* its output, m/s^2, frame I */
     /* rest detection */
     qt_vec3_t rest_g, rest_a;    /* first-order low-passes of gyro and accelerometer */
@@ -83,5 +87,50 @@ void qt_fusion_align(qt_fusion_t *f, qt_vec3_t acc, const qt_vec3_t *mag);
  * window (counted in bad_windows). */
 int qt_fusion_update(qt_fusion_t *f, qt_vec3_t gyr, qt_vec3_t acc, const qt_vec3_t *mag, float dt);
 qt_quat_t qt_fusion_quat(const qt_fusion_t *f); /* body -> ENU */
+
+/* ---- fixed point (qt_fusionx_*): the same algorithm, integer only ----
+ * Formats: gyro Q7.24 rad/s, accelerometer Q16.16 m/s^2, magnetometer Q16.16 uT, dt in
+ * microseconds; quaternions Q1.30; angles Q3.29 rad. */
+typedef struct {
+    uint32_t tau_acc_us, tau_mag_us, tau_bias_us; /* 3 s, 9 s, 60 s */
+    int32_t bias_max_q24;       /* rad/s, Q7.24 (0.35) */
+    int32_t rest_gyro_q24;      /* rad/s, Q7.24 (0.035) */
+    int32_t rest_acc_q16;       /* m/s^2, Q16.16 (0.5) */
+    uint32_t rest_time_us;      /* 1.5 s */
+    int32_t mag_norm_tol_q16;   /* fraction, Q16.16 (0.1) */
+    int32_t mag_dip_tol_q29;    /* rad, Q3.29 (0.175) */
+    uint32_t mag_new_time_us;   /* 20 s */
+    uint32_t corr_interval_us;  /* 40000: 25 Hz */
+    int32_t mag_calib_q16[12];  /* hard iron (uT) then soft iron, Q16.16 */
+} qt_fusionx_settings_t;
+
+typedef struct {
+    qt_fusionx_settings_t set;
+    qt_fusion_mode_t mode;
+    int started;
+    qt_qfix_t q_gyr, q_acc, q_mag, q_win;  /* Q1.30 */
+    int32_t bias[3];                       /* rad/s, Q7.24 */
+    int32_t lp_b[3], lp_a[2];              /* Q2.30 */
+    uint32_t lp_dt_us;
+    int64_t lp_x[3][2], lp_y[3][2];        /* m/s^2, Q.24 */
+    int64_t acc_sum[3], ab_sum[3];         /* m/s^2, Q16.16 sums */
+    uint32_t sum_us;
+    uint16_t sum_n, corr_every;
+    int32_t rest_g[3];                     /* Q7.24 */
+    int32_t rest_a[3];                     /* Q16.16 */
+    uint32_t rest_us;
+    int32_t mag_norm, mag_dip, mag_new_norm, mag_new_dip; /* Q16.16 uT, Q3.29 rad */
+    uint32_t mag_dist_us;
+    int mag_ref;
+    uint32_t mag_disturbed, n, nc;
+} qt_fusionx_t;
+
+void qt_fusionx_defaults(qt_fusionx_settings_t *s);
+void qt_fusionx_init(qt_fusionx_t *f, qt_fusion_mode_t mode, const qt_fusionx_settings_t *s);
+void qt_fusionx_align(qt_fusionx_t *f, const int32_t acc_q16[3], const int32_t *mag_q16);
+/* dt_us in (0, 1 s); -1 refused. */
+int qt_fusionx_update(qt_fusionx_t *f, const int32_t gyr_q24[3], const int32_t acc_q16[3], const int32_t *mag_q16,
+                      uint32_t dt_us);
+qt_qfix_t qt_fusionx_quat(const qt_fusionx_t *f);
 
 #endif

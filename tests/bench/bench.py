@@ -53,15 +53,16 @@ def fusion(build, bench):
     for line in p.stdout.splitlines()[:-1]:
         print("  " + line)
     print("instructions per update (x86-64 -O2, callgrind; Madgwick ~230 6D / ~470 9D, VQF ~2200 / ~2800):")
-    print("  %-8s %10s %10s %10s" % ("rate", "gyro", "6d", "9d"))
+    print("  %-8s %10s %10s %10s %10s %10s %10s" % ("rate", "gyro", "6d", "9d", "gyro fix", "6d fix", "9d fix"))
     for rate in ["100", "286", "1000"]:
         row = []
-        for mode in ["gyro", "6d", "9d"]:
+        for mode in ["gyro", "6d", "9d", "gyrox", "6dx", "9dx"]:
             exe = os.path.join(bench, "bench_fusion")
             c1 = callgrind_ir(exe, [mode, rate, "4000"])
             c2 = callgrind_ir(exe, [mode, rate, "8000"])
             row.append("%.0f" % ((c2 - c1) / 4000))
-        print("  %-8s %10s %10s %10s" % (rate + " Hz", *row))
+        print("  %-8s %10s %10s %10s %10s %10s %10s" % (rate + " Hz", *row))
+    print("  (the plain integrator, exp scheme: see the table above)")
 
 
 def limits(build, bench):

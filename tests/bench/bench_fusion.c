@@ -1,5 +1,6 @@
-/* Fusion cost for callgrind: `bench_fusion gyro|6d|9d RATE N` runs N updates on a
- * simulated stream (random motion, icm42688 profile, drawn before bench_loop). */
+/* Fusion cost for callgrind: `bench_fusion gyro|6d|9d|gyrox|6dx|9dx RATE N` runs N updates
+ * (float, or fixed point with the x suffix) on a simulated stream (random motion, icm42688
+ * profile, drawn before bench_loop). */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -10,7 +11,15 @@
 
 #define NS 4096
 static qt_vec3_t g[NS], a[NS], m[NS];
+static int32_t gx[NS][3], ax[NS][3], mx[NS][3];
 volatile float bench_sink;
+
+__attribute__((noinline)) void bench_loopx(qt_fusionx_t *f, long n, uint32_t dt_us);
+__attribute__((noinline)) void bench_loopx(qt_fusionx_t *f, long n, uint32_t dt_us)
+{
+    for (long k = 0; k < n; k++) qt_fusionx_update(f, gx[k % NS], ax[k % NS], mx[k % NS], dt_us);
+    bench_sink = (float)f->q_gyr.w;
+}
 
 __attribute__((noinline)) void bench_loop(qt_fusion_t *f, long n, float dt);
 __attribute__((noinline)) void bench_loop(qt_fusion_t *f, long n, float dt)
@@ -25,7 +34,8 @@ int main(int argc, char **argv)
         fprintf(stderr, "usage: bench_fusion gyro|6d|9d RATE N\n");
         return 2;
     }
-    qt_fusion_mode_t mode = !strcmp(argv[1], "gyro") ? QT_FUSION_GYRO : !strcmp(argv[1], "6d") ? QT_FUSION_6D : QT_FUSION_9D;
+    qt_fusion_mode_t mode = !strncmp(argv[1], "gyro", 4) ? QT_FUSION_GYRO : !strncmp(argv[1], "6d", 2) ? QT_FUSION_6D : QT_FUSION_9D;
+    int fixed = argv[1][strlen(argv[1]) - 1] == 'x';
     double rate = atof(argv[2]);
     static sim_scenario_t sc;
     const sim_scenario_info_t *in = sim_scenario_find("random");
@@ -45,6 +55,15 @@ int main(int argc, char **argv)
         g[k] = qt_vec3_make((float)r.g[0], (float)r.g[1], (float)r.g[2]);
         a[k] = qt_vec3_make((float)r.a[0], (float)r.a[1], (float)r.a[2]);
         m[k] = qt_vec3_make((float)r.m[0], (float)r.m[1], (float)r.m[2]);
+        for (int i = 0; i < 3; i++)
+            gx[k][i] = (int32_t)(r.g[i] * 16777216.0), ax[k][i] = (int32_t)(r.a[i] * 65536.0), mx[k][i] = (int32_t)(r.m[i] * 65536.0);
+    }
+    if (fixed) {
+        qt_fusionx_t f;
+        qt_fusionx_init(&f, mode, NULL);
+        qt_fusionx_align(&f, ax[0], mx[0]);
+        bench_loopx(&f, atol(argv[3]), (uint32_t)(1e6 / rate + 0.5));
+        return 0;
     }
     qt_fusion_t f;
     qt_fusion_init(&f, mode, NULL);

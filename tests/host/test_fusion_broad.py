@@ -1,12 +1,14 @@
 #!/usr/bin/python3
-"""qtrack fuse + eval-orientation on the two BROAD trials of ../shared/data/broad (IMU with
+"""qtrack fuse (float and --fixed) + eval-orientation on the two BROAD trials of ../shared/data/broad (IMU with
 optical truth; Laidig et al. 2021, CC BY 4.0): the default settings must reach 9D total
 RMSE <= 1.7 deg and 6D inclination RMSE <= 0.75 deg, averaged over the two trials (VQF:
 1.68 / 0.71). The 9D figure is asserted with the heading offset removed (as BROAD
-evaluates) and also kept. Exit 77 (skipped) when the data is absent.
+evaluates) and also kept. The fixed-point path must stay within 0.05 deg of the float one
+at every sample. Exit 77 (skipped) when the data is absent.
 
 usage: test_fusion_broad.py QTRACK DATA_DIR
 """
+import math
 import os
 import re
 import subprocess
@@ -25,6 +27,18 @@ for t in TRIALS:
     for mode in ["6d", "9d"]:
         est = os.path.join(tmp, "%s_%s.csv" % (t, mode))
         subprocess.run([QT, "fuse", src, "--mode", mode, "-o", est], check=True)
+        fx = os.path.join(tmp, "%s_%s_fixed.csv" % (t, mode))
+        subprocess.run([QT, "fuse", src, "--mode", mode, "--fixed", "-o", fx], check=True)
+        worst = 0.0
+        with open(est) as a, open(fx) as b:
+            next(a), next(b)
+            for la, lb in zip(a, b):
+                qa = [float(x) for x in la.split(",")[1:]]
+                qb = [float(x) for x in lb.split(",")[1:]]
+                d = min(1.0, abs(sum(x * y for x, y in zip(qa, qb))))
+                worst = max(worst, 2 * math.degrees(math.acos(d)))
+        res[(t, mode, "fixed")] = worst
+        print("%s %s: fixed point vs float, max %.4f deg" % (t, mode, worst))
         for keep in [False, True]:
             out = subprocess.run([QT, "eval-orientation", est, src] + (["--keep-heading-offset"] if keep else []),
                                  capture_output=True, text=True, check=True).stdout
@@ -35,6 +49,8 @@ for t in TRIALS:
 avg = lambda mode, keep, k: sum(res[(t, mode, keep)][k] for t in TRIALS) / len(TRIALS)
 t9, t9k, i6 = avg("9d", False, 0), avg("9d", True, 0), avg("6d", False, 2)
 print("average: 9D total %.3f deg (offset kept: %.3f), 6D inclination %.3f deg" % (t9, t9k, i6))
-ok = t9 <= 1.7 and t9k <= 1.7 and i6 <= 0.75
+fixed_worst = max(v for k, v in res.items() if k[2] == "fixed")
+print("fixed point vs float: max %.4f deg over both trials and modes" % fixed_worst)
+ok = t9 <= 1.7 and t9k <= 1.7 and i6 <= 0.75 and fixed_worst <= 0.05
 print("test_fusion_broad: %s" % ("passed" if ok else "FAILED"))
 sys.exit(0 if ok else 1)

@@ -112,11 +112,67 @@ static void test_bias_at_rest(void)
     CHECK(inc < 0.1, "inclination after 30 s at rest with a 2 deg/s bias: %.3f deg", inc);
 }
 
+/* the fixed-point filter against the float one on the same stream: max angle (deg) */
+static double fixed_vs_float(const char *name, const char *profile, qt_fusion_mode_t mode, double dur, double rate)
+{
+    static sim_scenario_t sc;
+    const sim_scenario_info_t *in = sim_scenario_find(name);
+    double v[SIM_MAX_PARAMS][3];
+    for (int i = 0; i < in->nparams; i++) memcpy(v[i], in->params[i].def, sizeof v[i]);
+    char msg[128];
+    sim_scenario_build(&sc, in, (const double(*)[3])v, 5, dur, msg, sizeof msg);
+    sim_mag_env_t env;
+    sim_mag_env_default(&env);
+    sim_sensor_t sen;
+    sim_sensor_init(&sen, sim_noise_find(profile), &env, rate, 5);
+    qt_fusion_t f;
+    qt_fusionx_t x;
+    qt_fusion_init(&f, mode, NULL);
+    qt_fusionx_init(&x, mode, NULL);
+    double worst = 0;
+    uint32_t dt_us = (uint32_t)llround(1e6 / rate);
+    for (long k = 0; k <= (long)(dur * rate); k++) {
+        double t = k / rate;
+        sim_reading_t r;
+        sim_sensor_sample(&sen, t, sim_scenario_rate(&sc, t), qt_vec3d_make(0, 0, 0), sim_scenario_q(&sc, t),
+                          sim_scenario_acc(&sc, t), &r);
+        /* both see the same numbers: the float path gets the fixed-point values */
+        int32_t gq[3], aq[3], mq[3];
+        for (int i = 0; i < 3; i++)
+            gq[i] = (int32_t)llround(r.g[i] * 16777216.0), aq[i] = (int32_t)llround(r.a[i] * 65536.0),
+            mq[i] = (int32_t)llround(r.m[i] * 65536.0);
+        qt_vec3_t g = qt_vec3_make(gq[0] / 16777216.0f, gq[1] / 16777216.0f, gq[2] / 16777216.0f);
+        qt_vec3_t a = qt_vec3_make(aq[0] / 65536.0f, aq[1] / 65536.0f, aq[2] / 65536.0f);
+        qt_vec3_t m = qt_vec3_make(mq[0] / 65536.0f, mq[1] / 65536.0f, mq[2] / 65536.0f);
+        if (k == 0) {
+            qt_fusion_align(&f, a, &m);
+            qt_fusionx_align(&x, aq, mq);
+        } else {
+            qt_fusion_update(&f, g, a, mode == QT_FUSION_9D ? &m : NULL, (float)(dt_us * 1e-6));
+            qt_fusionx_update(&x, gq, aq, mode == QT_FUSION_9D ? mq : NULL, dt_us);
+        }
+        qt_quat_t qf = qt_fusion_quat(&f);
+        qt_qfix_t qx = qt_fusionx_quat(&x);
+        double d = qt_quatd_dist(qt_quatd_make(qf.w, qf.x, qf.y, qf.z),
+                                 qt_quatd_make(qx.w / 1073741824.0, qx.x / 1073741824.0, qx.y / 1073741824.0,
+                                               qx.z / 1073741824.0)) / DEG;
+        if (d > worst) worst = d;
+    }
+    return worst;
+}
+
 int main(int argc, char **argv)
 {
     double dur = argc > 1 ? atof(argv[1]) : 600;
     test_alignment_and_input();
     test_bias_at_rest();
+    /* fixed point within 0.05 deg of float throughout (shoulder with its holds and random) */
+    for (int mi = 0; mi < 3; mi++) {
+        qt_fusion_mode_t m = (qt_fusion_mode_t)mi;
+        double w1 = fixed_vs_float("shoulder", "icm42688", m, 120, 200), w2 = fixed_vs_float("random", "bmi270", m, 120, 200);
+        printf("fixed vs float, mode %d: max %.4f deg (shoulder), %.4f deg (random)\n", mi, w1, w2);
+        CHECK(w1 <= 0.05 && w2 <= 0.05, "fixed vs float mode %d: %.4f / %.4f deg", mi, w1, w2);
+    }
     /* bounds reached (RMSE, deg, 10-minute runs at 100 Hz, seed 3), 15% above the measured
      * figures (docs/fusion.md): a regression guard, not a goal. They are far above BROAD's
      * because the simulated parts are uncalibrated: accelerometer offsets of 20-50 mg tilt
