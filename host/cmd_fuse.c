@@ -8,18 +8,20 @@
 
 #include "cmd.h"
 #include "csv.h"
+#include "magcal.h"
 #include "out.h"
 #include "qtrack/fusion.h"
 
 static const char fuse_help[] =
-    "usage: qtrack fuse IN.csv [--mode gyro|6d|9d] [--fixed] [-o OUT.csv]\n"
+    "usage: qtrack fuse IN.csv [--mode gyro|6d|9d] [--fixed] [--settings FILE] [-o OUT.csv]\n"
     "\n"
     "Estimates the orientation (body -> ENU) from t,gx,gy,gz,ax,ay,az[,mx,my,mz] (s, rad/s, m/s^2,\n"
     "uT) and writes t,qw,qx,qy,qz, one row per input row: gyro integration (Tait) with bias\n"
     "estimation, inclination from the accelerometer, heading from the magnetometer in 9d.\n"
     "Default mode: 9d when the file has mx,my,mz, else 6d. The first row aligns the estimate.\n"
     "--fixed runs the device's integer path (gyro Q7.24 rad/s, accelerometer and magnetometer\n"
-    "Q16.16, dt in whole microseconds).\n";
+    "Q16.16, dt in whole microseconds). --settings reads a settings file (docs/fusion.md), such\n"
+    "as the magnetometer calibration that qtrack calibrate-mag writes.\n";
 
 static const char eval_help[] =
     "usage: qtrack eval-orientation EST.csv TRUTH.csv [--keep-heading-offset]\n"
@@ -33,7 +35,7 @@ static const char eval_help[] =
 
 int cmd_fuse(int argc, char **argv)
 {
-    const char *in = NULL, *out = NULL, *mode_s = NULL;
+    const char *in = NULL, *out = NULL, *mode_s = NULL, *settings = NULL;
     int fixed = 0;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
@@ -41,6 +43,7 @@ int cmd_fuse(int argc, char **argv)
             return 0;
         } else if (!strcmp(argv[i], "--mode") && i + 1 < argc) mode_s = argv[++i];
         else if (!strcmp(argv[i], "--fixed")) fixed = 1;
+        else if (!strcmp(argv[i], "--settings") && i + 1 < argc) settings = argv[++i];
         else if (!strcmp(argv[i], "-o") && i + 1 < argc) out = argv[++i];
         else if (argv[i][0] != '-' || !strcmp(argv[i], "-")) {
             if (in) {
@@ -89,8 +92,30 @@ int cmd_fuse(int argc, char **argv)
     fprintf(o.f, "t,qw,qx,qy,qz\n");
     qt_fusion_t f;
     qt_fusionx_t fx;
-    qt_fusion_init(&f, mode, NULL);
-    qt_fusionx_init(&fx, mode, NULL);
+    qt_fusion_settings_t set;
+    qt_fusion_defaults(&set);
+    if (settings) {
+        char msg[300];
+        if (host_settings_read(settings, &set, msg, sizeof msg)) {
+            fprintf(stderr, "qtrack fuse: %s\n", msg);
+            host_csv_close(&c);
+            host_out_abort(&o);
+            return 2;
+        }
+    }
+    qt_fusion_init(&f, mode, &set);
+    /* the fixed path takes the same settings, converted to its formats */
+    qt_fusionx_settings_t sx;
+    qt_fusionx_defaults(&sx);
+    sx.tau_acc_us = (uint32_t)llround(set.tau_acc * 1e6), sx.tau_mag_us = (uint32_t)llround(set.tau_mag * 1e6);
+    sx.tau_bias_us = (uint32_t)llround(set.tau_bias * 1e6), sx.rest_time_us = (uint32_t)llround(set.rest_time * 1e6);
+    sx.mag_new_time_us = (uint32_t)llround(set.mag_new_time * 1e6);
+    sx.bias_max_q24 = (int32_t)llround(set.bias_max * 16777216.0), sx.rest_gyro_q24 = (int32_t)llround(set.rest_gyro * 16777216.0);
+    sx.rest_acc_q16 = (int32_t)llround(set.rest_acc * 65536.0), sx.mag_norm_tol_q16 = (int32_t)llround(set.mag_norm_tol * 65536.0);
+    sx.mag_dip_tol_q29 = (int32_t)llround(set.mag_dip_tol * 536870912.0);
+    sx.corr_interval_us = (uint32_t)llround(1e6 / (set.corr_rate > 0 ? set.corr_rate : 25));
+    for (int k = 0; k < 12; k++) sx.mag_calib_q16[k] = qt_fix_sat32(llround(set.mag_calib[k] * 65536.0));
+    qt_fusionx_init(&fx, mode, &sx);
     double tp = 0;
     unsigned long rows = 0, rejected = 0;
     while ((rc = host_csv_next(&c)) == 1) {

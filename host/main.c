@@ -19,6 +19,7 @@ static const cmd_entry_t commands[] = {
     {"sim", cmd_sim, "simulated IMU recordings with exact truth (scenarios, noise profiles)"},
     {"fuse", cmd_fuse, "drift-corrected orientation (bias, gravity, magnetometer) from IMU data"},
     {"eval-orientation", cmd_eval_orientation, "orientation RMSE against a reference (BROAD definitions)"},
+    {"calibrate-mag", cmd_calibrate_mag, "fit magnetometer hard/soft iron from a recording"},
     {"learn", cmd_learn, "learn a joint-limit model (quaternion volume) from poses"},
     {"check", cmd_check, "check poses against a joint-limit model"},
     {"eval-limits", cmd_eval_limits, "true positives on held-out poses, share of rotation space, size, cost"},

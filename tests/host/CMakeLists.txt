@@ -30,3 +30,6 @@ add_test(NAME host_fusion_broad
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_fusion_broad.py $<TARGET_FILE:qtrack>
                  ${PROJECT_SOURCE_DIR}/../shared/data/broad)
 set_tests_properties(host_fusion_broad PROPERTIES SKIP_RETURN_CODE 77)
+
+add_test(NAME host_magcal
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_magcal.py $<TARGET_FILE:qtrack>)

@@ -1,0 +1,297 @@
+/* qtrack calibrate-mag and the fusion settings file (host/magcal.h). */
+#include "magcal.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cmd.h"
+#include "csv.h"
+
+/* Solves the n x n system a x = b (a row-major, overwritten) by Gaussian elimination with
+ * partial pivoting; 0 or -1 when singular. */
+static int solve(double *a, double *b, int n)
+{
+    for (int c = 0; c < n; c++) {
+        int p = c;
+        for (int r = c + 1; r < n; r++)
+            if (fabs(a[r * n + c]) > fabs(a[p * n + c])) p = r;
+        if (fabs(a[p * n + c]) < 1e-300) return -1;
+        for (int k = 0; k < n; k++) {
+            double t = a[c * n + k];
+            a[c * n + k] = a[p * n + k], a[p * n + k] = t;
+        }
+        double t = b[c];
+        b[c] = b[p], b[p] = t;
+        for (int r = 0; r < n; r++) {
+            if (r == c) continue;
+            double f = a[r * n + c] / a[c * n + c];
+            for (int k = c; k < n; k++) a[r * n + k] -= f * a[c * n + k];
+            b[r] -= f * b[c];
+        }
+    }
+    for (int c = 0; c < n; c++) b[c] /= a[c * n + c];
+    return 0;
+}
+
+/* Eigen-decomposition of a symmetric 3x3 (Jacobi rotations): m = v diag(e) v^T. */
+static void eig3(const double m[3][3], double e[3], double v[3][3])
+{
+    double a[3][3];
+    memcpy(a, m, sizeof a);
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) v[i][j] = i == j;
+    for (int sweep = 0; sweep < 50; sweep++) {
+        double off = fabs(a[0][1]) + fabs(a[0][2]) + fabs(a[1][2]);
+        if (off < 1e-15 * (fabs(a[0][0]) + fabs(a[1][1]) + fabs(a[2][2]))) break;
+        for (int p = 0; p < 2; p++)
+            for (int q = p + 1; q < 3; q++) {
+                if (a[p][q] == 0) continue;
+                double th = (a[q][q] - a[p][p]) / (2 * a[p][q]);
+                double t = (th >= 0 ? 1 : -1) / (fabs(th) + sqrt(th * th + 1)), c = 1 / sqrt(t * t + 1), s = t * c;
+                for (int k = 0; k < 3; k++) {
+                    double akp = a[k][p], akq = a[k][q];
+                    a[k][p] = c * akp - s * akq, a[k][q] = s * akp + c * akq;
+                }
+                for (int k = 0; k < 3; k++) {
+                    double apk = a[p][k], aqk = a[q][k];
+                    a[p][k] = c * apk - s * aqk, a[q][k] = s * apk + c * aqk;
+                }
+                for (int k = 0; k < 3; k++) {
+                    double vkp = v[k][p], vkq = v[k][q];
+                    v[k][p] = c * vkp - s * vkq, v[k][q] = s * vkp + c * vkq;
+                }
+            }
+    }
+    for (int i = 0; i < 3; i++) e[i] = a[i][i];
+}
+
+int host_magcal_fit(const double (*m)[3], size_t n, host_magcal_t *out, char *msg, size_t msglen)
+{
+    if (n < 50) {
+        snprintf(msg, msglen, "need at least 50 magnetometer samples, have %zu", n);
+        return -1;
+    }
+    /* centre the data for conditioning */
+    double c[3] = {0, 0, 0};
+    for (size_t k = 0; k < n; k++)
+        for (int i = 0; i < 3; i++) c[i] += m[k][i] / (double)n;
+    /* general quadric a x^2 + b y^2 + c z^2 + 2d xy + 2e xz + 2f yz + 2g x + 2h y + 2i z = 1,
+     * least squares through the normal equations */
+    double A[81] = {0}, B[9] = {0};
+    for (size_t k = 0; k < n; k++) {
+        double x = m[k][0] - c[0], y = m[k][1] - c[1], z = m[k][2] - c[2];
+        double r[9] = {x * x, y * y, z * z, 2 * x * y, 2 * x * z, 2 * y * z, 2 * x, 2 * y, 2 * z};
+        for (int i = 0; i < 9; i++) {
+            B[i] += r[i];
+            for (int j = 0; j < 9; j++) A[i * 9 + j] += r[i] * r[j];
+        }
+    }
+    if (solve(A, B, 9)) {
+        snprintf(msg, msglen, "the samples do not span an ellipsoid (turn the sensor through all directions)");
+        return -1;
+    }
+    double M[3][3] = {{B[0], B[3], B[4]}, {B[3], B[1], B[5]}, {B[4], B[5], B[2]}}, g[3] = {B[6], B[7], B[8]};
+    /* centre h = -M^-1 g; then (x - h)' M (x - h) = 1 + h' M h */
+    double Mi[9] = {M[0][0], M[0][1], M[0][2], M[1][0], M[1][1], M[1][2], M[2][0], M[2][1], M[2][2]};
+    double h[3] = {-g[0], -g[1], -g[2]};
+    if (solve(Mi, h, 3)) {
+        snprintf(msg, msglen, "degenerate fit");
+        return -1;
+    }
+    double k = 1;
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) k += h[i] * M[i][j] * h[j];
+    double e[3], V[3][3];
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) M[i][j] /= k;
+    eig3(M, e, V);
+    if (!(e[0] > 0 && e[1] > 0 && e[2] > 0)) {
+        snprintf(msg, msglen, "the fit is not an ellipsoid (too little rotation, or a disturbance in the recording)");
+        return -1;
+    }
+    /* soft iron: the symmetric square root of M, scaled to keep the field's mean radius so
+     * that the calibrated values stay in uT */
+    double radius = 1 / cbrt(sqrt(e[0] * e[1] * e[2]));
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) {
+            double s = 0;
+            for (int l = 0; l < 3; l++) s += V[i][l] * sqrt(e[l]) * V[j][l];
+            out->soft[i][j] = s * radius;
+        }
+    for (int i = 0; i < 3; i++) out->hard[i] = h[i] + c[i];
+    out->radius = radius;
+    /* residual: RMS of |S (m - h)| - radius */
+    double ss = 0;
+    for (size_t q = 0; q < n; q++) {
+        double d[3], v[3] = {0, 0, 0};
+        for (int i = 0; i < 3; i++) d[i] = m[q][i] - out->hard[i];
+        for (int i = 0; i < 3; i++)
+            for (int j = 0; j < 3; j++) v[i] += out->soft[i][j] * d[j];
+        double r = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) - radius;
+        ss += r * r;
+    }
+    out->rms = sqrt(ss / (double)n);
+    out->n = n;
+    return 0;
+}
+
+int host_settings_write(FILE *f, const host_magcal_t *c)
+{
+    fprintf(f, "# qtrack fusion settings (qtrack calibrate-mag); fuse --settings and the firmware read it\n");
+    fprintf(f, "# field radius %.3f uT, residual %.3f uT RMS over %zu samples\n", c->radius, c->rms, c->n);
+    fprintf(f, "mag_hard %.9g,%.9g,%.9g\n", c->hard[0], c->hard[1], c->hard[2]);
+    fprintf(f, "mag_soft %.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", c->soft[0][0], c->soft[0][1], c->soft[0][2],
+            c->soft[1][0], c->soft[1][1], c->soft[1][2], c->soft[2][0], c->soft[2][1], c->soft[2][2]);
+    return ferror(f) ? -1 : 0;
+}
+
+int host_settings_read(const char *path, qt_fusion_settings_t *s, char *msg, size_t msglen)
+{
+    FILE *f = fopen(path, "r");
+    if (!f) {
+        snprintf(msg, msglen, "%s: cannot open: %s", path, strerror(errno));
+        return -1;
+    }
+    static const struct {
+        const char *key;
+        size_t off;
+    } keys[] = {
+#define K(n) {#n, offsetof(qt_fusion_settings_t, n)}
+        K(tau_acc),      K(tau_mag),     K(tau_bias),     K(bias_max),     K(rest_gyro), K(rest_acc),
+        K(rest_time),    K(mag_norm_tol), K(mag_dip_tol), K(mag_new_time), K(corr_rate),
+#undef K
+    };
+    char line[512];
+    int ln = 0, rc = 0;
+    while (fgets(line, sizeof line, f)) {
+        ln++;
+        char *p = line;
+        while (*p == ' ' || *p == '\t') p++;
+        if (*p == '#' || *p == '\n' || *p == '\0') continue;
+        char key[32], val[400];
+        if (sscanf(p, "%31s %399s", key, val) != 2) {
+            snprintf(msg, msglen, "%s:%d: expected 'key value'", path, ln);
+            rc = -1;
+            break;
+        }
+        double v[9];
+        if (!strcmp(key, "mag_hard") || !strcmp(key, "mag_soft")) {
+            int n = key[4] == 'h' ? 3 : 9;
+            char *q = val;
+            for (int i = 0; i < n; i++) {
+                char *end;
+                v[i] = strtod(q, &end);
+                if (end == q || !isfinite(v[i]) || (i < n - 1 && *end != ',') || (i == n - 1 && *end)) {
+                    snprintf(msg, msglen, "%s:%d: %s wants %d comma-separated numbers", path, ln, key, n);
+                    fclose(f);
+                    return -1;
+                }
+                q = end + 1;
+            }
+            for (int i = 0; i < n; i++) s->mag_calib[(n == 3 ? 0 : 3) + i] = (float)v[i];
+            continue;
+        }
+        size_t i = 0;
+        for (; i < sizeof keys / sizeof keys[0]; i++)
+            if (!strcmp(keys[i].key, key)) break;
+        char *end;
+        double d = strtod(val, &end);
+        if (i == sizeof keys / sizeof keys[0] || *end || !isfinite(d) || d < 0) {
+            snprintf(msg, msglen, "%s:%d: %s '%s'", path, ln,
+                     i == sizeof keys / sizeof keys[0] ? "unknown setting" : "bad value for", key);
+            rc = -1;
+            break;
+        }
+        *(float *)((char *)s + keys[i].off) = (float)d;
+    }
+    fclose(f);
+    return rc;
+}
+
+static const char magcal_help[] =
+    "usage: qtrack calibrate-mag IN.csv [-o SETTINGS.txt]\n"
+    "\n"
+    "Fits the hard-iron offset and soft-iron matrix of the magnetometer from a recording\n"
+    "(mx,my,mz, uT) in which the sensor was turned through all directions, away from iron:\n"
+    "an ellipsoid by least squares, mapped back to a sphere of the same mean radius. Writes a\n"
+    "settings file (mag_hard, mag_soft) that `qtrack fuse --settings` and the firmware read.\n";
+
+int cmd_calibrate_mag(int argc, char **argv)
+{
+    const char *in = NULL, *out = NULL;
+    for (int i = 1; i < argc; i++) {
+        if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
+            fputs(magcal_help, stdout);
+            return 0;
+        } else if (!strcmp(argv[i], "-o") && i + 1 < argc) out = argv[++i];
+        else if (argv[i][0] != '-' && !in) in = argv[i];
+        else {
+            fprintf(stderr, "qtrack calibrate-mag: unexpected '%s'\n\n%s", argv[i], magcal_help);
+            return 2;
+        }
+    }
+    if (!in) {
+        fputs(magcal_help, stderr);
+        return 2;
+    }
+    host_csv_t c;
+    int rc = host_csv_open(&c, in);
+    int col[3] = {-1, -1, -1};
+    if (rc == 0) {
+        col[0] = host_csv_col(&c, "mx"), col[1] = host_csv_col(&c, "my"), col[2] = host_csv_col(&c, "mz");
+        if (col[0] < 0 || col[1] < 0 || col[2] < 0) rc = host_csv_fail(&c, -1, "need columns mx,my,mz");
+    }
+    double (*m)[3] = NULL;
+    size_t n = 0, cap = 0;
+    while (rc == 0 && (rc = host_csv_next(&c)) == 1) {
+        double v[3];
+        rc = 0;
+        for (int i = 0; i < 3 && rc == 0; i++) rc = host_csv_num(&c, col[i], &v[i], 0);
+        if (rc) break;
+        if (n == cap) {
+            cap = cap ? 2 * cap : 4096;
+            void *p = realloc(m, cap * sizeof *m);
+            if (!p) {
+                fprintf(stderr, "qtrack calibrate-mag: out of memory\n");
+                free(m);
+                host_csv_close(&c);
+                return 1;
+            }
+            m = p;
+        }
+        memcpy(m[n++], v, sizeof v);
+    }
+    if (rc < 0) {
+        fprintf(stderr, "qtrack calibrate-mag: %s\n", c.err);
+        free(m);
+        host_csv_close(&c);
+        return rc == -EIO ? 1 : 2;
+    }
+    host_csv_close(&c);
+    host_magcal_t cal;
+    char msg[200];
+    if (host_magcal_fit((const double(*)[3])m, n, &cal, msg, sizeof msg)) {
+        fprintf(stderr, "qtrack calibrate-mag: %s: %s\n", in, msg);
+        free(m);
+        return 2;
+    }
+    free(m);
+    FILE *f = out ? fopen(out, "w") : stdout;
+    if (!f) {
+        fprintf(stderr, "qtrack calibrate-mag: %s: cannot create: %s\n", out, strerror(errno));
+        return 1;
+    }
+    int wrc = host_settings_write(f, &cal);
+    if (out && fclose(f) != 0) wrc = -1;
+    if (wrc) {
+        fprintf(stderr, "qtrack calibrate-mag: cannot write %s\n", out ? out : "standard output");
+        return 1;
+    }
+    fprintf(out ? stdout : stderr, "hard iron %.2f, %.2f, %.2f uT; field radius %.2f uT; residual %.3f uT RMS (%zu samples)\n",
+            cal.hard[0], cal.hard[1], cal.hard[2], cal.radius, cal.rms, cal.n);
+    return 0;
+}

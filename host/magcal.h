@@ -1,0 +1,28 @@
+/* Magnetometer hard/soft-iron calibration and the fusion settings file. Prefix host_.
+ *
+ * Settings file: lines "key value" (# comments): the fields of qt_fusion_settings_t by
+ * name (tau_acc 3, ...), and "mag_hard x,y,z" (uT), "mag_soft m11,...,m33" (row-major):
+ * calibrated = soft (raw - hard). */
+#ifndef QTRACK_HOST_MAGCAL_H
+#define QTRACK_HOST_MAGCAL_H
+
+#include <stddef.h>
+#include <stdio.h>
+
+#include "qtrack/fusion.h"
+
+typedef struct {
+    double hard[3];     /* uT */
+    double soft[3][3];  /* symmetric */
+    double radius, rms; /* uT: mean field radius, residual */
+    size_t n;
+} host_magcal_t;
+
+/* Ellipsoid fit of raw samples m[0..n); 0, or -1 with msg. */
+int host_magcal_fit(const double (*m)[3], size_t n, host_magcal_t *out, char *msg, size_t msglen);
+int host_settings_write(FILE *f, const host_magcal_t *c);
+/* Reads a settings file over s (keys not in the file keep their values); 0 or -1 with msg
+ * naming file:line. */
+int host_settings_read(const char *path, qt_fusion_settings_t *s, char *msg, size_t msglen);
+
+#endif
