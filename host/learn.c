@@ -465,24 +465,9 @@ long host_learn(const qt_quatd_t *q, size_t n, const host_learn_opts_t *o, uint8
     }
     qt_vec3d_t mean = qt_vec3d_make(1, 0, 0);
     int axis = pick_axis(q, n, o, &mean);
-    if (o->kind == QT_QVOL_CONE && o->axis < 0) {
-        /* cone: the axis whose cone takes the least rotation space */
-        host_learn_opts_t t = *o;
-        double best = 2;
-        for (int a = 0; a < 3; a++) {
-            qt_vec3d_t mn;
-            t.axis = a;
-            (void)pick_axis(q, n, &t, &mn);
-            qt_quatd_t r = o->have_ref ? qt_quatd_normalize(o->ref) : qt_quatd_from_two_vectors(axis_vec(a), mn);
-            qt_qvol_t m;
-            long len = learn_cone(q, n, a, r, &t, out, cap, msg, msglen);
-            if (len < 0 || qt_qvol_load(&m, out, (size_t)len) != QT_QVOL_OK) return -1;
-            double sh = host_qvol_accept_fraction(&m, 20000, 7);
-            if (sh < best) best = sh, axis = a, mean = mn;
-        }
-    }
-    if (o->kind == QT_QVOL_GRID && o->axis < 0) {
-        /* grid: the axis whose grid, at the schedule's middle level, is tightest */
+    if ((o->kind == QT_QVOL_CONE || o->kind == QT_QVOL_GRID) && o->axis < 0) {
+        /* the axis whose model takes the least rotation space: for a cone as fitted, for a
+         * grid at the schedule's middle level (its share is exact, a cone's sampled) */
         host_learn_opts_t t = *o;
         t.max_share = 0, t.dilate_deg = 10, t.pool_deg = 19, t.twist_margin = 2;
         double best = 2;
@@ -492,9 +477,10 @@ long host_learn(const qt_quatd_t *q, size_t n, const host_learn_opts_t *o, uint8
             (void)pick_axis(q, n, &t, &mn);
             qt_quatd_t r = o->have_ref ? qt_quatd_normalize(o->ref) : qt_quatd_from_two_vectors(axis_vec(a), mn);
             qt_qvol_t m;
-            long len = grid_once(q, n, a, r, &t, out, cap, msg, msglen);
+            long len = o->kind == QT_QVOL_CONE ? learn_cone(q, n, a, r, &t, out, cap, msg, msglen)
+                                               : grid_once(q, n, a, r, &t, out, cap, msg, msglen);
             if (len < 0 || qt_qvol_load(&m, out, (size_t)len) != QT_QVOL_OK) return -1;
-            double sh = host_qvol_grid_share(&m);
+            double sh = o->kind == QT_QVOL_CONE ? host_qvol_accept_fraction(&m, 20000, 7) : host_qvol_grid_share(&m);
             if (sh < best) best = sh, axis = a, mean = mn;
         }
     }

@@ -19,11 +19,12 @@ METHODS = ["first", "rk4", "exp", "coning2", "coning3"]
 PRECS = ["float", "double", "fixed"]
 
 
-def callgrind_ir(exe, args):
+def callgrind_ir(exe, args, fn="bench_loop"):
+    """Instructions executed inside fn (callees included)."""
     with tempfile.TemporaryDirectory() as d:
         out = os.path.join(d, "cg.out")
         subprocess.run(["valgrind", "--tool=callgrind", "--callgrind-out-file=" + out, "--collect-atstart=no",
-                        "--toggle-collect=bench_loop", exe] + args, check=True, capture_output=True)
+                        "--toggle-collect=" + fn, exe] + args, check=True, capture_output=True)
         with open(out) as f:
             for line in f:
                 m = re.match(r"(summary|totals):\s+(\d+)", line)
@@ -58,8 +59,9 @@ def fusion(build, bench):
         row = []
         for mode in ["gyro", "6d", "9d", "gyrox", "6dx", "9dx"]:
             exe = os.path.join(bench, "bench_fusion")
-            c1 = callgrind_ir(exe, [mode, rate, "4000"])
-            c2 = callgrind_ir(exe, [mode, rate, "8000"])
+            fn = "qt_fusionx_update" if mode.endswith("x") else "qt_fusion_update"  # the update call itself
+            c1 = callgrind_ir(exe, [mode, rate, "4000"], fn)
+            c2 = callgrind_ir(exe, [mode, rate, "8000"], fn)
             row.append("%.0f" % ((c2 - c1) / 4000))
         print("  %-8s %10s %10s %10s %10s %10s %10s" % (rate + " Hz", *row))
     print("  (the plain integrator, exp scheme: see the table above)")

@@ -14,18 +14,10 @@ import tempfile
 
 import numpy as np
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from testlib import check, finish  # noqa: E402
+
 QT = sys.argv[1]
-failures = 0
-checks = 0
-
-
-def check(cond, what):
-    global failures, checks
-    checks += 1
-    if not cond:
-        failures += 1
-        print("FAIL:", what)
-
 
 def run(*args, stdin=None):
     p = subprocess.run([QT, *args], capture_output=True, text=True, input=stdin)
@@ -172,5 +164,4 @@ rc, so, err = run("integrate", "-", stdin="t,gx,gy,gz\n0,0,0,0\n1,0,0,3.14159265
 last = [float(v) for v in so.splitlines()[-1].split(",")]
 check(rc == 0 and abs(last[1]) < 1e-15 and abs(last[4] - 1) < 1e-15, "stdin: half turn about z: %r %s" % (last, err))
 
-print("test_cli_integrate: %d checks, %d failed" % (checks, failures))
-sys.exit(1 if failures else 0)
+finish("test_cli_integrate")

@@ -12,16 +12,11 @@ import tempfile
 
 import numpy as np
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from testlib import check, finish  # noqa: E402
+
 QT = sys.argv[1]
-failures = checks = 0
 
-
-def check(cond, what):
-    global failures, checks
-    checks += 1
-    if not cond:
-        failures += 1
-        print("FAIL:", what)
 
 
 def run(*args):
@@ -66,10 +61,8 @@ if len(sys.argv) > 3 and sys.argv[2] == "--replay":
         worst = min(worst, abs(np.dot(ref, qo)))
     check(worst > 1 - 1e-12, "replayed truth is the slerp of the recording (min |dot| %.15f)" % worst)
     check(abs(rows[1, 0] - rows[0, 0] - 1 / 60) < 1e-12, "replay rate")
-    # gyro is noisy but centred on the recording's rate: integrate increments back
     check(np.all(np.isfinite(rows)), "finite values")
-    print("test_cli_sim replay: %d checks, %d failed" % (checks, failures))
-    sys.exit(1 if failures else 0)
+    finish("test_cli_sim replay")
 
 # --- list and help ---
 rc, so, _ = run("--list")
@@ -143,5 +136,4 @@ with open(bad_csv, "w") as f:
 rc, _, err = run("replay", bad_csv)
 check(rc == 2 and (bad_csv + ":3:") in err, "replay bad field: %r" % err)
 
-print("test_cli_sim: %d checks, %d failed" % (checks, failures))
-sys.exit(1 if failures else 0)
+finish("test_cli_sim")

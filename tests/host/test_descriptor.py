@@ -8,18 +8,14 @@ usage: test_descriptor.py QTRACK PROTO_H
 """
 import re
 import subprocess
+import os
 import sys
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from testlib import check, finish  # noqa: E402
+
 QT, PROTO_H = sys.argv[1], sys.argv[2]
-failures = checks = 0
 
-
-def check(cond, what):
-    global failures, checks
-    checks += 1
-    if not cond:
-        failures += 1
-        print("FAIL:", what)
 
 
 def descriptors():
@@ -155,5 +151,4 @@ selector(0x200201, 0x200800, 7, inp)
 # a sensor collection must be a physical collection (hid-core assigns HID_GROUP_SENSOR_HUB)
 check(all(c[0] in (0, 2) for c in colls), "only physical/logical collections on interface 1")
 
-print("test_descriptor: %d checks, %d failed" % (checks, failures))
-sys.exit(1 if failures else 0)
+finish("test_descriptor")

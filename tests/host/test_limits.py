@@ -12,17 +12,12 @@ import subprocess
 import sys
 import tempfile
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from testlib import check, finish  # noqa: E402
+
 QT = sys.argv[1]
-failures = checks = 0
 tmp = tempfile.mkdtemp(prefix="qtrack-limits-")
 
-
-def check(cond, what):
-    global failures, checks
-    checks += 1
-    if not cond:
-        failures += 1
-        print("FAIL:", what)
 
 
 def run(*args):
@@ -40,10 +35,6 @@ def evaluate(model, files, cols=None):
     agree = float(re.search(r"agrees on ([0-9.]+)", so).group(1))
     return tpr, acc, size, agree
 
-
-def finish(name):
-    print("%s: %d checks, %d failed" % (name, checks, failures))
-    sys.exit(1 if failures else 0)
 
 
 if len(sys.argv) > 3 and sys.argv[2] == "--loso":

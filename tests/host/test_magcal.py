@@ -14,17 +14,12 @@ import tempfile
 
 import numpy as np
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from testlib import check, finish  # noqa: E402
+
 QT = sys.argv[1]
-failures = checks = 0
 tmp = tempfile.mkdtemp(prefix="qtrack-magcal-")
 
-
-def check(cond, what):
-    global failures, checks
-    checks += 1
-    if not cond:
-        failures += 1
-        print("FAIL:", what)
 
 
 def run(*a):
@@ -74,5 +69,4 @@ short = os.path.join(tmp, "short.csv")
 open(short, "w").write("t,mx,my,mz\n0,1,2,3\n")
 rc, _, err = run("calibrate-mag", short)
 check(rc == 2 and "at least 50" in err, "too few samples: %r" % err)
-print("test_magcal: %d checks, %d failed" % (checks, failures))
-sys.exit(1 if failures else 0)
+finish("test_magcal")
