@@ -33,3 +33,7 @@ set_tests_properties(host_fusion_broad PROPERTIES SKIP_RETURN_CODE 77)
 
 add_test(NAME host_magcal
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_magcal.py $<TARGET_FILE:qtrack>)
+
+add_test(NAME host_sim_board
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_sim_board.py $<TARGET_FILE:qtrack>
+                 $<TARGET_FILE:qtrack-sim-board>)

@@ -1,0 +1,256 @@
+/* The simulated board: the firmware (firmware/app) as a host process. Its IMU is the
+ * simulator (a scenario with a noise profile); its link to the host is standard input and
+ * output carrying COBS frames (docs/protocol.md, "Byte streams"):
+ *   0x01 + 64-byte input report             device -> host
+ *   0x02 + 64-byte feature report (SET)     host -> device; answered 0x05 [id][0 ok | 1 refused]
+ *   0x03 + report ID (GET)                  host -> device; answered 0x04 + 64 bytes, or 0x05 [id][1]
+ * The board runs simulated time as fast as it can (or in real time with --realtime) and
+ * reads the host's frames before every sample. */
+#define _POSIX_C_SOURCE 200809L
+#include <errno.h>
+#include <fcntl.h>
+#include <math.h>
+#include <poll.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "app.h"
+#include "qtrack/hal.h"
+#include "sim_scenario.h"
+#include "sim_sensor.h"
+
+static struct {
+    sim_scenario_t *sc;
+    sim_sensor_t sen;
+    const sim_noise_profile_t *prof;
+    sim_mag_env_t env;
+    uint64_t seed;
+    double t, rate, dur;
+    int have_sample;
+    uint32_t led_on;
+    int led;
+    uint8_t store[APP_MODEL_MAX];
+    uint32_t store_len;
+    double nan_at, gap_at, sat_at; /* fault injection times (s), < 0 none */
+    int boot;
+} B;
+
+/* ---- hal.h ---- */
+int hal_imu_read(hal_imu_sample_t *s)
+{
+    if (!B.have_sample) return 0;
+    B.have_sample = 0;
+    qt_quatd_t q = sim_scenario_q(B.sc, B.t);
+    sim_reading_t r;
+    sim_sensor_sample(&B.sen, B.t, sim_scenario_rate(B.sc, B.t), qt_vec3d_make(0, 0, 0), q, sim_scenario_acc(B.sc, B.t), &r);
+    s->t_us = (uint32_t)llround(B.t * 1e6);
+    for (int i = 0; i < 3; i++) s->g[i] = (float)r.g[i], s->a[i] = (float)r.a[i], s->m[i] = (float)r.m[i];
+    s->flags = HAL_IMU_MAG;
+    if (B.nan_at >= 0 && B.t >= B.nan_at && B.t < B.nan_at + 0.05) s->g[0] = NAN, s->a[1] = NAN;
+    if (B.sat_at >= 0 && B.t >= B.sat_at && B.t < B.sat_at + 0.05) s->flags |= HAL_IMU_GSAT;
+    return 1;
+}
+
+int hal_imu_set_rate(uint32_t hz)
+{
+    if (hz < 1 || hz > QT_PROTO_MAX_RATE_HZ) return 0;
+    B.rate = hz;
+    sim_sensor_init(&B.sen, B.prof, &B.env, hz, B.seed);
+    return (int)hz;
+}
+
+const char *hal_imu_name(void) { return B.prof ? B.prof->name : "sim"; }
+uint32_t hal_time_us(void) { return (uint32_t)llround(B.t * 1e6); }
+void hal_led(int on)
+{
+    if (on && !B.led) B.led_on++;
+    B.led = on;
+}
+int hal_button(void) { return 0; }
+void hal_watchdog_kick(void) {}
+void hal_enter_bootloader(void) { B.boot = 1; }
+const char *hal_board_name(void) { return "sim"; }
+const char *hal_serial(void) { return "SIM0001"; }
+
+static void frame_out(uint8_t kind, const uint8_t *p, size_t n)
+{
+    uint8_t raw[1 + QT_PROTO_REPORT_LEN], enc[2 * sizeof raw + 4];
+    raw[0] = kind;
+    memcpy(raw + 1, p, n);
+    size_t e = qt_proto_cobs_enc(raw, n + 1, enc);
+    if (fwrite(enc, 1, e, stdout) != e) exit(1); /* the host went away */
+}
+
+int hal_link_send_input(const uint8_t *r, uint16_t len)
+{
+    frame_out(0x01, r, len);
+    return 0;
+}
+
+int hal_store_write(const uint8_t *d, uint32_t len)
+{
+    if (len > sizeof B.store) return -1;
+    memcpy(B.store, d, len);
+    B.store_len = len;
+    return 0;
+}
+
+uint32_t hal_store_read(uint8_t *d, uint32_t cap)
+{
+    uint32_t n = B.store_len < cap ? B.store_len : cap;
+    memcpy(d, B.store, n);
+    return n;
+}
+
+/* ---- host frames ---- */
+static uint8_t inbuf[4096];
+static size_t inlen;
+static int in_eof;
+
+/* Reads what stdin has (without blocking unless block), handles complete frames; returns
+ * 1 when a CONFIG set was applied. */
+static int host_frames(app_t *a, int block)
+{
+    int configured = 0;
+    for (;;) {
+        struct pollfd p = {0, POLLIN, 0};
+        int r = in_eof ? 0 : poll(&p, 1, block ? -1 : 0);
+        if (r > 0) {
+            ssize_t n = read(0, inbuf + inlen, sizeof inbuf - inlen);
+            if (n <= 0) in_eof = 1;
+            else inlen += (size_t)n;
+        }
+        /* handle every complete frame */
+        size_t start = 0;
+        for (size_t i = 0; i < inlen; i++) {
+            if (inbuf[i]) continue;
+            uint8_t dec[sizeof inbuf];
+            long d = qt_proto_cobs_dec(inbuf + start, i - start, dec, sizeof dec);
+            start = i + 1;
+            if (d < 2) {
+                a->st.c[QT_PROTO_ST_BADREPORT]++;
+                continue;
+            }
+            if (dec[0] == 0x02) {
+                uint8_t ack[2] = {dec[1], 0};
+                if (app_set_feature(a, dec + 1, (uint16_t)(d - 1)) != 0) ack[1] = 1;
+                else if (dec[1] == QT_PROTO_ID_CONFIG) configured = 1;
+                frame_out(0x05, ack, 2);
+            } else if (dec[0] == 0x03 && d == 2) {
+                uint8_t rep[QT_PROTO_REPORT_LEN];
+                int n = app_get_feature(a, dec[1], rep);
+                if (n > 0) frame_out(0x04, rep, (size_t)n);
+                else {
+                    uint8_t nak[2] = {dec[1], 1};
+                    frame_out(0x05, nak, 2);
+                }
+            } else {
+                a->st.c[QT_PROTO_ST_BADREPORT]++;
+            }
+        }
+        memmove(inbuf, inbuf + start, inlen - start);
+        inlen -= start;
+        if (inlen == sizeof inbuf) inlen = 0, a->st.c[QT_PROTO_ST_BADREPORT]++; /* garbage without delimiters */
+        if (!block || configured || in_eof) break;
+    }
+    fflush(stdout);
+    return configured;
+}
+
+static const char usage[] =
+    "usage: qtrack-sim-board SCENARIO [--rate HZ] [--duration S] [--seed N] [--noise PROFILE]\n"
+    "                        [--start-paused] [--realtime] [--nan-at S] [--gap-at S] [--sat-at S]\n"
+    "The firmware on the simulator; the link is stdin/stdout, COBS frames (docs/protocol.md).\n"
+    "--start-paused waits for a CONFIG feature report (or the end of input) before sampling;\n"
+    "--nan-at, --gap-at, --sat-at inject 50 ms of NaN readings, lost samples or saturation.\n";
+
+int main(int argc, char **argv)
+{
+    if (argc < 2 || !strcmp(argv[1], "--help") || !strcmp(argv[1], "-h")) {
+        fputs(usage, argc < 2 ? stderr : stdout);
+        return argc < 2 ? 2 : 0;
+    }
+    const sim_scenario_info_t *info = sim_scenario_find(argv[1]);
+    if (!info) {
+        fprintf(stderr, "qtrack-sim-board: unknown scenario '%s'\n", argv[1]);
+        return 2;
+    }
+    double rate = 100, dur = info->duration;
+    int paused = 0, realtime = 0;
+    B.seed = 1, B.nan_at = B.gap_at = B.sat_at = -1;
+    B.prof = sim_noise_find("icm42688");
+    for (int i = 2; i < argc; i++) {
+        const char *o = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
+        if (!strcmp(o, "--start-paused")) paused = 1;
+        else if (!strcmp(o, "--realtime")) realtime = 1;
+        else if (v && !strcmp(o, "--rate")) rate = atof(v), i++;
+        else if (v && !strcmp(o, "--duration")) dur = atof(v), i++;
+        else if (v && !strcmp(o, "--seed")) B.seed = strtoull(v, NULL, 10), i++;
+        else if (v && !strcmp(o, "--nan-at")) B.nan_at = atof(v), i++;
+        else if (v && !strcmp(o, "--gap-at")) B.gap_at = atof(v), i++;
+        else if (v && !strcmp(o, "--sat-at")) B.sat_at = atof(v), i++;
+        else if (v && !strcmp(o, "--noise")) {
+            B.prof = sim_noise_find(v), i++;
+            if (!B.prof) {
+                fprintf(stderr, "qtrack-sim-board: unknown noise profile '%s'\n", v);
+                return 2;
+            }
+        } else {
+            fprintf(stderr, "qtrack-sim-board: unexpected '%s'\n%s", o, usage);
+            return 2;
+        }
+    }
+    if (!(rate >= 1 && rate <= QT_PROTO_MAX_RATE_HZ) || !(dur > 0)) {
+        fprintf(stderr, "qtrack-sim-board: rate 1..%d Hz and a positive duration\n", QT_PROTO_MAX_RATE_HZ);
+        return 2;
+    }
+    B.sc = malloc(sizeof *B.sc);
+    static app_t app;
+    double v[SIM_MAX_PARAMS][3];
+    for (int i = 0; i < info->nparams; i++) memcpy(v[i], info->params[i].def, sizeof v[i]);
+    char msg[160];
+    if (!B.sc || sim_scenario_build(B.sc, info, (const double(*)[3])v, B.seed, dur, msg, sizeof msg)) {
+        fprintf(stderr, "qtrack-sim-board: %s\n", B.sc ? msg : "out of memory");
+        return 2;
+    }
+    sim_mag_env_default(&B.env);
+    B.rate = rate;
+    sim_sensor_init(&B.sen, B.prof, &B.env, rate, B.seed);
+    app_init(&app);
+    qt_proto_config_t c0 = {(uint16_t)rate, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT};
+    uint8_t rep[QT_PROTO_REPORT_LEN];
+    qt_proto_enc_config(&c0, rep);
+    (void)app_set_feature(&app, rep, sizeof rep);
+    if (paused)
+        while (!host_frames(&app, 1) && !in_eof) {
+        }
+    struct timespec t0;
+    clock_gettime(CLOCK_MONOTONIC, &t0);
+    long k = 0;
+    for (B.t = 0; B.t <= dur + 1e-9 && !B.boot; B.t = (double)(++k) / B.rate) {
+        host_frames(&app, 0);
+        if (B.gap_at >= 0 && B.t >= B.gap_at && B.t < B.gap_at + 0.05) continue; /* samples lost */
+        B.have_sample = 1;
+        app_poll(&app);
+        if (realtime) {
+            struct timespec now;
+            clock_gettime(CLOCK_MONOTONIC, &now);
+            double el = (double)(now.tv_sec - t0.tv_sec) + 1e-9 * (double)(now.tv_nsec - t0.tv_nsec);
+            if (B.t > el) {
+                struct timespec d = {(time_t)(B.t - el), (long)(fmod(B.t - el, 1.0) * 1e9)};
+                nanosleep(&d, NULL);
+            }
+        }
+    }
+    app_flush(&app);
+    host_frames(&app, 0);
+    fflush(stdout);
+    fprintf(stderr, "qtrack-sim-board: %lu samples, %lu violations, LED on %u times, %lu rejected reports%s\n",
+            (unsigned long)app.st.c[QT_PROTO_ST_SAMPLES], (unsigned long)app.st.c[QT_PROTO_ST_VIOLATIONS], B.led_on,
+            (unsigned long)app.st.c[QT_PROTO_ST_BADREPORT], B.boot ? " (bootloader requested)" : "");
+    free(B.sc);
+    return 0;
+}

@@ -1,0 +1,222 @@
+/* The device program (app.h). */
+#include "app.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "qtrack/crc.h"
+#include "qtrack/hal.h"
+
+#define FW_MAJOR 0
+#define FW_MINOR 1
+#define FW_PATCH 0
+
+static void load_model(app_t *a, const uint8_t *blob, uint32_t len)
+{
+    qt_qvol_t m;
+    if (len > APP_MODEL_MAX || qt_qvol_load(&m, blob, len) != QT_QVOL_OK) return;
+    memcpy(a->model, blob, len);
+    a->model_len = len;
+    a->model_crc = qt_crc32(0, a->model, len);
+    (void)qt_qvol_load(&a->qvol, a->model, len); /* the view points into a->model */
+    a->model_ok = 1;
+}
+
+void app_init(app_t *a)
+{
+    memset(a, 0, sizeof *a);
+    a->cfg.rate_hz = 100, a->cfg.mode = QT_PROTO_MODE_9D, a->cfg.stream = QT_PROTO_STREAM_ORIENT;
+    a->tare = qt_quat_identity();
+    qt_fusion_init(&a->fusion, QT_FUSION_9D, NULL);
+    qt_proto_upload_init(&a->up, a->stage, sizeof a->stage);
+    uint32_t n = hal_store_read(a->stage, sizeof a->stage);
+    if (n) load_model(a, a->stage, n);
+    if (hal_imu_set_rate(a->cfg.rate_hz) > 0) a->period_us = 1000000u / a->cfg.rate_hz;
+}
+
+static int16_t q14(float v)
+{
+    float s = v * 16384.0f;
+    s = s > 32767 ? 32767 : s < -32768 ? -32768 : s;
+    return (int16_t)lrintf(s);
+}
+
+static void flush_report(app_t *a)
+{
+    if (!a->rep.count) return;
+    uint8_t buf[QT_PROTO_REPORT_LEN];
+    a->rep.status = (uint16_t)((a->recording ? QT_PROTO_S_RECORDING : 0) | (a->tared ? QT_PROTO_S_TARED : 0) |
+                               (a->up.receiving ? QT_PROTO_S_UPLOADING : 0));
+    if (qt_proto_enc_samples(&a->rep, buf) == QT_PROTO_REPORT_LEN && hal_link_send_input(buf, sizeof buf) != 0)
+        a->st.c[QT_PROTO_ST_OVERRUNS]++;
+    a->rep.count = 0;
+}
+
+void app_sample(app_t *a, const void *hs)
+{
+    const hal_imu_sample_t *s = hs;
+    uint8_t flags = 0;
+    a->st.c[QT_PROTO_ST_SAMPLES]++;
+    if (s->flags & HAL_IMU_GSAT) flags |= QT_PROTO_F_GSAT, a->st.c[QT_PROTO_ST_GSAT]++;
+    if (s->flags & HAL_IMU_ASAT) flags |= QT_PROTO_F_ASAT, a->st.c[QT_PROTO_ST_ASAT]++;
+    qt_vec3_t g = qt_vec3_make(s->g[0], s->g[1], s->g[2]), acc = qt_vec3_make(s->a[0], s->a[1], s->a[2]);
+    qt_vec3_t m = qt_vec3_make(s->m[0], s->m[1], s->m[2]);
+    int use_mag = a->cfg.mode == QT_PROTO_MODE_9D && (s->flags & HAL_IMU_MAG);
+    uint32_t dt = s->t_us - a->last_t_us; /* wraps correctly */
+    if (!a->started) {
+        qt_fusion_align(&a->fusion, acc, use_mag ? &m : NULL);
+        a->started = 1;
+    } else {
+        if (a->period_us && dt > a->period_us + a->period_us / 2) {
+            flags |= QT_PROTO_F_GAP;
+            a->st.c[QT_PROTO_ST_DROPPED] += dt / a->period_us - 1;
+        }
+        if (qt_fusion_update(&a->fusion, g, acc, use_mag ? &m : NULL, (float)dt * 1e-6f) != 0) {
+            flags |= QT_PROTO_F_BADIN; /* held: the previous estimate is reported again */
+            a->st.c[QT_PROTO_ST_BADIN]++;
+        }
+    }
+    a->last_t_us = s->t_us;
+    qt_quat_t q = qt_quat_mul(qt_quat_conj(a->tare), qt_fusion_quat(&a->fusion));
+    if (a->have_last) q = qt_quat_hemi(q, a->last);
+    a->last = q, a->have_last = 1;
+    float margin = 0;
+    if (a->model_ok) {
+        flags |= QT_PROTO_F_MODEL;
+        if (qt_qvol_check(&a->qvol, q, &margin)) flags |= QT_PROTO_F_INSIDE;
+        else if (!a->violation) a->st.c[QT_PROTO_ST_VIOLATIONS]++;
+        a->violation = !(flags & QT_PROTO_F_INSIDE);
+    }
+    hal_led(a->violation);
+    if (a->recording) {
+        a->ring[a->ring_head] = q;
+        a->ring_head = (a->ring_head + 1) % APP_RING;
+        if (a->ring_n < APP_RING) a->ring_n++;
+    }
+    if (!(a->cfg.stream & QT_PROTO_STREAM_ORIENT)) return;
+    /* pack: a sample whose offset from the report's first would not fit starts a new report */
+    if (a->rep.count && (uint32_t)(s->t_us - a->rep.t0_us) > 65535u) flush_report(a);
+    qt_proto_sample_t *ps = &a->rep.s[a->rep.count];
+    if (!a->rep.count) a->rep.seq = a->seq, a->rep.t0_us = s->t_us;
+    ps->dt_us = (uint16_t)(s->t_us - a->rep.t0_us);
+    if (a->rep.count && ps->dt_us <= a->rep.s[a->rep.count - 1].dt_us) { /* clock went backwards */
+        flush_report(a);
+        a->rep.seq = a->seq, a->rep.t0_us = s->t_us, ps = &a->rep.s[0], ps->dt_us = 0;
+    }
+    ps->q[0] = q14(q.w), ps->q[1] = q14(q.x), ps->q[2] = q14(q.y), ps->q[3] = q14(q.z);
+    float mg = margin * 64.0f;
+    ps->margin = (int16_t)(mg > 32767 ? 32767 : mg < -32768 ? -32768 : mg);
+    ps->flags = flags;
+    a->seq++;
+    if (++a->rep.count == QT_PROTO_SAMPLES_MAX) flush_report(a);
+}
+
+void app_flush(app_t *a) { flush_report(a); }
+
+int app_poll(app_t *a)
+{
+    hal_imu_sample_t s;
+    int n = 0;
+    while (hal_imu_read(&s) == 1) app_sample(a, &s), n++;
+    hal_watchdog_kick();
+    return n;
+}
+
+int app_get_feature(app_t *a, uint8_t id, uint8_t *buf)
+{
+    switch (id) {
+    case QT_PROTO_ID_INFO: {
+        qt_proto_info_t in;
+        memset(&in, 0, sizeof in);
+        in.proto = QT_PROTO_VERSION, in.fw[0] = FW_MAJOR, in.fw[1] = FW_MINOR, in.fw[2] = FW_PATCH;
+        in.mode = a->cfg.mode, in.stream = a->cfg.stream, in.rate_hz = a->cfg.rate_hz, in.max_rate_hz = QT_PROTO_MAX_RATE_HZ;
+        strncpy(in.board, hal_board_name(), 16), strncpy(in.imu, hal_imu_name(), 12), strncpy(in.serial, hal_serial(), 16);
+        return qt_proto_enc_info(&in, buf);
+    }
+    case QT_PROTO_ID_CONFIG: return qt_proto_enc_config(&a->cfg, buf);
+    case QT_PROTO_ID_TARE: {
+        qt_proto_tare_t t = {0, {(int32_t)lrintf(a->tare.w * 1073741824.0f), (int32_t)lrintf(a->tare.x * 1073741824.0f),
+                                 (int32_t)lrintf(a->tare.y * 1073741824.0f), (int32_t)lrintf(a->tare.z * 1073741824.0f)}};
+        return qt_proto_enc_tare(&t, buf);
+    }
+    case QT_PROTO_ID_MODEL: {
+        qt_proto_model_state_t ms = {a->up.receiving ? QT_PROTO_UP_RECEIVING : QT_PROTO_UP_IDLE, a->up.received,
+                                     a->up.receiving ? a->up.expected : a->up.received,
+                                     a->model_ok ? a->model_crc : 0, a->model_ok ? a->model_len : 0, a->up.last_error};
+        return qt_proto_enc_model_state(&ms, buf);
+    }
+    case QT_PROTO_ID_RECORD: {
+        qt_proto_record_t r = {0, (uint8_t)a->recording, a->ring_n, APP_RING};
+        return qt_proto_enc_record(&r, buf);
+    }
+    case QT_PROTO_ID_STATUS:
+        a->st.c[QT_PROTO_ST_UPTIME_MS] = hal_time_us() / 1000u;
+        a->st.c[QT_PROTO_ST_BADUPLOAD] = a->up.bad;
+        return qt_proto_enc_status(&a->st, buf);
+    }
+    return -1;
+}
+
+static int bad(app_t *a)
+{
+    a->st.c[QT_PROTO_ST_BADREPORT]++;
+    return -1;
+}
+
+int app_set_feature(app_t *a, const uint8_t *r, uint16_t len)
+{
+    if (!r || len != QT_PROTO_REPORT_LEN) return bad(a);
+    switch (r[0]) {
+    case QT_PROTO_ID_CONFIG: {
+        qt_proto_config_t c;
+        if (qt_proto_dec_config(r, len, &c)) return bad(a);
+        int got = hal_imu_set_rate(c.rate_hz);
+        if (got <= 0) return bad(a);
+        a->cfg = c;
+        a->cfg.rate_hz = (uint16_t)got;
+        a->period_us = 1000000u / (uint32_t)got;
+        qt_fusion_mode_t fm = c.mode == QT_PROTO_MODE_GYRO ? QT_FUSION_GYRO : c.mode == QT_PROTO_MODE_6D ? QT_FUSION_6D : QT_FUSION_9D;
+        if (fm != a->fusion.mode) qt_fusion_init(&a->fusion, fm, NULL), a->started = 0;
+        return 0;
+    }
+    case QT_PROTO_ID_TARE: {
+        qt_proto_tare_t t;
+        if (qt_proto_dec_tare(r, len, &t) || t.op == 0) return bad(a);
+        if (t.op == QT_PROTO_TARE_NOW) a->tare = qt_fusion_quat(&a->fusion), a->tared = 1;
+        else a->tare = qt_quat_identity(), a->tared = 0;
+        a->have_last = 0;
+        return 0;
+    }
+    case QT_PROTO_ID_MODEL: {
+        qt_proto_model_t m;
+        if (qt_proto_dec_model(r, len, &m)) return bad(a);
+        int rc = qt_proto_upload_step(&a->up, &m);
+        if (rc < 0) return -1; /* counted by the upload itself */
+        if (rc == 1) {
+            qt_qvol_t v;
+            qt_qvol_err_t e = qt_qvol_load(&v, a->stage, a->up.expected);
+            if (e != QT_QVOL_OK) {
+                a->up.last_error = (int8_t)e, a->up.bad++;
+                return -1; /* the previous model stays active */
+            }
+            load_model(a, a->stage, a->up.expected);
+            (void)hal_store_write(a->model, a->model_len);
+        }
+        return 0;
+    }
+    case QT_PROTO_ID_RECORD: {
+        qt_proto_record_t c;
+        if (qt_proto_dec_record(r, len, &c) || c.op == 0) return bad(a);
+        if (c.op == QT_PROTO_REC_START) a->recording = 1;
+        else if (c.op == QT_PROTO_REC_STOP) a->recording = 0;
+        else a->ring_n = a->ring_head = 0;
+        return 0;
+    }
+    case QT_PROTO_ID_BOOT:
+        if (qt_proto_dec_boot(r, len)) return bad(a);
+        flush_report(a);
+        hal_enter_bootloader();
+        return 0;
+    }
+    return bad(a);
+}

@@ -1,0 +1,58 @@
+/* The device program: sample, fuse, tare, keep samples hemisphere-consistent, check the
+ * joint-limit model, signal violations and stream reports; answer the host's feature
+ * reports (proto.h). Board-independent: it talks to the board only through hal.h.
+ * Prefix app_. */
+#ifndef QTRACK_APP_H
+#define QTRACK_APP_H
+
+#include <stdint.h>
+
+#include "qtrack/fusion.h"
+#include "qtrack/proto.h"
+#include "qtrack/qvol.h"
+
+#define APP_MODEL_MAX 4096
+#define APP_RING 1024 /* recorded samples kept (hemisphere-consistent) */
+
+typedef struct {
+    qt_fusion_t fusion;
+    qt_proto_config_t cfg;
+    qt_quat_t tare;          /* output = tare* q */
+    int tared;
+    qt_quat_t last;          /* last output, for hemisphere continuity */
+    int have_last;
+    uint32_t last_t_us;
+    uint32_t period_us;      /* nominal sample period */
+    /* limit model: active one and the upload staging area */
+    uint8_t model[APP_MODEL_MAX];
+    uint32_t model_len;
+    uint32_t model_crc;      /* CRC-32 of the whole blob, as the host computed it for BEGIN */
+    qt_qvol_t qvol;
+    int model_ok;
+    uint8_t stage[APP_MODEL_MAX];
+    qt_proto_upload_t up;
+    /* recording ring */
+    qt_quat_t ring[APP_RING];
+    uint32_t ring_n, ring_head;
+    int recording;
+    /* report being filled */
+    qt_proto_samples_t rep;
+    uint16_t seq;
+    qt_proto_status_t st;
+    int violation;           /* current pose outside the model */
+    int started;
+} app_t;
+
+void app_init(app_t *a);
+/* Reads every ready IMU sample and processes it; returns the number processed. */
+int app_poll(app_t *a);
+/* Processes one IMU sample (also for boards that push samples). */
+void app_sample(app_t *a, const void *hal_sample);
+/* Sends the report being filled (at the end of a run, or before a pause). */
+void app_flush(app_t *a);
+/* Feature reports: GET fills buf (64 bytes) and returns its length, or -1 for an unknown
+ * ID; SET applies a report, 0 or -1 (rejected, counted, nothing changed). */
+int app_get_feature(app_t *a, uint8_t id, uint8_t *buf);
+int app_set_feature(app_t *a, const uint8_t *report, uint16_t len);
+
+#endif

@@ -1,0 +1,49 @@
+/* qtrack hardware abstraction: the one interface a board implements, a plain set of
+ * functions per concern, chosen at link time (hal/sim for the simulated board; hal/linux,
+ * hal/cortexm later). The device program (firmware/app) calls only these. Prefix hal_.
+ * Units: SI (rad/s, m/s^2, uT), time in microseconds (uint32, wrapping). */
+#ifndef QTRACK_HAL_H
+#define QTRACK_HAL_H
+
+#include <stdint.h>
+
+/* ---- IMU ---- */
+#define HAL_IMU_GSAT 0x01 /* a gyro axis at full scale */
+#define HAL_IMU_ASAT 0x02 /* an accelerometer axis at full scale */
+#define HAL_IMU_MAG 0x04  /* m holds a magnetometer reading */
+
+typedef struct {
+    uint32_t t_us;   /* sample time, device clock */
+    float g[3];      /* rad/s, body frame */
+    float a[3];      /* m/s^2, specific force */
+    float m[3];      /* uT (valid with HAL_IMU_MAG) */
+    uint8_t flags;   /* HAL_IMU_* */
+} hal_imu_sample_t;
+
+/* 1: a sample was read; 0: none ready; < 0: bus error (counted by the caller). */
+int hal_imu_read(hal_imu_sample_t *s);
+/* The IMU's sample rate in Hz; 0 on failure. */
+int hal_imu_set_rate(uint32_t hz);
+const char *hal_imu_name(void);
+
+/* ---- clock, LED, button, watchdog ---- */
+uint32_t hal_time_us(void);
+void hal_led(int on);
+int hal_button(void); /* 1 pressed */
+void hal_watchdog_kick(void);
+void hal_enter_bootloader(void);
+
+/* ---- link to the host ---- */
+/* Sends an input report (proto.h, 64 bytes); 0, or -1 when the link is busy. */
+int hal_link_send_input(const uint8_t *report, uint16_t len);
+/* Board identity for the INFO report. */
+const char *hal_board_name(void);
+const char *hal_serial(void);
+
+/* ---- persistent store (the limit model) ---- */
+/* 0 stored; -1 failure (the previous contents stay valid). */
+int hal_store_write(const uint8_t *data, uint32_t len);
+/* Length read (0 if empty), at most cap bytes. */
+uint32_t hal_store_read(uint8_t *data, uint32_t cap);
+
+#endif
