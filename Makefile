@@ -21,7 +21,8 @@ build:
 	cmake --build --preset host -j $(JOBS)
 
 demo: build
-	build/host/host/qtrack demo
+	@mkdir -p build/demo
+	build/host/host/qtrack demo -o build/demo/shoulder-log.csv
 
 test:
 	@tools/deps.sh test

@@ -23,6 +23,10 @@ static const cmd_entry_t commands[] = {
     {"learn", cmd_learn, "learn a joint-limit model (quaternion volume) from poses"},
     {"check", cmd_check, "check poses against a joint-limit model"},
     {"eval-limits", cmd_eval_limits, "true positives on held-out poses, share of rotation space, size, cost"},
+    {"info", cmd_device, "show a device's board, IMU, firmware and rate"},
+    {"stream", cmd_device, "stream orientations from a device: live status line, CSV log"},
+    {"tare", cmd_device, "make the current pose the device's reference"},
+    {"upload", cmd_device, "upload a joint-limit model to a device (CRC read back)"},
     {"descriptor", cmd_descriptor, "print the HID report descriptors the firmware sends"},
     {"demo", cmd_demo, "simulate motions, integrate with every scheme, print the error against truth"},
 };

@@ -154,6 +154,7 @@ static int host_frames(app_t *a, int block)
         memmove(inbuf, inbuf + start, inlen - start);
         inlen -= start;
         if (inlen == sizeof inbuf) inlen = 0, a->st.c[QT_PROTO_ST_BADREPORT]++; /* garbage without delimiters */
+        fflush(stdout); /* answers go out now, also while waiting paused */
         if (!block || configured || in_eof) break;
     }
     fflush(stdout);
@@ -162,9 +163,10 @@ static int host_frames(app_t *a, int block)
 
 static const char usage[] =
     "usage: qtrack-sim-board SCENARIO [--rate HZ] [--duration S] [--seed N] [--noise PROFILE]\n"
-    "                        [--start-paused] [--realtime] [--nan-at S] [--gap-at S] [--sat-at S]\n"
+    "                        [--start-paused] [--realtime | --speed X] [--nan-at S] [--gap-at S] [--sat-at S]\n"
     "The firmware on the simulator; the link is stdin/stdout, COBS frames (docs/protocol.md).\n"
     "--start-paused waits for a CONFIG feature report (or the end of input) before sampling;\n"
+    "--realtime paces the samples at their rate, --speed X at X times it;\n"
     "--nan-at, --gap-at, --sat-at inject 50 ms of NaN readings, lost samples or saturation.\n";
 
 int main(int argc, char **argv)
@@ -179,13 +181,15 @@ int main(int argc, char **argv)
         return 2;
     }
     double rate = 100, dur = info->duration;
-    int paused = 0, realtime = 0;
+    int paused = 0;
+    double speed = 0; /* 0: as fast as possible; else times real time */
     B.seed = 1, B.nan_at = B.gap_at = B.sat_at = -1;
     B.prof = sim_noise_find("icm42688");
     for (int i = 2; i < argc; i++) {
         const char *o = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (!strcmp(o, "--start-paused")) paused = 1;
-        else if (!strcmp(o, "--realtime")) realtime = 1;
+        else if (!strcmp(o, "--realtime")) speed = 1;
+        else if (v && !strcmp(o, "--speed")) speed = atof(v), i++;
         else if (v && !strcmp(o, "--rate")) rate = atof(v), i++;
         else if (v && !strcmp(o, "--duration")) dur = atof(v), i++;
         else if (v && !strcmp(o, "--seed")) B.seed = strtoull(v, NULL, 10), i++;
@@ -235,12 +239,14 @@ int main(int argc, char **argv)
         if (B.gap_at >= 0 && B.t >= B.gap_at && B.t < B.gap_at + 0.05) continue; /* samples lost */
         B.have_sample = 1;
         app_poll(&app);
-        if (realtime) {
+        if (speed > 0) {
             struct timespec now;
             clock_gettime(CLOCK_MONOTONIC, &now);
-            double el = (double)(now.tv_sec - t0.tv_sec) + 1e-9 * (double)(now.tv_nsec - t0.tv_nsec);
+            double el = ((double)(now.tv_sec - t0.tv_sec) + 1e-9 * (double)(now.tv_nsec - t0.tv_nsec)) * speed;
             if (B.t > el) {
-                struct timespec d = {(time_t)(B.t - el), (long)(fmod(B.t - el, 1.0) * 1e9)};
+                double w = (B.t - el) / speed;
+                fflush(stdout);
+                struct timespec d = {(time_t)w, (long)(fmod(w, 1.0) * 1e9)};
                 nanosleep(&d, NULL);
             }
         }

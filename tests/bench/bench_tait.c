@@ -9,9 +9,9 @@
 
 int main(void)
 {
-    char a0[] = "demo";
-    char *argv[] = {a0, NULL};
-    int rc = cmd_demo(1, argv);
+    char a0[] = "demo", a1[] = "--integrators";
+    char *argv[] = {a0, a1, NULL};
+    int rc = cmd_demo(2, argv);
     host_exper_cmp_t c;
     host_exper_fixed_vs_double(42, 1000, 3600, &c);
     printf("\n1 h at 1 kHz, smooth random motion (RMS 1 rad/s per axis, 0.05-2 Hz), gyro quantized to\n"

@@ -37,3 +37,5 @@ add_test(NAME host_magcal
 add_test(NAME host_sim_board
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_sim_board.py $<TARGET_FILE:qtrack>
                  $<TARGET_FILE:qtrack-sim-board>)
+
+add_test(NAME host_demo COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_demo.py $<TARGET_FILE:qtrack>)

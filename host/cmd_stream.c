@@ -1,0 +1,218 @@
+/* qtrack info / stream / tare / upload: talking to a device (link.h). */
+#define _POSIX_C_SOURCE 200809L
+#include <math.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "cmd.h"
+#include "link.h"
+#include "out.h"
+#include "qtrack/crc.h"
+#include "qtrack/qvol.h"
+#include "stream.h"
+
+static volatile sig_atomic_t stop_flag;
+static void on_sigint(int s) { (void)s, stop_flag = 1; }
+
+static double now_s(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+void host_stream_init(host_stream_t *s, FILE *log)
+{
+    memset(s, 0, sizeof *s);
+    s->log = log;
+    if (log) fprintf(log, "t,seq,qw,qx,qy,qz,inside,margin_deg,flags\n");
+}
+
+int host_stream_report(host_stream_t *s, const uint8_t *rep, host_sample_cb cb, void *ctx)
+{
+    qt_proto_samples_t r;
+    int e = qt_proto_dec_samples(rep, QT_PROTO_REPORT_LEN, &r);
+    if (e) {
+        s->bad++;
+        return e;
+    }
+    for (int k = 0; k < r.count; k++) {
+        uint16_t seq = (uint16_t)(r.seq + k);
+        if (s->n && seq != (uint16_t)(s->last_seq + 1)) s->lost += (uint16_t)(seq - s->last_seq - 1);
+        s->last_seq = seq;
+        uint32_t t_us = r.t0_us + r.s[k].dt_us;
+        if (s->n && t_us < s->last_t_us) s->t_wraps++;
+        s->last_t_us = t_us;
+        host_sample_t hs;
+        hs.t = ((double)s->t_wraps * 4294967296.0 + t_us) * 1e-6;
+        hs.seq = seq;
+        for (int i = 0; i < 4; i++) hs.q[i] = r.s[k].q[i] / 16384.0;
+        hs.inside = r.s[k].flags & QT_PROTO_F_INSIDE ? 1 : 0;
+        hs.model = r.s[k].flags & QT_PROTO_F_MODEL ? 1 : 0;
+        hs.margin = r.s[k].margin / 64.0;
+        hs.flags = r.s[k].flags;
+        s->n++;
+        if (hs.model) s->n_model++, s->n_inside += (unsigned long)hs.inside;
+        s->last = hs;
+        if (s->log)
+            fprintf(s->log, "%.6f,%u,%.5f,%.5f,%.5f,%.5f,%d,%.3f,%u\n", hs.t, hs.seq, hs.q[0], hs.q[1], hs.q[2], hs.q[3],
+                    hs.model ? hs.inside : -1, hs.margin, hs.flags);
+        if (cb) cb(ctx, &hs);
+    }
+    if (s->log) fflush(s->log); /* an unplug loses at most what the OS buffered */
+    return 0;
+}
+
+void host_stream_status(const host_stream_t *s, double rate, FILE *f)
+{
+    const host_sample_t *h = &s->last;
+    fprintf(f, "\r%8.1f s  %6.0f Hz  lost %lu  q %+.3f %+.3f %+.3f %+.3f  %s   ", h->t, rate, s->lost, h->q[0], h->q[1],
+            h->q[2], h->q[3], !h->model ? "no model" : h->inside ? "inside " : "OUTSIDE");
+    fflush(f);
+}
+
+int host_upload(host_link_t *l, const uint8_t *blob, uint32_t len, char *msg, size_t msglen)
+{
+    qt_proto_model_t m;
+    uint8_t rep[QT_PROTO_REPORT_LEN];
+    uint32_t crc = qt_crc32(0, blob, len);
+    memset(&m, 0, sizeof m);
+    m.op = QT_PROTO_MODEL_BEGIN, m.total = len, m.crc32 = crc;
+    qt_proto_enc_model(&m, rep);
+    if (host_link_set(l, rep) != 0) {
+        snprintf(msg, msglen, "the device refused the upload (BEGIN): %s", host_link_error(l));
+        return -1;
+    }
+    for (uint32_t off = 0; off < len; off += QT_PROTO_CHUNK_MAX) {
+        m.op = QT_PROTO_MODEL_CHUNK, m.offset = off;
+        m.len = (uint8_t)(len - off < QT_PROTO_CHUNK_MAX ? len - off : QT_PROTO_CHUNK_MAX);
+        memcpy(m.data, blob + off, m.len);
+        qt_proto_enc_model(&m, rep);
+        if (host_link_set(l, rep) != 0) {
+            snprintf(msg, msglen, "chunk at %u refused", off);
+            return -1;
+        }
+    }
+    m.op = QT_PROTO_MODEL_COMMIT;
+    qt_proto_enc_model(&m, rep);
+    int rc = host_link_set(l, rep);
+    qt_proto_model_state_t st;
+    if (host_link_get(l, QT_PROTO_ID_MODEL, rep) || qt_proto_dec_model_state(rep, sizeof rep, &st)) {
+        snprintf(msg, msglen, "cannot read the model state back: %s", host_link_error(l));
+        return -1;
+    }
+    if (rc != 0 || st.active_crc != crc || st.active_len != len) {
+        snprintf(msg, msglen, "the device did not take the model (error %d); its active model: %u bytes, CRC %08x",
+                 st.last_error, st.active_len, st.active_crc);
+        return -1;
+    }
+    snprintf(msg, msglen, "%u bytes, CRC %08x read back", len, crc);
+    return 0;
+}
+
+static const char stream_help[] =
+    "usage: qtrack stream [-d DEVICE] [--duration S] [-o LOG.csv]\n"
+    "       qtrack info [-d DEVICE]\n"
+    "       qtrack tare [-d DEVICE] [--clear]\n"
+    "       qtrack upload MODEL.qvol [-d DEVICE]\n"
+    "\n"
+    "DEVICE: sim:SCENARIO[,--option=value...] (the simulated board, default sim:shoulder),\n"
+    "serial:PATH (UART), hid:VID:PID[:SERIAL] (USB). stream shows a live status line (rate,\n"
+    "samples lost by sequence gaps, pose, limit state); Ctrl-C ends it and closes the log,\n"
+    "t,seq,qw,qx,qy,qz,inside,margin_deg,flags (inside -1: no model loaded).\n";
+
+int cmd_device(int argc, char **argv)
+{
+    const char *cmd = argv[0], *dev = NULL, *out = NULL, *file = NULL;
+    double duration = 0;
+    int clear = 0;
+    for (int i = 1; i < argc; i++) {
+        if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
+            fputs(stream_help, stdout);
+            return 0;
+        } else if (!strcmp(argv[i], "-d") && i + 1 < argc) dev = argv[++i];
+        else if (!strcmp(argv[i], "-o") && i + 1 < argc) out = argv[++i];
+        else if (!strcmp(argv[i], "--duration") && i + 1 < argc) duration = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--clear")) clear = 1;
+        else if (argv[i][0] != '-' && !file) file = argv[i];
+        else {
+            fprintf(stderr, "qtrack %s: unexpected '%s'\n\n%s", cmd, argv[i], stream_help);
+            return 2;
+        }
+    }
+    if (!strcmp(cmd, "upload") && !file) {
+        fprintf(stderr, "qtrack upload: which model?\n\n%s", stream_help);
+        return 2;
+    }
+    char msg[300];
+    host_link_t *l = host_link_open(dev, msg, sizeof msg);
+    if (!l) {
+        fprintf(stderr, "qtrack %s: %s\n", cmd, msg);
+        return 1;
+    }
+    int rc = 0;
+    uint8_t rep[QT_PROTO_REPORT_LEN];
+    if (!strcmp(cmd, "info")) {
+        qt_proto_info_t in;
+        if (host_link_get(l, QT_PROTO_ID_INFO, rep) || qt_proto_dec_info(rep, sizeof rep, &in)) {
+            fprintf(stderr, "qtrack info: %s: %s\n", dev ? dev : "sim:shoulder", host_link_error(l));
+            rc = 1;
+        } else {
+            printf("board %s, IMU %s, serial %s, firmware %u.%u.%u, protocol %u\n", in.board, in.imu, in.serial, in.fw[0],
+                   in.fw[1], in.fw[2], in.proto);
+            printf("rate %u Hz (max %u), mode %s, stream%s%s\n", in.rate_hz, in.max_rate_hz,
+                   in.mode == 0 ? "gyro" : in.mode == 1 ? "6D" : "9D", in.stream & 1 ? " orientation" : "",
+                   in.stream & 2 ? " raw" : "");
+        }
+    } else if (!strcmp(cmd, "tare")) {
+        qt_proto_tare_t t = {clear ? QT_PROTO_TARE_CLEAR : QT_PROTO_TARE_NOW, {0, 0, 0, 0}};
+        qt_proto_enc_tare(&t, rep);
+        rc = host_link_set(l, rep) == 0 ? 0 : 1;
+        if (rc) fprintf(stderr, "qtrack tare: %s\n", host_link_error(l));
+        else printf("%s\n", clear ? "tare cleared" : "tared: the current pose is the reference");
+    } else if (!strcmp(cmd, "upload")) {
+        static uint8_t blob[QT_QVOL_HEADER_LEN + QT_QVOL_MAX_LEN];
+        FILE *f = fopen(file, "rb");
+        size_t n = f ? fread(blob, 1, sizeof blob, f) : 0;
+        if (f) fclose(f);
+        qt_qvol_t m;
+        if (!f || qt_qvol_load(&m, blob, n) != QT_QVOL_OK) {
+            fprintf(stderr, "qtrack upload: %s: not a valid model (check it with qtrack eval-limits)\n", file);
+            rc = 2;
+        } else if (host_upload(l, blob, (uint32_t)n, msg, sizeof msg)) {
+            fprintf(stderr, "qtrack upload: %s\n", msg);
+            rc = 1;
+        } else {
+            printf("uploaded %s: %s\n", file, msg);
+        }
+    } else { /* stream */
+        host_out_t o = {0};
+        if (out && host_out_open(&o, out)) {
+            host_link_close(l);
+            return 1;
+        }
+        host_stream_t s;
+        host_stream_init(&s, out ? o.f : NULL);
+        signal(SIGINT, on_sigint);
+        double t0 = now_s(), tl = t0;
+        unsigned long nl = 0;
+        while (!stop_flag) {
+            int r = host_link_input(l, rep, 500);
+            if (r < 0) break;
+            if (r == 1) host_stream_report(&s, rep, NULL, NULL);
+            double t = now_s();
+            if (t - tl > 0.25) {
+                host_stream_status(&s, (double)(s.n - nl) / (t - tl), stderr);
+                tl = t, nl = s.n;
+            }
+            if (duration > 0 && s.n && s.last.t >= duration) break;
+        }
+        fprintf(stderr, "\n%lu samples, %lu lost, %lu rejected reports\n", s.n, s.lost, s.bad);
+        if (out && host_out_commit(&o)) rc = 1;
+    }
+    host_link_close(l);
+    return rc;
+}

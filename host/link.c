@@ -1,0 +1,227 @@
+/* Device links (link.h): the sim board as a child process, serial ports; COBS frames. */
+#define _DEFAULT_SOURCE /* cfmakeraw */
+#include "link.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <limits.h>
+#include <poll.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/wait.h>
+#include <termios.h>
+#include <unistd.h>
+
+#define QUEUE 256
+
+struct host_link {
+    int rfd, wfd;
+    pid_t child;
+    uint8_t buf[8192];
+    size_t len;
+    uint8_t queue[QUEUE][QT_PROTO_REPORT_LEN]; /* input reports read while waiting for an answer */
+    int qhead, qn;
+    uint8_t answer[1 + QT_PROTO_REPORT_LEN];
+    int have_answer;
+    char err[200];
+};
+
+const char *host_link_error(const host_link_t *l) { return l->err; }
+
+/* the sim board next to this tool (build tree or install), else on PATH */
+static void board_path(char *out, size_t n)
+{
+    char self[PATH_MAX - 64];
+    ssize_t k = readlink("/proc/self/exe", self, sizeof self - 1);
+    if (k > 0) {
+        self[k] = '\0';
+        char *slash = strrchr(self, '/');
+        if (slash) {
+            *slash = '\0';
+            const char *cand[] = {"%s/../boards/sim/qtrack-sim-board", "%s/qtrack-sim-board"};
+            for (int i = 0; i < 2; i++) {
+                snprintf(out, n, cand[i], self);
+                if (access(out, X_OK) == 0) return;
+            }
+        }
+    }
+    snprintf(out, n, "qtrack-sim-board");
+}
+
+static host_link_t *open_sim(const char *spec, char *msg, size_t msglen)
+{
+    /* sim:SCENARIO[,--opt=value,...] -> qtrack-sim-board SCENARIO --opt value ... */
+    char *s = strdup(spec), *argv[40];
+    int argc = 0;
+    char path[PATH_MAX];
+    board_path(path, sizeof path);
+    argv[argc++] = path;
+    for (char *tok = strtok(s, ","); tok && argc < 36; tok = strtok(NULL, ",")) {
+        char *eq = tok[0] == '-' ? strchr(tok, '=') : NULL;
+        if (eq) *eq = '\0';
+        argv[argc++] = tok;
+        if (eq) argv[argc++] = eq + 1;
+    }
+    argv[argc] = NULL;
+    int in[2], out[2];
+    if (pipe(in) || pipe(out)) {
+        snprintf(msg, msglen, "sim:%s: cannot make pipes: %s", spec, strerror(errno));
+        free(s);
+        return NULL;
+    }
+    pid_t pid = fork();
+    if (pid == 0) {
+        dup2(in[0], 0), dup2(out[1], 1);
+        close(in[0]), close(in[1]), close(out[0]), close(out[1]);
+        execvp(argv[0], argv);
+        fprintf(stderr, "qtrack: cannot start %s: %s\n", argv[0], strerror(errno));
+        _exit(127);
+    }
+    close(in[0]), close(out[1]);
+    free(s);
+    if (pid < 0) {
+        snprintf(msg, msglen, "sim:%s: cannot start the simulated board: %s", spec, strerror(errno));
+        return NULL;
+    }
+    host_link_t *l = calloc(1, sizeof *l);
+    l->rfd = out[0], l->wfd = in[1], l->child = pid;
+    signal(SIGPIPE, SIG_IGN);
+    return l;
+}
+
+static host_link_t *open_serial(const char *path, char *msg, size_t msglen)
+{
+    int fd = open(path, O_RDWR | O_NOCTTY);
+    if (fd < 0) {
+        snprintf(msg, msglen, "serial:%s: cannot open: %s%s", path, strerror(errno),
+                 errno == EACCES ? " (add yourself to the dialout group)" : "");
+        return NULL;
+    }
+    struct termios t;
+    if (tcgetattr(fd, &t) == 0) {
+        cfmakeraw(&t);
+        cfsetispeed(&t, B115200), cfsetospeed(&t, B115200);
+        tcsetattr(fd, TCSANOW, &t);
+    }
+    host_link_t *l = calloc(1, sizeof *l);
+    l->rfd = l->wfd = fd, l->child = -1;
+    return l;
+}
+
+host_link_t *host_link_open(const char *uri, char *msg, size_t msglen)
+{
+    if (!uri) uri = "sim:shoulder";
+    if (!strncmp(uri, "sim:", 4)) return open_sim(uri + 4, msg, msglen);
+    if (!strncmp(uri, "serial:", 7)) return open_serial(uri + 7, msg, msglen);
+    if (!strncmp(uri, "hid:", 4)) {
+        snprintf(msg, msglen, "%s: this qtrack was built without hidapi (install libhidapi-dev and rebuild)", uri);
+        return NULL;
+    }
+    snprintf(msg, msglen, "%s: unknown device (sim:SCENARIO, serial:PATH or hid:VID:PID[:SERIAL])", uri);
+    return NULL;
+}
+
+void host_link_close(host_link_t *l)
+{
+    if (!l) return;
+    if (l->wfd != l->rfd) close(l->wfd);
+    close(l->rfd);
+    if (l->child > 0) {
+        kill(l->child, SIGTERM);
+        waitpid(l->child, NULL, 0);
+    }
+    free(l);
+}
+
+/* Reads and dispatches frames until one of kind `want` (0: an input report) is ready or
+ * the timeout passes. 1 ready, 0 timeout, -1 closed. */
+static int pump(host_link_t *l, int want, int timeout_ms)
+{
+    for (;;) {
+        if (want == 0 && l->qn) return 1;
+        if (want && l->have_answer) return 1;
+        /* complete frames in the buffer */
+        uint8_t *z = memchr(l->buf, 0, l->len);
+        if (z) {
+            size_t n = (size_t)(z - l->buf);
+            uint8_t dec[sizeof l->buf];
+            long d = qt_proto_cobs_dec(l->buf, n, dec, sizeof dec);
+            memmove(l->buf, z + 1, l->len - n - 1);
+            l->len -= n + 1;
+            if (d == 1 + QT_PROTO_REPORT_LEN && dec[0] == 0x01) {
+                if (l->qn < QUEUE) {
+                    memcpy(l->queue[(l->qhead + l->qn) % QUEUE], dec + 1, QT_PROTO_REPORT_LEN);
+                    l->qn++;
+                }
+            } else if (d >= 2 && (dec[0] == 0x04 || dec[0] == 0x05) && d <= (long)sizeof l->answer) {
+                memcpy(l->answer, dec, (size_t)d);
+                l->have_answer = 1;
+            }
+            continue;
+        }
+        if (l->len == sizeof l->buf) l->len = 0; /* no delimiter in 8 KiB: resynchronize */
+        struct pollfd p = {l->rfd, POLLIN, 0};
+        int r = poll(&p, 1, timeout_ms);
+        if (r == 0) return 0;
+        if (r < 0 && errno == EINTR) return 0;
+        ssize_t k = r > 0 ? read(l->rfd, l->buf + l->len, sizeof l->buf - l->len) : -1;
+        if (k <= 0) {
+            snprintf(l->err, sizeof l->err, "the device closed the link");
+            return -1;
+        }
+        l->len += (size_t)k;
+    }
+}
+
+int host_link_input(host_link_t *l, uint8_t *rep, int timeout_ms)
+{
+    int r = pump(l, 0, timeout_ms);
+    if (r != 1) return r;
+    memcpy(rep, l->queue[l->qhead], QT_PROTO_REPORT_LEN);
+    l->qhead = (l->qhead + 1) % QUEUE, l->qn--;
+    return 1;
+}
+
+static int send_frame(host_link_t *l, const uint8_t *raw, size_t n)
+{
+    uint8_t enc[2 * (1 + QT_PROTO_REPORT_LEN) + 4];
+    size_t e = qt_proto_cobs_enc(raw, n, enc);
+    if (write(l->wfd, enc, e) != (ssize_t)e) {
+        snprintf(l->err, sizeof l->err, "cannot write to the device: %s", strerror(errno));
+        return -1;
+    }
+    return 0;
+}
+
+int host_link_get(host_link_t *l, uint8_t id, uint8_t *rep)
+{
+    uint8_t raw[2] = {0x03, id};
+    l->have_answer = 0;
+    if (send_frame(l, raw, 2)) return -1;
+    if (pump(l, 1, 2000) != 1) {
+        snprintf(l->err, sizeof l->err, "no answer to GET_REPORT 0x%02x", id);
+        return -1;
+    }
+    if (l->answer[0] != 0x04 || l->answer[1] != id) {
+        snprintf(l->err, sizeof l->err, "GET_REPORT 0x%02x refused", id);
+        return -1;
+    }
+    memcpy(rep, l->answer + 1, QT_PROTO_REPORT_LEN);
+    return 0;
+}
+
+int host_link_set(host_link_t *l, const uint8_t *rep)
+{
+    uint8_t raw[1 + QT_PROTO_REPORT_LEN];
+    raw[0] = 0x02;
+    memcpy(raw + 1, rep, QT_PROTO_REPORT_LEN);
+    l->have_answer = 0;
+    if (send_frame(l, raw, sizeof raw)) return -1;
+    if (pump(l, 1, 2000) != 1 || l->answer[0] != 0x05 || l->answer[1] != rep[0]) {
+        snprintf(l->err, sizeof l->err, "no answer to SET_REPORT 0x%02x", rep[0]);
+        return -1;
+    }
+    return l->answer[2] ? 1 : 0;
+}

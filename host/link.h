@@ -1,0 +1,29 @@
+/* Devices from the tool's side: open by URI, read input reports, GET/SET feature reports.
+ *   sim:SCENARIO[,OPTION=VALUE...]  starts qtrack-sim-board as a child (stdin/stdout)
+ *   serial:PATH                     a UART (QEMU boards, boards without USB), 115200 8N1
+ *   hid:VID:PID[:SERIAL]            USB HID (needs the tool built with hidapi)
+ * Byte-stream transports use the COBS frames of docs/protocol.md. Prefix host_. */
+#ifndef QTRACK_HOST_LINK_H
+#define QTRACK_HOST_LINK_H
+
+#include <stdint.h>
+#include <sys/types.h>
+
+#include "qtrack/proto.h"
+
+typedef struct host_link host_link_t;
+
+/* Opens uri; NULL with a message naming the device and what to do. */
+host_link_t *host_link_open(const char *uri, char *msg, size_t msglen);
+void host_link_close(host_link_t *l);
+/* Next input report (64 bytes) within timeout_ms (-1 forever): 1, 0 timeout, -1 link
+ * closed or failed (msg). */
+int host_link_input(host_link_t *l, uint8_t *rep, int timeout_ms);
+/* GET_REPORT(feature id) into rep: 0, or -1 (refused, timeout, link error). Input reports
+ * arriving meanwhile are kept for host_link_input. */
+int host_link_get(host_link_t *l, uint8_t id, uint8_t *rep);
+/* SET_REPORT(feature): 0 accepted, 1 refused by the device, -1 link error. */
+int host_link_set(host_link_t *l, const uint8_t *rep);
+const char *host_link_error(const host_link_t *l);
+
+#endif

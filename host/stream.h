@@ -1,0 +1,37 @@
+/* Decoding the sample stream on the host: sequence gaps, time unwrapping, the log.
+ * Prefix host_. */
+#ifndef QTRACK_HOST_STREAM_H
+#define QTRACK_HOST_STREAM_H
+
+#include <stdint.h>
+#include <stdio.h>
+
+#include "link.h"
+
+typedef struct {
+    double t;       /* s, device time unwrapped */
+    uint16_t seq;
+    double q[4];    /* w, x, y, z */
+    int inside, model;
+    double margin;  /* deg */
+    uint8_t flags;  /* QT_PROTO_F_* */
+} host_sample_t;
+
+typedef struct {
+    FILE *log;
+    unsigned long n, lost, bad, n_model, n_inside;
+    uint16_t last_seq;
+    uint32_t last_t_us, t_wraps;
+    host_sample_t last;
+} host_stream_t;
+
+typedef void (*host_sample_cb)(void *ctx, const host_sample_t *s);
+
+void host_stream_init(host_stream_t *s, FILE *log); /* writes the log header */
+/* Decodes one input report: every sample to the log and to cb. 0 or a QT_PROTO_ERR. */
+int host_stream_report(host_stream_t *s, const uint8_t *rep, host_sample_cb cb, void *ctx);
+void host_stream_status(const host_stream_t *s, double rate, FILE *f);
+/* Uploads a model in chunks and reads its CRC back; 0, or -1 with msg. */
+int host_upload(host_link_t *l, const uint8_t *blob, uint32_t len, char *msg, size_t msglen);
+
+#endif

@@ -1,0 +1,32 @@
+#!/usr/bin/python3
+"""`qtrack demo`, the main job: the simulated board streams a shoulder session, a model is
+learned from its first part and uploaded, the rest is checked on the device. Asserts the
+summary and the log against the session length.
+
+usage: test_demo.py QTRACK
+"""
+import os
+import re
+import subprocess
+import sys
+import tempfile
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from testlib import check, finish  # noqa: E402
+
+QT = sys.argv[1]
+log = os.path.join(tempfile.mkdtemp(prefix="qtrack-demo-"), "log.csv")
+p = subprocess.run([QT, "demo", "-o", log, "--duration", "40", "--learn", "15"], capture_output=True, text=True,
+                   timeout=120)
+print(p.stdout)
+check(p.returncode == 0, "demo exit %d: %s" % (p.returncode, p.stderr[-500:]))
+m = re.search(r"received (\d+) samples \(([0-9.]+) s of device time\), (\d+) lost, (\d+) rejected", p.stdout)
+check(m and int(m.group(1)) == 4001 and int(m.group(3)) == 0 and int(m.group(4)) == 0, "all samples, none lost")
+check(re.search(r"uploaded: \d+ bytes, CRC [0-9a-f]{8} read back", p.stdout) is not None, "model uploaded and read back")
+m = re.search(r"(\d+) samples checked, ([0-9.]+)% inside, (\d+) excursions", p.stdout)
+check(m and int(m.group(1)) > 2000 and int(m.group(3)) > 0, "the rest checked, excursions flagged")
+rows = open(log).read().splitlines()
+check(rows[0] == "t,seq,qw,qx,qy,qz,inside,margin_deg,flags" and len(rows) == 4002, "log: %d rows" % len(rows))
+checked = [r for r in rows[1:] if r.split(",")[6] != "-1"]
+check(len(checked) == int(m.group(1)) if m else False, "log marks the checked samples")
+finish("test_demo")
