@@ -24,7 +24,8 @@ static const char demo_help[] =
     "The main job on the simulated board (no hardware): starts qtrack-sim-board on a seated\n"
     "shoulder session, streams it over the protocol, learns a joint-limit model from the first\n"
     "S seconds (default 30), uploads it (CRC read back), streams the rest with violations\n"
-    "flagged, writes the log (default qtrack-demo.csv) and prints a summary.\n\n"
+    "flagged, writes the log (default qtrack-demo.csv), the model (.qvol) and the plot (.png)\n"
+    "beside it, and prints a summary.\n\n"
     "--integrators: simulates two motions with exact truth and integrates each with every Tait scheme\n"
     "(first, rk4, exp, coning2, coning3) in double, float and Q1.30 fixed point:\n"
     "  spin    2000 deg/s about (1,2,3) for 10 s, gyro rates at 1 kHz: final error\n"
@@ -157,11 +158,29 @@ int cmd_demo(int argc, char **argv)
     host_link_close(l);
     if (host_out_commit(&o)) rc = 1;
     if (rc) return rc;
+    /* the model and the plot beside the log */
+    char base[1024], mpath[1100], ppath[1100];
+    snprintf(base, sizeof base, "%s", out);
+    char *dot = strrchr(base, '.');
+    if (dot && !strchr(dot, '/')) *dot = '\0';
+    snprintf(mpath, sizeof mpath, "%s.qvol", base);
+    snprintf(ppath, sizeof ppath, "%s.png", base);
+    FILE *mf = fopen(mpath, "wb");
+    if (!mf || fwrite(blob, 1, (size_t)model_len, mf) != (size_t)model_len) rc = 1;
+    if (mf && fclose(mf)) rc = 1;
+    if (rc) {
+        fprintf(stderr, "qtrack demo: cannot write %s\n", mpath);
+        return rc;
+    }
+    char a0[] = "plot", a2[] = "--model", a4[] = "-o";
+    char *pargv[] = {a0, (char *)out, a2, mpath, a4, ppath, NULL};
+    if (cmd_plot(6, pargv) != 0) return 1;
     printf("received %lu samples (%.1f s of device time), %lu lost, %lu rejected reports\n", st.n, st.last.t, st.lost,
            st.bad);
     printf("after the upload: %lu samples checked, %.1f%% inside, %lu excursions outside the learned range\n", d.after,
            d.after ? 100.0 * (double)d.after_inside / (double)d.after : 0, d.violations);
-    printf("log: %s (t,seq,qw,qx,qy,qz,inside,margin_deg,flags); %.1f s wall time\n", out, mono() - t0);
+    printf("log: %s (t,seq,qw,qx,qy,qz,inside,margin_deg,flags), model %s, plot %s; %.1f s wall time\n", out, mpath,
+           ppath, mono() - t0);
     free(d.q);
     return 0;
 }

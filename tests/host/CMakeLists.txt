@@ -39,3 +39,5 @@ add_test(NAME host_sim_board
                  $<TARGET_FILE:qtrack-sim-board>)
 
 add_test(NAME host_demo COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_demo.py $<TARGET_FILE:qtrack>)
+
+add_test(NAME host_plot COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_plot.py $<TARGET_FILE:qtrack>)

@@ -29,4 +29,8 @@ rows = open(log).read().splitlines()
 check(rows[0] == "t,seq,qw,qx,qy,qz,inside,margin_deg,flags" and len(rows) == 4002, "log: %d rows" % len(rows))
 checked = [r for r in rows[1:] if r.split(",")[6] != "-1"]
 check(len(checked) == int(m.group(1)) if m else False, "log marks the checked samples")
+png = log[:-4] + ".png"
+check(os.path.exists(png) and open(png, "rb").read(8) == b"\x89PNG\r\n\x1a\n", "the plot is a PNG")
+qv = log[:-4] + ".qvol"
+check(os.path.exists(qv) and open(qv, "rb").read(4) == b"QVOL", "the model is saved")
 finish("test_demo")
