@@ -3,7 +3,7 @@
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 CTEST_FLAGS ?= --output-on-failure -j $(JOBS)
 
-.PHONY: all build demo test test-host test-asan cross bench fuzz clean help
+.PHONY: all build demo test test-host test-asan cross bench fuzz install clean help
 
 all: build
 
@@ -13,6 +13,7 @@ help:
 	@echo "make test     the whole suite: host, host-asan (ASan+UBSan), Cortex-M0/M4F core builds"
 	@echo "make bench    print accuracy and cost figures (callgrind instruction counts)"
 	@echo "make fuzz     libFuzzer on the report decoders and model loader (clang)"
+	@echo "make install  install qtrack to /usr/local/bin and the udev rule (root)"
 	@echo "make clean    remove build/"
 
 build:
@@ -23,6 +24,10 @@ build:
 demo: build
 	@mkdir -p build/demo
 	build/host/host/qtrack demo -o build/demo/shoulder-log.csv
+
+install: build
+	cmake --install build/host
+	@echo "udev rule installed: replug the board (or: udevadm control --reload && udevadm trigger)"
 
 test:
 	@tools/deps.sh test

@@ -14,7 +14,8 @@ int cmd_fuse(int argc, char **argv);
 int cmd_eval_orientation(int argc, char **argv);
 int cmd_calibrate_mag(int argc, char **argv);
 int cmd_plot(int argc, char **argv);
-int cmd_device(int argc, char **argv); /* info, stream, tare, upload: argv[0] says which */
+int cmd_device(int argc, char **argv);
+int cmd_list(int argc, char **argv); /* info, stream, tare, upload: argv[0] says which */
 
 /* Parses "w,x,y,z" (or n comma-separated finite numbers) into v; 0 or -1. */
 int host_parse_list(const char *s, double *v, int n);

@@ -119,10 +119,43 @@ static const char stream_help[] =
     "       qtrack tare [-d DEVICE] [--clear]\n"
     "       qtrack upload MODEL.qvol [-d DEVICE]\n"
     "\n"
-    "DEVICE: sim:SCENARIO[,--option=value...] (the simulated board, default sim:shoulder),\n"
-    "serial:PATH (UART), hid:VID:PID[:SERIAL] (USB). stream shows a live status line (rate,\n"
+    "DEVICE: hid:VID:PID[:SERIAL] (USB; default: the first qtrack device found),\n"
+    "sim:SCENARIO[,--option=value...] (the simulated board),\n"
+    "serial:PATH (UART). stream shows a live status line (rate,\n"
     "samples lost by sequence gaps, pose, limit state); Ctrl-C ends it and closes the log,\n"
     "t,seq,qw,qx,qy,qz,inside,margin_deg,flags (inside -1: no model loaded).\n";
+
+int cmd_list(int argc, char **argv)
+{
+    if (argc > 1 && (!strcmp(argv[1], "-h") || !strcmp(argv[1], "--help"))) {
+        printf("usage: qtrack list\n\nLists qtrack devices on USB (VID:PID %04x:%04x): path, serial, board and firmware.\n"
+               "The simulated board is always there as sim:SCENARIO.\n", QTRACK_VID, QTRACK_PID);
+        return 0;
+    }
+    host_hid_info_t d[16];
+    int n = host_hid_list(d, 16);
+    if (n < 0) {
+        fprintf(stderr, "qtrack list: cannot enumerate USB HID devices (hidapi)\n");
+        return 1;
+    }
+    for (int i = 0; i < n; i++) {
+        char uri[96], msg[300];
+        uint8_t rep[QT_PROTO_REPORT_LEN];
+        qt_proto_info_t in;
+        snprintf(uri, sizeof uri, "hid:%04x:%04x:%s", d[i].vid, d[i].pid, d[i].serial);
+        host_link_t *l = host_link_open(uri, msg, sizeof msg);
+        if (l && host_link_get(l, QT_PROTO_ID_INFO, rep) == 0 && qt_proto_dec_info(rep, sizeof rep, &in) == 0)
+            printf("%s  %s  board %s, IMU %s, firmware %u.%u.%u\n", uri, d[i].path, in.board, in.imu, in.fw[0], in.fw[1],
+                   in.fw[2]);
+        else
+            printf("%s  %s  (%s)\n", uri, d[i].path, l ? host_link_error(l) : msg);
+        host_link_close(l);
+    }
+    if (n == 0)
+        printf("no qtrack device on USB (plugged in? without permission, install the udev rule: sudo make install);\n"
+               "the simulated board: -d sim:shoulder\n");
+    return 0;
+}
 
 int cmd_device(int argc, char **argv)
 {

@@ -13,10 +13,14 @@
 #include <sys/wait.h>
 #include <termios.h>
 #include <unistd.h>
+#include <wchar.h>
+
+#include <hidapi/hidapi.h>
 
 #define QUEUE 256
 
 struct host_link {
+    hid_device *hid; /* hid: transport; else the byte-stream fds */
     int rfd, wfd;
     pid_t child;
     uint8_t buf[8192];
@@ -110,15 +114,78 @@ static host_link_t *open_serial(const char *path, char *msg, size_t msglen)
     return l;
 }
 
-host_link_t *host_link_open(const char *uri, char *msg, size_t msglen)
+int host_hid_list(host_hid_info_t *out, int max)
 {
-    if (!uri) uri = "sim:shoulder";
-    if (!strncmp(uri, "sim:", 4)) return open_sim(uri + 4, msg, msglen);
-    if (!strncmp(uri, "serial:", 7)) return open_serial(uri + 7, msg, msglen);
-    if (!strncmp(uri, "hid:", 4)) {
-        snprintf(msg, msglen, "%s: this qtrack was built without hidapi (install libhidapi-dev and rebuild)", uri);
+    if (hid_init()) return -1;
+    struct hid_device_info *all = hid_enumerate(QTRACK_VID, QTRACK_PID), *d;
+    int n = 0;
+    for (d = all; d && n < max; d = d->next) {
+        if (d->interface_number != 0) continue; /* interface 1 is the HID sensor */
+        snprintf(out[n].path, sizeof out[n].path, "%s", d->path);
+        snprintf(out[n].serial, sizeof out[n].serial, "%ls", d->serial_number ? d->serial_number : L"");
+        snprintf(out[n].product, sizeof out[n].product, "%ls", d->product_string ? d->product_string : L"");
+        out[n].vid = d->vendor_id, out[n].pid = d->product_id;
+        n++;
+    }
+    hid_free_enumeration(all);
+    return n;
+}
+
+static host_link_t *open_hid(const char *spec, char *msg, size_t msglen)
+{
+    unsigned vid = 0, pid = 0;
+    char serial[64] = "";
+    if (sscanf(spec, "%x:%x:%63s", &vid, &pid, serial) < 2) {
+        snprintf(msg, msglen, "hid:%s: want hid:VID:PID[:SERIAL] in hex (hid:1209:0001)", spec);
         return NULL;
     }
+    if (hid_init()) {
+        snprintf(msg, msglen, "hid: cannot initialize hidapi");
+        return NULL;
+    }
+    struct hid_device_info *all = hid_enumerate((unsigned short)vid, (unsigned short)pid), *d;
+    char path[512] = "";
+    for (d = all; d; d = d->next) {
+        char sn[64];
+        snprintf(sn, sizeof sn, "%ls", d->serial_number ? d->serial_number : L"");
+        if (d->interface_number == 0 && (!serial[0] || !strcmp(sn, serial))) {
+            snprintf(path, sizeof path, "%s", d->path);
+            break;
+        }
+    }
+    hid_free_enumeration(all);
+    if (!path[0]) {
+        snprintf(msg, msglen, "hid:%s: no such device (plugged in? `qtrack list` shows what is there)", spec);
+        return NULL;
+    }
+    hid_device *h = hid_open_path(path);
+    if (!h) {
+        snprintf(msg, msglen, "hid:%s: cannot open %s: permission denied? install the udev rule (sudo make install) "
+                              "and replug", spec, path);
+        return NULL;
+    }
+    host_link_t *l = calloc(1, sizeof *l);
+    l->hid = h, l->rfd = l->wfd = -1, l->child = -1;
+    return l;
+}
+
+host_link_t *host_link_open(const char *uri, char *msg, size_t msglen)
+{
+    if (!uri) {
+        /* the first device found */
+        host_hid_info_t d[1];
+        if (host_hid_list(d, 1) == 1) {
+            char u[128];
+            snprintf(u, sizeof u, "%04x:%04x:%s", d[0].vid, d[0].pid, d[0].serial);
+            return open_hid(u, msg, msglen);
+        }
+        snprintf(msg, msglen, "no qtrack device found on USB; name one with -d (sim:shoulder for the simulated "
+                              "board, serial:/dev/ttyUSB0 for a UART)");
+        return NULL;
+    }
+    if (!strncmp(uri, "sim:", 4)) return open_sim(uri + 4, msg, msglen);
+    if (!strncmp(uri, "serial:", 7)) return open_serial(uri + 7, msg, msglen);
+    if (!strncmp(uri, "hid:", 4)) return open_hid(uri + 4, msg, msglen);
     snprintf(msg, msglen, "%s: unknown device (sim:SCENARIO, serial:PATH or hid:VID:PID[:SERIAL])", uri);
     return NULL;
 }
@@ -126,6 +193,11 @@ host_link_t *host_link_open(const char *uri, char *msg, size_t msglen)
 void host_link_close(host_link_t *l)
 {
     if (!l) return;
+    if (l->hid) {
+        hid_close(l->hid);
+        free(l);
+        return;
+    }
     if (l->wfd != l->rfd) close(l->wfd);
     close(l->rfd);
     if (l->child > 0) {
@@ -177,6 +249,14 @@ static int pump(host_link_t *l, int want, int timeout_ms)
 
 int host_link_input(host_link_t *l, uint8_t *rep, int timeout_ms)
 {
+    if (l->hid) {
+        int n = hid_read_timeout(l->hid, rep, QT_PROTO_REPORT_LEN, timeout_ms);
+        if (n < 0) {
+            snprintf(l->err, sizeof l->err, "the device went away: %ls", hid_error(l->hid));
+            return -1;
+        }
+        return n == QT_PROTO_REPORT_LEN ? 1 : 0;
+    }
     int r = pump(l, 0, timeout_ms);
     if (r != 1) return r;
     memcpy(rep, l->queue[l->qhead], QT_PROTO_REPORT_LEN);
@@ -197,6 +277,15 @@ static int send_frame(host_link_t *l, const uint8_t *raw, size_t n)
 
 int host_link_get(host_link_t *l, uint8_t id, uint8_t *rep)
 {
+    if (l->hid) {
+        rep[0] = id;
+        int n = hid_get_feature_report(l->hid, rep, QT_PROTO_REPORT_LEN);
+        if (n != QT_PROTO_REPORT_LEN) {
+            snprintf(l->err, sizeof l->err, "GET_REPORT 0x%02x failed: %ls", id, hid_error(l->hid));
+            return -1;
+        }
+        return 0;
+    }
     uint8_t raw[2] = {0x03, id};
     l->have_answer = 0;
     if (send_frame(l, raw, 2)) return -1;
@@ -214,6 +303,8 @@ int host_link_get(host_link_t *l, uint8_t id, uint8_t *rep)
 
 int host_link_set(host_link_t *l, const uint8_t *rep)
 {
+    if (l->hid) /* a refused SET_REPORT is a stall: hidapi reports it as a failure */
+        return hid_send_feature_report(l->hid, rep, QT_PROTO_REPORT_LEN) == QT_PROTO_REPORT_LEN ? 0 : 1;
     uint8_t raw[1 + QT_PROTO_REPORT_LEN];
     raw[0] = 0x02;
     memcpy(raw + 1, rep, QT_PROTO_REPORT_LEN);

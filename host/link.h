@@ -13,7 +13,19 @@
 
 typedef struct host_link host_link_t;
 
-/* Opens uri; NULL with a message naming the device and what to do. */
+#define QTRACK_VID 0x1209
+#define QTRACK_PID 0x0001
+
+typedef struct {
+    char path[256], serial[64], product[128];
+    unsigned vid, pid;
+} host_hid_info_t;
+
+/* qtrack devices on USB (their vendor interface): the number found, -1 if hidapi fails. */
+int host_hid_list(host_hid_info_t *out, int max);
+
+/* Opens uri (NULL: the first qtrack device on USB); NULL with a message naming the device
+ * and what to do. */
 host_link_t *host_link_open(const char *uri, char *msg, size_t msglen);
 void host_link_close(host_link_t *l);
 /* Next input report (64 bytes) within timeout_ms (-1 forever): 1, 0 timeout, -1 link

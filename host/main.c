@@ -23,6 +23,7 @@ static const cmd_entry_t commands[] = {
     {"learn", cmd_learn, "learn a joint-limit model (quaternion volume) from poses"},
     {"check", cmd_check, "check poses against a joint-limit model"},
     {"eval-limits", cmd_eval_limits, "true positives on held-out poses, share of rotation space, size, cost"},
+    {"list", cmd_list, "list qtrack devices on USB"},
     {"info", cmd_device, "show a device's board, IMU, firmware and rate"},
     {"stream", cmd_device, "stream orientations from a device: live status line, CSV log"},
     {"tare", cmd_device, "make the current pose the device's reference"},

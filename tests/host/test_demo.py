@@ -33,4 +33,11 @@ png = log[:-4] + ".png"
 check(os.path.exists(png) and open(png, "rb").read(8) == b"\x89PNG\r\n\x1a\n", "the plot is a PNG")
 qv = log[:-4] + ".qvol"
 check(os.path.exists(qv) and open(qv, "rb").read(4) == b"QVOL", "the model is saved")
+# device names that do not resolve: a clear message and a failing exit, never a hang
+for dev, want in [("hid:1209:0001", "no such device"), ("hid:zz", "want hid:VID:PID"),
+                  ("serial:/nonexistent/tty", "/nonexistent/tty"), ("bogus:1", "unknown device")]:
+    p = subprocess.run([QT, "info", "-d", dev], capture_output=True, text=True, timeout=20)
+    check(p.returncode != 0 and want in p.stderr, "info -d %s: %d %s" % (dev, p.returncode, p.stderr.strip()))
+p = subprocess.run([QT, "list"], capture_output=True, text=True, timeout=20)
+check(p.returncode == 0 and ("no qtrack device" in p.stdout or "1209:0001" in p.stdout), "list: " + p.stdout)
 finish("test_demo")
