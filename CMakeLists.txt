@@ -18,6 +18,14 @@ endif()
 add_subdirectory(firmware/core)
 add_subdirectory(hal/usb)
 
+# QTRACK_BOARD: a bare-metal board image (boards/<name>) instead of the host build.
+set(QTRACK_BOARD "" CACHE STRING "Bare-metal board to build (e.g. qemu-mps2-an386)")
+if(QTRACK_BOARD)
+  add_subdirectory(firmware/app)
+  add_subdirectory(boards/${QTRACK_BOARD})
+  return()
+endif()
+
 if(QTRACK_CORE_ONLY)
   add_subdirectory(tests/cross)
   return()

@@ -3,7 +3,9 @@
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 CTEST_FLAGS ?= --output-on-failure -j $(JOBS)
 
-.PHONY: all build demo test test-host test-asan cross bench fuzz install clean help
+.PHONY: all build demo test test-host test-asan cross boards bench fuzz install clean help
+
+BOARDS ?= qemu-mps2-an386
 
 all: build
 
@@ -11,6 +13,7 @@ help:
 	@echo "make          build the host tool (build/host/host/qtrack)"
 	@echo "make demo     run the main job on the simulated default"
 	@echo "make test     the whole suite: host, host-asan (ASan+UBSan), Cortex-M0/M4F core builds"
+	@echo "make boards   the bare-metal images for QEMU (build/<board>/boards/<board>/*.elf)"
 	@echo "make bench    print accuracy and cost figures (callgrind instruction counts)"
 	@echo "make fuzz     libFuzzer on the report decoders and model loader (clang)"
 	@echo "make install  install qtrack to /usr/local/bin and the udev rule (root)"
@@ -31,7 +34,10 @@ install: build
 
 test:
 	@tools/deps.sh test
-	$(MAKE) --no-print-directory test-host test-asan cross
+	$(MAKE) --no-print-directory boards test-host test-asan cross
+
+boards:
+	@for b in $(BOARDS); do cmake --preset $$b && cmake --build --preset $$b -j $(JOBS) || exit 1; done
 
 test-host:
 	cmake --preset host

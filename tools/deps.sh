@@ -4,7 +4,7 @@
 set -euo pipefail
 
 base=(cmake make gcc libc6-dev pkg-config libcairo2-dev libhidapi-dev)
-test_pkgs=(python3 python3-numpy python3-scipy gcc-arm-none-eabi libnewlib-arm-none-eabi valgrind)
+test_pkgs=(python3 python3-numpy python3-scipy gcc-arm-none-eabi libnewlib-arm-none-eabi valgrind qemu-system-arm)
 bench_pkgs=(valgrind gcc-arm-none-eabi libnewlib-arm-none-eabi)
 fuzz_pkgs=(clang libclang-rt-14-dev)
 

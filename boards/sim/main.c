@@ -32,10 +32,10 @@ static struct {
     int have_sample;
     uint32_t led_on;
     int led;
-    uint8_t store[APP_MODEL_MAX];
-    uint32_t store_len;
     double nan_at, gap_at, sat_at; /* fault injection times (s), < 0 none */
-    int boot;
+    int boot, end;
+    FILE *imu_in, *imu_out; /* replayed / recorded samples (app_imu_rec_*) */
+    FILE *trace;            /* output quaternions, 4 float32 per sample */
 } B;
 
 /* ---- hal.h ---- */
@@ -43,6 +43,13 @@ int hal_imu_read(hal_imu_sample_t *s)
 {
     if (!B.have_sample) return 0;
     B.have_sample = 0;
+    if (B.imu_in) {
+        uint8_t rec[APP_IMU_REC_LEN];
+        if (fread(rec, 1, sizeof rec, B.imu_in) != sizeof rec) return B.end = 1, 0; /* the end of the recording */
+        app_imu_rec_dec(rec, s);
+        B.t = s->t_us * 1e-6;
+        return 1;
+    }
     qt_quatd_t q = sim_scenario_q(B.sc, B.t);
     sim_reading_t r;
     sim_sensor_sample(&B.sen, B.t, sim_scenario_rate(B.sc, B.t), qt_vec3d_make(0, 0, 0), q, sim_scenario_acc(B.sc, B.t), &r);
@@ -51,6 +58,11 @@ int hal_imu_read(hal_imu_sample_t *s)
     s->flags = HAL_IMU_MAG;
     if (B.nan_at >= 0 && B.t >= B.nan_at && B.t < B.nan_at + 0.05) s->g[0] = NAN, s->a[1] = NAN;
     if (B.sat_at >= 0 && B.t >= B.sat_at && B.t < B.sat_at + 0.05) s->flags |= HAL_IMU_GSAT;
+    if (B.imu_out) {
+        uint8_t rec[APP_IMU_REC_LEN];
+        app_imu_rec_enc(s, rec);
+        if (fwrite(rec, 1, sizeof rec, B.imu_out) != sizeof rec) exit(1);
+    }
     return 1;
 }
 
@@ -75,12 +87,10 @@ void hal_enter_bootloader(void) { B.boot = 1; }
 const char *hal_board_name(void) { return "sim"; }
 const char *hal_serial(void) { return "SIM0001"; }
 
-static void frame_out(uint8_t kind, const uint8_t *p, size_t n)
+static void frame_out(uint8_t kind, const uint8_t *p, uint32_t n)
 {
-    uint8_t raw[1 + QT_PROTO_REPORT_LEN], enc[2 * sizeof raw + 4];
-    raw[0] = kind;
-    memcpy(raw + 1, p, n);
-    size_t e = qt_proto_cobs_enc(raw, n + 1, enc);
+    uint8_t enc[APP_FRAME_MAX];
+    uint32_t e = app_frame_enc(kind, p, n, enc);
     if (fwrite(enc, 1, e, stdout) != e) exit(1); /* the host went away */
 }
 
@@ -88,21 +98,6 @@ int hal_link_send_input(const uint8_t *r, uint16_t len)
 {
     frame_out(0x01, r, len);
     return 0;
-}
-
-int hal_store_write(const uint8_t *d, uint32_t len)
-{
-    if (len > sizeof B.store) return -1;
-    memcpy(B.store, d, len);
-    B.store_len = len;
-    return 0;
-}
-
-uint32_t hal_store_read(uint8_t *d, uint32_t cap)
-{
-    uint32_t n = B.store_len < cap ? B.store_len : cap;
-    memcpy(d, B.store, n);
-    return n;
 }
 
 /* ---- host frames ---- */
@@ -130,26 +125,8 @@ static int host_frames(app_t *a, int block)
             uint8_t dec[sizeof inbuf];
             long d = qt_proto_cobs_dec(inbuf + start, i - start, dec, sizeof dec);
             start = i + 1;
-            if (d < 2) {
-                a->st.c[QT_PROTO_ST_BADREPORT]++;
-                continue;
-            }
-            if (dec[0] == 0x02) {
-                uint8_t ack[2] = {dec[1], 0};
-                if (app_set_feature(a, dec + 1, (uint16_t)(d - 1)) != 0) ack[1] = 1;
-                else if (dec[1] == QT_PROTO_ID_CONFIG) configured = 1;
-                frame_out(0x05, ack, 2);
-            } else if (dec[0] == 0x03 && d == 2) {
-                uint8_t rep[QT_PROTO_REPORT_LEN];
-                int n = app_get_feature(a, dec[1], rep);
-                if (n > 0) frame_out(0x04, rep, (size_t)n);
-                else {
-                    uint8_t nak[2] = {dec[1], 1};
-                    frame_out(0x05, nak, 2);
-                }
-            } else {
-                a->st.c[QT_PROTO_ST_BADREPORT]++;
-            }
+            if (d < 1) a->st.c[QT_PROTO_ST_BADREPORT]++;
+            else configured |= app_link_frame(a, dec, (uint32_t)d, frame_out);
         }
         memmove(inbuf, inbuf + start, inlen - start);
         inlen -= start;
@@ -164,10 +141,14 @@ static int host_frames(app_t *a, int block)
 static const char usage[] =
     "usage: qtrack-sim-board SCENARIO [--rate HZ] [--duration S] [--seed N] [--noise PROFILE]\n"
     "                        [--start-paused] [--realtime | --speed X] [--nan-at S] [--gap-at S] [--sat-at S]\n"
+    "                        [--imu-out FILE | --imu-in FILE] [--trace FILE]\n"
     "The firmware on the simulator; the link is stdin/stdout, COBS frames (docs/protocol.md).\n"
     "--start-paused waits for a CONFIG feature report (or the end of input) before sampling;\n"
     "--realtime paces the samples at their rate, --speed X at X times it;\n"
-    "--nan-at, --gap-at, --sat-at inject 50 ms of NaN readings, lost samples or saturation.\n";
+    "--nan-at, --gap-at, --sat-at inject 50 ms of NaN readings, lost samples or saturation;\n"
+    "--imu-out records the IMU samples (44-byte records, firmware/app/app.h), --imu-in replays\n"
+    "such a recording instead of the scenario (the QEMU boards read the same files);\n"
+    "--trace writes each output quaternion as 4 float32 (w x y z).\n";
 
 int main(int argc, char **argv)
 {
@@ -196,7 +177,20 @@ int main(int argc, char **argv)
         else if (v && !strcmp(o, "--nan-at")) B.nan_at = atof(v), i++;
         else if (v && !strcmp(o, "--gap-at")) B.gap_at = atof(v), i++;
         else if (v && !strcmp(o, "--sat-at")) B.sat_at = atof(v), i++;
-        else if (v && !strcmp(o, "--noise")) {
+        else if (v && !strcmp(o, "--trace")) {
+            if (!(B.trace = fopen(v, "wb"))) {
+                fprintf(stderr, "qtrack-sim-board: %s: %s\n", v, strerror(errno));
+                return 2;
+            }
+            i++;
+        } else if (v && (!strcmp(o, "--imu-in") || !strcmp(o, "--imu-out"))) {
+            FILE **f = o[6] == 'i' ? &B.imu_in : &B.imu_out;
+            *f = fopen(v, o[6] == 'i' ? "rb" : "wb"), i++;
+            if (!*f) {
+                fprintf(stderr, "qtrack-sim-board: %s: %s\n", v, strerror(errno));
+                return 2;
+            }
+        } else if (v && !strcmp(o, "--noise")) {
             B.prof = sim_noise_find(v), i++;
             if (!B.prof) {
                 fprintf(stderr, "qtrack-sim-board: unknown noise profile '%s'\n", v);
@@ -234,11 +228,11 @@ int main(int argc, char **argv)
     struct timespec t0;
     clock_gettime(CLOCK_MONOTONIC, &t0);
     long k = 0;
-    for (B.t = 0; B.t <= dur + 1e-9 && !B.boot; B.t = (double)(++k) / B.rate) {
+    for (B.t = 0; (B.imu_in || B.t <= dur + 1e-9) && !B.boot && !B.end; B.t = (double)(++k) / B.rate) {
         host_frames(&app, 0);
         if (B.gap_at >= 0 && B.t >= B.gap_at && B.t < B.gap_at + 0.05) continue; /* samples lost */
         B.have_sample = 1;
-        app_poll(&app);
+        if (app_poll(&app) == 1 && B.trace && fwrite(&app.last, sizeof(float), 4, B.trace) != 4) exit(1);
         if (speed > 0) {
             struct timespec now;
             clock_gettime(CLOCK_MONOTONIC, &now);
@@ -258,5 +252,10 @@ int main(int argc, char **argv)
             (unsigned long)app.st.c[QT_PROTO_ST_SAMPLES], (unsigned long)app.st.c[QT_PROTO_ST_VIOLATIONS], B.led_on,
             (unsigned long)app.st.c[QT_PROTO_ST_BADREPORT], B.boot ? " (bootloader requested)" : "");
     free(B.sc);
+    if (B.imu_in) fclose(B.imu_in);
+    if ((B.trace && fclose(B.trace)) || (B.imu_out && fclose(B.imu_out))) {
+        fprintf(stderr, "qtrack-sim-board: cannot write the IMU recording or the trace\n");
+        return 1;
+    }
     return 0;
 }

@@ -8,6 +8,7 @@
 #include <stdint.h>
 
 #include "qtrack/fusion.h"
+#include "qtrack/hal.h"
 #include "qtrack/proto.h"
 #include "qtrack/qvol.h"
 
@@ -54,5 +55,26 @@ void app_flush(app_t *a);
  * ID; SET applies a report, 0 or -1 (rejected, counted, nothing changed). */
 int app_get_feature(app_t *a, uint8_t id, uint8_t *buf);
 int app_set_feature(app_t *a, const uint8_t *report, uint16_t len);
+
+/* Byte-stream links (UART, pipe; docs/protocol.md "Byte streams"): frame kinds. */
+#define APP_FRAME_INPUT 0x01 /* device -> host: input report */
+#define APP_FRAME_SET 0x02   /* host -> device: feature report */
+#define APP_FRAME_GET 0x03   /* host -> device: report ID */
+#define APP_FRAME_FEAT 0x04  /* device -> host: the feature report asked for */
+#define APP_FRAME_ACK 0x05   /* device -> host: [ID][0 accepted | 1 refused] */
+/* Handles one decoded host frame (kind byte first), answering through out(kind, payload,
+ * n); a malformed frame is counted. Returns 1 when a CONFIG report was applied. */
+/* Encodes kind + payload (at most one report) as a COBS frame with its 0x00 delimiter into
+ * out (APP_FRAME_MAX bytes); returns its length. */
+#define APP_FRAME_MAX (2 * (1 + QT_PROTO_REPORT_LEN) + 4)
+uint32_t app_frame_enc(uint8_t kind, const uint8_t *payload, uint32_t n, uint8_t out[APP_FRAME_MAX]);
+typedef void (*app_frame_out_t)(uint8_t kind, const uint8_t *payload, uint32_t n);
+int app_link_frame(app_t *a, const uint8_t *frame, uint32_t n, app_frame_out_t out);
+
+/* Recorded IMU samples (replayed by boards without a sensor, e.g. in QEMU): 44 bytes,
+ * little-endian: u32 t_us, f32 g[3] (rad/s), f32 a[3] (m/s^2), f32 m[3] (uT), u32 flags. */
+#define APP_IMU_REC_LEN 44
+void app_imu_rec_enc(const hal_imu_sample_t *s, uint8_t out[APP_IMU_REC_LEN]);
+void app_imu_rec_dec(const uint8_t in[APP_IMU_REC_LEN], hal_imu_sample_t *s);
 
 #endif

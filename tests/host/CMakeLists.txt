@@ -41,3 +41,11 @@ add_test(NAME host_sim_board
 add_test(NAME host_demo COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_demo.py $<TARGET_FILE:qtrack>)
 
 add_test(NAME host_plot COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_plot.py $<TARGET_FILE:qtrack>)
+
+# the bare-metal board images under qemu-system-arm against this build (make test builds
+# the images first, from their presets)
+set(QTRACK_BOARD_BUILD_DIR ${PROJECT_SOURCE_DIR}/build CACHE PATH "Where the board presets build (build/<preset>)")
+add_test(NAME host_qemu_mps2_an386
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_qemu_board.py $<TARGET_FILE:qtrack>
+                 $<TARGET_FILE:qtrack-sim-board>
+                 ${QTRACK_BOARD_BUILD_DIR}/qemu-mps2-an386/boards/qemu-mps2-an386/qtrack-mps2-an386.elf)

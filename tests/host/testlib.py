@@ -1,5 +1,8 @@
-"""Shared helpers of the host tests: counted checks and a summary exit."""
+"""Shared helpers of the host tests: counted checks and a summary exit; the device link
+(COBS frames, CRC-16/CCITT-FALSE, report layouts) written from docs/protocol.md."""
+import struct
 import sys
+import zlib
 
 failures = 0
 checks = 0
@@ -17,3 +20,90 @@ def check(cond, what):
 def finish(name):
     print("%s: %d checks, %d failed" % (name, checks, failures))
     sys.exit(1 if failures else 0)
+
+
+def crc16(b):
+    c = 0xFFFF
+    for x in b:
+        c ^= x << 8
+        for _ in range(8):
+            c = ((c << 1) ^ 0x1021) & 0xFFFF if c & 0x8000 else (c << 1) & 0xFFFF
+    return c
+
+
+def cobs_enc(data):
+    out, block = bytearray(), bytearray()
+    for x in data:
+        if x == 0:
+            out += bytes([len(block) + 1]) + block
+            block = bytearray()
+        else:
+            block.append(x)
+            if len(block) == 254:
+                out += b"\xff" + block
+                block = bytearray()
+    out += bytes([len(block) + 1]) + block
+    return bytes(out) + b"\x00"
+
+
+def cobs_dec(frame):
+    out, i = bytearray(), 0
+    while i < len(frame):
+        code = frame[i]
+        i += 1
+        out += frame[i:i + code - 1]
+        i += code - 1
+        if code != 0xFF and i < len(frame):
+            out.append(0)
+    return bytes(out)
+
+
+def report(rid, body):
+    b = bytes([rid]) + body
+    b = b + bytes(62 - len(b))
+    return b + struct.pack("<H", crc16(b))
+
+
+def set_feature(r):
+    return cobs_enc(b"\x02" + r)
+
+
+def get_feature(rid):
+    return cobs_enc(bytes([0x03, rid]))
+
+
+def samples(frames):
+    out = []
+    for f in frames:
+        if f[0] != 0x01:
+            continue
+        r = f[1:]
+        check(len(r) == 64 and struct.unpack("<H", r[62:64])[0] == crc16(r[:62]), "input report CRC")
+        n, seq, t0, status = r[1], *struct.unpack("<HIH", r[2:10])
+        for k in range(n):
+            dt, qw, qx, qy, qz, margin, flags = struct.unpack("<HhhhhhB", r[10 + 13 * k:23 + 13 * k])
+            out.append(dict(seq=(seq + k) & 0xFFFF, t=t0 + dt, q=(qw, qx, qy, qz), margin=margin / 64.0, flags=flags,
+                            status=status))
+    return out
+
+
+def model_upload(blob, crc=None, chunk=48):
+    crc = zlib.crc32(blob) if crc is None else crc
+    b = set_feature(report(0x23, struct.pack("<BII", 1, len(blob), crc)))
+    for off in range(0, len(blob), chunk):
+        part = blob[off:off + chunk]
+        b += set_feature(report(0x23, struct.pack("<BIB", 2, off, len(part)) + part))
+    return b + set_feature(report(0x23, b"\x03"))
+
+
+def cone_model(qt, tmp):
+    """A limit model of the first 25 s of a shoulder session (flexion only), as a cone: the
+    later movements of the session leave it. Returns the model file's bytes."""
+    import os
+    import subprocess
+    sim = os.path.join(tmp, "sh.csv")
+    subprocess.run([qt, "sim", "shoulder", "--seed", "1", "--duration", "25", "--rate", "50", "--noise", "icm42688",
+                    "-o", sim], check=True, capture_output=True)
+    model = os.path.join(tmp, "m.qvol")
+    subprocess.run([qt, "learn", sim, "--kind", "cone", "-o", model], check=True, capture_output=True)
+    return open(model, "rb").read()

@@ -1,0 +1,24 @@
+/* hal.h persistent store for boards without one (sim, QEMU): the limit model kept in RAM,
+ * so a model uploaded in a run survives until the run ends. */
+#include <string.h>
+
+#include "app.h"
+#include "qtrack/hal.h"
+
+static uint8_t store[APP_MODEL_MAX];
+static uint32_t store_len;
+
+int hal_store_write(const uint8_t *d, uint32_t len)
+{
+    if (len > sizeof store) return -1;
+    memcpy(store, d, len);
+    store_len = len;
+    return 0;
+}
+
+uint32_t hal_store_read(uint8_t *d, uint32_t cap)
+{
+    uint32_t n = store_len < cap ? store_len : cap;
+    memcpy(d, store, n);
+    return n;
+}

@@ -1,0 +1,106 @@
+#!/usr/bin/python3
+"""The Cortex-M4F image (boards/qemu-mps2-an386, float path) under qemu-system-arm against
+the host build of the same firmware (the simulated board): both get the same recorded IMU
+samples and the same host frames; their link output must agree frame for frame (all but
+INFO, which names the board) and their output quaternions (float32 traces) within 1e-6.
+Scenarios: shoulder with a learned limit model uploaded, coning in 6D.
+
+usage: test_qemu_board.py QTRACK SIM_BOARD IMAGE
+"""
+import os
+import shutil
+import struct
+import subprocess
+import sys
+import tempfile
+import zlib
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from testlib import check, cobs_dec, cone_model, cobs_enc, finish, get_feature, model_upload, report, samples, set_feature  # noqa: E402
+
+QT, BOARD, IMAGE = sys.argv[1:4]
+QEMU = shutil.which("qemu-system-arm")
+if not os.path.exists(IMAGE) or not QEMU:
+    print("FAIL: need %s (cmake --preset qemu-mps2-an386 && cmake --build --preset qemu-mps2-an386; make test "
+          "does both) and qemu-system-arm (tools/deps.sh test)" % IMAGE)
+    sys.exit(1)
+tmp = tempfile.mkdtemp(prefix="qtrack-qemu-")
+
+
+def frames_of(b):
+    return [cobs_dec(f) for f in b.split(b"\x00") if f]
+
+
+def run_pair(name, board_args, host):
+    d = os.path.join(tmp, name)
+    os.mkdir(d)
+    imu, hostf, tr_h, tr_q, uart = (os.path.join(d, n) for n in ("imu.bin", "host.bin", "tr_host.bin", "tr_qemu.bin",
+                                                                  "uart.bin"))
+    open(hostf, "wb").write(host)
+    p = subprocess.run([BOARD, *board_args, "--start-paused", "--imu-out", imu, "--trace", tr_h], input=host,
+                       capture_output=True, timeout=300)
+    check(p.returncode == 0, "%s: simulated board exit %d %s" % (name, p.returncode, p.stderr))
+    q = subprocess.run([QEMU, "-M", "mps2-an386", "-icount", "shift=0", "-display", "none", "-monitor", "none",
+                        "-serial", "file:" + uart, "-semihosting-config",
+                        "enable=on,target=native,arg=qtrack,arg=%s,arg=%s,arg=%s" % (imu, hostf, tr_q), "-kernel", IMAGE],
+                       capture_output=True, timeout=300)
+    check(q.returncode == 0, "%s: QEMU exit %d %s" % (name, q.returncode, q.stderr + q.stdout))
+    print("%s: %s / %s" % (name, p.stderr.decode().strip(), (q.stdout + q.stderr).decode().strip()))
+    fh, fq = frames_of(p.stdout), frames_of(open(uart, "rb").read() if os.path.exists(uart) else b"")
+    a = open(tr_h, "rb").read()
+    b = open(tr_q, "rb").read() if os.path.exists(tr_q) else b""
+    th = struct.unpack("<%df" % (len(a) // 4), a)
+    tq = struct.unpack("<%df" % (len(b) // 4), b)
+    return fh, fq, th, tq, (q.stdout + q.stderr).decode()
+
+
+def compare(name, fh, fq, th, tq):
+    info_h = [f for f in fh if f[:2] == b"\x04\x20"]
+    info_q = [f for f in fq if f[:2] == b"\x04\x20"]
+    check(len(info_q) == len(info_h) and all(f[11:11 + 15] == b"qemu-mps2-an386" for f in info_q),
+          "%s: INFO names the QEMU board" % name)
+    rest_h = [f for f in fh if f[:2] != b"\x04\x20"]
+    rest_q = [f for f in fq if f[:2] != b"\x04\x20"]
+    same = sum(1 for x, y in zip(rest_h, rest_q) if x == y)
+    check(len(rest_h) == len(rest_q) and same == len(rest_h),
+          "%s: link output frame for frame: %d/%d identical (%d from QEMU)" % (name, same, len(rest_h), len(rest_q)))
+    dmax = max((abs(x - y) for x, y in zip(th, tq)), default=float("inf"))
+    check(len(th) == len(tq) and len(th) > 0 and dmax <= 1e-6,
+          "%s: output quaternions within 1e-6: %d/%d values, max diff %.3g" % (name, len(tq), len(th), dmax))
+    print("%s: %d frames, %d identical; %d quaternions, max |diff| %.3g" % (name, len(rest_h), same, len(th) // 4,
+                                                                          dmax))
+
+
+# shoulder, with a cone model of the first 25 s of the session uploaded, and a junk frame
+blob = cone_model(QT, tmp)  # the later movements of the session leave it
+host = (cobs_enc(b"\x07junk") + get_feature(0x20) + model_upload(blob) + get_feature(0x23) +
+        set_feature(report(0x21, struct.pack("<HBB", 100, 2, 1))))
+fh, fq, th, tq, out = run_pair("shoulder", ["shoulder", "--seed", "1", "--duration", "60"], host)
+compare("shoulder", fh, fq, th, tq)
+s = samples(fq)
+check(len(s) == 6001 and all(x["flags"] & 0x02 for x in s), "shoulder: 6001 samples checked against the model")
+check(sum(1 for x in s if not x["flags"] & 0x01) > 500, "shoulder: violations flagged by the QEMU image")
+ms = [f for f in fq if f[:2] == b"\x04\x23"]
+check(ms and struct.unpack("<I", ms[-1][11:15])[0] == zlib.crc32(blob), "shoulder: QEMU holds the uploaded model")
+check(" 1 rejected reports" in out, "shoulder: the junk frame counted: " + out)
+
+# coning in 6D at 200 Hz
+host = set_feature(report(0x21, struct.pack("<HBB", 200, 1, 1)))
+fh, fq, th, tq, out = run_pair("coning", ["coning", "--seed", "2", "--duration", "30"], host)
+compare("coning", fh, fq, th, tq)
+check(len(samples(fq)) == 6001, "coning: 200 Hz for 30 s")
+
+# bad input: missing files end the run with a message and a failing exit; a recording cut
+# inside a record streams the whole records only
+qemu = [QEMU, "-M", "mps2-an386", "-icount", "shift=0", "-display", "none", "-monitor", "none", "-serial", "null",
+        "-kernel", IMAGE, "-semihosting-config"]
+q = subprocess.run(qemu + ["enable=on,target=native,arg=qtrack,arg=/nonexistent/imu.bin,arg=/nonexistent/h.bin"],
+                   capture_output=True, timeout=60)
+check(q.returncode != 0 and b"cannot open" in q.stdout + q.stderr, "missing files: exit %d" % q.returncode)
+d = os.path.join(tmp, "coning")
+cut = os.path.join(tmp, "cut.bin")
+open(cut, "wb").write(open(os.path.join(d, "imu.bin"), "rb").read()[:44 * 10 + 20])
+q = subprocess.run(qemu + ["enable=on,target=native,arg=qtrack,arg=%s,arg=%s" % (cut, os.path.join(d, "host.bin"))],
+                   capture_output=True, timeout=60)
+check(q.returncode == 0 and b": 10 samples" in q.stdout + q.stderr, "cut recording: %r" % (q.stdout + q.stderr))
+finish("test_qemu_board")
