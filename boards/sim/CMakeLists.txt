@@ -1,4 +1,12 @@
-# The simulated board: firmware/app on the simulator, linked over stdin/stdout.
-add_executable(qtrack-sim-board main.c ${PROJECT_SOURCE_DIR}/hal/ramstore/ramstore.c)
-target_link_libraries(qtrack-sim-board PRIVATE qtrack_app qtrack_sim m)
-install(TARGETS qtrack-sim-board RUNTIME DESTINATION bin)
+# The simulated board: firmware/app on the simulator, linked over stdin/stdout; the -fixed
+# variant runs the integer path (the host twin of the Cortex-M0 image).
+foreach(v IN ITEMS "" "-fixed")
+  if(v STREQUAL "")
+    set(lib qtrack_app)
+  else()
+    set(lib qtrack_app_fixed)
+  endif()
+  add_executable(qtrack-sim-board${v} main.c ${PROJECT_SOURCE_DIR}/hal/ramstore/ramstore.c)
+  target_link_libraries(qtrack-sim-board${v} PRIVATE ${lib} qtrack_sim m)
+  install(TARGETS qtrack-sim-board${v} RUNTIME DESTINATION bin)
+endforeach()

@@ -232,7 +232,7 @@ int main(int argc, char **argv)
         host_frames(&app, 0);
         if (B.gap_at >= 0 && B.t >= B.gap_at && B.t < B.gap_at + 0.05) continue; /* samples lost */
         B.have_sample = 1;
-        if (app_poll(&app) == 1 && B.trace && fwrite(&app.last, sizeof(float), 4, B.trace) != 4) exit(1);
+        if (app_poll(&app) == 1 && B.trace && fwrite(&app.last, sizeof app.last, 1, B.trace) != 1) exit(1);
         if (speed > 0) {
             struct timespec now;
             clock_gettime(CLOCK_MONOTONIC, &now);

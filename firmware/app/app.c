@@ -22,23 +22,86 @@ static void load_model(app_t *a, const uint8_t *blob, uint32_t len)
     a->model_ok = 1;
 }
 
+/* ---- the filter and quaternion arithmetic of the chosen path ---- */
+#if defined(APP_FIXED) && APP_FIXED
+static app_quat_t q_identity(void) { return qt_qfix_identity(); }
+static void filter_init(app_t *a, qt_fusion_mode_t m) { qt_fusionx_init(&a->fusion, m, NULL); }
+static app_quat_t filter_quat(const app_t *a) { return qt_fusionx_quat(&a->fusion); }
+static app_quat_t q_tare(app_quat_t tare, app_quat_t q) { return qt_qfix_mul(qt_qfix_conj(tare), q); }
+static app_quat_t q_hemi(app_quat_t q, app_quat_t ref) { return qt_qfix_hemi(q, ref); }
+static int32_t q30(app_quat_t q, int i) { return i == 0 ? q.w : i == 1 ? q.x : i == 2 ? q.y : q.z; }
+static int16_t q14(app_quat_t q, int i)
+{
+    int32_t v = (int32_t)(((int64_t)q30(q, i) + (1 << 15)) >> 16); /* Q1.30 -> Q1.14, rounded */
+    return (int16_t)(v > 32767 ? 32767 : v < -32768 ? -32768 : v);
+}
+/* SI float -> fixed; 0 when not finite or beyond lim (the reading is refused) */
+static int to_fix(const float v[3], float scale, float lim, int32_t out[3])
+{
+    for (int i = 0; i < 3; i++) {
+        if (!(v[i] <= lim && v[i] >= -lim)) return 0;
+        out[i] = (int32_t)lrintf(v[i] * scale);
+    }
+    return 1;
+}
+/* 0, or -1 for a refused reading (the estimate is held) */
+static int filter_step(app_t *a, const hal_imu_sample_t *s, int use_mag, uint32_t dt_us, int first)
+{
+    int32_t g[3], acc[3], m[3];
+    if (!to_fix(s->g, 16777216.0f, 127.0f, g) || !to_fix(s->a, 65536.0f, 32000.0f, acc) ||
+        (use_mag && !to_fix(s->m, 65536.0f, 32000.0f, m)))
+        return -1;
+    if (first) return qt_fusionx_align(&a->fusion, acc, use_mag ? m : NULL), 0;
+    return qt_fusionx_update(&a->fusion, g, acc, use_mag ? m : NULL, dt_us) != 0 ? -1 : 0;
+}
+static int limit_check(const app_t *a, app_quat_t q, int16_t *margin_64ths)
+{
+    int32_t mg = 0;
+    int in = qt_qvol_checkx(&a->qvol, q, &mg);
+    *margin_64ths = (int16_t)(mg > 32767 ? 32767 : mg < -32768 ? -32768 : mg);
+    return in;
+}
+#else
+static app_quat_t q_identity(void) { return qt_quat_identity(); }
+static void filter_init(app_t *a, qt_fusion_mode_t m) { qt_fusion_init(&a->fusion, m, NULL); }
+static app_quat_t filter_quat(const app_t *a) { return qt_fusion_quat(&a->fusion); }
+static app_quat_t q_tare(app_quat_t tare, app_quat_t q) { return qt_quat_mul(qt_quat_conj(tare), q); }
+static app_quat_t q_hemi(app_quat_t q, app_quat_t ref) { return qt_quat_hemi(q, ref); }
+static float qf(app_quat_t q, int i) { return i == 0 ? q.w : i == 1 ? q.x : i == 2 ? q.y : q.z; }
+static int32_t q30(app_quat_t q, int i) { return (int32_t)lrintf(qf(q, i) * 1073741824.0f); }
+static int16_t q14(app_quat_t q, int i)
+{
+    float s = qf(q, i) * 16384.0f;
+    s = s > 32767 ? 32767 : s < -32768 ? -32768 : s;
+    return (int16_t)lrintf(s);
+}
+static int filter_step(app_t *a, const hal_imu_sample_t *s, int use_mag, uint32_t dt_us, int first)
+{
+    qt_vec3_t g = qt_vec3_make(s->g[0], s->g[1], s->g[2]), acc = qt_vec3_make(s->a[0], s->a[1], s->a[2]);
+    qt_vec3_t m = qt_vec3_make(s->m[0], s->m[1], s->m[2]);
+    if (first) return qt_fusion_align(&a->fusion, acc, use_mag ? &m : NULL), 0;
+    return qt_fusion_update(&a->fusion, g, acc, use_mag ? &m : NULL, (float)dt_us * 1e-6f) != 0 ? -1 : 0;
+}
+static int limit_check(const app_t *a, app_quat_t q, int16_t *margin_64ths)
+{
+    float margin = 0;
+    int in = qt_qvol_check(&a->qvol, q, &margin);
+    float mg = margin * 64.0f;
+    *margin_64ths = (int16_t)(mg > 32767 ? 32767 : mg < -32768 ? -32768 : mg);
+    return in;
+}
+#endif
+
 void app_init(app_t *a)
 {
     memset(a, 0, sizeof *a);
     a->cfg.rate_hz = 100, a->cfg.mode = QT_PROTO_MODE_9D, a->cfg.stream = QT_PROTO_STREAM_ORIENT;
-    a->tare = qt_quat_identity();
-    qt_fusion_init(&a->fusion, QT_FUSION_9D, NULL);
+    a->tare = q_identity();
+    filter_init(a, QT_FUSION_9D);
     qt_proto_upload_init(&a->up, a->stage, sizeof a->stage);
     uint32_t n = hal_store_read(a->stage, sizeof a->stage);
     if (n) load_model(a, a->stage, n);
     if (hal_imu_set_rate(a->cfg.rate_hz) > 0) a->period_us = 1000000u / a->cfg.rate_hz;
-}
-
-static int16_t q14(float v)
-{
-    float s = v * 16384.0f;
-    s = s > 32767 ? 32767 : s < -32768 ? -32768 : s;
-    return (int16_t)lrintf(s);
 }
 
 static void flush_report(app_t *a)
@@ -59,31 +122,26 @@ void app_sample(app_t *a, const void *hs)
     a->st.c[QT_PROTO_ST_SAMPLES]++;
     if (s->flags & HAL_IMU_GSAT) flags |= QT_PROTO_F_GSAT, a->st.c[QT_PROTO_ST_GSAT]++;
     if (s->flags & HAL_IMU_ASAT) flags |= QT_PROTO_F_ASAT, a->st.c[QT_PROTO_ST_ASAT]++;
-    qt_vec3_t g = qt_vec3_make(s->g[0], s->g[1], s->g[2]), acc = qt_vec3_make(s->a[0], s->a[1], s->a[2]);
-    qt_vec3_t m = qt_vec3_make(s->m[0], s->m[1], s->m[2]);
     int use_mag = a->cfg.mode == QT_PROTO_MODE_9D && (s->flags & HAL_IMU_MAG);
     uint32_t dt = s->t_us - a->last_t_us; /* wraps correctly */
-    if (!a->started) {
-        qt_fusion_align(&a->fusion, acc, use_mag ? &m : NULL);
-        a->started = 1;
+    if (a->started && a->period_us && dt > a->period_us + a->period_us / 2) {
+        flags |= QT_PROTO_F_GAP;
+        a->st.c[QT_PROTO_ST_DROPPED] += dt / a->period_us - 1;
+    }
+    if (filter_step(a, s, use_mag, dt, !a->started) != 0) {
+        flags |= QT_PROTO_F_BADIN; /* held: the previous estimate is reported again */
+        a->st.c[QT_PROTO_ST_BADIN]++;
     } else {
-        if (a->period_us && dt > a->period_us + a->period_us / 2) {
-            flags |= QT_PROTO_F_GAP;
-            a->st.c[QT_PROTO_ST_DROPPED] += dt / a->period_us - 1;
-        }
-        if (qt_fusion_update(&a->fusion, g, acc, use_mag ? &m : NULL, (float)dt * 1e-6f) != 0) {
-            flags |= QT_PROTO_F_BADIN; /* held: the previous estimate is reported again */
-            a->st.c[QT_PROTO_ST_BADIN]++;
-        }
+        a->started = 1;
     }
     a->last_t_us = s->t_us;
-    qt_quat_t q = qt_quat_mul(qt_quat_conj(a->tare), qt_fusion_quat(&a->fusion));
-    if (a->have_last) q = qt_quat_hemi(q, a->last);
+    app_quat_t q = q_tare(a->tare, filter_quat(a));
+    if (a->have_last) q = q_hemi(q, a->last);
     a->last = q, a->have_last = 1;
-    float margin = 0;
+    int16_t margin = 0; /* 1/64 deg */
     if (a->model_ok) {
         flags |= QT_PROTO_F_MODEL;
-        if (qt_qvol_check(&a->qvol, q, &margin)) flags |= QT_PROTO_F_INSIDE;
+        if (limit_check(a, q, &margin)) flags |= QT_PROTO_F_INSIDE;
         else if (!a->violation) a->st.c[QT_PROTO_ST_VIOLATIONS]++;
         a->violation = !(flags & QT_PROTO_F_INSIDE);
     }
@@ -103,9 +161,8 @@ void app_sample(app_t *a, const void *hs)
         flush_report(a);
         a->rep.seq = a->seq, a->rep.t0_us = s->t_us, ps = &a->rep.s[0], ps->dt_us = 0;
     }
-    ps->q[0] = q14(q.w), ps->q[1] = q14(q.x), ps->q[2] = q14(q.y), ps->q[3] = q14(q.z);
-    float mg = margin * 64.0f;
-    ps->margin = (int16_t)(mg > 32767 ? 32767 : mg < -32768 ? -32768 : mg);
+    for (int i = 0; i < 4; i++) ps->q[i] = q14(q, i);
+    ps->margin = margin;
     ps->flags = flags;
     a->seq++;
     if (++a->rep.count == QT_PROTO_SAMPLES_MAX) flush_report(a);
@@ -135,8 +192,7 @@ int app_get_feature(app_t *a, uint8_t id, uint8_t *buf)
     }
     case QT_PROTO_ID_CONFIG: return qt_proto_enc_config(&a->cfg, buf);
     case QT_PROTO_ID_TARE: {
-        qt_proto_tare_t t = {0, {(int32_t)lrintf(a->tare.w * 1073741824.0f), (int32_t)lrintf(a->tare.x * 1073741824.0f),
-                                 (int32_t)lrintf(a->tare.y * 1073741824.0f), (int32_t)lrintf(a->tare.z * 1073741824.0f)}};
+        qt_proto_tare_t t = {0, {q30(a->tare, 0), q30(a->tare, 1), q30(a->tare, 2), q30(a->tare, 3)}};
         return qt_proto_enc_tare(&t, buf);
     }
     case QT_PROTO_ID_MODEL: {
@@ -176,14 +232,14 @@ int app_set_feature(app_t *a, const uint8_t *r, uint16_t len)
         a->cfg.rate_hz = (uint16_t)got;
         a->period_us = 1000000u / (uint32_t)got;
         qt_fusion_mode_t fm = c.mode == QT_PROTO_MODE_GYRO ? QT_FUSION_GYRO : c.mode == QT_PROTO_MODE_6D ? QT_FUSION_6D : QT_FUSION_9D;
-        if (fm != a->fusion.mode) qt_fusion_init(&a->fusion, fm, NULL), a->started = 0;
+        if (fm != a->fusion.mode) filter_init(a, fm), a->started = 0;
         return 0;
     }
     case QT_PROTO_ID_TARE: {
         qt_proto_tare_t t;
         if (qt_proto_dec_tare(r, len, &t) || t.op == 0) return bad(a);
-        if (t.op == QT_PROTO_TARE_NOW) a->tare = qt_fusion_quat(&a->fusion), a->tared = 1;
-        else a->tare = qt_quat_identity(), a->tared = 0;
+        if (t.op == QT_PROTO_TARE_NOW) a->tare = filter_quat(a), a->tared = 1;
+        else a->tare = q_identity(), a->tared = 0;
         a->have_last = 0;
         return 0;
     }

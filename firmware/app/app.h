@@ -10,17 +10,34 @@
 #include "qtrack/fusion.h"
 #include "qtrack/hal.h"
 #include "qtrack/proto.h"
+#include "qtrack/qfix.h"
 #include "qtrack/qvol.h"
 
+/* Boards with little RAM shrink these (the micro:bit has 16 KiB). */
+#ifndef APP_MODEL_MAX
 #define APP_MODEL_MAX 4096
+#endif
+#ifndef APP_RING
 #define APP_RING 1024 /* recorded samples kept (hemisphere-consistent) */
+#endif
+
+/* APP_FIXED (boards without an FPU, e.g. Cortex-M0): the filter, tare, hemisphere and
+ * limit check run in integers (qt_fusionx_*, Q1.30 quaternions, qt_qvol_checkx); else in
+ * float. The IMU samples stay SI floats at the HAL and are converted once. */
+#if defined(APP_FIXED) && APP_FIXED
+typedef qt_fusionx_t app_filter_t;
+typedef qt_qfix_t app_quat_t; /* Q1.30 */
+#else
+typedef qt_fusion_t app_filter_t;
+typedef qt_quat_t app_quat_t;
+#endif
 
 typedef struct {
-    qt_fusion_t fusion;
+    app_filter_t fusion;
     qt_proto_config_t cfg;
-    qt_quat_t tare;          /* output = tare* q */
+    app_quat_t tare;         /* output = tare* q */
     int tared;
-    qt_quat_t last;          /* last output, for hemisphere continuity */
+    app_quat_t last;         /* last output, for hemisphere continuity */
     int have_last;
     uint32_t last_t_us;
     uint32_t period_us;      /* nominal sample period */
@@ -33,7 +50,7 @@ typedef struct {
     uint8_t stage[APP_MODEL_MAX];
     qt_proto_upload_t up;
     /* recording ring */
-    qt_quat_t ring[APP_RING];
+    app_quat_t ring[APP_RING];
     uint32_t ring_n, ring_head;
     int recording;
     /* report being filled */

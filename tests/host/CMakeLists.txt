@@ -38,6 +38,11 @@ add_test(NAME host_sim_board
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_sim_board.py $<TARGET_FILE:qtrack>
                  $<TARGET_FILE:qtrack-sim-board>)
 
+# the integer path of the device program through the same end-to-end checks
+add_test(NAME host_sim_board_fixed
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_sim_board.py $<TARGET_FILE:qtrack>
+                 $<TARGET_FILE:qtrack-sim-board-fixed>)
+
 add_test(NAME host_demo COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_demo.py $<TARGET_FILE:qtrack>)
 
 add_test(NAME host_plot COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_plot.py $<TARGET_FILE:qtrack>)
@@ -48,4 +53,8 @@ set(QTRACK_BOARD_BUILD_DIR ${PROJECT_SOURCE_DIR}/build CACHE PATH "Where the boa
 add_test(NAME host_qemu_mps2_an386
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_qemu_board.py $<TARGET_FILE:qtrack>
                  $<TARGET_FILE:qtrack-sim-board>
-                 ${QTRACK_BOARD_BUILD_DIR}/qemu-mps2-an386/boards/qemu-mps2-an386/qtrack-mps2-an386.elf)
+                 ${QTRACK_BOARD_BUILD_DIR}/qemu-mps2-an386/boards/qemu-mps2-an386/qtrack-mps2-an386.elf mps2-an386 float)
+add_test(NAME host_qemu_microbit
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_qemu_board.py $<TARGET_FILE:qtrack>
+                 $<TARGET_FILE:qtrack-sim-board-fixed>
+                 ${QTRACK_BOARD_BUILD_DIR}/qemu-microbit/boards/qemu-microbit/qtrack-microbit.elf microbit fixed)

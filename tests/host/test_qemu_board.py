@@ -1,12 +1,14 @@
 #!/usr/bin/python3
-"""The Cortex-M4F image (boards/qemu-mps2-an386, float path) under qemu-system-arm against
-the host build of the same firmware (the simulated board): both get the same recorded IMU
-samples and the same host frames; their link output must agree frame for frame (all but
-INFO, which names the board) and their output quaternions (float32 traces) within 1e-6.
+"""A bare-metal image under qemu-system-arm against the host build of the same firmware (the
+simulated board, of the same path): both get the same recorded IMU samples and the same
+host frames; their link output must agree frame for frame (all but INFO, which names the
+board), and their output quaternions: the float path (mps2-an386, Cortex-M4F) within 1e-6,
+the fixed-point path (microbit, Cortex-M0) bit for bit (Q1.30 traces).
 Scenarios: shoulder with a learned limit model uploaded, coning in 6D.
 
-usage: test_qemu_board.py QTRACK SIM_BOARD IMAGE
+usage: test_qemu_board.py QTRACK SIM_BOARD IMAGE MACHINE float|fixed
 """
+import math
 import os
 import shutil
 import struct
@@ -18,11 +20,13 @@ import zlib
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from testlib import check, cobs_dec, cone_model, cobs_enc, finish, get_feature, model_upload, report, samples, set_feature  # noqa: E402
 
-QT, BOARD, IMAGE = sys.argv[1:4]
+QT, BOARD, IMAGE, MACHINE, PATH = sys.argv[1:6]
+NAME = ("qemu-" + MACHINE).encode()
+FMT = "f" if PATH == "float" else "i"
+TOL = 1e-6 if PATH == "float" else 0
 QEMU = shutil.which("qemu-system-arm")
 if not os.path.exists(IMAGE) or not QEMU:
-    print("FAIL: need %s (cmake --preset qemu-mps2-an386 && cmake --build --preset qemu-mps2-an386; make test "
-          "does both) and qemu-system-arm (tools/deps.sh test)" % IMAGE)
+    print("FAIL: need %s (make boards; make test does it) and qemu-system-arm (tools/deps.sh test)" % IMAGE)
     sys.exit(1)
 tmp = tempfile.mkdtemp(prefix="qtrack-qemu-")
 
@@ -40,7 +44,7 @@ def run_pair(name, board_args, host):
     p = subprocess.run([BOARD, *board_args, "--start-paused", "--imu-out", imu, "--trace", tr_h], input=host,
                        capture_output=True, timeout=300)
     check(p.returncode == 0, "%s: simulated board exit %d %s" % (name, p.returncode, p.stderr))
-    q = subprocess.run([QEMU, "-M", "mps2-an386", "-icount", "shift=0", "-display", "none", "-monitor", "none",
+    q = subprocess.run([QEMU, "-M", MACHINE, "-icount", "shift=0", "-display", "none", "-monitor", "none",
                         "-serial", "file:" + uart, "-semihosting-config",
                         "enable=on,target=native,arg=qtrack,arg=%s,arg=%s,arg=%s" % (imu, hostf, tr_q), "-kernel", IMAGE],
                        capture_output=True, timeout=300)
@@ -49,15 +53,29 @@ def run_pair(name, board_args, host):
     fh, fq = frames_of(p.stdout), frames_of(open(uart, "rb").read() if os.path.exists(uart) else b"")
     a = open(tr_h, "rb").read()
     b = open(tr_q, "rb").read() if os.path.exists(tr_q) else b""
-    th = struct.unpack("<%df" % (len(a) // 4), a)
-    tq = struct.unpack("<%df" % (len(b) // 4), b)
+    th = struct.unpack("<%d%s" % (len(a) // 4, FMT), a)
+    tq = struct.unpack("<%d%s" % (len(b) // 4, FMT), b)
+    if PATH == "fixed":  # the integer path against the float one on the same samples
+        fl = BOARD.replace("-fixed", "")
+        tr_f = os.path.join(d, "tr_float.bin")
+        subprocess.run([fl, *board_args, "--start-paused", "--imu-in", imu, "--trace", tr_f], input=host,
+                       capture_output=True, timeout=300, check=True)
+        c = open(tr_f, "rb").read()
+        tf = struct.unpack("<%df" % (len(c) // 4), c)
+        worst = 0.0
+        for k in range(0, min(len(tf), len(tq)) - 3, 4):
+            dot = abs(sum(tf[k + i] * tq[k + i] / 2 ** 30 for i in range(4)))
+            worst = max(worst, 2 * math.degrees(math.acos(min(1.0, dot))))
+        # bound: twice the fixed-vs-float filter agreement measured on BROAD (0.049 deg, docs/fusion.md)
+        check(len(tf) == len(tq) and worst < 0.1, "%s: fixed vs float path: worst %.4f deg" % (name, worst))
+        print("%s: fixed vs float path on the same samples: worst %.4f deg" % (name, worst))
     return fh, fq, th, tq, (q.stdout + q.stderr).decode()
 
 
 def compare(name, fh, fq, th, tq):
     info_h = [f for f in fh if f[:2] == b"\x04\x20"]
     info_q = [f for f in fq if f[:2] == b"\x04\x20"]
-    check(len(info_q) == len(info_h) and all(f[11:11 + 15] == b"qemu-mps2-an386" for f in info_q),
+    check(len(info_q) == len(info_h) and all(f[11:11 + len(NAME)] == NAME for f in info_q),
           "%s: INFO names the QEMU board" % name)
     rest_h = [f for f in fh if f[:2] != b"\x04\x20"]
     rest_q = [f for f in fq if f[:2] != b"\x04\x20"]
@@ -65,8 +83,8 @@ def compare(name, fh, fq, th, tq):
     check(len(rest_h) == len(rest_q) and same == len(rest_h),
           "%s: link output frame for frame: %d/%d identical (%d from QEMU)" % (name, same, len(rest_h), len(rest_q)))
     dmax = max((abs(x - y) for x, y in zip(th, tq)), default=float("inf"))
-    check(len(th) == len(tq) and len(th) > 0 and dmax <= 1e-6,
-          "%s: output quaternions within 1e-6: %d/%d values, max diff %.3g" % (name, len(tq), len(th), dmax))
+    check(len(th) == len(tq) and len(th) > 0 and dmax <= TOL,
+          "%s: output quaternions within %g: %d/%d values, max diff %.3g" % (name, TOL, len(tq), len(th), dmax))
     print("%s: %d frames, %d identical; %d quaternions, max |diff| %.3g" % (name, len(rest_h), same, len(th) // 4,
                                                                           dmax))
 
@@ -92,7 +110,7 @@ check(len(samples(fq)) == 6001, "coning: 200 Hz for 30 s")
 
 # bad input: missing files end the run with a message and a failing exit; a recording cut
 # inside a record streams the whole records only
-qemu = [QEMU, "-M", "mps2-an386", "-icount", "shift=0", "-display", "none", "-monitor", "none", "-serial", "null",
+qemu = [QEMU, "-M", MACHINE, "-icount", "shift=0", "-display", "none", "-monitor", "none", "-serial", "null",
         "-kernel", IMAGE, "-semihosting-config"]
 q = subprocess.run(qemu + ["enable=on,target=native,arg=qtrack,arg=/nonexistent/imu.bin,arg=/nonexistent/h.bin"],
                    capture_output=True, timeout=60)

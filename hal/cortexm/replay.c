@@ -1,32 +1,22 @@
-/* The QEMU board for Cortex-M4F (machine mps2-an386, float path): the firmware (firmware/app)
- * as a bare-metal image. There is no sensor: the IMU samples are a recording (44-byte
- * records, app.h) read through semihosting, as are the host's frames (the COBS byte stream
- * of docs/protocol.md, "Byte streams"), handled before the first sample. Everything the
- * device sends leaves on UART0 (CMSDK APB UART at 0x40004000) as COBS frames, the same
- * bytes the simulated board writes to its standard output. With a third file name the board
- * also writes each output quaternion as 4 float32 (w x y z), to compare the float path
- * beyond the Q1.14 of the reports.
- *
- *   qemu-system-arm -M mps2-an386 -icount shift=0 -display none -monitor none \
- *     -serial file:OUT.bin -semihosting-config enable=on,target=native,arg=qtrack,arg=IMU.bin,arg=HOST.bin[,arg=TRACE.bin] \
- *     -kernel qtrack-mps2-an386.elf
- */
+/* The replaying device of the QEMU boards: the firmware (firmware/app) on bare metal with no
+ * sensor. The IMU samples are a recording (44-byte records, app.h) read through
+ * semihosting, as are the host's frames (the COBS byte stream of docs/protocol.md, "Byte
+ * streams"), handled before the first sample. Everything the device sends leaves on the
+ * board's UART (board.h) as COBS frames, the same bytes the simulated board writes to its
+ * standard output. With a third file name it also writes each output quaternion (app_quat_t:
+ * 4 float32, or 4 Q1.30 int32 on the fixed path) to compare beyond the Q1.14 of the reports.
+ * Semihosting arguments: PROG IMU.bin HOST.bin [TRACE.bin] (docs/boards.md). */
 #include <stdint.h>
 #include <string.h>
 
 #include "app.h"
 #include "qtrack/hal.h"
+#include "board.h"
 #include "semihost.h"
-
-/* CMSDK APB UART0 */
-#define UART0_DATA (*(volatile uint32_t *)0x40004000u)
-#define UART0_STATE (*(volatile uint32_t *)0x40004004u) /* bit 0: TX buffer full */
-#define UART0_CTRL (*(volatile uint32_t *)0x40004008u)  /* bit 0: TX enable */
-#define UART0_BAUDDIV (*(volatile uint32_t *)0x40004010u)
 
 static struct {
     int imu_fd, trace_fd;
-    uint8_t recs[64 * APP_IMU_REC_LEN]; /* read ahead */
+    uint8_t recs[8 * APP_IMU_REC_LEN]; /* read ahead */
     uint32_t have, pos;
     uint32_t t_us, rate;
     int end, boot;
@@ -34,18 +24,11 @@ static struct {
     int led;
 } B;
 
-static void uart_put(uint8_t c)
-{
-    while (UART0_STATE & 1u) {
-    }
-    UART0_DATA = c;
-}
-
 static void frame_out(uint8_t kind, const uint8_t *p, uint32_t n)
 {
     uint8_t enc[APP_FRAME_MAX];
     uint32_t e = app_frame_enc(kind, p, n, enc);
-    for (uint32_t i = 0; i < e; i++) uart_put(enc[i]);
+    for (uint32_t i = 0; i < e; i++) board_uart_put(enc[i]);
 }
 
 /* ---- hal.h ---- */
@@ -82,7 +65,7 @@ void hal_led(int on)
 int hal_button(void) { return 0; }
 void hal_watchdog_kick(void) {}
 void hal_enter_bootloader(void) { B.boot = 1; }
-const char *hal_board_name(void) { return "qemu-mps2-an386"; }
+const char *hal_board_name(void) { return board_name; }
 const char *hal_serial(void) { return "QEMU0001"; }
 
 int hal_link_send_input(const uint8_t *r, uint16_t len)
@@ -94,7 +77,7 @@ int hal_link_send_input(const uint8_t *r, uint16_t len)
 /* ---- the host's frames, all before the first sample ---- */
 static void host_frames(app_t *a, int fd)
 {
-    static uint8_t buf[2048], dec[2048];
+    static uint8_t buf[512], dec[512]; /* a frame is at most APP_FRAME_MAX */
     uint32_t len = 0;
     for (;;) {
         int32_t n = semi_read(fd, buf + len, (uint32_t)sizeof buf - len);
@@ -138,7 +121,7 @@ static void say(const char *label, uint32_t v)
 int main(void)
 {
     static app_t app;
-    static char cmd[512];
+    static char cmd[384];
     const char *arg[4] = {0};
     if (semi_cmdline(cmd, sizeof cmd) == 0) {
         int n = 0;
@@ -150,18 +133,17 @@ int main(void)
         }
     }
     if (!arg[1] || !arg[2]) {
-        semi_puts("qtrack-mps2-an386: want semihosting arguments PROG IMU.bin HOST.bin [TRACE.bin]\n");
+        semi_puts("qtrack: want semihosting arguments PROG IMU.bin HOST.bin [TRACE.bin]\n");
         return 2;
     }
     B.imu_fd = semi_open(arg[1], 0);
     int host_fd = semi_open(arg[2], 0);
     B.trace_fd = arg[3] ? semi_open(arg[3], 1) : -1;
     if (B.imu_fd < 0 || host_fd < 0 || (arg[3] && B.trace_fd < 0)) {
-        semi_puts("qtrack-mps2-an386: cannot open the semihosting files\n");
+        semi_puts("qtrack: cannot open the semihosting files\n");
         return 2;
     }
-    UART0_BAUDDIV = 16u;
-    UART0_CTRL = 1u;
+    board_uart_init();
 
     app_init(&app);
     qt_proto_config_t c0 = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT}; /* as the simulated board */
@@ -171,24 +153,25 @@ int main(void)
     host_frames(&app, host_fd);
     semi_close(host_fd);
 
-    static float tr[64 * 4];
+    static app_quat_t tr[8];
     uint32_t ntr = 0;
     hal_imu_sample_t smp;
     while (!B.boot && hal_imu_read(&smp) == 1) {
         app_sample(&app, &smp);
         hal_watchdog_kick();
         if (B.trace_fd >= 0) {
-            memcpy(tr + 4 * ntr, &app.last, sizeof(float) * 4);
-            if (++ntr == 64) (void)semi_write(B.trace_fd, tr, sizeof tr), ntr = 0;
+            tr[ntr] = app.last;
+            if (++ntr == 8) (void)semi_write(B.trace_fd, tr, sizeof tr), ntr = 0;
         }
     }
     app_flush(&app);
     if (B.trace_fd >= 0) {
-        if (ntr) (void)semi_write(B.trace_fd, tr, ntr * 16u);
+        if (ntr) (void)semi_write(B.trace_fd, tr, ntr * (uint32_t)sizeof tr[0]);
         semi_close(B.trace_fd);
     }
     semi_close(B.imu_fd);
-    say("qtrack-mps2-an386: ", app.st.c[QT_PROTO_ST_SAMPLES]);
+    semi_puts("qtrack-"), semi_puts(board_name);
+    say(": ", app.st.c[QT_PROTO_ST_SAMPLES]);
     say(" samples, ", app.st.c[QT_PROTO_ST_VIOLATIONS]);
     say(" violations, LED on ", B.led_on);
     say(" times, ", app.st.c[QT_PROTO_ST_BADREPORT]);

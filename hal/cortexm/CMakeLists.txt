@@ -1,0 +1,12 @@
+# qtrack_board_image(NAME APP_LIB LINKER_SCRIPT SOURCES...): a bare-metal QEMU board image,
+# the replaying device (replay.c) with the board's UART (board.h).
+function(qtrack_board_image name app ld)
+  add_executable(${name}.elf ${ARGN} ${PROJECT_SOURCE_DIR}/hal/cortexm/replay.c
+                 ${PROJECT_SOURCE_DIR}/hal/cortexm/startup.c ${PROJECT_SOURCE_DIR}/hal/cortexm/semihost.c
+                 ${PROJECT_SOURCE_DIR}/hal/ramstore/ramstore.c)
+  target_include_directories(${name}.elf PRIVATE ${PROJECT_SOURCE_DIR}/hal/cortexm)
+  target_link_libraries(${name}.elf PRIVATE ${app} m)
+  target_link_options(${name}.elf PRIVATE -nostartfiles --specs=nano.specs --specs=nosys.specs -T${ld}
+                      -Wl,-Map=${name}.map)
+  set_target_properties(${name}.elf PROPERTIES LINK_DEPENDS ${ld})
+endfunction()
