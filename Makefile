@@ -37,6 +37,7 @@ test:
 	$(MAKE) --no-print-directory boards test-host test-asan cross
 
 boards:
+	@tools/deps.sh boards
 	@for b in $(BOARDS); do cmake --preset $$b && cmake --build --preset $$b -j $(JOBS) || exit 1; done
 
 test-host:
@@ -61,7 +62,7 @@ bench:
 	@tools/deps.sh bench
 	cmake --preset host
 	cmake --build --preset host -j $(JOBS)
-	$(MAKE) --no-print-directory cross
+	$(MAKE) --no-print-directory cross boards
 	/usr/bin/python3 tests/bench/bench.py --build build/host
 
 # libFuzzer on the report decoders and the model loader (clang), FUZZ_SECONDS each.

@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # Install the Debian packages qtrack needs, only those that are missing.
-# usage: tools/deps.sh [build|test|demo|bench|fuzz|all]   (default: all)
+# usage: tools/deps.sh [build|test|demo|bench|fuzz|boards|all]   (default: all)
 set -euo pipefail
 
 base=(cmake make gcc libc6-dev pkg-config libcairo2-dev libhidapi-dev)
 test_pkgs=(python3 python3-numpy python3-scipy gcc-arm-none-eabi libnewlib-arm-none-eabi valgrind qemu-system-arm)
-bench_pkgs=(valgrind gcc-arm-none-eabi libnewlib-arm-none-eabi)
+bench_pkgs=(valgrind gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm)
+board_pkgs=(cmake make gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm)
 fuzz_pkgs=(clang libclang-rt-14-dev)
 
 case "${1:-all}" in
@@ -13,9 +14,10 @@ case "${1:-all}" in
   test)       want=("${base[@]}" "${test_pkgs[@]}") ;;
   bench)      want=("${base[@]}" "${test_pkgs[@]}" "${bench_pkgs[@]}") ;;
   fuzz)       want=("${base[@]}" "${fuzz_pkgs[@]}") ;;
+  boards)     want=("${board_pkgs[@]}") ;;
   all)        want=("${base[@]}" "${test_pkgs[@]}" "${bench_pkgs[@]}") ;;
   -h|--help)  sed -n '2,3p' "$0" | sed 's/^# //'; exit 0 ;;
-  *) echo "tools/deps.sh: unknown set '$1' (build|test|demo|bench|fuzz|all)" >&2; exit 2 ;;
+  *) echo "tools/deps.sh: unknown set '$1' (build|test|demo|bench|fuzz|boards|all)" >&2; exit 2 ;;
 esac
 
 missing=()

@@ -6,6 +6,12 @@
 #define UART_ENABLE (*(volatile uint32_t *)0x40002500u) /* 4: enabled */
 #define UART_TXD (*(volatile uint32_t *)0x4000251Cu)
 
+/* nRF51 WDT at 0x40010000, 32.768 kHz; QEMU does not model it (the writes are ignored) */
+#define WDT_START (*(volatile uint32_t *)0x40010000u)
+#define WDT_CRV (*(volatile uint32_t *)0x40010504u)
+#define WDT_RREN (*(volatile uint32_t *)0x40010508u)
+#define WDT_RR0 (*(volatile uint32_t *)0x40010600u)
+
 const char board_name[] = "qemu-microbit";
 
 void board_uart_init(void)
@@ -21,3 +27,12 @@ void board_uart_put(uint8_t c)
     while (!UART_TXDRDY) {
     }
 }
+
+void board_watchdog_start(uint32_t timeout_ms)
+{
+    WDT_CRV = 32768u / 1000u * timeout_ms; /* ticks of the 32.768 kHz clock */
+    WDT_RREN = 1u;                        /* reload register 0 */
+    WDT_START = 1u;
+}
+
+void board_watchdog_kick(void) { WDT_RR0 = 0x6E524635u; }

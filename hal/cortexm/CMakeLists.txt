@@ -10,3 +10,13 @@ function(qtrack_board_image name app ld)
                       -Wl,-Map=${name}.map)
   set_target_properties(${name}.elf PROPERTIES LINK_DEPENDS ${ld})
 endfunction()
+
+# qtrack_bench_image(NAME APP_LIB LINKER_SCRIPT): the on-target cost bench (bench.c) for make bench
+function(qtrack_bench_image name app ld)
+  add_executable(${name}.elf ${PROJECT_SOURCE_DIR}/hal/cortexm/bench.c ${PROJECT_SOURCE_DIR}/hal/cortexm/startup.c
+                 ${PROJECT_SOURCE_DIR}/hal/cortexm/semihost.c ${PROJECT_SOURCE_DIR}/hal/ramstore/ramstore.c)
+  target_include_directories(${name}.elf PRIVATE ${PROJECT_SOURCE_DIR}/hal/cortexm)
+  target_link_libraries(${name}.elf PRIVATE ${app} m)
+  target_link_options(${name}.elf PRIVATE -nostartfiles --specs=nano.specs --specs=nosys.specs -T${ld})
+  set_target_properties(${name}.elf PROPERTIES LINK_DEPENDS ${ld})
+endfunction()

@@ -8,5 +8,9 @@
 extern const char board_name[]; /* INFO's board field (at most 15 characters) */
 void board_uart_init(void);
 void board_uart_put(uint8_t c); /* blocks until the byte is taken */
+/* The watchdog: started with a timeout, kicked once per sample; when it expires the
+ * board resets (QEMU: the fault handler reports it and the run fails). */
+void board_watchdog_start(uint32_t timeout_ms);
+void board_watchdog_kick(void);
 
 #endif

@@ -14,6 +14,10 @@
 #include "board.h"
 #include "semihost.h"
 
+#ifndef QT_WATCHDOG_MS
+#define QT_WATCHDOG_MS 500 /* a sample's work is < 1 ms; semihosting I/O takes no guest time */
+#endif
+
 static struct {
     int imu_fd, trace_fd;
     uint8_t recs[8 * APP_IMU_REC_LEN]; /* read ahead */
@@ -63,7 +67,7 @@ void hal_led(int on)
     B.led = on;
 }
 int hal_button(void) { return 0; }
-void hal_watchdog_kick(void) {}
+void hal_watchdog_kick(void) { board_watchdog_kick(); }
 void hal_enter_bootloader(void) { B.boot = 1; }
 const char *hal_board_name(void) { return board_name; }
 const char *hal_serial(void) { return "QEMU0001"; }
@@ -123,13 +127,19 @@ int main(void)
     static app_t app;
     static char cmd[384];
     const char *arg[4] = {0};
+    uint32_t hang_at = 0; /* "hang=N": stop after N samples without kicking (the watchdog test) */
     if (semi_cmdline(cmd, sizeof cmd) == 0) {
         int n = 0;
-        for (char *p = cmd; *p && n < 4;) {
+        for (char *p = cmd; *p;) {
             while (*p == ' ') *p++ = 0;
             if (!*p) break;
-            arg[n++] = p;
+            char *tok = p;
             while (*p && *p != ' ') p++;
+            if (!strncmp(tok, "hang=", 5)) {
+                for (const char *d = tok + 5; *d >= '0' && *d <= '9'; d++) hang_at = hang_at * 10u + (uint32_t)(*d - '0');
+            } else if (n < 4) {
+                arg[n++] = tok;
+            }
         }
     }
     if (!arg[1] || !arg[2]) {
@@ -144,6 +154,7 @@ int main(void)
         return 2;
     }
     board_uart_init();
+    board_watchdog_start(QT_WATCHDOG_MS);
 
     app_init(&app);
     qt_proto_config_t c0 = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT}; /* as the simulated board */
@@ -158,6 +169,9 @@ int main(void)
     hal_imu_sample_t smp;
     while (!B.boot && hal_imu_read(&smp) == 1) {
         app_sample(&app, &smp);
+        if (hang_at && app.st.c[QT_PROTO_ST_SAMPLES] >= hang_at)
+            for (;;) { /* a stuck loop: only the watchdog gets out */
+            }
         hal_watchdog_kick();
         if (B.trace_fd >= 0) {
             tr[ntr] = app.last;

@@ -11,6 +11,13 @@ int main(void);
 void qt_reset_handler(void);
 void qt_fault_handler(void);
 
+void qt_nmi_handler(void);
+void qt_nmi_handler(void)
+{
+    semi_puts("qtrack: watchdog expired (NMI)\n");
+    semi_exit(1);
+}
+
 void qt_fault_handler(void)
 {
     semi_puts("qtrack: fault\n");
@@ -30,8 +37,8 @@ void qt_reset_handler(void)
 }
 
 typedef void (*qt_vector_t)(void);
-/* initial SP, reset, NMI, HardFault, then the faults and exceptions Armv7-M adds */
+/* initial SP, reset, NMI (the watchdog), HardFault, then the faults Armv7-M adds */
 __attribute__((section(".isr_vector"), used)) const qt_vector_t qt_vectors[16] = {
-    (qt_vector_t)(uintptr_t)_estack, qt_reset_handler, qt_fault_handler, qt_fault_handler,
+    (qt_vector_t)(uintptr_t)_estack, qt_reset_handler, qt_nmi_handler, qt_fault_handler,
     qt_fault_handler,                qt_fault_handler, qt_fault_handler,
 };

@@ -163,5 +163,64 @@ def main():
             print("  %-9s fixed-point-only image (no libc/libm): text %s data %s bss %s" % ("", v[0], v[1], v[2]))
 
 
+    boards(a.build)
+
+
+BOARD_IMAGES = [  # (preset, machine, image, what)
+    ("qemu-mps2-an386", "mps2-an386", "qtrack-bench-mps2-an386", "Cortex-M4F float"),
+    ("qemu-microbit", "microbit", "qtrack-bench-microbit", "Cortex-M0 fixed point"),
+    ("qemu-microbit", "microbit", "qtrack-bench-microbit-soft", "Cortex-M0 soft-float"),
+]
+BUDGET = {"qemu-microbit": (256 * 1024, 16 * 1024), "qemu-mps2-an386": (4 << 20, 4 << 20)}  # flash, RAM
+
+
+def boards(build):
+    """The firmware's own cost on the QEMU images (SysTick under -icount shift=0, calibrated
+    in instructions per tick) and the size of every image."""
+    import shutil
+    print("\n== Firmware on the QEMU boards: instructions per call (SysTick, -icount shift=0) ==")
+    qemu = shutil.which("qemu-system-arm")
+    tmp = tempfile.mkdtemp(prefix="qtrack-bench-")
+    imu, sim, model = (os.path.join(tmp, n) for n in ("imu.bin", "sh.csv", "m.qvol"))
+    subprocess.run([os.path.join(build, "boards", "sim", "qtrack-sim-board"), "shoulder", "--duration", "5",
+                    "--imu-out", imu], stdin=subprocess.DEVNULL, capture_output=True, check=True)
+    run_qt(build, "sim", "shoulder", "--seed", "1", "--duration", "25", "--rate", "50", "-o", sim)
+    run_qt(build, "learn", sim, "--kind", "cone", "-o", model)
+    table = {}
+    for preset, machine, name, what in BOARD_IMAGES:
+        elf = os.path.join("build", preset, "boards", preset, name + ".elf")
+        if not qemu or not os.path.exists(elf):
+            print("  %s: not built (make boards)" % name)
+            continue
+        p = subprocess.run([qemu, "-M", machine, "-icount", "shift=0", "-display", "none", "-monitor", "none",
+                            "-serial", "null", "-semihosting-config",
+                            "enable=on,target=native,arg=bench,arg=%s,arg=%s" % (imu, model), "-kernel", elf],
+                           capture_output=True, text=True, timeout=300)
+        for line in (p.stdout + p.stderr).splitlines():
+            m = re.match(r"(.+): (\d+) instructions per call", line)
+            if m:
+                table.setdefault(m.group(1), {})[what] = int(m.group(2))
+    cols = [b[3] for b in BOARD_IMAGES]
+    print("  %-28s %s" % ("", " ".join("%22s" % c for c in cols)))
+    for stage, row in table.items():
+        print("  %-28s %s" % (stage, " ".join("%22s" % row.get(c, "-") for c in cols)))
+    if all(c in row for row in table.values() for c in cols[1:]):
+        print("  fixed point on the M0 saves: " + ", ".join(
+            "%s %.1fx" % (k.split(" (")[0], r[cols[2]] / r[cols[1]]) for k, r in table.items()))
+    print("\n== Board images (arm-none-eabi-size) ==")
+    for preset in BUDGET:
+        d = os.path.join("build", preset, "boards", preset)
+        if not os.path.isdir(d):
+            print("  %s: not built (make boards)" % preset)
+            continue
+        flash, ram = BUDGET[preset]
+        for elf in sorted(f for f in os.listdir(d) if f.endswith(".elf")):
+            o = subprocess.run(["arm-none-eabi-size", os.path.join(d, elf)], capture_output=True, text=True,
+                               check=True).stdout
+            t, dd, b = (int(x) for x in o.strip().splitlines()[-1].split()[:3])
+            print("  %-32s text %6d data %4d bss %6d  flash %5.1f%% of %d KiB, RAM %5.1f%% of %d KiB" % (
+                elf, t, dd, b, 100.0 * (t + dd) / flash, flash // 1024, 100.0 * (dd + b) / ram, ram // 1024))
+
+
 if __name__ == "__main__":
     main()

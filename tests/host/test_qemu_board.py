@@ -62,6 +62,7 @@ def run_pair(name, board_args, host):
                        capture_output=True, timeout=300, check=True)
         c = open(tr_f, "rb").read()
         tf = struct.unpack("<%df" % (len(c) // 4), c)
+        check(all(math.isfinite(v) for v in tf), "%s: float trace finite" % name)
         worst = 0.0
         for k in range(0, min(len(tf), len(tq)) - 3, 4):
             dot = abs(sum(tf[k + i] * tq[k + i] / 2 ** 30 for i in range(4)))
@@ -108,6 +109,25 @@ fh, fq, th, tq, out = run_pair("coning", ["coning", "--seed", "2", "--duration",
 compare("coning", fh, fq, th, tq)
 check(len(samples(fq)) == 6001, "coning: 200 Hz for 30 s")
 
+# faults: NaN readings, lost samples, saturation (made by the simulated board and carried
+# by the recording), a malformed frame and a corrupt model upload after a good one; both
+# builds count them alike, keep the previous model and keep going
+host = (model_upload(blob) + model_upload(blob, crc=0x12345678) + cobs_enc(b"\x01\x02\x03") +
+        get_feature(0x23) + get_feature(0x25) + set_feature(report(0x21, struct.pack("<HBB", 100, 2, 1))))
+fh, fq, th, tq, out = run_pair("faults", ["random", "--seed", "3", "--duration", "6", "--nan-at", "2", "--gap-at", "3",
+                                          "--sat-at", "4"], host)
+compare("faults", fh, fq, th, tq)
+s = samples(fq)
+flags = [x["flags"] for x in s]
+check(len(s) == 601 - 5, "faults: 5 samples lost, the rest streamed: %d" % len(s))
+check(sum(1 for f in flags if f & 0x20) >= 4 and sum(1 for f in flags if f & 0x40) == 1 and
+      sum(1 for f in flags if f & 0x04) == 5, "faults: NaN, gap and saturation flagged")
+check(all(f & 0x02 for f in flags), "faults: the previous model stays active")
+ms = [f for f in fq if f[:2] == b"\x04\x23"]
+check(ms and struct.unpack("<I", ms[-1][11:15])[0] == zlib.crc32(blob) and struct.unpack("<b", ms[-1][19:20])[0] == -24,
+      "faults: corrupt upload refused, previous model kept")
+check(" 1 rejected reports" in out, "faults: the malformed frame counted: " + out)
+
 # bad input: missing files end the run with a message and a failing exit; a recording cut
 # inside a record streams the whole records only
 qemu = [QEMU, "-M", MACHINE, "-icount", "shift=0", "-display", "none", "-monitor", "none", "-serial", "null",
@@ -121,4 +141,14 @@ open(cut, "wb").write(open(os.path.join(d, "imu.bin"), "rb").read()[:44 * 10 + 2
 q = subprocess.run(qemu + ["enable=on,target=native,arg=qtrack,arg=%s,arg=%s" % (cut, os.path.join(d, "host.bin"))],
                    capture_output=True, timeout=60)
 check(q.returncode == 0 and b": 10 samples" in q.stdout + q.stderr, "cut recording: %r" % (q.stdout + q.stderr))
+
+# the watchdog: a loop stuck after 100 samples is ended by it (QEMU models the CMSDK watchdog
+# of mps2-an386, not the nRF51 WDT of the micro:bit, whose image still drives it)
+if MACHINE == "mps2-an386":
+    q = subprocess.run(qemu + ["enable=on,target=native,arg=qtrack,arg=%s,arg=%s,arg=hang=100" % (
+        os.path.join(d, "imu.bin"), os.path.join(d, "host.bin"))], capture_output=True, timeout=120)
+    check(q.returncode != 0 and b"watchdog expired" in q.stdout + q.stderr, "watchdog: exit %d %r" % (
+        q.returncode, q.stdout + q.stderr))
+else:
+    print("watchdog: not modelled by QEMU for", MACHINE)
 finish("test_qemu_board")

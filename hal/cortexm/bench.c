@@ -1,0 +1,178 @@
+/* On-target cost of the per-sample work, counted by SysTick under QEMU's -icount shift=0
+ * (virtual time follows the instruction count, so the figures repeat exactly). SysTick
+ * ticks at the core clock, many instructions per tick: a two-instruction loop of known
+ * length calibrates instructions per tick, then each stage runs over the same recorded
+ * samples: the Tait integrator (exp scheme) on the gyro increments, the drift-correcting
+ * filter (9D), the limit check against a model, and the device program's whole
+ * app_sample. Float or fixed point as the device program is built (APP_FIXED).
+ * Semihosting arguments: PROG IMU.bin MODEL.qvol; prints one line per stage. */
+#include <stdint.h>
+#include <string.h>
+
+#include "app.h"
+#include "qtrack/hal.h"
+#include "qtrack/tait.h"
+#include "semihost.h"
+
+#define SYST_CSR (*(volatile uint32_t *)0xE000E010u)
+#define SYST_RVR (*(volatile uint32_t *)0xE000E014u)
+#define SYST_CVR (*(volatile uint32_t *)0xE000E018u)
+#ifndef NS
+#define NS 32 /* samples per stage (the micro:bit has 16 KiB of RAM) */
+#endif
+
+/* hal.h for the app without a link or a sensor */
+int hal_imu_read(hal_imu_sample_t *s) { return (void)s, 0; }
+int hal_imu_set_rate(uint32_t hz) { return (int)hz; }
+const char *hal_imu_name(void) { return "bench"; }
+uint32_t hal_time_us(void) { return 0; }
+void hal_led(int on) { (void)on; }
+int hal_button(void) { return 0; }
+void hal_watchdog_kick(void) {}
+void hal_enter_bootloader(void) {}
+int hal_link_send_input(const uint8_t *r, uint16_t len) { return (void)r, (void)len, 0; }
+const char *hal_board_name(void) { return "bench"; }
+const char *hal_serial(void) { return "BENCH"; }
+
+static hal_imu_sample_t smp[NS];
+static uint8_t model[1024]; /* a cone or implicit model; grids are larger */
+static app_t app;
+volatile int32_t bench_sink;
+
+static uint32_t ticks_now(void) { return SYST_CVR; }
+static uint32_t ticks_since(uint32_t t0) { return (t0 - SYST_CVR) & 0xFFFFFFu; } /* counts down */
+
+static void put_num(uint32_t v)
+{
+    char t[12], s[12];
+    int n = 0, k = 0;
+    do t[n++] = (char)('0' + v % 10u), v /= 10u;
+    while (v);
+    while (n) s[k++] = t[--n];
+    s[k] = 0;
+    semi_puts(s);
+}
+
+/* instructions per stage call, x100 for two decimals */
+static void report(const char *what, uint32_t ticks, uint32_t ipt100, uint32_t n)
+{
+    uint32_t ipc = (uint32_t)((uint64_t)ticks * ipt100 / n / 100u);
+    semi_puts(what), semi_puts(": "), put_num(ipc), semi_puts(" instructions per call\n");
+}
+
+__attribute__((noinline)) static void spin(uint32_t n)
+{
+    __asm__ volatile(".syntax unified\n1: subs %0, %0, #1\n\tbne 1b" : "+l"(n) : : "cc");
+}
+
+int main(void)
+{
+    static char cmd[384];
+    const char *arg[3] = {0};
+    int na = 0;
+    if (semi_cmdline(cmd, sizeof cmd) == 0)
+        for (char *p = cmd; *p && na < 3;) {
+            while (*p == ' ') *p++ = 0;
+            if (!*p) break;
+            arg[na++] = p;
+            while (*p && *p != ' ') p++;
+        }
+    int fi = arg[1] ? semi_open(arg[1], 0) : -1, fm = arg[2] ? semi_open(arg[2], 0) : -1;
+    if (fi < 0 || fm < 0) {
+        semi_puts("qtrack-bench: want semihosting arguments PROG IMU.bin MODEL.qvol\n");
+        return 2;
+    }
+    uint8_t rec[APP_IMU_REC_LEN];
+    int n = 0;
+    while (n < NS && semi_read(fi, rec, sizeof rec) == (int32_t)sizeof rec) app_imu_rec_dec(rec, &smp[n++]);
+    int32_t mlen = semi_read(fm, model, sizeof model);
+    semi_close(fi), semi_close(fm);
+    qt_qvol_t qv;
+    if (n < NS || mlen <= 0 || qt_qvol_load(&qv, model, (size_t)mlen) != QT_QVOL_OK) {
+        semi_puts("qtrack-bench: short recording or a bad model\n");
+        return 2;
+    }
+
+    SYST_RVR = 0xFFFFFFu, SYST_CVR = 0, SYST_CSR = 5u; /* core clock, no interrupt */
+    uint32_t t0 = ticks_now();
+    spin(1000000u);
+    uint32_t ipt100 = (uint32_t)(2u * 1000000u * 100u / ticks_since(t0)); /* 2 instructions per pass */
+    semi_puts("instructions per SysTick tick (x100): "), put_num(ipt100), semi_puts("\n");
+
+    float dt = 0.01f;
+#if defined(APP_FIXED) && APP_FIXED
+    semi_puts("path: fixed point\n");
+    qt_taitx_t ts;
+    (void)qt_taitx_init(&ts, QT_TAIT_EXP, qt_qfix_identity());
+    static qt_vfix_t inc[NS];
+    for (int k = 0; k < NS; k++)
+        inc[k] = (qt_vfix_t){(int32_t)(smp[k].g[0] * dt * 1073741824.0f), (int32_t)(smp[k].g[1] * dt * 1073741824.0f),
+                             (int32_t)(smp[k].g[2] * dt * 1073741824.0f)};
+    t0 = ticks_now();
+    for (int k = 0; k < NS; k++) qt_taitx_update_inc(&ts, inc[k]);
+    report("integrator (exp)", ticks_since(t0), ipt100, NS);
+    bench_sink = ts.q.w;
+
+    static int32_t g[NS][3], a[NS][3], m[NS][3];
+    for (int k = 0; k < NS; k++)
+        for (int i = 0; i < 3; i++)
+            g[k][i] = (int32_t)(smp[k].g[i] * 16777216.0f), a[k][i] = (int32_t)(smp[k].a[i] * 65536.0f),
+            m[k][i] = (int32_t)(smp[k].m[i] * 65536.0f);
+    static qt_fusionx_t f;
+    qt_fusionx_init(&f, QT_FUSION_9D, NULL);
+    qt_fusionx_align(&f, a[0], m[0]);
+    t0 = ticks_now();
+    for (int k = 0; k < NS; k++) (void)qt_fusionx_update(&f, g[k], a[k], m[k], 10000u);
+    report("fusion (9D, 100 Hz)", ticks_since(t0), ipt100, NS);
+    static qt_qfix_t qs[NS];
+    for (int k = 0; k < NS; k++) (void)qt_fusionx_update(&f, g[k], a[k], m[k], 10000u), qs[k] = qt_fusionx_quat(&f);
+    t0 = ticks_now();
+    for (int k = 0; k < NS; k++) {
+        int32_t mg;
+        bench_sink += qt_qvol_checkx(&qv, qs[k], &mg);
+    }
+    report("limit check", ticks_since(t0), ipt100, NS);
+#else
+    semi_puts("path: float\n");
+    qt_tait_t ts;
+    qt_tait_init(&ts, QT_TAIT_EXP, qt_quat_identity());
+    t0 = ticks_now();
+    for (int k = 0; k < NS; k++)
+        qt_tait_update_inc(&ts, qt_vec3_make(smp[k].g[0] * dt, smp[k].g[1] * dt, smp[k].g[2] * dt));
+    report("integrator (exp)", ticks_since(t0), ipt100, NS);
+    bench_sink = (int32_t)(ts.q.w * 1000.0f);
+    static qt_fusion_t f;
+    qt_fusion_init(&f, QT_FUSION_9D, NULL);
+    qt_vec3_t a0 = qt_vec3_make(smp[0].a[0], smp[0].a[1], smp[0].a[2]), m0 = qt_vec3_make(smp[0].m[0], smp[0].m[1], smp[0].m[2]);
+    qt_fusion_align(&f, a0, &m0);
+    t0 = ticks_now();
+    for (int k = 0; k < NS; k++) {
+        qt_vec3_t g = qt_vec3_make(smp[k].g[0], smp[k].g[1], smp[k].g[2]);
+        qt_vec3_t a = qt_vec3_make(smp[k].a[0], smp[k].a[1], smp[k].a[2]), m = qt_vec3_make(smp[k].m[0], smp[k].m[1], smp[k].m[2]);
+        (void)qt_fusion_update(&f, g, a, &m, dt);
+    }
+    report("fusion (9D, 100 Hz)", ticks_since(t0), ipt100, NS);
+    static qt_quat_t qs[NS];
+    for (int k = 0; k < NS; k++) {
+        qt_vec3_t g = qt_vec3_make(smp[k].g[0], smp[k].g[1], smp[k].g[2]);
+        qt_vec3_t a = qt_vec3_make(smp[k].a[0], smp[k].a[1], smp[k].a[2]), m = qt_vec3_make(smp[k].m[0], smp[k].m[1], smp[k].m[2]);
+        (void)qt_fusion_update(&f, g, a, &m, dt), qs[k] = qt_fusion_quat(&f);
+    }
+    t0 = ticks_now();
+    for (int k = 0; k < NS; k++) {
+        float mg;
+        bench_sink += qt_qvol_check(&qv, qs[k], &mg);
+    }
+    report("limit check", ticks_since(t0), ipt100, NS);
+#endif
+    app_init(&app);
+    uint8_t rep[QT_PROTO_REPORT_LEN];
+    qt_proto_config_t c = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT};
+    qt_proto_enc_config(&c, rep);
+    (void)app_set_feature(&app, rep, sizeof rep);
+    app_sample(&app, &smp[0]);
+    t0 = ticks_now();
+    for (int k = 1; k < NS; k++) app_sample(&app, &smp[k]);
+    report("whole sample (app_sample)", ticks_since(t0), ipt100, NS - 1);
+    return 0;
+}
