@@ -48,3 +48,8 @@ add_test(NAME unit_usbd COMMAND test_usbd)
 add_executable(test_fusion test_fusion.c)
 target_link_libraries(test_fusion PRIVATE qtrack_sim)
 add_test(NAME unit_fusion COMMAND test_fusion 600)
+
+# hal/imu drivers against a register-level fake of each chip fed by the simulator
+add_executable(test_imu test_imu.c imu_fake.c)
+target_link_libraries(test_imu PRIVATE qtrack_imu qtrack_sim)
+add_test(NAME unit_imu COMMAND test_imu)

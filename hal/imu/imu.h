@@ -1,0 +1,47 @@
+/* IMU chip drivers, written against a register bus (I2C or SPI): configure full scale and
+ * rate, read one sample and convert it to SI (hal_imu_sample_t). Prefix imu_.
+ * Chips: MPU-6050 / MPU-6500 (TDK InvenSense, registers 0x19-0x75 of their register maps)
+ * and ICM-42688-P (DS-000347, user bank 0). Both run at +-2000 deg/s and +-16 g: 16.4
+ * LSB/(deg/s) and 2048 LSB/g, the widest ranges, since a strapped-on arm moves fast. */
+#ifndef QTRACK_IMU_H
+#define QTRACK_IMU_H
+
+#include <stdint.h>
+
+#include "qtrack/hal.h"
+
+/* A register bus: a burst read from reg, a one-register write; 0, or < 0 on a bus error.
+ * The SPI flavour sets the read bit (0x80) itself; drivers see plain register numbers. */
+typedef struct {
+    int (*read)(void *ctx, uint8_t reg, uint8_t *buf, uint32_t n);
+    int (*write)(void *ctx, uint8_t reg, uint8_t v);
+    void *ctx;
+} imu_bus_t;
+
+typedef enum { IMU_MPU6050 = 0, IMU_MPU6500, IMU_ICM42688 } imu_chip_t;
+
+typedef enum {
+    IMU_OK = 0,
+    IMU_EBUS = -1,    /* the bus failed */
+    IMU_EID = -2,     /* WHO_AM_I is not the chip's */
+    IMU_ERATE = -3,   /* no such rate */
+} imu_err_t;
+
+typedef struct {
+    const imu_bus_t *bus;
+    imu_chip_t chip;
+    uint32_t rate_hz;   /* output data rate set */
+    float g_per_lsb;    /* rad/s per LSB */
+    float a_per_lsb;    /* m/s^2 per LSB */
+    uint32_t bus_errors;
+} imu_dev_t;
+
+/* Resets and configures the chip for rate_hz (MPU: 1000/(1+div); ICM: 12.5 Hz..1 kHz
+ * steps, the nearest at or above). */
+imu_err_t imu_init(imu_dev_t *d, imu_chip_t chip, const imu_bus_t *bus, uint32_t rate_hz);
+/* Reads the current sample into s (g, a; no magnetometer; t_us left to the caller);
+ * flags HAL_IMU_GSAT / HAL_IMU_ASAT when an axis sits at full scale. */
+imu_err_t imu_read(imu_dev_t *d, hal_imu_sample_t *s);
+const char *imu_chip_name(imu_chip_t c);
+
+#endif

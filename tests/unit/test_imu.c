@@ -1,0 +1,96 @@
+/* hal/imu drivers against the register fake fed by the simulator: the configuration they
+ * write (checked against the register maps), the conversion of real register layouts
+ * (big-endian int16, scale, offsets), saturation, wrong WHO_AM_I and bus errors. */
+#include <math.h>
+
+#include "check.h"
+#include "imu.h"
+#include "imu_fake.h"
+#include "sim_scenario.h"
+#include "sim_sensor.h"
+
+static void run_chip(imu_chip_t chip)
+{
+    const char *nm = imu_chip_name(chip);
+    imu_fake_t f;
+    imu_fake_init(&f, chip);
+    imu_bus_t bus = imu_fake_bus(&f);
+    imu_dev_t d;
+    CHECK(imu_init(&d, chip, &bus, 100) == IMU_OK, "%s init", nm);
+    CHECK(d.rate_hz == 100, "%s rate %u", nm, (unsigned)d.rate_hz);
+    if (chip == IMU_ICM42688) {
+        CHECK(f.reg[0x4E] == 0x0F, "%s gyro and accel in low-noise mode", nm);
+        CHECK(f.reg[0x4F] == 0x08 && f.reg[0x50] == 0x08, "%s +-2000 dps / +-16 g at ODR code 8 (100 Hz)", nm);
+    } else {
+        CHECK(!(f.reg[0x6B] & 0x40) && (f.reg[0x6B] & 7) == 1, "%s awake on the PLL", nm);
+        CHECK(f.reg[0x19] == 9 && (f.reg[0x1A] & 7) == 3, "%s 1 kHz / (1 + 9), DLPF on", nm);
+        CHECK(((f.reg[0x1B] >> 3) & 3) == 3 && ((f.reg[0x1C] >> 3) & 3) == 3, "%s +-2000 dps / +-16 g", nm);
+    }
+    double gs, as;
+    imu_fake_sens(&f, &gs, &as);
+
+    /* a shoulder session, sampled noise-free: the driver returns what the fake quantized */
+    const sim_scenario_info_t *info = sim_scenario_find("shoulder");
+    static sim_scenario_t sc;
+    double v[SIM_MAX_PARAMS][3];
+    for (int i = 0; i < info->nparams; i++) memcpy(v[i], info->params[i].def, sizeof v[i]);
+    char msg[160];
+    CHECK(sim_scenario_build(&sc, info, (const double(*)[3])v, 1, 10, msg, sizeof msg) == 0, "scenario: %s", msg);
+    sim_sensor_t sen;
+    sim_mag_env_t env;
+    sim_mag_env_default(&env);
+    sim_sensor_init(&sen, sim_noise_find("ideal"), &env, 100, 1);
+    double gerr = 0, aerr = 0;
+    for (int k = 0; k <= 1000; k++) {
+        double t = k / 100.0;
+        sim_reading_t r;
+        sim_sensor_sample(&sen, t, sim_scenario_rate(&sc, t), qt_vec3d_make(0, 0, 0), sim_scenario_q(&sc, t),
+                          sim_scenario_acc(&sc, t), &r);
+        imu_fake_feed(&f, r.g, r.a);
+        hal_imu_sample_t s;
+        CHECK(imu_read(&d, &s) == IMU_OK && s.flags == 0, "%s read at %g", nm, t);
+        for (int i = 0; i < 3; i++) {
+            gerr = fmax(gerr, fabs(s.g[i] - r.g[i])), aerr = fmax(aerr, fabs(s.a[i] - r.a[i]));
+        }
+    }
+    /* half an LSB of quantization, plus float rounding */
+    CHECK(gerr <= 0.5 / gs * 1.001 + 1e-6, "%s gyro error %.3g rad/s (LSB %.3g)", nm, gerr, 1 / gs);
+    CHECK(aerr <= 0.5 / as * 1.001 + 1e-5, "%s accel error %.3g m/s^2 (LSB %.3g)", nm, aerr, 1 / as);
+    printf("%-12s max error: gyro %.2e rad/s (LSB %.2e), accel %.2e m/s^2 (LSB %.2e)\n", nm, gerr, 1 / gs, aerr, 1 / as);
+
+    /* full scale: flagged */
+    double g[3] = {40, 0, -0.1}, a[3] = {0, 200, 9.8};
+    imu_fake_feed(&f, g, a);
+    hal_imu_sample_t s;
+    CHECK(imu_read(&d, &s) == IMU_OK && (s.flags & HAL_IMU_GSAT) && (s.flags & HAL_IMU_ASAT), "%s saturation flags", nm);
+    CHECK(fabs(s.g[0] - 32767 / gs) < 1e-3 && fabs(s.a[1] - 32767 / as) < 1e-3, "%s saturated values", nm);
+
+    /* a bus error: reported, counted */
+    f.fail_in = 0;
+    CHECK(imu_read(&d, &s) == IMU_EBUS && d.bus_errors == 1, "%s bus error counted", nm);
+    f.fail_in = 3;
+    imu_fake_init(&f, chip), f.fail_in = 3;
+    CHECK(imu_init(&d, chip, &bus, 100) == IMU_EBUS, "%s bus error during init", nm);
+}
+
+int main(void)
+{
+    run_chip(IMU_MPU6050);
+    run_chip(IMU_MPU6500);
+    run_chip(IMU_ICM42688);
+
+    /* the wrong chip, rates out of range, the nearest ODR at or above */
+    imu_fake_t f;
+    imu_fake_init(&f, IMU_MPU6500);
+    imu_bus_t bus = imu_fake_bus(&f);
+    imu_dev_t d;
+    CHECK(imu_init(&d, IMU_ICM42688, &bus, 100) == IMU_EID, "ICM driver on an MPU-6500: wrong WHO_AM_I");
+    CHECK(imu_init(&d, IMU_MPU6050, &bus, 100) == IMU_EID, "MPU-6050 driver on an MPU-6500");
+    CHECK(imu_init(&d, IMU_MPU6500, &bus, 2000) == IMU_ERATE, "MPU above 1 kHz");
+    CHECK(imu_init(&d, IMU_MPU6500, &bus, 300) == IMU_OK && d.rate_hz == 333 && f.reg[0x19] == 2, "MPU 300 -> 333 Hz");
+    imu_fake_init(&f, IMU_ICM42688);
+    CHECK(imu_init(&d, IMU_ICM42688, &bus, 286) == IMU_OK && d.rate_hz == 500 && (f.reg[0x4F] & 15) == 15,
+          "ICM 286 -> 500 Hz");
+    CHECK(imu_init(&d, IMU_ICM42688, &bus, 5000) == IMU_ERATE, "ICM above 1 kHz");
+    return check_report("test_imu");
+}
