@@ -28,13 +28,30 @@ enum {
     ICM_REG_BANK_SEL = 0x76,
 };
 
+/* ---- LSM6DSO ---- */
+enum {
+    LSM_WHO_AM_I = 0x0F,
+    LSM_CTRL1_XL = 0x10, /* ODR_XL [7:4], FS_XL [3:2]: 01 = +-16 g */
+    LSM_CTRL2_G = 0x11,  /* ODR_G [7:4], FS_G [3:2]: 11 = +-2000 deg/s */
+    LSM_CTRL3_C = 0x12,  /* BDU bit 6, IF_INC bit 2, SW_RESET bit 0 */
+    LSM_OUTX_L_G = 0x22, /* gx gy gz ax ay az, little-endian int16 */
+};
+
+static const struct { uint16_t hz; uint8_t code; } lsm_odr[] = {
+    {13, 1}, {26, 2}, {52, 3}, {104, 4}, {208, 5}, {416, 6}, {833, 7}, {1666, 8}, /* 12.5 Hz as 13 */
+};
+
 static const struct { uint16_t hz; uint8_t code; } icm_odr[] = {
     {13, 11}, {25, 10}, {50, 9}, {100, 8}, {200, 7}, {500, 15}, {1000, 6}, /* 12.5 Hz as 13 */
 };
 
 const char *imu_chip_name(imu_chip_t c)
 {
-    return c == IMU_MPU6050 ? "MPU-6050" : c == IMU_MPU6500 ? "MPU-6500" : c == IMU_ICM42688 ? "ICM-42688-P" : "?";
+    return c == IMU_MPU6050    ? "MPU-6050"
+           : c == IMU_MPU6500  ? "MPU-6500"
+           : c == IMU_ICM42688 ? "ICM-42688-P"
+           : c == IMU_LSM6DSO  ? "LSM6DSO"
+                               : "?";
 }
 
 static int wr(imu_dev_t *d, uint8_t reg, uint8_t v)
@@ -65,6 +82,20 @@ imu_err_t imu_init(imu_dev_t *d, imu_chip_t chip, const imu_bus_t *bus, uint32_t
         d->rate_hz = 1000u / (1u + div);
         return IMU_OK;
     }
+    if (chip == IMU_LSM6DSO) {
+        d->g_per_lsb = 0.070f * DEG, d->a_per_lsb = 0.488e-3f * G0;
+        size_t k = 0;
+        while (k < sizeof lsm_odr / sizeof lsm_odr[0] && lsm_odr[k].hz < rate_hz) k++;
+        if (rate_hz == 0 || k == sizeof lsm_odr / sizeof lsm_odr[0]) return IMU_ERATE;
+        if (rd(d, LSM_WHO_AM_I, &id, 1)) return IMU_EBUS;
+        if (id != 0x6C) return IMU_EID;
+        if (wr(d, LSM_CTRL3_C, 0x01) || wr(d, LSM_CTRL3_C, 0x44) || /* reset; then BDU + auto-increment */
+            wr(d, LSM_CTRL1_XL, (uint8_t)(lsm_odr[k].code << 4 | 1u << 2)) ||
+            wr(d, LSM_CTRL2_G, (uint8_t)(lsm_odr[k].code << 4 | 3u << 2)))
+            return IMU_EBUS;
+        d->rate_hz = lsm_odr[k].hz;
+        return IMU_OK;
+    }
     if (chip != IMU_ICM42688) return IMU_EID;
     size_t k = 0;
     while (k < sizeof icm_odr / sizeof icm_odr[0] && icm_odr[k].hz < rate_hz) k++;
@@ -79,16 +110,18 @@ imu_err_t imu_init(imu_dev_t *d, imu_chip_t chip, const imu_bus_t *bus, uint32_t
 }
 
 static int16_t be16(const uint8_t *p) { return (int16_t)(uint16_t)((uint16_t)p[0] << 8 | p[1]); }
+static int16_t le16(const uint8_t *p) { return (int16_t)(uint16_t)((uint16_t)p[1] << 8 | p[0]); }
 
 imu_err_t imu_read(imu_dev_t *d, hal_imu_sample_t *s)
 {
     uint8_t b[14];
-    int mpu = d->chip != IMU_ICM42688;
-    if (rd(d, mpu ? MPU_ACCEL_XOUT_H : ICM_TEMP_DATA1, b, sizeof b)) return IMU_EBUS;
-    const uint8_t *pa = mpu ? b : b + 2, *pg = mpu ? b + 8 : b + 8;
+    int lsm = d->chip == IMU_LSM6DSO, icm = d->chip == IMU_ICM42688;
+    if (rd(d, lsm ? LSM_OUTX_L_G : icm ? ICM_TEMP_DATA1 : MPU_ACCEL_XOUT_H, b, lsm ? 12u : 14u)) return IMU_EBUS;
+    /* offsets of accel and gyro in the burst */
+    const uint8_t *pa = lsm ? b + 6 : icm ? b + 2 : b, *pg = lsm ? b : b + 8;
     s->flags = 0;
     for (int i = 0; i < 3; i++) {
-        int16_t ra = be16(pa + 2 * i), rg = be16(pg + 2 * i);
+        int16_t ra = lsm ? le16(pa + 2 * i) : be16(pa + 2 * i), rg = lsm ? le16(pg + 2 * i) : be16(pg + 2 * i);
         if (ra == 32767 || ra == -32768) s->flags |= HAL_IMU_ASAT;
         if (rg == 32767 || rg == -32768) s->flags |= HAL_IMU_GSAT;
         s->a[i] = (float)ra * d->a_per_lsb, s->g[i] = (float)rg * d->g_per_lsb, s->m[i] = 0;

@@ -1,8 +1,9 @@
 /* IMU chip drivers, written against a register bus (I2C or SPI): configure full scale and
  * rate, read one sample and convert it to SI (hal_imu_sample_t). Prefix imu_.
  * Chips: MPU-6050 / MPU-6500 (TDK InvenSense, registers 0x19-0x75 of their register maps)
- * and ICM-42688-P (DS-000347, user bank 0). Both run at +-2000 deg/s and +-16 g: 16.4
- * LSB/(deg/s) and 2048 LSB/g, the widest ranges, since a strapped-on arm moves fast. */
+ * ICM-42688-P (DS-000347, user bank 0) and ST LSM6DSO (little-endian outputs). All run at
+ * +-2000 deg/s and +-16 g, the widest ranges, since a strapped-on arm moves fast: 16.4
+ * LSB/(deg/s) and 2048 LSB/g (TDK), 70 mdps/LSB and 0.488 mg/LSB (ST). */
 #ifndef QTRACK_IMU_H
 #define QTRACK_IMU_H
 
@@ -18,7 +19,7 @@ typedef struct {
     void *ctx;
 } imu_bus_t;
 
-typedef enum { IMU_MPU6050 = 0, IMU_MPU6500, IMU_ICM42688 } imu_chip_t;
+typedef enum { IMU_MPU6050 = 0, IMU_MPU6500, IMU_ICM42688, IMU_LSM6DSO } imu_chip_t;
 
 typedef enum {
     IMU_OK = 0,
@@ -36,8 +37,8 @@ typedef struct {
     uint32_t bus_errors;
 } imu_dev_t;
 
-/* Resets and configures the chip for rate_hz (MPU: 1000/(1+div); ICM: 12.5 Hz..1 kHz
- * steps, the nearest at or above). */
+/* Resets and configures the chip for rate_hz (MPU: 1000/(1+div); ICM: 12.5 Hz..1 kHz,
+ * LSM: 12.5 Hz..1.66 kHz, in steps, the nearest at or above). */
 imu_err_t imu_init(imu_dev_t *d, imu_chip_t chip, const imu_bus_t *bus, uint32_t rate_hz);
 /* Reads the current sample into s (g, a; no magnetometer; t_us left to the caller);
  * flags HAL_IMU_GSAT / HAL_IMU_ASAT when an axis sits at full scale. */

@@ -1,4 +1,4 @@
-/* A register-level fake of the IMU chips (MPU-6050, MPU-6500, ICM-42688-P) for the driver
+/* A register-level fake of the IMU chips (MPU-6050, MPU-6500, ICM-42688-P, LSM6DSO) for the driver
  * tests: a register file with each chip's reset values and behaviour (WHO_AM_I, soft reset,
  * sleep / sensors off after reset, full-scale fields read back), fed with SI values that it
  * quantizes with the datasheet's sensitivity for the range the driver selected. Bus errors

@@ -17,8 +17,12 @@ static void run_chip(imu_chip_t chip)
     imu_bus_t bus = imu_fake_bus(&f);
     imu_dev_t d;
     CHECK(imu_init(&d, chip, &bus, 100) == IMU_OK, "%s init", nm);
-    CHECK(d.rate_hz == 100, "%s rate %u", nm, (unsigned)d.rate_hz);
-    if (chip == IMU_ICM42688) {
+    CHECK(d.rate_hz == (chip == IMU_LSM6DSO ? 104u : 100u), "%s rate %u", nm, (unsigned)d.rate_hz);
+    if (chip == IMU_LSM6DSO) {
+        CHECK(f.reg[0x10] == 0x44 && f.reg[0x11] == 0x4C, "%s 104 Hz, +-16 g / +-2000 dps: %02x %02x", nm, f.reg[0x10],
+              f.reg[0x11]);
+        CHECK(f.reg[0x12] & 0x40, "%s block data update", nm);
+    } else if (chip == IMU_ICM42688) {
         CHECK(f.reg[0x4E] == 0x0F, "%s gyro and accel in low-noise mode", nm);
         CHECK(f.reg[0x4F] == 0x08 && f.reg[0x50] == 0x08, "%s +-2000 dps / +-16 g at ODR code 8 (100 Hz)", nm);
     } else {
@@ -59,7 +63,7 @@ static void run_chip(imu_chip_t chip)
     printf("%-12s max error: gyro %.2e rad/s (LSB %.2e), accel %.2e m/s^2 (LSB %.2e)\n", nm, gerr, 1 / gs, aerr, 1 / as);
 
     /* full scale: flagged */
-    double g[3] = {40, 0, -0.1}, a[3] = {0, 200, 9.8};
+    double g[3] = {60, 0, -0.1}, a[3] = {0, 200, 9.8}; /* beyond every range: 3438 deg/s, 20 g */
     imu_fake_feed(&f, g, a);
     hal_imu_sample_t s;
     CHECK(imu_read(&d, &s) == IMU_OK && (s.flags & HAL_IMU_GSAT) && (s.flags & HAL_IMU_ASAT), "%s saturation flags", nm);
@@ -78,6 +82,7 @@ int main(void)
     run_chip(IMU_MPU6050);
     run_chip(IMU_MPU6500);
     run_chip(IMU_ICM42688);
+    run_chip(IMU_LSM6DSO);
 
     /* the wrong chip, rates out of range, the nearest ODR at or above */
     imu_fake_t f;
@@ -92,5 +97,8 @@ int main(void)
     CHECK(imu_init(&d, IMU_ICM42688, &bus, 286) == IMU_OK && d.rate_hz == 500 && (f.reg[0x4F] & 15) == 15,
           "ICM 286 -> 500 Hz");
     CHECK(imu_init(&d, IMU_ICM42688, &bus, 5000) == IMU_ERATE, "ICM above 1 kHz");
+    CHECK(imu_init(&d, IMU_LSM6DSO, &bus, 100) == IMU_EID, "LSM driver on an ICM");
+    imu_fake_init(&f, IMU_LSM6DSO);
+    CHECK(imu_init(&d, IMU_LSM6DSO, &bus, 400) == IMU_OK && d.rate_hz == 416 && (f.reg[0x11] >> 4) == 6, "LSM 400 -> 416 Hz");
     return check_report("test_imu");
 }
