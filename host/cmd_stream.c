@@ -118,12 +118,31 @@ static const char stream_help[] =
     "       qtrack info [-d DEVICE]\n"
     "       qtrack tare [-d DEVICE] [--clear]\n"
     "       qtrack upload MODEL.qvol [-d DEVICE]\n"
+    "       qtrack record -o POSES.csv [-d DEVICE] [--duration S]\n"
     "\n"
     "DEVICE: hid:VID:PID[:SERIAL] (USB; default: the first qtrack device found),\n"
     "sim:SCENARIO[,--option=value...] (the simulated board),\n"
     "serial:PATH (UART). stream shows a live status line (rate,\n"
     "samples lost by sequence gaps, pose, limit state); Ctrl-C ends it and closes the log,\n"
-    "t,seq,qw,qx,qy,qz,inside,margin_deg,flags (inside -1: no model loaded).\n";
+    "t,seq,qw,qx,qy,qz,inside,margin_deg,flags (inside -1: no model loaded).\n"
+    "record streams like stream with the device recording (RECORD start, stop at the end)\n"
+    "and writes the training poses for `qtrack learn`: t,qw,qx,qy,qz, one row a sample\n"
+    "(samples whose reading was refused, flag 0x20, are left out).\n";
+
+/* record: the poses for learn */
+static void pose_row(void *ctx, const host_sample_t *p)
+{
+    if (p->flags & QT_PROTO_F_BADIN) return; /* a held estimate is not a pose */
+    fprintf((FILE *)ctx, "%.6f,%.7f,%.7f,%.7f,%.7f\n", p->t, p->q[0], p->q[1], p->q[2], p->q[3]);
+}
+
+static int set_record(host_link_t *l, uint8_t op)
+{
+    uint8_t rep[QT_PROTO_REPORT_LEN];
+    qt_proto_record_t r = {op, 0, 0, 0};
+    qt_proto_enc_record(&r, rep);
+    return host_link_set(l, rep);
+}
 
 int cmd_list(int argc, char **argv)
 {
@@ -176,6 +195,10 @@ int cmd_device(int argc, char **argv)
             return 2;
         }
     }
+    if (!strcmp(cmd, "record") && !out) {
+        fprintf(stderr, "qtrack record: where to? (-o POSES.csv)\n\n%s", stream_help);
+        return 2;
+    }
     if (!strcmp(cmd, "upload") && !file) {
         fprintf(stderr, "qtrack upload: which model?\n\n%s", stream_help);
         return 2;
@@ -191,7 +214,7 @@ int cmd_device(int argc, char **argv)
     if (!strcmp(cmd, "info")) {
         qt_proto_info_t in;
         if (host_link_get(l, QT_PROTO_ID_INFO, rep) || qt_proto_dec_info(rep, sizeof rep, &in)) {
-            fprintf(stderr, "qtrack info: %s: %s\n", dev ? dev : "sim:shoulder", host_link_error(l));
+            fprintf(stderr, "qtrack info: %s: %s\n", dev ? dev : "the USB device", host_link_error(l));
             rc = 1;
         } else {
             printf("board %s, IMU %s, serial %s, firmware %u.%u.%u, protocol %u\n", in.board, in.imu, in.serial, in.fw[0],
@@ -221,21 +244,31 @@ int cmd_device(int argc, char **argv)
         } else {
             printf("uploaded %s: %s\n", file, msg);
         }
-    } else { /* stream */
+    } else { /* stream, record */
+        int rec = !strcmp(cmd, "record");
         host_out_t o = {0};
         if (out && host_out_open(&o, out)) {
             host_link_close(l);
             return 1;
         }
+        if (rec) {
+            fputs("t,qw,qx,qy,qz\n", o.f);
+            if (set_record(l, QT_PROTO_REC_START)) {
+                fprintf(stderr, "qtrack record: %s\n", host_link_error(l));
+                host_out_abort(&o);
+                host_link_close(l);
+                return 1;
+            }
+        }
         host_stream_t s;
-        host_stream_init(&s, out ? o.f : NULL);
+        host_stream_init(&s, out && !rec ? o.f : NULL);
         signal(SIGINT, on_sigint);
         double t0 = now_s(), tl = t0;
         unsigned long nl = 0;
         while (!stop_flag) {
             int r = host_link_input(l, rep, 500);
             if (r < 0) break;
-            if (r == 1) host_stream_report(&s, rep, NULL, NULL);
+            if (r == 1) host_stream_report(&s, rep, rec ? pose_row : NULL, rec ? o.f : NULL);
             double t = now_s();
             if (t - tl > 0.25) {
                 host_stream_status(&s, (double)(s.n - nl) / (t - tl), stderr);
@@ -243,6 +276,7 @@ int cmd_device(int argc, char **argv)
             }
             if (duration > 0 && s.n && s.last.t >= duration) break;
         }
+        if (rec) (void)set_record(l, QT_PROTO_REC_STOP); /* a device gone: the poses so far are kept */
         fprintf(stderr, "\n%lu samples, %lu lost, %lu rejected reports\n", s.n, s.lost, s.bad);
         if (out && host_out_commit(&o)) rc = 1;
     }

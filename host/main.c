@@ -27,6 +27,7 @@ static const cmd_entry_t commands[] = {
     {"info", cmd_device, "show a device's board, IMU, firmware and rate"},
     {"stream", cmd_device, "stream orientations from a device: live status line, CSV log"},
     {"tare", cmd_device, "make the current pose the device's reference"},
+    {"record", cmd_device, "record training poses from a device for learn (t,qw,qx,qy,qz)"},
     {"upload", cmd_device, "upload a joint-limit model to a device (CRC read back)"},
     {"plot", cmd_plot, "the quaternion pictures of a log (unit ball, q0-qx-qz view, time series)"},
     {"descriptor", cmd_descriptor, "print the HID report descriptors the firmware sends"},

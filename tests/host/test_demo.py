@@ -33,6 +33,21 @@ png = log[:-4] + ".png"
 check(os.path.exists(png) and open(png, "rb").read(8) == b"\x89PNG\r\n\x1a\n", "the plot is a PNG")
 qv = log[:-4] + ".qvol"
 check(os.path.exists(qv) and open(qv, "rb").read(4) == b"QVOL", "the model is saved")
+# record: training poses for learn, one row a sample at the device's rate
+poses = log[:-4] + "-poses.csv"
+p = subprocess.run([QT, "record", "-d", "sim:shoulder", "--duration", "20", "-o", poses], capture_output=True,
+                   text=True, timeout=120)
+rows = open(poses).read().splitlines() if os.path.exists(poses) else []
+check(p.returncode == 0 and rows and rows[0] == "t,qw,qx,qy,qz", "record: exit %d %s" % (p.returncode, p.stderr[-300:]))
+vals = [[float(x) for x in r.split(",")] for r in rows[1:]]
+check(2001 <= len(vals) <= 2004, "record: %d poses for 20 s at 100 Hz" % len(vals))
+check(all(abs(b[0] - a[0] - 0.01) < 1e-6 for a, b in zip(vals, vals[1:])), "record: 10 ms apart")
+check(all(abs(sum(x * x for x in v[1:]) - 1) < 1e-3 for v in vals), "record: unit quaternions")
+p = subprocess.run([QT, "learn", poses, "--kind", "cone", "-o", log[:-4] + "-rec.qvol"], capture_output=True, text=True)
+check(p.returncode == 0, "learn takes the recorded poses: " + p.stderr)
+p = subprocess.run([QT, "record", "-d", "sim:shoulder"], capture_output=True, text=True)
+check(p.returncode == 2 and "-o POSES.csv" in p.stderr, "record without -o: usage")
+
 # device names that do not resolve: a clear message and a failing exit, never a hang
 for dev, want in [("hid:1209:0001", "no such device"), ("hid:zz", "want hid:VID:PID"),
                   ("serial:/nonexistent/tty", "/nonexistent/tty"), ("bogus:1", "unknown device")]:
