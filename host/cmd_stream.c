@@ -265,9 +265,13 @@ int cmd_device(int argc, char **argv)
         signal(SIGINT, on_sigint);
         double t0 = now_s(), tl = t0;
         unsigned long nl = 0;
+        int gone = 0;
         while (!stop_flag) {
             int r = host_link_input(l, rep, 500);
-            if (r < 0) break;
+            if (r < 0) {
+                gone = 1;
+                break;
+            }
             if (r == 1) host_stream_report(&s, rep, rec ? pose_row : NULL, rec ? o.f : NULL);
             double t = now_s();
             if (t - tl > 0.25) {
@@ -276,8 +280,13 @@ int cmd_device(int argc, char **argv)
             }
             if (duration > 0 && s.n && s.last.t >= duration) break;
         }
-        if (rec) (void)set_record(l, QT_PROTO_REC_STOP); /* a device gone: the poses so far are kept */
+        if (rec && !gone) (void)set_record(l, QT_PROTO_REC_STOP);
         fprintf(stderr, "\n%lu samples, %lu lost, %lu rejected reports\n", s.n, s.lost, s.bad);
+        if (gone) { /* unplugged, reset or ended: what arrived is kept */
+            fprintf(stderr, "qtrack %s: %s: the device went away (%s)%s%s\n", cmd, dev ? dev : "the USB device",
+                    host_link_error(l), out ? "; the log holds every sample received: " : "", out ? out : "");
+            rc = 1;
+        }
         if (out && host_out_commit(&o)) rc = 1;
     }
     host_link_close(l);
