@@ -21,6 +21,7 @@
 #include "qtrack/hal.h"
 #include "sim_scenario.h"
 #include "sim_sensor.h"
+#include "poses.h"
 
 static struct {
     sim_scenario_t *sc;
@@ -139,7 +140,7 @@ static int host_frames(app_t *a, int block)
 }
 
 static const char usage[] =
-    "usage: qtrack-sim-board SCENARIO [--rate HZ] [--duration S] [--seed N] [--noise PROFILE]\n"
+    "usage: qtrack-sim-board SCENARIO | replay FILE.csv [--rate HZ] [--duration S] [--seed N] [--noise PROFILE]\n"
     "                        [--start-paused] [--realtime | --speed X] [--nan-at S] [--gap-at S] [--sat-at S]\n"
     "                        [--imu-out FILE | --imu-in FILE] [--trace FILE]\n"
     "The firmware on the simulator; the link is stdin/stdout, COBS frames (docs/protocol.md).\n"
@@ -156,12 +157,28 @@ int main(int argc, char **argv)
         fputs(usage, argc < 2 ? stderr : stdout);
         return argc < 2 ? 2 : 0;
     }
-    const sim_scenario_info_t *info = sim_scenario_find(argv[1]);
+    /* "replay FILE.csv": recorded orientations (t,qw,qx,qy,qz) drive the simulated IMU */
+    static host_poses_t rp;
+    const char *replay = NULL;
+    if (!strcmp(argv[1], "replay")) {
+        if (argc < 3) {
+            fprintf(stderr, "qtrack-sim-board: replay wants a CSV file (t,qw,qx,qy,qz)\n");
+            return 2;
+        }
+        replay = argv[2];
+        if (host_poses_read(&rp, replay, NULL, 1, "qtrack-sim-board")) return 2;
+        if (rp.n < 2) {
+            fprintf(stderr, "qtrack-sim-board: %s: fewer than two poses\n", replay);
+            return 2;
+        }
+        argv++, argc--;
+    }
+    const sim_scenario_info_t *info = replay ? &sim_replay_info : sim_scenario_find(argv[1]);
     if (!info) {
         fprintf(stderr, "qtrack-sim-board: unknown scenario '%s'\n", argv[1]);
         return 2;
     }
-    double rate = 100, dur = info->duration;
+    double rate = 100, dur = replay ? rp.t[rp.n - 1] - rp.t[0] : info->duration;
     int paused = 0;
     double speed = 0; /* 0: as fast as possible; else times real time */
     B.seed = 1, B.nan_at = B.gap_at = B.sat_at = -1;
@@ -210,7 +227,11 @@ int main(int argc, char **argv)
     double v[SIM_MAX_PARAMS][3];
     for (int i = 0; i < info->nparams; i++) memcpy(v[i], info->params[i].def, sizeof v[i]);
     char msg[160];
-    if (!B.sc || sim_scenario_build(B.sc, info, (const double(*)[3])v, B.seed, dur, msg, sizeof msg)) {
+    if (replay)
+        for (size_t i = 1; i < rp.n; i++) rp.t[i] -= rp.t[0]; /* the session starts at 0 */
+    if (replay) rp.t[0] = 0;
+    if (!B.sc || (replay ? sim_scenario_build_replay(B.sc, rp.t, rp.q, (int)rp.n, msg, sizeof msg)
+                         : sim_scenario_build(B.sc, info, (const double(*)[3])v, B.seed, dur, msg, sizeof msg))) {
         fprintf(stderr, "qtrack-sim-board: %s\n", B.sc ? msg : "out of memory");
         return 2;
     }
@@ -252,6 +273,7 @@ int main(int argc, char **argv)
             (unsigned long)app.st.c[QT_PROTO_ST_SAMPLES], (unsigned long)app.st.c[QT_PROTO_ST_VIOLATIONS], B.led_on,
             (unsigned long)app.st.c[QT_PROTO_ST_BADREPORT], B.boot ? " (bootloader requested)" : "");
     free(B.sc);
+    host_poses_free(&rp);
     if (B.imu_in) fclose(B.imu_in);
     if ((B.trace && fclose(B.trace)) || (B.imu_out && fclose(B.imu_out))) {
         fprintf(stderr, "qtrack-sim-board: cannot write the IMU recording or the trace\n");

@@ -7,6 +7,7 @@ sensor stream (NaN, lost samples, saturation) counted while the loop keeps going
 
 usage: test_sim_board.py QTRACK SIM_BOARD
 """
+import math
 import os
 import re
 import struct
@@ -80,4 +81,36 @@ check(sum(1 for f in flags if f & 0x40) == 1, "the gap flagged once")
 check(sum(1 for f in flags if f & 0x04) == 5, "saturation flagged")
 check(int(re.search(r"(\d+) rejected reports", err).group(1)) >= 3, "bad frames counted: %s" % err)
 check(all(abs(sum(v * v for v in x["q"]) / 2 ** 28 - 1) < 1e-3 for x in s), "estimate stays a rotation through NaN")
+
+# replay: recorded orientations (t,qw,qx,qy,qz) drive the simulated IMU for the file's span
+rec = os.path.join(tmp, "rec.csv")
+with open(rec, "w") as f:
+    f.write("t,qw,qx,qy,qz\n")
+    for k in range(301):  # 3 s at 100 Hz, a turn about z at 30 deg/s
+        a = math.radians(30 * k / 100) / 2
+        f.write("%.2f,%.9f,0,0,%.9f\n" % (10 + k / 100, math.cos(a), math.sin(a)))
+rc, frames, err = run_board(["replay", rec], b"")
+check(rc == 0 and len(samples(frames)) == 301, "replay: 301 samples over 3 s: %d %s" % (len(samples(frames)), err))
+# gyro only, ideal sensor: the estimate turns as the file does (closed form: 30 deg/s about z)
+cfg = set_feature(report(0x21, struct.pack("<HBB", 100, 0, 1)))
+rc, frames, err = run_board(["replay", rec, "--noise", "ideal", "--start-paused"], cfg)
+s = samples(frames)
+worst = 0.0
+for x in s:
+    q = [v / 16384 for v in x["q"]]
+    q0 = [v / 16384 for v in s[0]["q"]]
+    # relative turn q0* q, its angle from atan2 (acos near 1 would magnify Q1.14 steps)
+    w0, x0, y0, z0 = q0
+    w, xx, y, z = q
+    r = (w0 * w + x0 * xx + y0 * y + z0 * z, w0 * xx - x0 * w - y0 * z + z0 * y,
+         w0 * y + x0 * z - y0 * w - z0 * xx, w0 * z - x0 * y + y0 * xx - z0 * w)
+    ang = 2 * math.degrees(math.atan2(math.sqrt(r[1] ** 2 + r[2] ** 2 + r[3] ** 2), abs(r[0])))
+    worst = max(worst, abs(ang - 30 * (x["t"] - s[0]["t"]) * 1e-6))
+check(len(s) == 301 and worst < 0.05, "replay follows the file: worst %.4f deg" % worst)
+bad = os.path.join(tmp, "bad.csv")
+open(bad, "w").write("t,qw,qx,qy,qz\n0,1,0,0,0\n0.01,1,0,x,0\n")
+rc, frames, err = run_board(["replay", bad], b"")
+check(rc == 2 and "bad.csv:3" in err, "replay: a bad field named by file:line: %s" % err.strip())
+rc, frames, err = run_board(["replay"], b"")
+check(rc == 2 and "replay wants a CSV" in err, "replay without a file")
 finish("test_sim_board")
