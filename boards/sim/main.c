@@ -97,45 +97,34 @@ static void frame_out(uint8_t kind, const uint8_t *p, uint32_t n)
 
 int hal_link_send_input(const uint8_t *r, uint16_t len)
 {
-    frame_out(0x01, r, len);
+    frame_out(APP_FRAME_INPUT, r, len);
     return 0;
 }
 
 /* ---- host frames ---- */
-static uint8_t inbuf[4096];
-static size_t inlen;
 static int in_eof;
 
 /* Reads what stdin has (without blocking unless block), handles complete frames; returns
  * 1 when a CONFIG set was applied. */
 static int host_frames(app_t *a, int block)
 {
+    static app_rx_t rx;
     int configured = 0;
     for (;;) {
         struct pollfd p = {0, POLLIN, 0};
         int r = in_eof ? 0 : poll(&p, 1, block ? -1 : 0);
         if (r > 0) {
-            ssize_t n = read(0, inbuf + inlen, sizeof inbuf - inlen);
-            if (n <= 0) in_eof = 1;
-            else inlen += (size_t)n;
+            uint8_t chunk[4096];
+            ssize_t n = read(0, chunk, sizeof chunk);
+            if (n <= 0) {
+                in_eof = 1;
+                if (rx.len) a->st.c[QT_PROTO_ST_BADREPORT]++, rx.len = 0; /* a last frame cut short */
+            } else
+                configured |= app_link_rx(a, &rx, chunk, (uint32_t)n, frame_out);
         }
-        /* handle every complete frame */
-        size_t start = 0;
-        for (size_t i = 0; i < inlen; i++) {
-            if (inbuf[i]) continue;
-            uint8_t dec[sizeof inbuf];
-            long d = qt_proto_cobs_dec(inbuf + start, i - start, dec, sizeof dec);
-            start = i + 1;
-            if (d < 1) a->st.c[QT_PROTO_ST_BADREPORT]++;
-            else configured |= app_link_frame(a, dec, (uint32_t)d, frame_out);
-        }
-        memmove(inbuf, inbuf + start, inlen - start);
-        inlen -= start;
-        if (inlen == sizeof inbuf) inlen = 0, a->st.c[QT_PROTO_ST_BADREPORT]++; /* garbage without delimiters */
         fflush(stdout); /* answers go out now, also while waiting paused */
         if (!block || configured || in_eof) break;
     }
-    fflush(stdout);
     return configured;
 }
 

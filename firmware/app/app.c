@@ -343,3 +343,27 @@ void app_imu_rec_dec(const uint8_t in[APP_IMU_REC_LEN], hal_imu_sample_t *s)
         }
     s->flags = (uint8_t)get32(in + 40);
 }
+
+int app_link_rx(app_t *a, app_rx_t *rx, const uint8_t *bytes, uint32_t n, app_frame_out_t out)
+{
+    int configured = 0;
+    for (uint32_t i = 0; i < n; i++) {
+        if (bytes[i]) {
+            if (rx->discarding) continue;
+            if (rx->len == sizeof rx->buf) {
+                rx->discarding = 1, rx->len = 0, a->st.c[QT_PROTO_ST_BADREPORT]++;
+                continue;
+            }
+            rx->buf[rx->len++] = bytes[i];
+            continue;
+        }
+        if (!rx->discarding) {
+            uint8_t dec[APP_RX_MAX];
+            long d = qt_proto_cobs_dec(rx->buf, rx->len, dec, sizeof dec);
+            if (d < 1) a->st.c[QT_PROTO_ST_BADREPORT]++;
+            else configured |= app_link_frame(a, dec, (uint32_t)d, out);
+        }
+        rx->len = 0, rx->discarding = 0;
+    }
+    return configured;
+}

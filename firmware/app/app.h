@@ -88,6 +88,18 @@ uint32_t app_frame_enc(uint8_t kind, const uint8_t *payload, uint32_t n, uint8_t
 typedef void (*app_frame_out_t)(uint8_t kind, const uint8_t *payload, uint32_t n);
 int app_link_frame(app_t *a, const uint8_t *frame, uint32_t n, app_frame_out_t out);
 
+/* The receiving side of a byte stream: bytes in any pieces; each complete frame goes to
+ * app_link_frame; a bad frame, or a run that overflows buf before its 0x00, is counted once
+ * (QT_PROTO_ST_BADREPORT) and dropped. */
+#define APP_RX_MAX (2 * APP_FRAME_MAX)
+typedef struct {
+    uint8_t buf[APP_RX_MAX];
+    uint32_t len;
+    int discarding; /* an overflowed run: skip to the next delimiter */
+} app_rx_t;
+/* Returns 1 when a CONFIG report was applied among the frames. */
+int app_link_rx(app_t *a, app_rx_t *rx, const uint8_t *bytes, uint32_t n, app_frame_out_t out);
+
 /* Recorded IMU samples (replayed by boards without a sensor, e.g. in QEMU): 44 bytes,
  * little-endian: u32 t_us, f32 g[3] (rad/s), f32 a[3] (m/s^2), f32 m[3] (uT), u32 flags. */
 #define APP_IMU_REC_LEN 44

@@ -42,22 +42,11 @@ volatile int32_t bench_sink;
 static uint32_t ticks_now(void) { return SYST_CVR; }
 static uint32_t ticks_since(uint32_t t0) { return (t0 - SYST_CVR) & 0xFFFFFFu; } /* counts down */
 
-static void put_num(uint32_t v)
-{
-    char t[12], s[12];
-    int n = 0, k = 0;
-    do t[n++] = (char)('0' + v % 10u), v /= 10u;
-    while (v);
-    while (n) s[k++] = t[--n];
-    s[k] = 0;
-    semi_puts(s);
-}
-
 /* instructions per stage call, x100 for two decimals */
 static void report(const char *what, uint32_t ticks, uint32_t ipt100, uint32_t n)
 {
     uint32_t ipc = (uint32_t)((uint64_t)ticks * ipt100 / n / 100u);
-    semi_puts(what), semi_puts(": "), put_num(ipc), semi_puts(" instructions per call\n");
+    semi_puts(what), semi_puts(": "), semi_put_u32(ipc), semi_puts(" instructions per call\n");
 }
 
 __attribute__((noinline)) static void spin(uint32_t n)
@@ -69,14 +58,7 @@ int main(void)
 {
     static char cmd[384];
     const char *arg[3] = {0};
-    int na = 0;
-    if (semi_cmdline(cmd, sizeof cmd) == 0)
-        for (char *p = cmd; *p && na < 3;) {
-            while (*p == ' ') *p++ = 0;
-            if (!*p) break;
-            arg[na++] = p;
-            while (*p && *p != ' ') p++;
-        }
+    (void)semi_args(cmd, sizeof cmd, arg, 3);
     int fi = arg[1] ? semi_open(arg[1], 0) : -1, fm = arg[2] ? semi_open(arg[2], 0) : -1;
     if (fi < 0 || fm < 0) {
         semi_puts("qtrack-bench: want semihosting arguments PROG IMU.bin MODEL.qvol\n");
@@ -97,7 +79,7 @@ int main(void)
     uint32_t t0 = ticks_now();
     spin(1000000u);
     uint32_t ipt100 = (uint32_t)(2u * 1000000u * 100u / ticks_since(t0)); /* 2 instructions per pass */
-    semi_puts("instructions per SysTick tick (x100): "), put_num(ipt100), semi_puts("\n");
+    semi_puts("instructions per SysTick tick (x100): "), semi_put_u32(ipt100), semi_puts("\n");
 
     float dt = 0.01f;
 #if defined(APP_FIXED) && APP_FIXED

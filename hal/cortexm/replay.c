@@ -81,66 +81,27 @@ int hal_link_send_input(const uint8_t *r, uint16_t len)
 /* ---- the host's frames, all before the first sample ---- */
 static void host_frames(app_t *a, int fd)
 {
-    static uint8_t buf[512], dec[512]; /* a frame is at most APP_FRAME_MAX */
-    uint32_t len = 0;
-    for (;;) {
-        int32_t n = semi_read(fd, buf + len, (uint32_t)sizeof buf - len);
-        if (n <= 0 && len == 0) break;
-        if (n > 0) len += (uint32_t)n;
-        uint32_t start = 0;
-        for (uint32_t i = 0; i < len; i++) {
-            if (buf[i]) continue;
-            long d = qt_proto_cobs_dec(buf + start, i - start, dec, sizeof dec);
-            start = i + 1;
-            if (d < 1) a->st.c[QT_PROTO_ST_BADREPORT]++;
-            else (void)app_link_frame(a, dec, (uint32_t)d, frame_out);
-        }
-        if (start == 0 && (len == sizeof buf || n <= 0)) { /* garbage without a delimiter */
-            a->st.c[QT_PROTO_ST_BADREPORT]++;
-            len = 0;
-            continue;
-        }
-        memmove(buf, buf + start, len - start);
-        len -= start;
-    }
+    static app_rx_t rx;
+    uint8_t chunk[128];
+    int32_t n;
+    while ((n = semi_read(fd, chunk, sizeof chunk)) > 0) (void)app_link_rx(a, &rx, chunk, (uint32_t)n, frame_out);
+    if (rx.len) a->st.c[QT_PROTO_ST_BADREPORT]++; /* a last frame without its delimiter */
 }
 
-static void put_u32(char *s, uint32_t v)
-{
-    char t[12];
-    int n = 0;
-    do t[n++] = (char)('0' + v % 10u), v /= 10u;
-    while (v);
-    while (n) *s++ = t[--n];
-    *s = 0;
-}
-
-static void say(const char *label, uint32_t v)
-{
-    char num[12];
-    put_u32(num, v);
-    semi_puts(label), semi_puts(num);
-}
+static void say(const char *label, uint32_t v) { semi_puts(label), semi_put_u32(v); }
 
 int main(void)
 {
     static app_t app;
     static char cmd[384];
-    const char *arg[4] = {0};
+    const char *words[8] = {0}, *arg[4] = {0};
     uint32_t hang_at = 0; /* "hang=N": stop after N samples without kicking (the watchdog test) */
-    if (semi_cmdline(cmd, sizeof cmd) == 0) {
-        int n = 0;
-        for (char *p = cmd; *p;) {
-            while (*p == ' ') *p++ = 0;
-            if (!*p) break;
-            char *tok = p;
-            while (*p && *p != ' ') p++;
-            if (!strncmp(tok, "hang=", 5)) {
-                for (const char *d = tok + 5; *d >= '0' && *d <= '9'; d++) hang_at = hang_at * 10u + (uint32_t)(*d - '0');
-            } else if (n < 4) {
-                arg[n++] = tok;
-            }
-        }
+    int nw = semi_args(cmd, sizeof cmd, words, 8), n = 0;
+    for (int i = 0; i < nw; i++) {
+        if (!strncmp(words[i], "hang=", 5))
+            for (const char *d = words[i] + 5; *d >= '0' && *d <= '9'; d++) hang_at = hang_at * 10u + (uint32_t)(*d - '0');
+        else if (n < 4)
+            arg[n++] = words[i];
     }
     if (!arg[1] || !arg[2]) {
         semi_puts("qtrack: want semihosting arguments PROG IMU.bin HOST.bin [TRACE.bin]\n");

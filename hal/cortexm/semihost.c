@@ -47,6 +47,30 @@ int semi_cmdline(char *buf, uint32_t cap)
     return call(SYS_GET_CMDLINE, a) == 0 ? 0 : -1;
 }
 
+void semi_put_u32(uint32_t v)
+{
+    char t[11], s[11];
+    int n = 0, k = 0;
+    do t[n++] = (char)('0' + v % 10u), v /= 10u;
+    while (v);
+    while (n) s[k++] = t[--n];
+    s[k] = 0;
+    semi_puts(s);
+}
+
+int semi_args(char *buf, uint32_t cap, const char **argv, int max)
+{
+    int n = 0;
+    if (semi_cmdline(buf, cap) != 0) return 0;
+    for (char *p = buf; *p && n < max;) {
+        while (*p == ' ') *p++ = 0;
+        if (!*p) break;
+        argv[n++] = p;
+        while (*p && *p != ' ') p++;
+    }
+    return n;
+}
+
 void semi_exit(int status)
 {
     /* ADP_Stopped_ApplicationExit, or ADP_Stopped_RunTimeErrorUnknown (QEMU exits 1) */

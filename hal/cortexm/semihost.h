@@ -17,6 +17,10 @@ void semi_close(int fd);
 void semi_puts(const char *s);
 /* the command line ("prog arg1 arg2 ..."), NUL-terminated; 0, or -1 */
 int semi_cmdline(char *buf, uint32_t cap);
+/* writes v in decimal to the debug console */
+void semi_put_u32(uint32_t v);
+/* the command line split at spaces into argv (at most max words, in buf); the count */
+int semi_args(char *buf, uint32_t cap, const char **argv, int max);
 /* ends the simulation: status 0 success, else failure */
 __attribute__((noreturn)) void semi_exit(int status);
 

@@ -185,6 +185,16 @@ static void test_features(void)
     flips(b, boot_v, &u, "boot");
 }
 
+/* the chunks of model[0, n), 48 bytes each, in order */
+static void send_chunks(qt_proto_upload_t *u, qt_proto_model_t *m, const uint8_t *model, uint32_t n)
+{
+    for (uint32_t off = 0; off < n; off += 48) {
+        m->op = QT_PROTO_MODEL_CHUNK, m->offset = off, m->len = (uint8_t)(n - off < 48 ? n - off : 48);
+        memcpy(m->data, model + off, m->len);
+        qt_proto_upload_step(u, m);
+    }
+}
+
 static void test_upload(void)
 {
     uint8_t stage[300], model[250];
@@ -220,20 +230,12 @@ static void test_upload(void)
     /* that aborted the upload: begin again, this time with a wrong CRC */
     m.op = QT_PROTO_MODEL_BEGIN, m.total = 250, m.crc32 = crc ^ 1;
     qt_proto_upload_step(&u, &m);
-    for (uint32_t off = 0; off < 250; off += 48) {
-        m.op = QT_PROTO_MODEL_CHUNK, m.offset = off, m.len = (uint8_t)(250 - off < 48 ? 250 - off : 48);
-        memcpy(m.data, model + off, m.len);
-        qt_proto_upload_step(&u, &m);
-    }
+    send_chunks(&u, &m, model, 250);
     m.op = QT_PROTO_MODEL_COMMIT;
     CHECK(qt_proto_upload_step(&u, &m) == QT_PROTO_UPERR_CRC && u.last_error == QT_PROTO_UPERR_CRC, "wrong CRC");
     m.op = QT_PROTO_MODEL_BEGIN, m.crc32 = crc;
     qt_proto_upload_step(&u, &m);
-    for (uint32_t off = 0; off < 250; off += 48) {
-        m.op = QT_PROTO_MODEL_CHUNK, m.offset = off, m.len = (uint8_t)(250 - off < 48 ? 250 - off : 48);
-        memcpy(m.data, model + off, m.len);
-        qt_proto_upload_step(&u, &m);
-    }
+    send_chunks(&u, &m, model, 250);
     m.op = QT_PROTO_MODEL_COMMIT;
     CHECK(qt_proto_upload_step(&u, &m) == 1 && !memcmp(stage, model, 250), "complete upload commits");
     CHECK(u.bad >= 5, "bad steps counted (%u)", u.bad);
