@@ -155,6 +155,7 @@ int cmd_demo(int argc, char **argv)
         }
     }
     fprintf(stderr, "\n");
+    st.bad += host_link_dropped(l); /* frames the link could not read count as rejected too */
     host_link_close(l);
     if (host_out_commit(&o)) rc = 1;
     if (rc) return rc;

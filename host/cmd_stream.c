@@ -54,6 +54,7 @@ int host_stream_report(host_stream_t *s, const uint8_t *rep, host_sample_cb cb, 
         hs.model = r.s[k].flags & QT_PROTO_F_MODEL ? 1 : 0;
         hs.margin = r.s[k].margin / 64.0;
         hs.flags = r.s[k].flags;
+        if (!s->n) s->t_first = hs.t;
         s->n++;
         if (hs.model) s->n_model++, s->n_inside += (unsigned long)hs.inside;
         s->last = hs;
@@ -122,7 +123,8 @@ static const char stream_help[] =
     "\n"
     "DEVICE: hid:VID:PID[:SERIAL] (USB; default: the first qtrack device found),\n"
     "sim:SCENARIO[,--option=value...] (the simulated board),\n"
-    "serial:PATH (UART). stream shows a live status line (rate,\n"
+    "serial:PATH (a UART, or the pty of a QEMU board: -serial pty). --duration S stops\n"
+    "after S seconds of device time from the first sample. stream shows a live status line (rate,\n"
     "samples lost by sequence gaps, pose, limit state); Ctrl-C ends it and closes the log,\n"
     "t,seq,qw,qx,qy,qz,inside,margin_deg,flags (inside -1: no model loaded).\n"
     "record streams like stream with the device recording (RECORD start, stop at the end)\n"
@@ -222,6 +224,20 @@ int cmd_device(int argc, char **argv)
             printf("rate %u Hz (max %u), mode %s, stream%s%s\n", in.rate_hz, in.max_rate_hz,
                    in.mode == 0 ? "gyro" : in.mode == 1 ? "6D" : "9D", in.stream & 1 ? " orientation" : "",
                    in.stream & 2 ? " raw" : "");
+            qt_proto_model_state_t st;
+            if (host_link_get(l, QT_PROTO_ID_MODEL, rep) || qt_proto_dec_model_state(rep, sizeof rep, &st)) {
+                fprintf(stderr, "qtrack info: cannot read the model state: %s\n", host_link_error(l));
+                rc = 1;
+            } else {
+                if (st.active_len)
+                    printf("model %u bytes, CRC %08x", st.active_len, st.active_crc);
+                else
+                    printf("no model");
+                if (st.state == QT_PROTO_UP_RECEIVING)
+                    printf("; an upload is open: %u of %u bytes received", st.received, st.expected);
+                if (st.last_error) printf("; last upload error %d", st.last_error);
+                printf("\n");
+            }
         }
     } else if (!strcmp(cmd, "tare")) {
         qt_proto_tare_t t = {clear ? QT_PROTO_TARE_CLEAR : QT_PROTO_TARE_NOW, {0, 0, 0, 0}};
@@ -260,6 +276,16 @@ int cmd_device(int argc, char **argv)
                 return 1;
             }
         }
+        qt_proto_info_t in; /* also wakes a board that waits for its host (the QEMU boards' serial link) */
+        if (host_link_get(l, QT_PROTO_ID_INFO, rep) || qt_proto_dec_info(rep, sizeof rep, &in)) {
+            fprintf(stderr, "qtrack %s: %s does not answer (%s): is it a qtrack device?\n", cmd,
+                    dev ? dev : "the USB device", host_link_error(l));
+            if (out) host_out_abort(&o);
+            host_link_close(l);
+            return 1;
+        }
+        fprintf(stderr, "qtrack %s: %s, IMU %s, %u Hz, %s\n", cmd, in.board, in.imu, in.rate_hz,
+                in.mode == 0 ? "gyro" : in.mode == 1 ? "6D" : "9D");
         host_stream_t s;
         host_stream_init(&s, out && !rec ? o.f : NULL);
         signal(SIGINT, on_sigint);
@@ -278,10 +304,10 @@ int cmd_device(int argc, char **argv)
                 host_stream_status(&s, (double)(s.n - nl) / (t - tl), stderr);
                 tl = t, nl = s.n;
             }
-            if (duration > 0 && s.n && s.last.t >= duration) break;
+            if (duration > 0 && s.n && s.last.t - s.t_first >= duration) break; /* S seconds of device time */
         }
         if (rec && !gone) (void)set_record(l, QT_PROTO_REC_STOP);
-        fprintf(stderr, "\n%lu samples, %lu lost, %lu rejected reports\n", s.n, s.lost, s.bad);
+        fprintf(stderr, "\n%lu samples, %lu lost, %lu rejected reports\n", s.n, s.lost, s.bad + host_link_dropped(l));
         if (gone) { /* unplugged, reset or ended: what arrived is kept */
             fprintf(stderr, "qtrack %s: %s: the device went away (%s)%s%s\n", cmd, dev ? dev : "the USB device",
                     host_link_error(l), out ? "; the log holds every sample received: " : "", out ? out : "");

@@ -17,7 +17,6 @@
 
 #include <hidapi/hidapi.h>
 
-#define QUEUE 256
 
 struct host_link {
     hid_device *hid; /* hid: transport; else the byte-stream fds */
@@ -25,14 +24,19 @@ struct host_link {
     pid_t child;
     uint8_t buf[8192];
     size_t len;
-    uint8_t queue[QUEUE][QT_PROTO_REPORT_LEN]; /* input reports read while waiting for an answer */
-    int qhead, qn;
+    /* input reports read while waiting for an answer: a ring that grows, so none is lost */
+    uint8_t (*queue)[QT_PROTO_REPORT_LEN];
+    size_t qhead, qn, qcap;
     uint8_t answer[1 + QT_PROTO_REPORT_LEN];
     int have_answer;
+    uint8_t want_id; /* the report ID of the request waiting for its answer */
+    int synced;      /* a delimiter seen: a serial port opened mid-frame skips up to it, uncounted */
+    unsigned long dropped; /* frames that were not a report nor an answer (bad COBS, length, kind) */
     char err[200];
 };
 
 const char *host_link_error(const host_link_t *l) { return l->err; }
+unsigned long host_link_dropped(const host_link_t *l) { return l->dropped; }
 
 /* the sim board next to this tool (build tree or install), else on PATH */
 static void board_path(char *out, size_t n)
@@ -90,7 +94,7 @@ static host_link_t *open_sim(const char *spec, char *msg, size_t msglen)
         return NULL;
     }
     host_link_t *l = calloc(1, sizeof *l);
-    l->rfd = out[0], l->wfd = in[1], l->child = pid;
+    l->rfd = out[0], l->wfd = in[1], l->child = pid, l->synced = 1; /* it starts with us */
     signal(SIGPIPE, SIG_IGN);
     return l;
 }
@@ -108,6 +112,12 @@ static host_link_t *open_serial(const char *path, char *msg, size_t msglen)
         cfmakeraw(&t);
         cfsetispeed(&t, B115200), cfsetospeed(&t, B115200);
         tcsetattr(fd, TCSANOW, &t);
+    }
+    /* a lone delimiter ends whatever a previous host left half-sent (docs/protocol.md) */
+    if (write(fd, "", 1) != 1) {
+        snprintf(msg, msglen, "serial:%s: cannot write: %s", path, strerror(errno));
+        close(fd);
+        return NULL;
     }
     host_link_t *l = calloc(1, sizeof *l);
     l->rfd = l->wfd = fd, l->child = -1;
@@ -198,6 +208,7 @@ void host_link_close(host_link_t *l)
         free(l);
         return;
     }
+    free(l->queue);
     if (l->wfd != l->rfd) close(l->wfd);
     close(l->rfd);
     if (l->child > 0) {
@@ -205,6 +216,17 @@ void host_link_close(host_link_t *l)
         waitpid(l->child, NULL, 0);
     }
     free(l);
+}
+
+static int queue_grow(host_link_t *l)
+{
+    size_t cap = l->qcap ? 2 * l->qcap : 256;
+    uint8_t(*q)[QT_PROTO_REPORT_LEN] = malloc(cap * sizeof *q);
+    if (!q) return -1;
+    for (size_t i = 0; i < l->qn; i++) memcpy(q[i], l->queue[(l->qhead + i) % l->qcap], QT_PROTO_REPORT_LEN);
+    free(l->queue);
+    l->queue = q, l->qcap = cap, l->qhead = 0;
+    return 0;
 }
 
 /* Reads and dispatches frames until one of kind `want` (0: an input report) is ready or
@@ -216,6 +238,12 @@ static int pump(host_link_t *l, int want, int timeout_ms)
         if (want && l->have_answer) return 1;
         /* complete frames in the buffer */
         uint8_t *z = memchr(l->buf, 0, l->len);
+        if (z && !l->synced) {
+            memmove(l->buf, z + 1, l->len - (size_t)(z - l->buf) - 1);
+            l->len -= (size_t)(z - l->buf) + 1;
+            l->synced = 1;
+            continue;
+        }
         if (z) {
             size_t n = (size_t)(z - l->buf);
             uint8_t dec[sizeof l->buf];
@@ -223,13 +251,19 @@ static int pump(host_link_t *l, int want, int timeout_ms)
             memmove(l->buf, z + 1, l->len - n - 1);
             l->len -= n + 1;
             if (d == 1 + QT_PROTO_REPORT_LEN && dec[0] == 0x01) {
-                if (l->qn < QUEUE) {
-                    memcpy(l->queue[(l->qhead + l->qn) % QUEUE], dec + 1, QT_PROTO_REPORT_LEN);
-                    l->qn++;
+                if (l->qn == l->qcap && queue_grow(l)) {
+                    snprintf(l->err, sizeof l->err, "out of memory for the reports received");
+                    return -1;
                 }
+                memcpy(l->queue[(l->qhead + l->qn) % l->qcap], dec + 1, QT_PROTO_REPORT_LEN);
+                l->qn++;
             } else if (d >= 2 && (dec[0] == 0x04 || dec[0] == 0x05) && d <= (long)sizeof l->answer) {
-                memcpy(l->answer, dec, (size_t)d);
-                l->have_answer = 1;
+                if (want && dec[1] == l->want_id) { /* else a late answer to an earlier request */
+                    memcpy(l->answer, dec, (size_t)d);
+                    l->have_answer = 1;
+                }
+            } else if (n) {
+                l->dropped++;
             }
             continue;
         }
@@ -260,7 +294,7 @@ int host_link_input(host_link_t *l, uint8_t *rep, int timeout_ms)
     int r = pump(l, 0, timeout_ms);
     if (r != 1) return r;
     memcpy(rep, l->queue[l->qhead], QT_PROTO_REPORT_LEN);
-    l->qhead = (l->qhead + 1) % QUEUE, l->qn--;
+    l->qhead = (l->qhead + 1) % l->qcap, l->qn--;
     return 1;
 }
 
@@ -287,9 +321,16 @@ int host_link_get(host_link_t *l, uint8_t id, uint8_t *rep)
         return 0;
     }
     uint8_t raw[2] = {0x03, id};
-    l->have_answer = 0;
-    if (send_frame(l, raw, 2)) return -1;
-    if (pump(l, 1, 2000) != 1) {
+    l->have_answer = 0, l->want_id = id;
+    /* a GET changes nothing, so it is asked again while unanswered: a UART that has just
+     * been opened may lose the first answer (QEMU's pty notices a listener only within a
+     * second; a board may be booting) */
+    int r = 0;
+    for (int k = 0; k < 8 && r == 0; k++) {
+        if (send_frame(l, raw, 2)) return -1;
+        r = pump(l, 1, 250);
+    }
+    if (r != 1) {
         snprintf(l->err, sizeof l->err, "no answer to GET_REPORT 0x%02x", id);
         return -1;
     }
@@ -308,7 +349,7 @@ int host_link_set(host_link_t *l, const uint8_t *rep)
     uint8_t raw[1 + QT_PROTO_REPORT_LEN];
     raw[0] = 0x02;
     memcpy(raw + 1, rep, QT_PROTO_REPORT_LEN);
-    l->have_answer = 0;
+    l->have_answer = 0, l->want_id = rep[0];
     if (send_frame(l, raw, sizeof raw)) return -1;
     if (pump(l, 1, 2000) != 1 || l->answer[0] != 0x05 || l->answer[1] != rep[0]) {
         snprintf(l->err, sizeof l->err, "no answer to SET_REPORT 0x%02x", rep[0]);

@@ -37,5 +37,9 @@ int host_link_get(host_link_t *l, uint8_t id, uint8_t *rep);
 /* SET_REPORT(feature): 0 accepted, 1 refused by the device, -1 link error. */
 int host_link_set(host_link_t *l, const uint8_t *rep);
 const char *host_link_error(const host_link_t *l);
+/* Frames dropped by the byte-stream transports before they could be read as a report or an
+ * answer (broken COBS, a wrong length or kind); the reports' own CRC failures are counted
+ * where they are decoded (host_stream_report). */
+unsigned long host_link_dropped(const host_link_t *l);
 
 #endif

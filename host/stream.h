@@ -22,6 +22,7 @@ typedef struct {
     unsigned long n, lost, bad, n_model, n_inside;
     uint16_t last_seq;
     uint32_t last_t_us, t_wraps;
+    double t_first; /* s, the first sample's time */
     host_sample_t last;
 } host_stream_t;
 

@@ -2,8 +2,8 @@
 #include "board.h"
 
 #define UART0_DATA (*(volatile uint32_t *)0x40004000u)
-#define UART0_STATE (*(volatile uint32_t *)0x40004004u) /* bit 0: TX buffer full */
-#define UART0_CTRL (*(volatile uint32_t *)0x40004008u)  /* bit 0: TX enable */
+#define UART0_STATE (*(volatile uint32_t *)0x40004004u) /* bit 0: TX buffer full, bit 1: RX full */
+#define UART0_CTRL (*(volatile uint32_t *)0x40004008u)  /* bit 0: TX enable, bit 1: RX enable */
 #define UART0_BAUDDIV (*(volatile uint32_t *)0x40004010u) /* >= 16 */
 
 /* CMSDK APB watchdog at 0x40008000, clocked at SYSCLK (25 MHz); its interrupt is the NMI */
@@ -15,18 +15,27 @@
 
 const char board_name[] = "qemu-mps2-an386";
 
+/* Between polls of a peripheral that is not ready: every register read stops QEMU's vCPU for
+ * the I/O lock that its main loop needs to move the bytes, so a tight poll slows both. */
+void board_pause(void)
+{
+    for (volatile uint32_t i = 0; i < 64u; i++) {
+    }
+}
+
 void board_uart_init(void)
 {
     UART0_BAUDDIV = 16u;
-    UART0_CTRL = 1u;
+    UART0_CTRL = 3u;
 }
 
 void board_uart_put(uint8_t c)
 {
-    while (UART0_STATE & 1u) {
-    }
+    while (UART0_STATE & 1u) board_pause();
     UART0_DATA = c;
 }
+
+int board_uart_get(void) { return UART0_STATE & 2u ? (int)(UART0_DATA & 0xFFu) : -1; }
 
 void board_watchdog_start(uint32_t timeout_ms)
 {

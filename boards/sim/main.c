@@ -11,6 +11,7 @@
 #include <fcntl.h>
 #include <math.h>
 #include <poll.h>
+#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -92,7 +93,7 @@ static void frame_out(uint8_t kind, const uint8_t *p, uint32_t n)
 {
     uint8_t enc[APP_FRAME_MAX];
     uint32_t e = app_frame_enc(kind, p, n, enc);
-    if (fwrite(enc, 1, e, stdout) != e) exit(1); /* the host went away */
+    if (!B.end && fwrite(enc, 1, e, stdout) != e) B.end = 1; /* the host went away: end the run, files complete */
 }
 
 int hal_link_send_input(const uint8_t *r, uint16_t len)
@@ -127,6 +128,9 @@ static int host_frames(app_t *a, int block)
     }
     return configured;
 }
+
+static volatile sig_atomic_t term_flag;
+static void on_term(int sig) { (void)sig, term_flag = 1; }
 
 static const char usage[] =
     "usage: qtrack-sim-board SCENARIO | replay FILE.csv [--rate HZ] [--duration S] [--seed N] [--noise PROFILE]\n"
@@ -235,10 +239,14 @@ int main(int argc, char **argv)
     if (paused)
         while (!host_frames(&app, 1) && !in_eof) {
         }
+    /* a host that closes the link (SIGPIPE) or stops the board (SIGTERM) ends the run
+     * between samples, with the recording and the trace complete */
+    signal(SIGPIPE, SIG_IGN);
+    signal(SIGTERM, on_term);
     struct timespec t0;
     clock_gettime(CLOCK_MONOTONIC, &t0);
     long k = 0;
-    for (B.t = 0; (B.imu_in || B.t <= dur + 1e-9) && !B.boot && !B.end; B.t = (double)(++k) / B.rate) {
+    for (B.t = 0; (B.imu_in || B.t <= dur + 1e-9) && !B.boot && !B.end && !term_flag; B.t = (double)(++k) / B.rate) {
         host_frames(&app, 0);
         if (B.gap_at >= 0 && B.t >= B.gap_at && B.t < B.gap_at + 0.05) continue; /* samples lost */
         B.have_sample = 1;

@@ -288,9 +288,12 @@ uint32_t app_frame_enc(uint8_t kind, const uint8_t *p, uint32_t n, uint8_t out[A
 
 int app_link_frame(app_t *a, const uint8_t *f, uint32_t n, app_frame_out_t out)
 {
-    if (n >= 2 && f[0] == APP_FRAME_SET) {
+    /* a SET of the wrong length (a frame cut short, a host that died mid-frame) is malformed:
+     * counted below and not answered, so that no host takes its refusal for the answer to
+     * a request of its own */
+    if (n == 1 + QT_PROTO_REPORT_LEN && f[0] == APP_FRAME_SET) {
         uint8_t ack[2] = {f[1], 0};
-        int rc = app_set_feature(a, f + 1, (uint16_t)(n - 1 > 0xFFFF ? 0xFFFF : n - 1));
+        int rc = app_set_feature(a, f + 1, QT_PROTO_REPORT_LEN);
         if (rc != 0) ack[1] = 1;
         out(APP_FRAME_ACK, ack, 2);
         return rc == 0 && f[1] == QT_PROTO_ID_CONFIG;
@@ -357,7 +360,7 @@ int app_link_rx(app_t *a, app_rx_t *rx, const uint8_t *bytes, uint32_t n, app_fr
             rx->buf[rx->len++] = bytes[i];
             continue;
         }
-        if (!rx->discarding) {
+        if (!rx->discarding && rx->len) { /* a lone delimiter only resynchronizes */
             uint8_t dec[APP_RX_MAX];
             long d = qt_proto_cobs_dec(rx->buf, rx->len, dec, sizeof dec);
             if (d < 1) a->st.c[QT_PROTO_ST_BADREPORT]++;

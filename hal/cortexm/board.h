@@ -8,6 +8,9 @@
 extern const char board_name[]; /* INFO's board field (at most 15 characters) */
 void board_uart_init(void);
 void board_uart_put(uint8_t c); /* blocks until the byte is taken */
+/* A received byte, or -1 when none is waiting (polled: the UARTs hold one byte or a few). */
+int board_uart_get(void);
+void board_pause(void); /* a short busy wait between polls */
 /* The watchdog: started with a timeout, kicked once per sample; when it expires the
  * board resets (QEMU: the fault handler reports it and the run fails). */
 void board_watchdog_start(uint32_t timeout_ms);

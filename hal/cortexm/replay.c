@@ -5,7 +5,10 @@
  * board's UART (board.h) as COBS frames, the same bytes the simulated board writes to its
  * standard output. With a third file name it also writes each output quaternion (app_quat_t:
  * 4 float32, or 4 Q1.30 int32 on the fixed path) to compare beyond the Q1.14 of the reports.
- * Semihosting arguments: PROG IMU.bin HOST.bin [TRACE.bin] (docs/boards.md). */
+ * With the word "uart" in place of HOST.bin the host's frames arrive on the UART instead, all
+ * through the run (the tool's serial: link): the device waits for the host's first frame
+ * before its first sample, so nothing is sent before someone listens.
+ * Semihosting arguments: PROG IMU.bin HOST.bin|uart [TRACE.bin] [hang=N] (docs/boards.md). */
 #include <stdint.h>
 #include <string.h>
 
@@ -23,7 +26,7 @@ static struct {
     uint8_t recs[8 * APP_IMU_REC_LEN]; /* read ahead */
     uint32_t have, pos;
     uint32_t t_us, rate;
-    int end, boot;
+    int end, boot, live;
     uint32_t led_on;
     int led;
 } B;
@@ -32,20 +35,32 @@ static void frame_out(uint8_t kind, const uint8_t *p, uint32_t n)
 {
     uint8_t enc[APP_FRAME_MAX];
     uint32_t e = app_frame_enc(kind, p, n, enc);
-    for (uint32_t i = 0; i < e; i++) board_uart_put(enc[i]);
+    for (uint32_t i = 0; i < e; i++) {
+        /* a host that reads slowly holds the UART full: that is flow control, not a hang */
+        if (B.live) board_watchdog_kick();
+        board_uart_put(enc[i]);
+    }
 }
 
 /* ---- hal.h ---- */
+/* At least need bytes of the recording ahead in B.recs; 0 at its end. */
+static int fill(uint32_t need)
+{
+    if (B.pos + need <= B.have) return 1;
+    memmove(B.recs, B.recs + B.pos, B.have - B.pos);
+    B.have -= B.pos, B.pos = 0;
+    while (B.have < need) {
+        int32_t n = semi_read(B.imu_fd, B.recs + B.have, (uint32_t)sizeof B.recs - B.have);
+        if (n <= 0) return 0;
+        B.have += (uint32_t)n;
+    }
+    return 1;
+}
+
 int hal_imu_read(hal_imu_sample_t *s)
 {
     if (B.end) return 0;
-    if (B.pos + APP_IMU_REC_LEN > B.have) {
-        memmove(B.recs, B.recs + B.pos, B.have - B.pos);
-        B.have -= B.pos, B.pos = 0;
-        int32_t n = semi_read(B.imu_fd, B.recs + B.have, (uint32_t)sizeof B.recs - B.have);
-        if (n > 0) B.have += (uint32_t)n;
-        if (B.have < APP_IMU_REC_LEN) return B.end = 1, 0;
-    }
+    if (!fill(APP_IMU_REC_LEN)) return B.end = 1, 0;
     app_imu_rec_dec(B.recs + B.pos, s);
     B.pos += APP_IMU_REC_LEN;
     B.t_us = s->t_us;
@@ -88,6 +103,24 @@ static void host_frames(app_t *a, int fd)
     if (rx.len) a->st.c[QT_PROTO_ST_BADREPORT]++; /* a last frame without its delimiter */
 }
 
+/* Live: what the UART has received; returns the number of complete frames so far (lone
+ * delimiters, which only resynchronize, not counted). */
+static uint32_t uart_frames(app_t *a)
+{
+    static app_rx_t rx;
+    static uint32_t frames;
+    static int in_frame;
+    uint8_t chunk[32];
+    uint32_t n = 0;
+    for (int c; n < sizeof chunk && (c = board_uart_get()) >= 0;) {
+        chunk[n++] = (uint8_t)c;
+        if (c == 0 && in_frame) frames++;
+        in_frame = c != 0;
+    }
+    if (n) (void)app_link_rx(a, &rx, chunk, n, frame_out);
+    return frames;
+}
+
 static void say(const char *label, uint32_t v) { semi_puts(label), semi_put_u32(v); }
 
 int main(void)
@@ -104,11 +137,12 @@ int main(void)
             arg[n++] = words[i];
     }
     if (!arg[1] || !arg[2]) {
-        semi_puts("qtrack: want semihosting arguments PROG IMU.bin HOST.bin [TRACE.bin]\n");
+        semi_puts("qtrack: want semihosting arguments PROG IMU.bin HOST.bin|uart [TRACE.bin]\n");
         return 2;
     }
+    B.live = !strcmp(arg[2], "uart");
     B.imu_fd = semi_open(arg[1], 0);
-    int host_fd = semi_open(arg[2], 0);
+    int host_fd = B.live ? 0 : semi_open(arg[2], 0);
     B.trace_fd = arg[3] ? semi_open(arg[3], 1) : -1;
     if (B.imu_fd < 0 || host_fd < 0 || (arg[3] && B.trace_fd < 0)) {
         semi_puts("qtrack: cannot open the semihosting files\n");
@@ -118,17 +152,36 @@ int main(void)
     board_watchdog_start(QT_WATCHDOG_MS);
 
     app_init(&app);
-    qt_proto_config_t c0 = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT}; /* as the simulated board */
+    /* the rate is the recording's (its first two timestamps), 100 Hz as the simulated board
+     * when it has fewer than two samples */
+    uint32_t hz = 100;
+    hal_imu_sample_t s0, s1;
+    if (fill(2 * APP_IMU_REC_LEN)) {
+        app_imu_rec_dec(B.recs, &s0), app_imu_rec_dec(B.recs + APP_IMU_REC_LEN, &s1);
+        uint32_t dt = s1.t_us - s0.t_us;
+        if (dt >= 1000000u / QT_PROTO_MAX_RATE_HZ && dt <= 1000000u) hz = (1000000u + dt / 2) / dt;
+    }
+    qt_proto_config_t c0 = {(uint16_t)hz, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT};
     uint8_t rep[QT_PROTO_REPORT_LEN];
     qt_proto_enc_config(&c0, rep);
     (void)app_set_feature(&app, rep, sizeof rep);
-    host_frames(&app, host_fd);
-    semi_close(host_fd);
+    if (B.live)
+        /* until the host speaks; meanwhile a lone delimiter now and then (an empty frame,
+         * which receivers ignore) shows a listener that the link is up */
+        for (uint32_t k = 0; !uart_frames(&app); k++) {
+            board_watchdog_kick(), board_pause();
+            if (k % 50000u == 0) board_uart_put(0);
+        }
+    else {
+        host_frames(&app, host_fd);
+        semi_close(host_fd);
+    }
 
     static app_quat_t tr[8];
     uint32_t ntr = 0;
     hal_imu_sample_t smp;
     while (!B.boot && hal_imu_read(&smp) == 1) {
+        if (B.live) (void)uart_frames(&app);
         app_sample(&app, &smp);
         if (hang_at && app.st.c[QT_PROTO_ST_SAMPLES] >= hang_at)
             for (;;) { /* a stuck loop: only the watchdog gets out */

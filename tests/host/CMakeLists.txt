@@ -58,3 +58,18 @@ add_test(NAME host_qemu_microbit
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_qemu_board.py $<TARGET_FILE:qtrack>
                  $<TARGET_FILE:qtrack-sim-board-fixed>
                  ${QTRACK_BOARD_BUILD_DIR}/qemu-microbit/boards/qemu-microbit/qtrack-microbit.elf microbit fixed)
+
+# the tool's byte-stream links end to end (test_link.py): ten minutes of 1 kHz samples from
+# the simulated board and from the micro:bit image over QEMU's pty, and faults through a relay
+# in front of the mps2-an386 image (an upload killed halfway, reports spoiled on the wire)
+add_test(NAME host_link_sim
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_link.py $<TARGET_FILE:qtrack>
+                 $<TARGET_FILE:qtrack-sim-board> sim)
+add_test(NAME host_link_qemu_microbit
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_link.py $<TARGET_FILE:qtrack>
+                 $<TARGET_FILE:qtrack-sim-board> qemu
+                 ${QTRACK_BOARD_BUILD_DIR}/qemu-microbit/boards/qemu-microbit/qtrack-microbit.elf microbit)
+add_test(NAME host_link_faults
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_link.py $<TARGET_FILE:qtrack>
+                 $<TARGET_FILE:qtrack-sim-board> faults
+                 ${QTRACK_BOARD_BUILD_DIR}/qemu-mps2-an386/boards/qemu-mps2-an386/qtrack-mps2-an386.elf mps2-an386)
