@@ -12,6 +12,7 @@
 #include <string.h>
 #include <sys/wait.h>
 #include <termios.h>
+#include <time.h>
 #include <unistd.h>
 #include <wchar.h>
 
@@ -30,7 +31,7 @@ struct host_link {
     uint8_t answer[1 + QT_PROTO_REPORT_LEN];
     int have_answer;
     uint8_t want_id; /* the report ID of the request waiting for its answer */
-    int synced;      /* a delimiter seen: a serial port opened mid-frame skips up to it, uncounted */
+    int synced;      /* a frame read whole: before, a port opened mid-frame drops its first piece uncounted */
     unsigned long dropped; /* frames that were not a report nor an answer (bad COBS, length, kind) */
     char err[200];
 };
@@ -231,19 +232,21 @@ static int queue_grow(host_link_t *l)
 
 /* Reads and dispatches frames until one of kind `want` (0: an input report) is ready or
  * the timeout passes. 1 ready, 0 timeout, -1 closed. */
+static int64_t now_ms(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (int64_t)t.tv_sec * 1000 + t.tv_nsec / 1000000;
+}
+
 static int pump(host_link_t *l, int want, int timeout_ms)
 {
+    int64_t deadline = now_ms() + timeout_ms;
     for (;;) {
         if (want == 0 && l->qn) return 1;
         if (want && l->have_answer) return 1;
         /* complete frames in the buffer */
         uint8_t *z = memchr(l->buf, 0, l->len);
-        if (z && !l->synced) {
-            memmove(l->buf, z + 1, l->len - (size_t)(z - l->buf) - 1);
-            l->len -= (size_t)(z - l->buf) + 1;
-            l->synced = 1;
-            continue;
-        }
         if (z) {
             size_t n = (size_t)(z - l->buf);
             uint8_t dec[sizeof l->buf];
@@ -262,14 +265,17 @@ static int pump(host_link_t *l, int want, int timeout_ms)
                     memcpy(l->answer, dec, (size_t)d);
                     l->have_answer = 1;
                 }
-            } else if (n) {
+            } else if (n && l->synced) {
                 l->dropped++;
-            }
+            } /* (before the first frame read whole: the tail of one we joined mid-way) */
+            if (n) l->synced = 1;
             continue;
         }
         if (l->len == sizeof l->buf) l->len = 0; /* no delimiter in 8 KiB: resynchronize */
+        int left = timeout_ms < 0 ? -1 : (int)(deadline - now_ms());
+        if (timeout_ms >= 0 && left < 0) left = 0;
         struct pollfd p = {l->rfd, POLLIN, 0};
-        int r = poll(&p, 1, timeout_ms);
+        int r = poll(&p, 1, left); /* the timeout is for the whole call, however much else arrives */
         if (r == 0) return 0;
         if (r < 0 && errno == EINTR) return 0;
         ssize_t k = r > 0 ? read(l->rfd, l->buf + l->len, sizeof l->buf - l->len) : -1;

@@ -40,7 +40,7 @@ from testlib import check, cobs_dec, cone_model, finish  # noqa: E402
 QT, BOARD, MODE = sys.argv[1:4]
 IMAGE, MACHINE = (sys.argv[4:6] + [None, None])[:2]
 tmp = tempfile.mkdtemp(prefix="qtrack-link-")
-RATE, MINUTES = 1000, 10
+RATE, MINUTES = 1000, float(os.environ.get("QTRACK_LINK_MINUTES", "10"))  # shorter only by hand
 Q_TOL = 0.5 / 16384 + 5e-6 + 1e-7
 ID_MODEL, OP_CHUNK = 0x23, 2
 
@@ -122,7 +122,7 @@ def record_imu(path, seconds, rate, scenario="shoulder"):
 def ten_minutes(uri, trace_path, wait_device=None):
     log = os.path.join(tmp, "log.csv")
     t0 = time.time()
-    p = subprocess.run([QT, "stream", "-d", uri, "--duration", str(60 * MINUTES), "-o", log], capture_output=True,
+    p = subprocess.run([QT, "stream", "-d", uri, "--duration", str(int(60 * MINUTES)), "-o", log], capture_output=True,
                        text=True, timeout=1800)
     wall = time.time() - t0
     check(p.returncode == 0, "stream over %s: exit %d %s" % (uri, p.returncode, p.stderr[-400:]))
@@ -132,7 +132,7 @@ def ten_minutes(uri, trace_path, wait_device=None):
         wait_device()
     rows = read_log(log)
     check(n == len(rows), "the summary counts what the log holds (%d / %d)" % (n, len(rows)))
-    check_complete(MODE, rows, read_trace(trace_path), 60 * MINUTES * RATE + 1)
+    check_complete(MODE, rows, read_trace(trace_path), int(60 * MINUTES * RATE) + 1)
     print("%s: %d samples in %.1f s of wall time (%.1f x real time), %d lost, %d rejected" %
           (MODE, n, wall, n / RATE / wall, lost, bad))
 
