@@ -10,6 +10,7 @@ int cmd_learn(int argc, char **argv);
 int cmd_check(int argc, char **argv);
 int cmd_eval_limits(int argc, char **argv);
 int cmd_descriptor(int argc, char **argv);
+int cmd_flash(int argc, char **argv);
 int cmd_fuse(int argc, char **argv);
 int cmd_eval_orientation(int argc, char **argv);
 int cmd_calibrate_mag(int argc, char **argv);

@@ -30,6 +30,7 @@ static const cmd_entry_t commands[] = {
     {"record", cmd_device, "record training poses from a device for learn (t,qw,qx,qy,qz)"},
     {"upload", cmd_device, "upload a joint-limit model to a device (CRC read back)"},
     {"plot", cmd_plot, "the quaternion pictures of a log (unit ball, q0-qx-qz view, time series)"},
+    {"flash", cmd_flash, "write a Black Pill firmware image through its ROM DFU bootloader (dfu-util)"},
     {"descriptor", cmd_descriptor, "print the HID report descriptors the firmware sends"},
     {"demo", cmd_demo, "simulate motions, integrate with every scheme, print the error against truth"},
 };

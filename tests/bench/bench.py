@@ -171,7 +171,28 @@ BOARD_IMAGES = [  # (preset, machine, image, what)
     ("qemu-microbit", "microbit", "qtrack-bench-microbit", "Cortex-M0 fixed point"),
     ("qemu-microbit", "microbit", "qtrack-bench-microbit-soft", "Cortex-M0 soft-float"),
 ]
-BUDGET = {"qemu-microbit": (256 * 1024, 16 * 1024), "qemu-mps2-an386": (4 << 20, 4 << 20)}  # flash, RAM
+# flash, RAM for the program (the Black Pill's 512 KiB less the 32 KiB of the model store)
+BUDGET = {"qemu-microbit": (256 * 1024, 16 * 1024), "qemu-mps2-an386": (4 << 20, 4 << 20),
+          "blackpill-f411": (480 * 1024, 128 * 1024)}
+
+
+def section_sizes(elf):
+    """text (code and constants in flash), data (initialized RAM, code run from RAM included),
+    bss (zeroed and uninitialized RAM), from the section table (arm-none-eabi-size -A)."""
+    o = subprocess.run(["arm-none-eabi-size", "-A", elf], capture_output=True, text=True, check=True).stdout
+    t = d = b = 0
+    for line in o.splitlines():
+        f = line.split()
+        if len(f) != 3 or not f[0].startswith(".") or not f[1].isdigit():
+            continue
+        name, size, addr = f[0], int(f[1]), int(f[2])
+        if name in (".data",):
+            d += size
+        elif name in (".bss", ".noinit", ".heap", ".stack"):
+            b += size
+        elif addr < 0x20000000 and not name.startswith((".ARM.attributes", ".comment", ".debug")):
+            t += size
+    return t, d, b
 
 
 def boards(build):
@@ -215,9 +236,7 @@ def boards(build):
             continue
         flash, ram = BUDGET[preset]
         for elf in sorted(f for f in os.listdir(d) if f.endswith(".elf")):
-            o = subprocess.run(["arm-none-eabi-size", os.path.join(d, elf)], capture_output=True, text=True,
-                               check=True).stdout
-            t, dd, b = (int(x) for x in o.strip().splitlines()[-1].split()[:3])
+            t, dd, b = section_sizes(os.path.join(d, elf))
             print("  %-32s text %6d data %4d bss %6d  flash %5.1f%% of %d KiB, RAM %5.1f%% of %d KiB" % (
                 elf, t, dd, b, 100.0 * (t + dd) / flash, flash // 1024, 100.0 * (dd + b) / ram, ram // 1024))
 

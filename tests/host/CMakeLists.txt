@@ -73,3 +73,8 @@ add_test(NAME host_link_faults
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_link.py $<TARGET_FILE:qtrack>
                  $<TARGET_FILE:qtrack-sim-board> faults
                  ${QTRACK_BOARD_BUILD_DIR}/qemu-mps2-an386/boards/qemu-mps2-an386/qtrack-mps2-an386.elf mps2-an386)
+
+# qtrack flash against a stand-in dfu-util, with the Black Pill image make test builds
+add_test(NAME host_flash
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_flash.py $<TARGET_FILE:qtrack>
+                 ${QTRACK_BOARD_BUILD_DIR}/blackpill-f411/boards/blackpill-f411/qtrack-blackpill-f411.bin)

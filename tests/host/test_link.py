@@ -296,14 +296,15 @@ elif MODE == "faults":
     chk = os.path.join(tmp, "chk.csv")
     subprocess.run([QT, "check", os.path.join(tmp, "old.qvol"), poses, "-o", chk], check=True, capture_output=True)
     host_in = [(int(a["inside"]), float(a["margin_deg"])) for a in csv.DictReader(open(chk))]
+    # the margin (signed degrees to the boundary) is the model's fingerprint: the device's
+    # equals the host's check of the old model to the report's 1/64 deg and the log's rounding
+    dm = max(abs(float(x[7]) - host_in[i][1]) for i, x in enumerate(rows))
     dis = [i for i, x in enumerate(rows) if int(x[6]) != host_in[i][0] and abs(host_in[i][1]) > 0.05]
     n_out = sum(1 for x in rows if x[6] == "0")
-    check(0 < n_out < len(rows), "the session leaves the old model's cone at times (%d of %d outside)" %
-          (n_out, len(rows)))
-    check(not dis, "device and host agree on the old model away from its boundary (%d differ)" % len(dis))
-    print("stream after the cut: %d samples, %d outside the old model, device = host check on all but %d "
-          "within 0.05 deg of the boundary" % (len(rows), n_out, sum(1 for i, x in enumerate(rows)
-                                                                     if int(x[6]) != host_in[i][0])))
+    check(dm <= 0.05, "device margins = the host's check of the old model: worst %.4f deg (bound 0.05)" % dm)
+    check(not dis, "device and host agree on inside/outside away from the boundary (%d differ)" % len(dis))
+    print("stream after the cut: %d samples, %d outside the old model, margins within %.4f deg of the host's "
+          "check of the old model" % (len(rows), n_out, dm))
 
     rc, out = r.run(["upload", new_path])
     check(rc == 0 and "%08x read back" % crc_new in out, "the next upload works: %s" % out)

@@ -60,3 +60,9 @@ target_compile_definitions(test_otgfs PRIVATE OTGFS_FAKE)
 target_include_directories(test_otgfs PRIVATE ${PROJECT_SOURCE_DIR}/hal/stm32)
 target_link_libraries(test_otgfs PRIVATE qtrack_usb qtrack_core)
 add_test(NAME unit_otgfs COMMAND test_otgfs)
+
+# the two-slot flash model store against a flash that loses power at any operation
+add_executable(test_flashstore test_flashstore.c ${PROJECT_SOURCE_DIR}/hal/flashstore/flashstore.c)
+target_include_directories(test_flashstore PRIVATE ${PROJECT_SOURCE_DIR}/hal/flashstore)
+target_link_libraries(test_flashstore PRIVATE qtrack_core)
+add_test(NAME unit_flashstore COMMAND test_flashstore)
