@@ -5,7 +5,7 @@ CTEST_FLAGS ?= --output-on-failure -j $(JOBS)
 
 .PHONY: all build demo test test-host test-asan cross boards bench fuzz install clean help
 
-BOARDS ?= qemu-mps2-an386 qemu-microbit blackpill-f411
+BOARDS ?= qemu-mps2-an386 qemu-microbit blackpill-f411 sbc
 
 all: build
 

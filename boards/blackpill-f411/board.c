@@ -172,14 +172,9 @@ static const imu_bus_t imu_bus = {bus_read, bus_write, &imu_addr};
 
 static void imu_probe(void)
 {
-    static const struct {
-        imu_chip_t chip;
-        uint8_t addr;
-    } cand[] = {{IMU_ICM42688, 0x68}, {IMU_MPU6500, 0x68}, {IMU_MPU6050, 0x68}, {IMU_LSM6DSO, 0x6A},
-                {IMU_LSM6DSO, 0x6B},  {IMU_ICM42688, 0x69}, {IMU_MPU6500, 0x69}, {IMU_MPU6050, 0x69}};
-    for (unsigned i = 0; i < sizeof cand / sizeof cand[0] && !imu_ok; i++) {
-        imu_addr.addr = cand[i].addr;
-        imu_ok = imu_init(&imu, cand[i].chip, &imu_bus, rate_hz) == IMU_OK;
+    for (unsigned i = 0; i < imu_ncandidates && !imu_ok; i++) {
+        imu_addr.addr = imu_candidates[i].addr;
+        imu_ok = imu_init(&imu, imu_candidates[i].chip, &imu_bus, rate_hz) == IMU_OK;
     }
 }
 
@@ -250,28 +245,15 @@ uint32_t hal_store_read(uint8_t *d, uint32_t cap) { return fstore_read(&store, d
 /* ---- USB: interface 0 carries the protocol's reports, interface 1 the HID sensor ---- */
 int hal_link_send_input(const uint8_t *r, uint16_t len) { return usbd_send_report(&usb, 0, r, len); }
 
-static uint32_t sensor_interval_ms = 10, sensor_last_us;
-static void sensor_input(uint8_t *out)
-{
-    const qt_quat_t *l = &app.last;
-    const int16_t q[4] = {(int16_t)(l->w * 16384.0f), (int16_t)(l->x * 16384.0f), (int16_t)(l->y * 16384.0f),
-                          (int16_t)(l->z * 16384.0f)}; /* w x y z, Q1.14 */
-    (void)qt_proto_enc_sensor_input(q, 1, out);
-}
-
+static uint32_t sensor_last_us;
 static int hid_get(void *a, uint8_t iface, uint8_t type, uint8_t id, uint8_t *buf, uint16_t cap)
 {
     (void)a;
     if (cap < QT_PROTO_REPORT_LEN) return -1;
     if (iface == 0 && type == USBD_REPORT_FEATURE) return app_get_feature(&app, id, buf);
-    if (iface == 1 && id == QT_PROTO_SENSOR_ID && type == USBD_REPORT_FEATURE) {
-        const uint8_t f[QT_PROTO_SENSOR_FEATURE_LEN] = {QT_PROTO_SENSOR_ID, 1, 1, (uint8_t)sensor_interval_ms,
-                                                         (uint8_t)(sensor_interval_ms >> 8), 0, 0};
-        memcpy(buf, f, sizeof f);
-        return (int)sizeof f;
-    }
+    if (iface == 1 && id == QT_PROTO_SENSOR_ID && type == USBD_REPORT_FEATURE) return app_sensor_get_feature(&app, buf);
     if (iface == 1 && id == QT_PROTO_SENSOR_ID && type == USBD_REPORT_INPUT) {
-        sensor_input(buf);
+        app_sensor_input(&app, buf);
         return QT_PROTO_SENSOR_INPUT_LEN;
     }
     return -1;
@@ -281,11 +263,7 @@ static int hid_set(void *a, uint8_t iface, uint8_t type, uint8_t id, const uint8
 {
     (void)a;
     if (iface == 0 && type == USBD_REPORT_FEATURE) return app_set_feature(&app, d, n) == 0 ? 0 : -1;
-    if (iface == 1 && id == QT_PROTO_SENSOR_ID && type == USBD_REPORT_FEATURE && n >= QT_PROTO_SENSOR_FEATURE_LEN) {
-        uint32_t iv = (uint32_t)d[3] | (uint32_t)d[4] << 8 | (uint32_t)d[5] << 16 | (uint32_t)d[6] << 24;
-        sensor_interval_ms = iv < 4u ? 4u : iv > 1000u ? 1000u : iv;
-        return 0;
-    }
+    if (iface == 1 && id == QT_PROTO_SENSOR_ID && type == USBD_REPORT_FEATURE) return app_sensor_set_feature(&app, d, n);
     return -1;
 }
 
@@ -316,23 +294,14 @@ int main(void)
     otgfs_init(&otg, &usb, delay_ms);
     usbd_init(&usb, &otg.port, &hid_app, serial);
     next_us = hal_time_us();
-    int was_pressed = 0;
-    uint32_t pressed_at = 0;
     for (;;) {
         otgfs_poll(&otg);
         (void)app_poll(&app); /* kicks the watchdog */
         uint32_t now = hal_time_us();
-        int p = hal_button();
-        if (p && !was_pressed) pressed_at = now;
-        if (!p && was_pressed && now - pressed_at > 30000u) { /* released after 30 ms: tare */
-            qt_proto_tare_t t = {QT_PROTO_TARE_NOW, {0, 0, 0, 0}};
-            qt_proto_enc_tare(&t, rep);
-            (void)app_set_feature(&app, rep, sizeof rep);
-        }
-        was_pressed = p;
-        if (usb.state == USBD_CONFIGURED && now - sensor_last_us >= sensor_interval_ms * 1000u) {
+        app_button(&app, hal_button(), now);
+        if (usb.state == USBD_CONFIGURED && now - sensor_last_us >= app.sensor_interval_ms * 1000u) {
             uint8_t sr[QT_PROTO_SENSOR_INPUT_LEN];
-            sensor_input(sr);
+            app_sensor_input(&app, sr);
             if (usbd_send_report(&usb, 1, sr, sizeof sr) == 0) sensor_last_us = now;
         }
         if (boot_pending && now - boot_at_us > 50000u) { /* 50 ms: the status stage is long done */

@@ -103,6 +103,9 @@ int hal_link_send_input(const uint8_t *r, uint16_t len)
 }
 
 /* ---- host frames ---- */
+static volatile sig_atomic_t term_flag;
+static void on_term(int sig) { (void)sig, term_flag = 1; }
+
 static int in_eof;
 
 /* Reads what stdin has (without blocking unless block), handles complete frames; returns
@@ -124,13 +127,10 @@ static int host_frames(app_t *a, int block)
                 configured |= app_link_rx(a, &rx, chunk, (uint32_t)n, frame_out);
         }
         fflush(stdout); /* answers go out now, also while waiting paused */
-        if (!block || configured || in_eof) break;
+        if (!block || configured || in_eof || term_flag || B.boot) break;
     }
     return configured;
 }
-
-static volatile sig_atomic_t term_flag;
-static void on_term(int sig) { (void)sig, term_flag = 1; }
 
 static const char usage[] =
     "usage: qtrack-sim-board SCENARIO | replay FILE.csv [--rate HZ] [--duration S] [--seed N] [--noise PROFILE]\n"
@@ -236,13 +236,13 @@ int main(int argc, char **argv)
     uint8_t rep[QT_PROTO_REPORT_LEN];
     qt_proto_enc_config(&c0, rep);
     (void)app_set_feature(&app, rep, sizeof rep);
-    if (paused)
-        while (!host_frames(&app, 1) && !in_eof) {
-        }
     /* a host that closes the link (SIGPIPE) or stops the board (SIGTERM) ends the run
      * between samples, with the recording and the trace complete */
     signal(SIGPIPE, SIG_IGN);
     signal(SIGTERM, on_term);
+    if (paused)
+        while (!host_frames(&app, 1) && !in_eof && !term_flag && !B.boot) {
+        }
     struct timespec t0;
     clock_gettime(CLOCK_MONOTONIC, &t0);
     long k = 0;

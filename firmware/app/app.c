@@ -97,6 +97,7 @@ void app_init(app_t *a)
     memset(a, 0, sizeof *a);
     a->cfg.rate_hz = 100, a->cfg.mode = QT_PROTO_MODE_9D, a->cfg.stream = QT_PROTO_STREAM_ORIENT;
     a->tare = q_identity();
+    a->sensor_interval_ms = 10;
     filter_init(a, QT_FUSION_9D);
     qt_proto_upload_init(&a->up, a->stage, sizeof a->stage);
     uint32_t n = hal_store_read(a->stage, sizeof a->stage);
@@ -169,6 +170,42 @@ void app_sample(app_t *a, const void *hs)
 }
 
 void app_flush(app_t *a) { flush_report(a); }
+
+void app_button(app_t *a, int pressed, uint32_t now_us)
+{
+    if (pressed && !a->button_was) a->button_down_us = now_us;
+    if (!pressed && a->button_was && now_us - a->button_down_us >= 30000u) {
+        uint8_t rep[QT_PROTO_REPORT_LEN];
+        qt_proto_tare_t t = {QT_PROTO_TARE_NOW, {0, 0, 0, 0}};
+        qt_proto_enc_tare(&t, rep);
+        (void)app_set_feature(a, rep, sizeof rep);
+    }
+    a->button_was = pressed;
+}
+
+void app_sensor_input(const app_t *a, uint8_t out[QT_PROTO_SENSOR_INPUT_LEN])
+{
+    int16_t q[4];
+    for (int i = 0; i < 4; i++) q[i] = q14(a->last, i);
+    (void)qt_proto_enc_sensor_input(q, 1, out); /* state 1: ready */
+}
+
+int app_sensor_get_feature(const app_t *a, uint8_t *buf)
+{
+    const uint32_t iv = a->sensor_interval_ms;
+    const uint8_t f[QT_PROTO_SENSOR_FEATURE_LEN] = {QT_PROTO_SENSOR_ID, 1, 1, (uint8_t)iv, (uint8_t)(iv >> 8),
+                                                     (uint8_t)(iv >> 16), (uint8_t)(iv >> 24)};
+    memcpy(buf, f, sizeof f);
+    return (int)sizeof f;
+}
+
+int app_sensor_set_feature(app_t *a, const uint8_t *d, uint16_t n)
+{
+    if (n < QT_PROTO_SENSOR_FEATURE_LEN || d[0] != QT_PROTO_SENSOR_ID) return -1;
+    uint32_t iv = (uint32_t)d[3] | (uint32_t)d[4] << 8 | (uint32_t)d[5] << 16 | (uint32_t)d[6] << 24;
+    a->sensor_interval_ms = iv < 4u ? 4u : iv > 1000u ? 1000u : iv; /* the interrupt EP polls every 4 ms */
+    return 0;
+}
 
 int app_poll(app_t *a)
 {

@@ -59,6 +59,11 @@ typedef struct {
     qt_proto_status_t st;
     int violation;           /* current pose outside the model */
     int started;
+    /* USB boards' HID sensor interface (interface 1) */
+    uint32_t sensor_interval_ms;
+    /* the tare button: pressed since (us), 0 released */
+    uint32_t button_down_us;
+    int button_was;
 } app_t;
 
 void app_init(app_t *a);
@@ -72,6 +77,18 @@ void app_flush(app_t *a);
  * ID; SET applies a report, 0 or -1 (rejected, counted, nothing changed). */
 int app_get_feature(app_t *a, uint8_t id, uint8_t *buf);
 int app_set_feature(app_t *a, const uint8_t *report, uint16_t len);
+
+/* The board's button: call every loop turn with its state; a press held 30 ms or more and
+ * released tares (the pose becomes the reference), shorter ones are contact bounce. */
+void app_button(app_t *a, int pressed, uint32_t now_us);
+
+/* The HID sensor interface of USB boards (proto.h, report ID QT_PROTO_SENSOR_ID): the input
+ * report of the current pose, the feature report (reporting and power state, report
+ * interval) and its SET (0, or -1 malformed). app_sensor_due says when the next input report
+ * is due (every sensor_interval_ms). */
+void app_sensor_input(const app_t *a, uint8_t out[QT_PROTO_SENSOR_INPUT_LEN]);
+int app_sensor_get_feature(const app_t *a, uint8_t *buf); /* its length */
+int app_sensor_set_feature(app_t *a, const uint8_t *d, uint16_t n);
 
 /* Byte-stream links (UART, pipe; docs/protocol.md "Byte streams"): frame kinds. */
 #define APP_FRAME_INPUT 0x01 /* device -> host: input report */

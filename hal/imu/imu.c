@@ -45,6 +45,11 @@ static const struct { uint16_t hz; uint8_t code; } icm_odr[] = {
     {13, 11}, {25, 10}, {50, 9}, {100, 8}, {200, 7}, {500, 15}, {1000, 6}, /* 12.5 Hz as 13 */
 };
 
+const imu_candidate_t imu_candidates[] = {{IMU_ICM42688, 0x68}, {IMU_MPU6500, 0x68}, {IMU_MPU6050, 0x68},
+                                          {IMU_LSM6DSO, 0x6A},  {IMU_LSM6DSO, 0x6B}, {IMU_ICM42688, 0x69},
+                                          {IMU_MPU6500, 0x69},  {IMU_MPU6050, 0x69}};
+const unsigned imu_ncandidates = sizeof imu_candidates / sizeof imu_candidates[0];
+
 const char *imu_chip_name(imu_chip_t c)
 {
     return c == IMU_MPU6050    ? "MPU-6050"

@@ -45,4 +45,13 @@ imu_err_t imu_init(imu_dev_t *d, imu_chip_t chip, const imu_bus_t *bus, uint32_t
 imu_err_t imu_read(imu_dev_t *d, hal_imu_sample_t *s);
 const char *imu_chip_name(imu_chip_t c);
 
+/* Where each chip answers on I2C (7-bit; TDK 0x68/0x69 by AD0, ST 0x6A/0x6B by SA0), in the
+ * order boards probe them: the chips with the most specific WHO_AM_I first. */
+typedef struct {
+    imu_chip_t chip;
+    uint8_t addr;
+} imu_candidate_t;
+extern const imu_candidate_t imu_candidates[];
+extern const unsigned imu_ncandidates;
+
 #endif

@@ -78,3 +78,10 @@ add_test(NAME host_link_faults
 add_test(NAME host_flash
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_flash.py $<TARGET_FILE:qtrack>
                  ${QTRACK_BOARD_BUILD_DIR}/blackpill-f411/boards/blackpill-f411/qtrack-blackpill-f411.bin)
+
+# the Linux board's gadget script and start-up (boards/sbc, tools/sbc-gadget.sh)
+if(TARGET qtrack-sbc)
+  add_test(NAME host_sbc
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_sbc.py $<TARGET_FILE:qtrack> $<TARGET_FILE:qtrack-sbc>
+                   ${PROJECT_SOURCE_DIR}/tools/sbc-gadget.sh)
+endif()

@@ -66,3 +66,25 @@ add_executable(test_flashstore test_flashstore.c ${PROJECT_SOURCE_DIR}/hal/flash
 target_include_directories(test_flashstore PRIVATE ${PROJECT_SOURCE_DIR}/hal/flashstore)
 target_link_libraries(test_flashstore PRIVATE qtrack_core)
 add_test(NAME unit_flashstore COMMAND test_flashstore)
+
+# the Linux board (boards/sbc, hal/linux), where libgpiod is installed
+if(TARGET qtrack_linux)
+  add_executable(test_i2cdev test_imu.c imu_fake.c i2cdev_fake.c)
+  target_compile_definitions(test_i2cdev PRIVATE IMU_VIA_I2CDEV)
+  target_link_libraries(test_i2cdev PRIVATE qtrack_linux qtrack_imu qtrack_sim m)
+  add_test(NAME unit_i2cdev COMMAND test_i2cdev)
+  add_executable(test_hidg test_hidg.c hal_fake.c)
+  target_link_libraries(test_hidg PRIVATE qtrack_linux qtrack_app)
+  add_test(NAME unit_hidg COMMAND test_hidg)
+  add_executable(test_sbc_conf test_sbc_conf.c)
+  target_link_libraries(test_sbc_conf PRIVATE qtrack_linux)
+  add_test(NAME unit_sbc_conf COMMAND test_sbc_conf ${PROJECT_SOURCE_DIR}/tools/qtrack.conf)
+endif()
+
+# the device program's button and HID-sensor helpers, float and fixed-point builds
+add_executable(test_app test_app.c hal_fake.c)
+target_link_libraries(test_app PRIVATE qtrack_app)
+add_test(NAME unit_app COMMAND test_app)
+add_executable(test_app_fixed test_app.c hal_fake.c)
+target_link_libraries(test_app_fixed PRIVATE qtrack_app_fixed)
+add_test(NAME unit_app_fixed COMMAND test_app_fixed)

@@ -1,11 +1,30 @@
 /* hal/imu drivers against the register fake fed by the simulator: the configuration they
  * write (checked against the register maps), the conversion of real register layouts
- * (big-endian int16, scale, offsets), saturation, wrong WHO_AM_I and bus errors. */
+ * (big-endian int16, scale, offsets), saturation, wrong WHO_AM_I and bus errors.
+ * Built twice: test_imu hands the drivers the fake's bus directly; test_i2cdev (IMU_VIA_I2CDEV)
+ * puts hal/linux/i2cdev.c in between, with a fake I2C adapter behind the i2c-dev system calls,
+ * so the same checks run through the Linux board's code path. */
 #include <math.h>
 
 #include "check.h"
 #include "imu.h"
 #include "imu_fake.h"
+#ifdef IMU_VIA_I2CDEV
+#include "i2cdev.h"
+#include "i2cdev_fake.h"
+static lx_i2c_t lx_bus;
+/* the chip behind i2c-dev at its usual address */
+static imu_bus_t make_bus(imu_fake_t *f)
+{
+    char msg[200];
+    i2c_adapter.chip = f, i2c_adapter.addr = f->chip == IMU_LSM6DSO ? 0x6A : 0x68, i2c_adapter.funcs = 0x1u; /* I2C_FUNC_I2C */
+    lx_i2c_close(&lx_bus);
+    CHECK(lx_i2c_open(&lx_bus, I2CDEV_FAKE_PATH, i2c_adapter.addr, msg, sizeof msg) == 0, "i2c-dev open: %s", msg);
+    return lx_i2c_bus(&lx_bus);
+}
+#else
+static imu_bus_t make_bus(imu_fake_t *f) { return imu_fake_bus(f); }
+#endif
 #include "sim_scenario.h"
 #include "sim_sensor.h"
 
@@ -14,7 +33,7 @@ static void run_chip(imu_chip_t chip)
     const char *nm = imu_chip_name(chip);
     imu_fake_t f;
     imu_fake_init(&f, chip);
-    imu_bus_t bus = imu_fake_bus(&f);
+    imu_bus_t bus = make_bus(&f);
     imu_dev_t d;
     CHECK(imu_init(&d, chip, &bus, 100) == IMU_OK, "%s init", nm);
     CHECK(d.rate_hz == (chip == IMU_LSM6DSO ? 104u : 100u), "%s rate %u", nm, (unsigned)d.rate_hz);
@@ -79,6 +98,9 @@ static void run_chip(imu_chip_t chip)
 
 int main(void)
 {
+#ifdef IMU_VIA_I2CDEV
+    lx_sys = &i2cdev_fake_sys;
+#endif
     run_chip(IMU_MPU6050);
     run_chip(IMU_MPU6500);
     run_chip(IMU_ICM42688);
@@ -87,7 +109,7 @@ int main(void)
     /* the wrong chip, rates out of range, the nearest ODR at or above */
     imu_fake_t f;
     imu_fake_init(&f, IMU_MPU6500);
-    imu_bus_t bus = imu_fake_bus(&f);
+    imu_bus_t bus = make_bus(&f);
     imu_dev_t d;
     CHECK(imu_init(&d, IMU_ICM42688, &bus, 100) == IMU_EID, "ICM driver on an MPU-6500: wrong WHO_AM_I");
     CHECK(imu_init(&d, IMU_MPU6050, &bus, 100) == IMU_EID, "MPU-6050 driver on an MPU-6500");
@@ -100,5 +122,30 @@ int main(void)
     CHECK(imu_init(&d, IMU_LSM6DSO, &bus, 100) == IMU_EID, "LSM driver on an ICM");
     imu_fake_init(&f, IMU_LSM6DSO);
     CHECK(imu_init(&d, IMU_LSM6DSO, &bus, 400) == IMU_OK && d.rate_hz == 416 && (f.reg[0x11] >> 4) == 6, "LSM 400 -> 416 Hz");
+#ifdef IMU_VIA_I2CDEV
+    /* i2c-dev itself: every transfer one register-device shape, a NACK is a bus error, the
+     * adapter and the path are checked at open */
+    CHECK(i2c_adapter.bad_shape == 0 && i2c_adapter.reads > 4000 && i2c_adapter.writes > 20,
+          "%u reads (reg + repeated-start read), %u writes (reg, value), %u of another shape", i2c_adapter.reads,
+          i2c_adapter.writes, i2c_adapter.bad_shape);
+    lx_bus.addr = 0x69; /* AD0 high on the breakout, the config says 0x68 */
+    uint32_t nacks = i2c_adapter.nacks;
+    CHECK(imu_init(&d, IMU_LSM6DSO, &bus, 100) == IMU_EBUS && i2c_adapter.nacks == nacks + 1 && lx_bus.errors >= 1,
+          "a NACK at the wrong address is a bus error, counted");
+    lx_i2c_close(&lx_bus);
+    CHECK(i2c_adapter.open_fds == 0, "the device file closed (%d open)", i2c_adapter.open_fds);
+    char msg[200];
+    lx_i2c_t b2;
+    i2c_adapter.funcs = 0;
+    CHECK(lx_i2c_open(&b2, I2CDEV_FAKE_PATH, 0x68, msg, sizeof msg) == -1 && strstr(msg, "I2C_FUNC_I2C") &&
+              i2c_adapter.open_fds == 0,
+          "an SMBus-only adapter is refused and closed: %s", msg);
+    CHECK(lx_i2c_open(&b2, "/dev/i2c-9", 0x68, msg, sizeof msg) == -1 && strstr(msg, "/dev/i2c-9") &&
+              strstr(msg, "i2c-dev"),
+          "a missing bus says how to enable it: %s", msg);
+    printf("through i2c-dev: %u transactions, %u NACKs\n", i2c_adapter.transactions, i2c_adapter.nacks);
+    return check_report("test_i2cdev");
+#else
     return check_report("test_imu");
+#endif
 }

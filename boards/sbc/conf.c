@@ -1,0 +1,142 @@
+/* qtrack-sbc configuration (conf.h). */
+#include "conf.h"
+
+#include <ctype.h>
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "imu.h"
+#include "qtrack/proto.h"
+
+void sbc_conf_defaults(sbc_conf_t *c)
+{
+    memset(c, 0, sizeof *c);
+    snprintf(c->i2c, sizeof c->i2c, "/dev/i2c-1");
+    c->imu = SBC_IMU_AUTO, c->imu_addr = -1, c->rate_hz = 200, c->mode = QT_PROTO_MODE_6D;
+    snprintf(c->gpiochip, sizeof c->gpiochip, "gpiochip0");
+    c->drdy = c->led = c->button = -1;
+    snprintf(c->hidg, sizeof c->hidg, "/dev/hidg0");
+    snprintf(c->sensor_hidg, sizeof c->sensor_hidg, "/dev/hidg1");
+    snprintf(c->model, sizeof c->model, "/var/lib/qtrack/model.qvol");
+    c->realtime = 50;
+}
+
+static int num(const char *v, long lo, long hi, long *out)
+{
+    char *e;
+    errno = 0;
+    long x = strtol(v, &e, 0);
+    if (errno || e == v || *e || x < lo || x > hi) return -1;
+    *out = x;
+    return 0;
+}
+
+static int str(char *dst, size_t cap, const char *v)
+{
+    if (strlen(v) >= cap) return -1;
+    memcpy(dst, v, strlen(v) + 1);
+    return 0;
+}
+
+/* one "key = value": 0, -1 unknown key, -2 bad value */
+static int apply(sbc_conf_t *c, const char *k, const char *v)
+{
+    long x;
+    if (!strcmp(k, "i2c")) return str(c->i2c, sizeof c->i2c, v) ? -2 : 0;
+    if (!strcmp(k, "imu")) {
+        static const char *const names[] = {"mpu6050", "mpu6500", "icm42688", "lsm6dso"};
+        if (!strcmp(v, "auto")) return c->imu = SBC_IMU_AUTO, 0;
+        for (int i = 0; i < 4; i++)
+            if (!strcmp(v, names[i])) return c->imu = i, 0;
+        return -2;
+    }
+    if (!strcmp(k, "imu_addr")) {
+        if (!strcmp(v, "auto")) return c->imu_addr = -1, 0;
+        return num(v, 0x08, 0x77, &x) ? -2 : (c->imu_addr = (int)x, 0);
+    }
+    if (!strcmp(k, "rate")) return num(v, 1, 1000, &x) ? -2 : (c->rate_hz = (int)x, 0);
+    if (!strcmp(k, "mode")) {
+        if (!strcmp(v, "gyro")) return c->mode = QT_PROTO_MODE_GYRO, 0;
+        if (!strcmp(v, "6d")) return c->mode = QT_PROTO_MODE_6D, 0;
+        return -2; /* no magnetometer on the supported chips */
+    }
+    if (!strcmp(k, "gpiochip")) return str(c->gpiochip, sizeof c->gpiochip, v) ? -2 : 0;
+    int *line = !strcmp(k, "drdy") ? &c->drdy : !strcmp(k, "led") ? &c->led : !strcmp(k, "button") ? &c->button : NULL;
+    if (line) return num(v, -1, 511, &x) ? -2 : (*line = (int)x, 0);
+    if (!strcmp(k, "hidg")) return !*v || str(c->hidg, sizeof c->hidg, v) ? -2 : 0;
+    if (!strcmp(k, "sensor_hidg")) return str(c->sensor_hidg, sizeof c->sensor_hidg, v) ? -2 : 0;
+    if (!strcmp(k, "model")) return !*v || str(c->model, sizeof c->model, v) ? -2 : 0;
+    if (!strcmp(k, "realtime")) return num(v, 0, 99, &x) ? -2 : (c->realtime = (int)x, 0);
+    return -1;
+}
+
+int sbc_conf_parse(sbc_conf_t *c, const char *text, const char *name, char *msg, size_t msglen)
+{
+    int ln = 0;
+    for (const char *p = text; *p;) {
+        const char *eol = strchr(p, '\n');
+        size_t n = eol ? (size_t)(eol - p) : strlen(p);
+        char line[512];
+        ln++;
+        if (n >= sizeof line) {
+            snprintf(msg, msglen, "%s:%d: line too long", name, ln);
+            return -1;
+        }
+        memcpy(line, p, n), line[n] = '\0';
+        p += n + (eol ? 1 : 0);
+        char *hash = strchr(line, '#');
+        if (hash) *hash = '\0';
+        char *k = line;
+        while (isspace((unsigned char)*k)) k++;
+        if (!*k) continue;
+        char *eq = strchr(k, '=');
+        if (!eq) {
+            snprintf(msg, msglen, "%s:%d: want key = value", name, ln);
+            return -1;
+        }
+        char *ke = eq, *v = eq + 1;
+        while (ke > k && isspace((unsigned char)ke[-1])) ke--;
+        *ke = '\0';
+        while (isspace((unsigned char)*v)) v++;
+        char *ve = v + strlen(v);
+        while (ve > v && isspace((unsigned char)ve[-1])) ve--;
+        *ve = '\0';
+        int r = apply(c, k, v);
+        if (r == -1) {
+            snprintf(msg, msglen, "%s:%d: unknown key '%s' (i2c, imu, imu_addr, rate, mode, gpiochip, drdy, led, "
+                                  "button, hidg, sensor_hidg, model, realtime)", name, ln, k);
+            return -1;
+        }
+        if (r == -2) {
+            snprintf(msg, msglen, "%s:%d: bad value '%s' for %s", name, ln, v, k);
+            return -1;
+        }
+    }
+    return 0;
+}
+
+int sbc_conf_load(sbc_conf_t *c, const char *path, int required, char *msg, size_t msglen)
+{
+    FILE *f = fopen(path, "r");
+    if (!f) {
+        if (!required && errno == ENOENT) return 0;
+        snprintf(msg, msglen, "%s: %s", path, strerror(errno));
+        return -1;
+    }
+    static char text[65536];
+    size_t n = fread(text, 1, sizeof text - 1, f);
+    int big = !feof(f);
+    fclose(f);
+    if (big) {
+        snprintf(msg, msglen, "%s: larger than 64 KiB", path);
+        return -1;
+    }
+    text[n] = '\0';
+    if (memchr(text, '\0', n)) {
+        snprintf(msg, msglen, "%s: not a text file", path);
+        return -1;
+    }
+    return sbc_conf_parse(c, text, path, msg, msglen);
+}

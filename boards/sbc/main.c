@@ -1,0 +1,252 @@
+/* qtrack-sbc: the device program (firmware/app) as a Linux program on a single-board computer
+ * in USB device mode (Raspberry Pi Zero 2 W / 4 / 5, any board with a UDC): the IMU on
+ * /dev/i2c-N (hal/linux/i2cdev.c, the same chip drivers as the MCUs), data-ready, LED and
+ * button through libgpiod (hal/linux/gpio.h), reports to /dev/hidgN of the USB gadget that
+ * tools/sbc-gadget.sh makes (hal/linux/hidg.c), the model in a file (hal/linux/store.c).
+ * The loop waits on the data-ready edge, or on a timerfd at the rate when the line is not
+ * wired, under SCHED_FIFO when allowed; systemd's watchdog is fed if it asks.
+ * docs/boards/sbc.md. */
+#define _GNU_SOURCE
+#include <errno.h>
+#include <poll.h>
+#include <sched.h>
+#include <signal.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/socket.h>
+#include <sys/timerfd.h>
+#include <sys/un.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "app.h"
+#include "conf.h"
+#include "gpio.h"
+#include "hidg.h"
+#include "i2cdev.h"
+#include "imu.h"
+#include "qtrack/hal.h"
+#include "qtrack/proto.h"
+#include "store.h"
+
+static struct {
+    sbc_conf_t c;
+    app_t app;
+    lx_i2c_t i2c;
+    imu_dev_t imu;
+    int imu_ok;
+    lx_gpio_t *gpio;
+    lx_hidg_t hid, sensor;
+    int have_sensor;
+    int tick;         /* a sample is due (data-ready edge or timer) */
+    uint32_t rate;
+    char serial[32];
+} S;
+
+static volatile sig_atomic_t stop;
+static void on_signal(int s) { (void)s, stop = 1; }
+
+/* ---- hal.h ---- */
+uint32_t hal_time_us(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (uint32_t)((uint64_t)t.tv_sec * 1000000u + (uint64_t)t.tv_nsec / 1000u);
+}
+
+int hal_imu_read(hal_imu_sample_t *s)
+{
+    if (!S.imu_ok || !S.tick) return 0;
+    S.tick = 0;
+    memset(s, 0, sizeof *s);
+    if (imu_read(&S.imu, s) != IMU_OK) return -1;
+    s->t_us = hal_time_us();
+    return 1;
+}
+
+static int timer_fd = -1;
+static void timer_set(uint32_t hz)
+{
+    if (timer_fd < 0) return;
+    long ns = 1000000000L / (long)hz;
+    struct itimerspec it = {{ns / 1000000000L, ns % 1000000000L}, {ns / 1000000000L, ns % 1000000000L}};
+    timerfd_settime(timer_fd, 0, &it, NULL);
+}
+
+int hal_imu_set_rate(uint32_t hz)
+{
+    if (!S.imu_ok || hz < 1 || hz > 1000u) return 0;
+    imu_bus_t bus = lx_i2c_bus(&S.i2c);
+    if (imu_init(&S.imu, S.imu.chip, &bus, hz) != IMU_OK) return 0;
+    S.rate = S.imu.rate_hz;
+    timer_set(S.rate);
+    return (int)S.rate;
+}
+const char *hal_imu_name(void) { return S.imu_ok ? imu_chip_name(S.imu.chip) : "none"; }
+void hal_led(int on)
+{
+    if (S.gpio) lx_gpio_led(S.gpio, on);
+}
+int hal_button(void) { return S.gpio ? lx_gpio_button(S.gpio) : 0; }
+
+/* systemd's watchdog (WatchdogSec= in the unit): "WATCHDOG=1" to $NOTIFY_SOCKET */
+static void notify(const char *what)
+{
+    const char *p = getenv("NOTIFY_SOCKET");
+    if (!p || (p[0] != '/' && p[0] != '@') || strlen(p) >= sizeof((struct sockaddr_un *)0)->sun_path) return;
+    struct sockaddr_un a = {AF_UNIX, {0}};
+    memcpy(a.sun_path, p, strlen(p));
+    if (a.sun_path[0] == '@') a.sun_path[0] = '\0';
+    int fd = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+    if (fd < 0) return;
+    (void)sendto(fd, what, strlen(what), 0, (struct sockaddr *)&a, (socklen_t)(offsetof(struct sockaddr_un, sun_path) + strlen(p)));
+    close(fd);
+}
+
+static uint32_t last_kick;
+void hal_watchdog_kick(void)
+{
+    uint32_t now = hal_time_us();
+    if (now - last_kick > 200000u) notify("WATCHDOG=1"), last_kick = now;
+}
+void hal_enter_bootloader(void)
+{
+    fprintf(stderr, "qtrack-sbc: BOOT requested; a Linux board updates through its package, ignored\n");
+}
+const char *hal_board_name(void) { return "sbc-linux"; }
+const char *hal_serial(void) { return S.serial; }
+int hal_link_send_input(const uint8_t *r, uint16_t len) { return lx_hidg_send(&S.hid, r, len); }
+int hal_store_write(const uint8_t *d, uint32_t len) { return lx_store_write(S.c.model, d, len); }
+uint32_t hal_store_read(uint8_t *d, uint32_t cap) { return lx_store_read(S.c.model, d, cap); }
+
+/* ---- the gadget's feature reports ---- */
+static int vendor_get(void *ctx, uint8_t id, uint8_t *buf) { return app_get_feature(ctx, id, buf); }
+static int vendor_set(void *ctx, const uint8_t *d, uint16_t n) { return app_set_feature(ctx, d, n); }
+static int sensor_get(void *ctx, uint8_t id, uint8_t *buf)
+{
+    return id == QT_PROTO_SENSOR_ID ? app_sensor_get_feature(ctx, buf) : -1;
+}
+static int sensor_set(void *ctx, const uint8_t *d, uint16_t n) { return app_sensor_set_feature(ctx, d, n); }
+
+static int probe_imu(char *msg, size_t msglen)
+{
+    const imu_candidate_t *cand = imu_candidates;
+    for (unsigned i = 0; i < imu_ncandidates; i++) {
+        if (S.c.imu != SBC_IMU_AUTO && (int)cand[i].chip != S.c.imu) continue;
+        uint8_t addr = S.c.imu_addr >= 0 ? (uint8_t)S.c.imu_addr : cand[i].addr;
+        lx_i2c_close(&S.i2c);
+        if (lx_i2c_open(&S.i2c, S.c.i2c, addr, msg, msglen)) return -1;
+        imu_bus_t bus = lx_i2c_bus(&S.i2c);
+        if (imu_init(&S.imu, cand[i].chip, &bus, (uint32_t)S.c.rate_hz) == IMU_OK) return 0;
+    }
+    snprintf(msg, msglen, "%s: no IMU answers (%s at %s): check the wiring and `i2cdetect -y 1`", S.c.i2c,
+             S.c.imu == SBC_IMU_AUTO ? "any supported chip" : imu_chip_name((imu_chip_t)S.c.imu),
+             S.c.imu_addr >= 0 ? "the configured address" : "0x68/0x69/0x6A/0x6B");
+    return -1;
+}
+
+static const char usage[] =
+    "usage: qtrack-sbc [-c FILE] [--print-descriptor vendor|sensor] [--help]\n"
+    "The qtrack firmware on a Linux board in USB device mode (docs/boards/sbc.md).\n"
+    "-c FILE    configuration (default /etc/qtrack.conf; see tools/qtrack.conf)\n"
+    "--print-descriptor vendor|sensor   writes the HID report descriptor (binary) for the\n"
+    "           gadget's report_desc (tools/sbc-gadget.sh uses it)\n";
+
+int main(int argc, char **argv)
+{
+    const char *conf = "/etc/qtrack.conf";
+    int conf_required = 0;
+    for (int i = 1; i < argc; i++) {
+        if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
+            fputs(usage, stdout);
+            return 0;
+        } else if (!strcmp(argv[i], "-c") && i + 1 < argc) conf = argv[++i], conf_required = 1;
+        else if (!strcmp(argv[i], "--print-descriptor") && i + 1 < argc) {
+            const char *w = argv[++i];
+            int v = !strcmp(w, "vendor");
+            if (!v && strcmp(w, "sensor")) return fprintf(stderr, "qtrack-sbc: vendor or sensor\n"), 2;
+            size_t n = v ? qt_proto_hid_vendor_desc_len : qt_proto_hid_sensor_desc_len;
+            return fwrite(v ? qt_proto_hid_vendor_desc : qt_proto_hid_sensor_desc, 1, n, stdout) == n ? 0 : 1;
+        } else {
+            fprintf(stderr, "qtrack-sbc: unexpected '%s'\n%s", argv[i], usage);
+            return 2;
+        }
+    }
+    char msg[300] = "";
+    sbc_conf_defaults(&S.c);
+    if (sbc_conf_load(&S.c, conf, conf_required, msg, sizeof msg)) {
+        fprintf(stderr, "qtrack-sbc: %s\n", msg);
+        return 2;
+    }
+    signal(SIGINT, on_signal), signal(SIGTERM, on_signal), signal(SIGPIPE, SIG_IGN);
+    if (S.c.realtime) {
+        struct sched_param sp = {S.c.realtime};
+        if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0)
+            fprintf(stderr, "qtrack-sbc: running without SCHED_FIFO (%s; the unit grants CAP_SYS_NICE)\n", strerror(errno));
+    }
+    FILE *sn = fopen("/proc/device-tree/serial-number", "r");
+    if (!sn || !fgets(S.serial, sizeof S.serial, sn)) snprintf(S.serial, sizeof S.serial, "SBC%08lx", gethostid());
+    if (sn) fclose(sn);
+    S.serial[strcspn(S.serial, "\n")] = '\0';
+    S.i2c.fd = -1;
+    S.imu_ok = probe_imu(msg, sizeof msg) == 0;
+    if (!S.imu_ok) fprintf(stderr, "qtrack-sbc: %s; running without an IMU (INFO says IMU none)\n", msg);
+    msg[0] = '\0';
+    S.gpio = lx_gpio_open(S.c.gpiochip, S.c.drdy, S.c.led, S.c.button, msg, sizeof msg);
+    if (!S.gpio) {
+        fprintf(stderr, "qtrack-sbc: %s\n", msg);
+        return 1;
+    }
+    if (lx_hidg_open(&S.hid, S.c.hidg, msg, sizeof msg)) {
+        fprintf(stderr, "qtrack-sbc: %s\n", msg);
+        return 1;
+    }
+    S.have_sensor = S.c.sensor_hidg[0] && lx_hidg_open(&S.sensor, S.c.sensor_hidg, msg, sizeof msg) == 0;
+    if (S.c.sensor_hidg[0] && !S.have_sensor) fprintf(stderr, "qtrack-sbc: %s (no HID sensor interface)\n", msg);
+    int drdy = lx_gpio_drdy_fd(S.gpio);
+    if (drdy < 0) timer_fd = timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC);
+    app_init(&S.app);
+    qt_proto_config_t c0 = {(uint16_t)S.c.rate_hz, (uint8_t)S.c.mode, QT_PROTO_STREAM_ORIENT};
+    uint8_t rep[QT_PROTO_REPORT_LEN];
+    qt_proto_enc_config(&c0, rep);
+    (void)app_set_feature(&S.app, rep, sizeof rep);
+    S.rate = S.imu_ok ? S.imu.rate_hz : (uint32_t)S.c.rate_hz;
+    timer_set(S.rate);
+    fprintf(stderr, "qtrack-sbc: IMU %s on %s, %u Hz, paced by %s; reports on %s%s%s\n", hal_imu_name(), S.c.i2c, S.rate,
+            drdy >= 0 ? "the data-ready line" : "a timer", S.c.hidg, S.have_sensor ? " and " : "",
+            S.have_sensor ? S.c.sensor_hidg : "");
+    notify("READY=1");
+    const lx_hidg_app_t va = {&S.app, vendor_get, vendor_set}, sa = {&S.app, sensor_get, sensor_set};
+    uint32_t sensor_last = 0;
+    while (!stop) {
+        struct pollfd p[3] = {{drdy >= 0 ? drdy : timer_fd, POLLIN, 0}, {S.hid.fd, POLLIN | POLLPRI, 0},
+                              {S.have_sensor ? S.sensor.fd : -1, POLLIN | POLLPRI, 0}};
+        int r = poll(p, 3, 100);
+        if (r < 0 && errno != EINTR) break;
+        if (p[0].revents & POLLIN) {
+            if (drdy >= 0) (void)lx_gpio_drdy_ack(S.gpio);
+            else {
+                uint64_t ticks;
+                (void)!read(timer_fd, &ticks, sizeof ticks);
+            }
+            S.tick = 1;
+        }
+        if (p[1].revents) lx_hidg_service(&S.hid, p[1].revents, &va);
+        if (p[2].revents) lx_hidg_service(&S.sensor, p[2].revents, &sa);
+        (void)app_poll(&S.app);
+        uint32_t now = hal_time_us();
+        app_button(&S.app, hal_button(), now);
+        if (S.have_sensor && now - sensor_last >= S.app.sensor_interval_ms * 1000u) {
+            uint8_t sr[QT_PROTO_SENSOR_INPUT_LEN];
+            app_sensor_input(&S.app, sr);
+            if (lx_hidg_send(&S.sensor, sr, sizeof sr) == 0) sensor_last = now;
+        }
+    }
+    app_flush(&S.app);
+    fprintf(stderr, "qtrack-sbc: stopped after %lu samples (%u reports the host did not take)\n",
+            (unsigned long)S.app.st.c[QT_PROTO_ST_SAMPLES], S.hid.busy);
+    lx_hidg_close(&S.hid), lx_hidg_close(&S.sensor), lx_i2c_close(&S.i2c), lx_gpio_close(S.gpio);
+    return 0;
+}

@@ -1,0 +1,58 @@
+/* firmware/app/app.c: what the USB boards take from it besides the reports — the tare
+ * button's debounce (a press of 30 ms or more, on release) and the HID sensor interface's
+ * reports: the input report in the units of the HID Sensor usage tables (quaternion x, y, z,
+ * w in 1e-8, unit exponent -8), the feature report and its interval limits. The end-to-end
+ * behaviour of the app is tested through the boards (host_sim_board, host_qemu_*). */
+#include <stdlib.h>
+
+#include "app.h"
+#include "check.h"
+#include "hal_fake.h"
+
+static int32_t le32(const uint8_t *p) { return (int32_t)((uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24); }
+
+static int tared(const app_t *a) { return a->tared; } /* also the TARED bit of every report's status */
+
+int main(void)
+{
+    static app_t a;
+    app_init(&a);
+    /* button: bounce is ignored, a held press tares on release */
+    app_button(&a, 1, 1000), app_button(&a, 0, 1000 + 29999);
+    CHECK(!tared(&a), "a 30 ms less 1 us press is bounce");
+    app_button(&a, 1, 100000), app_button(&a, 1, 120000);
+    CHECK(!tared(&a), "nothing while held");
+    app_button(&a, 0, 130000);
+    CHECK(tared(&a), "released after 30 ms: tared");
+    app_button(&a, 0, 200000);
+    CHECK(tared(&a), "no second tare without a press");
+
+    /* sensor input report: a known rotation, 90 deg about z: (cos 45, 0, 0, sin 45) */
+#if defined(APP_FIXED) && APP_FIXED
+    a.last = (qt_qfix_t){759250125, 0, 0, 759250125};
+#else
+    a.last = (qt_quat_t){0.70710678f, 0, 0, 0.70710678f};
+#endif
+    uint8_t in[QT_PROTO_SENSOR_INPUT_LEN];
+    app_sensor_input(&a, in);
+    /* Q1.14 of 0.70710678 is 11585 (11585.24 rounded); 11585 / 16384 * 1e8 = 70709228.5 */
+    CHECK(in[0] == QT_PROTO_SENSOR_ID && in[1] == 1, "report ID 1, state ready");
+    CHECK(le32(in + 2) == 0 && le32(in + 6) == 0, "x = y = 0: %d %d", le32(in + 2), le32(in + 6));
+    CHECK(abs(le32(in + 10) - 70709229) <= 1 && abs(le32(in + 14) - 70709229) <= 1, "z = w = 0.70709229e8: %d %d",
+          le32(in + 10), le32(in + 14));
+    /* feature report: states and the 10 ms default interval */
+    uint8_t f[QT_PROTO_REPORT_LEN];
+    int n = app_sensor_get_feature(&a, f);
+    CHECK(n == QT_PROTO_SENSOR_FEATURE_LEN && f[0] == 1 && f[3] == 10 && !f[4] && !f[5] && !f[6], "feature: %d bytes, %u ms",
+          n, f[3]);
+    const uint8_t set20[7] = {1, 1, 1, 20, 0, 0, 0}, set1[7] = {1, 1, 1, 1, 0, 0, 0}, setbig[7] = {1, 1, 1, 0, 0, 1, 0};
+    CHECK(app_sensor_set_feature(&a, set20, 7) == 0 && a.sensor_interval_ms == 20, "interval 20 ms");
+    CHECK(app_sensor_set_feature(&a, set1, 7) == 0 && a.sensor_interval_ms == 4, "1 ms raised to the 4 ms the endpoint polls");
+    CHECK(app_sensor_set_feature(&a, setbig, 7) == 0 && a.sensor_interval_ms == 1000, "65536 ms capped at 1 s");
+    CHECK(app_sensor_set_feature(&a, set20, 6) == -1 && a.sensor_interval_ms == 1000, "a short report refused");
+    const uint8_t wrongid[7] = {2, 1, 1, 20, 0, 0, 0};
+    CHECK(app_sensor_set_feature(&a, wrongid, 7) == -1, "another report ID refused");
+    app_sensor_get_feature(&a, f);
+    CHECK(f[3] == 0xE8 && f[4] == 0x03, "the feature reads back 1000 ms");
+    return check_report("test_app");
+}
