@@ -85,3 +85,5 @@ if(TARGET qtrack-sbc)
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_sbc.py $<TARGET_FILE:qtrack> $<TARGET_FILE:qtrack-sbc>
                    ${PROJECT_SOURCE_DIR}/tools/sbc-gadget.sh)
 endif()
+# a hang (a link that never answers) fails in minutes, not at ctest's 25-minute default
+set_tests_properties(host_link_sim host_link_qemu_microbit host_link_faults PROPERTIES TIMEOUT 600)

@@ -171,6 +171,7 @@ elif MODE == "faults":
             tty.setraw(self.dev)
             self.m, self.s = os.openpty()
             tty.setraw(self.s)
+            os.set_blocking(self.m, False)
             self.path = os.ttyname(self.s)
             self.tool = None
             self.cut_after = None  # model chunks to pass before the tool is killed
@@ -186,6 +187,8 @@ elif MODE == "faults":
         def up(self):  # tool -> device
             buf = b""
             while self.alive:
+                if not select.select([self.m], [], [], 0.05)[0]:
+                    continue
                 try:
                     b = os.read(self.m, 4096)
                 except OSError:
@@ -194,6 +197,7 @@ elif MODE == "faults":
                 buf += b
                 while b"\x00" in buf:
                     f, buf = buf.split(b"\x00", 1)
+                    out = f + b"\x00"
                     with self.lock:
                         if self.tool is None:
                             continue
@@ -202,29 +206,33 @@ elif MODE == "faults":
                             self.chunks += 1
                             if self.cut_after is not None and self.chunks > self.cut_after:
                                 # the tool dies in the middle of sending this frame
-                                try:
-                                    os.write(self.dev, f[:len(f) // 2])
-                                except OSError:
-                                    return
+                                out = f[:len(f) // 2]
                                 os.kill(self.tool.pid, signal.SIGKILL)
                                 self.tool = None
                                 buf = b""
-                                continue
-                        try:
-                            os.write(self.dev, f + b"\x00")
-                        except OSError:
-                            return  # QEMU exited
+                    try:
+                        os.write(self.dev, out)
+                    except OSError:
+                        return  # QEMU exited
+                    if not out.endswith(b"\x00"):
+                        break
 
-        def down(self):  # device -> tool
-            pos = 0
+        def down(self):  # device -> tool, only while a tool is attached: otherwise the UART
+            pos = 0      # backs up and the device waits (its watchdog is kicked meanwhile)
             while self.alive:
+                with self.lock:
+                    tool = self.tool
+                if tool is None or not select.select([self.dev], [], [], 0.05)[0]:
+                    if tool is None:
+                        time.sleep(0.005)
+                    continue
                 try:
                     b = bytearray(os.read(self.dev, 4096))
                 except OSError:
                     return  # QEMU exited
                 with self.lock:
-                    if self.tool is None:
-                        continue
+                    if self.tool is not tool:
+                        continue  # the tool left meanwhile: dropped, as on a wire with nobody there
                     for i, c in enumerate(b):
                         if c == 0:
                             self.frames_out += 1
@@ -236,7 +244,13 @@ elif MODE == "faults":
                             b[i] ^= 0x80
                             self.spoiled += 1
                         pos += 1
-                    os.write(self.m, bytes(b))
+                data = bytes(b)  # written without the lock, given up when the tool goes
+                while data and self.alive and self.tool is tool:
+                    if select.select([], [self.m], [], 0.05)[1]:
+                        try:
+                            data = data[os.write(self.m, data):]
+                        except BlockingIOError:
+                            pass
 
         def run(self, args, **kw):
             """Runs the tool through the relay; returns (returncode, stderr+stdout)."""
