@@ -45,8 +45,10 @@ static int run(char *const argv[], int quiet, char *out, size_t outlen)
     if (out) {
         close(pfd[1]);
         ssize_t k;
-        while ((k = read(pfd[0], out + n, outlen - 1 - n)) > 0 && n + (size_t)k < outlen - 1) n += (size_t)k;
-        if (k > 0) n += (size_t)k;
+        char rest[512];
+        while (n < outlen - 1 && (k = read(pfd[0], out + n, outlen - 1 - n)) > 0) n += (size_t)k;
+        while (read(pfd[0], rest, sizeof rest) > 0) { /* the rest, so the child never blocks on the pipe */
+        }
         out[n] = '\0';
         close(pfd[0]);
     }

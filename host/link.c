@@ -18,7 +18,6 @@
 
 #include <hidapi/hidapi.h>
 
-
 struct host_link {
     hid_device *hid; /* hid: transport; else the byte-stream fds */
     int rfd, wfd;
@@ -230,8 +229,6 @@ static int queue_grow(host_link_t *l)
     return 0;
 }
 
-/* Reads and dispatches frames until one of kind `want` (0: an input report) is ready or
- * the timeout passes. 1 ready, 0 timeout, -1 closed. */
 static int64_t now_ms(void)
 {
     struct timespec t;
@@ -239,6 +236,8 @@ static int64_t now_ms(void)
     return (int64_t)t.tv_sec * 1000 + t.tv_nsec / 1000000;
 }
 
+/* Reads and dispatches frames until one of kind `want` (0: an input report) is ready or
+ * the timeout passes. 1 ready, 0 timeout, -1 closed. */
 static int pump(host_link_t *l, int want, int timeout_ms)
 {
     int64_t deadline = now_ms() + timeout_ms;

@@ -15,14 +15,6 @@
 
 const char board_name[] = "qemu-mps2-an386";
 
-/* Between polls of a peripheral that is not ready: every register read stops QEMU's vCPU for
- * the I/O lock that its main loop needs to move the bytes, so a tight poll slows both. */
-void board_pause(void)
-{
-    for (volatile uint32_t i = 0; i < 64u; i++) {
-    }
-}
-
 void board_uart_init(void)
 {
     UART0_BAUDDIV = 16u;

@@ -84,8 +84,8 @@ void app_button(app_t *a, int pressed, uint32_t now_us);
 
 /* The HID sensor interface of USB boards (proto.h, report ID QT_PROTO_SENSOR_ID): the input
  * report of the current pose, the feature report (reporting and power state, report
- * interval) and its SET (0, or -1 malformed). app_sensor_due says when the next input report
- * is due (every sensor_interval_ms). */
+ * interval) and its SET (0, or -1 malformed). The board sends an input report every
+ * sensor_interval_ms. */
 void app_sensor_input(const app_t *a, uint8_t out[QT_PROTO_SENSOR_INPUT_LEN]);
 int app_sensor_get_feature(const app_t *a, uint8_t *buf); /* its length */
 int app_sensor_set_feature(app_t *a, const uint8_t *d, uint16_t n);
