@@ -32,6 +32,7 @@ static const char learn_help[] =
     "grid:     --max-share F (0.29): grow the dilation through a fixed schedule, up to this share\n"
     "          of rotation space, to generalize to new people; or set it yourself with\n"
     "          --dilate DEG, --pool DEG (twist ranges pooled over neighbours), --twist-margin BINS;\n"
+    "          --fill-share F (0.2975): then fill the notches of the boundary up to this share (0: no)\n"
     "          --cells N (10) per cube-face edge\n"
     "cone:     --coverage F (0.999)\n"
     "implicit: --primitives K (32), --growth F (1.0), --coverage F (0.999)\n";
@@ -140,6 +141,7 @@ int cmd_learn(int argc, char **argv)
             o.axis = v[0] - 'x';
         } else if (!strcmp(a, "--cells")) bad = host_parse_list(v, d, 1) || d[0] != floor(d[0]), o.grid_n = (int)d[0];
         else if (!strcmp(a, "--max-share")) bad = host_parse_list(v, &o.max_share, 1) || o.max_share < 0 || o.max_share > 1;
+        else if (!strcmp(a, "--fill-share")) bad = host_parse_list(v, &o.fill_share, 1) || o.fill_share < 0 || o.fill_share > 1;
         else if (!strcmp(a, "--dilate")) bad = host_parse_list(v, &o.dilate_deg, 1) || o.dilate_deg < 0, o.max_share = 0;
         else if (!strcmp(a, "--pool")) bad = host_parse_list(v, &o.pool_deg, 1) || o.pool_deg < 0, o.max_share = 0;
         else if (!strcmp(a, "--twist-margin")) bad = host_parse_list(v, d, 1) || d[0] < 0 || d[0] > 16, o.twist_margin = (int)d[0], o.max_share = 0;

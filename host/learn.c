@@ -20,6 +20,7 @@ void host_learn_defaults(host_learn_opts_t *o)
     o->axis = -1;
     o->ref = qt_quatd_identity();
     o->max_share = 0.29;
+    o->fill_share = 0.2975;
     o->grid_n = 10;
     o->dilate_deg = 10;
     o->pool_deg = 19;
@@ -219,6 +220,64 @@ static long grid_once(const qt_quatd_t *q, size_t n, int axis, qt_quatd_t ref, c
 static const double grid_levels[][3] = {{6, 12, 1},  {8, 15, 1},  {9, 17, 2},  {10, 19, 2}, {12, 22, 2},
                                         {14, 24, 3}, {16, 26, 3}, {18, 28, 3}, {20, 30, 3}, {20, 40, 2}};
 
+/* Closing the model's notches (a morphological closing, bounded by the budget): an entry
+ * (cell, twist bin) outside the model that has at least FILL_MIN of its ten neighbours
+ * inside — the eight cells around it (centres within 1.6 cell widths) at its twist bin, and
+ * its own cell at the two next bins — is added, the most surrounded first, three passes,
+ * while the exact share stays within max_share. A new person's poses that the dilation
+ * misses lie one cell or one bin outside it (docs/limits.md); the notches are where those
+ * are likeliest, and cost far less than a whole further level of dilation. */
+#define FILL_MIN 5
+static void grid_fill(uint8_t *out, size_t len, double max_share)
+{
+    qt_qvol_t m;
+    if (qt_qvol_load(&m, out, len) != QT_QVOL_OK) return;
+    int N = m.p1, B = QT_QVOL_GRID_BINS;
+    size_t cells = 6u * (size_t)N * (size_t)N;
+    uint32_t *mask = malloc(cells * sizeof *mask);
+    qt_vec3d_t *ctr = malloc(cells * sizeof *ctr);
+    double *sa = malloc(cells * sizeof *sa);
+    int *score = malloc(cells * (size_t)B * sizeof *score);
+    if (!mask || !ctr || !sa || !score) goto done;
+    double share = 0;
+    for (int f = 0; f < 6; f++)
+        for (int i = 0; i < N; i++)
+            for (int j = 0; j < N; j++) {
+                size_t c = (size_t)(f * N + i) * N + j;
+                mask[c] = qt_qvol_get_u32(m.part + 4u * (uint32_t)c);
+                ctr[c] = cell_center(f, i, j, N);
+                sa[c] = rect_solid_angle(2.0 * i / N - 1, 2.0 * (i + 1) / N - 1, 2.0 * j / N - 1, 2.0 * (j + 1) / N - 1);
+                for (int b = 0; b < B; b++) share += ((mask[c] >> b) & 1u) * sa[c] / (4 * PI * B);
+            }
+    double near = cos(1.6 * (PI / 2) / N);
+    for (int pass = 0; pass < 3; pass++) {
+        int best = 0;
+        for (size_t c = 0; c < cells; c++)
+            for (int b = 0; b < B; b++) {
+                int sc = 0;
+                if (!((mask[c] >> b) & 1u)) {
+                    sc += (int)((mask[c] >> ((b + 1) % B)) & 1u) + (int)((mask[c] >> ((b + B - 1) % B)) & 1u);
+                    for (size_t e = 0; e < cells; e++)
+                        if (e != c && ((mask[e] >> b) & 1u) && qt_vec3d_dot(ctr[c], ctr[e]) >= near) sc++;
+                }
+                score[c * (size_t)B + (size_t)b] = sc;
+                if (sc > best) best = sc;
+            }
+        for (int want = best; want >= FILL_MIN; want--)
+            for (size_t c = 0; c < cells; c++)
+                for (int b = 0; b < B; b++) {
+                    if (score[c * (size_t)B + (size_t)b] != want) continue;
+                    double add = sa[c] / (4 * PI * B);
+                    if (share + add > max_share) continue;
+                    mask[c] |= 1u << b, share += add;
+                }
+    }
+    for (size_t c = 0; c < cells; c++) qt_qvol_put_u32(out + QT_QVOL_HEADER_LEN + QT_QVOL_COMMON_LEN + 4 * c, mask[c]);
+    host_qvol_seal(out, QT_QVOL_GRID, (uint32_t)(len - QT_QVOL_HEADER_LEN));
+done:
+    free(mask), free(ctr), free(sa), free(score);
+}
+
 static long learn_grid(const qt_quatd_t *q, size_t n, int axis, qt_quatd_t ref, const host_learn_opts_t *o,
                        uint8_t *out, size_t cap, char *msg, size_t msglen)
 {
@@ -236,9 +295,17 @@ static long learn_grid(const qt_quatd_t *q, size_t n, int axis, qt_quatd_t ref, 
     }
     t.dilate_deg = grid_levels[best][0], t.pool_deg = grid_levels[best][1], t.twist_margin = (int)grid_levels[best][2];
     long len = grid_once(q, n, axis, ref, &t, out, cap, msg, msglen);
+    double filled = best_share;
+    if (len >= 0 && o->fill_share > best_share) {
+        grid_fill(out, (size_t)len, o->fill_share);
+        qt_qvol_t m;
+        if (qt_qvol_load(&m, out, (size_t)len) == QT_QVOL_OK) filled = host_qvol_grid_share(&m);
+    }
     if (len >= 0)
-        snprintf(msg, msglen, "grid: dilate %.0f deg, pool %.0f deg, twist margin %d bins: %.1f%% of rotation space",
-                 t.dilate_deg, t.pool_deg, t.twist_margin, 100 * best_share);
+        snprintf(msg, msglen,
+                 "grid: dilate %.0f deg, pool %.0f deg, twist margin %d bins: %.1f%% of rotation space, %.1f%% with "
+                 "its notches filled",
+                 t.dilate_deg, t.pool_deg, t.twist_margin, 100 * best_share, 100 * filled);
     return len;
 }
 

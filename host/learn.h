@@ -17,6 +17,7 @@ typedef struct {
     /* grid */
     double max_share;     /* grow the dilation through a schedule up to this share of
                              rotation space (default 0.29); 0: use the three values below */
+    double fill_share;    /* then fill the grid's notches up to this share (default 0.2975; 0 none) */
     int grid_n;           /* cells per cube-face edge (default 10) */
     double dilate_deg;    /* directions within this of a sample's cell are kept (default 10) */
     double pool_deg;      /* twist ranges are pooled from cells within this (default 19) */

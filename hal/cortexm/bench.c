@@ -35,7 +35,7 @@ const char *hal_board_name(void) { return "bench"; }
 const char *hal_serial(void) { return "BENCH"; }
 
 static hal_imu_sample_t smp[NS];
-static uint8_t model[1024]; /* a cone or implicit model; grids are larger */
+static uint8_t model[2560]; /* the default kind, a grid (2436 bytes), fits */
 static app_t app;
 volatile int32_t bench_sink;
 

@@ -206,7 +206,7 @@ def boards(build):
     subprocess.run([os.path.join(build, "boards", "sim", "qtrack-sim-board"), "shoulder", "--duration", "5",
                     "--imu-out", imu], stdin=subprocess.DEVNULL, capture_output=True, check=True)
     run_qt(build, "sim", "shoulder", "--seed", "1", "--duration", "25", "--rate", "50", "-o", sim)
-    run_qt(build, "learn", sim, "--kind", "cone", "-o", model)
+    run_qt(build, "learn", sim, "-o", model)  # the default kind (a grid)
     table = {}
     for preset, machine, name, what in BOARD_IMAGES:
         elf = os.path.join("build", preset, "boards", preset, name + ".elf")

@@ -45,9 +45,10 @@ if len(sys.argv) > 3 and sys.argv[2] == "--loso":
         sys.exit(77)
     subjects = sorted({os.path.basename(f).split("_")[0] for f in files})
     check(len(subjects) == 4, "four subjects: %s" % subjects)
-    # what the default kind reaches (docs/limits.md); the goal is 0.99 on every subject,
-    # which cmu005 (a dancer, twisting the arm beyond the others) does not reach at 30%
-    floor = {"cmu002": 0.997, "cmu005": 0.98, "cmu006": 0.999, "cmu131": 0.999}
+    # what the default kind reaches (docs/limits.md): the goal, 0.99 on every subject at no
+    # more than 30% of rotation space; cmu005 (a dancer, twisting the arm beyond the others)
+    # is the closest, at 0.9906
+    floor = {"cmu002": 0.998, "cmu005": 0.99, "cmu006": 0.999, "cmu131": 0.999}
     for s in subjects:
         train = [f for f in files if not os.path.basename(f).startswith(s + "_")]
         test = [f for f in files if os.path.basename(f).startswith(s + "_")]
