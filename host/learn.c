@@ -228,18 +228,20 @@ static const double grid_levels[][3] = {{6, 12, 1},  {8, 15, 1},  {9, 17, 2},  {
  * misses lie one cell or one bin outside it (docs/limits.md); the notches are where those
  * are likeliest, and cost far less than a whole further level of dilation. */
 #define FILL_MIN 5
-static void grid_fill(uint8_t *out, size_t len, double max_share)
+/* Returns the model's share afterwards (-1: out of memory, the model unchanged). */
+static double grid_fill(uint8_t *out, size_t len, double max_share)
 {
     qt_qvol_t m;
-    if (qt_qvol_load(&m, out, len) != QT_QVOL_OK) return;
+    if (qt_qvol_load(&m, out, len) != QT_QVOL_OK) return -1;
     int N = m.p1, B = QT_QVOL_GRID_BINS;
     size_t cells = 6u * (size_t)N * (size_t)N;
+    double share = host_qvol_grid_share(&m);
     uint32_t *mask = malloc(cells * sizeof *mask);
     qt_vec3d_t *ctr = malloc(cells * sizeof *ctr);
     double *sa = malloc(cells * sizeof *sa);
     int *score = malloc(cells * (size_t)B * sizeof *score);
-    if (!mask || !ctr || !sa || !score) goto done;
-    double share = 0;
+    size_t *first = malloc((cells + 1) * sizeof *first), *nb = NULL;
+    if (!mask || !ctr || !sa || !score || !first) goto fail;
     for (int f = 0; f < 6; f++)
         for (int i = 0; i < N; i++)
             for (int j = 0; j < N; j++) {
@@ -247,9 +249,23 @@ static void grid_fill(uint8_t *out, size_t len, double max_share)
                 mask[c] = qt_qvol_get_u32(m.part + 4u * (uint32_t)c);
                 ctr[c] = cell_center(f, i, j, N);
                 sa[c] = rect_solid_angle(2.0 * i / N - 1, 2.0 * (i + 1) / N - 1, 2.0 * j / N - 1, 2.0 * (j + 1) / N - 1);
-                for (int b = 0; b < B; b++) share += ((mask[c] >> b) & 1u) * sa[c] / (4 * PI * B);
             }
+    /* each cell's neighbours, once (their number varies across a face and at its edges) */
     double near = cos(1.6 * (PI / 2) / N);
+    size_t total = 0;
+    for (int pass = 0; pass < 2; pass++) {
+        total = 0;
+        for (size_t c = 0; c < cells; c++) {
+            first[c] = total;
+            for (size_t e = 0; e < cells; e++)
+                if (e != c && qt_vec3d_dot(ctr[c], ctr[e]) >= near) {
+                    if (nb) nb[total] = e;
+                    total++;
+                }
+        }
+        first[cells] = total;
+        if (!nb && !(nb = malloc((total ? total : 1) * sizeof *nb))) goto fail;
+    }
     for (int pass = 0; pass < 3; pass++) {
         int best = 0;
         for (size_t c = 0; c < cells; c++)
@@ -257,8 +273,7 @@ static void grid_fill(uint8_t *out, size_t len, double max_share)
                 int sc = 0;
                 if (!((mask[c] >> b) & 1u)) {
                     sc += (int)((mask[c] >> ((b + 1) % B)) & 1u) + (int)((mask[c] >> ((b + B - 1) % B)) & 1u);
-                    for (size_t e = 0; e < cells; e++)
-                        if (e != c && ((mask[e] >> b) & 1u) && qt_vec3d_dot(ctr[c], ctr[e]) >= near) sc++;
+                    for (size_t k = first[c]; k < first[c + 1]; k++) sc += (int)((mask[nb[k]] >> b) & 1u);
                 }
                 score[c * (size_t)B + (size_t)b] = sc;
                 if (sc > best) best = sc;
@@ -274,8 +289,11 @@ static void grid_fill(uint8_t *out, size_t len, double max_share)
     }
     for (size_t c = 0; c < cells; c++) qt_qvol_put_u32(out + QT_QVOL_HEADER_LEN + QT_QVOL_COMMON_LEN + 4 * c, mask[c]);
     host_qvol_seal(out, QT_QVOL_GRID, (uint32_t)(len - QT_QVOL_HEADER_LEN));
-done:
-    free(mask), free(ctr), free(sa), free(score);
+    free(mask), free(ctr), free(sa), free(score), free(first), free(nb);
+    return share;
+fail:
+    free(mask), free(ctr), free(sa), free(score), free(first), free(nb);
+    return -1;
 }
 
 static long learn_grid(const qt_quatd_t *q, size_t n, int axis, qt_quatd_t ref, const host_learn_opts_t *o,
@@ -297,9 +315,11 @@ static long learn_grid(const qt_quatd_t *q, size_t n, int axis, qt_quatd_t ref, 
     long len = grid_once(q, n, axis, ref, &t, out, cap, msg, msglen);
     double filled = best_share;
     if (len >= 0 && o->fill_share > best_share) {
-        grid_fill(out, (size_t)len, o->fill_share);
-        qt_qvol_t m;
-        if (qt_qvol_load(&m, out, (size_t)len) == QT_QVOL_OK) filled = host_qvol_grid_share(&m);
+        filled = grid_fill(out, (size_t)len, o->fill_share);
+        if (filled < 0) {
+            snprintf(msg, msglen, "out of memory");
+            return -1;
+        }
     }
     if (len >= 0)
         snprintf(msg, msglen,

@@ -57,6 +57,12 @@ for fn, iface, length in (("hid.usb0", 0, b"64\n"), ("hid.usb1", 1, b"18\n")):
     d = attr("functions/%s/report_desc" % fn)
     check(d == hexes[iface] and len(d) > 20, "%s: the report descriptor of interface %d (%d bytes, qtrack descriptor "
           "%d)" % (fn, iface, len(d), len(hexes[iface])))
+    # and what f_hid and the host's HID drivers key on, read from the bytes (HID 1.11 6.2.2.7,
+    # HID Usage Tables: vendor page 0xFF00; Sensors page 0x20, Device Orientation 0x8A):
+    # the first item sets the usage page, the last closes the application collection
+    want = bytes([0x06, 0x00, 0xFF]) if iface == 0 else bytes([0x05, 0x20])
+    check(d.startswith(want) and d.endswith(b"\xc0"), "%s: usage page %s first, End Collection last" %
+          (fn, "0xFF00" if iface == 0 else "0x20 (Sensors)"))
     check(os.path.islink(os.path.join(G, "configs/c.1", fn)), "%s linked into configuration 1" % fn)
 rc, out = gadget("up")
 check(rc == 0 and "already up" in out, "up twice: %s" % out)

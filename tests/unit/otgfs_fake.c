@@ -28,10 +28,8 @@ static struct {
     int rx_head, rx_n;
     int rx_kind[RXCAP];  /* 1 status entry, 0 data */
     int data_owed;       /* data words the port must read before the next pop */
-    int pending_stup, pending_oxfrc; /* set when the matching status entry is popped */
     uint32_t tx[NEP][64]; /* TX FIFO words per IN endpoint */
     int tx_n[NEP];
-    int tx_written_enabled[NEP];
     uint8_t addr, host_addr;
     int set_address_status; /* an SET_ADDRESS whose status stage is to come */
     uint8_t new_addr;
@@ -187,7 +185,6 @@ void otgfs_wr(uint32_t off, uint32_t v)
                 else if (v & (1u << 26)) keep &= ~(1u << 17);     /* CNAK */
                 else keep |= *ctl & (1u << 17);
                 if (n == 0) keep |= 1u << 15;                     /* EP0 is always active */
-                if (in && (v & (1u << 31)) && !(*ctl & (1u << 31))) K.tx_written_enabled[n] = 0;
                 *ctl = keep;
                 break;
             }
