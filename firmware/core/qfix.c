@@ -12,7 +12,7 @@ int32_t qt_fix_sat32(int64_t v)
     return (int32_t)v;
 }
 
-int32_t qt_fix_mul30(int32_t a, int32_t b) { return qt_fix_sat32(rshr((int64_t)a * b, 30)); }
+int32_t qt_fix_mul30(int32_t a, int32_t b) { return qt_fix_sat32(rshr(qt_fix_mul64(a, b), 30)); }
 
 qt_qfix_t qt_qfix_identity(void)
 {
@@ -20,18 +20,72 @@ qt_qfix_t qt_qfix_identity(void)
     return q;
 }
 
+#if defined(__ARM_ARCH_6M__) && defined(__GNUC__)
+/* (hi:lo) +- (a b >> 2) on ARMv6-M: qt_fix_mul64's 18 instructions, then the shift and the
+ * accumulation in the same registers (24 in all; the C form spills on the M0's 8 low
+ * registers). The result is the C form's to the bit. */
+#define QT_MAC_SH2(OP_LO, OP_HI)                                                                          \
+    do {                                                                                                  \
+        uint32_t t0_, t1_, p_;                                                                            \
+        __asm__(".syntax unified\n\t"                                                                     \
+                "uxth %[t0], %[a]\n\tasrs %[a], %[a], #16\n\tuxth %[t1], %[b]\n\tasrs %[b], %[b], #16\n\t"  \
+                "movs %[p], %[t0]\n\tmuls %[p], %[t1]\n\tmuls %[t0], %[b]\n\tmuls %[b], %[a]\n\t"            \
+                "muls %[t1], %[a]\n\t"                                                                     \
+                "lsls %[a], %[t0], #16\n\tasrs %[t0], %[t0], #16\n\tadds %[p], %[p], %[a]\n\tadcs %[b], %[t0]\n\t" \
+                "lsls %[a], %[t1], #16\n\tasrs %[t1], %[t1], #16\n\tadds %[p], %[p], %[a]\n\tadcs %[b], %[t1]\n\t" \
+                "lsrs %[p], %[p], #2\n\tlsls %[a], %[b], #30\n\torrs %[p], %[a]\n\tasrs %[b], %[b], #2\n\t"    \
+                OP_LO " %[lo], %[lo], %[p]\n\t" OP_HI " %[hi], %[b]"                                       \
+                : [lo] "+l"(lo_), [hi] "+l"(hi_), [t0] "=&l"(t0_), [t1] "=&l"(t1_), [p] "=&l"(p_),         \
+                  [a] "+l"(a_), [b] "+l"(b_)                                                              \
+                :                                                                                         \
+                : "cc");                                                                                  \
+    } while (0)
+
+static inline void mac_add(uint32_t *lo, uint32_t *hi, int32_t a_, int32_t b_)
+{
+    uint32_t lo_ = *lo, hi_ = *hi;
+    QT_MAC_SH2("adds", "adcs");
+    *lo = lo_, *hi = hi_;
+}
+
+static inline void mac_sub(uint32_t *lo, uint32_t *hi, int32_t a_, int32_t b_)
+{
+    uint32_t lo_ = *lo, hi_ = *hi;
+    QT_MAC_SH2("subs", "sbcs");
+    *lo = lo_, *hi = hi_;
+}
+
+/* sa a0 b0 + sb a1 b1 + ..., each product >> 2 first; s* = 1 add, 0 subtract; Q58 */
+static int64_t dot4_sh2(int32_t a0, int32_t b0, int s1, int32_t a1, int32_t b1, int s2, int32_t a2, int32_t b2,
+                        int s3, int32_t a3, int32_t b3)
+{
+    uint32_t lo = 0, hi = 0;
+    mac_add(&lo, &hi, a0, b0);
+    if (s1) mac_add(&lo, &hi, a1, b1);
+    else mac_sub(&lo, &hi, a1, b1);
+    if (s2) mac_add(&lo, &hi, a2, b2);
+    else mac_sub(&lo, &hi, a2, b2);
+    if (s3) mac_add(&lo, &hi, a3, b3);
+    else mac_sub(&lo, &hi, a3, b3);
+    return (int64_t)(((uint64_t)hi << 32) | lo);
+}
+#else
+static int64_t sh2p(int32_t a, int32_t b, int s) { return s ? qt_fix_mul64(a, b) >> 2 : -(qt_fix_mul64(a, b) >> 2); }
+static int64_t dot4_sh2(int32_t a0, int32_t b0, int s1, int32_t a1, int32_t b1, int s2, int32_t a2, int32_t b2,
+                        int s3, int32_t a3, int32_t b3)
+{
+    return (qt_fix_mul64(a0, b0) >> 2) + sh2p(a1, b1, s1) + sh2p(a2, b2, s2) + sh2p(a3, b3, s3);
+}
+#endif
+
 qt_qfix_t qt_qfix_mul(qt_qfix_t a, qt_qfix_t b)
 {
     /* Each product is Q2.60 and up to 2^62; four of them may overflow int64, so each is
      * taken to Q58 first (the 2 bits lost are 2^-28 of an output LSB). */
-    int64_t w = ((int64_t)a.w * b.w >> 2) - ((int64_t)a.x * b.x >> 2) - ((int64_t)a.y * b.y >> 2) -
-                ((int64_t)a.z * b.z >> 2);
-    int64_t x = ((int64_t)a.w * b.x >> 2) + ((int64_t)a.x * b.w >> 2) + ((int64_t)a.y * b.z >> 2) -
-                ((int64_t)a.z * b.y >> 2);
-    int64_t y = ((int64_t)a.w * b.y >> 2) - ((int64_t)a.x * b.z >> 2) + ((int64_t)a.y * b.w >> 2) +
-                ((int64_t)a.z * b.x >> 2);
-    int64_t z = ((int64_t)a.w * b.z >> 2) + ((int64_t)a.x * b.y >> 2) - ((int64_t)a.y * b.x >> 2) +
-                ((int64_t)a.z * b.w >> 2);
+    int64_t w = dot4_sh2(a.w, b.w, 0, a.x, b.x, 0, a.y, b.y, 0, a.z, b.z);
+    int64_t x = dot4_sh2(a.w, b.x, 1, a.x, b.w, 1, a.y, b.z, 0, a.z, b.y);
+    int64_t y = dot4_sh2(a.w, b.y, 0, a.x, b.z, 1, a.y, b.w, 1, a.z, b.x);
+    int64_t z = dot4_sh2(a.w, b.z, 1, a.x, b.y, 0, a.y, b.x, 1, a.z, b.w);
     qt_qfix_t r = {qt_fix_sat32(rshr(w, 28)), qt_fix_sat32(rshr(x, 28)), qt_fix_sat32(rshr(y, 28)),
                    qt_fix_sat32(rshr(z, 28))};
     return r;
@@ -54,8 +108,8 @@ qt_qfix_t qt_qfix_neg(qt_qfix_t q)
 int64_t qt_qfix_dot(qt_qfix_t a, qt_qfix_t b)
 {
     /* Q58 sum (see mul), returned as Q60 saturated: the sign is what callers use. */
-    int64_t s = ((int64_t)a.w * b.w >> 2) + ((int64_t)a.x * b.x >> 2) + ((int64_t)a.y * b.y >> 2) +
-                ((int64_t)a.z * b.z >> 2);
+    int64_t s = (qt_fix_mul64(a.w, b.w) >> 2) + (qt_fix_mul64(a.x, b.x) >> 2) + (qt_fix_mul64(a.y, b.y) >> 2) +
+                (qt_fix_mul64(a.z, b.z) >> 2);
     if (s > INT64_MAX / 4) return INT64_MAX;
     if (s < INT64_MIN / 4) return INT64_MIN;
     return s * 4;
@@ -83,8 +137,8 @@ uint32_t qt_fix_isqrt64(uint64_t v)
 /* Sum of squares of four Q1.30 values: Q2.60 in uint64 (< 4 * 2^62, no overflow). */
 static uint64_t sumsq4(int32_t a, int32_t b, int32_t c, int32_t d)
 {
-    return (uint64_t)((int64_t)a * a) + (uint64_t)((int64_t)b * b) + (uint64_t)((int64_t)c * c) +
-           (uint64_t)((int64_t)d * d);
+    return (uint64_t)qt_fix_mul64(a, a) + (uint64_t)qt_fix_mul64(b, b) + (uint64_t)qt_fix_mul64(c, c) +
+           (uint64_t)qt_fix_mul64(d, d);
 }
 
 /* Near-unit path: with s = 2^60 (1 + d), 1/sqrt(1 + d) = 1 - d/2 + O(d^2). Exact to
@@ -134,7 +188,7 @@ static qt_qfix_t scale_q32(qt_qfix_t q, int64_t f32)
 
 static int32_t scale_exp(int32_t v, int32_t y31, int e)
 {
-    int64_t p = (int64_t)v * y31; /* Q(30+31) */
+    int64_t p = qt_fix_mul64(v, y31); /* Q(30+31) */
     int sh = 31 - e;
     if (sh <= 0) return qt_fix_sat32(p * ((int64_t)1 << (-sh > 30 ? 30 : -sh))); /* no shift of a negative */
     if (sh >= 63) return 0;
@@ -166,9 +220,9 @@ qt_vfix_t qt_qfix_rotate(qt_qfix_t q, qt_vfix_t v)
     /* v' = v + w t + u x t, t = 2 u x v. |u| <= 1 (Q30), |v| < 2^30 raw: t in Q(n+30)
      * is < 2^62; it is carried in Q(n+1) (< 2^32) so that the second products fit int64,
      * and only the final sum is rounded to Qn. */
-    int64_t tx = rshr(2 * ((int64_t)q.y * v.z - (int64_t)q.z * v.y), 29);
-    int64_t ty = rshr(2 * ((int64_t)q.z * v.x - (int64_t)q.x * v.z), 29);
-    int64_t tz = rshr(2 * ((int64_t)q.x * v.y - (int64_t)q.y * v.x), 29);
+    int64_t tx = rshr(2 * (qt_fix_mul64(q.y, v.z) - qt_fix_mul64(q.z, v.y)), 29);
+    int64_t ty = rshr(2 * (qt_fix_mul64(q.z, v.x) - qt_fix_mul64(q.x, v.z)), 29);
+    int64_t tz = rshr(2 * (qt_fix_mul64(q.x, v.y) - qt_fix_mul64(q.y, v.x)), 29);
     int64_t ox = ((int64_t)v.x * 2) + rshr(q.w * tx, 30) + rshr(q.y * tz - q.z * ty, 30);
     int64_t oy = ((int64_t)v.y * 2) + rshr(q.w * ty, 30) + rshr(q.z * tx - q.x * tz, 30);
     int64_t oz = ((int64_t)v.z * 2) + rshr(q.w * tz, 30) + rshr(q.x * ty - q.y * tx, 30);
@@ -178,9 +232,9 @@ qt_vfix_t qt_qfix_rotate(qt_qfix_t q, qt_vfix_t v)
 
 qt_mfix_t qt_qfix_to_mat(qt_qfix_t q)
 {
-    int64_t xx = (int64_t)q.x * q.x, yy = (int64_t)q.y * q.y, zz = (int64_t)q.z * q.z;
-    int64_t xy = (int64_t)q.x * q.y, xz = (int64_t)q.x * q.z, yz = (int64_t)q.y * q.z;
-    int64_t wx = (int64_t)q.w * q.x, wy = (int64_t)q.w * q.y, wz = (int64_t)q.w * q.z;
+    int64_t xx = qt_fix_mul64(q.x, q.x), yy = qt_fix_mul64(q.y, q.y), zz = qt_fix_mul64(q.z, q.z);
+    int64_t xy = qt_fix_mul64(q.x, q.y), xz = qt_fix_mul64(q.x, q.z), yz = qt_fix_mul64(q.y, q.z);
+    int64_t wx = qt_fix_mul64(q.w, q.x), wy = qt_fix_mul64(q.w, q.y), wz = qt_fix_mul64(q.w, q.z);
     int64_t one = (int64_t)1 << 30;
     qt_mfix_t m;
     /* Q60 sums of two products (< 2^62 for unit q); 2 * Q60 -> Q30 is >> 29 */

@@ -5,6 +5,8 @@
 
 #include "qtrack/crc.h"
 
+#define Q30F(v) ((float)(v) * (1.0f / 1073741824.0f))
+
 uint32_t qt_qvol_get_u32(const uint8_t *p)
 {
     return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
@@ -79,6 +81,8 @@ qt_qvol_err_t qt_qvol_load(qt_qvol_t *m, const uint8_t *b, size_t len)
     m->kind = (qt_qvol_kind_t)kind;
     m->axis = axis, m->p1 = p1, m->p2 = p2, m->p3 = p3;
     m->ref = ref;
+    m->ref_conj = qt_qfix_conj(ref);
+    m->ref_conj_f = qt_quat_conj(qt_quat_make(Q30F(ref.w), Q30F(ref.x), Q30F(ref.y), Q30F(ref.z)));
     m->part = part;
     m->part_len = part_len;
     m->len = (uint32_t)len;
@@ -101,62 +105,66 @@ static const int32_t tw_sin[31] = {-1068571464, -1053110176, -1027506862, -99200
                                    830013654,   892783698,   946955747,   992008094,  1027506862, 1053110176,
                                    1068571464};
 
-static uint32_t grid_mask(const qt_qvol_t *m, int f, int i, int j)
-{
-    int n = m->p1;
-    return qt_qvol_get_u32(m->part + 4u * (uint32_t)((f * n + i) * n + j));
-}
-
 static int bit(uint32_t mask, int b) { return (int)((mask >> (b & 31)) & 1u); }
 
-/* Steps (1..lim) from bin b in direction dir until bit != want; lim if none. */
-static int twist_steps(uint32_t mask, int b, int dir, int want, int lim)
+/* mask rotated right by b (0..31): bit b of mask becomes bit 0 */
+static uint32_t rotr(uint32_t mask, int b) { return b ? mask >> b | mask << (32 - b) : mask; }
+
+/* Steps from bin b (bit 0 of rot) up and down until a bit differs from bit 0, each capped
+ * at lim (<= 31): the first s = 1.. with bit (b +- s) != bit b, lim if none. Counted with
+ * ctz/clz (one instruction on the M4, a short library routine on the M0) instead of
+ * stepping through up to 2 x 16 bits. */
+static int twist_steps(uint32_t rot, int lim)
 {
-    for (int s = 1; s < lim; s++)
-        if (bit(mask, b + dir * s) != want) return s;
-    return lim;
+    uint32_t same = rot & 1u ? rot : ~rot; /* ones where the bin equals bin b */
+    uint32_t up = ~(same >> 1), down = ~same | 1u; /* first one: the nearest differing bin */
+    int ku = 1 + __builtin_ctz(up | 0x80000000u), kd = 1 + __builtin_clz(down);
+    int k = ku < kd ? ku : kd;
+    return k < lim ? k : lim;
 }
 
-/* Margin of a grid sample in 1/64 degree: cell (f, i, j), twist bin b. */
+/* Cells (1..3) from the mask at p, stepping by stride bytes, to the first whose bit b
+ * differs from want; room cells are left before the face's edge. None within 3: 4. The
+ * edge itself counts as a differing cell for an inside sample (the margin stays on the
+ * safe side) and as nothing for an outside one (no inside cell seen). Only the byte that
+ * holds bit b is read (little-endian masks: bit b is bit b % 8 of byte b / 8). */
+static int cell_steps(const uint8_t *p, int stride, int room, int b, int want)
+{
+    const uint8_t *pb = p + (b >> 3);
+    int sh = b & 7, lim = room < 3 ? room : 3;
+    for (int s = 1; s <= lim; s++)
+        if (((pb[s * stride] >> sh) & 1) != want) return s;
+    return want && room < 3 ? room + 1 : 4;
+}
+
+/* Margin of a grid sample in 1/64 degree: cell (f, i, j), twist bin b. The margin counts
+ * whole bins and cells: the nearest differing twist bin (11.25 deg each) and the nearest
+ * differing cell along the face's rows and columns (90/N deg each), 2k - 1 half-widths. */
 static int grid_judge(const qt_qvol_t *m, int f, int i, int j, int b, int32_t *margin)
 {
-    static const int di[4] = {1, -1, 0, 0}, dj[4] = {0, 0, 1, -1};
+    static const int16_t half_cell64[QT_QVOL_GRID_MAX_N] = {2880, 1440, 960, 720, 576, 480, 411, 360,
+                                                            320,  288,  261, 240, 221, 205, 192, 180};
     int n = m->p1;
-    uint32_t mask = grid_mask(m, f, i, j);
+    const uint8_t *p = m->part + 4u * (uint32_t)((f * n + i) * n + j);
+    uint32_t mask = qt_qvol_get_u32(p);
     int inside = bit(mask, b);
-    int32_t cell64 = 2880 / n; /* half a cell (90/N deg) in 1/64 deg, times 2k-1 below */
+    int32_t cell64 = half_cell64[n - 1]; /* half a cell, 90/N deg, in 1/64 deg */
+    int kd = cell_steps(p, 4 * n, n - 1 - i, b, inside), k;
+    if ((k = cell_steps(p, -4 * n, i, b, inside)) < kd) kd = k;
+    if ((k = cell_steps(p, 4, n - 1 - j, b, inside)) < kd) kd = k;
+    if ((k = cell_steps(p, -4, j, b, inside)) < kd) kd = k;
     if (inside) {
-        int kt = twist_steps(mask, b, 1, 1, 16), k2 = twist_steps(mask, b, -1, 1, 16);
-        if (k2 < kt) kt = k2;
-        int kd = 4;
-        for (int d = 0; d < 4; d++) {
-            int s = 1;
-            for (; s < 4; s++) {
-                int ii = i + s * di[d], jj = j + s * dj[d];
-                if (ii < 0 || jj < 0 || ii >= n || jj >= n) break; /* face edge: no information */
-                if (!bit(grid_mask(m, f, ii, jj), b)) break;
-            }
-            if (s < kd) kd = s;
-        }
+        int kt = twist_steps(rotr(mask, b), 16);
         int32_t mt = (2 * kt - 1) * 360, md = (2 * kd - 1) * cell64;
         if (margin) *margin = mt < md ? mt : md;
         return 1;
     }
-    int32_t best = 4 * 2 * cell64; /* nothing near: beyond 3.5 cells */
+    int32_t best = (2 * kd - 1) * cell64; /* kd = 4: nothing near, beyond 3.5 cells */
+    if (kd == 4) best = 4 * 2 * cell64;
     if (mask) {
-        int kt = twist_steps(mask, b, 1, 0, 17), k2 = twist_steps(mask, b, -1, 0, 17);
-        if (k2 < kt) kt = k2;
-        if ((2 * kt - 1) * 360 < best) best = (2 * kt - 1) * 360;
+        int32_t mt = (2 * twist_steps(rotr(mask, b), 17) - 1) * 360;
+        if (mt < best) best = mt;
     }
-    for (int d = 0; d < 4; d++)
-        for (int s = 1; s < 4; s++) {
-            int ii = i + s * di[d], jj = j + s * dj[d];
-            if (ii < 0 || jj < 0 || ii >= n || jj >= n) break;
-            if (bit(grid_mask(m, f, ii, jj), b)) {
-                if ((2 * s - 1) * cell64 < best) best = (2 * s - 1) * cell64;
-                break;
-            }
-        }
     if (margin) *margin = -best;
     return 0;
 }
@@ -170,8 +178,21 @@ static int32_t comp(qt_qfix_t q, int a) { return a == 0 ? q.x : a == 1 ? q.y : q
 /* r = ref* q with w >= 0 */
 static qt_qfix_t rel_fix(const qt_qvol_t *m, qt_qfix_t q)
 {
-    qt_qfix_t r = qt_qfix_mul(qt_qfix_conj(m->ref), q);
+    qt_qfix_t r = qt_qfix_mul(m->ref_conj, q);
     return r.w < 0 ? qt_qfix_neg(r) : r;
+}
+
+/* sign of ra cos_k - w sin_k (k = 0..30): first from the top 16 bits of each factor in 32-bit
+ * products, whose error is below 2^49 of the Q60 value, i.e. below 2^17 in the Q28 sum
+ * (w, ra < 2 in Q1.30 and |cos, sin| <= 1: 2^47 + 2^46 + 2^32 per product); only when the
+ * rough value is within that of zero, the exact 64-bit products. The M0 then takes the cheap
+ * path in all but about one sample in a thousand. */
+static int twist_above_fix(int32_t w, int32_t ra, int k)
+{
+    int32_t rough = (ra >> 16) * (tw_cos[k] >> 16) - (w >> 16) * (tw_sin[k] >> 16); /* Q28, |.| < 2^30 */
+    if (rough >= (1 << 17)) return 1;
+    if (rough <= -(1 << 17)) return 0;
+    return qt_fix_mul64(ra, tw_cos[k]) - qt_fix_mul64(w, tw_sin[k]) > 0;
 }
 
 static int twist_bin_fix(int32_t w, int32_t ra)
@@ -179,37 +200,54 @@ static int twist_bin_fix(int32_t w, int32_t ra)
     int lo = 0, hi = 31; /* largest k with phi > phi_k, 0 if none */
     while (lo < hi) {
         int k = (lo + hi + 1) / 2;
-        if ((int64_t)ra * tw_cos[k - 1] - (int64_t)w * tw_sin[k - 1] > 0) lo = k;
+        if (twist_above_fix(w, ra, k - 1)) lo = k;
         else hi = k - 1;
     }
     return lo;
 }
 
-/* floor((o / mx + 1) n / 2) clamped to [0, n-1], by bisection (no division) */
+/* floor((o / mx + 1) n / 2) clamped to [0, n-1]: the largest k with (o + mx) n >= 2 k mx,
+ * by bisection (no division). o, mx in Q1.25 (|o| <= mx < 2^26), so that with n <= 16 every
+ * product fits 32 bits (a 32x32->32 MULS on the M0). */
 static int cell_coord_fix(int32_t o, int32_t mx, int n)
 {
+    uint32_t u = (uint32_t)(o + mx) * (uint32_t)n, m2 = 2u * (uint32_t)mx;
     int lo = 0, hi = n - 1;
     while (lo < hi) {
         int k = (lo + hi + 1) / 2;
-        if (((int64_t)o + mx) * n >= (int64_t)2 * k * mx) lo = k;
+        if (u >= (uint32_t)k * m2) lo = k;
         else hi = k - 1;
     }
     return lo;
+}
+
+static const uint8_t next3[3] = {1, 2, 0};
+
+/* Column a of R(r), d = r e_a r*, Q1.30, rounded as qt_qfix_to_mat rounds it: six products
+ * instead of the whole matrix's nine. */
+static void axis_dir_fix(qt_qfix_t r, int a, int32_t d[3])
+{
+    int b = next3[a], c = next3[b];
+    int32_t u[3] = {r.x, r.y, r.z};
+    d[a] = qt_fix_sat32(((int64_t)1 << 30) - rshr(qt_fix_mul64(u[b], u[b]) + qt_fix_mul64(u[c], u[c]), 29));
+    d[b] = qt_fix_sat32(rshr(qt_fix_mul64(u[a], u[b]) + qt_fix_mul64(r.w, u[c]), 29));
+    d[c] = qt_fix_sat32(rshr(qt_fix_mul64(u[a], u[c]) - qt_fix_mul64(r.w, u[b]), 29));
 }
 
 static int grid_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
 {
     qt_qfix_t r = rel_fix(m, q);
-    qt_mfix_t R = qt_qfix_to_mat(r);
     int a = m->axis;
-    int32_t d[3] = {R.m[0][a], R.m[1][a], R.m[2][a]};
+    int32_t d[3];
+    axis_dir_fix(r, a, d);
+    for (int k = 0; k < 3; k++) d[k] >>= 5; /* Q1.25: negation and sums stay in range */
     int fa = 0;
     for (int k = 1; k < 3; k++)
-        if ((d[k] < 0 ? -(int64_t)d[k] : d[k]) > (d[fa] < 0 ? -(int64_t)d[fa] : d[fa])) fa = k;
+        if ((d[k] < 0 ? -d[k] : d[k]) > (d[fa] < 0 ? -d[fa] : d[fa])) fa = k;
     int32_t mx = d[fa] < 0 ? -d[fa] : d[fa];
     int f = 2 * fa + (d[fa] > 0);
-    int n = m->p1;
-    int i = cell_coord_fix(d[(fa + 1) % 3], mx, n), j = cell_coord_fix(d[(fa + 2) % 3], mx, n);
+    int n = m->p1, fb = next3[fa];
+    int i = cell_coord_fix(d[fb], mx, n), j = cell_coord_fix(d[next3[fb]], mx, n);
     return grid_judge(m, f, i, j, twist_bin_fix(r.w, comp(r, a)), margin);
 }
 
@@ -284,14 +322,11 @@ int qt_qvol_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
 
 /* ---- float ---- */
 
-#define Q30F(v) ((float)(v) * (1.0f / 1073741824.0f))
-
 static float compf(qt_quat_t q, int a) { return a == 0 ? q.x : a == 1 ? q.y : q.z; }
 
 static qt_quat_t rel_float(const qt_qvol_t *m, qt_quat_t q)
 {
-    qt_quat_t ref = qt_quat_make(Q30F(m->ref.w), Q30F(m->ref.x), Q30F(m->ref.y), Q30F(m->ref.z));
-    qt_quat_t r = qt_quat_mul(qt_quat_conj(ref), q);
+    qt_quat_t r = qt_quat_mul(m->ref_conj_f, q);
     return r.w < 0 ? qt_quat_neg(r) : r;
 }
 

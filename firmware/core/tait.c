@@ -81,9 +81,9 @@ int32_t qt_taitx_rate_to_inc(int32_t w_q24, uint32_t dt_us)
 /* Cross product of two Q1.30 vectors (components <= 1 rad) in Q30, rounded. */
 static void cross30(qt_vfix_t a, qt_vfix_t b, int64_t c[3])
 {
-    c[0] = rshr((int64_t)a.y * b.z - (int64_t)a.z * b.y, 30);
-    c[1] = rshr((int64_t)a.z * b.x - (int64_t)a.x * b.z, 30);
-    c[2] = rshr((int64_t)a.x * b.y - (int64_t)a.y * b.x, 30);
+    c[0] = rshr(qt_fix_mul64(a.y, b.z) - qt_fix_mul64(a.z, b.y), 30);
+    c[1] = rshr(qt_fix_mul64(a.z, b.x) - qt_fix_mul64(a.x, b.z), 30);
+    c[2] = rshr(qt_fix_mul64(a.x, b.y) - qt_fix_mul64(a.y, b.x), 30);
 }
 
 /* k (Q31 fraction < 1) * v (Q30) -> Q30 */
@@ -128,10 +128,10 @@ void qt_taitx_update_inc(qt_taitx_t *s, qt_vfix_t d)
     switch (s->method) {
     case QT_TAIT_FIRST: {
         /* q + 1/2 q (0, d): product in Q60, halved -> Q30 is >> 31 */
-        int64_t w = -(int64_t)q.x * d.x - (int64_t)q.y * d.y - (int64_t)q.z * d.z;
-        int64_t x = (int64_t)q.w * d.x + (int64_t)q.y * d.z - (int64_t)q.z * d.y;
-        int64_t y = (int64_t)q.w * d.y - (int64_t)q.x * d.z + (int64_t)q.z * d.x;
-        int64_t z = (int64_t)q.w * d.z + (int64_t)q.x * d.y - (int64_t)q.y * d.x;
+        int64_t w = -qt_fix_mul64(q.x, d.x) - qt_fix_mul64(q.y, d.y) - qt_fix_mul64(q.z, d.z);
+        int64_t x = qt_fix_mul64(q.w, d.x) + qt_fix_mul64(q.y, d.z) - qt_fix_mul64(q.z, d.y);
+        int64_t y = qt_fix_mul64(q.w, d.y) - qt_fix_mul64(q.x, d.z) + qt_fix_mul64(q.z, d.x);
+        int64_t z = qt_fix_mul64(q.w, d.z) + qt_fix_mul64(q.x, d.y) - qt_fix_mul64(q.y, d.x);
         qt_qfix_t p = {qt_fix_sat32(q.w + rshr(w, 31)), qt_fix_sat32(q.x + rshr(x, 31)),
                        qt_fix_sat32(q.y + rshr(y, 31)), qt_fix_sat32(q.z + rshr(z, 31))};
         (void)qt_qfix_normalize(p, &s->q);

@@ -11,10 +11,11 @@ function(qtrack_board_image name app ld)
   set_target_properties(${name}.elf PROPERTIES LINK_DEPENDS ${ld})
 endfunction()
 
-# qtrack_bench_image(NAME APP_LIB LINKER_SCRIPT): the on-target cost bench (bench.c) for make bench
+# qtrack_bench_image(NAME APP_LIB LINKER_SCRIPT): the on-target cost bench (bench.c) for make bench;
+# its store is the model file (no ramstore)
 function(qtrack_bench_image name app ld)
   add_executable(${name}.elf ${PROJECT_SOURCE_DIR}/hal/cortexm/bench.c ${PROJECT_SOURCE_DIR}/hal/cortexm/startup.c
-                 ${PROJECT_SOURCE_DIR}/hal/cortexm/semihost.c ${PROJECT_SOURCE_DIR}/hal/ramstore/ramstore.c)
+                 ${PROJECT_SOURCE_DIR}/hal/cortexm/semihost.c)
   target_include_directories(${name}.elf PRIVATE ${PROJECT_SOURCE_DIR}/hal/cortexm)
   target_link_libraries(${name}.elf PRIVATE ${app} m)
   target_link_options(${name}.elf PRIVATE -nostartfiles --specs=nano.specs --specs=nosys.specs -T${ld})

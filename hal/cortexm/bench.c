@@ -4,8 +4,10 @@
  * length calibrates instructions per tick, then each stage runs over the same recorded
  * samples: the Tait integrator (exp scheme) on the gyro increments, the drift-correcting
  * filter (9D), the limit check against a model, and the device program's whole
- * app_sample. Float or fixed point as the device program is built (APP_FIXED).
- * Semihosting arguments: PROG IMU.bin MODEL.qvol; prints one line per stage. */
+ * app_sample with that model active. Float or fixed point as the device program is built
+ * (APP_FIXED). Semihosting arguments: PROG IMU.bin MODEL.qvol; prints one line per stage.
+ * The model reaches the program as its stored model (hal_store_read below), straight into
+ * the program's own buffer: no third copy on the micro:bit's 16 KiB. */
 #include <stdint.h>
 #include <string.h>
 
@@ -35,9 +37,17 @@ const char *hal_board_name(void) { return "bench"; }
 const char *hal_serial(void) { return "BENCH"; }
 
 static hal_imu_sample_t smp[NS];
-static uint8_t model[2560]; /* the default kind, a grid (2436 bytes), fits */
 static app_t app;
 volatile int32_t bench_sink;
+static int model_fd = -1;
+
+/* hal.h store: the model file */
+int hal_store_write(const uint8_t *d, uint32_t len) { return (void)d, (void)len, -1; }
+uint32_t hal_store_read(uint8_t *d, uint32_t cap)
+{
+    int32_t n = model_fd >= 0 ? semi_read(model_fd, d, cap) : 0;
+    return n > 0 ? (uint32_t)n : 0;
+}
 
 static uint32_t ticks_now(void) { return SYST_CVR; }
 static uint32_t ticks_since(uint32_t t0) { return (t0 - SYST_CVR) & 0xFFFFFFu; } /* counts down */
@@ -67,13 +77,15 @@ int main(void)
     uint8_t rec[APP_IMU_REC_LEN];
     int n = 0;
     while (n < NS && semi_read(fi, rec, sizeof rec) == (int32_t)sizeof rec) app_imu_rec_dec(rec, &smp[n++]);
-    int32_t mlen = semi_read(fm, model, sizeof model);
-    semi_close(fi), semi_close(fm);
-    qt_qvol_t qv;
-    if (n < NS || mlen <= 0 || qt_qvol_load(&qv, model, (size_t)mlen) != QT_QVOL_OK) {
-        semi_puts("qtrack-bench: short recording or a bad model\n");
+    semi_close(fi);
+    model_fd = fm;
+    app_init(&app); /* loads the model through hal_store_read */
+    semi_close(fm);
+    if (n < NS || !app.model_ok) {
+        semi_puts("qtrack-bench: short recording or a bad model (or larger than APP_MODEL_MAX)\n");
         return 2;
     }
+    const qt_qvol_t *qv = &app.qvol;
 
     SYST_RVR = 0xFFFFFFu, SYST_CVR = 0, SYST_CSR = 5u; /* core clock, no interrupt */
     uint32_t t0 = ticks_now();
@@ -111,7 +123,7 @@ int main(void)
     t0 = ticks_now();
     for (int k = 0; k < NS; k++) {
         int32_t mg;
-        bench_sink += qt_qvol_checkx(&qv, qs[k], &mg);
+        bench_sink += qt_qvol_checkx(qv, qs[k], &mg);
     }
     report("limit check", ticks_since(t0), ipt100, NS);
 #else
@@ -143,11 +155,10 @@ int main(void)
     t0 = ticks_now();
     for (int k = 0; k < NS; k++) {
         float mg;
-        bench_sink += qt_qvol_check(&qv, qs[k], &mg);
+        bench_sink += qt_qvol_check(qv, qs[k], &mg);
     }
     report("limit check", ticks_since(t0), ipt100, NS);
 #endif
-    app_init(&app);
     uint8_t rep[QT_PROTO_REPORT_LEN];
     qt_proto_config_t c = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT};
     qt_proto_enc_config(&c, rep);

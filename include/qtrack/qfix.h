@@ -26,6 +26,52 @@ typedef struct { int32_t m[3][3]; } qt_mfix_t;    /* Q1.30, m[row][col] */
 /* Largest rotation vector qt_qfix_from_rotvec takes: 2 rad (Q1.30 raw 2^31 - 1). */
 #define QT_QFIX_ROTVEC_MAX_RAD 2
 
+/* a * b, exact 64-bit product. On ARMv6-M (Cortex-M0: MULS is 32x32->32 only) the compiler
+ * calls a 64x64 library multiply, about 50 instructions with the call; instead four 16-bit
+ * partial products, 18 instructions in registers (Thumb-1 assembly with GCC, else the same
+ * steps in C: Hacker's Delight's mulhs, high word only, the low word from MULS).
+ * Elsewhere the plain product (SMULL, imul). */
+static inline int64_t qt_fix_mul64(int32_t a, int32_t b)
+{
+#if defined(__ARM_ARCH_6M__) && defined(__GNUC__) && !defined(QT_FIX_MUL64_SPLIT)
+    uint32_t lo, hi, t0, t1;
+    __asm__(".syntax unified\n\t"
+            "uxth %[t0], %[a]\n\t"        /* a0 */
+            "asrs %[a], %[a], #16\n\t"    /* a1 */
+            "uxth %[t1], %[b]\n\t"        /* b0 */
+            "asrs %[b], %[b], #16\n\t"    /* b1 */
+            "movs %[lo], %[t0]\n\t"
+            "muls %[lo], %[t1]\n\t"       /* a0 b0, unsigned */
+            "muls %[t0], %[b]\n\t"        /* a0 b1 */
+            "muls %[b], %[a]\n\t"         /* a1 b1: the high word's start */
+            "muls %[t1], %[a]\n\t"        /* a1 b0 */
+            "lsls %[a], %[t0], #16\n\t"   /* + a0 b1 2^16 */
+            "asrs %[t0], %[t0], #16\n\t"
+            "adds %[lo], %[lo], %[a]\n\t"
+            "adcs %[b], %[t0]\n\t"
+            "lsls %[a], %[t1], #16\n\t"   /* + a1 b0 2^16 */
+            "asrs %[t1], %[t1], #16\n\t"
+            "adds %[lo], %[lo], %[a]\n\t"
+            "adcs %[b], %[t1]\n\t"
+            "movs %[hi], %[b]"
+            : [lo] "=&l"(lo), [hi] "=&l"(hi), [t0] "=&l"(t0), [t1] "=&l"(t1), [a] "+l"(a), [b] "+l"(b)
+            :
+            : "cc");
+    return (int64_t)(((uint64_t)hi << 32) | lo);
+#elif defined(__ARM_ARCH_6M__) || defined(QT_FIX_MUL64_SPLIT)
+    int32_t a1 = a >> 16, b1 = b >> 16; /* arithmetic shifts: a = a1 2^16 + a0 */
+    int32_t a0 = (int32_t)((uint32_t)a & 0xFFFFu), b0 = (int32_t)((uint32_t)b & 0xFFFFu);
+    uint32_t w0 = (uint32_t)a0 * (uint32_t)b0;
+    int32_t t = a1 * b0 + (int32_t)(w0 >> 16); /* each sum below stays within int32 */
+    int32_t w1 = a0 * b1 + (t & 0xFFFF);
+    int32_t hi = a1 * b1 + (t >> 16) + (w1 >> 16);
+    uint32_t lo = (uint32_t)a * (uint32_t)b;
+    return (int64_t)(((uint64_t)(uint32_t)hi << 32) | lo);
+#else
+    return (int64_t)a * b;
+#endif
+}
+
 int32_t qt_fix_mul30(int32_t a, int32_t b);      /* a*b >> 30, rounded, saturated */
 int32_t qt_fix_sat32(int64_t v);                 /* clamp to int32 */
 

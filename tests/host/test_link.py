@@ -35,7 +35,7 @@ import tty
 import zlib
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from testlib import check, cobs_dec, cone_model, finish  # noqa: E402
+from testlib import check, cobs_dec, limit_model, finish  # noqa: E402
 
 QT, BOARD, MODE = sys.argv[1:4]
 IMAGE, MACHINE = (sys.argv[4:6] + [None, None])[:2]
@@ -269,7 +269,7 @@ elif MODE == "faults":
 
     imu, tr = os.path.join(tmp, "imu.bin"), os.path.join(tmp, "trace.bin")
     record_imu(imu, 900, 100)  # 15 minutes at 100 Hz: the device outlives every tool run below
-    old = cone_model(QT, tmp)
+    old = limit_model(QT, tmp)
     open(os.path.join(tmp, "old.qvol"), "wb").write(old)
     sh = os.path.join(tmp, "sh2.csv")
     subprocess.run([QT, "sim", "shoulder", "--seed", "3", "--duration", "120", "--rate", "50", "-o", sh], check=True,

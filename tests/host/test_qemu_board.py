@@ -18,7 +18,7 @@ import tempfile
 import zlib
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from testlib import check, cobs_dec, cone_model, cobs_enc, finish, get_feature, model_upload, report, samples, set_feature  # noqa: E402
+from testlib import check, cobs_dec, limit_model, cobs_enc, finish, get_feature, model_upload, report, samples, set_feature  # noqa: E402
 
 QT, BOARD, IMAGE, MACHINE, PATH = sys.argv[1:6]
 NAME = ("qemu-" + MACHINE).encode()
@@ -90,24 +90,28 @@ def compare(name, fh, fq, th, tq):
                                                                           dmax))
 
 
-# shoulder, with a cone model of the first 25 s of the session uploaded, and a junk frame
-blob = cone_model(QT, tmp)  # the later movements of the session leave it
+# shoulder, with a grid (the default kind) of the first 25 s of the session uploaded, and a
+# junk frame: the grid's locate and judge run on the board (fixed point on the M0) and must
+# match the host to the bit (inside flag and margin are in every sample report)
+blob = limit_model(QT, tmp, kind="grid")  # the later movements of the session leave it
 host = (cobs_enc(b"\x07junk") + get_feature(0x20) + model_upload(blob) + get_feature(0x23) +
         set_feature(report(0x21, struct.pack("<HBB", 100, 2, 1))))
 fh, fq, th, tq, out = run_pair("shoulder", ["shoulder", "--seed", "1", "--duration", "60"], host)
 compare("shoulder", fh, fq, th, tq)
 s = samples(fq)
 check(len(s) == 6001 and all(x["flags"] & 0x02 for x in s), "shoulder: 6001 samples checked against the model")
-check(sum(1 for x in s if not x["flags"] & 0x01) > 500, "shoulder: violations flagged by the QEMU image")
+n_out = sum(1 for x in s if not x["flags"] & 0x01)
+check(500 < n_out < 5500, "shoulder: violations flagged by the QEMU image (%d of %d outside)" % (n_out, len(s)))
 ms = [f for f in fq if f[:2] == b"\x04\x23"]
 check(ms and struct.unpack("<I", ms[-1][11:15])[0] == zlib.crc32(blob), "shoulder: QEMU holds the uploaded model")
 check(" 1 rejected reports" in out, "shoulder: the junk frame counted: " + out)
 
-# coning in 6D at 200 Hz
-host = set_feature(report(0x21, struct.pack("<HBB", 200, 1, 1)))
+# coning in 6D at 200 Hz, against the shoulder's cone (coning leaves it: the cone's path runs)
+host = model_upload(limit_model(QT, tmp)) + set_feature(report(0x21, struct.pack("<HBB", 200, 1, 1)))
 fh, fq, th, tq, out = run_pair("coning", ["coning", "--seed", "2", "--duration", "30"], host)
 compare("coning", fh, fq, th, tq)
-check(len(samples(fq)) == 6001, "coning: 200 Hz for 30 s")
+s = samples(fq)
+check(len(s) == 6001 and all(x["flags"] & 0x02 for x in s), "coning: 200 Hz for 30 s, every sample checked")
 
 # faults: NaN readings, lost samples, saturation (made by the simulated board and carried
 # by the recording), a malformed frame and a corrupt model upload after a good one; both

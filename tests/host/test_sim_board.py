@@ -17,7 +17,7 @@ import tempfile
 import zlib
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from testlib import check, cobs_dec, cone_model, cobs_enc, finish, get_feature, model_upload, report, samples, set_feature  # noqa: E402,F401
+from testlib import check, cobs_dec, limit_model, cobs_enc, finish, get_feature, model_upload, report, samples, set_feature  # noqa: E402,F401
 
 QT, BOARD = sys.argv[1], sys.argv[2]
 tmp = tempfile.mkdtemp(prefix="qtrack-board-")
@@ -29,7 +29,7 @@ def run_board(args, host_bytes):
     return p.returncode, frames, p.stderr.decode()
 
 
-blob = cone_model(QT, tmp)  # the later movements of the session leave it
+blob = limit_model(QT, tmp)  # the later movements of the session leave it
 
 config = set_feature(report(0x21, struct.pack("<HBB", 100, 2, 1)))
 host = get_feature(0x20) + model_upload(blob) + get_feature(0x23) + config

@@ -96,14 +96,15 @@ def model_upload(blob, crc=None, chunk=48):
     return b + set_feature(report(0x23, b"\x03"))
 
 
-def cone_model(qt, tmp):
-    """A limit model of the first 25 s of a shoulder session (flexion only), as a cone: the
-    later movements of the session leave it. Returns the model file's bytes."""
+def limit_model(qt, tmp, kind="cone"):
+    """A limit model of the first 25 s of a shoulder session (flexion only), a cone unless
+    kind says otherwise: the later movements of the session leave it. Returns the model
+    file's bytes."""
     import os
     import subprocess
     sim = os.path.join(tmp, "sh.csv")
     subprocess.run([qt, "sim", "shoulder", "--seed", "1", "--duration", "25", "--rate", "50", "--noise", "icm42688",
                     "-o", sim], check=True, capture_output=True)
     model = os.path.join(tmp, "m.qvol")
-    subprocess.run([qt, "learn", sim, "--kind", "cone", "-o", model], check=True, capture_output=True)
+    subprocess.run([qt, "learn", sim, "--kind", kind, "-o", model], check=True, capture_output=True)
     return open(model, "rb").read()

@@ -2,6 +2,11 @@
  * (tests/ref/quat_ref.py, ops "fix*"): every component within 4 * 2^-30 per operation. */
 #include <stdint.h>
 
+/* This file's copy of the inline qt_fix_mul64 is the split (four 16-bit partial products)
+ * form that ARMv6-M builds use without GCC; it is checked against the plain product. (The
+ * Cortex-M0 assembly form is checked on target: the QEMU micro:bit's traces must equal the
+ * host's bit for bit, tests/host/test_qemu_board.py.) */
+#define QT_FIX_MUL64_SPLIT
 #include "check.h"
 #include "qtrack/qfix.h"
 
@@ -95,6 +100,19 @@ int main(int argc, char **argv)
     CHECK_NEAR(r.w * LSB, cos(1.0), TOL, "clamped to 2 rad: w %.9f", r.w * LSB);
     CHECK(qt_fix_isqrt64(UINT64_MAX) == 0xFFFFFFFFu && qt_fix_isqrt64(99) == 9 && qt_fix_isqrt64(0) == 0, "isqrt64");
     CHECK(qt_fix_mul30(INT32_MIN, INT32_MIN) == INT32_MAX, "mul30 saturates");
+    static const int32_t edge[] = {0, 1, -1, 2, -2, 0x7FFF, -0x7FFF, 0x8000, -0x8000, 0xFFFF, -0xFFFF, 0x10000,
+                                   -0x10000, 0x10001, QT_Q30_ONE, -QT_Q30_ONE, INT32_MAX, INT32_MIN, INT32_MIN + 1};
+    long bad = 0, n = 0;
+    for (size_t i = 0; i < sizeof edge / sizeof edge[0]; i++)
+        for (size_t j = 0; j < sizeof edge / sizeof edge[0]; j++, n++) bad += qt_fix_mul64(edge[i], edge[j]) != (int64_t)edge[i] * edge[j];
+    uint64_t x = 88172645463325252ull;
+    for (long k = 0; k < 2000000; k++, n++) {
+        x ^= x << 13, x ^= x >> 7, x ^= x << 17;
+        int32_t a = (int32_t)(uint32_t)x, b = (int32_t)(uint32_t)(x >> 32);
+        if (k & 1) a >>= (x >> 40) & 31; /* small magnitudes too */
+        bad += qt_fix_mul64(a, b) != (int64_t)a * b;
+    }
+    CHECK(bad == 0, "split 32x32->64 product: %ld of %ld differ from the plain product", bad, n);
     qt_qfix_t m = {INT32_MIN, 0, 0, 0};
     CHECK(qt_qfix_neg(m).w == INT32_MAX, "neg saturates");
 
