@@ -82,7 +82,6 @@ qt_qvol_err_t qt_qvol_load(qt_qvol_t *m, const uint8_t *b, size_t len)
     m->axis = axis, m->p1 = p1, m->p2 = p2, m->p3 = p3;
     m->ref = ref;
     m->ref_conj = qt_qfix_conj(ref);
-    m->ref_conj_f = qt_quat_conj(qt_quat_make(Q30F(ref.w), Q30F(ref.x), Q30F(ref.y), Q30F(ref.z)));
     m->part = part;
     m->part_len = part_len;
     m->len = (uint32_t)len;
@@ -326,7 +325,10 @@ static float compf(qt_quat_t q, int a) { return a == 0 ? q.x : a == 1 ? q.y : q.
 
 static qt_quat_t rel_float(const qt_qvol_t *m, qt_quat_t q)
 {
-    qt_quat_t r = qt_quat_mul(m->ref_conj_f, q);
+    /* from the Q1.30 reference each time: the loader stays free of floating point, so that a
+     * fixed-point-only image (tests/cross/fixonly) links no soft-float */
+    qt_quat_t ref = qt_quat_make(Q30F(m->ref.w), Q30F(m->ref.x), Q30F(m->ref.y), Q30F(m->ref.z));
+    qt_quat_t r = qt_quat_mul(qt_quat_conj(ref), q);
     return r.w < 0 ? qt_quat_neg(r) : r;
 }
 

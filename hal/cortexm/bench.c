@@ -5,7 +5,10 @@
  * samples: the Tait integrator (exp scheme) on the gyro increments, the drift-correcting
  * filter (9D), the limit check against a model, and the device program's whole
  * app_sample with that model active. Float or fixed point as the device program is built
- * (APP_FIXED). Semihosting arguments: PROG IMU.bin MODEL.qvol; prints one line per stage.
+ * (APP_FIXED). Semihosting arguments: PROG IMU.bin MODEL.qvol [POSES.bin]; prints one line
+ * per stage. POSES.bin (w, x, y, z as little-endian Q1.30 int32, e.g. a held-out person's
+ * shoulder poses): the limit check on each of them, read NS at a time outside the timing,
+ * with the mean and the largest single check.
  * The model reaches the program as its stored model (hal_store_read below), straight into
  * the program's own buffer: no third copy on the micro:bit's 16 KiB. */
 #include <stdint.h>
@@ -64,11 +67,49 @@ __attribute__((noinline)) static void spin(uint32_t n)
     __asm__ volatile(".syntax unified\n1: subs %0, %0, #1\n\tbne 1b" : "+l"(n) : : "cc");
 }
 
+/* The limit check on every pose of a file (see the top), NS at a time. */
+static void poses_stage(const qt_qvol_t *qv, const char *path, uint32_t ipt100)
+{
+    int fd = semi_open(path, 0);
+    if (fd < 0) {
+        semi_puts("qtrack-bench: cannot open the poses\n");
+        return;
+    }
+    static int32_t buf[NS][4];
+    uint32_t total = 0, worst = 0, n = 0;
+    int32_t got;
+    while ((got = semi_read(fd, buf, sizeof buf)) >= 16) {
+        uint32_t k_n = (uint32_t)got / 16u;
+        for (uint32_t k = 0; k < k_n; k++) {
+            qt_qfix_t q = {buf[k][0], buf[k][1], buf[k][2], buf[k][3]};
+#if defined(APP_FIXED) && APP_FIXED
+            int32_t mg;
+            uint32_t t0 = ticks_now();
+            bench_sink += qt_qvol_checkx(qv, q, &mg);
+#else
+            float mg, s = 1.0f / 1073741824.0f;
+            qt_quat_t qf = qt_quat_make((float)q.w * s, (float)q.x * s, (float)q.y * s, (float)q.z * s);
+            uint32_t t0 = ticks_now();
+            bench_sink += qt_qvol_check(qv, qf, &mg);
+#endif
+            uint32_t dt = ticks_since(t0);
+            total += dt, n++;
+            if (dt > worst) worst = dt;
+        }
+    }
+    semi_close(fd);
+    if (!n) return;
+    report("limit check, poses file", total, ipt100, n);
+    /* one SysTick tick is many instructions: the largest check to within a tick */
+    semi_puts("limit check, poses file, largest: "), semi_put_u32((uint32_t)((uint64_t)(worst + 1) * ipt100 / 100u));
+    semi_puts(" instructions or fewer ("), semi_put_u32(n), semi_puts(" poses)\n");
+}
+
 int main(void)
 {
     static char cmd[384];
-    const char *arg[3] = {0};
-    (void)semi_args(cmd, sizeof cmd, arg, 3);
+    const char *arg[4] = {0};
+    (void)semi_args(cmd, sizeof cmd, arg, 4);
     int fi = arg[1] ? semi_open(arg[1], 0) : -1, fm = arg[2] ? semi_open(arg[2], 0) : -1;
     if (fi < 0 || fm < 0) {
         semi_puts("qtrack-bench: want semihosting arguments PROG IMU.bin MODEL.qvol\n");
@@ -159,6 +200,8 @@ int main(void)
     }
     report("limit check", ticks_since(t0), ipt100, NS);
 #endif
+    if (arg[3]) poses_stage(qv, arg[3], ipt100);
+
     uint8_t rep[QT_PROTO_REPORT_LEN];
     qt_proto_config_t c = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT};
     qt_proto_enc_config(&c, rep);

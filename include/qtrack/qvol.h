@@ -74,8 +74,7 @@ typedef struct {
     qt_qvol_kind_t kind;
     uint8_t axis, p1, p2, p3;
     qt_qfix_t ref;            /* Q1.30 */
-    qt_qfix_t ref_conj;       /* ref*, Q1.30, and as float: each check starts with ref* q */
-    qt_quat_t ref_conj_f;
+    qt_qfix_t ref_conj;       /* ref*, Q1.30: each fixed-point check starts with ref* q */
     const uint8_t *part;      /* the kind's part of the payload */
     uint32_t part_len;
     uint32_t len;             /* whole blob, bytes */

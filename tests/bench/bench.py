@@ -195,6 +195,27 @@ def section_sizes(elf):
     return t, d, b
 
 
+def held_out_poses(tmp):
+    """Leave-one-subject-out folds on ../shared/data/shoulder for the on-target check: per
+    subject, the others' files and the subject's poses as Q1.30 int32 (w, x, y, z) in a .bin
+    file (bench.c's POSES.bin). Empty without the data."""
+    import csv
+    import glob
+    import struct
+    data = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..", "shared", "data", "shoulder")
+    files = sorted(glob.glob(os.path.join(data, "cmu*.csv")))
+    folds = []
+    for s in sorted({os.path.basename(f).split("_")[0] for f in files}):
+        mine = [f for f in files if os.path.basename(f).startswith(s + "_")]
+        poses = os.path.join(tmp, s + ".bin")
+        with open(poses, "wb") as out:
+            for f in mine:
+                for r in csv.DictReader(open(f)):
+                    out.write(struct.pack("<4i", *(int(round(float(r[k]) * 2 ** 30)) for k in ("qw", "qx", "qy", "qz"))))
+        folds.append((s, [f for f in files if f not in mine], poses))
+    return folds
+
+
 def boards(build):
     """The firmware's own cost on the QEMU images (SysTick under -icount shift=0, calibrated
     in instructions per tick) and the size of every image."""
@@ -207,27 +228,45 @@ def boards(build):
                     "--imu-out", imu], stdin=subprocess.DEVNULL, capture_output=True, check=True)
     run_qt(build, "sim", "shoulder", "--seed", "1", "--duration", "25", "--rate", "50", "-o", sim)
     run_qt(build, "learn", sim, "-o", model)  # the default kind (a grid)
+    runs = [(None, model, None)]
+    for subject, train, poses in held_out_poses(tmp):  # the default grid on a person it has not seen
+        m = os.path.join(tmp, subject + ".qvol")
+        run_qt(build, "learn", *train, "-o", m)
+        runs.append((subject, m, poses))
     table = {}
     for preset, machine, name, what in BOARD_IMAGES:
         elf = os.path.join("build", preset, "boards", preset, name + ".elf")
         if not qemu or not os.path.exists(elf):
             print("  %s: not built (make boards)" % name)
             continue
-        p = subprocess.run([qemu, "-M", machine, "-icount", "shift=0", "-display", "none", "-monitor", "none",
-                            "-serial", "null", "-semihosting-config",
-                            "enable=on,target=native,arg=bench,arg=%s,arg=%s" % (imu, model), "-kernel", elf],
-                           capture_output=True, text=True, timeout=300)
-        for line in (p.stdout + p.stderr).splitlines():
-            m = re.match(r"(.+): (\d+) instructions per call", line)
-            if m:
-                table.setdefault(m.group(1), {})[what] = int(m.group(2))
+        for subject, m, poses in runs:
+            args = "enable=on,target=native,arg=bench,arg=%s,arg=%s" % (imu, m) + (",arg=" + poses if poses else "")
+            p = subprocess.run([qemu, "-M", machine, "-icount", "shift=0", "-display", "none", "-monitor", "none",
+                                "-serial", "null", "-semihosting-config", args, "-kernel", elf],
+                               capture_output=True, text=True, timeout=300)
+            out = p.stdout + p.stderr
+            if subject is None:
+                for line in out.splitlines():
+                    mm = re.match(r"(.+): (\d+) instructions per call", line)
+                    if mm and "poses file" not in mm.group(1):
+                        table.setdefault(mm.group(1), {})[what] = mm.group(2)
+            else:
+                mean = re.search(r"poses file: (\d+) instructions per call", out)
+                top = re.search(r"largest: (\d+) instructions or fewer \((\d+) poses\)", out)
+                if mean and top:
+                    row = "limit check, %s held out" % subject
+                    table.setdefault(row, {})[what] = "%s, max %s" % (mean.group(1), top.group(1))
     cols = [b[3] for b in BOARD_IMAGES]
-    print("  %-28s %s" % ("", " ".join("%22s" % c for c in cols)))
+    print("  %-30s %s" % ("", " ".join("%22s" % c for c in cols)))
     for stage, row in table.items():
-        print("  %-28s %s" % (stage, " ".join("%22s" % row.get(c, "-") for c in cols)))
-    if all(c in row for row in table.values() for c in cols[1:]):
+        print("  %-30s %s" % (stage, " ".join("%22s" % row.get(c, "-") for c in cols)))
+    print("  (limit check: the bench's own model and poses; held out: the default grid learned from the other three\n"
+          "   subjects, every pose of the fourth, mean and the largest single check to within a SysTick tick;\n"
+          "   goal <= 2000)")
+    plain = [k for k in table if not k.startswith("limit check, ")]
+    if all(c in table[k] for k in plain for c in cols[1:]):
         print("  fixed point on the M0 saves: " + ", ".join(
-            "%s %.1fx" % (k.split(" (")[0], r[cols[2]] / r[cols[1]]) for k, r in table.items()))
+            "%s %.1fx" % (k.split(" (")[0], int(table[k][cols[2]]) / int(table[k][cols[1]])) for k in plain))
     print("\n== Board images (arm-none-eabi-size) ==")
     for preset in BUDGET:
         d = os.path.join("build", preset, "boards", preset)
