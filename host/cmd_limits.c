@@ -49,8 +49,8 @@ static const char eval_help[] =
     "\n"
     "Prints the true-positive rate on the held-out poses, the accepted fraction of N uniformly\n"
     "random rotations (default 200000: the model's share of rotation space, smaller is\n"
-    "tighter), the model's size, the check's time, and how often the fixed-point check agrees\n"
-    "with the float one.\n";
+    "tighter; for a grid also the exact share, from its cells' solid angles), the model's\n"
+    "size, the check's time, and how often the fixed-point check agrees with the float one.\n";
 
 static int parse_cols(const char *s, char buf[4][32], const char *cols[4])
 {
@@ -346,6 +346,8 @@ int cmd_eval_limits(int argc, char **argv)
     printf("model: %s, %u bytes (CRC %08x)\n", host_qvol_kind_name(m.kind), m.len, m.crc);
     printf("held-out poses: %zu, true-positive rate %.4f\n", p.n, p.n ? (double)in / (double)p.n : 0);
     printf("random rotations: %ld, accepted fraction %.4f (+- %.4f)\n", nrand, acc, sqrt(acc * (1 - acc) / (double)nrand));
+    if (m.kind == QT_QVOL_GRID) /* uniform rotations: swing direction uniform on S^2, twist uniform and independent */
+        printf("exact share of rotation space (cells' solid angles x allowed twist): %.4f\n", host_qvol_grid_share(&m));
     printf("check: %.0f ns per pose (float, this host; instructions in make bench); fixed point agrees on %.4f\n",
            p.n ? 1e9 * (t1 - t0) / ((double)reps * (double)p.n) : 0, p.n ? (double)agree / (double)p.n : 1);
     host_poses_free(&p);

@@ -33,6 +33,15 @@ def evaluate(model, files, cols=None):
     acc = float(re.search(r"accepted fraction ([0-9.]+)", so).group(1))
     size = int(re.search(r"(\d+) bytes", so).group(1))
     agree = float(re.search(r"agrees on ([0-9.]+)", so).group(1))
+    nrand = int(re.search(r"random rotations: (\d+)", so).group(1))
+    exact = re.search(r"exact share of rotation space .*: ([0-9.]+)", so)
+    if "model: grid" in so:
+        # the closed form (solid angles of the cube-map cells times the allowed share of twist)
+        # against the sampled fraction: within 4 standard errors
+        sd = (acc * (1 - acc) / nrand) ** 0.5
+        check(exact and abs(float(exact.group(1)) - acc) <= 4 * sd + 1e-4,
+              "grid share: exact %s vs sampled %.4f (+- %.4f)" % (exact and exact.group(1), acc, sd))
+        acc = max(acc, float(exact.group(1)) if exact else 1.0)  # the goal holds for both
     return tpr, acc, size, agree
 
 
