@@ -24,7 +24,7 @@ qt_qfix_t qt_qfix_identity(void)
 /* (hi:lo) +- (a b >> 2) on ARMv6-M: qt_fix_mul64's 18 instructions, then the shift and the
  * accumulation in the same registers (24 in all; the C form spills on the M0's 8 low
  * registers). The result is the C form's to the bit. */
-#define QT_MAC_SH2(OP_LO, OP_HI)                                                                          \
+#define QT_MAC_SH2(OP_LO, OP_HI, lo_, hi_, a_, b_)                                                        \
     do {                                                                                                  \
         uint32_t t0_, t1_, p_;                                                                            \
         __asm__(".syntax unified\n\t"                                                                     \
@@ -41,32 +41,19 @@ qt_qfix_t qt_qfix_identity(void)
                 : "cc");                                                                                  \
     } while (0)
 
-static inline void mac_add(uint32_t *lo, uint32_t *hi, int32_t a_, int32_t b_)
-{
-    uint32_t lo_ = *lo, hi_ = *hi;
-    QT_MAC_SH2("adds", "adcs");
-    *lo = lo_, *hi = hi_;
-}
-
-static inline void mac_sub(uint32_t *lo, uint32_t *hi, int32_t a_, int32_t b_)
-{
-    uint32_t lo_ = *lo, hi_ = *hi;
-    QT_MAC_SH2("subs", "sbcs");
-    *lo = lo_, *hi = hi_;
-}
-
-/* sa a0 b0 + sb a1 b1 + ..., each product >> 2 first; s* = 1 add, 0 subtract; Q58 */
-static int64_t dot4_sh2(int32_t a0, int32_t b0, int s1, int32_t a1, int32_t b1, int s2, int32_t a2, int32_t b2,
+/* a0 b0 +- a1 b1 +- a2 b2 +- a3 b3, each product >> 2 first (s_k = 1 adds, 0 subtracts); Q58.
+ * Inlined, so that the constant signs select the instructions. */
+static inline __attribute__((always_inline)) int64_t dot4_sh2(int32_t a0, int32_t b0, int s1, int32_t a1, int32_t b1, int s2, int32_t a2, int32_t b2,
                         int s3, int32_t a3, int32_t b3)
 {
     uint32_t lo = 0, hi = 0;
-    mac_add(&lo, &hi, a0, b0);
-    if (s1) mac_add(&lo, &hi, a1, b1);
-    else mac_sub(&lo, &hi, a1, b1);
-    if (s2) mac_add(&lo, &hi, a2, b2);
-    else mac_sub(&lo, &hi, a2, b2);
-    if (s3) mac_add(&lo, &hi, a3, b3);
-    else mac_sub(&lo, &hi, a3, b3);
+    QT_MAC_SH2("adds", "adcs", lo, hi, a0, b0);
+    if (s1) QT_MAC_SH2("adds", "adcs", lo, hi, a1, b1);
+    else QT_MAC_SH2("subs", "sbcs", lo, hi, a1, b1);
+    if (s2) QT_MAC_SH2("adds", "adcs", lo, hi, a2, b2);
+    else QT_MAC_SH2("subs", "sbcs", lo, hi, a2, b2);
+    if (s3) QT_MAC_SH2("adds", "adcs", lo, hi, a3, b3);
+    else QT_MAC_SH2("subs", "sbcs", lo, hi, a3, b3);
     return (int64_t)(((uint64_t)hi << 32) | lo);
 }
 #else
@@ -108,8 +95,7 @@ qt_qfix_t qt_qfix_neg(qt_qfix_t q)
 int64_t qt_qfix_dot(qt_qfix_t a, qt_qfix_t b)
 {
     /* Q58 sum (see mul), returned as Q60 saturated: the sign is what callers use. */
-    int64_t s = (qt_fix_mul64(a.w, b.w) >> 2) + (qt_fix_mul64(a.x, b.x) >> 2) + (qt_fix_mul64(a.y, b.y) >> 2) +
-                (qt_fix_mul64(a.z, b.z) >> 2);
+    int64_t s = dot4_sh2(a.w, b.w, 1, a.x, b.x, 1, a.y, b.y, 1, a.z, b.z);
     if (s > INT64_MAX / 4) return INT64_MAX;
     if (s < INT64_MIN / 4) return INT64_MIN;
     return s * 4;

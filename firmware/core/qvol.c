@@ -5,8 +5,6 @@
 
 #include "qtrack/crc.h"
 
-#define Q30F(v) ((float)(v) * (1.0f / 1073741824.0f))
-
 uint32_t qt_qvol_get_u32(const uint8_t *p)
 {
     return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
@@ -111,8 +109,8 @@ static uint32_t rotr(uint32_t mask, int b) { return b ? mask >> b | mask << (32 
 
 /* Steps from bin b (bit 0 of rot) up and down until a bit differs from bit 0, each capped
  * at lim (<= 31): the first s = 1.. with bit (b +- s) != bit b, lim if none. Counted with
- * ctz/clz (one instruction on the M4, a short library routine on the M0) instead of
- * stepping through up to 2 x 16 bits. */
+ * ctz/clz (RBIT and CLZ on the M4, short library routines on the M0) instead of stepping
+ * through up to 2 x 16 bits. */
 static int twist_steps(uint32_t rot, int lim)
 {
     uint32_t same = rot & 1u ? rot : ~rot; /* ones where the bin equals bin b */
@@ -184,8 +182,8 @@ static qt_qfix_t rel_fix(const qt_qvol_t *m, qt_qfix_t q)
 /* sign of ra cos_k - w sin_k (k = 0..30): first from the top 16 bits of each factor in 32-bit
  * products, whose error is below 2^49 of the Q60 value, i.e. below 2^17 in the Q28 sum
  * (w, ra < 2 in Q1.30 and |cos, sin| <= 1: 2^47 + 2^46 + 2^32 per product); only when the
- * rough value is within that of zero, the exact 64-bit products. The M0 then takes the cheap
- * path in all but about one sample in a thousand. */
+ * rough value is within that of zero (within 2^-11 of a bin edge), the exact 64-bit products,
+ * which on the M0 cost about 40 instructions each. */
 static int twist_above_fix(int32_t w, int32_t ra, int k)
 {
     int32_t rough = (ra >> 16) * (tw_cos[k] >> 16) - (w >> 16) * (tw_sin[k] >> 16); /* Q28, |.| < 2^30 */
@@ -320,6 +318,8 @@ int qt_qvol_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
 }
 
 /* ---- float ---- */
+
+#define Q30F(v) ((float)(v) * (1.0f / 1073741824.0f))
 
 static float compf(qt_quat_t q, int a) { return a == 0 ? q.x : a == 1 ? q.y : q.z; }
 
