@@ -123,12 +123,11 @@ int cmd_demo(int argc, char **argv)
     long model_len = 0;
     double share = 0;
     static uint8_t blob[QT_QVOL_HEADER_LEN + QT_QVOL_MAX_LEN];
-    double tl = mono();
     for (;;) {
         int r = host_link_input(l, rep, 3000);
         if (r != 1) break;
         host_stream_report(&st, rep, on_sample, &d);
-        if (mono() - tl > 0.2) host_stream_status(&st, 0, stderr), tl = mono();
+        host_stream_status(&st, stderr);
         if (!uploaded && st.last.t >= learn_s) {
             /* learn from what came in, hemisphere-consistent, and send it to the device */
             host_hemi_chain(d.q, d.n, NULL);
@@ -142,7 +141,7 @@ int cmd_demo(int argc, char **argv)
                 break;
             }
             share = host_qvol_grid_share(&m);
-            fprintf(stderr, "\n");
+            host_stream_status_end(&st, stderr);
             printf("learned from the first %.0f s (%zu poses): grid model, %ld bytes, %.1f%% of rotation space\n", learn_s,
                    d.n, model_len, 100 * share);
             if (host_upload(l, blob, (uint32_t)model_len, msg, sizeof msg)) {
@@ -154,7 +153,7 @@ int cmd_demo(int argc, char **argv)
             uploaded = 1;
         }
     }
-    fprintf(stderr, "\n");
+    host_stream_status_end(&st, stderr);
     st.bad += host_link_dropped(l); /* frames the link could not read count as rejected too */
     host_link_close(l);
     if (host_out_commit(&o)) rc = 1;

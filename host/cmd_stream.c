@@ -6,6 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "cmd.h"
 #include "link.h"
@@ -67,12 +68,25 @@ int host_stream_report(host_stream_t *s, const uint8_t *rep, host_sample_cb cb, 
     return 0;
 }
 
-void host_stream_status(const host_stream_t *s, double rate, FILE *f)
+void host_stream_status(host_stream_t *s, FILE *f)
 {
+    int tty = isatty(fileno(f));
+    double now = now_s();
+    if (!s->st_wall) s->st_wall = now, s->st_t = s->t_first, s->st_n = s->n ? 1 : 0;
+    if (now - s->st_wall < (tty ? 0.25 : 10.0)) return;
     const host_sample_t *h = &s->last;
-    fprintf(f, "\r%8.1f s  %6.0f Hz  lost %lu  q %+.3f %+.3f %+.3f %+.3f  %s   ", h->t, rate, s->lost, h->q[0], h->q[1],
-            h->q[2], h->q[3], !h->model ? "no model" : h->inside ? "inside " : "OUTSIDE");
+    double rate = s->n > s->st_n && h->t > s->st_t ? (double)(s->n - s->st_n) / (h->t - s->st_t) : 0;
+    fprintf(f, "%s%8.1f s  %6.0f Hz  lost %lu  q %+.3f %+.3f %+.3f %+.3f  %s%s", tty ? "\r" : "", h->t, rate, s->lost,
+            h->q[0], h->q[1], h->q[2], h->q[3], !h->model ? "no model" : h->inside ? "inside " : "OUTSIDE",
+            tty ? "   " : "\n");
     fflush(f);
+    s->st_wall = now, s->st_t = h->t, s->st_n = s->n, s->st_open = tty;
+}
+
+void host_stream_status_end(host_stream_t *s, FILE *f)
+{
+    if (s->st_open) fputc('\n', f);
+    s->st_open = 0;
 }
 
 int host_upload(host_link_t *l, const uint8_t *blob, uint32_t len, char *msg, size_t msglen)
@@ -289,8 +303,6 @@ int cmd_device(int argc, char **argv)
         host_stream_t s;
         host_stream_init(&s, out && !rec ? o.f : NULL);
         signal(SIGINT, on_sigint);
-        double t0 = now_s(), tl = t0;
-        unsigned long nl = 0;
         int gone = 0;
         while (!stop_flag) {
             int r = host_link_input(l, rep, 500);
@@ -299,15 +311,12 @@ int cmd_device(int argc, char **argv)
                 break;
             }
             if (r == 1) host_stream_report(&s, rep, rec ? pose_row : NULL, rec ? o.f : NULL);
-            double t = now_s();
-            if (t - tl > 0.25) {
-                host_stream_status(&s, (double)(s.n - nl) / (t - tl), stderr);
-                tl = t, nl = s.n;
-            }
+            host_stream_status(&s, stderr);
             if (duration > 0 && s.n && s.last.t - s.t_first >= duration) break; /* S seconds of device time */
         }
         if (rec && !gone) (void)set_record(l, QT_PROTO_REC_STOP);
-        fprintf(stderr, "\n%lu samples, %lu lost, %lu rejected reports\n", s.n, s.lost, s.bad + host_link_dropped(l));
+        host_stream_status_end(&s, stderr);
+        fprintf(stderr, "%lu samples, %lu lost, %lu rejected reports\n", s.n, s.lost, s.bad + host_link_dropped(l));
         if (gone) { /* unplugged, reset or ended: what arrived is kept */
             fprintf(stderr, "qtrack %s: %s: the device went away (%s)%s%s\n", cmd, dev ? dev : "the USB device",
                     host_link_error(l), out ? "; the log holds every sample received: " : "", out ? out : "");

@@ -24,6 +24,10 @@ typedef struct {
     uint32_t last_t_us, t_wraps;
     double t_first; /* s, the first sample's time */
     host_sample_t last;
+    /* the status line: when it was last shown (monotonic s), the device time and count then */
+    double st_wall, st_t;
+    unsigned long st_n;
+    int st_open; /* a line rewritten in place is on the terminal */
 } host_stream_t;
 
 typedef void (*host_sample_cb)(void *ctx, const host_sample_t *s);
@@ -31,7 +35,11 @@ typedef void (*host_sample_cb)(void *ctx, const host_sample_t *s);
 void host_stream_init(host_stream_t *s, FILE *log); /* writes the log header */
 /* Decodes one input report: every sample to the log and to cb. 0 or a QT_PROTO_ERR. */
 int host_stream_report(host_stream_t *s, const uint8_t *rep, host_sample_cb cb, void *ctx);
-void host_stream_status(const host_stream_t *s, double rate, FILE *f);
+/* The live status line on f: on a terminal rewritten in place at most every 0.25 s, else a
+ * line every 10 s (a log stays readable). The rate is samples per second of device time
+ * since the last line (0 when none came). Call it as often as convenient. */
+void host_stream_status(host_stream_t *s, FILE *f);
+void host_stream_status_end(host_stream_t *s, FILE *f); /* ends a line left in place */
 /* Uploads a model in chunks and reads its CRC back; 0, or -1 with msg. */
 int host_upload(host_link_t *l, const uint8_t *blob, uint32_t len, char *msg, size_t msglen);
 
