@@ -65,4 +65,32 @@ for dev, want in [("hid:1209:0001", "no such device"), ("hid:zz", "want hid:VID:
     check(p.returncode != 0 and want in p.stderr, "info -d %s: %d %s" % (dev, p.returncode, p.stderr.strip()))
 p = subprocess.run([QT, "list"], capture_output=True, text=True, timeout=20)
 check(p.returncode == 0 and ("no qtrack device" in p.stdout or "1209:0001" in p.stdout), "list: " + p.stdout)
+
+# the live status line: on a terminal (a pty here) rewritten in place, the rate in samples per
+# second of device time (the board was asked for 250 Hz and runs at 20 times real time, where
+# samples per wall second would read 5000); into a file no carriage returns
+import pty  # noqa: E402
+mfd, sfd = pty.openpty()
+st = subprocess.Popen([QT, "stream", "-d", "sim:shoulder,--rate=250,--speed=20", "--duration", "40", "-o",
+                       log[:-4] + "-tty.csv"], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=sfd)
+os.close(sfd)
+tty = b""
+while True:
+    try:
+        chunk = os.read(mfd, 4096)
+    except OSError:  # EIO: the other side closed
+        break
+    if not chunk:
+        break
+    tty += chunk
+os.close(mfd)
+st.wait(timeout=120)
+lines = [x for x in tty.decode(errors="replace").split("\r") if " Hz " in x]
+rates = [float(re.search(r"([0-9.]+) Hz", x).group(1)) for x in lines]
+check(st.returncode == 0 and len(rates) >= 1, "stream on a terminal: %d status lines, exit %s" % (len(rates), st.returncode))
+check(rates and all(abs(r - 250) <= 2.5 for r in rates if r > 0) and max(rates) > 0,
+      "status line rate is the device's 250 Hz: %s" % rates[:8])
+p = subprocess.run([QT, "stream", "-d", "sim:shoulder,--rate=250", "--duration", "5", "-o", log[:-4] + "-pipe.csv"],
+                   capture_output=True, text=True, timeout=60)
+check(p.returncode == 0 and "\r" not in p.stderr, "stream into a file: no carriage returns: %r" % p.stderr[-200:])
 finish("test_demo")
