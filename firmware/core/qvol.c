@@ -172,11 +172,16 @@ static int64_t rshr(int64_t v, unsigned s) { return (v + ((int64_t)1 << (s - 1))
 
 static int32_t comp(qt_qfix_t q, int a) { return a == 0 ? q.x : a == 1 ? q.y : q.z; }
 
-/* r = ref* q with w >= 0 */
+/* r = ref* q with w >= 0, components in [-(2^31 - 1), 2^31 - 1]: then a sum of two squares
+ * or products stays below 2^63 even for a far-from-unit input that saturated */
 static qt_qfix_t rel_fix(const qt_qvol_t *m, qt_qfix_t q)
 {
     qt_qfix_t r = qt_qfix_mul(m->ref_conj, q);
-    return r.w < 0 ? qt_qfix_neg(r) : r;
+    if (r.w < 0) r = qt_qfix_neg(r);
+    if (r.x == INT32_MIN) r.x++;
+    if (r.y == INT32_MIN) r.y++;
+    if (r.z == INT32_MIN) r.z++;
+    return r;
 }
 
 /* sign of ra cos_k - w sin_k (k = 0..30): first from the top 16 bits of each factor in 32-bit
@@ -263,7 +268,7 @@ static int cone_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
     int64_t s1 = rshr(w * r1 - ra * r2, 30), s2 = rshr(w * r2 + ra * r1, 30); /* swing * n, Q30 */
     int64_t x = rshr(s1 * a2, 30), y = rshr(s2 * a1, 30), pa = rshr(a1 * a2, 30);
     int64_t lhs = x * x + y * y, rhs = n2 * rshr(pa * pa, 30); /* Q60 */
-    int inside_s = lhs <= rhs;
+    int inside_s = n2 > 0 && lhs <= rhs; /* n2 = 0: a 180-degree swing, outside every cone */
     /* rho = sqrt(lhs / rhs) in Q16 (capped at 256: far outside) */
     int64_t den = rhs >> 16, ratio16 = den > 0 ? lhs / den : ((int64_t)1 << 32);
     if (ratio16 > ((int64_t)1 << 32)) ratio16 = (int64_t)1 << 32;
@@ -391,7 +396,7 @@ static int cone_check(const qt_qvol_t *m, qt_quat_t q, float *margin)
     float s1 = w * r1 - ra * r2, s2 = w * r2 + ra * r1;
     float x = s1 * a2, y = s2 * a1, pa = a1 * a2;
     float lhs = x * x + y * y, rhs = n2 * pa * pa;
-    int inside_s = lhs <= rhs;
+    int inside_s = n2 > 0 && lhs <= rhs; /* n2 = 0: a 180-degree swing, outside every cone */
     float rho = rhs > 0 ? sqrtf(lhs / rhs) : 16.0f;
     float ms = (1.0f - rho) * (ang1 < ang2 ? ang1 : ang2);
     float elo = ra * clo - w * slo, ehi = w * shi - ra * chi;

@@ -226,9 +226,52 @@ static void test_cone_semantics(void)
     printf("cone: margin vs true distance to the boundary: worst %.2f deg\n", worst_margin);
 }
 
+/* Any Q1.30 quaternion, unit or not, down to the saturated corners: the fixed check answers
+ * 0 or 1 with a finite margin and without undefined behaviour (this test also runs under
+ * UBSan in the host-asan preset). */
+static void test_extreme_inputs(void)
+{
+    static const int32_t v[] = {INT32_MIN, INT32_MIN + 1, -QT_Q30_ONE, -1, 0, 1, QT_Q30_ONE, INT32_MAX};
+    size_t (*make[2])(void) = {make_grid, make_cone};
+    int bad = 0, n = 0;
+    for (int k = 0; k < 2; k++) {
+        qt_qvol_t m;
+        size_t len = make[k]();
+        CHECK(qt_qvol_load(&m, blob, len) == QT_QVOL_OK, "model %d", k);
+        for (int a = 0; a < 8; a++)
+            for (int b = 0; b < 8; b++)
+                for (int c = 0; c < 8; c++)
+                    for (int d = 0; d < 8; d++, n++) {
+                        qt_qfix_t q = {v[a], v[b], v[c], v[d]};
+                        int32_t mg = INT32_MIN;
+                        int in = qt_qvol_checkx(&m, q, &mg);
+                        int wrong = (in != 0 && in != 1) || mg == INT32_MIN || (mg > 0) != in;
+                        if (wrong && getenv("QVOL_DEBUG"))
+                            printf("model %d q %d %d %d %d: in %d margin %d\n", k, q.w, q.x, q.y, q.z, in, mg);
+                        bad += wrong;
+                    }
+    }
+    CHECK(bad == 0, "extreme Q1.30 inputs: %d of %d answers malformed", bad, n);
+    /* half-turns about axes perpendicular to the cone's (z): w = 0 and no z part, the swing is
+     * 180 degrees and the swing-twist split degenerate; outside a 30-degree cone, both paths */
+    qt_qvol_t m;
+    size_t len = make_cone();
+    CHECK(qt_qvol_load(&m, blob, len) == QT_QVOL_OK, "cone");
+    for (int k = 0; k < 12; k++) {
+        double a = k * 30 * DEG;
+        qt_quatd_t q = qt_quatd_make(0, cos(a), sin(a), 0);
+        float mg;
+        int32_t mx;
+        int f = qt_qvol_check(&m, qf(q), &mg), x = qt_qvol_checkx(&m, qx(q), &mx);
+        CHECK(!f && !x && mg < 0 && mx < 0, "half-turn about (%.2f, %.2f, 0): outside (float %d %.1f, fixed %d %d)",
+              cos(a), sin(a), f, mg, x, mx);
+    }
+}
+
 int main(void)
 {
     test_loader();
+    test_extreme_inputs();
     test_grid_semantics();
     test_cone_semantics();
     return check_report("test_qvol");
