@@ -9,7 +9,7 @@
 #define PI29 1686629713 /* pi in Q3.29 */
 
 static int64_t rshr(int64_t v, unsigned s) { return (v + ((int64_t)1 << (s - 1))) >> s; }
-static int64_t mul30(int64_t a, int64_t b) { return rshr(a * b, 30); }
+static int64_t mul30(int64_t a, int64_t b) { return rshr(qt_fix_mul64x(a, b), 30); }
 static int64_t divr(int64_t n, int64_t d) /* rounded n / d, d > 0 */
 {
     return n >= 0 ? (n + d / 2) / d : -((-n + d / 2) / d);
@@ -67,8 +67,9 @@ static void lp_design(qt_fusionx_t *f, uint32_t dt_us)
 /* x, y: Q16.24 in int64 */
 static int64_t lp_step(qt_fusionx_t *f, int c, int64_t x)
 {
-    int64_t y = rshr(f->lp_b[0] * x + f->lp_b[1] * f->lp_x[c][0] + f->lp_b[2] * f->lp_x[c][1] -
-                         f->lp_a[0] * f->lp_y[c][0] - f->lp_a[1] * f->lp_y[c][1],
+    int64_t y = rshr(qt_fix_mul64x(f->lp_b[0], x) + qt_fix_mul64x(f->lp_b[1], f->lp_x[c][0]) +
+                         qt_fix_mul64x(f->lp_b[2], f->lp_x[c][1]) - qt_fix_mul64x(f->lp_a[0], f->lp_y[c][0]) -
+                         qt_fix_mul64x(f->lp_a[1], f->lp_y[c][1]),
                      30);
     f->lp_x[c][1] = f->lp_x[c][0], f->lp_x[c][0] = x;
     f->lp_y[c][1] = f->lp_y[c][0], f->lp_y[c][0] = y;

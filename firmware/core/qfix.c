@@ -209,9 +209,12 @@ qt_vfix_t qt_qfix_rotate(qt_qfix_t q, qt_vfix_t v)
     int64_t tx = rshr(2 * (qt_fix_mul64(q.y, v.z) - qt_fix_mul64(q.z, v.y)), 29);
     int64_t ty = rshr(2 * (qt_fix_mul64(q.z, v.x) - qt_fix_mul64(q.x, v.z)), 29);
     int64_t tz = rshr(2 * (qt_fix_mul64(q.x, v.y) - qt_fix_mul64(q.y, v.x)), 29);
-    int64_t ox = ((int64_t)v.x * 2) + rshr(q.w * tx, 30) + rshr(q.y * tz - q.z * ty, 30);
-    int64_t oy = ((int64_t)v.y * 2) + rshr(q.w * ty, 30) + rshr(q.z * tx - q.x * tz, 30);
-    int64_t oz = ((int64_t)v.z * 2) + rshr(q.w * tz, 30) + rshr(q.x * ty - q.y * tx, 30);
+    int64_t ox = ((int64_t)v.x * 2) + rshr(qt_fix_mul64x(q.w, tx), 30) +
+                 rshr(qt_fix_mul64x(q.y, tz) - qt_fix_mul64x(q.z, ty), 30);
+    int64_t oy = ((int64_t)v.y * 2) + rshr(qt_fix_mul64x(q.w, ty), 30) +
+                 rshr(qt_fix_mul64x(q.z, tx) - qt_fix_mul64x(q.x, tz), 30);
+    int64_t oz = ((int64_t)v.z * 2) + rshr(qt_fix_mul64x(q.w, tz), 30) +
+                 rshr(qt_fix_mul64x(q.x, ty) - qt_fix_mul64x(q.y, tx), 30);
     qt_vfix_t r = {qt_fix_sat32(rshr(ox, 1)), qt_fix_sat32(rshr(oy, 1)), qt_fix_sat32(rshr(oz, 1))};
     return r;
 }

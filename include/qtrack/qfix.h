@@ -72,6 +72,17 @@ static inline int64_t qt_fix_mul64(int32_t a, int32_t b)
 #endif
 }
 
+/* a * b of 64-bit operands whose product fits int64: on ARMv6-M the 32x32 form above when
+ * both fit 32 bits (the usual case in the filter), else the library product; the same value
+ * either way. Elsewhere the plain product. */
+static inline int64_t qt_fix_mul64x(int64_t a, int64_t b)
+{
+#if defined(__ARM_ARCH_6M__)
+    if (a == (int32_t)a && b == (int32_t)b) return qt_fix_mul64((int32_t)a, (int32_t)b);
+#endif
+    return a * b;
+}
+
 int32_t qt_fix_mul30(int32_t a, int32_t b);      /* a*b >> 30, rounded, saturated */
 int32_t qt_fix_sat32(int64_t v);                 /* clamp to int32 */
 
