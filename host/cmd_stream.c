@@ -70,9 +70,9 @@ int host_stream_report(host_stream_t *s, const uint8_t *rep, host_sample_cb cb, 
 
 void host_stream_status(host_stream_t *s, FILE *f)
 {
-    int tty = isatty(fileno(f));
     double now = now_s();
-    if (!s->st_wall) s->st_wall = now, s->st_t = s->t_first, s->st_n = s->n ? 1 : 0;
+    if (!s->st_wall) s->st_wall = now, s->st_t = s->t_first, s->st_n = s->n ? 1 : 0, s->st_tty = isatty(fileno(f));
+    int tty = s->st_tty;
     if (now - s->st_wall < (tty ? 0.25 : 10.0)) return;
     const host_sample_t *h = &s->last;
     double rate = s->n > s->st_n && h->t > s->st_t ? (double)(s->n - s->st_n) / (h->t - s->st_t) : 0;

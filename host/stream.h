@@ -27,6 +27,7 @@ typedef struct {
     /* the status line: when it was last shown (monotonic s), the device time and count then */
     double st_wall, st_t;
     unsigned long st_n;
+    int st_tty;  /* its file is a terminal (asked once, at the first call) */
     int st_open; /* a line rewritten in place is on the terminal */
 } host_stream_t;
 

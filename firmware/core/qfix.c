@@ -20,50 +20,17 @@ qt_qfix_t qt_qfix_identity(void)
     return q;
 }
 
-#if defined(__ARM_ARCH_6M__) && defined(__GNUC__)
-/* (hi:lo) +- (a b >> 2) on ARMv6-M: qt_fix_mul64's 18 instructions, then the shift and the
- * accumulation in the same registers (24 in all; the C form spills on the M0's 8 low
- * registers). The result is the C form's to the bit. */
-#define QT_MAC_SH2(OP_LO, OP_HI, lo_, hi_, a_, b_)                                                        \
-    do {                                                                                                  \
-        uint32_t t0_, t1_, p_;                                                                            \
-        __asm__(".syntax unified\n\t"                                                                     \
-                "uxth %[t0], %[a]\n\tasrs %[a], %[a], #16\n\tuxth %[t1], %[b]\n\tasrs %[b], %[b], #16\n\t"  \
-                "movs %[p], %[t0]\n\tmuls %[p], %[t1]\n\tmuls %[t0], %[b]\n\tmuls %[b], %[a]\n\t"            \
-                "muls %[t1], %[a]\n\t"                                                                     \
-                "lsls %[a], %[t0], #16\n\tasrs %[t0], %[t0], #16\n\tadds %[p], %[p], %[a]\n\tadcs %[b], %[t0]\n\t" \
-                "lsls %[a], %[t1], #16\n\tasrs %[t1], %[t1], #16\n\tadds %[p], %[p], %[a]\n\tadcs %[b], %[t1]\n\t" \
-                "lsrs %[p], %[p], #2\n\tlsls %[a], %[b], #30\n\torrs %[p], %[a]\n\tasrs %[b], %[b], #2\n\t"    \
-                OP_LO " %[lo], %[lo], %[p]\n\t" OP_HI " %[hi], %[b]"                                       \
-                : [lo] "+l"(lo_), [hi] "+l"(hi_), [t0] "=&l"(t0_), [t1] "=&l"(t1_), [p] "=&l"(p_),         \
-                  [a] "+l"(a_), [b] "+l"(b_)                                                              \
-                :                                                                                         \
-                : "cc");                                                                                  \
-    } while (0)
-
 /* a0 b0 +- a1 b1 +- a2 b2 +- a3 b3, each product >> 2 first (s_k = 1 adds, 0 subtracts); Q58.
- * Inlined, so that the constant signs select the instructions. */
-static inline __attribute__((always_inline)) int64_t dot4_sh2(int32_t a0, int32_t b0, int s1, int32_t a1, int32_t b1, int s2, int32_t a2, int32_t b2,
-                        int s3, int32_t a3, int32_t b3)
-{
-    uint32_t lo = 0, hi = 0;
-    QT_MAC_SH2("adds", "adcs", lo, hi, a0, b0);
-    if (s1) QT_MAC_SH2("adds", "adcs", lo, hi, a1, b1);
-    else QT_MAC_SH2("subs", "sbcs", lo, hi, a1, b1);
-    if (s2) QT_MAC_SH2("adds", "adcs", lo, hi, a2, b2);
-    else QT_MAC_SH2("subs", "sbcs", lo, hi, a2, b2);
-    if (s3) QT_MAC_SH2("adds", "adcs", lo, hi, a3, b3);
-    else QT_MAC_SH2("subs", "sbcs", lo, hi, a3, b3);
-    return (int64_t)(((uint64_t)hi << 32) | lo);
-}
-#else
-static int64_t sh2p(int32_t a, int32_t b, int s) { return s ? qt_fix_mul64(a, b) >> 2 : -(qt_fix_mul64(a, b) >> 2); }
-static int64_t dot4_sh2(int32_t a0, int32_t b0, int s1, int32_t a1, int32_t b1, int s2, int32_t a2, int32_t b2,
-                        int s3, int32_t a3, int32_t b3)
-{
-    return (qt_fix_mul64(a0, b0) >> 2) + sh2p(a1, b1, s1) + sh2p(a2, b2, s2) + sh2p(a3, b3, s3);
-}
+ * Inlined where the compiler allows, so that the constant signs fold. */
+#if defined(__GNUC__)
+__attribute__((always_inline))
 #endif
+static inline int64_t dot4_sh2(int32_t a0, int32_t b0, int s1, int32_t a1, int32_t b1, int s2, int32_t a2,
+                               int32_t b2, int s3, int32_t a3, int32_t b3)
+{
+    int64_t p1 = qt_fix_mul64(a1, b1) >> 2, p2 = qt_fix_mul64(a2, b2) >> 2, p3 = qt_fix_mul64(a3, b3) >> 2;
+    return (qt_fix_mul64(a0, b0) >> 2) + (s1 ? p1 : -p1) + (s2 ? p2 : -p2) + (s3 ? p3 : -p3);
+}
 
 qt_qfix_t qt_qfix_mul(qt_qfix_t a, qt_qfix_t b)
 {

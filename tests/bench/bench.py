@@ -67,20 +67,26 @@ def fusion(build, bench):
     print("  (the plain integrator, exp scheme: see the table above)")
 
 
+def shoulder_folds():
+    """Leave-one-subject-out on ../shared/data/shoulder: (training files, the subject's files,
+    subject) per subject, and all files; both empty without the data."""
+    import glob
+    data = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..", "shared", "data", "shoulder")
+    files = sorted(glob.glob(os.path.join(data, "cmu*.csv")))
+    subjects = sorted({os.path.basename(f).split("_")[0] for f in files})
+    return [([f for f in files if not os.path.basename(f).startswith(s + "_")],
+             [f for f in files if os.path.basename(f).startswith(s + "_")], s) for s in subjects], files
+
+
 def limits(build, bench):
     """Joint-limit models: leave-one-subject-out on the shared shoulder data (or the
     simulator when it is absent), and instructions per check."""
-    import glob
     print("\n== Joint limits (quaternion volumes) ==")
-    data = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..", "shared", "data", "shoulder")
-    files = sorted(glob.glob(os.path.join(data, "cmu*.csv")))
     tmp = tempfile.mkdtemp(prefix="qtrack-bench-")
     cols = []
+    folds, files = shoulder_folds()
     if files:
-        subjects = sorted({os.path.basename(f).split("_")[0] for f in files})
         print("leave one subject out, ../shared/data/shoulder (TPR on the unseen person / share of rotation space):")
-        folds = [([f for f in files if not os.path.basename(f).startswith(s + "_")],
-                  [f for f in files if os.path.basename(f).startswith(s + "_")], s) for s in subjects]
         all_files = files
     else:
         print("(../shared/data absent: simulated shoulders; learn seeds 1-3, check 4-5)")
@@ -196,24 +202,19 @@ def section_sizes(elf):
 
 
 def held_out_poses(tmp):
-    """Leave-one-subject-out folds on ../shared/data/shoulder for the on-target check: per
-    subject, the others' files and the subject's poses as Q1.30 int32 (w, x, y, z) in a .bin
-    file (bench.c's POSES.bin). Empty without the data."""
+    """The shoulder folds for the on-target check: per subject, the others' files and the
+    subject's poses as Q1.30 int32 (w, x, y, z) in a .bin file (bench.c's POSES.bin)."""
     import csv
-    import glob
     import struct
-    data = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..", "shared", "data", "shoulder")
-    files = sorted(glob.glob(os.path.join(data, "cmu*.csv")))
-    folds = []
-    for s in sorted({os.path.basename(f).split("_")[0] for f in files}):
-        mine = [f for f in files if os.path.basename(f).startswith(s + "_")]
+    out_folds = []
+    for train, test, s in shoulder_folds()[0]:
         poses = os.path.join(tmp, s + ".bin")
         with open(poses, "wb") as out:
-            for f in mine:
+            for f in test:
                 for r in csv.DictReader(open(f)):
                     out.write(struct.pack("<4i", *(int(round(float(r[k]) * 2 ** 30)) for k in ("qw", "qx", "qy", "qz"))))
-        folds.append((s, [f for f in files if f not in mine], poses))
-    return folds
+        out_folds.append((s, train, poses))
+    return out_folds
 
 
 def boards(build):
