@@ -10,7 +10,7 @@
 #include <time.h>
 
 #include "cmd.h"
-#include "exper.h"
+#include "sim_exper.h"
 #include "learn.h"
 #include "link.h"
 #include "out.h"
@@ -187,7 +187,7 @@ int cmd_demo(int argc, char **argv)
 
 static int integrators(void)
 {
-    host_motion_t spin = {.kind = HOST_MOTION_SPIN};
+    sim_exper_motion_t spin = {.kind = SIM_EXPER_SPIN};
     spin.spin.axis = qt_vec3d_normalize(qt_vec3d_make(1, 2, 3));
     spin.spin.rate = 2000 / DEG;
     printf("spin 2000 deg/s, 10 s, rates at 1 kHz: final error (deg)\n");
@@ -195,27 +195,27 @@ static int integrators(void)
     for (int m = 0; m < QT_TAIT_METHOD_COUNT; m++) {
         printf("  %-8s", qt_tait_method_name((qt_tait_method_t)m));
         for (int p = 0; p < 3; p++) {
-            host_exper_result_t r;
-            if (host_exper_run(&spin, (qt_tait_method_t)m, (host_prec_t)p, 1000, 10, 0, &r) == 0)
+            sim_exper_result_t r;
+            if (sim_exper_run(&spin, (qt_tait_method_t)m, (sim_prec_t)p, 1000, 10, 0, &r) == 0)
                 printf(" %14.3e", r.final_err * DEG);
             else
                 printf(" %14s", "-");
         }
         printf("\n");
     }
-    host_motion_t con = {.kind = HOST_MOTION_CONING};
+    sim_exper_motion_t con = {.kind = SIM_EXPER_CONING};
     con.coning.half_angle = 1 / DEG;
     con.coning.omega = 2 * 3.14159265358979323846 * 10;
     printf("\nconing 1 deg at 10 Hz, increments at 500 Hz, 60 s: drift (deg/h)\n");
     printf("  %-8s %14s %14s %14s %14s\n", "scheme", "theory", "double", "float", "fixed");
     for (int m = 0; m < QT_TAIT_METHOD_COUNT; m++) {
-        double th = host_exper_coning_theory((qt_tait_method_t)m, con.coning.half_angle, con.coning.omega, 1.0 / 500);
+        double th = sim_exper_coning_theory((qt_tait_method_t)m, con.coning.half_angle, con.coning.omega, 1.0 / 500);
         printf("  %-8s", qt_tait_method_name((qt_tait_method_t)m));
         if (th > 0) printf(" %14.4e", th * DEG * 3600);
         else printf(" %14s", "-");
         for (int p = 0; p < 3; p++) {
-            host_exper_result_t r;
-            if (host_exper_run(&con, (qt_tait_method_t)m, (host_prec_t)p, 500, 60, 1, &r) == 0)
+            sim_exper_result_t r;
+            if (sim_exper_run(&con, (qt_tait_method_t)m, (sim_prec_t)p, 500, 60, 1, &r) == 0)
                 printf(" %14.4e", fabs(r.drift) * DEG * 3600);
             else
                 printf(" %14s", "-");

@@ -1,4 +1,4 @@
-/* qtrack sim: simulated sensor recordings with exact truth (hal/sim). */
+/* qtrack sim: simulated sensor recordings with exact truth (sim/). */
 #include <errno.h>
 #include <math.h>
 #include <stdint.h>

@@ -3,7 +3,7 @@
  *   the IMU on I2C1 (PB6 SCL, PB7 SDA, 400 kHz; MPU-6050/6500, ICM-42688-P at 0x68 or
  *   LSM6DSO at 0x6A/0x6B, whichever answers), sampled on time (DWT cycle counter),
  *   the LED on PC13 (active low: lit while the pose is outside the model), the KEY button on
- *   PA0 (to ground: tare), the model in two 16 KiB flash sectors (hal/flashstore), and the
+ *   PA0 (to ground: tare), the model in two 16 KiB flash sectors (hal/store), and the
  *   independent watchdog (500 ms). docs/boards/blackpill.md. */
 #include <stdint.h>
 #include <string.h>

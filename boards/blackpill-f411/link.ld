@@ -1,7 +1,7 @@
 /* STM32F411CE (WeAct Black Pill): 512 KiB flash, 128 KiB RAM.
  * Flash sectors 0-3 are 16 KiB, 4 is 64 KiB, 5-7 are 128 KiB (RM0383 3.3). The vector table
  * and startup take sector 0; sectors 1 and 2 are the two slots of the model store
- * (hal/flashstore); the program continues from sector 3. */
+ * (hal/store); the program continues from sector 3. */
 MEMORY
 {
   BOOT  (rx)  : ORIGIN = 0x08000000, LENGTH = 16K

@@ -3,11 +3,15 @@
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET libgpiod>=1.6)
 add_library(qtrack_linux STATIC ${PROJECT_SOURCE_DIR}/hal/linux/lx_sys.c ${PROJECT_SOURCE_DIR}/hal/linux/i2cdev.c
-            ${PROJECT_SOURCE_DIR}/hal/linux/hidg.c ${PROJECT_SOURCE_DIR}/hal/linux/store.c conf.c)
-target_include_directories(qtrack_linux PUBLIC ${PROJECT_SOURCE_DIR}/hal/linux ${CMAKE_CURRENT_SOURCE_DIR})
+            ${PROJECT_SOURCE_DIR}/hal/linux/hidg.c ${PROJECT_SOURCE_DIR}/hal/linux/store.c)
+target_include_directories(qtrack_linux PUBLIC ${PROJECT_SOURCE_DIR}/hal/linux)
 target_link_libraries(qtrack_linux PUBLIC qtrack_imu qtrack_core)
+# the board's settings file (/etc/qtrack.conf), a library of its own for its unit test
+add_library(qtrack_sbc_conf STATIC conf.c)
+target_include_directories(qtrack_sbc_conf PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(qtrack_sbc_conf PUBLIC qtrack_imu qtrack_core)
 add_executable(qtrack-sbc main.c ${PROJECT_SOURCE_DIR}/hal/linux/gpio_gpiod1.c)
-target_link_libraries(qtrack-sbc PRIVATE qtrack_linux qtrack_app PkgConfig::GPIOD m)
+target_link_libraries(qtrack-sbc PRIVATE qtrack_sbc_conf qtrack_linux qtrack_app PkgConfig::GPIOD m)
 
 include(GNUInstallDirs)
 install(TARGETS qtrack-sbc RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -6,7 +6,7 @@ foreach(v IN ITEMS "" "-fixed")
   else()
     set(lib qtrack_app_fixed)
   endif()
-  add_executable(qtrack-sim-board${v} main.c ${PROJECT_SOURCE_DIR}/hal/ramstore/ramstore.c)
-  target_link_libraries(qtrack-sim-board${v} PRIVATE ${lib} qtrack_sim qtrack_host m) # qtrack_host: the CSV pose reader
+  add_executable(qtrack-sim-board${v} main.c ${PROJECT_SOURCE_DIR}/hal/store/ramstore.c)
+  target_link_libraries(qtrack-sim-board${v} PRIVATE ${lib} qtrack_sim qtrack_hostlib m) # qtrack_hostlib: the CSV pose reader
   install(TARGETS qtrack-sim-board${v} RUNTIME DESTINATION bin)
 endforeach()

@@ -1,6 +1,6 @@
 /* qtrack hardware abstraction: the one interface a board implements, a plain set of
- * functions per concern, chosen at link time (hal/sim for the simulated board; hal/linux,
- * hal/cortexm later). The device program (firmware/app) calls only these. Prefix hal_.
+ * functions per concern, chosen at link time (sim/ for the simulated board; hal/linux,
+ * boards/qemu later). The device program (firmware/app) calls only these. Prefix hal_.
  * Units: SI (rad/s, m/s^2, uT), time in microseconds (uint32, wrapping). */
 #ifndef QTRACK_HAL_H
 #define QTRACK_HAL_H

@@ -182,6 +182,12 @@ BUDGET = {"qemu-microbit": (256 * 1024, 16 * 1024), "qemu-mps2-an386": (4 << 20,
           "blackpill-f411": (480 * 1024, 128 * 1024)}
 
 
+def board_dir(preset):
+    """Where a board preset puts its images: the QEMU family is boards/qemu/<machine>."""
+    sub = os.path.join("qemu", preset[len("qemu-"):]) if preset.startswith("qemu-") else preset
+    return os.path.join("build", preset, "boards", sub)
+
+
 def section_sizes(elf):
     """text (code and constants in flash), data (initialized RAM, code run from RAM included),
     bss (zeroed and uninitialized RAM), from the section table (arm-none-eabi-size -A)."""
@@ -236,7 +242,7 @@ def boards(build):
         runs.append((subject, m, poses))
     table = {}
     for preset, machine, name, what in BOARD_IMAGES:
-        elf = os.path.join("build", preset, "boards", preset, name + ".elf")
+        elf = os.path.join(board_dir(preset), name + ".elf")
         if not qemu or not os.path.exists(elf):
             print("  %s: not built (make boards)" % name)
             continue
@@ -270,7 +276,7 @@ def boards(build):
             "%s %.1fx" % (k.split(" (")[0], int(table[k][cols[2]]) / int(table[k][cols[1]])) for k in plain))
     print("\n== Board images (arm-none-eabi-size) ==")
     for preset in BUDGET:
-        d = os.path.join("build", preset, "boards", preset)
+        d = board_dir(preset)
         if not os.path.isdir(d):
             print("  %s: not built (make boards)" % preset)
             continue

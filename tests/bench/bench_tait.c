@@ -3,7 +3,7 @@
 #include <stdio.h>
 
 #include "cmd.h"
-#include "exper.h"
+#include "sim_exper.h"
 
 #define DEG (180.0 / 3.14159265358979323846)
 
@@ -12,8 +12,8 @@ int main(void)
     char a0[] = "demo", a1[] = "--integrators";
     char *argv[] = {a0, a1, NULL};
     int rc = cmd_demo(2, argv);
-    host_exper_cmp_t c;
-    host_exper_fixed_vs_double(42, 1000, 3600, &c);
+    sim_exper_cmp_t c;
+    sim_exper_fixed_vs_double(42, 1000, 3600, &c);
     printf("\n1 h at 1 kHz, smooth random motion (RMS 1 rad/s per axis, 0.05-2 Hz), gyro quantized to\n"
            "Q7.24 rad/s, exp scheme, against double on the same stream:\n");
     printf("  fixed Q1.30 : final angle %.3e deg, max | |q|-1 | %.2e\n", c.fix_vs_double * DEG, c.fix_max_norm_dev);

@@ -53,11 +53,11 @@ set(QTRACK_BOARD_BUILD_DIR ${PROJECT_SOURCE_DIR}/build CACHE PATH "Where the boa
 add_test(NAME host_qemu_mps2_an386
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_qemu_board.py $<TARGET_FILE:qtrack>
                  $<TARGET_FILE:qtrack-sim-board>
-                 ${QTRACK_BOARD_BUILD_DIR}/qemu-mps2-an386/boards/qemu-mps2-an386/qtrack-mps2-an386.elf mps2-an386 float)
+                 ${QTRACK_BOARD_BUILD_DIR}/qemu-mps2-an386/boards/qemu/mps2-an386/qtrack-mps2-an386.elf mps2-an386 float)
 add_test(NAME host_qemu_microbit
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_qemu_board.py $<TARGET_FILE:qtrack>
                  $<TARGET_FILE:qtrack-sim-board-fixed>
-                 ${QTRACK_BOARD_BUILD_DIR}/qemu-microbit/boards/qemu-microbit/qtrack-microbit.elf microbit fixed)
+                 ${QTRACK_BOARD_BUILD_DIR}/qemu-microbit/boards/qemu/microbit/qtrack-microbit.elf microbit fixed)
 
 # the tool's byte-stream links end to end (test_link.py): ten minutes of 1 kHz samples from
 # the simulated board and from the micro:bit image over QEMU's pty, and faults through a relay
@@ -68,11 +68,11 @@ add_test(NAME host_link_sim
 add_test(NAME host_link_qemu_microbit
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_link.py $<TARGET_FILE:qtrack>
                  $<TARGET_FILE:qtrack-sim-board> qemu
-                 ${QTRACK_BOARD_BUILD_DIR}/qemu-microbit/boards/qemu-microbit/qtrack-microbit.elf microbit)
+                 ${QTRACK_BOARD_BUILD_DIR}/qemu-microbit/boards/qemu/microbit/qtrack-microbit.elf microbit)
 add_test(NAME host_link_faults
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_link.py $<TARGET_FILE:qtrack>
                  $<TARGET_FILE:qtrack-sim-board> faults
-                 ${QTRACK_BOARD_BUILD_DIR}/qemu-mps2-an386/boards/qemu-mps2-an386/qtrack-mps2-an386.elf mps2-an386)
+                 ${QTRACK_BOARD_BUILD_DIR}/qemu-mps2-an386/boards/qemu/mps2-an386/qtrack-mps2-an386.elf mps2-an386)
 
 # qtrack flash against a stand-in dfu-util, with the Black Pill image make test builds
 add_test(NAME host_flash

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""End-to-end tests of `qtrack sim` (host/cmd_sim.c over hal/sim).
+"""End-to-end tests of `qtrack sim` (host/cmd_sim.c over sim/).
 
 usage: test_cli_sim.py QTRACK [--replay SHOULDER_DATA_DIR]
 With --replay, plays a real shoulder recording back and checks that the simulated truth

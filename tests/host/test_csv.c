@@ -1,4 +1,4 @@
-/* host/csv.c: the reader's contract, then a mutation fuzzer that feeds damaged CSV to
+/* host/lib/csv.c: the reader's contract, then a mutation fuzzer that feeds damaged CSV to
  * `qtrack integrate` in-process (run under ASan/UBSan in host-asan): every input must end
  * in exit 0 with one output row per input row, or exit 2 with a file:line message and no
  * output file. The input being tried is kept in fuzz_last.csv for a crash to point at. */

@@ -1,4 +1,4 @@
-/* hal/sim/sim_sensor.c: the noise of every profile from the Allan deviation at 1 s
+/* sim/sim_sensor.c: the noise of every profile from the Allan deviation at 1 s
  * against the profile's datasheet density, clipping at full scale, quantization to the
  * LSB, determinism, and the ideal profile's exact gravity and magnetic field. */
 #include "check.h"

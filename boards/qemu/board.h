@@ -1,4 +1,4 @@
-/* What a bare-metal QEMU board adds to hal/cortexm/replay.c: its UART and its name.
+/* What a bare-metal QEMU board adds to boards/qemu/replay.c: its UART and its name.
  * Prefix board_. */
 #ifndef QTRACK_BOARD_H
 #define QTRACK_BOARD_H

@@ -1,6 +1,6 @@
 /* Closed-form motions with exact truth, for tests, benchmarks and the demo.
  * All in double; body rates in rad/s, angle increments in rad, orientation body -> ENU
- * world (Hamilton, w first). Prefix sim_ (the simulator, hal/sim). */
+ * world (Hamilton, w first). Prefix sim_ (the simulator, sim/). */
 #ifndef QTRACK_SIM_MOTION_H
 #define QTRACK_SIM_MOTION_H
 

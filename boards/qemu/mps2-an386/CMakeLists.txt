@@ -1,4 +1,4 @@
 # The Cortex-M4F QEMU board (mps2-an386): the float path.
-include(${PROJECT_SOURCE_DIR}/hal/cortexm/CMakeLists.txt)
+include(${CMAKE_CURRENT_LIST_DIR}/../image.cmake)
 qtrack_board_image(qtrack-mps2-an386 qtrack_app ${CMAKE_CURRENT_SOURCE_DIR}/link.ld board.c)
 qtrack_bench_image(qtrack-bench-mps2-an386 qtrack_app ${CMAKE_CURRENT_SOURCE_DIR}/link.ld)

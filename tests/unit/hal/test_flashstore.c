@@ -1,4 +1,4 @@
-/* hal/flashstore, the two-slot model store, against a fake flash that can lose power at any
+/* hal/store, the two-slot model store, against a fake flash that can lose power at any
  * operation: an erase cut short leaves the sector's bytes undefined (random here), a word
  * program cut short clears only some of the bits it should (NOR flash programs 1 -> 0 only).
  * For every cut point of a write, after "reboot" the store must return the previous model

@@ -1,23 +1,23 @@
-#include "exper.h"
+#include "sim_exper.h"
 
 #include <math.h>
 
-const char *host_prec_name(host_prec_t p)
+const char *sim_prec_name(sim_prec_t p)
 {
-    return p == HOST_PREC_DOUBLE ? "double" : p == HOST_PREC_FLOAT ? "float" : "fixed";
+    return p == SIM_PREC_DOUBLE ? "double" : p == SIM_PREC_FLOAT ? "float" : "fixed";
 }
 
-static qt_quatd_t motion_q(const host_motion_t *m, double t)
+static qt_quatd_t motion_q(const sim_exper_motion_t *m, double t)
 {
-    return m->kind == HOST_MOTION_SPIN ? sim_spin_q(&m->spin, t) : sim_coning_q(&m->coning, t);
+    return m->kind == SIM_EXPER_SPIN ? sim_spin_q(&m->spin, t) : sim_coning_q(&m->coning, t);
 }
-static qt_vec3d_t motion_rate(const host_motion_t *m, double t)
+static qt_vec3d_t motion_rate(const sim_exper_motion_t *m, double t)
 {
-    return m->kind == HOST_MOTION_SPIN ? sim_spin_rate(&m->spin, t) : sim_coning_rate(&m->coning, t);
+    return m->kind == SIM_EXPER_SPIN ? sim_spin_rate(&m->spin, t) : sim_coning_rate(&m->coning, t);
 }
-static qt_vec3d_t motion_inc(const host_motion_t *m, double t0, double t1)
+static qt_vec3d_t motion_inc(const sim_exper_motion_t *m, double t0, double t1)
 {
-    return m->kind == HOST_MOTION_SPIN ? sim_spin_inc(&m->spin, t0, t1) : sim_coning_inc(&m->coning, t0, t1);
+    return m->kind == SIM_EXPER_SPIN ? sim_spin_inc(&m->spin, t0, t1) : sim_coning_inc(&m->coning, t0, t1);
 }
 
 static int32_t to_q(double v, int bits)
@@ -36,10 +36,10 @@ static qt_qfix_t to_qfix(qt_quatd_t q)
 }
 static qt_quatd_t from_quatf(qt_quat_t q) { return qt_quatd_make(q.w, q.x, q.y, q.z); }
 
-int host_exper_run(const host_motion_t *m, qt_tait_method_t method, host_prec_t prec, double hz, double dur,
-                   int use_inc, host_exper_result_t *r)
+int sim_exper_run(const sim_exper_motion_t *m, qt_tait_method_t method, sim_prec_t prec, double hz, double dur,
+                   int use_inc, sim_exper_result_t *r)
 {
-    if (prec == HOST_PREC_FIXED && method == QT_TAIT_RK4) return -1;
+    if (prec == SIM_PREC_FIXED && method == QT_TAIT_RK4) return -1;
     unsigned long n = (unsigned long)llround(dur * hz);
     double h = 1.0 / hz;
     uint32_t dt_us = (uint32_t)llround(h * 1e6);
@@ -59,19 +59,19 @@ int host_exper_run(const host_motion_t *m, qt_tait_method_t method, host_prec_t 
         double t0 = (double)(k - 1) * h, t1 = (double)k * h;
         qt_vec3d_t v = use_inc ? motion_inc(m, t0, t1) : motion_rate(m, t1);
         switch (prec) {
-        case HOST_PREC_DOUBLE:
+        case SIM_PREC_DOUBLE:
             if (use_inc) qt_taitd_update_inc(&sd, v);
             else qt_taitd_update_rate(&sd, v, h);
             q = sd.q;
             break;
-        case HOST_PREC_FLOAT: {
+        case SIM_PREC_FLOAT: {
             qt_vec3_t vf = qt_vec3_make((float)v.x, (float)v.y, (float)v.z);
             if (use_inc) qt_tait_update_inc(&sf, vf);
             else qt_tait_update_rate(&sf, vf, (float)h);
             q = from_quatf(sf.q);
             break;
         }
-        case HOST_PREC_FIXED:
+        case SIM_PREC_FIXED:
             if (use_inc) {
                 qt_vfix_t d = {to_q(v.x, 30), to_q(v.y, 30), to_q(v.z, 30)};
                 qt_taitx_update_inc(&sx, d);
@@ -97,7 +97,7 @@ int host_exper_run(const host_motion_t *m, qt_tait_method_t method, host_prec_t 
     return 0;
 }
 
-double host_exper_coning_theory(qt_tait_method_t method, double a, double w, double h)
+double sim_exper_coning_theory(qt_tait_method_t method, double a, double w, double h)
 {
     double wt;
     switch (method) {
@@ -108,7 +108,7 @@ double host_exper_coning_theory(qt_tait_method_t method, double a, double w, dou
     }
 }
 
-void host_exper_fixed_vs_double(uint64_t seed, double hz, double dur, host_exper_cmp_t *r)
+void sim_exper_fixed_vs_double(uint64_t seed, double hz, double dur, sim_exper_cmp_t *r)
 {
     sim_smooth_t m;
     sim_smooth_init(&m, seed, 1.0, 0.05, 2.0);

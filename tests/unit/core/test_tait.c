@@ -3,24 +3,24 @@
  * algorithms, Ignagni's formulas), and fixed point against double on one hour of the same
  * quantized gyro stream. */
 #include "check.h"
-#include "exper.h"
+#include "sim_exper.h"
 
 #define DEG (180.0 / 3.14159265358979323846)
 
 static void test_spin(void)
 {
-    host_motion_t m = {.kind = HOST_MOTION_SPIN};
+    sim_exper_motion_t m = {.kind = SIM_EXPER_SPIN};
     m.spin.axis = qt_vec3d_normalize(qt_vec3d_make(1, 2, 3));
     m.spin.rate = 2000 / DEG;
-    host_exper_result_t r;
+    sim_exper_result_t r;
     double th = m.spin.rate * 1e-3; /* rad per step */
 
-    CHECK(host_exper_run(&m, QT_TAIT_EXP, HOST_PREC_DOUBLE, 1000, 10, 0, &r) == 0, "run");
+    CHECK(sim_exper_run(&m, QT_TAIT_EXP, SIM_PREC_DOUBLE, 1000, 10, 0, &r) == 0, "run");
     CHECK(r.final_err * DEG <= 1e-6, "exp spin error %.3g deg", r.final_err * DEG);
     printf("spin 2000 deg/s 10 s 1 kHz: exp (double) %.3g deg", r.final_err * DEG);
 
     /* first order: the normalized step (1, th/2) turns by 2 atan(th/2) instead of th */
-    CHECK(host_exper_run(&m, QT_TAIT_FIRST, HOST_PREC_DOUBLE, 1000, 10, 0, &r) == 0, "run");
+    CHECK(sim_exper_run(&m, QT_TAIT_FIRST, SIM_PREC_DOUBLE, 1000, 10, 0, &r) == 0, "run");
     double first = 10000 * (th - 2 * atan(th / 2));
     CHECK_NEAR(r.final_err, first, 1e-9, "first-order %.12g vs closed form %.12g", r.final_err, first);
     printf(", first %.4g deg (closed form %.4g)", r.final_err * DEG, first * DEG);
@@ -28,13 +28,13 @@ static void test_spin(void)
     /* RK4 on a held rate is the 4th-order Taylor polynomial of exp(th/2) */
     double w = 1 - th * th / 8 + th * th * th * th / 384, v = th / 2 - th * th * th / 48;
     double rk4 = 10000 * fabs(th - 2 * atan2(v, w));
-    CHECK(host_exper_run(&m, QT_TAIT_RK4, HOST_PREC_DOUBLE, 1000, 10, 0, &r) == 0, "run");
+    CHECK(sim_exper_run(&m, QT_TAIT_RK4, SIM_PREC_DOUBLE, 1000, 10, 0, &r) == 0, "run");
     CHECK_NEAR(r.final_err, rk4, 1e-9, "rk4 %.12g vs closed form %.12g", r.final_err, rk4);
     printf(", rk4 %.4g deg (closed form %.4g)\n", r.final_err * DEG, rk4 * DEG);
 
     /* a fixed axis has no coning: the coning schemes are exact too, from increments */
     for (int k = QT_TAIT_CONING2; k <= QT_TAIT_CONING3; k++) {
-        CHECK(host_exper_run(&m, (qt_tait_method_t)k, HOST_PREC_DOUBLE, 1000, 10, 1, &r) == 0, "run");
+        CHECK(sim_exper_run(&m, (qt_tait_method_t)k, SIM_PREC_DOUBLE, 1000, 10, 1, &r) == 0, "run");
         CHECK(r.final_err * DEG <= 1e-6, "%s spin error %.3g deg", qt_tait_method_name((qt_tait_method_t)k),
               r.final_err * DEG);
     }
@@ -59,16 +59,16 @@ static void test_varying_dt(void)
 
 static void test_coning(void)
 {
-    host_motion_t m = {.kind = HOST_MOTION_CONING};
+    sim_exper_motion_t m = {.kind = SIM_EXPER_CONING};
     m.coning.half_angle = 1 / DEG;
     m.coning.omega = 2 * 3.14159265358979323846 * 10;
     printf("coning 1 deg 10 Hz, increments at 500 Hz, 60 s, drift rad/s:\n");
     for (int k = QT_TAIT_EXP; k <= QT_TAIT_CONING3; k++) {
         qt_tait_method_t meth = (qt_tait_method_t)k;
-        double th = host_exper_coning_theory(meth, m.coning.half_angle, m.coning.omega, 1.0 / 500);
-        host_exper_result_t r, rr;
-        CHECK(host_exper_run(&m, meth, HOST_PREC_DOUBLE, 500, 60, 1, &r) == 0, "run");
-        CHECK(host_exper_run(&m, meth, HOST_PREC_DOUBLE, 500, 60, 0, &rr) == 0, "run");
+        double th = sim_exper_coning_theory(meth, m.coning.half_angle, m.coning.omega, 1.0 / 500);
+        sim_exper_result_t r, rr;
+        CHECK(sim_exper_run(&m, meth, SIM_PREC_DOUBLE, 500, 60, 1, &r) == 0, "run");
+        CHECK(sim_exper_run(&m, meth, SIM_PREC_DOUBLE, 500, 60, 0, &rr) == 0, "run");
         double rel = fabs(fabs(r.drift) - th) / th;
         printf("  %-8s theory %.4e  increments %.4e (%.1f%%)  rates %.4e\n", qt_tait_method_name(meth), th,
                fabs(r.drift), 100 * rel, fabs(rr.drift));
@@ -95,8 +95,8 @@ static void test_fixed_rate_to_inc(void)
 
 static void test_fixed_vs_double(void)
 {
-    host_exper_cmp_t c;
-    host_exper_fixed_vs_double(42, 1000, 3600, &c);
+    sim_exper_cmp_t c;
+    sim_exper_fixed_vs_double(42, 1000, 3600, &c);
     printf("1 h at 1 kHz of smooth random motion (exp): fixed vs double %.3g deg, max | |q|-1 | %.3g;"
            " float vs double %.3g deg, max | |q|-1 | %.3g\n",
            c.fix_vs_double * DEG, c.fix_max_norm_dev, c.float_vs_double * DEG, c.float_max_norm_dev);

@@ -1,4 +1,4 @@
-/* hal/sim/sim_scenario.c: every scenario's body rate against the numerical derivative
+/* sim/sim_scenario.c: every scenario's body rate against the numerical derivative
  * of its orientation, its increments against integration back to the orientation, and
  * each scenario's own closed-form property (belt end signs, rolling-ball holonomy,
  * gimbal rank loss, shoulder ranges, joystick cone). */
