@@ -15,8 +15,8 @@
 #include "link.h"
 #include "out.h"
 #include "stream.h"
+#include "qtrack/quat.h"
 
-#define DEG (180.0 / 3.14159265358979323846)
 
 static const char demo_help[] =
     "usage: qtrack demo [-o LOG.csv] [--learn S] [--duration S]\n"
@@ -189,7 +189,7 @@ static int integrators(void)
 {
     sim_exper_motion_t spin = {.kind = SIM_EXPER_SPIN};
     spin.spin.axis = qt_vec3d_normalize(qt_vec3d_make(1, 2, 3));
-    spin.spin.rate = 2000 / DEG;
+    spin.spin.rate = 2000 / QT_DEG_PER_RAD;
     printf("spin 2000 deg/s, 10 s, rates at 1 kHz: final error (deg)\n");
     printf("  %-8s %14s %14s %14s\n", "scheme", "double", "float", "fixed");
     for (int m = 0; m < QT_TAIT_METHOD_COUNT; m++) {
@@ -197,26 +197,26 @@ static int integrators(void)
         for (int p = 0; p < 3; p++) {
             sim_exper_result_t r;
             if (sim_exper_run(&spin, (qt_tait_method_t)m, (sim_prec_t)p, 1000, 10, 0, &r) == 0)
-                printf(" %14.3e", r.final_err * DEG);
+                printf(" %14.3e", r.final_err * QT_DEG_PER_RAD);
             else
                 printf(" %14s", "-");
         }
         printf("\n");
     }
     sim_exper_motion_t con = {.kind = SIM_EXPER_CONING};
-    con.coning.half_angle = 1 / DEG;
+    con.coning.half_angle = 1 / QT_DEG_PER_RAD;
     con.coning.omega = 2 * 3.14159265358979323846 * 10;
     printf("\nconing 1 deg at 10 Hz, increments at 500 Hz, 60 s: drift (deg/h)\n");
     printf("  %-8s %14s %14s %14s %14s\n", "scheme", "theory", "double", "float", "fixed");
     for (int m = 0; m < QT_TAIT_METHOD_COUNT; m++) {
         double th = sim_exper_coning_theory((qt_tait_method_t)m, con.coning.half_angle, con.coning.omega, 1.0 / 500);
         printf("  %-8s", qt_tait_method_name((qt_tait_method_t)m));
-        if (th > 0) printf(" %14.4e", th * DEG * 3600);
+        if (th > 0) printf(" %14.4e", th * QT_DEG_PER_RAD * 3600);
         else printf(" %14s", "-");
         for (int p = 0; p < 3; p++) {
             sim_exper_result_t r;
             if (sim_exper_run(&con, (qt_tait_method_t)m, (sim_prec_t)p, 500, 60, 1, &r) == 0)
-                printf(" %14.4e", fabs(r.drift) * DEG * 3600);
+                printf(" %14.4e", fabs(r.drift) * QT_DEG_PER_RAD * 3600);
             else
                 printf(" %14s", "-");
         }

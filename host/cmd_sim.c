@@ -12,8 +12,8 @@
 #include "poses.h"
 #include "sim_scenario.h"
 #include "sim_sensor.h"
+#include "qtrack/quat.h"
 
-#define DEG (3.14159265358979323846 / 180)
 
 static void sim_usage(FILE *f)
 {

@@ -7,11 +7,9 @@
 #include <string.h>
 
 #include "qtrack/crc.h"
-#include "sim_motion.h"
-#include "sim_sensor.h"
+#include "qtrack/rng.h"
+#include "qtrack/quat.h"
 
-#define PI 3.14159265358979323846
-#define DEG (PI / 180)
 
 void host_learn_defaults(host_learn_opts_t *o)
 {
@@ -154,7 +152,7 @@ double host_qvol_grid_share(const qt_qvol_t *m)
                     s += rect_solid_angle(2.0 * i / N - 1, 2.0 * (i + 1) / N - 1, 2.0 * j / N - 1, 2.0 * (j + 1) / N - 1) *
                          bits / 32.0;
             }
-    return s / (4 * PI);
+    return s / (4 * QT_PI);
 }
 
 static long grid_once(const qt_quatd_t *q, size_t n, int axis, qt_quatd_t ref, const host_learn_opts_t *o,
@@ -193,7 +191,7 @@ static long grid_once(const qt_quatd_t *q, size_t n, int axis, qt_quatd_t ref, c
     for (int f = 0; f < 6; f++)
         for (int i = 0; i < N; i++)
             for (int j = 0; j < N; j++) ctr[(f * N + i) * N + j] = cell_center(f, i, j, N);
-    double cd = cos(o->dilate_deg * DEG), cp = cos(o->pool_deg * DEG);
+    double cd = cos(o->dilate_deg * QT_RAD_PER_DEG), cp = cos(o->pool_deg * QT_RAD_PER_DEG);
     for (size_t c = 0; c < cells; c++) {
         int near_data = 0;
         uint32_t pm = 0;
@@ -251,7 +249,7 @@ static double grid_fill(uint8_t *out, size_t len, double max_share)
                 sa[c] = rect_solid_angle(2.0 * i / N - 1, 2.0 * (i + 1) / N - 1, 2.0 * j / N - 1, 2.0 * (j + 1) / N - 1);
             }
     /* each cell's neighbours, once (their number varies across a face and at its edges) */
-    double near = cos(1.6 * (PI / 2) / N);
+    double near = cos(1.6 * (QT_PI / 2) / N);
     size_t total = 0;
     for (int pass = 0; pass < 2; pass++) {
         total = 0;
@@ -282,7 +280,7 @@ static double grid_fill(uint8_t *out, size_t len, double max_share)
             for (size_t c = 0; c < cells; c++)
                 for (int b = 0; b < B; b++) {
                     if (score[c * (size_t)B + (size_t)b] != want) continue;
-                    double add = sa[c] / (4 * PI * B);
+                    double add = sa[c] / (4 * QT_PI * B);
                     if (share + add > max_share) continue;
                     mask[c] |= 1u << b, share += add;
                 }
@@ -384,11 +382,11 @@ static long learn_cone(const qt_quatd_t *q, size_t n, int axis, qt_quatd_t ref, 
     put_common(p, ref, axis, 0, 0, 0);
     uint8_t *c = p + QT_QVOL_COMMON_LEN;
     int32_t v[8] = {q30(a1), q30(a2), q30(cos(lo)), q30(sin(lo)), q30(cos(hi)), q30(sin(hi)),
-                    q16(2 * asin(a1) / DEG), q16(2 * asin(a2) / DEG)};
+                    q16(2 * asin(a1) / QT_RAD_PER_DEG), q16(2 * asin(a2) / QT_RAD_PER_DEG)};
     for (int k = 0; k < 8; k++) qt_qvol_put_u32(c + 4 * k, (uint32_t)v[k]);
     host_qvol_seal(out, QT_QVOL_CONE, (uint32_t)plen);
-    snprintf(msg, msglen, "cone: swing half-angles %.2f, %.2f deg, twist %.2f .. %.2f deg", 2 * asin(a1) / DEG,
-             2 * asin(a2) / DEG, 2 * lo / DEG, 2 * hi / DEG);
+    snprintf(msg, msglen, "cone: swing half-angles %.2f, %.2f deg, twist %.2f .. %.2f deg", 2 * asin(a1) / QT_RAD_PER_DEG,
+             2 * asin(a2) / QT_RAD_PER_DEG, 2 * lo / QT_RAD_PER_DEG, 2 * hi / QT_RAD_PER_DEG);
     return (long)(QT_QVOL_HEADER_LEN + plen);
 }
 
@@ -455,12 +453,12 @@ static long learn_implicit(const qt_quatd_t *qin, size_t n, qt_quatd_t ref, cons
     mean = qt_quatd_normalize(mean);
     for (size_t i = 0; i < n; i++) q[i] = qt_quatd_hemi(q[i], mean);
     uint64_t rng = 12345;
-    c[0] = q[sim_rng_next(&rng) % n];
+    c[0] = q[qt_rng_next(&rng) % n];
     for (size_t i = 0; i < n; i++) dist[i] = d4(q[i], c[0]);
     for (int k = 1; k < K; k++) {
         double tot = 0;
         for (size_t i = 0; i < n; i++) tot += dist[i];
-        double u = sim_rng_uniform(&rng) * tot;
+        double u = qt_rng_uniform(&rng) * tot;
         size_t pick = n - 1;
         for (size_t i = 0; i < n; i++)
             if ((u -= dist[i]) <= 0) {
@@ -488,7 +486,7 @@ static long learn_implicit(const qt_quatd_t *qin, size_t n, qt_quatd_t ref, cons
     }
     /* per primitive: covariance of the tangent vectors, regularized, inverted */
     double A[QT_QVOL_IMPLICIT_MAX_K][3][3], scale[QT_QVOL_IMPLICIT_MAX_K];
-    double s2min = pow(sin(o->min_sigma_deg * DEG / 2), 2);
+    double s2min = pow(sin(o->min_sigma_deg * QT_RAD_PER_DEG / 2), 2);
     for (int k = 0; k < K; k++) {
         double S[3][3] = {{0}};
         size_t cnt = 0;
@@ -508,7 +506,7 @@ static long learn_implicit(const qt_quatd_t *qin, size_t n, qt_quatd_t ref, cons
             memset(A[k], 0, sizeof A[k]);
             for (int a = 0; a < 3; a++) A[k][a][a] = 1 / s2min;
         }
-        scale[k] = 2 * sqrt((S[0][0] + S[1][1] + S[2][2]) / 3) / DEG; /* deg per unit */
+        scale[k] = 2 * sqrt((S[0][0] + S[1][1] + S[2][2]) / 3) / QT_RAD_PER_DEG; /* deg per unit */
     }
     /* threshold: the coverage quantile of the training field, grown to generalize */
     for (size_t i = 0; i < n; i++) {
@@ -589,7 +587,7 @@ double host_qvol_accept_fraction(const qt_qvol_t *m, long n, uint64_t seed)
     long in = 0;
     for (long i = 0; i < n; i++) {
         /* uniform on S^3: four normal deviates, normalized */
-        qt_quatd_t q = qt_quatd_normalize(qt_quatd_make(sim_gauss(&rng), sim_gauss(&rng), sim_gauss(&rng), sim_gauss(&rng)));
+        qt_quatd_t q = qt_quatd_normalize(qt_quatd_make(qt_rng_gauss(&rng), qt_rng_gauss(&rng), qt_rng_gauss(&rng), qt_rng_gauss(&rng)));
         in += qt_qvol_check(m, qt_quat_make((float)q.w, (float)q.x, (float)q.y, (float)q.z), NULL);
     }
     return (double)in / (double)n;

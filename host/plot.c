@@ -21,11 +21,11 @@
 #include "learn.h"
 #include "poses.h"
 #include "qtrack/qvol.h"
-#include "sim_sensor.h"
+#include "qtrack/rng.h"
+#include "qtrack/quat.h"
 
 #define W 1400
 #define H 1000
-#define PI 3.14159265358979323846
 
 static const char plot_help[] =
     "usage: qtrack plot LOG.csv [--model MODEL.qvol] [--columns qw,qx,qy,qz] -o FILE.png|svg|pdf\n"
@@ -59,7 +59,7 @@ static void text(cairo_t *c, double x, double y, double size, const char *s, int
 /* oblique projection of the ball: azimuth 35 deg, elevation 20 deg; returns depth (+near) */
 static double project(double x, double y, double z, double cx, double cy, double r, double *px, double *py)
 {
-    const double az = 35 * PI / 180, el = 20 * PI / 180;
+    const double az = 35 * QT_PI / 180, el = 20 * QT_PI / 180;
     double x1 = x * cos(az) - y * sin(az), y1 = x * sin(az) + y * cos(az);
     double depth = y1 * cos(el) - z * sin(el), up = z * cos(el) + y1 * sin(el);
     *px = cx + r * x1, *py = cy - r * up;
@@ -72,7 +72,7 @@ static void ball_frame(cairo_t *c, double cx, double cy, double r, const char *t
     text(c, cx, cy - r - 28, 20, title, 1);
     cairo_set_line_width(c, 1.5);
     cairo_new_path(c); /* no line from the title's end point */
-    cairo_arc(c, cx, cy, r, 0, 2 * PI);
+    cairo_arc(c, cx, cy, r, 0, 2 * QT_PI);
     cairo_stroke(c);
     /* axes through the centre */
     double ax[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
@@ -105,7 +105,7 @@ static void series_frame(cairo_t *c, double x, double y, double w, double h, dou
     text(c, x + w / 2, y + h + 38, 15, "time (s)", 1);
     cairo_save(c);
     cairo_move_to(c, x - 48, y + h / 2);
-    cairo_rotate(c, -PI / 2);
+    cairo_rotate(c, -QT_PI / 2);
     cairo_set_font_size(c, 15);
     cairo_text_extents_t e;
     cairo_text_extents(c, ylabel, &e);
@@ -214,7 +214,7 @@ int cmd_plot(int argc, char **argv)
         uint64_t rng = 3;
         cairo_set_source_rgba(c, 0.5, 0.5, 0.5, 0.25);
         for (int k = 0; k < 20000; k++) {
-            qt_quatd_t q = qt_quatd_normalize(qt_quatd_make(sim_gauss(&rng), sim_gauss(&rng), sim_gauss(&rng), sim_gauss(&rng)));
+            qt_quatd_t q = qt_quatd_normalize(qt_quatd_make(qt_rng_gauss(&rng), qt_rng_gauss(&rng), qt_rng_gauss(&rng), qt_rng_gauss(&rng)));
             if (!qt_qvol_check(&m, qt_quat_make((float)q.w, (float)q.x, (float)q.y, (float)q.z), NULL)) continue;
             q = qt_quatd_hemi(q, mean); /* the data's hemisphere, so that the two overlay */
             double px, py;
@@ -237,7 +237,7 @@ int cmd_plot(int argc, char **argv)
         double shade = 0.65 + 0.35 * (depth + 1) / 2, size = 1.6 + 1.4 * (depth + 1) / 2;
         cairo_set_source_rgb(c, r * shade, g * shade, b * shade);
         cairo_new_sub_path(c);
-        cairo_arc(c, px, py, size, 0, 2 * PI);
+        cairo_arc(c, px, py, size, 0, 2 * QT_PI);
         if (q.w < 0) { /* the other hemisphere: hollow */
             cairo_set_line_width(c, 0.8);
             cairo_stroke(c);
@@ -245,7 +245,7 @@ int cmd_plot(int argc, char **argv)
             cairo_fill(c);
         }
         cairo_set_source_rgb(c, r, g, b);
-        cairo_arc(c, vx + vr * q.w, vy - vr * q.z, 1.8, 0, 2 * PI);
+        cairo_arc(c, vx + vr * q.w, vy - vr * q.z, 1.8, 0, 2 * QT_PI);
         cairo_fill(c);
         /* qx as the third coordinate of that view: a short tick */
         cairo_set_line_width(c, 0.6);
@@ -292,7 +292,7 @@ int cmd_plot(int argc, char **argv)
         for (size_t i = 0; i < p.n; i += step) {
             double e[3];
             qt_quatd_to_euler(p.q[i], seq, e);
-            double v = e[k] * 180 / PI, x = ex + ew * (p.t[i] - t0) / (t1 - t0), y = sy + sh * (1 - (v + 180) / 360);
+            double v = e[k] * 180 / QT_PI, x = ex + ew * (p.t[i] - t0) / (t1 - t0), y = sy + sh * (1 - (v + 180) / 360);
             if (i == 0 || fabs(v - prev) > 180) cairo_move_to(c, x, y); /* no line across a wrap */
             else cairo_line_to(c, x, y);
             prev = v;

@@ -1,9 +1,10 @@
 /* Closed-form motions (see sim_motion.h). */
 #include "sim_motion.h"
+#include "qtrack/rng.h"
+#include "qtrack/quat.h"
 
 #include <math.h>
 
-#define PI 3.14159265358979323846
 
 qt_quatd_t sim_spin_q(const sim_spin_t *m, double t) { return qt_quatd_from_axis_angle(m->axis, m->rate * t); }
 qt_vec3d_t sim_spin_rate(const sim_spin_t *m, double t)
@@ -38,25 +39,15 @@ qt_vec3d_t sim_coning_inc(const sim_coning_t *m, double t0, double t1)
     return qt_vec3d_make(sin(a) * dcos, sin(a) * dsin, -w * (1 - cos(a)) * (t1 - t0));
 }
 
-uint64_t sim_rng_next(uint64_t *state)
-{
-    uint64_t z = (*state += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-}
-
-double sim_rng_uniform(uint64_t *state) { return (double)(sim_rng_next(state) >> 11) * 0x1.0p-53; }
-
 void sim_smooth_init(sim_smooth_t *m, uint64_t seed, double rms, double f_lo, double f_hi)
 {
     uint64_t st = seed;
     for (int a = 0; a < 3; a++) {
         double p = 0;
         for (int k = 0; k < SIM_SMOOTH_TERMS; k++) {
-            m->amp[a][k] = 0.2 + sim_rng_uniform(&st);
-            m->freq[a][k] = 2 * PI * (f_lo + (f_hi - f_lo) * sim_rng_uniform(&st));
-            m->phase[a][k] = 2 * PI * sim_rng_uniform(&st);
+            m->amp[a][k] = 0.2 + qt_rng_uniform(&st);
+            m->freq[a][k] = 2 * QT_PI * (f_lo + (f_hi - f_lo) * qt_rng_uniform(&st));
+            m->phase[a][k] = 2 * QT_PI * qt_rng_uniform(&st);
             p += m->amp[a][k] * m->amp[a][k] / 2;
         }
         for (int k = 0; k < SIM_SMOOTH_TERMS; k++) m->amp[a][k] *= rms / sqrt(p);

@@ -46,8 +46,5 @@ void sim_smooth_init(sim_smooth_t *m, uint64_t seed, double rms, double f_lo, do
 qt_vec3d_t sim_smooth_rate(const sim_smooth_t *m, double t);
 qt_vec3d_t sim_smooth_inc(const sim_smooth_t *m, double t0, double t1);
 
-/* Deterministic PRNG (splitmix64), shared by the simulator. */
-uint64_t sim_rng_next(uint64_t *state);
-double sim_rng_uniform(uint64_t *state); /* [0, 1) */
 
 #endif

@@ -6,9 +6,9 @@
 #include <string.h>
 
 #include "sim_motion.h"
+#include "qtrack/rng.h"
+#include "qtrack/quat.h"
 
-#define PI 3.14159265358979323846
-#define DEG (PI / 180)
 
 /* ---- profiles ---- */
 
@@ -189,7 +189,7 @@ double sim_scenario_extra(const sim_scenario_t *s, int k, double t)
 {
     double v;
     sim_profile_eval(&s->e[s->extra_elem[k]].angle, t, &v, NULL);
-    return s->extra_sign[k] * v / DEG + s->extra_offset[k];
+    return s->extra_sign[k] * v / QT_RAD_PER_DEG + s->extra_offset[k];
 }
 
 /* ---- building helpers ---- */
@@ -211,7 +211,7 @@ static void add_const(sim_scenario_t *s, qt_quatd_t q)
 
 static const qt_vec3d_t X = {1, 0, 0}, Y = {0, 1, 0}, Z = {0, 0, 1};
 
-static double urand(uint64_t *r, double lo, double hi) { return lo + (hi - lo) * sim_rng_uniform(r); }
+static double urand(uint64_t *r, double lo, double hi) { return lo + (hi - lo) * qt_rng_uniform(r); }
 
 /* Knot-time cursor for minimum-jerk move sequences on several profiles at once. */
 typedef struct {
@@ -323,17 +323,17 @@ const sim_scenario_info_t *sim_scenario_find(const char *name)
 static int build_belt(sim_scenario_t *s, const double v[][3], int turns)
 {
     /* a visible start orientation q0, then the turn about the body axis */
-    add_const(s, qt_quatd_from_axis_angle(qt_vec3d_make(1, 1, 0), 30 * DEG));
+    add_const(s, qt_quatd_from_axis_angle(qt_vec3d_make(1, 1, 0), 30 * QT_RAD_PER_DEG));
     sim_elem_t *e = add_elem(s, qt_vec3d_make(v[2][0], v[2][1], v[2][2]));
     sim_profile_knot(&e->angle, v[1][0], 0);
-    sim_profile_knot(&e->angle, v[1][0] + v[0][0], 2 * PI * turns);
+    sim_profile_knot(&e->angle, v[1][0] + v[0][0], 2 * QT_PI * turns);
     s->end_time = 2 * v[1][0] + v[0][0];
     return 0;
 }
 
 static int build_ball(sim_scenario_t *s, const double v[][3])
 {
-    double R = v[0][0], r = v[1][0], W = 2 * PI * v[2][0];
+    double R = v[0][0], r = v[1][0], W = 2 * QT_PI * v[2][0];
     double a = r * W / (2 * R); /* rolling on a table: the centre moves at half the top's speed */
     /* world rate (-a cos Wt, -a sin Wt, 0) = exp(Wt z/2) exp(t c/2), c = (-a, 0, -W) */
     sim_elem_t *e = add_elem(s, Z);
@@ -343,7 +343,7 @@ static int build_ball(sim_scenario_t *s, const double v[][3])
     e->angle.c1 = qt_vec3d_norm(c);
     s->tr_amp[0] = s->tr_amp[1] = r / 2;
     s->tr_freq[0] = s->tr_freq[1] = W;
-    s->tr_phase[0] = PI / 2;
+    s->tr_phase[0] = QT_PI / 2;
     return 0;
 }
 
@@ -353,8 +353,8 @@ static int build_gimbal(sim_scenario_t *s, const double v[][3])
     sim_profile_t *p[3] = {&ex->angle, &ey->angle, &ez->angle};
     moves_t m;
     moves_init(&m, 3, p);
-    double sw = v[0][0] * DEG, T = v[2][0];
-    double phis[3] = {0, 30 * DEG, (90 - v[1][0]) * DEG};
+    double sw = v[0][0] * QT_RAD_PER_DEG, T = v[2][0];
+    double phis[3] = {0, 30 * QT_RAD_PER_DEG, (90 - v[1][0]) * QT_RAD_PER_DEG};
     for (int k = 0; k < 3; k++) {
         double tg[3] = {0, phis[k], 0};
         moves_to(&m, 2, tg, T);
@@ -374,9 +374,9 @@ static int build_gimbal(sim_scenario_t *s, const double v[][3])
 
 static int build_coning(sim_scenario_t *s, const double v[][3])
 {
-    double W = 2 * PI * v[1][0];
+    double W = 2 * QT_PI * v[1][0];
     add_elem(s, Z)->angle.c1 = W;
-    add_elem(s, X)->angle.c0 = v[0][0] * DEG;
+    add_elem(s, X)->angle.c0 = v[0][0] * QT_RAD_PER_DEG;
     add_elem(s, Z)->angle.c1 = -W;
     return 0;
 }
@@ -393,15 +393,15 @@ static int build_shoulder(sim_scenario_t *s, const double v[][3], uint64_t seed,
     uint64_t r = seed * 0x9E3779B97F4A7C15ull + 17;
     /* torso sway: two slow sinusoids about the world's north and east axes */
     sim_elem_t *sw1 = add_elem(s, Y), *sw2 = add_elem(s, X);
-    double sway = v[0][0] * DEG;
+    double sway = v[0][0] * QT_RAD_PER_DEG;
     if (sway > 0) {
         for (int k = 0; k < 2; k++) {
             sim_profile_t *p = k ? &sw2->angle : &sw1->angle;
             p->nsin = 2;
             for (int j = 0; j < 2; j++) {
                 p->amp[j] = sway * urand(&r, 0.3, 0.7);
-                p->freq[j] = 2 * PI * urand(&r, 0.1, 0.4);
-                p->phase[j] = urand(&r, 0, 2 * PI);
+                p->freq[j] = 2 * QT_PI * urand(&r, 0.1, 0.4);
+                p->phase[j] = urand(&r, 0, 2 * QT_PI);
             }
         }
     }
@@ -411,7 +411,7 @@ static int build_shoulder(sim_scenario_t *s, const double v[][3], uint64_t seed,
      * along +x), Rz(-90) hangs the arm down; rot > 0 is external rotation */
     const qt_vec3d_t mX = {-1, 0, 0}, mY = {0, -1, 0};
     sim_elem_t *eh = add_elem(s, mY), *ef = add_elem(s, mX), *ea = add_elem(s, Z);
-    add_elem(s, Z)->angle.c0 = -90 * DEG;
+    add_elem(s, Z)->angle.c0 = -90 * QT_RAD_PER_DEG;
     sim_elem_t *er = add_elem(s, mX);
     sim_profile_t *p[4] = {&ef->angle, &ea->angle, &eh->angle, &er->angle};
     moves_t m;
@@ -427,17 +427,17 @@ static int build_shoulder(sim_scenario_t *s, const double v[][3], uint64_t seed,
     double tg[4];
     const unsigned F = 1, A = 2, H = 4, RT = 8;
     while (m.t < duration && !m.overflow) {
-        int reps = 2 + (int)(sim_rng_next(&r) % 3);
+        int reps = 2 + (int)(qt_rng_next(&r) % 3);
         double twist = urand(&r, -10, 10); /* a little axial rotation during the moves */
         /* flexion / extension (sagittal plane, with a small random scaption offset) */
         for (int k = 0; k < reps; k++) {
             double f = flex * urand(&r, 0.9, 1.0), e = ext * urand(&r, 0.85, 1.0), pl = urand(&r, 0, 10);
-            tg[0] = f * DEG, tg[1] = pl * DEG, tg[3] = twist * DEG;
+            tg[0] = f * QT_RAD_PER_DEG, tg[1] = pl * QT_RAD_PER_DEG, tg[3] = twist * QT_RAD_PER_DEG;
             moves_to(&m, F | A | RT, tg, MT(f));
             moves_hold(&m, urand(&r, 0.2, 0.8));
             tg[0] = 0, tg[1] = 0, tg[3] = 0;
             moves_to(&m, F | A | RT, tg, MT(f));
-            tg[0] = -e * DEG;
+            tg[0] = -e * QT_RAD_PER_DEG;
             moves_to(&m, F, tg, MT(e));
             tg[0] = 0;
             moves_to(&m, F, tg, MT(e));
@@ -445,24 +445,24 @@ static int build_shoulder(sim_scenario_t *s, const double v[][3], uint64_t seed,
         /* abduction / adduction (adduction slightly in front of the body) */
         for (int k = 0; k < reps; k++) {
             double a = abd * urand(&r, 0.9, 1.0), d = add * urand(&r, 0.8, 1.0);
-            tg[1] = a * DEG, tg[3] = -twist * DEG;
+            tg[1] = a * QT_RAD_PER_DEG, tg[3] = -twist * QT_RAD_PER_DEG;
             moves_to(&m, A | RT, tg, MT(a));
             moves_hold(&m, urand(&r, 0.2, 0.8));
             tg[1] = 0, tg[3] = 0;
             moves_to(&m, A | RT, tg, MT(a));
-            tg[1] = -d * DEG, tg[0] = 15 * DEG;
+            tg[1] = -d * QT_RAD_PER_DEG, tg[0] = 15 * QT_RAD_PER_DEG;
             moves_to(&m, A | F, tg, MT(d) + 0.3);
             tg[1] = 0, tg[0] = 0;
             moves_to(&m, A | F, tg, MT(d) + 0.3);
         }
         /* horizontal adduction / abduction from the T-pose */
-        tg[1] = 90 * DEG;
+        tg[1] = 90 * QT_RAD_PER_DEG;
         moves_to(&m, A, tg, MT(90));
         for (int k = 0; k < reps; k++) {
             double h1 = hadd * urand(&r, 0.9, 1.0), h2 = habd * urand(&r, 0.85, 1.0);
-            tg[2] = h1 * DEG;
+            tg[2] = h1 * QT_RAD_PER_DEG;
             moves_to(&m, H, tg, MT(h1));
-            tg[2] = -h2 * DEG;
+            tg[2] = -h2 * QT_RAD_PER_DEG;
             moves_to(&m, H, tg, MT(h1 + h2));
             tg[2] = 0;
             moves_to(&m, H, tg, MT(h2));
@@ -475,9 +475,9 @@ static int build_shoulder(sim_scenario_t *s, const double v[][3], uint64_t seed,
             }
             for (int k = 0; k < reps; k++) {
                 double e1 = er_max * urand(&r, 0.9, 1.0), i1 = ir_max * urand(&r, 0.85, 1.0);
-                tg[3] = e1 * DEG;
+                tg[3] = e1 * QT_RAD_PER_DEG;
                 moves_to(&m, RT, tg, MT(e1));
-                tg[3] = -i1 * DEG;
+                tg[3] = -i1 * QT_RAD_PER_DEG;
                 moves_to(&m, RT, tg, MT(e1 + i1));
                 tg[3] = 0;
                 moves_to(&m, RT, tg, MT(i1));
@@ -485,13 +485,13 @@ static int build_shoulder(sim_scenario_t *s, const double v[][3], uint64_t seed,
         }
         /* circumduction: the arm circles a cone in front-side (both directions) */
         double cf = urand(&r, 40, 60), ca = urand(&r, 20, 40), cr = urand(&r, 25, 35);
-        double start[4] = {cf * DEG, (ca + cr) * DEG, 0, 0};
+        double start[4] = {cf * QT_RAD_PER_DEG, (ca + cr) * QT_RAD_PER_DEG, 0, 0};
         moves_to(&m, F | A, start, MT(cf + ca));
         for (int dir = -1; dir <= 1; dir += 2)
             for (int k = 0; k < 8 * reps; k++) {
-                double ang = dir * 2 * PI * (k + 1) / 8.0;
-                tg[0] = (cf + cr * sin(ang)) * DEG, tg[1] = (ca + cr * cos(ang)) * DEG;
-                moves_to(&m, F | A, tg, 2 * PI * cr / 8 / degps + 0.15);
+                double ang = dir * 2 * QT_PI * (k + 1) / 8.0;
+                tg[0] = (cf + cr * sin(ang)) * QT_RAD_PER_DEG, tg[1] = (ca + cr * cos(ang)) * QT_RAD_PER_DEG;
+                moves_to(&m, F | A, tg, 2 * QT_PI * cr / 8 / degps + 0.15);
             }
         tg[0] = 0, tg[1] = 0;
         moves_to(&m, F | A, tg, MT(cf + ca));
@@ -516,24 +516,24 @@ static int build_joystick(sim_scenario_t *s, const double v[][3], uint64_t seed,
     sim_profile_t *p[4] = {&e1->angle, &e2->angle, &e3->angle, &e4->angle};
     moves_t m;
     moves_init(&m, 4, p);
-    double half = v[0][0] * DEG, tw = v[1][0] * DEG, mt = v[2][0] > 0.05 ? v[2][0] : 0.05;
+    double half = v[0][0] * QT_RAD_PER_DEG, tw = v[1][0] * QT_RAD_PER_DEG, mt = v[2][0] > 0.05 ? v[2][0] : 0.05;
     double phi = 0, tg[4] = {0, 0, 0, 0};
     while (m.t < duration && !m.overflow) {
-        double u = sim_rng_uniform(&r);
-        double th = u < 0.45 ? half : half * sqrt(sim_rng_uniform(&r)); /* often pushed to the rim */
-        phi += urand(&r, -PI, PI);
+        double u = qt_rng_uniform(&r);
+        double th = u < 0.45 ? half : half * sqrt(qt_rng_uniform(&r)); /* often pushed to the rim */
+        phi += urand(&r, -QT_PI, QT_PI);
         tg[0] = phi, tg[1] = th, tg[2] = -phi, tg[3] = urand(&r, -tw, tw);
         moves_to(&m, 15, tg, mt * urand(&r, 0.6, 1.4));
-        if (th == half && sim_rng_uniform(&r) < 0.5) {
+        if (th == half && qt_rng_uniform(&r) < 0.5) {
             /* circle along the rim */
-            double dir = sim_rng_uniform(&r) < 0.5 ? -1 : 1;
+            double dir = qt_rng_uniform(&r) < 0.5 ? -1 : 1;
             for (int k = 0; k < 8; k++) {
-                phi += dir * PI / 4;
+                phi += dir * QT_PI / 4;
                 tg[0] = phi, tg[2] = -phi;
                 moves_to(&m, 5, tg, mt * 0.3);
             }
         }
-        if (sim_rng_uniform(&r) < 0.3) moves_hold(&m, urand(&r, 0.1, 0.6));
+        if (qt_rng_uniform(&r) < 0.3) moves_hold(&m, urand(&r, 0.1, 0.6));
     }
     s->lever = qt_vec3d_make(0, 0, 0.05);
     s->rel_start = 0;
@@ -543,24 +543,24 @@ static int build_joystick(sim_scenario_t *s, const double v[][3], uint64_t seed,
 static int build_random(sim_scenario_t *s, const double v[][3], uint64_t seed)
 {
     uint64_t r = seed * 0x9E3779B97F4A7C15ull + 41;
-    double rms = v[0][0] * DEG, bw = v[1][0];
+    double rms = v[0][0] * QT_RAD_PER_DEG, bw = v[1][0];
     qt_vec3d_t axes[3] = {Z, X, Z};
     for (int k = 0; k < 3; k++) {
         sim_elem_t *e = add_elem(s, axes[k]);
-        e->angle.c0 = urand(&r, -PI, PI);
+        e->angle.c0 = urand(&r, -QT_PI, QT_PI);
         e->angle.c1 = rms * urand(&r, -0.5, 0.5);
         e->angle.nsin = 5;
         for (int j = 0; j < 5; j++) {
-            double f = 2 * PI * bw * urand(&r, 0.05, 1.0);
+            double f = 2 * QT_PI * bw * urand(&r, 0.05, 1.0);
             e->angle.freq[j] = f;
             e->angle.amp[j] = rms / f * urand(&r, 0.2, 0.8); /* rate amplitude ~ rms */
-            e->angle.phase[j] = urand(&r, 0, 2 * PI);
+            e->angle.phase[j] = urand(&r, 0, 2 * QT_PI);
         }
     }
     for (int k = 0; k < 3; k++) {
         s->tr_amp[k] = v[2][0] * urand(&r, 0.5, 1.0);
-        s->tr_freq[k] = 2 * PI * urand(&r, 0.2, 1.0);
-        s->tr_phase[k] = urand(&r, 0, 2 * PI);
+        s->tr_freq[k] = 2 * QT_PI * urand(&r, 0.2, 1.0);
+        s->tr_phase[k] = urand(&r, 0, 2 * QT_PI);
     }
     return 0;
 }
@@ -602,7 +602,7 @@ int sim_scenario_build(sim_scenario_t *s, const sim_scenario_info_t *info, const
     const char *n = info->name;
     if (!strcmp(n, "spin")) {
         sim_elem_t *e = add_elem(s, qt_vec3d_make(vals[1][0], vals[1][1], vals[1][2]));
-        e->angle.c1 = vals[0][0] * DEG;
+        e->angle.c1 = vals[0][0] * QT_RAD_PER_DEG;
         if (qt_vec3d_norm(qt_vec3d_make(vals[1][0], vals[1][1], vals[1][2])) == 0) rc = -2;
     } else if (!strcmp(n, "belt360") || !strcmp(n, "belt720")) {
         rc = build_belt(s, vals, n[4] == '3' ? 1 : 2);

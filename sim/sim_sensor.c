@@ -5,9 +5,10 @@
 #include <string.h>
 
 #include "sim_motion.h"
+#include "qtrack/rng.h"
+#include "qtrack/quat.h"
 
-#define PI 3.14159265358979323846
-#define DPS (PI / 180)     /* rad/s per deg/s */
+#define DPS (QT_PI / 180)     /* rad/s per deg/s */
 #define DPH (DPS / 3600)   /* rad/s per deg/h */
 #define G0 9.80665
 #define UG (G0 * 1e-6)     /* m/s^2 per micro-g */
@@ -41,13 +42,6 @@ const sim_noise_profile_t *sim_noise_find(const char *name)
     return NULL;
 }
 
-double sim_gauss(uint64_t *rng)
-{
-    /* Box-Muller; u1 in (0, 1] */
-    double u1 = 1.0 - sim_rng_uniform(rng), u2 = sim_rng_uniform(rng);
-    return sqrt(-2 * log(u1)) * cos(2 * PI * u2);
-}
-
 void sim_mag_env_default(sim_mag_env_t *e)
 {
     memset(e, 0, sizeof *e);
@@ -59,7 +53,7 @@ void sim_mag_env_default(sim_mag_env_t *e)
 
 qt_vec3d_t sim_mag_world(const sim_mag_env_t *e, double t)
 {
-    double I = e->incl_deg * PI / 180, D = e->decl_deg * PI / 180;
+    double I = e->incl_deg * QT_PI / 180, D = e->decl_deg * QT_PI / 180;
     qt_vec3d_t b = qt_vec3d_make(e->field_ut * cos(I) * sin(D), e->field_ut * cos(I) * cos(D), -e->field_ut * sin(I));
     if (e->dist_amp != 0 && e->dist_dur > 0) {
         double u = (t - e->dist_t0) / (e->dist_dur / 2);
@@ -71,7 +65,7 @@ qt_vec3d_t sim_mag_world(const sim_mag_env_t *e, double t)
 static void mis_matrix(uint64_t *r, double sigma, double m[3][3])
 {
     for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 3; j++) m[i][j] = i == j ? 1 : sigma * sim_gauss(r);
+        for (int j = 0; j < 3; j++) m[i][j] = i == j ? 1 : sigma * qt_rng_gauss(r);
 }
 
 void sim_sensor_init(sim_sensor_t *s, const sim_noise_profile_t *p, const sim_mag_env_t *env, double rate,
@@ -83,12 +77,12 @@ void sim_sensor_init(sim_sensor_t *s, const sim_noise_profile_t *p, const sim_ma
     s->rate = rate;
     s->rng = seed ^ 0xA5A5A5A55A5A5A5Aull;
     for (int i = 0; i < 3; i++) {
-        s->g_scale[i] = 1 + p->g_scale * sim_gauss(&s->rng);
-        s->a_scale[i] = 1 + p->a_scale * sim_gauss(&s->rng);
-        s->g_bias0[i] = p->g_turn_on * sim_gauss(&s->rng);
-        s->a_bias0[i] = p->a_turn_on * sim_gauss(&s->rng);
-        s->g_gm[i] = p->g_bias_inst * sim_gauss(&s->rng);
-        s->a_gm[i] = p->a_bias_inst * sim_gauss(&s->rng);
+        s->g_scale[i] = 1 + p->g_scale * qt_rng_gauss(&s->rng);
+        s->a_scale[i] = 1 + p->a_scale * qt_rng_gauss(&s->rng);
+        s->g_bias0[i] = p->g_turn_on * qt_rng_gauss(&s->rng);
+        s->a_bias0[i] = p->a_turn_on * qt_rng_gauss(&s->rng);
+        s->g_gm[i] = p->g_bias_inst * qt_rng_gauss(&s->rng);
+        s->a_gm[i] = p->a_bias_inst * qt_rng_gauss(&s->rng);
     }
     mis_matrix(&s->rng, p->g_misalign, s->g_mis);
     mis_matrix(&s->rng, p->a_misalign, s->a_mis);
@@ -114,15 +108,15 @@ void sim_sensor_sample(sim_sensor_t *s, double t, qt_vec3d_t w, qt_vec3d_t inc, 
     /* bias processes advance one sample */
     double gm = exp(-h / p->g_bias_tau);
     for (int i = 0; i < 3; i++) {
-        s->g_gm[i] = gm * s->g_gm[i] + p->g_bias_inst * sqrt(1 - gm * gm) * sim_gauss(&s->rng);
-        s->a_gm[i] = gm * s->a_gm[i] + p->a_bias_inst * sqrt(1 - gm * gm) * sim_gauss(&s->rng);
-        s->g_rw[i] += p->g_rrw * sqrt(h) * sim_gauss(&s->rng);
+        s->g_gm[i] = gm * s->g_gm[i] + p->g_bias_inst * sqrt(1 - gm * gm) * qt_rng_gauss(&s->rng);
+        s->a_gm[i] = gm * s->a_gm[i] + p->a_bias_inst * sqrt(1 - gm * gm) * qt_rng_gauss(&s->rng);
+        s->g_rw[i] += p->g_rrw * sqrt(h) * qt_rng_gauss(&s->rng);
     }
     double wv[3] = {w.x, w.y, w.z}, iv[3] = {inc.x, inc.y, inc.z}, gw[3], gi[3];
     apply(s->g_mis, s->g_scale, wv, gw);
     apply(s->g_mis, s->g_scale, iv, gi);
     for (int i = 0; i < 3; i++) {
-        double bias = s->g_bias0[i] + s->g_gm[i] + s->g_rw[i], n = p->g_noise * sq * sim_gauss(&s->rng);
+        double bias = s->g_bias0[i] + s->g_gm[i] + s->g_rw[i], n = p->g_noise * sq * qt_rng_gauss(&s->rng);
         o->g[i] = quant_sat(gw[i] + bias + n, p->g_lsb, p->g_fs, &s->g_sat);
         /* a delta-angle output integrates the same errors over the interval */
         o->inc[i] = gi[i] + (bias + n) * h;
@@ -132,13 +126,13 @@ void sim_sensor_sample(sim_sensor_t *s, double t, qt_vec3d_t w, qt_vec3d_t inc, 
     double fv[3] = {f.x, f.y, f.z}, fa[3];
     apply(s->a_mis, s->a_scale, fv, fa);
     for (int i = 0; i < 3; i++)
-        o->a[i] = quant_sat(fa[i] + s->a_bias0[i] + s->a_gm[i] + p->a_noise * sq * sim_gauss(&s->rng), p->a_lsb,
+        o->a[i] = quant_sat(fa[i] + s->a_bias0[i] + s->a_gm[i] + p->a_noise * sq * qt_rng_gauss(&s->rng), p->a_lsb,
                             p->a_fs, &s->a_sat);
     qt_vec3d_t b = qt_quatd_rotate(qc, sim_mag_world(&s->env, t));
     double bv[3] = {b.x, b.y, b.z};
     for (int i = 0; i < 3; i++) {
         double m = s->env.soft[i][0] * bv[0] + s->env.soft[i][1] * bv[1] + s->env.soft[i][2] * bv[2] + s->env.hard[i];
-        m += p->m_noise * sim_gauss(&s->rng);
+        m += p->m_noise * qt_rng_gauss(&s->rng);
         o->m[i] = p->m_lsb > 0 ? nearbyint(m / p->m_lsb) * p->m_lsb : m;
     }
 }

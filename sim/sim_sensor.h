@@ -87,6 +87,4 @@ typedef struct {
 void sim_sensor_sample(sim_sensor_t *s, double t, qt_vec3d_t w, qt_vec3d_t inc, qt_quatd_t q, qt_vec3d_t acc,
                        sim_reading_t *out);
 
-double sim_gauss(uint64_t *rng);
-
 #endif

@@ -1,5 +1,6 @@
 /* Drift correction (fusion.h). */
 #include "qtrack/fusion.h"
+#include "qtrack/quat.h"
 
 #include <math.h>
 #include <string.h>
@@ -18,7 +19,7 @@
 #define FABS fabsf
 #define HYPOT hypotf
 #define EPS 1.1920929e-07f
-#define PI 3.14159265358979323846f
+#define PI QT_PI_F
 #define QT_DEF static inline __attribute__((unused))
 #define QT_LOCAL static inline __attribute__((unused))
 #include "quat_impl.inc"

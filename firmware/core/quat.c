@@ -42,7 +42,7 @@ int qt_euler_seq_parse(const char *name, qt_euler_seq_t *seq)
 #define FABS fabsf
 #define HYPOT hypotf
 #define EPS FLT_EPSILON
-#define PI 3.14159265358979323846f
+#define PI QT_PI_F
 #include "quat_impl.inc"
 #undef R
 #undef Q
@@ -73,5 +73,5 @@ int qt_euler_seq_parse(const char *name, qt_euler_seq_t *seq)
 #define FABS fabs
 #define HYPOT hypot
 #define EPS DBL_EPSILON
-#define PI 3.14159265358979323846
+#define PI QT_PI
 #include "quat_impl.inc"

@@ -2,8 +2,8 @@
 #include "imu.h"
 
 #include <stddef.h>
+#include "qtrack/quat.h"
 
-#define DEG 0.017453292519943295f
 #define G0 9.80665f
 
 /* ---- MPU-6050 / MPU-6500 ---- */
@@ -74,7 +74,7 @@ static int rd(imu_dev_t *d, uint8_t reg, uint8_t *b, uint32_t n)
 imu_err_t imu_init(imu_dev_t *d, imu_chip_t chip, const imu_bus_t *bus, uint32_t rate_hz)
 {
     d->bus = bus, d->chip = chip, d->bus_errors = 0, d->rate_hz = 0;
-    d->g_per_lsb = DEG / 16.4f, d->a_per_lsb = G0 / 2048.0f;
+    d->g_per_lsb = ((float)QT_RAD_PER_DEG) / 16.4f, d->a_per_lsb = G0 / 2048.0f;
     uint8_t id;
     if (chip == IMU_MPU6050 || chip == IMU_MPU6500) {
         if (rate_hz < 4 || rate_hz > 1000) return IMU_ERATE;
@@ -88,7 +88,7 @@ imu_err_t imu_init(imu_dev_t *d, imu_chip_t chip, const imu_bus_t *bus, uint32_t
         return IMU_OK;
     }
     if (chip == IMU_LSM6DSO) {
-        d->g_per_lsb = 0.070f * DEG, d->a_per_lsb = 0.488e-3f * G0;
+        d->g_per_lsb = 0.070f * ((float)QT_RAD_PER_DEG), d->a_per_lsb = 0.488e-3f * G0;
         size_t k = 0;
         while (k < sizeof lsm_odr / sizeof lsm_odr[0] && lsm_odr[k].hz < rate_hz) k++;
         if (rate_hz == 0 || k == sizeof lsm_odr / sizeof lsm_odr[0]) return IMU_ERATE;

@@ -5,6 +5,7 @@
 #include <string.h>
 
 #include "qtrack/qvol.h"
+#include "qtrack/rng.h"
 #include "sim_motion.h"
 #include "sim_sensor.h"
 
@@ -48,7 +49,7 @@ int main(int argc, char **argv)
     }
     uint64_t r = 1;
     for (int i = 0; i < 4096; i++) {
-        qt_quatd_t q = qt_quatd_normalize(qt_quatd_make(sim_gauss(&r), sim_gauss(&r), sim_gauss(&r), sim_gauss(&r)));
+        qt_quatd_t q = qt_quatd_normalize(qt_quatd_make(qt_rng_gauss(&r), qt_rng_gauss(&r), qt_rng_gauss(&r), qt_rng_gauss(&r)));
         qf[i] = qt_quat_make((float)q.w, (float)q.x, (float)q.y, (float)q.z);
         qt_qfix_t x = {(int32_t)(q.w * 1073741823.0), (int32_t)(q.x * 1073741823.0), (int32_t)(q.y * 1073741823.0),
                        (int32_t)(q.z * 1073741823.0)};

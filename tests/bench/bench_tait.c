@@ -4,8 +4,8 @@
 
 #include "cmd.h"
 #include "sim_exper.h"
+#include "qtrack/quat.h"
 
-#define DEG (180.0 / 3.14159265358979323846)
 
 int main(void)
 {
@@ -16,8 +16,8 @@ int main(void)
     sim_exper_fixed_vs_double(42, 1000, 3600, &c);
     printf("\n1 h at 1 kHz, smooth random motion (RMS 1 rad/s per axis, 0.05-2 Hz), gyro quantized to\n"
            "Q7.24 rad/s, exp scheme, against double on the same stream:\n");
-    printf("  fixed Q1.30 : final angle %.3e deg, max | |q|-1 | %.2e\n", c.fix_vs_double * DEG, c.fix_max_norm_dev);
-    printf("  float       : final angle %.3e deg, max | |q|-1 | %.2e\n", c.float_vs_double * DEG,
+    printf("  fixed Q1.30 : final angle %.3e deg, max | |q|-1 | %.2e\n", c.fix_vs_double * QT_DEG_PER_RAD, c.fix_max_norm_dev);
+    printf("  float       : final angle %.3e deg, max | |q|-1 | %.2e\n", c.float_vs_double * QT_DEG_PER_RAD,
            c.float_max_norm_dev);
     return rc;
 }

@@ -10,6 +10,7 @@
 #include "cmd.h"
 #include "csv.h"
 #include "sim_motion.h"
+#include "qtrack/rng.h"
 
 static void write_file(const char *path, const char *data, size_t n)
 {
@@ -47,10 +48,10 @@ static void test_reader(void)
 static size_t seed_csv(char *buf, size_t cap, uint64_t *rng)
 {
     size_t n = (size_t)snprintf(buf, cap, "t,gx,gy,gz,qw,qx,qy,qz\n");
-    int rows = 1 + (int)(sim_rng_next(rng) % 12);
+    int rows = 1 + (int)(qt_rng_next(rng) % 12);
     for (int k = 0; k < rows && n < cap - 200; k++)
-        n += (size_t)snprintf(buf + n, cap - n, "%.6f,%.5g,%.5g,%.5g,%s\n", 0.01 * k, sim_rng_uniform(rng) - 0.5,
-                              3 * sim_rng_uniform(rng), -2.0, k ? ",,," : "1,0,0,0");
+        n += (size_t)snprintf(buf + n, cap - n, "%.6f,%.5g,%.5g,%.5g,%s\n", 0.01 * k, qt_rng_uniform(rng) - 0.5,
+                              3 * qt_rng_uniform(rng), -2.0, k ? ",,," : "1,0,0,0");
     return n;
 }
 
@@ -59,16 +60,16 @@ static const char *const tokens[] = {",", "\n", "\r\n", "", "nan", "inf", "-", "
 
 static size_t mutate(char *buf, size_t n, size_t cap, uint64_t *rng)
 {
-    int edits = 1 + (int)(sim_rng_next(rng) % 4);
+    int edits = 1 + (int)(qt_rng_next(rng) % 4);
     for (int e = 0; e < edits; e++) {
-        size_t at = n ? (size_t)(sim_rng_next(rng) % n) : 0;
-        switch (sim_rng_next(rng) % 5) {
+        size_t at = n ? (size_t)(qt_rng_next(rng) % n) : 0;
+        switch (qt_rng_next(rng) % 5) {
         case 0: /* flip a byte */
-            if (n) buf[at] = (char)(sim_rng_next(rng) & 0xff);
+            if (n) buf[at] = (char)(qt_rng_next(rng) & 0xff);
             break;
         case 1: /* delete a run */
         {
-            size_t len = 1 + (size_t)(sim_rng_next(rng) % 8);
+            size_t len = 1 + (size_t)(qt_rng_next(rng) % 8);
             if (at + len > n) len = n - at;
             memmove(buf + at, buf + at + len, n - at - len);
             n -= len;
@@ -76,7 +77,7 @@ static size_t mutate(char *buf, size_t n, size_t cap, uint64_t *rng)
         }
         case 2: /* insert a token */
         {
-            const char *t = tokens[sim_rng_next(rng) % (sizeof tokens / sizeof tokens[0])];
+            const char *t = tokens[qt_rng_next(rng) % (sizeof tokens / sizeof tokens[0])];
             size_t len = strlen(t) ? strlen(t) : 1;
             if (n + len >= cap) break;
             memmove(buf + at + len, buf + at, n - at);
@@ -89,7 +90,7 @@ static size_t mutate(char *buf, size_t n, size_t cap, uint64_t *rng)
             break;
         default: /* duplicate a line-sized run */
         {
-            size_t len = 1 + (size_t)(sim_rng_next(rng) % 40);
+            size_t len = 1 + (size_t)(qt_rng_next(rng) % 40);
             if (at + len > n || n + len >= cap) break;
             memmove(buf + at + len, buf + at, n - at);
             n += len;

@@ -5,11 +5,10 @@
  * reached (docs/fusion.md). */
 #include "check.h"
 #include "qtrack/fusion.h"
+#include "qtrack/quat.h"
 #include "sim_scenario.h"
 #include "sim_sensor.h"
 
-#define PI 3.14159265358979323846
-#define DEG (PI / 180)
 
 typedef struct {
     double incl, head, total; /* RMSE, deg */
@@ -63,7 +62,7 @@ static errs_t run(const char *name, const char *profile, qt_fusion_mode_t mode, 
         err_add(qt_quatd_make(e.w, e.x, e.y, e.z), q, &si, &sh, &st, &mi);
         scored++;
     }
-    errs_t r = {sqrt(si / scored) / DEG, sqrt(sh / scored) / DEG, sqrt(st / scored) / DEG, mi / DEG};
+    errs_t r = {sqrt(si / scored) / QT_RAD_PER_DEG, sqrt(sh / scored) / QT_RAD_PER_DEG, sqrt(st / scored) / QT_RAD_PER_DEG, mi / QT_RAD_PER_DEG};
     return r;
 }
 
@@ -72,8 +71,8 @@ static void test_alignment_and_input(void)
     qt_fusion_t f;
     qt_fusion_init(&f, QT_FUSION_9D, NULL);
     /* a body turned 30 deg about x and 40 about z, at rest: gravity and field in body axes */
-    qt_quatd_t q = qt_quatd_mul(qt_quatd_from_axis_angle(qt_vec3d_make(0, 0, 1), 40 * DEG),
-                                qt_quatd_from_axis_angle(qt_vec3d_make(1, 0, 0), 30 * DEG));
+    qt_quatd_t q = qt_quatd_mul(qt_quatd_from_axis_angle(qt_vec3d_make(0, 0, 1), 40 * QT_RAD_PER_DEG),
+                                qt_quatd_from_axis_angle(qt_vec3d_make(1, 0, 0), 30 * QT_RAD_PER_DEG));
     sim_mag_env_t env;
     sim_mag_env_default(&env);
     qt_vec3d_t g = qt_quatd_rotate(qt_quatd_conj(q), qt_vec3d_make(0, 0, 9.81));
@@ -81,7 +80,7 @@ static void test_alignment_and_input(void)
     qt_vec3_t gf = qt_vec3_make((float)g.x, (float)g.y, (float)g.z), mf = qt_vec3_make((float)m.x, (float)m.y, (float)m.z);
     qt_fusion_align(&f, gf, &mf);
     qt_quat_t e = qt_fusion_quat(&f);
-    double d = qt_quatd_dist(qt_quatd_make(e.w, e.x, e.y, e.z), q) / DEG;
+    double d = qt_quatd_dist(qt_quatd_make(e.w, e.x, e.y, e.z), q) / QT_RAD_PER_DEG;
     CHECK(d < 0.01, "initial alignment %.4f deg off", d);
     /* bad input is refused and changes nothing */
     qt_vec3_t nan3 = qt_vec3_make(NAN, 0, 0), z = qt_vec3_make(0, 0, 0);
@@ -92,7 +91,7 @@ static void test_alignment_and_input(void)
     for (int k = 0; k < 100; k++) qt_fusion_update(&f, z, k == 50 ? nan3 : gf, &mf, 0.01f);
     CHECK(f.bad_windows == 1, "a NaN accelerometer drops its window (%u)", f.bad_windows);
     e2 = qt_fusion_quat(&f);
-    CHECK(qt_quatd_dist(qt_quatd_make(e2.w, e2.x, e2.y, e2.z), q) / DEG < 0.05, "still aligned after bad input");
+    CHECK(qt_quatd_dist(qt_quatd_make(e2.w, e2.x, e2.y, e2.z), q) / QT_RAD_PER_DEG < 0.05, "still aligned after bad input");
 }
 
 static void test_bias_at_rest(void)
@@ -100,15 +99,15 @@ static void test_bias_at_rest(void)
     /* ideal sensors at rest with a 2 deg/s bias added to the gyro: estimated within 0.02 deg/s */
     qt_fusion_t f;
     qt_fusion_init(&f, QT_FUSION_6D, NULL);
-    qt_vec3_t b = qt_vec3_make(2 * DEG, -1 * DEG, 0.5 * DEG), a = qt_vec3_make(0, 0, 9.81f);
+    qt_vec3_t b = qt_vec3_make(2 * QT_RAD_PER_DEG, -1 * QT_RAD_PER_DEG, 0.5 * QT_RAD_PER_DEG), a = qt_vec3_make(0, 0, 9.81f);
     qt_fusion_align(&f, a, NULL);
     for (int k = 0; k < 3000; k++) qt_fusion_update(&f, b, a, NULL, 0.01f); /* 30 s */
     qt_vec3_t e = qt_vec3_sub(f.bias, b);
-    CHECK(qt_vec3_norm(e) / DEG < 0.02, "rest bias error %.4f deg/s", qt_vec3_norm(e) / DEG);
+    CHECK(qt_vec3_norm(e) / QT_RAD_PER_DEG < 0.02, "rest bias error %.4f deg/s", qt_vec3_norm(e) / QT_RAD_PER_DEG);
     qt_quat_t q = qt_fusion_quat(&f);
     /* the first 1.5 s (before rest is declared) tilt the gyro frame by up to 3 deg; the
      * inclination correction (tau 3 s) has taken that back after 30 s */
-    double inc = 2 * acos(fminf(1, sqrtf(q.w * q.w + q.z * q.z))) / DEG;
+    double inc = 2 * acos(fminf(1, sqrtf(q.w * q.w + q.z * q.z))) / QT_RAD_PER_DEG;
     CHECK(inc < 0.1, "inclination after 30 s at rest with a 2 deg/s bias: %.3f deg", inc);
 }
 
@@ -155,7 +154,7 @@ static double fixed_vs_float(const char *name, const char *profile, qt_fusion_mo
         qt_qfix_t qx = qt_fusionx_quat(&x);
         double d = qt_quatd_dist(qt_quatd_make(qf.w, qf.x, qf.y, qf.z),
                                  qt_quatd_make(qx.w / 1073741824.0, qx.x / 1073741824.0, qx.y / 1073741824.0,
-                                               qx.z / 1073741824.0)) / DEG;
+                                               qx.z / 1073741824.0)) / QT_RAD_PER_DEG;
         if (d > worst) worst = d;
     }
     return worst;

@@ -7,10 +7,11 @@
 #include "check.h"
 #include "qtrack/crc.h"
 #include "qtrack/proto.h"
+#include "qtrack/rng.h"
 #include "sim_motion.h"
 
 static uint64_t rng = 42;
-static uint32_t rnd(void) { return (uint32_t)sim_rng_next(&rng); }
+static uint32_t rnd(void) { return (uint32_t)qt_rng_next(&rng); }
 
 /* recompute the CRC after editing a report */
 static void reseal(uint8_t *b)

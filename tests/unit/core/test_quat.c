@@ -9,7 +9,6 @@
 
 #define TOL_D 1e-12
 #define TOL_F 1e-6
-#define PI 3.14159265358979323846
 
 typedef enum { CMP_EXACT, CMP_QUAT_SIGN, CMP_ANGLES, CMP_ROTVEC } cmp_t;
 
@@ -24,8 +23,8 @@ static void put_vf(double *o, qt_vec3_t v) { o[0] = v.x, o[1] = v.y, o[2] = v.z;
 
 static double wrap(double a)
 {
-    while (a > PI) a -= 2 * PI;
-    while (a < -PI) a += 2 * PI;
+    while (a > QT_PI) a -= 2 * QT_PI;
+    while (a < -QT_PI) a += 2 * QT_PI;
     return a;
 }
 
@@ -43,7 +42,7 @@ static double diff(cmp_t mode, const double *a, const double *b, int n)
     if (mode == CMP_ROTVEC) {
         /* at exactly pi, r and -r are the same rotation */
         double na = sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
-        if (na > PI - 1e-5 && dn < d) d = dn;
+        if (na > QT_PI - 1e-5 && dn < d) d = dn;
     }
     return d;
 }
@@ -158,8 +157,8 @@ static double lock_distance(const ref_case_t *c)
     qt_euler_seq_t seq;
     (void)parse_seq(c->op, "to_euler_", &seq);
     double m = c->out[1];
-    if (seq.axis[0] == seq.axis[2]) return fmin(fabs(m), fabs(PI - m));
-    return fabs(PI / 2 - fabs(m));
+    if (seq.axis[0] == seq.axis[2]) return fmin(fabs(m), fabs(QT_PI - m));
+    return fabs(QT_PI / 2 - fabs(m));
 }
 
 static double worst[2];
@@ -242,7 +241,7 @@ int main(int argc, char **argv)
     CHECK(qt_euler_seq_parse("XyZ", &seq) != 0, "mixed case accepted");
     CHECK(qt_euler_seq_parse("xxy", &seq) != 0, "repeated axis accepted");
     CHECK(qt_euler_seq_parse("xyzx", &seq) != 0, "long name accepted");
-    double e[3] = {0.3, PI / 2, -0.7}, back[3];
+    double e[3] = {0.3, QT_PI / 2, -0.7}, back[3];
     CHECK(qt_euler_seq_parse("XYZ", &seq) == 0, "XYZ");
     CHECK(qt_quatd_to_euler(qt_quatd_from_euler(seq, e), seq, back) == 1, "gimbal lock not reported");
     qt_quatd_t z = qt_quatd_normalize(qt_quatd_make(0, 0, 0, 0));

@@ -8,11 +8,11 @@
 #include "check.h"
 #include "qtrack/crc.h"
 #include "qtrack/qvol.h"
+#include "qtrack/rng.h"
+#include "qtrack/quat.h"
 #include "sim_motion.h"
 #include "sim_sensor.h"
 
-#define PI 3.14159265358979323846
-#define DEG (PI / 180)
 
 static uint8_t blob[QT_QVOL_HEADER_LEN + QT_QVOL_MAX_LEN];
 
@@ -54,15 +54,15 @@ static size_t make_cone(void)
     memset(blob, 0, sizeof blob);
     common(2, 0, 0);
     uint8_t *c = blob + 36;
-    int32_t v[8] = {q30(sin(15 * DEG)), q30(sin(15 * DEG)), q30(cos(-10 * DEG)), q30(sin(-10 * DEG)),
-                    q30(cos(10 * DEG)), q30(sin(10 * DEG)), 30 << 16, 30 << 16};
+    int32_t v[8] = {q30(sin(15 * QT_RAD_PER_DEG)), q30(sin(15 * QT_RAD_PER_DEG)), q30(cos(-10 * QT_RAD_PER_DEG)), q30(sin(-10 * QT_RAD_PER_DEG)),
+                    q30(cos(10 * QT_RAD_PER_DEG)), q30(sin(10 * QT_RAD_PER_DEG)), 30 << 16, 30 << 16};
     for (int k = 0; k < 8; k++) put32(c + 4 * k, (uint32_t)v[k]);
     return seal(2, 20 + 32);
 }
 
 static qt_quatd_t rand_q(uint64_t *r)
 {
-    return qt_quatd_normalize(qt_quatd_make(sim_gauss(r), sim_gauss(r), sim_gauss(r), sim_gauss(r)));
+    return qt_quatd_normalize(qt_quatd_make(qt_rng_gauss(r), qt_rng_gauss(r), qt_rng_gauss(r), qt_rng_gauss(r)));
 }
 static qt_quat_t qf(qt_quatd_t q) { return qt_quat_make((float)q.w, (float)q.x, (float)q.y, (float)q.z); }
 static qt_qfix_t qx(qt_quatd_t q)
@@ -77,9 +77,9 @@ static void swing_twist(qt_quatd_t q, int a, double *swing, double *twist, qt_ve
     if (q.w < 0) q = qt_quatd_neg(q);
     qt_vec3d_t e = qt_vec3d_make(a == 0, a == 1, a == 2);
     *d = qt_quatd_rotate(q, e);
-    *swing = acos(fmax(-1, fmin(1, qt_vec3d_dot(*d, e)))) / DEG;
+    *swing = acos(fmax(-1, fmin(1, qt_vec3d_dot(*d, e)))) / QT_RAD_PER_DEG;
     double ra = a == 0 ? q.x : a == 1 ? q.y : q.z;
-    *twist = 2 * atan2(ra, q.w) / DEG;
+    *twist = 2 * atan2(ra, q.w) / QT_RAD_PER_DEG;
 }
 
 static void test_loader(void)
@@ -142,9 +142,9 @@ static void test_loader(void)
     for (int it = 0; it < 20000; it++) {
         len = it % 2 ? make_grid() : make_cone();
         memcpy(orig, blob, len);
-        int flips = 1 + (int)(sim_rng_next(&r) % 4);
-        for (int f = 0; f < flips; f++) blob[sim_rng_next(&r) % len] ^= (uint8_t)(1u << (sim_rng_next(&r) % 8));
-        size_t l = sim_rng_next(&r) % 8 == 0 ? (size_t)(sim_rng_next(&r) % (len + 8)) : len;
+        int flips = 1 + (int)(qt_rng_next(&r) % 4);
+        for (int f = 0; f < flips; f++) blob[qt_rng_next(&r) % len] ^= (uint8_t)(1u << (qt_rng_next(&r) % 8));
+        size_t l = qt_rng_next(&r) % 8 == 0 ? (size_t)(qt_rng_next(&r) % (len + 8)) : len;
         int differs = l != len || memcmp(orig, blob, len) != 0; /* two flips of one bit cancel */
         changed += differs;
         if (qt_qvol_load(&m, blob, l) != QT_QVOL_OK) {
@@ -202,7 +202,7 @@ static void test_cone_semantics(void)
     for (int i = 0; i < 400000; i++) {
         /* concentrate samples near the cone so that both sides are exercised */
         qt_quatd_t q = i % 2 ? rand_q(&r)
-                             : qt_quatd_from_rotvec(qt_vec3d_make(0.6 * sim_gauss(&r), 0.6 * sim_gauss(&r), 0.4 * sim_gauss(&r)));
+                             : qt_quatd_from_rotvec(qt_vec3d_make(0.6 * qt_rng_gauss(&r), 0.6 * qt_rng_gauss(&r), 0.4 * qt_rng_gauss(&r)));
         double sw, tw;
         qt_vec3d_t d;
         swing_twist(q, 2, &sw, &tw, &d);
@@ -258,7 +258,7 @@ static void test_extreme_inputs(void)
     size_t len = make_cone();
     CHECK(qt_qvol_load(&m, blob, len) == QT_QVOL_OK, "cone");
     for (int k = 0; k < 12; k++) {
-        double a = k * 30 * DEG;
+        double a = k * 30 * QT_RAD_PER_DEG;
         qt_quatd_t q = qt_quatd_make(0, cos(a), sin(a), 0);
         float mg;
         int32_t mx;

@@ -4,10 +4,9 @@
  * gimbal rank loss, shoulder ranges, joystick cone). */
 #include "check.h"
 #include "qtrack/tait.h"
+#include "qtrack/quat.h"
 #include "sim_scenario.h"
 
-#define PI 3.14159265358979323846
-#define DEG (PI / 180)
 
 static int build(sim_scenario_t *s, const char *name, uint64_t seed, double dur, const char *opt, const double *ov)
 {
@@ -116,7 +115,7 @@ static void test_rolling_ball(void)
     static sim_scenario_t s;
     if (build(&s, "rolling-ball", 1, 10, NULL, NULL)) return;
     /* defaults: R = 0.1 m, r = 0.02 m, 1 Hz, 10 loops; k = r / 2R */
-    double k = 0.02 / (2 * 0.1), loops = 10, theory = loops * 2 * PI * (sqrt(1 + k * k) - 1);
+    double k = 0.02 / (2 * 0.1), loops = 10, theory = loops * 2 * QT_PI * (sqrt(1 + k * k) - 1);
     qt_taitd_t it;
     qt_taitd_init(&it, QT_TAIT_CONING3, sim_scenario_q(&s, 0));
     double h = 1.0 / 600;
@@ -158,8 +157,8 @@ static void test_gimbal(void)
     }
     CHECK(worst < 1e-12, "sim rate vs Euler-rate map: %.3g", worst);
     /* at the last level phi = 89.5 deg the map has all but lost a rank */
-    CHECK(fabs(det_end - sin(0.5 * DEG)) < 1e-9, "det J at phi -> 90: %.6g", det_end);
-    printf("gimbal: det of the Euler-rate map 1 at phi = 0, %.4f at 30 deg, %.2e at 89.5 deg\n", cos(30 * DEG), det_end);
+    CHECK(fabs(det_end - sin(0.5 * QT_RAD_PER_DEG)) < 1e-9, "det J at phi -> 90: %.6g", det_end);
+    printf("gimbal: det of the Euler-rate map 1 at phi = 0, %.4f at 30 deg, %.2e at 89.5 deg\n", cos(30 * QT_RAD_PER_DEG), det_end);
 }
 
 static void test_shoulder(void)
@@ -175,10 +174,10 @@ static void test_shoulder(void)
             for (int k = 0; k < 4; k++) maxv[k] = fmax(maxv[k], a[k]), minv[k] = fmin(minv[k], a[k]);
             fmaxs = fmax(fmaxs, a[0]);
             /* the relative pose is the stated composition of the joint angles */
-            qt_quatd_t q = qt_quatd_mul(qt_quatd_from_axis_angle(qt_vec3d_make(0, 1, 0), -a[2] * DEG),
-                                        qt_quatd_from_axis_angle(qt_vec3d_make(1, 0, 0), -a[0] * DEG));
-            q = qt_quatd_mul(q, qt_quatd_from_axis_angle(qt_vec3d_make(0, 0, 1), (a[1] - 90) * DEG));
-            q = qt_quatd_mul(q, qt_quatd_from_axis_angle(qt_vec3d_make(1, 0, 0), -a[3] * DEG));
+            qt_quatd_t q = qt_quatd_mul(qt_quatd_from_axis_angle(qt_vec3d_make(0, 1, 0), -a[2] * QT_RAD_PER_DEG),
+                                        qt_quatd_from_axis_angle(qt_vec3d_make(1, 0, 0), -a[0] * QT_RAD_PER_DEG));
+            q = qt_quatd_mul(q, qt_quatd_from_axis_angle(qt_vec3d_make(0, 0, 1), (a[1] - 90) * QT_RAD_PER_DEG));
+            q = qt_quatd_mul(q, qt_quatd_from_axis_angle(qt_vec3d_make(1, 0, 0), -a[3] * QT_RAD_PER_DEG));
             recon = fmax(recon, qt_quatd_dist(q, sim_scenario_q_rel(&s, t)));
         }
         CHECK(recon < 1e-6, "seed %llu: q_rel vs joint angles %.3g rad", (unsigned long long)seed, recon);
@@ -210,8 +209,8 @@ static void test_joystick(void)
     for (double t = 0; t < 120; t += 0.005) {
         qt_quatd_t q = sim_scenario_q_rel(&s, t);
         qt_vec3d_t ax = qt_quatd_rotate(q, qt_vec3d_make(0, 0, 1));
-        double tilt = acos(fmin(1, ax.z)) / DEG;
-        double twist = 2 * atan2(q.z, q.w) / DEG;
+        double tilt = acos(fmin(1, ax.z)) / QT_RAD_PER_DEG;
+        double twist = 2 * atan2(q.z, q.w) / QT_RAD_PER_DEG;
         if (twist > 180) twist -= 360;
         if (twist < -180) twist += 360;
         maxtilt = fmax(maxtilt, tilt);

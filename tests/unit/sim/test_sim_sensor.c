@@ -3,9 +3,8 @@
  * LSB, determinism, and the ideal profile's exact gravity and magnetic field. */
 #include "check.h"
 #include "sim_sensor.h"
+#include "qtrack/quat.h"
 
-#define PI 3.14159265358979323846
-#define DEG (PI / 180)
 
 /* Overlapping Allan deviation at tau = m samples of x[0..n). */
 static double adev(const double *x, long n, long m)
@@ -44,7 +43,7 @@ static void test_allan(void)
         for (int a = 0; a < 3; a++) mean += adev(gx[a], n, (long)rate) / 3;
         double rel = mean / p->g_noise - 1;
         printf("%-9s gyro ADEV(1 s) %.5f deg/s, datasheet density %.5f deg/s/sqrt(Hz) (%+.1f%%)\n", p->name,
-               mean / DEG, p->g_noise / DEG, 100 * rel);
+               mean / QT_RAD_PER_DEG, p->g_noise / QT_RAD_PER_DEG, 100 * rel);
         CHECK(fabs(rel) <= 0.10, "%s: ADEV at 1 s %.3g vs %.3g", p->name, mean, p->g_noise);
     }
 }
@@ -58,13 +57,13 @@ static void test_saturation_and_lsb(void)
     sim_sensor_init(&s, p, &env, 100, 3);
     sim_reading_t r;
     /* 3000 deg/s about x, 20 g along z: beyond the 2000 deg/s and 16 g full scales */
-    sim_sensor_sample(&s, 0, qt_vec3d_make(3000 * DEG, 0, 0), qt_vec3d_make(0, 0, 0), qt_quatd_identity(),
+    sim_sensor_sample(&s, 0, qt_vec3d_make(3000 * QT_RAD_PER_DEG, 0, 0), qt_vec3d_make(0, 0, 0), qt_quatd_identity(),
                       qt_vec3d_make(0, 0, 20 * 9.80665), &r);
-    CHECK(r.g[0] == 2000 * DEG, "gyro clipped at full scale: %.9g", r.g[0]);
+    CHECK(r.g[0] == 2000 * QT_RAD_PER_DEG, "gyro clipped at full scale: %.9g", r.g[0]);
     CHECK(fabs(r.a[2] - 16 * 9.80665) < 1e-9, "accel clipped at 16 g: %.9g", r.a[2]);
     CHECK(s.g_sat >= 1 && s.a_sat >= 1, "clipping counted");
     /* readings are whole LSBs (16.4 LSB per deg/s) */
-    double lsb = DEG / 16.4, q = r.g[1] / lsb;
+    double lsb = QT_RAD_PER_DEG / 16.4, q = r.g[1] / lsb;
     CHECK(fabs(q - nearbyint(q)) < 1e-6, "gyro y on the LSB grid: %.9g LSB", q);
 }
 
@@ -85,7 +84,7 @@ static void test_ideal_and_determinism(void)
     CHECK(fabs(g.x) < 1e-12 && fabs(g.y) < 1e-12 && fabs(g.z - 9.81) < 1e-12, "specific force up %.15g", g.z);
     qt_vec3d_t m = qt_quatd_rotate(q, qt_vec3d_make(r.m[0], r.m[1], r.m[2]));
     CHECK(fabs(qt_vec3d_norm(m) - 49) < 1e-12, "|B| = 49 uT");
-    CHECK(fabs(atan2(-m.z, m.y) / DEG - 66) < 1e-9 && fabs(m.x) < 1e-12, "inclination 66 deg, north");
+    CHECK(fabs(atan2(-m.z, m.y) / QT_RAD_PER_DEG - 66) < 1e-9 && fabs(m.x) < 1e-12, "inclination 66 deg, north");
     /* a passing disturbance peaks at its centre */
     env.dist_t0 = 5, env.dist_dur = 2, env.dist_amp = 30;
     qt_vec3d_t b = sim_mag_world(&env, 5), b0 = sim_mag_world(&env, 0);
