@@ -164,7 +164,7 @@ int cmd_list(int argc, char **argv)
 {
     if (argc > 1 && (!strcmp(argv[1], "-h") || !strcmp(argv[1], "--help"))) {
         printf("usage: qtrack list\n\nLists qtrack devices on USB (VID:PID %04x:%04x): path, serial, board and firmware.\n"
-               "The simulated board is always there as sim:SCENARIO.\n", QTRACK_VID, QTRACK_PID);
+               "The simulated board is always there as sim:SCENARIO.\n", QT_PROTO_USB_VID, QT_PROTO_USB_PID);
         return 0;
     }
     host_hid_info_t d[16];

@@ -9,6 +9,7 @@
 #include "qtrack/crc.h"
 #include "qtrack/rng.h"
 #include "qtrack/quat.h"
+#include "qtrack/le.h"
 
 
 void host_learn_defaults(host_learn_opts_t *o)
@@ -59,8 +60,8 @@ void host_qvol_seal(uint8_t *b, qt_qvol_kind_t kind, uint32_t plen)
     b[4] = QT_QVOL_VERSION;
     b[5] = (uint8_t)kind;
     b[6] = b[7] = 0;
-    qt_qvol_put_u32(b + 8, plen);
-    qt_qvol_put_u32(b + 12, qt_crc32(qt_crc32(0, b, 12), b + QT_QVOL_HEADER_LEN, plen));
+    qt_le_put32(b + 8, plen);
+    qt_le_put32(b + 12, qt_crc32(qt_crc32(0, b, 12), b + QT_QVOL_HEADER_LEN, plen));
 }
 
 static int32_t q30(double v)
@@ -79,7 +80,7 @@ static void put_common(uint8_t *p, qt_quatd_t ref, int axis, int p1, int p2, int
 {
     ref = qt_quatd_normalize(ref);
     int32_t v[4] = {q30(ref.w), q30(ref.x), q30(ref.y), q30(ref.z)};
-    for (int k = 0; k < 4; k++) qt_qvol_put_u32(p + 4 * k, (uint32_t)v[k]);
+    for (int k = 0; k < 4; k++) qt_le_put32(p + 4 * k, (uint32_t)v[k]);
     p[16] = (uint8_t)axis, p[17] = (uint8_t)p1, p[18] = (uint8_t)p2, p[19] = (uint8_t)p3;
 }
 
@@ -145,7 +146,7 @@ double host_qvol_grid_share(const qt_qvol_t *m)
     for (int f = 0; f < 6; f++)
         for (int i = 0; i < N; i++)
             for (int j = 0; j < N; j++) {
-                uint32_t mask = qt_qvol_get_u32(m->part + 4u * (uint32_t)((f * N + i) * N + j));
+                uint32_t mask = qt_le_get32(m->part + 4u * (uint32_t)((f * N + i) * N + j));
                 int bits = 0;
                 for (int b = 0; b < 32; b++) bits += (mask >> b) & 1u;
                 if (bits)
@@ -205,7 +206,7 @@ static long grid_once(const qt_quatd_t *q, size_t n, int axis, qt_quatd_t ref, c
         for (int k = 1; k <= o->twist_margin; k++) mask |= rotl32(pm, k) | rotl32(pm, 32 - k);
         pool[c] = near_data ? mask : 0;
     }
-    for (size_t c = 0; c < cells; c++) qt_qvol_put_u32(out + QT_QVOL_HEADER_LEN + QT_QVOL_COMMON_LEN + 4 * c, pool[c]);
+    for (size_t c = 0; c < cells; c++) qt_le_put32(out + QT_QVOL_HEADER_LEN + QT_QVOL_COMMON_LEN + 4 * c, pool[c]);
     host_qvol_seal(out, QT_QVOL_GRID, (uint32_t)plen);
     free(occ), free(pool), free(ctr);
     return (long)(QT_QVOL_HEADER_LEN + plen);
@@ -244,7 +245,7 @@ static double grid_fill(uint8_t *out, size_t len, double max_share)
         for (int i = 0; i < N; i++)
             for (int j = 0; j < N; j++) {
                 size_t c = (size_t)(f * N + i) * N + j;
-                mask[c] = qt_qvol_get_u32(m.part + 4u * (uint32_t)c);
+                mask[c] = qt_le_get32(m.part + 4u * (uint32_t)c);
                 ctr[c] = cell_center(f, i, j, N);
                 sa[c] = rect_solid_angle(2.0 * i / N - 1, 2.0 * (i + 1) / N - 1, 2.0 * j / N - 1, 2.0 * (j + 1) / N - 1);
             }
@@ -285,7 +286,7 @@ static double grid_fill(uint8_t *out, size_t len, double max_share)
                     mask[c] |= 1u << b, share += add;
                 }
     }
-    for (size_t c = 0; c < cells; c++) qt_qvol_put_u32(out + QT_QVOL_HEADER_LEN + QT_QVOL_COMMON_LEN + 4 * c, mask[c]);
+    for (size_t c = 0; c < cells; c++) qt_le_put32(out + QT_QVOL_HEADER_LEN + QT_QVOL_COMMON_LEN + 4 * c, mask[c]);
     host_qvol_seal(out, QT_QVOL_GRID, (uint32_t)(len - QT_QVOL_HEADER_LEN));
     free(mask), free(ctr), free(sa), free(score), free(first), free(nb);
     return share;
@@ -383,7 +384,7 @@ static long learn_cone(const qt_quatd_t *q, size_t n, int axis, qt_quatd_t ref, 
     uint8_t *c = p + QT_QVOL_COMMON_LEN;
     int32_t v[8] = {q30(a1), q30(a2), q30(cos(lo)), q30(sin(lo)), q30(cos(hi)), q30(sin(hi)),
                     q16(2 * asin(a1) / QT_RAD_PER_DEG), q16(2 * asin(a2) / QT_RAD_PER_DEG)};
-    for (int k = 0; k < 8; k++) qt_qvol_put_u32(c + 4 * k, (uint32_t)v[k]);
+    for (int k = 0; k < 8; k++) qt_le_put32(c + 4 * k, (uint32_t)v[k]);
     host_qvol_seal(out, QT_QVOL_CONE, (uint32_t)plen);
     snprintf(msg, msglen, "cone: swing half-angles %.2f, %.2f deg, twist %.2f .. %.2f deg", 2 * asin(a1) / QT_RAD_PER_DEG,
              2 * asin(a2) / QT_RAD_PER_DEG, 2 * lo / QT_RAD_PER_DEG, 2 * hi / QT_RAD_PER_DEG);
@@ -526,13 +527,13 @@ static long learn_implicit(const qt_quatd_t *qin, size_t n, qt_quatd_t ref, cons
     (void)ref; /* the field lives on S^3 itself: no reference */
     put_common(p, qt_quatd_identity(), 0, K, 0, 0);
     uint8_t *part = p + QT_QVOL_COMMON_LEN;
-    qt_qvol_put_u32(part, (uint32_t)q16(tau));
+    qt_le_put32(part, (uint32_t)q16(tau));
     for (int k = 0; k < K; k++) {
         uint8_t *pr = part + 4 + k * QT_QVOL_IMPLICIT_PRIM_LEN;
         int32_t v[11] = {q30(c[k].w),      q30(c[k].x),      q30(c[k].y),      q30(c[k].z),
                          q19(A[k][0][0]),  q19(A[k][0][1]),  q19(A[k][0][2]),  q19(A[k][1][1]),
                          q19(A[k][1][2]),  q19(A[k][2][2]),  q16(scale[k])};
-        for (int e = 0; e < 11; e++) qt_qvol_put_u32(pr + 4 * e, (uint32_t)v[e]);
+        for (int e = 0; e < 11; e++) qt_le_put32(pr + 4 * e, (uint32_t)v[e]);
     }
     host_qvol_seal(out, QT_QVOL_IMPLICIT, (uint32_t)plen);
     free(q), free(lab), free(dist);

@@ -1,6 +1,7 @@
 /* Device links (link.h): the sim board as a child process, serial ports; COBS frames. */
 #define _DEFAULT_SOURCE /* cfmakeraw */
 #include "link.h"
+#include "qtrack/frame.h"
 
 #include <errno.h>
 #include <fcntl.h>
@@ -127,7 +128,7 @@ static host_link_t *open_serial(const char *path, char *msg, size_t msglen)
 int host_hid_list(host_hid_info_t *out, int max)
 {
     if (hid_init()) return -1;
-    struct hid_device_info *all = hid_enumerate(QTRACK_VID, QTRACK_PID), *d;
+    struct hid_device_info *all = hid_enumerate(QT_PROTO_USB_VID, QT_PROTO_USB_PID), *d;
     int n = 0;
     for (d = all; d && n < max; d = d->next) {
         if (d->interface_number != 0) continue; /* interface 1 is the HID sensor */
@@ -249,17 +250,17 @@ static int pump(host_link_t *l, int want, int timeout_ms)
         if (z) {
             size_t n = (size_t)(z - l->buf);
             uint8_t dec[sizeof l->buf];
-            long d = qt_proto_cobs_dec(l->buf, n, dec, sizeof dec);
+            long d = qt_frame_cobs_dec(l->buf, n, dec, sizeof dec);
             memmove(l->buf, z + 1, l->len - n - 1);
             l->len -= n + 1;
-            if (d == 1 + QT_PROTO_REPORT_LEN && dec[0] == 0x01) {
+            if (d == 1 + QT_PROTO_REPORT_LEN && dec[0] == QT_FRAME_INPUT) {
                 if (l->qn == l->qcap && queue_grow(l)) {
                     snprintf(l->err, sizeof l->err, "out of memory for the reports received");
                     return -1;
                 }
                 memcpy(l->queue[(l->qhead + l->qn) % l->qcap], dec + 1, QT_PROTO_REPORT_LEN);
                 l->qn++;
-            } else if (d >= 2 && (dec[0] == 0x04 || dec[0] == 0x05) && d <= (long)sizeof l->answer) {
+            } else if (d >= 2 && (dec[0] == QT_FRAME_FEAT || dec[0] == QT_FRAME_ACK) && d <= (long)sizeof l->answer) {
                 if (want && dec[1] == l->want_id) { /* else a late answer to an earlier request */
                     memcpy(l->answer, dec, (size_t)d);
                     l->have_answer = 1;
@@ -303,10 +304,10 @@ int host_link_input(host_link_t *l, uint8_t *rep, int timeout_ms)
     return 1;
 }
 
-static int send_frame(host_link_t *l, const uint8_t *raw, size_t n)
+static int send_frame(host_link_t *l, uint8_t kind, const uint8_t *payload, uint32_t n)
 {
-    uint8_t enc[2 * (1 + QT_PROTO_REPORT_LEN) + 4];
-    size_t e = qt_proto_cobs_enc(raw, n, enc);
+    uint8_t enc[QT_FRAME_MAX];
+    size_t e = qt_frame_enc(kind, payload, n, enc);
     if (write(l->wfd, enc, e) != (ssize_t)e) {
         snprintf(l->err, sizeof l->err, "cannot write to the device: %s", strerror(errno));
         return -1;
@@ -325,21 +326,20 @@ int host_link_get(host_link_t *l, uint8_t id, uint8_t *rep)
         }
         return 0;
     }
-    uint8_t raw[2] = {0x03, id};
-    l->have_answer = 0, l->want_id = id;
+        l->have_answer = 0, l->want_id = id;
     /* a GET changes nothing, so it is asked again while unanswered: a UART that has just
      * been opened may lose the first answer (QEMU's pty notices a listener only within a
      * second; a board may be booting) */
     int r = 0;
     for (int k = 0; k < 8 && r == 0; k++) {
-        if (send_frame(l, raw, 2)) return -1;
+        if (send_frame(l, QT_FRAME_GET, &id, 1)) return -1;
         r = pump(l, 1, 250);
     }
     if (r != 1) {
         snprintf(l->err, sizeof l->err, "no answer to GET_REPORT 0x%02x", id);
         return -1;
     }
-    if (l->answer[0] != 0x04 || l->answer[1] != id) {
+    if (l->answer[0] != QT_FRAME_FEAT || l->answer[1] != id) {
         snprintf(l->err, sizeof l->err, "GET_REPORT 0x%02x refused", id);
         return -1;
     }
@@ -351,12 +351,9 @@ int host_link_set(host_link_t *l, const uint8_t *rep)
 {
     if (l->hid) /* a refused SET_REPORT is a stall: hidapi reports it as a failure */
         return hid_send_feature_report(l->hid, rep, QT_PROTO_REPORT_LEN) == QT_PROTO_REPORT_LEN ? 0 : 1;
-    uint8_t raw[1 + QT_PROTO_REPORT_LEN];
-    raw[0] = 0x02;
-    memcpy(raw + 1, rep, QT_PROTO_REPORT_LEN);
     l->have_answer = 0, l->want_id = rep[0];
-    if (send_frame(l, raw, sizeof raw)) return -1;
-    if (pump(l, 1, 2000) != 1 || l->answer[0] != 0x05 || l->answer[1] != rep[0]) {
+    if (send_frame(l, QT_FRAME_SET, rep, QT_PROTO_REPORT_LEN)) return -1;
+    if (pump(l, 1, 2000) != 1 || l->answer[0] != QT_FRAME_ACK || l->answer[1] != rep[0]) {
         snprintf(l->err, sizeof l->err, "no answer to SET_REPORT 0x%02x", rep[0]);
         return -1;
     }

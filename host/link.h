@@ -13,8 +13,6 @@
 
 typedef struct host_link host_link_t;
 
-#define QTRACK_VID 0x1209
-#define QTRACK_PID 0x0001
 
 typedef struct {
     char path[256], serial[64], product[128];

@@ -33,8 +33,8 @@ static struct {
 
 static void frame_out(uint8_t kind, const uint8_t *p, uint32_t n)
 {
-    uint8_t enc[APP_FRAME_MAX];
-    uint32_t e = app_frame_enc(kind, p, n, enc);
+    uint8_t enc[QT_FRAME_MAX];
+    uint32_t e = qt_frame_enc(kind, p, n, enc);
     for (uint32_t i = 0; i < e; i++) {
         /* a host that reads slowly holds the UART full: that is flow control, not a hang */
         if (B.live) board_watchdog_kick();
@@ -89,7 +89,7 @@ const char *hal_serial(void) { return "QEMU0001"; }
 
 int hal_link_send_input(const uint8_t *r, uint16_t len)
 {
-    frame_out(APP_FRAME_INPUT, r, len);
+    frame_out(QT_FRAME_INPUT, r, len);
     return 0;
 }
 

@@ -91,14 +91,14 @@ const char *hal_serial(void) { return "SIM0001"; }
 
 static void frame_out(uint8_t kind, const uint8_t *p, uint32_t n)
 {
-    uint8_t enc[APP_FRAME_MAX];
-    uint32_t e = app_frame_enc(kind, p, n, enc);
+    uint8_t enc[QT_FRAME_MAX];
+    uint32_t e = qt_frame_enc(kind, p, n, enc);
     if (!B.end && fwrite(enc, 1, e, stdout) != e) B.end = 1; /* the host went away: end the run, files complete */
 }
 
 int hal_link_send_input(const uint8_t *r, uint16_t len)
 {
-    frame_out(APP_FRAME_INPUT, r, len);
+    frame_out(QT_FRAME_INPUT, r, len);
     return 0;
 }
 

@@ -6,6 +6,7 @@
 
 #include "qtrack/crc.h"
 #include "qtrack/hal.h"
+#include "qtrack/le.h"
 
 #define FW_MAJOR 0
 #define FW_MINOR 1
@@ -314,34 +315,25 @@ int app_set_feature(app_t *a, const uint8_t *r, uint16_t len)
     return bad(a);
 }
 
-uint32_t app_frame_enc(uint8_t kind, const uint8_t *p, uint32_t n, uint8_t out[APP_FRAME_MAX])
-{
-    uint8_t raw[1 + QT_PROTO_REPORT_LEN];
-    if (n > QT_PROTO_REPORT_LEN) n = QT_PROTO_REPORT_LEN;
-    raw[0] = kind;
-    memcpy(raw + 1, p, n);
-    return (uint32_t)qt_proto_cobs_enc(raw, n + 1, out);
-}
-
 int app_link_frame(app_t *a, const uint8_t *f, uint32_t n, app_frame_out_t out)
 {
     /* a SET of the wrong length (a frame cut short, a host that died mid-frame) is malformed:
      * counted below and not answered, so that no host takes its refusal for the answer to
      * a request of its own */
-    if (n == 1 + QT_PROTO_REPORT_LEN && f[0] == APP_FRAME_SET) {
+    if (n == 1 + QT_PROTO_REPORT_LEN && f[0] == QT_FRAME_SET) {
         uint8_t ack[2] = {f[1], 0};
         int rc = app_set_feature(a, f + 1, QT_PROTO_REPORT_LEN);
         if (rc != 0) ack[1] = 1;
-        out(APP_FRAME_ACK, ack, 2);
+        out(QT_FRAME_ACK, ack, 2);
         return rc == 0 && f[1] == QT_PROTO_ID_CONFIG;
     }
-    if (n == 2 && f[0] == APP_FRAME_GET) {
+    if (n == 2 && f[0] == QT_FRAME_GET) {
         uint8_t rep[QT_PROTO_REPORT_LEN];
         int len = app_get_feature(a, f[1], rep);
-        if (len > 0) out(APP_FRAME_FEAT, rep, (uint32_t)len);
+        if (len > 0) out(QT_FRAME_FEAT, rep, (uint32_t)len);
         else {
             uint8_t nak[2] = {f[1], 1};
-            out(APP_FRAME_ACK, nak, 2);
+            out(QT_FRAME_ACK, nak, 2);
         }
         return 0;
     }
@@ -349,39 +341,29 @@ int app_link_frame(app_t *a, const uint8_t *f, uint32_t n, app_frame_out_t out)
     return 0;
 }
 
-static void put32(uint8_t *p, uint32_t v)
-{
-    p[0] = (uint8_t)v, p[1] = (uint8_t)(v >> 8), p[2] = (uint8_t)(v >> 16), p[3] = (uint8_t)(v >> 24);
-}
-
-static uint32_t get32(const uint8_t *p)
-{
-    return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
-}
-
 void app_imu_rec_enc(const hal_imu_sample_t *s, uint8_t out[APP_IMU_REC_LEN])
 {
     const float *v[3] = {s->g, s->a, s->m};
-    put32(out, s->t_us);
+    qt_le_put32(out, s->t_us);
     for (int k = 0; k < 3; k++)
         for (int i = 0; i < 3; i++) {
             uint32_t b;
             memcpy(&b, &v[k][i], 4);
-            put32(out + 4 + 12 * k + 4 * i, b);
+            qt_le_put32(out + 4 + 12 * k + 4 * i, b);
         }
-    put32(out + 40, s->flags);
+    qt_le_put32(out + 40, s->flags);
 }
 
 void app_imu_rec_dec(const uint8_t in[APP_IMU_REC_LEN], hal_imu_sample_t *s)
 {
     float *v[3] = {s->g, s->a, s->m};
-    s->t_us = get32(in);
+    s->t_us = qt_le_get32(in);
     for (int k = 0; k < 3; k++)
         for (int i = 0; i < 3; i++) {
-            uint32_t b = get32(in + 4 + 12 * k + 4 * i);
+            uint32_t b = qt_le_get32(in + 4 + 12 * k + 4 * i);
             memcpy(&v[k][i], &b, 4);
         }
-    s->flags = (uint8_t)get32(in + 40);
+    s->flags = (uint8_t)qt_le_get32(in + 40);
 }
 
 int app_link_rx(app_t *a, app_rx_t *rx, const uint8_t *bytes, uint32_t n, app_frame_out_t out)
@@ -399,7 +381,7 @@ int app_link_rx(app_t *a, app_rx_t *rx, const uint8_t *bytes, uint32_t n, app_fr
         }
         if (!rx->discarding && rx->len) { /* a lone delimiter only resynchronizes */
             uint8_t dec[APP_RX_MAX];
-            long d = qt_proto_cobs_dec(rx->buf, rx->len, dec, sizeof dec);
+            long d = qt_frame_cobs_dec(rx->buf, rx->len, dec, sizeof dec);
             if (d < 1) a->st.c[QT_PROTO_ST_BADREPORT]++;
             else configured |= app_link_frame(a, dec, (uint32_t)d, out);
         }

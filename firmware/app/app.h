@@ -7,6 +7,7 @@
 
 #include <stdint.h>
 
+#include "qtrack/frame.h"
 #include "qtrack/fusion.h"
 #include "qtrack/hal.h"
 #include "qtrack/proto.h"
@@ -90,25 +91,14 @@ void app_sensor_input(const app_t *a, uint8_t out[QT_PROTO_SENSOR_INPUT_LEN]);
 int app_sensor_get_feature(const app_t *a, uint8_t *buf); /* its length */
 int app_sensor_set_feature(app_t *a, const uint8_t *d, uint16_t n);
 
-/* Byte-stream links (UART, pipe; docs/protocol.md "Byte streams"): frame kinds. */
-#define APP_FRAME_INPUT 0x01 /* device -> host: input report */
-#define APP_FRAME_SET 0x02   /* host -> device: feature report */
-#define APP_FRAME_GET 0x03   /* host -> device: report ID */
-#define APP_FRAME_FEAT 0x04  /* device -> host: the feature report asked for */
-#define APP_FRAME_ACK 0x05   /* device -> host: [ID][0 accepted | 1 refused] */
-/* Handles one decoded host frame (kind byte first), answering through out(kind, payload,
- * n); a malformed frame is counted. Returns 1 when a CONFIG report was applied. */
-/* Encodes kind + payload (at most one report) as a COBS frame with its 0x00 delimiter into
- * out (APP_FRAME_MAX bytes); returns its length. */
-#define APP_FRAME_MAX (2 * (1 + QT_PROTO_REPORT_LEN) + 4)
-uint32_t app_frame_enc(uint8_t kind, const uint8_t *payload, uint32_t n, uint8_t out[APP_FRAME_MAX]);
+/* Byte-stream links (UART, pipe; qtrack/frame.h): the device's side. */
 typedef void (*app_frame_out_t)(uint8_t kind, const uint8_t *payload, uint32_t n);
 int app_link_frame(app_t *a, const uint8_t *frame, uint32_t n, app_frame_out_t out);
 
 /* The receiving side of a byte stream: bytes in any pieces; each complete frame goes to
  * app_link_frame; a bad frame, or a run that overflows buf before its 0x00, is counted once
  * (QT_PROTO_ST_BADREPORT) and dropped. */
-#define APP_RX_MAX (2 * APP_FRAME_MAX)
+#define APP_RX_MAX (2 * QT_FRAME_MAX)
 typedef struct {
     uint8_t buf[APP_RX_MAX];
     uint32_t len;

@@ -8,8 +8,7 @@
 #define ONE30 ((int64_t)1 << 30)
 #define PI29 1686629713 /* pi in Q3.29 */
 
-static int64_t rshr(int64_t v, unsigned s) { return (v + ((int64_t)1 << (s - 1))) >> s; }
-static int64_t mul30(int64_t a, int64_t b) { return rshr(qt_fix_mul64x(a, b), 30); }
+static int64_t mul30(int64_t a, int64_t b) { return qt_fix_rshr(qt_fix_mul64x(a, b), 30); }
 static int64_t divr(int64_t n, int64_t d) /* rounded n / d, d > 0 */
 {
     return n >= 0 ? (n + d / 2) / d : -((-n + d / 2) / d);
@@ -47,7 +46,7 @@ static int64_t atan2_x(int64_t y, int64_t x)
     if (mx == 0) return 0;
     int64_t a = divr(mn << 30, mx), s = mul30(a, a); /* Q30 */
     int64_t r = mul30(mul30(mul30(mul30(-49925210, s) + 171062341, s) - 351782264, s), a) + a; /* Q30 */
-    r = rshr(r, 1); /* Q29 */
+    r = qt_fix_rshr(r, 1); /* Q29 */
     if (ay > ax) r = PI29 / 2 - r;
     if (x < 0) r = PI29 - r;
     return y < 0 ? -r : r;
@@ -67,7 +66,7 @@ static void lp_design(qt_fusionx_t *f, uint32_t dt_us)
 /* x, y: Q16.24 in int64 */
 static int64_t lp_step(qt_fusionx_t *f, int c, int64_t x)
 {
-    int64_t y = rshr(qt_fix_mul64x(f->lp_b[0], x) + qt_fix_mul64x(f->lp_b[1], f->lp_x[c][0]) +
+    int64_t y = qt_fix_rshr(qt_fix_mul64x(f->lp_b[0], x) + qt_fix_mul64x(f->lp_b[1], f->lp_x[c][0]) +
                          qt_fix_mul64x(f->lp_b[2], f->lp_x[c][1]) - qt_fix_mul64x(f->lp_a[0], f->lp_y[c][0]) -
                          qt_fix_mul64x(f->lp_a[1], f->lp_y[c][1]),
                      30);
@@ -80,8 +79,8 @@ static qt_vfix_t calib_mag(const qt_fusionx_settings_t *s, const int32_t *m)
 {
     const int32_t *c = s->mag_calib_q16;
     int64_t x = (int64_t)m[0] - c[0], y = (int64_t)m[1] - c[1], z = (int64_t)m[2] - c[2];
-    qt_vfix_t r = {qt_fix_sat32(rshr(c[3] * x + c[4] * y + c[5] * z, 16)), qt_fix_sat32(rshr(c[6] * x + c[7] * y + c[8] * z, 16)),
-                   qt_fix_sat32(rshr(c[9] * x + c[10] * y + c[11] * z, 16))};
+    qt_vfix_t r = {qt_fix_sat32(qt_fix_rshr(c[3] * x + c[4] * y + c[5] * z, 16)), qt_fix_sat32(qt_fix_rshr(c[6] * x + c[7] * y + c[8] * z, 16)),
+                   qt_fix_sat32(qt_fix_rshr(c[9] * x + c[10] * y + c[11] * z, 16))};
     return r;
 }
 
@@ -175,13 +174,13 @@ static void mag_step(qt_fusionx_t *f, const int32_t *mag, uint32_t dt_us)
     if (norm <= 0) return;
     int64_t dip = atan2_x(-me.z, isqrt64(h2));
     if (!f->mag_ref) f->mag_norm = (int32_t)norm, f->mag_dip = (int32_t)dip, f->mag_ref = 1;
-    int64_t tol = rshr((int64_t)s->mag_norm_tol_q16 * f->mag_norm, 16);
+    int64_t tol = qt_fix_rshr((int64_t)s->mag_norm_tol_q16 * f->mag_norm, 16);
     int64_t dn = norm - f->mag_norm, dd = dip - f->mag_dip;
     int dist = (dn < 0 ? -dn : dn) > tol || (dd < 0 ? -dd : dd) > s->mag_dip_tol_q29;
     if (dist) {
         f->mag_disturbed++;
         int64_t en = norm - f->mag_new_norm, ed = dip - f->mag_new_dip;
-        int steady = (en < 0 ? -en : en) < rshr((int64_t)s->mag_norm_tol_q16 * f->mag_new_norm, 17) &&
+        int steady = (en < 0 ? -en : en) < qt_fix_rshr((int64_t)s->mag_norm_tol_q16 * f->mag_new_norm, 17) &&
                      (ed < 0 ? -ed : ed) < s->mag_dip_tol_q29 / 2;
         f->mag_dist_us = steady ? f->mag_dist_us + dt_us : 0;
         if (!steady) f->mag_new_norm = (int32_t)norm, f->mag_new_dip = (int32_t)dip;
@@ -224,7 +223,7 @@ static void correct(qt_fusionx_t *f, const int32_t *mag)
     if (10 * (uint64_t)dd > f->lp_dt_us) lp_design(f, dt);
     int64_t lp[3];
     for (int i = 0; i < 3; i++) lp[i] = lp_step(f, i, ai[i] * 256); /* Q24 */
-    qt_vfix_t l16 = {qt_fix_sat32(rshr(lp[0], 8)), qt_fix_sat32(rshr(lp[1], 8)), qt_fix_sat32(rshr(lp[2], 8))};
+    qt_vfix_t l16 = {qt_fix_sat32(qt_fix_rshr(lp[0], 8)), qt_fix_sat32(qt_fix_rshr(lp[1], 8)), qt_fix_sat32(qt_fix_rshr(lp[2], 8))};
     qt_vfix_t r = qt_qfix_rotate(f->q_acc, l16);
     int64_t rv[3] = {(int64_t)r.x * 256, (int64_t)r.y * 256, (int64_t)r.z * 256}, ae[3];
     int64_t corr[3] = {0, 0, 0}; /* Q30 rad, frame E' */

@@ -4,6 +4,7 @@
 #include <string.h>
 
 #include "qtrack/crc.h"
+#include "qtrack/le.h"
 
 const char *qt_proto_err_str(int e)
 {
@@ -32,10 +33,6 @@ uint16_t qt_proto_crc16(const uint8_t *p, size_t n)
     return c;
 }
 
-static void put16(uint8_t *p, uint16_t v) { p[0] = (uint8_t)v, p[1] = (uint8_t)(v >> 8); }
-static void put32(uint8_t *p, uint32_t v) { put16(p, (uint16_t)v), put16(p + 2, (uint16_t)(v >> 16)); }
-static uint16_t get16(const uint8_t *p) { return (uint16_t)(p[0] | p[1] << 8); }
-static uint32_t get32(const uint8_t *p) { return get16(p) | (uint32_t)get16(p + 2) << 16; }
 
 static int begin(uint8_t *out, uint8_t id)
 {
@@ -46,7 +43,7 @@ static int begin(uint8_t *out, uint8_t id)
 
 static int finish(uint8_t *out)
 {
-    put16(out + 62, qt_proto_crc16(out, 62));
+    qt_le_put16(out + 62, qt_proto_crc16(out, 62));
     return QT_PROTO_REPORT_LEN;
 }
 
@@ -55,7 +52,7 @@ static int check(const uint8_t *in, size_t len, uint8_t id, int zero_from)
 {
     if (!in || len != QT_PROTO_REPORT_LEN) return QT_PROTO_ERR_LEN;
     if (in[0] != id) return QT_PROTO_ERR_ID;
-    if (get16(in + 62) != qt_proto_crc16(in, 62)) return QT_PROTO_ERR_CRC;
+    if (qt_le_get16(in + 62) != qt_proto_crc16(in, 62)) return QT_PROTO_ERR_CRC;
     for (int i = zero_from; i < 62; i++)
         if (in[i]) return QT_PROTO_ERR_FIELD;
     return QT_PROTO_OK;
@@ -68,14 +65,14 @@ int qt_proto_enc_samples(const qt_proto_samples_t *r, uint8_t *out)
     if (r->count < 1 || r->count > QT_PROTO_SAMPLES_MAX) return QT_PROTO_ERR_FIELD;
     begin(out, QT_PROTO_ID_SAMPLES);
     out[1] = r->count;
-    put16(out + 2, r->seq);
-    put32(out + 4, r->t0_us);
-    put16(out + 8, r->status);
+    qt_le_put16(out + 2, r->seq);
+    qt_le_put32(out + 4, r->t0_us);
+    qt_le_put16(out + 8, r->status);
     for (int k = 0; k < r->count; k++) {
         uint8_t *p = out + 10 + 13 * k;
-        put16(p, r->s[k].dt_us);
-        for (int i = 0; i < 4; i++) put16(p + 2 + 2 * i, (uint16_t)r->s[k].q[i]);
-        put16(p + 10, (uint16_t)r->s[k].margin);
+        qt_le_put16(p, r->s[k].dt_us);
+        for (int i = 0; i < 4; i++) qt_le_put16(p + 2 + 2 * i, (uint16_t)r->s[k].q[i]);
+        qt_le_put16(p + 10, (uint16_t)r->s[k].margin);
         p[12] = r->s[k].flags;
     }
     return finish(out);
@@ -92,19 +89,19 @@ int qt_proto_dec_samples(const uint8_t *in, size_t len, qt_proto_samples_t *r)
     qt_proto_samples_t t;
     memset(&t, 0, sizeof t);
     t.count = n;
-    t.seq = get16(in + 2);
-    t.t0_us = get32(in + 4);
-    t.status = get16(in + 8);
+    t.seq = qt_le_get16(in + 2);
+    t.t0_us = qt_le_get32(in + 4);
+    t.status = qt_le_get16(in + 8);
     uint16_t prev = 0;
     for (int k = 0; k < n; k++) {
         const uint8_t *p = in + 10 + 13 * k;
-        t.s[k].dt_us = get16(p);
+        t.s[k].dt_us = qt_le_get16(p);
         int32_t n2 = 0;
         for (int i = 0; i < 4; i++) {
-            t.s[k].q[i] = (int16_t)get16(p + 2 + 2 * i);
+            t.s[k].q[i] = (int16_t)qt_le_get16(p + 2 + 2 * i);
             n2 += (int32_t)t.s[k].q[i] * t.s[k].q[i];
         }
-        t.s[k].margin = (int16_t)get16(p + 10);
+        t.s[k].margin = (int16_t)qt_le_get16(p + 10);
         t.s[k].flags = p[12];
         /* a unit quaternion in Q1.14 has |q|^2 = 2^28 (+- rounding), times increase */
         int32_t one = 1 << 28, tol = 1 << 18;
@@ -124,15 +121,15 @@ int qt_proto_enc_raw(const qt_proto_raw_t *r, uint8_t *out)
     if (r->count < 1 || r->count > QT_PROTO_RAW_MAX) return QT_PROTO_ERR_FIELD;
     begin(out, QT_PROTO_ID_RAW);
     out[1] = r->count;
-    put16(out + 2, r->seq);
-    put32(out + 4, r->t0_us);
+    qt_le_put16(out + 2, r->seq);
+    qt_le_put32(out + 4, r->t0_us);
     for (int k = 0; k < r->count; k++) {
         uint8_t *p = out + 8 + 20 * k;
-        put16(p, r->s[k].dt_us);
+        qt_le_put16(p, r->s[k].dt_us);
         for (int i = 0; i < 3; i++) {
-            put16(p + 2 + 2 * i, (uint16_t)r->s[k].g[i]);
-            put16(p + 8 + 2 * i, (uint16_t)r->s[k].a[i]);
-            put16(p + 14 + 2 * i, (uint16_t)r->s[k].m[i]);
+            qt_le_put16(p + 2 + 2 * i, (uint16_t)r->s[k].g[i]);
+            qt_le_put16(p + 8 + 2 * i, (uint16_t)r->s[k].a[i]);
+            qt_le_put16(p + 14 + 2 * i, (uint16_t)r->s[k].m[i]);
         }
     }
     return finish(out);
@@ -148,15 +145,15 @@ int qt_proto_dec_raw(const uint8_t *in, size_t len, qt_proto_raw_t *r)
         if (in[i]) return QT_PROTO_ERR_FIELD;
     qt_proto_raw_t t;
     memset(&t, 0, sizeof t);
-    t.count = n, t.seq = get16(in + 2), t.t0_us = get32(in + 4);
+    t.count = n, t.seq = qt_le_get16(in + 2), t.t0_us = qt_le_get32(in + 4);
     for (int k = 0; k < n; k++) {
         const uint8_t *p = in + 8 + 20 * k;
-        t.s[k].dt_us = get16(p);
+        t.s[k].dt_us = qt_le_get16(p);
         if ((k == 0 && t.s[k].dt_us) || (k > 0 && t.s[k].dt_us <= t.s[k - 1].dt_us)) return QT_PROTO_ERR_FIELD;
         for (int i = 0; i < 3; i++) {
-            t.s[k].g[i] = (int16_t)get16(p + 2 + 2 * i);
-            t.s[k].a[i] = (int16_t)get16(p + 8 + 2 * i);
-            t.s[k].m[i] = (int16_t)get16(p + 14 + 2 * i);
+            t.s[k].g[i] = (int16_t)qt_le_get16(p + 2 + 2 * i);
+            t.s[k].a[i] = (int16_t)qt_le_get16(p + 8 + 2 * i);
+            t.s[k].m[i] = (int16_t)qt_le_get16(p + 14 + 2 * i);
         }
     }
     *r = t;
@@ -189,8 +186,8 @@ int qt_proto_enc_info(const qt_proto_info_t *r, uint8_t *out)
 {
     begin(out, QT_PROTO_ID_INFO);
     out[1] = r->proto, out[2] = r->fw[0], out[3] = r->fw[1], out[4] = r->fw[2], out[5] = r->mode;
-    put16(out + 6, r->rate_hz);
-    put16(out + 8, r->max_rate_hz);
+    qt_le_put16(out + 6, r->rate_hz);
+    qt_le_put16(out + 8, r->max_rate_hz);
     put_str(out + 10, r->board, 16);
     put_str(out + 26, r->imu, 12);
     put_str(out + 38, r->serial, 16);
@@ -205,7 +202,7 @@ int qt_proto_dec_info(const uint8_t *in, size_t len, qt_proto_info_t *r)
     qt_proto_info_t t;
     memset(&t, 0, sizeof t);
     t.proto = in[1], t.fw[0] = in[2], t.fw[1] = in[3], t.fw[2] = in[4], t.mode = in[5];
-    t.rate_hz = get16(in + 6), t.max_rate_hz = get16(in + 8);
+    t.rate_hz = qt_le_get16(in + 6), t.max_rate_hz = qt_le_get16(in + 8);
     t.stream = in[54], t.flags = in[55];
     if (get_str(in + 10, 16, t.board) || get_str(in + 26, 12, t.imu) || get_str(in + 38, 16, t.serial) ||
         t.mode > QT_PROTO_MODE_9D || t.stream > 3 || t.flags > 1)
@@ -219,7 +216,7 @@ int qt_proto_dec_info(const uint8_t *in, size_t len, qt_proto_info_t *r)
 int qt_proto_enc_config(const qt_proto_config_t *r, uint8_t *out)
 {
     begin(out, QT_PROTO_ID_CONFIG);
-    put16(out + 1, r->rate_hz);
+    qt_le_put16(out + 1, r->rate_hz);
     out[3] = r->mode, out[4] = r->stream;
     return finish(out);
 }
@@ -228,7 +225,7 @@ int qt_proto_dec_config(const uint8_t *in, size_t len, qt_proto_config_t *r)
 {
     int e = check(in, len, QT_PROTO_ID_CONFIG, 5);
     if (e) return e;
-    qt_proto_config_t t = {get16(in + 1), in[3], in[4]};
+    qt_proto_config_t t = {qt_le_get16(in + 1), in[3], in[4]};
     if (t.rate_hz < 1 || t.rate_hz > QT_PROTO_MAX_RATE_HZ || t.mode > QT_PROTO_MODE_9D || t.stream > 3)
         return QT_PROTO_ERR_FIELD;
     *r = t;
@@ -241,7 +238,7 @@ int qt_proto_enc_tare(const qt_proto_tare_t *r, uint8_t *out)
 {
     begin(out, QT_PROTO_ID_TARE);
     out[1] = r->op;
-    for (int i = 0; i < 4; i++) put32(out + 2 + 4 * i, (uint32_t)r->q[i]);
+    for (int i = 0; i < 4; i++) qt_le_put32(out + 2 + 4 * i, (uint32_t)r->q[i]);
     return finish(out);
 }
 
@@ -252,7 +249,7 @@ int qt_proto_dec_tare(const uint8_t *in, size_t len, qt_proto_tare_t *r)
     qt_proto_tare_t t;
     memset(&t, 0, sizeof t);
     t.op = in[1];
-    for (int i = 0; i < 4; i++) t.q[i] = (int32_t)get32(in + 2 + 4 * i);
+    for (int i = 0; i < 4; i++) t.q[i] = (int32_t)qt_le_get32(in + 2 + 4 * i);
     if (t.op > QT_PROTO_TARE_CLEAR) return QT_PROTO_ERR_FIELD;
     *r = t;
     return QT_PROTO_OK;
@@ -265,11 +262,11 @@ int qt_proto_enc_model(const qt_proto_model_t *r, uint8_t *out)
     begin(out, QT_PROTO_ID_MODEL);
     out[1] = r->op;
     if (r->op == QT_PROTO_MODEL_BEGIN) {
-        put32(out + 2, r->total);
-        put32(out + 6, r->crc32);
+        qt_le_put32(out + 2, r->total);
+        qt_le_put32(out + 6, r->crc32);
     } else if (r->op == QT_PROTO_MODEL_CHUNK) {
         if (r->len < 1 || r->len > QT_PROTO_CHUNK_MAX) return QT_PROTO_ERR_FIELD;
-        put32(out + 2, r->offset);
+        qt_le_put32(out + 2, r->offset);
         out[6] = r->len;
         memcpy(out + 7, r->data, r->len);
     } else if (r->op != QT_PROTO_MODEL_COMMIT && r->op != QT_PROTO_MODEL_ABORT) {
@@ -288,11 +285,11 @@ int qt_proto_dec_model(const uint8_t *in, size_t len, qt_proto_model_t *r)
     int used;
     switch (t.op) {
     case QT_PROTO_MODEL_BEGIN:
-        t.total = get32(in + 2), t.crc32 = get32(in + 6), used = 10;
+        t.total = qt_le_get32(in + 2), t.crc32 = qt_le_get32(in + 6), used = 10;
         if (t.total == 0) return QT_PROTO_ERR_FIELD;
         break;
     case QT_PROTO_MODEL_CHUNK:
-        t.offset = get32(in + 2), t.len = in[6], used = 7 + t.len;
+        t.offset = qt_le_get32(in + 2), t.len = in[6], used = 7 + t.len;
         if (t.len < 1 || t.len > QT_PROTO_CHUNK_MAX) return QT_PROTO_ERR_FIELD;
         memcpy(t.data, in + 7, t.len);
         break;
@@ -310,10 +307,10 @@ int qt_proto_enc_model_state(const qt_proto_model_state_t *r, uint8_t *out)
 {
     begin(out, QT_PROTO_ID_MODEL);
     out[1] = r->state;
-    put32(out + 2, r->received);
-    put32(out + 6, r->expected);
-    put32(out + 10, r->active_crc);
-    put32(out + 14, r->active_len);
+    qt_le_put32(out + 2, r->received);
+    qt_le_put32(out + 6, r->expected);
+    qt_le_put32(out + 10, r->active_crc);
+    qt_le_put32(out + 14, r->active_len);
     out[18] = (uint8_t)r->last_error;
     return finish(out);
 }
@@ -322,7 +319,7 @@ int qt_proto_dec_model_state(const uint8_t *in, size_t len, qt_proto_model_state
 {
     int e = check(in, len, QT_PROTO_ID_MODEL, 19);
     if (e) return e;
-    qt_proto_model_state_t t = {in[1], get32(in + 2), get32(in + 6), get32(in + 10), get32(in + 14), (int8_t)in[18]};
+    qt_proto_model_state_t t = {in[1], qt_le_get32(in + 2), qt_le_get32(in + 6), qt_le_get32(in + 10), qt_le_get32(in + 14), (int8_t)in[18]};
     if (t.state > QT_PROTO_UP_RECEIVING || t.received > t.expected) return QT_PROTO_ERR_FIELD;
     *r = t;
     return QT_PROTO_OK;
@@ -334,8 +331,8 @@ int qt_proto_enc_record(const qt_proto_record_t *r, uint8_t *out)
 {
     begin(out, QT_PROTO_ID_RECORD);
     out[1] = r->op ? r->op : r->state;
-    put32(out + 2, r->stored);
-    put32(out + 6, r->capacity);
+    qt_le_put32(out + 2, r->stored);
+    qt_le_put32(out + 6, r->capacity);
     return finish(out);
 }
 
@@ -343,7 +340,7 @@ int qt_proto_dec_record(const uint8_t *in, size_t len, qt_proto_record_t *r)
 {
     int e = check(in, len, QT_PROTO_ID_RECORD, 10);
     if (e) return e;
-    qt_proto_record_t t = {in[1], in[1], get32(in + 2), get32(in + 6)};
+    qt_proto_record_t t = {in[1], in[1], qt_le_get32(in + 2), qt_le_get32(in + 6)};
     if (t.op > QT_PROTO_REC_CLEAR || t.stored > t.capacity) return QT_PROTO_ERR_FIELD;
     *r = t;
     return QT_PROTO_OK;
@@ -352,7 +349,7 @@ int qt_proto_dec_record(const uint8_t *in, size_t len, qt_proto_record_t *r)
 int qt_proto_enc_status(const qt_proto_status_t *r, uint8_t *out)
 {
     begin(out, QT_PROTO_ID_STATUS);
-    for (int k = 0; k < QT_PROTO_NSTATUS; k++) put32(out + 1 + 4 * k, r->c[k]);
+    for (int k = 0; k < QT_PROTO_NSTATUS; k++) qt_le_put32(out + 1 + 4 * k, r->c[k]);
     return finish(out);
 }
 
@@ -360,14 +357,14 @@ int qt_proto_dec_status(const uint8_t *in, size_t len, qt_proto_status_t *r)
 {
     int e = check(in, len, QT_PROTO_ID_STATUS, 1 + 4 * QT_PROTO_NSTATUS);
     if (e) return e;
-    for (int k = 0; k < QT_PROTO_NSTATUS; k++) r->c[k] = get32(in + 1 + 4 * k);
+    for (int k = 0; k < QT_PROTO_NSTATUS; k++) r->c[k] = qt_le_get32(in + 1 + 4 * k);
     return QT_PROTO_OK;
 }
 
 int qt_proto_enc_boot(uint8_t *out)
 {
     begin(out, QT_PROTO_ID_BOOT);
-    put32(out + 1, QT_PROTO_BOOT_MAGIC);
+    qt_le_put32(out + 1, QT_PROTO_BOOT_MAGIC);
     return finish(out);
 }
 
@@ -375,7 +372,7 @@ int qt_proto_dec_boot(const uint8_t *in, size_t len)
 {
     int e = check(in, len, QT_PROTO_ID_BOOT, 5);
     if (e) return e;
-    return get32(in + 1) == QT_PROTO_BOOT_MAGIC ? QT_PROTO_OK : QT_PROTO_ERR_FIELD;
+    return qt_le_get32(in + 1) == QT_PROTO_BOOT_MAGIC ? QT_PROTO_OK : QT_PROTO_ERR_FIELD;
 }
 
 /* ---- HID sensor input ---- */
@@ -388,7 +385,7 @@ int qt_proto_enc_sensor_input(const int16_t q[4], uint8_t state, uint8_t *out)
     static const int order[4] = {1, 2, 3, 0};
     for (int i = 0; i < 4; i++) {
         int64_t v = ((int64_t)q[order[i]] * 100000000 + (q[order[i]] >= 0 ? 8192 : -8192)) / 16384;
-        put32(out + 2 + 4 * i, (uint32_t)(int32_t)v);
+        qt_le_put32(out + 2 + 4 * i, (uint32_t)(int32_t)v);
     }
     return QT_PROTO_SENSOR_INPUT_LEN;
 }
@@ -439,38 +436,3 @@ int qt_proto_upload_step(qt_proto_upload_t *u, const qt_proto_model_t *m)
 }
 
 /* ---- COBS ---- */
-
-size_t qt_proto_cobs_enc(const uint8_t *in, size_t n, uint8_t *out)
-{
-    size_t o = 1, code_at = 0;
-    uint8_t code = 1;
-    for (size_t i = 0; i < n; i++) {
-        if (in[i] == 0) {
-            out[code_at] = code, code_at = o++, code = 1;
-        } else {
-            out[o++] = in[i];
-            if (++code == 0xFF) out[code_at] = code, code_at = o++, code = 1;
-        }
-    }
-    out[code_at] = code;
-    out[o++] = 0;
-    return o;
-}
-
-long qt_proto_cobs_dec(const uint8_t *in, size_t n, uint8_t *out, size_t cap)
-{
-    size_t i = 0, o = 0;
-    while (i < n) {
-        uint8_t code = in[i++];
-        if (code == 0) return -1;
-        for (uint8_t k = 1; k < code; k++) {
-            if (i >= n || in[i] == 0 || o >= cap) return -1;
-            out[o++] = in[i++];
-        }
-        if (code != 0xFF && i < n) {
-            if (o >= cap) return -1;
-            out[o++] = 0;
-        }
-    }
-    return (long)o;
-}

@@ -3,7 +3,6 @@
 #include "qtrack/err.h"
 
 /* Round-to-nearest arithmetic shift right (ties toward +inf) of a signed value. */
-static int64_t rshr(int64_t v, unsigned s) { return (v + ((int64_t)1 << (s - 1))) >> s; }
 
 int32_t qt_fix_sat32(int64_t v)
 {
@@ -12,7 +11,7 @@ int32_t qt_fix_sat32(int64_t v)
     return (int32_t)v;
 }
 
-int32_t qt_fix_mul30(int32_t a, int32_t b) { return qt_fix_sat32(rshr(qt_fix_mul64(a, b), 30)); }
+int32_t qt_fix_mul30(int32_t a, int32_t b) { return qt_fix_sat32(qt_fix_rshr(qt_fix_mul64(a, b), 30)); }
 
 qt_qfix_t qt_qfix_identity(void)
 {
@@ -40,8 +39,8 @@ qt_qfix_t qt_qfix_mul(qt_qfix_t a, qt_qfix_t b)
     int64_t x = dot4_sh2(a.w, b.x, 1, a.x, b.w, 1, a.y, b.z, 0, a.z, b.y);
     int64_t y = dot4_sh2(a.w, b.y, 0, a.x, b.z, 1, a.y, b.w, 1, a.z, b.x);
     int64_t z = dot4_sh2(a.w, b.z, 1, a.x, b.y, 0, a.y, b.x, 1, a.z, b.w);
-    qt_qfix_t r = {qt_fix_sat32(rshr(w, 28)), qt_fix_sat32(rshr(x, 28)), qt_fix_sat32(rshr(y, 28)),
-                   qt_fix_sat32(rshr(z, 28))};
+    qt_qfix_t r = {qt_fix_sat32(qt_fix_rshr(w, 28)), qt_fix_sat32(qt_fix_rshr(x, 28)), qt_fix_sat32(qt_fix_rshr(y, 28)),
+                   qt_fix_sat32(qt_fix_rshr(z, 28))};
     return r;
 }
 
@@ -100,9 +99,9 @@ static int64_t rsqrt_near1_q32(uint64_t s)
 {
     int64_t d = (int64_t)(s - ((uint64_t)1 << 60)); /* Q60 */
     /* 3/8 d^2 term: d in Q60 -> Q32 is d >> 28; square >> 32 stays Q32 */
-    int64_t d32 = rshr(d, 28);
+    int64_t d32 = qt_fix_rshr(d, 28);
     int64_t quad = (3 * ((d32 * d32) >> 32)) >> 3;
-    return ((int64_t)1 << 32) - rshr(d, 29) + quad;
+    return ((int64_t)1 << 32) - qt_fix_rshr(d, 29) + quad;
 }
 
 static int near1(uint64_t s)
@@ -134,8 +133,8 @@ static int32_t rsqrt_general(uint64_t s, int *e)
 
 static qt_qfix_t scale_q32(qt_qfix_t q, int64_t f32)
 {
-    qt_qfix_t r = {qt_fix_sat32(rshr((int64_t)q.w * f32, 32)), qt_fix_sat32(rshr((int64_t)q.x * f32, 32)),
-                   qt_fix_sat32(rshr((int64_t)q.y * f32, 32)), qt_fix_sat32(rshr((int64_t)q.z * f32, 32))};
+    qt_qfix_t r = {qt_fix_sat32(qt_fix_rshr((int64_t)q.w * f32, 32)), qt_fix_sat32(qt_fix_rshr((int64_t)q.x * f32, 32)),
+                   qt_fix_sat32(qt_fix_rshr((int64_t)q.y * f32, 32)), qt_fix_sat32(qt_fix_rshr((int64_t)q.z * f32, 32))};
     return r;
 }
 
@@ -145,7 +144,7 @@ static int32_t scale_exp(int32_t v, int32_t y31, int e)
     int sh = 31 - e;
     if (sh <= 0) return qt_fix_sat32(p * ((int64_t)1 << (-sh > 30 ? 30 : -sh))); /* no shift of a negative */
     if (sh >= 63) return 0;
-    return qt_fix_sat32(rshr(p, (unsigned)sh));
+    return qt_fix_sat32(qt_fix_rshr(p, (unsigned)sh));
 }
 
 int qt_qfix_normalize(qt_qfix_t q, qt_qfix_t *out)
@@ -173,16 +172,16 @@ qt_vfix_t qt_qfix_rotate(qt_qfix_t q, qt_vfix_t v)
     /* v' = v + w t + u x t, t = 2 u x v. |u| <= 1 (Q30), |v| < 2^30 raw: t in Q(n+30)
      * is < 2^62; it is carried in Q(n+1) (< 2^32) so that the second products fit int64,
      * and only the final sum is rounded to Qn. */
-    int64_t tx = rshr(2 * (qt_fix_mul64(q.y, v.z) - qt_fix_mul64(q.z, v.y)), 29);
-    int64_t ty = rshr(2 * (qt_fix_mul64(q.z, v.x) - qt_fix_mul64(q.x, v.z)), 29);
-    int64_t tz = rshr(2 * (qt_fix_mul64(q.x, v.y) - qt_fix_mul64(q.y, v.x)), 29);
-    int64_t ox = ((int64_t)v.x * 2) + rshr(qt_fix_mul64x(q.w, tx), 30) +
-                 rshr(qt_fix_mul64x(q.y, tz) - qt_fix_mul64x(q.z, ty), 30);
-    int64_t oy = ((int64_t)v.y * 2) + rshr(qt_fix_mul64x(q.w, ty), 30) +
-                 rshr(qt_fix_mul64x(q.z, tx) - qt_fix_mul64x(q.x, tz), 30);
-    int64_t oz = ((int64_t)v.z * 2) + rshr(qt_fix_mul64x(q.w, tz), 30) +
-                 rshr(qt_fix_mul64x(q.x, ty) - qt_fix_mul64x(q.y, tx), 30);
-    qt_vfix_t r = {qt_fix_sat32(rshr(ox, 1)), qt_fix_sat32(rshr(oy, 1)), qt_fix_sat32(rshr(oz, 1))};
+    int64_t tx = qt_fix_rshr(2 * (qt_fix_mul64(q.y, v.z) - qt_fix_mul64(q.z, v.y)), 29);
+    int64_t ty = qt_fix_rshr(2 * (qt_fix_mul64(q.z, v.x) - qt_fix_mul64(q.x, v.z)), 29);
+    int64_t tz = qt_fix_rshr(2 * (qt_fix_mul64(q.x, v.y) - qt_fix_mul64(q.y, v.x)), 29);
+    int64_t ox = ((int64_t)v.x * 2) + qt_fix_rshr(qt_fix_mul64x(q.w, tx), 30) +
+                 qt_fix_rshr(qt_fix_mul64x(q.y, tz) - qt_fix_mul64x(q.z, ty), 30);
+    int64_t oy = ((int64_t)v.y * 2) + qt_fix_rshr(qt_fix_mul64x(q.w, ty), 30) +
+                 qt_fix_rshr(qt_fix_mul64x(q.z, tx) - qt_fix_mul64x(q.x, tz), 30);
+    int64_t oz = ((int64_t)v.z * 2) + qt_fix_rshr(qt_fix_mul64x(q.w, tz), 30) +
+                 qt_fix_rshr(qt_fix_mul64x(q.x, ty) - qt_fix_mul64x(q.y, tx), 30);
+    qt_vfix_t r = {qt_fix_sat32(qt_fix_rshr(ox, 1)), qt_fix_sat32(qt_fix_rshr(oy, 1)), qt_fix_sat32(qt_fix_rshr(oz, 1))};
     return r;
 }
 
@@ -194,15 +193,15 @@ qt_mfix_t qt_qfix_to_mat(qt_qfix_t q)
     int64_t one = (int64_t)1 << 30;
     qt_mfix_t m;
     /* Q60 sums of two products (< 2^62 for unit q); 2 * Q60 -> Q30 is >> 29 */
-    m.m[0][0] = qt_fix_sat32(one - rshr(yy + zz, 29));
-    m.m[0][1] = qt_fix_sat32(rshr(xy - wz, 29));
-    m.m[0][2] = qt_fix_sat32(rshr(xz + wy, 29));
-    m.m[1][0] = qt_fix_sat32(rshr(xy + wz, 29));
-    m.m[1][1] = qt_fix_sat32(one - rshr(xx + zz, 29));
-    m.m[1][2] = qt_fix_sat32(rshr(yz - wx, 29));
-    m.m[2][0] = qt_fix_sat32(rshr(xz - wy, 29));
-    m.m[2][1] = qt_fix_sat32(rshr(yz + wx, 29));
-    m.m[2][2] = qt_fix_sat32(one - rshr(xx + yy, 29));
+    m.m[0][0] = qt_fix_sat32(one - qt_fix_rshr(yy + zz, 29));
+    m.m[0][1] = qt_fix_sat32(qt_fix_rshr(xy - wz, 29));
+    m.m[0][2] = qt_fix_sat32(qt_fix_rshr(xz + wy, 29));
+    m.m[1][0] = qt_fix_sat32(qt_fix_rshr(xy + wz, 29));
+    m.m[1][1] = qt_fix_sat32(one - qt_fix_rshr(xx + zz, 29));
+    m.m[1][2] = qt_fix_sat32(qt_fix_rshr(yz - wx, 29));
+    m.m[2][0] = qt_fix_sat32(qt_fix_rshr(xz - wy, 29));
+    m.m[2][1] = qt_fix_sat32(qt_fix_rshr(yz + wx, 29));
+    m.m[2][2] = qt_fix_sat32(one - qt_fix_rshr(xx + yy, 29));
     return m;
 }
 
@@ -229,8 +228,8 @@ qt_qfix_t qt_qfix_from_mat(qt_mfix_t mm)
     }
     if (u[0] < 0)
         for (int i = 0; i < 4; i++) u[i] = -u[i];
-    qt_qfix_t h = {qt_fix_sat32(rshr(u[0], 1)), qt_fix_sat32(rshr(u[1], 1)), qt_fix_sat32(rshr(u[2], 1)),
-                   qt_fix_sat32(rshr(u[3], 1))};
+    qt_qfix_t h = {qt_fix_sat32(qt_fix_rshr(u[0], 1)), qt_fix_sat32(qt_fix_rshr(u[1], 1)), qt_fix_sat32(qt_fix_rshr(u[2], 1)),
+                   qt_fix_sat32(qt_fix_rshr(u[3], 1))};
     qt_qfix_t r;
     (void)qt_qfix_normalize(h, &r);
     return r;
@@ -247,8 +246,8 @@ static int64_t alt_series_q31(int64_t x31, const uint32_t *rc)
 {
     int64_t sum = (int64_t)1 << 31, term = (int64_t)1 << 31;
     for (int k = 0; k < 10 && term != 0; k++) {
-        term = rshr(term * x31, 31);        /* <= 2^62 */
-        term = rshr(term * (int64_t)rc[k], 32);
+        term = qt_fix_rshr(term * x31, 31);        /* <= 2^62 */
+        term = qt_fix_rshr(term * (int64_t)rc[k], 32);
         term = -term;
         sum += term;
     }
@@ -279,11 +278,11 @@ int qt_qfix_from_rotvec64(const int64_t r[3], qt_qfix_t *out)
     int64_t c31 = alt_series_q31(x31, rc_cos);                  /* cos(|r|/2), Q31 */
     int64_t s31 = alt_series_q31(x31, rc_sinc);                 /* sin(h)/h, Q31 */
     qt_qfix_t q;
-    q.w = qt_fix_sat32(rshr(c31, 1));
+    q.w = qt_fix_sat32(qt_fix_rshr(c31, 1));
     /* vector part = (r/2) sin(h)/h: Q30 * Q31 = Q61, /2 -> Q30 is >> 32 */
-    q.x = qt_fix_sat32(rshr(v[0] * s31, 32));
-    q.y = qt_fix_sat32(rshr(v[1] * s31, 32));
-    q.z = qt_fix_sat32(rshr(v[2] * s31, 32));
+    q.x = qt_fix_sat32(qt_fix_rshr(v[0] * s31, 32));
+    q.y = qt_fix_sat32(qt_fix_rshr(v[1] * s31, 32));
+    q.z = qt_fix_sat32(qt_fix_rshr(v[2] * s31, 32));
     *out = q;
     return rc;
 }

@@ -4,18 +4,9 @@
 #include <math.h>
 
 #include "qtrack/crc.h"
+#include "qtrack/le.h"
 
-uint32_t qt_qvol_get_u32(const uint8_t *p)
-{
-    return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
-}
-
-void qt_qvol_put_u32(uint8_t *p, uint32_t v)
-{
-    p[0] = (uint8_t)v, p[1] = (uint8_t)(v >> 8), p[2] = (uint8_t)(v >> 16), p[3] = (uint8_t)(v >> 24);
-}
-
-static int32_t get_i32(const uint8_t *p) { return (int32_t)qt_qvol_get_u32(p); }
+static int32_t get_i32(const uint8_t *p) { return (int32_t)qt_le_get32(p); }
 
 const char *qt_qvol_err_str(qt_qvol_err_t e)
 {
@@ -40,12 +31,12 @@ qt_qvol_err_t qt_qvol_load(qt_qvol_t *m, const uint8_t *b, size_t len)
     uint8_t kind = b[5];
     if (kind < QT_QVOL_GRID || kind > QT_QVOL_IMPLICIT) return QT_QVOL_ERR_KIND;
     if (b[6] || b[7]) return QT_QVOL_ERR_PARAM;
-    uint32_t plen = qt_qvol_get_u32(b + 8);
+    uint32_t plen = qt_le_get32(b + 8);
     if (plen > QT_QVOL_MAX_LEN || plen > len - QT_QVOL_HEADER_LEN) return QT_QVOL_ERR_SHORT;
     if (plen != len - QT_QVOL_HEADER_LEN) return QT_QVOL_ERR_SIZE;
     const uint8_t *pl = b + QT_QVOL_HEADER_LEN;
     uint32_t crc = qt_crc32(qt_crc32(0, b, 12), pl, plen);
-    if (crc != qt_qvol_get_u32(b + 12)) return QT_QVOL_ERR_CRC;
+    if (crc != qt_le_get32(b + 12)) return QT_QVOL_ERR_CRC;
     if (plen < QT_QVOL_COMMON_LEN) return QT_QVOL_ERR_SIZE;
     qt_qfix_t ref = {get_i32(pl), get_i32(pl + 4), get_i32(pl + 8), get_i32(pl + 12)};
     uint8_t axis = pl[16], p1 = pl[17], p2 = pl[18], p3 = pl[19];
@@ -143,7 +134,7 @@ static int grid_judge(const qt_qvol_t *m, int f, int i, int j, int b, int32_t *m
                                                             320,  288,  261, 240, 221, 205, 192, 180};
     int n = m->p1;
     const uint8_t *p = m->part + 4u * (uint32_t)((f * n + i) * n + j);
-    uint32_t mask = qt_qvol_get_u32(p);
+    uint32_t mask = qt_le_get32(p);
     int inside = bit(mask, b);
     int32_t cell64 = half_cell64[n - 1]; /* half a cell, 90/N deg, in 1/64 deg */
     int kd = cell_steps(p, 4 * n, n - 1 - i, b, inside), k;
@@ -168,7 +159,6 @@ static int grid_judge(const qt_qvol_t *m, int f, int i, int j, int b, int32_t *m
 
 /* ---- fixed point ---- */
 
-static int64_t rshr(int64_t v, unsigned s) { return (v + ((int64_t)1 << (s - 1))) >> s; }
 
 static int32_t comp(qt_qfix_t q, int a) { return a == 0 ? q.x : a == 1 ? q.y : q.z; }
 
@@ -231,9 +221,9 @@ static void axis_dir_fix(qt_qfix_t r, int a, int32_t d[3])
 {
     int b = next3[a], c = next3[b];
     int32_t u[3] = {r.x, r.y, r.z};
-    d[a] = qt_fix_sat32(((int64_t)1 << 30) - rshr(qt_fix_mul64(u[b], u[b]) + qt_fix_mul64(u[c], u[c]), 29));
-    d[b] = qt_fix_sat32(rshr(qt_fix_mul64(u[a], u[b]) + qt_fix_mul64(r.w, u[c]), 29));
-    d[c] = qt_fix_sat32(rshr(qt_fix_mul64(u[a], u[c]) - qt_fix_mul64(r.w, u[b]), 29));
+    d[a] = qt_fix_sat32(((int64_t)1 << 30) - qt_fix_rshr(qt_fix_mul64(u[b], u[b]) + qt_fix_mul64(u[c], u[c]), 29));
+    d[b] = qt_fix_sat32(qt_fix_rshr(qt_fix_mul64(u[a], u[b]) + qt_fix_mul64(r.w, u[c]), 29));
+    d[c] = qt_fix_sat32(qt_fix_rshr(qt_fix_mul64(u[a], u[c]) - qt_fix_mul64(r.w, u[b]), 29));
 }
 
 static int grid_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
@@ -264,10 +254,10 @@ static int cone_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
     qt_qfix_t r = rel_fix(m, q);
     int a = m->axis, b1 = (a + 1) % 3, b2 = (a + 2) % 3;
     int64_t w = r.w, ra = comp(r, a), r1 = comp(r, b1), r2 = comp(r, b2);
-    int64_t n2 = rshr(w * w + ra * ra, 30);                 /* |twist part|^2, Q30 */
-    int64_t s1 = rshr(w * r1 - ra * r2, 30), s2 = rshr(w * r2 + ra * r1, 30); /* swing * n, Q30 */
-    int64_t x = rshr(s1 * a2, 30), y = rshr(s2 * a1, 30), pa = rshr(a1 * a2, 30);
-    int64_t lhs = x * x + y * y, rhs = n2 * rshr(pa * pa, 30); /* Q60 */
+    int64_t n2 = qt_fix_rshr(w * w + ra * ra, 30);                 /* |twist part|^2, Q30 */
+    int64_t s1 = qt_fix_rshr(w * r1 - ra * r2, 30), s2 = qt_fix_rshr(w * r2 + ra * r1, 30); /* swing * n, Q30 */
+    int64_t x = qt_fix_rshr(s1 * a2, 30), y = qt_fix_rshr(s2 * a1, 30), pa = qt_fix_rshr(a1 * a2, 30);
+    int64_t lhs = x * x + y * y, rhs = n2 * qt_fix_rshr(pa * pa, 30); /* Q60 */
     int inside_s = n2 > 0 && lhs <= rhs; /* n2 = 0: a 180-degree swing, outside every cone */
     /* rho = sqrt(lhs / rhs) in Q16 (capped at 256: far outside) */
     int64_t den = rhs >> 16, ratio16 = den > 0 ? lhs / den : ((int64_t)1 << 32);
@@ -275,7 +265,7 @@ static int cone_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
     int64_t rho16 = (int64_t)qt_fix_isqrt64((uint64_t)ratio16 << 16);
     int64_t angmin = ang1 < ang2 ? ang1 : ang2;
     int64_t ms = ((65536 - rho16) * angmin) >> 16;          /* Q16.16 deg */
-    int64_t elo = rshr(ra * clo - w * slo, 30), ehi = rshr(w * shi - ra * chi, 30); /* n sin(.), Q30 */
+    int64_t elo = qt_fix_rshr(ra * clo - w * slo, 30), ehi = qt_fix_rshr(w * shi - ra * chi, 30); /* n sin(.), Q30 */
     int inside_t = elo >= 0 && ehi >= 0;
     int64_t n = isqrt_q30(n2), e = elo < ehi ? elo : ehi;
     /* twist margin ~ 2 e / n rad = 114.59 e / n deg */
@@ -297,15 +287,15 @@ static int implicit_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
         if (v.w < 0) v = qt_qfix_neg(v);
         int64_t vx = v.x, vy = v.y, vz = v.z;
         /* products in Q20 so that six of them times A (< 2^31, Q12.19) fit int64 */
-        int64_t xx = rshr(vx * vx, 40), xy = rshr(vx * vy, 40), xz = rshr(vx * vz, 40);
-        int64_t yy = rshr(vy * vy, 40), yz = rshr(vy * vz, 40), zz = rshr(vz * vz, 40);
+        int64_t xx = qt_fix_rshr(vx * vx, 40), xy = qt_fix_rshr(vx * vy, 40), xz = qt_fix_rshr(vx * vz, 40);
+        int64_t yy = qt_fix_rshr(vy * vy, 40), yz = qt_fix_rshr(vy * vz, 40), zz = qt_fix_rshr(vz * vz, 40);
         int64_t mk = xx * get_i32(pr + 16) + 2 * xy * get_i32(pr + 20) + 2 * xz * get_i32(pr + 24) +
                      yy * get_i32(pr + 28) + 2 * yz * get_i32(pr + 32) + zz * get_i32(pr + 36); /* Q39 */
         if (mk < best) best = mk, best_scale = get_i32(pr + 40);
     }
-    int64_t m30 = rshr(best, 9); /* Q30, capped at 8 (far outside) so that the root fits */
+    int64_t m30 = qt_fix_rshr(best, 9); /* Q30, capped at 8 (far outside) so that the root fits */
     if (m30 > ((int64_t)8 << 30)) m30 = (int64_t)8 << 30;
-    int64_t root16 = rshr(isqrt_q30(m30), 14); /* sqrt(m), Q16.16 */
+    int64_t root16 = qt_fix_rshr(isqrt_q30(m30), 14); /* sqrt(m), Q16.16 */
     int64_t mg = ((tau - root16) * best_scale) >> 16;
     if (margin) *margin = (int32_t)(mg >> 10);
     return root16 <= tau;

@@ -56,7 +56,6 @@ unsigned qt_tait_group_len(qt_tait_method_t m)
 
 /* ---- fixed point (Q1.30) ---- */
 
-static int64_t rshr(int64_t v, unsigned s) { return (v + ((int64_t)1 << (s - 1))) >> s; }
 
 int qt_taitx_init(qt_taitx_t *s, qt_tait_method_t m, qt_qfix_t q0)
 {
@@ -81,13 +80,13 @@ int32_t qt_taitx_rate_to_inc(int32_t w_q24, uint32_t dt_us)
 /* Cross product of two Q1.30 vectors (components <= 1 rad) in Q30, rounded. */
 static void cross30(qt_vfix_t a, qt_vfix_t b, int64_t c[3])
 {
-    c[0] = rshr(qt_fix_mul64(a.y, b.z) - qt_fix_mul64(a.z, b.y), 30);
-    c[1] = rshr(qt_fix_mul64(a.z, b.x) - qt_fix_mul64(a.x, b.z), 30);
-    c[2] = rshr(qt_fix_mul64(a.x, b.y) - qt_fix_mul64(a.y, b.x), 30);
+    c[0] = qt_fix_rshr(qt_fix_mul64(a.y, b.z) - qt_fix_mul64(a.z, b.y), 30);
+    c[1] = qt_fix_rshr(qt_fix_mul64(a.z, b.x) - qt_fix_mul64(a.x, b.z), 30);
+    c[2] = qt_fix_rshr(qt_fix_mul64(a.x, b.y) - qt_fix_mul64(a.y, b.x), 30);
 }
 
 /* k (Q31 fraction < 1) * v (Q30) -> Q30 */
-static int64_t kmul(int64_t v, int64_t k31) { return rshr(v * k31, 31); }
+static int64_t kmul(int64_t v, int64_t k31) { return qt_fix_rshr(v * k31, 31); }
 
 #define K_2_3 1431655765   /* 2/3  in Q31 */
 #define K_9_20 966367642   /* 9/20 in Q31 */
@@ -132,8 +131,8 @@ void qt_taitx_update_inc(qt_taitx_t *s, qt_vfix_t d)
         int64_t x = qt_fix_mul64(q.w, d.x) + qt_fix_mul64(q.y, d.z) - qt_fix_mul64(q.z, d.y);
         int64_t y = qt_fix_mul64(q.w, d.y) - qt_fix_mul64(q.x, d.z) + qt_fix_mul64(q.z, d.x);
         int64_t z = qt_fix_mul64(q.w, d.z) + qt_fix_mul64(q.x, d.y) - qt_fix_mul64(q.y, d.x);
-        qt_qfix_t p = {qt_fix_sat32(q.w + rshr(w, 31)), qt_fix_sat32(q.x + rshr(x, 31)),
-                       qt_fix_sat32(q.y + rshr(y, 31)), qt_fix_sat32(q.z + rshr(z, 31))};
+        qt_qfix_t p = {qt_fix_sat32(q.w + qt_fix_rshr(w, 31)), qt_fix_sat32(q.x + qt_fix_rshr(x, 31)),
+                       qt_fix_sat32(q.y + qt_fix_rshr(y, 31)), qt_fix_sat32(q.z + qt_fix_rshr(z, 31))};
         (void)qt_qfix_normalize(p, &s->q);
         break;
     }

@@ -3,6 +3,7 @@
 
 #include <stddef.h>
 #include "qtrack/quat.h"
+#include "qtrack/le.h"
 
 #define G0 9.80665f
 
@@ -115,7 +116,6 @@ imu_err_t imu_init(imu_dev_t *d, imu_chip_t chip, const imu_bus_t *bus, uint32_t
 }
 
 static int16_t be16(const uint8_t *p) { return (int16_t)(uint16_t)((uint16_t)p[0] << 8 | p[1]); }
-static int16_t le16(const uint8_t *p) { return (int16_t)(uint16_t)((uint16_t)p[1] << 8 | p[0]); }
 
 imu_err_t imu_read(imu_dev_t *d, hal_imu_sample_t *s)
 {
@@ -126,7 +126,7 @@ imu_err_t imu_read(imu_dev_t *d, hal_imu_sample_t *s)
     const uint8_t *pa = lsm ? b + 6 : icm ? b + 2 : b, *pg = lsm ? b : b + 8;
     s->flags = 0;
     for (int i = 0; i < 3; i++) {
-        int16_t ra = lsm ? le16(pa + 2 * i) : be16(pa + 2 * i), rg = lsm ? le16(pg + 2 * i) : be16(pg + 2 * i);
+        int16_t ra = lsm ? (int16_t)qt_le_get16(pa + 2 * i) : be16(pa + 2 * i), rg = lsm ? (int16_t)qt_le_get16(pg + 2 * i) : be16(pg + 2 * i);
         if (ra == 32767 || ra == -32768) s->flags |= HAL_IMU_ASAT;
         if (rg == 32767 || rg == -32768) s->flags |= HAL_IMU_GSAT;
         s->a[i] = (float)ra * d->a_per_lsb, s->g[i] = (float)rg * d->g_per_lsb, s->m[i] = 0;

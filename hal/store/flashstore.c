@@ -4,17 +4,17 @@
 #include <string.h>
 
 #include "qtrack/crc.h"
+#include "qtrack/le.h"
 
-static uint32_t word(const uint8_t *p) { return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24; }
 
 /* a slot's sequence number if it holds a whole model, else -1 (in *ok 0) */
 static uint32_t valid(const fstore_t *f, int s, int *ok)
 {
     const uint8_t *p = f->slot[s];
-    uint32_t len = word(p + 8);
-    *ok = word(p) == FSTORE_MAGIC && len <= f->slot_size - FSTORE_HEADER &&
-          qt_crc32(0, p + FSTORE_HEADER, len) == word(p + 12);
-    return word(p + 4);
+    uint32_t len = qt_le_get32(p + 8);
+    *ok = qt_le_get32(p) == FSTORE_MAGIC && len <= f->slot_size - FSTORE_HEADER &&
+          qt_crc32(0, p + FSTORE_HEADER, len) == qt_le_get32(p + 12);
+    return qt_le_get32(p + 4);
 }
 
 int fstore_newest(const fstore_t *f)
@@ -29,7 +29,7 @@ uint32_t fstore_read(const fstore_t *f, uint8_t *out, uint32_t cap)
 {
     int s = fstore_newest(f);
     if (s < 0) return 0;
-    uint32_t len = word(f->slot[s] + 8);
+    uint32_t len = qt_le_get32(f->slot[s] + 8);
     if (len > cap) return 0;
     memcpy(out, f->slot[s] + FSTORE_HEADER, len);
     return len;
@@ -45,7 +45,7 @@ int fstore_write(const fstore_t *f, const uint8_t *data, uint32_t len)
     for (uint32_t off = 0; off < len; off += 4) {
         uint8_t w[4] = {0xFF, 0xFF, 0xFF, 0xFF};
         memcpy(w, data + off, len - off < 4 ? len - off : 4);
-        if (f->program(f->ctx, dst, FSTORE_HEADER + off, word(w))) return -1;
+        if (f->program(f->ctx, dst, FSTORE_HEADER + off, qt_le_get32(w))) return -1;
     }
     if (f->program(f->ctx, dst, 4, seq) || f->program(f->ctx, dst, 8, len) ||
         f->program(f->ctx, dst, 12, qt_crc32(0, data, len)))

@@ -47,7 +47,7 @@ static const uint8_t device_desc[18] = {
     18, DT_DEVICE, 0x00, 0x02, /* bcdUSB 2.00 */
     0x00, 0x00, 0x00,          /* class per interface */
     USBD_EP0_SIZE,
-    USBD_VID & 0xFF, USBD_VID >> 8, USBD_PID & 0xFF, USBD_PID >> 8,
+    QT_PROTO_USB_VID & 0xFF, QT_PROTO_USB_VID >> 8, QT_PROTO_USB_PID & 0xFF, QT_PROTO_USB_PID >> 8,
     USBD_BCD_DEVICE & 0xFF, USBD_BCD_DEVICE >> 8,
     1, 2, 3, /* manufacturer, product, serial strings */
     1,       /* one configuration */

@@ -13,9 +13,8 @@
 #define QTRACK_USBD_H
 
 #include <stdint.h>
+#include "qtrack/proto.h"
 
-#define USBD_VID 0x1209 /* pid.codes open-source vendor ID */
-#define USBD_PID 0x0001 /* pid.codes test PID: replace for a product */
 #define USBD_BCD_DEVICE 0x0100
 #define USBD_EP0_SIZE 64
 #define USBD_EP_VENDOR 0x81

@@ -28,6 +28,10 @@
 #include <stdint.h>
 
 #define QT_PROTO_VERSION 1
+/* USB IDs of every qtrack device (pid.codes open-source vendor ID and its test PID:
+ * replace the PID for a product). */
+#define QT_PROTO_USB_VID 0x1209
+#define QT_PROTO_USB_PID 0x0001
 #define QT_PROTO_REPORT_LEN 64
 #define QT_PROTO_SAMPLES_MAX 4
 #define QT_PROTO_RAW_MAX 2
@@ -234,12 +238,7 @@ void qt_proto_upload_init(qt_proto_upload_t *u, uint8_t *stage, uint32_t cap);
  * 0 for an accepted step; a negative QT_PROTO_UPERR_* otherwise. */
 int qt_proto_upload_step(qt_proto_upload_t *u, const qt_proto_model_t *m);
 
-/* COBS framing for byte streams (UART, pipe): a frame is COBS(report) followed by 0x00.
- * qt_proto_cobs_enc returns the encoded length (including the final 0), at most
- * n + n/254 + 2; qt_proto_cobs_dec decodes one frame without its 0 into out (cap) and
- * returns the decoded length or -1 for a malformed frame. */
-size_t qt_proto_cobs_enc(const uint8_t *in, size_t n, uint8_t *out);
-long qt_proto_cobs_dec(const uint8_t *in, size_t n, uint8_t *out, size_t cap);
+/* Byte streams (UART, pipe) carry these reports in COBS frames: qtrack/frame.h. */
 
 /* The HID report descriptors the device sends (docs/protocol.md):
  * interface 0 (vendor collection, usage page 0xFF00) carries the reports above;

@@ -83,6 +83,10 @@ static inline int64_t qt_fix_mul64x(int64_t a, int64_t b)
     return a * b;
 }
 
+/* v / 2^s rounded to nearest (halves up), s >= 1: the one rounding shift of every
+ * fixed-point module. */
+static inline int64_t qt_fix_rshr(int64_t v, unsigned s) { return (v + ((int64_t)1 << (s - 1))) >> s; }
+
 int32_t qt_fix_mul30(int32_t a, int32_t b);      /* a*b >> 30, rounded, saturated */
 int32_t qt_fix_sat32(int64_t v);                 /* clamp to int32 */
 

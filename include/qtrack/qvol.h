@@ -94,8 +94,4 @@ int qt_qvol_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin_64ths);
  * locate a pose identically. */
 void qt_qvol_grid_locate(const qt_qvol_t *m, qt_quat_t q, int *face, int *i, int *j, int *bin);
 
-/* Little-endian field access, shared with the host writer. */
-uint32_t qt_qvol_get_u32(const uint8_t *p);
-void qt_qvol_put_u32(uint8_t *p, uint32_t v);
-
 #endif

@@ -9,6 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "qtrack/frame.h"
 #include "qtrack/proto.h"
 #include "qtrack/qvol.h"
 
@@ -45,7 +46,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     ROUND(qt_proto_dec_status, qt_proto_enc_status, qt_proto_status_t);
     if (qt_proto_dec_boot(data, size) == QT_PROTO_OK) accepted++;
     uint8_t frame[QT_PROTO_REPORT_LEN * 2];
-    (void)qt_proto_cobs_dec(data, size, frame, sizeof frame);
+    (void)qt_frame_cobs_dec(data, size, frame, sizeof frame);
     qt_qvol_t m;
     if (qt_qvol_load(&m, data, size) == QT_QVOL_OK) {
         float mg;

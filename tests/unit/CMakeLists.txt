@@ -41,8 +41,12 @@ target_link_libraries(test_qvol PRIVATE qtrack_sim)
 add_test(NAME unit_qvol COMMAND test_qvol)
 
 add_executable(test_proto core/test_proto.c)
-target_link_libraries(test_proto PRIVATE qtrack_sim)
+target_link_libraries(test_proto PRIVATE qtrack_core)
 add_test(NAME unit_proto COMMAND test_proto)
+
+add_executable(test_frame core/test_frame.c)
+target_link_libraries(test_frame PRIVATE qtrack_core)
+add_test(NAME unit_frame COMMAND test_frame)
 
 add_executable(test_usbd hal/test_usbd.c)
 target_link_libraries(test_usbd PRIVATE qtrack_usb)

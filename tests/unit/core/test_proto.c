@@ -1,14 +1,13 @@
 /* firmware/core/proto.c: every report round-trips encode -> decode; every single-bit
  * corruption, wrong length or ID is rejected; reserved bytes and out-of-range fields are
- * rejected even under a valid CRC; the model upload keeps to its rules; COBS frames
- * round-trip and malformed ones are refused. CRC-16 against its published check value. */
+ * rejected even under a valid CRC; the model upload keeps to its rules. CRC-16 against its published check value. */
 #include <stdint.h>
 
 #include "check.h"
 #include "qtrack/crc.h"
 #include "qtrack/proto.h"
+#include "qtrack/quat.h"
 #include "qtrack/rng.h"
-#include "sim_motion.h"
 
 static uint64_t rng = 42;
 static uint32_t rnd(void) { return (uint32_t)qt_rng_next(&rng); }
@@ -242,27 +241,9 @@ static void test_upload(void)
     CHECK(u.bad >= 5, "bad steps counted (%u)", u.bad);
 }
 
-static void test_cobs_crc(void)
+static void test_crc16(void)
 {
     CHECK(qt_proto_crc16((const uint8_t *)"123456789", 9) == 0x29B1, "CRC-16/CCITT-FALSE check value");
-    uint8_t in[600], enc[700], dec[600];
-    for (int it = 0; it < 3000; it++) {
-        size_t n = rnd() % 600;
-        for (size_t i = 0; i < n; i++) in[i] = rnd() % 3 == 0 ? 0 : (uint8_t)rnd();
-        size_t e = qt_proto_cobs_enc(in, n, enc);
-        CHECK(e <= n + n / 254 + 2 && enc[e - 1] == 0, "COBS length/terminator");
-        int zeros = 0;
-        for (size_t i = 0; i + 1 < e; i++) zeros += enc[i] == 0;
-        CHECK(zeros == 0, "no zero inside a frame");
-        long d = qt_proto_cobs_dec(enc, e - 1, dec, sizeof dec);
-        CHECK(d == (long)n && !memcmp(in, dec, n), "COBS round trip n=%zu", n);
-    }
-    const uint8_t bad1[] = {0x05, 1, 2}, bad2[] = {0x03, 1, 0, 1};
-    CHECK(qt_proto_cobs_dec(bad1, sizeof bad1, dec, sizeof dec) < 0, "truncated frame");
-    CHECK(qt_proto_cobs_dec(bad2, sizeof bad2, dec, sizeof dec) < 0, "zero inside a frame");
-    uint8_t small[2];
-    const uint8_t ok[] = {0x04, 1, 2, 3};
-    CHECK(qt_proto_cobs_dec(ok, sizeof ok, small, sizeof small) < 0, "output buffer respected");
 }
 
 int main(void)
@@ -270,6 +251,6 @@ int main(void)
     test_samples();
     test_features();
     test_upload();
-    test_cobs_crc();
+    test_crc16();
     return check_report("test_proto");
 }

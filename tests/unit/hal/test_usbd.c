@@ -139,7 +139,7 @@ static void test_enumeration(void)
     usbd_reset(&D);
     /* device descriptor: 18 bytes, EP0 size, IDs; truncated to wLength */
     CHECK(ctl_in(0x80, 6, 0x0100, 0, 64) == 18 && F.data[0] == 18 && F.data[1] == 1, "device descriptor");
-    CHECK(F.data[7] == 64 && le16(F.data + 8) == USBD_VID && le16(F.data + 10) == USBD_PID, "EP0 size and IDs");
+    CHECK(F.data[7] == 64 && le16(F.data + 8) == QT_PROTO_USB_VID && le16(F.data + 10) == QT_PROTO_USB_PID, "EP0 size and IDs");
     CHECK(le16(F.data + 2) == 0x0200 && F.data[17] == 1, "bcdUSB 2.00, one configuration");
     CHECK(F.npkt == 1, "one packet");
     CHECK(ctl_in(0x80, 6, 0x0100, 0, 8) == 8, "truncated to wLength 8");
