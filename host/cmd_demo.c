@@ -135,7 +135,7 @@ int cmd_demo(int argc, char **argv)
             host_learn_defaults(&lo);
             model_len = host_learn(d.q, d.n, &lo, blob, sizeof blob, msg, sizeof msg);
             qt_qvol_t m;
-            if (model_len < 0 || qt_qvol_load(&m, blob, (size_t)model_len) != QT_QVOL_OK) {
+            if (model_len < 0 || qt_qvol_load(&m, blob, (size_t)model_len) != QT_OK) {
                 fprintf(stderr, "\nqtrack demo: learning failed: %s\n", msg);
                 rc = 1;
                 break;

@@ -12,6 +12,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "qtrack/err.h"
 #include "cmd.h"
 #include "link.h"
 
@@ -33,7 +34,7 @@ static const char help[] =
 static int run(char *const argv[], int quiet, char *out, size_t outlen)
 {
     int pfd[2];
-    if (out && pipe(pfd)) return -1;
+    if (out && pipe(pfd)) return QT_EIO;
     pid_t p = fork();
     if (p == 0) {
         if (out) dup2(pfd[1], 1), dup2(pfd[1], 2), close(pfd[0]), close(pfd[1]);
@@ -53,7 +54,7 @@ static int run(char *const argv[], int quiet, char *out, size_t outlen)
         close(pfd[0]);
     }
     int st;
-    if (p < 0 || waitpid(p, &st, 0) < 0) return -1;
+    if (p < 0 || waitpid(p, &st, 0) < 0) return QT_EIO;
     return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
 }
 

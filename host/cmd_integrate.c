@@ -8,6 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "qtrack/err.h"
 #include "cmd.h"
 #include "csv.h"
 #include "out.h"
@@ -42,10 +43,10 @@ int host_parse_list(const char *s, double *v, int n)
     for (int i = 0; i < n; i++) {
         char *end;
         v[i] = strtod(s, &end);
-        if (end == s || !isfinite(v[i])) return -1;
+        if (end == s || !isfinite(v[i])) return QT_EINVAL;
         s = end;
         if (i < n - 1) {
-            if (*s != ',') return -1;
+            if (*s != ',') return QT_EINVAL;
             s++;
         }
     }

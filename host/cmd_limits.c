@@ -11,6 +11,7 @@
 #include "learn.h"
 #include "out.h"
 #include "poses.h"
+#include "qtrack/err.h"
 
 static const char learn_help[] =
     "usage: qtrack learn POSES.csv... [--kind grid|cone|implicit] [--reference w,x,y,z]\n"
@@ -58,7 +59,7 @@ static int parse_cols(const char *s, char buf[4][32], const char *cols[4])
     for (int k = 0; k < 4; k++) {
         const char *e = strchr(p, ',');
         size_t len = e ? (size_t)(e - p) : strlen(p);
-        if (len == 0 || len >= 32 || (k < 3 && !e) || (k == 3 && e)) return -1;
+        if (len == 0 || len >= 32 || (k < 3 && !e) || (k == 3 && e)) return QT_EINVAL;
         memcpy(buf[k], p, len);
         buf[k][len] = '\0';
         cols[k] = buf[k];
@@ -85,9 +86,9 @@ static int read_model(const char *path, uint8_t *buf, size_t cap, qt_qvol_t *m, 
         fprintf(stderr, "%s: %s: refused: larger than any model (%zu bytes)\n", who, path, cap);
         return 2;
     }
-    qt_qvol_err_t e = qt_qvol_load(m, buf, n);
-    if (e != QT_QVOL_OK) {
-        fprintf(stderr, "%s: %s: refused: %s\n", who, path, qt_qvol_err_str(e));
+    qt_err_t e = qt_qvol_load(m, buf, n);
+    if (e != QT_OK) {
+        fprintf(stderr, "%s: %s: refused: %s\n", who, path, qt_err_str(e));
         return 2;
     }
     return 0;
@@ -187,9 +188,9 @@ int cmd_learn(int argc, char **argv)
         return 2;
     }
     qt_qvol_t m;
-    qt_qvol_err_t e = qt_qvol_load(&m, blob, (size_t)len);
-    if (e != QT_QVOL_OK) {
-        fprintf(stderr, "qtrack learn: internal error: the model does not load: %s\n", qt_qvol_err_str(e));
+    qt_err_t e = qt_qvol_load(&m, blob, (size_t)len);
+    if (e != QT_OK) {
+        fprintf(stderr, "qtrack learn: internal error: the model does not load: %s\n", qt_err_str(e));
         host_poses_free(&p);
         return 1;
     }

@@ -6,6 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "qtrack/err.h"
 #include "cmd.h"
 #include "csv.h"
 #include "out.h"
@@ -90,7 +91,7 @@ static int parse_num(const char *opt, const char *s, double *v, int n, int nmin)
         if (host_parse_list(s, v, k) == 0) return k;
     fprintf(stderr, "qtrack sim: %s wants %d%s comma-separated numbers, not '%s'\n", opt, n,
             nmin < n ? " (or fewer)" : "", s);
-    return -1;
+    return QT_EINVAL;
 }
 
 int cmd_sim(int argc, char **argv)

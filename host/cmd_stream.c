@@ -265,7 +265,7 @@ int cmd_device(int argc, char **argv)
         size_t n = f ? fread(blob, 1, sizeof blob, f) : 0;
         if (f) fclose(f);
         qt_qvol_t m;
-        if (!f || qt_qvol_load(&m, blob, n) != QT_QVOL_OK) {
+        if (!f || qt_qvol_load(&m, blob, n) != QT_OK) {
             fprintf(stderr, "qtrack upload: %s: not a valid model (check it with qtrack eval-limits)\n", file);
             rc = 2;
         } else if (host_upload(l, blob, (uint32_t)n, msg, sizeof msg)) {

@@ -10,6 +10,7 @@
 #include "qtrack/rng.h"
 #include "qtrack/quat.h"
 #include "qtrack/le.h"
+#include "qtrack/err.h"
 
 
 void host_learn_defaults(host_learn_opts_t *o)
@@ -40,7 +41,7 @@ int host_qvol_kind_parse(const char *s, qt_qvol_kind_t *k)
     if (!strcmp(s, "grid")) *k = QT_QVOL_GRID;
     else if (!strcmp(s, "cone")) *k = QT_QVOL_CONE;
     else if (!strcmp(s, "implicit")) *k = QT_QVOL_IMPLICIT;
-    else return -1;
+    else return QT_EINVAL;
     return 0;
 }
 
@@ -162,27 +163,27 @@ static long grid_once(const qt_quatd_t *q, size_t n, int axis, qt_quatd_t ref, c
     int N = o->grid_n;
     if (N < 1 || N > QT_QVOL_GRID_MAX_N) {
         snprintf(msg, msglen, "grid cells per face edge must be 1..%d", QT_QVOL_GRID_MAX_N);
-        return -1;
+        return QT_EINVAL;
     }
     size_t cells = 6u * (size_t)N * (size_t)N, plen = QT_QVOL_COMMON_LEN + 4 * cells;
     if (QT_QVOL_HEADER_LEN + plen > cap) {
         snprintf(msg, msglen, "model too large");
-        return -1;
+        return QT_EINVAL;
     }
     memset(out, 0, QT_QVOL_HEADER_LEN + plen);
     put_common(out + QT_QVOL_HEADER_LEN, ref, axis, N, QT_QVOL_GRID_BINS, 0);
     host_qvol_seal(out, QT_QVOL_GRID, (uint32_t)plen);
     qt_qvol_t m;
-    if (qt_qvol_load(&m, out, QT_QVOL_HEADER_LEN + plen) != QT_QVOL_OK) {
+    if (qt_qvol_load(&m, out, QT_QVOL_HEADER_LEN + plen) != QT_OK) {
         snprintf(msg, msglen, "internal: empty grid does not load");
-        return -1;
+        return QT_EINVAL;
     }
     uint32_t *occ = calloc(cells, sizeof *occ), *pool = calloc(cells, sizeof *pool);
     qt_vec3d_t *ctr = malloc(cells * sizeof *ctr);
     if (!occ || !pool || !ctr) {
         free(occ), free(pool), free(ctr);
         snprintf(msg, msglen, "out of memory");
-        return -1;
+        return QT_EINVAL;
     }
     for (size_t s = 0; s < n; s++) {
         int f, i, j, b;
@@ -231,7 +232,7 @@ static const double grid_levels[][3] = {{6, 12, 1},  {8, 15, 1},  {9, 17, 2},  {
 static double grid_fill(uint8_t *out, size_t len, double max_share)
 {
     qt_qvol_t m;
-    if (qt_qvol_load(&m, out, len) != QT_QVOL_OK) return -1;
+    if (qt_qvol_load(&m, out, len) != QT_OK) return QT_EINVAL;
     int N = m.p1, B = QT_QVOL_GRID_BINS;
     size_t cells = 6u * (size_t)N * (size_t)N;
     double share = host_qvol_grid_share(&m);
@@ -292,7 +293,7 @@ static double grid_fill(uint8_t *out, size_t len, double max_share)
     return share;
 fail:
     free(mask), free(ctr), free(sa), free(score), free(first), free(nb);
-    return -1;
+    return QT_EINVAL;
 }
 
 static long learn_grid(const qt_quatd_t *q, size_t n, int axis, qt_quatd_t ref, const host_learn_opts_t *o,
@@ -306,7 +307,7 @@ static long learn_grid(const qt_quatd_t *q, size_t n, int axis, qt_quatd_t ref, 
         t.dilate_deg = grid_levels[l][0], t.pool_deg = grid_levels[l][1], t.twist_margin = (int)grid_levels[l][2];
         long len = grid_once(q, n, axis, ref, &t, out, cap, msg, msglen);
         qt_qvol_t m;
-        if (len < 0 || qt_qvol_load(&m, out, (size_t)len) != QT_QVOL_OK) return -1;
+        if (len < 0 || qt_qvol_load(&m, out, (size_t)len) != QT_OK) return QT_EINVAL;
         double sh = host_qvol_grid_share(&m);
         if ((sh <= o->max_share && sh > best_share) || (l == 0 && sh > o->max_share)) best = l, best_share = sh;
     }
@@ -317,7 +318,7 @@ static long learn_grid(const qt_quatd_t *q, size_t n, int axis, qt_quatd_t ref, 
         filled = grid_fill(out, (size_t)len, o->fill_share);
         if (filled < 0) {
             snprintf(msg, msglen, "out of memory");
-            return -1;
+            return QT_EINVAL;
         }
     }
     if (len >= 0)
@@ -336,14 +337,14 @@ static long learn_cone(const qt_quatd_t *q, size_t n, int axis, qt_quatd_t ref, 
     size_t plen = QT_QVOL_COMMON_LEN + QT_QVOL_CONE_LEN;
     if (QT_QVOL_HEADER_LEN + plen > cap) {
         snprintf(msg, msglen, "model too large");
-        return -1;
+        return QT_EINVAL;
     }
     double *s1 = malloc(n * sizeof *s1), *s2 = malloc(n * sizeof *s2), *ph = malloc(n * sizeof *ph),
            *rho = malloc(n * sizeof *rho);
     if (!s1 || !s2 || !ph || !rho) {
         free(s1), free(s2), free(ph), free(rho);
         snprintf(msg, msglen, "out of memory");
-        return -1;
+        return QT_EINVAL;
     }
     int b1 = (axis + 1) % 3, b2 = (axis + 2) % 3;
     /* centre the cone: the mean direction is pulled by where the samples crowd, so move the
@@ -426,16 +427,16 @@ static long learn_implicit(const qt_quatd_t *qin, size_t n, qt_quatd_t ref, cons
                            size_t cap, char *msg, size_t msglen)
 {
     int K = o->k;
-    if (n == 0) return -1;
+    if (n == 0) return QT_EINVAL;
     if (K < 1 || K > QT_QVOL_IMPLICIT_MAX_K) {
         snprintf(msg, msglen, "implicit primitives must be 1..%d", QT_QVOL_IMPLICIT_MAX_K);
-        return -1;
+        return QT_EINVAL;
     }
     if ((size_t)K > n) K = (int)n;
     size_t plen = QT_QVOL_COMMON_LEN + 4 + (size_t)K * QT_QVOL_IMPLICIT_PRIM_LEN;
     if (QT_QVOL_HEADER_LEN + plen > cap) {
         snprintf(msg, msglen, "model too large");
-        return -1;
+        return QT_EINVAL;
     }
     qt_quatd_t *q = malloc(n * sizeof *q), c[QT_QVOL_IMPLICIT_MAX_K];
     int *lab = malloc(n * sizeof *lab);
@@ -443,7 +444,7 @@ static long learn_implicit(const qt_quatd_t *qin, size_t n, qt_quatd_t ref, cons
     if (!q || !lab || !dist) {
         free(q), free(lab), free(dist);
         snprintf(msg, msglen, "out of memory");
-        return -1;
+        return QT_EINVAL;
     }
     /* samples in the hemisphere of their mean, then k-means++ in R^4 (seeded) */
     qt_quatd_t mean = qt_quatd_make(0, 0, 0, 0);
@@ -547,7 +548,7 @@ long host_learn(const qt_quatd_t *q, size_t n, const host_learn_opts_t *o, uint8
     msg[0] = '\0';
     if (n < 1) {
         snprintf(msg, msglen, "no poses to learn from");
-        return -1;
+        return QT_EINVAL;
     }
     qt_vec3d_t mean = qt_vec3d_make(1, 0, 0);
     int axis = pick_axis(q, n, o, &mean);
@@ -565,7 +566,7 @@ long host_learn(const qt_quatd_t *q, size_t n, const host_learn_opts_t *o, uint8
             qt_qvol_t m;
             long len = o->kind == QT_QVOL_CONE ? learn_cone(q, n, a, r, &t, out, cap, msg, msglen)
                                                : grid_once(q, n, a, r, &t, out, cap, msg, msglen);
-            if (len < 0 || qt_qvol_load(&m, out, (size_t)len) != QT_QVOL_OK) return -1;
+            if (len < 0 || qt_qvol_load(&m, out, (size_t)len) != QT_OK) return QT_EINVAL;
             double sh = o->kind == QT_QVOL_CONE ? host_qvol_accept_fraction(&m, 20000, 7) : host_qvol_grid_share(&m);
             if (sh < best) best = sh, axis = a, mean = mn;
         }
@@ -579,7 +580,7 @@ long host_learn(const qt_quatd_t *q, size_t n, const host_learn_opts_t *o, uint8
     case QT_QVOL_IMPLICIT: return learn_implicit(q, n, ref, o, out, cap, msg, msglen);
     }
     snprintf(msg, msglen, "unknown kind");
-    return -1;
+    return QT_EINVAL;
 }
 
 double host_qvol_accept_fraction(const qt_qvol_t *m, long n, uint64_t seed)

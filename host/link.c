@@ -2,6 +2,7 @@
 #define _DEFAULT_SOURCE /* cfmakeraw */
 #include "link.h"
 #include "qtrack/frame.h"
+#include "qtrack/err.h"
 
 #include <errno.h>
 #include <fcntl.h>
@@ -127,7 +128,7 @@ static host_link_t *open_serial(const char *path, char *msg, size_t msglen)
 
 int host_hid_list(host_hid_info_t *out, int max)
 {
-    if (hid_init()) return -1;
+    if (hid_init()) return QT_EIO;
     struct hid_device_info *all = hid_enumerate(QT_PROTO_USB_VID, QT_PROTO_USB_PID), *d;
     int n = 0;
     for (d = all; d && n < max; d = d->next) {
@@ -223,7 +224,7 @@ static int queue_grow(host_link_t *l)
 {
     size_t cap = l->qcap ? 2 * l->qcap : 256;
     uint8_t(*q)[QT_PROTO_REPORT_LEN] = malloc(cap * sizeof *q);
-    if (!q) return -1;
+    if (!q) return QT_ENOMEM;
     for (size_t i = 0; i < l->qn; i++) memcpy(q[i], l->queue[(l->qhead + i) % l->qcap], QT_PROTO_REPORT_LEN);
     free(l->queue);
     l->queue = q, l->qcap = cap, l->qhead = 0;
@@ -256,7 +257,7 @@ static int pump(host_link_t *l, int want, int timeout_ms)
             if (d == 1 + QT_PROTO_REPORT_LEN && dec[0] == QT_FRAME_INPUT) {
                 if (l->qn == l->qcap && queue_grow(l)) {
                     snprintf(l->err, sizeof l->err, "out of memory for the reports received");
-                    return -1;
+                    return QT_EIO;
                 }
                 memcpy(l->queue[(l->qhead + l->qn) % l->qcap], dec + 1, QT_PROTO_REPORT_LEN);
                 l->qn++;
@@ -281,7 +282,7 @@ static int pump(host_link_t *l, int want, int timeout_ms)
         ssize_t k = r > 0 ? read(l->rfd, l->buf + l->len, sizeof l->buf - l->len) : -1;
         if (k <= 0) {
             snprintf(l->err, sizeof l->err, "the device closed the link");
-            return -1;
+            return QT_EIO;
         }
         l->len += (size_t)k;
     }
@@ -293,7 +294,7 @@ int host_link_input(host_link_t *l, uint8_t *rep, int timeout_ms)
         int n = hid_read_timeout(l->hid, rep, QT_PROTO_REPORT_LEN, timeout_ms);
         if (n < 0) {
             snprintf(l->err, sizeof l->err, "the device went away: %ls", hid_error(l->hid));
-            return -1;
+            return QT_EIO;
         }
         return n == QT_PROTO_REPORT_LEN ? 1 : 0;
     }
@@ -310,7 +311,7 @@ static int send_frame(host_link_t *l, uint8_t kind, const uint8_t *payload, uint
     size_t e = qt_frame_enc(kind, payload, n, enc);
     if (write(l->wfd, enc, e) != (ssize_t)e) {
         snprintf(l->err, sizeof l->err, "cannot write to the device: %s", strerror(errno));
-        return -1;
+        return QT_EIO;
     }
     return 0;
 }
@@ -322,7 +323,7 @@ int host_link_get(host_link_t *l, uint8_t id, uint8_t *rep)
         int n = hid_get_feature_report(l->hid, rep, QT_PROTO_REPORT_LEN);
         if (n != QT_PROTO_REPORT_LEN) {
             snprintf(l->err, sizeof l->err, "GET_REPORT 0x%02x failed: %ls", id, hid_error(l->hid));
-            return -1;
+            return QT_EIO;
         }
         return 0;
     }
@@ -332,16 +333,16 @@ int host_link_get(host_link_t *l, uint8_t id, uint8_t *rep)
      * second; a board may be booting) */
     int r = 0;
     for (int k = 0; k < 8 && r == 0; k++) {
-        if (send_frame(l, QT_FRAME_GET, &id, 1)) return -1;
+        if (send_frame(l, QT_FRAME_GET, &id, 1)) return QT_EIO;
         r = pump(l, 1, 250);
     }
     if (r != 1) {
         snprintf(l->err, sizeof l->err, "no answer to GET_REPORT 0x%02x", id);
-        return -1;
+        return QT_EIO;
     }
     if (l->answer[0] != QT_FRAME_FEAT || l->answer[1] != id) {
         snprintf(l->err, sizeof l->err, "GET_REPORT 0x%02x refused", id);
-        return -1;
+        return QT_EIO;
     }
     memcpy(rep, l->answer + 1, QT_PROTO_REPORT_LEN);
     return 0;
@@ -352,10 +353,10 @@ int host_link_set(host_link_t *l, const uint8_t *rep)
     if (l->hid) /* a refused SET_REPORT is a stall: hidapi reports it as a failure */
         return hid_send_feature_report(l->hid, rep, QT_PROTO_REPORT_LEN) == QT_PROTO_REPORT_LEN ? 0 : 1;
     l->have_answer = 0, l->want_id = rep[0];
-    if (send_frame(l, QT_FRAME_SET, rep, QT_PROTO_REPORT_LEN)) return -1;
+    if (send_frame(l, QT_FRAME_SET, rep, QT_PROTO_REPORT_LEN)) return QT_EIO;
     if (pump(l, 1, 2000) != 1 || l->answer[0] != QT_FRAME_ACK || l->answer[1] != rep[0]) {
         snprintf(l->err, sizeof l->err, "no answer to SET_REPORT 0x%02x", rep[0]);
-        return -1;
+        return QT_EIO;
     }
     return l->answer[2] ? 1 : 0;
 }

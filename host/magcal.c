@@ -10,6 +10,7 @@
 
 #include "cmd.h"
 #include "csv.h"
+#include "qtrack/err.h"
 
 /* Solves the n x n system a x = b (a row-major, overwritten) by Gaussian elimination with
  * partial pivoting; 0 or -1 when singular. */
@@ -19,7 +20,7 @@ static int solve(double *a, double *b, int n)
         int p = c;
         for (int r = c + 1; r < n; r++)
             if (fabs(a[r * n + c]) > fabs(a[p * n + c])) p = r;
-        if (fabs(a[p * n + c]) < 1e-300) return -1;
+        if (fabs(a[p * n + c]) < 1e-300) return QT_EINVAL;
         for (int k = 0; k < n; k++) {
             double t = a[c * n + k];
             a[c * n + k] = a[p * n + k], a[p * n + k] = t;
@@ -73,7 +74,7 @@ int host_magcal_fit(const double (*m)[3], size_t n, host_magcal_t *out, char *ms
 {
     if (n < 50) {
         snprintf(msg, msglen, "need at least 50 magnetometer samples, have %zu", n);
-        return -1;
+        return QT_EINVAL;
     }
     /* centre the data for conditioning */
     double c[3] = {0, 0, 0};
@@ -92,7 +93,7 @@ int host_magcal_fit(const double (*m)[3], size_t n, host_magcal_t *out, char *ms
     }
     if (solve(A, B, 9)) {
         snprintf(msg, msglen, "the samples do not span an ellipsoid (turn the sensor through all directions)");
-        return -1;
+        return QT_EINVAL;
     }
     double M[3][3] = {{B[0], B[3], B[4]}, {B[3], B[1], B[5]}, {B[4], B[5], B[2]}}, g[3] = {B[6], B[7], B[8]};
     /* centre h = -M^-1 g; then (x - h)' M (x - h) = 1 + h' M h */
@@ -100,7 +101,7 @@ int host_magcal_fit(const double (*m)[3], size_t n, host_magcal_t *out, char *ms
     double h[3] = {-g[0], -g[1], -g[2]};
     if (solve(Mi, h, 3)) {
         snprintf(msg, msglen, "degenerate fit");
-        return -1;
+        return QT_EINVAL;
     }
     double k = 1;
     for (int i = 0; i < 3; i++)
@@ -111,7 +112,7 @@ int host_magcal_fit(const double (*m)[3], size_t n, host_magcal_t *out, char *ms
     eig3(M, e, V);
     if (!(e[0] > 0 && e[1] > 0 && e[2] > 0)) {
         snprintf(msg, msglen, "the fit is not an ellipsoid (too little rotation, or a disturbance in the recording)");
-        return -1;
+        return QT_EINVAL;
     }
     /* soft iron: the symmetric square root of M, scaled to keep the field's mean radius so
      * that the calibrated values stay in uT */
@@ -154,7 +155,7 @@ int host_settings_read(const char *path, qt_fusion_settings_t *s, char *msg, siz
     FILE *f = fopen(path, "r");
     if (!f) {
         snprintf(msg, msglen, "%s: cannot open: %s", path, strerror(errno));
-        return -1;
+        return QT_EINVAL;
     }
     static const struct {
         const char *key;
@@ -188,7 +189,7 @@ int host_settings_read(const char *path, qt_fusion_settings_t *s, char *msg, siz
                 if (end == q || !isfinite(v[i]) || (i < n - 1 && *end != ',') || (i == n - 1 && *end)) {
                     snprintf(msg, msglen, "%s:%d: %s wants %d comma-separated numbers", path, ln, key, n);
                     fclose(f);
-                    return -1;
+                    return QT_EINVAL;
                 }
                 q = end + 1;
             }

@@ -23,6 +23,7 @@
 #include "qtrack/qvol.h"
 #include "qtrack/rng.h"
 #include "qtrack/quat.h"
+#include "qtrack/err.h"
 
 #define W 1400
 #define H 1000
@@ -181,9 +182,9 @@ int cmd_plot(int argc, char **argv)
         FILE *f = fopen(model, "rb");
         size_t n = f ? fread(blob, 1, sizeof blob, f) : 0;
         if (f) fclose(f);
-        qt_qvol_err_t e = f ? qt_qvol_load(&m, blob, n) : QT_QVOL_ERR_SHORT;
-        if (e != QT_QVOL_OK) {
-            fprintf(stderr, "qtrack plot: %s: refused: %s\n", model, f ? qt_qvol_err_str(e) : "cannot open");
+        qt_err_t e = f ? qt_qvol_load(&m, blob, n) : QT_E_MODEL_SHORT;
+        if (e != QT_OK) {
+            fprintf(stderr, "qtrack plot: %s: refused: %s\n", model, f ? qt_err_str(e) : "cannot open");
             host_poses_free(&p);
             return 2;
         }

@@ -1,6 +1,7 @@
 #include "sim_exper.h"
 
 #include <math.h>
+#include "qtrack/err.h"
 
 const char *sim_prec_name(sim_prec_t p)
 {
@@ -39,7 +40,7 @@ static qt_quatd_t from_quatf(qt_quat_t q) { return qt_quatd_make(q.w, q.x, q.y, 
 int sim_exper_run(const sim_exper_motion_t *m, qt_tait_method_t method, sim_prec_t prec, double hz, double dur,
                    int use_inc, sim_exper_result_t *r)
 {
-    if (prec == SIM_PREC_FIXED && method == QT_TAIT_RK4) return -1;
+    if (prec == SIM_PREC_FIXED && method == QT_TAIT_RK4) return QT_EINVAL;
     unsigned long n = (unsigned long)llround(dur * hz);
     double h = 1.0 / hz;
     uint32_t dt_us = (uint32_t)llround(h * 1e6);

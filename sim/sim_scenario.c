@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "sim_motion.h"
+#include "qtrack/err.h"
 #include "qtrack/rng.h"
 #include "qtrack/quat.h"
 
@@ -45,8 +46,8 @@ void sim_profile_eval(const sim_profile_t *p, double t, double *v, double *dv)
 
 int sim_profile_knot(sim_profile_t *p, double t, double v)
 {
-    if (p->nknots >= SIM_MAX_KNOTS) return -1;
-    if (p->nknots && !(t > p->kt[p->nknots - 1])) return -1;
+    if (p->nknots >= SIM_MAX_KNOTS) return QT_ENOSPC;
+    if (p->nknots && !(t > p->kt[p->nknots - 1])) return QT_EINVAL;
     p->kt[p->nknots] = t;
     p->kv[p->nknots] = v;
     p->nknots++;
@@ -498,7 +499,7 @@ static int build_shoulder(sim_scenario_t *s, const double v[][3], uint64_t seed,
         moves_hold(&m, urand(&r, 0.5, 2));
     }
 #undef MT
-    if (m.overflow) return -1;
+    if (m.overflow) return QT_ENOSPC;
     s->lever = qt_vec3d_make(v[2][0], 0, 0);
     s->pivot = qt_vec3d_make(0.18, 0.45, 0); /* shoulder above and lateral of the seat pivot */
     s->nextra = 4;
@@ -576,12 +577,12 @@ int sim_scenario_build_replay(sim_scenario_t *s, const double *t, qt_quatd_t *q,
     s->info = &sim_replay_info;
     if (n < 2) {
         snprintf(msg, (size_t)msglen, "replay: need at least two orientations");
-        return -1;
+        return QT_EINVAL;
     }
     for (int i = 0; i < n; i++) {
         if (i && !(t[i] > t[i - 1])) {
             snprintf(msg, (size_t)msglen, "replay: times not increasing at sample %d", i);
-            return -1;
+            return QT_EINVAL;
         }
         q[i] = qt_quatd_normalize(q[i]);
         if (i) q[i] = qt_quatd_hemi(q[i], q[i - 1]);
@@ -603,27 +604,27 @@ int sim_scenario_build(sim_scenario_t *s, const sim_scenario_info_t *info, const
     if (!strcmp(n, "spin")) {
         sim_elem_t *e = add_elem(s, qt_vec3d_make(vals[1][0], vals[1][1], vals[1][2]));
         e->angle.c1 = vals[0][0] * QT_RAD_PER_DEG;
-        if (qt_vec3d_norm(qt_vec3d_make(vals[1][0], vals[1][1], vals[1][2])) == 0) rc = -2;
+        if (qt_vec3d_norm(qt_vec3d_make(vals[1][0], vals[1][1], vals[1][2])) == 0) rc = QT_ERANGE;
     } else if (!strcmp(n, "belt360") || !strcmp(n, "belt720")) {
         rc = build_belt(s, vals, n[4] == '3' ? 1 : 2);
-        if (qt_vec3d_norm(qt_vec3d_make(vals[2][0], vals[2][1], vals[2][2])) == 0) rc = -2;
+        if (qt_vec3d_norm(qt_vec3d_make(vals[2][0], vals[2][1], vals[2][2])) == 0) rc = QT_ERANGE;
     } else if (!strcmp(n, "rolling-ball")) {
-        rc = vals[0][0] > 0 && vals[1][0] > 0 ? build_ball(s, vals) : -2;
+        rc = vals[0][0] > 0 && vals[1][0] > 0 ? build_ball(s, vals) : QT_ERANGE;
     } else if (!strcmp(n, "gimbal")) {
-        rc = vals[2][0] > 0 ? build_gimbal(s, vals) : -2;
+        rc = vals[2][0] > 0 ? build_gimbal(s, vals) : QT_ERANGE;
     } else if (!strcmp(n, "coning")) {
         rc = build_coning(s, vals);
     } else if (!strcmp(n, "shoulder")) {
         rc = build_shoulder(s, vals, seed, duration);
     } else if (!strcmp(n, "joystick")) {
-        rc = vals[0][0] > 0 && vals[0][0] < 90 ? build_joystick(s, vals, seed, duration) : -2;
+        rc = vals[0][0] > 0 && vals[0][0] < 90 ? build_joystick(s, vals, seed, duration) : QT_ERANGE;
     } else if (!strcmp(n, "random")) {
         rc = build_random(s, vals, seed);
     } else {
-        rc = -3;
+        rc = QT_ENOENT;
     }
-    if (rc == -1) snprintf(msg, (size_t)msglen, "%s: duration too long for the scenario's %d moves", n, SIM_MAX_KNOTS);
-    else if (rc == -2) snprintf(msg, (size_t)msglen, "%s: parameter out of range (zero axis, radius or time)", n);
+    if (rc == QT_ENOSPC) snprintf(msg, (size_t)msglen, "%s: duration too long for the scenario's %d moves", n, SIM_MAX_KNOTS);
+    else if (rc == QT_ERANGE || rc == QT_EINVAL) snprintf(msg, (size_t)msglen, "%s: parameter out of range (zero axis, radius or time)", n);
     else if (rc) snprintf(msg, (size_t)msglen, "%s: unknown scenario", n);
-    return rc ? -1 : 0;
+    return rc ? rc : 0;
 }

@@ -15,6 +15,7 @@
 #include "imu.h"
 #include "otgfs.h"
 #include "qtrack/hal.h"
+#include "qtrack/err.h"
 #include "usbd.h"
 
 static app_t app;
@@ -96,12 +97,12 @@ static int i2c_wait(uint32_t bit)
         uint32_t sr = I2C1_SR1;
         if (sr & ((1u << 10) | (1u << 8) | (1u << 9))) { /* AF, BERR, ARLO */
             I2C1_SR1 = 0, I2C1_CR1 |= 1u << 9;
-            return -1;
+            return QT_EIO;
         }
         if (sr & bit) return 0;
     }
     I2C1_CR1 |= 1u << 9;
-    return -1;
+    return QT_ETIMEDOUT;
 }
 
 static void i2c_init(void)
@@ -117,9 +118,9 @@ static void i2c_init(void)
 static int i2c_start(uint8_t addr, int rd)
 {
     I2C1_CR1 |= 1u << 8;
-    if (i2c_wait(1u << 0)) return -1;
+    if (i2c_wait(1u << 0)) return QT_EIO;
     I2C1_DR = (uint32_t)(addr << 1 | (rd ? 1 : 0));
-    if (i2c_wait(1u << 1)) return -1;
+    if (i2c_wait(1u << 1)) return QT_EIO;
     return 0;
 }
 
@@ -130,12 +131,12 @@ typedef struct {
 static int bus_write(void *ctx, uint8_t reg, uint8_t v)
 {
     const i2c_dev_t *d = ctx;
-    if (i2c_start(d->addr, 0)) return -1;
+    if (i2c_start(d->addr, 0)) return QT_EIO;
     (void)I2C1_SR2;
     I2C1_DR = reg;
-    if (i2c_wait(1u << 7)) return -1;
+    if (i2c_wait(1u << 7)) return QT_EIO;
     I2C1_DR = v;
-    if (i2c_wait(1u << 2)) return -1;
+    if (i2c_wait(1u << 2)) return QT_EIO;
     I2C1_CR1 |= 1u << 9;
     return 0;
 }
@@ -145,23 +146,23 @@ static int bus_read(void *ctx, uint8_t reg, uint8_t *buf, uint32_t n)
 {
     const i2c_dev_t *d = ctx;
     if (!n) return 0;
-    if (i2c_start(d->addr, 0)) return -1;
+    if (i2c_start(d->addr, 0)) return QT_EIO;
     (void)I2C1_SR2;
     I2C1_DR = reg;
-    if (i2c_wait(1u << 2)) return -1;
+    if (i2c_wait(1u << 2)) return QT_EIO;
     I2C1_CR1 |= 1u << 10; /* ACK */
-    if (i2c_start(d->addr, 1)) return -1;
+    if (i2c_start(d->addr, 1)) return QT_EIO;
     if (n == 1) I2C1_CR1 &= ~(1u << 10);
     (void)I2C1_SR2;
     if (n == 1) I2C1_CR1 |= 1u << 9;
     for (uint32_t i = 0; i < n; i++) {
         if (i == n - 2u && n >= 2u) {
-            if (i2c_wait(1u << 6)) return -1;
+            if (i2c_wait(1u << 6)) return QT_EIO;
             buf[i] = (uint8_t)I2C1_DR;
             I2C1_CR1 = (I2C1_CR1 & ~(1u << 10)) | (1u << 9); /* NACK and STOP for the last */
             continue;
         }
-        if (i2c_wait(1u << 6)) return -1;
+        if (i2c_wait(1u << 6)) return QT_EIO;
         buf[i] = (uint8_t)I2C1_DR;
     }
     return 0;
@@ -174,7 +175,7 @@ static void imu_probe(void)
 {
     for (unsigned i = 0; i < imu_ncandidates && !imu_ok; i++) {
         imu_addr.addr = imu_candidates[i].addr;
-        imu_ok = imu_init(&imu, imu_candidates[i].chip, &imu_bus, rate_hz) == IMU_OK;
+        imu_ok = imu_init(&imu, imu_candidates[i].chip, &imu_bus, rate_hz) == QT_OK;
     }
 }
 
@@ -187,14 +188,14 @@ int hal_imu_read(hal_imu_sample_t *s)
     next_us += 1000000u / rate_hz;
     if ((int32_t)(now - next_us) > 0) next_us = now; /* fell behind: no burst of old samples */
     memset(s, 0, sizeof *s);
-    if (imu_read(&imu, s) != IMU_OK) return -1;
+    if (imu_read(&imu, s) != QT_OK) return QT_EIO;
     s->t_us = now;
     return 1;
 }
 
 int hal_imu_set_rate(uint32_t hz)
 {
-    if (!imu_ok || hz < 1 || hz > 1000u || imu_init(&imu, imu.chip, &imu_bus, hz) != IMU_OK) return 0;
+    if (!imu_ok || hz < 1 || hz > 1000u || imu_init(&imu, imu.chip, &imu_bus, hz) != QT_OK) return 0;
     rate_hz = imu.rate_hz;
     return (int)rate_hz;
 }
@@ -249,22 +250,22 @@ static uint32_t sensor_last_us;
 static int hid_get(void *a, uint8_t iface, uint8_t type, uint8_t id, uint8_t *buf, uint16_t cap)
 {
     (void)a;
-    if (cap < QT_PROTO_REPORT_LEN) return -1;
+    if (cap < QT_PROTO_REPORT_LEN) return QT_ENOMEM;
     if (iface == 0 && type == USBD_REPORT_FEATURE) return app_get_feature(&app, id, buf);
     if (iface == 1 && id == QT_PROTO_SENSOR_ID && type == USBD_REPORT_FEATURE) return app_sensor_get_feature(&app, buf);
     if (iface == 1 && id == QT_PROTO_SENSOR_ID && type == USBD_REPORT_INPUT) {
         app_sensor_input(&app, buf);
         return QT_PROTO_SENSOR_INPUT_LEN;
     }
-    return -1;
+    return QT_ENOENT;
 }
 
 static int hid_set(void *a, uint8_t iface, uint8_t type, uint8_t id, const uint8_t *d, uint16_t n)
 {
     (void)a;
-    if (iface == 0 && type == USBD_REPORT_FEATURE) return app_set_feature(&app, d, n) == 0 ? 0 : -1;
+    if (iface == 0 && type == USBD_REPORT_FEATURE) return app_set_feature(&app, d, n) == 0 ? 0 : QT_EINVAL;
     if (iface == 1 && id == QT_PROTO_SENSOR_ID && type == USBD_REPORT_FEATURE) return app_sensor_set_feature(&app, d, n);
-    return -1;
+    return QT_ENOENT;
 }
 
 static const usbd_hid_app_t hid_app = {NULL, hid_get, hid_set, NULL};

@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "imu.h"
+#include "qtrack/err.h"
 #include "qtrack/proto.h"
 
 void sbc_conf_defaults(sbc_conf_t *c)
@@ -28,48 +29,48 @@ static int num(const char *v, long lo, long hi, long *out)
     char *e;
     errno = 0;
     long x = strtol(v, &e, 0);
-    if (errno || e == v || *e || x < lo || x > hi) return -1;
+    if (errno || e == v || *e || x < lo || x > hi) return QT_EINVAL;
     *out = x;
     return 0;
 }
 
 static int str(char *dst, size_t cap, const char *v)
 {
-    if (strlen(v) >= cap) return -1;
+    if (strlen(v) >= cap) return QT_EINVAL;
     memcpy(dst, v, strlen(v) + 1);
     return 0;
 }
 
-/* one "key = value": 0, -1 unknown key, -2 bad value */
+/* one "key = value": 0, QT_ENOENT unknown key, QT_EINVAL bad value */
 static int apply(sbc_conf_t *c, const char *k, const char *v)
 {
     long x;
-    if (!strcmp(k, "i2c")) return str(c->i2c, sizeof c->i2c, v) ? -2 : 0;
+    if (!strcmp(k, "i2c")) return str(c->i2c, sizeof c->i2c, v) ? QT_EINVAL : 0;
     if (!strcmp(k, "imu")) {
         static const char *const names[] = {"mpu6050", "mpu6500", "icm42688", "lsm6dso"};
         if (!strcmp(v, "auto")) return c->imu = SBC_IMU_AUTO, 0;
         for (int i = 0; i < 4; i++)
             if (!strcmp(v, names[i])) return c->imu = i, 0;
-        return -2;
+        return QT_EINVAL;
     }
     if (!strcmp(k, "imu_addr")) {
         if (!strcmp(v, "auto")) return c->imu_addr = -1, 0;
-        return num(v, 0x08, 0x77, &x) ? -2 : (c->imu_addr = (int)x, 0);
+        return num(v, 0x08, 0x77, &x) ? QT_EINVAL : (c->imu_addr = (int)x, 0);
     }
-    if (!strcmp(k, "rate")) return num(v, 1, 1000, &x) ? -2 : (c->rate_hz = (int)x, 0);
+    if (!strcmp(k, "rate")) return num(v, 1, 1000, &x) ? QT_EINVAL : (c->rate_hz = (int)x, 0);
     if (!strcmp(k, "mode")) {
         if (!strcmp(v, "gyro")) return c->mode = QT_PROTO_MODE_GYRO, 0;
         if (!strcmp(v, "6d")) return c->mode = QT_PROTO_MODE_6D, 0;
-        return -2; /* no magnetometer on the supported chips */
+        return QT_EINVAL; /* no magnetometer on the supported chips */
     }
-    if (!strcmp(k, "gpiochip")) return str(c->gpiochip, sizeof c->gpiochip, v) ? -2 : 0;
+    if (!strcmp(k, "gpiochip")) return str(c->gpiochip, sizeof c->gpiochip, v) ? QT_EINVAL : 0;
     int *line = !strcmp(k, "drdy") ? &c->drdy : !strcmp(k, "led") ? &c->led : !strcmp(k, "button") ? &c->button : NULL;
-    if (line) return num(v, -1, 511, &x) ? -2 : (*line = (int)x, 0);
-    if (!strcmp(k, "hidg")) return !*v || str(c->hidg, sizeof c->hidg, v) ? -2 : 0;
-    if (!strcmp(k, "sensor_hidg")) return str(c->sensor_hidg, sizeof c->sensor_hidg, v) ? -2 : 0;
-    if (!strcmp(k, "model")) return !*v || str(c->model, sizeof c->model, v) ? -2 : 0;
-    if (!strcmp(k, "realtime")) return num(v, 0, 99, &x) ? -2 : (c->realtime = (int)x, 0);
-    return -1;
+    if (line) return num(v, -1, 511, &x) ? QT_EINVAL : (*line = (int)x, 0);
+    if (!strcmp(k, "hidg")) return !*v || str(c->hidg, sizeof c->hidg, v) ? QT_EINVAL : 0;
+    if (!strcmp(k, "sensor_hidg")) return str(c->sensor_hidg, sizeof c->sensor_hidg, v) ? QT_EINVAL : 0;
+    if (!strcmp(k, "model")) return !*v || str(c->model, sizeof c->model, v) ? QT_EINVAL : 0;
+    if (!strcmp(k, "realtime")) return num(v, 0, 99, &x) ? QT_EINVAL : (c->realtime = (int)x, 0);
+    return QT_ENOENT;
 }
 
 int sbc_conf_parse(sbc_conf_t *c, const char *text, const char *name, char *msg, size_t msglen)
@@ -82,7 +83,7 @@ int sbc_conf_parse(sbc_conf_t *c, const char *text, const char *name, char *msg,
         ln++;
         if (n >= sizeof line) {
             snprintf(msg, msglen, "%s:%d: line too long", name, ln);
-            return -1;
+            return QT_EINVAL;
         }
         memcpy(line, p, n), line[n] = '\0';
         p += n + (eol ? 1 : 0);
@@ -94,7 +95,7 @@ int sbc_conf_parse(sbc_conf_t *c, const char *text, const char *name, char *msg,
         char *eq = strchr(k, '=');
         if (!eq) {
             snprintf(msg, msglen, "%s:%d: want key = value", name, ln);
-            return -1;
+            return QT_EINVAL;
         }
         char *ke = eq, *v = eq + 1;
         while (ke > k && isspace((unsigned char)ke[-1])) ke--;
@@ -104,14 +105,14 @@ int sbc_conf_parse(sbc_conf_t *c, const char *text, const char *name, char *msg,
         while (ve > v && isspace((unsigned char)ve[-1])) ve--;
         *ve = '\0';
         int r = apply(c, k, v);
-        if (r == -1) {
+        if (r == QT_ENOENT) {
             snprintf(msg, msglen, "%s:%d: unknown key '%s' (i2c, imu, imu_addr, rate, mode, gpiochip, drdy, led, "
                                   "button, hidg, sensor_hidg, model, realtime)", name, ln, k);
-            return -1;
+            return QT_EINVAL;
         }
-        if (r == -2) {
+        if (r == QT_EINVAL) {
             snprintf(msg, msglen, "%s:%d: bad value '%s' for %s", name, ln, v, k);
-            return -1;
+            return QT_EINVAL;
         }
     }
     return 0;
@@ -123,7 +124,7 @@ int sbc_conf_load(sbc_conf_t *c, const char *path, int required, char *msg, size
     if (!f) {
         if (!required && errno == ENOENT) return 0;
         snprintf(msg, msglen, "%s: %s", path, strerror(errno));
-        return -1;
+        return QT_EINVAL;
     }
     static char text[65536];
     size_t n = fread(text, 1, sizeof text - 1, f);
@@ -131,12 +132,12 @@ int sbc_conf_load(sbc_conf_t *c, const char *path, int required, char *msg, size
     fclose(f);
     if (big) {
         snprintf(msg, msglen, "%s: larger than 64 KiB", path);
-        return -1;
+        return QT_EINVAL;
     }
     text[n] = '\0';
     if (memchr(text, '\0', n)) {
         snprintf(msg, msglen, "%s: not a text file", path);
-        return -1;
+        return QT_EINVAL;
     }
     return sbc_conf_parse(c, text, path, msg, msglen);
 }

@@ -29,6 +29,7 @@
 #include "imu.h"
 #include "qtrack/hal.h"
 #include "qtrack/proto.h"
+#include "qtrack/err.h"
 #include "store.h"
 
 static struct {
@@ -61,7 +62,7 @@ int hal_imu_read(hal_imu_sample_t *s)
     if (!S.imu_ok || !S.tick) return 0;
     S.tick = 0;
     memset(s, 0, sizeof *s);
-    if (imu_read(&S.imu, s) != IMU_OK) return -1;
+    if (imu_read(&S.imu, s) != QT_OK) return QT_EIO;
     s->t_us = hal_time_us();
     return 1;
 }
@@ -79,7 +80,7 @@ int hal_imu_set_rate(uint32_t hz)
 {
     if (!S.imu_ok || hz < 1 || hz > 1000u) return 0;
     imu_bus_t bus = lx_i2c_bus(&S.i2c);
-    if (imu_init(&S.imu, S.imu.chip, &bus, hz) != IMU_OK) return 0;
+    if (imu_init(&S.imu, S.imu.chip, &bus, hz) != QT_OK) return 0;
     S.rate = S.imu.rate_hz;
     timer_set(S.rate);
     return (int)S.rate;
@@ -137,14 +138,14 @@ static int probe_imu(char *msg, size_t msglen)
         if (S.c.imu != SBC_IMU_AUTO && (int)cand[i].chip != S.c.imu) continue;
         uint8_t addr = S.c.imu_addr >= 0 ? (uint8_t)S.c.imu_addr : cand[i].addr;
         lx_i2c_close(&S.i2c);
-        if (lx_i2c_open(&S.i2c, S.c.i2c, addr, msg, msglen)) return -1;
+        if (lx_i2c_open(&S.i2c, S.c.i2c, addr, msg, msglen)) return QT_EIO;
         imu_bus_t bus = lx_i2c_bus(&S.i2c);
-        if (imu_init(&S.imu, cand[i].chip, &bus, (uint32_t)S.c.rate_hz) == IMU_OK) return 0;
+        if (imu_init(&S.imu, cand[i].chip, &bus, (uint32_t)S.c.rate_hz) == QT_OK) return 0;
     }
     snprintf(msg, msglen, "%s: no IMU answers (%s at %s): check the wiring and `i2cdetect -y 1`", S.c.i2c,
              S.c.imu == SBC_IMU_AUTO ? "any supported chip" : imu_chip_name((imu_chip_t)S.c.imu),
              S.c.imu_addr >= 0 ? "the configured address" : "0x68/0x69/0x6A/0x6B");
-    return -1;
+    return QT_ENOENT;
 }
 
 static const char usage[] =

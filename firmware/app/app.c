@@ -7,6 +7,7 @@
 #include "qtrack/crc.h"
 #include "qtrack/hal.h"
 #include "qtrack/le.h"
+#include "qtrack/err.h"
 
 #define FW_MAJOR 0
 #define FW_MINOR 1
@@ -15,7 +16,7 @@
 static void load_model(app_t *a, const uint8_t *blob, uint32_t len)
 {
     qt_qvol_t m;
-    if (len > APP_MODEL_MAX || qt_qvol_load(&m, blob, len) != QT_QVOL_OK) return;
+    if (len > APP_MODEL_MAX || qt_qvol_load(&m, blob, len) != QT_OK) return;
     memcpy(a->model, blob, len);
     a->model_len = len;
     a->model_crc = qt_crc32(0, a->model, len);
@@ -51,7 +52,7 @@ static int filter_step(app_t *a, const hal_imu_sample_t *s, int use_mag, uint32_
     int32_t g[3], acc[3], m[3];
     if (!to_fix(s->g, 16777216.0f, 127.0f, g) || !to_fix(s->a, 65536.0f, 32000.0f, acc) ||
         (use_mag && !to_fix(s->m, 65536.0f, 32000.0f, m)))
-        return -1;
+        return QT_EINVAL;
     if (first) return qt_fusionx_align(&a->fusion, acc, use_mag ? m : NULL), 0;
     return qt_fusionx_update(&a->fusion, g, acc, use_mag ? m : NULL, dt_us) != 0 ? -1 : 0;
 }
@@ -202,7 +203,7 @@ int app_sensor_get_feature(const app_t *a, uint8_t *buf)
 
 int app_sensor_set_feature(app_t *a, const uint8_t *d, uint16_t n)
 {
-    if (n < QT_PROTO_SENSOR_FEATURE_LEN || d[0] != QT_PROTO_SENSOR_ID) return -1;
+    if (n < QT_PROTO_SENSOR_FEATURE_LEN || d[0] != QT_PROTO_SENSOR_ID) return QT_EINVAL;
     uint32_t iv = (uint32_t)d[3] | (uint32_t)d[4] << 8 | (uint32_t)d[5] << 16 | (uint32_t)d[6] << 24;
     a->sensor_interval_ms = iv < 4u ? 4u : iv > 1000u ? 1000u : iv; /* the interrupt EP polls every 4 ms */
     return 0;
@@ -248,13 +249,13 @@ int app_get_feature(app_t *a, uint8_t id, uint8_t *buf)
         a->st.c[QT_PROTO_ST_BADUPLOAD] = a->up.bad;
         return qt_proto_enc_status(&a->st, buf);
     }
-    return -1;
+    return QT_ENOENT;
 }
 
 static int bad(app_t *a)
 {
     a->st.c[QT_PROTO_ST_BADREPORT]++;
-    return -1;
+    return QT_EINVAL;
 }
 
 int app_set_feature(app_t *a, const uint8_t *r, uint16_t len)
@@ -285,13 +286,13 @@ int app_set_feature(app_t *a, const uint8_t *r, uint16_t len)
         qt_proto_model_t m;
         if (qt_proto_dec_model(r, len, &m)) return bad(a);
         int rc = qt_proto_upload_step(&a->up, &m);
-        if (rc < 0) return -1; /* counted by the upload itself */
+        if (rc < 0) return rc; /* counted by the upload itself */
         if (rc == 1) {
             qt_qvol_t v;
-            qt_qvol_err_t e = qt_qvol_load(&v, a->stage, a->up.expected);
-            if (e != QT_QVOL_OK) {
+            qt_err_t e = qt_qvol_load(&v, a->stage, a->up.expected);
+            if (e != QT_OK) {
                 a->up.last_error = (int8_t)e, a->up.bad++;
-                return -1; /* the previous model stays active */
+                return e; /* the previous model stays active */
             }
             load_model(a, a->stage, a->up.expected);
             (void)hal_store_write(a->model, a->model_len);

@@ -74,8 +74,8 @@ int app_poll(app_t *a);
 void app_sample(app_t *a, const void *hal_sample);
 /* Sends the report being filled (at the end of a run, or before a pause). */
 void app_flush(app_t *a);
-/* Feature reports: GET fills buf (64 bytes) and returns its length, or -1 for an unknown
- * ID; SET applies a report, 0 or -1 (rejected, counted, nothing changed). */
+/* Feature reports: GET fills buf (64 bytes) and returns its length, or QT_ENOENT for an unknown
+ * ID; SET applies a report: 0, or the qt_err_t of its refusal (counted, nothing changed). */
 int app_get_feature(app_t *a, uint8_t id, uint8_t *buf);
 int app_set_feature(app_t *a, const uint8_t *report, uint16_t len);
 
@@ -85,7 +85,7 @@ void app_button(app_t *a, int pressed, uint32_t now_us);
 
 /* The HID sensor interface of USB boards (proto.h, report ID QT_PROTO_SENSOR_ID): the input
  * report of the current pose, the feature report (reporting and power state, report
- * interval) and its SET (0, or -1 malformed). The board sends an input report every
+ * interval) and its SET (0, or QT_EINVAL malformed). The board sends an input report every
  * sensor_interval_ms. */
 void app_sensor_input(const app_t *a, uint8_t out[QT_PROTO_SENSOR_INPUT_LEN]);
 int app_sensor_get_feature(const app_t *a, uint8_t *buf); /* its length */

@@ -1,5 +1,6 @@
 /* Byte-stream framing (frame.h). */
 #include "qtrack/frame.h"
+#include "qtrack/err.h"
 
 #include <string.h>
 
@@ -34,13 +35,13 @@ long qt_frame_cobs_dec(const uint8_t *in, size_t n, uint8_t *out, size_t cap)
     size_t i = 0, o = 0;
     while (i < n) {
         uint8_t code = in[i++];
-        if (code == 0) return -1;
+        if (code == 0) return QT_EINVAL;
         for (uint8_t k = 1; k < code; k++) {
-            if (i >= n || in[i] == 0 || o >= cap) return -1;
+            if (i >= n || in[i] == 0 || o >= cap) return QT_EINVAL;
             out[o++] = in[i++];
         }
         if (code != 0xFF && i < n) {
-            if (o >= cap) return -1;
+            if (o >= cap) return QT_EINVAL;
             out[o++] = 0;
         }
     }

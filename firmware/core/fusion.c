@@ -1,6 +1,7 @@
 /* Drift correction (fusion.h). */
 #include "qtrack/fusion.h"
 #include "qtrack/quat.h"
+#include "qtrack/err.h"
 
 #include <math.h>
 #include <string.h>
@@ -221,7 +222,7 @@ int qt_fusion_update(qt_fusion_t *f, qt_vec3_t gyr, qt_vec3_t acc, const qt_vec3
     /* the gyro is checked here (NaN and infinities propagate through the sum); the
      * accelerometer and magnetometer at the correction, where a bad window is dropped */
     float gs = gyr.x + gyr.y + gyr.z;
-    if (!(gs - gs == 0) || !(dt > 0 && dt < 1)) return -1;
+    if (!(gs - gs == 0) || !(dt > 0 && dt < 1)) return QT_EINVAL;
     const qt_fusion_settings_t *s = &f->set;
     if (!f->corr_every) {
         if (!f->started && f->mode != QT_FUSION_GYRO) start(f, acc, 0);

@@ -4,6 +4,7 @@
 
 #include "qtrack/fusion.h"
 #include "qtrack/tait.h"
+#include "qtrack/err.h"
 
 #define ONE30 ((int64_t)1 << 30)
 #define PI29 1686629713 /* pi in Q3.29 */
@@ -253,7 +254,7 @@ static void correct(qt_fusionx_t *f, const int32_t *mag)
 
 int qt_fusionx_update(qt_fusionx_t *f, const int32_t gyr[3], const int32_t acc[3], const int32_t *mag, uint32_t dt_us)
 {
-    if (dt_us == 0 || dt_us >= 1000000) return -1;
+    if (dt_us == 0 || dt_us >= 1000000) return QT_EINVAL;
     const qt_fusionx_settings_t *s = &f->set;
     if (!f->corr_every) {
         if (!f->started && f->mode != QT_FUSION_GYRO) start(f, acc);

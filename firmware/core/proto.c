@@ -5,23 +5,7 @@
 
 #include "qtrack/crc.h"
 #include "qtrack/le.h"
-
-const char *qt_proto_err_str(int e)
-{
-    switch (e) {
-    case QT_PROTO_OK: return "ok";
-    case QT_PROTO_ERR_LEN: return "wrong report length";
-    case QT_PROTO_ERR_ID: return "unexpected report ID";
-    case QT_PROTO_ERR_CRC: return "CRC mismatch";
-    case QT_PROTO_ERR_FIELD: return "field out of range or reserved byte set";
-    case QT_PROTO_UPERR_STATE: return "upload step without BEGIN";
-    case QT_PROTO_UPERR_SIZE: return "upload larger than the device takes";
-    case QT_PROTO_UPERR_ORDER: return "upload chunk out of order";
-    case QT_PROTO_UPERR_INCOMPLETE: return "upload committed before it was complete";
-    case QT_PROTO_UPERR_CRC: return "uploaded model's CRC-32 does not match";
-    }
-    return "unknown error";
-}
+#include "qtrack/err.h"
 
 uint16_t qt_proto_crc16(const uint8_t *p, size_t n)
 {
@@ -50,19 +34,19 @@ static int finish(uint8_t *out)
 /* length, ID, CRC, and zero bytes in [zero_from, 62) */
 static int check(const uint8_t *in, size_t len, uint8_t id, int zero_from)
 {
-    if (!in || len != QT_PROTO_REPORT_LEN) return QT_PROTO_ERR_LEN;
-    if (in[0] != id) return QT_PROTO_ERR_ID;
-    if (qt_le_get16(in + 62) != qt_proto_crc16(in, 62)) return QT_PROTO_ERR_CRC;
+    if (!in || len != QT_PROTO_REPORT_LEN) return QT_E_LEN;
+    if (in[0] != id) return QT_E_ID;
+    if (qt_le_get16(in + 62) != qt_proto_crc16(in, 62)) return QT_E_CRC;
     for (int i = zero_from; i < 62; i++)
-        if (in[i]) return QT_PROTO_ERR_FIELD;
-    return QT_PROTO_OK;
+        if (in[i]) return QT_E_FIELD;
+    return QT_OK;
 }
 
 /* ---- 0x01 samples ---- */
 
 int qt_proto_enc_samples(const qt_proto_samples_t *r, uint8_t *out)
 {
-    if (r->count < 1 || r->count > QT_PROTO_SAMPLES_MAX) return QT_PROTO_ERR_FIELD;
+    if (r->count < 1 || r->count > QT_PROTO_SAMPLES_MAX) return QT_E_FIELD;
     begin(out, QT_PROTO_ID_SAMPLES);
     out[1] = r->count;
     qt_le_put16(out + 2, r->seq);
@@ -83,9 +67,9 @@ int qt_proto_dec_samples(const uint8_t *in, size_t len, qt_proto_samples_t *r)
     int e = check(in, len, QT_PROTO_ID_SAMPLES, 62);
     if (e) return e;
     uint8_t n = in[1];
-    if (n < 1 || n > QT_PROTO_SAMPLES_MAX) return QT_PROTO_ERR_FIELD;
+    if (n < 1 || n > QT_PROTO_SAMPLES_MAX) return QT_E_FIELD;
     for (int i = 10 + 13 * n; i < 62; i++)
-        if (in[i]) return QT_PROTO_ERR_FIELD;
+        if (in[i]) return QT_E_FIELD;
     qt_proto_samples_t t;
     memset(&t, 0, sizeof t);
     t.count = n;
@@ -105,20 +89,20 @@ int qt_proto_dec_samples(const uint8_t *in, size_t len, qt_proto_samples_t *r)
         t.s[k].flags = p[12];
         /* a unit quaternion in Q1.14 has |q|^2 = 2^28 (+- rounding), times increase */
         int32_t one = 1 << 28, tol = 1 << 18;
-        if (n2 < one - tol || n2 > one + tol) return QT_PROTO_ERR_FIELD;
+        if (n2 < one - tol || n2 > one + tol) return QT_E_FIELD;
         if ((t.s[k].flags & 0x80) || (k > 0 && t.s[k].dt_us <= prev) || (k == 0 && t.s[k].dt_us != 0))
-            return QT_PROTO_ERR_FIELD;
+            return QT_E_FIELD;
         prev = t.s[k].dt_us;
     }
     *r = t;
-    return QT_PROTO_OK;
+    return QT_OK;
 }
 
 /* ---- 0x02 raw ---- */
 
 int qt_proto_enc_raw(const qt_proto_raw_t *r, uint8_t *out)
 {
-    if (r->count < 1 || r->count > QT_PROTO_RAW_MAX) return QT_PROTO_ERR_FIELD;
+    if (r->count < 1 || r->count > QT_PROTO_RAW_MAX) return QT_E_FIELD;
     begin(out, QT_PROTO_ID_RAW);
     out[1] = r->count;
     qt_le_put16(out + 2, r->seq);
@@ -140,16 +124,16 @@ int qt_proto_dec_raw(const uint8_t *in, size_t len, qt_proto_raw_t *r)
     int e = check(in, len, QT_PROTO_ID_RAW, 48);
     if (e) return e;
     uint8_t n = in[1];
-    if (n < 1 || n > QT_PROTO_RAW_MAX) return QT_PROTO_ERR_FIELD;
+    if (n < 1 || n > QT_PROTO_RAW_MAX) return QT_E_FIELD;
     for (int i = 8 + 20 * n; i < 48; i++)
-        if (in[i]) return QT_PROTO_ERR_FIELD;
+        if (in[i]) return QT_E_FIELD;
     qt_proto_raw_t t;
     memset(&t, 0, sizeof t);
     t.count = n, t.seq = qt_le_get16(in + 2), t.t0_us = qt_le_get32(in + 4);
     for (int k = 0; k < n; k++) {
         const uint8_t *p = in + 8 + 20 * k;
         t.s[k].dt_us = qt_le_get16(p);
-        if ((k == 0 && t.s[k].dt_us) || (k > 0 && t.s[k].dt_us <= t.s[k - 1].dt_us)) return QT_PROTO_ERR_FIELD;
+        if ((k == 0 && t.s[k].dt_us) || (k > 0 && t.s[k].dt_us <= t.s[k - 1].dt_us)) return QT_E_FIELD;
         for (int i = 0; i < 3; i++) {
             t.s[k].g[i] = (int16_t)qt_le_get16(p + 2 + 2 * i);
             t.s[k].a[i] = (int16_t)qt_le_get16(p + 8 + 2 * i);
@@ -157,7 +141,7 @@ int qt_proto_dec_raw(const uint8_t *in, size_t len, qt_proto_raw_t *r)
         }
     }
     *r = t;
-    return QT_PROTO_OK;
+    return QT_OK;
 }
 
 /* ---- 0x20 info ---- */
@@ -173,12 +157,12 @@ static int get_str(const uint8_t *p, int n, char *out)
 {
     int i = 0;
     for (; i < n && p[i]; i++) {
-        if (p[i] < 0x20 || p[i] > 0x7E) return -1;
+        if (p[i] < 0x20 || p[i] > 0x7E) return QT_E_FIELD;
         out[i] = (char)p[i];
     }
     out[i] = '\0';
     for (; i < n; i++)
-        if (p[i]) return -1;
+        if (p[i]) return QT_E_FIELD;
     return 0;
 }
 
@@ -206,9 +190,9 @@ int qt_proto_dec_info(const uint8_t *in, size_t len, qt_proto_info_t *r)
     t.stream = in[54], t.flags = in[55];
     if (get_str(in + 10, 16, t.board) || get_str(in + 26, 12, t.imu) || get_str(in + 38, 16, t.serial) ||
         t.mode > QT_PROTO_MODE_9D || t.stream > 3 || t.flags > 1)
-        return QT_PROTO_ERR_FIELD;
+        return QT_E_FIELD;
     *r = t;
-    return QT_PROTO_OK;
+    return QT_OK;
 }
 
 /* ---- 0x21 config ---- */
@@ -227,9 +211,9 @@ int qt_proto_dec_config(const uint8_t *in, size_t len, qt_proto_config_t *r)
     if (e) return e;
     qt_proto_config_t t = {qt_le_get16(in + 1), in[3], in[4]};
     if (t.rate_hz < 1 || t.rate_hz > QT_PROTO_MAX_RATE_HZ || t.mode > QT_PROTO_MODE_9D || t.stream > 3)
-        return QT_PROTO_ERR_FIELD;
+        return QT_E_FIELD;
     *r = t;
-    return QT_PROTO_OK;
+    return QT_OK;
 }
 
 /* ---- 0x22 tare ---- */
@@ -250,9 +234,9 @@ int qt_proto_dec_tare(const uint8_t *in, size_t len, qt_proto_tare_t *r)
     memset(&t, 0, sizeof t);
     t.op = in[1];
     for (int i = 0; i < 4; i++) t.q[i] = (int32_t)qt_le_get32(in + 2 + 4 * i);
-    if (t.op > QT_PROTO_TARE_CLEAR) return QT_PROTO_ERR_FIELD;
+    if (t.op > QT_PROTO_TARE_CLEAR) return QT_E_FIELD;
     *r = t;
-    return QT_PROTO_OK;
+    return QT_OK;
 }
 
 /* ---- 0x23 model ---- */
@@ -265,12 +249,12 @@ int qt_proto_enc_model(const qt_proto_model_t *r, uint8_t *out)
         qt_le_put32(out + 2, r->total);
         qt_le_put32(out + 6, r->crc32);
     } else if (r->op == QT_PROTO_MODEL_CHUNK) {
-        if (r->len < 1 || r->len > QT_PROTO_CHUNK_MAX) return QT_PROTO_ERR_FIELD;
+        if (r->len < 1 || r->len > QT_PROTO_CHUNK_MAX) return QT_E_FIELD;
         qt_le_put32(out + 2, r->offset);
         out[6] = r->len;
         memcpy(out + 7, r->data, r->len);
     } else if (r->op != QT_PROTO_MODEL_COMMIT && r->op != QT_PROTO_MODEL_ABORT) {
-        return QT_PROTO_ERR_FIELD;
+        return QT_E_FIELD;
     }
     return finish(out);
 }
@@ -286,21 +270,21 @@ int qt_proto_dec_model(const uint8_t *in, size_t len, qt_proto_model_t *r)
     switch (t.op) {
     case QT_PROTO_MODEL_BEGIN:
         t.total = qt_le_get32(in + 2), t.crc32 = qt_le_get32(in + 6), used = 10;
-        if (t.total == 0) return QT_PROTO_ERR_FIELD;
+        if (t.total == 0) return QT_E_FIELD;
         break;
     case QT_PROTO_MODEL_CHUNK:
         t.offset = qt_le_get32(in + 2), t.len = in[6], used = 7 + t.len;
-        if (t.len < 1 || t.len > QT_PROTO_CHUNK_MAX) return QT_PROTO_ERR_FIELD;
+        if (t.len < 1 || t.len > QT_PROTO_CHUNK_MAX) return QT_E_FIELD;
         memcpy(t.data, in + 7, t.len);
         break;
     case QT_PROTO_MODEL_COMMIT:
     case QT_PROTO_MODEL_ABORT: used = 2; break;
-    default: return QT_PROTO_ERR_FIELD;
+    default: return QT_E_FIELD;
     }
     for (int i = used; i < 62; i++)
-        if (in[i]) return QT_PROTO_ERR_FIELD;
+        if (in[i]) return QT_E_FIELD;
     *r = t;
-    return QT_PROTO_OK;
+    return QT_OK;
 }
 
 int qt_proto_enc_model_state(const qt_proto_model_state_t *r, uint8_t *out)
@@ -320,9 +304,9 @@ int qt_proto_dec_model_state(const uint8_t *in, size_t len, qt_proto_model_state
     int e = check(in, len, QT_PROTO_ID_MODEL, 19);
     if (e) return e;
     qt_proto_model_state_t t = {in[1], qt_le_get32(in + 2), qt_le_get32(in + 6), qt_le_get32(in + 10), qt_le_get32(in + 14), (int8_t)in[18]};
-    if (t.state > QT_PROTO_UP_RECEIVING || t.received > t.expected) return QT_PROTO_ERR_FIELD;
+    if (t.state > QT_PROTO_UP_RECEIVING || t.received > t.expected) return QT_E_FIELD;
     *r = t;
-    return QT_PROTO_OK;
+    return QT_OK;
 }
 
 /* ---- 0x24 record, 0x25 status, 0x26 boot ---- */
@@ -341,9 +325,9 @@ int qt_proto_dec_record(const uint8_t *in, size_t len, qt_proto_record_t *r)
     int e = check(in, len, QT_PROTO_ID_RECORD, 10);
     if (e) return e;
     qt_proto_record_t t = {in[1], in[1], qt_le_get32(in + 2), qt_le_get32(in + 6)};
-    if (t.op > QT_PROTO_REC_CLEAR || t.stored > t.capacity) return QT_PROTO_ERR_FIELD;
+    if (t.op > QT_PROTO_REC_CLEAR || t.stored > t.capacity) return QT_E_FIELD;
     *r = t;
-    return QT_PROTO_OK;
+    return QT_OK;
 }
 
 int qt_proto_enc_status(const qt_proto_status_t *r, uint8_t *out)
@@ -358,7 +342,7 @@ int qt_proto_dec_status(const uint8_t *in, size_t len, qt_proto_status_t *r)
     int e = check(in, len, QT_PROTO_ID_STATUS, 1 + 4 * QT_PROTO_NSTATUS);
     if (e) return e;
     for (int k = 0; k < QT_PROTO_NSTATUS; k++) r->c[k] = qt_le_get32(in + 1 + 4 * k);
-    return QT_PROTO_OK;
+    return QT_OK;
 }
 
 int qt_proto_enc_boot(uint8_t *out)
@@ -372,7 +356,7 @@ int qt_proto_dec_boot(const uint8_t *in, size_t len)
 {
     int e = check(in, len, QT_PROTO_ID_BOOT, 5);
     if (e) return e;
-    return qt_le_get32(in + 1) == QT_PROTO_BOOT_MAGIC ? QT_PROTO_OK : QT_PROTO_ERR_FIELD;
+    return qt_le_get32(in + 1) == QT_PROTO_BOOT_MAGIC ? QT_OK : QT_E_FIELD;
 }
 
 /* ---- HID sensor input ---- */
@@ -411,28 +395,28 @@ int qt_proto_upload_step(qt_proto_upload_t *u, const qt_proto_model_t *m)
 {
     switch (m->op) {
     case QT_PROTO_MODEL_BEGIN:
-        if (m->total > u->cap) return up_fail(u, QT_PROTO_UPERR_SIZE, 1);
+        if (m->total > u->cap) return up_fail(u, QT_E_UP_SIZE, 1);
         u->expected = m->total, u->crc32 = m->crc32, u->received = 0, u->receiving = 1;
         u->last_error = 0;
         return 0;
     case QT_PROTO_MODEL_CHUNK:
-        if (!u->receiving) return up_fail(u, QT_PROTO_UPERR_STATE, 0);
-        if (m->offset != u->received) return up_fail(u, QT_PROTO_UPERR_ORDER, 0); /* resend from received */
-        if (m->len > u->expected - u->received) return up_fail(u, QT_PROTO_UPERR_SIZE, 1);
+        if (!u->receiving) return up_fail(u, QT_E_UP_STATE, 0);
+        if (m->offset != u->received) return up_fail(u, QT_E_UP_ORDER, 0); /* resend from received */
+        if (m->len > u->expected - u->received) return up_fail(u, QT_E_UP_SIZE, 1);
         memcpy(u->stage + u->received, m->data, m->len);
         u->received += m->len;
         return 0;
     case QT_PROTO_MODEL_COMMIT:
-        if (!u->receiving) return up_fail(u, QT_PROTO_UPERR_STATE, 0);
-        if (u->received != u->expected) return up_fail(u, QT_PROTO_UPERR_INCOMPLETE, 1);
+        if (!u->receiving) return up_fail(u, QT_E_UP_STATE, 0);
+        if (u->received != u->expected) return up_fail(u, QT_E_UP_INCOMPLETE, 1);
         u->receiving = 0;
-        if (qt_crc32(0, u->stage, u->expected) != u->crc32) return up_fail(u, QT_PROTO_UPERR_CRC, 1);
+        if (qt_crc32(0, u->stage, u->expected) != u->crc32) return up_fail(u, QT_E_UP_CRC, 1);
         return 1;
     case QT_PROTO_MODEL_ABORT:
         u->receiving = 0;
         return 0;
     }
-    return up_fail(u, QT_PROTO_ERR_FIELD, 0);
+    return up_fail(u, QT_E_FIELD, 0);
 }
 
 /* ---- COBS ---- */

@@ -5,66 +5,52 @@
 
 #include "qtrack/crc.h"
 #include "qtrack/le.h"
+#include "qtrack/err.h"
 
 static int32_t get_i32(const uint8_t *p) { return (int32_t)qt_le_get32(p); }
 
-const char *qt_qvol_err_str(qt_qvol_err_t e)
+qt_err_t qt_qvol_load(qt_qvol_t *m, const uint8_t *b, size_t len)
 {
-    switch (e) {
-    case QT_QVOL_OK: return "ok";
-    case QT_QVOL_ERR_SHORT: return "truncated (shorter than its header or payload length)";
-    case QT_QVOL_ERR_MAGIC: return "not a limit model (bad magic)";
-    case QT_QVOL_ERR_VERSION: return "unknown model format version";
-    case QT_QVOL_ERR_KIND: return "unknown model kind";
-    case QT_QVOL_ERR_SIZE: return "payload size does not match the model's parameters";
-    case QT_QVOL_ERR_CRC: return "CRC mismatch (corrupt model)";
-    case QT_QVOL_ERR_PARAM: return "parameter out of range";
-    }
-    return "?";
-}
-
-qt_qvol_err_t qt_qvol_load(qt_qvol_t *m, const uint8_t *b, size_t len)
-{
-    if (!b || len < QT_QVOL_HEADER_LEN) return QT_QVOL_ERR_SHORT;
-    if (b[0] != 'Q' || b[1] != 'V' || b[2] != 'O' || b[3] != 'L') return QT_QVOL_ERR_MAGIC;
-    if (b[4] != QT_QVOL_VERSION) return QT_QVOL_ERR_VERSION;
+    if (!b || len < QT_QVOL_HEADER_LEN) return QT_E_MODEL_SHORT;
+    if (b[0] != 'Q' || b[1] != 'V' || b[2] != 'O' || b[3] != 'L') return QT_E_MODEL_MAGIC;
+    if (b[4] != QT_QVOL_VERSION) return QT_E_MODEL_VERSION;
     uint8_t kind = b[5];
-    if (kind < QT_QVOL_GRID || kind > QT_QVOL_IMPLICIT) return QT_QVOL_ERR_KIND;
-    if (b[6] || b[7]) return QT_QVOL_ERR_PARAM;
+    if (kind < QT_QVOL_GRID || kind > QT_QVOL_IMPLICIT) return QT_E_MODEL_KIND;
+    if (b[6] || b[7]) return QT_E_MODEL_PARAM;
     uint32_t plen = qt_le_get32(b + 8);
-    if (plen > QT_QVOL_MAX_LEN || plen > len - QT_QVOL_HEADER_LEN) return QT_QVOL_ERR_SHORT;
-    if (plen != len - QT_QVOL_HEADER_LEN) return QT_QVOL_ERR_SIZE;
+    if (plen > QT_QVOL_MAX_LEN || plen > len - QT_QVOL_HEADER_LEN) return QT_E_MODEL_SHORT;
+    if (plen != len - QT_QVOL_HEADER_LEN) return QT_E_MODEL_SIZE;
     const uint8_t *pl = b + QT_QVOL_HEADER_LEN;
     uint32_t crc = qt_crc32(qt_crc32(0, b, 12), pl, plen);
-    if (crc != qt_le_get32(b + 12)) return QT_QVOL_ERR_CRC;
-    if (plen < QT_QVOL_COMMON_LEN) return QT_QVOL_ERR_SIZE;
+    if (crc != qt_le_get32(b + 12)) return QT_E_MODEL_CRC;
+    if (plen < QT_QVOL_COMMON_LEN) return QT_E_MODEL_SIZE;
     qt_qfix_t ref = {get_i32(pl), get_i32(pl + 4), get_i32(pl + 8), get_i32(pl + 12)};
     uint8_t axis = pl[16], p1 = pl[17], p2 = pl[18], p3 = pl[19];
     int64_t n2 = ((int64_t)ref.w * ref.w >> 2) + ((int64_t)ref.x * ref.x >> 2) + ((int64_t)ref.y * ref.y >> 2) +
                  ((int64_t)ref.z * ref.z >> 2); /* Q58 */
     int64_t one = (int64_t)1 << 58, tol = (int64_t)1 << 48;
-    if (axis > 2 || n2 < one - tol || n2 > one + tol) return QT_QVOL_ERR_PARAM;
+    if (axis > 2 || n2 < one - tol || n2 > one + tol) return QT_E_MODEL_PARAM;
     const uint8_t *part = pl + QT_QVOL_COMMON_LEN;
     uint32_t part_len = plen - QT_QVOL_COMMON_LEN;
     switch (kind) {
     case QT_QVOL_GRID:
-        if (p1 < 1 || p1 > QT_QVOL_GRID_MAX_N || p2 != QT_QVOL_GRID_BINS) return QT_QVOL_ERR_PARAM;
-        if (part_len != 6u * p1 * p1 * 4u) return QT_QVOL_ERR_SIZE;
+        if (p1 < 1 || p1 > QT_QVOL_GRID_MAX_N || p2 != QT_QVOL_GRID_BINS) return QT_E_MODEL_PARAM;
+        if (part_len != 6u * p1 * p1 * 4u) return QT_E_MODEL_SIZE;
         break;
     case QT_QVOL_CONE: {
-        if (part_len != QT_QVOL_CONE_LEN) return QT_QVOL_ERR_SIZE;
+        if (part_len != QT_QVOL_CONE_LEN) return QT_E_MODEL_SIZE;
         int32_t a1 = get_i32(part), a2 = get_i32(part + 4), clo = get_i32(part + 8), chi = get_i32(part + 16);
-        if (a1 <= 0 || a2 <= 0 || a1 > QT_Q30_ONE || a2 > QT_Q30_ONE || clo < 0 || chi < 0) return QT_QVOL_ERR_PARAM;
+        if (a1 <= 0 || a2 <= 0 || a1 > QT_Q30_ONE || a2 > QT_Q30_ONE || clo < 0 || chi < 0) return QT_E_MODEL_PARAM;
         break;
     }
     case QT_QVOL_IMPLICIT:
-        if (p1 < 1 || p1 > QT_QVOL_IMPLICIT_MAX_K) return QT_QVOL_ERR_PARAM;
-        if (part_len != 4u + (uint32_t)p1 * QT_QVOL_IMPLICIT_PRIM_LEN) return QT_QVOL_ERR_SIZE;
+        if (p1 < 1 || p1 > QT_QVOL_IMPLICIT_MAX_K) return QT_E_MODEL_PARAM;
+        if (part_len != 4u + (uint32_t)p1 * QT_QVOL_IMPLICIT_PRIM_LEN) return QT_E_MODEL_SIZE;
         for (int k = 0; k < p1; k++) {
             const uint8_t *pr = part + 4 + k * QT_QVOL_IMPLICIT_PRIM_LEN;
-            if (get_i32(pr + 16) <= 0 || get_i32(pr + 28) <= 0 || get_i32(pr + 36) <= 0) return QT_QVOL_ERR_PARAM;
+            if (get_i32(pr + 16) <= 0 || get_i32(pr + 28) <= 0 || get_i32(pr + 36) <= 0) return QT_E_MODEL_PARAM;
         }
-        if (get_i32(part) <= 0) return QT_QVOL_ERR_PARAM;
+        if (get_i32(part) <= 0) return QT_E_MODEL_PARAM;
         break;
     }
     m->kind = (qt_qvol_kind_t)kind;
@@ -75,7 +61,7 @@ qt_qvol_err_t qt_qvol_load(qt_qvol_t *m, const uint8_t *b, size_t len)
     m->part_len = part_len;
     m->len = (uint32_t)len;
     m->crc = crc;
-    return QT_QVOL_OK;
+    return QT_OK;
 }
 
 /* ---- shared integer logic ---- */

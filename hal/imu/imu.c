@@ -4,6 +4,7 @@
 #include <stddef.h>
 #include "qtrack/quat.h"
 #include "qtrack/le.h"
+#include "qtrack/err.h"
 
 #define G0 9.80665f
 
@@ -72,56 +73,56 @@ static int rd(imu_dev_t *d, uint8_t reg, uint8_t *b, uint32_t n)
     return 0;
 }
 
-imu_err_t imu_init(imu_dev_t *d, imu_chip_t chip, const imu_bus_t *bus, uint32_t rate_hz)
+qt_err_t imu_init(imu_dev_t *d, imu_chip_t chip, const imu_bus_t *bus, uint32_t rate_hz)
 {
     d->bus = bus, d->chip = chip, d->bus_errors = 0, d->rate_hz = 0;
     d->g_per_lsb = ((float)QT_RAD_PER_DEG) / 16.4f, d->a_per_lsb = G0 / 2048.0f;
     uint8_t id;
     if (chip == IMU_MPU6050 || chip == IMU_MPU6500) {
-        if (rate_hz < 4 || rate_hz > 1000) return IMU_ERATE;
-        if (rd(d, MPU_WHO_AM_I, &id, 1)) return IMU_EBUS;
-        if (id != (chip == IMU_MPU6050 ? 0x68 : 0x70)) return IMU_EID;
+        if (rate_hz < 4 || rate_hz > 1000) return QT_E_RATE;
+        if (rd(d, MPU_WHO_AM_I, &id, 1)) return QT_E_BUS;
+        if (id != (chip == IMU_MPU6050 ? 0x68 : 0x70)) return QT_E_CHIPID;
         uint32_t div = 1000u / rate_hz - 1u;
         if (wr(d, MPU_PWR_MGMT_1, 0x80) || wr(d, MPU_PWR_MGMT_1, 0x01) || wr(d, MPU_CONFIG, 0x03) ||
             wr(d, MPU_SMPLRT_DIV, (uint8_t)div) || wr(d, MPU_GYRO_CONFIG, 3u << 3) || wr(d, MPU_ACCEL_CONFIG, 3u << 3))
-            return IMU_EBUS;
+            return QT_E_BUS;
         d->rate_hz = 1000u / (1u + div);
-        return IMU_OK;
+        return QT_OK;
     }
     if (chip == IMU_LSM6DSO) {
         d->g_per_lsb = 0.070f * ((float)QT_RAD_PER_DEG), d->a_per_lsb = 0.488e-3f * G0;
         size_t k = 0;
         while (k < sizeof lsm_odr / sizeof lsm_odr[0] && lsm_odr[k].hz < rate_hz) k++;
-        if (rate_hz == 0 || k == sizeof lsm_odr / sizeof lsm_odr[0]) return IMU_ERATE;
-        if (rd(d, LSM_WHO_AM_I, &id, 1)) return IMU_EBUS;
-        if (id != 0x6C) return IMU_EID;
+        if (rate_hz == 0 || k == sizeof lsm_odr / sizeof lsm_odr[0]) return QT_E_RATE;
+        if (rd(d, LSM_WHO_AM_I, &id, 1)) return QT_E_BUS;
+        if (id != 0x6C) return QT_E_CHIPID;
         if (wr(d, LSM_CTRL3_C, 0x01) || wr(d, LSM_CTRL3_C, 0x44) || /* reset; then BDU + auto-increment */
             wr(d, LSM_CTRL1_XL, (uint8_t)(lsm_odr[k].code << 4 | 1u << 2)) ||
             wr(d, LSM_CTRL2_G, (uint8_t)(lsm_odr[k].code << 4 | 3u << 2)))
-            return IMU_EBUS;
+            return QT_E_BUS;
         d->rate_hz = lsm_odr[k].hz;
-        return IMU_OK;
+        return QT_OK;
     }
-    if (chip != IMU_ICM42688) return IMU_EID;
+    if (chip != IMU_ICM42688) return QT_E_CHIPID;
     size_t k = 0;
     while (k < sizeof icm_odr / sizeof icm_odr[0] && icm_odr[k].hz < rate_hz) k++;
-    if (rate_hz == 0 || k == sizeof icm_odr / sizeof icm_odr[0]) return IMU_ERATE;
-    if (wr(d, ICM_REG_BANK_SEL, 0) || rd(d, ICM_WHO_AM_I, &id, 1)) return IMU_EBUS;
-    if (id != 0x47) return IMU_EID;
+    if (rate_hz == 0 || k == sizeof icm_odr / sizeof icm_odr[0]) return QT_E_RATE;
+    if (wr(d, ICM_REG_BANK_SEL, 0) || rd(d, ICM_WHO_AM_I, &id, 1)) return QT_E_BUS;
+    if (id != 0x47) return QT_E_CHIPID;
     if (wr(d, ICM_DEVICE_CONFIG, 0x01) || wr(d, ICM_REG_BANK_SEL, 0) || wr(d, ICM_GYRO_CONFIG0, icm_odr[k].code) ||
         wr(d, ICM_ACCEL_CONFIG0, icm_odr[k].code) || wr(d, ICM_PWR_MGMT0, 0x0F))
-        return IMU_EBUS;
+        return QT_E_BUS;
     d->rate_hz = icm_odr[k].hz;
-    return IMU_OK;
+    return QT_OK;
 }
 
 static int16_t be16(const uint8_t *p) { return (int16_t)(uint16_t)((uint16_t)p[0] << 8 | p[1]); }
 
-imu_err_t imu_read(imu_dev_t *d, hal_imu_sample_t *s)
+qt_err_t imu_read(imu_dev_t *d, hal_imu_sample_t *s)
 {
     uint8_t b[14];
     int lsm = d->chip == IMU_LSM6DSO, icm = d->chip == IMU_ICM42688;
-    if (rd(d, lsm ? LSM_OUTX_L_G : icm ? ICM_TEMP_DATA1 : MPU_ACCEL_XOUT_H, b, lsm ? 12u : 14u)) return IMU_EBUS;
+    if (rd(d, lsm ? LSM_OUTX_L_G : icm ? ICM_TEMP_DATA1 : MPU_ACCEL_XOUT_H, b, lsm ? 12u : 14u)) return QT_E_BUS;
     /* offsets of accel and gyro in the burst */
     const uint8_t *pa = lsm ? b + 6 : icm ? b + 2 : b, *pg = lsm ? b : b + 8;
     s->flags = 0;
@@ -131,5 +132,5 @@ imu_err_t imu_read(imu_dev_t *d, hal_imu_sample_t *s)
         if (rg == 32767 || rg == -32768) s->flags |= HAL_IMU_GSAT;
         s->a[i] = (float)ra * d->a_per_lsb, s->g[i] = (float)rg * d->g_per_lsb, s->m[i] = 0;
     }
-    return IMU_OK;
+    return QT_OK;
 }

@@ -9,6 +9,7 @@
 
 #include <stdint.h>
 
+#include "qtrack/err.h"
 #include "qtrack/hal.h"
 
 /* A register bus: a burst read from reg, a one-register write; 0, or < 0 on a bus error.
@@ -21,12 +22,7 @@ typedef struct {
 
 typedef enum { IMU_MPU6050 = 0, IMU_MPU6500, IMU_ICM42688, IMU_LSM6DSO } imu_chip_t;
 
-typedef enum {
-    IMU_OK = 0,
-    IMU_EBUS = -1,    /* the bus failed */
-    IMU_EID = -2,     /* WHO_AM_I is not the chip's */
-    IMU_ERATE = -3,   /* no such rate */
-} imu_err_t;
+/* Errors: QT_E_BUS, QT_E_CHIPID, QT_E_RATE (qtrack/err.h). */
 
 typedef struct {
     const imu_bus_t *bus;
@@ -39,10 +35,10 @@ typedef struct {
 
 /* Resets and configures the chip for rate_hz (MPU: 1000/(1+div); ICM: 12.5 Hz..1 kHz,
  * LSM: 12.5 Hz..1.66 kHz, in steps, the nearest at or above). */
-imu_err_t imu_init(imu_dev_t *d, imu_chip_t chip, const imu_bus_t *bus, uint32_t rate_hz);
+qt_err_t imu_init(imu_dev_t *d, imu_chip_t chip, const imu_bus_t *bus, uint32_t rate_hz);
 /* Reads the current sample into s (g, a; no magnetometer; t_us left to the caller);
  * flags HAL_IMU_GSAT / HAL_IMU_ASAT when an axis sits at full scale. */
-imu_err_t imu_read(imu_dev_t *d, hal_imu_sample_t *s);
+qt_err_t imu_read(imu_dev_t *d, hal_imu_sample_t *s);
 const char *imu_chip_name(imu_chip_t c);
 
 /* Where each chip answers on I2C (7-bit; TDK 0x68/0x69 by AD0, ST 0x6A/0x6B by SA0), in the

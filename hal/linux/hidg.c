@@ -9,6 +9,7 @@
 #include <sys/ioctl.h>
 
 #include "lx_sys.h"
+#include "qtrack/err.h"
 
 int lx_hidg_open(lx_hidg_t *h, const char *path, char *msg, size_t msglen)
 {
@@ -18,7 +19,7 @@ int lx_hidg_open(lx_hidg_t *h, const char *path, char *msg, size_t msglen)
         int e = errno;
         snprintf(msg, msglen, "%s: %s%s", path, strerror(e),
                  e == ENOENT ? " (the USB gadget is not set up: sbc-gadget.sh up, as root; docs/boards/sbc.md)" : "");
-        return -1;
+        return QT_EIO;
     }
     return 0;
 }
@@ -28,7 +29,7 @@ int lx_hidg_send(lx_hidg_t *h, const uint8_t *rep, uint16_t len)
     ssize_t n = lx_sys->write(h->fd, rep, len);
     if (n == (ssize_t)len) return 0;
     h->busy++; /* EAGAIN: the host has not polled the last one yet (or is not there) */
-    return -1;
+    return QT_EBUSY;
 }
 
 void lx_hidg_service(lx_hidg_t *h, short revents, const lx_hidg_app_t *app)

@@ -9,11 +9,12 @@
 #include <string.h>
 
 #include "lx_sys.h"
+#include "qtrack/err.h"
 
 static int rd(void *ctx, uint8_t reg, uint8_t *buf, uint32_t n)
 {
     lx_i2c_t *b = ctx;
-    if (n > 0xFFFFu) return -1;
+    if (n > 0xFFFFu) return QT_EINVAL;
     struct i2c_msg m[2] = {{b->addr, 0, 1, &reg}, {b->addr, I2C_M_RD, (uint16_t)n, buf}};
     struct i2c_rdwr_ioctl_data x = {m, 2};
     if (lx_sys->ioctl(b->fd, I2C_RDWR, &x) != 2) return b->errors++, -1;
@@ -40,13 +41,13 @@ int lx_i2c_open(lx_i2c_t *b, const char *path, uint8_t addr, char *msg, size_t m
         snprintf(msg, msglen, "%s: %s%s", path, strerror(e),
                  e == ENOENT ? " (enable I2C: dtparam=i2c_arm=on in config.txt, or modprobe i2c-dev)"
                  : e == EACCES ? " (add the user to the i2c group)" : "");
-        return -1;
+        return QT_EIO;
     }
     unsigned long funcs = 0;
     if (lx_sys->ioctl(fd, I2C_FUNCS, &funcs) < 0 || !(funcs & I2C_FUNC_I2C)) {
         snprintf(msg, msglen, "%s: the adapter cannot do plain I2C transfers (I2C_FUNC_I2C)", path);
         lx_sys->close(fd);
-        return -1;
+        return QT_EIO;
     }
     b->fd = fd;
     return 0;

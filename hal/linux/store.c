@@ -7,18 +7,19 @@
 #include <stdio.h>
 #include <string.h>
 #include <unistd.h>
+#include "qtrack/err.h"
 
 int lx_store_write(const char *path, const uint8_t *data, uint32_t len)
 {
     char tmp[4096 + 8], dir[4096];
-    if (strlen(path) >= sizeof dir) return -1;
+    if (strlen(path) >= sizeof dir) return QT_EINVAL;
     snprintf(tmp, sizeof tmp, "%s.new", path);
     int fd = open(tmp, O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (fd < 0) return -1;
+    if (fd < 0) return QT_EIO;
     ssize_t n = write(fd, data, len);
     if (n != (ssize_t)len || fsync(fd) != 0) {
         close(fd), unlink(tmp);
-        return -1;
+        return QT_EIO;
     }
     if (close(fd) != 0 || rename(tmp, path) != 0) return unlink(tmp), -1;
     snprintf(dir, sizeof dir, "%s", path);

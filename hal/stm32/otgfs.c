@@ -3,6 +3,7 @@
 #include "otgfs.h"
 
 #include <stddef.h>
+#include "qtrack/err.h"
 
 /* core global */
 #define GAHBCFG 0x008u
@@ -102,7 +103,7 @@ static void ep0_out_arm(void *ctx)
 static int write_in(uint8_t n, const uint8_t *data, uint16_t len)
 {
     uint32_t words = (len + 3u) / 4u;
-    if ((otgfs_rd(DTXFSTS(n)) & 0xFFFFu) < words) return -1;
+    if ((otgfs_rd(DTXFSTS(n)) & 0xFFFFu) < words) return QT_EBUSY;
     otgfs_wr(DIEPTSIZ(n), TSIZ_PKTCNT1 | len);
     otgfs_wr(DIEPCTL(n), otgfs_rd(DIEPCTL(n)) | EP_EPENA | EP_CNAK);
     for (uint32_t w = 0; w < words; w++) {
@@ -147,9 +148,9 @@ static int ep_in(void *ctx, uint8_t ep, const uint8_t *data, uint16_t len)
 {
     (void)ctx;
     uint8_t n = ep & 0x7Fu;
-    if (n == 0 || n >= NUM_IN || len > 64u) return -1;
+    if (n == 0 || n >= NUM_IN || len > 64u) return QT_EINVAL;
     uint32_t ctl = otgfs_rd(DIEPCTL(n));
-    if (!(ctl & EP_USBAEP) || (ctl & (EP_EPENA | EP_STALL))) return -1; /* closed, busy or halted */
+    if (!(ctl & EP_USBAEP) || (ctl & (EP_EPENA | EP_STALL))) return QT_EBUSY; /* closed, busy or halted */
     return write_in(n, data, len);
 }
 

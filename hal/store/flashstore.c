@@ -5,6 +5,7 @@
 
 #include "qtrack/crc.h"
 #include "qtrack/le.h"
+#include "qtrack/err.h"
 
 
 /* a slot's sequence number if it holds a whole model, else -1 (in *ok 0) */
@@ -37,19 +38,19 @@ uint32_t fstore_read(const fstore_t *f, uint8_t *out, uint32_t cap)
 
 int fstore_write(const fstore_t *f, const uint8_t *data, uint32_t len)
 {
-    if (len > f->slot_size - FSTORE_HEADER) return -1;
+    if (len > f->slot_size - FSTORE_HEADER) return QT_ENOSPC;
     int cur = fstore_newest(f), dst = cur == 0 ? 1 : 0;
     int ok;
     uint32_t seq = cur < 0 ? 1u : valid(f, cur, &ok) + 1u;
-    if (f->erase(f->ctx, dst)) return -1;
+    if (f->erase(f->ctx, dst)) return QT_EIO;
     for (uint32_t off = 0; off < len; off += 4) {
         uint8_t w[4] = {0xFF, 0xFF, 0xFF, 0xFF};
         memcpy(w, data + off, len - off < 4 ? len - off : 4);
-        if (f->program(f->ctx, dst, FSTORE_HEADER + off, qt_le_get32(w))) return -1;
+        if (f->program(f->ctx, dst, FSTORE_HEADER + off, qt_le_get32(w))) return QT_EIO;
     }
     if (f->program(f->ctx, dst, 4, seq) || f->program(f->ctx, dst, 8, len) ||
         f->program(f->ctx, dst, 12, qt_crc32(0, data, len)))
-        return -1;
-    if (f->program(f->ctx, dst, 0, FSTORE_MAGIC)) return -1; /* the commit */
+        return QT_EIO;
+    if (f->program(f->ctx, dst, 0, FSTORE_MAGIC)) return QT_EIO; /* the commit */
     return memcmp(f->slot[dst] + FSTORE_HEADER, data, len) == 0 && fstore_newest(f) == dst ? 0 : -1;
 }

@@ -4,13 +4,14 @@
 
 #include "app.h"
 #include "qtrack/hal.h"
+#include "qtrack/err.h"
 
 static uint8_t store[APP_MODEL_MAX];
 static uint32_t store_len;
 
 int hal_store_write(const uint8_t *d, uint32_t len)
 {
-    if (len > sizeof store) return -1;
+    if (len > sizeof store) return QT_ENOSPC;
     memcpy(store, d, len);
     store_len = len;
     return 0;

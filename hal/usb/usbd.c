@@ -4,6 +4,7 @@
 #include <string.h>
 
 #include "qtrack/proto.h"
+#include "qtrack/err.h"
 
 /* bmRequestType fields (USB 2.0 9.3) */
 #define RT_IN 0x80
@@ -93,7 +94,7 @@ static int string_desc(const usbd_t *d, uint8_t idx, uint16_t langid, uint8_t *b
         memcpy(buf, l, 4);
         return 4;
     }
-    if (idx >= sizeof strings / sizeof strings[0] || langid != 0x0409) return -1;
+    if (idx >= sizeof strings / sizeof strings[0] || langid != 0x0409) return QT_ENOENT;
     const char *s = idx == 3 ? d->serial : strings[idx];
     int n = 0;
     for (; s[n] && n < 126; n++) buf[2 + 2 * n] = (uint8_t)s[n], buf[3 + 2 * n] = 0;
@@ -353,7 +354,7 @@ void usbd_ep0_in_done(usbd_t *d)
 
 int usbd_send_report(usbd_t *d, uint8_t iface, const uint8_t *report, uint16_t len)
 {
-    if (d->state != USBD_CONFIGURED || iface >= USBD_NUM_IFACES) return -1;
-    if (iface == 0 ? d->halted_vendor : d->halted_sensor) return -1;
+    if (d->state != USBD_CONFIGURED || iface >= USBD_NUM_IFACES) return QT_EBUSY;
+    if (iface == 0 ? d->halted_vendor : d->halted_sensor) return QT_EBUSY;
     return d->port->ep_in(d->port->ctx, iface == 0 ? USBD_EP_VENDOR : USBD_EP_SENSOR, report, len);
 }

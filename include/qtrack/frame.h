@@ -27,7 +27,7 @@ uint32_t qt_frame_enc(uint8_t kind, const uint8_t *payload, uint32_t n, uint8_t 
 
 /* COBS: qt_frame_cobs_enc writes the encoding of in[0..n) and the final 0 into out and
  * returns its length (at most n + n/254 + 2); qt_frame_cobs_dec decodes one frame without
- * its 0 into out (cap bytes) and returns the decoded length, or -1 for a malformed frame
+ * its 0 into out (cap bytes) and returns the decoded length, or QT_EINVAL for a malformed frame
  * (a 0 inside, a code past the end, more than cap bytes). */
 size_t qt_frame_cobs_enc(const uint8_t *in, size_t n, uint8_t *out);
 long qt_frame_cobs_dec(const uint8_t *in, size_t n, uint8_t *out, size_t cap);

@@ -27,6 +27,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "qtrack/err.h"
+
 #define QT_PROTO_VERSION 1
 /* USB IDs of every qtrack device (pid.codes open-source vendor ID and its test PID:
  * replace the PID for a product). */
@@ -52,16 +54,7 @@ enum {
     QT_PROTO_ID_BOOT = 0x26,
 };
 
-/* Why a report was rejected. */
-typedef enum {
-    QT_PROTO_OK = 0,
-    QT_PROTO_ERR_LEN = -1,   /* not QT_PROTO_REPORT_LEN bytes */
-    QT_PROTO_ERR_ID = -2,    /* not the report ID asked for */
-    QT_PROTO_ERR_CRC = -3,
-    QT_PROTO_ERR_FIELD = -4, /* a field out of range or a reserved byte not zero */
-} qt_proto_err_t;
-
-const char *qt_proto_err_str(int e);
+/* Why a report was rejected: QT_E_LEN, QT_E_ID, QT_E_CRC, QT_E_FIELD (err.h). */
 uint16_t qt_proto_crc16(const uint8_t *p, size_t n);
 
 /* Sample flags (qt_proto_sample_t.flags). */
@@ -146,7 +139,7 @@ typedef struct {
 /* 0x23 set: off 1 op; BEGIN: 2 u32 total length (1..QT_QVOL max), 6 u32 CRC-32 of the
  * whole model; CHUNK: 2 u32 offset, 6 u8 len (1..48), 7 data[48]; COMMIT, ABORT: nothing.
  * get: 1 state, 2 u32 received, 6 u32 expected, 10 u32 active model CRC-32, 14 u32 active
- * length, 18 i8 last error (qt_qvol_err_t or upload error), 19..61 zero, 62 CRC. */
+ * length, 18 i8 last error (qt_err_t or upload error), 19..61 zero, 62 CRC. */
 typedef struct {
     uint8_t op;
     uint32_t total, crc32;      /* BEGIN */
@@ -191,7 +184,7 @@ typedef struct {
 #define QT_PROTO_BOOT_MAGIC 0xB007B007u
 
 /* Encoders fill out[QT_PROTO_REPORT_LEN] and return QT_PROTO_REPORT_LEN (or
- * QT_PROTO_ERR_FIELD for values they cannot carry). Decoders return QT_PROTO_OK or an
+ * QT_E_FIELD for values they cannot carry). Decoders return QT_OK or an
  * error and leave *r untouched on error. */
 int qt_proto_enc_samples(const qt_proto_samples_t *r, uint8_t *out);
 int qt_proto_dec_samples(const uint8_t *in, size_t len, qt_proto_samples_t *r);
@@ -226,11 +219,6 @@ typedef struct {
     uint32_t bad;              /* rejected upload steps */
 } qt_proto_upload_t;
 
-#define QT_PROTO_UPERR_STATE (-20)  /* chunk/commit without begin */
-#define QT_PROTO_UPERR_SIZE (-21)   /* total beyond the buffer, chunk beyond total */
-#define QT_PROTO_UPERR_ORDER (-22)  /* chunk not at the next offset */
-#define QT_PROTO_UPERR_INCOMPLETE (-23)
-#define QT_PROTO_UPERR_CRC (-24)
 
 void qt_proto_upload_init(qt_proto_upload_t *u, uint8_t *stage, uint32_t cap);
 /* Applies one MODEL set report. On a successful COMMIT returns 1 and the staged model is

@@ -40,6 +40,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "qtrack/err.h"
 #include "qtrack/qfix.h"
 #include "qtrack/quat.h"
 
@@ -55,19 +56,7 @@
 
 typedef enum { QT_QVOL_GRID = 1, QT_QVOL_CONE = 2, QT_QVOL_IMPLICIT = 3 } qt_qvol_kind_t;
 
-/* Why a blob was refused. */
-typedef enum {
-    QT_QVOL_OK = 0,
-    QT_QVOL_ERR_SHORT,   /* shorter than the header, or than its payload length */
-    QT_QVOL_ERR_MAGIC,
-    QT_QVOL_ERR_VERSION,
-    QT_QVOL_ERR_KIND,
-    QT_QVOL_ERR_SIZE,    /* payload length does not match the kind's parameters */
-    QT_QVOL_ERR_CRC,
-    QT_QVOL_ERR_PARAM,   /* a parameter out of range (N, K, axis, non-unit reference) */
-} qt_qvol_err_t;
-
-const char *qt_qvol_err_str(qt_qvol_err_t e);
+/* Why a blob was refused: QT_E_MODEL_* (err.h). */
 
 /* A validated view of a blob; the blob must outlive it. */
 typedef struct {
@@ -83,7 +72,7 @@ typedef struct {
 
 /* Validates blob[0..len) completely (header, sizes, CRC, parameters) before filling m;
  * on error m is untouched. Never reads outside blob[0..len). */
-qt_qvol_err_t qt_qvol_load(qt_qvol_t *m, const uint8_t *blob, size_t len);
+qt_err_t qt_qvol_load(qt_qvol_t *m, const uint8_t *blob, size_t len);
 
 /* 1 inside, 0 outside; margin in degrees (float) or 1/64 degree (fixed), may be NULL. */
 int qt_qvol_check(const qt_qvol_t *m, qt_quat_t q, float *margin_deg);

@@ -6,6 +6,7 @@
 
 #include "qtrack/qvol.h"
 #include "qtrack/rng.h"
+#include "qtrack/err.h"
 #include "sim_motion.h"
 #include "sim_sensor.h"
 
@@ -42,9 +43,9 @@ int main(int argc, char **argv)
     size_t len = fread(blob, 1, sizeof blob, f);
     fclose(f);
     qt_qvol_t m;
-    qt_qvol_err_t e = qt_qvol_load(&m, blob, len);
-    if (e != QT_QVOL_OK) {
-        fprintf(stderr, "%s: %s\n", argv[1], qt_qvol_err_str(e));
+    qt_err_t e = qt_qvol_load(&m, blob, len);
+    if (e != QT_OK) {
+        fprintf(stderr, "%s: %s\n", argv[1], qt_err_str(e));
         return 2;
     }
     uint64_t r = 1;

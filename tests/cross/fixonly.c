@@ -53,7 +53,7 @@ void fixonly_entry(void)
     }
     qt_qvol_t m;
     int32_t margin;
-    if (qt_qvol_load(&m, (const uint8_t *)fixonly_model, sizeof fixonly_model) == QT_QVOL_OK)
+    if (qt_qvol_load(&m, (const uint8_t *)fixonly_model, sizeof fixonly_model) == QT_OK)
         fixonly_sink += qt_qvol_checkx(&m, q, &margin) + margin;
     for (;;) {
     }

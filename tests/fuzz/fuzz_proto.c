@@ -24,7 +24,7 @@ static void fail(const char *what)
 #define ROUND(dec, enc, T)                                                        \
     do {                                                                          \
         T r;                                                                      \
-        if (dec(data, size, &r) == QT_PROTO_OK) {                                 \
+        if (dec(data, size, &r) == QT_OK) {                                 \
             uint8_t again[QT_PROTO_REPORT_LEN];                                   \
             if (enc(&r, again) != QT_PROTO_REPORT_LEN || memcmp(again, data, size)) \
                 fail(#dec " accepted a report that does not re-encode to itself"); \
@@ -44,11 +44,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     ROUND(qt_proto_dec_model, qt_proto_enc_model, qt_proto_model_t);
     ROUND(qt_proto_dec_model_state, qt_proto_enc_model_state, qt_proto_model_state_t);
     ROUND(qt_proto_dec_status, qt_proto_enc_status, qt_proto_status_t);
-    if (qt_proto_dec_boot(data, size) == QT_PROTO_OK) accepted++;
+    if (qt_proto_dec_boot(data, size) == QT_OK) accepted++;
     uint8_t frame[QT_PROTO_REPORT_LEN * 2];
     (void)qt_frame_cobs_dec(data, size, frame, sizeof frame);
     qt_qvol_t m;
-    if (qt_qvol_load(&m, data, size) == QT_QVOL_OK) {
+    if (qt_qvol_load(&m, data, size) == QT_OK) {
         float mg;
         int32_t mx;
         qt_quat_t q = {0.5f, 0.5f, -0.5f, 0.5f};

@@ -128,7 +128,7 @@ check(sum(1 for f in flags if f & 0x20) >= 4 and sum(1 for f in flags if f & 0x4
       sum(1 for f in flags if f & 0x04) == 5, "faults: NaN, gap and saturation flagged")
 check(all(f & 0x02 for f in flags), "faults: the previous model stays active")
 ms = [f for f in fq if f[:2] == b"\x04\x23"]
-check(ms and struct.unpack("<I", ms[-1][11:15])[0] == zlib.crc32(blob) and struct.unpack("<b", ms[-1][19:20])[0] == -24,
+check(ms and struct.unpack("<I", ms[-1][11:15])[0] == zlib.crc32(blob) and struct.unpack("<b", ms[-1][19:20])[0] == -74,
       "faults: corrupt upload refused, previous model kept")
 check(" 1 rejected reports" in out, "faults: the malformed frame counted: " + out)
 

@@ -66,7 +66,7 @@ acks = [f[1:] for f in frames if f[0] == 0x05]
 check(any(a[0] == 0x23 and a[1] == 1 for a in acks), "commit with a wrong CRC refused")
 ms = [f[1:] for f in frames if f[0] == 0x04 and f[1] == 0x23][-1]
 state, received, expected, crc, length, err_code = struct.unpack("<BIIIIb", ms[1:19])
-check(crc == zlib.crc32(blob) and err_code == -24, "previous model active (%08x), last error %d" % (crc, err_code))
+check(crc == zlib.crc32(blob) and err_code == -74, "previous model active (%08x), last error %d (QT_E_UP_CRC, err.h)" % (crc, err_code))
 check(all(x["flags"] & 0x02 for x in samples(frames)), "still checking against the previous model")
 
 # garbage on the link and faults in the sensor stream: counted, the loop keeps its rate

@@ -8,6 +8,7 @@
 #include "app.h"
 #include "check.h"
 #include "hal_fake.h"
+#include "qtrack/err.h"
 
 static int32_t le32(const uint8_t *p) { return (int32_t)((uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24); }
 
@@ -49,9 +50,9 @@ int main(void)
     CHECK(app_sensor_set_feature(&a, set20, 7) == 0 && a.sensor_interval_ms == 20, "interval 20 ms");
     CHECK(app_sensor_set_feature(&a, set1, 7) == 0 && a.sensor_interval_ms == 4, "1 ms raised to the 4 ms the endpoint polls");
     CHECK(app_sensor_set_feature(&a, setbig, 7) == 0 && a.sensor_interval_ms == 1000, "65536 ms capped at 1 s");
-    CHECK(app_sensor_set_feature(&a, set20, 6) == -1 && a.sensor_interval_ms == 1000, "a short report refused");
+    CHECK(app_sensor_set_feature(&a, set20, 6) == QT_EINVAL && a.sensor_interval_ms == 1000, "a short report refused");
     const uint8_t wrongid[7] = {2, 1, 1, 20, 0, 0, 0};
-    CHECK(app_sensor_set_feature(&a, wrongid, 7) == -1, "another report ID refused");
+    CHECK(app_sensor_set_feature(&a, wrongid, 7) == QT_EINVAL, "another report ID refused");
     app_sensor_get_feature(&a, f);
     CHECK(f[3] == 0xE8 && f[4] == 0x03, "the feature reads back 1000 ms");
     return check_report("test_app");

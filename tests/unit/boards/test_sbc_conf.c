@@ -5,6 +5,7 @@
 #include "conf.h"
 #include "imu.h"
 #include "qtrack/proto.h"
+#include "qtrack/err.h"
 
 static int parse(sbc_conf_t *c, const char *text, char *msg)
 {
@@ -54,14 +55,14 @@ int main(int argc, char **argv)
     };
     for (unsigned i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         msg[0] = 0;
-        CHECK(parse(&c, bad[i].text, msg) == -1 && !strncmp(msg, bad[i].want, strlen(bad[i].want)), "'%s' -> '%s'",
+        CHECK(parse(&c, bad[i].text, msg) == QT_EINVAL && !strncmp(msg, bad[i].want, strlen(bad[i].want)), "'%s' -> '%s'",
               bad[i].text, msg);
     }
     char longline[700];
     memset(longline, 'x', sizeof longline - 1), longline[sizeof longline - 1] = 0;
-    CHECK(parse(&c, longline, msg) == -1 && strstr(msg, "too long"), "a long line: %s", msg);
+    CHECK(parse(&c, longline, msg) == QT_EINVAL && strstr(msg, "too long"), "a long line: %s", msg);
     CHECK(sbc_conf_load(&c, "/nonexistent/qtrack.conf", 0, msg, sizeof msg) == 0, "a missing optional file is fine");
-    CHECK(sbc_conf_load(&c, "/nonexistent/qtrack.conf", 1, msg, sizeof msg) == -1 && strstr(msg, "No such file"),
+    CHECK(sbc_conf_load(&c, "/nonexistent/qtrack.conf", 1, msg, sizeof msg) == QT_EINVAL && strstr(msg, "No such file"),
           "a missing -c file is an error: %s", msg);
     return check_report("test_sbc_conf");
 }

@@ -8,6 +8,7 @@
 #include "qtrack/quat.h"
 #include "sim_scenario.h"
 #include "sim_sensor.h"
+#include "qtrack/err.h"
 
 
 typedef struct {
@@ -84,8 +85,8 @@ static void test_alignment_and_input(void)
     CHECK(d < 0.01, "initial alignment %.4f deg off", d);
     /* bad input is refused and changes nothing */
     qt_vec3_t nan3 = qt_vec3_make(NAN, 0, 0), z = qt_vec3_make(0, 0, 0);
-    CHECK(qt_fusion_update(&f, nan3, gf, &mf, 0.01f) == -1, "NaN gyro refused");
-    CHECK(qt_fusion_update(&f, z, gf, &mf, 0) == -1 && qt_fusion_update(&f, z, gf, &mf, 2) == -1, "bad dt refused");
+    CHECK(qt_fusion_update(&f, nan3, gf, &mf, 0.01f) == QT_EINVAL, "NaN gyro refused");
+    CHECK(qt_fusion_update(&f, z, gf, &mf, 0) == QT_EINVAL && qt_fusion_update(&f, z, gf, &mf, 2) == QT_EINVAL, "bad dt refused");
     qt_quat_t e2 = qt_fusion_quat(&f);
     CHECK(!memcmp(&e, &e2, sizeof e), "state unchanged");
     for (int k = 0; k < 100; k++) qt_fusion_update(&f, z, k == 50 ? nan3 : gf, &mf, 0.01f);

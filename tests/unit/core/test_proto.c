@@ -8,6 +8,7 @@
 #include "qtrack/proto.h"
 #include "qtrack/quat.h"
 #include "qtrack/rng.h"
+#include "qtrack/err.h"
 
 static uint64_t rng = 42;
 static uint32_t rnd(void) { return (uint32_t)qt_rng_next(&rng); }
@@ -29,21 +30,21 @@ static void flips(const uint8_t *good, dec_fn dec, void *scratch, const char *na
     for (int i = 0; i < QT_PROTO_REPORT_LEN * 8; i++) {
         memcpy(b, good, sizeof b);
         b[i / 8] ^= (uint8_t)(1u << (i % 8));
-        accepted += dec(b, sizeof b, scratch) == QT_PROTO_OK;
+        accepted += dec(b, sizeof b, scratch) == QT_OK;
     }
     CHECK(accepted == 0, "%s: %d single-bit corruptions accepted", name, accepted);
-    CHECK(dec(good, QT_PROTO_REPORT_LEN - 1, scratch) == QT_PROTO_ERR_LEN, "%s: short", name);
-    CHECK(dec(good, QT_PROTO_REPORT_LEN + 1, scratch) == QT_PROTO_ERR_LEN, "%s: long", name);
-    CHECK(dec(NULL, QT_PROTO_REPORT_LEN, scratch) == QT_PROTO_ERR_LEN, "%s: NULL", name);
+    CHECK(dec(good, QT_PROTO_REPORT_LEN - 1, scratch) == QT_E_LEN, "%s: short", name);
+    CHECK(dec(good, QT_PROTO_REPORT_LEN + 1, scratch) == QT_E_LEN, "%s: long", name);
+    CHECK(dec(NULL, QT_PROTO_REPORT_LEN, scratch) == QT_E_LEN, "%s: NULL", name);
     memcpy(b, good, sizeof b);
     b[0] ^= 0x40;
     reseal(b);
-    CHECK(dec(b, sizeof b, scratch) == QT_PROTO_ERR_ID, "%s: other ID", name);
+    CHECK(dec(b, sizeof b, scratch) == QT_E_ID, "%s: other ID", name);
     /* the byte before the CRC is reserved in every report: set it under a valid CRC */
     memcpy(b, good, sizeof b);
     b[61] ^= 0x01;
     reseal(b);
-    CHECK(dec(b, sizeof b, scratch) == QT_PROTO_ERR_FIELD, "%s: reserved byte", name);
+    CHECK(dec(b, sizeof b, scratch) == QT_E_FIELD, "%s: reserved byte", name);
 }
 
 #define DEC(fn, T) static int fn##_v(const uint8_t *b, size_t n, void *r) { return fn(b, n, (T *)r); }
@@ -75,7 +76,7 @@ static void test_samples(void)
             r.s[k].flags = (uint8_t)(rnd() & 0x7F);
         }
         CHECK(qt_proto_enc_samples(&r, b) == 64, "encode");
-        CHECK(qt_proto_dec_samples(b, 64, &d) == QT_PROTO_OK, "decode %d", it);
+        CHECK(qt_proto_dec_samples(b, 64, &d) == QT_OK, "decode %d", it);
         CHECK(!memcmp(&r, &d, sizeof r), "samples round trip %d", it);
         if (it == 0) {
             qt_proto_samples_t s;
@@ -84,12 +85,12 @@ static void test_samples(void)
     }
     qt_proto_samples_t r = {0};
     r.count = 5;
-    CHECK(qt_proto_enc_samples(&r, b) == QT_PROTO_ERR_FIELD, "5 samples refused");
+    CHECK(qt_proto_enc_samples(&r, b) == QT_E_FIELD, "5 samples refused");
     /* a non-unit quaternion under a valid CRC is refused */
     r.count = 1;
     r.s[0].q[0] = 8000;
     qt_proto_enc_samples(&r, b);
-    CHECK(qt_proto_dec_samples(b, 64, &r) == QT_PROTO_ERR_FIELD, "non-unit quaternion");
+    CHECK(qt_proto_dec_samples(b, 64, &r) == QT_E_FIELD, "non-unit quaternion");
 }
 
 static void test_features(void)
@@ -125,7 +126,7 @@ static void test_features(void)
     flips(b, qt_proto_dec_info_v, &u, "info");
     b[12] = 0x07; /* control character in the board name */
     reseal(b);
-    CHECK(qt_proto_dec_info(b, 64, &u.info) == QT_PROTO_ERR_FIELD, "non-printable name");
+    CHECK(qt_proto_dec_info(b, 64, &u.info) == QT_E_FIELD, "non-printable name");
 
     qt_proto_config_t cfg = {1000, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT};
     qt_proto_enc_config(&cfg, b);
@@ -133,13 +134,13 @@ static void test_features(void)
     flips(b, qt_proto_dec_config_v, &u, "config");
     qt_proto_config_t bad = {0, 0, 0};
     qt_proto_enc_config(&bad, b);
-    CHECK(qt_proto_dec_config(b, 64, &u.cfg) == QT_PROTO_ERR_FIELD, "rate 0 refused");
+    CHECK(qt_proto_dec_config(b, 64, &u.cfg) == QT_E_FIELD, "rate 0 refused");
     bad.rate_hz = QT_PROTO_MAX_RATE_HZ + 1;
     qt_proto_enc_config(&bad, b);
-    CHECK(qt_proto_dec_config(b, 64, &u.cfg) == QT_PROTO_ERR_FIELD, "rate above the maximum refused");
+    CHECK(qt_proto_dec_config(b, 64, &u.cfg) == QT_E_FIELD, "rate above the maximum refused");
     bad.rate_hz = 100, bad.mode = 3;
     qt_proto_enc_config(&bad, b);
-    CHECK(qt_proto_dec_config(b, 64, &u.cfg) == QT_PROTO_ERR_FIELD, "mode 3 refused");
+    CHECK(qt_proto_dec_config(b, 64, &u.cfg) == QT_E_FIELD, "mode 3 refused");
 
     qt_proto_tare_t tare = {QT_PROTO_TARE_NOW, {1 << 30, -5, 6, 7}};
     qt_proto_enc_tare(&tare, b);
@@ -160,12 +161,12 @@ static void test_features(void)
     CHECK(qt_proto_dec_model(b, 64, &u.model) == 0 && !memcmp(&u.model, &m, sizeof m), "model begin round trip");
     flips(b, qt_proto_dec_model_v, &u, "model begin");
     m.op = 9;
-    CHECK(qt_proto_enc_model(&m, b) == QT_PROTO_ERR_FIELD, "unknown op not encoded");
+    CHECK(qt_proto_enc_model(&m, b) == QT_E_FIELD, "unknown op not encoded");
 
-    qt_proto_model_state_t ms = {1, 100, 2436, 0x12345678, 2436, -24};
+    qt_proto_model_state_t ms = {1, 100, 2436, 0x12345678, 2436, QT_E_UP_CRC};
     qt_proto_enc_model_state(&ms, b);
     CHECK(qt_proto_dec_model_state(b, 64, &u.ms) == 0 && u.ms.state == 1 && u.ms.received == 100 &&
-              u.ms.expected == 2436 && u.ms.active_crc == 0x12345678 && u.ms.active_len == 2436 && u.ms.last_error == -24,
+              u.ms.expected == 2436 && u.ms.active_crc == 0x12345678 && u.ms.active_len == 2436 && u.ms.last_error == QT_E_UP_CRC,
           "model state round trip");
     flips(b, qt_proto_dec_model_state_v, &u, "model state");
 
@@ -205,13 +206,13 @@ static void test_upload(void)
     qt_proto_model_t m;
     memset(&m, 0, sizeof m);
     m.op = QT_PROTO_MODEL_CHUNK, m.len = 10;
-    CHECK(qt_proto_upload_step(&u, &m) == QT_PROTO_UPERR_STATE, "chunk before begin");
+    CHECK(qt_proto_upload_step(&u, &m) == QT_E_UP_STATE, "chunk before begin");
     m.op = QT_PROTO_MODEL_BEGIN, m.total = 400, m.crc32 = crc;
-    CHECK(qt_proto_upload_step(&u, &m) == QT_PROTO_UPERR_SIZE, "larger than the stage");
+    CHECK(qt_proto_upload_step(&u, &m) == QT_E_UP_SIZE, "larger than the stage");
     m.total = 250;
     CHECK(qt_proto_upload_step(&u, &m) == 0, "begin");
     m.op = QT_PROTO_MODEL_COMMIT;
-    CHECK(qt_proto_upload_step(&u, &m) == QT_PROTO_UPERR_INCOMPLETE, "commit before complete");
+    CHECK(qt_proto_upload_step(&u, &m) == QT_E_UP_INCOMPLETE, "commit before complete");
     m.op = QT_PROTO_MODEL_BEGIN;
     qt_proto_upload_step(&u, &m);
     for (uint32_t off = 0; off < 250; off += 48) {
@@ -220,19 +221,19 @@ static void test_upload(void)
         if (off == 96) {
             qt_proto_model_t skip = m;
             skip.offset = 144;
-            CHECK(qt_proto_upload_step(&u, &skip) == QT_PROTO_UPERR_ORDER, "out of order chunk refused");
+            CHECK(qt_proto_upload_step(&u, &skip) == QT_E_UP_ORDER, "out of order chunk refused");
             CHECK(u.receiving, "an out-of-order chunk does not abort: the host resends");
         }
         CHECK(qt_proto_upload_step(&u, &m) == 0, "chunk at %u", off);
     }
     m.op = QT_PROTO_MODEL_CHUNK, m.offset = 250, m.len = 1;
-    CHECK(qt_proto_upload_step(&u, &m) == QT_PROTO_UPERR_SIZE, "chunk beyond the total");
+    CHECK(qt_proto_upload_step(&u, &m) == QT_E_UP_SIZE, "chunk beyond the total");
     /* that aborted the upload: begin again, this time with a wrong CRC */
     m.op = QT_PROTO_MODEL_BEGIN, m.total = 250, m.crc32 = crc ^ 1;
     qt_proto_upload_step(&u, &m);
     send_chunks(&u, &m, model, 250);
     m.op = QT_PROTO_MODEL_COMMIT;
-    CHECK(qt_proto_upload_step(&u, &m) == QT_PROTO_UPERR_CRC && u.last_error == QT_PROTO_UPERR_CRC, "wrong CRC");
+    CHECK(qt_proto_upload_step(&u, &m) == QT_E_UP_CRC && u.last_error == QT_E_UP_CRC, "wrong CRC");
     m.op = QT_PROTO_MODEL_BEGIN, m.crc32 = crc;
     qt_proto_upload_step(&u, &m);
     send_chunks(&u, &m, model, 250);

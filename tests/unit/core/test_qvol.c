@@ -10,6 +10,7 @@
 #include "qtrack/qvol.h"
 #include "qtrack/rng.h"
 #include "qtrack/quat.h"
+#include "qtrack/err.h"
 #include "sim_motion.h"
 #include "sim_sensor.h"
 
@@ -86,20 +87,20 @@ static void test_loader(void)
 {
     qt_qvol_t m;
     size_t len = make_grid();
-    CHECK(qt_qvol_load(&m, blob, len) == QT_QVOL_OK, "valid grid loads");
+    CHECK(qt_qvol_load(&m, blob, len) == QT_OK, "valid grid loads");
     CHECK(m.kind == QT_QVOL_GRID && m.p1 == 4 && m.len == len, "fields");
     /* every truncation is refused */
-    for (size_t l = 0; l < len; l++) CHECK(qt_qvol_load(&m, blob, l) != QT_QVOL_OK, "truncated to %zu accepted", l);
+    for (size_t l = 0; l < len; l++) CHECK(qt_qvol_load(&m, blob, l) != QT_OK, "truncated to %zu accepted", l);
     struct {
         size_t at;
         uint8_t val;
         int reseal;
-        qt_qvol_err_t want;
+        qt_err_t want;
     } cases[] = {
-        {0, 'X', 1, QT_QVOL_ERR_MAGIC}, {4, 2, 1, QT_QVOL_ERR_VERSION}, {5, 9, 1, QT_QVOL_ERR_KIND},
-        {6, 1, 1, QT_QVOL_ERR_PARAM},   {40, 0xFF, 0, QT_QVOL_ERR_CRC}, {33, 0, 1, QT_QVOL_ERR_PARAM},
-        {33, 17, 1, QT_QVOL_ERR_PARAM}, {34, 16, 1, QT_QVOL_ERR_PARAM}, {32, 3, 1, QT_QVOL_ERR_PARAM},
-        {19, 0x20, 1, QT_QVOL_ERR_PARAM}, /* reference far from unit */
+        {0, 'X', 1, QT_E_MODEL_MAGIC}, {4, 2, 1, QT_E_MODEL_VERSION}, {5, 9, 1, QT_E_MODEL_KIND},
+        {6, 1, 1, QT_E_MODEL_PARAM},   {40, 0xFF, 0, QT_E_MODEL_CRC}, {33, 0, 1, QT_E_MODEL_PARAM},
+        {33, 17, 1, QT_E_MODEL_PARAM}, {34, 16, 1, QT_E_MODEL_PARAM}, {32, 3, 1, QT_E_MODEL_PARAM},
+        {19, 0x20, 1, QT_E_MODEL_PARAM}, /* reference far from unit */
     };
     for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
         len = make_grid();
@@ -109,32 +110,32 @@ static void test_loader(void)
             uint32_t c = qt_crc32(qt_crc32(0, blob, 12), blob + 16, len - 16);
             put32(blob + 12, c);
         }
-        qt_qvol_err_t e = qt_qvol_load(&m, blob, len);
-        CHECK(e == cases[k].want, "case %zu: got '%s', want '%s'", k, qt_qvol_err_str(e), qt_qvol_err_str(cases[k].want));
+        qt_err_t e = qt_qvol_load(&m, blob, len);
+        CHECK(e == cases[k].want, "case %zu: got '%s', want '%s'", k, qt_err_str(e), qt_err_str(cases[k].want));
     }
     /* payload length larger / smaller than the blob */
     len = make_grid();
     put32(blob + 8, (uint32_t)(len - 16 + 4));
-    CHECK(qt_qvol_load(&m, blob, len) == QT_QVOL_ERR_SHORT, "length beyond the blob");
+    CHECK(qt_qvol_load(&m, blob, len) == QT_E_MODEL_SHORT, "length beyond the blob");
     put32(blob + 8, 0xFFFFFFFFu);
-    CHECK(qt_qvol_load(&m, blob, len) == QT_QVOL_ERR_SHORT, "huge length");
+    CHECK(qt_qvol_load(&m, blob, len) == QT_E_MODEL_SHORT, "huge length");
     len = make_grid();
-    CHECK(qt_qvol_load(&m, blob, len + 4) == QT_QVOL_ERR_SIZE, "trailing bytes");
+    CHECK(qt_qvol_load(&m, blob, len + 4) == QT_E_MODEL_SIZE, "trailing bytes");
     /* a grid whose N does not match its payload */
     len = make_grid();
     blob[33] = 3;
     put32(blob + 12, qt_crc32(qt_crc32(0, blob, 12), blob + 16, len - 16));
-    CHECK(qt_qvol_load(&m, blob, len) == QT_QVOL_ERR_SIZE, "N inconsistent with size");
+    CHECK(qt_qvol_load(&m, blob, len) == QT_E_MODEL_SIZE, "N inconsistent with size");
     /* cone with a zero semi-axis; implicit with K not matching */
     len = make_cone();
-    CHECK(qt_qvol_load(&m, blob, len) == QT_QVOL_OK, "valid cone loads");
+    CHECK(qt_qvol_load(&m, blob, len) == QT_OK, "valid cone loads");
     put32(blob + 36, 0);
     put32(blob + 12, qt_crc32(qt_crc32(0, blob, 12), blob + 16, len - 16));
-    CHECK(qt_qvol_load(&m, blob, len) == QT_QVOL_ERR_PARAM, "zero semi-axis");
+    CHECK(qt_qvol_load(&m, blob, len) == QT_E_MODEL_PARAM, "zero semi-axis");
     memset(blob, 0, sizeof blob);
     common(0, 2, 0);
     len = seal(3, 20 + 4 + 44);
-    CHECK(qt_qvol_load(&m, blob, len) == QT_QVOL_ERR_SIZE, "implicit K=2 with one primitive");
+    CHECK(qt_qvol_load(&m, blob, len) == QT_E_MODEL_SIZE, "implicit K=2 with one primitive");
     /* random corruption: refused, or (CRC collision) still safe to check */
     uint64_t r = 99;
     int refused = 0, changed = 0;
@@ -147,7 +148,7 @@ static void test_loader(void)
         size_t l = qt_rng_next(&r) % 8 == 0 ? (size_t)(qt_rng_next(&r) % (len + 8)) : len;
         int differs = l != len || memcmp(orig, blob, len) != 0; /* two flips of one bit cancel */
         changed += differs;
-        if (qt_qvol_load(&m, blob, l) != QT_QVOL_OK) {
+        if (qt_qvol_load(&m, blob, l) != QT_OK) {
             refused++;
             continue;
         }
@@ -162,7 +163,7 @@ static void test_grid_semantics(void)
 {
     qt_qvol_t m;
     size_t len = make_grid();
-    CHECK(qt_qvol_load(&m, blob, len) == QT_QVOL_OK, "grid");
+    CHECK(qt_qvol_load(&m, blob, len) == QT_OK, "grid");
     uint64_t r = 5;
     int wrong_f = 0, wrong_x = 0, near = 0, inside = 0;
     for (int i = 0; i < 200000; i++) {
@@ -195,7 +196,7 @@ static void test_cone_semantics(void)
 {
     qt_qvol_t m;
     size_t len = make_cone();
-    CHECK(qt_qvol_load(&m, blob, len) == QT_QVOL_OK, "cone");
+    CHECK(qt_qvol_load(&m, blob, len) == QT_OK, "cone");
     uint64_t r = 6;
     int wrong_f = 0, wrong_x = 0, inside = 0;
     double worst_margin = 0;
@@ -237,7 +238,7 @@ static void test_extreme_inputs(void)
     for (int k = 0; k < 2; k++) {
         qt_qvol_t m;
         size_t len = make[k]();
-        CHECK(qt_qvol_load(&m, blob, len) == QT_QVOL_OK, "model %d", k);
+        CHECK(qt_qvol_load(&m, blob, len) == QT_OK, "model %d", k);
         for (int a = 0; a < 8; a++)
             for (int b = 0; b < 8; b++)
                 for (int c = 0; c < 8; c++)
@@ -256,7 +257,7 @@ static void test_extreme_inputs(void)
      * 180 degrees and the swing-twist split degenerate; outside a 30-degree cone, both paths */
     qt_qvol_t m;
     size_t len = make_cone();
-    CHECK(qt_qvol_load(&m, blob, len) == QT_QVOL_OK, "cone");
+    CHECK(qt_qvol_load(&m, blob, len) == QT_OK, "cone");
     for (int k = 0; k < 12; k++) {
         double a = k * 30 * QT_RAD_PER_DEG;
         qt_quatd_t q = qt_quatd_make(0, cos(a), sin(a), 0);

@@ -9,6 +9,7 @@
 
 #include "check.h"
 #include "flashstore.h"
+#include "qtrack/err.h"
 
 #define SLOT 16384u
 static struct {
@@ -134,7 +135,7 @@ int main(void)
     CHECK(h[4] | h[5] | h[6] | h[7], "sequence stored");
     /* refusals */
     memcpy(snap, FL.mem, sizeof snap);
-    CHECK(fstore_write(&F, A, SLOT - FSTORE_HEADER + 1) == -1 && !memcmp(snap, FL.mem, sizeof snap),
+    CHECK(fstore_write(&F, A, SLOT - FSTORE_HEADER + 1) == QT_ENOSPC && !memcmp(snap, FL.mem, sizeof snap),
           "a model larger than a slot is refused, the flash untouched");
     CHECK(fstore_read(&F, got, 100) == 0, "a model longer than the buffer is not read");
     /* a corrupted newest slot falls back to the other one */

@@ -13,6 +13,7 @@
 #include "hal_fake.h"
 #include "hidg.h"
 #include "lx_sys.h"
+#include "qtrack/err.h"
 
 /* ---- the fake gadget ---- */
 static struct {
@@ -67,7 +68,7 @@ int main(void)
     lx_sys = &fake;
     hal_fake.send = send_gadget;
     char msg[200];
-    CHECK(lx_hidg_open(&H, "/dev/hidg0", msg, sizeof msg) == -1 && strstr(msg, "sbc-gadget.sh"),
+    CHECK(lx_hidg_open(&H, "/dev/hidg0", msg, sizeof msg) == QT_EIO && strstr(msg, "sbc-gadget.sh"),
           "no gadget: says how to make it: %s", msg);
     CHECK(lx_hidg_open(&H, "/dev/hidg-fake", msg, sizeof msg) == 0, "open");
     app_init(&app);
@@ -119,7 +120,7 @@ int main(void)
     /* input reports: one in flight */
     uint8_t r[64] = {QT_PROTO_ID_SAMPLES, 1, 2, 3};
     CHECK(hal_link_send_input(r, 64) == 0 && G.written_len == 64 && !memcmp(G.written, r, 64), "report written");
-    CHECK(hal_link_send_input(r, 64) == -1 && H.busy == 1, "the host has not taken it: busy, counted");
+    CHECK(hal_link_send_input(r, 64) == QT_EBUSY && H.busy == 1, "the host has not taken it: busy, counted");
     G.full = 0;
     CHECK(hal_link_send_input(r, 64) == 0, "taken: the next goes");
     lx_hidg_close(&H);

@@ -27,6 +27,7 @@ static imu_bus_t make_bus(imu_fake_t *f) { return imu_fake_bus(f); }
 #endif
 #include "sim_scenario.h"
 #include "sim_sensor.h"
+#include "qtrack/err.h"
 
 static void run_chip(imu_chip_t chip)
 {
@@ -35,7 +36,7 @@ static void run_chip(imu_chip_t chip)
     imu_fake_init(&f, chip);
     imu_bus_t bus = make_bus(&f);
     imu_dev_t d;
-    CHECK(imu_init(&d, chip, &bus, 100) == IMU_OK, "%s init", nm);
+    CHECK(imu_init(&d, chip, &bus, 100) == QT_OK, "%s init", nm);
     CHECK(d.rate_hz == (chip == IMU_LSM6DSO ? 104u : 100u), "%s rate %u", nm, (unsigned)d.rate_hz);
     if (chip == IMU_LSM6DSO) {
         CHECK(f.reg[0x10] == 0x44 && f.reg[0x11] == 0x4C, "%s 104 Hz, +-16 g / +-2000 dps: %02x %02x", nm, f.reg[0x10],
@@ -71,7 +72,7 @@ static void run_chip(imu_chip_t chip)
                           sim_scenario_acc(&sc, t), &r);
         imu_fake_feed(&f, r.g, r.a);
         hal_imu_sample_t s;
-        CHECK(imu_read(&d, &s) == IMU_OK && s.flags == 0, "%s read at %g", nm, t);
+        CHECK(imu_read(&d, &s) == QT_OK && s.flags == 0, "%s read at %g", nm, t);
         for (int i = 0; i < 3; i++) {
             gerr = fmax(gerr, fabs(s.g[i] - r.g[i])), aerr = fmax(aerr, fabs(s.a[i] - r.a[i]));
         }
@@ -85,15 +86,15 @@ static void run_chip(imu_chip_t chip)
     double g[3] = {60, 0, -0.1}, a[3] = {0, 200, 9.8}; /* beyond every range: 3438 deg/s, 20 g */
     imu_fake_feed(&f, g, a);
     hal_imu_sample_t s;
-    CHECK(imu_read(&d, &s) == IMU_OK && (s.flags & HAL_IMU_GSAT) && (s.flags & HAL_IMU_ASAT), "%s saturation flags", nm);
+    CHECK(imu_read(&d, &s) == QT_OK && (s.flags & HAL_IMU_GSAT) && (s.flags & HAL_IMU_ASAT), "%s saturation flags", nm);
     CHECK(fabs(s.g[0] - 32767 / gs) < 1e-3 && fabs(s.a[1] - 32767 / as) < 1e-3, "%s saturated values", nm);
 
     /* a bus error: reported, counted */
     f.fail_in = 0;
-    CHECK(imu_read(&d, &s) == IMU_EBUS && d.bus_errors == 1, "%s bus error counted", nm);
+    CHECK(imu_read(&d, &s) == QT_E_BUS && d.bus_errors == 1, "%s bus error counted", nm);
     f.fail_in = 3;
     imu_fake_init(&f, chip), f.fail_in = 3;
-    CHECK(imu_init(&d, chip, &bus, 100) == IMU_EBUS, "%s bus error during init", nm);
+    CHECK(imu_init(&d, chip, &bus, 100) == QT_E_BUS, "%s bus error during init", nm);
 }
 
 int main(void)
@@ -111,17 +112,17 @@ int main(void)
     imu_fake_init(&f, IMU_MPU6500);
     imu_bus_t bus = make_bus(&f);
     imu_dev_t d;
-    CHECK(imu_init(&d, IMU_ICM42688, &bus, 100) == IMU_EID, "ICM driver on an MPU-6500: wrong WHO_AM_I");
-    CHECK(imu_init(&d, IMU_MPU6050, &bus, 100) == IMU_EID, "MPU-6050 driver on an MPU-6500");
-    CHECK(imu_init(&d, IMU_MPU6500, &bus, 2000) == IMU_ERATE, "MPU above 1 kHz");
-    CHECK(imu_init(&d, IMU_MPU6500, &bus, 300) == IMU_OK && d.rate_hz == 333 && f.reg[0x19] == 2, "MPU 300 -> 333 Hz");
+    CHECK(imu_init(&d, IMU_ICM42688, &bus, 100) == QT_E_CHIPID, "ICM driver on an MPU-6500: wrong WHO_AM_I");
+    CHECK(imu_init(&d, IMU_MPU6050, &bus, 100) == QT_E_CHIPID, "MPU-6050 driver on an MPU-6500");
+    CHECK(imu_init(&d, IMU_MPU6500, &bus, 2000) == QT_E_RATE, "MPU above 1 kHz");
+    CHECK(imu_init(&d, IMU_MPU6500, &bus, 300) == QT_OK && d.rate_hz == 333 && f.reg[0x19] == 2, "MPU 300 -> 333 Hz");
     imu_fake_init(&f, IMU_ICM42688);
-    CHECK(imu_init(&d, IMU_ICM42688, &bus, 286) == IMU_OK && d.rate_hz == 500 && (f.reg[0x4F] & 15) == 15,
+    CHECK(imu_init(&d, IMU_ICM42688, &bus, 286) == QT_OK && d.rate_hz == 500 && (f.reg[0x4F] & 15) == 15,
           "ICM 286 -> 500 Hz");
-    CHECK(imu_init(&d, IMU_ICM42688, &bus, 5000) == IMU_ERATE, "ICM above 1 kHz");
-    CHECK(imu_init(&d, IMU_LSM6DSO, &bus, 100) == IMU_EID, "LSM driver on an ICM");
+    CHECK(imu_init(&d, IMU_ICM42688, &bus, 5000) == QT_E_RATE, "ICM above 1 kHz");
+    CHECK(imu_init(&d, IMU_LSM6DSO, &bus, 100) == QT_E_CHIPID, "LSM driver on an ICM");
     imu_fake_init(&f, IMU_LSM6DSO);
-    CHECK(imu_init(&d, IMU_LSM6DSO, &bus, 400) == IMU_OK && d.rate_hz == 416 && (f.reg[0x11] >> 4) == 6, "LSM 400 -> 416 Hz");
+    CHECK(imu_init(&d, IMU_LSM6DSO, &bus, 400) == QT_OK && d.rate_hz == 416 && (f.reg[0x11] >> 4) == 6, "LSM 400 -> 416 Hz");
 #ifdef IMU_VIA_I2CDEV
     /* i2c-dev itself: every transfer one register-device shape, a NACK is a bus error, the
      * adapter and the path are checked at open */
@@ -130,17 +131,17 @@ int main(void)
           i2c_adapter.writes, i2c_adapter.bad_shape);
     lx_bus.addr = 0x69; /* AD0 high on the breakout, the config says 0x68 */
     uint32_t nacks = i2c_adapter.nacks;
-    CHECK(imu_init(&d, IMU_LSM6DSO, &bus, 100) == IMU_EBUS && i2c_adapter.nacks == nacks + 1 && lx_bus.errors >= 1,
+    CHECK(imu_init(&d, IMU_LSM6DSO, &bus, 100) == QT_E_BUS && i2c_adapter.nacks == nacks + 1 && lx_bus.errors >= 1,
           "a NACK at the wrong address is a bus error, counted");
     lx_i2c_close(&lx_bus);
     CHECK(i2c_adapter.open_fds == 0, "the device file closed (%d open)", i2c_adapter.open_fds);
     char msg[200];
     lx_i2c_t b2;
     i2c_adapter.funcs = 0;
-    CHECK(lx_i2c_open(&b2, I2CDEV_FAKE_PATH, 0x68, msg, sizeof msg) == -1 && strstr(msg, "I2C_FUNC_I2C") &&
+    CHECK(lx_i2c_open(&b2, I2CDEV_FAKE_PATH, 0x68, msg, sizeof msg) == QT_EIO && strstr(msg, "I2C_FUNC_I2C") &&
               i2c_adapter.open_fds == 0,
           "an SMBus-only adapter is refused and closed: %s", msg);
-    CHECK(lx_i2c_open(&b2, "/dev/i2c-9", 0x68, msg, sizeof msg) == -1 && strstr(msg, "/dev/i2c-9") &&
+    CHECK(lx_i2c_open(&b2, "/dev/i2c-9", 0x68, msg, sizeof msg) == QT_EIO && strstr(msg, "/dev/i2c-9") &&
               strstr(msg, "i2c-dev"),
           "a missing bus says how to enable it: %s", msg);
     printf("through i2c-dev: %u transactions, %u NACKs\n", i2c_adapter.transactions, i2c_adapter.nacks);

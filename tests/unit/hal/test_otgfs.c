@@ -13,6 +13,7 @@
 #include "otgfs_fake.h"
 #include "qtrack/proto.h"
 #include "usbd.h"
+#include "qtrack/err.h"
 
 static otgfs_t O;
 static usbd_t D;
@@ -215,7 +216,7 @@ int main(void)
     CHECK(set_calls == 1 && !memcmp(last_set, rep, 64), "the application got the 64 bytes (%d)", set_calls);
     n = ctl_in(0xA1, 0x01, 0x0300 | QT_PROTO_ID_INFO, 0, 64, b);
     qt_proto_info_t info;
-    CHECK(n == 64 && qt_proto_dec_info(b, 64, &info) == QT_PROTO_OK && info.rate_hz == 500 &&
+    CHECK(n == 64 && qt_proto_dec_info(b, 64, &info) == QT_OK && info.rate_hz == 500 &&
               !strcmp(info.board, "blackpill-f411"),
           "GET_REPORT feature INFO: %d bytes, CRC good, board %s", n, n == 64 ? info.board : "?");
     n = ctl_in(0xA1, 0x01, 0x0300 | 0x7E, 0, 64, b);
@@ -227,7 +228,7 @@ int main(void)
     uint16_t gl;
     CHECK(fk_in(1, got, &gl) == FK_NAK, "EP1 NAKs with nothing queued");
     CHECK(usbd_send_report(&D, 0, r1, 64) == 0, "report queued");
-    CHECK(usbd_send_report(&D, 0, r2, 64) == -1, "busy until the host took it");
+    CHECK(usbd_send_report(&D, 0, r2, 64) == QT_EBUSY, "busy until the host took it");
     CHECK(fk_in(1, got, &gl) == FK_ACK && gl == 64 && !memcmp(got, r1, 64), "the host gets the report (%u)", gl);
     pump();
     CHECK(usbd_send_report(&D, 0, r2, 64) == 0, "free again after XFRC");
@@ -256,7 +257,7 @@ int main(void)
     /* halt EP1 (SET_FEATURE ENDPOINT_HALT), then clear it */
     CHECK(ctl_out(0x02, 3, 0, 0x81, NULL, 0) == 0, "SET_FEATURE(ENDPOINT_HALT) on 0x81");
     CHECK(fk_in(1, got, &gl) == FK_STALL, "EP1 stalls while halted");
-    CHECK(usbd_send_report(&D, 0, r1, 64) == -1, "no report while halted");
+    CHECK(usbd_send_report(&D, 0, r1, 64) == QT_EBUSY, "no report while halted");
     CHECK(ctl_out(0x02, 1, 0, 0x81, NULL, 0) == 0, "CLEAR_FEATURE(ENDPOINT_HALT)");
     CHECK(fk_in(1, got, &gl) == FK_NAK, "EP1 NAKs again");
     CHECK((fk_reg(0x920) & (1u << 21)) == 0, "DIEPCTL1.STALL cleared");

@@ -8,6 +8,7 @@
 #include "check.h"
 #include "qtrack/proto.h"
 #include "usbd.h"
+#include "qtrack/err.h"
 
 /* ---- fake port ---- */
 typedef struct {
@@ -73,7 +74,7 @@ static int app_set(void *a, uint8_t iface, uint8_t type, uint8_t id, const uint8
 {
     (void)a;
     if (iface == 0 && type == USBD_REPORT_FEATURE && id == QT_PROTO_ID_CONFIG)
-        return qt_proto_dec_config(d, n, &last_cfg) == QT_PROTO_OK ? 0 : -1;
+        return qt_proto_dec_config(d, n, &last_cfg) == QT_OK ? 0 : -1;
     return -1;
 }
 static usbd_hid_app_t app = {NULL, app_get, app_set, NULL};
@@ -232,7 +233,7 @@ static void test_rules(void)
     CHECK(ctl_out(0x02, 3, 0, USBD_EP_VENDOR, NULL, 0) == 0, "SET_FEATURE halt");
     CHECK(ctl_in(0x82, 0, 0, USBD_EP_VENDOR, 2) == 2 && F.data[0] == 1, "endpoint halted");
     uint8_t r[64] = {1};
-    CHECK(usbd_send_report(&D, 0, r, 64) == -1, "no reports while halted");
+    CHECK(usbd_send_report(&D, 0, r, 64) == QT_EBUSY, "no reports while halted");
     CHECK(ctl_out(0x02, 1, 0, USBD_EP_VENDOR, NULL, 0) == 0, "CLEAR_FEATURE halt");
     CHECK(ctl_in(0x82, 0, 0, USBD_EP_VENDOR, 2) == 2 && F.data[0] == 0 && usbd_send_report(&D, 0, r, 64) == 0, "cleared");
     CHECK(ctl_in(0x81, 10, 0, 1, 1) == 1 && F.data[0] == 0, "GET_INTERFACE");
