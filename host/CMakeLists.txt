@@ -4,13 +4,13 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 pkg_check_modules(HIDAPI REQUIRED IMPORTED_TARGET hidapi-hidraw)
 
-# qtrack_hostlib: the small shared host library (CSV, poses, output files), linked by the
+# qtrack_hostlib: the small shared host library (CSV, poses, output files, option parsing), linked by the
 # CLI and by the simulated board.
-add_library(qtrack_hostlib STATIC lib/csv.c lib/poses.c lib/out.c)
+add_library(qtrack_hostlib STATIC lib/csv.c lib/poses.c lib/out.c lib/opt.c)
 target_include_directories(qtrack_hostlib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/lib)
 target_link_libraries(qtrack_hostlib PUBLIC qtrack_core m)
 
-add_library(qtrack_host STATIC cmd_integrate.c cmd_demo.c cmd_sim.c learn.c cmd_limits.c cmd_descriptor.c cmd_fuse.c magcal.c link.c cmd_stream.c cmd_flash.c plot.c)
+add_library(qtrack_host STATIC cmd_integrate.c cmd_demo.c cmd_sim.c learn.c cmd_limits.c cmd_descriptor.c cmd_fuse.c magcal.c link.c stream.c cmd_stream.c cmd_info.c cmd_tare.c cmd_upload.c cmd_flash.c plot.c)
 target_include_directories(qtrack_host PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(qtrack_host PUBLIC qtrack_hostlib qtrack_core qtrack_sim qtrack_usb PkgConfig::CAIRO PkgConfig::HIDAPI m)
 target_compile_definitions(qtrack_host PRIVATE QTRACK_VERSION="${PROJECT_VERSION}")

@@ -1,4 +1,5 @@
-/* Subcommands of the qtrack tool. Each returns the process exit code:
+/* Subcommands of the qtrack tool, one file each (cmd_<name>.c; stream and record share one,
+ * so do list and info), each parse -> run. Each returns the process exit code:
  * 0 success, 1 failure of the work (I/O, device), 2 bad usage or bad input. */
 #ifndef QTRACK_HOST_CMD_H
 #define QTRACK_HOST_CMD_H
@@ -15,10 +16,11 @@ int cmd_fuse(int argc, char **argv);
 int cmd_eval_orientation(int argc, char **argv);
 int cmd_calibrate_mag(int argc, char **argv);
 int cmd_plot(int argc, char **argv);
-int cmd_device(int argc, char **argv);
-int cmd_list(int argc, char **argv); /* info, stream, tare, upload: argv[0] says which */
-
-/* Parses "w,x,y,z" (or n comma-separated finite numbers) into v; 0 or -1. */
-int host_parse_list(const char *s, double *v, int n);
+int cmd_list(int argc, char **argv);
+int cmd_info(int argc, char **argv);
+int cmd_stream(int argc, char **argv);
+int cmd_record(int argc, char **argv);
+int cmd_tare(int argc, char **argv);
+int cmd_upload(int argc, char **argv);
 
 #endif

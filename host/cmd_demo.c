@@ -13,7 +13,9 @@
 #include "sim_exper.h"
 #include "learn.h"
 #include "link.h"
+#include "opt.h"
 #include "out.h"
+#include "plot.h"
 #include "stream.h"
 #include "qtrack/quat.h"
 
@@ -73,19 +75,14 @@ int cmd_demo(int argc, char **argv)
 {
     const char *out = "qtrack-demo.csv";
     double learn_s = 30, dur = 90;
-    for (int i = 1; i < argc; i++) {
-        if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
-            fputs(demo_help, stdout);
-            return 0;
-        } else if (!strcmp(argv[i], "--integrators")) return integrators();
-        else if (!strcmp(argv[i], "-o") && i + 1 < argc) out = argv[++i];
-        else if (!strcmp(argv[i], "--learn") && i + 1 < argc) learn_s = atof(argv[++i]);
-        else if (!strcmp(argv[i], "--duration") && i + 1 < argc) dur = atof(argv[++i]);
-        else {
-            fprintf(stderr, "qtrack demo: unexpected '%s'\n\n%s", argv[i], demo_help);
-            return 2;
-        }
-    }
+    int integ = 0;
+    const host_opt_t opts[] = {HOST_FLAG("--integrators", NULL, &integ), HOST_STR("--output", "-o", &out),
+                               HOST_NUM_GT("--learn", &learn_s, 1, 3600), HOST_NUM_GT("--duration", &dur, 6, 86400),
+                               HOST_OPT_END};
+    host_cmd_t c = {.cmd = "demo", .help = demo_help, .opts = opts};
+    int prc = host_opt_parse(&c, argc, argv);
+    if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
+    if (integ) return integrators();
     if (!(learn_s > 1 && dur > learn_s + 5)) {
         fprintf(stderr, "qtrack demo: need --learn > 1 s and --duration > learn + 5 s\n");
         return 2;
@@ -172,9 +169,8 @@ int cmd_demo(int argc, char **argv)
         fprintf(stderr, "qtrack demo: cannot write %s\n", mpath);
         return rc;
     }
-    char a0[] = "plot", a2[] = "--model", a4[] = "-o";
-    char *pargv[] = {a0, (char *)out, a2, mpath, a4, ppath, NULL};
-    if (cmd_plot(6, pargv) != 0) return 1;
+    host_plot_opts_t po = {.in = out, .out = ppath, .model = mpath};
+    if (host_plot_run(&po) != 0) return 1;
     printf("received %lu samples (%.1f s of device time), %lu lost, %lu rejected reports\n", st.n, st.last.t, st.lost,
            st.bad);
     printf("after the upload: %lu samples checked, %.1f%% inside, %lu excursions outside the learned range\n", d.after,

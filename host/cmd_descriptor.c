@@ -4,6 +4,7 @@
 #include <string.h>
 
 #include "cmd.h"
+#include "opt.h"
 #include "qtrack/proto.h"
 #include "usbd.h"
 
@@ -83,20 +84,11 @@ static void print_hex(const char *title, const uint8_t *d, int n)
 int cmd_descriptor(int argc, char **argv)
 {
     int items = 0, iface = -1, usb = 0;
-    for (int i = 1; i < argc; i++) {
-        if (!strcmp(argv[i], "--items")) items = 1;
-        else if (!strcmp(argv[i], "--usb")) usb = 1;
-        else if (!strcmp(argv[i], "--interface") && i + 1 < argc && (argv[i + 1][0] == '0' || argv[i + 1][0] == '1') &&
-                 !argv[i + 1][1])
-            iface = argv[++i][0] - '0';
-        else if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
-            fputs(desc_help, stdout);
-            return 0;
-        } else {
-            fprintf(stderr, "qtrack descriptor: unexpected '%s'\n\n%s", argv[i], desc_help);
-            return 2;
-        }
-    }
+    const host_opt_t opts[] = {HOST_FLAG("--items", NULL, &items), HOST_FLAG("--usb", NULL, &usb),
+                               HOST_INT("--interface", &iface, 0, 1), HOST_OPT_END};
+    host_cmd_t c = {.cmd = "descriptor", .help = desc_help, .opts = opts};
+    int prc = host_opt_parse(&c, argc, argv);
+    if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
     if (usb) {
         uint16_t n;
         const uint8_t *p = usbd_device_desc(&n);

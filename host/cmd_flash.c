@@ -15,6 +15,7 @@
 #include "qtrack/err.h"
 #include "cmd.h"
 #include "link.h"
+#include "opt.h"
 
 #define DFU_ID "0483:df11" /* the STM32 system bootloader (AN2606) */
 #define FLASH_BASE 0x08000000u
@@ -76,18 +77,11 @@ static int write_part(const char *path, const uint8_t *b, size_t n)
 int cmd_flash(int argc, char **argv)
 {
     const char *file = NULL, *dev = NULL, *dfu = "dfu-util";
-    for (int i = 1; i < argc; i++) {
-        if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
-            fputs(help, stdout);
-            return 0;
-        } else if (!strcmp(argv[i], "-d") && i + 1 < argc) dev = argv[++i];
-        else if (!strcmp(argv[i], "--dfu-util") && i + 1 < argc) dfu = argv[++i];
-        else if (argv[i][0] != '-' && !file) file = argv[i];
-        else {
-            fprintf(stderr, "qtrack flash: unexpected '%s'\n\n%s", argv[i], help);
-            return 2;
-        }
-    }
+    int np = 0;
+    const host_opt_t opts[] = {HOST_STR("--device", "-d", &dev), HOST_STR("--dfu-util", NULL, &dfu), HOST_OPT_END};
+    host_cmd_t c = {.cmd = "flash", .help = help, .opts = opts, .pos = &file, .pos_max = 1, .npos = &np};
+    int prc = host_opt_parse(&c, argc, argv);
+    if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
     if (!file) {
         fprintf(stderr, "qtrack flash: which image?\n\n%s", help);
         return 2;

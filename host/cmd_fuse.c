@@ -9,6 +9,7 @@
 #include "cmd.h"
 #include "csv.h"
 #include "magcal.h"
+#include "opt.h"
 #include "out.h"
 #include "qtrack/fusion.h"
 
@@ -33,33 +34,44 @@ static const char eval_help[] =
     "between the reference's frame and magnetic north (the mean heading error) is removed\n"
     "first, as BROAD does, unless --keep-heading-offset. Rows are matched by t.\n";
 
-int cmd_fuse(int argc, char **argv)
+typedef struct {
+    const char *in, *out, *mode_s, *settings;
+    int fixed;
+} fuse_opts_t;
+
+static int fuse_parse(int argc, char **argv, fuse_opts_t *o)
 {
-    const char *in = NULL, *out = NULL, *mode_s = NULL, *settings = NULL;
-    int fixed = 0;
-    for (int i = 1; i < argc; i++) {
-        if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
-            fputs(fuse_help, stdout);
-            return 0;
-        } else if (!strcmp(argv[i], "--mode") && i + 1 < argc) mode_s = argv[++i];
-        else if (!strcmp(argv[i], "--fixed")) fixed = 1;
-        else if (!strcmp(argv[i], "--settings") && i + 1 < argc) settings = argv[++i];
-        else if (!strcmp(argv[i], "-o") && i + 1 < argc) out = argv[++i];
-        else if (argv[i][0] != '-' || !strcmp(argv[i], "-")) {
-            if (in) {
-                fprintf(stderr, "qtrack fuse: one input file\n");
-                return 2;
-            }
-            in = argv[i];
-        } else {
-            fprintf(stderr, "qtrack fuse: unexpected '%s'\n\n%s", argv[i], fuse_help);
-            return 2;
-        }
-    }
-    if (!in) {
-        fputs(fuse_help, stderr);
+    memset(o, 0, sizeof *o);
+    const host_opt_t opts[] = {HOST_STR("--mode", NULL, &o->mode_s), HOST_FLAG("--fixed", NULL, &o->fixed),
+                               HOST_STR("--settings", NULL, &o->settings), HOST_STR("--output", "-o", &o->out),
+                               HOST_OPT_END};
+    const char *pos[1];
+    int np = 0;
+    host_cmd_t c = {.cmd = "fuse", .help = fuse_help, .opts = opts, .pos = pos, .pos_max = 1, .npos = &np};
+    int rc = host_opt_parse(&c, argc, argv);
+    if (rc) return rc;
+    if (np != 1) {
+        fprintf(stderr, "qtrack fuse: expected one input file\n\n%s", fuse_help);
         return 2;
     }
+    o->in = pos[0];
+    return 0;
+}
+
+static int fuse_run(const fuse_opts_t *fo);
+
+int cmd_fuse(int argc, char **argv)
+{
+    fuse_opts_t o;
+    int rc = fuse_parse(argc, argv, &o);
+    if (rc) return rc == HOST_OPT_HELP ? 0 : rc;
+    return fuse_run(&o);
+}
+
+static int fuse_run(const fuse_opts_t *fo)
+{
+    const char *in = fo->in, *out = fo->out, *mode_s = fo->mode_s, *settings = fo->settings;
+    int fixed = fo->fixed;
     host_csv_t c;
     host_out_t o = {0};
     int rc = host_csv_open(&c, in), status = 2;
@@ -225,19 +237,12 @@ int cmd_eval_orientation(int argc, char **argv)
 {
     const char *f[2] = {0};
     int nf = 0, keep = 0;
-    for (int i = 1; i < argc; i++) {
-        if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
-            fputs(eval_help, stdout);
-            return 0;
-        } else if (!strcmp(argv[i], "--keep-heading-offset")) keep = 1;
-        else if (argv[i][0] != '-' && nf < 2) f[nf++] = argv[i];
-        else {
-            fprintf(stderr, "qtrack eval-orientation: unexpected '%s'\n\n%s", argv[i], eval_help);
-            return 2;
-        }
-    }
+    const host_opt_t opts[] = {HOST_FLAG("--keep-heading-offset", NULL, &keep), HOST_OPT_END};
+    host_cmd_t c = {.cmd = "eval-orientation", .help = eval_help, .opts = opts, .pos = f, .pos_max = 2, .npos = &nf};
+    int prc = host_opt_parse(&c, argc, argv);
+    if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
     if (nf != 2) {
-        fputs(eval_help, stderr);
+        fprintf(stderr, "qtrack eval-orientation: need EST.csv and TRUTH.csv\n\n%s", eval_help);
         return 2;
     }
     series_t e, r;

@@ -1,7 +1,6 @@
 /* qtrack integrate: Tait's equation on a CSV of rates or increments. */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
-#include <getopt.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -11,6 +10,7 @@
 #include "qtrack/err.h"
 #include "cmd.h"
 #include "csv.h"
+#include "opt.h"
 #include "out.h"
 #include "qtrack/tait.h"
 
@@ -38,21 +38,6 @@ static const char integrate_help[] =
     "Bad input (missing column, non-number, NaN/Inf, t not increasing, empty file) stops\n"
     "with file:line:column and exit code 2.\n";
 
-int host_parse_list(const char *s, double *v, int n)
-{
-    for (int i = 0; i < n; i++) {
-        char *end;
-        v[i] = strtod(s, &end);
-        if (end == s || !isfinite(v[i])) return QT_EINVAL;
-        s = end;
-        if (i < n - 1) {
-            if (*s != ',') return QT_EINVAL;
-            s++;
-        }
-    }
-    return *s == '\0' ? 0 : -1;
-}
-
 typedef struct {
     int fixed;
     qt_taitd_t d;
@@ -74,51 +59,63 @@ static qt_quatd_t integ_q(const integ_t *g)
     return qt_quatd_make(q30_to_d(g->x.q.w), q30_to_d(g->x.q.x), q30_to_d(g->x.q.y), q30_to_d(g->x.q.z));
 }
 
-int cmd_integrate(int argc, char **argv)
+typedef struct {
+    const char *in, *out, *method_s, *q0_s;
+    qt_tait_method_t method;
+    int fixed, have_q0;
+    double q0[4];
+} integrate_opts_t;
+
+/* argv -> options: 0, HOST_OPT_HELP, or 2 (message printed) */
+static int integrate_parse(int argc, char **argv, integrate_opts_t *o)
 {
-    static const struct option opts[] = {{"method", required_argument, 0, 'm'},
-                                         {"fixed", no_argument, 0, 'f'},
-                                         {"q0", required_argument, 0, 'q'},
-                                         {"output", required_argument, 0, 'o'},
-                                         {"help", no_argument, 0, 'h'},
-                                         {0, 0, 0, 0}};
-    qt_tait_method_t method = QT_TAIT_EXP;
-    int fixed = 0, have_q0 = 0;
-    double q0v[4] = {1, 0, 0, 0};
-    const char *outpath = NULL;
-    int c;
-    optind = 1;
-    while ((c = getopt_long(argc, argv, "m:fq:o:h", opts, NULL)) != -1) {
-        switch (c) {
-        case 'm':
-            if (qt_tait_method_parse(optarg, &method) != 0) {
-                fprintf(stderr, "qtrack integrate: unknown method '%s' (first|rk4|exp|coning2|coning3)\n", optarg);
-                return 2;
-            }
-            break;
-        case 'f': fixed = 1; break;
-        case 'q':
-            if (host_parse_list(optarg, q0v, 4) != 0 ||
-                !(q0v[0] * q0v[0] + q0v[1] * q0v[1] + q0v[2] * q0v[2] + q0v[3] * q0v[3] > 1e-12)) {
-                fprintf(stderr, "qtrack integrate: --q0 wants four numbers w,x,y,z, not all zero: '%s'\n", optarg);
-                return 2;
-            }
-            have_q0 = 1;
-            break;
-        case 'o': outpath = optarg; break;
-        case 'h': fputs(integrate_help, stdout); return 0;
-        default: fputs(integrate_help, stderr); return 2;
-        }
-    }
-    if (optind != argc - 1) {
+    memset(o, 0, sizeof *o);
+    o->method = QT_TAIT_EXP, o->q0[0] = 1;
+    const host_opt_t opts[] = {HOST_STR("--method", "-m", &o->method_s), HOST_FLAG("--fixed", NULL, &o->fixed),
+                               HOST_LIST("--q0", o->q0, 4, 4, &o->have_q0), HOST_STR("--output", "-o", &o->out),
+                               HOST_OPT_END};
+    const char *pos[1];
+    int np = 0;
+    host_cmd_t c = {.cmd = "integrate", .help = integrate_help, .opts = opts, .pos = pos, .pos_max = 1, .npos = &np};
+    int rc = host_opt_parse(&c, argc, argv);
+    if (rc) return rc;
+    if (np != 1) {
         fprintf(stderr, "qtrack integrate: expected one input file\n\n%s", integrate_help);
         return 2;
     }
-    if (fixed && method == QT_TAIT_RK4) {
+    o->in = pos[0];
+    if (o->method_s && qt_tait_method_parse(o->method_s, &o->method) != 0) {
+        fprintf(stderr, "qtrack integrate: unknown method '%s' (first|rk4|exp|coning2|coning3)\n", o->method_s);
+        return 2;
+    }
+    if (o->have_q0 && !(o->q0[0] * o->q0[0] + o->q0[1] * o->q0[1] + o->q0[2] * o->q0[2] + o->q0[3] * o->q0[3] > 1e-12)) {
+        fprintf(stderr, "qtrack integrate: --q0 wants four numbers w,x,y,z, not all zero\n");
+        return 2;
+    }
+    if (o->fixed && o->method == QT_TAIT_RK4) {
         fprintf(stderr, "qtrack integrate: --fixed has no rk4 (with a held rate it equals exp)\n");
         return 2;
     }
-    const char *inpath = argv[optind];
+    return 0;
+}
+
+static int integrate_run(const integrate_opts_t *o);
+
+int cmd_integrate(int argc, char **argv)
+{
+    integrate_opts_t o;
+    int rc = integrate_parse(argc, argv, &o);
+    if (rc) return rc == HOST_OPT_HELP ? 0 : rc;
+    return integrate_run(&o);
+}
+
+static int integrate_run(const integrate_opts_t *o)
+{
+    qt_tait_method_t method = o->method;
+    int fixed = o->fixed, have_q0 = o->have_q0;
+    const double *q0v = o->q0;
+    const char *outpath = o->out;
+    const char *inpath = o->in;
 
     host_csv_t in;
     host_out_t out = {0};

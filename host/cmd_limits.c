@@ -9,6 +9,7 @@
 
 #include "cmd.h"
 #include "learn.h"
+#include "opt.h"
 #include "out.h"
 #include "poses.h"
 #include "qtrack/err.h"
@@ -108,56 +109,46 @@ int cmd_learn(int argc, char **argv)
     host_learn_defaults(&o);
     const char *out = "model.qvol", *cols[4] = {"qw", "qx", "qy", "qz"};
     char colbuf[4][32];
-    const char *files[256];
-    int nf = 0;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
-        double d[4];
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            fputs(learn_help, stdout);
-            return 0;
-        }
-        if (a[0] != '-' || !strcmp(a, "-")) {
-            if (nf == 256) {
-                fprintf(stderr, "qtrack learn: at most 256 files\n");
-                return 2;
-            }
-            files[nf++] = a;
-            continue;
-        }
-        if (!v) {
-            fprintf(stderr, "qtrack learn: %s needs a value\n\n%s", a, learn_help);
-            return 2;
-        }
-        i++;
-        int bad = 0;
-        if (!strcmp(a, "--kind")) bad = host_qvol_kind_parse(v, &o.kind);
-        else if (!strcmp(a, "-o") || !strcmp(a, "--output")) out = v;
-        else if (!strcmp(a, "--reference")) {
-            bad = host_parse_list(v, d, 4) || !(d[0] * d[0] + d[1] * d[1] + d[2] * d[2] + d[3] * d[3] > 1e-12);
-            o.ref = qt_quatd_make(d[0], d[1], d[2], d[3]), o.have_ref = 1;
-        } else if (!strcmp(a, "--columns")) bad = parse_cols(v, colbuf, cols);
-        else if (!strcmp(a, "--axis")) {
-            bad = strlen(v) != 1 || v[0] < 'x' || v[0] > 'z';
-            o.axis = v[0] - 'x';
-        } else if (!strcmp(a, "--cells")) bad = host_parse_list(v, d, 1) || d[0] != floor(d[0]), o.grid_n = (int)d[0];
-        else if (!strcmp(a, "--max-share")) bad = host_parse_list(v, &o.max_share, 1) || o.max_share < 0 || o.max_share > 1;
-        else if (!strcmp(a, "--fill-share")) bad = host_parse_list(v, &o.fill_share, 1) || o.fill_share < 0 || o.fill_share > 1;
-        else if (!strcmp(a, "--dilate")) bad = host_parse_list(v, &o.dilate_deg, 1) || o.dilate_deg < 0, o.max_share = 0;
-        else if (!strcmp(a, "--pool")) bad = host_parse_list(v, &o.pool_deg, 1) || o.pool_deg < 0, o.max_share = 0;
-        else if (!strcmp(a, "--twist-margin")) bad = host_parse_list(v, d, 1) || d[0] < 0 || d[0] > 16, o.twist_margin = (int)d[0], o.max_share = 0;
-        else if (!strcmp(a, "--coverage")) bad = host_parse_list(v, &o.coverage, 1) || !(o.coverage > 0 && o.coverage <= 1);
-        else if (!strcmp(a, "--primitives")) bad = host_parse_list(v, d, 1) || d[0] < 1, o.k = (int)d[0];
-        else if (!strcmp(a, "--growth")) bad = host_parse_list(v, &o.growth, 1) || !(o.growth > 0);
-        else {
-            fprintf(stderr, "qtrack learn: unknown option '%s'\n\n%s", a, learn_help);
-            return 2;
-        }
-        if (bad) {
-            fprintf(stderr, "qtrack learn: bad value for %s: '%s'\n", a, v);
-            return 2;
-        }
+    const char *files[256], *kind_s = NULL, *cols_s = NULL, *axis_s = NULL;
+    int nf = 0, have_ref = 0, g_dilate = 0, g_pool = 0, g_twist = 0;
+    double ref[4];
+    const host_opt_t opts[] = {
+        HOST_STR("--kind", NULL, &kind_s), HOST_STR("--output", "-o", &out),
+        HOST_LIST("--reference", ref, 4, 4, &have_ref), HOST_STR("--columns", NULL, &cols_s),
+        HOST_STR("--axis", NULL, &axis_s),
+        HOST_INT("--cells", &o.grid_n, 1, QT_QVOL_GRID_MAX_N), HOST_NUM("--max-share", &o.max_share, 0, 1),
+        HOST_NUM("--fill-share", &o.fill_share, 0, 1),
+        {.name = "--dilate", .type = HOST_OPT_NUM, .dst = &o.dilate_deg, .lo = 0, .hi = 180, .given = &g_dilate},
+        {.name = "--pool", .type = HOST_OPT_NUM, .dst = &o.pool_deg, .lo = 0, .hi = 180, .given = &g_pool},
+        {.name = "--twist-margin", .type = HOST_OPT_INT, .dst = &o.twist_margin, .lo = 0, .hi = 16, .given = &g_twist},
+        HOST_NUM_GT("--coverage", &o.coverage, 0, 1), HOST_INT("--primitives", &o.k, 1, QT_QVOL_IMPLICIT_MAX_K),
+        HOST_NUM_GT("--growth", &o.growth, 0, 100), HOST_OPT_END};
+    host_cmd_t c = {.cmd = "learn", .help = learn_help, .opts = opts, .pos = files, .pos_max = 256, .npos = &nf};
+    int prc = host_opt_parse(&c, argc, argv);
+    if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
+    if (kind_s && host_qvol_kind_parse(kind_s, &o.kind)) {
+        fprintf(stderr, "qtrack learn: --kind wants grid, cone or implicit, not '%s'\n", kind_s);
+        return 2;
     }
+    if (have_ref) {
+        if (!(ref[0] * ref[0] + ref[1] * ref[1] + ref[2] * ref[2] + ref[3] * ref[3] > 1e-12)) {
+            fprintf(stderr, "qtrack learn: --reference wants w,x,y,z, not all zero\n");
+            return 2;
+        }
+        o.ref = qt_quatd_make(ref[0], ref[1], ref[2], ref[3]), o.have_ref = 1;
+    }
+    if (cols_s && parse_cols(cols_s, colbuf, cols)) {
+        fprintf(stderr, "qtrack learn: --columns wants four names, e.g. rw,rx,ry,rz, not '%s'\n", cols_s);
+        return 2;
+    }
+    if (axis_s) {
+        if (strlen(axis_s) != 1 || axis_s[0] < 'x' || axis_s[0] > 'z') {
+            fprintf(stderr, "qtrack learn: --axis wants x, y or z, not '%s'\n", axis_s);
+            return 2;
+        }
+        o.axis = axis_s[0] - 'x';
+    }
+    if (g_dilate || g_pool || g_twist) o.max_share = 0; /* set by hand: no schedule */
     if (!nf) {
         fprintf(stderr, "qtrack learn: no pose files\n\n%s", learn_help);
         return 2;
@@ -215,30 +206,19 @@ int cmd_check(int argc, char **argv)
 {
     const char *files[2] = {0}, *out = NULL, *cols[4] = {"qw", "qx", "qy", "qz"};
     char colbuf[4][32];
+    const char *cols_s = NULL;
     int nf = 0, fixed = 0;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            fputs(check_help, stdout);
-            return 0;
-        }
-        if (!strcmp(a, "--fixed")) {
-            fixed = 1;
-        } else if ((!strcmp(a, "-o") || !strcmp(a, "--columns")) && i + 1 < argc) {
-            if (a[1] == 'o') out = argv[++i];
-            else if (parse_cols(argv[++i], colbuf, cols)) {
-                fprintf(stderr, "qtrack check: --columns wants four names, e.g. rw,rx,ry,rz\n");
-                return 2;
-            }
-        } else if (a[0] != '-' && nf < 2) {
-            files[nf++] = a;
-        } else {
-            fprintf(stderr, "qtrack check: unexpected '%s'\n\n%s", a, check_help);
-            return 2;
-        }
+    const host_opt_t opts[] = {HOST_FLAG("--fixed", NULL, &fixed), HOST_STR("--output", "-o", &out),
+                               HOST_STR("--columns", NULL, &cols_s), HOST_OPT_END};
+    host_cmd_t c = {.cmd = "check", .help = check_help, .opts = opts, .pos = files, .pos_max = 2, .npos = &nf};
+    int prc = host_opt_parse(&c, argc, argv);
+    if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
+    if (cols_s && parse_cols(cols_s, colbuf, cols)) {
+        fprintf(stderr, "qtrack check: --columns wants four names, e.g. rw,rx,ry,rz, not '%s'\n", cols_s);
+        return 2;
     }
     if (nf != 2) {
-        fprintf(stderr, "%s", check_help);
+        fprintf(stderr, "qtrack check: need MODEL.qvol and POSES.csv\n\n%s", check_help);
         return 2;
     }
     static uint8_t blob[QT_QVOL_HEADER_LEN + QT_QVOL_MAX_LEN];
@@ -288,35 +268,19 @@ int cmd_eval_limits(int argc, char **argv)
 {
     const char *files[256], *cols[4] = {"qw", "qx", "qy", "qz"};
     char colbuf[4][32];
-    int nf = 0;
-    long nrand = 200000;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        double d;
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            fputs(eval_help, stdout);
-            return 0;
-        }
-        if (!strcmp(a, "--columns") && i + 1 < argc) {
-            if (parse_cols(argv[++i], colbuf, cols)) {
-                fprintf(stderr, "qtrack eval-limits: --columns wants four names\n");
-                return 2;
-            }
-        } else if (!strcmp(a, "--random") && i + 1 < argc) {
-            if (host_parse_list(argv[++i], &d, 1) || d < 1000 || d > 1e8) {
-                fprintf(stderr, "qtrack eval-limits: --random wants 1000 .. 1e8\n");
-                return 2;
-            }
-            nrand = (long)d;
-        } else if (a[0] != '-' && nf < 256) {
-            files[nf++] = a;
-        } else {
-            fprintf(stderr, "qtrack eval-limits: unexpected '%s'\n\n%s", a, eval_help);
-            return 2;
-        }
+    const char *cols_s = NULL;
+    int nf = 0, nr = 200000;
+    const host_opt_t opts[] = {HOST_STR("--columns", NULL, &cols_s), HOST_INT("--random", &nr, 1000, 1e8), HOST_OPT_END};
+    host_cmd_t c = {.cmd = "eval-limits", .help = eval_help, .opts = opts, .pos = files, .pos_max = 256, .npos = &nf};
+    int prc = host_opt_parse(&c, argc, argv);
+    if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
+    if (cols_s && parse_cols(cols_s, colbuf, cols)) {
+        fprintf(stderr, "qtrack eval-limits: --columns wants four names, e.g. rw,rx,ry,rz, not '%s'\n", cols_s);
+        return 2;
     }
+    long nrand = nr;
     if (nf < 2) {
-        fprintf(stderr, "%s", eval_help);
+        fprintf(stderr, "qtrack eval-limits: need MODEL.qvol and at least one HELDOUT.csv\n\n%s", eval_help);
         return 2;
     }
     static uint8_t blob[QT_QVOL_HEADER_LEN + QT_QVOL_MAX_LEN];

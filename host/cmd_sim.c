@@ -9,6 +9,7 @@
 #include "qtrack/err.h"
 #include "cmd.h"
 #include "csv.h"
+#include "opt.h"
 #include "out.h"
 #include "poses.h"
 #include "sim_scenario.h"
@@ -16,9 +17,7 @@
 #include "qtrack/quat.h"
 
 
-static void sim_usage(FILE *f)
-{
-    fprintf(f,
+static const char sim_help[] =
             "usage: qtrack sim SCENARIO [--rate HZ] [--duration S] [--seed N] [--noise PROFILE]\n"
             "                  [--increments] [-o OUT.csv] [scenario options] [magnetic options]\n"
             "       qtrack sim replay FILE.csv [same options]\n"
@@ -41,8 +40,7 @@ static void sim_usage(FILE *f)
             "  --hard-iron x,y,z    hard-iron offset, uT, body frame\n"
             "  --soft-iron m11,...,m33  soft-iron matrix, row by row (9 numbers)\n"
             "  --mag-disturbance T0,DUR,AMP[,dx,dy,dz]  a passing disturbance: centre s, width s,\n"
-            "                       peak uT, direction in ENU (default east)\n");
-}
+            "                       peak uT, direction in ENU (default east)\n";
 
 static void list_all(void)
 {
@@ -59,16 +57,21 @@ static void list_all(void)
     }
 }
 
-static void scenario_help(const sim_scenario_info_t *in)
+/* The help page of one scenario: its own options, then the common ones. */
+static void scenario_help(const sim_scenario_info_t *in, char *b, size_t cap)
 {
-    printf("qtrack sim %s: %s\ndefault duration %g s\noptions:\n", in->name, in->summary, in->duration);
+    size_t n = 0;
+#define ADD(...) (n += (size_t)snprintf(b + n, n < cap ? cap - n : 0, __VA_ARGS__))
+    ADD("qtrack sim %s: %s\ndefault duration %g s\noptions of this scenario:\n", in->name, in->summary, in->duration);
     for (int i = 0; i < in->nparams; i++) {
         const sim_param_def_t *p = &in->params[i];
-        printf("  --%-14s %s (%s; default ", p->name, p->help, p->unit[0] ? p->unit : "-");
-        for (int k = 0; k < p->n; k++) printf("%s%g", k ? "," : "", p->def[k]);
-        printf(")\n");
+        ADD("  --%-14s %s (%s; default ", p->name, p->help, p->unit[0] ? p->unit : "-");
+        for (int k = 0; k < p->n; k++) ADD("%s%g", k ? "," : "", p->def[k]);
+        ADD(")\n");
     }
-    if (!in->nparams) printf("  (none)\n");
+    if (!in->nparams) ADD("  (none)\n");
+    ADD("\n%s", sim_help);
+#undef ADD
 }
 
 /* Loads t,qw,qx,qy,qz of a recording for replay. 0 or exit code. */
@@ -85,19 +88,34 @@ static int load_replay(const char *path, host_poses_t *p)
     return 0;
 }
 
-static int parse_num(const char *opt, const char *s, double *v, int n, int nmin)
+/* The scenario's own options (host_opt_parse's extra hook). */
+typedef struct {
+    const sim_scenario_info_t *info;
+    double (*vals)[3];
+} sim_extra_t;
+
+static int sim_extra(void *ctx, const char *o, const char *arg)
 {
-    for (int k = n; k >= nmin; k--)
-        if (host_parse_list(s, v, k) == 0) return k;
-    fprintf(stderr, "qtrack sim: %s wants %d%s comma-separated numbers, not '%s'\n", opt, n,
-            nmin < n ? " (or fewer)" : "", s);
-    return QT_EINVAL;
+    const sim_extra_t *x = ctx;
+    for (int i = 0; i < x->info->nparams; i++) {
+        const sim_param_def_t *p = &x->info->params[i];
+        if (o[0] == '-' && o[1] == '-' && !strcmp(o + 2, p->name)) {
+            if (!arg) return 1; /* "needs a value" */
+            if (host_parse_list(arg, x->vals[i], p->n)) {
+                fprintf(stderr, "qtrack sim: %s wants %d comma-separated number%s, not '%s'\n", o, p->n,
+                        p->n > 1 ? "s" : "", arg);
+                return -2;
+            }
+            return 1;
+        }
+    }
+    return -1;
 }
 
 int cmd_sim(int argc, char **argv)
 {
     if (argc < 2) {
-        sim_usage(stderr);
+        fprintf(stderr, "qtrack sim: which scenario? (qtrack sim --list names them)\n\n%s", sim_help);
         return 2;
     }
     if (!strcmp(argv[1], "--list")) {
@@ -105,121 +123,64 @@ int cmd_sim(int argc, char **argv)
         return 0;
     }
     if (!strcmp(argv[1], "-h") || !strcmp(argv[1], "--help")) {
-        sim_usage(stdout);
+        fputs(sim_help, stdout);
         return 0;
     }
     const char *name = argv[1], *replay_path = NULL;
-    int ai = 2;
+    int ai = 1;
     const sim_scenario_info_t *info = sim_scenario_find(name);
-    if (!strcmp(name, "replay")) {
-        info = &sim_replay_info;
-        if (argc < 3 || argv[2][0] == '-') {
-            if (argc >= 3 && (!strcmp(argv[2], "--help") || !strcmp(argv[2], "-h"))) {
-                scenario_help(info);
-                return 0;
-            }
-            fprintf(stderr, "qtrack sim replay: expected FILE.csv\n");
-            return 2;
-        }
-        replay_path = argv[2];
-        ai = 3;
-    }
+    if (!strcmp(name, "replay")) info = &sim_replay_info;
     if (!info) {
         fprintf(stderr, "qtrack sim: unknown scenario '%s'; qtrack sim --list names them\n", name);
         return 2;
     }
     double rate = 200, duration = -1;
     uint64_t seed = 1;
-    int incs = 0;
-    const char *outpath = NULL;
+    int incs = 0, nfield = 0, nhard = 0, nsoft = 0, ndist = 0, np = 0;
+    const char *outpath = NULL, *noise = NULL, *pos[1] = {NULL};
     const sim_noise_profile_t *prof = sim_noise_find("ideal");
     sim_mag_env_t env;
     sim_mag_env_default(&env);
-    double vals[SIM_MAX_PARAMS][3];
+    double vals[SIM_MAX_PARAMS][3], field[3], soft[9], dist[6];
     for (int i = 0; i < info->nparams; i++) memcpy(vals[i], info->params[i].def, sizeof vals[i]);
-
-    for (; ai < argc; ai++) {
-        const char *o = argv[ai];
-        const char *arg = ai + 1 < argc ? argv[ai + 1] : NULL;
-        double v[9];
-        if (!strcmp(o, "-h") || !strcmp(o, "--help")) {
-            scenario_help(info);
-            return 0;
-        }
-        if (!strcmp(o, "--increments")) {
-            incs = 1;
-            continue;
-        }
-        if (!arg) {
-            fprintf(stderr, "qtrack sim: %s needs a value (or is unknown; qtrack sim %s --help)\n", o, name);
+    const host_opt_t opts[] = {HOST_NUM_GT("--rate", &rate, 0, 100000), HOST_NUM_GT("--duration", &duration, 0, 86400),
+                               HOST_U64("--seed", &seed), HOST_STR("--noise", NULL, &noise),
+                               HOST_FLAG("--increments", NULL, &incs), HOST_STR("--output", "-o", &outpath),
+                               HOST_LIST("--mag-field", field, 3, 2, &nfield), HOST_LIST("--hard-iron", env.hard, 3, 3, &nhard),
+                               HOST_LIST("--soft-iron", soft, 9, 9, &nsoft), HOST_LIST("--mag-disturbance", dist, 6, 3, &ndist),
+                               HOST_OPT_END};
+    static char help[8192];
+    scenario_help(info, help, sizeof help);
+    sim_extra_t x = {info, vals};
+    int is_replay = info == &sim_replay_info;
+    host_cmd_t c = {.cmd = "sim", .help = help, .opts = opts, .pos = pos, .pos_max = is_replay ? 1 : 0, .npos = &np,
+                    .extra = sim_extra, .extra_ctx = &x};
+    int prc = host_opt_parse(&c, argc - ai, argv + ai);
+    if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
+    if (is_replay) {
+        if (np != 1) {
+            fprintf(stderr, "qtrack sim replay: expected FILE.csv\n");
             return 2;
         }
-        ai++;
-        if (!strcmp(o, "--rate")) {
-            if (parse_num(o, arg, &rate, 1, 1) < 0) return 2;
-            if (!(rate > 0 && rate <= 100000)) {
-                fprintf(stderr, "qtrack sim: --rate must be in (0, 100000] Hz\n");
-                return 2;
-            }
-        } else if (!strcmp(o, "--duration")) {
-            if (parse_num(o, arg, &duration, 1, 1) < 0) return 2;
-            if (!(duration > 0 && duration <= 86400)) {
-                fprintf(stderr, "qtrack sim: --duration must be in (0, 86400] s\n");
-                return 2;
-            }
-        } else if (!strcmp(o, "--seed")) {
-            char *end;
-            errno = 0;
-            unsigned long long s = strtoull(arg, &end, 10);
-            if (*end || end == arg || errno || arg[0] == '-' || arg[0] == '+') {
-                fprintf(stderr, "qtrack sim: --seed wants a non-negative integer, not '%s'\n", arg);
-                return 2;
-            }
-            seed = s;
-        } else if (!strcmp(o, "--noise")) {
-            prof = sim_noise_find(arg);
-            if (!prof) {
-                fprintf(stderr, "qtrack sim: unknown noise profile '%s' (ideal|mpu6050|icm42688|bmi270|lsm6dso)\n",
-                        arg);
-                return 2;
-            }
-        } else if (!strcmp(o, "-o") || !strcmp(o, "--output")) {
-            outpath = arg;
-        } else if (!strcmp(o, "--mag-field")) {
-            int k = parse_num(o, arg, v, 3, 2);
-            if (k < 0) return 2;
-            env.field_ut = v[0], env.incl_deg = v[1], env.decl_deg = k > 2 ? v[2] : 0;
-        } else if (!strcmp(o, "--hard-iron")) {
-            if (parse_num(o, arg, env.hard, 3, 3) < 0) return 2;
-        } else if (!strcmp(o, "--soft-iron")) {
-            if (parse_num(o, arg, v, 9, 9) < 0) return 2;
-            for (int k = 0; k < 9; k++) env.soft[k / 3][k % 3] = v[k];
-        } else if (!strcmp(o, "--mag-disturbance")) {
-            int k = parse_num(o, arg, v, 6, 3);
-            if (k < 0) return 2;
-            if (k != 3 && k != 6) {
-                fprintf(stderr, "qtrack sim: --mag-disturbance wants T0,DUR,AMP or T0,DUR,AMP,dx,dy,dz\n");
-                return 2;
-            }
-            env.dist_t0 = v[0], env.dist_dur = v[1], env.dist_amp = v[2];
-            if (k == 6) env.dist_dir = qt_vec3d_make(v[3], v[4], v[5]);
-            if (!(v[1] > 0) || qt_vec3d_norm(env.dist_dir) == 0) {
-                fprintf(stderr, "qtrack sim: --mag-disturbance needs DUR > 0 and a non-zero direction\n");
-                return 2;
-            }
-        } else {
-            int found = 0;
-            for (int i = 0; i < info->nparams; i++) {
-                const sim_param_def_t *p = &info->params[i];
-                if (o[0] == '-' && o[1] == '-' && !strcmp(o + 2, p->name)) {
-                    if (parse_num(o, arg, vals[i], p->n, p->n) < 0) return 2;
-                    found = 1;
-                }
-            }
-            if (!found) {
-                fprintf(stderr, "qtrack sim: unknown option '%s' for %s (qtrack sim %s --help)\n", o, name, name);
-                return 2;
-            }
+        replay_path = pos[0];
+    }
+    if (noise && !(prof = sim_noise_find(noise))) {
+        fprintf(stderr, "qtrack sim: unknown noise profile '%s' (ideal|mpu6050|icm42688|bmi270|lsm6dso)\n", noise);
+        return 2;
+    }
+    if (nfield) env.field_ut = field[0], env.incl_deg = field[1], env.decl_deg = nfield > 2 ? field[2] : 0;
+    if (nsoft)
+        for (int k = 0; k < 9; k++) env.soft[k / 3][k % 3] = soft[k];
+    if (ndist) {
+        if (ndist != 3 && ndist != 6) {
+            fprintf(stderr, "qtrack sim: --mag-disturbance wants T0,DUR,AMP or T0,DUR,AMP,dx,dy,dz\n");
+            return 2;
+        }
+        env.dist_t0 = dist[0], env.dist_dur = dist[1], env.dist_amp = dist[2];
+        if (ndist == 6) env.dist_dir = qt_vec3d_make(dist[3], dist[4], dist[5]);
+        if (!(dist[1] > 0) || qt_vec3d_norm(env.dist_dir) == 0) {
+            fprintf(stderr, "qtrack sim: --mag-disturbance needs DUR > 0 and a non-zero direction\n");
+            return 2;
         }
     }
     if (rate > prof->max_odr)

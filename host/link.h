@@ -13,6 +13,13 @@
 
 typedef struct host_link host_link_t;
 
+/* The -d DEVICE paragraph of every device command's help page. */
+#define HOST_DEVICE_HELP                                                                          \
+    "  -d DEVICE      hid:VID:PID[:SERIAL] a USB device (default: the first qtrack device found);\n" \
+    "                 serial:PATH a UART, or the pty of a QEMU board (-serial pty);\n"               \
+    "                 sim:SCENARIO[,--option=value...] the simulated board, started for this\n"     \
+    "                 command (it runs faster than real time and ends with its scenario)\n"
+
 
 typedef struct {
     char path[256], serial[64], product[128];

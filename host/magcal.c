@@ -10,6 +10,7 @@
 
 #include "cmd.h"
 #include "csv.h"
+#include "opt.h"
 #include "qtrack/err.h"
 
 /* Solves the n x n system a x = b (a row-major, overwritten) by Gaussian elimination with
@@ -219,24 +220,19 @@ static const char magcal_help[] =
     "Fits the hard-iron offset and soft-iron matrix of the magnetometer from a recording\n"
     "(mx,my,mz, uT) in which the sensor was turned through all directions, away from iron:\n"
     "an ellipsoid by least squares, mapped back to a sphere of the same mean radius. Writes a\n"
-    "settings file (mag_hard, mag_soft) that `qtrack fuse --settings` and the firmware read.\n";
+    "settings file (mag_hard, mag_soft) that `qtrack fuse --settings` reads (the firmware does\n"
+    "not read it yet: the device has no calibration store).\n";
 
 int cmd_calibrate_mag(int argc, char **argv)
 {
     const char *in = NULL, *out = NULL;
-    for (int i = 1; i < argc; i++) {
-        if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
-            fputs(magcal_help, stdout);
-            return 0;
-        } else if (!strcmp(argv[i], "-o") && i + 1 < argc) out = argv[++i];
-        else if (argv[i][0] != '-' && !in) in = argv[i];
-        else {
-            fprintf(stderr, "qtrack calibrate-mag: unexpected '%s'\n\n%s", argv[i], magcal_help);
-            return 2;
-        }
-    }
+    int np = 0;
+    const host_opt_t opts[] = {HOST_STR("--output", "-o", &out), HOST_OPT_END};
+    host_cmd_t cmd = {.cmd = "calibrate-mag", .help = magcal_help, .opts = opts, .pos = &in, .pos_max = 1, .npos = &np};
+    int prc = host_opt_parse(&cmd, argc, argv);
+    if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
     if (!in) {
-        fputs(magcal_help, stderr);
+        fprintf(stderr, "qtrack calibrate-mag: need IN.csv\n\n%s", magcal_help);
         return 2;
     }
     host_csv_t c;

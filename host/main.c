@@ -24,15 +24,15 @@ static const cmd_entry_t commands[] = {
     {"check", cmd_check, "check poses against a joint-limit model"},
     {"eval-limits", cmd_eval_limits, "true positives on held-out poses, share of rotation space, size, cost"},
     {"list", cmd_list, "list qtrack devices on USB"},
-    {"info", cmd_device, "show a device's board, IMU, firmware and rate"},
-    {"stream", cmd_device, "stream orientations from a device: live status line, CSV log"},
-    {"tare", cmd_device, "make the current pose the device's reference"},
-    {"record", cmd_device, "record training poses from a device for learn (t,qw,qx,qy,qz)"},
-    {"upload", cmd_device, "upload a joint-limit model to a device (CRC read back)"},
+    {"info", cmd_info, "show a device's board, IMU, firmware, rate and limit model"},
+    {"stream", cmd_stream, "stream orientations from a device: live status line, CSV log"},
+    {"tare", cmd_tare, "make the current pose the device's reference"},
+    {"record", cmd_record, "record training poses from a device for learn (t,qw,qx,qy,qz)"},
+    {"upload", cmd_upload, "upload a joint-limit model to a device (CRC read back)"},
     {"plot", cmd_plot, "the quaternion pictures of a log (unit ball, q0-qx-qz view, time series)"},
     {"flash", cmd_flash, "write a Black Pill firmware image through its ROM DFU bootloader (dfu-util)"},
     {"descriptor", cmd_descriptor, "print the HID report descriptors the firmware sends"},
-    {"demo", cmd_demo, "simulate motions, integrate with every scheme, print the error against truth"},
+    {"demo", cmd_demo, "the main job on the simulated board: learn a limit, upload it, stream, plot"},
 };
 
 static void usage(FILE *f)

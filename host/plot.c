@@ -19,6 +19,8 @@
 #include "cmd.h"
 #include "csv.h"
 #include "learn.h"
+#include "opt.h"
+#include "plot.h"
 #include "poses.h"
 #include "qtrack/qvol.h"
 #include "qtrack/rng.h"
@@ -140,31 +142,57 @@ static void legend(cairo_t *c, double x, double y, const char **names, const dou
     }
 }
 
-int cmd_plot(int argc, char **argv)
+static int plot_parse(int argc, char **argv, host_plot_opts_t *o)
 {
-    const char *in = NULL, *out = NULL, *model = NULL, *cols[4] = {"qw", "qx", "qy", "qz"};
-    char cb[4][32];
-    for (int i = 1; i < argc; i++) {
-        if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
-            fputs(plot_help, stdout);
-            return 0;
-        } else if (!strcmp(argv[i], "-o") && i + 1 < argc) out = argv[++i];
-        else if (!strcmp(argv[i], "--model") && i + 1 < argc) model = argv[++i];
-        else if (!strcmp(argv[i], "--columns") && i + 1 < argc) {
-            if (sscanf(argv[++i], "%31[^,],%31[^,],%31[^,],%31s", cb[0], cb[1], cb[2], cb[3]) != 4) {
-                fprintf(stderr, "qtrack plot: --columns wants four names\n");
-                return 2;
-            }
-            for (int k = 0; k < 4; k++) cols[k] = cb[k];
-        } else if (argv[i][0] != '-' && !in) in = argv[i];
-        else {
-            fprintf(stderr, "qtrack plot: unexpected '%s'\n\n%s", argv[i], plot_help);
+    memset(o, 0, sizeof *o);
+    const char *cols_s = NULL, *pos[1];
+    int np = 0;
+    const host_opt_t opts[] = {HOST_STR("--output", "-o", &o->out), HOST_STR("--model", NULL, &o->model),
+                               HOST_STR("--columns", NULL, &cols_s), HOST_OPT_END};
+    host_cmd_t c = {.cmd = "plot", .help = plot_help, .opts = opts, .pos = pos, .pos_max = 1, .npos = &np};
+    int rc = host_opt_parse(&c, argc, argv);
+    if (rc) return rc;
+    if (np != 1) {
+        fprintf(stderr, "qtrack plot: need LOG.csv\n\n%s", plot_help);
+        return 2;
+    }
+    o->in = pos[0];
+    if (cols_s) {
+        char cb[4][32];
+        if (sscanf(cols_s, "%31[^,],%31[^,],%31[^,],%31s", cb[0], cb[1], cb[2], cb[3]) != 4) {
+            fprintf(stderr, "qtrack plot: --columns wants four names, e.g. rw,rx,ry,rz, not '%s'\n", cols_s);
             return 2;
         }
+        memcpy(o->colbuf, cb, sizeof cb);
+        for (int k = 0; k < 4; k++) o->cols[k] = o->colbuf[k];
     }
+    if (!o->out) {
+        fprintf(stderr, "qtrack plot: where to? (-o FILE.png, .svg or .pdf)\n");
+        return 2;
+    }
+    const char *ext = strrchr(o->out, '.');
+    if (!ext || (strcmp(ext, ".png") && strcmp(ext, ".svg") && strcmp(ext, ".pdf"))) {
+        fprintf(stderr, "qtrack plot: -o %s: unsupported format '%s' (png, svg or pdf)\n", o->out, ext ? ext + 1 : "");
+        return 2;
+    }
+    return 0;
+}
+
+int cmd_plot(int argc, char **argv)
+{
+    host_plot_opts_t o;
+    int rc = plot_parse(argc, argv, &o);
+    if (rc) return rc == HOST_OPT_HELP ? 0 : rc;
+    return host_plot_run(&o);
+}
+
+int host_plot_run(const host_plot_opts_t *po)
+{
+    const char *in = po->in, *out = po->out, *model = po->model;
+    const char *const *cols = po->cols[0] ? po->cols : (const char *const[]){"qw", "qx", "qy", "qz"};
     const char *ext = out ? strrchr(out, '.') : NULL;
     if (!in || !ext || (strcmp(ext, ".png") && strcmp(ext, ".svg") && strcmp(ext, ".pdf"))) {
-        fprintf(stderr, "qtrack plot: need LOG.csv and -o FILE.png|svg|pdf\n\n%s", plot_help);
+        fprintf(stderr, "qtrack plot: need LOG.csv and -o FILE.png, .svg or .pdf\n");
         return 2;
     }
     host_poses_t p = {0};

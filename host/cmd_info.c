@@ -1,0 +1,99 @@
+/* qtrack list, qtrack info: which devices there are, and what one of them is. */
+#define _POSIX_C_SOURCE 200809L
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cmd.h"
+#include "link.h"
+#include "opt.h"
+#include "qtrack/err.h"
+
+static const char list_help[] =
+    "usage: qtrack list\n"
+    "\n"
+    "Lists qtrack devices on USB (VID:PID 1209:0001): URI, hidraw path, board, IMU and firmware.\n"
+    "The simulated board is always there as sim:SCENARIO (qtrack sim --list names them).\n";
+
+static const char info_help[] =
+    "usage: qtrack info [-d DEVICE]\n"
+    "\n"
+    "Shows a device's board, IMU, serial number, firmware and protocol version, its rate and\n"
+    "fusion mode, what it streams, and its limit model (size and CRC-32, an upload in progress,\n"
+    "the reason of the last refused upload).\n"
+    "\n" HOST_DEVICE_HELP;
+
+int cmd_list(int argc, char **argv)
+{
+    const host_opt_t opts[] = {HOST_OPT_END};
+    host_cmd_t c = {.cmd = "list", .help = list_help, .opts = opts};
+    int prc = host_opt_parse(&c, argc, argv);
+    if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
+    host_hid_info_t d[16];
+    int n = host_hid_list(d, 16);
+    if (n < 0) {
+        fprintf(stderr, "qtrack list: cannot enumerate USB HID devices (hidapi)\n");
+        return 1;
+    }
+    for (int i = 0; i < n; i++) {
+        char uri[96], msg[300];
+        uint8_t rep[QT_PROTO_REPORT_LEN];
+        qt_proto_info_t in;
+        snprintf(uri, sizeof uri, "hid:%04x:%04x:%s", d[i].vid, d[i].pid, d[i].serial);
+        host_link_t *l = host_link_open(uri, msg, sizeof msg);
+        if (l && host_link_get(l, QT_PROTO_ID_INFO, rep) == 0 && qt_proto_dec_info(rep, sizeof rep, &in) == 0)
+            printf("%s  %s  board %s, IMU %s, firmware %u.%u.%u\n", uri, d[i].path, in.board, in.imu, in.fw[0], in.fw[1],
+                   in.fw[2]);
+        else
+            printf("%s  %s  (%s)\n", uri, d[i].path, l ? host_link_error(l) : msg);
+        host_link_close(l);
+    }
+    if (n == 0)
+        printf("no qtrack device on USB (plugged in? without permission, install the udev rule: sudo make install);\n"
+               "the simulated board: -d sim:shoulder\n");
+    return 0;
+}
+
+int cmd_info(int argc, char **argv)
+{
+    const char *dev = NULL;
+    const host_opt_t opts[] = {HOST_STR("--device", "-d", &dev), HOST_OPT_END};
+    host_cmd_t c = {.cmd = "info", .help = info_help, .opts = opts};
+    int prc = host_opt_parse(&c, argc, argv);
+    if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
+    char msg[300];
+    host_link_t *l = host_link_open(dev, msg, sizeof msg);
+    if (!l) {
+        fprintf(stderr, "qtrack info: %s\n", msg);
+        return 1;
+    }
+    int rc = 0;
+    uint8_t rep[QT_PROTO_REPORT_LEN];
+    qt_proto_info_t in;
+    if (host_link_get(l, QT_PROTO_ID_INFO, rep) || qt_proto_dec_info(rep, sizeof rep, &in)) {
+        fprintf(stderr, "qtrack info: %s: %s\n", dev ? dev : "the USB device", host_link_error(l));
+        rc = 1;
+    } else {
+        printf("board %s, IMU %s, serial %s, firmware %u.%u.%u, protocol %u\n", in.board, in.imu, in.serial, in.fw[0],
+               in.fw[1], in.fw[2], in.proto);
+        printf("rate %u Hz (max %u), mode %s, stream%s%s\n", in.rate_hz, in.max_rate_hz,
+               in.mode == 0 ? "gyro" : in.mode == 1 ? "6D" : "9D", in.stream & 1 ? " orientation" : "",
+               in.stream & 2 ? " raw" : "");
+        qt_proto_model_state_t st;
+        if (host_link_get(l, QT_PROTO_ID_MODEL, rep) || qt_proto_dec_model_state(rep, sizeof rep, &st)) {
+            fprintf(stderr, "qtrack info: cannot read the model state: %s\n", host_link_error(l));
+            rc = 1;
+        } else {
+            if (st.active_len)
+                printf("model %u bytes, CRC %08x", st.active_len, st.active_crc);
+            else
+                printf("no model");
+            if (st.state == QT_PROTO_UP_RECEIVING)
+                printf("; an upload is open: %u of %u bytes received", st.received, st.expected);
+            if (st.last_error) printf("; last upload refused: %s (error %d)", qt_err_str(st.last_error), st.last_error);
+            printf("\n");
+        }
+    }
+    host_link_close(l);
+    return rc;
+}

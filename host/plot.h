@@ -1,0 +1,17 @@
+/* qtrack plot's drawing, callable without a command line (qtrack demo draws its log).
+ * Prefix host_plot_. */
+#ifndef QTRACK_HOST_PLOT_H
+#define QTRACK_HOST_PLOT_H
+
+typedef struct {
+    const char *in;       /* LOG.csv: t and a quaternion per row */
+    const char *out;      /* FILE.png, .svg or .pdf */
+    const char *model;    /* MODEL.qvol or NULL */
+    const char *cols[4];  /* quaternion columns; cols[0] NULL: qw,qx,qy,qz */
+    char colbuf[4][32];
+} host_plot_opts_t;
+
+/* Draws the pictures; the process exit code (0, 1 I/O, 2 bad input), messages on stderr. */
+int host_plot_run(const host_plot_opts_t *o);
+
+#endif

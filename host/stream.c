@@ -1,0 +1,150 @@
+/* Decoding the sample stream on the host, and the model upload (stream.h). */
+#define _POSIX_C_SOURCE 200809L
+#include "stream.h"
+
+#include <stdio.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "qtrack/crc.h"
+#include "qtrack/err.h"
+
+static double now_s(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+void host_stream_init(host_stream_t *s, FILE *log)
+{
+    memset(s, 0, sizeof *s);
+    s->log = log;
+    if (log) fprintf(log, "t,seq,qw,qx,qy,qz,inside,margin_deg,flags\n");
+}
+
+int host_stream_report(host_stream_t *s, const uint8_t *rep, host_sample_cb cb, void *ctx)
+{
+    qt_proto_samples_t r;
+    int e = qt_proto_dec_samples(rep, QT_PROTO_REPORT_LEN, &r);
+    if (e) {
+        s->bad++;
+        return e;
+    }
+    for (int k = 0; k < r.count; k++) {
+        uint16_t seq = (uint16_t)(r.seq + k);
+        if (s->n && seq != (uint16_t)(s->last_seq + 1)) s->lost += (uint16_t)(seq - s->last_seq - 1);
+        s->last_seq = seq;
+        uint32_t t_us = r.t0_us + r.s[k].dt_us;
+        if (s->n && t_us < s->last_t_us) s->t_wraps++;
+        s->last_t_us = t_us;
+        host_sample_t hs;
+        hs.t = ((double)s->t_wraps * 4294967296.0 + t_us) * 1e-6;
+        hs.seq = seq;
+        for (int i = 0; i < 4; i++) hs.q[i] = r.s[k].q[i] / 16384.0;
+        hs.inside = r.s[k].flags & QT_PROTO_F_INSIDE ? 1 : 0;
+        hs.model = r.s[k].flags & QT_PROTO_F_MODEL ? 1 : 0;
+        hs.margin = r.s[k].margin / 64.0;
+        hs.flags = r.s[k].flags;
+        if (!s->n) s->t_first = hs.t;
+        s->n++;
+        if (hs.model) s->n_model++, s->n_inside += (unsigned long)hs.inside;
+        s->last = hs;
+        if (s->log)
+            fprintf(s->log, "%.6f,%u,%.5f,%.5f,%.5f,%.5f,%d,%.3f,%u\n", hs.t, hs.seq, hs.q[0], hs.q[1], hs.q[2], hs.q[3],
+                    hs.model ? hs.inside : -1, hs.margin, hs.flags);
+        if (cb) cb(ctx, &hs);
+    }
+    if (s->log) fflush(s->log); /* an unplug loses at most what the OS buffered */
+    return 0;
+}
+
+void host_stream_status(host_stream_t *s, FILE *f)
+{
+    double now = now_s();
+    if (!s->st_wall) s->st_wall = now, s->st_t = s->t_first, s->st_n = s->n ? 1 : 0, s->st_tty = isatty(fileno(f));
+    int tty = s->st_tty;
+    if (now - s->st_wall < (tty ? 0.25 : 10.0)) return;
+    const host_sample_t *h = &s->last;
+    double rate = s->n > s->st_n && h->t > s->st_t ? (double)(s->n - s->st_n) / (h->t - s->st_t) : 0;
+    fprintf(f, "%s%8.1f s  %6.0f Hz  lost %lu  q %+.3f %+.3f %+.3f %+.3f  %s%s", tty ? "\r" : "", h->t, rate, s->lost,
+            h->q[0], h->q[1], h->q[2], h->q[3], !h->model ? "no model" : h->inside ? "inside " : "OUTSIDE",
+            tty ? "   " : "\n");
+    fflush(f);
+    s->st_wall = now, s->st_t = h->t, s->st_n = s->n, s->st_open = tty;
+}
+
+void host_stream_status_end(host_stream_t *s, FILE *f)
+{
+    if (s->st_open) fputc('\n', f);
+    s->st_open = 0;
+}
+
+/* After a refused step: the device's reason, from the MODEL state it keeps. */
+static void refusal(host_link_t *l, const char *step, char *msg, size_t msglen)
+{
+    uint8_t rep[QT_PROTO_REPORT_LEN];
+    qt_proto_model_state_t st;
+    if (host_link_get(l, QT_PROTO_ID_MODEL, rep) == 0 && qt_proto_dec_model_state(rep, sizeof rep, &st) == 0 &&
+        st.last_error)
+        snprintf(msg, msglen, "the device refused the upload (%s): %s (error %d); its active model: %u bytes, CRC %08x",
+                 step, qt_err_str(st.last_error), st.last_error, st.active_len, st.active_crc);
+    else
+        snprintf(msg, msglen, "the device refused the upload (%s) without saying why", step);
+}
+
+int host_upload(host_link_t *l, const uint8_t *blob, uint32_t len, char *msg, size_t msglen)
+{
+    qt_proto_model_t m;
+    uint8_t rep[QT_PROTO_REPORT_LEN];
+    uint32_t crc = qt_crc32(0, blob, len);
+    memset(&m, 0, sizeof m);
+    m.op = QT_PROTO_MODEL_BEGIN, m.total = len, m.crc32 = crc;
+    qt_proto_enc_model(&m, rep);
+    int r = host_link_set(l, rep);
+    if (r < 0) {
+        snprintf(msg, msglen, "the device did not answer the upload's BEGIN: %s", host_link_error(l));
+        return QT_EIO;
+    }
+    if (r > 0) return refusal(l, "BEGIN", msg, msglen), QT_EINVAL;
+    for (uint32_t off = 0; off < len; off += QT_PROTO_CHUNK_MAX) {
+        m.op = QT_PROTO_MODEL_CHUNK, m.offset = off;
+        m.len = (uint8_t)(len - off < QT_PROTO_CHUNK_MAX ? len - off : QT_PROTO_CHUNK_MAX);
+        memcpy(m.data, blob + off, m.len);
+        qt_proto_enc_model(&m, rep);
+        r = host_link_set(l, rep);
+        if (r < 0) {
+            snprintf(msg, msglen, "the device did not answer the chunk at %u: %s", off, host_link_error(l));
+            return QT_EIO;
+        }
+        if (r > 0) {
+            char step[32];
+            snprintf(step, sizeof step, "chunk at %u", off);
+            return refusal(l, step, msg, msglen), QT_EINVAL;
+        }
+    }
+    m.op = QT_PROTO_MODEL_COMMIT;
+    qt_proto_enc_model(&m, rep);
+    r = host_link_set(l, rep);
+    if (r < 0) {
+        snprintf(msg, msglen, "the device did not answer the COMMIT: %s", host_link_error(l));
+        return QT_EIO;
+    }
+    qt_proto_model_state_t st;
+    if (host_link_get(l, QT_PROTO_ID_MODEL, rep) || qt_proto_dec_model_state(rep, sizeof rep, &st)) {
+        snprintf(msg, msglen, "cannot read the model state back: %s", host_link_error(l));
+        return QT_EIO;
+    }
+    if (r > 0 || st.active_crc != crc || st.active_len != len) {
+        if (st.last_error)
+            snprintf(msg, msglen, "the device refused the upload (COMMIT): %s (error %d); its active model: %u bytes, CRC %08x",
+                     qt_err_str(st.last_error), st.last_error, st.active_len, st.active_crc);
+        else
+            snprintf(msg, msglen, "the device did not take the model; its active model: %u bytes, CRC %08x",
+                     st.active_len, st.active_crc);
+        return QT_EINVAL;
+    }
+    snprintf(msg, msglen, "%u bytes, CRC %08x read back", len, crc);
+    return 0;
+}
