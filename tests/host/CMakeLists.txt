@@ -7,6 +7,14 @@ target_compile_definitions(test_csv PRIVATE _POSIX_C_SOURCE=200809L)
 target_link_libraries(test_csv PRIVATE qtrack_host)
 add_test(NAME host_csv_fuzz COMMAND test_csv 3000 WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 
+# every command's help page and numeric options (docs/host.md), and the device's reasons for
+# refusing an upload printed by the tool
+add_test(NAME host_cli_options
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_options.py $<TARGET_FILE:qtrack>)
+add_test(NAME host_upload_errors
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_upload_errors.py $<TARGET_FILE:qtrack>
+                 $<TARGET_FILE:qtrack-sim-board>)
+
 add_test(NAME host_cli_sim
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_sim.py $<TARGET_FILE:qtrack>)
 # real recordings from ../shared/data (skipped, not passed, where absent)
