@@ -1,3 +1,7 @@
+# The recordings the real-data tests read (tests/data, compressed), unpacked into the build tree.
+set(QTRACK_TEST_DATA ${CMAKE_CURRENT_BINARY_DIR}/data)
+add_test(NAME data_unpack COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/data/unpack.py ${QTRACK_TEST_DATA})
+set_tests_properties(data_unpack PROPERTIES FIXTURES_SETUP test_data)
 add_subdirectory(unit)
 add_subdirectory(host)
 add_subdirectory(bench)

@@ -42,7 +42,7 @@ def fusion(build, bench):
     """Drift correction: BROAD accuracy (when the data is there), the simulator table
     (test_fusion), and instructions per update."""
     print("\n== Drift correction (fusion) ==")
-    data = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..", "shared", "data", "broad")
+    data = os.path.join(test_data(build), "broad")
     p = subprocess.run(["/usr/bin/python3", os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "host",
                                                            "test_fusion_broad.py"),
                         os.path.join(build, "host", "qtrack"), data], capture_output=True, text=True)
@@ -67,11 +67,20 @@ def fusion(build, bench):
     print("  (the plain integrator, exp scheme: see the table above)")
 
 
-def shoulder_folds():
-    """Leave-one-subject-out on ../shared/data/shoulder: (training files, the subject's files,
-    subject) per subject, and all files; both empty without the data."""
+def test_data(build):
+    """The recordings of tests/data, unpacked into the build tree (as the data_unpack test does)."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    out = os.path.join(build, "tests", "data")
+    subprocess.run(["/usr/bin/python3", os.path.join(here, "..", "data", "unpack.py"), out], check=True,
+                   capture_output=True)
+    return out
+
+
+def shoulder_folds(build):
+    """Leave-one-subject-out on tests/data/shoulder: (training files, the subject's files,
+    subject) per subject, and all files."""
     import glob
-    data = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..", "shared", "data", "shoulder")
+    data = os.path.join(test_data(build), "shoulder")
     files = sorted(glob.glob(os.path.join(data, "cmu*.csv")))
     subjects = sorted({os.path.basename(f).split("_")[0] for f in files})
     return [([f for f in files if not os.path.basename(f).startswith(s + "_")],
@@ -84,12 +93,12 @@ def limits(build, bench):
     print("\n== Joint limits (quaternion volumes) ==")
     tmp = tempfile.mkdtemp(prefix="qtrack-bench-")
     cols = []
-    folds, files = shoulder_folds()
+    folds, files = shoulder_folds(build)
     if files:
-        print("leave one subject out, ../shared/data/shoulder (TPR on the unseen person / share of rotation space):")
+        print("leave one subject out, tests/data/shoulder (TPR on the unseen person / share of rotation space):")
         all_files = files
     else:
-        print("(../shared/data absent: simulated shoulders; learn seeds 1-3, check 4-5)")
+        print("(tests/data absent: simulated shoulders; learn seeds 1-3, check 4-5)")
         sims = []
         for seed in range(1, 6):
             p = os.path.join(tmp, "sh%d.csv" % seed)
@@ -207,13 +216,13 @@ def section_sizes(elf):
     return t, d, b
 
 
-def held_out_poses(tmp):
+def held_out_poses(build, tmp):
     """The shoulder folds for the on-target check: per subject, the others' files and the
     subject's poses as Q1.30 int32 (w, x, y, z) in a .bin file (bench.c's POSES.bin)."""
     import csv
     import struct
     out_folds = []
-    for train, test, s in shoulder_folds()[0]:
+    for train, test, s in shoulder_folds(build)[0]:
         poses = os.path.join(tmp, s + ".bin")
         with open(poses, "wb") as out:
             for f in test:
@@ -236,7 +245,7 @@ def boards(build):
     run_qt(build, "sim", "shoulder", "--seed", "1", "--duration", "25", "--rate", "50", "-o", sim)
     run_qt(build, "learn", sim, "-o", model)  # the default kind (a grid)
     runs = [(None, model, None)]
-    for subject, train, poses in held_out_poses(tmp):  # the default grid on a person it has not seen
+    for subject, train, poses in held_out_poses(build, tmp):  # the default grid on a person it has not seen
         m = os.path.join(tmp, subject + ".qvol")
         run_qt(build, "learn", *train, "-o", m)
         runs.append((subject, m, poses))

@@ -17,18 +17,17 @@ add_test(NAME host_upload_errors
 
 add_test(NAME host_cli_sim
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_sim.py $<TARGET_FILE:qtrack>)
-# real recordings from ../shared/data (skipped, not passed, where absent)
+# real recordings, carried in tests/data and unpacked into the build tree by the data_unpack
+# fixture (tests/CMakeLists.txt)
 add_test(NAME host_cli_sim_replay
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_sim.py $<TARGET_FILE:qtrack>
-                 --replay ${PROJECT_SOURCE_DIR}/../shared/data/shoulder)
-set_tests_properties(host_cli_sim_replay PROPERTIES SKIP_RETURN_CODE 77)
+                 --replay ${QTRACK_TEST_DATA}/shoulder)
 
 add_test(NAME host_limits
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_limits.py $<TARGET_FILE:qtrack>)
 add_test(NAME host_limits_loso
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_limits.py $<TARGET_FILE:qtrack>
-                 --loso ${PROJECT_SOURCE_DIR}/../shared/data/shoulder)
-set_tests_properties(host_limits_loso PROPERTIES SKIP_RETURN_CODE 77)
+                 --loso ${QTRACK_TEST_DATA}/shoulder)
 
 add_test(NAME host_descriptor
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_descriptor.py $<TARGET_FILE:qtrack>
@@ -36,8 +35,8 @@ add_test(NAME host_descriptor
 
 add_test(NAME host_fusion_broad
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_fusion_broad.py $<TARGET_FILE:qtrack>
-                 ${PROJECT_SOURCE_DIR}/../shared/data/broad)
-set_tests_properties(host_fusion_broad PROPERTIES SKIP_RETURN_CODE 77)
+                 ${QTRACK_TEST_DATA}/broad)
+set_tests_properties(host_cli_sim_replay host_limits_loso host_fusion_broad PROPERTIES FIXTURES_REQUIRED test_data)
 
 add_test(NAME host_magcal
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_magcal.py $<TARGET_FILE:qtrack>)

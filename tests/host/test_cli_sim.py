@@ -3,7 +3,7 @@
 
 usage: test_cli_sim.py QTRACK [--replay SHOULDER_DATA_DIR]
 With --replay, plays a real shoulder recording back and checks that the simulated truth
-passes through the recorded orientations; exits 77 (skipped) when the data is absent.
+passes through the recorded orientations (tests/data/shoulder).
 """
 import os
 import subprocess
@@ -36,9 +36,7 @@ SENSOR = "t,gx,gy,gz,ax,ay,az,mx,my,mz,qw,qx,qy,qz".split(",")
 if len(sys.argv) > 3 and sys.argv[2] == "--replay":
     data = sys.argv[3]
     src = os.path.join(data, "cmu002_02-05-iclone_left.csv")
-    if not os.path.exists(src):
-        print("shared data not found at %s: skipped" % data)
-        sys.exit(77)
+    check(os.path.exists(src), "the recording %s is there (tests/data)" % src)
     out = os.path.join(tmp, "replay.csv")
     rc, _, err = run("replay", src, "--rate", "60", "--noise", "icm42688", "--increments", "-o", out)
     check(rc == 0, "replay: %s" % err)

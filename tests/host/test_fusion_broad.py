@@ -1,10 +1,10 @@
 #!/usr/bin/python3
-"""qtrack fuse (float and --fixed) + eval-orientation on the two BROAD trials of ../shared/data/broad (IMU with
+"""qtrack fuse (float and --fixed) + eval-orientation on the two BROAD trials of tests/data/broad (IMU with
 optical truth; Laidig et al. 2021, CC BY 4.0): the default settings must reach 9D total
 RMSE <= 1.7 deg and 6D inclination RMSE <= 0.75 deg, averaged over the two trials (VQF:
 1.68 / 0.71). The 9D figure is asserted with the heading offset removed (as BROAD
 evaluates) and also kept. The fixed-point path must stay within 0.05 deg of the float one
-at every sample. Exit 77 (skipped) when the data is absent.
+at every sample.
 
 usage: test_fusion_broad.py QTRACK DATA_DIR
 """
@@ -17,9 +17,10 @@ import tempfile
 
 QT, DATA = sys.argv[1], sys.argv[2]
 TRIALS = ["05_undisturbed_slow_rotation_with_breaks_B", "29_disturbed_stationary_magnet_B"]
-if not all(os.path.exists(os.path.join(DATA, t + ".csv")) for t in TRIALS):
-    print("BROAD trials not found in %s: skipped" % DATA)
-    sys.exit(77)
+missing = [t for t in TRIALS if not os.path.exists(os.path.join(DATA, t + ".csv"))]
+if missing:
+    print("FAIL: BROAD trials not found in %s (tests/data): %s" % (DATA, missing))
+    sys.exit(1)
 tmp = tempfile.mkdtemp(prefix="qtrack-broad-")
 res = {}
 for t in TRIALS:

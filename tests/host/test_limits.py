@@ -2,8 +2,8 @@
 """End-to-end tests of qtrack learn / check / eval-limits (host/cmd_limits.c, host/learn.c).
 
 usage: test_limits.py QTRACK            simulator scenarios and bad model files
-       test_limits.py QTRACK --loso DIR leave-one-subject-out on ../shared/data/shoulder
-                                        (exit 77 = skipped when DIR is absent)
+       test_limits.py QTRACK --loso DIR leave-one-subject-out on tests/data/shoulder
+                                        (the recordings in tests/data/shoulder)
 """
 import glob
 import os
@@ -49,9 +49,7 @@ def evaluate(model, files, cols=None):
 if len(sys.argv) > 3 and sys.argv[2] == "--loso":
     data = sys.argv[3]
     files = sorted(glob.glob(os.path.join(data, "cmu*.csv")))
-    if not files:
-        print("shared data not found at %s: skipped" % data)
-        sys.exit(77)
+    check(files, "the recordings are in %s (tests/data)" % data)
     subjects = sorted({os.path.basename(f).split("_")[0] for f in files})
     check(len(subjects) == 4, "four subjects: %s" % subjects)
     # what the default kind reaches (docs/limits.md): the goal, 0.99 on every subject at no
