@@ -9,6 +9,7 @@ pkg_check_modules(HIDAPI REQUIRED IMPORTED_TARGET hidapi-hidraw)
 add_library(qtrack_hostlib STATIC lib/csv.c lib/poses.c lib/out.c lib/opt.c)
 target_include_directories(qtrack_hostlib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/lib)
 target_link_libraries(qtrack_hostlib PUBLIC qtrack_core m)
+set_target_properties(qtrack_hostlib PROPERTIES QTRACK_LAYER hostlib)
 
 add_library(qtrack_host STATIC cmd_integrate.c cmd_demo.c cmd_sim.c learn.c cmd_limits.c cmd_descriptor.c cmd_fuse.c magcal.c link.c stream.c cmd_stream.c cmd_info.c cmd_tare.c cmd_upload.c cmd_flash.c plot.c)
 target_include_directories(qtrack_host PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

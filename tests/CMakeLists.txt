@@ -6,3 +6,9 @@ add_subdirectory(unit)
 add_subdirectory(host)
 add_subdirectory(bench)
 add_subdirectory(fuzz)
+
+# the layering (docs/architecture.md): includes checked from the sources, links at configure
+# time (cmake/layers.cmake), each checker seen to catch a violation
+add_test(NAME arch_layers_includes COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/arch/check_layers.py ${PROJECT_SOURCE_DIR})
+add_test(NAME arch_layers_selftest COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/arch/check_layers.py --self-test)
+add_test(NAME arch_layers_links COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/arch/test_link_layers.py ${PROJECT_SOURCE_DIR})

@@ -123,7 +123,7 @@ int main(void)
     app_init(&app); /* loads the model through hal_store_read */
     semi_close(fm);
     if (n < NS || !app.model_ok) {
-        semi_puts("qtrack-bench: short recording or a bad model (or larger than APP_MODEL_MAX)\n");
+        semi_puts("qtrack-bench: short recording or a bad model (or larger than HAL_MODEL_MAX)\n");
         return 2;
     }
     const qt_qvol_t *qv = &app.qvol;

@@ -2,10 +2,9 @@
 # Built natively (preset sbc, or within the host build when libgpiod is there).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET libgpiod>=1.6)
-add_library(qtrack_linux STATIC ${PROJECT_SOURCE_DIR}/hal/linux/lx_sys.c ${PROJECT_SOURCE_DIR}/hal/linux/i2cdev.c
-            ${PROJECT_SOURCE_DIR}/hal/linux/hidg.c ${PROJECT_SOURCE_DIR}/hal/linux/store.c)
-target_include_directories(qtrack_linux PUBLIC ${PROJECT_SOURCE_DIR}/hal/linux)
-target_link_libraries(qtrack_linux PUBLIC qtrack_imu qtrack_core)
+if(NOT TARGET qtrack_linux)
+  add_subdirectory(${PROJECT_SOURCE_DIR}/hal/linux ${CMAKE_BINARY_DIR}/hal/linux)
+endif()
 # the board's settings file (/etc/qtrack.conf), a library of its own for its unit test
 add_library(qtrack_sbc_conf STATIC conf.c)
 target_include_directories(qtrack_sbc_conf PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

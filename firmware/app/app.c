@@ -16,7 +16,7 @@
 static void load_model(app_t *a, const uint8_t *blob, uint32_t len)
 {
     qt_qvol_t m;
-    if (len > APP_MODEL_MAX || qt_qvol_load(&m, blob, len) != QT_OK) return;
+    if (len > HAL_MODEL_MAX || qt_qvol_load(&m, blob, len) != QT_OK) return;
     memcpy(a->model, blob, len);
     a->model_len = len;
     a->model_crc = qt_crc32(0, a->model, len);

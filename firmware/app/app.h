@@ -14,10 +14,7 @@
 #include "qtrack/qfix.h"
 #include "qtrack/qvol.h"
 
-/* Boards with little RAM shrink these (the micro:bit has 16 KiB). */
-#ifndef APP_MODEL_MAX
-#define APP_MODEL_MAX 4096
-#endif
+/* Boards with little RAM shrink these (the micro:bit has 16 KiB); HAL_MODEL_MAX in hal.h. */
 #ifndef APP_RING
 #define APP_RING 1024 /* recorded samples kept (hemisphere-consistent) */
 #endif
@@ -43,12 +40,12 @@ typedef struct {
     uint32_t last_t_us;
     uint32_t period_us;      /* nominal sample period */
     /* limit model: active one and the upload staging area */
-    uint8_t model[APP_MODEL_MAX];
+    uint8_t model[HAL_MODEL_MAX];
     uint32_t model_len;
     uint32_t model_crc;      /* CRC-32 of the whole blob, as the host computed it for BEGIN */
     qt_qvol_t qvol;
     int model_ok;
-    uint8_t stage[APP_MODEL_MAX];
+    uint8_t stage[HAL_MODEL_MAX];
     qt_proto_upload_t up;
     /* recording ring */
     app_quat_t ring[APP_RING];

@@ -2,11 +2,10 @@
  * so a model uploaded in a run survives until the run ends. */
 #include <string.h>
 
-#include "app.h"
 #include "qtrack/hal.h"
 #include "qtrack/err.h"
 
-static uint8_t store[APP_MODEL_MAX];
+static uint8_t store[HAL_MODEL_MAX];
 static uint32_t store_len;
 
 int hal_store_write(const uint8_t *d, uint32_t len)

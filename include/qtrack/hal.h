@@ -1,6 +1,7 @@
 /* qtrack hardware abstraction: the one interface a board implements, a plain set of
- * functions per concern, chosen at link time (sim/ for the simulated board; hal/linux,
- * boards/qemu later). The device program (firmware/app) calls only these. Prefix hal_.
+ * functions per concern, chosen at link time: each board (boards/) implements it, with the
+ * chip drivers, controller ports and stores of hal/. The device program (firmware/app) calls
+ * only these. Prefix hal_. Fallible calls return 0 or a negative qt_err_t (err.h).
  * Units: SI (rad/s, m/s^2, uT), time in microseconds (uint32, wrapping). */
 #ifndef QTRACK_HAL_H
 #define QTRACK_HAL_H
@@ -34,14 +35,19 @@ void hal_watchdog_kick(void);
 void hal_enter_bootloader(void);
 
 /* ---- link to the host ---- */
-/* Sends an input report (proto.h, 64 bytes); 0, or -1 when the link is busy. */
+/* Sends an input report (proto.h, 64 bytes); 0, or QT_EBUSY when the link is busy (a negative qt_err_t on failure). */
 int hal_link_send_input(const uint8_t *report, uint16_t len);
 /* Board identity for the INFO report. */
 const char *hal_board_name(void);
 const char *hal_serial(void);
 
 /* ---- persistent store (the limit model) ---- */
-/* 0 stored; -1 failure (the previous contents stay valid). */
+/* The largest limit model the board keeps, bytes: the device program's buffers and the
+ * store are this size. Boards with little RAM set it smaller (QTRACK_APP_DEFS). */
+#ifndef HAL_MODEL_MAX
+#define HAL_MODEL_MAX 4096
+#endif
+/* 0 stored, or a negative qt_err_t (the previous contents stay valid). */
 int hal_store_write(const uint8_t *data, uint32_t len);
 /* Length read (0 if empty), at most cap bytes. */
 uint32_t hal_store_read(uint8_t *data, uint32_t cap);
