@@ -121,7 +121,7 @@ static int fuse_run(const fuse_opts_t *fo)
     qt_fusionx_defaults(&sx);
     sx.tau_acc_us = (uint32_t)llround(set.tau_acc * 1e6), sx.tau_mag_us = (uint32_t)llround(set.tau_mag * 1e6);
     sx.tau_bias_us = (uint32_t)llround(set.tau_bias * 1e6), sx.rest_time_us = (uint32_t)llround(set.rest_time * 1e6);
-    sx.mag_new_time_us = (uint32_t)llround(set.mag_new_time * 1e6);
+    sx.mag_new_time_us = (uint32_t)llround(set.mag_new_time * 1e6), sx.rest_tau_us = (uint32_t)llround(set.rest_tau * 1e6);
     sx.bias_max_q24 = (int32_t)llround(set.bias_max * 16777216.0), sx.rest_gyro_q24 = (int32_t)llround(set.rest_gyro * 16777216.0);
     sx.rest_acc_q16 = (int32_t)llround(set.rest_acc * 65536.0), sx.mag_norm_tol_q16 = (int32_t)llround(set.mag_norm_tol * 65536.0);
     sx.mag_dip_tol_q29 = (int32_t)llround(set.mag_dip_tol * 536870912.0);

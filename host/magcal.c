@@ -164,7 +164,8 @@ int host_settings_read(const char *path, qt_fusion_settings_t *s, char *msg, siz
     } keys[] = {
 #define K(n) {#n, offsetof(qt_fusion_settings_t, n)}
         K(tau_acc),      K(tau_mag),     K(tau_bias),     K(bias_max),     K(rest_gyro), K(rest_acc),
-        K(rest_time),    K(mag_norm_tol), K(mag_dip_tol), K(mag_new_time), K(corr_rate),
+        K(rest_time),    K(rest_tau),    K(mag_norm_tol), K(mag_dip_tol), K(mag_new_time), K(mag_ref_tau),
+        K(corr_rate),
 #undef K
     };
     char line[512];

@@ -35,9 +35,11 @@ void qt_fusion_defaults(qt_fusion_settings_t *s)
     s->rest_gyro = 0.035f;
     s->rest_acc = 0.5f;
     s->rest_time = 1.5f;
+    s->rest_tau = 0.5f;
     s->mag_norm_tol = 0.1f;
     s->mag_dip_tol = 0.175f;
     s->mag_new_time = 20.0f;
+    s->mag_ref_tau = 30.0f;
     s->corr_rate = 25.0f;
     s->mag_calib[3] = s->mag_calib[7] = s->mag_calib[11] = 1.0f; /* soft iron identity */
 }
@@ -142,7 +144,7 @@ static float mag_step(qt_fusion_t *f, qt_vec3_t mag, float dt)
         f->mag_norm = norm, f->mag_dip = dip, f->mag_dist_t = 0;
     } else {
         f->mag_dist_t = 0;
-        float kn = dt / (30 + dt);
+        float kn = dt / (s->mag_ref_tau + dt);
         f->mag_norm += (norm - f->mag_norm) * kn, f->mag_dip += (dip - f->mag_dip) * kn;
     }
     qt_vec3_t mh = fq_rotate(f->q_mag, me);
@@ -160,7 +162,7 @@ static float mag_step(qt_fusion_t *f, qt_vec3_t mag, float dt)
 static void rest_step(qt_fusion_t *f, qt_vec3_t g, qt_vec3_t a, float dt)
 {
     const qt_fusion_settings_t *s = &f->set;
-    float kr = dt / (0.5f + dt);
+    float kr = dt / (s->rest_tau + dt);
     if (f->nc == 1) f->rest_g = g;
     f->rest_g = fv_add(f->rest_g, fv_scale(fv_sub(g, f->rest_g), kr));
     f->rest_a = fv_add(f->rest_a, fv_scale(fv_sub(a, f->rest_a), kr));

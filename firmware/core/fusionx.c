@@ -24,6 +24,7 @@ void qt_fusionx_defaults(qt_fusionx_settings_t *s)
     s->rest_gyro_q24 = 587203;   /* 0.035 rad/s */
     s->rest_acc_q16 = 32768;     /* 0.5 m/s^2 */
     s->rest_time_us = 1500000;
+    s->rest_tau_us = 500000;
     s->mag_norm_tol_q16 = 6554;  /* 0.1 */
     s->mag_dip_tol_q29 = 93952410; /* 0.175 rad */
     s->mag_new_time_us = 20000000;
@@ -149,7 +150,7 @@ void qt_fusionx_align(qt_fusionx_t *f, const int32_t acc[3], const int32_t *mag)
 static void rest_step(qt_fusionx_t *f, const int64_t g[3], const int64_t a[3], uint32_t dt_us)
 {
     const qt_fusionx_settings_t *s = &f->set;
-    int64_t kr = divr((int64_t)dt_us << 30, 500000 + dt_us); /* Q30 */
+    int64_t kr = divr((int64_t)dt_us << 30, (int64_t)s->rest_tau_us + dt_us); /* Q30 */
     if (f->nc == 1)
         for (int i = 0; i < 3; i++) f->rest_g[i] = (int32_t)g[i];
     int64_t dg2 = 0, da2 = 0, rg2 = 0;

@@ -54,7 +54,13 @@ static const uint8_t device_desc[18] = {
     1,       /* one configuration */
 };
 
-#define CONFIG_LEN (9 + 2 * (9 + 9 + 7))
+/* The configuration descriptor: its 9-byte head, then per interface an interface (9), HID
+ * (9) and endpoint (7) descriptor. */
+#define CONFIG_HEAD_LEN 9
+#define HID_DESC_AT 9 /* the HID descriptor within an interface's block */
+#define HID_DESC_LEN 9
+#define IFACE_BLOCK_LEN (9 + HID_DESC_LEN + 7)
+#define CONFIG_LEN (CONFIG_HEAD_LEN + USBD_NUM_IFACES * IFACE_BLOCK_LEN)
 
 const uint8_t *usbd_device_desc(uint16_t *len)
 {
@@ -64,21 +70,25 @@ const uint8_t *usbd_device_desc(uint16_t *len)
 
 static void iface_block(uint8_t *p, uint8_t num, uint8_t istr, uint16_t rdlen, uint8_t ep, uint16_t mps, uint8_t ival)
 {
-    const uint8_t b[25] = {9, DT_INTERFACE, num, 0, 1, 0x03, 0x00, 0x00, istr,          /* HID, no boot */
-                           9, DT_HID, 0x11, 0x01, 0x00, 1, DT_REPORT, (uint8_t)rdlen, (uint8_t)(rdlen >> 8),
-                           7, DT_ENDPOINT, ep, 0x03, (uint8_t)mps, (uint8_t)(mps >> 8), ival}; /* interrupt */
+    const uint8_t b[IFACE_BLOCK_LEN] = {
+        9, DT_INTERFACE, num, 0, 1, 0x03, 0x00, 0x00, istr, /* HID, no boot */
+        HID_DESC_LEN, DT_HID, 0x11, 0x01, 0x00, 1, DT_REPORT, (uint8_t)rdlen, (uint8_t)(rdlen >> 8),
+        7, DT_ENDPOINT, ep, 0x03, (uint8_t)mps, (uint8_t)(mps >> 8), ival}; /* interrupt */
     memcpy(p, b, sizeof b);
 }
 
 const uint8_t *usbd_config_desc(uint16_t *len)
 {
     static uint8_t d[CONFIG_LEN];
-    const uint8_t head[9] = {9, DT_CONFIG, CONFIG_LEN & 0xFF, CONFIG_LEN >> 8, USBD_NUM_IFACES, 1, 0,
-                             0x80, /* bus powered, no remote wakeup */
-                             50};  /* 100 mA */
-    memcpy(d, head, 9);
-    iface_block(d + 9, 0, 4, qt_proto_hid_vendor_desc_len, USBD_EP_VENDOR, 64, 1);
-    iface_block(d + 34, 1, 5, qt_proto_hid_sensor_desc_len, USBD_EP_SENSOR, 32, 4);
+    const uint8_t head[CONFIG_HEAD_LEN] = {CONFIG_HEAD_LEN, DT_CONFIG, CONFIG_LEN & 0xFF, CONFIG_LEN >> 8,
+                                           USBD_NUM_IFACES, 1, 0,
+                                           0x80, /* bus powered, no remote wakeup */
+                                           50};  /* 100 mA */
+    memcpy(d, head, CONFIG_HEAD_LEN);
+    iface_block(d + CONFIG_HEAD_LEN, 0, 4, qt_proto_hid_vendor_desc_len, USBD_EP_VENDOR, USBD_EP_VENDOR_MPS,
+                USBD_EP_VENDOR_IVAL);
+    iface_block(d + CONFIG_HEAD_LEN + IFACE_BLOCK_LEN, 1, 5, qt_proto_hid_sensor_desc_len, USBD_EP_SENSOR, USBD_EP_SENSOR_MPS,
+                USBD_EP_SENSOR_IVAL);
     *len = CONFIG_LEN;
     return d;
 }
@@ -116,7 +126,7 @@ void usbd_reset(usbd_t *d)
 {
     d->state = USBD_DEFAULT;
     d->config = d->address = d->pending_address = 0;
-    d->stage = 0;
+    d->stage = USBD_STAGE_IDLE;
     d->halted_vendor = d->halted_sensor = 0;
     memset(d->idle, 0, sizeof d->idle);
     d->port->set_address(d->port->ctx, 0);
@@ -124,7 +134,7 @@ void usbd_reset(usbd_t *d)
 
 static void stall(usbd_t *d)
 {
-    d->stage = 0;
+    d->stage = USBD_STAGE_IDLE;
     d->stalls++;
     d->port->ep0_stall(d->port->ctx);
 }
@@ -134,7 +144,7 @@ static void send_next(usbd_t *d)
 {
     uint16_t left = (uint16_t)(d->len - d->sent);
     if (left == 0 && !d->zlp) {
-        d->stage = 2; /* wait for the host's OUT status */
+        d->stage = USBD_STAGE_STATUS_OUT; /* wait for the host's OUT status */
         d->port->ep0_out_arm(d->port->ctx);
         return;
     }
@@ -151,14 +161,14 @@ static void reply(usbd_t *d, uint16_t resp_len, uint16_t wlength)
     d->len = resp_len < wlength ? resp_len : wlength;
     d->sent = 0;
     d->zlp = d->len < wlength && d->len % USBD_EP0_SIZE == 0 && d->len > 0;
-    d->stage = 1;
+    d->stage = USBD_STAGE_DATA_IN;
     if (d->len == 0) d->zlp = 1; /* nothing to send: the data stage is a single ZLP */
     send_next(d);
 }
 
 static void status_in(usbd_t *d)
 {
-    d->stage = 4;
+    d->stage = USBD_STAGE_STATUS_IN;
     d->port->ep0_in(d->port->ctx, NULL, 0);
 }
 
@@ -193,7 +203,7 @@ static void std_request(usbd_t *d, uint8_t rt, uint8_t req, uint16_t wv, uint16_
                 n = wi == 0 ? qt_proto_hid_vendor_desc_len : qt_proto_hid_sensor_desc_len;
             } else {
                 uint16_t cl;
-                p = usbd_config_desc(&cl) + 9 + 25 * wi + 9, n = 9;
+                p = usbd_config_desc(&cl) + CONFIG_HEAD_LEN + IFACE_BLOCK_LEN * wi + HID_DESC_AT, n = HID_DESC_LEN;
             }
         }
         /* DEVICE_QUALIFIER and OTHER_SPEED: a full-speed-only device answers with a stall */
@@ -219,8 +229,8 @@ static void std_request(usbd_t *d, uint8_t rt, uint8_t req, uint16_t wv, uint16_
         d->config = (uint8_t)wv;
         d->state = wv ? USBD_CONFIGURED : USBD_ADDRESS;
         if (wv) {
-            d->port->ep_open(d->port->ctx, USBD_EP_VENDOR, 64, 1);
-            d->port->ep_open(d->port->ctx, USBD_EP_SENSOR, 32, 4);
+            d->port->ep_open(d->port->ctx, USBD_EP_VENDOR, USBD_EP_VENDOR_MPS, USBD_EP_VENDOR_IVAL);
+            d->port->ep_open(d->port->ctx, USBD_EP_SENSOR, USBD_EP_SENSOR_MPS, USBD_EP_SENSOR_IVAL);
             d->halted_vendor = d->halted_sensor = 0;
         }
         if (d->app && d->app->configured) d->app->configured(d->app->app, d->config);
@@ -283,7 +293,7 @@ static void hid_request(usbd_t *d, uint8_t rt, uint8_t req, uint16_t wv, uint16_
             break;
         d->out_len = 0;
         d->len = wl;
-        d->stage = 3;
+        d->stage = USBD_STAGE_DATA_OUT;
         d->port->ep0_out_arm(d->port->ctx);
         return;
     case HID_GET_IDLE:
@@ -306,7 +316,7 @@ void usbd_setup(usbd_t *d, const uint8_t s[8])
     memcpy(d->setup, s, 8);
     uint8_t rt = s[0], req = s[1];
     uint16_t wv = (uint16_t)(s[2] | s[3] << 8), wi = (uint16_t)(s[4] | s[5] << 8), wl = (uint16_t)(s[6] | s[7] << 8);
-    d->stage = 0; /* a SETUP always ends what was going on (8.5.3) */
+    d->stage = USBD_STAGE_IDLE; /* a SETUP always ends what was going on (8.5.3) */
     if (RT_TYPE(rt) == TYPE_STD) std_request(d, rt, req, wv, wi, wl);
     else if (RT_TYPE(rt) == TYPE_CLASS) hid_request(d, rt, req, wv, wi, wl);
     else stall(d);
@@ -314,11 +324,11 @@ void usbd_setup(usbd_t *d, const uint8_t s[8])
 
 void usbd_ep0_out(usbd_t *d, const uint8_t *data, uint16_t len)
 {
-    if (d->stage == 2) { /* status stage of a control read */
-        d->stage = 0;
+    if (d->stage == USBD_STAGE_STATUS_OUT) { /* status stage of a control read */
+        d->stage = USBD_STAGE_IDLE;
         return;
     }
-    if (d->stage != 3) return; /* unexpected: ignore, the next SETUP resets */
+    if (d->stage != USBD_STAGE_DATA_OUT) return; /* unexpected: ignore, the next SETUP resets */
     if (len > d->len - d->out_len) {
         stall(d);
         return;
@@ -339,10 +349,10 @@ void usbd_ep0_out(usbd_t *d, const uint8_t *data, uint16_t len)
 
 void usbd_ep0_in_done(usbd_t *d)
 {
-    if (d->stage == 1) {
+    if (d->stage == USBD_STAGE_DATA_IN) {
         send_next(d);
-    } else if (d->stage == 4) {
-        d->stage = 0;
+    } else if (d->stage == USBD_STAGE_STATUS_IN) {
+        d->stage = USBD_STAGE_IDLE;
         uint8_t req = d->setup[1];
         if (RT_TYPE(d->setup[0]) == TYPE_STD && req == SET_ADDRESS) {
             d->address = d->pending_address;

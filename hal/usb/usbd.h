@@ -19,7 +19,22 @@
 #define USBD_EP0_SIZE 64
 #define USBD_EP_VENDOR 0x81
 #define USBD_EP_SENSOR 0x82
+/* The interrupt endpoints: max packet size (bytes) and polling interval (ms), once for the
+ * descriptors and for opening them. */
+#define USBD_EP_VENDOR_MPS 64 /* one vendor report a packet */
+#define USBD_EP_VENDOR_IVAL 1
+#define USBD_EP_SENSOR_MPS 32 /* the HID sensor input report fits */
+#define USBD_EP_SENSOR_IVAL 4
 #define USBD_NUM_IFACES 2
+
+/* Where a control transfer is (USB 2.0 chapter 8.5.3). */
+typedef enum {
+    USBD_STAGE_IDLE = 0,   /* waiting for a SETUP */
+    USBD_STAGE_DATA_IN,    /* sending the data of a control read */
+    USBD_STAGE_STATUS_OUT, /* control read done: the host's zero-length OUT ends it */
+    USBD_STAGE_DATA_OUT,   /* receiving the data of a control write */
+    USBD_STAGE_STATUS_IN,  /* control write (or no data) done: our zero-length IN ends it */
+} usbd_stage_t;
 
 typedef struct {
     void *ctx;
@@ -64,7 +79,7 @@ typedef struct {
     uint8_t setup[8];
     uint8_t buf[256];
     uint16_t len, sent, out_len;
-    uint8_t stage; /* 0 idle, 1 data IN, 2 status OUT, 3 data OUT, 4 status IN */
+    usbd_stage_t stage;
     uint8_t zlp;
     uint32_t stalls;
 } usbd_t;

@@ -36,9 +36,11 @@ typedef struct {
     float rest_gyro;        /* rad/s, rest: gyro within this of its low-pass (0.035 = 2 deg/s) */
     float rest_acc;         /* m/s^2, rest: accelerometer within this of its low-pass (0.5) */
     float rest_time;        /* s, rest lasts this long before its bias is used (1.5) */
+    float rest_tau;         /* s, low-pass of gyro and accelerometer that rest is judged against (0.5) */
     float mag_norm_tol;     /* fraction, field norm off by more = disturbed (0.1) */
     float mag_dip_tol;      /* rad, dip angle off by more = disturbed (0.175 = 10 deg) */
     float mag_new_time;     /* s, a steady new field is accepted as the reference after (20) */
+    float mag_ref_tau;      /* s, the reference field's norm and dip follow an undisturbed field (30) */
     float corr_rate;        /* Hz, the corrections run at about this rate on the mean of the
                                samples in between (25): the cost per sample stays small */
     float mag_calib[12];    /* hard iron (3, uT) then soft iron (3x3 row-major): m = S (raw - h) */
@@ -97,6 +99,7 @@ typedef struct {
     int32_t rest_gyro_q24;      /* rad/s, Q7.24 (0.035) */
     int32_t rest_acc_q16;       /* m/s^2, Q16.16 (0.5) */
     uint32_t rest_time_us;      /* 1.5 s */
+    uint32_t rest_tau_us;       /* 0.5 s, the rest detector's low-pass */
     int32_t mag_norm_tol_q16;   /* fraction, Q16.16 (0.1) */
     int32_t mag_dip_tol_q29;    /* rad, Q3.29 (0.175) */
     uint32_t mag_new_time_us;   /* 20 s */
