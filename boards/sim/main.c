@@ -22,6 +22,7 @@
 #include "qtrack/hal.h"
 #include "sim_scenario.h"
 #include "sim_sensor.h"
+#include "opt.h"
 #include "poses.h"
 
 static struct {
@@ -176,40 +177,30 @@ int main(int argc, char **argv)
     double speed = 0; /* 0: as fast as possible; else times real time */
     B.seed = 1, B.nan_at = B.gap_at = B.sat_at = -1;
     B.prof = sim_noise_find("icm42688");
-    for (int i = 2; i < argc; i++) {
-        const char *o = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
-        if (!strcmp(o, "--start-paused")) paused = 1;
-        else if (!strcmp(o, "--realtime")) speed = 1;
-        else if (v && !strcmp(o, "--speed")) speed = atof(v), i++;
-        else if (v && !strcmp(o, "--rate")) rate = atof(v), i++;
-        else if (v && !strcmp(o, "--duration")) dur = atof(v), i++;
-        else if (v && !strcmp(o, "--seed")) B.seed = strtoull(v, NULL, 10), i++;
-        else if (v && !strcmp(o, "--nan-at")) B.nan_at = atof(v), i++;
-        else if (v && !strcmp(o, "--gap-at")) B.gap_at = atof(v), i++;
-        else if (v && !strcmp(o, "--sat-at")) B.sat_at = atof(v), i++;
-        else if (v && !strcmp(o, "--trace")) {
-            if (!(B.trace = fopen(v, "wb"))) {
-                fprintf(stderr, "qtrack-sim-board: %s: %s\n", v, strerror(errno));
-                return 2;
-            }
-            i++;
-        } else if (v && (!strcmp(o, "--imu-in") || !strcmp(o, "--imu-out"))) {
-            FILE **f = o[6] == 'i' ? &B.imu_in : &B.imu_out;
-            *f = fopen(v, o[6] == 'i' ? "rb" : "wb"), i++;
-            if (!*f) {
-                fprintf(stderr, "qtrack-sim-board: %s: %s\n", v, strerror(errno));
-                return 2;
-            }
-        } else if (v && !strcmp(o, "--noise")) {
-            B.prof = sim_noise_find(v), i++;
-            if (!B.prof) {
-                fprintf(stderr, "qtrack-sim-board: unknown noise profile '%s'\n", v);
-                return 2;
-            }
-        } else {
-            fprintf(stderr, "qtrack-sim-board: unexpected '%s'\n%s", o, usage);
-            return 2;
-        }
+    const char *trace = NULL, *imu_in = NULL, *imu_out = NULL, *noise = NULL;
+    int realtime = 0;
+    const host_opt_t opts[] = {HOST_FLAG("--start-paused", NULL, &paused), HOST_FLAG("--realtime", NULL, &realtime),
+                               HOST_NUM_GT("--speed", &speed, 0, 1e6), HOST_NUM("--rate", &rate, 1, QT_PROTO_MAX_RATE_HZ),
+                               HOST_NUM_GT("--duration", &dur, 0, 1e7), HOST_U64("--seed", &B.seed),
+                               HOST_NUM("--nan-at", &B.nan_at, 0, 1e7), HOST_NUM("--gap-at", &B.gap_at, 0, 1e7),
+                               HOST_NUM("--sat-at", &B.sat_at, 0, 1e7), HOST_STR("--trace", NULL, &trace),
+                               HOST_STR("--imu-in", NULL, &imu_in), HOST_STR("--imu-out", NULL, &imu_out),
+                               HOST_STR("--noise", NULL, &noise), HOST_OPT_END};
+    host_cmd_t cmd = {.prog = "qtrack-sim-board", .help = usage, .opts = opts};
+    int prc = host_opt_parse(&cmd, argc - 1, argv + 1);
+    if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
+    if (realtime) speed = 1;
+    if (trace && !(B.trace = fopen(trace, "wb"))) {
+        fprintf(stderr, "qtrack-sim-board: %s: %s\n", trace, strerror(errno));
+        return 2;
+    }
+    if ((imu_in && !(B.imu_in = fopen(imu_in, "rb"))) || (imu_out && !(B.imu_out = fopen(imu_out, "wb")))) {
+        fprintf(stderr, "qtrack-sim-board: %s: %s\n", imu_in && !B.imu_in ? imu_in : imu_out, strerror(errno));
+        return 2;
+    }
+    if (noise && !(B.prof = sim_noise_find(noise))) {
+        fprintf(stderr, "qtrack-sim-board: unknown noise profile '%s'\n", noise);
+        return 2;
     }
     if (!(rate >= 1 && rate <= QT_PROTO_MAX_RATE_HZ) || !(dur > 0)) {
         fprintf(stderr, "qtrack-sim-board: rate 1..%d Hz and a positive duration\n", QT_PROTO_MAX_RATE_HZ);

@@ -36,11 +36,19 @@ int host_parse_list(const char *s, double *v, int n)
     return *s == '\0' ? 0 : QT_EINVAL;
 }
 
+/* "qtrack CMD" or the program's own name */
+static const char *who(const host_cmd_t *c, char *b, size_t n)
+{
+    snprintf(b, n, "%s%s%s", c->prog ? c->prog : "qtrack", c->cmd ? " " : "", c->cmd ? c->cmd : "");
+    return b;
+}
+
 static int usage(const host_cmd_t *c, const char *fmt, const char *a, const char *b)
 {
-    fprintf(stderr, "qtrack %s: ", c->cmd);
+    char w[96];
+    fprintf(stderr, "%s: ", who(c, w, sizeof w));
     fprintf(stderr, fmt, a, b);
-    fprintf(stderr, "\n(qtrack %s --help lists the options)\n", c->cmd);
+    fprintf(stderr, "\n(%s --help lists the options)\n", w);
     return 2;
 }
 
@@ -52,11 +60,11 @@ static int in_range(const host_opt_t *o, double v)
 
 static int bad_range(const host_cmd_t *c, const host_opt_t *o, const char *arg)
 {
-    char r[96];
+    char r[96], w[96];
+    who(c, w, sizeof w);
     snprintf(r, sizeof r, "%s%.10g .. %.10g%s", o->excl_lo ? "above " : "", o->lo, o->hi,
              o->type == HOST_OPT_INT ? ", a whole number" : "");
-    fprintf(stderr, "qtrack %s: %s %s: out of range (want %s)\n(qtrack %s --help lists the options)\n", c->cmd,
-            o->name, arg, r, c->cmd);
+    fprintf(stderr, "%s: %s %s: out of range (want %s)\n(%s --help lists the options)\n", w, o->name, arg, r, w);
     return 2;
 }
 
@@ -90,10 +98,10 @@ static int take(const host_cmd_t *c, const host_opt_t *o, const char *arg)
         for (int k = o->n; k >= nmin && !got; k--)
             if (host_parse_list(arg, (double *)o->dst, k) == 0) got = k;
         if (!got) {
-            char want[64];
+            char want[64], w[96];
+            who(c, w, sizeof w);
             snprintf(want, sizeof want, "%d%s comma-separated numbers", o->n, nmin < o->n ? " (or fewer)" : "");
-            fprintf(stderr, "qtrack %s: %s wants %s, not '%s'\n(qtrack %s --help lists the options)\n", c->cmd, o->name,
-                    want, arg, c->cmd);
+            fprintf(stderr, "%s: %s wants %s, not '%s'\n(%s --help lists the options)\n", w, o->name, want, arg, w);
             return 2;
         }
         if (o->given) *o->given = got;

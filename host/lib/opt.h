@@ -29,6 +29,7 @@ typedef struct {
 
 typedef struct {
     const char *cmd;            /* "integrate": messages say "qtrack integrate: ..." */
+    const char *prog;           /* NULL: "qtrack"; else the program, and cmd NULL (a board) */
     const char *help;           /* the help page (-h, --help; on stderr after a usage error) */
     const host_opt_t *opts;     /* ended by an entry with name NULL */
     const char **pos;           /* positional arguments go here ("-" counts as one) */

@@ -10,7 +10,8 @@ add_test(NAME host_csv_fuzz COMMAND test_csv 3000 WORKING_DIRECTORY ${CMAKE_CURR
 # every command's help page and numeric options (docs/host.md), and the device's reasons for
 # refusing an upload printed by the tool
 add_test(NAME host_cli_options
-         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_options.py $<TARGET_FILE:qtrack>)
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_options.py $<TARGET_FILE:qtrack>
+                 $<TARGET_FILE:qtrack-sim-board>)
 add_test(NAME host_upload_errors
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_upload_errors.py $<TARGET_FILE:qtrack>
                  $<TARGET_FILE:qtrack-sim-board>)

@@ -6,7 +6,10 @@ the option, exit code 2 (a usage error), before any work is done. The numeric op
 listed here from the documentation; the scenario options of `qtrack sim` come from each
 scenario's own help page. Unknown options and a missing value are usage errors too.
 
-usage: test_cli_options.py QTRACK
+The simulated board's own options (qtrack-sim-board) go through the same parser and are
+checked the same way.
+
+usage: test_cli_options.py QTRACK SIM_BOARD
 """
 import os
 import re
@@ -16,7 +19,7 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from testlib import check, finish  # noqa: E402
 
-QT = sys.argv[1]
+QT, BOARD = sys.argv[1], sys.argv[2]
 
 
 def run(*args):
@@ -105,5 +108,14 @@ rc, _, err = run("plot", "log.csv", "-o", "x.jpg")
 check(rc == 2 and "jpg" in err and "png" in err, "plot -o x.jpg names the unsupported format: %r" % err.strip())
 rc, _, err = run("fuse", "a.csv", "b.csv")
 check(rc == 2 and "b.csv" in err, "a second input file is named: %r" % err.strip())
+
+# the simulated board
+for opt in ["--speed", "--rate", "--duration", "--seed", "--nan-at", "--gap-at", "--sat-at"]:
+    for v in ["abc", "", "nan", "1e999"]:
+        p = subprocess.run([BOARD, "shoulder", opt, v], capture_output=True, text=True, timeout=60, input="")
+        check(p.returncode == 2 and opt in p.stderr and not p.stdout,
+              "qtrack-sim-board %s %r: exit %d, %r" % (opt, v, p.returncode, p.stderr.strip()[:100]))
+p = subprocess.run([BOARD, "shoulder", "--rate", "0"], capture_output=True, text=True, timeout=60, input="")
+check(p.returncode == 2 and "range" in p.stderr, "qtrack-sim-board --rate 0: %r" % p.stderr.strip())
 
 finish("test_cli_options")
