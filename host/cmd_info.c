@@ -61,12 +61,8 @@ int cmd_info(int argc, char **argv)
     host_cmd_t c = {.cmd = "info", .help = info_help, .opts = opts};
     int prc = host_opt_parse(&c, argc, argv);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
-    char msg[300];
-    host_link_t *l = host_link_open(dev, msg, sizeof msg);
-    if (!l) {
-        fprintf(stderr, "qtrack info: %s\n", msg);
-        return 1;
-    }
+    host_link_t *l = host_link_open_for("info", dev);
+    if (!l) return 1;
     int rc = 0;
     uint8_t rep[QT_PROTO_REPORT_LEN];
     qt_proto_info_t in;

@@ -59,12 +59,8 @@ static int stream_run(const stream_opts_t *so)
 {
     const char *cmd = so->rec ? "record" : "stream", *dev = so->dev, *out = so->out;
     double duration = so->duration;
-    char msg[300];
-    host_link_t *l = host_link_open(dev, msg, sizeof msg);
-    if (!l) {
-        fprintf(stderr, "qtrack %s: %s\n", cmd, msg);
-        return 1;
-    }
+    host_link_t *l = host_link_open_for(cmd, dev);
+    if (!l) return 1;
     int rc = 0;
     uint8_t rep[QT_PROTO_REPORT_LEN];
     int rec = so->rec;

@@ -24,12 +24,8 @@ int cmd_tare(int argc, char **argv)
     host_cmd_t c = {.cmd = "tare", .help = tare_help, .opts = opts};
     int prc = host_opt_parse(&c, argc, argv);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
-    char msg[300];
-    host_link_t *l = host_link_open(dev, msg, sizeof msg);
-    if (!l) {
-        fprintf(stderr, "qtrack tare: %s\n", msg);
-        return 1;
-    }
+    host_link_t *l = host_link_open_for("tare", dev);
+    if (!l) return 1;
     uint8_t rep[QT_PROTO_REPORT_LEN];
     qt_proto_tare_t t = {clear ? QT_PROTO_TARE_CLEAR : QT_PROTO_TARE_NOW, {0, 0, 0, 0}};
     qt_proto_enc_tare(&t, rep);

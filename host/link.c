@@ -202,6 +202,14 @@ host_link_t *host_link_open(const char *uri, char *msg, size_t msglen)
     return NULL;
 }
 
+host_link_t *host_link_open_for(const char *cmd, const char *uri)
+{
+    char msg[300];
+    host_link_t *l = host_link_open(uri, msg, sizeof msg);
+    if (!l) fprintf(stderr, "qtrack %s: %s\n", cmd, msg);
+    return l;
+}
+
 void host_link_close(host_link_t *l)
 {
     if (!l) return;

@@ -33,6 +33,8 @@ int host_hid_list(host_hid_info_t *out, int max);
  * and what to do. */
 host_link_t *host_link_open(const char *uri, char *msg, size_t msglen);
 void host_link_close(host_link_t *l);
+/* host_link_open for command `cmd`: NULL after "qtrack CMD: why" on stderr. */
+host_link_t *host_link_open_for(const char *cmd, const char *uri);
 /* Next input report (64 bytes) within timeout_ms (-1 forever): 1, 0 timeout, -1 link
  * closed or failed (msg). */
 int host_link_input(host_link_t *l, uint8_t *rep, int timeout_ms);
