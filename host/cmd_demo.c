@@ -64,12 +64,6 @@ static void on_sample(void *ctx, const host_sample_t *s)
     }
 }
 
-static double mono(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
 
 int cmd_demo(int argc, char **argv)
 {
@@ -87,7 +81,8 @@ int cmd_demo(int argc, char **argv)
         fprintf(stderr, "qtrack demo: need --learn > 1 s and --duration > learn + 5 s\n");
         return 2;
     }
-    double t0 = mono();
+    if (host_out_check(out, NULL, 0, "qtrack demo")) return 2;
+    double t0 = host_mono_s();
     char uri[160], msg[300];
     snprintf(uri, sizeof uri, "sim:shoulder,--seed=7,--duration=%g,--speed=15,--start-paused,--noise=icm42688", dur);
     host_link_t *l = host_link_open(uri, msg, sizeof msg);
@@ -176,7 +171,7 @@ int cmd_demo(int argc, char **argv)
     printf("after the upload: %lu samples checked, %.1f%% inside, %lu excursions outside the learned range\n", d.after,
            d.after ? 100.0 * (double)d.after_inside / (double)d.after : 0, d.violations);
     printf("log: %s (t,seq,qw,qx,qy,qz,inside,margin_deg,flags), model %s, plot %s; %.1f s wall time\n", out, mpath,
-           ppath, mono() - t0);
+           ppath, host_mono_s() - t0);
     free(d.q);
     return 0;
 }

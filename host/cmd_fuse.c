@@ -10,6 +10,7 @@
 #include "csv.h"
 #include "magcal.h"
 #include "opt.h"
+#include "poses.h"
 #include "out.h"
 #include "qtrack/fusion.h"
 
@@ -65,6 +66,8 @@ int cmd_fuse(int argc, char **argv)
     fuse_opts_t o;
     int rc = fuse_parse(argc, argv, &o);
     if (rc) return rc == HOST_OPT_HELP ? 0 : rc;
+    const char *ins[2] = {o.in, o.settings};
+    if (host_out_check(o.out, ins, 2, "qtrack fuse")) return 2;
     return fuse_run(&o);
 }
 
@@ -126,6 +129,8 @@ static int fuse_run(const fuse_opts_t *fo)
     sx.rest_acc_q16 = (int32_t)llround(set.rest_acc * 65536.0), sx.mag_norm_tol_q16 = (int32_t)llround(set.mag_norm_tol * 65536.0);
     sx.mag_dip_tol_q29 = (int32_t)llround(set.mag_dip_tol * 536870912.0);
     sx.corr_interval_us = (uint32_t)llround(1e6 / (set.corr_rate > 0 ? set.corr_rate : 25));
+    sx.acc_min_q16 = (int32_t)llround(set.acc_min * 9.81 * 65536.0), sx.acc_max_q16 = (int32_t)llround(set.acc_max * 9.81 * 65536.0);
+    sx.gyro_max_q24 = qt_fix_sat32(llround(set.gyro_max * 16777216.0));
     for (int k = 0; k < 12; k++) sx.mag_calib_q16[k] = qt_fix_sat32(llround(set.mag_calib[k] * 65536.0));
     qt_fusionx_init(&fx, mode, &sx);
     double tp = 0;
@@ -218,16 +223,28 @@ static int read_series(const char *path, series_t *s, const char *who)
             }
         }
         s->t[s->n] = v[0];
-        s->q[s->n] = qt_quatd_make(v[1], v[2], v[3], v[4]);
+        s->q[s->n] = qt_quatd_make(NAN, NAN, NAN, NAN); /* unknown (an empty field) */
+        if (!isnan(v[1]) && !isnan(v[2]) && !isnan(v[3]) && !isnan(v[4]) && host_quat_fields(v + 1, &s->q[s->n])) {
+            rc = host_csv_fail(&c, col[1], "not a rotation: the quaternion is zero (or nearly)");
+            break;
+        }
         s->mv[s->n] = col[5] < 0 ? -1 : isnan(v[5]) ? 0 : (v[5] == 1);
         s->n++;
     }
     if (rc < 0) {
         fprintf(stderr, "%s: %s\n", who, c.err);
         host_csv_close(&c);
+        free(s->t), free(s->q), free(s->mv);
+        memset(s, 0, sizeof *s);
         return rc == -EIO ? 1 : 2;
     }
     host_csv_close(&c);
+    if (s->n == 0) {
+        fprintf(stderr, "%s: %s: no rows\n", who, path);
+        free(s->t), free(s->q), free(s->mv);
+        memset(s, 0, sizeof *s);
+        return 2;
+    }
     return 0;
 }
 

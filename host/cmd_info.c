@@ -61,8 +61,9 @@ int cmd_info(int argc, char **argv)
     host_cmd_t c = {.cmd = "info", .help = info_help, .opts = opts};
     int prc = host_opt_parse(&c, argc, argv);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
-    host_link_t *l = host_link_open_for("info", dev);
-    if (!l) return 1;
+    int orc;
+    host_link_t *l = host_link_open_for("info", dev, &orc);
+    if (!l) return orc;
     int rc = 0;
     uint8_t rep[QT_PROTO_REPORT_LEN];
     qt_proto_info_t in;

@@ -106,6 +106,7 @@ int cmd_integrate(int argc, char **argv)
     integrate_opts_t o;
     int rc = integrate_parse(argc, argv, &o);
     if (rc) return rc == HOST_OPT_HELP ? 0 : rc;
+    if (host_out_check(o.out, &o.in, 1, "qtrack integrate")) return 2;
     return integrate_run(&o);
 }
 

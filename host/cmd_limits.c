@@ -64,6 +64,8 @@ static int parse_cols(const char *s, char buf[4][32], const char *cols[4])
         memcpy(buf[k], p, len);
         buf[k][len] = '\0';
         cols[k] = buf[k];
+        for (int j = 0; j < k; j++)
+            if (!strcmp(buf[j], buf[k])) return QT_EINVAL; /* four different columns */
         p = e ? e + 1 : p + len;
     }
     return 0;
@@ -138,7 +140,7 @@ int cmd_learn(int argc, char **argv)
         o.ref = qt_quatd_make(ref[0], ref[1], ref[2], ref[3]), o.have_ref = 1;
     }
     if (cols_s && parse_cols(cols_s, colbuf, cols)) {
-        fprintf(stderr, "qtrack learn: --columns wants four names, e.g. rw,rx,ry,rz, not '%s'\n", cols_s);
+        fprintf(stderr, "qtrack learn: --columns wants four different names, e.g. rw,rx,ry,rz, not '%s'\n", cols_s);
         return 2;
     }
     if (axis_s) {
@@ -149,6 +151,13 @@ int cmd_learn(int argc, char **argv)
         o.axis = axis_s[0] - 'x';
     }
     if (g_dilate || g_pool || g_twist) o.max_share = 0; /* set by hand: no schedule */
+    if (o.dilate_deg > o.pool_deg) {
+        /* a cell is kept with the twist range pooled within --pool: beyond it there is none */
+        fprintf(stderr, "qtrack learn: --dilate %g is wider than --pool %g: cells beyond the pool have no twist range "
+                        "to keep; raise --pool too\n", o.dilate_deg, o.pool_deg);
+        return 2;
+    }
+    if (host_out_check(out, files, nf, "qtrack learn")) return 2;
     if (!nf) {
         fprintf(stderr, "qtrack learn: no pose files\n\n%s", learn_help);
         return 2;
@@ -161,9 +170,15 @@ int cmd_learn(int argc, char **argv)
             host_poses_free(&p);
             return rc;
         }
+        if (p.n == before) {
+            fprintf(stderr, "qtrack learn: %s: no poses (a header only, or every %s..%s field empty)\n", files[k],
+                    cols[0], cols[3]);
+            host_poses_free(&p);
+            return 2;
+        }
         /* each file's chain starts in the reference's (or the first file's) hemisphere */
         qt_quatd_t r0 = o.have_ref ? o.ref : p.q[0];
-        host_hemi_chain(p.q + before, p.n - before, p.n > before ? &r0 : NULL);
+        host_hemi_chain(p.q + before, p.n - before, &r0);
     }
     if (p.n == 0) {
         fprintf(stderr, "qtrack learn: no poses in the input\n");
@@ -214,19 +229,25 @@ int cmd_check(int argc, char **argv)
     int prc = host_opt_parse(&c, argc, argv);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
     if (cols_s && parse_cols(cols_s, colbuf, cols)) {
-        fprintf(stderr, "qtrack check: --columns wants four names, e.g. rw,rx,ry,rz, not '%s'\n", cols_s);
+        fprintf(stderr, "qtrack check: --columns wants four different names, e.g. rw,rx,ry,rz, not '%s'\n", cols_s);
         return 2;
     }
     if (nf != 2) {
         fprintf(stderr, "qtrack check: need MODEL.qvol and POSES.csv\n\n%s", check_help);
         return 2;
     }
+    if (host_out_check(out, files, 2, "qtrack check")) return 2;
     static uint8_t blob[QT_QVOL_HEADER_LEN + QT_QVOL_MAX_LEN];
     qt_qvol_t m;
     int rc = read_model(files[0], blob, sizeof blob, &m, "qtrack check");
     if (rc) return rc;
     host_poses_t p = {0};
     if ((rc = host_poses_read(&p, files[1], cols, 0, "qtrack check")) != 0) return rc;
+    if (p.n == 0) {
+        fprintf(stderr, "qtrack check: %s: no poses (a header only, or every %s..%s field empty)\n", files[1], cols[0],
+                cols[3]);
+        return 2;
+    }
     host_out_t f;
     if (host_out_open(&f, out) != 0) {
         host_poses_free(&p);
@@ -275,7 +296,7 @@ int cmd_eval_limits(int argc, char **argv)
     int prc = host_opt_parse(&c, argc, argv);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
     if (cols_s && parse_cols(cols_s, colbuf, cols)) {
-        fprintf(stderr, "qtrack eval-limits: --columns wants four names, e.g. rw,rx,ry,rz, not '%s'\n", cols_s);
+        fprintf(stderr, "qtrack eval-limits: --columns wants four different names, e.g. rw,rx,ry,rz, not '%s'\n", cols_s);
         return 2;
     }
     long nrand = nr;
@@ -293,6 +314,11 @@ int cmd_eval_limits(int argc, char **argv)
             host_poses_free(&p);
             return rc;
         }
+    if (p.n == 0) {
+        fprintf(stderr, "qtrack eval-limits: no held-out poses in the files (a header only, or every %s..%s field "
+                        "empty)\n", cols[0], cols[3]);
+        return 2;
+    }
     size_t in = 0, agree = 0;
     for (size_t i = 0; i < p.n; i++) {
         int a = qt_qvol_check(&m, to_f(p.q[i]), NULL), b = qt_qvol_checkx(&m, to_x(p.q[i]), NULL);

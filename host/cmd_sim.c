@@ -164,6 +164,7 @@ int cmd_sim(int argc, char **argv)
         }
         replay_path = pos[0];
     }
+    if (host_out_check(outpath, &replay_path, replay_path ? 1 : 0, "qtrack sim")) return 2;
     if (noise && !(prof = sim_noise_find(noise))) {
         fprintf(stderr, "qtrack sim: unknown noise profile '%s' (ideal|mpu6050|icm42688|bmi270|lsm6dso)\n", noise);
         return 2;

@@ -22,6 +22,8 @@ static const char stream_help[] =
     "gaps, pose, limit state). Ctrl-C ends it and closes the log, one row a sample:\n"
     "t,seq,qw,qx,qy,qz,inside,margin_deg,flags (inside -1: no model loaded).\n"
     "  --duration S   stop after S seconds of device time from the first sample\n"
+    "  --stall S      end with an error when no report comes for S seconds (default: 10, or\n"
+    "                 eight reports' time at a slow rate); Ctrl-C, SIGTERM and SIGHUP end it too\n"
     "  -o LOG.csv     the log (written whole: it appears when the stream ends)\n"
     "\n" HOST_DEVICE_HELP;
 
@@ -32,6 +34,7 @@ static const char record_help[] =
     "writes the training poses for `qtrack learn`: t,qw,qx,qy,qz, one row a sample (samples\n"
     "whose reading was refused, flag 0x20, are left out).\n"
     "  --duration S   stop after S seconds of device time from the first sample\n"
+    "  --stall S      end with an error when no report comes for S seconds (default 10)\n"
     "\n" HOST_DEVICE_HELP;
 
 /* record: the poses for learn */
@@ -52,6 +55,7 @@ static int set_record(host_link_t *l, uint8_t op)
 typedef struct {
     const char *dev, *out;
     double duration; /* s of device time, 0: until Ctrl-C */
+    double stall;    /* s without a report that end the stream, 0: automatic */
     int rec;
 } stream_opts_t;
 
@@ -59,8 +63,12 @@ static int stream_run(const stream_opts_t *so)
 {
     const char *cmd = so->rec ? "record" : "stream", *dev = so->dev, *out = so->out;
     double duration = so->duration;
-    host_link_t *l = host_link_open_for(cmd, dev);
-    if (!l) return 1;
+    /* SIGTERM (systemd, timeout) and SIGHUP (a closed terminal) end the stream as Ctrl-C does:
+     * the log closed and complete */
+    signal(SIGINT, on_sigint), signal(SIGTERM, on_sigint), signal(SIGHUP, on_sigint);
+    int orc;
+    host_link_t *l = host_link_open_for(cmd, dev, &orc);
+    if (!l) return orc;
     int rc = 0;
     uint8_t rep[QT_PROTO_REPORT_LEN];
     int rec = so->rec;
@@ -90,21 +98,34 @@ static int stream_run(const stream_opts_t *so)
             in.mode == 0 ? "gyro" : in.mode == 1 ? "6D" : "9D");
     host_stream_t s;
     host_stream_init(&s, out && !rec ? o.f : NULL);
-    signal(SIGINT, on_sigint);
-    int gone = 0;
+    /* a device that stops sending while its port stays open: a stall, reported, not a hang
+     * (a report carries up to 4 samples, so at a low rate reports come seldom) */
+    double stall = so->stall > 0 ? so->stall : in.rate_hz ? 32.0 / in.rate_hz : 10;
+    if (!(so->stall > 0) && stall < 10) stall = 10;
+    double last_rep = host_mono_s();
+    int gone = 0, stalled = 0;
     while (!stop_flag) {
         int r = host_link_input(l, rep, 500);
         if (r < 0) {
             gone = 1;
             break;
         }
-        if (r == 1) host_stream_report(&s, rep, rec ? pose_row : NULL, rec ? o.f : NULL);
+        if (r == 1) last_rep = host_mono_s(), host_stream_report(&s, rep, rec ? pose_row : NULL, rec ? o.f : NULL);
+        else if (host_mono_s() - last_rep > stall) {
+            stalled = 1;
+            break;
+        }
         host_stream_status(&s, stderr);
         if (duration > 0 && s.n && s.last.t - s.t_first >= duration) break; /* S seconds of device time */
     }
     if (rec && !gone) (void)set_record(l, QT_PROTO_REC_STOP);
     host_stream_status_end(&s, stderr);
     fprintf(stderr, "%lu samples, %lu lost, %lu rejected reports\n", s.n, s.lost, s.bad + host_link_dropped(l));
+    if (stalled) {
+        fprintf(stderr, "qtrack %s: %s sent nothing for %.0f s: stopped (--stall S waits longer)%s%s\n", cmd,
+                dev ? dev : "the USB device", stall, out ? "; the log holds every sample received: " : "", out ? out : "");
+        rc = 1;
+    }
     if (gone) { /* unplugged, reset or ended: what arrived is kept */
         fprintf(stderr, "qtrack %s: %s: the device went away (%s)%s%s\n", cmd, dev ? dev : "the USB device",
                 host_link_error(l), out ? "; the log holds every sample received: " : "", out ? out : "");
@@ -117,9 +138,10 @@ static int stream_run(const stream_opts_t *so)
 
 static int stream_cmd(int argc, char **argv, int rec)
 {
-    stream_opts_t o = {NULL, NULL, 0, rec};
+    stream_opts_t o = {NULL, NULL, 0, 0, rec};
     const host_opt_t opts[] = {HOST_STR("--device", "-d", &o.dev), HOST_STR("--output", "-o", &o.out),
-                               HOST_NUM_GT("--duration", &o.duration, 0, 1e9), HOST_OPT_END};
+                               HOST_NUM_GT("--duration", &o.duration, 0, 1e9), HOST_NUM_GT("--stall", &o.stall, 0, 1e6),
+                               HOST_OPT_END};
     host_cmd_t c = {.cmd = rec ? "record" : "stream", .help = rec ? record_help : stream_help, .opts = opts};
     int prc = host_opt_parse(&c, argc, argv);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
@@ -127,6 +149,7 @@ static int stream_cmd(int argc, char **argv, int rec)
         fprintf(stderr, "qtrack record: where to? (-o POSES.csv)\n");
         return 2;
     }
+    if (host_out_check(o.out, NULL, 0, rec ? "qtrack record" : "qtrack stream")) return 2;
     return stream_run(&o);
 }
 

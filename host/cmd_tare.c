@@ -24,8 +24,9 @@ int cmd_tare(int argc, char **argv)
     host_cmd_t c = {.cmd = "tare", .help = tare_help, .opts = opts};
     int prc = host_opt_parse(&c, argc, argv);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
-    host_link_t *l = host_link_open_for("tare", dev);
-    if (!l) return 1;
+    int orc;
+    host_link_t *l = host_link_open_for("tare", dev, &orc);
+    if (!l) return orc;
     uint8_t rep[QT_PROTO_REPORT_LEN];
     qt_proto_tare_t t = {clear ? QT_PROTO_TARE_CLEAR : QT_PROTO_TARE_NOW, {0, 0, 0, 0}};
     qt_proto_enc_tare(&t, rep);

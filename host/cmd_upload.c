@@ -58,8 +58,9 @@ int cmd_upload(int argc, char **argv)
         fprintf(stderr, "qtrack upload: %s: not a valid model: %s\n", file, qt_err_str(e));
         return 2;
     }
-    host_link_t *l = host_link_open_for("upload", dev);
-    if (!l) return 1;
+    int orc;
+    host_link_t *l = host_link_open_for("upload", dev, &orc);
+    if (!l) return orc;
     char msg[300];
     int rc = 0;
     if (host_upload(l, blob, (uint32_t)n, msg, sizeof msg)) {

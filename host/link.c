@@ -6,6 +6,7 @@
 
 #include <errno.h>
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <limits.h>
 #include <poll.h>
 #include <signal.h>
@@ -103,12 +104,22 @@ static host_link_t *open_sim(const char *spec, char *msg, size_t msglen)
 
 static host_link_t *open_serial(const char *path, char *msg, size_t msglen)
 {
-    int fd = open(path, O_RDWR | O_NOCTTY);
+    int fd = open(path, O_RDWR | O_NOCTTY | O_NONBLOCK);
     if (fd < 0) {
         snprintf(msg, msglen, "serial:%s: cannot open: %s%s", path, strerror(errno),
                  errno == EACCES ? " (add yourself to the dialout group)" : "");
         return NULL;
     }
+    /* only a terminal or a character device is a serial port: a regular file (a typo, a
+     * log) must not be written to */
+    struct stat st;
+    if (fstat(fd, &st) != 0 || !S_ISCHR(st.st_mode)) {
+        snprintf(msg, msglen, "serial:%s: not a serial port (a tty or a character device); nothing written to it", path);
+        close(fd);
+        return NULL;
+    }
+    int fl = fcntl(fd, F_GETFL);
+    if (fl >= 0) fcntl(fd, F_SETFL, fl & ~O_NONBLOCK);
     struct termios t;
     if (tcgetattr(fd, &t) == 0) {
         cfmakeraw(&t);
@@ -202,11 +213,37 @@ host_link_t *host_link_open(const char *uri, char *msg, size_t msglen)
     return NULL;
 }
 
-host_link_t *host_link_open_for(const char *cmd, const char *uri)
+int host_link_uri_check(const char *uri, char *msg, size_t msglen)
+{
+    unsigned vid, pid;
+    char rest[2];
+    if (!uri) return 0;
+    if (!strncmp(uri, "sim:", 4) && uri[4] && uri[4] != ',') return 0;
+    if (!strncmp(uri, "serial:", 7) && uri[7]) return 0;
+    if (!strncmp(uri, "hid:", 4)) {
+        int k = sscanf(uri + 4, "%x:%x%1s", &vid, &pid, rest);
+        if (k >= 2 && vid <= 0xFFFF && pid <= 0xFFFF && (k == 2 || rest[0] == ':')) return 0;
+        snprintf(msg, msglen, "-d %s: want hid:VID:PID[:SERIAL], VID and PID in hex (hid:1209:0001)", uri);
+        return QT_EINVAL;
+    }
+    snprintf(msg, msglen, "-d %s: not a device name (sim:SCENARIO, serial:PATH or hid:VID:PID[:SERIAL])", uri);
+    return QT_EINVAL;
+}
+
+host_link_t *host_link_open_for(const char *cmd, const char *uri, int *exit_code)
 {
     char msg[300];
+    *exit_code = 1;
+    if (host_link_uri_check(uri, msg, sizeof msg)) {
+        fprintf(stderr, "qtrack %s: %s\n", cmd, msg);
+        *exit_code = 2; /* a usage error */
+        return NULL;
+    }
     host_link_t *l = host_link_open(uri, msg, sizeof msg);
-    if (!l) fprintf(stderr, "qtrack %s: %s\n", cmd, msg);
+    if (!l) {
+        fprintf(stderr, "qtrack %s: %s\n", cmd, msg);
+        if (!strncmp(msg, "serial:", 7) && strstr(msg, "not a serial port")) *exit_code = 2;
+    }
     return l;
 }
 
@@ -254,6 +291,8 @@ static int pump(host_link_t *l, int want, int timeout_ms)
     for (;;) {
         if (want == 0 && l->qn) return 1;
         if (want && l->have_answer) return 1;
+        /* a deadline is a deadline, however much arrives (a port that streams junk) */
+        if (timeout_ms >= 0 && now_ms() >= deadline) return 0;
         /* complete frames in the buffer */
         uint8_t *z = memchr(l->buf, 0, l->len);
         if (z) {

@@ -33,8 +33,11 @@ int host_hid_list(host_hid_info_t *out, int max);
  * and what to do. */
 host_link_t *host_link_open(const char *uri, char *msg, size_t msglen);
 void host_link_close(host_link_t *l);
-/* host_link_open for command `cmd`: NULL after "qtrack CMD: why" on stderr. */
-host_link_t *host_link_open_for(const char *cmd, const char *uri);
+/* Whether uri is a device name at all (sim:, serial:, hid:VID:PID); 0 or QT_EINVAL (msg). */
+int host_link_uri_check(const char *uri, char *msg, size_t msglen);
+/* host_link_open for command `cmd`: NULL after "qtrack CMD: why" on stderr, with the exit
+ * code in *exit_code (2 for a malformed name or a path that is no serial port, else 1). */
+host_link_t *host_link_open_for(const char *cmd, const char *uri, int *exit_code);
 /* Next input report (64 bytes) within timeout_ms (-1 forever): 1, 0 timeout, -1 link
  * closed or failed (msg). */
 int host_link_input(host_link_t *l, uint8_t *rep, int timeout_ms);

@@ -11,6 +11,7 @@
 #include "cmd.h"
 #include "csv.h"
 #include "opt.h"
+#include "out.h"
 #include "qtrack/err.h"
 
 /* Solves the n x n system a x = b (a row-major, overwritten) by Gaussian elimination with
@@ -165,7 +166,7 @@ int host_settings_read(const char *path, qt_fusion_settings_t *s, char *msg, siz
 #define K(n) {#n, offsetof(qt_fusion_settings_t, n)}
         K(tau_acc),      K(tau_mag),     K(tau_bias),     K(bias_max),     K(rest_gyro), K(rest_acc),
         K(rest_time),    K(rest_tau),    K(mag_norm_tol), K(mag_dip_tol), K(mag_new_time), K(mag_ref_tau),
-        K(corr_rate),
+        K(corr_rate),    K(acc_min),     K(acc_max),      K(gyro_max),
 #undef K
     };
     char line[512];
@@ -236,6 +237,7 @@ int cmd_calibrate_mag(int argc, char **argv)
         fprintf(stderr, "qtrack calibrate-mag: need IN.csv\n\n%s", magcal_help);
         return 2;
     }
+    if (host_out_check(out, &in, 1, "qtrack calibrate-mag")) return 2;
     host_csv_t c;
     int rc = host_csv_open(&c, in);
     int col[3] = {-1, -1, -1};

@@ -1,4 +1,5 @@
 /* qtrack: the host tool. */
+#include <errno.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -59,7 +60,16 @@ int main(int argc, char **argv)
         return 0;
     }
     for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
-        if (!strcmp(argv[1], commands[i].name)) return commands[i].run(argc - 1, argv + 1);
+        if (!strcmp(argv[1], commands[i].name)) {
+            int rc = commands[i].run(argc - 1, argv + 1);
+            /* a result printed on stdout that could not be written is a failure (a full disk,
+             * /dev/full, a closed pipe), never exit 0 with the report lost */
+            if (fflush(stdout) != 0 || ferror(stdout)) {
+                fprintf(stderr, "qtrack %s: cannot write the output: %s\n", argv[1], strerror(errno ? errno : EIO));
+                if (rc == 0) rc = 1;
+            }
+            return rc;
+        }
     fprintf(stderr, "qtrack: unknown command '%s'\n\n", argv[1]);
     usage(stderr);
     return 2;

@@ -20,6 +20,7 @@
 #include "csv.h"
 #include "learn.h"
 #include "opt.h"
+#include "out.h"
 #include "plot.h"
 #include "poses.h"
 #include "qtrack/qvol.h"
@@ -183,6 +184,8 @@ int cmd_plot(int argc, char **argv)
     host_plot_opts_t o;
     int rc = plot_parse(argc, argv, &o);
     if (rc) return rc == HOST_OPT_HELP ? 0 : rc;
+    const char *ins[2] = {o.in, o.model};
+    if (host_out_check(o.out, ins, 2, "qtrack plot")) return 2;
     return host_plot_run(&o);
 }
 

@@ -10,7 +10,7 @@
 #include "qtrack/crc.h"
 #include "qtrack/err.h"
 
-static double now_s(void)
+double host_mono_s(void)
 {
     struct timespec t;
     clock_gettime(CLOCK_MONOTONIC, &t);
@@ -62,7 +62,7 @@ int host_stream_report(host_stream_t *s, const uint8_t *rep, host_sample_cb cb, 
 
 void host_stream_status(host_stream_t *s, FILE *f)
 {
-    double now = now_s();
+    double now = host_mono_s();
     if (!s->st_wall) s->st_wall = now, s->st_t = s->t_first, s->st_n = s->n ? 1 : 0, s->st_tty = isatty(fileno(f));
     int tty = s->st_tty;
     if (now - s->st_wall < (tty ? 0.25 : 10.0)) return;

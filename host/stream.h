@@ -31,6 +31,9 @@ typedef struct {
     int st_open; /* a line rewritten in place is on the terminal */
 } host_stream_t;
 
+/* Monotonic seconds (for the status line, stalls, timing). */
+double host_mono_s(void);
+
 typedef void (*host_sample_cb)(void *ctx, const host_sample_t *s);
 
 void host_stream_init(host_stream_t *s, FILE *log); /* writes the log header */

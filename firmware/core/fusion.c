@@ -41,8 +41,12 @@ void qt_fusion_defaults(qt_fusion_settings_t *s)
     s->mag_new_time = 20.0f;
     s->mag_ref_tau = 30.0f;
     s->corr_rate = 25.0f;
+    s->acc_min = 0.02f, s->acc_max = 8.0f;
+    s->gyro_max = 70.0f;
     s->mag_calib[3] = s->mag_calib[7] = s->mag_calib[11] = 1.0f; /* soft iron identity */
 }
+
+#define G_MS2 9.81f /* 1 g, m/s^2 (docs/conventions.md) */
 
 void qt_fusion_init(qt_fusion_t *f, qt_fusion_mode_t mode, const qt_fusion_settings_t *s)
 {
@@ -51,6 +55,8 @@ void qt_fusion_init(qt_fusion_t *f, qt_fusion_mode_t mode, const qt_fusion_setti
     else qt_fusion_defaults(&f->set);
     f->mode = mode;
     f->q_gyr = f->q_acc = f->q_mag = fq_identity();
+    float lo = f->set.acc_min * G_MS2, hi = f->set.acc_max * G_MS2;
+    f->acc_min2 = lo * lo, f->acc_max2 = hi * hi;
 }
 
 /* Butterworth second-order low-pass with cut-off sqrt(2)/(2 pi tau), bilinear transform */
@@ -94,6 +100,10 @@ static qt_vec3_t calib_mag(const qt_fusion_settings_t *s, qt_vec3_t m)
     return fv_make(c[3] * x + c[4] * y + c[5] * z, c[6] * x + c[7] * y + c[8] * z, c[9] * x + c[10] * y + c[11] * z);
 }
 
+/* A sample that can stand for gravity: acc_min2 <= |a|^2 <= acc_max2 (NaN passes, and makes
+ * its window a bad one) */
+static int usable(const qt_fusion_t *f, float a2) { return !(a2 < f->acc_min2) && !(a2 > f->acc_max2); }
+
 static void start(qt_fusion_t *f, qt_vec3_t acc, float dt)
 {
     if (dt > 0) lp_design(f, dt); /* else at the first update */
@@ -107,7 +117,7 @@ static void start(qt_fusion_t *f, qt_vec3_t acc, float dt)
 
 void qt_fusion_align(qt_fusion_t *f, qt_vec3_t acc, const qt_vec3_t *mag)
 {
-    if (!finite3(acc) || f->mode == QT_FUSION_GYRO || fv_norm(acc) == 0) return;
+    if (!finite3(acc) || f->mode == QT_FUSION_GYRO || !usable(f, fv_dot(acc, acc))) return; /* later, then */
     start(f, acc, 0);
     qt_vec3_t ae = fv_normalize(acc);
     float qw = sqrtf((ae.z + 1) * 0.5f);
@@ -177,7 +187,8 @@ static void rest_step(qt_fusion_t *f, qt_vec3_t g, qt_vec3_t a, float dt)
 static void correct(qt_fusion_t *f, const qt_vec3_t *mag)
 {
     const qt_fusion_settings_t *s = &f->set;
-    float dt = f->sum_dt, inv = 1.0f / (float)f->sum_n;
+    int used = f->sum_n - (f->mode == QT_FUSION_GYRO ? 0 : f->sum_out), impact = f->sum_out > 0;
+    float dt = f->sum_dt, inv = 1.0f / (float)(used > 0 ? used : 1);
     f->nc++;
     f->q_gyr = fq_normalize(f->q_gyr);
     /* the window's mean gyro from the rotation it made: 2 vec(q0* q) / dt + bias */
@@ -190,10 +201,12 @@ static void correct(qt_fusion_t *f, const qt_vec3_t *mag)
     qt_vec3_t ai = fv_scale(f->mode == QT_FUSION_GYRO ? f->ab_sum : f->acc_sum, inv);
     float as = ai.x + ai.y + ai.z + (mag ? mag->x + mag->y + mag->z : 0);
     int ok = as - as == 0;
-    if (ok) rest_step(f, gmean, ai, dt);
+    if (ok && used > 0 && !impact) rest_step(f, gmean, ai, dt);
+    else if (ok) f->rest_t = 0; /* a zero, saturated or impact sample is no rest */
     else f->bad_windows++;
-    f->acc_sum = f->ab_sum = fv_make(0, 0, 0), f->sum_n = 0, f->sum_dt = 0;
-    if (f->mode == QT_FUSION_GYRO || !ok) return;
+    f->acc_sum = f->ab_sum = fv_make(0, 0, 0), f->sum_n = 0, f->sum_out = 0, f->sum_dt = 0;
+    if (f->mode == QT_FUSION_GYRO || !ok || used == 0) return; /* nothing to steer by: the low-pass holds */
+    if (!f->started) start(f, ai, dt); /* the first usable window aligns at once */
     if (fabsf(dt - f->lp_dt) > 0.1f * f->lp_dt) lp_design(f, dt);
     f->acc_lp = fv_make(lp_step(f, 0, ai.x), lp_step(f, 1, ai.y), lp_step(f, 2, ai.z));
     /* inclination: align the filtered vector with up */
@@ -223,12 +236,11 @@ int qt_fusion_update(qt_fusion_t *f, qt_vec3_t gyr, qt_vec3_t acc, const qt_vec3
 {
     /* the gyro is checked here (NaN and infinities propagate through the sum); the
      * accelerometer and magnetometer at the correction, where a bad window is dropped */
-    float gs = gyr.x + gyr.y + gyr.z;
-    if (!(gs - gs == 0) || !(dt > 0 && dt < 1)) return QT_EINVAL;
+    float gm = f->set.gyro_max; /* NaN fails the comparisons too */
+    if (!(fabsf(gyr.x) <= gm && fabsf(gyr.y) <= gm && fabsf(gyr.z) <= gm) || !(dt > 0 && dt < 1)) return QT_EINVAL;
     const qt_fusion_settings_t *s = &f->set;
     if (!f->corr_every) {
-        if (!f->started && f->mode != QT_FUSION_GYRO) start(f, acc, 0);
-        f->started = 1;
+        if (!f->started && f->mode != QT_FUSION_GYRO && finite3(acc) && usable(f, fv_dot(acc, acc))) start(f, acc, 0);
         float r = s->corr_rate > 0 ? s->corr_rate : 25;
         int k = (int)(1.0f / (dt * r));
         f->corr_every = (uint16_t)(k < 1 ? 1 : k > 64 ? 64 : k);
@@ -253,10 +265,14 @@ int qt_fusion_update(qt_fusion_t *f, qt_vec3_t gyr, qt_vec3_t acc, const qt_vec3
     f->q_gyr.w = qw, f->q_gyr.x = qx, f->q_gyr.y = qy, f->q_gyr.z = qz;
     if (f->mode != QT_FUSION_GYRO) {
         /* accelerometer into the inertial frame: a + w t + u x t, t = 2 u x a */
-        float tx = 2 * (qy * acc.z - qz * acc.y), ty = 2 * (qz * acc.x - qx * acc.z), tz = 2 * (qx * acc.y - qy * acc.x);
-        f->acc_sum.x += acc.x + qw * tx + qy * tz - qz * ty;
-        f->acc_sum.y += acc.y + qw * ty + qz * tx - qx * tz;
-        f->acc_sum.z += acc.z + qw * tz + qx * ty - qy * tx;
+        if (usable(f, acc.x * acc.x + acc.y * acc.y + acc.z * acc.z)) {
+            float tx = 2 * (qy * acc.z - qz * acc.y), ty = 2 * (qz * acc.x - qx * acc.z), tz = 2 * (qx * acc.y - qy * acc.x);
+            f->acc_sum.x += acc.x + qw * tx + qy * tz - qz * ty;
+            f->acc_sum.y += acc.y + qw * ty + qz * tx - qx * tz;
+            f->acc_sum.z += acc.z + qw * tz + qx * ty - qy * tx;
+        } else {
+            f->sum_out++, f->acc_out++;
+        }
     }
     f->sum_dt += dt;
     if (++f->sum_n >= f->corr_every) correct(f, mag);

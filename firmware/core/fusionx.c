@@ -29,6 +29,8 @@ void qt_fusionx_defaults(qt_fusionx_settings_t *s)
     s->mag_dip_tol_q29 = 93952410; /* 0.175 rad */
     s->mag_new_time_us = 20000000;
     s->corr_interval_us = 40000; /* 25 Hz */
+    s->acc_min_q16 = 12858, s->acc_max_q16 = 5143265; /* 0.02 g, 8 g (1 g = 9.81 m/s^2) */
+    s->gyro_max_q24 = 70 << 24;
     s->mag_calib_q16[3] = s->mag_calib_q16[7] = s->mag_calib_q16[11] = 65536;
 }
 
@@ -89,11 +91,31 @@ static qt_vfix_t calib_mag(const qt_fusionx_settings_t *s, const int32_t *m)
 /* unit vector (Q30) of v (any Q); 0 if v = 0 */
 static int unit3(const int64_t v[3], int64_t u[3])
 {
-    uint64_t n2 = (uint64_t)(v[0] * v[0]) + (uint64_t)(v[1] * v[1]) + (uint64_t)(v[2] * v[2]);
+    /* components of 2^30 and more are scaled down first, so that the squares and v * 2^30
+     * stay inside int64; smaller ones (every vector the filter normally sees) as they are */
+    int64_t w[3];
+    unsigned sh = 0;
+    for (int i = 0; i < 3; i++) {
+        int64_t a = v[i] < 0 ? -v[i] : v[i];
+        while ((a >> sh) >= ONE30) sh++;
+    }
+    for (int i = 0; i < 3; i++) w[i] = sh ? v[i] / ((int64_t)1 << sh) : v[i];
+    uint64_t n2 = (uint64_t)(w[0] * w[0]) + (uint64_t)(w[1] * w[1]) + (uint64_t)(w[2] * w[2]);
     int64_t n = isqrt64(n2);
     if (n == 0) return 0;
-    for (int i = 0; i < 3; i++) u[i] = divr(v[i] * ONE30, n);
+    for (int i = 0; i < 3; i++) u[i] = divr(w[i] * ONE30, n);
     return 1;
+}
+
+/* An accelerometer sample (Q16.16) that can stand for gravity: acc_min <= |a| <= acc_max,
+ * each axis bounded before squaring (no overflow at full scale) */
+static int usable_x(const qt_fusionx_settings_t *s, const int32_t a[3])
+{
+    int64_t hi = s->acc_max_q16, lo = s->acc_min_q16;
+    for (int i = 0; i < 3; i++)
+        if (a[i] > hi || a[i] < -hi) return 0;
+    int64_t n2 = (int64_t)a[0] * a[0] + (int64_t)a[1] * a[1] + (int64_t)a[2] * a[2];
+    return n2 >= lo * lo && n2 <= hi * hi;
 }
 
 /* the quaternion that turns unit ae (Q30) to up: (qw, ae_y / 2qw, -ae_x / 2qw, 0) */
@@ -119,7 +141,7 @@ static void start(qt_fusionx_t *f, const int32_t *acc)
 
 void qt_fusionx_align(qt_fusionx_t *f, const int32_t acc[3], const int32_t *mag)
 {
-    if (f->mode == QT_FUSION_GYRO) return;
+    if (f->mode == QT_FUSION_GYRO || !usable_x(&f->set, acc)) return; /* later, then */
     int64_t v[3] = {acc[0], acc[1], acc[2]}, ae[3];
     if (!unit3(v, ae)) return;
     start(f, acc);
@@ -206,7 +228,8 @@ static void correct(qt_fusionx_t *f, const int32_t *mag)
 {
     const qt_fusionx_settings_t *s = &f->set;
     uint32_t dt = f->sum_us;
-    int64_t n = f->sum_n;
+    int64_t n = f->sum_n - (f->mode == QT_FUSION_GYRO ? 0 : f->sum_out);
+    int impact = f->sum_out > 0;
     f->nc++;
     (void)qt_qfix_normalize(f->q_gyr, &f->q_gyr);
     /* the window's mean gyro from the rotation it made: 2 vec(q0* q) / dt + bias (Q24) */
@@ -216,11 +239,16 @@ static void correct(qt_fusionx_t *f, const int32_t *mag)
                         divr((int64_t)dq.z * 31250, dt) + f->bias[2]}; /* Q30 * 2e6/dt >> 6 = * 31250 / dt */
     f->q_win = f->q_gyr;
     int64_t ai[3];
-    for (int i = 0; i < 3; i++) ai[i] = divr(f->mode == QT_FUSION_GYRO ? f->ab_sum[i] : f->acc_sum[i], n); /* Q16 */
-    rest_step(f, gmean, ai, dt);
+    for (int i = 0; i < 3; i++) ai[i] = n > 0 ? divr(f->mode == QT_FUSION_GYRO ? f->ab_sum[i] : f->acc_sum[i], n) : 0; /* Q16 */
+    if (n > 0 && !impact) rest_step(f, gmean, ai, dt);
+    else f->rest_us = 0; /* a zero, saturated or impact sample is no rest */
     for (int i = 0; i < 3; i++) f->acc_sum[i] = f->ab_sum[i] = 0;
-    f->sum_n = 0, f->sum_us = 0;
-    if (f->mode == QT_FUSION_GYRO) return;
+    f->sum_n = 0, f->sum_out = 0, f->sum_us = 0;
+    if (f->mode == QT_FUSION_GYRO || n == 0) return; /* nothing to steer by: the low-pass holds */
+    if (!f->started) { /* the first usable window aligns at once */
+        int32_t a32[3] = {qt_fix_sat32(ai[0]), qt_fix_sat32(ai[1]), qt_fix_sat32(ai[2])};
+        start(f, a32);
+    }
     uint32_t dd = dt > f->lp_dt_us ? dt - f->lp_dt_us : f->lp_dt_us - dt;
     if (10 * (uint64_t)dd > f->lp_dt_us) lp_design(f, dt);
     int64_t lp[3];
@@ -257,9 +285,10 @@ int qt_fusionx_update(qt_fusionx_t *f, const int32_t gyr[3], const int32_t acc[3
 {
     if (dt_us == 0 || dt_us >= 1000000) return QT_EINVAL;
     const qt_fusionx_settings_t *s = &f->set;
+    for (int i = 0; i < 3; i++)
+        if (gyr[i] > s->gyro_max_q24 || gyr[i] < -s->gyro_max_q24) return QT_EINVAL;
     if (!f->corr_every) {
-        if (!f->started && f->mode != QT_FUSION_GYRO) start(f, acc);
-        f->started = 1;
+        if (!f->started && f->mode != QT_FUSION_GYRO && usable_x(s, acc)) start(f, acc);
         uint32_t k = s->corr_interval_us / dt_us;
         f->corr_every = (uint16_t)(k < 1 ? 1 : k > 64 ? 64 : k);
         f->q_win = f->q_gyr;
@@ -275,9 +304,13 @@ int qt_fusionx_update(qt_fusionx_t *f, const int32_t gyr[3], const int32_t acc[3
     qt_qfix_t d = {(int32_t)c, (int32_t)mul30(w[0], sc), (int32_t)mul30(w[1], sc), (int32_t)mul30(w[2], sc)};
     f->q_gyr = qt_qfix_mul(f->q_gyr, d);
     if (f->mode != QT_FUSION_GYRO) {
-        qt_vfix_t a = {acc[0], acc[1], acc[2]};
-        qt_vfix_t ai = qt_qfix_rotate(f->q_gyr, a);
-        f->acc_sum[0] += ai.x, f->acc_sum[1] += ai.y, f->acc_sum[2] += ai.z;
+        if (usable_x(s, acc)) {
+            qt_vfix_t a = {acc[0], acc[1], acc[2]};
+            qt_vfix_t ai = qt_qfix_rotate(f->q_gyr, a);
+            f->acc_sum[0] += ai.x, f->acc_sum[1] += ai.y, f->acc_sum[2] += ai.z;
+        } else {
+            f->sum_out++, f->acc_out++;
+        }
     }
     f->sum_us += dt_us;
     if (++f->sum_n >= f->corr_every) correct(f, mag);

@@ -27,28 +27,81 @@ static int fail_line(host_csv_t *c, size_t col, const char *fmt, ...)
     return rc;
 }
 
+static const char *header_hint(const char *h);
+
 int host_csv_fail(host_csv_t *c, int col, const char *fmt, ...)
 {
     va_list ap;
     va_start(ap, fmt);
     int rc = fail_at(c, col >= 0 && col < c->ncols ? c->fcol[col] : 0, fmt, ap);
     va_end(ap);
+    if (col < 0 && c->header[0]) { /* about the columns: say what the header holds */
+        size_t n = strlen(c->err);
+        const char *hint = header_hint(c->header);
+        snprintf(c->err + n, sizeof c->err - n, "; the header reads '%.60s%s'%s%s", c->header,
+                 strlen(c->header) > 60 ? "..." : "", hint ? ": " : "", hint ? hint : "");
+    }
     return rc;
 }
 
-/* Reads one line into c->line without its end-of-line; 1, 0 at EOF, <0 on error. */
+/* Reads one line into c->line without its end-of-line; 1, 0 at EOF, <0 on error. A line is
+ * at most HOST_CSV_MAX_LINE bytes (a row of samples is far shorter: a longer one is not such a
+ * file, and reading it whole could exhaust memory); a NUL byte or a carriage return inside a
+ * line (CR-only line endings) stops at once; a failed allocation is an error, never EOF. */
 static int read_line(host_csv_t *c)
 {
+    size_t n = 0;
+    int ch, any = 0;
     errno = 0;
-    ssize_t n = getline(&c->line, &c->cap, c->f);
-    if (n < 0) {
-        if (ferror(c->f)) return fail_line(c, 0, "read error: %s", strerror(errno ? errno : EIO)), -EIO;
-        return 0;
+    while ((ch = getc(c->f)) != EOF) {
+        any = 1;
+        if (ch == '\n') break;
+        if (n + 2 > c->cap) {
+            if (c->cap >= HOST_CSV_MAX_LINE + 2) {
+                c->lineno++;
+                return fail_line(c, 0, "line too long (more than %d bytes): not a CSV of samples", HOST_CSV_MAX_LINE);
+            }
+            size_t nc = c->cap ? 2 * c->cap : 256;
+            if (nc > HOST_CSV_MAX_LINE + 2) nc = HOST_CSV_MAX_LINE + 2;
+            char *nl = realloc(c->line, nc);
+            if (!nl) {
+                c->lineno++;
+                return fail_line(c, 0, "out of memory reading the line"), -ENOMEM;
+            }
+            c->line = nl, c->cap = nc;
+        }
+        if (ch == '\0') {
+            c->lineno++;
+            return fail_line(c, (size_t)n + 1, "NUL byte in line: not a text file");
+        }
+        if (n && c->line[n - 1] == '\r') {
+            c->lineno++;
+            return fail_line(c, (size_t)n, "carriage return inside a line: CR-only line endings? (convert them to LF)");
+        }
+        c->line[n++] = (char)ch;
+    }
+    if (ferror(c->f)) return fail_line(c, 0, "read error: %s", strerror(errno ? errno : EIO)), -EIO;
+    if (!any) return 0;
+    if (!c->line) { /* an empty last line ("\n" alone) */
+        c->line = malloc(c->cap = 256);
+        if (!c->line) return fail_line(c, 0, "out of memory"), -ENOMEM;
     }
     c->lineno++;
-    if ((size_t)n != strlen(c->line)) return fail_line(c, 0, "NUL byte in line");
-    while (n > 0 && (c->line[n - 1] == '\n' || c->line[n - 1] == '\r')) c->line[--n] = '\0';
+    while (n > 0 && c->line[n - 1] == '\r') n--;
+    c->line[n] = '\0';
     return 1;
+}
+
+/* What a header that names no wanted column looks like, as a hint. */
+static const char *header_hint(const char *h)
+{
+    if (strchr(h, '"') || strchr(h, '\'')) return "column names are quoted: write them bare";
+    if (strchr(h, ';')) return "separated by semicolons: use commas";
+    if (strchr(h, '\t')) return "separated by tabs: use commas";
+    if (strstr(h, ", ") || h[0] == ' ') return "spaces around the names: none are allowed";
+    for (const char *p = h; *p; p++)
+        if (*p >= 'A' && *p <= 'Z') return "names are lower case (t,qw,qx,...)";
+    return NULL;
 }
 
 /* Splits c->line at commas into c->field; returns the number of fields or <0. */
@@ -92,6 +145,10 @@ int host_csv_open(host_csv_t *c, const char *path)
         c->lineno = 1;
         return fail_line(c, 0, "empty file: expected a header line of column names");
     }
+    /* a UTF-8 byte-order mark (as spreadsheets write) is not part of the first name */
+    if ((unsigned char)c->line[0] == 0xEF && (unsigned char)c->line[1] == 0xBB && (unsigned char)c->line[2] == 0xBF)
+        memmove(c->line, c->line + 3, strlen(c->line + 3) + 1);
+    snprintf(c->header, sizeof c->header, "%s", c->line);
     int n = split(c, -1);
     if (n < 0) return n;
     for (int i = 0; i < n; i++) {

@@ -1,6 +1,8 @@
-/* Output files that appear only when complete: written to a temporary name beside the
- * target and renamed on success, so that a failed run never leaves a half file that
- * looks whole. "-" or NULL is stdout (streamed). Prefix host_. */
+/* Output files that appear only when complete: a regular file is written to a temporary
+ * name beside it and renamed on success, so that a failed run never leaves a half file that
+ * looks whole. A symbolic link is written through (its target replaced, the link kept); a
+ * FIFO, a device or a socket is written directly, never replaced. "-" or NULL is stdout
+ * (streamed). Prefix host_. */
 #ifndef QTRACK_HOST_OUT_H
 #define QTRACK_HOST_OUT_H
 
@@ -10,7 +12,13 @@ typedef struct {
     FILE *f;
     char *path; /* target, NULL for stdout */
     char *tmp;
+    int direct; /* a special file: written in place */
 } host_out_t;
+
+/* Checks an output path before any work: not empty, not a directory, in a directory that
+ * exists and is writable, not one of the inputs (same file). 0, or 2 after a message that
+ * starts with who. */
+int host_out_check(const char *path, const char *const *inputs, int n_inputs, const char *who);
 
 /* 0 or -errno, message on stderr. */
 int host_out_open(host_out_t *o, const char *path);
@@ -18,5 +26,8 @@ int host_out_open(host_out_t *o, const char *path);
 int host_out_commit(host_out_t *o);
 /* Drops the temporary file. */
 void host_out_abort(host_out_t *o);
+/* At the end of a command that printed its result on stdout: 0, or 1 after a message when
+ * it could not be written (a full disk, /dev/full, a closed pipe). */
+int host_stdout_done(const char *who);
 
 #endif

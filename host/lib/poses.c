@@ -6,8 +6,27 @@
 #include <stdlib.h>
 
 #include "csv.h"
+#include "qtrack/err.h"
 
 static const char *const default_cols[4] = {"qw", "qx", "qy", "qz"};
+
+int host_quat_fields(const double v[4], qt_quatd_t *q)
+{
+    double m = 0;
+    for (int k = 0; k < 4; k++) {
+        if (!isfinite(v[k])) return QT_EINVAL;
+        if (fabs(v[k]) > m) m = fabs(v[k]);
+    }
+    /* far from unit: scale by the largest component first, so that the sum of squares
+     * neither overflows (1e300) nor underflows; in between, as qt_quatd_normalize does */
+    double s = m > 1e100 || m < 1e-100 ? 1 / m : 1;
+    if (!(m > 0) || !isfinite(s)) return QT_EINVAL;
+    qt_quatd_t r = qt_quatd_make(v[0] * s, v[1] * s, v[2] * s, v[3] * s);
+    double n2 = r.w * r.w + r.x * r.x + r.y * r.y + r.z * r.z;
+    if (n2 < 1e-6 * s * s) return QT_EINVAL; /* |q| < 1e-3: no rotation to speak of */
+    *q = qt_quatd_normalize(r);
+    return 0;
+}
 
 int host_poses_read(host_poses_t *p, const char *path, const char *const *cols, int need_t, const char *who)
 {
@@ -32,8 +51,9 @@ int host_poses_read(host_poses_t *p, const char *path, const char *const *cols, 
             p->skipped++;
             continue;
         }
-        if (v[0] * v[0] + v[1] * v[1] + v[2] * v[2] + v[3] * v[3] < 1e-6) {
-            rc = host_csv_fail(&c, cq[0], "not a rotation: the quaternion is zero");
+        qt_quatd_t q;
+        if (host_quat_fields(v, &q)) {
+            rc = host_csv_fail(&c, cq[0], "not a rotation: the quaternion is zero (or nearly)");
             break;
         }
         if (ct >= 0 && p->n > first && !(t > p->t[p->n - 1])) {
@@ -47,18 +67,20 @@ int host_poses_read(host_poses_t *p, const char *path, const char *const *cols, 
             qt_quatd_t *nq = nt ? realloc(p->q, nc * sizeof *nq) : NULL;
             if (!nt || !nq) {
                 host_csv_close(&c);
+                host_poses_free(p);
                 fprintf(stderr, "%s: out of memory\n", who);
                 return 1;
             }
             p->q = nq, p->cap = nc;
         }
         p->t[p->n] = t;
-        p->q[p->n] = qt_quatd_normalize(qt_quatd_make(v[0], v[1], v[2], v[3]));
+        p->q[p->n] = q;
         p->n++;
     }
     if (rc < 0) {
         fprintf(stderr, "%s: %s\n", who, c.err);
         host_csv_close(&c);
+        host_poses_free(p);
         return rc == -EIO ? 1 : 2;
     }
     host_csv_close(&c);

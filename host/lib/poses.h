@@ -16,8 +16,13 @@ typedef struct {
 /* Appends the rows of path: columns cols[0..3] (default qw,qx,qy,qz when cols is NULL),
  * t optional unless need_t. Empty quaternion fields skip the row (counted); any other bad
  * field, a non-unit-able quaternion or t not increasing within the file is an error.
- * Returns 0, or the exit code (1 I/O, 2 bad input) after printing file:line:col. */
+ * Returns 0, or the exit code (1 I/O, 2 bad input) after printing file:line:col; on an error
+ * p is freed (every file read so far). */
 int host_poses_read(host_poses_t *p, const char *path, const char *const *cols, int need_t, const char *who);
 void host_poses_free(host_poses_t *p);
+
+/* Four fields (w, x, y, z) as a unit quaternion, the same way for every reader: finite, not
+ * zero (|q| >= 1e-3), normalized safely at any scale (1e300 or 1e-300 too). 0 or QT_EINVAL. */
+int host_quat_fields(const double v[4], qt_quatd_t *q);
 
 #endif

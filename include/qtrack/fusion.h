@@ -12,7 +12,11 @@
  * with time constant tau_mag, skipped while the field's norm or dip differs from the
  * learned reference (a magnetic disturbance). The gyro bias is estimated at rest (gyro and
  * accelerometer steady for rest_time) from the low-passed gyro, and while moving from the
- * inclination corrections that the bias causes.
+ * inclination corrections that the bias causes. An accelerometer sample whose specific force
+ * is no gravity at all -- below acc_min g (a zero reading, free fall) or above acc_max g (a
+ * saturated axis, an impact) -- is left out of its window's mean; a window with none left
+ * steers nothing (the low-pass holds), and the filter aligns at the first usable one (a zero
+ * reading at power-up does not align it).
  *
  * Units: s, rad/s, m/s^2, uT (any unit for the magnetometer: only its direction and the
  * ratio to the learned norm are used). Float (qt_fusion_*) with no allocation. Prefix
@@ -43,6 +47,10 @@ typedef struct {
     float mag_ref_tau;      /* s, the reference field's norm and dip follow an undisturbed field (30) */
     float corr_rate;        /* Hz, the corrections run at about this rate on the mean of the
                                samples in between (25): the cost per sample stays small */
+    float gyro_max;         /* rad/s, a gyro reading beyond is refused like a NaN (70 = 4000 deg/s,
+                               beyond every MEMS gyro's full scale) */
+    float acc_min, acc_max; /* g (9.81 m/s^2), an accelerometer sample outside is no gravity
+                               (0.02, 8: a zero reading; saturation or an impact) */
     float mag_calib[12];    /* hard iron (3, uT) then soft iron (3x3 row-major): m = S (raw - h) */
 } qt_fusion_settings_t;
 
@@ -64,6 +72,8 @@ typedef struct {
     qt_quat_t q_win;                 /* q_gyr at the start of the window */
     float sum_dt;                    /* s summed */
     uint16_t sum_n, corr_every;      /* samples summed; samples per correction */
+    uint16_t sum_out;                /* of them, accelerometer samples left out (acc_min, acc_max) */
+    float acc_min2, acc_max2;        /* (m/s^2)^2, the bounds squared */
     double lp_x[3][2], lp_y[3][2];
     qt_vec3_t acc_lp;            /* its output, m/s^2, frame I */
     /* rest detection */
@@ -77,6 +87,7 @@ typedef struct {
     uint32_t n;                  /* updates */
     uint32_t nc;                 /* corrections */
     uint32_t bad_windows;        /* correction windows dropped for a non-finite accelerometer or magnetometer */
+    uint32_t acc_out;            /* accelerometer samples left out (no gravity) */
 } qt_fusion_t;
 
 void qt_fusion_init(qt_fusion_t *f, qt_fusion_mode_t mode, const qt_fusion_settings_t *s);
@@ -84,9 +95,9 @@ void qt_fusion_init(qt_fusion_t *f, qt_fusion_mode_t mode, const qt_fusion_setti
  * from the magnetometer (9D). Optional: without it the first update aligns. */
 void qt_fusion_align(qt_fusion_t *f, qt_vec3_t acc, const qt_vec3_t *mag);
 /* One sample: gyro (rad/s) over the interval dt (s) that ends now, accelerometer, and
- * magnetometer (may be NULL outside 9D). A non-finite gyro or a dt outside (0, 1) s is
- * ignored (returns -1); a non-finite accelerometer or magnetometer drops that correction
- * window (counted in bad_windows). */
+ * magnetometer (may be NULL outside 9D). A non-finite gyro, one beyond gyro_max, or a dt
+ * outside (0, 1) s is ignored (returns QT_EINVAL); a non-finite accelerometer or magnetometer
+ * drops that correction window (counted in bad_windows). */
 int qt_fusion_update(qt_fusion_t *f, qt_vec3_t gyr, qt_vec3_t acc, const qt_vec3_t *mag, float dt);
 qt_quat_t qt_fusion_quat(const qt_fusion_t *f); /* body -> ENU */
 
@@ -104,6 +115,8 @@ typedef struct {
     int32_t mag_dip_tol_q29;    /* rad, Q3.29 (0.175) */
     uint32_t mag_new_time_us;   /* 20 s */
     uint32_t corr_interval_us;  /* 40000: 25 Hz */
+    int32_t acc_min_q16, acc_max_q16; /* m/s^2, Q16.16 (0.02 g, 8 g) */
+    int32_t gyro_max_q24;       /* rad/s, Q7.24 (70): a reading beyond is refused */
     int32_t mag_calib_q16[12];  /* hard iron (uT) then soft iron, Q16.16 */
 } qt_fusionx_settings_t;
 
@@ -119,6 +132,7 @@ typedef struct {
     int64_t acc_sum[3], ab_sum[3];         /* m/s^2, Q16.16 sums */
     uint32_t sum_us;
     uint16_t sum_n, corr_every;
+    uint16_t sum_out;                      /* accelerometer samples left out of the window */
     int32_t rest_g[3];                     /* Q7.24 */
     int32_t rest_a[3];                     /* Q16.16 */
     uint32_t rest_us;
@@ -126,6 +140,7 @@ typedef struct {
     uint32_t mag_dist_us;
     int mag_ref;
     uint32_t mag_disturbed, n, nc;
+    uint32_t acc_out;                      /* accelerometer samples left out (no gravity) */
 } qt_fusionx_t;
 
 void qt_fusionx_defaults(qt_fusionx_settings_t *s);

@@ -60,7 +60,7 @@ check(len(rows) == 502 and rows[0].startswith("t,seq,qw") and rows[-1].startswit
 
 # device names that do not resolve: a clear message and a failing exit, never a hang
 for dev, want in [("hid:1209:0001", "no such device"), ("hid:zz", "want hid:VID:PID"),
-                  ("serial:/nonexistent/tty", "/nonexistent/tty"), ("bogus:1", "unknown device")]:
+                  ("serial:/nonexistent/tty", "/nonexistent/tty"), ("bogus:1", "not a device name")]:
     p = subprocess.run([QT, "info", "-d", dev], capture_output=True, text=True, timeout=20)
     check(p.returncode != 0 and want in p.stderr, "info -d %s: %d %s" % (dev, p.returncode, p.stderr.strip()))
 p = subprocess.run([QT, "list"], capture_output=True, text=True, timeout=20)

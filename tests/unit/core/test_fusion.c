@@ -1,8 +1,9 @@
 /* firmware/core/fusion.c on the simulator's exact truth: alignment, bias estimation at rest,
  * rejection of bad input, and the accuracy of 10-minute random and shoulder runs for every
  * noise profile (with a magnetic disturbance in the shoulder runs), in the BROAD error
- * definitions. Prints the figures that `make bench` also prints; asserts the bounds
- * reached (docs/fusion.md). */
+ * definitions; faults (a zero or saturated accelerometer, NaN readings, a gap) recovered
+ * from. Prints the figures that `make bench` also prints; asserts the bounds reached
+ * (docs/fusion.md). */
 #include "check.h"
 #include "qtrack/fusion.h"
 #include "qtrack/quat.h"
@@ -161,10 +162,94 @@ static double fixed_vs_float(const char *name, const char *profile, qt_fusion_mo
     return worst;
 }
 
+
+/* Faults against the simulator's truth (ideal sensors, shoulder motion, 100 Hz), float and
+ * fixed point, 6D and 9D: a zero accelerometer for the first 0.5 s (power-up), 0.1 s of a
+ * saturated accelerometer (16 g on every axis) at 5 s, 50 ms of NaN readings at 10 s, a 0.3 s
+ * gap at 15 s. No output is ever NaN or non-unit, and 2 s after each fault ends the
+ * inclination is within 2 deg of the truth (and stays so until the next). */
+static void test_faults(void)
+{
+    static sim_scenario_t sc;
+    const sim_scenario_info_t *in = sim_scenario_find("shoulder");
+    double v[SIM_MAX_PARAMS][3];
+    for (int i = 0; i < in->nparams; i++) memcpy(v[i], in->params[i].def, sizeof v[i]);
+    char msg[128];
+    sim_scenario_build(&sc, in, (const double(*)[3])v, 2, 30, msg, sizeof msg);
+    const double fault_end[4] = {0.5, 5.1, 10.05, 15.3};
+    for (int fixed = 0; fixed < 2; fixed++)
+        for (int mi = 1; mi <= 2; mi++) {
+            qt_fusion_mode_t mode = (qt_fusion_mode_t)mi;
+            sim_mag_env_t env;
+            sim_mag_env_default(&env);
+            sim_sensor_t sen;
+            sim_sensor_init(&sen, sim_noise_find("ideal"), &env, 100, 2);
+            qt_fusion_t f;
+            qt_fusionx_t x;
+            qt_fusion_init(&f, mode, NULL);
+            qt_fusionx_init(&x, mode, NULL);
+            double worst[4] = {0, 0, 0, 0};
+            int bad_out = 0;
+            double t_prev = 0;
+            for (long k = 0; k <= 3000; k++) {
+                double t = k / 100.0;
+                if (t > 15.0 && t < 15.3) continue; /* the gap */
+                sim_reading_t r;
+                qt_quatd_t qt = sim_scenario_q(&sc, t);
+                sim_sensor_sample(&sen, t, sim_scenario_rate(&sc, t), qt_vec3d_make(0, 0, 0), qt, sim_scenario_acc(&sc, t), &r);
+                float g[3], a[3], m[3];
+                for (int i = 0; i < 3; i++) g[i] = (float)r.g[i], a[i] = (float)r.a[i], m[i] = (float)r.m[i];
+                if (t < 0.5)
+                    for (int i = 0; i < 3; i++) a[i] = 0;
+                if (t >= 5.0 && t < 5.1)
+                    for (int i = 0; i < 3; i++) a[i] = 16 * 9.80665f;
+                if (t >= 10.0 && t < 10.05) g[1] = NAN, a[2] = NAN;
+                float dt = (float)(t - t_prev);
+                t_prev = t;
+                qt_quatd_t e;
+                if (!fixed) {
+                    qt_vec3_t gv = qt_vec3_make(g[0], g[1], g[2]), av = qt_vec3_make(a[0], a[1], a[2]);
+                    qt_vec3_t mv = qt_vec3_make(m[0], m[1], m[2]);
+                    if (k == 0) qt_fusion_align(&f, av, &mv);
+                    else (void)qt_fusion_update(&f, gv, av, mode == QT_FUSION_9D ? &mv : NULL, dt);
+                    qt_quat_t q = qt_fusion_quat(&f);
+                    e = qt_quatd_make(q.w, q.x, q.y, q.z);
+                } else {
+                    int32_t gq[3], aq[3], mq[3];
+                    int ok = 1;
+                    for (int i = 0; i < 3; i++) {
+                        ok &= isfinite(g[i]) && isfinite(a[i]);
+                        gq[i] = isfinite(g[i]) ? (int32_t)lrintf(g[i] * 16777216.0f) : 0;
+                        aq[i] = isfinite(a[i]) ? (int32_t)lrintf(a[i] * 65536.0f) : 0;
+                        mq[i] = (int32_t)lrintf(m[i] * 65536.0f);
+                    }
+                    /* the device refuses a non-finite reading before the filter (app.c) */
+                    if (k == 0) qt_fusionx_align(&x, aq, mq);
+                    else if (ok) (void)qt_fusionx_update(&x, gq, aq, mode == QT_FUSION_9D ? mq : NULL, (uint32_t)lrint(dt * 1e6));
+                    qt_qfix_t q = qt_fusionx_quat(&x);
+                    e = qt_quatd_make(q.w / 1073741824.0, q.x / 1073741824.0, q.y / 1073741824.0, q.z / 1073741824.0);
+                }
+                double n = qt_quatd_norm(e);
+                if (!(fabs(n - 1) < 1e-3)) bad_out++;
+                qt_quatd_t d = qt_quatd_mul(e, qt_quatd_conj(qt));
+                double inc = 2 * acos(fmin(1, sqrt(d.w * d.w + d.z * d.z))) / QT_RAD_PER_DEG;
+                for (int j = 0; j < 4; j++)
+                    if (t >= fault_end[j] + 2 && (j == 3 || t < fault_end[j + 1] - 0.5) && inc > worst[j]) worst[j] = inc;
+            }
+            printf("faults, %s %s: inclination 2 s after each (zero start, saturation, NaN, gap): %.3f %.3f %.3f %.3f deg\n",
+                   fixed ? "fixed" : "float", mode == QT_FUSION_9D ? "9D" : "6D", worst[0], worst[1], worst[2], worst[3]);
+            CHECK(bad_out == 0, "%s mode %d: %d outputs NaN or not unit", fixed ? "fixed" : "float", mi, bad_out);
+            for (int j = 0; j < 4; j++)
+                CHECK(worst[j] <= 2, "%s mode %d: fault %d not recovered within 2 s: %.2f deg", fixed ? "fixed" : "float", mi, j,
+                      worst[j]);
+        }
+}
+
 int main(int argc, char **argv)
 {
     double dur = argc > 1 ? atof(argv[1]) : 600;
     test_alignment_and_input();
+    test_faults();
     test_bias_at_rest();
     /* fixed point within 0.05 deg of float throughout (shoulder with its holds and random) */
     for (int mi = 0; mi < 3; mi++) {
