@@ -100,24 +100,23 @@ static int fuse_run(const fuse_opts_t *fo)
                 break;
             }
     if (rc) goto bad;
+    qt_fusion_t f;
+    qt_fusionx_t fx;
+    qt_fusion_settings_t set;
+    qt_fusion_defaults(&set);
+    if (settings) { /* before anything is written: a bad settings file leaves no output */
+        char msg[300];
+        if (host_settings_read(settings, &set, msg, sizeof msg)) {
+            fprintf(stderr, "qtrack fuse: %s\n", msg);
+            host_csv_close(&c);
+            return 2;
+        }
+    }
     if (host_out_open(&o, out) != 0) {
         host_csv_close(&c);
         return 1;
     }
     fprintf(o.f, "t,qw,qx,qy,qz\n");
-    qt_fusion_t f;
-    qt_fusionx_t fx;
-    qt_fusion_settings_t set;
-    qt_fusion_defaults(&set);
-    if (settings) {
-        char msg[300];
-        if (host_settings_read(settings, &set, msg, sizeof msg)) {
-            fprintf(stderr, "qtrack fuse: %s\n", msg);
-            host_csv_close(&c);
-            host_out_abort(&o);
-            return 2;
-        }
-    }
     qt_fusion_init(&f, mode, &set);
     /* the fixed path takes the same settings, converted to its formats */
     qt_fusionx_settings_t sx;

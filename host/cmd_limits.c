@@ -91,7 +91,9 @@ static int read_model(const char *path, uint8_t *buf, size_t cap, qt_qvol_t *m, 
     }
     qt_err_t e = qt_qvol_load(m, buf, n);
     if (e != QT_OK) {
-        fprintf(stderr, "%s: %s: refused: %s\n", who, path, qt_err_str(e));
+        char why[200];
+        host_qvol_explain(buf, n, e, why, sizeof why);
+        fprintf(stderr, "%s: %s: refused: %s\n", who, path, why);
         return 2;
     }
     return 0;

@@ -1,10 +1,12 @@
 /* qtrack sim: simulated sensor recordings with exact truth (sim/). */
+#define _POSIX_C_SOURCE 200809L /* isatty */
 #include <errno.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "qtrack/err.h"
 #include "cmd.h"
@@ -226,7 +228,9 @@ int cmd_sim(int argc, char **argv)
     sim_sensor_init(&sen, prof, &env, rate, seed);
     long n = (long)floor(duration * rate + 1e-9);
     int has_rel = info->extra_cols && !strncmp(info->extra_cols, "rw,", 3);
-    int progress = n > 200000 && outpath;
+    /* progress on a terminal rewritten in place; into a file or a pipe, a line at each tenth */
+    int progress = n > 200000 && outpath, tty = isatty(2);
+    long step = tty ? 100000 : (n / 10 > 100000 ? n / 10 : 100000);
     for (long k = 0; k <= n; k++) {
         double t = t0 + (double)k / rate, tp = t0 + (double)(k - 1) / rate;
         qt_quatd_t q = sim_scenario_q(sc, t);
@@ -243,9 +247,10 @@ int cmd_sim(int argc, char **argv)
         }
         for (int e = 0; e < sc->nextra; e++) fprintf(out.f, ",%.9g", sim_scenario_extra(sc, e, t));
         fputc('\n', out.f);
-        if (progress && k % 100000 == 0) fprintf(stderr, "\rqtrack sim: %3.0f%%", 100.0 * (double)k / (double)n);
+        if (progress && k % step == 0 && (tty || k))
+            fprintf(stderr, "%sqtrack sim: %3.0f%%%s", tty ? "\r" : "", 100.0 * (double)k / (double)n, tty ? "" : "\n");
     }
-    if (progress) fprintf(stderr, "\rqtrack sim: 100%%\n");
+    if (progress) fprintf(stderr, "%sqtrack sim: 100%%\n", tty ? "\r" : "");
     if (sen.g_sat || sen.a_sat)
         fprintf(stderr, "qtrack sim: %u gyro and %u accelerometer values clipped at full scale\n", sen.g_sat,
                 sen.a_sat);

@@ -10,6 +10,7 @@
 #include "opt.h"
 #include "qtrack/err.h"
 #include "qtrack/qvol.h"
+#include "learn.h"
 #include "stream.h"
 
 static const char upload_help[] =
@@ -55,7 +56,9 @@ int cmd_upload(int argc, char **argv)
     qt_qvol_t m;
     int e = qt_qvol_load(&m, blob, n);
     if (e != QT_OK && !unchecked) {
-        fprintf(stderr, "qtrack upload: %s: not a valid model: %s\n", file, qt_err_str(e));
+        char why[200];
+        host_qvol_explain(blob, n, e, why, sizeof why);
+        fprintf(stderr, "qtrack upload: %s: not a valid model: %s\n", file, why);
         return 2;
     }
     int orc;

@@ -31,6 +31,46 @@ void host_learn_defaults(host_learn_opts_t *o)
     o->min_sigma_deg = 3;
 }
 
+void host_qvol_explain(const uint8_t *b, size_t len, int e, char *out, size_t n)
+{
+    const char *what = qt_err_str(e);
+    uint32_t plen = len >= 12 ? qt_le_get32(b + 8) : 0;
+    size_t after = len > QT_QVOL_HEADER_LEN ? len - QT_QVOL_HEADER_LEN : 0;
+    switch (e) {
+    case QT_E_MODEL_SHORT:
+        if (len == 0) snprintf(out, n, "%s: an empty file (0 bytes)", what);
+        else if (len < QT_QVOL_HEADER_LEN) snprintf(out, n, "%s: %zu bytes, the header alone is %d", what, len, QT_QVOL_HEADER_LEN);
+        else snprintf(out, n, "%s: the header's payload length is %u, %zu bytes follow it", what, plen, after);
+        return;
+    case QT_E_MODEL_MAGIC:
+        snprintf(out, n, "%s: it starts %02x %02x %02x %02x, a model starts 'QVOL'", what, b[0], b[1], b[2], b[3]);
+        return;
+    case QT_E_MODEL_VERSION:
+        snprintf(out, n, "%s: version %u, this build reads version %d", what, b[4], QT_QVOL_VERSION);
+        return;
+    case QT_E_MODEL_KIND:
+        snprintf(out, n, "%s: kind %u (1 grid, 2 cone, 3 implicit)", what, b[5]);
+        return;
+    case QT_E_MODEL_SIZE:
+        if (plen != after) snprintf(out, n, "%s: the header's payload length is %u, %zu bytes follow it", what, plen, after);
+        else snprintf(out, n, "%s: %u payload bytes do not fit the kind's parameters (%s)", what, plen,
+                      host_qvol_kind_name((qt_qvol_kind_t)b[5]));
+        return;
+    case QT_E_MODEL_CRC:
+        snprintf(out, n, "%s: the header says CRC-32 %08x, the contents have %08x", what, qt_le_get32(b + 12),
+                 qt_crc32(qt_crc32(0, b, 12), b + QT_QVOL_HEADER_LEN, plen));
+        return;
+    case QT_E_MODEL_PARAM:
+        if (b[6] || b[7]) snprintf(out, n, "%s: reserved header bytes 6-7 are %02x %02x, must be 0", what, b[6], b[7]);
+        else if (after >= QT_QVOL_COMMON_LEN && b[QT_QVOL_HEADER_LEN + 16] > 2)
+            snprintf(out, n, "%s: twist axis %u (0 x, 1 y, 2 z)", what, b[QT_QVOL_HEADER_LEN + 16]);
+        else snprintf(out, n, "%s: the reference is not a unit quaternion, or a size parameter (cells, bins, "
+                              "primitives) or a semi-axis is out of range", what);
+        return;
+    default: snprintf(out, n, "%s", what);
+    }
+}
+
 const char *host_qvol_kind_name(qt_qvol_kind_t k)
 {
     return k == QT_QVOL_GRID ? "grid" : k == QT_QVOL_CONE ? "cone" : k == QT_QVOL_IMPLICIT ? "implicit" : "?";

@@ -45,6 +45,9 @@ long host_learn(const qt_quatd_t *q, size_t n, const host_learn_opts_t *o, uint8
 void host_qvol_seal(uint8_t *blob, qt_qvol_kind_t kind, uint32_t payload_len);
 
 const char *host_qvol_kind_name(qt_qvol_kind_t k);
+/* Why a blob does not load (qt_qvol_load's code e), naming the field and the values seen:
+ * "kind 9 (1 grid, 2 cone, 3 implicit)", "16 bytes after the header, the header says 2420". */
+void host_qvol_explain(const uint8_t *b, size_t len, int e, char *out, size_t n);
 int host_qvol_kind_parse(const char *s, qt_qvol_kind_t *k);
 
 /* Exact share of rotation space a grid model accepts: sum over cells of the cell's solid

@@ -138,7 +138,88 @@ int host_magcal_fit(const double (*m)[3], size_t n, host_magcal_t *out, char *ms
         ss += r * r;
     }
     out->rms = sqrt(ss / (double)n);
-    out->n = n;
+    out->n = n, out->dropped = 0;
+    return 0;
+}
+
+static int cmp_d(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+static double median(double *v, size_t n)
+{
+    qsort(v, n, sizeof *v, cmp_d);
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+/* |S (m - h)| - radius of one sample under a fit */
+static double residual(const host_magcal_t *c, const double m[3])
+{
+    double d[3], v[3] = {0, 0, 0};
+    for (int i = 0; i < 3; i++) d[i] = m[i] - c->hard[i];
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) v[i] += c->soft[i][j] * d[j];
+    return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) - c->radius;
+}
+
+int host_magcal_fit_robust(const double (*m)[3], size_t n, host_magcal_t *out, char *msg, size_t msglen)
+{
+    if (n < 50) return host_magcal_fit(m, n, out, msg, msglen);
+    double (*keep)[3] = malloc(n * sizeof *keep), *d = malloc(n * sizeof *d);
+    if (!keep || !d) {
+        free(keep), free(d);
+        snprintf(msg, msglen, "out of memory");
+        return QT_ENOMEM;
+    }
+    /* screen: distance from the coordinate-wise median, against its median and spread (a
+     * glitch of hundreds of uT is far outside; the ellipsoid's own eccentricity is not) */
+    double med[3];
+    for (int i = 0; i < 3; i++) {
+        for (size_t k = 0; k < n; k++) d[k] = m[k][i];
+        med[i] = median(d, n);
+    }
+    for (size_t k = 0; k < n; k++)
+        d[k] = sqrt(pow(m[k][0] - med[0], 2) + pow(m[k][1] - med[1], 2) + pow(m[k][2] - med[2], 2));
+    double *ds = malloc(n * sizeof *ds);
+    if (!ds) {
+        free(keep), free(d);
+        snprintf(msg, msglen, "out of memory");
+        return QT_ENOMEM;
+    }
+    memcpy(ds, d, n * sizeof *d);
+    double r0 = median(ds, n);
+    size_t nk = 0;
+    for (size_t k = 0; k < n; k++)
+        if (d[k] < 3 * r0 + 1) memcpy(keep[nk++], m[k], sizeof keep[0]);
+    /* fit, then drop what lies beyond 6 robust sigmas of the fit's residuals, twice */
+    int rc = 0;
+    for (int pass = 0; pass < 3; pass++) {
+        if ((rc = host_magcal_fit((const double(*)[3])keep, nk, out, msg, msglen)) != 0) break;
+        if (pass == 2) break;
+        for (size_t k = 0; k < nk; k++) ds[k] = fabs(residual(out, keep[k]));
+        memcpy(d, ds, nk * sizeof *d);
+        double s = 1.4826 * median(d, nk), lim = 6 * s + 0.002 * out->radius;
+        size_t w = 0;
+        for (size_t k = 0; k < nk; k++)
+            if (ds[k] <= lim) memmove(keep[w++], keep[k], sizeof keep[0]);
+        if (w == nk) break;
+        nk = w;
+    }
+    free(keep), free(d), free(ds);
+    if (rc) return rc;
+    out->dropped = n - out->n;
+    if (out->dropped * 20 > n) {
+        snprintf(msg, msglen, "%zu of %zu samples (more than 5%%) lie off the ellipsoid: a disturbance or iron near the "
+                              "sensor during the recording; record again away from it", out->dropped, n);
+        return QT_EINVAL;
+    }
+    if (out->rms > 0.05 * out->radius) {
+        snprintf(msg, msglen, "the residual (%.2f uT RMS) is more than 5%% of the field (%.1f uT): the recording does not "
+                              "fit an ellipsoid (a moving disturbance?); record again", out->rms, out->radius);
+        return QT_EINVAL;
+    }
     return 0;
 }
 
@@ -274,24 +355,24 @@ int cmd_calibrate_mag(int argc, char **argv)
     host_csv_close(&c);
     host_magcal_t cal;
     char msg[200];
-    if (host_magcal_fit((const double(*)[3])m, n, &cal, msg, sizeof msg)) {
+    if (host_magcal_fit_robust((const double(*)[3])m, n, &cal, msg, sizeof msg)) {
         fprintf(stderr, "qtrack calibrate-mag: %s: %s\n", in, msg);
         free(m);
         return 2;
     }
     free(m);
-    FILE *f = out ? fopen(out, "w") : stdout;
-    if (!f) {
-        fprintf(stderr, "qtrack calibrate-mag: %s: cannot create: %s\n", out, strerror(errno));
-        return 1;
-    }
-    int wrc = host_settings_write(f, &cal);
-    if (out && fclose(f) != 0) wrc = -1;
-    if (wrc) {
+    host_out_t o;
+    if (host_out_open(&o, out)) return 1;
+    if (host_settings_write(o.f, &cal) < 0) {
+        host_out_abort(&o);
         fprintf(stderr, "qtrack calibrate-mag: cannot write %s\n", out ? out : "standard output");
         return 1;
     }
+    if (host_out_commit(&o)) return 1;
     fprintf(out ? stdout : stderr, "hard iron %.2f, %.2f, %.2f uT; field radius %.2f uT; residual %.3f uT RMS (%zu samples)\n",
             cal.hard[0], cal.hard[1], cal.hard[2], cal.radius, cal.rms, cal.n);
+    if (cal.dropped)
+        fprintf(stderr, "qtrack calibrate-mag: warning: %zu sample%s far off the ellipsoid left out (glitches?)\n", cal.dropped,
+                cal.dropped > 1 ? "s" : "");
     return 0;
 }

@@ -15,11 +15,16 @@ typedef struct {
     double hard[3];     /* uT */
     double soft[3][3];  /* symmetric */
     double radius, rms; /* uT: mean field radius, residual */
-    size_t n;
+    size_t n;           /* samples fitted */
+    size_t dropped;     /* samples left out as outliers (host_magcal_fit_robust) */
 } host_magcal_t;
 
-/* Ellipsoid fit of raw samples m[0..n); 0, or -1 with msg. */
+/* Ellipsoid fit of raw samples m[0..n) (least squares, every sample); 0, or QT_EINVAL with msg. */
 int host_magcal_fit(const double (*m)[3], size_t n, host_magcal_t *out, char *msg, size_t msglen);
+/* The same, robust to glitches: samples far from the data's median distance, then those
+ * beyond 6 robust sigmas of the fit, are left out and the fit repeated; refused (QT_EINVAL,
+ * msg) when more than 5% are outliers or the residual exceeds 5% of the field. */
+int host_magcal_fit_robust(const double (*m)[3], size_t n, host_magcal_t *out, char *msg, size_t msglen);
 int host_settings_write(FILE *f, const host_magcal_t *c);
 /* Reads a settings file over s (keys not in the file keep their values); 0 or -1 with msg
  * naming file:line. */

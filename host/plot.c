@@ -215,7 +215,9 @@ int host_plot_run(const host_plot_opts_t *po)
         if (f) fclose(f);
         qt_err_t e = f ? qt_qvol_load(&m, blob, n) : QT_E_MODEL_SHORT;
         if (e != QT_OK) {
-            fprintf(stderr, "qtrack plot: %s: refused: %s\n", model, f ? qt_err_str(e) : "cannot open");
+            char why[200];
+            if (f) host_qvol_explain(blob, n, e, why, sizeof why);
+            fprintf(stderr, "qtrack plot: %s: refused: %s\n", model, f ? why : "cannot open");
             host_poses_free(&p);
             return 2;
         }

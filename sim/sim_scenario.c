@@ -255,42 +255,42 @@ static void moves_hold(moves_t *m, double dur)
 #define NP(a) ((int)(sizeof a / sizeof a[0]))
 
 static const sim_param_def_t p_spin[] = {
-    {"turn-rate", 1, {90}, "deg/s", "turn rate"},
-    {"axis", 3, {0, 0, 1}, "", "rotation axis in the body frame"},
+    {"turn-rate", 1, {90}, "deg/s", "turn rate", -5000, 5000, 0},
+    {"axis", 3, {0, 0, 1}, "", "rotation axis in the body frame", 0, 0, 0},
 };
 static const sim_param_def_t p_belt[] = {
-    {"turn-time", 1, {4}, "s", "time of the turn"},
-    {"rest", 1, {1}, "s", "rest before and after"},
-    {"axis", 3, {0, 0, 1}, "", "turn axis in the body frame"},
+    {"turn-time", 1, {4}, "s", "time of the turn", 0, 3600, 1},
+    {"rest", 1, {1}, "s", "rest before and after", 0, 3600, 0},
+    {"axis", 3, {0, 0, 1}, "", "turn axis in the body frame", 0, 0, 0},
 };
 static const sim_param_def_t p_ball[] = {
-    {"ball-radius", 1, {0.1}, "m", "radius of the ball"},
-    {"circle-radius", 1, {0.02}, "m", "radius of the hand's circles on top of the ball"},
-    {"freq", 1, {1}, "Hz", "circles per second (counterclockwise seen from above)"},
+    {"ball-radius", 1, {0.1}, "m", "radius of the ball", 0, 10, 1},
+    {"circle-radius", 1, {0.02}, "m", "radius of the hand's circles on top of the ball", 0, 10, 1},
+    {"freq", 1, {1}, "Hz", "circles per second (counterclockwise seen from above)", 0, 100, 1},
 };
 static const sim_param_def_t p_gimbal[] = {
-    {"sweep", 1, {60}, "deg", "amplitude of the theta and psi sweeps"},
-    {"near", 1, {0.5}, "deg", "how close the last phi comes to 90 deg"},
-    {"seg-time", 1, {2}, "s", "time of each move"},
+    {"sweep", 1, {60}, "deg", "amplitude of the theta and psi sweeps", 0, 180, 1},
+    {"near", 1, {0.5}, "deg", "how close the last phi comes to 90 deg", 0, 90, 1},
+    {"seg-time", 1, {2}, "s", "time of each move", 0, 3600, 1},
 };
 static const sim_param_def_t p_coning[] = {
-    {"half-angle", 1, {1}, "deg", "cone half-angle"},
-    {"freq", 1, {10}, "Hz", "coning frequency"},
+    {"half-angle", 1, {1}, "deg", "cone half-angle", 0, 90, 1},
+    {"freq", 1, {10}, "Hz", "coning frequency", 0, 1000, 1},
 };
 static const sim_param_def_t p_shoulder[] = {
-    {"sway", 1, {2}, "deg", "torso sway amplitude (0 = still)"},
-    {"speed", 1, {1}, "", "movement speed factor"},
-    {"lever", 1, {0.15}, "m", "sensor distance from the shoulder along the upper arm"},
+    {"sway", 1, {2}, "deg", "torso sway amplitude (0 = still)", 0, 45, 0},
+    {"speed", 1, {1}, "", "movement speed factor", 0, 10, 1},
+    {"lever", 1, {0.15}, "m", "sensor distance from the shoulder along the upper arm", 0, 1, 0},
 };
 static const sim_param_def_t p_joystick[] = {
-    {"half-angle", 1, {30}, "deg", "cone half-angle the stick stays in"},
-    {"twist", 1, {10}, "deg", "twist bound about the stick axis (+-)"},
-    {"move-time", 1, {0.8}, "s", "mean time of a move"},
+    {"half-angle", 1, {30}, "deg", "cone half-angle the stick stays in", 0, 90, 1},
+    {"twist", 1, {10}, "deg", "twist bound about the stick axis (+-)", 0, 180, 0},
+    {"move-time", 1, {0.8}, "s", "mean time of a move", 0, 60, 1},
 };
 static const sim_param_def_t p_random[] = {
-    {"rms", 1, {90}, "deg/s", "RMS angular rate per angle"},
-    {"bandwidth", 1, {2}, "Hz", "highest motion frequency"},
-    {"translation", 1, {0.05}, "m", "amplitude of the sensor's translation"},
+    {"rms", 1, {90}, "deg/s", "RMS angular rate per angle", 0, 5000, 0},
+    {"bandwidth", 1, {2}, "Hz", "highest motion frequency", 0, 100, 1},
+    {"translation", 1, {0.05}, "m", "amplitude of the sensor's translation", 0, 10, 0},
 };
 
 static const sim_scenario_info_t infos[] = {
@@ -566,7 +566,7 @@ static int build_random(sim_scenario_t *s, const double v[][3], uint64_t seed)
     return 0;
 }
 
-static const sim_param_def_t p_replay[] = {{"_", 0, {0}, "", ""}};
+static const sim_param_def_t p_replay[] = {{"_", 0, {0}, "", "", 0, 0, 0}};
 const sim_scenario_info_t sim_replay_info = {
     "replay", "replay FILE: a recorded CSV (t,qw,qx,qy,qz) played back through the sensor model", 0, p_replay, 0,
     NULL};
@@ -597,6 +597,15 @@ int sim_scenario_build_replay(sim_scenario_t *s, const double *t, qt_quatd_t *q,
 int sim_scenario_build(sim_scenario_t *s, const sim_scenario_info_t *info, const double vals[][3],
                        uint64_t seed, double duration, char *msg, int msglen)
 {
+    for (int i = 0; i < info->nparams; i++) {
+        const sim_param_def_t *p = &info->params[i];
+        double x = vals[i][0];
+        if (p->n == 1 && p->lo != p->hi && !((p->excl_lo ? x > p->lo : x >= p->lo) && x <= p->hi)) {
+            snprintf(msg, (size_t)msglen, "%s: --%s %g out of range (want %s%g .. %g%s%s)", info->name, p->name, x,
+                     p->excl_lo ? "above " : "", p->lo, p->hi, p->unit[0] ? " " : "", p->unit);
+            return QT_ERANGE;
+        }
+    }
     memset(s, 0, sizeof *s);
     s->info = info;
     int rc = 0;

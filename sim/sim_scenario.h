@@ -52,6 +52,8 @@ typedef struct {
     double def[3];
     const char *unit;
     const char *help;
+    double lo, hi;   /* a single number's allowed range (lo == hi: any; vectors: non-zero) */
+    int excl_lo;     /* lo itself not allowed */
 } sim_param_def_t;
 
 typedef struct {

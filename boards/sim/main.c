@@ -38,7 +38,7 @@ static struct {
     double nan_at, gap_at, sat_at; /* fault injection times (s), < 0 none */
     int boot, end;
     FILE *imu_in, *imu_out; /* replayed / recorded samples (app_imu_rec_*) */
-    FILE *trace;            /* output quaternions, 4 float32 per sample */
+    FILE *trace;            /* output quaternions, app_quat_t per sample: 4 float32, or 4 int32 Q1.30 in the fixed build */
 } B;
 
 /* ---- hal.h ---- */
@@ -143,7 +143,8 @@ static const char usage[] =
     "--nan-at, --gap-at, --sat-at inject 50 ms of NaN readings, lost samples or saturation;\n"
     "--imu-out records the IMU samples (44-byte records, firmware/app/app.h), --imu-in replays\n"
     "such a recording instead of the scenario (the QEMU boards read the same files);\n"
-    "--trace writes each output quaternion as 4 float32 (w x y z).\n";
+    "--trace writes each output quaternion (w x y z) as 4 float32, or as 4 int32 Q1.30 from\n"
+    "qtrack-sim-board-fixed.\n";
 
 int main(int argc, char **argv)
 {
