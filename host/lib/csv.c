@@ -56,11 +56,11 @@ static int read_line(host_csv_t *c)
     while ((ch = getc(c->f)) != EOF) {
         any = 1;
         if (ch == '\n') break;
+        if (n > HOST_CSV_MAX_LINE) { /* (one more for a '\r' before the '\n') */
+            c->lineno++;
+            return fail_line(c, 0, "line too long (more than %d bytes): not a CSV of samples", HOST_CSV_MAX_LINE);
+        }
         if (n + 2 > c->cap) {
-            if (c->cap >= HOST_CSV_MAX_LINE + 2) {
-                c->lineno++;
-                return fail_line(c, 0, "line too long (more than %d bytes): not a CSV of samples", HOST_CSV_MAX_LINE);
-            }
             size_t nc = c->cap ? 2 * c->cap : 256;
             if (nc > HOST_CSV_MAX_LINE + 2) nc = HOST_CSV_MAX_LINE + 2;
             char *nl = realloc(c->line, nc);
@@ -89,6 +89,7 @@ static int read_line(host_csv_t *c)
     c->lineno++;
     while (n > 0 && c->line[n - 1] == '\r') n--;
     c->line[n] = '\0';
+    if (n > HOST_CSV_MAX_LINE) return fail_line(c, 0, "line too long (more than %d bytes): not a CSV of samples", HOST_CSV_MAX_LINE);
     return 1;
 }
 

@@ -16,6 +16,13 @@ add_test(NAME host_upload_errors
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_upload_errors.py $<TARGET_FILE:qtrack>
                  $<TARGET_FILE:qtrack-sim-board>)
 
+# bad input from a hostile user: each case of issue 16 (crashes, lost data, hangs, silent
+# wrong results, unclear messages)
+add_test(NAME host_bad_input
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_bad_input.py $<TARGET_FILE:qtrack>
+                 $<TARGET_FILE:qtrack-sim-board>)
+set_tests_properties(host_bad_input PROPERTIES TIMEOUT 600)
+
 add_test(NAME host_cli_sim
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_sim.py $<TARGET_FILE:qtrack>)
 # real recordings, carried in tests/data and unpacked into the build tree by the data_unpack

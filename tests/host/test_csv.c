@@ -41,6 +41,37 @@ static void test_reader(void)
     host_csv_close(&c);
     CHECK(host_csv_open(&c, "does/not/exist.csv") != 0 && strstr(c.err, "cannot open"), "missing file");
     host_csv_close(&c);
+
+    /* a line of exactly HOST_CSV_MAX_LINE bytes is read; one byte more is "too long" */
+    static char big[HOST_CSV_MAX_LINE + 64];
+    for (int extra = 0; extra < 2; extra++) {
+        size_t n = (size_t)snprintf(big, sizeof big, "t,name\n1,");
+        size_t fill = HOST_CSV_MAX_LINE - 2 + (size_t)extra; /* "1," + digits */
+        memset(big + n, '7', fill), n += fill;
+        big[n++] = '\n';
+        write_file(p, big, n);
+        CHECK(host_csv_open(&c, p) == 0, "long-line file header");
+        int r = host_csv_next(&c);
+        CHECK(extra ? r < 0 && strstr(c.err, ":2: line too long") : r == 1, "a line of %zu bytes: %d %s", fill + 2, r,
+              extra ? c.err : "");
+        host_csv_close(&c);
+    }
+    /* a NUL byte, CR-only line ends, a byte-order mark, a header that says what it holds */
+    const char nul[] = "t,qw\n1,\0002\n", cr[] = "t,qw\r1,1\r2,1\r", bom[] = "\xEF\xBB\xBFt,qw\n1,1\n",
+               up[] = "T,QW\n1,1\n";
+    write_file(p, nul, sizeof nul - 1);
+    CHECK(host_csv_open(&c, p) == 0 && host_csv_next(&c) < 0 && strstr(c.err, ":2:3: NUL byte"), "NUL: %s", c.err);
+    host_csv_close(&c);
+    write_file(p, cr, sizeof cr - 1);
+    CHECK(host_csv_open(&c, p) < 0 && strstr(c.err, "CR-only"), "CR-only line ends: %s", c.err);
+    host_csv_close(&c);
+    write_file(p, bom, sizeof bom - 1);
+    CHECK(host_csv_open(&c, p) == 0 && host_csv_col(&c, "t") == 0, "a byte-order mark is not part of 't': %s", c.err);
+    host_csv_close(&c);
+    write_file(p, up, sizeof up - 1);
+    CHECK(host_csv_open(&c, p) == 0 && host_csv_fail(&c, -1, "missing column 't'") < 0 && strstr(c.err, "'T,QW'") &&
+              strstr(c.err, "lower case"), "the header quoted with a hint: %s", c.err);
+    host_csv_close(&c);
     unlink(p);
 }
 
@@ -56,14 +87,24 @@ static size_t seed_csv(char *buf, size_t cap, uint64_t *rng)
 }
 
 static const char *const tokens[] = {",", "\n", "\r\n", "", "nan", "inf", "-", "1e999", "1e-400", "0x1p3",
-                                     "\"", " ", "..", "e", "9999999999999999999", ",,,,,,,,", "\0", "t"};
+                                     "\"", " ", "..", "e", "9999999999999999999", ",,,,,,,,", "\0", "t", "\r",
+                                     "\xEF\xBB\xBF"};
 
 static size_t mutate(char *buf, size_t n, size_t cap, uint64_t *rng)
 {
     int edits = 1 + (int)(qt_rng_next(rng) % 4);
     for (int e = 0; e < edits; e++) {
         size_t at = n ? (size_t)(qt_rng_next(rng) % n) : 0;
-        switch (qt_rng_next(rng) % 5) {
+        switch (qt_rng_next(rng) % 6) {
+        case 5: /* a run longer than any line may be (a log pasted in, a binary file) */
+        {
+            size_t len = HOST_CSV_MAX_LINE - 200 + (size_t)(qt_rng_next(rng) % 400);
+            if (n + len >= cap || qt_rng_next(rng) % 8) break;
+            memmove(buf + at + len, buf + at, n - at);
+            memset(buf + at, qt_rng_next(rng) % 2 ? '1' : ',', len);
+            n += len;
+            break;
+        }
         case 0: /* flip a byte */
             if (n) buf[at] = (char)(qt_rng_next(rng) & 0xff);
             break;
@@ -114,7 +155,7 @@ static long count_lines(const char *path)
 
 static void fuzz(int iterations)
 {
-    static char buf[8192];
+    static char buf[2 * HOST_CSV_MAX_LINE];
     uint64_t rng = 0x5eed;
     int ok = 0, bad = 0;
     int saved = dup(2), devnull = open("/dev/null", O_WRONLY);
