@@ -245,11 +245,33 @@ static void test_faults(void)
         }
 }
 
+/* The fixed-point filter at the ends of its input range (run under UBSan in host-asan: a
+ * signed overflow aborts): two accelerometer axes at INT32_MAX (32768 m/s^2), then 300 m/s^2
+ * on every axis, each for a second, then the body at rest; its inclination comes back. */
+static void test_fixed_extremes(void)
+{
+    for (int mi = 1; mi <= 2; mi++) {
+        qt_fusionx_t x;
+        qt_fusionx_init(&x, (qt_fusion_mode_t)mi, NULL);
+        int32_t g[3] = {0, 0, 0}, up[3] = {0, 0, 642908 /* 9.81 Q16 */}, m[3] = {0, 1310720, -2949120};
+        int32_t fs[3] = {INT32_MAX, INT32_MAX, 0}, big[3] = {300 << 16, 300 << 16, 300 << 16};
+        qt_fusionx_align(&x, up, m);
+        for (int k = 0; k < 100; k++) (void)qt_fusionx_update(&x, g, fs, mi == 2 ? m : NULL, 10000);
+        for (int k = 0; k < 100; k++) (void)qt_fusionx_update(&x, g, big, mi == 2 ? m : NULL, 10000);
+        for (int k = 0; k < 200; k++) (void)qt_fusionx_update(&x, g, up, mi == 2 ? m : NULL, 10000);
+        qt_qfix_t q = qt_fusionx_quat(&x);
+        double w = q.w / 1073741824.0, z = q.z / 1073741824.0;
+        double inc = 2 * acos(fmin(1, sqrt(w * w + z * z))) / QT_RAD_PER_DEG;
+        CHECK(inc < 0.5, "fixed mode %d after full-scale and 300 m/s^2 readings: inclination %.3f deg", mi, inc);
+    }
+}
+
 int main(int argc, char **argv)
 {
     double dur = argc > 1 ? atof(argv[1]) : 600;
     test_alignment_and_input();
     test_faults();
+    test_fixed_extremes();
     test_bias_at_rest();
     /* fixed point within 0.05 deg of float throughout (shoulder with its holds and random) */
     for (int mi = 0; mi < 3; mi++) {
