@@ -52,7 +52,8 @@ static const char eval_help[] =
     "Prints the true-positive rate on the held-out poses, the accepted fraction of N uniformly\n"
     "random rotations (default 200000: the model's share of rotation space, smaller is\n"
     "tighter; for a grid also the exact share, from its cells' solid angles), the model's\n"
-    "size, the check's time, and how often the fixed-point check agrees with the float one.\n";
+    "size, the check's time, and how often the fixed-point check agrees with the float one (on\n"
+    "the held-out poses and on random rotations).\n";
 
 static int parse_cols(const char *s, char buf[4][32], const char *cols[4])
 {
@@ -327,7 +328,7 @@ int cmd_eval_limits(int argc, char **argv)
         in += (size_t)a;
         agree += a == b;
     }
-    double acc = host_qvol_accept_fraction(&m, nrand, 2024);
+    double acc = host_qvol_accept_fraction(&m, nrand, 2024), agree_r = host_qvol_fixed_agreement(&m, nrand / 4, 2025);
     /* time per check over the held-out poses, repeated to at least 0.2 s */
     double t0 = now_s(), t1;
     long reps = 0;
@@ -341,8 +342,10 @@ int cmd_eval_limits(int argc, char **argv)
     printf("random rotations: %ld, accepted fraction %.4f (+- %.4f)\n", nrand, acc, sqrt(acc * (1 - acc) / (double)nrand));
     if (m.kind == QT_QVOL_GRID) /* uniform rotations: swing direction uniform on S^2, twist uniform and independent */
         printf("exact share of rotation space (cells' solid angles x allowed twist): %.4f\n", host_qvol_grid_share(&m));
-    printf("check: %.0f ns per pose (float, this host; instructions in make bench); fixed point agrees on %.4f\n",
-           p.n ? 1e9 * (t1 - t0) / ((double)reps * (double)p.n) : 0, p.n ? (double)agree / (double)p.n : 1);
+    printf("check: %.0f ns per pose (float, this host; instructions in make bench); fixed point agrees on %.4f of the "
+           "held-out poses, %.4f of %ld random rotations\n",
+           p.n ? 1e9 * (t1 - t0) / ((double)reps * (double)p.n) : 0, p.n ? (double)agree / (double)p.n : 1, agree_r,
+           nrand / 4);
     host_poses_free(&p);
     return 0;
 }

@@ -623,6 +623,20 @@ long host_learn(const qt_quatd_t *q, size_t n, const host_learn_opts_t *o, uint8
     return QT_EINVAL;
 }
 
+double host_qvol_fixed_agreement(const qt_qvol_t *m, long n, uint64_t seed)
+{
+    uint64_t rng = seed;
+    long same = 0;
+    for (long i = 0; i < n; i++) {
+        qt_quatd_t q = qt_quatd_normalize(qt_quatd_make(qt_rng_gauss(&rng), qt_rng_gauss(&rng), qt_rng_gauss(&rng), qt_rng_gauss(&rng)));
+        qt_qfix_t x = {(int32_t)nearbyint(q.w * 1073741824.0), (int32_t)nearbyint(q.x * 1073741824.0),
+                       (int32_t)nearbyint(q.y * 1073741824.0), (int32_t)nearbyint(q.z * 1073741824.0)};
+        same += qt_qvol_check(m, qt_quat_make((float)q.w, (float)q.x, (float)q.y, (float)q.z), NULL) ==
+                qt_qvol_checkx(m, x, NULL);
+    }
+    return (double)same / (double)n;
+}
+
 double host_qvol_accept_fraction(const qt_qvol_t *m, long n, uint64_t seed)
 {
     uint64_t rng = seed;

@@ -57,5 +57,9 @@ double host_qvol_grid_share(const qt_qvol_t *m);
 
 /* Fraction of n uniformly random rotations (seeded) the model accepts. */
 double host_qvol_accept_fraction(const qt_qvol_t *m, long n, uint64_t seed);
+/* Fraction of n uniformly random rotations (seeded) on which the fixed-point check
+ * (qt_qvol_checkx) says what the float one says: the whole space, not only the poses a
+ * model was learned for. */
+double host_qvol_fixed_agreement(const qt_qvol_t *m, long n, uint64_t seed);
 
 #endif

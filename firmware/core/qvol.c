@@ -279,9 +279,11 @@ static int implicit_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
                      yy * get_i32(pr + 28) + 2 * yz * get_i32(pr + 32) + zz * get_i32(pr + 36); /* Q39 */
         if (mk < best) best = mk, best_scale = get_i32(pr + 40);
     }
-    int64_t m30 = qt_fix_rshr(best, 9); /* Q30, capped at 8 (far outside) so that the root fits */
-    if (m30 > ((int64_t)8 << 30)) m30 = (int64_t)8 << 30;
-    int64_t root16 = qt_fix_rshr(isqrt_q30(m30), 14); /* sqrt(m), Q16.16 */
+    /* sqrt(m) in Q16.16 is the integer root of m in Q32: exact, and no cap is needed (the
+     * old Q30 root of a capped m wrapped to a negative int32 beyond m = 4, so every pose far
+     * outside read as inside) */
+    int64_t m32 = qt_fix_rshr(best, 7); /* Q32, < 2^50 */
+    int64_t root16 = (int64_t)qt_fix_isqrt64((uint64_t)m32); /* sqrt(m), Q16.16 */
     int64_t mg = ((tau - root16) * best_scale) >> 16;
     if (margin) *margin = (int32_t)(mg >> 10);
     return root16 <= tau;

@@ -33,6 +33,11 @@ def evaluate(model, files, cols=None):
     acc = float(re.search(r"accepted fraction ([0-9.]+)", so).group(1))
     size = int(re.search(r"(\d+) bytes", so).group(1))
     agree = float(re.search(r"agrees on ([0-9.]+)", so).group(1))
+    agree_r = re.search(r", ([0-9.]+) of \d+ random rotations", so)
+    # the fixed-point check must say what the float one says on the whole space too (it
+    # once accepted every rotation far outside an implicit model)
+    check(agree_r and float(agree_r.group(1)) >= 0.99,
+          "fixed point agrees on random rotations: %s" % (agree_r and agree_r.group(1)))
     nrand = int(re.search(r"random rotations: (\d+)", so).group(1))
     exact = re.search(r"exact share of rotation space .*: ([0-9.]+)", so)
     if "model: grid" in so:
@@ -83,6 +88,12 @@ check(rc == 0 and "grid model" in so, "learn sim shoulder: %s %s" % (so, err))
 tpr, acc, size, agree = evaluate(model, sims[3:], "rw,rx,ry,rz")
 print("sim shoulder, learn seeds 1-3, check 4-5: TPR %.4f, accepted %.4f, %d bytes" % (tpr, acc, size))
 check(tpr >= 0.995 and acc <= 0.30 and size <= 4096 and agree >= 0.999, "sim shoulder figures")
+# every kind's fixed-point check against its float one, held out and on random rotations
+for kind in ("cone", "implicit"):
+    km = os.path.join(tmp, "sh_%s.qvol" % kind)
+    rc, so, err = run("learn", *sims[:3], "--columns", "rw,rx,ry,rz", "--kind", kind, "-o", km)
+    check(rc == 0, "learn %s: %s" % (kind, err))
+    evaluate(km, sims[3:], "rw,rx,ry,rz")
 
 # --- joystick: learned as a cone, the half-angle comes back within 1 deg ---
 for half, tw in [(30, 10), (20, 5), (45, 15)]:
