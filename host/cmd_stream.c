@@ -118,9 +118,14 @@ static int stream_run(const stream_opts_t *so)
         host_stream_status(&s, stderr);
         if (duration > 0 && s.n && s.last.t - s.t_first >= duration) break; /* S seconds of device time */
     }
-    if (rec && !gone) (void)set_record(l, QT_PROTO_REC_STOP);
+    int ended = gone && host_link_sim_ended(l); /* the simulated scenario is over: a normal end */
+    if (ended) gone = 0;
+    if (rec && !gone && !ended) (void)set_record(l, QT_PROTO_REC_STOP);
     host_stream_status_end(&s, stderr);
     fprintf(stderr, "%lu samples, %lu lost, %lu rejected reports\n", s.n, s.lost, s.bad + host_link_dropped(l));
+    if (ended)
+        fprintf(stderr, "qtrack %s: the simulated scenario ended after %.1f s of device time%s%s\n", cmd,
+                s.n ? s.last.t - s.t_first : 0.0, out ? "; log: " : "", out ? out : "");
     if (stalled) {
         fprintf(stderr, "qtrack %s: %s sent nothing for %.0f s: stopped (--stall S waits longer)%s%s\n", cmd,
                 dev ? dev : "the USB device", stall, out ? "; the log holds every sample received: " : "", out ? out : "");

@@ -42,8 +42,9 @@ const char *host_link_error(const host_link_t *l) { return l->err; }
 unsigned long host_link_dropped(const host_link_t *l) { return l->dropped; }
 
 /* the sim board next to this tool (build tree or install), else on PATH */
-static void board_path(char *out, size_t n)
+void host_sim_board_path(char *out, size_t n, int fixed)
 {
+    const char *name = fixed ? "qtrack-sim-board-fixed" : "qtrack-sim-board";
     char self[PATH_MAX - 64];
     ssize_t k = readlink("/proc/self/exe", self, sizeof self - 1);
     if (k > 0) {
@@ -51,14 +52,35 @@ static void board_path(char *out, size_t n)
         char *slash = strrchr(self, '/');
         if (slash) {
             *slash = '\0';
-            const char *cand[] = {"%s/../boards/sim/qtrack-sim-board", "%s/qtrack-sim-board"};
+            const char *cand[] = {"%s/../boards/sim/%s", "%s/%s"};
             for (int i = 0; i < 2; i++) {
-                snprintf(out, n, cand[i], self);
+                snprintf(out, n, cand[i], self, name);
                 if (access(out, X_OK) == 0) return;
             }
         }
     }
-    snprintf(out, n, "qtrack-sim-board");
+    snprintf(out, n, "%s", name);
+}
+
+void host_sim_dir(char *out, size_t n)
+{
+    const char *rt = getenv("XDG_RUNTIME_DIR");
+    if (rt && *rt) snprintf(out, n, "%s/qtrack", rt);
+    else snprintf(out, n, "/tmp/qtrack-%ld", (long)getuid());
+}
+
+int host_sim_running(const char *name, char *pty, size_t n)
+{
+    char dir[PATH_MAX - 64], p[PATH_MAX];
+    host_sim_dir(dir, sizeof dir);
+    snprintf(p, sizeof p, "%s/%s.pid", dir, name);
+    FILE *f = fopen(p, "r");
+    long pid = 0;
+    if (!f) return 0;
+    if (fscanf(f, "%ld", &pid) != 1) pid = 0;
+    fclose(f);
+    snprintf(pty, n, "%s/%s.pty", dir, name);
+    return pid > 0 && kill((pid_t)pid, 0) == 0 && access(pty, F_OK) == 0 ? (int)pid : 0;
 }
 
 static host_link_t *open_sim(const char *spec, char *msg, size_t msglen)
@@ -67,7 +89,7 @@ static host_link_t *open_sim(const char *spec, char *msg, size_t msglen)
     char *s = strdup(spec), *argv[40];
     int argc = 0;
     char path[PATH_MAX];
-    board_path(path, sizeof path);
+    host_sim_board_path(path, sizeof path, 0);
     argv[argc++] = path;
     for (char *tok = strtok(s, ","); tok && argc < 36; tok = strtok(NULL, ",")) {
         char *eq = tok[0] == '-' ? strchr(tok, '=') : NULL;
@@ -206,7 +228,14 @@ host_link_t *host_link_open(const char *uri, char *msg, size_t msglen)
                               "board, serial:/dev/ttyUSB0 for a UART)");
         return NULL;
     }
-    if (!strncmp(uri, "sim:", 4)) return open_sim(uri + 4, msg, msglen);
+    if (!strncmp(uri, "sim:", 4)) {
+        /* a simulated device that stays up (qtrack sim-device start) by that name, else a
+         * one-shot board for this command */
+        char pty[PATH_MAX];
+        if (!strchr(uri + 4, ',') && strlen(uri + 4) < 64 && host_sim_running(uri + 4, pty, sizeof pty))
+            return open_serial(pty, msg, msglen);
+        return open_sim(uri + 4, msg, msglen);
+    }
     if (!strncmp(uri, "serial:", 7)) return open_serial(uri + 7, msg, msglen);
     if (!strncmp(uri, "hid:", 4)) return open_hid(uri + 4, msg, msglen);
     snprintf(msg, msglen, "%s: unknown device (sim:SCENARIO, serial:PATH or hid:VID:PID[:SERIAL])", uri);
@@ -245,6 +274,23 @@ host_link_t *host_link_open_for(const char *cmd, const char *uri, int *exit_code
         if (!strncmp(msg, "serial:", 7) && strstr(msg, "not a serial port")) *exit_code = 2;
     }
     return l;
+}
+
+int host_link_sim_ended(host_link_t *l)
+{
+    if (!l || l->child <= 0) return 0;
+    for (int k = 0; k < 200; k++) { /* the board closes its output just before it exits */
+        int st;
+        pid_t r = waitpid(l->child, &st, WNOHANG);
+        if (r == l->child) {
+            l->child = -1;
+            return WIFEXITED(st) && WEXITSTATUS(st) == 0;
+        }
+        if (r < 0) return 0;
+        struct timespec d = {0, 10000000};
+        nanosleep(&d, NULL);
+    }
+    return 0;
 }
 
 void host_link_close(host_link_t *l)

@@ -17,8 +17,9 @@ typedef struct host_link host_link_t;
 #define HOST_DEVICE_HELP                                                                          \
     "  -d DEVICE      hid:VID:PID[:SERIAL] a USB device (default: the first qtrack device found);\n" \
     "                 serial:PATH a UART, or the pty of a QEMU board (-serial pty);\n"               \
-    "                 sim:SCENARIO[,--option=value...] the simulated board, started for this\n"     \
-    "                 command (it runs faster than real time and ends with its scenario)\n"
+    "                 sim:NAME a simulated board that stays up (qtrack sim-device start), else\n"    \
+    "                 sim:SCENARIO[,--option=value...] a one-shot simulated board for this\n"       \
+    "                 command (faster than real time; the end of its scenario ends a stream)\n"
 
 
 typedef struct {
@@ -33,6 +34,16 @@ int host_hid_list(host_hid_info_t *out, int max);
  * and what to do. */
 host_link_t *host_link_open(const char *uri, char *msg, size_t msglen);
 void host_link_close(host_link_t *l);
+/* After the link closed: 1 when it was a one-shot simulated board that ran its scenario to
+ * the end (exit 0), i.e. a normal end, not a device that went away. */
+int host_link_sim_ended(host_link_t *l);
+/* The simulated devices that stay up (qtrack sim-device): their folder ($XDG_RUNTIME_DIR/qtrack
+ * or /tmp/qtrack-UID, holding NAME.pid, NAME.pty, NAME.log), whether NAME runs (its pid, and
+ * its terminal's path in pty; 0 when not), and the sim board program beside this tool. */
+void host_sim_dir(char *out, size_t n);
+int host_sim_running(const char *name, char *pty, size_t n);
+void host_sim_board_path(char *out, size_t n, int fixed);
+
 /* Whether uri is a device name at all (sim:, serial:, hid:VID:PID); 0 or QT_EINVAL (msg). */
 int host_link_uri_check(const char *uri, char *msg, size_t msglen);
 /* host_link_open for command `cmd`: NULL after "qtrack CMD: why" on stderr, with the exit

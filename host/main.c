@@ -18,6 +18,7 @@ typedef struct {
 static const cmd_entry_t commands[] = {
     {"integrate", cmd_integrate, "integrate gyro rates or angle increments to orientations (Tait)"},
     {"sim", cmd_sim, "simulated IMU recordings with exact truth (scenarios, noise profiles)"},
+    {"sim-device", cmd_sim_device, "a simulated board that stays up between commands (start, stop, list)"},
     {"fuse", cmd_fuse, "drift-corrected orientation (bias, gravity, magnetometer) from IMU data"},
     {"eval-orientation", cmd_eval_orientation, "orientation RMSE against a reference (BROAD definitions)"},
     {"calibrate-mag", cmd_calibrate_mag, "fit magnetometer hard/soft iron from a recording"},

@@ -5,7 +5,15 @@
  *   0x02 + 64-byte feature report (SET)     host -> device; answered 0x05 [id][0 ok | 1 refused]
  *   0x03 + report ID (GET)                  host -> device; answered 0x04 + 64 bytes, or 0x05 [id][1]
  * The board runs simulated time as fast as it can (or in real time with --realtime) and
- * reads the host's frames before every sample. */
+ * reads the host's frames before every sample.
+ *
+ * With --listen PATH it is a device that stays up: its link is a pseudo-terminal, PATH a
+ * link to the terminal's slave side (open it as serial:PATH; `qtrack sim-device` starts and
+ * stops such boards), it runs in real time (--speed X), and after its scenario the body
+ * lies still in the last pose until SIGTERM. Tools come and go; the board keeps its state
+ * (model, tare, settings) between them. Reports sent while no tool is attached are dropped,
+ * as a USB device's are while no host polls. */
+#define _XOPEN_SOURCE 600 /* posix_openpt, grantpt, unlockpt, ptsname */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
 #include <fcntl.h>
@@ -39,6 +47,9 @@ static struct {
     int boot, end;
     FILE *imu_in, *imu_out; /* replayed / recorded samples (app_imu_rec_*) */
     FILE *trace;            /* output quaternions, app_quat_t per sample: 4 float32, or 4 int32 Q1.30 in the fixed build */
+    int rfd, wfd;           /* the link: stdin/stdout, or the pty master (--listen) */
+    int listen;             /* a device that stays up */
+    unsigned long unsent;   /* bytes dropped while no tool read them (--listen) */
 } B;
 
 /* ---- hal.h ---- */
@@ -53,9 +64,13 @@ int hal_imu_read(hal_imu_sample_t *s)
         B.t = s->t_us * 1e-6;
         return 1;
     }
-    qt_quatd_t q = sim_scenario_q(B.sc, B.t);
+    /* a device that stays up lies still in its last pose once the scenario is over */
+    int still = B.listen && B.t > B.dur;
+    double ts = still ? B.dur : B.t;
+    qt_quatd_t q = sim_scenario_q(B.sc, ts);
     sim_reading_t r;
-    sim_sensor_sample(&B.sen, B.t, sim_scenario_rate(B.sc, B.t), qt_vec3d_make(0, 0, 0), q, sim_scenario_acc(B.sc, B.t), &r);
+    sim_sensor_sample(&B.sen, B.t, still ? qt_vec3d_make(0, 0, 0) : sim_scenario_rate(B.sc, ts), qt_vec3d_make(0, 0, 0), q,
+                      still ? qt_vec3d_make(0, 0, 0) : sim_scenario_acc(B.sc, ts), &r);
     s->t_us = (uint32_t)llround(B.t * 1e6);
     for (int i = 0; i < 3; i++) s->g[i] = (float)r.g[i], s->a[i] = (float)r.a[i], s->m[i] = (float)r.m[i];
     s->flags = HAL_IMU_MAG;
@@ -94,6 +109,10 @@ static void frame_out(uint8_t kind, const uint8_t *p, uint32_t n)
 {
     uint8_t enc[QT_FRAME_MAX];
     uint32_t e = qt_frame_enc(kind, p, n, enc);
+    if (B.listen) { /* no tool, or one that does not read: the frame is dropped, never waited for */
+        if (write(B.wfd, enc, e) != (ssize_t)e) B.unsent += e;
+        return;
+    }
     if (!B.end && fwrite(enc, 1, e, stdout) != e) B.end = 1; /* the host went away: end the run, files complete */
 }
 
@@ -116,18 +135,24 @@ static int host_frames(app_t *a, int block)
     static app_rx_t rx;
     int configured = 0;
     for (;;) {
-        struct pollfd p = {0, POLLIN, 0};
-        int r = in_eof ? 0 : poll(&p, 1, block ? -1 : 0);
+        struct pollfd p = {B.rfd, POLLIN, 0};
+        int r = in_eof ? 0 : poll(&p, 1, block ? (B.listen ? 50 : -1) : 0);
         if (r > 0) {
             uint8_t chunk[4096];
-            ssize_t n = read(0, chunk, sizeof chunk);
+            ssize_t n = read(B.rfd, chunk, sizeof chunk);
+            if (B.listen && n <= 0) { /* no tool on the terminal (EIO) or nothing yet: wait for one */
+                if (!block) break;
+                struct timespec d = {0, 20000000};
+                nanosleep(&d, NULL);
+                continue;
+            }
             if (n <= 0) {
                 in_eof = 1;
                 if (rx.len) a->st.c[QT_PROTO_ST_BADREPORT]++, rx.len = 0; /* a last frame cut short */
             } else
                 configured |= app_link_rx(a, &rx, chunk, (uint32_t)n, frame_out);
         }
-        fflush(stdout); /* answers go out now, also while waiting paused */
+        if (!B.listen) fflush(stdout); /* answers go out now, also while waiting paused */
         if (!block || configured || in_eof || term_flag || B.boot) break;
     }
     return configured;
@@ -144,7 +169,10 @@ static const char usage[] =
     "--imu-out records the IMU samples (44-byte records, firmware/app/app.h), --imu-in replays\n"
     "such a recording instead of the scenario (the QEMU boards read the same files);\n"
     "--trace writes each output quaternion (w x y z) as 4 float32, or as 4 int32 Q1.30 from\n"
-    "qtrack-sim-board-fixed.\n";
+    "qtrack-sim-board-fixed.\n"
+    "--listen PATH makes it a device that stays up: its link a pseudo-terminal, PATH a link to\n"
+    "it (serial:PATH), real time unless --speed X, still in the last pose after the scenario,\n"
+    "until SIGTERM (qtrack sim-device start/stop).\n";
 
 int main(int argc, char **argv)
 {
@@ -178,7 +206,7 @@ int main(int argc, char **argv)
     double speed = 0; /* 0: as fast as possible; else times real time */
     B.seed = 1, B.nan_at = B.gap_at = B.sat_at = -1;
     B.prof = sim_noise_find("icm42688");
-    const char *trace = NULL, *imu_in = NULL, *imu_out = NULL, *noise = NULL;
+    const char *trace = NULL, *imu_in = NULL, *imu_out = NULL, *noise = NULL, *listen_path = NULL;
     int realtime = 0;
     const host_opt_t opts[] = {HOST_FLAG("--start-paused", NULL, &paused), HOST_FLAG("--realtime", NULL, &realtime),
                                HOST_NUM_GT("--speed", &speed, 0, 1e6), HOST_NUM("--rate", &rate, 1, QT_PROTO_MAX_RATE_HZ),
@@ -186,11 +214,29 @@ int main(int argc, char **argv)
                                HOST_NUM("--nan-at", &B.nan_at, 0, 1e7), HOST_NUM("--gap-at", &B.gap_at, 0, 1e7),
                                HOST_NUM("--sat-at", &B.sat_at, 0, 1e7), HOST_STR("--trace", NULL, &trace),
                                HOST_STR("--imu-in", NULL, &imu_in), HOST_STR("--imu-out", NULL, &imu_out),
-                               HOST_STR("--noise", NULL, &noise), HOST_OPT_END};
+                               HOST_STR("--noise", NULL, &noise), HOST_STR("--listen", NULL, &listen_path), HOST_OPT_END};
     host_cmd_t cmd = {.prog = "qtrack-sim-board", .help = usage, .opts = opts};
     int prc = host_opt_parse(&cmd, argc - 1, argv + 1);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
     if (realtime) speed = 1;
+    B.rfd = 0, B.wfd = 1;
+    if (listen_path) {
+        if (speed <= 0) speed = 1; /* a device in real time, unless asked otherwise */
+        int m = posix_openpt(O_RDWR | O_NOCTTY);
+        const char *slave = m >= 0 && grantpt(m) == 0 && unlockpt(m) == 0 ? ptsname(m) : NULL;
+        if (!slave) {
+            fprintf(stderr, "qtrack-sim-board: cannot make a pseudo-terminal: %s\n", strerror(errno));
+            return 1;
+        }
+        (void)unlink(listen_path); /* a stale link of a board that died */
+        if (symlink(slave, listen_path) != 0) {
+            fprintf(stderr, "qtrack-sim-board: --listen %s: %s\n", listen_path, strerror(errno));
+            return 2;
+        }
+        fcntl(m, F_SETFL, fcntl(m, F_GETFL) | O_NONBLOCK);
+        B.rfd = B.wfd = m, B.listen = 1;
+        fprintf(stderr, "qtrack-sim-board: listening on %s (%s)\n", listen_path, slave);
+    }
     if (trace && !(B.trace = fopen(trace, "wb"))) {
         fprintf(stderr, "qtrack-sim-board: %s: %s\n", trace, strerror(errno));
         return 2;
@@ -221,7 +267,7 @@ int main(int argc, char **argv)
         return 2;
     }
     sim_mag_env_default(&B.env);
-    B.rate = rate;
+    B.rate = rate, B.dur = dur;
     sim_sensor_init(&B.sen, B.prof, &B.env, rate, B.seed);
     app_init(&app);
     qt_proto_config_t c0 = {(uint16_t)rate, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT};
@@ -232,13 +278,15 @@ int main(int argc, char **argv)
      * between samples, with the recording and the trace complete */
     signal(SIGPIPE, SIG_IGN);
     signal(SIGTERM, on_term);
+    if (B.listen) signal(SIGINT, on_term), signal(SIGHUP, on_term);
     if (paused)
         while (!host_frames(&app, 1) && !in_eof && !term_flag && !B.boot) {
         }
     struct timespec t0;
     clock_gettime(CLOCK_MONOTONIC, &t0);
     long k = 0;
-    for (B.t = 0; (B.imu_in || B.t <= dur + 1e-9) && !B.boot && !B.end && !term_flag; B.t = (double)(++k) / B.rate) {
+    for (B.t = 0; (B.imu_in || B.listen || B.t <= dur + 1e-9) && !B.boot && !B.end && !term_flag;
+         B.t = (double)(++k) / B.rate) {
         host_frames(&app, 0);
         if (B.gap_at >= 0 && B.t >= B.gap_at && B.t < B.gap_at + 0.05) continue; /* samples lost */
         B.have_sample = 1;
@@ -249,7 +297,7 @@ int main(int argc, char **argv)
             double el = ((double)(now.tv_sec - t0.tv_sec) + 1e-9 * (double)(now.tv_nsec - t0.tv_nsec)) * speed;
             if (B.t > el) {
                 double w = (B.t - el) / speed;
-                fflush(stdout);
+                if (!B.listen) fflush(stdout);
                 struct timespec d = {(time_t)w, (long)(fmod(w, 1.0) * 1e9)};
                 nanosleep(&d, NULL);
             }
@@ -258,6 +306,7 @@ int main(int argc, char **argv)
     app_flush(&app);
     host_frames(&app, 0);
     fflush(stdout);
+    if (listen_path) unlink(listen_path);
     fprintf(stderr, "qtrack-sim-board: %lu samples, %lu violations, LED on %u times, %lu rejected reports%s\n",
             (unsigned long)app.st.c[QT_PROTO_ST_SAMPLES], (unsigned long)app.st.c[QT_PROTO_ST_VIOLATIONS], B.led_on,
             (unsigned long)app.st.c[QT_PROTO_ST_BADREPORT], B.boot ? " (bootloader requested)" : "");

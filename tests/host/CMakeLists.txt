@@ -23,6 +23,11 @@ add_test(NAME host_bad_input
                  $<TARGET_FILE:qtrack-sim-board>)
 set_tests_properties(host_bad_input PROPERTIES TIMEOUT 600)
 
+# a simulated board that stays up between commands (qtrack sim-device)
+add_test(NAME host_sim_device
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_sim_device.py $<TARGET_FILE:qtrack>)
+set_tests_properties(host_sim_device PROPERTIES TIMEOUT 300)
+
 add_test(NAME host_cli_sim
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_sim.py $<TARGET_FILE:qtrack>)
 # real recordings, carried in tests/data and unpacked into the build tree by the data_unpack

@@ -27,7 +27,7 @@ def run(*args):
     return p.returncode, p.stdout, p.stderr
 
 
-COMMANDS = ["integrate", "sim", "fuse", "eval-orientation", "calibrate-mag", "learn", "check", "eval-limits", "list",
+COMMANDS = ["integrate", "sim", "sim-device", "fuse", "eval-orientation", "calibrate-mag", "learn", "check", "eval-limits", "list",
             "info", "stream", "tare", "record", "upload", "plot", "flash", "descriptor", "demo"]
 
 # the top-level help names them all, and each has its own page
@@ -60,6 +60,9 @@ NUMERIC = [
     ("eval-limits", ["m.qvol", "x.csv"], "--random"),
     ("stream", [], "--duration"), ("record", ["-o", "p.csv"], "--duration"),
     ("demo", [], "--learn"), ("demo", [], "--duration"),
+    ("sim-device", ["start", "shoulder"], "--speed"), ("sim-device", ["start", "shoulder"], "--rate"),
+    ("sim-device", ["start", "shoulder"], "--seed"), ("sim-device", ["start", "shoulder"], "--duration"),
+    ("stream", [], "--stall"),
     ("descriptor", [], "--interface"),
 ]
 # every scenario's own options are numbers too

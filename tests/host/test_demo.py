@@ -48,15 +48,17 @@ check(p.returncode == 0, "learn takes the recorded poses: " + p.stderr)
 p = subprocess.run([QT, "record", "-d", "sim:shoulder"], capture_output=True, text=True)
 check(p.returncode == 2 and "-o POSES.csv" in p.stderr, "record without -o: usage")
 
-# a device that goes away mid-stream (the simulated board ends after 5 s): a clear message,
-# a failing exit, and a complete log of every sample (5 s at 100 Hz: 501)
+# a one-shot simulated board whose scenario ends after 5 s: a normal end (exit 0, said so) and
+# a complete log of every sample (5 s at 100 Hz: 501); a device that really goes away mid-stream
+# is tested in test_sim_device.py (a board stopped under a running stream)
 gone = log[:-4] + "-gone.csv"
 p = subprocess.run([QT, "stream", "-d", "sim:shoulder,--duration=5", "-o", gone], capture_output=True, text=True,
                    timeout=60)
 rows = open(gone).read().splitlines() if os.path.exists(gone) else []
-check(p.returncode == 1 and "the device went away" in p.stderr, "device gone: exit %d %s" % (p.returncode, p.stderr[-200:]))
+check(p.returncode == 0 and "the simulated scenario ended after 5.0 s" in p.stderr,
+      "scenario end: exit %d %s" % (p.returncode, p.stderr[-200:]))
 check(len(rows) == 502 and rows[0].startswith("t,seq,qw") and rows[-1].startswith("5.000000,500,"),
-      "device gone: the log is complete: %d rows, last %r" % (len(rows), rows[-1] if rows else None))
+      "scenario end: the log is complete: %d rows, last %r" % (len(rows), rows[-1] if rows else None))
 
 # device names that do not resolve: a clear message and a failing exit, never a hang
 for dev, want in [("hid:1209:0001", "no such device"), ("hid:zz", "want hid:VID:PID"),
