@@ -12,6 +12,7 @@
 #include "opt.h"
 #include "out.h"
 #include "poses.h"
+#include "qtrack/crc.h"
 #include "qtrack/err.h"
 
 static const char learn_help[] =
@@ -337,7 +338,9 @@ int cmd_eval_limits(int argc, char **argv)
         reps++;
         t1 = now_s();
     } while (t1 - t0 < 0.2 && p.n);
-    printf("model: %s, %u bytes (CRC %08x)\n", host_qvol_kind_name(m.kind), m.len, m.crc);
+    /* the file's CRC-32, the number upload, info and the device show (not the header's CRC
+     * field, which covers the contents for the loader) */
+    printf("model: %s, %u bytes (CRC %08x)\n", host_qvol_kind_name(m.kind), m.len, qt_crc32(0, blob, m.len));
     printf("held-out poses: %zu, true-positive rate %.4f\n", p.n, p.n ? (double)in / (double)p.n : 0);
     printf("random rotations: %ld, accepted fraction %.4f (+- %.4f)\n", nrand, acc, sqrt(acc * (1 - acc) / (double)nrand));
     if (m.kind == QT_QVOL_GRID) /* uniform rotations: swing direction uniform on S^2, twist uniform and independent */

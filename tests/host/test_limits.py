@@ -32,6 +32,10 @@ def evaluate(model, files, cols=None):
     tpr = float(re.search(r"true-positive rate ([0-9.]+)", so).group(1))
     acc = float(re.search(r"accepted fraction ([0-9.]+)", so).group(1))
     size = int(re.search(r"(\d+) bytes", so).group(1))
+    import zlib
+    crc = re.search(r"\(CRC ([0-9a-f]{8})\)", so)
+    check(crc and int(crc.group(1), 16) == zlib.crc32(open(model, "rb").read()),
+          "eval-limits shows the file's CRC-32 (as upload and info do): %s" % (crc and crc.group(1)))
     agree = float(re.search(r"agrees on ([0-9.]+)", so).group(1))
     agree_r = re.search(r", ([0-9.]+) of \d+ random rotations", so)
     # the fixed-point check must say what the float one says on the whole space too (it
