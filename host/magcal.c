@@ -225,7 +225,7 @@ int host_magcal_fit_robust(const double (*m)[3], size_t n, host_magcal_t *out, c
 
 int host_settings_write(FILE *f, const host_magcal_t *c)
 {
-    fprintf(f, "# qtrack fusion settings (qtrack calibrate-mag); fuse --settings and the firmware read it\n");
+    fprintf(f, "# qtrack fusion settings (qtrack calibrate-mag), for qtrack fuse --settings\n");
     fprintf(f, "# field radius %.3f uT, residual %.3f uT RMS over %zu samples\n", c->radius, c->rms, c->n);
     fprintf(f, "mag_hard %.9g,%.9g,%.9g\n", c->hard[0], c->hard[1], c->hard[2]);
     fprintf(f, "mag_soft %.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", c->soft[0][0], c->soft[0][1], c->soft[0][2],
