@@ -148,6 +148,9 @@ static host_link_t *open_serial(const char *path, char *msg, size_t msglen)
         cfsetispeed(&t, B115200), cfsetospeed(&t, B115200);
         tcsetattr(fd, TCSANOW, &t);
     }
+    /* what waited in the port before we came is stale (a board that stays up keeps sending
+     * while no tool reads; its buffer may be full): dropped, so that answers have room */
+    tcflush(fd, TCIFLUSH);
     /* a lone delimiter ends whatever a previous host left half-sent (docs/protocol.md) */
     if (write(fd, "", 1) != 1) {
         snprintf(msg, msglen, "serial:%s: cannot write: %s", path, strerror(errno));

@@ -31,6 +31,7 @@ static const cmd_entry_t commands[] = {
     {"tare", cmd_tare, "make the current pose the device's reference"},
     {"record", cmd_record, "record training poses from a device for learn (t,qw,qx,qy,qz)"},
     {"upload", cmd_upload, "upload a joint-limit model to a device (CRC read back)"},
+    {"frame", cmd_frame, "quaternion frames along a curve: Frenet, parallel transport, minimal twist"},
     {"plot", cmd_plot, "the quaternion pictures of a log (unit ball, q0-qx-qz view, time series)"},
     {"flash", cmd_flash, "write a Black Pill firmware image through its ROM DFU bootloader (dfu-util)"},
     {"descriptor", cmd_descriptor, "print the HID report descriptors the firmware sends"},

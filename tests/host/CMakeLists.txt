@@ -28,6 +28,10 @@ add_test(NAME host_sim_device
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_sim_device.py $<TARGET_FILE:qtrack>)
 set_tests_properties(host_sim_device PROPERTIES TIMEOUT 300)
 
+# quaternion frames along curves against closed forms
+add_test(NAME host_cli_frame
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_frame.py $<TARGET_FILE:qtrack>)
+
 add_test(NAME host_cli_sim
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_sim.py $<TARGET_FILE:qtrack>)
 # real recordings, carried in tests/data and unpacked into the build tree by the data_unpack

@@ -28,7 +28,7 @@ def run(*args):
 
 
 COMMANDS = ["integrate", "sim", "sim-device", "fuse", "eval-orientation", "calibrate-mag", "learn", "check", "eval-limits", "list",
-            "info", "stream", "tare", "record", "upload", "plot", "flash", "descriptor", "demo"]
+            "info", "stream", "tare", "record", "upload", "frame", "plot", "flash", "descriptor", "demo"]
 
 # the top-level help names them all, and each has its own page
 rc, top, _ = run("--help")

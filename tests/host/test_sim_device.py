@@ -41,7 +41,9 @@ def rows(path):
 blob = limit_model(QT, tmp)  # a cone of the first 25 s of a shoulder session: later moves leave it
 model = os.path.join(tmp, "m.qvol")
 try:
-    rc, out, err = run("sim-device", "start", "shoulder", "--speed", "20", "--seed", "1")
+    # 30 s of motion at 20 times real time, then the body lies still (for the tare below)
+    rc, out, err = run("sim-device", "start", "shoulder", "--speed", "20", "--seed", "1", "--duration", "30")
+    t_start = time.time()
     check(rc == 0 and "sim:shoulder is up" in out, "start: %d %s %s" % (rc, out, err))
     rc, out, err = run("sim-device", "start", "shoulder")
     check(rc == 1 and "already runs" in err, "a second start of the same name refused: %r" % err.strip())
@@ -64,12 +66,15 @@ try:
     check(rc == 0 and len(r1) > 700 and all(r["flags"] & 2 for r in r1) and any(not r["inside"] for r in r1),
           "stream: the uploaded model checked, violations flagged: %d rows %r" % (len(r1), err[-200:]))
 
+    # once the scenario is over the board lies still: a tare then makes the next stream start
+    # at the identity, however long the commands take in between
+    time.sleep(max(0.0, t_start + 30 / 20 + 0.5 - time.time()))
     rc, out, err = run("tare", "-d", "sim:shoulder")
     check(rc == 0 and "tared" in out, "tare: %r" % err)
     log2 = os.path.join(tmp, "s2.csv")
     rc, _, err = run("stream", "-d", "sim:shoulder", "--duration", "0.2", "-o", log2)
     r2 = rows(log2) if rc == 0 else []
-    check(rc == 0 and r2 and abs(r2[0]["q"][0]) > 0.99, "stream after tare: re-zeroed, first q %s" % (r2 and r2[0]["q"]))
+    check(rc == 0 and r2 and abs(r2[0]["q"][0]) > 0.999, "stream after tare: re-zeroed, first q %s" % (r2 and r2[0]["q"]))
     check(r2 and r1 and r2[0]["t"] > r1[-1]["t"], "one board: its time goes on between commands")
 
     # an upload killed halfway: BEGIN and two chunks of another model, then the tool is gone

@@ -44,6 +44,10 @@ add_executable(test_proto core/test_proto.c)
 target_link_libraries(test_proto PRIVATE qtrack_core)
 add_test(NAME unit_proto COMMAND test_proto)
 
+add_executable(test_curve core/test_curve.c)
+target_link_libraries(test_curve PRIVATE qtrack_core)
+add_test(NAME unit_curve COMMAND test_curve)
+
 add_executable(test_frame core/test_frame.c)
 target_link_libraries(test_frame PRIVATE qtrack_core)
 add_test(NAME unit_frame COMMAND test_frame)
