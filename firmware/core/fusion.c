@@ -55,8 +55,7 @@ void qt_fusion_init(qt_fusion_t *f, qt_fusion_mode_t mode, const qt_fusion_setti
     else qt_fusion_defaults(&f->set);
     f->mode = mode;
     f->q_gyr = f->q_acc = f->q_mag = fq_identity();
-    float lo = f->set.acc_min * G_MS2, hi = f->set.acc_max * G_MS2;
-    f->acc_min2 = lo * lo, f->acc_max2 = hi * hi;
+    f->acc_lo = f->set.acc_min * G_MS2, f->acc_hi = f->set.acc_max * G_MS2;
 }
 
 /* Butterworth second-order low-pass with cut-off sqrt(2)/(2 pi tau), bilinear transform */
@@ -102,7 +101,14 @@ static qt_vec3_t calib_mag(const qt_fusion_settings_t *s, qt_vec3_t m)
 
 /* A sample that can stand for gravity: acc_min2 <= |a|^2 <= acc_max2 (NaN passes, and makes
  * its window a bad one) */
-static int usable(const qt_fusion_t *f, float a2) { return !(a2 < f->acc_min2) && !(a2 > f->acc_max2); }
+/* A sample that can stand for gravity: its largest axis within [acc_min, acc_max] g (NaN
+ * passes, and makes its window a bad one). The largest axis rather than the norm: compares
+ * only, the cheapest test on every core. */
+static int usable(const qt_fusion_t *f, qt_vec3_t a)
+{
+    float x = fabsf(a.x), y = fabsf(a.y), z = fabsf(a.z), lo = f->acc_lo, hi = f->acc_hi;
+    return !(x < lo && y < lo && z < lo) && !(x > hi || y > hi || z > hi);
+}
 
 static void start(qt_fusion_t *f, qt_vec3_t acc, float dt)
 {
@@ -117,7 +123,7 @@ static void start(qt_fusion_t *f, qt_vec3_t acc, float dt)
 
 void qt_fusion_align(qt_fusion_t *f, qt_vec3_t acc, const qt_vec3_t *mag)
 {
-    if (!finite3(acc) || f->mode == QT_FUSION_GYRO || !usable(f, fv_dot(acc, acc))) return; /* later, then */
+    if (!finite3(acc) || f->mode == QT_FUSION_GYRO || !usable(f, acc)) return; /* later, then */
     start(f, acc, 0);
     qt_vec3_t ae = fv_normalize(acc);
     float qw = sqrtf((ae.z + 1) * 0.5f);
@@ -240,7 +246,7 @@ int qt_fusion_update(qt_fusion_t *f, qt_vec3_t gyr, qt_vec3_t acc, const qt_vec3
     if (!(fabsf(gyr.x) <= gm && fabsf(gyr.y) <= gm && fabsf(gyr.z) <= gm) || !(dt > 0 && dt < 1)) return QT_EINVAL;
     const qt_fusion_settings_t *s = &f->set;
     if (!f->corr_every) {
-        if (!f->started && f->mode != QT_FUSION_GYRO && finite3(acc) && usable(f, fv_dot(acc, acc))) start(f, acc, 0);
+        if (!f->started && f->mode != QT_FUSION_GYRO && finite3(acc) && usable(f, acc)) start(f, acc, 0);
         float r = s->corr_rate > 0 ? s->corr_rate : 25;
         int k = (int)(1.0f / (dt * r));
         f->corr_every = (uint16_t)(k < 1 ? 1 : k > 64 ? 64 : k);
@@ -265,7 +271,7 @@ int qt_fusion_update(qt_fusion_t *f, qt_vec3_t gyr, qt_vec3_t acc, const qt_vec3
     f->q_gyr.w = qw, f->q_gyr.x = qx, f->q_gyr.y = qy, f->q_gyr.z = qz;
     if (f->mode != QT_FUSION_GYRO) {
         /* accelerometer into the inertial frame: a + w t + u x t, t = 2 u x a */
-        if (usable(f, acc.x * acc.x + acc.y * acc.y + acc.z * acc.z)) {
+        if (usable(f, acc)) {
             float tx = 2 * (qy * acc.z - qz * acc.y), ty = 2 * (qz * acc.x - qx * acc.z), tz = 2 * (qx * acc.y - qy * acc.x);
             f->acc_sum.x += acc.x + qw * tx + qy * tz - qz * ty;
             f->acc_sum.y += acc.y + qw * ty + qz * tx - qx * tz;

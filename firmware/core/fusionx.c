@@ -107,15 +107,16 @@ static int unit3(const int64_t v[3], int64_t u[3])
     return 1;
 }
 
-/* An accelerometer sample (Q16.16) that can stand for gravity: acc_min <= |a| <= acc_max,
- * each axis bounded before squaring (no overflow at full scale) */
+/* An accelerometer sample (Q16.16) that can stand for gravity: its largest axis within
+ * [acc_min, acc_max], as the float path tests it (compares only: no 64-bit products on the M0) */
 static int usable_x(const qt_fusionx_settings_t *s, const int32_t a[3])
 {
-    int64_t hi = s->acc_max_q16, lo = s->acc_min_q16;
-    for (int i = 0; i < 3; i++)
-        if (a[i] > hi || a[i] < -hi) return 0;
-    int64_t n2 = (int64_t)a[0] * a[0] + (int64_t)a[1] * a[1] + (int64_t)a[2] * a[2];
-    return n2 >= lo * lo && n2 <= hi * hi;
+    int32_t m = 0;
+    for (int i = 0; i < 3; i++) {
+        int32_t v = a[i] < 0 ? (a[i] == INT32_MIN ? INT32_MAX : -a[i]) : a[i];
+        if (v > m) m = v;
+    }
+    return m >= s->acc_min_q16 && m <= s->acc_max_q16;
 }
 
 /* the quaternion that turns unit ae (Q30) to up: (qw, ae_y / 2qw, -ae_x / 2qw, 0) */

@@ -12,8 +12,8 @@
  * with time constant tau_mag, skipped while the field's norm or dip differs from the
  * learned reference (a magnetic disturbance). The gyro bias is estimated at rest (gyro and
  * accelerometer steady for rest_time) from the low-passed gyro, and while moving from the
- * inclination corrections that the bias causes. An accelerometer sample whose specific force
- * is no gravity at all -- below acc_min g (a zero reading, free fall) or above acc_max g (a
+ * inclination corrections that the bias causes. An accelerometer sample that is no gravity at
+ * all -- its largest axis below acc_min g (a zero reading, free fall) or above acc_max g (a
  * saturated axis, an impact) -- is left out of its window's mean; a window with none left
  * steers nothing (the low-pass holds), and the filter aligns at the first usable one (a zero
  * reading at power-up does not align it).
@@ -49,8 +49,9 @@ typedef struct {
                                samples in between (25): the cost per sample stays small */
     float gyro_max;         /* rad/s, a gyro reading beyond is refused like a NaN (70 = 4000 deg/s,
                                beyond every MEMS gyro's full scale) */
-    float acc_min, acc_max; /* g (9.81 m/s^2), an accelerometer sample outside is no gravity
-                               (0.02, 8: a zero reading; saturation or an impact) */
+    float acc_min, acc_max; /* g (9.81 m/s^2), an accelerometer sample whose largest axis is
+                               outside is no gravity (0.02, 8: a zero reading; saturation or
+                               an impact) */
     float mag_calib[12];    /* hard iron (3, uT) then soft iron (3x3 row-major): m = S (raw - h) */
 } qt_fusion_settings_t;
 
@@ -73,7 +74,7 @@ typedef struct {
     float sum_dt;                    /* s summed */
     uint16_t sum_n, corr_every;      /* samples summed; samples per correction */
     uint16_t sum_out;                /* of them, accelerometer samples left out (acc_min, acc_max) */
-    float acc_min2, acc_max2;        /* (m/s^2)^2, the bounds squared */
+    float acc_lo, acc_hi;            /* m/s^2, acc_min and acc_max */
     double lp_x[3][2], lp_y[3][2];
     qt_vec3_t acc_lp;            /* its output, m/s^2, frame I */
     /* rest detection */
