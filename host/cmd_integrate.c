@@ -12,6 +12,7 @@
 #include "csv.h"
 #include "opt.h"
 #include "out.h"
+#include "poses.h"
 #include "qtrack/tait.h"
 
 static const char integrate_help[] =
@@ -88,7 +89,8 @@ static int integrate_parse(int argc, char **argv, integrate_opts_t *o)
         fprintf(stderr, "qtrack integrate: unknown method '%s' (first|rk4|exp|coning2|coning3)\n", o->method_s);
         return 2;
     }
-    if (o->have_q0 && !(o->q0[0] * o->q0[0] + o->q0[1] * o->q0[1] + o->q0[2] * o->q0[2] + o->q0[3] * o->q0[3] > 1e-12)) {
+    qt_quatd_t q0n;
+    if (o->have_q0 && host_quat_fields(o->q0, &q0n)) {
         fprintf(stderr, "qtrack integrate: --q0 wants four numbers w,x,y,z, not all zero\n");
         return 2;
     }
@@ -151,18 +153,19 @@ static int integrate_run(const integrate_opts_t *o)
             goto bad_input;
         }
         if (rows == 0) {
-            qt_quatd_t q0 = qt_quatd_make(q0v[0], q0v[1], q0v[2], q0v[3]);
-            if (!have_q0 && have_qcols) {
+            /* the start: --q0, else the first row's quaternion when filled and not zero, else
+             * identity; normalized as every reader does (host_quat_fields) */
+            qt_quatd_t q0 = qt_quatd_identity(), qq;
+            if (have_q0) (void)host_quat_fields(q0v, &q0);
+            else if (have_qcols) {
                 double qv[4];
                 int filled = 1;
                 for (int k = 0; k < 4; k++) {
                     if ((rc = host_csv_num(&in, cq[k], &qv[k], 1)) != 0) goto bad_input;
                     if (isnan(qv[k])) filled = 0;
                 }
-                if (filled && qv[0] * qv[0] + qv[1] * qv[1] + qv[2] * qv[2] + qv[3] * qv[3] > 1e-12)
-                    q0 = qt_quatd_make(qv[0], qv[1], qv[2], qv[3]);
+                if (filled && host_quat_fields(qv, &qq) == 0) q0 = qq;
             }
-            q0 = qt_quatd_normalize(q0);
             qt_taitd_init(&g.d, method, q0);
             int s = 0;
             qt_qfix_t qx = {d_to_q(q0.w, 30, &s), d_to_q(q0.x, 30, &s), d_to_q(q0.y, 30, &s), d_to_q(q0.z, 30, &s)};

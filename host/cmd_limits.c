@@ -137,11 +137,11 @@ int cmd_learn(int argc, char **argv)
         return 2;
     }
     if (have_ref) {
-        if (!(ref[0] * ref[0] + ref[1] * ref[1] + ref[2] * ref[2] + ref[3] * ref[3] > 1e-12)) {
-            fprintf(stderr, "qtrack learn: --reference wants w,x,y,z, not all zero\n");
+        if (host_quat_fields(ref, &o.ref)) { /* the same test and normalization as every reader's */
+            fprintf(stderr, "qtrack learn: --reference wants w,x,y,z, not zero\n");
             return 2;
         }
-        o.ref = qt_quatd_make(ref[0], ref[1], ref[2], ref[3]), o.have_ref = 1;
+        o.have_ref = 1;
     }
     if (cols_s && parse_cols(cols_s, colbuf, cols)) {
         fprintf(stderr, "qtrack learn: --columns wants four different names, e.g. rw,rx,ry,rz, not '%s'\n", cols_s);

@@ -207,6 +207,13 @@ rc2, _, _ = run("check", model, unitq, "-o", P("h2.csv"))
 check(rc1 == 0 and rc2 == 0 and open(P("h1.csv")).read() == open(P("h2.csv")).read(),
       "(1e300, 1e300, 0, 0) is checked as (0.707, 0.707, 0, 0)")
 
+rc1, _, _ = run("learn", poses, "--reference", "1e300,1e300,0,0", "-o", P("r1.qvol"))
+rc2, _, _ = run("learn", poses, "--reference", "0.70710678118654752,0.70710678118654752,0,0", "-o", P("r2.qvol"))
+check(rc1 == 0 and rc2 == 0 and open(P("r1.qvol"), "rb").read() == open(P("r2.qvol"), "rb").read(),
+      "learn --reference 1e300,1e300,0,0 is (0.707, 0.707, 0, 0), not the identity")
+rc, _, err = run("learn", poses, "--reference", "0,0,0,0", "-o", P("r3.qvol"))
+check(rc == 2 and "not zero" in err, "learn --reference 0,0,0,0 refused: %r" % err.strip())
+
 # 17. learn options that changed nothing, or repeated columns
 for args, want in ((["--dilate", "300"], "out of range"), (["--dilate", "40"], "wider than --pool"),
                    (["--columns", "qw,qw,qw,qw"], "four different names")):
