@@ -128,7 +128,8 @@ static int fuse_run(const fuse_opts_t *fo)
     sx.rest_acc_q16 = (int32_t)llround(set.rest_acc * 65536.0), sx.mag_norm_tol_q16 = (int32_t)llround(set.mag_norm_tol * 65536.0);
     sx.mag_dip_tol_q29 = (int32_t)llround(set.mag_dip_tol * 536870912.0);
     sx.corr_interval_us = (uint32_t)llround(1e6 / (set.corr_rate > 0 ? set.corr_rate : 25));
-    sx.acc_min_q16 = (int32_t)llround(set.acc_min * 9.81 * 65536.0), sx.acc_max_q16 = (int32_t)llround(set.acc_max * 9.81 * 65536.0);
+    sx.acc_min_q16 = (int32_t)llround(set.acc_min * QT_FUSION_G * 65536.0);
+    sx.acc_max_q16 = (int32_t)llround(set.acc_max * QT_FUSION_G * 65536.0);
     sx.gyro_max_q24 = qt_fix_sat32(llround(set.gyro_max * 16777216.0));
     for (int k = 0; k < 12; k++) sx.mag_calib_q16[k] = qt_fix_sat32(llround(set.mag_calib[k] * 65536.0));
     qt_fusionx_init(&fx, mode, &sx);
@@ -192,6 +193,12 @@ typedef struct {
     size_t n;
 } series_t;
 
+static void free_series(series_t *s)
+{
+    free(s->t), free(s->q), free(s->mv);
+    memset(s, 0, sizeof *s);
+}
+
 static int read_series(const char *path, series_t *s, const char *who)
 {
     host_csv_t c;
@@ -230,24 +237,15 @@ static int read_series(const char *path, series_t *s, const char *who)
         s->mv[s->n] = col[5] < 0 ? -1 : isnan(v[5]) ? 0 : (v[5] == 1);
         s->n++;
     }
-    if (rc < 0) {
-        fprintf(stderr, "%s: %s\n", who, c.err);
-        host_csv_close(&c);
-        free(s->t), free(s->q), free(s->mv);
-        memset(s, 0, sizeof *s);
-        return rc == -EIO ? 1 : 2;
-    }
     host_csv_close(&c);
-    if (s->n == 0) {
-        fprintf(stderr, "%s: %s: no rows\n", who, path);
-        free(s->t), free(s->q), free(s->mv);
-        memset(s, 0, sizeof *s);
-        return 2;
+    if (rc < 0 || s->n == 0) {
+        if (rc < 0) fprintf(stderr, "%s: %s\n", who, c.err);
+        else fprintf(stderr, "%s: %s: no rows\n", who, path);
+        free_series(s);
+        return rc == -EIO ? 1 : 2;
     }
     return 0;
 }
-
-static void free_series(series_t *s) { free(s->t), free(s->q), free(s->mv); }
 
 int cmd_eval_orientation(int argc, char **argv)
 {

@@ -74,7 +74,7 @@ int cmd_info(int argc, char **argv)
         printf("board %s, IMU %s, serial %s, firmware %u.%u.%u, protocol %u\n", in.board, in.imu, in.serial, in.fw[0],
                in.fw[1], in.fw[2], in.proto);
         printf("rate %u Hz (max %u), mode %s, stream%s%s\n", in.rate_hz, in.max_rate_hz,
-               in.mode == 0 ? "gyro" : in.mode == 1 ? "6D" : "9D", in.stream & 1 ? " orientation" : "",
+               host_mode_name(in.mode), in.stream & 1 ? " orientation" : "",
                in.stream & 2 ? " raw" : "");
         qt_proto_model_state_t st;
         if (host_link_get(l, QT_PROTO_ID_MODEL, rep) || qt_proto_dec_model_state(rep, sizeof rep, &st)) {

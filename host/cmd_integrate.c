@@ -61,10 +61,11 @@ static qt_quatd_t integ_q(const integ_t *g)
 }
 
 typedef struct {
-    const char *in, *out, *method_s, *q0_s;
+    const char *in, *out, *method_s;
     qt_tait_method_t method;
     int fixed, have_q0;
-    double q0[4];
+    double q0[4];    /* --q0 as given */
+    qt_quatd_t q0n;  /* ... normalized (host_quat_fields) */
 } integrate_opts_t;
 
 /* argv -> options: 0, HOST_OPT_HELP, or 2 (message printed) */
@@ -89,8 +90,7 @@ static int integrate_parse(int argc, char **argv, integrate_opts_t *o)
         fprintf(stderr, "qtrack integrate: unknown method '%s' (first|rk4|exp|coning2|coning3)\n", o->method_s);
         return 2;
     }
-    qt_quatd_t q0n;
-    if (o->have_q0 && host_quat_fields(o->q0, &q0n)) {
+    if (o->have_q0 && host_quat_fields(o->q0, &o->q0n)) {
         fprintf(stderr, "qtrack integrate: --q0 wants four numbers w,x,y,z, not all zero\n");
         return 2;
     }
@@ -116,7 +116,6 @@ static int integrate_run(const integrate_opts_t *o)
 {
     qt_tait_method_t method = o->method;
     int fixed = o->fixed, have_q0 = o->have_q0;
-    const double *q0v = o->q0;
     const char *outpath = o->out;
     const char *inpath = o->in;
 
@@ -156,7 +155,7 @@ static int integrate_run(const integrate_opts_t *o)
             /* the start: --q0, else the first row's quaternion when filled and not zero, else
              * identity; normalized as every reader does (host_quat_fields) */
             qt_quatd_t q0 = qt_quatd_identity(), qq;
-            if (have_q0) (void)host_quat_fields(q0v, &q0);
+            if (have_q0) q0 = o->q0n;
             else if (have_qcols) {
                 double qv[4];
                 int filled = 1;

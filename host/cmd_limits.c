@@ -5,13 +5,13 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 #include "cmd.h"
 #include "learn.h"
 #include "opt.h"
 #include "out.h"
 #include "poses.h"
+#include "stream.h"
 #include "qtrack/crc.h"
 #include "qtrack/err.h"
 
@@ -56,57 +56,12 @@ static const char eval_help[] =
     "size, the check's time, and how often the fixed-point check agrees with the float one (on\n"
     "the held-out poses and on random rotations).\n";
 
-static int parse_cols(const char *s, char buf[4][32], const char *cols[4])
-{
-    const char *p = s;
-    for (int k = 0; k < 4; k++) {
-        const char *e = strchr(p, ',');
-        size_t len = e ? (size_t)(e - p) : strlen(p);
-        if (len == 0 || len >= 32 || (k < 3 && !e) || (k == 3 && e)) return QT_EINVAL;
-        memcpy(buf[k], p, len);
-        buf[k][len] = '\0';
-        cols[k] = buf[k];
-        for (int j = 0; j < k; j++)
-            if (!strcmp(buf[j], buf[k])) return QT_EINVAL; /* four different columns */
-        p = e ? e + 1 : p + len;
-    }
-    return 0;
-}
-
+/* a model file for check and eval-limits: 0, or the exit code (1 unreadable, 2 not a model) */
 static int read_model(const char *path, uint8_t *buf, size_t cap, qt_qvol_t *m, const char *who)
 {
-    FILE *f = fopen(path, "rb");
-    if (!f) {
-        fprintf(stderr, "%s: %s: cannot open: %s\n", who, path, strerror(errno));
-        return 1;
-    }
-    size_t n = fread(buf, 1, cap, f);
-    int more = fgetc(f) != EOF, err = ferror(f);
-    fclose(f);
-    if (err) {
-        fprintf(stderr, "%s: %s: read error\n", who, path);
-        return 1;
-    }
-    if (more) {
-        fprintf(stderr, "%s: %s: refused: larger than any model (%zu bytes)\n", who, path, cap);
-        return 2;
-    }
-    qt_err_t e = qt_qvol_load(m, buf, n);
-    if (e != QT_OK) {
-        char why[200];
-        host_qvol_explain(buf, n, e, why, sizeof why);
-        fprintf(stderr, "%s: %s: refused: %s\n", who, path, why);
-        return 2;
-    }
-    return 0;
-}
-
-static qt_quat_t to_f(qt_quatd_t q) { return qt_quat_make((float)q.w, (float)q.x, (float)q.y, (float)q.z); }
-static qt_qfix_t to_x(qt_quatd_t q)
-{
-    qt_qfix_t r = {(int32_t)nearbyint(q.w * 1073741824.0), (int32_t)nearbyint(q.x * 1073741824.0),
-                   (int32_t)nearbyint(q.y * 1073741824.0), (int32_t)nearbyint(q.z * 1073741824.0)};
-    return r;
+    size_t n;
+    int e = host_qvol_read(path, buf, cap, &n, m, 0, who);
+    return e == 0 ? 0 : e == QT_EIO ? 1 : 2;
 }
 
 int cmd_learn(int argc, char **argv)
@@ -143,7 +98,7 @@ int cmd_learn(int argc, char **argv)
         }
         o.have_ref = 1;
     }
-    if (cols_s && parse_cols(cols_s, colbuf, cols)) {
+    if (cols_s && host_parse_cols(cols_s, colbuf, cols)) {
         fprintf(stderr, "qtrack learn: --columns wants four different names, e.g. rw,rx,ry,rz, not '%s'\n", cols_s);
         return 2;
     }
@@ -205,7 +160,7 @@ int cmd_learn(int argc, char **argv)
         return 1;
     }
     size_t in = 0;
-    for (size_t i = 0; i < p.n; i++) in += (size_t)qt_qvol_check(&m, to_f(p.q[i]), NULL);
+    for (size_t i = 0; i < p.n; i++) in += (size_t)qt_qvol_check(&m, host_pose_f(p.q[i]), NULL);
     host_out_t f;
     if (host_out_open(&f, out) != 0) {
         host_poses_free(&p);
@@ -232,7 +187,7 @@ int cmd_check(int argc, char **argv)
     host_cmd_t c = {.cmd = "check", .help = check_help, .opts = opts, .pos = files, .pos_max = 2, .npos = &nf};
     int prc = host_opt_parse(&c, argc, argv);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
-    if (cols_s && parse_cols(cols_s, colbuf, cols)) {
+    if (cols_s && host_parse_cols(cols_s, colbuf, cols)) {
         fprintf(stderr, "qtrack check: --columns wants four different names, e.g. rw,rx,ry,rz, not '%s'\n", cols_s);
         return 2;
     }
@@ -264,10 +219,10 @@ int cmd_check(int argc, char **argv)
         int ins;
         if (fixed) {
             int32_t m64;
-            ins = qt_qvol_checkx(&m, to_x(p.q[i]), &m64);
+            ins = qt_qvol_checkx(&m, host_pose_q30(p.q[i]), &m64);
             mg = (float)m64 / 64.0f;
         } else {
-            ins = qt_qvol_check(&m, to_f(p.q[i]), &mg);
+            ins = qt_qvol_check(&m, host_pose_f(p.q[i]), &mg);
         }
         in += (size_t)ins;
         fprintf(f.f, "%.17g,%d,%.9g\n", p.t[i], ins, (double)mg);
@@ -278,13 +233,6 @@ int cmd_check(int argc, char **argv)
         fprintf(out ? stdout : stderr, "%zu of %zu poses inside (%.2f%%)\n", in, p.n, p.n ? 100.0 * (double)in / (double)p.n : 0);
     host_poses_free(&p);
     return rc;
-}
-
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
 volatile int host_check_sink;
@@ -299,7 +247,7 @@ int cmd_eval_limits(int argc, char **argv)
     host_cmd_t c = {.cmd = "eval-limits", .help = eval_help, .opts = opts, .pos = files, .pos_max = 256, .npos = &nf};
     int prc = host_opt_parse(&c, argc, argv);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
-    if (cols_s && parse_cols(cols_s, colbuf, cols)) {
+    if (cols_s && host_parse_cols(cols_s, colbuf, cols)) {
         fprintf(stderr, "qtrack eval-limits: --columns wants four different names, e.g. rw,rx,ry,rz, not '%s'\n", cols_s);
         return 2;
     }
@@ -325,18 +273,18 @@ int cmd_eval_limits(int argc, char **argv)
     }
     size_t in = 0, agree = 0;
     for (size_t i = 0; i < p.n; i++) {
-        int a = qt_qvol_check(&m, to_f(p.q[i]), NULL), b = qt_qvol_checkx(&m, to_x(p.q[i]), NULL);
+        int a = qt_qvol_check(&m, host_pose_f(p.q[i]), NULL), b = qt_qvol_checkx(&m, host_pose_q30(p.q[i]), NULL);
         in += (size_t)a;
         agree += a == b;
     }
     double acc = host_qvol_accept_fraction(&m, nrand, 2024), agree_r = host_qvol_fixed_agreement(&m, nrand / 4, 2025);
     /* time per check over the held-out poses, repeated to at least 0.2 s */
-    double t0 = now_s(), t1;
+    double t0 = host_mono_s(), t1;
     long reps = 0;
     do {
-        for (size_t i = 0; i < p.n; i++) host_check_sink += qt_qvol_check(&m, to_f(p.q[i]), NULL);
+        for (size_t i = 0; i < p.n; i++) host_check_sink += qt_qvol_check(&m, host_pose_f(p.q[i]), NULL);
         reps++;
-        t1 = now_s();
+        t1 = host_mono_s();
     } while (t1 - t0 < 0.2 && p.n);
     /* the file's CRC-32, the number upload, info and the device show (not the header's CRC
      * field, which covers the contents for the loader) */

@@ -17,6 +17,7 @@
 #include "link.h"
 #include "opt.h"
 #include "qtrack/err.h"
+#include "stream.h"
 
 static const char help[] =
     "usage: qtrack sim-device start SCENARIO [--name NAME] [--speed X] [--rate HZ] [--seed N]\n"
@@ -33,21 +34,14 @@ static const char help[] =
     "The boards live in $XDG_RUNTIME_DIR/qtrack (else /tmp/qtrack-UID): NAME.pid, NAME.pty (the\n"
     "board's terminal, also serial:PATH), NAME.log.\n";
 
-static double mono(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
-
 static int start(int argc, char **argv)
 {
     const char *name = NULL, *noise = NULL, *pos[1] = {NULL};
     double speed = 1, rate = 100, dur = 0;
     uint64_t seed = 1;
-    int fixed = 0, np = 0, have_seed = 0;
+    int fixed = 0, np = 0;
     const host_opt_t opts[] = {HOST_STR("--name", NULL, &name), HOST_NUM_GT("--speed", &speed, 0, 1e4),
-                               HOST_NUM("--rate", &rate, 1, 4000), {.name = "--seed", .type = HOST_OPT_U64, .dst = &seed, .given = &have_seed},
+                               HOST_NUM("--rate", &rate, 1, 4000), HOST_U64("--seed", &seed),
                                HOST_STR("--noise", NULL, &noise), HOST_NUM_GT("--duration", &dur, 0, 1e7),
                                HOST_FLAG("--fixed", NULL, &fixed), HOST_OPT_END};
     host_cmd_t c = {.cmd = "sim-device start", .help = help, .opts = opts, .pos = pos, .pos_max = 1, .npos = &np};
@@ -114,9 +108,9 @@ static int start(int argc, char **argv)
         return 1;
     }
     /* up when its terminal is there; a board that refuses its options exits at once */
-    double t0 = mono();
+    double t0 = host_mono_s();
     int st;
-    while (mono() - t0 < 10) {
+    while (host_mono_s() - t0 < 10) {
         if (waitpid(pid, &st, WNOHANG) == pid) {
             char line[512] = "";
             FILE *l = fopen(logf, "r");
@@ -155,8 +149,8 @@ static int stop(const char *name)
         return 1;
     }
     kill(pid, SIGTERM);
-    double t0 = mono();
-    while (kill(pid, 0) == 0 && mono() - t0 < 5) {
+    double t0 = host_mono_s();
+    while (kill(pid, 0) == 0 && host_mono_s() - t0 < 5) {
         struct timespec d = {0, 20000000};
         nanosleep(&d, NULL);
     }

@@ -1,5 +1,6 @@
 /* qtrack stream, qtrack record: samples from a device, to a log or to training poses. */
 #define _POSIX_C_SOURCE 200809L
+#include <math.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -95,13 +96,12 @@ static int stream_run(const stream_opts_t *so)
         return 1;
     }
     fprintf(stderr, "qtrack %s: %s, IMU %s, %u Hz, %s\n", cmd, in.board, in.imu, in.rate_hz,
-            in.mode == 0 ? "gyro" : in.mode == 1 ? "6D" : "9D");
+            host_mode_name(in.mode));
     host_stream_t s;
     host_stream_init(&s, out && !rec ? o.f : NULL);
     /* a device that stops sending while its port stays open: a stall, reported, not a hang
      * (a report carries up to 4 samples, so at a low rate reports come seldom) */
-    double stall = so->stall > 0 ? so->stall : in.rate_hz ? 32.0 / in.rate_hz : 10;
-    if (!(so->stall > 0) && stall < 10) stall = 10;
+    double stall = so->stall > 0 ? so->stall : fmax(10, in.rate_hz ? 32.0 / in.rate_hz : 0);
     double last_rep = host_mono_s();
     int gone = 0, stalled = 0;
     while (!stop_flag) {
@@ -119,8 +119,8 @@ static int stream_run(const stream_opts_t *so)
         if (duration > 0 && s.n && s.last.t - s.t_first >= duration) break; /* S seconds of device time */
     }
     int ended = gone && host_link_sim_ended(l); /* the simulated scenario is over: a normal end */
-    if (ended) gone = 0;
-    if (rec && !gone && !ended) (void)set_record(l, QT_PROTO_REC_STOP);
+    if (rec && !gone) (void)set_record(l, QT_PROTO_REC_STOP);
+    gone = gone && !ended;
     host_stream_status_end(&s, stderr);
     fprintf(stderr, "%lu samples, %lu lost, %lu rejected reports\n", s.n, s.lost, s.bad + host_link_dropped(l));
     if (ended)

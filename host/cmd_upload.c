@@ -1,6 +1,5 @@
 /* qtrack upload: a limit model to the device, its CRC read back. */
 #define _POSIX_C_SOURCE 200809L
-#include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -35,32 +34,10 @@ int cmd_upload(int argc, char **argv)
         fprintf(stderr, "qtrack upload: which model? (qtrack upload MODEL.qvol)\n");
         return 2;
     }
-    static uint8_t blob[QT_QVOL_HEADER_LEN + QT_QVOL_MAX_LEN + 1];
-    FILE *f = fopen(file, "rb");
-    if (!f) {
-        fprintf(stderr, "qtrack upload: %s: cannot open: %s\n", file, strerror(errno));
-        return 2;
-    }
-    size_t n = fread(blob, 1, sizeof blob, f);
-    int err = ferror(f);
-    fclose(f);
-    if (err) {
-        fprintf(stderr, "qtrack upload: %s: cannot read it (a directory?)\n", file);
-        return 2;
-    }
-    if (n == sizeof blob) {
-        fprintf(stderr, "qtrack upload: %s: larger than any model (%u bytes at most)\n", file,
-                (unsigned)(QT_QVOL_HEADER_LEN + QT_QVOL_MAX_LEN));
-        return 2;
-    }
+    static uint8_t blob[QT_QVOL_HEADER_LEN + QT_QVOL_MAX_LEN];
+    size_t n;
     qt_qvol_t m;
-    int e = qt_qvol_load(&m, blob, n);
-    if (e != QT_OK && !unchecked) {
-        char why[200];
-        host_qvol_explain(blob, n, e, why, sizeof why);
-        fprintf(stderr, "qtrack upload: %s: not a valid model: %s\n", file, why);
-        return 2;
-    }
+    if (host_qvol_read(file, blob, sizeof blob, &n, &m, unchecked, "qtrack upload")) return 2;
     int orc;
     host_link_t *l = host_link_open_for("upload", dev, &orc);
     if (!l) return orc;

@@ -1,6 +1,8 @@
 /* Joint-limit learning (see learn.h and docs/limits.md). */
 #include "learn.h"
+#include "poses.h"
 
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -29,6 +31,36 @@ void host_learn_defaults(host_learn_opts_t *o)
     o->k = 32;
     o->growth = 1.0;
     o->min_sigma_deg = 3;
+}
+
+int host_qvol_read(const char *path, uint8_t *buf, size_t cap, size_t *len, qt_qvol_t *m, int unchecked,
+                   const char *who)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) {
+        fprintf(stderr, "%s: %s: cannot open: %s\n", who, path, strerror(errno));
+        return QT_EIO;
+    }
+    size_t n = fread(buf, 1, cap, f);
+    int more = fgetc(f) != EOF, err = ferror(f);
+    fclose(f);
+    if (err) {
+        fprintf(stderr, "%s: %s: cannot read it (a directory?)\n", who, path);
+        return QT_EIO;
+    }
+    if (more) {
+        fprintf(stderr, "%s: %s: refused, not a valid model: larger than any model (%zu bytes at most)\n", who, path, cap);
+        return QT_EINVAL;
+    }
+    *len = n;
+    int e = qt_qvol_load(m, buf, n);
+    if (e != QT_OK && !unchecked) {
+        char why[200];
+        host_qvol_explain(buf, n, e, why, sizeof why);
+        fprintf(stderr, "%s: %s: refused, not a valid model: %s\n", who, path, why);
+        return QT_EINVAL;
+    }
+    return 0;
 }
 
 void host_qvol_explain(const uint8_t *b, size_t len, int e, char *out, size_t n)
@@ -628,11 +660,8 @@ double host_qvol_fixed_agreement(const qt_qvol_t *m, long n, uint64_t seed)
     uint64_t rng = seed;
     long same = 0;
     for (long i = 0; i < n; i++) {
-        qt_quatd_t q = qt_quatd_normalize(qt_quatd_make(qt_rng_gauss(&rng), qt_rng_gauss(&rng), qt_rng_gauss(&rng), qt_rng_gauss(&rng)));
-        qt_qfix_t x = {(int32_t)nearbyint(q.w * 1073741824.0), (int32_t)nearbyint(q.x * 1073741824.0),
-                       (int32_t)nearbyint(q.y * 1073741824.0), (int32_t)nearbyint(q.z * 1073741824.0)};
-        same += qt_qvol_check(m, qt_quat_make((float)q.w, (float)q.x, (float)q.y, (float)q.z), NULL) ==
-                qt_qvol_checkx(m, x, NULL);
+        qt_quatd_t q = qt_rng_rotation(&rng);
+        same += qt_qvol_check(m, host_pose_f(q), NULL) == qt_qvol_checkx(m, host_pose_q30(q), NULL);
     }
     return (double)same / (double)n;
 }
@@ -642,9 +671,7 @@ double host_qvol_accept_fraction(const qt_qvol_t *m, long n, uint64_t seed)
     uint64_t rng = seed;
     long in = 0;
     for (long i = 0; i < n; i++) {
-        /* uniform on S^3: four normal deviates, normalized */
-        qt_quatd_t q = qt_quatd_normalize(qt_quatd_make(qt_rng_gauss(&rng), qt_rng_gauss(&rng), qt_rng_gauss(&rng), qt_rng_gauss(&rng)));
-        in += qt_qvol_check(m, qt_quat_make((float)q.w, (float)q.x, (float)q.y, (float)q.z), NULL);
+        in += qt_qvol_check(m, host_pose_f(qt_rng_rotation(&rng)), NULL);
     }
     return (double)in / (double)n;
 }

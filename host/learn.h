@@ -37,7 +37,7 @@ void host_learn_defaults(host_learn_opts_t *o);
 size_t host_hemi_chain(qt_quatd_t *q, size_t n, const qt_quatd_t *ref);
 
 /* Fits a model of o->kind to q[0..n) and writes its blob into out (cap bytes).
- * Returns the blob length, or -1 with msg. */
+ * Returns the blob length, or QT_EINVAL with msg. */
 long host_learn(const qt_quatd_t *q, size_t n, const host_learn_opts_t *o, uint8_t *out, size_t cap, char *msg,
                 size_t msglen);
 
@@ -45,6 +45,12 @@ long host_learn(const qt_quatd_t *q, size_t n, const host_learn_opts_t *o, uint8
 void host_qvol_seal(uint8_t *blob, qt_qvol_kind_t kind, uint32_t payload_len);
 
 const char *host_qvol_kind_name(qt_qvol_kind_t k);
+/* Reads a model file into buf (cap bytes: a file larger than any model is refused) and loads
+ * it into m; with unchecked, a file that does not load is kept (its bytes in buf, *len set) for
+ * a device to judge. 0; QT_EIO when it cannot be opened or read; QT_EINVAL when it is no model
+ * -- after a message "who: path: why", for a bad model naming the field and the values. */
+int host_qvol_read(const char *path, uint8_t *buf, size_t cap, size_t *len, qt_qvol_t *m, int unchecked,
+                   const char *who);
 /* Why a blob does not load (qt_qvol_load's code e), naming the field and the values seen:
  * "kind 9 (1 grid, 2 cone, 3 implicit)", "16 bytes after the header, the header says 2420". */
 void host_qvol_explain(const uint8_t *b, size_t len, int e, char *out, size_t n);

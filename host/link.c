@@ -39,6 +39,10 @@ struct host_link {
 };
 
 const char *host_link_error(const host_link_t *l) { return l->err; }
+const char *host_mode_name(uint8_t mode)
+{
+    return mode == QT_PROTO_MODE_GYRO ? "gyro" : mode == QT_PROTO_MODE_6D ? "6D" : "9D";
+}
 unsigned long host_link_dropped(const host_link_t *l) { return l->dropped; }
 
 /* the sim board next to this tool (build tree or install), else on PATH */
@@ -245,13 +249,20 @@ host_link_t *host_link_open(const char *uri, char *msg, size_t msglen)
     return NULL;
 }
 
-int host_link_uri_check(const char *uri, char *msg, size_t msglen)
+/* Whether uri names a device at all: sim:NAME, serial:PATH of a character device, hid:VID:PID.
+ * 0, or QT_EINVAL with msg (a usage error, before anything is opened). */
+static int uri_check(const char *uri, char *msg, size_t msglen)
 {
     unsigned vid, pid;
     char rest[2];
+    struct stat st;
     if (!uri) return 0;
     if (!strncmp(uri, "sim:", 4) && uri[4] && uri[4] != ',') return 0;
-    if (!strncmp(uri, "serial:", 7) && uri[7]) return 0;
+    if (!strncmp(uri, "serial:", 7) && uri[7]) {
+        if (stat(uri + 7, &st) != 0 || S_ISCHR(st.st_mode)) return 0; /* a missing port: open says so */
+        snprintf(msg, msglen, "serial:%s: not a serial port (a tty or a character device); nothing written to it", uri + 7);
+        return QT_EINVAL;
+    }
     if (!strncmp(uri, "hid:", 4)) {
         int k = sscanf(uri + 4, "%x:%x%1s", &vid, &pid, rest);
         if (k >= 2 && vid <= 0xFFFF && pid <= 0xFFFF && (k == 2 || rest[0] == ':')) return 0;
@@ -266,16 +277,13 @@ host_link_t *host_link_open_for(const char *cmd, const char *uri, int *exit_code
 {
     char msg[300];
     *exit_code = 1;
-    if (host_link_uri_check(uri, msg, sizeof msg)) {
+    if (uri_check(uri, msg, sizeof msg)) {
         fprintf(stderr, "qtrack %s: %s\n", cmd, msg);
         *exit_code = 2; /* a usage error */
         return NULL;
     }
     host_link_t *l = host_link_open(uri, msg, sizeof msg);
-    if (!l) {
-        fprintf(stderr, "qtrack %s: %s\n", cmd, msg);
-        if (!strncmp(msg, "serial:", 7) && strstr(msg, "not a serial port")) *exit_code = 2;
-    }
+    if (!l) fprintf(stderr, "qtrack %s: %s\n", cmd, msg);
     return l;
 }
 
@@ -423,7 +431,7 @@ int host_link_get(host_link_t *l, uint8_t id, uint8_t *rep)
         }
         return 0;
     }
-        l->have_answer = 0, l->want_id = id;
+    l->have_answer = 0, l->want_id = id;
     /* a GET changes nothing, so it is asked again while unanswered: a UART that has just
      * been opened may lose the first answer (QEMU's pty notices a listener only within a
      * second; a board may be booting) */

@@ -27,7 +27,7 @@ typedef struct {
     unsigned vid, pid;
 } host_hid_info_t;
 
-/* qtrack devices on USB (their vendor interface): the number found, -1 if hidapi fails. */
+/* qtrack devices on USB (their vendor interface): the number found, QT_EIO if hidapi fails. */
 int host_hid_list(host_hid_info_t *out, int max);
 
 /* Opens uri (NULL: the first qtrack device on USB); NULL with a message naming the device
@@ -44,20 +44,20 @@ void host_sim_dir(char *out, size_t n);
 int host_sim_running(const char *name, char *pty, size_t n);
 void host_sim_board_path(char *out, size_t n, int fixed);
 
-/* Whether uri is a device name at all (sim:, serial:, hid:VID:PID); 0 or QT_EINVAL (msg). */
-int host_link_uri_check(const char *uri, char *msg, size_t msglen);
 /* host_link_open for command `cmd`: NULL after "qtrack CMD: why" on stderr, with the exit
  * code in *exit_code (2 for a malformed name or a path that is no serial port, else 1). */
 host_link_t *host_link_open_for(const char *cmd, const char *uri, int *exit_code);
-/* Next input report (64 bytes) within timeout_ms (-1 forever): 1, 0 timeout, -1 link
- * closed or failed (msg). */
+/* Next input report (64 bytes) within timeout_ms (-1 forever): 1, 0 timeout, QT_EIO link
+ * closed or failed (host_link_error). */
 int host_link_input(host_link_t *l, uint8_t *rep, int timeout_ms);
-/* GET_REPORT(feature id) into rep: 0, or -1 (refused, timeout, link error). Input reports
+/* GET_REPORT(feature id) into rep: 0, or QT_EIO (refused, timeout, link error). Input reports
  * arriving meanwhile are kept for host_link_input. */
 int host_link_get(host_link_t *l, uint8_t id, uint8_t *rep);
-/* SET_REPORT(feature): 0 accepted, 1 refused by the device, -1 link error. */
+/* SET_REPORT(feature): 0 accepted, 1 refused by the device, QT_EIO link error (no answer). */
 int host_link_set(host_link_t *l, const uint8_t *rep);
 const char *host_link_error(const host_link_t *l);
+/* The fusion mode of an INFO or CONFIG report: "gyro", "6D", "9D". */
+const char *host_mode_name(uint8_t mode);
 /* Frames dropped by the byte-stream transports before they could be read as a report or an
  * answer (broken COBS, a wrong length or kind); the reports' own CRC failures are counted
  * where they are decoded (host_stream_report). */

@@ -72,6 +72,16 @@ static void eig3(const double m[3][3], double e[3], double v[3][3])
     for (int i = 0; i < 3; i++) e[i] = a[i][i];
 }
 
+/* |S (m - h)| - radius of one sample under a fit */
+static double residual(const host_magcal_t *c, const double m[3])
+{
+    double d[3], v[3] = {0, 0, 0};
+    for (int i = 0; i < 3; i++) d[i] = m[i] - c->hard[i];
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) v[i] += c->soft[i][j] * d[j];
+    return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) - c->radius;
+}
+
 int host_magcal_fit(const double (*m)[3], size_t n, host_magcal_t *out, char *msg, size_t msglen)
 {
     if (n < 50) {
@@ -130,11 +140,7 @@ int host_magcal_fit(const double (*m)[3], size_t n, host_magcal_t *out, char *ms
     /* residual: RMS of |S (m - h)| - radius */
     double ss = 0;
     for (size_t q = 0; q < n; q++) {
-        double d[3], v[3] = {0, 0, 0};
-        for (int i = 0; i < 3; i++) d[i] = m[q][i] - out->hard[i];
-        for (int i = 0; i < 3; i++)
-            for (int j = 0; j < 3; j++) v[i] += out->soft[i][j] * d[j];
-        double r = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) - radius;
+        double r = residual(out, m[q]);
         ss += r * r;
     }
     out->rms = sqrt(ss / (double)n);
@@ -154,26 +160,16 @@ static double median(double *v, size_t n)
     return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-/* |S (m - h)| - radius of one sample under a fit */
-static double residual(const host_magcal_t *c, const double m[3])
-{
-    double d[3], v[3] = {0, 0, 0};
-    for (int i = 0; i < 3; i++) d[i] = m[i] - c->hard[i];
-    for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 3; j++) v[i] += c->soft[i][j] * d[j];
-    return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) - c->radius;
-}
-
 int host_magcal_fit_robust(const double (*m)[3], size_t n, host_magcal_t *out, char *msg, size_t msglen)
 {
     if (n < 50) return host_magcal_fit(m, n, out, msg, msglen);
-    double (*keep)[3] = malloc(n * sizeof *keep), *d = malloc(n * sizeof *d);
+    double (*keep)[3] = malloc(n * sizeof *keep), *d = malloc(2 * n * sizeof *d), *ds = d ? d + n : NULL;
     if (!keep || !d) {
         free(keep), free(d);
         snprintf(msg, msglen, "out of memory");
         return QT_ENOMEM;
     }
-    /* screen: distance from the coordinate-wise median, against its median and spread (a
+    /* screen: distance from the coordinate-wise median, against three times its median (a
      * glitch of hundreds of uT is far outside; the ellipsoid's own eccentricity is not) */
     double med[3];
     for (int i = 0; i < 3; i++) {
@@ -182,12 +178,6 @@ int host_magcal_fit_robust(const double (*m)[3], size_t n, host_magcal_t *out, c
     }
     for (size_t k = 0; k < n; k++)
         d[k] = sqrt(pow(m[k][0] - med[0], 2) + pow(m[k][1] - med[1], 2) + pow(m[k][2] - med[2], 2));
-    double *ds = malloc(n * sizeof *ds);
-    if (!ds) {
-        free(keep), free(d);
-        snprintf(msg, msglen, "out of memory");
-        return QT_ENOMEM;
-    }
     memcpy(ds, d, n * sizeof *d);
     double r0 = median(ds, n);
     size_t nk = 0;
@@ -207,7 +197,7 @@ int host_magcal_fit_robust(const double (*m)[3], size_t n, host_magcal_t *out, c
         if (w == nk) break;
         nk = w;
     }
-    free(keep), free(d), free(ds);
+    free(keep), free(d);
     if (rc) return rc;
     out->dropped = n - out->n;
     if (out->dropped * 20 > n) {

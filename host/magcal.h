@@ -26,8 +26,8 @@ int host_magcal_fit(const double (*m)[3], size_t n, host_magcal_t *out, char *ms
  * msg) when more than 5% are outliers or the residual exceeds 5% of the field. */
 int host_magcal_fit_robust(const double (*m)[3], size_t n, host_magcal_t *out, char *msg, size_t msglen);
 int host_settings_write(FILE *f, const host_magcal_t *c);
-/* Reads a settings file over s (keys not in the file keep their values); 0 or -1 with msg
- * naming file:line. */
+/* Reads a settings file over s (keys not in the file keep their values); 0 or QT_EINVAL with
+ * msg naming file:line. */
 int host_settings_read(const char *path, qt_fusion_settings_t *s, char *msg, size_t msglen);
 
 #endif

@@ -158,14 +158,9 @@ static int plot_parse(int argc, char **argv, host_plot_opts_t *o)
         return 2;
     }
     o->in = pos[0];
-    if (cols_s) {
-        char cb[4][32];
-        if (sscanf(cols_s, "%31[^,],%31[^,],%31[^,],%31s", cb[0], cb[1], cb[2], cb[3]) != 4) {
-            fprintf(stderr, "qtrack plot: --columns wants four names, e.g. rw,rx,ry,rz, not '%s'\n", cols_s);
-            return 2;
-        }
-        memcpy(o->colbuf, cb, sizeof cb);
-        for (int k = 0; k < 4; k++) o->cols[k] = o->colbuf[k];
+    if (cols_s && host_parse_cols(cols_s, o->colbuf, o->cols)) {
+        fprintf(stderr, "qtrack plot: --columns wants four different names, e.g. rw,rx,ry,rz, not '%s'\n", cols_s);
+        return 2;
     }
     if (!o->out) {
         fprintf(stderr, "qtrack plot: where to? (-o FILE.png, .svg or .pdf)\n");
@@ -210,14 +205,8 @@ int host_plot_run(const host_plot_opts_t *po)
     qt_qvol_t m;
     int have_model = 0;
     if (model) {
-        FILE *f = fopen(model, "rb");
-        size_t n = f ? fread(blob, 1, sizeof blob, f) : 0;
-        if (f) fclose(f);
-        qt_err_t e = f ? qt_qvol_load(&m, blob, n) : QT_E_MODEL_SHORT;
-        if (e != QT_OK) {
-            char why[200];
-            if (f) host_qvol_explain(blob, n, e, why, sizeof why);
-            fprintf(stderr, "qtrack plot: %s: refused: %s\n", model, f ? why : "cannot open");
+        size_t n;
+        if (host_qvol_read(model, blob, sizeof blob, &n, &m, 0, "qtrack plot")) {
             host_poses_free(&p);
             return 2;
         }
@@ -248,7 +237,7 @@ int host_plot_run(const host_plot_opts_t *po)
         uint64_t rng = 3;
         cairo_set_source_rgba(c, 0.5, 0.5, 0.5, 0.25);
         for (int k = 0; k < 20000; k++) {
-            qt_quatd_t q = qt_quatd_normalize(qt_quatd_make(qt_rng_gauss(&rng), qt_rng_gauss(&rng), qt_rng_gauss(&rng), qt_rng_gauss(&rng)));
+            qt_quatd_t q = qt_rng_rotation(&rng);
             if (!qt_qvol_check(&m, qt_quat_make((float)q.w, (float)q.x, (float)q.y, (float)q.z), NULL)) continue;
             q = qt_quatd_hemi(q, mean); /* the data's hemisphere, so that the two overlay */
             double px, py;

@@ -81,17 +81,23 @@ void host_stream_status_end(host_stream_t *s, FILE *f)
     s->st_open = 0;
 }
 
-/* After a refused step: the device's reason, from the MODEL state it keeps. */
+/* The device's reason for refusing an upload step, from the MODEL state it keeps (st NULL:
+ * the state could not be read). */
+static void say_refusal(const qt_proto_model_state_t *st, const char *step, char *msg, size_t msglen)
+{
+    if (st && st->last_error)
+        snprintf(msg, msglen, "the device refused the upload (%s): %s (error %d); its active model: %u bytes, CRC %08x",
+                 step, qt_err_str(st->last_error), st->last_error, st->active_len, st->active_crc);
+    else
+        snprintf(msg, msglen, "the device refused the upload (%s) without saying why", step);
+}
+
 static void refusal(host_link_t *l, const char *step, char *msg, size_t msglen)
 {
     uint8_t rep[QT_PROTO_REPORT_LEN];
     qt_proto_model_state_t st;
-    if (host_link_get(l, QT_PROTO_ID_MODEL, rep) == 0 && qt_proto_dec_model_state(rep, sizeof rep, &st) == 0 &&
-        st.last_error)
-        snprintf(msg, msglen, "the device refused the upload (%s): %s (error %d); its active model: %u bytes, CRC %08x",
-                 step, qt_err_str(st.last_error), st.last_error, st.active_len, st.active_crc);
-    else
-        snprintf(msg, msglen, "the device refused the upload (%s) without saying why", step);
+    int ok = host_link_get(l, QT_PROTO_ID_MODEL, rep) == 0 && qt_proto_dec_model_state(rep, sizeof rep, &st) == 0;
+    say_refusal(ok ? &st : NULL, step, msg, msglen);
 }
 
 int host_upload(host_link_t *l, const uint8_t *blob, uint32_t len, char *msg, size_t msglen)
@@ -137,12 +143,7 @@ int host_upload(host_link_t *l, const uint8_t *blob, uint32_t len, char *msg, si
         return QT_EIO;
     }
     if (r > 0 || st.active_crc != crc || st.active_len != len) {
-        if (st.last_error)
-            snprintf(msg, msglen, "the device refused the upload (COMMIT): %s (error %d); its active model: %u bytes, CRC %08x",
-                     qt_err_str(st.last_error), st.last_error, st.active_len, st.active_crc);
-        else
-            snprintf(msg, msglen, "the device did not take the model; its active model: %u bytes, CRC %08x",
-                     st.active_len, st.active_crc);
+        say_refusal(&st, "COMMIT", msg, msglen);
         return QT_EINVAL;
     }
     snprintf(msg, msglen, "%u bytes, CRC %08x read back", len, crc);

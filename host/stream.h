@@ -44,7 +44,8 @@ int host_stream_report(host_stream_t *s, const uint8_t *rep, host_sample_cb cb, 
  * since the last line (0 when none came). Call it as often as convenient. */
 void host_stream_status(host_stream_t *s, FILE *f);
 void host_stream_status_end(host_stream_t *s, FILE *f); /* ends a line left in place */
-/* Uploads a model in chunks and reads its CRC back; 0, or -1 with msg. */
+/* Uploads a model in chunks and reads its CRC back: 0; QT_EIO when the device does not answer,
+ * QT_EINVAL when it refuses (msg names the step and the device's reason). */
 int host_upload(host_link_t *l, const uint8_t *blob, uint32_t len, char *msg, size_t msglen);
 
 #endif

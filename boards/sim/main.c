@@ -310,6 +310,7 @@ int main(int argc, char **argv)
     fprintf(stderr, "qtrack-sim-board: %lu samples, %lu violations, LED on %u times, %lu rejected reports%s\n",
             (unsigned long)app.st.c[QT_PROTO_ST_SAMPLES], (unsigned long)app.st.c[QT_PROTO_ST_VIOLATIONS], B.led_on,
             (unsigned long)app.st.c[QT_PROTO_ST_BADREPORT], B.boot ? " (bootloader requested)" : "");
+    if (B.listen) fprintf(stderr, "qtrack-sim-board: %lu bytes dropped while no tool read them\n", B.unsent);
     free(B.sc);
     host_poses_free(&rp);
     if (B.imu_in) fclose(B.imu_in);

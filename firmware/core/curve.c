@@ -33,14 +33,17 @@ static void fornberg(double z, const double x[ST], double c[4][ST])
     }
 }
 
+/* the curve's size: the farthest sample from the first */
+static double extent(const qt_vec3d_t *p, size_t n)
+{
+    double size = 0;
+    for (size_t k = 1; k < n; k++) size = fmax(size, qt_vec3d_norm(qt_vec3d_sub(p[k], p[0])));
+    return size;
+}
+
 int qt_curve_closed(const qt_vec3d_t *p, size_t n)
 {
-    if (n < 3) return 0;
-    double size = 0;
-    for (size_t k = 1; k < n; k++) {
-        double d = qt_vec3d_norm(qt_vec3d_sub(p[k], p[0]));
-        if (d > size) size = d;
-    }
+    double size = n < 3 ? 0 : extent(p, n);
     return size > 0 && qt_vec3d_norm(qt_vec3d_sub(p[n - 1], p[0])) <= 1e-9 * size;
 }
 
@@ -96,8 +99,7 @@ int qt_curve_frames(const double *t, const qt_vec3d_t *p, size_t n, qt_curve_met
     }
     int closed = qt_curve_closed(p, n);
     if (m == QT_CURVE_MINIMAL && !closed) return QT_ERANGE;
-    double size = 0;
-    for (size_t k = 1; k < n; k++) size = fmax(size, qt_vec3d_norm(qt_vec3d_sub(p[k], p[0])));
+    double size = extent(p, n);
     for (size_t k = 0; k < n; k++) {
         qt_vec3d_t d[3];
         derivs(t, p, n, closed, k, d);
@@ -106,11 +108,10 @@ int qt_curve_frames(const double *t, const qt_vec3d_t *p, size_t n, qt_curve_met
         if (!(v > 1e-12 * (size > 0 ? size : 1) / (t[n - 1] - t[0]))) return QT_EINVAL; /* standing still */
         qt_vec3d_t c = qt_vec3d_cross(d[0], d[1]);
         double c2 = qt_vec3d_dot(c, c);
-        w->kappa[k] = sqrt(c2) / (v * v * v);
         /* relative size of r' x r'' against |r'| |r''|: below, the curvature is 0 to rounding */
-        double rel = sqrt(c2) / (v * qt_vec3d_norm(d[1]) + 1e-300);
-        w->tau[k] = rel > 1e-9 ? qt_vec3d_dot(c, d[2]) / c2 : 0;
-        if (!(rel > 1e-9)) w->kappa[k] = 0;
+        int bent = sqrt(c2) / (v * qt_vec3d_norm(d[1]) + 1e-300) > 1e-9;
+        w->kappa[k] = bent ? sqrt(c2) / (v * v * v) : 0;
+        w->tau[k] = bent ? qt_vec3d_dot(c, d[2]) / c2 : 0;
     }
     /* arclength: trapezoid with its end correction (Euler-Maclaurin, 4th order) */
     w->s[0] = 0;

@@ -46,8 +46,6 @@ void qt_fusion_defaults(qt_fusion_settings_t *s)
     s->mag_calib[3] = s->mag_calib[7] = s->mag_calib[11] = 1.0f; /* soft iron identity */
 }
 
-#define G_MS2 9.81f /* 1 g, m/s^2 (docs/conventions.md) */
-
 void qt_fusion_init(qt_fusion_t *f, qt_fusion_mode_t mode, const qt_fusion_settings_t *s)
 {
     memset(f, 0, sizeof *f);
@@ -55,7 +53,7 @@ void qt_fusion_init(qt_fusion_t *f, qt_fusion_mode_t mode, const qt_fusion_setti
     else qt_fusion_defaults(&f->set);
     f->mode = mode;
     f->q_gyr = f->q_acc = f->q_mag = fq_identity();
-    f->acc_lo = f->set.acc_min * G_MS2, f->acc_hi = f->set.acc_max * G_MS2;
+    f->acc_lo = f->set.acc_min * (float)QT_FUSION_G, f->acc_hi = f->set.acc_max * (float)QT_FUSION_G;
 }
 
 /* Butterworth second-order low-pass with cut-off sqrt(2)/(2 pi tau), bilinear transform */

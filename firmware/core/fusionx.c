@@ -29,7 +29,7 @@ void qt_fusionx_defaults(qt_fusionx_settings_t *s)
     s->mag_dip_tol_q29 = 93952410; /* 0.175 rad */
     s->mag_new_time_us = 20000000;
     s->corr_interval_us = 40000; /* 25 Hz */
-    s->acc_min_q16 = 12858, s->acc_max_q16 = 5143265; /* 0.02 g, 8 g (1 g = 9.81 m/s^2) */
+    s->acc_min_q16 = 12858, s->acc_max_q16 = 5143265; /* 0.02 g, 8 g (QT_FUSION_G), Q16.16 */
     s->gyro_max_q24 = 70 << 24;
     s->mag_calib_q16[3] = s->mag_calib_q16[7] = s->mag_calib_q16[11] = 65536;
 }

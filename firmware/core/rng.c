@@ -15,6 +15,15 @@ uint64_t qt_rng_next(uint64_t *state)
 
 double qt_rng_uniform(uint64_t *state) { return (double)(qt_rng_next(state) >> 11) * 0x1.0p-53; }
 
+qt_quatd_t qt_rng_rotation(uint64_t *state)
+{
+    /* drawn z first: the order the callers' inline qt_quatd_make(gauss, gauss, gauss, gauss)
+     * took with gcc (its argument order is unspecified in C; here it is fixed, and every figure
+     * sampled before stays the same) */
+    double z = qt_rng_gauss(state), y = qt_rng_gauss(state), x = qt_rng_gauss(state), w = qt_rng_gauss(state);
+    return qt_quatd_normalize(qt_quatd_make(w, x, y, z));
+}
+
 double qt_rng_gauss(uint64_t *state)
 {
     /* u1 in (0, 1] so that the logarithm is finite */

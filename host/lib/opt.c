@@ -3,22 +3,12 @@
 
 #include <errno.h>
 #include <math.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "qtrack/err.h"
-
-int host_parse_num(const char *s, double *v)
-{
-    if (!s || !*s) return QT_EINVAL;
-    char *end;
-    errno = 0;
-    double x = strtod(s, &end);
-    if (end == s || *end || !isfinite(x) || errno == ERANGE) return QT_EINVAL;
-    *v = x;
-    return 0;
-}
 
 int host_parse_list(const char *s, double *v, int n)
 {
@@ -43,11 +33,16 @@ static const char *who(const host_cmd_t *c, char *b, size_t n)
     return b;
 }
 
-static int usage(const host_cmd_t *c, const char *fmt, const char *a, const char *b)
+/* A usage error: the message, then where the options are listed; returns the exit code 2. */
+static int usage(const host_cmd_t *c, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+static int usage(const host_cmd_t *c, const char *fmt, ...)
 {
     char w[96];
+    va_list ap;
     fprintf(stderr, "%s: ", who(c, w, sizeof w));
-    fprintf(stderr, fmt, a, b);
+    va_start(ap, fmt);
+    vfprintf(stderr, fmt, ap);
+    va_end(ap);
     fprintf(stderr, "\n(%s --help lists the options)\n", w);
     return 2;
 }
@@ -60,12 +55,8 @@ static int in_range(const host_opt_t *o, double v)
 
 static int bad_range(const host_cmd_t *c, const host_opt_t *o, const char *arg)
 {
-    char r[96], w[96];
-    who(c, w, sizeof w);
-    snprintf(r, sizeof r, "%s%.10g .. %.10g%s", o->excl_lo ? "above " : "", o->lo, o->hi,
-             o->type == HOST_OPT_INT ? ", a whole number" : "");
-    fprintf(stderr, "%s: %s %s: out of range (want %s)\n(%s --help lists the options)\n", w, o->name, arg, r, w);
-    return 2;
+    return usage(c, "%s %s: out of range (want %s%.10g .. %.10g%s)", o->name, arg, o->excl_lo ? "above " : "", o->lo,
+                 o->hi, o->type == HOST_OPT_INT ? ", a whole number" : "");
 }
 
 static int take(const host_cmd_t *c, const host_opt_t *o, const char *arg)
@@ -75,12 +66,12 @@ static int take(const host_cmd_t *c, const host_opt_t *o, const char *arg)
     case HOST_OPT_FLAG: *(int *)o->dst = 1; break;
     case HOST_OPT_STR: *(const char **)o->dst = arg; break;
     case HOST_OPT_NUM:
-        if (host_parse_num(arg, &v)) return usage(c, "%s wants a number, not '%s'", o->name, arg);
+        if (host_parse_list(arg, &v, 1)) return usage(c, "%s wants a number, not '%s'", o->name, arg);
         if (!in_range(o, v)) return bad_range(c, o, arg);
         *(double *)o->dst = v;
         break;
     case HOST_OPT_INT:
-        if (host_parse_num(arg, &v) || v != floor(v)) return usage(c, "%s wants a whole number, not '%s'", o->name, arg);
+        if (host_parse_list(arg, &v, 1) || v != floor(v)) return usage(c, "%s wants a whole number, not '%s'", o->name, arg);
         if (!in_range(o, v) || fabs(v) > 2147483647.0) return bad_range(c, o, arg);
         *(int *)o->dst = (int)v;
         break;
@@ -97,13 +88,9 @@ static int take(const host_cmd_t *c, const host_opt_t *o, const char *arg)
         int nmin = o->nmin ? o->nmin : o->n, got = 0;
         for (int k = o->n; k >= nmin && !got; k--)
             if (host_parse_list(arg, (double *)o->dst, k) == 0) got = k;
-        if (!got) {
-            char want[64], w[96];
-            who(c, w, sizeof w);
-            snprintf(want, sizeof want, "%d%s comma-separated numbers", o->n, nmin < o->n ? " (or fewer)" : "");
-            fprintf(stderr, "%s: %s wants %s, not '%s'\n(%s --help lists the options)\n", w, o->name, want, arg, w);
-            return 2;
-        }
+        if (!got)
+            return usage(c, "%s wants %d%s comma-separated numbers, not '%s'", o->name, o->n,
+                         nmin < o->n ? " (or fewer)" : "", arg);
         if (o->given) *o->given = got;
         return 0;
     }
@@ -118,7 +105,7 @@ int host_opt_parse(const host_cmd_t *c, int argc, char **argv)
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (only_pos || a[0] != '-' || !strcmp(a, "-")) {
-            if (np >= c->pos_max) return usage(c, "unexpected argument '%s'%s", a, "");
+            if (np >= c->pos_max) return usage(c, "unexpected argument '%s'", a);
             c->pos[np++] = a;
             continue;
         }
@@ -134,7 +121,7 @@ int host_opt_parse(const host_cmd_t *c, int argc, char **argv)
         char name[64];
         const char *eq = a[1] == '-' ? strchr(a, '=') : NULL, *val = NULL;
         size_t nl = eq ? (size_t)(eq - a) : strlen(a);
-        if (nl >= sizeof name) return usage(c, "unknown option '%s'%s", a, "");
+        if (nl >= sizeof name) return usage(c, "unknown option '%s'", a);
         memcpy(name, a, nl), name[nl] = '\0';
         if (eq) val = eq + 1;
         const host_opt_t *o = NULL;
@@ -147,24 +134,24 @@ int host_opt_parse(const host_cmd_t *c, int argc, char **argv)
                 if (r == -2) return 2;
                 if (r >= 0) {
                     if (r == 1 && !val) {
-                        if (!arg) return usage(c, "%s needs a value%s", name, "");
+                        if (!arg) return usage(c, "%s needs a value", name);
                         i++;
                     }
                     continue;
                 }
             }
-            return usage(c, "unknown option '%s'%s", a, "");
+            return usage(c, "unknown option '%s'", a);
         }
         if (o->type == HOST_OPT_FLAG) {
             if (val) return usage(c, "%s takes no value ('%s')", o->name, a);
         } else if (!val) {
-            if (i + 1 >= argc) return usage(c, "%s needs a value%s", o->name, "");
+            if (i + 1 >= argc) return usage(c, "%s needs a value", o->name);
             val = argv[++i];
         }
         int r = take(c, o, val);
         if (r) return r;
     }
-    if (np < c->pos_min) return usage(c, "%s%s", c->pos_min - np > 1 ? "missing arguments" : "missing an argument", "");
+    if (np < c->pos_min) return usage(c, "%s", c->pos_min - np > 1 ? "missing arguments" : "missing an argument");
     if (c->npos) *c->npos = np;
     return 0;
 }

@@ -57,10 +57,8 @@ typedef struct {
  * after a message on stderr that names the option, the argument and what was expected. */
 int host_opt_parse(const host_cmd_t *c, int argc, char **argv);
 
-/* A whole string as a finite number: 0, or QT_EINVAL (s empty, trailing characters, inf,
- * nan, out of double's range). */
-int host_parse_num(const char *s, double *v);
-/* n comma-separated finite numbers, nothing else: 0 or QT_EINVAL. */
+/* n comma-separated finite numbers, nothing else (n = 1: a whole string as one finite
+ * number): 0, or QT_EINVAL (empty, trailing characters, inf, nan, beyond double's range). */
 int host_parse_list(const char *s, double *v, int n);
 
 #endif

@@ -144,12 +144,3 @@ void host_out_abort(host_out_t *o)
     free(o->tmp);
     memset(o, 0, sizeof *o);
 }
-
-int host_stdout_done(const char *who)
-{
-    if (fflush(stdout) != 0 || ferror(stdout)) {
-        fprintf(stderr, "%s: writing standard output: %s\n", who, strerror(errno ? errno : EIO));
-        return 1;
-    }
-    return 0;
-}

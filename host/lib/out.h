@@ -26,8 +26,5 @@ int host_out_open(host_out_t *o, const char *path);
 int host_out_commit(host_out_t *o);
 /* Drops the temporary file. */
 void host_out_abort(host_out_t *o);
-/* At the end of a command that printed its result on stdout: 0, or 1 after a message when
- * it could not be written (a full disk, /dev/full, a closed pipe). */
-int host_stdout_done(const char *who);
 
 #endif

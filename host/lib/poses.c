@@ -4,6 +4,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "csv.h"
 #include "qtrack/err.h"
@@ -85,6 +86,32 @@ int host_poses_read(host_poses_t *p, const char *path, const char *const *cols, 
     }
     host_csv_close(&c);
     return 0;
+}
+
+int host_parse_cols(const char *s, char buf[4][32], const char *cols[4])
+{
+    const char *p = s;
+    for (int k = 0; k < 4; k++) {
+        const char *e = strchr(p, ',');
+        size_t len = e ? (size_t)(e - p) : strlen(p);
+        if (len == 0 || len >= 32 || (k < 3 && !e) || (k == 3 && e)) return QT_EINVAL;
+        memcpy(buf[k], p, len);
+        buf[k][len] = '\0';
+        cols[k] = buf[k];
+        for (int j = 0; j < k; j++)
+            if (!strcmp(buf[j], buf[k])) return QT_EINVAL; /* four different columns */
+        p = e ? e + 1 : p + len;
+    }
+    return 0;
+}
+
+qt_quat_t host_pose_f(qt_quatd_t q) { return qt_quat_make((float)q.w, (float)q.x, (float)q.y, (float)q.z); }
+
+qt_qfix_t host_pose_q30(qt_quatd_t q)
+{
+    qt_qfix_t r = {(int32_t)nearbyint(q.w * 1073741824.0), (int32_t)nearbyint(q.x * 1073741824.0),
+                   (int32_t)nearbyint(q.y * 1073741824.0), (int32_t)nearbyint(q.z * 1073741824.0)};
+    return r;
 }
 
 void host_poses_free(host_poses_t *p)

@@ -32,6 +32,8 @@
 
 typedef enum { QT_FUSION_GYRO = 0, QT_FUSION_6D, QT_FUSION_9D } qt_fusion_mode_t;
 
+#define QT_FUSION_G 9.81 /* 1 g, m/s^2 (docs/conventions.md): the unit of acc_min and acc_max */
+
 typedef struct {
     float tau_acc;          /* s, low-pass of the inertial-frame accelerometer (3) */
     float tau_mag;          /* s, heading correction time constant (9) */

@@ -6,9 +6,13 @@
 
 #include <stdint.h>
 
+#include "qtrack/quat.h"
+
 /* The state is one uint64_t, any value; each call advances it. */
 uint64_t qt_rng_next(uint64_t *state);
 double qt_rng_uniform(uint64_t *state); /* [0, 1), 53 bits */
 double qt_rng_gauss(uint64_t *state);   /* standard normal (Box-Muller, two draws a call) */
+/* A rotation uniform on SO(3): four normal deviates, normalized (uniform on S^3). */
+qt_quatd_t qt_rng_rotation(uint64_t *state);
 
 #endif

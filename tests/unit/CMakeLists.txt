@@ -5,60 +5,35 @@
 # regenerates them so that no generated file is committed.
 add_compile_definitions(_POSIX_C_SOURCE=200809L)
 include_directories(${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/app ${CMAKE_CURRENT_SOURCE_DIR}/hal)
+# qtrack_unit(NAME DIR LIB [ARG...]): test_NAME from DIR/test_NAME.c linked to LIB, run as
+# the ctest unit_NAME with the given arguments.
+function(qtrack_unit name dir lib)
+  add_executable(test_${name} ${dir}/test_${name}.c)
+  target_link_libraries(test_${name} PRIVATE ${lib})
+  add_test(NAME unit_${name} COMMAND test_${name} ${ARGN})
+endfunction()
+
 set(QUAT_REF ${CMAKE_CURRENT_BINARY_DIR}/quat_ref.txt)
 add_test(NAME ref_quat_scipy
          COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/ref/quat_ref.py -o ${QUAT_REF})
 set_tests_properties(ref_quat_scipy PROPERTIES FIXTURES_SETUP quat_ref)
 
-add_executable(test_quat core/test_quat.c)
-target_link_libraries(test_quat PRIVATE qtrack_core)
-add_test(NAME unit_quat COMMAND test_quat ${QUAT_REF})
+qtrack_unit(quat core qtrack_core ${QUAT_REF})
 set_tests_properties(unit_quat PROPERTIES FIXTURES_REQUIRED quat_ref)
 
-add_executable(test_qfix core/test_qfix.c)
-target_link_libraries(test_qfix PRIVATE qtrack_core)
-add_test(NAME unit_qfix COMMAND test_qfix ${QUAT_REF})
+qtrack_unit(qfix core qtrack_core ${QUAT_REF})
 set_tests_properties(unit_qfix PROPERTIES FIXTURES_REQUIRED quat_ref)
 
-add_executable(test_tait core/test_tait.c)
-target_link_libraries(test_tait PRIVATE qtrack_sim)
-add_test(NAME unit_tait COMMAND test_tait)
-
-add_executable(test_sim_scenario sim/test_sim_scenario.c)
-target_link_libraries(test_sim_scenario PRIVATE qtrack_sim)
-add_test(NAME unit_sim_scenario COMMAND test_sim_scenario)
-
-add_executable(test_sim_sensor sim/test_sim_sensor.c)
-target_link_libraries(test_sim_sensor PRIVATE qtrack_sim)
-add_test(NAME unit_sim_sensor COMMAND test_sim_sensor)
-
-add_executable(test_crc core/test_crc.c)
-target_link_libraries(test_crc PRIVATE qtrack_core)
-add_test(NAME unit_crc COMMAND test_crc)
-
-add_executable(test_qvol core/test_qvol.c)
-target_link_libraries(test_qvol PRIVATE qtrack_sim)
-add_test(NAME unit_qvol COMMAND test_qvol)
-
-add_executable(test_proto core/test_proto.c)
-target_link_libraries(test_proto PRIVATE qtrack_core)
-add_test(NAME unit_proto COMMAND test_proto)
-
-add_executable(test_curve core/test_curve.c)
-target_link_libraries(test_curve PRIVATE qtrack_core)
-add_test(NAME unit_curve COMMAND test_curve)
-
-add_executable(test_frame core/test_frame.c)
-target_link_libraries(test_frame PRIVATE qtrack_core)
-add_test(NAME unit_frame COMMAND test_frame)
-
-add_executable(test_usbd hal/test_usbd.c)
-target_link_libraries(test_usbd PRIVATE qtrack_usb)
-add_test(NAME unit_usbd COMMAND test_usbd)
-
-add_executable(test_fusion core/test_fusion.c)
-target_link_libraries(test_fusion PRIVATE qtrack_sim)
-add_test(NAME unit_fusion COMMAND test_fusion 600)
+qtrack_unit(tait core qtrack_sim)
+qtrack_unit(sim_scenario sim qtrack_sim)
+qtrack_unit(sim_sensor sim qtrack_sim)
+qtrack_unit(crc core qtrack_core)
+qtrack_unit(qvol core qtrack_sim)
+qtrack_unit(proto core qtrack_core)
+qtrack_unit(curve core qtrack_core)
+qtrack_unit(frame core qtrack_core)
+qtrack_unit(usbd hal qtrack_usb)
+qtrack_unit(fusion core qtrack_sim 600)
 
 # hal/imu drivers against a register-level fake of each chip fed by the simulator
 add_executable(test_imu hal/test_imu.c hal/imu_fake.c)

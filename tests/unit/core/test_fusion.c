@@ -239,6 +239,10 @@ static void test_faults(void)
             printf("faults, %s %s: inclination 2 s after each (zero start, saturation, NaN, gap): %.3f %.3f %.3f %.3f deg\n",
                    fixed ? "fixed" : "float", mode == QT_FUSION_9D ? "9D" : "6D", worst[0], worst[1], worst[2], worst[3]);
             CHECK(bad_out == 0, "%s mode %d: %d outputs NaN or not unit", fixed ? "fixed" : "float", mi, bad_out);
+            /* left out, counted: the zero start's updates (t = 0.01 .. 0.49: 49; sample 0 aligns)
+             * and the saturation's (t = 5.00 .. 5.09: 10); the NaN samples are refused whole */
+            uint32_t out_n = fixed ? x.acc_out : f.acc_out;
+            CHECK(out_n == 59, "%s mode %d: %u accelerometer samples left out, 59 faulty", fixed ? "fixed" : "float", mi, out_n);
             for (int j = 0; j < 4; j++)
                 CHECK(worst[j] <= 2, "%s mode %d: fault %d not recovered within 2 s: %.2f deg", fixed ? "fixed" : "float", mi, j,
                       worst[j]);
