@@ -286,11 +286,9 @@ int main(void)
     serial_from_uid();
     i2c_init();
     imu_probe();
-    app_init(&app);
-    qt_proto_config_t c0 = {100, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT}; /* no magnetometer on these chips */
-    uint8_t rep[QT_PROTO_REPORT_LEN];
-    qt_proto_enc_config(&c0, rep);
-    (void)app_set_feature(&app, rep, sizeof rep);
+    /* no magnetometer on these chips; stored settings (qtrack config) win */
+    const qt_proto_config_t c0 = {100, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY};
+    app_init(&app, &c0);
     RCC_AHB2ENR |= 1u << 7; /* OTG_FS, 48 MHz from PLLQ */
     otgfs_init(&otg, &usb, delay_ms);
     usbd_init(&usb, &otg.port, &hid_app, serial);

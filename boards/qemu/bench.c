@@ -120,7 +120,7 @@ int main(void)
     while (n < NS && semi_read(fi, rec, sizeof rec) == (int32_t)sizeof rec) app_imu_rec_dec(rec, &smp[n++]);
     semi_close(fi);
     model_fd = fm;
-    app_init(&app); /* loads the model through hal_store_read */
+    app_init(&app, NULL); /* loads the model through hal_store_read */
     semi_close(fm);
     if (n < NS || !app.model_ok) {
         semi_puts("qtrack-bench: short recording or a bad model (or larger than HAL_MODEL_MAX)\n");
@@ -203,7 +203,7 @@ int main(void)
     if (arg[3]) poses_stage(qv, arg[3], ipt100);
 
     uint8_t rep[QT_PROTO_REPORT_LEN];
-    qt_proto_config_t c = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT};
+    qt_proto_config_t c = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY};
     qt_proto_enc_config(&c, rep);
     (void)app_set_feature(&app, rep, sizeof rep);
     app_sample(&app, &smp[0]);

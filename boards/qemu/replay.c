@@ -151,7 +151,6 @@ int main(void)
     board_uart_init();
     board_watchdog_start(QT_WATCHDOG_MS);
 
-    app_init(&app);
     /* the rate is the recording's (its first two timestamps), 100 Hz as the simulated board
      * when it has fewer than two samples */
     uint32_t hz = 100;
@@ -161,10 +160,8 @@ int main(void)
         uint32_t dt = s1.t_us - s0.t_us;
         if (dt >= 1000000u / QT_PROTO_MAX_RATE_HZ && dt <= 1000000u) hz = (1000000u + dt / 2) / dt;
     }
-    qt_proto_config_t c0 = {(uint16_t)hz, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT};
-    uint8_t rep[QT_PROTO_REPORT_LEN];
-    qt_proto_enc_config(&c0, rep);
-    (void)app_set_feature(&app, rep, sizeof rep);
+    const qt_proto_config_t c0 = {(uint16_t)hz, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY};
+    app_init(&app, &c0);
     if (B.live)
         /* until the host speaks; meanwhile a lone delimiter now and then (an empty frame,
          * which receivers ignore) shows a listener that the link is up */

@@ -208,11 +208,8 @@ int main(int argc, char **argv)
     if (S.c.sensor_hidg[0] && !S.have_sensor) fprintf(stderr, "qtrack-sbc: %s (no HID sensor interface)\n", msg);
     int drdy = lx_gpio_drdy_fd(S.gpio);
     if (drdy < 0) timer_fd = timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC);
-    app_init(&S.app);
-    qt_proto_config_t c0 = {(uint16_t)S.c.rate_hz, (uint8_t)S.c.mode, QT_PROTO_STREAM_ORIENT};
-    uint8_t rep[QT_PROTO_REPORT_LEN];
-    qt_proto_enc_config(&c0, rep);
-    (void)app_set_feature(&S.app, rep, sizeof rep);
+    const qt_proto_config_t c0 = {(uint16_t)S.c.rate_hz, (uint8_t)S.c.mode, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY};
+    app_init(&S.app, &c0); /* settings stored by qtrack config win over the file's */
     S.rate = S.imu_ok ? S.imu.rate_hz : (uint32_t)S.c.rate_hz;
     timer_set(S.rate);
     fprintf(stderr, "qtrack-sbc: IMU %s on %s, %u Hz, paced by %s; reports on %s%s%s\n", hal_imu_name(), S.c.i2c, S.rate,

@@ -269,11 +269,8 @@ int main(int argc, char **argv)
     sim_mag_env_default(&B.env);
     B.rate = rate, B.dur = dur;
     sim_sensor_init(&B.sen, B.prof, &B.env, rate, B.seed);
-    app_init(&app);
-    qt_proto_config_t c0 = {(uint16_t)rate, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT};
-    uint8_t rep[QT_PROTO_REPORT_LEN];
-    qt_proto_enc_config(&c0, rep);
-    (void)app_set_feature(&app, rep, sizeof rep);
+    const qt_proto_config_t c0 = {(uint16_t)rate, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY};
+    app_init(&app, &c0);
     /* a host that closes the link (SIGPIPE) or stops the board (SIGTERM) ends the run
      * between samples, with the recording and the trace complete */
     signal(SIGPIPE, SIG_IGN);

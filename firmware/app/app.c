@@ -27,7 +27,41 @@ static void load_model(app_t *a, const uint8_t *blob, uint32_t len)
 /* ---- the filter and quaternion arithmetic of the chosen path ---- */
 #if defined(APP_FIXED) && APP_FIXED
 static app_quat_t q_identity(void) { return qt_qfix_identity(); }
-static void filter_init(app_t *a, qt_fusion_mode_t m) { qt_fusionx_init(&a->fusion, m, NULL); }
+/* the calibration (proto.h CALIB units) in the filter's formats */
+static void calib_settings(const qt_proto_calib_t *c, qt_fusionx_settings_t *s)
+{
+    for (int i = 0; i < 3; i++) {
+        if (c->parts & QT_PROTO_CAL_GYRO) s->gyro_bias_q24[i] = (int32_t)lrintf((float)c->gyro_bias[i] * 1677.7216f);
+        if (c->parts & QT_PROTO_CAL_ACC) {
+            s->acc_offset_q16[i] = (int32_t)lrintf((float)c->acc_offset[i] * 65.536f);
+            s->acc_scale_q30[i] = (int32_t)((1 << 30) + lrintf((float)c->acc_scale[i] * 10737.41824f));
+        }
+        if (c->parts & QT_PROTO_CAL_MAG) s->mag_calib_q16[i] = (int32_t)lrintf((float)c->mag_hard[i] * 655.36f);
+    }
+    if (c->parts & QT_PROTO_CAL_MAG)
+        for (int i = 0; i < 9; i++) s->mag_calib_q16[3 + i] = (int32_t)c->mag_soft[i] * 8; /* Q2.13 -> Q16.16 */
+}
+static void filter_init(app_t *a, qt_fusion_mode_t m)
+{
+    qt_fusionx_settings_t s;
+    qt_fusionx_defaults(&s);
+    calib_settings(&a->cal, &s);
+    qt_fusionx_init(&a->fusion, m, &s);
+}
+/* a new calibration into the running filter: its orientation goes on */
+static void filter_calib(app_t *a)
+{
+    qt_fusionx_settings_t s;
+    qt_fusionx_defaults(&s);
+    calib_settings(&a->cal, &s);
+    qt_fusionx_settings_t *f = &a->fusion.set;
+    memcpy(f->acc_offset_q16, s.acc_offset_q16, sizeof s.acc_offset_q16);
+    memcpy(f->acc_scale_q30, s.acc_scale_q30, sizeof s.acc_scale_q30);
+    memcpy(f->mag_calib_q16, s.mag_calib_q16, sizeof s.mag_calib_q16);
+    memcpy(f->gyro_bias_q24, s.gyro_bias_q24, sizeof s.gyro_bias_q24);
+    if (a->cal.parts & QT_PROTO_CAL_GYRO) memcpy(a->fusion.bias, s.gyro_bias_q24, sizeof s.gyro_bias_q24);
+}
+static uint32_t filter_rest_n(const app_t *a) { return a->fusion.rest_n; }
 static app_quat_t filter_quat(const app_t *a) { return qt_fusionx_quat(&a->fusion); }
 static app_quat_t q_tare(app_quat_t tare, app_quat_t q) { return qt_qfix_mul(qt_qfix_conj(tare), q); }
 static app_quat_t q_hemi(app_quat_t q, app_quat_t ref) { return qt_qfix_hemi(q, ref); }
@@ -65,7 +99,39 @@ static int limit_check(const app_t *a, app_quat_t q, int16_t *margin_64ths)
 }
 #else
 static app_quat_t q_identity(void) { return qt_quat_identity(); }
-static void filter_init(app_t *a, qt_fusion_mode_t m) { qt_fusion_init(&a->fusion, m, NULL); }
+static void calib_settings(const qt_proto_calib_t *c, qt_fusion_settings_t *s)
+{
+    for (int i = 0; i < 3; i++) {
+        if (c->parts & QT_PROTO_CAL_GYRO) s->gyro_bias[i] = (float)c->gyro_bias[i] * (float)QT_PROTO_CAL_BIAS_LSB;
+        if (c->parts & QT_PROTO_CAL_ACC) {
+            s->acc_offset[i] = (float)c->acc_offset[i] * (float)QT_PROTO_CAL_OFFSET_LSB;
+            s->acc_scale[i] = 1.0f + (float)c->acc_scale[i] * (float)QT_PROTO_CAL_SCALE_LSB;
+        }
+        if (c->parts & QT_PROTO_CAL_MAG) s->mag_calib[i] = (float)c->mag_hard[i] * (float)QT_PROTO_CAL_HARD_LSB;
+    }
+    if (c->parts & QT_PROTO_CAL_MAG)
+        for (int i = 0; i < 9; i++) s->mag_calib[3 + i] = (float)c->mag_soft[i] / (float)QT_PROTO_CAL_SOFT_ONE;
+}
+static void filter_init(app_t *a, qt_fusion_mode_t m)
+{
+    qt_fusion_settings_t s;
+    qt_fusion_defaults(&s);
+    calib_settings(&a->cal, &s);
+    qt_fusion_init(&a->fusion, m, &s);
+}
+static void filter_calib(app_t *a)
+{
+    qt_fusion_settings_t s;
+    qt_fusion_defaults(&s);
+    calib_settings(&a->cal, &s);
+    qt_fusion_settings_t *f = &a->fusion.set;
+    memcpy(f->acc_offset, s.acc_offset, sizeof s.acc_offset);
+    memcpy(f->acc_scale, s.acc_scale, sizeof s.acc_scale);
+    memcpy(f->mag_calib, s.mag_calib, sizeof s.mag_calib);
+    memcpy(f->gyro_bias, s.gyro_bias, sizeof s.gyro_bias);
+    if (a->cal.parts & QT_PROTO_CAL_GYRO) a->fusion.bias = qt_vec3_make(s.gyro_bias[0], s.gyro_bias[1], s.gyro_bias[2]);
+}
+static uint32_t filter_rest_n(const app_t *a) { return a->fusion.rest_n; }
 static app_quat_t filter_quat(const app_t *a) { return qt_fusion_quat(&a->fusion); }
 static app_quat_t q_tare(app_quat_t tare, app_quat_t q) { return qt_quat_mul(qt_quat_conj(tare), q); }
 static app_quat_t q_hemi(app_quat_t q, app_quat_t ref) { return qt_quat_hemi(q, ref); }
@@ -94,17 +160,123 @@ static int limit_check(const app_t *a, app_quat_t q, int16_t *margin_64ths)
 }
 #endif
 
-void app_init(app_t *a)
+static qt_fusion_mode_t fusion_mode(uint8_t m)
+{
+    return m == QT_PROTO_MODE_GYRO ? QT_FUSION_GYRO : m == QT_PROTO_MODE_6D ? QT_FUSION_6D : QT_FUSION_9D;
+}
+
+static const qt_proto_calib_t no_calib = {QT_PROTO_CALIB_VERSION, 0, {0}, {0}, {0}, {0}, {0}, 0};
+
+/* the store image (app.h) of the active model and settings, built in the stage */
+static int persist(app_t *a)
+{
+    if (a->up.receiving) return a->persist_pending = 1, 0; /* the stage is in use: after the upload */
+    a->persist_pending = 0;
+    uint8_t *p = a->stage, *set = p + APP_STORE_HEADER + a->model_len;
+    memcpy(p, "QTS1", 4);
+    qt_le_put16(p + 4, (uint16_t)a->model_len), qt_le_put16(p + 6, APP_STORE_SETTINGS);
+    memcpy(p + APP_STORE_HEADER, a->model, a->model_len);
+    qt_proto_calib_t c = a->cal;
+    c.last_error = 0;
+    (void)qt_proto_enc_config(&a->cfg, set);
+    (void)qt_proto_enc_calib(&c, set + QT_PROTO_REPORT_LEN);
+    qt_le_put32(p + 8, qt_crc32(0, set, APP_STORE_SETTINGS));
+    return hal_store_write(p, APP_STORE_HEADER + a->model_len + APP_STORE_SETTINGS);
+}
+
+/* the stored image: model, and the settings where they pass every check (else the defaults stand) */
+static void load_store(app_t *a, uint32_t n, qt_proto_config_t *cfg)
+{
+    const uint8_t *p = a->stage;
+    if (n < APP_STORE_HEADER || memcmp(p, "QTS1", 4)) { /* a bare model */
+        if (n) load_model(a, p, n);
+        return;
+    }
+    uint32_t ml = qt_le_get16(p + 4), sl = qt_le_get16(p + 6);
+    if (sl != APP_STORE_SETTINGS || APP_STORE_HEADER + ml + sl != n) return;
+    if (ml) load_model(a, p + APP_STORE_HEADER, ml);
+    const uint8_t *set = p + APP_STORE_HEADER + ml;
+    qt_proto_config_t c;
+    qt_proto_calib_t k;
+    if (qt_le_get32(p + 8) != qt_crc32(0, set, sl) || qt_proto_dec_config(set, QT_PROTO_REPORT_LEN, &c) ||
+        qt_proto_dec_calib(set + QT_PROTO_REPORT_LEN, QT_PROTO_REPORT_LEN, &k))
+        return;
+    *cfg = c;
+    a->cal = k, a->cal.last_error = 0;
+}
+
+static int apply_config(app_t *a, const qt_proto_config_t *c)
+{
+    int got = hal_imu_set_rate(c->rate_hz);
+    if (got <= 0) return QT_E_RATE;
+    qt_fusion_mode_t fm = fusion_mode(c->mode);
+    int restart = !a->cfg.rate_hz || fm != a->fusion.mode || memcmp(c->mount, a->cfg.mount, sizeof c->mount);
+    a->cfg = *c;
+    a->cfg.rate_hz = (uint16_t)got;
+    a->period_us = 1000000u / (uint32_t)got;
+    if (restart) filter_init(a, fm), a->started = 0; /* another mode or body frame: align anew */
+    return 0;
+}
+
+void app_init(app_t *a, const qt_proto_config_t *board_defaults)
 {
     memset(a, 0, sizeof *a);
-    a->cfg.rate_hz = 100, a->cfg.mode = QT_PROTO_MODE_9D, a->cfg.stream = QT_PROTO_STREAM_ORIENT;
+    qt_proto_config_t c = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY};
+    if (board_defaults) {
+        c = *board_defaults;
+        if (!qt_proto_mount_ok(c.mount)) memset(c.mount, 0, sizeof c.mount), c.mount[0] = c.mount[4] = c.mount[8] = 1;
+    }
+    a->cal = no_calib;
     a->tare = q_identity();
     a->sensor_interval_ms = 10;
-    filter_init(a, QT_FUSION_9D);
-    qt_proto_upload_init(&a->up, a->stage, sizeof a->stage);
-    uint32_t n = hal_store_read(a->stage, sizeof a->stage);
-    if (n) load_model(a, a->stage, n);
-    if (hal_imu_set_rate(a->cfg.rate_hz) > 0) a->period_us = 1000000u / a->cfg.rate_hz;
+    qt_proto_upload_init(&a->up, a->stage, HAL_MODEL_MAX);
+    load_store(a, hal_store_read(a->stage, sizeof a->stage), &c);
+    filter_init(a, fusion_mode(c.mode));
+    if (apply_config(a, &c) != 0 && board_defaults) (void)apply_config(a, board_defaults); /* a stored rate the IMU lost */
+}
+
+/* the reading in the body frame: body = mount chip, a signed permutation (each output one
+ * input axis, negated or not: exact, and a NaN stays on its axis) */
+static void mount(const int8_t m[9], const float in[3], float out[3])
+{
+    for (int i = 0; i < 3; i++) {
+        const int8_t *r = m + 3 * i;
+        int j = r[0] ? 0 : r[1] ? 1 : 2;
+        out[i] = r[j] < 0 ? -in[j] : in[j];
+    }
+}
+
+static void flush_raw(app_t *a)
+{
+    if (!a->raw.count) return;
+    uint8_t buf[QT_PROTO_REPORT_LEN];
+    if (qt_proto_enc_raw(&a->raw, buf) == QT_PROTO_REPORT_LEN && hal_link_send_input(buf, sizeof buf) != 0)
+        a->st.c[QT_PROTO_ST_OVERRUNS]++;
+    a->raw.count = 0;
+}
+
+static int16_t raw16(float v, float per_lsb)
+{
+    float k = v / per_lsb;
+    if (!(k > -32768.0f)) return k == k ? -32768 : 0; /* a NaN reads as 0 (the sample carries BADIN) */
+    return k >= 32767.0f ? 32767 : (int16_t)lrintf(k);
+}
+
+/* the raw report: the body-frame reading in its units (proto.h), calibration not applied */
+static void add_raw(app_t *a, const hal_imu_sample_t *s)
+{
+    if (a->raw.count && (uint32_t)(s->t_us - a->raw.t0_us) > 65535u) flush_raw(a);
+    if (a->raw.count && (uint16_t)(s->t_us - a->raw.t0_us) <= a->raw.s[a->raw.count - 1].dt_us) flush_raw(a);
+    if (!a->raw.count) a->raw.seq = a->seq, a->raw.t0_us = s->t_us;
+    const float gl = (float)(QT_PROTO_RAW_GYRO_DPS * QT_RAD_PER_DEG), al = (float)(QT_PROTO_RAW_ACCEL_G * QT_PROTO_G0),
+                ml = (float)QT_PROTO_RAW_MAG_UT;
+    int k = a->raw.count;
+    a->raw.s[k].dt_us = (uint16_t)(s->t_us - a->raw.t0_us);
+    for (int i = 0; i < 3; i++) {
+        a->raw.s[k].g[i] = raw16(s->g[i], gl), a->raw.s[k].a[i] = raw16(s->a[i], al);
+        a->raw.s[k].m[i] = s->flags & HAL_IMU_MAG ? raw16(s->m[i], ml) : 0;
+    }
+    if (++a->raw.count == QT_PROTO_RAW_MAX) flush_raw(a);
 }
 
 static void flush_report(app_t *a)
@@ -112,7 +284,8 @@ static void flush_report(app_t *a)
     if (!a->rep.count) return;
     uint8_t buf[QT_PROTO_REPORT_LEN];
     a->rep.status = (uint16_t)((a->recording ? QT_PROTO_S_RECORDING : 0) | (a->tared ? QT_PROTO_S_TARED : 0) |
-                               (a->up.receiving ? QT_PROTO_S_UPLOADING : 0));
+                               (a->up.receiving ? QT_PROTO_S_UPLOADING : 0) |
+                               ((a->cal.parts & QT_PROTO_CAL_GYRO) || filter_rest_n(a) ? QT_PROTO_S_GYRO_CAL : 0));
     if (qt_proto_enc_samples(&a->rep, buf) == QT_PROTO_REPORT_LEN && hal_link_send_input(buf, sizeof buf) != 0)
         a->st.c[QT_PROTO_ST_OVERRUNS]++;
     a->rep.count = 0;
@@ -120,7 +293,12 @@ static void flush_report(app_t *a)
 
 void app_sample(app_t *a, const void *hs)
 {
-    const hal_imu_sample_t *s = hs;
+    hal_imu_sample_t body = *(const hal_imu_sample_t *)hs;
+    const hal_imu_sample_t *s = &body;
+    mount(a->cfg.mount, ((const hal_imu_sample_t *)hs)->g, body.g);
+    mount(a->cfg.mount, ((const hal_imu_sample_t *)hs)->a, body.a);
+    mount(a->cfg.mount, ((const hal_imu_sample_t *)hs)->m, body.m);
+    if (a->cfg.stream & QT_PROTO_STREAM_RAW) add_raw(a, s);
     uint8_t flags = 0;
     a->st.c[QT_PROTO_ST_SAMPLES]++;
     if (s->flags & HAL_IMU_GSAT) flags |= QT_PROTO_F_GSAT, a->st.c[QT_PROTO_ST_GSAT]++;
@@ -171,7 +349,7 @@ void app_sample(app_t *a, const void *hs)
     if (++a->rep.count == QT_PROTO_SAMPLES_MAX) flush_report(a);
 }
 
-void app_flush(app_t *a) { flush_report(a); }
+void app_flush(app_t *a) { flush_report(a), flush_raw(a); }
 
 void app_button(app_t *a, int pressed, uint32_t now_us)
 {
@@ -244,6 +422,11 @@ int app_get_feature(app_t *a, uint8_t id, uint8_t *buf)
         qt_proto_record_t r = {0, (uint8_t)a->recording, a->ring_n, APP_RING};
         return qt_proto_enc_record(&r, buf);
     }
+    case QT_PROTO_ID_CALIB: {
+        qt_proto_calib_t c = a->cal;
+        c.last_error = a->cal_err;
+        return qt_proto_enc_calib(&c, buf);
+    }
     case QT_PROTO_ID_STATUS:
         a->st.c[QT_PROTO_ST_UPTIME_MS] = hal_time_us() / 1000u;
         a->st.c[QT_PROTO_ST_BADUPLOAD] = a->up.bad;
@@ -265,13 +448,20 @@ int app_set_feature(app_t *a, const uint8_t *r, uint16_t len)
     case QT_PROTO_ID_CONFIG: {
         qt_proto_config_t c;
         if (qt_proto_dec_config(r, len, &c)) return bad(a);
-        int got = hal_imu_set_rate(c.rate_hz);
-        if (got <= 0) return bad(a);
-        a->cfg = c;
-        a->cfg.rate_hz = (uint16_t)got;
-        a->period_us = 1000000u / (uint32_t)got;
-        qt_fusion_mode_t fm = c.mode == QT_PROTO_MODE_GYRO ? QT_FUSION_GYRO : c.mode == QT_PROTO_MODE_6D ? QT_FUSION_6D : QT_FUSION_9D;
-        if (fm != a->fusion.mode) filter_init(a, fm), a->started = 0;
+        int same = !memcmp(&c, &a->cfg, sizeof c);
+        if (apply_config(a, &c)) return bad(a);
+        if (!same) (void)persist(a); /* a board without storage keeps it until power-off */
+        return 0;
+    }
+    case QT_PROTO_ID_CALIB: {
+        qt_proto_calib_t c;
+        int e = qt_proto_dec_calib(r, len, &c);
+        if (!e && c.last_error) e = QT_E_FIELD; /* get-only */
+        a->cal_err = (int8_t)e;
+        if (e) return bad(a), e; /* the calibration in force stays */
+        a->cal = c;
+        filter_calib(a);
+        (void)persist(a); /* a board without storage keeps it until power-off */
         return 0;
     }
     case QT_PROTO_ID_TARE: {
@@ -286,16 +476,22 @@ int app_set_feature(app_t *a, const uint8_t *r, uint16_t len)
         qt_proto_model_t m;
         if (qt_proto_dec_model(r, len, &m)) return bad(a);
         int rc = qt_proto_upload_step(&a->up, &m);
-        if (rc < 0) return rc; /* counted by the upload itself */
+        if (rc < 0) {
+            if (!a->up.receiving && a->persist_pending) (void)persist(a);
+            return rc; /* counted by the upload itself */
+        }
         if (rc == 1) {
             qt_qvol_t v;
             qt_err_t e = qt_qvol_load(&v, a->stage, a->up.expected);
             if (e != QT_OK) {
                 a->up.last_error = (int8_t)e, a->up.bad++;
+                if (a->persist_pending) (void)persist(a);
                 return e; /* the previous model stays active */
             }
             load_model(a, a->stage, a->up.expected);
-            (void)hal_store_write(a->model, a->model_len);
+            (void)persist(a);
+        } else if (!a->up.receiving && a->persist_pending) {
+            (void)persist(a); /* settings set during an upload that ended */
         }
         return 0;
     }

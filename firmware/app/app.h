@@ -45,14 +45,19 @@ typedef struct {
     uint32_t model_crc;      /* CRC-32 of the whole blob, as the host computed it for BEGIN */
     qt_qvol_t qvol;
     int model_ok;
-    uint8_t stage[HAL_MODEL_MAX];
+    uint8_t stage[HAL_STORE_MAX]; /* upload staging, and where the store image is built */
     qt_proto_upload_t up;
+    /* calibration in force (proto.h CALIB) and the last refusal of one */
+    qt_proto_calib_t cal;
+    int8_t cal_err;
+    int persist_pending;     /* settings changed while an upload held the stage: store after it */
     /* recording ring */
     app_quat_t ring[APP_RING];
     uint32_t ring_n, ring_head;
     int recording;
-    /* report being filled */
+    /* reports being filled */
     qt_proto_samples_t rep;
+    qt_proto_raw_t raw;
     uint16_t seq;
     qt_proto_status_t st;
     int violation;           /* current pose outside the model */
@@ -64,7 +69,9 @@ typedef struct {
     int button_was;
 } app_t;
 
-void app_init(app_t *a);
+/* Starts the program: the stored model, settings and calibration; the board's own settings
+ * (rate, mode, mount) where none are stored (NULL: 100 Hz, 9D, orientation, identity). */
+void app_init(app_t *a, const qt_proto_config_t *board_defaults);
 /* Reads every ready IMU sample and processes it; returns the number processed. */
 int app_poll(app_t *a);
 /* Processes one IMU sample (also for boards that push samples). */
@@ -103,6 +110,15 @@ typedef struct {
 } app_rx_t;
 /* Returns 1 when a CONFIG report was applied among the frames. */
 int app_link_rx(app_t *a, app_rx_t *rx, const uint8_t *bytes, uint32_t n, app_frame_out_t out);
+
+/* The store's image (hal_store_*): "QTS1", u16 model length, u16 settings length (128),
+ * u32 CRC-32 of the settings, the model, then the settings: the CONFIG and CALIB reports
+ * as the link carries them (each with its CRC-16, the calibration with its version). An
+ * image that does not begin with the magic is a bare model (firmware before the settings
+ * were stored). A store whose settings fail any check keeps its model, and the board's
+ * defaults stand. */
+#define APP_STORE_HEADER 12
+#define APP_STORE_SETTINGS (2 * QT_PROTO_REPORT_LEN)
 
 /* Recorded IMU samples (replayed by boards without a sensor, e.g. in QEMU): 44 bytes,
  * little-endian: u32 t_us, f32 g[3] (rad/s), f32 a[3] (m/s^2), f32 m[3] (uT), u32 flags. */

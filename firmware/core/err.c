@@ -32,6 +32,8 @@ const char *qt_err_str(int e)
     case QT_E_BUS: return "IMU bus error";
     case QT_E_CHIPID: return "IMU chip ID (WHO_AM_I) is not the expected chip's";
     case QT_E_RATE: return "the IMU has no such output rate";
+    case QT_E_CAL_VERSION: return "a calibration format version this firmware does not read";
+    case QT_E_CAL_RANGE: return "a calibration value out of its range (bias, offset, scale or iron)";
     }
     return "unknown error";
 }

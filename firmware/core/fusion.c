@@ -44,6 +44,7 @@ void qt_fusion_defaults(qt_fusion_settings_t *s)
     s->acc_min = 0.02f, s->acc_max = 8.0f;
     s->gyro_max = 70.0f;
     s->mag_calib[3] = s->mag_calib[7] = s->mag_calib[11] = 1.0f; /* soft iron identity */
+    s->acc_scale[0] = s->acc_scale[1] = s->acc_scale[2] = 1.0f;
 }
 
 void qt_fusion_init(qt_fusion_t *f, qt_fusion_mode_t mode, const qt_fusion_settings_t *s)
@@ -54,6 +55,13 @@ void qt_fusion_init(qt_fusion_t *f, qt_fusion_mode_t mode, const qt_fusion_setti
     f->mode = mode;
     f->q_gyr = f->q_acc = f->q_mag = fq_identity();
     f->acc_lo = f->set.acc_min * (float)QT_FUSION_G, f->acc_hi = f->set.acc_max * (float)QT_FUSION_G;
+    f->bias = fv_make(f->set.gyro_bias[0], f->set.gyro_bias[1], f->set.gyro_bias[2]);
+}
+
+static qt_vec3_t calib_acc(const qt_fusion_settings_t *s, qt_vec3_t a)
+{
+    return fv_make((a.x - s->acc_offset[0]) * s->acc_scale[0], (a.y - s->acc_offset[1]) * s->acc_scale[1],
+                   (a.z - s->acc_offset[2]) * s->acc_scale[2]);
 }
 
 /* Butterworth second-order low-pass with cut-off sqrt(2)/(2 pi tau), bilinear transform */
@@ -121,6 +129,7 @@ static void start(qt_fusion_t *f, qt_vec3_t acc, float dt)
 
 void qt_fusion_align(qt_fusion_t *f, qt_vec3_t acc, const qt_vec3_t *mag)
 {
+    acc = calib_acc(&f->set, acc);
     if (!finite3(acc) || f->mode == QT_FUSION_GYRO || !usable(f, acc)) return; /* later, then */
     start(f, acc, 0);
     qt_vec3_t ae = fv_normalize(acc);
@@ -184,7 +193,7 @@ static void rest_step(qt_fusion_t *f, qt_vec3_t g, qt_vec3_t a, float dt)
     int still = fv_dot(dg, dg) < s->rest_gyro * s->rest_gyro && fv_dot(da, da) < s->rest_acc * s->rest_acc &&
                 fv_dot(f->rest_g, f->rest_g) < s->bias_max * s->bias_max;
     f->rest_t = still ? f->rest_t + dt : 0;
-    if (f->rest_t >= s->rest_time) f->bias = fv_add(f->bias, fv_scale(fv_sub(f->rest_g, f->bias), kr));
+    if (f->rest_t >= s->rest_time) f->bias = fv_add(f->bias, fv_scale(fv_sub(f->rest_g, f->bias), kr)), f->rest_n++;
 }
 
 /* The correction step, every corr_every samples, on the window's means. */
@@ -243,6 +252,7 @@ int qt_fusion_update(qt_fusion_t *f, qt_vec3_t gyr, qt_vec3_t acc, const qt_vec3
     float gm = f->set.gyro_max; /* NaN fails the comparisons too */
     if (!(fabsf(gyr.x) <= gm && fabsf(gyr.y) <= gm && fabsf(gyr.z) <= gm) || !(dt > 0 && dt < 1)) return QT_EINVAL;
     const qt_fusion_settings_t *s = &f->set;
+    acc = calib_acc(s, acc);
     if (!f->corr_every) {
         if (!f->started && f->mode != QT_FUSION_GYRO && finite3(acc) && usable(f, acc)) start(f, acc, 0);
         float r = s->corr_rate > 0 ? s->corr_rate : 25;

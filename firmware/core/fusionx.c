@@ -32,6 +32,7 @@ void qt_fusionx_defaults(qt_fusionx_settings_t *s)
     s->acc_min_q16 = 12858, s->acc_max_q16 = 5143265; /* 0.02 g, 8 g (QT_FUSION_G), Q16.16 */
     s->gyro_max_q24 = 70 << 24;
     s->mag_calib_q16[3] = s->mag_calib_q16[7] = s->mag_calib_q16[11] = 65536;
+    s->acc_scale_q30[0] = s->acc_scale_q30[1] = s->acc_scale_q30[2] = 1 << 30;
 }
 
 void qt_fusionx_init(qt_fusionx_t *f, qt_fusion_mode_t mode, const qt_fusionx_settings_t *s)
@@ -41,6 +42,14 @@ void qt_fusionx_init(qt_fusionx_t *f, qt_fusion_mode_t mode, const qt_fusionx_se
     else qt_fusionx_defaults(&f->set);
     f->mode = mode;
     f->q_gyr = f->q_acc = f->q_mag = f->q_win = qt_qfix_identity();
+    for (int i = 0; i < 3; i++) f->bias[i] = f->set.gyro_bias_q24[i];
+}
+
+/* the accelerometer calibration, scale (raw - offset), Q16.16 */
+static void calib_acc(const qt_fusionx_settings_t *s, const int32_t in[3], int32_t out[3])
+{
+    for (int i = 0; i < 3; i++)
+        out[i] = qt_fix_sat32(qt_fix_rshr(((int64_t)in[i] - s->acc_offset_q16[i]) * s->acc_scale_q30[i], 30));
 }
 
 /* atan2 to ~0.005 rad with the float path's polynomial; Q29 rad in [-pi, pi] */
@@ -140,8 +149,10 @@ static void start(qt_fusionx_t *f, const int32_t *acc)
     f->started = 1;
 }
 
-void qt_fusionx_align(qt_fusionx_t *f, const int32_t acc[3], const int32_t *mag)
+void qt_fusionx_align(qt_fusionx_t *f, const int32_t raw_acc[3], const int32_t *mag)
 {
+    int32_t acc[3];
+    calib_acc(&f->set, raw_acc, acc);
     if (f->mode == QT_FUSION_GYRO || !usable_x(&f->set, acc)) return; /* later, then */
     int64_t v[3] = {acc[0], acc[1], acc[2]}, ae[3];
     if (!unit3(v, ae)) return;
@@ -186,6 +197,7 @@ static void rest_step(qt_fusionx_t *f, const int64_t g[3], const int64_t a[3], u
     int still = dg2 < (int64_t)s->rest_gyro_q24 * s->rest_gyro_q24 && da2 < (int64_t)s->rest_acc_q16 * s->rest_acc_q16 &&
                 rg2 < (int64_t)s->bias_max_q24 * s->bias_max_q24;
     f->rest_us = still ? f->rest_us + dt_us : 0;
+    if (f->rest_us >= s->rest_time_us) f->rest_n++;
     if (f->rest_us >= s->rest_time_us)
         for (int i = 0; i < 3; i++) f->bias[i] = (int32_t)(f->bias[i] + mul30(f->rest_g[i] - f->bias[i], kr));
 }
@@ -282,10 +294,12 @@ static void correct(qt_fusionx_t *f, const int32_t *mag)
     }
 }
 
-int qt_fusionx_update(qt_fusionx_t *f, const int32_t gyr[3], const int32_t acc[3], const int32_t *mag, uint32_t dt_us)
+int qt_fusionx_update(qt_fusionx_t *f, const int32_t gyr[3], const int32_t raw_acc[3], const int32_t *mag, uint32_t dt_us)
 {
     if (dt_us == 0 || dt_us >= 1000000) return QT_EINVAL;
     const qt_fusionx_settings_t *s = &f->set;
+    int32_t acc[3];
+    calib_acc(s, raw_acc, acc);
     for (int i = 0; i < 3; i++)
         if (gyr[i] > s->gyro_max_q24 || gyr[i] < -s->gyro_max_q24) return QT_EINVAL;
     if (!f->corr_every) {

@@ -197,20 +197,39 @@ int qt_proto_dec_info(const uint8_t *in, size_t len, qt_proto_info_t *r)
 
 /* ---- 0x21 config ---- */
 
+int qt_proto_mount_ok(const int8_t m[9])
+{
+    int det = 0;
+    for (int i = 0; i < 3; i++) {
+        int nr = 0, nc = 0;
+        for (int j = 0; j < 3; j++) {
+            if (m[3 * i + j] < -1 || m[3 * i + j] > 1) return 0;
+            nr += m[3 * i + j] != 0, nc += m[3 * j + i] != 0;
+        }
+        if (nr != 1 || nc != 1) return 0;
+    }
+    for (int j = 0; j < 3; j++) /* expansion along the first row */
+        det += m[j] * (m[3 + (j + 1) % 3] * m[6 + (j + 2) % 3] - m[3 + (j + 2) % 3] * m[6 + (j + 1) % 3]);
+    return det == 1;
+}
+
 int qt_proto_enc_config(const qt_proto_config_t *r, uint8_t *out)
 {
     begin(out, QT_PROTO_ID_CONFIG);
     qt_le_put16(out + 1, r->rate_hz);
     out[3] = r->mode, out[4] = r->stream;
+    for (int i = 0; i < 9; i++) out[5 + i] = (uint8_t)r->mount[i];
     return finish(out);
 }
 
 int qt_proto_dec_config(const uint8_t *in, size_t len, qt_proto_config_t *r)
 {
-    int e = check(in, len, QT_PROTO_ID_CONFIG, 5);
+    int e = check(in, len, QT_PROTO_ID_CONFIG, 14);
     if (e) return e;
-    qt_proto_config_t t = {qt_le_get16(in + 1), in[3], in[4]};
-    if (t.rate_hz < 1 || t.rate_hz > QT_PROTO_MAX_RATE_HZ || t.mode > QT_PROTO_MODE_9D || t.stream > 3)
+    qt_proto_config_t t = {qt_le_get16(in + 1), in[3], in[4], QT_PROTO_MOUNT_IDENTITY};
+    for (int i = 0; i < 9; i++) t.mount[i] = (int8_t)in[5 + i];
+    if (t.rate_hz < 1 || t.rate_hz > QT_PROTO_MAX_RATE_HZ || t.mode > QT_PROTO_MODE_9D || t.stream > 3 ||
+        !qt_proto_mount_ok(t.mount))
         return QT_E_FIELD;
     *r = t;
     return QT_OK;
@@ -420,3 +439,62 @@ int qt_proto_upload_step(qt_proto_upload_t *u, const qt_proto_model_t *m)
 }
 
 /* ---- COBS ---- */
+
+/* ---- 0x27 calibration ---- */
+
+int qt_proto_calib_check(const qt_proto_calib_t *c)
+{
+    if (c->version != QT_PROTO_CALIB_VERSION) return QT_E_CAL_VERSION;
+    if (c->parts & ~(QT_PROTO_CAL_GYRO | QT_PROTO_CAL_ACC | QT_PROTO_CAL_MAG)) return QT_E_CAL_RANGE;
+    for (int i = 0; i < 3; i++) {
+        if (c->gyro_bias[i] < -3500 || c->gyro_bias[i] > 3500 || c->acc_offset[i] < -2000 || c->acc_offset[i] > 2000 ||
+            c->acc_scale[i] < -20000 || c->acc_scale[i] > 20000 || c->mag_hard[i] < -30000 || c->mag_hard[i] > 30000)
+            return QT_E_CAL_RANGE;
+    }
+    if (c->parts & QT_PROTO_CAL_MAG) {
+        const int16_t *m = c->mag_soft;
+        for (int i = 0; i < 9; i++)
+            if (m[i] < -31948 || m[i] > 31948) return QT_E_CAL_RANGE; /* +-3.9 */
+        int64_t det = 0; /* Q6.39 */
+        for (int j = 0; j < 3; j++)
+            det += (int64_t)m[j] * ((int64_t)m[3 + (j + 1) % 3] * m[6 + (j + 2) % 3] -
+                                    (int64_t)m[3 + (j + 2) % 3] * m[6 + (j + 1) % 3]);
+        if (det < (1ll << 37) || det > (1ll << 41)) return QT_E_CAL_RANGE; /* 0.25 .. 4 */
+    }
+    return QT_OK;
+}
+
+static void put3(uint8_t *p, const int16_t *v, int n)
+{
+    for (int i = 0; i < n; i++) qt_le_put16(p + 2 * i, (uint16_t)v[i]);
+}
+
+static void get3(const uint8_t *p, int16_t *v, int n)
+{
+    for (int i = 0; i < n; i++) v[i] = (int16_t)qt_le_get16(p + 2 * i);
+}
+
+int qt_proto_enc_calib(const qt_proto_calib_t *r, uint8_t *out)
+{
+    begin(out, QT_PROTO_ID_CALIB);
+    out[1] = r->version, out[2] = r->parts;
+    put3(out + 3, r->gyro_bias, 3), put3(out + 9, r->acc_offset, 3), put3(out + 15, r->acc_scale, 3);
+    put3(out + 21, r->mag_hard, 3), put3(out + 27, r->mag_soft, 9);
+    out[45] = (uint8_t)r->last_error;
+    return finish(out);
+}
+
+int qt_proto_dec_calib(const uint8_t *in, size_t len, qt_proto_calib_t *r)
+{
+    int e = check(in, len, QT_PROTO_ID_CALIB, 46);
+    if (e) return e;
+    qt_proto_calib_t t;
+    memset(&t, 0, sizeof t);
+    t.version = in[1], t.parts = in[2];
+    get3(in + 3, t.gyro_bias, 3), get3(in + 9, t.acc_offset, 3), get3(in + 15, t.acc_scale, 3);
+    get3(in + 21, t.mag_hard, 3), get3(in + 27, t.mag_soft, 9);
+    t.last_error = (int8_t)in[45];
+    if ((e = qt_proto_calib_check(&t)) != QT_OK) return e;
+    *r = t;
+    return QT_OK;
+}

@@ -1,11 +1,11 @@
-/* hal.h persistent store for boards without one (sim, QEMU): the limit model kept in RAM,
+/* hal.h persistent store for boards without one (sim, QEMU): the limit model (and settings) kept in RAM,
  * so a model uploaded in a run survives until the run ends. */
 #include <string.h>
 
 #include "qtrack/hal.h"
 #include "qtrack/err.h"
 
-static uint8_t store[HAL_MODEL_MAX];
+static uint8_t store[HAL_STORE_MAX];
 static uint32_t store_len;
 
 int hal_store_write(const uint8_t *d, uint32_t len)

@@ -41,6 +41,9 @@ typedef enum {
     QT_E_BUS = -90,           /* the bus failed (NACK, timeout) */
     QT_E_CHIPID = -91,        /* WHO_AM_I is not the chip's */
     QT_E_RATE = -92,          /* the chip has no such output rate */
+    /* calibration (proto.h, CALIB) */
+    QT_E_CAL_VERSION = -100,  /* a calibration format version this build does not read */
+    QT_E_CAL_RANGE = -101,    /* a calibration value out of its range */
 } qt_err_t;
 
 /* A short English sentence for any code (for host messages; "unknown error -N" else). */

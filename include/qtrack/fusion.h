@@ -55,6 +55,9 @@ typedef struct {
                                outside is no gravity (0.02, 8: a zero reading; saturation or
                                an impact) */
     float mag_calib[12];    /* hard iron (3, uT) then soft iron (3x3 row-major): m = S (raw - h) */
+    float acc_offset[3];    /* m/s^2 (0) and */
+    float acc_scale[3];     /* scale (1) of the accelerometer: a = scale (raw - offset) */
+    float gyro_bias[3];     /* rad/s, the gyro bias known at the start (0: learned at rest or in motion) */
 } qt_fusion_settings_t;
 
 void qt_fusion_defaults(qt_fusion_settings_t *s);
@@ -91,6 +94,7 @@ typedef struct {
     uint32_t nc;                 /* corrections */
     uint32_t bad_windows;        /* correction windows dropped for a non-finite accelerometer or magnetometer */
     uint32_t acc_out;            /* accelerometer samples left out (no gravity) */
+    uint32_t rest_n;             /* corrections at rest that measured the bias */
 } qt_fusion_t;
 
 void qt_fusion_init(qt_fusion_t *f, qt_fusion_mode_t mode, const qt_fusion_settings_t *s);
@@ -121,6 +125,9 @@ typedef struct {
     int32_t acc_min_q16, acc_max_q16; /* m/s^2, Q16.16 (0.02 g, 8 g) */
     int32_t gyro_max_q24;       /* rad/s, Q7.24 (70): a reading beyond is refused */
     int32_t mag_calib_q16[12];  /* hard iron (uT) then soft iron, Q16.16 */
+    int32_t acc_offset_q16[3];  /* m/s^2, Q16.16 (0) */
+    int32_t acc_scale_q30[3];   /* Q2.30 (1): a = scale (raw - offset) */
+    int32_t gyro_bias_q24[3];   /* rad/s, Q7.24: the bias known at the start (0) */
 } qt_fusionx_settings_t;
 
 typedef struct {
@@ -144,6 +151,7 @@ typedef struct {
     int mag_ref;
     uint32_t mag_disturbed, n, nc;
     uint32_t acc_out;                      /* accelerometer samples left out (no gravity) */
+    uint32_t rest_n;                       /* corrections at rest that measured the bias */
 } qt_fusionx_t;
 
 void qt_fusionx_defaults(qt_fusionx_settings_t *s);

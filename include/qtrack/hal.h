@@ -41,12 +41,14 @@ int hal_link_send_input(const uint8_t *report, uint16_t len);
 const char *hal_board_name(void);
 const char *hal_serial(void);
 
-/* ---- persistent store (the limit model) ---- */
+/* ---- persistent store (the limit model, settings and calibration) ---- */
 /* The largest limit model the board keeps, bytes: the device program's buffers and the
  * store are this size. Boards with little RAM set it smaller (QTRACK_APP_DEFS). */
 #ifndef HAL_MODEL_MAX
 #define HAL_MODEL_MAX 4096
 #endif
+/* What the store holds: the model and the device's settings and calibration (app.h). */
+#define HAL_STORE_MAX (HAL_MODEL_MAX + 160)
 /* 0 stored, or a negative qt_err_t (the previous contents stay valid). */
 int hal_store_write(const uint8_t *data, uint32_t len);
 /* Length read (0 if empty), at most cap bytes. */

@@ -19,6 +19,8 @@
  *   0x24 RECORD   set: start / stop / clear recording; get: its state
  *   0x25 STATUS   get: counters
  *   0x26 BOOT     set: jump to the bootloader (with a magic number)
+ *   0x27 CALIB    get/set: the sensor calibration the device applies (gyro bias,
+ *                 accelerometer offset and scale, magnetometer hard and soft iron)
  * Prefix qt_proto_.
  */
 #ifndef QTRACK_PROTO_H
@@ -52,6 +54,7 @@ enum {
     QT_PROTO_ID_RECORD = 0x24,
     QT_PROTO_ID_STATUS = 0x25,
     QT_PROTO_ID_BOOT = 0x26,
+    QT_PROTO_ID_CALIB = 0x27,
 };
 
 /* Why a report was rejected: QT_E_LEN, QT_E_ID, QT_E_CRC, QT_E_FIELD (err.h). */
@@ -70,6 +73,8 @@ uint16_t qt_proto_crc16(const uint8_t *p, size_t n);
 #define QT_PROTO_S_RECORDING 0x0001
 #define QT_PROTO_S_TARED 0x0002
 #define QT_PROTO_S_UPLOADING 0x0004
+#define QT_PROTO_S_GYRO_CAL 0x0008  /* the gyro bias is known (a rest seen, or a stored calibration);
+                                       until then the orientation drifts at the turn-on bias */
 
 typedef struct {
     uint16_t dt_us;  /* time after t0_us, us */
@@ -92,6 +97,7 @@ typedef struct {
 #define QT_PROTO_RAW_GYRO_DPS (2000.0 / 32768.0)
 #define QT_PROTO_RAW_ACCEL_G (16.0 / 32768.0)
 #define QT_PROTO_RAW_MAG_UT 0.1
+#define QT_PROTO_G0 9.80665 /* m/s^2 in the raw report's g */
 
 /* 0x02: off 1 count (1..2), 2 u16 seq, 4 u32 t0_us, 8 + 20 k: u16 dt_us, 3 x i16 gyro,
  * 3 x i16 accel, 3 x i16 mag; 48..61 zero, 62 CRC. */
@@ -121,11 +127,16 @@ typedef struct {
 #define QT_PROTO_STREAM_RAW 0x02
 
 /* 0x21: off 1 u16 rate_hz (1..QT_PROTO_MAX_RATE_HZ), 3 mode (0..2), 4 stream (bits 0..1),
- * 5..61 zero, 62 CRC. */
+ * 5 9 x i8 mount matrix, row-major (body = M chip; each row and column one +-1, det +1),
+ * 14..61 zero, 62 CRC. */
+#define QT_PROTO_MOUNT_IDENTITY {1, 0, 0, 0, 1, 0, 0, 0, 1}
 typedef struct {
     uint16_t rate_hz;
     uint8_t mode, stream;
+    int8_t mount[9];
 } qt_proto_config_t;
+/* 1 when m is a rotation among the axes (a signed permutation with determinant +1). */
+int qt_proto_mount_ok(const int8_t m[9]);
 
 /* 0x22: off 1 op (set: 1 tare now, 2 clear; get: 0), 2 4 x i32 q Q1.30 (get: the tare in
  * use), 18..61 zero, 62 CRC. */
@@ -183,6 +194,37 @@ typedef struct {
 /* 0x26 set: off 1 u32 magic QT_PROTO_BOOT_MAGIC, 5..61 zero. */
 #define QT_PROTO_BOOT_MAGIC 0xB007B007u
 
+/* 0x27 get/set: the calibration, in the body frame (after the mount matrix), applied before
+ * the fusion: gyro - bias; accelerometer scale * (a - offset); magnetometer soft (m - hard).
+ * off 1 u8 version (QT_PROTO_CALIB_VERSION), 2 u8 parts (QT_PROTO_CAL_*: which hold),
+ * 3 3 x i16 gyro bias (1e-4 rad/s), 9 3 x i16 accelerometer offset (1e-3 m/s^2),
+ * 15 3 x i16 accelerometer scale - 1 (1e-5), 21 3 x i16 hard iron (0.01 uT),
+ * 27 9 x i16 soft iron row-major (Q2.13), 45 i8 get: the last refusal (qt_err_t, 0 none),
+ * set: zero; 46..61 zero, 62 CRC. A part not held is zero on the wire and not applied.
+ * Ranges (else QT_E_CAL_RANGE): bias <= 0.35 rad/s a component, offset <= 2 m/s^2, scale
+ * 0.8..1.2, hard iron <= 300 uT, the soft-iron matrix's determinant 0.25..4 with entries
+ * within +-3.9. */
+#define QT_PROTO_CALIB_VERSION 1
+#define QT_PROTO_CAL_GYRO 0x01
+#define QT_PROTO_CAL_ACC 0x02
+#define QT_PROTO_CAL_MAG 0x04
+typedef struct {
+    uint8_t version, parts;
+    int16_t gyro_bias[3];  /* 1e-4 rad/s */
+    int16_t acc_offset[3]; /* 1e-3 m/s^2 */
+    int16_t acc_scale[3];  /* (scale - 1) in 1e-5 */
+    int16_t mag_hard[3];   /* 0.01 uT */
+    int16_t mag_soft[9];   /* Q2.13 */
+    int8_t last_error;     /* get only */
+} qt_proto_calib_t;
+#define QT_PROTO_CAL_BIAS_LSB 1e-4
+#define QT_PROTO_CAL_OFFSET_LSB 1e-3
+#define QT_PROTO_CAL_SCALE_LSB 1e-5
+#define QT_PROTO_CAL_HARD_LSB 0.01
+#define QT_PROTO_CAL_SOFT_ONE 8192
+/* The calibration's own checks (version, ranges): QT_OK, QT_E_CAL_VERSION or QT_E_CAL_RANGE. */
+int qt_proto_calib_check(const qt_proto_calib_t *c);
+
 /* Encoders fill out[QT_PROTO_REPORT_LEN] and return QT_PROTO_REPORT_LEN (or
  * QT_E_FIELD for values they cannot carry). Decoders return QT_OK or an
  * error and leave *r untouched on error. */
@@ -204,6 +246,10 @@ int qt_proto_enc_record(const qt_proto_record_t *r, uint8_t *out);
 int qt_proto_dec_record(const uint8_t *in, size_t len, qt_proto_record_t *r);
 int qt_proto_enc_status(const qt_proto_status_t *r, uint8_t *out);
 int qt_proto_dec_status(const uint8_t *in, size_t len, qt_proto_status_t *r);
+int qt_proto_enc_calib(const qt_proto_calib_t *r, uint8_t *out);
+/* Decodes and checks (qt_proto_calib_check): the report's own errors, QT_E_CAL_VERSION or
+ * QT_E_CAL_RANGE. */
+int qt_proto_dec_calib(const uint8_t *in, size_t len, qt_proto_calib_t *r);
 int qt_proto_enc_boot(uint8_t *out);
 int qt_proto_dec_boot(const uint8_t *in, size_t len);
 

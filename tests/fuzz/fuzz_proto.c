@@ -44,6 +44,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     ROUND(qt_proto_dec_model, qt_proto_enc_model, qt_proto_model_t);
     ROUND(qt_proto_dec_model_state, qt_proto_enc_model_state, qt_proto_model_state_t);
     ROUND(qt_proto_dec_status, qt_proto_enc_status, qt_proto_status_t);
+    ROUND(qt_proto_dec_calib, qt_proto_enc_calib, qt_proto_calib_t);
     if (qt_proto_dec_boot(data, size) == QT_OK) accepted++;
     uint8_t frame[QT_PROTO_REPORT_LEN * 2];
     (void)qt_frame_cobs_dec(data, size, frame, sizeof frame);
@@ -72,7 +73,7 @@ static uint32_t rnd(void)
 int main(int argc, char **argv)
 {
     long iters = argc > 1 ? atol(argv[1]) : 200000;
-    uint8_t seeds[10][QT_PROTO_REPORT_LEN];
+    uint8_t seeds[11][QT_PROTO_REPORT_LEN];
     qt_proto_samples_t s = {2, 7, 1000, 0, {{0, {16384, 0, 0, 0}, 64, 3}, {1000, {0, 16384, 0, 0}, -64, 2}}};
     qt_proto_enc_samples(&s, seeds[0]);
     qt_proto_raw_t raw = {1, 1, 5, {{0, {1, 2, 3}, {4, 5, 6}, {7, 8, 9}}}};
@@ -81,7 +82,7 @@ int main(int argc, char **argv)
     memset(&info, 0, sizeof info);
     strcpy(info.board, "b"), info.rate_hz = 100;
     qt_proto_enc_info(&info, seeds[2]);
-    qt_proto_config_t c = {100, 1, 1};
+    qt_proto_config_t c = {100, 1, 1, QT_PROTO_MOUNT_IDENTITY};
     qt_proto_enc_config(&c, seeds[3]);
     qt_proto_tare_t t = {1, {1 << 30, 0, 0, 0}};
     qt_proto_enc_tare(&t, seeds[4]);
@@ -96,14 +97,17 @@ int main(int argc, char **argv)
     qt_proto_enc_boot(seeds[8]);
     qt_proto_record_t rec = {0, 1, 2, 3};
     qt_proto_enc_record(&rec, seeds[9]);
+    qt_proto_calib_t cal = {QT_PROTO_CALIB_VERSION, 7, {10, -20, 30}, {100, 0, -50}, {200, -300, 0}, {1000, 0, 0},
+                            {8192, 0, 0, 0, 8192, 0, 0, 0, 8192}, 0};
+    qt_proto_enc_calib(&cal, seeds[10]);
     static uint8_t buf[4096];
     long base = 0;
-    for (int k = 0; k < 10; k++) LLVMFuzzerTestOneInput(seeds[k], QT_PROTO_REPORT_LEN);
+    for (int k = 0; k < 11; k++) LLVMFuzzerTestOneInput(seeds[k], QT_PROTO_REPORT_LEN);
     base = accepted;
-    if (base < 9) fail("valid seeds were not accepted");
+    if (base < 10) fail("valid seeds were not accepted");
     for (long it = 0; it < iters; it++) {
         size_t n = QT_PROTO_REPORT_LEN;
-        memcpy(buf, seeds[rnd() % 10], n);
+        memcpy(buf, seeds[rnd() % 11], n);
         int edits = 1 + (int)(rnd() % 3);
         for (int e = 0; e < edits && n > 0; e++) {
             switch (rnd() % 4) {

@@ -18,7 +18,7 @@ import tempfile
 import zlib
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from testlib import check, cobs_dec, limit_model, cobs_enc, finish, get_feature, model_upload, report, samples, set_feature  # noqa: E402
+from testlib import IDENTITY, check, cobs_dec, limit_model, cobs_enc, finish, get_feature, model_upload, report, samples, set_feature  # noqa: E402
 
 QT, BOARD, IMAGE, MACHINE, PATH = sys.argv[1:6]
 NAME = ("qemu-" + MACHINE).encode()
@@ -95,7 +95,7 @@ def compare(name, fh, fq, th, tq):
 # match the host to the bit (inside flag and margin are in every sample report)
 blob = limit_model(QT, tmp, kind="grid")  # the later movements of the session leave it
 host = (cobs_enc(b"\x07junk") + get_feature(0x20) + model_upload(blob) + get_feature(0x23) +
-        set_feature(report(0x21, struct.pack("<HBB", 100, 2, 1))))
+        set_feature(report(0x21, struct.pack("<HBB9b", 100, 2, 1, *IDENTITY))))
 fh, fq, th, tq, out = run_pair("shoulder", ["shoulder", "--seed", "1", "--duration", "60"], host)
 compare("shoulder", fh, fq, th, tq)
 s = samples(fq)
@@ -107,7 +107,7 @@ check(ms and struct.unpack("<I", ms[-1][11:15])[0] == zlib.crc32(blob), "shoulde
 check(" 1 rejected reports" in out, "shoulder: the junk frame counted: " + out)
 
 # coning in 6D at 200 Hz, against the shoulder's cone (coning leaves it: the cone's path runs)
-host = model_upload(limit_model(QT, tmp)) + set_feature(report(0x21, struct.pack("<HBB", 200, 1, 1)))
+host = model_upload(limit_model(QT, tmp)) + set_feature(report(0x21, struct.pack("<HBB9b", 200, 1, 1, *IDENTITY)))
 fh, fq, th, tq, out = run_pair("coning", ["coning", "--seed", "2", "--duration", "30"], host)
 compare("coning", fh, fq, th, tq)
 s = samples(fq)
@@ -117,7 +117,7 @@ check(len(s) == 6001 and all(x["flags"] & 0x02 for x in s), "coning: 200 Hz for 
 # by the recording), a malformed frame and a corrupt model upload after a good one; both
 # builds count them alike, keep the previous model and keep going
 host = (model_upload(blob) + model_upload(blob, crc=0x12345678) + cobs_enc(b"\x01\x02\x03") +
-        get_feature(0x23) + get_feature(0x25) + set_feature(report(0x21, struct.pack("<HBB", 100, 2, 1))))
+        get_feature(0x23) + get_feature(0x25) + set_feature(report(0x21, struct.pack("<HBB9b", 100, 2, 1, *IDENTITY))))
 fh, fq, th, tq, out = run_pair("faults", ["random", "--seed", "3", "--duration", "6", "--nan-at", "2", "--gap-at", "3",
                                           "--sat-at", "4"], host)
 compare("faults", fh, fq, th, tq)

@@ -17,7 +17,7 @@ import tempfile
 import zlib
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from testlib import check, cobs_dec, limit_model, cobs_enc, finish, get_feature, model_upload, report, samples, set_feature  # noqa: E402,F401
+from testlib import IDENTITY, check, cobs_dec, limit_model, cobs_enc, finish, get_feature, model_upload, report, samples, set_feature  # noqa: E402,F401
 
 QT, BOARD = sys.argv[1], sys.argv[2]
 tmp = tempfile.mkdtemp(prefix="qtrack-board-")
@@ -31,7 +31,7 @@ def run_board(args, host_bytes):
 
 blob = limit_model(QT, tmp)  # the later movements of the session leave it
 
-config = set_feature(report(0x21, struct.pack("<HBB", 100, 2, 1)))
+config = set_feature(report(0x21, struct.pack("<HBB9b", 100, 2, 1, *IDENTITY)))
 host = get_feature(0x20) + model_upload(blob) + get_feature(0x23) + config
 rc, frames, err = run_board(["shoulder", "--seed", "1", "--duration", "60", "--start-paused"], host)
 check(rc == 0, "board exit %d: %s" % (rc, err))
@@ -70,7 +70,7 @@ check(crc == zlib.crc32(blob) and err_code == -74, "previous model active (%08x)
 check(all(x["flags"] & 0x02 for x in samples(frames)), "still checking against the previous model")
 
 # garbage on the link and faults in the sensor stream: counted, the loop keeps its rate
-host = cobs_enc(b"\x07junk") + b"\x01\x02\x03\x00" + set_feature(report(0x21, struct.pack("<HBB", 0, 2, 1))) + config
+host = cobs_enc(b"\x07junk") + b"\x01\x02\x03\x00" + set_feature(report(0x21, struct.pack("<HBB9b", 0, 2, 1, *IDENTITY))) + config
 rc, frames, err = run_board(["random", "--duration", "6", "--start-paused", "--nan-at", "2", "--gap-at", "3",
                              "--sat-at", "4"], host)
 s = samples(frames)
@@ -92,7 +92,7 @@ with open(rec, "w") as f:
 rc, frames, err = run_board(["replay", rec], b"")
 check(rc == 0 and len(samples(frames)) == 301, "replay: 301 samples over 3 s: %d %s" % (len(samples(frames)), err))
 # gyro only, ideal sensor: the estimate turns as the file does (closed form: 30 deg/s about z)
-cfg = set_feature(report(0x21, struct.pack("<HBB", 100, 0, 1)))
+cfg = set_feature(report(0x21, struct.pack("<HBB9b", 100, 0, 1, *IDENTITY)))
 rc, frames, err = run_board(["replay", rec, "--noise", "ideal", "--start-paused"], cfg)
 s = samples(frames)
 worst = 0.0

@@ -58,6 +58,9 @@ def cobs_dec(frame):
     return bytes(out)
 
 
+IDENTITY = (1, 0, 0, 0, 1, 0, 0, 0, 1)  # the CONFIG report's mount matrix, body = chip
+
+
 def report(rid, body):
     b = bytes([rid]) + body
     b = b + bytes(62 - len(b))

@@ -17,7 +17,7 @@ static int tared(const app_t *a) { return a->tared; } /* also the TARED bit of e
 int main(void)
 {
     static app_t a;
-    app_init(&a);
+    app_init(&a, NULL);
     /* button: bounce is ignored, a held press tares on release */
     app_button(&a, 1, 1000), app_button(&a, 0, 1000 + 29999);
     CHECK(!tared(&a), "a 30 ms less 1 us press is bounce");

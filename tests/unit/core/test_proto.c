@@ -57,6 +57,7 @@ DEC(qt_proto_dec_model, qt_proto_model_t)
 DEC(qt_proto_dec_model_state, qt_proto_model_state_t)
 DEC(qt_proto_dec_record, qt_proto_record_t)
 DEC(qt_proto_dec_status, qt_proto_status_t)
+DEC(qt_proto_dec_calib, qt_proto_calib_t)
 static int boot_v(const uint8_t *b, size_t n, void *r) { (void)r; return qt_proto_dec_boot(b, n); }
 
 static void test_samples(void)
@@ -105,6 +106,7 @@ static void test_features(void)
         qt_proto_model_state_t ms;
         qt_proto_record_t rec;
         qt_proto_status_t st;
+        qt_proto_calib_t cal;
     } u;
 
     qt_proto_raw_t raw = {2, 77, 123456, {{0, {1, -2, 3}, {4, 5, -6}, {7, 8, 9}}, {500, {-1, 2, -3}, {-4, -5, 6}, {-7, -8, -9}}}};
@@ -128,11 +130,11 @@ static void test_features(void)
     reseal(b);
     CHECK(qt_proto_dec_info(b, 64, &u.info) == QT_E_FIELD, "non-printable name");
 
-    qt_proto_config_t cfg = {1000, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT};
+    qt_proto_config_t cfg = {1000, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY};
     qt_proto_enc_config(&cfg, b);
     CHECK(qt_proto_dec_config(b, 64, &u.cfg) == 0 && !memcmp(&u.cfg, &cfg, sizeof cfg), "config round trip");
     flips(b, qt_proto_dec_config_v, &u, "config");
-    qt_proto_config_t bad = {0, 0, 0};
+    qt_proto_config_t bad = {0, 0, 0, QT_PROTO_MOUNT_IDENTITY};
     qt_proto_enc_config(&bad, b);
     CHECK(qt_proto_dec_config(b, 64, &u.cfg) == QT_E_FIELD, "rate 0 refused");
     bad.rate_hz = QT_PROTO_MAX_RATE_HZ + 1;
@@ -141,6 +143,82 @@ static void test_features(void)
     bad.rate_hz = 100, bad.mode = 3;
     qt_proto_enc_config(&bad, b);
     CHECK(qt_proto_dec_config(b, 64, &u.cfg) == QT_E_FIELD, "mode 3 refused");
+
+    /* mount matrices: of the 48 signed permutations the 24 rotations pass (det = the
+     * permutation's parity times the signs' product), the 24 reflections do not */
+    static const int perms[6][3] = {{0, 1, 2}, {1, 2, 0}, {2, 0, 1}, {0, 2, 1}, {2, 1, 0}, {1, 0, 2}};
+    int rotations = 0;
+    for (int pi = 0; pi < 6; pi++)
+        for (int sg = 0; sg < 8; sg++) {
+            int8_t m[9] = {0};
+            int sign = pi < 3 ? 1 : -1;
+            for (int i = 0; i < 3; i++) {
+                int v = sg >> i & 1 ? -1 : 1;
+                m[3 * i + perms[pi][i]] = (int8_t)v, sign *= v;
+            }
+            qt_proto_config_t mc = {100, 1, 1, QT_PROTO_MOUNT_IDENTITY};
+            memcpy(mc.mount, m, 9);
+            qt_proto_enc_config(&mc, b);
+            int ok = qt_proto_dec_config(b, 64, &u.cfg) == 0;
+            CHECK(ok == (sign == 1) && qt_proto_mount_ok(m) == (sign == 1), "mount perm %d signs %d: det %d", pi, sg, sign);
+            rotations += ok;
+        }
+    CHECK(rotations == 24, "24 axis rotations accepted (%d)", rotations);
+    {
+        qt_proto_config_t mc = {100, 1, 1, {1, 0, 0, 0, 1, 0, 0, 0, 0}};
+        qt_proto_enc_config(&mc, b);
+        CHECK(qt_proto_dec_config(b, 64, &u.cfg) == QT_E_FIELD, "a mount with a zero row refused");
+        int8_t two[9] = {2, 0, 0, 0, 1, 0, 0, 0, 1}, both[9] = {1, 1, 0, 0, 1, 0, 0, 0, 1};
+        CHECK(!qt_proto_mount_ok(two) && !qt_proto_mount_ok(both), "entries other than +-1, two in a row refused");
+    }
+
+    /* calibration: round trip, its version and every range */
+    qt_proto_calib_t cal = {QT_PROTO_CALIB_VERSION, QT_PROTO_CAL_GYRO | QT_PROTO_CAL_ACC | QT_PROTO_CAL_MAG,
+                            {1200, -3500, 3500}, {-2000, 15, 2000}, {-20000, 7, 20000}, {-30000, 100, 30000},
+                            {8192, 100, -50, 0, 9000, 0, 10, 0, 7000}, 0};
+    qt_proto_enc_calib(&cal, b);
+    CHECK(qt_proto_dec_calib(b, 64, &u.cal) == 0 && u.cal.version == cal.version && u.cal.parts == cal.parts &&
+              !memcmp(u.cal.gyro_bias, cal.gyro_bias, 6) && !memcmp(u.cal.acc_offset, cal.acc_offset, 6) &&
+              !memcmp(u.cal.acc_scale, cal.acc_scale, 6) && !memcmp(u.cal.mag_hard, cal.mag_hard, 6) &&
+              !memcmp(u.cal.mag_soft, cal.mag_soft, 18) && u.cal.last_error == 0,
+          "calib round trip");
+    flips(b, qt_proto_dec_calib_v, &u, "calib");
+    {
+        qt_proto_calib_t c = cal;
+        c.version = 2;
+        qt_proto_enc_calib(&c, b);
+        CHECK(qt_proto_dec_calib(b, 64, &u.cal) == QT_E_CAL_VERSION, "calib version 2 refused");
+        int16_t *fields[4] = {c.gyro_bias, c.acc_offset, c.acc_scale, c.mag_hard};
+        const int16_t lim[4] = {3500, 2000, 20000, 30000};
+        for (int f = 0; f < 4; f++)
+            for (int sg = -1; sg <= 1; sg += 2) {
+                c = cal;
+                int16_t *v = f == 0 ? c.gyro_bias : f == 1 ? c.acc_offset : f == 2 ? c.acc_scale : c.mag_hard;
+                v[1] = (int16_t)(sg * (lim[f] + 1));
+                qt_proto_enc_calib(&c, b);
+                CHECK(qt_proto_dec_calib(b, 64, &u.cal) == QT_E_CAL_RANGE, "calib field %d at %d refused", f, v[1]);
+            }
+        (void)fields;
+        c = cal;
+        c.parts = 8;
+        qt_proto_enc_calib(&c, b);
+        CHECK(qt_proto_dec_calib(b, 64, &u.cal) == QT_E_CAL_RANGE, "an unknown part refused");
+        /* soft iron: det 0.25..4 (Q2.13: diag 4096 = 0.5 gives 0.125; 16383 = 2 gives 8) */
+        c = cal;
+        for (int i = 0; i < 9; i++) c.mag_soft[i] = (int16_t)(i % 4 == 0 ? 4096 : 0);
+        qt_proto_enc_calib(&c, b);
+        CHECK(qt_proto_dec_calib(b, 64, &u.cal) == QT_E_CAL_RANGE, "soft iron det 0.125 refused");
+        for (int i = 0; i < 9; i += 4) c.mag_soft[i] = 16384;
+        qt_proto_enc_calib(&c, b);
+        CHECK(qt_proto_dec_calib(b, 64, &u.cal) == QT_E_CAL_RANGE, "soft iron det 8 refused");
+        c.mag_soft[0] = c.mag_soft[4] = c.mag_soft[8] = 8192, c.mag_soft[1] = -32000;
+        qt_proto_enc_calib(&c, b);
+        CHECK(qt_proto_dec_calib(b, 64, &u.cal) == QT_E_CAL_RANGE, "a soft-iron entry beyond 3.9 refused");
+        c.parts = QT_PROTO_CAL_GYRO; /* the soft iron of a part not held is not judged */
+        memset(c.mag_soft, 0, sizeof c.mag_soft);
+        qt_proto_enc_calib(&c, b);
+        CHECK(qt_proto_dec_calib(b, 64, &u.cal) == 0, "gyro only, no soft iron: accepted");
+    }
 
     qt_proto_tare_t tare = {QT_PROTO_TARE_NOW, {1 << 30, -5, 6, 7}};
     qt_proto_enc_tare(&tare, b);

@@ -71,7 +71,7 @@ int main(void)
     CHECK(lx_hidg_open(&H, "/dev/hidg0", msg, sizeof msg) == QT_EIO && strstr(msg, "sbc-gadget.sh"),
           "no gadget: says how to make it: %s", msg);
     CHECK(lx_hidg_open(&H, "/dev/hidg-fake", msg, sizeof msg) == 0, "open");
-    app_init(&app);
+    app_init(&app, NULL);
     const lx_hidg_app_t A = {&app, get, set};
 
     /* GET_REPORT(INFO) */
@@ -84,7 +84,7 @@ int main(void)
     CHECK(!strcmp(in.board, "sbc-linux") && !strcmp(in.serial, "SN42") && !strcmp(in.imu, "fake"), "INFO names the board");
 
     /* SET_REPORT(CONFIG 500 Hz), then INFO says so */
-    qt_proto_config_t c = {500, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT};
+    qt_proto_config_t c = {500, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY};
     qt_proto_enc_config(&c, G.set[0]);
     G.set_len[0] = QT_PROTO_REPORT_LEN, G.nset = 1;
     lx_hidg_service(&H, POLLIN, &A);
@@ -93,7 +93,7 @@ int main(void)
     CHECK(qt_proto_dec_info(G.answer.data, G.answer.length, &in) == 0 && in.rate_hz == 500, "INFO rate %u", in.rate_hz);
 
     /* a SET whose CRC is spoiled: refused by the app, counted; the config stays */
-    qt_proto_config_t c2 = {50, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT};
+    qt_proto_config_t c2 = {50, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY};
     qt_proto_enc_config(&c2, G.set[0]);
     G.set[0][10] ^= 0x40;
     G.set_len[0] = QT_PROTO_REPORT_LEN, G.nset = 1;
