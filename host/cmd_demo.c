@@ -108,7 +108,7 @@ int cmd_demo(int argc, char **argv)
         return 1;
     }
     host_stream_t st;
-    host_stream_init(&st, o.f);
+    host_stream_init(&st, o.f, 0);
     demo_t d = {0};
     d.learn_until = learn_s;
     int uploaded = 0, rc = 0;

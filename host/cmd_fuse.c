@@ -106,7 +106,7 @@ static int fuse_run(const fuse_opts_t *fo)
     qt_fusion_defaults(&set);
     if (settings) { /* before anything is written: a bad settings file leaves no output */
         char msg[300];
-        if (host_settings_read(settings, &set, msg, sizeof msg)) {
+        if (host_settings_read(settings, &set, NULL, msg, sizeof msg)) {
             fprintf(stderr, "qtrack fuse: %s\n", msg);
             host_csv_close(&c);
             return 2;
@@ -132,6 +132,11 @@ static int fuse_run(const fuse_opts_t *fo)
     sx.acc_max_q16 = (int32_t)llround(set.acc_max * QT_FUSION_G * 65536.0);
     sx.gyro_max_q24 = qt_fix_sat32(llround(set.gyro_max * 16777216.0));
     for (int k = 0; k < 12; k++) sx.mag_calib_q16[k] = qt_fix_sat32(llround(set.mag_calib[k] * 65536.0));
+    for (int k = 0; k < 3; k++) {
+        sx.acc_offset_q16[k] = qt_fix_sat32(llround(set.acc_offset[k] * 65536.0));
+        sx.acc_scale_q30[k] = qt_fix_sat32(llround(set.acc_scale[k] * 1073741824.0));
+        sx.gyro_bias_q24[k] = qt_fix_sat32(llround(set.gyro_bias[k] * 16777216.0));
+    }
     qt_fusionx_init(&fx, mode, &sx);
     double tp = 0;
     unsigned long rows = 0, rejected = 0;

@@ -37,12 +37,34 @@ static const char sim_help[] =
             "  --seed N             random seed: noise, and the person/session of shoulder (default 1)\n"
             "  --noise PROFILE      ideal | mpu6050 | icm42688 | bmi270 | lsm6dso (default ideal)\n"
             "  --increments         add the angle-increment columns\n"
+            "  --rest-start S       the body lies still in the first pose for S seconds before the\n"
+            "                       scenario (a device powered up on a table; default 0)\n"
+            "  --errors FILE        writes the sensor's drawn errors as the calibration that undoes\n"
+            "                       them (a settings file: gyro_bias at the start, acc_offset,\n"
+            "                       acc_scale; docs/fusion.md), to check a calibration against\n"
             "  -o OUT.csv           output (default standard output)\n"
             "  --mag-field B,I[,D]  Earth field uT, inclination deg (down), declination deg (49,66,0)\n"
             "  --hard-iron x,y,z    hard-iron offset, uT, body frame\n"
             "  --soft-iron m11,...,m33  soft-iron matrix, row by row (9 numbers)\n"
             "  --mag-disturbance T0,DUR,AMP[,dx,dy,dz]  a passing disturbance: centre s, width s,\n"
             "                       peak uT, direction in ENU (default east)\n";
+
+/* The calibration that undoes the sensor's drawn errors (sim_sensor.h: a = M diag(s) f + b):
+ * offset b, scale 1 / (s M_ii); the gyro bias at the start (turn-on plus instability). */
+static int write_errors(const char *path, const sim_sensor_t *sen)
+{
+    host_out_t o;
+    if (host_out_open(&o, path)) return 1;
+    fprintf(o.f, "# the simulated %s's errors (qtrack sim --errors) as the calibration that undoes them\n",
+            sen->p->name);
+    fprintf(o.f, "gyro_bias %.9g,%.9g,%.9g\n", sen->g_bias0[0] + sen->g_gm[0], sen->g_bias0[1] + sen->g_gm[1],
+            sen->g_bias0[2] + sen->g_gm[2]);
+    fprintf(o.f, "acc_offset %.9g,%.9g,%.9g\n", sen->a_bias0[0] + sen->a_gm[0], sen->a_bias0[1] + sen->a_gm[1],
+            sen->a_bias0[2] + sen->a_gm[2]);
+    fprintf(o.f, "acc_scale %.9g,%.9g,%.9g\n", 1 / (sen->a_scale[0] * sen->a_mis[0][0]),
+            1 / (sen->a_scale[1] * sen->a_mis[1][1]), 1 / (sen->a_scale[2] * sen->a_mis[2][2]));
+    return host_out_commit(&o);
+}
 
 static void list_all(void)
 {
@@ -136,7 +158,8 @@ int cmd_sim(int argc, char **argv)
         fprintf(stderr, "qtrack sim: unknown scenario '%s'; qtrack sim --list names them\n", name);
         return 2;
     }
-    double rate = 200, duration = -1;
+    double rate = 200, duration = -1, rest = 0;
+    const char *errors = NULL;
     uint64_t seed = 1;
     int incs = 0, nfield = 0, nhard = 0, nsoft = 0, ndist = 0, np = 0;
     const char *outpath = NULL, *noise = NULL, *pos[1] = {NULL};
@@ -148,6 +171,7 @@ int cmd_sim(int argc, char **argv)
     const host_opt_t opts[] = {HOST_NUM_GT("--rate", &rate, 0, 100000), HOST_NUM_GT("--duration", &duration, 0, 86400),
                                HOST_U64("--seed", &seed), HOST_STR("--noise", NULL, &noise),
                                HOST_FLAG("--increments", NULL, &incs), HOST_STR("--output", "-o", &outpath),
+                               HOST_NUM("--rest-start", &rest, 0, 86400), HOST_STR("--errors", NULL, &errors),
                                HOST_LIST("--mag-field", field, 3, 2, &nfield), HOST_LIST("--hard-iron", env.hard, 3, 3, &nhard),
                                HOST_LIST("--soft-iron", soft, 9, 9, &nsoft), HOST_LIST("--mag-disturbance", dist, 6, 3, &ndist),
                                HOST_OPT_END};
@@ -216,6 +240,7 @@ int cmd_sim(int argc, char **argv)
         return 2;
     }
     double t0 = replay_path ? rec.t[0] : 0;
+    sc->rest = rest, duration += rest;
 
     host_out_t out;
     if (host_out_open(&out, outpath) != 0) {
@@ -226,6 +251,11 @@ int cmd_sim(int argc, char **argv)
             info->extra_cols ? "," : "", info->extra_cols ? info->extra_cols : "");
     sim_sensor_t sen;
     sim_sensor_init(&sen, prof, &env, rate, seed);
+    if (errors && write_errors(errors, &sen)) {
+        host_out_abort(&out);
+        free(sc), host_poses_free(&rec);
+        return 1;
+    }
     long n = (long)floor(duration * rate + 1e-9);
     int has_rel = info->extra_cols && !strncmp(info->extra_cols, "rw,", 3);
     /* progress on a terminal rewritten in place; into a file or a pipe, a line at each tenth */

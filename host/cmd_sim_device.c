@@ -21,7 +21,8 @@
 
 static const char help[] =
     "usage: qtrack sim-device start SCENARIO [--name NAME] [--speed X] [--rate HZ] [--seed N]\n"
-    "                                [--noise PROFILE] [--duration S] [--fixed]\n"
+    "                                [--noise PROFILE] [--duration S] [--rest-start S] [--fixed]\n"
+    "                                [--start-paused]\n"
     "       qtrack sim-device stop [NAME]\n"
     "       qtrack sim-device list\n"
     "\n"
@@ -30,20 +31,23 @@ static const char help[] =
     "board, with one state. It runs in real time (--speed X: X times faster), streams its\n"
     "scenario (qtrack sim --list), then lies still in the last pose until it is stopped.\n"
     "NAME defaults to the scenario's name; sim:NAME with options (sim:shoulder,--seed=2) is\n"
-    "always a one-shot board for one command. --fixed runs the integer firmware path.\n"
+    "always a one-shot board for one command. --fixed runs the integer firmware path;\n"
+    "--rest-start S lies still for S seconds first (powered up on a table); --start-paused\n"
+    "holds the scenario until the first tool sets its settings (stream, config, calibrate).\n"
     "The boards live in $XDG_RUNTIME_DIR/qtrack (else /tmp/qtrack-UID): NAME.pid, NAME.pty (the\n"
     "board's terminal, also serial:PATH), NAME.log.\n";
 
 static int start(int argc, char **argv)
 {
     const char *name = NULL, *noise = NULL, *pos[1] = {NULL};
-    double speed = 1, rate = 100, dur = 0;
+    double speed = 1, rate = 100, dur = 0, rest = 0;
     uint64_t seed = 1;
-    int fixed = 0, np = 0;
+    int fixed = 0, np = 0, paused = 0;
     const host_opt_t opts[] = {HOST_STR("--name", NULL, &name), HOST_NUM_GT("--speed", &speed, 0, 1e4),
                                HOST_NUM("--rate", &rate, 1, 4000), HOST_U64("--seed", &seed),
                                HOST_STR("--noise", NULL, &noise), HOST_NUM_GT("--duration", &dur, 0, 1e7),
-                               HOST_FLAG("--fixed", NULL, &fixed), HOST_OPT_END};
+                               HOST_FLAG("--fixed", NULL, &fixed), HOST_NUM("--rest-start", &rest, 0, 1e6),
+                               HOST_FLAG("--start-paused", NULL, &paused), HOST_OPT_END};
     host_cmd_t c = {.cmd = "sim-device start", .help = help, .opts = opts, .pos = pos, .pos_max = 1, .npos = &np};
     int prc = host_opt_parse(&c, argc, argv);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
@@ -74,7 +78,8 @@ static int start(int argc, char **argv)
     snprintf(pidf, sizeof pidf, "%s/%s.pid", dir, name);
     snprintf(logf, sizeof logf, "%s/%s.log", dir, name);
     host_sim_board_path(board, sizeof board, fixed);
-    char sp[32], rt[32], sd[32], du[32];
+    char sp[32], rt[32], sd[32], du[32], rs[32];
+    snprintf(rs, sizeof rs, "%.9g", rest);
     snprintf(sp, sizeof sp, "%.9g", speed), snprintf(rt, sizeof rt, "%.9g", rate);
     snprintf(sd, sizeof sd, "%llu", (unsigned long long)seed), snprintf(du, sizeof du, "%.9g", dur);
     char *bargv[20];
@@ -84,6 +89,8 @@ static int start(int argc, char **argv)
     bargv[n++] = "--seed", bargv[n++] = sd;
     if (noise) bargv[n++] = "--noise", bargv[n++] = (char *)noise;
     if (dur > 0) bargv[n++] = "--duration", bargv[n++] = du;
+    if (rest > 0) bargv[n++] = "--rest-start", bargv[n++] = rs;
+    if (paused) bargv[n++] = "--start-paused";
     bargv[n] = NULL;
     (void)unlink(pty);
     pid_t pid = fork();

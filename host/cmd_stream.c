@@ -17,11 +17,15 @@ static volatile sig_atomic_t stop_flag;
 static void on_sigint(int s) { (void)s, stop_flag = 1; }
 
 static const char stream_help[] =
-    "usage: qtrack stream [-d DEVICE] [--duration S] [-o LOG.csv]\n"
+    "usage: qtrack stream [-d DEVICE] [--raw] [--duration S] [-o LOG.csv]\n"
     "\n"
     "Streams orientations from a device with a live status line (rate, samples lost by sequence\n"
     "gaps, pose, limit state). Ctrl-C ends it and closes the log, one row a sample:\n"
     "t,seq,qw,qx,qy,qz,inside,margin_deg,flags (inside -1: no model loaded).\n"
+    "  --raw          the sensor readings too, in columns gx,gy,gz,ax,ay,az,mx,my,mz after seq\n"
+    "                 (rad/s, m/s^2, uT; the board's axes after its mount matrix, calibration\n"
+    "                 not applied; at the raw report's resolution, docs/protocol.md): the log\n"
+    "                 feeds qtrack fuse, integrate, calibrate-acc and calibrate-mag\n"
     "  --duration S   stop after S seconds of device time from the first sample\n"
     "  --stall S      end with an error when no report comes for S seconds (default: 10, or\n"
     "                 eight reports' time at a slow rate); Ctrl-C, SIGTERM and SIGHUP end it too\n"
@@ -29,11 +33,13 @@ static const char stream_help[] =
     "\n" HOST_DEVICE_HELP;
 
 static const char record_help[] =
-    "usage: qtrack record -o POSES.csv [-d DEVICE] [--duration S]\n"
+    "usage: qtrack record -o POSES.csv [-d DEVICE] [--raw] [--duration S]\n"
     "\n"
     "Streams like qtrack stream with the device recording (RECORD start, stop at the end) and\n"
     "writes the training poses for `qtrack learn`: t,qw,qx,qy,qz, one row a sample (samples\n"
     "whose reading was refused, flag 0x20, are left out).\n"
+    "  --raw          t,gx,gy,gz,ax,ay,az,mx,my,mz,qw,qx,qy,qz: the readings beside the poses\n"
+    "                 (as qtrack sim writes them)\n"
     "  --duration S   stop after S seconds of device time from the first sample\n"
     "  --stall S      end with an error when no report comes for S seconds (default 10)\n"
     "\n" HOST_DEVICE_HELP;
@@ -42,7 +48,32 @@ static const char record_help[] =
 static void pose_row(void *ctx, const host_sample_t *p)
 {
     if (p->flags & QT_PROTO_F_BADIN) return; /* a held estimate is not a pose */
-    fprintf((FILE *)ctx, "%.6f,%.7f,%.7f,%.7f,%.7f\n", p->t, p->q[0], p->q[1], p->q[2], p->q[3]);
+    FILE *f = ctx;
+    fprintf(f, "%.6f,", p->t);
+    if (p->has_raw)
+        fprintf(f, "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,", p->g[0], p->g[1], p->g[2], p->a[0], p->a[1], p->a[2],
+                p->m[0], p->m[1], p->m[2]);
+    fprintf(f, "%.7f,%.7f,%.7f,%.7f\n", p->q[0], p->q[1], p->q[2], p->q[3]);
+}
+
+/* the stream bits of the device's CONFIG: the old ones in *old; 0, or 1 after a message */
+static int set_stream(host_link_t *l, const char *cmd, uint8_t bits, uint8_t *old)
+{
+    uint8_t rep[QT_PROTO_REPORT_LEN];
+    qt_proto_config_t c;
+    if (host_link_get(l, QT_PROTO_ID_CONFIG, rep) || qt_proto_dec_config(rep, sizeof rep, &c)) {
+        fprintf(stderr, "qtrack %s: cannot read the device's settings: %s\n", cmd, host_link_error(l));
+        return 1;
+    }
+    if (old) *old = c.stream;
+    if (c.stream == bits) return 0;
+    c.stream = bits;
+    qt_proto_enc_config(&c, rep);
+    if (host_link_set(l, rep)) {
+        fprintf(stderr, "qtrack %s: the device does not stream raw readings: %s\n", cmd, host_link_error(l));
+        return 1;
+    }
+    return 0;
 }
 
 static int set_record(host_link_t *l, uint8_t op)
@@ -57,7 +88,7 @@ typedef struct {
     const char *dev, *out;
     double duration; /* s of device time, 0: until Ctrl-C */
     double stall;    /* s without a report that end the stream, 0: automatic */
-    int rec;
+    int rec, raw;
 } stream_opts_t;
 
 static int stream_run(const stream_opts_t *so)
@@ -79,7 +110,7 @@ static int stream_run(const stream_opts_t *so)
         return 1;
     }
     if (rec) {
-        fputs("t,qw,qx,qy,qz\n", o.f);
+        fputs(so->raw ? "t,gx,gy,gz,ax,ay,az,mx,my,mz,qw,qx,qy,qz\n" : "t,qw,qx,qy,qz\n", o.f);
         if (set_record(l, QT_PROTO_REC_START)) {
             fprintf(stderr, "qtrack record: %s\n", host_link_error(l));
             host_out_abort(&o);
@@ -95,10 +126,16 @@ static int stream_run(const stream_opts_t *so)
         host_link_close(l);
         return 1;
     }
-    fprintf(stderr, "qtrack %s: %s, IMU %s, %u Hz, %s\n", cmd, in.board, in.imu, in.rate_hz,
-            host_mode_name(in.mode));
+    fprintf(stderr, "qtrack %s: %s, IMU %s, %u Hz, %s%s\n", cmd, in.board, in.imu, in.rate_hz,
+            host_mode_name(in.mode), so->raw ? ", raw readings" : "");
+    uint8_t old_stream = QT_PROTO_STREAM_ORIENT;
+    if (so->raw && set_stream(l, cmd, QT_PROTO_STREAM_ORIENT | QT_PROTO_STREAM_RAW, &old_stream)) {
+        if (out) host_out_abort(&o);
+        host_link_close(l);
+        return 1;
+    }
     host_stream_t s;
-    host_stream_init(&s, out && !rec ? o.f : NULL);
+    host_stream_init(&s, out && !rec ? o.f : NULL, so->raw);
     /* a device that stops sending while its port stays open: a stall, reported, not a hang
      * (a report carries up to 4 samples, so at a low rate reports come seldom) */
     double stall = so->stall > 0 ? so->stall : fmax(10, in.rate_hz ? 32.0 / in.rate_hz : 0);
@@ -120,9 +157,12 @@ static int stream_run(const stream_opts_t *so)
     }
     int ended = gone && host_link_sim_ended(l); /* the simulated scenario is over: a normal end */
     if (rec && !gone) (void)set_record(l, QT_PROTO_REC_STOP);
+    if (so->raw && !gone) (void)set_stream(l, cmd, old_stream, NULL); /* as it was for the next tool */
     gone = gone && !ended;
     host_stream_status_end(&s, stderr);
-    fprintf(stderr, "%lu samples, %lu lost, %lu rejected reports\n", s.n, s.lost, s.bad + host_link_dropped(l));
+    fprintf(stderr, "%lu samples, %lu lost, %lu rejected reports", s.n, s.lost, s.bad + host_link_dropped(l));
+    if (so->raw) fprintf(stderr, ", %lu without their raw half", s.unjoined);
+    fputc('\n', stderr);
     if (ended)
         fprintf(stderr, "qtrack %s: the simulated scenario ended after %.1f s of device time%s%s\n", cmd,
                 s.n ? s.last.t - s.t_first : 0.0, out ? "; log: " : "", out ? out : "");
@@ -143,8 +183,9 @@ static int stream_run(const stream_opts_t *so)
 
 static int stream_cmd(int argc, char **argv, int rec)
 {
-    stream_opts_t o = {NULL, NULL, 0, 0, rec};
+    stream_opts_t o = {NULL, NULL, 0, 0, rec, 0};
     const host_opt_t opts[] = {HOST_STR("--device", "-d", &o.dev), HOST_STR("--output", "-o", &o.out),
+                               HOST_FLAG("--raw", NULL, &o.raw),
                                HOST_NUM_GT("--duration", &o.duration, 0, 1e9), HOST_NUM_GT("--stall", &o.stall, 0, 1e6),
                                HOST_OPT_END};
     host_cmd_t c = {.cmd = rec ? "record" : "stream", .help = rec ? record_help : stream_help, .opts = opts};

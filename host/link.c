@@ -89,13 +89,15 @@ int host_sim_running(const char *name, char *pty, size_t n)
 
 static host_link_t *open_sim(const char *spec, char *msg, size_t msglen)
 {
-    /* sim:SCENARIO[,--opt=value,...] -> qtrack-sim-board SCENARIO --opt value ... */
+    /* sim:SCENARIO[,--opt=value,...] -> qtrack-sim-board SCENARIO --opt value ...; the option
+     * --fixed picks the integer firmware (qtrack-sim-board-fixed) */
     char *s = strdup(spec), *argv[40];
     int argc = 0;
     char path[PATH_MAX];
-    host_sim_board_path(path, sizeof path, 0);
+    host_sim_board_path(path, sizeof path, strstr(spec, ",--fixed") != NULL);
     argv[argc++] = path;
     for (char *tok = strtok(s, ","); tok && argc < 36; tok = strtok(NULL, ",")) {
+        if (!strcmp(tok, "--fixed")) continue;
         char *eq = tok[0] == '-' ? strchr(tok, '=') : NULL;
         if (eq) *eq = '\0';
         argv[argc++] = tok;

@@ -19,7 +19,8 @@ typedef struct host_link host_link_t;
     "                 serial:PATH a UART, or the pty of a QEMU board (-serial pty);\n"               \
     "                 sim:NAME a simulated board that stays up (qtrack sim-device start), else\n"    \
     "                 sim:SCENARIO[,--option=value...] a one-shot simulated board for this\n"       \
-    "                 command (faster than real time; the end of its scenario ends a stream)\n"
+    "                 command (faster than real time; the end of its scenario ends a stream;\n"     \
+    "                 ,--fixed the integer firmware; ,--start-paused waits for the tool)\n"
 
 
 typedef struct {

@@ -223,7 +223,7 @@ int host_settings_write(FILE *f, const host_magcal_t *c)
     return ferror(f) ? -1 : 0;
 }
 
-int host_settings_read(const char *path, qt_fusion_settings_t *s, char *msg, size_t msglen)
+int host_settings_read(const char *path, qt_fusion_settings_t *s, unsigned *found, char *msg, size_t msglen)
 {
     FILE *f = fopen(path, "r");
     if (!f) {
@@ -240,8 +240,22 @@ int host_settings_read(const char *path, qt_fusion_settings_t *s, char *msg, siz
         K(corr_rate),    K(acc_min),     K(acc_max),      K(gyro_max),
 #undef K
     };
+    /* the calibration's vectors (HOST_SET_*): name, length, where, may be negative */
+    static const struct {
+        const char *key;
+        int n;
+        size_t off;
+        unsigned bit;
+    } vecs[] = {
+        {"mag_hard", 3, offsetof(qt_fusion_settings_t, mag_calib), HOST_SET_MAG_HARD},
+        {"mag_soft", 9, offsetof(qt_fusion_settings_t, mag_calib) + 3 * sizeof(float), HOST_SET_MAG_SOFT},
+        {"acc_offset", 3, offsetof(qt_fusion_settings_t, acc_offset), HOST_SET_ACC_OFFSET},
+        {"acc_scale", 3, offsetof(qt_fusion_settings_t, acc_scale), HOST_SET_ACC_SCALE},
+        {"gyro_bias", 3, offsetof(qt_fusion_settings_t, gyro_bias), HOST_SET_GYRO_BIAS},
+    };
     char line[512];
     int ln = 0, rc = 0;
+    if (found) *found = 0;
     while (fgets(line, sizeof line, f)) {
         ln++;
         char *p = line;
@@ -253,9 +267,12 @@ int host_settings_read(const char *path, qt_fusion_settings_t *s, char *msg, siz
             rc = -1;
             break;
         }
-        double v[9];
-        if (!strcmp(key, "mag_hard") || !strcmp(key, "mag_soft")) {
-            int n = key[4] == 'h' ? 3 : 9;
+        size_t vi = 0;
+        for (; vi < sizeof vecs / sizeof vecs[0]; vi++)
+            if (!strcmp(vecs[vi].key, key)) break;
+        if (vi < sizeof vecs / sizeof vecs[0]) {
+            int n = vecs[vi].n;
+            double v[9];
             char *q = val;
             for (int i = 0; i < n; i++) {
                 char *end;
@@ -267,7 +284,9 @@ int host_settings_read(const char *path, qt_fusion_settings_t *s, char *msg, siz
                 }
                 q = end + 1;
             }
-            for (int i = 0; i < n; i++) s->mag_calib[(n == 3 ? 0 : 3) + i] = (float)v[i];
+            float *dst = (float *)((char *)s + vecs[vi].off);
+            for (int i = 0; i < n; i++) dst[i] = (float)v[i];
+            if (found) *found |= vecs[vi].bit;
             continue;
         }
         size_t i = 0;

@@ -1,8 +1,9 @@
 /* Magnetometer hard/soft-iron calibration and the fusion settings file. Prefix host_.
  *
  * Settings file: lines "key value" (# comments): the fields of qt_fusion_settings_t by
- * name (tau_acc 3, ...), and "mag_hard x,y,z" (uT), "mag_soft m11,...,m33" (row-major):
- * calibrated = soft (raw - hard). */
+ * name (tau_acc 3, ...), and the calibration's vectors: "mag_hard x,y,z" (uT), "mag_soft
+ * m11,...,m33" (row-major): calibrated = soft (raw - hard); "acc_offset x,y,z" (m/s^2),
+ * "acc_scale x,y,z": calibrated = scale (raw - offset); "gyro_bias x,y,z" (rad/s). */
 #ifndef QTRACK_HOST_MAGCAL_H
 #define QTRACK_HOST_MAGCAL_H
 
@@ -27,7 +28,12 @@ int host_magcal_fit(const double (*m)[3], size_t n, host_magcal_t *out, char *ms
 int host_magcal_fit_robust(const double (*m)[3], size_t n, host_magcal_t *out, char *msg, size_t msglen);
 int host_settings_write(FILE *f, const host_magcal_t *c);
 /* Reads a settings file over s (keys not in the file keep their values); 0 or QT_EINVAL with
- * msg naming file:line. */
-int host_settings_read(const char *path, qt_fusion_settings_t *s, char *msg, size_t msglen);
+ * msg naming file:line. *found (may be NULL): the calibration vectors the file holds. */
+#define HOST_SET_MAG_HARD 0x01
+#define HOST_SET_MAG_SOFT 0x02
+#define HOST_SET_ACC_OFFSET 0x04
+#define HOST_SET_ACC_SCALE 0x08
+#define HOST_SET_GYRO_BIAS 0x10
+int host_settings_read(const char *path, qt_fusion_settings_t *s, unsigned *found, char *msg, size_t msglen);
 
 #endif

@@ -21,7 +21,10 @@ static const cmd_entry_t commands[] = {
     {"sim-device", cmd_sim_device, "a simulated board that stays up between commands (start, stop, list)"},
     {"fuse", cmd_fuse, "drift-corrected orientation (bias, gravity, magnetometer) from IMU data"},
     {"eval-orientation", cmd_eval_orientation, "orientation RMSE against a reference (BROAD definitions)"},
+    {"calibrate-gyro", cmd_calibrate_gyro, "the gyro bias from a recording of the sensor lying still"},
+    {"calibrate-acc", cmd_calibrate_acc, "accelerometer offset and scale from six still faces in a recording"},
     {"calibrate-mag", cmd_calibrate_mag, "fit magnetometer hard/soft iron from a recording"},
+    {"calibrate", cmd_calibrate, "calibrate a device step by step (--gyro, --acc, --mag) and upload"},
     {"learn", cmd_learn, "learn a joint-limit model (quaternion volume) from poses"},
     {"check", cmd_check, "check poses against a joint-limit model"},
     {"eval-limits", cmd_eval_limits, "true positives on held-out poses, share of rotation space, size, cost"},
@@ -29,6 +32,7 @@ static const cmd_entry_t commands[] = {
     {"info", cmd_info, "show a device's board, IMU, firmware, rate and limit model"},
     {"stream", cmd_stream, "stream orientations from a device: live status line, CSV log"},
     {"tare", cmd_tare, "make the current pose the device's reference"},
+    {"config", cmd_config, "a device's rate, fusion mode, mount matrix and calibration"},
     {"record", cmd_record, "record training poses from a device for learn (t,qw,qx,qy,qz)"},
     {"upload", cmd_upload, "upload a joint-limit model to a device (CRC read back)"},
     {"frame", cmd_frame, "quaternion frames along a curve: Frenet, parallel transport, minimal twist"},
@@ -42,7 +46,7 @@ static void usage(FILE *f)
 {
     fprintf(f, "usage: qtrack COMMAND [OPTIONS]   (qtrack COMMAND --help for each)\n\ncommands:\n");
     for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
-        fprintf(f, "  %-12s %s\n", commands[i].name, commands[i].summary);
+        fprintf(f, "  %-16s %s\n", commands[i].name, commands[i].summary);
     fprintf(f, "\nConventions: quaternions (w,x,y,z), Hamilton, body -> ENU world; seconds, rad/s.\n"
                "Exit codes: 0 ok, 1 failure, 2 bad usage or bad input.\n");
 }

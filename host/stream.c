@@ -9,6 +9,7 @@
 
 #include "qtrack/crc.h"
 #include "qtrack/err.h"
+#include "qtrack/quat.h"
 
 double host_mono_s(void)
 {
@@ -17,15 +18,74 @@ double host_mono_s(void)
     return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
 
-void host_stream_init(host_stream_t *s, FILE *log)
+void host_stream_init(host_stream_t *s, FILE *log, int raw)
 {
     memset(s, 0, sizeof *s);
     s->log = log;
-    if (log) fprintf(log, "t,seq,qw,qx,qy,qz,inside,margin_deg,flags\n");
+    s->raw = raw;
+    if (log) fprintf(log, "t,seq,%sqw,qx,qy,qz,inside,margin_deg,flags\n", raw ? "gx,gy,gz,ax,ay,az,mx,my,mz," : "");
+}
+
+static void emit(host_stream_t *s, const host_sample_t *hs, host_sample_cb cb, void *ctx)
+{
+    if (s->log) {
+        fprintf(s->log, "%.6f,%u,", hs->t, hs->seq);
+        if (hs->has_raw)
+            fprintf(s->log, "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,", hs->g[0], hs->g[1], hs->g[2], hs->a[0],
+                    hs->a[1], hs->a[2], hs->m[0], hs->m[1], hs->m[2]);
+        fprintf(s->log, "%.5f,%.5f,%.5f,%.5f,%d,%.3f,%u\n", hs->q[0], hs->q[1], hs->q[2], hs->q[3],
+                hs->model ? hs->inside : -1, hs->margin, hs->flags);
+    }
+    if (cb) cb(ctx, hs);
+}
+
+/* one half of a raw row (have: 1 orientation, 2 raw); the row goes out when both are in */
+static void join(host_stream_t *s, uint16_t seq, int have, const host_sample_t *part, host_sample_cb cb, void *ctx)
+{
+    host_join_t *j = &s->join[seq % HOST_JOIN];
+    if (j->have && j->seq != seq) s->unjoined++, j->have = 0; /* its other half never came */
+    if (!j->have) memset(&j->s, 0, sizeof j->s);
+    j->seq = seq;
+    if (have == 1) {
+        double g[3], a[3], m[3];
+        memcpy(g, j->s.g, sizeof g), memcpy(a, j->s.a, sizeof a), memcpy(m, j->s.m, sizeof m);
+        j->s = *part;
+        memcpy(j->s.g, g, sizeof g), memcpy(j->s.a, a, sizeof a), memcpy(j->s.m, m, sizeof m);
+    } else {
+        memcpy(j->s.g, part->g, sizeof part->g), memcpy(j->s.a, part->a, sizeof part->a);
+        memcpy(j->s.m, part->m, sizeof part->m);
+    }
+    j->have |= have;
+    if (j->have == 3) {
+        j->s.has_raw = 1;
+        emit(s, &j->s, cb, ctx);
+        j->have = 0;
+    }
+}
+
+static int raw_report(host_stream_t *s, const uint8_t *rep, host_sample_cb cb, void *ctx)
+{
+    qt_proto_raw_t r;
+    int e = qt_proto_dec_raw(rep, QT_PROTO_REPORT_LEN, &r);
+    if (e) {
+        s->bad++;
+        return e;
+    }
+    const double gl = QT_PROTO_RAW_GYRO_DPS * QT_RAD_PER_DEG, al = QT_PROTO_RAW_ACCEL_G * QT_PROTO_G0;
+    for (int k = 0; k < r.count; k++) {
+        host_sample_t h;
+        memset(&h, 0, sizeof h);
+        for (int i = 0; i < 3; i++)
+            h.g[i] = r.s[k].g[i] * gl, h.a[i] = r.s[k].a[i] * al, h.m[i] = r.s[k].m[i] * QT_PROTO_RAW_MAG_UT;
+        join(s, (uint16_t)(r.seq + k), 2, &h, cb, ctx);
+    }
+    return 0;
 }
 
 int host_stream_report(host_stream_t *s, const uint8_t *rep, host_sample_cb cb, void *ctx)
 {
+    if (s->raw && rep[0] == QT_PROTO_ID_RAW) return raw_report(s, rep, cb, ctx);
+    if (!s->raw && rep[0] == QT_PROTO_ID_RAW) return 0; /* another tool asked for them */
     qt_proto_samples_t r;
     int e = qt_proto_dec_samples(rep, QT_PROTO_REPORT_LEN, &r);
     if (e) {
@@ -51,10 +111,10 @@ int host_stream_report(host_stream_t *s, const uint8_t *rep, host_sample_cb cb, 
         s->n++;
         if (hs.model) s->n_model++, s->n_inside += (unsigned long)hs.inside;
         s->last = hs;
-        if (s->log)
-            fprintf(s->log, "%.6f,%u,%.5f,%.5f,%.5f,%.5f,%d,%.3f,%u\n", hs.t, hs.seq, hs.q[0], hs.q[1], hs.q[2], hs.q[3],
-                    hs.model ? hs.inside : -1, hs.margin, hs.flags);
-        if (cb) cb(ctx, &hs);
+        hs.has_raw = 0;
+        memset(hs.g, 0, sizeof hs.g), memset(hs.a, 0, sizeof hs.a), memset(hs.m, 0, sizeof hs.m);
+        if (s->raw) join(s, seq, 1, &hs, cb, ctx);
+        else emit(s, &hs, cb, ctx);
     }
     if (s->log) fflush(s->log); /* an unplug loses at most what the OS buffered */
     return 0;

@@ -15,7 +15,18 @@ typedef struct {
     int inside, model;
     double margin;  /* deg */
     uint8_t flags;  /* QT_PROTO_F_* */
+    /* with raw: the reading the device fused (its body frame, calibration not applied) */
+    int has_raw;
+    double g[3], a[3], m[3]; /* rad/s, m/s^2, uT */
 } host_sample_t;
+
+/* raw samples waiting for their orientation (or the other way round), by seq */
+#define HOST_JOIN 64
+typedef struct {
+    int have; /* bit 0 orientation, bit 1 raw */
+    uint16_t seq;
+    host_sample_t s;
+} host_join_t;
 
 typedef struct {
     FILE *log;
@@ -29,6 +40,10 @@ typedef struct {
     unsigned long st_n;
     int st_tty;  /* its file is a terminal (asked once, at the first call) */
     int st_open; /* a line rewritten in place is on the terminal */
+    /* raw: each row joins a RAW sample and the orientation of the same seq */
+    int raw;
+    unsigned long unjoined; /* samples that came on one side only (the other report lost) */
+    host_join_t join[HOST_JOIN];
 } host_stream_t;
 
 /* Monotonic seconds (for the status line, stalls, timing). */
@@ -36,8 +51,11 @@ double host_mono_s(void);
 
 typedef void (*host_sample_cb)(void *ctx, const host_sample_t *s);
 
-void host_stream_init(host_stream_t *s, FILE *log); /* writes the log header */
-/* Decodes one input report: every sample to the log and to cb. 0 or a QT_PROTO_ERR. */
+/* Writes the log header: t,seq,qw,qx,qy,qz,inside,margin_deg,flags, and with raw the sensor
+ * columns gx..mz after seq. */
+void host_stream_init(host_stream_t *s, FILE *log, int raw);
+/* Decodes one input report (SAMPLES, or RAW with raw): every sample to the log and to cb
+ * (with raw, once both halves of a sample are in). 0 or a QT_PROTO_ERR. */
 int host_stream_report(host_stream_t *s, const uint8_t *rep, host_sample_cb cb, void *ctx);
 /* The live status line on f: on a terminal rewritten in place at most every 0.25 s, else a
  * line every 10 s (a log stays readable). The rate is samples per second of device time

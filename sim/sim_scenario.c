@@ -100,19 +100,27 @@ static qt_quatd_t replay_q(const sim_scenario_t *s, double t)
     return qt_quatd_mul(s->rq[i], qt_quatd_from_rotvec(qt_vec3d_scale(replay_rate(s, i), u * (s->rt[i + 1] - s->rt[i]))));
 }
 
+/* scenario time: the rest before it reads as its start */
+static double st(const sim_scenario_t *s, double t) { return t < s->rest ? 0 : t - s->rest; }
+static int resting(const sim_scenario_t *s, double t) { return s->rest > 0 && t < s->rest; }
+
 qt_quatd_t sim_scenario_q(const sim_scenario_t *s, double t)
 {
+    t = st(s, t);
     if (s->rn) return replay_q(s, t);
     return qt_quatd_normalize(chain_q(s, 0, t));
 }
 qt_quatd_t sim_scenario_q_rel(const sim_scenario_t *s, double t)
 {
+    t = st(s, t);
     if (s->rn) return replay_q(s, t);
     return qt_quatd_normalize(chain_q(s, s->rel_start, t));
 }
 
 qt_vec3d_t sim_scenario_rate(const sim_scenario_t *s, double t)
 {
+    if (resting(s, t)) return qt_vec3d_make(0, 0, 0);
+    t = st(s, t);
     if (s->rn) {
         /* the rate over the piece that ends at t (the convention's interval (t-h, t]) */
         int i = replay_piece(s, t);
@@ -141,7 +149,7 @@ static const double gl_w[8] = {0.10122853629037669, 0.22238103445337434, 0.31370
 
 qt_vec3d_t sim_scenario_inc(const sim_scenario_t *s, double t0, double t1)
 {
-    if (s->rn) {
+    if (s->rn && !(s->rest > 0)) {
         /* piecewise-constant rate: sum of rate * overlap over the pieces */
         qt_vec3d_t sum = qt_vec3d_make(0, 0, 0);
         for (int i = replay_piece(s, t0); i < s->rn - 1 && s->rt[i] < t1; i++) {
@@ -166,6 +174,7 @@ qt_vec3d_t sim_scenario_inc(const sim_scenario_t *s, double t0, double t1)
 
 qt_vec3d_t sim_scenario_pos(const sim_scenario_t *s, double t)
 {
+    t = st(s, t);
     qt_vec3d_t p = qt_quatd_rotate(sim_scenario_q(s, t), s->lever);
     if (s->pivot.x != 0 || s->pivot.y != 0 || s->pivot.z != 0) {
         qt_quatd_t pre = qt_quatd_identity();
@@ -179,6 +188,7 @@ qt_vec3d_t sim_scenario_pos(const sim_scenario_t *s, double t)
 
 qt_vec3d_t sim_scenario_acc(const sim_scenario_t *s, double t)
 {
+    if (resting(s, t)) return qt_vec3d_make(0, 0, 0);
     /* central second difference of a closed form: h = 1e-4 s keeps truncation (h^2/12
      * p'''') and rounding (eps |p| / h^2) both below 1e-5 m/s^2 for these motions */
     const double h = 1e-4;
@@ -188,6 +198,7 @@ qt_vec3d_t sim_scenario_acc(const sim_scenario_t *s, double t)
 
 double sim_scenario_extra(const sim_scenario_t *s, int k, double t)
 {
+    t = st(s, t);
     double v;
     sim_profile_eval(&s->e[s->extra_elem[k]].angle, t, &v, NULL);
     return s->extra_sign[k] * v / QT_RAD_PER_DEG + s->extra_offset[k];
@@ -287,6 +298,11 @@ static const sim_param_def_t p_joystick[] = {
     {"twist", 1, {10}, "deg", "twist bound about the stick axis (+-)", 0, 180, 0},
     {"move-time", 1, {0.8}, "s", "mean time of a move", 0, 60, 1},
 };
+static const sim_param_def_t p_sixface[] = {
+    {"hold", 1, {5}, "s", "time each face is held still", 0, 3600, 1},
+    {"move-time", 1, {2}, "s", "time of each turn to the next face", 0, 60, 1},
+    {"tilt", 1, {4}, "deg", "largest random tilt of a pose off its face (a hand is not a jig)", 0, 30, 0},
+};
 static const sim_param_def_t p_random[] = {
     {"rms", 1, {90}, "deg/s", "RMS angular rate per angle", 0, 5000, 0},
     {"bandwidth", 1, {2}, "Hz", "highest motion frequency", 0, 100, 1},
@@ -310,6 +326,8 @@ static const sim_scenario_info_t infos[] = {
     {"joystick", "stick on a base moving inside a cone with bounded twist (stick in base in rw..rz)", 60, p_joystick,
      NP(p_joystick), "rw,rx,ry,rz"},
     {"random", "smooth band-limited random motion, for long runs", 60, p_random, NP(p_random), NULL},
+    {"six-face", "the sensor held still on each of its six faces in turn (accelerometer calibration)", 40, p_sixface,
+     NP(p_sixface), NULL},
 };
 
 int sim_scenario_count(void) { return NP(infos); }
@@ -380,6 +398,30 @@ static int build_coning(sim_scenario_t *s, const double v[][3])
     add_elem(s, X)->angle.c0 = v[0][0] * QT_RAD_PER_DEG;
     add_elem(s, Z)->angle.c1 = -W;
     return 0;
+}
+
+/* Six still poses, each body axis up and then down (z up, y up, x up, z down, y down, x down:
+ * q = Rx(a) Ry(b) with (a, b) = (0,0), (90,0), (0,-90), (180,0), (-90,0), (0,90)), each a
+ * little tilted, with minimum-jerk turns between them. */
+static int build_sixface(sim_scenario_t *s, const double v[][3], uint64_t seed)
+{
+    uint64_t r = seed * 0x9E3779B97F4A7C15ull + 29;
+    sim_elem_t *ex = add_elem(s, X), *ey = add_elem(s, Y);
+    sim_profile_t *p[2] = {&ex->angle, &ey->angle};
+    moves_t m;
+    moves_init(&m, 2, p);
+    static const double faces[6][2] = {{0, 0}, {90, 0}, {0, -90}, {180, 0}, {-90, 0}, {0, 90}};
+    double hold = v[0][0], mt = v[1][0], tilt = v[2][0];
+    for (int k = 0; k < 6; k++) {
+        double tg[2] = {(faces[k][0] + urand(&r, -tilt, tilt)) * QT_RAD_PER_DEG,
+                        (faces[k][1] + urand(&r, -tilt, tilt)) * QT_RAD_PER_DEG};
+        if (!k) ex->angle.c0 = tg[0], ey->angle.c0 = tg[1]; /* the first pose from the start */
+        tg[0] -= ex->angle.c0, tg[1] -= ey->angle.c0;          /* the moves add to it */
+        if (k) moves_to(&m, 3, tg, mt);
+        moves_hold(&m, hold);
+    }
+    s->end_time = m.t;
+    return m.overflow ? -1 : 0;
 }
 
 /* Thorax frame (x left, y up, z forward, as ../shared/data/shoulder) in ENU, facing north. */
@@ -627,6 +669,8 @@ int sim_scenario_build(sim_scenario_t *s, const sim_scenario_info_t *info, const
         rc = build_shoulder(s, vals, seed, duration);
     } else if (!strcmp(n, "joystick")) {
         rc = vals[0][0] > 0 && vals[0][0] < 90 ? build_joystick(s, vals, seed, duration) : QT_ERANGE;
+    } else if (!strcmp(n, "six-face")) {
+        rc = build_sixface(s, vals, seed);
     } else if (!strcmp(n, "random")) {
         rc = build_random(s, vals, seed);
     } else {

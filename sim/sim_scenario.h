@@ -79,6 +79,8 @@ typedef struct {
     double extra_sign[SIM_MAX_EXTRA];
     double extra_offset[SIM_MAX_EXTRA];         /* deg */
     double end_time;        /* s: the scenario's natural length (0 = unbounded) */
+    double rest;            /* s the body lies still in its first pose before the scenario
+                               starts (a device powered up on a table): set after building */
     /* replay: orientations at times rt (caller-owned), slerp between them; the body
      * rate is constant on each piece */
     const double *rt;

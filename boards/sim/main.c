@@ -161,10 +161,11 @@ static int host_frames(app_t *a, int block)
 static const char usage[] =
     "usage: qtrack-sim-board SCENARIO | replay FILE.csv [--rate HZ] [--duration S] [--seed N] [--noise PROFILE]\n"
     "                        [--start-paused] [--realtime | --speed X] [--nan-at S] [--gap-at S] [--sat-at S]\n"
-    "                        [--imu-out FILE | --imu-in FILE] [--trace FILE]\n"
+    "                        [--imu-out FILE | --imu-in FILE] [--trace FILE] [--rest-start S]\n"
     "The firmware on the simulator; the link is stdin/stdout, COBS frames (docs/protocol.md).\n"
     "--start-paused waits for a CONFIG feature report (or the end of input) before sampling;\n"
     "--realtime paces the samples at their rate, --speed X at X times it;\n"
+    "--rest-start S lies still in the first pose for S seconds first (a board powered up on a table);\n"
     "--nan-at, --gap-at, --sat-at inject 50 ms of NaN readings, lost samples or saturation;\n"
     "--imu-out records the IMU samples (44-byte records, firmware/app/app.h), --imu-in replays\n"
     "such a recording instead of the scenario (the QEMU boards read the same files);\n"
@@ -204,6 +205,7 @@ int main(int argc, char **argv)
     double rate = 100, dur = replay ? rp.t[rp.n - 1] - rp.t[0] : info->duration;
     int paused = 0;
     double speed = 0; /* 0: as fast as possible; else times real time */
+    double rest = 0;  /* s still before the scenario (a device powered up on a table) */
     B.seed = 1, B.nan_at = B.gap_at = B.sat_at = -1;
     B.prof = sim_noise_find("icm42688");
     const char *trace = NULL, *imu_in = NULL, *imu_out = NULL, *noise = NULL, *listen_path = NULL;
@@ -214,7 +216,8 @@ int main(int argc, char **argv)
                                HOST_NUM("--nan-at", &B.nan_at, 0, 1e7), HOST_NUM("--gap-at", &B.gap_at, 0, 1e7),
                                HOST_NUM("--sat-at", &B.sat_at, 0, 1e7), HOST_STR("--trace", NULL, &trace),
                                HOST_STR("--imu-in", NULL, &imu_in), HOST_STR("--imu-out", NULL, &imu_out),
-                               HOST_STR("--noise", NULL, &noise), HOST_STR("--listen", NULL, &listen_path), HOST_OPT_END};
+                               HOST_STR("--noise", NULL, &noise), HOST_STR("--listen", NULL, &listen_path),
+                               HOST_NUM("--rest-start", &rest, 0, 1e6), HOST_OPT_END};
     host_cmd_t cmd = {.prog = "qtrack-sim-board", .help = usage, .opts = opts};
     int prc = host_opt_parse(&cmd, argc - 1, argv + 1);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
@@ -267,6 +270,7 @@ int main(int argc, char **argv)
         return 2;
     }
     sim_mag_env_default(&B.env);
+    B.sc->rest = rest, dur += rest;
     B.rate = rate, B.dur = dur;
     sim_sensor_init(&B.sen, B.prof, &B.env, rate, B.seed);
     const qt_proto_config_t c0 = {(uint16_t)rate, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY};

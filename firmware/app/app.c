@@ -178,7 +178,9 @@ static int persist(app_t *a)
     memcpy(p + APP_STORE_HEADER, a->model, a->model_len);
     qt_proto_calib_t c = a->cal;
     c.last_error = 0;
-    (void)qt_proto_enc_config(&a->cfg, set);
+    qt_proto_config_t cf = a->cfg;
+    cf.stream = QT_PROTO_STREAM_ORIENT; /* what to stream is the session's, not a setting */
+    (void)qt_proto_enc_config(&cf, set);
     (void)qt_proto_enc_calib(&c, set + QT_PROTO_REPORT_LEN);
     qt_le_put32(p + 8, qt_crc32(0, set, APP_STORE_SETTINGS));
     return hal_store_write(p, APP_STORE_HEADER + a->model_len + APP_STORE_SETTINGS);
@@ -262,20 +264,36 @@ static int16_t raw16(float v, float per_lsb)
     return k >= 32767.0f ? 32767 : (int16_t)lrintf(k);
 }
 
+static const float raw_lsb[3] = {(float)(QT_PROTO_RAW_GYRO_DPS * QT_RAD_PER_DEG),
+                                  (float)(QT_PROTO_RAW_ACCEL_G * QT_PROTO_G0), (float)QT_PROTO_RAW_MAG_UT};
+
+/* The reading on the raw report's grid (proto.h units: 0.061 deg/s, 0.49 mg, 0.1 uT, at or
+ * below the supported chips' own resolution at their full scales): the filter fuses these
+ * numbers, so that a raw log replays the device (qtrack fuse) to the report's resolution. */
+static void to_grid(hal_imu_sample_t *s, int16_t k[9])
+{
+    float *v[3] = {s->g, s->a, s->m};
+    for (int c = 0; c < 3; c++)
+        for (int i = 0; i < 3; i++) {
+            if (c == 2 && !(s->flags & HAL_IMU_MAG)) {
+                k[6 + i] = 0;
+                continue;
+            }
+            float x = v[c][i];
+            k[3 * c + i] = raw16(x, raw_lsb[c]);
+            if (x == x) v[c][i] = (float)k[3 * c + i] * raw_lsb[c]; /* a NaN stays one: the filter refuses it */
+        }
+}
+
 /* the raw report: the body-frame reading in its units (proto.h), calibration not applied */
-static void add_raw(app_t *a, const hal_imu_sample_t *s)
+static void add_raw(app_t *a, const hal_imu_sample_t *s, const int16_t k[9])
 {
     if (a->raw.count && (uint32_t)(s->t_us - a->raw.t0_us) > 65535u) flush_raw(a);
     if (a->raw.count && (uint16_t)(s->t_us - a->raw.t0_us) <= a->raw.s[a->raw.count - 1].dt_us) flush_raw(a);
     if (!a->raw.count) a->raw.seq = a->seq, a->raw.t0_us = s->t_us;
-    const float gl = (float)(QT_PROTO_RAW_GYRO_DPS * QT_RAD_PER_DEG), al = (float)(QT_PROTO_RAW_ACCEL_G * QT_PROTO_G0),
-                ml = (float)QT_PROTO_RAW_MAG_UT;
-    int k = a->raw.count;
-    a->raw.s[k].dt_us = (uint16_t)(s->t_us - a->raw.t0_us);
-    for (int i = 0; i < 3; i++) {
-        a->raw.s[k].g[i] = raw16(s->g[i], gl), a->raw.s[k].a[i] = raw16(s->a[i], al);
-        a->raw.s[k].m[i] = s->flags & HAL_IMU_MAG ? raw16(s->m[i], ml) : 0;
-    }
+    int n = a->raw.count;
+    a->raw.s[n].dt_us = (uint16_t)(s->t_us - a->raw.t0_us);
+    for (int i = 0; i < 3; i++) a->raw.s[n].g[i] = k[i], a->raw.s[n].a[i] = k[3 + i], a->raw.s[n].m[i] = k[6 + i];
     if (++a->raw.count == QT_PROTO_RAW_MAX) flush_raw(a);
 }
 
@@ -298,7 +316,9 @@ void app_sample(app_t *a, const void *hs)
     mount(a->cfg.mount, ((const hal_imu_sample_t *)hs)->g, body.g);
     mount(a->cfg.mount, ((const hal_imu_sample_t *)hs)->a, body.a);
     mount(a->cfg.mount, ((const hal_imu_sample_t *)hs)->m, body.m);
-    if (a->cfg.stream & QT_PROTO_STREAM_RAW) add_raw(a, s);
+    int16_t k[9];
+    to_grid(&body, k);
+    if (a->cfg.stream & QT_PROTO_STREAM_RAW) add_raw(a, s, k);
     uint8_t flags = 0;
     a->st.c[QT_PROTO_ST_SAMPLES]++;
     if (s->flags & HAL_IMU_GSAT) flags |= QT_PROTO_F_GSAT, a->st.c[QT_PROTO_ST_GSAT]++;
@@ -448,9 +468,9 @@ int app_set_feature(app_t *a, const uint8_t *r, uint16_t len)
     case QT_PROTO_ID_CONFIG: {
         qt_proto_config_t c;
         if (qt_proto_dec_config(r, len, &c)) return bad(a);
-        int same = !memcmp(&c, &a->cfg, sizeof c);
+        int same = c.rate_hz == a->cfg.rate_hz && c.mode == a->cfg.mode && !memcmp(c.mount, a->cfg.mount, 9);
         if (apply_config(a, &c)) return bad(a);
-        if (!same) (void)persist(a); /* a board without storage keeps it until power-off */
+        if (!same) (void)persist(a); /* settings, not the stream bits (no flash write per session) */
         return 0;
     }
     case QT_PROTO_ID_CALIB: {

@@ -1,0 +1,261 @@
+/* Calibration on the host (calib.h). */
+#include "calib.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "csv.h"
+#include "magcal.h"
+#include "qtrack/err.h"
+
+void host_imu_free(host_imu_log_t *log)
+{
+    free(log->t), free(log->g), free(log->a), free(log->m);
+    memset(log, 0, sizeof *log);
+}
+
+int host_imu_read(const char *path, unsigned need, host_imu_log_t *log, const char *cmd)
+{
+    static const char *names[3][3] = {{"gx", "gy", "gz"}, {"ax", "ay", "az"}, {"mx", "my", "mz"}};
+    memset(log, 0, sizeof *log);
+    host_csv_t c;
+    int rc = host_csv_open(&c, path), col[10];
+    for (int k = 0; k < 10; k++) col[k] = -1;
+    if (rc == 0) {
+        col[0] = host_csv_col(&c, "t");
+        if (col[0] < 0) rc = host_csv_fail(&c, -1, "need a column t");
+        for (int s = 0; s < 3 && rc == 0; s++)
+            for (int i = 0; i < 3 && rc == 0 && (need & (1u << s)); i++)
+                if ((col[1 + 3 * s + i] = host_csv_col(&c, names[s][i])) < 0)
+                    rc = host_csv_fail(&c, -1, "need columns %s,%s,%s", names[s][0], names[s][1], names[s][2]);
+    }
+    size_t cap = 0;
+    while (rc == 0 && (rc = host_csv_next(&c)) == 1) {
+        rc = 0;
+        if (log->n == cap) {
+            cap = cap ? 2 * cap : 4096;
+            void *t = realloc(log->t, cap * sizeof *log->t), *g = need & HOST_IMU_G ? realloc(log->g, cap * sizeof *log->g) : NULL,
+                 *a = need & HOST_IMU_A ? realloc(log->a, cap * sizeof *log->a) : NULL,
+                 *m = need & HOST_IMU_M ? realloc(log->m, cap * sizeof *log->m) : NULL;
+            if (t) log->t = t;
+            if (g) log->g = g;
+            if (a) log->a = a;
+            if (m) log->m = m;
+            if (!t || (need & HOST_IMU_G && !g) || (need & HOST_IMU_A && !a) || (need & HOST_IMU_M && !m)) {
+                fprintf(stderr, "qtrack %s: out of memory\n", cmd);
+                host_csv_close(&c), host_imu_free(log);
+                return 1;
+            }
+        }
+        size_t k = log->n;
+        rc = host_csv_num(&c, col[0], &log->t[k], 0);
+        double (*dst[3])[3] = {log->g, log->a, log->m};
+        for (int s = 0; s < 3 && rc == 0; s++)
+            for (int i = 0; i < 3 && rc == 0 && dst[s]; i++) rc = host_csv_num(&c, col[1 + 3 * s + i], &dst[s][k][i], 0);
+        if (rc == 0 && k && !(log->t[k] > log->t[k - 1])) rc = host_csv_fail(&c, col[0], "time does not increase");
+        if (rc == 0) log->n++;
+    }
+    if (rc < 0) {
+        fprintf(stderr, "qtrack %s: %s\n", cmd, c.err);
+        host_csv_close(&c), host_imu_free(log);
+        return rc == -EIO ? 1 : 2;
+    }
+    host_csv_close(&c);
+    return 0;
+}
+
+static double dist3(const double a[3], const double b[3])
+{
+    return sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]));
+}
+
+/* the stretch [i0, i1) trimmed and averaged into out; 1 when long enough */
+static int still_close(const host_imu_log_t *log, size_t i0, size_t i1, double min_s, host_still_t *out)
+{
+    if (i1 <= i0 + 1 || log->t[i1 - 1] - log->t[i0] < min_s) return 0;
+    const double trim = 0.25;
+    size_t a = i0, b = i1;
+    while (a < b && log->t[a] < log->t[i0] + trim) a++;
+    while (b > a && log->t[b - 1] > log->t[i1 - 1] - trim) b--;
+    if (b <= a) return 0;
+    memset(out, 0, sizeof *out);
+    out->t0 = log->t[a], out->t1 = log->t[b - 1], out->n = b - a;
+    for (size_t k = a; k < b; k++)
+        for (int i = 0; i < 3; i++) out->g[i] += log->g[k][i], out->a[i] += log->a[k][i];
+    for (int i = 0; i < 3; i++) out->g[i] /= (double)out->n, out->a[i] /= (double)out->n;
+    return 1;
+}
+
+int host_still_find(const host_imu_log_t *log, double min_s, host_still_t *out, int max)
+{
+    int n = 0;
+    size_t i0 = 0;
+    double sg[3] = {0}, sa[3] = {0};
+    for (size_t k = 0; k <= log->n && n < max; k++) {
+        int brk = k == log->n;
+        if (!brk && k > i0) {
+            double mg[3], ma[3], c = (double)(k - i0);
+            for (int i = 0; i < 3; i++) mg[i] = sg[i] / c, ma[i] = sa[i] / c;
+            brk = dist3(log->g[k], mg) > HOST_STILL_GYRO || dist3(log->a[k], ma) > HOST_STILL_ACC;
+        }
+        if (brk) {
+            if (still_close(log, i0, k, min_s, &out[n])) n++;
+            i0 = k;
+            memset(sg, 0, sizeof sg), memset(sa, 0, sizeof sa);
+        }
+        if (k < log->n)
+            for (int i = 0; i < 3; i++) sg[i] += log->g[k][i], sa[i] += log->a[k][i];
+    }
+    return n;
+}
+
+/* solves the n x n system A x = b in place (partial pivoting); 0, or -1 when singular */
+static int solve(int n, double A[6][6], double b[6])
+{
+    for (int c = 0; c < n; c++) {
+        int p = c;
+        for (int r = c + 1; r < n; r++)
+            if (fabs(A[r][c]) > fabs(A[p][c])) p = r;
+        if (fabs(A[p][c]) < 1e-12) return -1;
+        for (int k = 0; k < n; k++) {
+            double t = A[c][k];
+            A[c][k] = A[p][k], A[p][k] = t;
+        }
+        double t = b[c];
+        b[c] = b[p], b[p] = t;
+        for (int r = c + 1; r < n; r++) {
+            double f = A[r][c] / A[c][c];
+            for (int k = c; k < n; k++) A[r][k] -= f * A[c][k];
+            b[r] -= f * b[c];
+        }
+    }
+    for (int c = n - 1; c >= 0; c--) {
+        for (int k = c + 1; k < n; k++) b[c] -= A[c][k] * b[k];
+        b[c] /= A[c][c];
+    }
+    return 0;
+}
+
+int host_accal_fit(const host_still_t *p, int n, double gravity, host_accal_t *out, char *msg, size_t msglen)
+{
+    memset(out, 0, sizeof *out);
+    /* the six faces: each axis within 45 deg of up (+) and of down (-) in some pose */
+    char missing[32] = "";
+    for (int i = 0; i < 3; i++)
+        for (int sg = 1; sg >= -1; sg -= 2) {
+            int seen = 0;
+            for (int k = 0; k < n && !seen; k++) {
+                double na = sqrt(p[k].a[0] * p[k].a[0] + p[k].a[1] * p[k].a[1] + p[k].a[2] * p[k].a[2]);
+                seen = na > 0 && sg * p[k].a[i] / na > 0.7071;
+            }
+            if (!seen) {
+                size_t l = strlen(missing);
+                snprintf(missing + l, sizeof missing - l, "%s%c%c", l ? ", " : "", sg > 0 ? '+' : '-', "xyz"[i]);
+            }
+        }
+    if (missing[0]) {
+        snprintf(msg, msglen,
+                 "%d still poses, but none with %s up: hold the sensor still for 2 s or more on each of its six faces",
+                 n, missing);
+        return QT_EINVAL;
+    }
+    double x[6] = {0, 0, 0, 1, 1, 1}; /* offset, scale */
+    for (int it = 0; it < 50; it++) {
+        double A[6][6] = {{0}}, b[6] = {0}, step = 0;
+        for (int k = 0; k < n; k++) {
+            double u[3], d[3], nu = 0;
+            for (int i = 0; i < 3; i++) d[i] = p[k].a[i] - x[i], u[i] = x[3 + i] * d[i], nu += u[i] * u[i];
+            nu = sqrt(nu);
+            double r = nu - gravity, J[6];
+            for (int i = 0; i < 3; i++) J[i] = -u[i] * x[3 + i] / nu, J[3 + i] = u[i] * d[i] / nu;
+            for (int a = 0; a < 6; a++) {
+                b[a] -= J[a] * r;
+                for (int c = 0; c < 6; c++) A[a][c] += J[a] * J[c];
+            }
+        }
+        if (solve(6, A, b)) {
+            snprintf(msg, msglen, "the poses do not determine offset and scale (turn the sensor to other faces)");
+            return QT_EINVAL;
+        }
+        for (int a = 0; a < 6; a++) x[a] += b[a], step += fabs(b[a]);
+        if (step < 1e-12) break;
+    }
+    double ss = 0, worst = 0;
+    for (int k = 0; k < n; k++) {
+        double nu = 0;
+        for (int i = 0; i < 3; i++) nu += pow(x[3 + i] * (p[k].a[i] - x[i]), 2);
+        double r = fabs(sqrt(nu) - gravity) / 9.80665e-3; /* mg */
+        ss += r * r, worst = fmax(worst, r);
+    }
+    for (int i = 0; i < 3; i++) out->offset[i] = x[i], out->scale[i] = x[3 + i];
+    out->rms_mg = sqrt(ss / n), out->worst_mg = worst, out->poses = n;
+    return 0;
+}
+
+double host_calib_round(double v, double lsb) { return lsb * nearbyint(v / lsb); }
+
+static int16_t q16(double v, double lsb)
+{
+    double k = nearbyint(v / lsb);
+    return (int16_t)(k > 32767 ? 32767 : k < -32768 ? -32768 : k);
+}
+
+int host_calib_record(const qt_fusion_settings_t *s, unsigned found, const qt_proto_calib_t *keep,
+                      qt_proto_calib_t *out, char *msg, size_t msglen)
+{
+    qt_proto_calib_t c;
+    if (keep) c = *keep;
+    else memset(&c, 0, sizeof c);
+    c.version = QT_PROTO_CALIB_VERSION, c.last_error = 0;
+    if (found & HOST_SET_GYRO_BIAS) {
+        c.parts |= QT_PROTO_CAL_GYRO;
+        for (int i = 0; i < 3; i++) c.gyro_bias[i] = q16(s->gyro_bias[i], QT_PROTO_CAL_BIAS_LSB);
+    }
+    if (found & (HOST_SET_ACC_OFFSET | HOST_SET_ACC_SCALE)) {
+        c.parts |= QT_PROTO_CAL_ACC;
+        for (int i = 0; i < 3; i++) {
+            if (found & HOST_SET_ACC_OFFSET) c.acc_offset[i] = q16(s->acc_offset[i], QT_PROTO_CAL_OFFSET_LSB);
+            if (found & HOST_SET_ACC_SCALE) c.acc_scale[i] = q16(s->acc_scale[i] - 1.0, QT_PROTO_CAL_SCALE_LSB);
+        }
+    }
+    if (found & (HOST_SET_MAG_HARD | HOST_SET_MAG_SOFT)) {
+        if (!(c.parts & QT_PROTO_CAL_MAG))
+            for (int i = 0; i < 9; i++) c.mag_soft[i] = (int16_t)(i % 4 ? 0 : QT_PROTO_CAL_SOFT_ONE);
+        c.parts |= QT_PROTO_CAL_MAG;
+        for (int i = 0; i < 3; i++)
+            if (found & HOST_SET_MAG_HARD) c.mag_hard[i] = q16(s->mag_calib[i], QT_PROTO_CAL_HARD_LSB);
+        for (int i = 0; i < 9; i++)
+            if (found & HOST_SET_MAG_SOFT) c.mag_soft[i] = q16(s->mag_calib[3 + i], 1.0 / QT_PROTO_CAL_SOFT_ONE);
+    }
+    int e = qt_proto_calib_check(&c);
+    if (e) {
+        snprintf(msg, msglen, "%s (gyro bias <= 0.35 rad/s, accelerometer offset <= 2 m/s^2 and scale 0.8..1.2, "
+                 "hard iron <= 300 uT, soft iron's determinant 0.25..4)", qt_err_str(e));
+        return e;
+    }
+    *out = c;
+    return QT_OK;
+}
+
+void host_calib_print(FILE *f, const qt_proto_calib_t *c, const char *in)
+{
+    if (!c->parts) fprintf(f, "%scalibration: none (the gyro bias is learned at rest and in motion)\n", in);
+    if (c->parts & QT_PROTO_CAL_GYRO)
+        fprintf(f, "%sgyro_bias %.4f,%.4f,%.4f\n", in, c->gyro_bias[0] * QT_PROTO_CAL_BIAS_LSB,
+                c->gyro_bias[1] * QT_PROTO_CAL_BIAS_LSB, c->gyro_bias[2] * QT_PROTO_CAL_BIAS_LSB);
+    if (c->parts & QT_PROTO_CAL_ACC) {
+        fprintf(f, "%sacc_offset %.3f,%.3f,%.3f\n", in, c->acc_offset[0] * QT_PROTO_CAL_OFFSET_LSB,
+                c->acc_offset[1] * QT_PROTO_CAL_OFFSET_LSB, c->acc_offset[2] * QT_PROTO_CAL_OFFSET_LSB);
+        fprintf(f, "%sacc_scale %.5f,%.5f,%.5f\n", in, 1 + c->acc_scale[0] * QT_PROTO_CAL_SCALE_LSB,
+                1 + c->acc_scale[1] * QT_PROTO_CAL_SCALE_LSB, 1 + c->acc_scale[2] * QT_PROTO_CAL_SCALE_LSB);
+    }
+    if (c->parts & QT_PROTO_CAL_MAG) {
+        fprintf(f, "%smag_hard %.2f,%.2f,%.2f\n", in, c->mag_hard[0] * QT_PROTO_CAL_HARD_LSB,
+                c->mag_hard[1] * QT_PROTO_CAL_HARD_LSB, c->mag_hard[2] * QT_PROTO_CAL_HARD_LSB);
+        fprintf(f, "%smag_soft", in);
+        for (int i = 0; i < 9; i++) fprintf(f, "%c%.5f", i ? ',' : ' ', c->mag_soft[i] / (double)QT_PROTO_CAL_SOFT_ONE);
+        fputc('\n', f);
+    }
+}

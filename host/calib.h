@@ -1,0 +1,61 @@
+/* Calibration on the host: sensor logs read once, still poses found in them, the
+ * accelerometer's six-face fit and the gyro's bias at rest, and the device's calibration
+ * record (proto.h CALIB) made from a settings file and shown. The magnetometer's fit is in
+ * magcal.h. Prefix host_. Units: s, rad/s, m/s^2, uT. */
+#ifndef QTRACK_HOST_CALIB_H
+#define QTRACK_HOST_CALIB_H
+
+#include <stddef.h>
+#include <stdio.h>
+
+#include "qtrack/fusion.h"
+#include "qtrack/proto.h"
+
+/* A sensor log (t and the columns asked for, as qtrack sim and stream --raw write them). */
+typedef struct {
+    size_t n;
+    double *t;
+    double (*g)[3], (*a)[3], (*m)[3]; /* NULL when not asked for */
+} host_imu_log_t;
+#define HOST_IMU_G 1
+#define HOST_IMU_A 2
+#define HOST_IMU_M 4
+/* Reads the columns `need` of path: 0, or the exit code (2 bad input, 1 I/O) after
+ * "qtrack CMD: file:line:column: why" on stderr. */
+int host_imu_read(const char *path, unsigned need, host_imu_log_t *log, const char *cmd);
+void host_imu_free(host_imu_log_t *log);
+
+/* Still stretches: gyro and accelerometer within tol of their means over at least min_s
+ * (the first and last quarter second left out: the hand lets go, takes hold). */
+typedef struct {
+    double t0, t1;     /* s */
+    double g[3], a[3]; /* mean gyro (rad/s), accelerometer (m/s^2) */
+    size_t n;          /* samples averaged */
+} host_still_t;
+#define HOST_STILL_GYRO 0.05 /* rad/s (3 deg/s) from the stretch's mean */
+#define HOST_STILL_ACC 0.3   /* m/s^2 from the stretch's mean */
+int host_still_find(const host_imu_log_t *log, double min_s, host_still_t *out, int max);
+
+/* The accelerometer's offset and scale from still poses: scale (a - offset) has norm
+ * gravity in every pose (Gauss-Newton on the 6 unknowns). The poses must hold each axis
+ * within 45 deg of up and of down once (the six-face procedure), else QT_EINVAL with msg
+ * naming the faces missing. */
+typedef struct {
+    double offset[3], scale[3];
+    double rms_mg, worst_mg; /* residual of the norms, mg (1 g = 9.80665 m/s^2) */
+    int poses;
+} host_accal_t;
+int host_accal_fit(const host_still_t *p, int n, double gravity, host_accal_t *out, char *msg, size_t msglen);
+
+/* The device's calibration record of the vectors a settings file holds (found:
+ * HOST_SET_*, magcal.h), rounded to the record's units; parts not in the file are taken
+ * from `keep` (the device's own). QT_OK, or the record's own check (qt_proto_calib_check)
+ * with msg. */
+int host_calib_record(const qt_fusion_settings_t *s, unsigned found, const qt_proto_calib_t *keep,
+                      qt_proto_calib_t *out, char *msg, size_t msglen);
+/* The record as lines a person reads (and a settings file takes: key value). */
+void host_calib_print(FILE *f, const qt_proto_calib_t *c, const char *indent);
+/* A value rounded to the record's resolution (lsb), as the device will hold it. */
+double host_calib_round(double v, double lsb);
+
+#endif

@@ -1,0 +1,155 @@
+/* qtrack config: a device's settings (rate, fusion mode, mount matrix) and the calibration
+ * it applies, read and written. */
+#define _POSIX_C_SOURCE 200809L
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "calib.h"
+#include "cmd.h"
+#include "link.h"
+#include "magcal.h"
+#include "opt.h"
+#include "qtrack/err.h"
+
+static const char config_help[] =
+    "usage: qtrack config [-d DEVICE] [--rate HZ] [--mode gyro|6d|9d] [--mount AXES]\n"
+    "                     [--calib SETTINGS.txt] [--clear-calib]\n"
+    "\n"
+    "Shows the device's settings and calibration; with options, changes them first. The device\n"
+    "keeps them across power-off where it has storage (flash, a file; the simulated and QEMU\n"
+    "boards until they stop), beside its limit model.\n"
+    "  --rate HZ      sample rate (1..4000; the IMU takes the nearest it has)\n"
+    "  --mode M       fusion: gyro (integration only), 6d (+ accelerometer), 9d (+ magnetometer)\n"
+    "  --mount AXES   how the sensor sits on the board: the chip axis each body axis is, e.g.\n"
+    "                 x,y,z (as it is), -y,x,z (turned 90 deg about z), x,-y,-z (upside down);\n"
+    "                 a rotation (no mirror). Raw logs and the fusion use the body axes\n"
+    "  --calib FILE   upload the calibration in a settings file (gyro_bias, acc_offset, acc_scale,\n"
+    "                 mag_hard, mag_soft, as qtrack calibrate-gyro, calibrate-acc and\n"
+    "                 calibrate-mag write them); parts the file does not hold stay as they are\n"
+    "  --clear-calib  forget the calibration (the gyro bias is then learned at rest and in motion)\n"
+    "\n" HOST_DEVICE_HELP;
+
+/* "x,-y,z": body axis i is chip axis |a_i| with its sign */
+static int parse_mount(const char *s, int8_t m[9])
+{
+    memset(m, 0, 9);
+    const char *p = s;
+    for (int i = 0; i < 3; i++) {
+        int sg = 1;
+        if (*p == '-' || *p == '+') sg = *p++ == '-' ? -1 : 1;
+        if (*p < 'x' || *p > 'z') return -1;
+        m[3 * i + (*p++ - 'x')] = (int8_t)sg;
+        if (i < 2 && *p++ != ',') return -1;
+    }
+    return *p || !qt_proto_mount_ok(m) ? -1 : 0;
+}
+
+static void print_mount(const int8_t m[9])
+{
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            if (m[3 * i + j]) printf("%s%s%c", i ? "," : "", m[3 * i + j] < 0 ? "-" : "", "xyz"[j]);
+}
+
+int cmd_config(int argc, char **argv)
+{
+    const char *dev = NULL, *mode = NULL, *mount = NULL, *calib = NULL;
+    double rate = 0;
+    int clear = 0;
+    const host_opt_t opts[] = {HOST_STR("--device", "-d", &dev), HOST_NUM("--rate", &rate, 1, QT_PROTO_MAX_RATE_HZ),
+                               HOST_STR("--mode", NULL, &mode), HOST_STR("--mount", NULL, &mount),
+                               HOST_STR("--calib", NULL, &calib), HOST_FLAG("--clear-calib", NULL, &clear), HOST_OPT_END};
+    host_cmd_t c = {.cmd = "config", .help = config_help, .opts = opts};
+    int prc = host_opt_parse(&c, argc, argv);
+    if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
+    int8_t mnt[9];
+    int md = -1;
+    if (mode) {
+        md = !strcmp(mode, "gyro") ? QT_PROTO_MODE_GYRO : !strcmp(mode, "6d") ? QT_PROTO_MODE_6D
+                                                         : !strcmp(mode, "9d") ? QT_PROTO_MODE_9D : -1;
+        if (md < 0) {
+            fprintf(stderr, "qtrack config: --mode %s: want gyro, 6d or 9d\n", mode);
+            return 2;
+        }
+    }
+    if (mount && parse_mount(mount, mnt)) {
+        fprintf(stderr, "qtrack config: --mount %s: want three signed axes naming a rotation, e.g. -y,x,z "
+                        "(each of x, y, z once; a mirror such as -x,y,z is no mounting)\n", mount);
+        return 2;
+    }
+    if (calib && clear) {
+        fprintf(stderr, "qtrack config: --calib and --clear-calib: one or the other\n");
+        return 2;
+    }
+    qt_fusion_settings_t set;
+    unsigned found = 0;
+    if (calib) { /* read before the device is touched: a bad file changes nothing */
+        char msg[300];
+        qt_fusion_defaults(&set);
+        if (host_settings_read(calib, &set, &found, msg, sizeof msg)) {
+            fprintf(stderr, "qtrack config: %s\n", msg);
+            return 2;
+        }
+        if (!found) {
+            fprintf(stderr, "qtrack config: %s holds no calibration (gyro_bias, acc_offset, acc_scale, mag_hard, "
+                            "mag_soft)\n", calib);
+            return 2;
+        }
+    }
+    int orc;
+    host_link_t *l = host_link_open_for("config", dev, &orc);
+    if (!l) return orc;
+    int rc = 0;
+    uint8_t rep[QT_PROTO_REPORT_LEN];
+    qt_proto_config_t cf;
+    qt_proto_calib_t cal;
+    if (host_link_get(l, QT_PROTO_ID_CONFIG, rep) || qt_proto_dec_config(rep, sizeof rep, &cf) ||
+        host_link_get(l, QT_PROTO_ID_CALIB, rep) || qt_proto_dec_calib(rep, sizeof rep, &cal)) {
+        fprintf(stderr, "qtrack config: cannot read the device's settings: %s\n", host_link_error(l));
+        host_link_close(l);
+        return 1;
+    }
+    if (rate > 0 || md >= 0 || mount) {
+        if (rate > 0) cf.rate_hz = (uint16_t)rate;
+        if (md >= 0) cf.mode = (uint8_t)md;
+        if (mount) memcpy(cf.mount, mnt, 9);
+        qt_proto_enc_config(&cf, rep);
+        int r = host_link_set(l, rep);
+        if (r) {
+            fprintf(stderr, "qtrack config: %s\n", r < 0 ? host_link_error(l) : "the device refused the settings (a "
+                                                                                "rate its IMU cannot run?)");
+            rc = 1;
+        }
+    }
+    if (rc == 0 && (calib || clear)) {
+        qt_proto_calib_t nc;
+        char msg[300];
+        if (clear) memset(&nc, 0, sizeof nc), nc.version = QT_PROTO_CALIB_VERSION;
+        else if (host_calib_record(&set, found, &cal, &nc, msg, sizeof msg)) {
+            fprintf(stderr, "qtrack config: %s: %s\n", calib, msg);
+            host_link_close(l);
+            return 2;
+        }
+        qt_proto_enc_calib(&nc, rep);
+        int r = host_link_set(l, rep);
+        qt_proto_calib_t st;
+        if (r > 0 && host_link_get(l, QT_PROTO_ID_CALIB, rep) == 0 && qt_proto_dec_calib(rep, sizeof rep, &st) == 0)
+            fprintf(stderr, "qtrack config: the device refused the calibration: %s (error %d); it keeps the one it had\n",
+                    qt_err_str(st.last_error), st.last_error);
+        else if (r) fprintf(stderr, "qtrack config: %s\n", r < 0 ? host_link_error(l) : "the device refused the calibration");
+        if (r) rc = 1;
+    }
+    if (host_link_get(l, QT_PROTO_ID_CONFIG, rep) || qt_proto_dec_config(rep, sizeof rep, &cf) ||
+        host_link_get(l, QT_PROTO_ID_CALIB, rep) || qt_proto_dec_calib(rep, sizeof rep, &cal)) {
+        fprintf(stderr, "qtrack config: cannot read the settings back: %s\n", host_link_error(l));
+        rc = 1;
+    } else {
+        printf("rate %u Hz, mode %s, mount ", cf.rate_hz, host_mode_name(cf.mode));
+        print_mount(cf.mount);
+        printf("\n");
+        host_calib_print(stdout, &cal, "");
+    }
+    host_link_close(l);
+    return rc;
+}
