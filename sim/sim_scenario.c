@@ -101,7 +101,7 @@ static qt_quatd_t replay_q(const sim_scenario_t *s, double t)
 }
 
 /* scenario time: the rest before it reads as its start */
-static double st(const sim_scenario_t *s, double t) { return t < s->rest ? 0 : t - s->rest; }
+static double st(const sim_scenario_t *s, double t) { return s->rest > 0 && t < s->rest ? 0 : t - s->rest; }
 static int resting(const sim_scenario_t *s, double t) { return s->rest > 0 && t < s->rest; }
 
 qt_quatd_t sim_scenario_q(const sim_scenario_t *s, double t)
@@ -192,6 +192,7 @@ qt_vec3d_t sim_scenario_acc(const sim_scenario_t *s, double t)
     /* central second difference of a closed form: h = 1e-4 s keeps truncation (h^2/12
      * p'''') and rounding (eps |p| / h^2) both below 1e-5 m/s^2 for these motions */
     const double h = 1e-4;
+    if (s->rest > 0 && t < s->rest + h) t = s->rest + h; /* not across the start after the rest */
     qt_vec3d_t a = sim_scenario_pos(s, t + h), b = sim_scenario_pos(s, t), c = sim_scenario_pos(s, t - h);
     return qt_vec3d_scale(qt_vec3d_add(qt_vec3d_sub(a, qt_vec3d_scale(b, 2)), c), 1 / (h * h));
 }
