@@ -91,7 +91,10 @@ with open(rec, "w") as f:
         f.write("%.2f,%.9f,0,0,%.9f\n" % (10 + k / 100, math.cos(a), math.sin(a)))
 rc, frames, err = run_board(["replay", rec], b"")
 check(rc == 0 and len(samples(frames)) == 301, "replay: 301 samples over 3 s: %d %s" % (len(samples(frames)), err))
-# gyro only, ideal sensor: the estimate turns as the file does (closed form: 30 deg/s about z)
+# gyro only, ideal sensor: the estimate turns as the file does (closed form: 30 deg/s about z,
+# on the device's input grid of 2000/32768 deg/s, docs/protocol.md RAW: it fuses what it reports)
+LSB = 2000 / 32768
+RATE = round(30 / LSB) * LSB  # 30.0293 deg/s
 cfg = set_feature(report(0x21, struct.pack("<HBB9b", 100, 0, 1, *IDENTITY)))
 rc, frames, err = run_board(["replay", rec, "--noise", "ideal", "--start-paused"], cfg)
 s = samples(frames)
@@ -105,7 +108,7 @@ for x in s:
     r = (w0 * w + x0 * xx + y0 * y + z0 * z, w0 * xx - x0 * w - y0 * z + z0 * y,
          w0 * y + x0 * z - y0 * w - z0 * xx, w0 * z - x0 * y + y0 * xx - z0 * w)
     ang = 2 * math.degrees(math.atan2(math.sqrt(r[1] ** 2 + r[2] ** 2 + r[3] ** 2), abs(r[0])))
-    worst = max(worst, abs(ang - 30 * (x["t"] - s[0]["t"]) * 1e-6))
+    worst = max(worst, abs(ang - RATE * (x["t"] - s[0]["t"]) * 1e-6))
 check(len(s) == 301 and worst < 0.05, "replay follows the file: worst %.4f deg" % worst)
 bad = os.path.join(tmp, "bad.csv")
 open(bad, "w").write("t,qw,qx,qy,qz\n0,1,0,0,0\n0.01,1,0,x,0\n")
