@@ -26,14 +26,16 @@ static const char fuse_help[] =
     "as the magnetometer calibration that qtrack calibrate-mag writes.\n";
 
 static const char eval_help[] =
-    "usage: qtrack eval-orientation EST.csv TRUTH.csv [--keep-heading-offset]\n"
+    "usage: qtrack eval-orientation EST.csv TRUTH.csv [--keep-heading-offset] [--from S]\n"
     "\n"
     "Total, heading and inclination RMSE in degrees, BROAD benchmark definitions: e = q_est\n"
     "q_true^-1 (world frame); heading = its rotation about the vertical, 2 atan2(e_z, e_w);\n"
     "inclination = the rest, 2 acos(sqrt(e_w^2 + e_z^2)); total = its angle. Rows: those with\n"
     "movement = 1 when TRUTH has that column, and truth present. The constant heading offset\n"
     "between the reference's frame and magnetic north (the mean heading error) is removed\n"
-    "first, as BROAD does, unless --keep-heading-offset. Rows are matched by t.\n";
+    "first, as BROAD does, unless --keep-heading-offset. Rows are matched by t. --from S scores\n"
+    "only rows with t >= S (after a filter's start-up). The worst row's total and inclination\n"
+    "errors are printed beside the RMSE.\n";
 
 typedef struct {
     const char *in, *out, *mode_s, *settings;
@@ -132,6 +134,10 @@ static int fuse_run(const fuse_opts_t *fo)
     sx.acc_max_q16 = (int32_t)llround(set.acc_max * QT_FUSION_G * 65536.0);
     sx.gyro_max_q24 = qt_fix_sat32(llround(set.gyro_max * 16777216.0));
     for (int k = 0; k < 12; k++) sx.mag_calib_q16[k] = qt_fix_sat32(llround(set.mag_calib[k] * 65536.0));
+    sx.bias_var0_q32 = qt_fix_sat32(llround((double)set.bias_sigma0 * set.bias_sigma0 * 4294967296.0));
+    sx.bias_drift2_q32 = qt_fix_sat32(llround((double)set.bias_drift * set.bias_drift * 4294967296.0));
+    sx.bias_var_rest_q32 = qt_fix_sat32(llround((double)set.bias_sigma_rest * set.bias_sigma_rest * 4294967296.0));
+    sx.bias_var_motion_q32 = qt_fix_sat32(llround((double)set.bias_sigma_motion * set.bias_sigma_motion * 4294967296.0));
     for (int k = 0; k < 3; k++) {
         sx.acc_offset_q16[k] = qt_fix_sat32(llround(set.acc_offset[k] * 65536.0));
         sx.acc_scale_q30[k] = qt_fix_sat32(llround(set.acc_scale[k] * 1073741824.0));
@@ -256,7 +262,9 @@ int cmd_eval_orientation(int argc, char **argv)
 {
     const char *f[2] = {0};
     int nf = 0, keep = 0;
-    const host_opt_t opts[] = {HOST_FLAG("--keep-heading-offset", NULL, &keep), HOST_OPT_END};
+    double from = -1e300;
+    const host_opt_t opts[] = {HOST_FLAG("--keep-heading-offset", NULL, &keep), HOST_NUM("--from", &from, -1e300, 1e300),
+                               HOST_OPT_END};
     host_cmd_t c = {.cmd = "eval-orientation", .help = eval_help, .opts = opts, .pos = f, .pos_max = 2, .npos = &nf};
     int prc = host_opt_parse(&c, argc, argv);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
@@ -277,7 +285,7 @@ int cmd_eval_orientation(int argc, char **argv)
     qt_quatd_t *err = malloc((r.n + 1) * sizeof *err);
     if (!err) return 1;
     for (size_t i = 0; i < r.n; i++) {
-        if (r.mv[i] == 0) continue;
+        if (r.mv[i] == 0 || r.t[i] < from) continue;
         qt_quatd_t qt = r.q[i];
         if (isnan(qt.w) || isnan(qt.x) || isnan(qt.y) || isnan(qt.z)) continue;
         while (j < e.n && e.t[j] < r.t[i] - 1e-9) j++;
@@ -298,19 +306,21 @@ int cmd_eval_orientation(int argc, char **argv)
     }
     double off = keep ? 0 : atan2(sh, ch); /* circular mean of the heading error */
     qt_quatd_t rot = qt_quatd_make(cos(-off / 2), 0, 0, sin(-off / 2));
-    double st = 0, shd = 0, si = 0;
+    double st = 0, shd = 0, si = 0, wt = 0, wi = 0;
     for (size_t k = 0; k < used; k++) {
         qt_quatd_t d = qt_quatd_mul(rot, err[k]);
         if (d.w < 0) d = qt_quatd_neg(d);
         double tot = qt_quatd_angle(d), head = 2 * atan2(d.z, d.w);
         double inc = 2 * acos(fmin(1.0, sqrt(d.w * d.w + d.z * d.z)));
         st += tot * tot, shd += head * head, si += inc * inc;
+        wt = fmax(wt, tot), wi = fmax(wi, inc);
     }
     const double D = 180 / 3.14159265358979323846;
     printf("rows scored: %zu%s\n", used, unmatched ? " (some truth rows had no estimate at their t)" : "");
     printf("heading offset removed: %.3f deg\n", off * D);
     printf("RMSE total %.3f deg, heading %.3f deg, inclination %.3f deg\n", sqrt(st / used) * D, sqrt(shd / used) * D,
            sqrt(si / used) * D);
+    printf("worst total %.3f deg, inclination %.3f deg\n", wt * D, wi * D);
     free(err), free_series(&e), free_series(&r);
     return 0;
 }

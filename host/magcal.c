@@ -237,7 +237,8 @@ int host_settings_read(const char *path, qt_fusion_settings_t *s, unsigned *foun
 #define K(n) {#n, offsetof(qt_fusion_settings_t, n)}
         K(tau_acc),      K(tau_mag),     K(tau_bias),     K(bias_max),     K(rest_gyro), K(rest_acc),
         K(rest_time),    K(rest_tau),    K(mag_norm_tol), K(mag_dip_tol), K(mag_new_time), K(mag_ref_tau),
-        K(corr_rate),    K(acc_min),     K(acc_max),      K(gyro_max),
+        K(corr_rate),    K(acc_min),     K(acc_max),      K(gyro_max),  K(bias_sigma0), K(bias_drift),
+        K(bias_sigma_rest), K(bias_sigma_motion),
 #undef K
     };
     /* the calibration's vectors (HOST_SET_*): name, length, where, may be negative */

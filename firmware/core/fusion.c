@@ -31,6 +31,10 @@ void qt_fusion_defaults(qt_fusion_settings_t *s)
     s->tau_acc = 3.0f;
     s->tau_mag = 9.0f;
     s->tau_bias = 60.0f;
+    s->bias_sigma0 = 0.2f;
+    s->bias_drift = 0.001f;
+    s->bias_sigma_rest = 0.005f;
+    s->bias_sigma_motion = 0.1f;
     s->bias_max = 0.35f;
     s->rest_gyro = 0.035f;
     s->rest_acc = 0.5f;
@@ -56,6 +60,50 @@ void qt_fusion_init(qt_fusion_t *f, qt_fusion_mode_t mode, const qt_fusion_setti
     f->q_gyr = f->q_acc = f->q_mag = fq_identity();
     f->acc_lo = f->set.acc_min * (float)QT_FUSION_G, f->acc_hi = f->set.acc_max * (float)QT_FUSION_G;
     f->bias = fv_make(f->set.gyro_bias[0], f->set.gyro_bias[1], f->set.gyro_bias[2]);
+    /* a calibrated bias starts as well known as a rest measures it */
+    int cal = f->set.gyro_bias[0] != 0 || f->set.gyro_bias[1] != 0 || f->set.gyro_bias[2] != 0;
+    float s0 = cal ? f->set.bias_sigma_rest : f->set.bias_sigma0;
+    f->bias_P[0] = f->bias_P[1] = f->bias_P[2] = s0 * s0;
+}
+
+/* ---- the bias's Kalman filter: state b (3), covariance P (symmetric, 6 stored) ---- */
+static void P_full(const float *p, float P[3][3])
+{
+    P[0][0] = p[0], P[1][1] = p[1], P[2][2] = p[2];
+    P[0][1] = P[1][0] = p[3], P[0][2] = P[2][0] = p[4], P[1][2] = P[2][1] = p[5];
+}
+static void P_store(float *p, float P[3][3])
+{
+    p[0] = P[0][0], p[1] = P[1][1], p[2] = P[2][2];
+    p[3] = 0.5f * (P[0][1] + P[1][0]), p[4] = 0.5f * (P[0][2] + P[2][0]), p[5] = 0.5f * (P[1][2] + P[2][1]);
+}
+
+/* the bias wanders: P grows by drift^2 dt on the diagonal, up to the prior */
+static void bias_predict(qt_fusion_t *f, float dt)
+{
+    float q = f->set.bias_drift * f->set.bias_drift * dt, cap = f->set.bias_sigma0 * f->set.bias_sigma0;
+    for (int i = 0; i < 3; i++) f->bias_P[i] = f->bias_P[i] + q > cap ? cap : f->bias_P[i] + q;
+}
+
+/* One scalar measurement y = h . b + noise of variance r (several with independent noise
+ * are taken one after the other: the same as their joint update, and no matrix inverse). */
+static void bias_update(qt_fusion_t *f, const float h[3], float y, float r)
+{
+    float P[3][3], Ph[3], b[3] = {f->bias.x, f->bias.y, f->bias.z};
+    P_full(f->bias_P, P);
+    for (int i = 0; i < 3; i++) Ph[i] = P[i][0] * h[0] + P[i][1] * h[1] + P[i][2] * h[2];
+    float S = h[0] * Ph[0] + h[1] * Ph[1] + h[2] * Ph[2] + r, inn = y - (h[0] * b[0] + h[1] * b[1] + h[2] * b[2]);
+    if (!(S > 0) || inn - inn != 0) return;
+    for (int i = 0; i < 3; i++) {
+        float k = Ph[i] / S;
+        b[i] += k * inn;
+        for (int j = 0; j < 3; j++) P[i][j] -= k * Ph[j];
+        if (!(P[i][i] > 1e-12f)) P[i][i] = 1e-12f; /* rounding must not make it indefinite */
+    }
+    P_store(f->bias_P, P);
+    float bm = f->set.bias_max, b2 = b[0] * b[0] + b[1] * b[1] + b[2] * b[2];
+    float sc = b2 > bm * bm ? bm / sqrtf(b2) : 1.0f;
+    f->bias = fv_make(b[0] * sc, b[1] * sc, b[2] * sc);
 }
 
 static qt_vec3_t calib_acc(const qt_fusion_settings_t *s, qt_vec3_t a)
@@ -193,7 +241,14 @@ static void rest_step(qt_fusion_t *f, qt_vec3_t g, qt_vec3_t a, float dt)
     int still = fv_dot(dg, dg) < s->rest_gyro * s->rest_gyro && fv_dot(da, da) < s->rest_acc * s->rest_acc &&
                 fv_dot(f->rest_g, f->rest_g) < s->bias_max * s->bias_max;
     f->rest_t = still ? f->rest_t + dt : 0;
-    if (f->rest_t >= s->rest_time) f->bias = fv_add(f->bias, fv_scale(fv_sub(f->rest_g, f->bias), kr)), f->rest_n++;
+    if (f->rest_t >= s->rest_time) {
+        /* at rest the low-passed gyro is the bias; its samples overlap the low-pass's memory,
+         * so one in rest_tau / dt is independent: the noise is scaled up by that */
+        static const float I3[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+        float y[3] = {f->rest_g.x, f->rest_g.y, f->rest_g.z}, r = s->bias_sigma_rest * s->bias_sigma_rest / kr;
+        for (int i = 0; i < 3; i++) bias_update(f, I3[i], y[i], r);
+        f->rest_n++;
+    }
 }
 
 /* The correction step, every corr_every samples, on the window's means. */
@@ -209,12 +264,13 @@ static void correct(qt_fusion_t *f, const qt_vec3_t *mag)
     if (dq.w < 0) dq = fq_neg(dq);
     qt_vec3_t gmean = fv_add(fv_make(2 * dq.x / dt, 2 * dq.y / dt, 2 * dq.z / dt), f->bias);
     f->q_win = f->q_gyr;
-    /* at rest the inertial frame does not turn against the body: the inertial-frame mean
-     * serves the rest test as well as the body-frame one (gyro mode keeps a body sum) */
-    qt_vec3_t ai = fv_scale(f->mode == QT_FUSION_GYRO ? f->ab_sum : f->acc_sum, inv);
-    float as = ai.x + ai.y + ai.z + (mag ? mag->x + mag->y + mag->z : 0);
+    /* rest is judged on the body-frame mean: the inertial frame turns against a resting body
+     * at the bias's rate (7 deg/s from an uncalibrated MPU-6050 moves gravity there by 0.6
+     * m/s^2 within the rest low-pass's lag) */
+    qt_vec3_t ab = fv_scale(f->ab_sum, inv), ai = f->mode == QT_FUSION_GYRO ? ab : fv_scale(f->acc_sum, inv);
+    float as = ai.x + ai.y + ai.z + ab.x + (mag ? mag->x + mag->y + mag->z : 0);
     int ok = as - as == 0;
-    if (ok && used > 0 && !impact) rest_step(f, gmean, ai, dt);
+    if (ok && used > 0 && !impact) rest_step(f, gmean, ab, dt);
     else if (ok) f->rest_t = 0; /* a zero, saturated or impact sample is no rest */
     else f->bad_windows++;
     f->acc_sum = f->ab_sum = fv_make(0, 0, 0), f->sum_n = 0, f->sum_out = 0, f->sum_dt = 0;
@@ -235,13 +291,30 @@ static void correct(qt_fusion_t *f, const qt_vec3_t *mag)
     /* the heading correction is not fed to the bias: a magnetic disturbance that slips
      * through would turn into a gyro bias */
     if (f->mode == QT_FUSION_9D && mag) (void)mag_step(f, *mag, dt);
-    /* motion bias: a bias error b turns q_gyr by b dt, which the corrections undo; the
-     * corrections, taken back into the body frame, estimate -b (slowly, through the lag) */
+    /* motion bias (after VQF): a bias error e turns q_gyr by e dt in the body frame, which the
+     * inclination corrections undo through the accelerometer's low-pass: corr / dt =
+     * LP(R (b_hat - b)) in E' (rows x, y; R = body -> E'). So LP(R b_hat) - corr / dt measures
+     * LP(R) b, with the low-pass the accelerometer's (the measurement's lag modelled, not
+     * ignored). Not at rest (the rest measures it better), and not while aligning. */
+    bias_predict(f, dt);
     if (f->rest_t < s->rest_time && (float)f->nc * dt > 2 * s->tau_acc) {
-        qt_vec3_t cb = fq_rotate(fq_conj(fq_mul(f->q_acc, f->q_gyr)), corr); /* E' -> body */
-        f->bias = fv_sub(f->bias, fv_scale(cb, 1.0f / s->tau_bias));
-        float b2 = fv_dot(f->bias, f->bias);
-        if (b2 > s->bias_max * s->bias_max) f->bias = fv_scale(f->bias, s->bias_max / sqrtf(b2));
+        qt_quat_t qr = fq_mul(f->q_acc, f->q_gyr);
+        qt_vec3_t ex = fq_rotate(fq_conj(qr), fv_make(1, 0, 0)), ey = fq_rotate(fq_conj(qr), fv_make(0, 1, 0));
+        qt_vec3_t b = f->bias;
+        float in[8] = {ex.x, ex.y, ex.z, ey.x, ey.y, ey.z, fv_dot(ex, b), fv_dot(ey, b)}, out[8];
+        for (int k = 0; k < 8; k++) {
+            if (!f->lpR_on) f->lpR_x[k][0] = f->lpR_x[k][1] = f->lpR_y[k][0] = f->lpR_y[k][1] = in[k];
+            out[k] = (float)(f->lp_b[0] * in[k] + f->lp_b[1] * f->lpR_x[k][0] + f->lp_b[2] * f->lpR_x[k][1] -
+                             f->lp_a[0] * f->lpR_y[k][0] - f->lp_a[1] * f->lpR_y[k][1]);
+            f->lpR_x[k][1] = f->lpR_x[k][0], f->lpR_x[k][0] = in[k];
+            f->lpR_y[k][1] = f->lpR_y[k][0], f->lpR_y[k][0] = out[k];
+        }
+        f->lpR_on = 1;
+        float hx[3] = {out[0], out[1], out[2]}, hy[3] = {out[3], out[4], out[5]}, r = s->bias_sigma_motion * s->bias_sigma_motion;
+        bias_update(f, hx, out[6] - corr.x / dt, r);
+        bias_update(f, hy, out[7] - corr.y / dt, r);
+    } else {
+        f->lpR_on = 0; /* started afresh after a rest */
     }
 }
 
@@ -263,7 +336,7 @@ int qt_fusion_update(qt_fusion_t *f, qt_vec3_t gyr, qt_vec3_t acc, const qt_vec3
     f->n++;
 
     /* the hot path is written out in scalars: per sample it is all the filter does */
-    if (f->mode == QT_FUSION_GYRO) f->ab_sum.x += acc.x, f->ab_sum.y += acc.y, f->ab_sum.z += acc.z;
+    if (f->mode == QT_FUSION_GYRO || usable(f, acc)) f->ab_sum.x += acc.x, f->ab_sum.y += acc.y, f->ab_sum.z += acc.z;
 
     /* Tait: q_gyr = q_gyr exp((w - b) dt / 2) by its series (|w dt| << 1) */
     float h = dt * 0.5f;

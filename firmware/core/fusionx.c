@@ -33,6 +33,8 @@ void qt_fusionx_defaults(qt_fusionx_settings_t *s)
     s->gyro_max_q24 = 70 << 24;
     s->mag_calib_q16[3] = s->mag_calib_q16[7] = s->mag_calib_q16[11] = 65536;
     s->acc_scale_q30[0] = s->acc_scale_q30[1] = s->acc_scale_q30[2] = 1 << 30;
+    s->bias_var0_q32 = 171798692, s->bias_drift2_q32 = 4295;
+    s->bias_var_rest_q32 = 107374, s->bias_var_motion_q32 = 42949673;
 }
 
 void qt_fusionx_init(qt_fusionx_t *f, qt_fusion_mode_t mode, const qt_fusionx_settings_t *s)
@@ -43,6 +45,8 @@ void qt_fusionx_init(qt_fusionx_t *f, qt_fusion_mode_t mode, const qt_fusionx_se
     f->mode = mode;
     f->q_gyr = f->q_acc = f->q_mag = f->q_win = qt_qfix_identity();
     for (int i = 0; i < 3; i++) f->bias[i] = f->set.gyro_bias_q24[i];
+    int cal = f->bias[0] || f->bias[1] || f->bias[2];
+    f->bias_P[0] = f->bias_P[1] = f->bias_P[2] = cal ? f->set.bias_var_rest_q32 : f->set.bias_var0_q32;
 }
 
 /* the accelerometer calibration, scale (raw - offset), Q16.16 */
@@ -77,15 +81,50 @@ static void lp_design(qt_fusionx_t *f, uint32_t dt_us)
 }
 
 /* x, y: Q16.24 in int64 */
-static int64_t lp_step(qt_fusionx_t *f, int c, int64_t x)
+static int64_t lp_run(const qt_fusionx_t *f, int64_t xs[2], int64_t ys[2], int64_t x)
 {
-    int64_t y = qt_fix_rshr(qt_fix_mul64x(f->lp_b[0], x) + qt_fix_mul64x(f->lp_b[1], f->lp_x[c][0]) +
-                         qt_fix_mul64x(f->lp_b[2], f->lp_x[c][1]) - qt_fix_mul64x(f->lp_a[0], f->lp_y[c][0]) -
-                         qt_fix_mul64x(f->lp_a[1], f->lp_y[c][1]),
+    int64_t y = qt_fix_rshr(qt_fix_mul64x(f->lp_b[0], x) + qt_fix_mul64x(f->lp_b[1], xs[0]) +
+                         qt_fix_mul64x(f->lp_b[2], xs[1]) - qt_fix_mul64x(f->lp_a[0], ys[0]) -
+                         qt_fix_mul64x(f->lp_a[1], ys[1]),
                      30);
-    f->lp_x[c][1] = f->lp_x[c][0], f->lp_x[c][0] = x;
-    f->lp_y[c][1] = f->lp_y[c][0], f->lp_y[c][0] = y;
+    xs[1] = xs[0], xs[0] = x;
+    ys[1] = ys[0], ys[0] = y;
     return y;
+}
+static int64_t lp_step(qt_fusionx_t *f, int c, int64_t x) { return lp_run(f, f->lp_x[c], f->lp_y[c], x); }
+
+/* ---- the bias's Kalman filter (the float path's, fusion.c): b Q24, P Q32, h Q30 ---- */
+static void bias_predict_x(qt_fusionx_t *f, uint32_t dt_us)
+{
+    int64_t q = divr((int64_t)f->set.bias_drift2_q32 * dt_us, 1000000), cap = f->set.bias_var0_q32;
+    for (int i = 0; i < 3; i++) f->bias_P[i] = f->bias_P[i] + q > cap ? cap : f->bias_P[i] + q;
+}
+
+static void bias_update_x(qt_fusionx_t *f, const int64_t h[3], int64_t y, int64_t r)
+{
+    const int64_t *p = f->bias_P;
+    int64_t P[3][3] = {{p[0], p[3], p[4]}, {p[3], p[1], p[5]}, {p[4], p[5], p[2]}}, Ph[3], b[3];
+    for (int i = 0; i < 3; i++) Ph[i] = qt_fix_rshr(P[i][0] * h[0] + P[i][1] * h[1] + P[i][2] * h[2], 30);
+    int64_t S = qt_fix_rshr(h[0] * Ph[0] + h[1] * Ph[1] + h[2] * Ph[2], 30) + r;
+    int64_t inn = y - qt_fix_rshr(h[0] * f->bias[0] + h[1] * f->bias[1] + h[2] * f->bias[2], 30);
+    if (S <= 0) return;
+    int64_t b2 = 0;
+    for (int i = 0; i < 3; i++) {
+        int64_t k = divr(Ph[i] * ONE30, S); /* Q30 */
+        b[i] = f->bias[i] + qt_fix_rshr(k * inn, 30);
+        for (int j = 0; j < 3; j++) P[i][j] -= qt_fix_rshr(k * Ph[j], 30);
+        if (P[i][i] < 1) P[i][i] = 1;
+        b2 += b[i] * b[i];
+    }
+    int64_t bm = f->set.bias_max_q24;
+    if (b2 > bm * bm) {
+        int64_t nb = isqrt64((uint64_t)b2);
+        for (int i = 0; i < 3; i++) b[i] = divr(b[i] * bm, nb);
+    }
+    for (int i = 0; i < 3; i++) f->bias[i] = qt_fix_sat32(b[i]);
+    int64_t *o = f->bias_P;
+    o[0] = P[0][0], o[1] = P[1][1], o[2] = P[2][2];
+    o[3] = (P[0][1] + P[1][0]) / 2, o[4] = (P[0][2] + P[2][0]) / 2, o[5] = (P[1][2] + P[2][1]) / 2;
 }
 
 static qt_vfix_t calib_mag(const qt_fusionx_settings_t *s, const int32_t *m)
@@ -197,9 +236,16 @@ static void rest_step(qt_fusionx_t *f, const int64_t g[3], const int64_t a[3], u
     int still = dg2 < (int64_t)s->rest_gyro_q24 * s->rest_gyro_q24 && da2 < (int64_t)s->rest_acc_q16 * s->rest_acc_q16 &&
                 rg2 < (int64_t)s->bias_max_q24 * s->bias_max_q24;
     f->rest_us = still ? f->rest_us + dt_us : 0;
-    if (f->rest_us >= s->rest_time_us) f->rest_n++;
-    if (f->rest_us >= s->rest_time_us)
-        for (int i = 0; i < 3; i++) f->bias[i] = (int32_t)(f->bias[i] + mul30(f->rest_g[i] - f->bias[i], kr));
+    if (f->rest_us >= s->rest_time_us) {
+        /* the low-passed gyro measures the bias; one in rest_tau / dt of its values is independent */
+        int64_t r = divr((int64_t)s->bias_var_rest_q32 * ONE30, kr > 0 ? kr : 1);
+        for (int i = 0; i < 3; i++) {
+            int64_t h[3] = {0, 0, 0};
+            h[i] = ONE30;
+            bias_update_x(f, h, f->rest_g[i], r);
+        }
+        f->rest_n++;
+    }
 }
 
 static void mag_step(qt_fusionx_t *f, const int32_t *mag, uint32_t dt_us)
@@ -251,9 +297,12 @@ static void correct(qt_fusionx_t *f, const int32_t *mag)
     int64_t gmean[3] = {divr((int64_t)dq.x * 31250, dt) + f->bias[0], divr((int64_t)dq.y * 31250, dt) + f->bias[1],
                         divr((int64_t)dq.z * 31250, dt) + f->bias[2]}; /* Q30 * 2e6/dt >> 6 = * 31250 / dt */
     f->q_win = f->q_gyr;
-    int64_t ai[3];
-    for (int i = 0; i < 3; i++) ai[i] = n > 0 ? divr(f->mode == QT_FUSION_GYRO ? f->ab_sum[i] : f->acc_sum[i], n) : 0; /* Q16 */
-    if (n > 0 && !impact) rest_step(f, gmean, ai, dt);
+    int64_t ai[3], ab[3]; /* rest on the body-frame mean, as the float path (the inertial frame turns at the bias) */
+    for (int i = 0; i < 3; i++) {
+        ab[i] = n > 0 ? divr(f->ab_sum[i], n) : 0; /* Q16 */
+        ai[i] = f->mode == QT_FUSION_GYRO ? ab[i] : n > 0 ? divr(f->acc_sum[i], n) : 0;
+    }
+    if (n > 0 && !impact) rest_step(f, gmean, ab, dt);
     else f->rest_us = 0; /* a zero, saturated or impact sample is no rest */
     for (int i = 0; i < 3; i++) f->acc_sum[i] = f->ab_sum[i] = 0;
     f->sum_n = 0, f->sum_out = 0, f->sum_us = 0;
@@ -276,21 +325,29 @@ static void correct(qt_fusionx_t *f, const int32_t *mag)
         corr[0] = 2 * (int64_t)qc.x, corr[1] = 2 * (int64_t)qc.y;
     }
     if (f->mode == QT_FUSION_9D && mag) mag_step(f, mag, dt);
+    bias_predict_x(f, dt);
     if (f->rest_us < s->rest_time_us && (int64_t)f->nc * dt > 2 * (int64_t)s->tau_acc_us) {
-        qt_vfix_t c30 = {qt_fix_sat32(corr[0]), qt_fix_sat32(corr[1]), 0};
-        qt_vfix_t cb = qt_qfix_rotate(qt_qfix_conj(qt_qfix_mul(f->q_acc, f->q_gyr)), c30);
-        /* bias (Q24 rad/s) -= cb (Q30 rad) / tau (s) */
-        int64_t b2 = 0;
-        int32_t cv[3] = {cb.x, cb.y, cb.z};
-        for (int i = 0; i < 3; i++) {
-            f->bias[i] = (int32_t)(f->bias[i] - divr((int64_t)cv[i] * 15625, s->tau_bias_us)); /* * 1e6 / 2^6 */
-            b2 += (int64_t)f->bias[i] * f->bias[i];
+        /* motion bias: LP(R b_hat) - corr / dt measures LP(R) b (fusion.c) */
+        qt_qfix_t qr = qt_qfix_conj(qt_qfix_mul(f->q_acc, f->q_gyr));
+        qt_vfix_t ex = qt_qfix_rotate(qr, (qt_vfix_t){(int32_t)ONE30, 0, 0}), ey = qt_qfix_rotate(qr, (qt_vfix_t){0, (int32_t)ONE30, 0});
+        int64_t in[8] = {ex.x, ex.y, ex.z, ey.x, ey.y, ey.z, 0, 0}, out[8];
+        for (int i = 0; i < 3; i++) in[6] += (int64_t)in[i] * f->bias[i], in[7] += (int64_t)in[3 + i] * f->bias[i];
+        in[6] = qt_fix_rshr(in[6], 24), in[7] = qt_fix_rshr(in[7], 24); /* Q30 rad/s (|b| < 2) */
+        for (int k = 0; k < 8; k++) {
+            if (!f->lpR_on) f->lpR_x[k][0] = f->lpR_x[k][1] = f->lpR_y[k][0] = f->lpR_y[k][1] = in[k];
+            out[k] = lp_run(f, f->lpR_x[k], f->lpR_y[k], in[k]);
         }
-        int64_t bm = s->bias_max_q24;
-        if (b2 > bm * bm) {
-            int64_t nb = isqrt64((uint64_t)b2);
-            for (int i = 0; i < 3; i++) f->bias[i] = (int32_t)divr((int64_t)f->bias[i] * bm, nb);
-        }
+        f->lpR_on = 1;
+        /* Q30 throughout: the recursion's poles near 1 amplify its rounding, so the states keep
+         * 30 fractional bits (every value fits 32 bits, as qt_fix_mul64x wants) */
+        int64_t hx[3] = {out[0], out[1], out[2]}, hy[3] = {out[3], out[4], out[5]};
+        out[6] = qt_fix_rshr(out[6], 6), out[7] = qt_fix_rshr(out[7], 6); /* Q24 */
+        /* corr (Q30 rad) / dt -> Q24 rad/s: * 1e6 / dt >> 6 */
+        int64_t cx = divr(corr[0] * 15625, dt), cy = divr(corr[1] * 15625, dt);
+        bias_update_x(f, hx, out[6] - cx, s->bias_var_motion_q32);
+        bias_update_x(f, hy, out[7] - cy, s->bias_var_motion_q32);
+    } else {
+        f->lpR_on = 0;
     }
 }
 
@@ -309,7 +366,7 @@ int qt_fusionx_update(qt_fusionx_t *f, const int32_t gyr[3], const int32_t raw_a
         f->q_win = f->q_gyr;
     }
     f->n++;
-    if (f->mode == QT_FUSION_GYRO)
+    if (f->mode == QT_FUSION_GYRO || usable_x(s, acc))
         for (int i = 0; i < 3; i++) f->ab_sum[i] += acc[i];
     /* Tait: the same second-order series as the float path, half-angle vector in Q30 */
     int64_t w[3];

@@ -37,7 +37,15 @@ typedef enum { QT_FUSION_GYRO = 0, QT_FUSION_6D, QT_FUSION_9D } qt_fusion_mode_t
 typedef struct {
     float tau_acc;          /* s, low-pass of the inertial-frame accelerometer (3) */
     float tau_mag;          /* s, heading correction time constant (9) */
-    float tau_bias;         /* s, time constant of the motion bias estimate (60) */
+    float tau_bias;         /* s, time constant of the motion bias estimate (60; the fixed path) */
+    /* the float path's bias is a Kalman estimate (after VQF): a random walk with this prior
+     * and drift, measured at rest (the low-passed gyro) and in motion (the inclination
+     * corrections it causes, through the same low-pass as the accelerometer) */
+    float bias_sigma0;      /* rad/s, prior std of each component at the start (0.2 = 11 deg/s) */
+    float bias_drift;       /* rad/s per sqrt(s), how fast the bias may wander (0.001) */
+    float bias_sigma_rest;  /* rad/s, noise of the rest measurement (0.005) */
+    float bias_sigma_motion; /* rad/s, noise of the motion measurement (0.1: linear accelerations
+                               steer the corrections too, correlated over the low-pass) */
     float bias_max;         /* rad/s, largest bias believed (0.35 = 20 deg/s) */
     float rest_gyro;        /* rad/s, rest: gyro within this of its low-pass (0.035 = 2 deg/s) */
     float rest_acc;         /* m/s^2, rest: accelerometer within this of its low-pass (0.5) */
@@ -68,6 +76,10 @@ typedef struct {
     int started;
     qt_quat_t q_gyr, q_acc, q_mag;
     qt_vec3_t bias;              /* rad/s */
+    float bias_P[6];             /* its covariance, (rad/s)^2: xx, yy, zz, xy, xz, yz */
+    double lpR_x[8][2], lpR_y[8][2]; /* low-passed rows x, y of body -> E' (6) and of R bias (2);
+                                       float: a measurement matrix needs no more */
+    int lpR_on;                  /* those low-passes started */
     /* second-order Butterworth low-pass of the inertial-frame accelerometer */
     /* double: with the cut-off this far below the correction rate the poles sit at 0.99, and
      * float rounding in the recursion would be amplified ~10^4 times (it runs at 25 Hz) */
@@ -128,6 +140,11 @@ typedef struct {
     int32_t acc_offset_q16[3];  /* m/s^2, Q16.16 (0) */
     int32_t acc_scale_q30[3];   /* Q2.30 (1): a = scale (raw - offset) */
     int32_t gyro_bias_q24[3];   /* rad/s, Q7.24: the bias known at the start (0) */
+    /* the bias's Kalman filter, variances in (rad/s)^2 Q0.32 (as the float path's sigmas) */
+    int32_t bias_var0_q32;       /* prior, 0.2^2 (171798692) */
+    int32_t bias_drift2_q32;     /* growth per second, 0.001^2 (4295) */
+    int32_t bias_var_rest_q32;   /* rest measurement, 0.005^2 (107374) */
+    int32_t bias_var_motion_q32; /* motion measurement, 0.1^2 (42949673) */
 } qt_fusionx_settings_t;
 
 typedef struct {
@@ -136,6 +153,9 @@ typedef struct {
     int started;
     qt_qfix_t q_gyr, q_acc, q_mag, q_win;  /* Q1.30 */
     int32_t bias[3];                       /* rad/s, Q7.24 */
+    int64_t bias_P[6];                     /* its covariance, (rad/s)^2 Q0.32: xx, yy, zz, xy, xz, yz */
+    int64_t lpR_x[8][2], lpR_y[8][2];      /* the float path's lpR, Q30 */
+    int lpR_on;
     int32_t lp_b[3], lp_a[2];              /* Q2.30 */
     uint32_t lp_dt_us;
     int64_t lp_x[3][2], lp_y[3][2];        /* m/s^2, Q.24 */
