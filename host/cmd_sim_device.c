@@ -22,7 +22,7 @@
 static const char help[] =
     "usage: qtrack sim-device start SCENARIO [--name NAME] [--speed X] [--rate HZ] [--seed N]\n"
     "                                [--noise PROFILE] [--duration S] [--rest-start S] [--fixed]\n"
-    "                                [--start-paused]\n"
+    "                                [--start-paused] [--hard-iron x,y,z]\n"
     "       qtrack sim-device stop [NAME]\n"
     "       qtrack sim-device list\n"
     "\n"
@@ -33,13 +33,14 @@ static const char help[] =
     "NAME defaults to the scenario's name; sim:NAME with options (sim:shoulder,--seed=2) is\n"
     "always a one-shot board for one command. --fixed runs the integer firmware path;\n"
     "--rest-start S lies still for S seconds first (powered up on a table); --start-paused\n"
-    "holds the scenario until the first tool sets its settings (stream, config, calibrate).\n"
+    "holds the scenario until the first tool sets its settings (stream, config, calibrate);\n"
+    "--hard-iron puts iron near its magnetometer (uT), for qtrack calibrate --mag.\n"
     "The boards live in $XDG_RUNTIME_DIR/qtrack (else /tmp/qtrack-UID): NAME.pid, NAME.pty (the\n"
     "board's terminal, also serial:PATH), NAME.log.\n";
 
 static int start(int argc, char **argv)
 {
-    const char *name = NULL, *noise = NULL, *pos[1] = {NULL};
+    const char *name = NULL, *noise = NULL, *pos[1] = {NULL}, *hard = NULL;
     double speed = 1, rate = 100, dur = 0, rest = 0;
     uint64_t seed = 1;
     int fixed = 0, np = 0, paused = 0;
@@ -47,7 +48,8 @@ static int start(int argc, char **argv)
                                HOST_NUM("--rate", &rate, 1, 4000), HOST_U64("--seed", &seed),
                                HOST_STR("--noise", NULL, &noise), HOST_NUM_GT("--duration", &dur, 0, 1e7),
                                HOST_FLAG("--fixed", NULL, &fixed), HOST_NUM("--rest-start", &rest, 0, 1e6),
-                               HOST_FLAG("--start-paused", NULL, &paused), HOST_OPT_END};
+                               HOST_FLAG("--start-paused", NULL, &paused), HOST_STR("--hard-iron", NULL, &hard),
+                               HOST_OPT_END};
     host_cmd_t c = {.cmd = "sim-device start", .help = help, .opts = opts, .pos = pos, .pos_max = 1, .npos = &np};
     int prc = host_opt_parse(&c, argc, argv);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
@@ -82,7 +84,7 @@ static int start(int argc, char **argv)
     snprintf(rs, sizeof rs, "%.9g", rest);
     snprintf(sp, sizeof sp, "%.9g", speed), snprintf(rt, sizeof rt, "%.9g", rate);
     snprintf(sd, sizeof sd, "%llu", (unsigned long long)seed), snprintf(du, sizeof du, "%.9g", dur);
-    char *bargv[20];
+    char *bargv[24];
     int n = 0;
     bargv[n++] = board, bargv[n++] = (char *)pos[0], bargv[n++] = "--listen", bargv[n++] = pty;
     bargv[n++] = "--speed", bargv[n++] = sp, bargv[n++] = "--rate", bargv[n++] = rt;
@@ -91,6 +93,7 @@ static int start(int argc, char **argv)
     if (dur > 0) bargv[n++] = "--duration", bargv[n++] = du;
     if (rest > 0) bargv[n++] = "--rest-start", bargv[n++] = rs;
     if (paused) bargv[n++] = "--start-paused";
+    if (hard) bargv[n++] = "--hard-iron", bargv[n++] = (char *)hard;
     bargv[n] = NULL;
     (void)unlink(pty);
     pid_t pid = fork();

@@ -162,9 +162,11 @@ static const char usage[] =
     "usage: qtrack-sim-board SCENARIO | replay FILE.csv [--rate HZ] [--duration S] [--seed N] [--noise PROFILE]\n"
     "                        [--start-paused] [--realtime | --speed X] [--nan-at S] [--gap-at S] [--sat-at S]\n"
     "                        [--imu-out FILE | --imu-in FILE] [--trace FILE] [--rest-start S]\n"
+    "                        [--hard-iron x,y,z] [--soft-iron m11,...,m33] [--mode gyro|6d|9d]\n"
     "The firmware on the simulator; the link is stdin/stdout, COBS frames (docs/protocol.md).\n"
     "--start-paused waits for a CONFIG feature report (or the end of input) before sampling;\n"
     "--realtime paces the samples at their rate, --speed X at X times it;\n"
+    "--hard-iron, --soft-iron put iron near its magnetometer (uT, as qtrack sim);\n"
     "--rest-start S lies still in the first pose for S seconds first (a board powered up on a table);\n"
     "--nan-at, --gap-at, --sat-at inject 50 ms of NaN readings, lost samples or saturation;\n"
     "--imu-out records the IMU samples (44-byte records, firmware/app/app.h), --imu-in replays\n"
@@ -206,6 +208,9 @@ int main(int argc, char **argv)
     int paused = 0;
     double speed = 0; /* 0: as fast as possible; else times real time */
     double rest = 0;  /* s still before the scenario (a device powered up on a table) */
+    double hard[3] = {0}, soft[9];
+    const char *mode = "9d";
+    int nhard = 0, nsoft = 0;
     B.seed = 1, B.nan_at = B.gap_at = B.sat_at = -1;
     B.prof = sim_noise_find("icm42688");
     const char *trace = NULL, *imu_in = NULL, *imu_out = NULL, *noise = NULL, *listen_path = NULL;
@@ -217,7 +222,8 @@ int main(int argc, char **argv)
                                HOST_NUM("--sat-at", &B.sat_at, 0, 1e7), HOST_STR("--trace", NULL, &trace),
                                HOST_STR("--imu-in", NULL, &imu_in), HOST_STR("--imu-out", NULL, &imu_out),
                                HOST_STR("--noise", NULL, &noise), HOST_STR("--listen", NULL, &listen_path),
-                               HOST_NUM("--rest-start", &rest, 0, 1e6), HOST_OPT_END};
+                               HOST_NUM("--rest-start", &rest, 0, 1e6), HOST_LIST("--hard-iron", hard, 3, 3, &nhard),
+                               HOST_LIST("--soft-iron", soft, 9, 9, &nsoft), HOST_STR("--mode", NULL, &mode), HOST_OPT_END};
     host_cmd_t cmd = {.prog = "qtrack-sim-board", .help = usage, .opts = opts};
     int prc = host_opt_parse(&cmd, argc - 1, argv + 1);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
@@ -270,10 +276,19 @@ int main(int argc, char **argv)
         return 2;
     }
     sim_mag_env_default(&B.env);
+    for (int i = 0; i < 3; i++) B.env.hard[i] = hard[i];
+    if (nsoft)
+        for (int k = 0; k < 9; k++) B.env.soft[k / 3][k % 3] = soft[k];
     B.sc->rest = rest, dur += rest;
     B.rate = rate, B.dur = dur;
     sim_sensor_init(&B.sen, B.prof, &B.env, rate, B.seed);
-    const qt_proto_config_t c0 = {(uint16_t)rate, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY};
+    int md = !strcmp(mode, "gyro") ? QT_PROTO_MODE_GYRO : !strcmp(mode, "6d") ? QT_PROTO_MODE_6D
+                                                       : !strcmp(mode, "9d") ? QT_PROTO_MODE_9D : -1;
+    if (md < 0) {
+        fprintf(stderr, "qtrack-sim-board: --mode %s: gyro, 6d or 9d\n", mode);
+        return 2;
+    }
+    const qt_proto_config_t c0 = {(uint16_t)rate, (uint8_t)md, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY};
     app_init(&app, &c0);
     /* a host that closes the link (SIGPIPE) or stops the board (SIGTERM) ends the run
      * between samples, with the recording and the trace complete */

@@ -29,6 +29,9 @@ add_test(NAME host_sim_device
 set_tests_properties(host_sim_device PROPERTIES TIMEOUT 300)
 
 # quaternion frames along curves against closed forms
+add_test(NAME host_calibration
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_calibration.py $<TARGET_FILE:qtrack>
+                 $<TARGET_FILE:qtrack-sim-board>)
 add_test(NAME host_cli_frame
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_frame.py $<TARGET_FILE:qtrack>)
 
