@@ -270,13 +270,22 @@ static void correct(qt_fusion_t *f, const qt_vec3_t *mag)
     qt_vec3_t ab = fv_scale(f->ab_sum, inv), ai = f->mode == QT_FUSION_GYRO ? ab : fv_scale(f->acc_sum, inv);
     float as = ai.x + ai.y + ai.z + ab.x + (mag ? mag->x + mag->y + mag->z : 0);
     int ok = as - as == 0;
+    float was = f->rest_t;
     if (ok && used > 0 && !impact) rest_step(f, gmean, ab, dt);
     else if (ok) f->rest_t = 0; /* a zero, saturated or impact sample is no rest */
     else f->bad_windows++;
+    /* a rest just established: the window's mean is gravity and the bias is known, so the
+     * low-pass restarts there (what drifted before, at the unknown bias, is dropped at once
+     * instead of over tau_acc) */
+    int settled = was < s->rest_time && f->rest_t >= s->rest_time;
     f->acc_sum = f->ab_sum = fv_make(0, 0, 0), f->sum_n = 0, f->sum_out = 0, f->sum_dt = 0;
     if (f->mode == QT_FUSION_GYRO || !ok || used == 0) return; /* nothing to steer by: the low-pass holds */
     if (!f->started) start(f, ai, dt); /* the first usable window aligns at once */
     if (fabsf(dt - f->lp_dt) > 0.1f * f->lp_dt) lp_design(f, dt);
+    if (settled) {
+        double a[3] = {ai.x, ai.y, ai.z};
+        for (int c = 0; c < 3; c++) f->lp_x[c][0] = f->lp_x[c][1] = f->lp_y[c][0] = f->lp_y[c][1] = a[c];
+    }
     f->acc_lp = fv_make(lp_step(f, 0, ai.x), lp_step(f, 1, ai.y), lp_step(f, 2, ai.z));
     /* inclination: align the filtered vector with up */
     qt_vec3_t ae = fv_normalize(fq_rotate(f->q_acc, f->acc_lp));

@@ -302,8 +302,10 @@ static void correct(qt_fusionx_t *f, const int32_t *mag)
         ab[i] = n > 0 ? divr(f->ab_sum[i], n) : 0; /* Q16 */
         ai[i] = f->mode == QT_FUSION_GYRO ? ab[i] : n > 0 ? divr(f->acc_sum[i], n) : 0;
     }
+    uint32_t was = f->rest_us;
     if (n > 0 && !impact) rest_step(f, gmean, ab, dt);
     else f->rest_us = 0; /* a zero, saturated or impact sample is no rest */
+    int settled = was < s->rest_time_us && f->rest_us >= s->rest_time_us; /* the low-pass restarts (fusion.c) */
     for (int i = 0; i < 3; i++) f->acc_sum[i] = f->ab_sum[i] = 0;
     f->sum_n = 0, f->sum_out = 0, f->sum_us = 0;
     if (f->mode == QT_FUSION_GYRO || n == 0) return; /* nothing to steer by: the low-pass holds */
@@ -313,6 +315,8 @@ static void correct(qt_fusionx_t *f, const int32_t *mag)
     }
     uint32_t dd = dt > f->lp_dt_us ? dt - f->lp_dt_us : f->lp_dt_us - dt;
     if (10 * (uint64_t)dd > f->lp_dt_us) lp_design(f, dt);
+    if (settled)
+        for (int c = 0; c < 3; c++) f->lp_x[c][0] = f->lp_x[c][1] = f->lp_y[c][0] = f->lp_y[c][1] = ai[c] * 256;
     int64_t lp[3];
     for (int i = 0; i < 3; i++) lp[i] = lp_step(f, i, ai[i] * 256); /* Q24 */
     qt_vfix_t l16 = {qt_fix_sat32(qt_fix_rshr(lp[0], 8)), qt_fix_sat32(qt_fix_rshr(lp[1], 8)), qt_fix_sat32(qt_fix_rshr(lp[2], 8))};

@@ -67,6 +67,41 @@ def fusion(build, bench):
     print("  (the plain integrator, exp scheme: see the table above)")
 
 
+def calibration(build):
+    """Each noise profile's orientation error before and after calibration: the shoulder
+    scenario, 10 minutes at 100 Hz, fused as the device fuses it (qtrack fuse is the device's
+    code, raw logs replay it to the report's resolution: test_calibration)."""
+    print("\n== Calibration: shoulder, 10 min at 100 Hz, RMSE deg (worst inclination) ==")
+    print("  %-9s %-34s %-22s %-22s" % ("profile", "uncalibrated, moving from t = 0", "5 s rest at power-up",
+                                        "+ calibrate-acc"))
+    print("  %-9s %-16s %-17s %-22s %-22s" % ("", "whole", "after 60 s", "incl / 9D total", "incl / 9D total"))
+    tmp = tempfile.mkdtemp(prefix="qtrack-bench-cal-")
+
+    def score(est, truth, since=0):
+        out = run_qt(build, "eval-orientation", est, truth, "--from", str(since))
+        m = re.search(r"inclination ([0-9.]+) deg\n", out)
+        t = re.search(r"RMSE total ([0-9.]+)", out)
+        w = re.search(r"worst total [0-9.]+ deg, inclination ([0-9.]+)", out)
+        return "%s / %s (%s)" % (m.group(1)[:4], t.group(1)[:4], w.group(1)[:4])
+
+    for prof in ["mpu6050", "icm42688", "bmi270", "lsm6dso"]:
+        cells = []
+        for rest in [0, 5]:
+            rec = os.path.join(tmp, "s%d.csv" % rest)
+            run_qt(build, "sim", "shoulder", "--noise", prof, "--duration", "600", "--rate", "100",
+                   "--rest-start", str(rest), "-o", rec)
+            est = os.path.join(tmp, "e.csv")
+            run_qt(build, "fuse", rec, "-o", est)
+            cells += [score(est, rec), score(est, rec, 60)] if rest == 0 else [score(est, rec)]
+        six, acc = os.path.join(tmp, "six.csv"), os.path.join(tmp, "acc.txt")
+        run_qt(build, "sim", "six-face", "--noise", prof, "--rate", "100", "-o", six)
+        run_qt(build, "calibrate-acc", six, "-o", acc)
+        run_qt(build, "fuse", rec, "--settings", acc, "-o", est)
+        cells.append(score(est, rec))
+        print("  %-9s %-16s %-17s %-22s %-22s" % (prof, *cells))
+    print("  (inclination / 9D total, worst inclination in brackets; the same sensor, seed 1, in every column)")
+
+
 def test_data(build):
     """The recordings of tests/data, unpacked into the build tree (as the data_unpack test does)."""
     here = os.path.dirname(os.path.abspath(__file__))
@@ -160,6 +195,7 @@ def main():
         print("  %-8s %10s %10s %10s" % (m, *row))
 
     fusion(a.build, bench)
+    calibration(a.build)
     limits(a.build, bench)
 
     print("\n== Portable core size (arm-none-eabi-size, MinSizeRel) ==")

@@ -27,8 +27,9 @@ def run(*args):
     return p.returncode, p.stdout, p.stderr
 
 
-COMMANDS = ["integrate", "sim", "sim-device", "fuse", "eval-orientation", "calibrate-mag", "learn", "check", "eval-limits", "list",
-            "info", "stream", "tare", "record", "upload", "frame", "plot", "flash", "descriptor", "demo"]
+COMMANDS = ["integrate", "sim", "sim-device", "fuse", "eval-orientation", "calibrate-gyro", "calibrate-acc", "calibrate-mag",
+            "calibrate", "learn", "check", "eval-limits", "list", "info", "stream", "tare", "config", "record", "upload",
+            "frame", "plot", "flash", "descriptor", "demo"]
 
 # the top-level help names them all, and each has its own page
 rc, top, _ = run("--help")
@@ -64,6 +65,10 @@ NUMERIC = [
     ("sim-device", ["start", "shoulder"], "--seed"), ("sim-device", ["start", "shoulder"], "--duration"),
     ("stream", [], "--stall"),
     ("descriptor", [], "--interface"),
+    ("sim", ["random"], "--rest-start"), ("sim-device", ["start", "shoulder"], "--rest-start"),
+    ("eval-orientation", ["a.csv", "b.csv"], "--from"),
+    ("calibrate-acc", ["x.csv"], "--gravity"), ("calibrate-gyro", ["x.csv"], "--still"),
+    ("calibrate", ["--acc"], "--timeout"), ("config", [], "--rate"),
 ]
 # every scenario's own options are numbers too
 rc, lst, _ = run("sim", "--list")
