@@ -253,9 +253,7 @@ int cmd_calibrate(int argc, char **argv)
     uint8_t rep[QT_PROTO_REPORT_LEN];
     qt_proto_config_t cf;
     qt_proto_calib_t cal;
-    if (host_link_get(l, QT_PROTO_ID_CONFIG, rep) || qt_proto_dec_config(rep, sizeof rep, &cf) ||
-        host_link_get(l, QT_PROTO_ID_CALIB, rep) || qt_proto_dec_calib(rep, sizeof rep, &cal)) {
-        fprintf(stderr, "qtrack calibrate: cannot read the device's settings: %s\n", host_link_error(l));
+    if (host_device_settings(l, "calibrate", &cf, &cal)) {
         host_link_close(l);
         return 1;
     }
@@ -371,19 +369,11 @@ int cmd_calibrate(int argc, char **argv)
         if (gone) {
             fprintf(stderr, "qtrack calibrate: the simulated board's scenario ended: not uploaded\n");
         } else {
-            qt_proto_enc_calib(&nc, rep);
-            int r = host_link_set(l, rep);
-            qt_proto_calib_t back;
-            if (r == 0 && host_link_get(l, QT_PROTO_ID_CALIB, rep) == 0 && qt_proto_dec_calib(rep, sizeof rep, &back) == 0 &&
-                !memcmp(back.gyro_bias, nc.gyro_bias, sizeof nc.gyro_bias) &&
-                !memcmp(back.acc_offset, nc.acc_offset, sizeof nc.acc_offset) &&
-                !memcmp(back.mag_soft, nc.mag_soft, sizeof nc.mag_soft) && back.parts == nc.parts) {
+            if (host_calib_set(l, &nc, msg, sizeof msg) == 0) {
                 printf("uploaded; the device applies it now:\n");
-                host_calib_print(stdout, &back, "  ");
+                host_calib_print(stdout, &nc, "  ");
             } else {
-                fprintf(stderr, "qtrack calibrate: the device %s the calibration: %s\n", r > 0 ? "refused" : "did not take",
-                        r > 0 && host_link_get(l, QT_PROTO_ID_CALIB, rep) == 0 && qt_proto_dec_calib(rep, sizeof rep, &back) == 0
-                            ? qt_err_str(back.last_error) : host_link_error(l));
+                fprintf(stderr, "qtrack calibrate: %s\n", msg);
                 rc = 1;
             }
         }

@@ -11,6 +11,7 @@
 #include "magcal.h"
 #include "opt.h"
 #include "qtrack/err.h"
+#include "stream.h"
 
 static const char config_help[] =
     "usage: qtrack config [-d DEVICE] [--rate HZ] [--mode gyro|6d|9d] [--mount AXES]\n"
@@ -104,9 +105,7 @@ int cmd_config(int argc, char **argv)
     uint8_t rep[QT_PROTO_REPORT_LEN];
     qt_proto_config_t cf;
     qt_proto_calib_t cal;
-    if (host_link_get(l, QT_PROTO_ID_CONFIG, rep) || qt_proto_dec_config(rep, sizeof rep, &cf) ||
-        host_link_get(l, QT_PROTO_ID_CALIB, rep) || qt_proto_dec_calib(rep, sizeof rep, &cal)) {
-        fprintf(stderr, "qtrack config: cannot read the device's settings: %s\n", host_link_error(l));
+    if (host_device_settings(l, "config", &cf, &cal)) {
         host_link_close(l);
         return 1;
     }
@@ -131,18 +130,12 @@ int cmd_config(int argc, char **argv)
             host_link_close(l);
             return 2;
         }
-        qt_proto_enc_calib(&nc, rep);
-        int r = host_link_set(l, rep);
-        qt_proto_calib_t st;
-        if (r > 0 && host_link_get(l, QT_PROTO_ID_CALIB, rep) == 0 && qt_proto_dec_calib(rep, sizeof rep, &st) == 0)
-            fprintf(stderr, "qtrack config: the device refused the calibration: %s (error %d); it keeps the one it had\n",
-                    qt_err_str(st.last_error), st.last_error);
-        else if (r) fprintf(stderr, "qtrack config: %s\n", r < 0 ? host_link_error(l) : "the device refused the calibration");
-        if (r) rc = 1;
+        if (host_calib_set(l, &nc, msg, sizeof msg)) {
+            fprintf(stderr, "qtrack config: %s\n", msg);
+            rc = 1;
+        }
     }
-    if (host_link_get(l, QT_PROTO_ID_CONFIG, rep) || qt_proto_dec_config(rep, sizeof rep, &cf) ||
-        host_link_get(l, QT_PROTO_ID_CALIB, rep) || qt_proto_dec_calib(rep, sizeof rep, &cal)) {
-        fprintf(stderr, "qtrack config: cannot read the settings back: %s\n", host_link_error(l));
+    if (host_device_settings(l, "config", &cf, &cal)) {
         rc = 1;
     } else {
         printf("rate %u Hz, mode %s, mount ", cf.rate_hz, host_mode_name(cf.mode));

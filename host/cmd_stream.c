@@ -61,10 +61,7 @@ static int set_stream(host_link_t *l, const char *cmd, uint8_t bits, uint8_t *ol
 {
     uint8_t rep[QT_PROTO_REPORT_LEN];
     qt_proto_config_t c;
-    if (host_link_get(l, QT_PROTO_ID_CONFIG, rep) || qt_proto_dec_config(rep, sizeof rep, &c)) {
-        fprintf(stderr, "qtrack %s: cannot read the device's settings: %s\n", cmd, host_link_error(l));
-        return 1;
-    }
+    if (host_device_settings(l, cmd, &c, NULL)) return 1;
     if (old) *old = c.stream;
     if (c.stream == bits) return 0;
     c.stream = bits;

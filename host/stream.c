@@ -209,3 +209,41 @@ int host_upload(host_link_t *l, const uint8_t *blob, uint32_t len, char *msg, si
     snprintf(msg, msglen, "%u bytes, CRC %08x read back", len, crc);
     return 0;
 }
+
+int host_device_settings(host_link_t *l, const char *cmd, qt_proto_config_t *cf, qt_proto_calib_t *cal)
+{
+    uint8_t rep[QT_PROTO_REPORT_LEN];
+    qt_proto_config_t c;
+    if (host_link_get(l, QT_PROTO_ID_CONFIG, rep) || qt_proto_dec_config(rep, sizeof rep, cf ? cf : &c) ||
+        (cal && (host_link_get(l, QT_PROTO_ID_CALIB, rep) || qt_proto_dec_calib(rep, sizeof rep, cal)))) {
+        fprintf(stderr, "qtrack %s: cannot read the device's settings: %s\n", cmd, host_link_error(l));
+        return QT_EIO;
+    }
+    return 0;
+}
+
+int host_calib_set(host_link_t *l, const qt_proto_calib_t *c, char *msg, size_t msglen)
+{
+    uint8_t rep[QT_PROTO_REPORT_LEN];
+    qt_proto_calib_t back;
+    qt_proto_enc_calib(c, rep);
+    int r = host_link_set(l, rep);
+    if (r < 0) {
+        snprintf(msg, msglen, "the device did not answer: %s", host_link_error(l));
+        return QT_EIO;
+    }
+    int got = host_link_get(l, QT_PROTO_ID_CALIB, rep) == 0 && qt_proto_dec_calib(rep, sizeof rep, &back) == 0;
+    if (r > 0) {
+        if (got) snprintf(msg, msglen, "the device refused the calibration: %s (error %d); it keeps the one it had",
+                          qt_err_str(back.last_error), back.last_error);
+        else snprintf(msg, msglen, "the device refused the calibration without saying why");
+        return QT_EINVAL;
+    }
+    if (!got || back.parts != c->parts || memcmp(back.gyro_bias, c->gyro_bias, sizeof c->gyro_bias) ||
+        memcmp(back.acc_offset, c->acc_offset, sizeof c->acc_offset) || memcmp(back.acc_scale, c->acc_scale, sizeof c->acc_scale) ||
+        memcmp(back.mag_hard, c->mag_hard, sizeof c->mag_hard) || memcmp(back.mag_soft, c->mag_soft, sizeof c->mag_soft)) {
+        snprintf(msg, msglen, "the calibration read back differs from the one sent");
+        return QT_EIO;
+    }
+    return 0;
+}

@@ -62,6 +62,12 @@ int host_stream_report(host_stream_t *s, const uint8_t *rep, host_sample_cb cb, 
  * since the last line (0 when none came). Call it as often as convenient. */
 void host_stream_status(host_stream_t *s, FILE *f);
 void host_stream_status_end(host_stream_t *s, FILE *f); /* ends a line left in place */
+/* The device's settings and calibration (GET CONFIG, CALIB; either may be NULL): 0, or
+ * QT_EIO after "qtrack CMD: cannot read the device's settings: why" on stderr. */
+int host_device_settings(host_link_t *l, const char *cmd, qt_proto_config_t *cf, qt_proto_calib_t *cal);
+/* Sets a calibration: 0 taken (and read back equal); QT_EINVAL refused (msg: the device's
+ * reason), QT_EIO no answer. */
+int host_calib_set(host_link_t *l, const qt_proto_calib_t *c, char *msg, size_t msglen);
 /* Uploads a model in chunks and reads its CRC back: 0; QT_EIO when the device does not answer,
  * QT_EINVAL when it refuses (msg names the step and the device's reason). */
 int host_upload(host_link_t *l, const uint8_t *blob, uint32_t len, char *msg, size_t msglen);
