@@ -77,8 +77,9 @@ typedef struct {
     qt_quat_t q_gyr, q_acc, q_mag;
     qt_vec3_t bias;              /* rad/s */
     float bias_P[6];             /* its covariance, (rad/s)^2: xx, yy, zz, xy, xz, yz */
-    double lpR_x[8][2], lpR_y[8][2]; /* low-passed rows x, y of body -> E' (6) and of R bias (2);
-                                       float: a measurement matrix needs no more */
+    double lpR_x[8][2], lpR_y[8][2]; /* low-passed rows x, y of body -> E' (6) and of R bias (2):
+                                        the recursion in double as the accelerometer's, its input
+                                        and output in float */
     int lpR_on;                  /* those low-passes started */
     /* second-order Butterworth low-pass of the inertial-frame accelerometer */
     /* double: with the cut-off this far below the correction rate the poles sit at 0.99, and
