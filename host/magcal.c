@@ -313,8 +313,9 @@ static const char magcal_help[] =
     "Fits the hard-iron offset and soft-iron matrix of the magnetometer from a recording\n"
     "(mx,my,mz, uT) in which the sensor was turned through all directions, away from iron:\n"
     "an ellipsoid by least squares, mapped back to a sphere of the same mean radius. Writes a\n"
-    "settings file (mag_hard, mag_soft) that `qtrack fuse --settings` reads (the firmware does\n"
-    "not read it yet: the device has no calibration store).\n";
+    "settings file (mag_hard, mag_soft) that `qtrack fuse --settings` reads and `qtrack config\n"
+    "--calib` uploads to a device (which applies it from then on and keeps it); `qtrack calibrate\n"
+    "--mag -d DEVICE` does both steps live.\n";
 
 int cmd_calibrate_mag(int argc, char **argv)
 {

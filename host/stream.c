@@ -107,6 +107,7 @@ int host_stream_report(host_stream_t *s, const uint8_t *rep, host_sample_cb cb, 
         hs.model = r.s[k].flags & QT_PROTO_F_MODEL ? 1 : 0;
         hs.margin = r.s[k].margin / 64.0;
         hs.flags = r.s[k].flags;
+        hs.status = r.status;
         if (!s->n) s->t_first = hs.t;
         s->n++;
         if (hs.model) s->n_model++, s->n_inside += (unsigned long)hs.inside;
@@ -128,9 +129,9 @@ void host_stream_status(host_stream_t *s, FILE *f)
     if (now - s->st_wall < (tty ? 0.25 : 10.0)) return;
     const host_sample_t *h = &s->last;
     double rate = s->n > s->st_n && h->t > s->st_t ? (double)(s->n - s->st_n) / (h->t - s->st_t) : 0;
-    fprintf(f, "%s%8.1f s  %6.0f Hz  lost %lu  q %+.3f %+.3f %+.3f %+.3f  %s%s", tty ? "\r" : "", h->t, rate, s->lost,
+    fprintf(f, "%s%8.1f s  %6.0f Hz  lost %lu  q %+.3f %+.3f %+.3f %+.3f  %s%s%s", tty ? "\r" : "", h->t, rate, s->lost,
             h->q[0], h->q[1], h->q[2], h->q[3], !h->model ? "no model" : h->inside ? "inside " : "OUTSIDE",
-            tty ? "   " : "\n");
+            h->status & QT_PROTO_S_GYRO_CAL ? "" : "  gyro bias unknown: lay it still", tty ? "   " : "\n");
     fflush(f);
     s->st_wall = now, s->st_t = h->t, s->st_n = s->n, s->st_open = tty;
 }

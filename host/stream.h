@@ -15,6 +15,7 @@ typedef struct {
     int inside, model;
     double margin;  /* deg */
     uint8_t flags;  /* QT_PROTO_F_* */
+    uint16_t status; /* the report's QT_PROTO_S_* */
     /* with raw: the reading the device fused (its body frame, calibration not applied) */
     int has_raw;
     double g[3], a[3], m[3]; /* rad/s, m/s^2, uT */

@@ -5,13 +5,15 @@
 
 #include <stdint.h>
 
+#include "qtrack/hal.h"
+
 typedef struct {
     uint32_t rate, t_us;
     int led, boot;
     int (*send)(const uint8_t *r, uint16_t len); /* NULL: kept in last[] */
     uint8_t last[64];
     int sent;
-    uint8_t store[4096];
+    uint8_t store[HAL_STORE_MAX];
     uint32_t store_len;
 } hal_fake_t;
 extern hal_fake_t hal_fake;

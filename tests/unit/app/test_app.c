@@ -1,7 +1,9 @@
 /* firmware/app/app.c: what the USB boards take from it besides the reports — the tare
  * button's debounce (a press of 30 ms or more, on release) and the HID sensor interface's
  * reports: the input report in the units of the HID Sensor usage tables (quaternion x, y, z,
- * w in 1e-8, unit exponent -8), the feature report and its interval limits. The end-to-end
+ * w in 1e-8, unit exponent -8), the feature report and its interval limits; settings and
+ * calibration kept in the store across a restart, and a store whose settings are damaged
+ * (the model kept, the board's defaults standing). The end-to-end
  * behaviour of the app is tested through the boards (host_sim_board, host_qemu_*). */
 #include <stdlib.h>
 
@@ -55,5 +57,40 @@ int main(void)
     CHECK(app_sensor_set_feature(&a, wrongid, 7) == QT_EINVAL, "another report ID refused");
     app_sensor_get_feature(&a, f);
     CHECK(f[3] == 0xE8 && f[4] == 0x03, "the feature reads back 1000 ms");
+
+    /* settings and calibration survive a restart (the same store, a new program) */
+    uint8_t rep[QT_PROTO_REPORT_LEN];
+    qt_proto_config_t cf = {200, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT | QT_PROTO_STREAM_RAW, {0, -1, 0, 1, 0, 0, 0, 0, 1}};
+    qt_proto_enc_config(&cf, rep);
+    CHECK(app_set_feature(&a, rep, sizeof rep) == 0, "CONFIG set");
+    qt_proto_calib_t cal = {QT_PROTO_CALIB_VERSION, QT_PROTO_CAL_GYRO | QT_PROTO_CAL_ACC, {100, -200, 300}, {50, 0, -50},
+                            {1000, -1000, 0}, {0}, {0}, 0};
+    qt_proto_enc_calib(&cal, rep);
+    CHECK(app_set_feature(&a, rep, sizeof rep) == 0, "CALIB set");
+    static app_t b;
+    const qt_proto_config_t defaults = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY};
+    app_init(&b, &defaults);
+    CHECK(b.cfg.rate_hz == 200 && b.cfg.mode == QT_PROTO_MODE_6D && b.cfg.mount[1] == -1 && b.cfg.mount[3] == 1,
+          "the stored settings win over the board's defaults: %u Hz mode %u", b.cfg.rate_hz, b.cfg.mode);
+    CHECK(b.cfg.stream == QT_PROTO_STREAM_ORIENT, "what to stream is not a setting: %u", b.cfg.stream);
+    CHECK(b.cal.parts == cal.parts && b.cal.gyro_bias[2] == 300 && b.cal.acc_scale[1] == -1000, "the calibration back");
+#if defined(APP_FIXED) && APP_FIXED
+    CHECK(b.fusion.bias[2] == 503316, "the filter starts at the stored bias (0.03 rad/s, Q7.24): %d", (int)b.fusion.bias[2]);
+#else
+    CHECK(b.fusion.bias.z > 0.0299f && b.fusion.bias.z < 0.0301f, "the filter starts at the stored bias: %g", b.fusion.bias.z);
+#endif
+    /* a bad calibration changes nothing, and says why */
+    qt_proto_calib_t badc = cal;
+    badc.acc_scale[0] = 25000;
+    qt_proto_enc_calib(&badc, rep);
+    CHECK(app_set_feature(&b, rep, sizeof rep) == QT_E_CAL_RANGE && b.cal.acc_scale[0] == 1000, "out of range refused");
+    CHECK(app_get_feature(&b, QT_PROTO_ID_CALIB, rep) == QT_PROTO_REPORT_LEN && (int8_t)rep[45] == QT_E_CAL_RANGE,
+          "GET CALIB names the refusal");
+    /* damaged settings in the store: not taken, the board's defaults stand */
+    hal_fake.store[hal_fake.store_len - 70] ^= 0x10;
+    static app_t c;
+    app_init(&c, &defaults);
+    CHECK(c.cfg.rate_hz == 100 && c.cfg.mode == QT_PROTO_MODE_9D && c.cal.parts == 0,
+          "damaged settings not taken: %u Hz, parts %u", c.cfg.rate_hz, c.cal.parts);
     return check_report("test_app");
 }
