@@ -25,6 +25,7 @@
 #ifndef NS
 #define NS 32 /* samples per stage (the micro:bit has 16 KiB of RAM) */
 #endif
+#define WARM 25 /* passes over the samples before a filter is timed: 8 s, past its start-up */
 
 /* hal.h for the app without a link or a sensor */
 int hal_imu_read(hal_imu_sample_t *s) { return (void)s, 0; }
@@ -156,9 +157,20 @@ int main(void)
     static qt_fusionx_t f;
     qt_fusionx_init(&f, QT_FUSION_9D, NULL);
     qt_fusionx_align(&f, a[0], m[0]);
+    /* past the start-up (8 s: the motion bias updates run from 6 s on), the samples cycled */
+    for (int w = 0; w < WARM; w++)
+        for (int k = 0; k < NS; k++) (void)qt_fusionx_update(&f, g[k], a[k], m[k], 10000u);
+    uint32_t worst = 0;
     t0 = ticks_now();
     for (int k = 0; k < NS; k++) (void)qt_fusionx_update(&f, g[k], a[k], m[k], 10000u);
     report("fusion (9D, 100 Hz)", ticks_since(t0), ipt100, NS);
+    for (int k = 0; k < NS; k++) {
+        uint32_t t1 = ticks_now();
+        (void)qt_fusionx_update(&f, g[k], a[k], m[k], 10000u);
+        uint32_t d = ticks_since(t1);
+        worst = d > worst ? d : worst;
+    }
+    report("fusion, the dearest update (a correction)", worst, ipt100, 1);
     static qt_qfix_t qs[NS];
     for (int k = 0; k < NS; k++) (void)qt_fusionx_update(&f, g[k], a[k], m[k], 10000u), qs[k] = qt_fusionx_quat(&f);
     t0 = ticks_now();
@@ -180,13 +192,20 @@ int main(void)
     qt_fusion_init(&f, QT_FUSION_9D, NULL);
     qt_vec3_t a0 = qt_vec3_make(smp[0].a[0], smp[0].a[1], smp[0].a[2]), m0 = qt_vec3_make(smp[0].m[0], smp[0].m[1], smp[0].m[2]);
     qt_fusion_align(&f, a0, &m0);
-    t0 = ticks_now();
-    for (int k = 0; k < NS; k++) {
-        qt_vec3_t g = qt_vec3_make(smp[k].g[0], smp[k].g[1], smp[k].g[2]);
-        qt_vec3_t a = qt_vec3_make(smp[k].a[0], smp[k].a[1], smp[k].a[2]), m = qt_vec3_make(smp[k].m[0], smp[k].m[1], smp[k].m[2]);
-        (void)qt_fusion_update(&f, g, a, &m, dt);
+    uint32_t worst = 0;
+    for (int w = 0; w <= WARM + 1; w++) { /* past the start-up, then timed: all, then each */
+        if (w == WARM) t0 = ticks_now();
+        for (int k = 0; k < NS; k++) {
+            qt_vec3_t g = qt_vec3_make(smp[k].g[0], smp[k].g[1], smp[k].g[2]);
+            qt_vec3_t a = qt_vec3_make(smp[k].a[0], smp[k].a[1], smp[k].a[2]), m = qt_vec3_make(smp[k].m[0], smp[k].m[1], smp[k].m[2]);
+            uint32_t t1 = ticks_now();
+            (void)qt_fusion_update(&f, g, a, &m, dt);
+            uint32_t d = ticks_since(t1);
+            if (w == WARM + 1) worst = d > worst ? d : worst;
+        }
+        if (w == WARM) report("fusion (9D, 100 Hz)", ticks_since(t0), ipt100, NS);
     }
-    report("fusion (9D, 100 Hz)", ticks_since(t0), ipt100, NS);
+    report("fusion, the dearest update (a correction)", worst, ipt100, 1);
     static qt_quat_t qs[NS];
     for (int k = 0; k < NS; k++) {
         qt_vec3_t g = qt_vec3_make(smp[k].g[0], smp[k].g[1], smp[k].g[2]);
@@ -206,9 +225,16 @@ int main(void)
     qt_proto_config_t c = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY};
     qt_proto_enc_config(&c, rep);
     (void)app_set_feature(&app, rep, sizeof rep);
-    app_sample(&app, &smp[0]);
-    t0 = ticks_now();
-    for (int k = 1; k < NS; k++) app_sample(&app, &smp[k]);
-    report("whole sample (app_sample)", ticks_since(t0), ipt100, NS - 1);
+    /* past the filter's start-up as above: the samples cycled with their times moved on */
+    uint32_t span = smp[NS - 1].t_us - smp[0].t_us + (smp[1].t_us - smp[0].t_us);
+    for (int w = 0; w <= WARM; w++) {
+        if (w == WARM) t0 = ticks_now();
+        for (int k = 0; k < NS; k++) {
+            hal_imu_sample_t s = smp[k];
+            s.t_us += (uint32_t)w * span;
+            app_sample(&app, &s);
+        }
+    }
+    report("whole sample (app_sample)", ticks_since(t0), ipt100, NS);
     return 0;
 }

@@ -257,15 +257,17 @@ static void flush_raw(app_t *a)
     a->raw.count = 0;
 }
 
-static int16_t raw16(float v, float per_lsb)
+static int16_t raw16(float v, float per_unit) /* v in steps of 1 / per_unit */
 {
-    float k = v / per_lsb;
+    float k = v * per_unit; /* a product, not a quotient: soft-float division is dear on the M0 */
     if (!(k > -32768.0f)) return k == k ? -32768 : 0; /* a NaN reads as 0 (the sample carries BADIN) */
     return k >= 32767.0f ? 32767 : (int16_t)lrintf(k);
 }
 
 static const float raw_lsb[3] = {(float)(QT_PROTO_RAW_GYRO_DPS * QT_RAD_PER_DEG),
                                   (float)(QT_PROTO_RAW_ACCEL_G * QT_PROTO_G0), (float)QT_PROTO_RAW_MAG_UT};
+static const float raw_per[3] = {(float)(1 / (QT_PROTO_RAW_GYRO_DPS * QT_RAD_PER_DEG)),
+                                  (float)(1 / (QT_PROTO_RAW_ACCEL_G * QT_PROTO_G0)), (float)(1 / QT_PROTO_RAW_MAG_UT)};
 
 /* The reading on the raw report's grid (proto.h units: 0.061 deg/s, 0.49 mg, 0.1 uT, at or
  * below the supported chips' own resolution at their full scales): the filter fuses these
@@ -280,7 +282,7 @@ static void to_grid(hal_imu_sample_t *s, int16_t k[9])
                 continue;
             }
             float x = v[c][i];
-            k[3 * c + i] = raw16(x, raw_lsb[c]);
+            k[3 * c + i] = raw16(x, raw_per[c]);
             if (x == x) v[c][i] = (float)k[3 * c + i] * raw_lsb[c]; /* a NaN stays one: the filter refuses it */
         }
 }

@@ -309,9 +309,9 @@ def boards(build):
                     row = "limit check, %s held out" % subject
                     table.setdefault(row, {})[what] = "%s, max %s" % (mean.group(1), top.group(1))
     cols = [b[3] for b in BOARD_IMAGES]
-    print("  %-30s %s" % ("", " ".join("%22s" % c for c in cols)))
+    print("  %-42s %s" % ("", " ".join("%22s" % c for c in cols)))
     for stage, row in table.items():
-        print("  %-30s %s" % (stage, " ".join("%22s" % row.get(c, "-") for c in cols)))
+        print("  %-42s %s" % (stage, " ".join("%22s" % row.get(c, "-") for c in cols)))
     print("  (limit check: the bench's own model and poses; held out: the default grid learned from the other three\n"
           "   subjects, every pose of the fourth, mean and the largest single check to within a SysTick tick;\n"
           "   goal <= 2000)")
