@@ -7,7 +7,9 @@
 #include <string.h>
 
 #include "csv.h"
+#include "link.h"
 #include "magcal.h"
+#include "stream.h"
 #include "qtrack/err.h"
 
 void host_imu_free(host_imu_log_t *log)
@@ -258,4 +260,28 @@ void host_calib_print(FILE *f, const qt_proto_calib_t *c, const char *in)
         for (int i = 0; i < 9; i++) fprintf(f, "%c%.5f", i ? ',' : ' ', c->mag_soft[i] / (double)QT_PROTO_CAL_SOFT_ONE);
         fputc('\n', f);
     }
+}
+
+int host_calib_upload(const char *cmd, const char *dev, const qt_fusion_settings_t *s, unsigned found)
+{
+    int orc;
+    host_link_t *l = host_link_open_for(cmd, dev, &orc);
+    if (!l) return orc;
+    qt_proto_calib_t cur, nc;
+    char msg[300];
+    int rc = host_device_settings(l, cmd, NULL, &cur) ? 1 : 0;
+    if (!rc && host_calib_record(s, found, &cur, &nc, msg, sizeof msg)) {
+        fprintf(stderr, "qtrack %s: the fit is out of the device's range: %s\n", cmd, msg);
+        rc = 2;
+    }
+    if (!rc && host_calib_set(l, &nc, msg, sizeof msg)) {
+        fprintf(stderr, "qtrack %s: %s\n", cmd, msg);
+        rc = 1;
+    }
+    if (!rc) {
+        printf("uploaded to %s; the device applies now:\n", dev);
+        host_calib_print(stdout, &nc, "  ");
+    }
+    host_link_close(l);
+    return rc;
 }

@@ -53,6 +53,10 @@ int host_accal_fit(const host_still_t *p, int n, double gravity, host_accal_t *o
  * with msg. */
 int host_calib_record(const qt_fusion_settings_t *s, unsigned found, const qt_proto_calib_t *keep,
                       qt_proto_calib_t *out, char *msg, size_t msglen);
+/* Uploads the calibration vectors of s that found names (HOST_SET_*) to device dev (the
+ * parts not named stay as the device has them) and says so on stdout: 0, 1 (the device
+ * refused or went away, said on stderr as "qtrack CMD: ..."), 2 (out of the record's range). */
+int host_calib_upload(const char *cmd, const char *dev, const qt_fusion_settings_t *s, unsigned found);
 /* The record as lines a person reads (and a settings file takes: key value). */
 void host_calib_print(FILE *f, const qt_proto_calib_t *c, const char *indent);
 /* A value rounded to the record's resolution (lsb), as the device will hold it. */

@@ -88,7 +88,8 @@ static const char gyro_help[] =
     "mean gyro over the longest still stretch (gyro within 3 deg/s and accelerometer within\n"
     "0.3 m/s^2 of their means, a quarter second trimmed at each end). Writes gyro_bias to a\n"
     "settings file for qtrack fuse --settings and qtrack config --calib.\n"
-    "  --still S      the shortest stretch taken (default 3 s)\n";
+    "  --still S      the shortest stretch taken (default 3 s)\n"
+    "  -d DEVICE      also upload it to that device (qtrack config -d DEVICE shows it)\n";
 
 static const char acc_help[] =
     "usage: qtrack calibrate-acc IN.csv [-o SETTINGS.txt] [--gravity G]\n"
@@ -98,17 +99,18 @@ static const char acc_help[] =
     "six-face shows it): the still poses are found, and offset and scale fitted so that\n"
     "scale (a - offset) has norm G in every pose. Prints the residual; writes acc_offset and\n"
     "acc_scale to a settings file for qtrack fuse --settings and qtrack config --calib.\n"
-    "  --gravity G    the local gravity, m/s^2 (default 9.81, docs/conventions.md)\n";
+    "  --gravity G    the local gravity, m/s^2 (default 9.81, docs/conventions.md)\n"
+    "  -d DEVICE      also upload it to that device (qtrack config -d DEVICE shows it)\n";
 
 static int offline(int argc, char **argv, int acc)
 {
-    const char *in = NULL, *out = NULL, *cmd = acc ? "calibrate-acc" : "calibrate-gyro";
+    const char *in = NULL, *out = NULL, *dev = NULL, *cmd = acc ? "calibrate-acc" : "calibrate-gyro";
     double gravity = 9.81, still = 3;
     int np = 0;
     const host_opt_t opts_a[] = {HOST_STR("--output", "-o", &out), HOST_NUM_GT("--gravity", &gravity, 9, 10.5),
-                                 HOST_OPT_END};
+                                 HOST_STR("--device", "-d", &dev), HOST_OPT_END};
     const host_opt_t opts_g[] = {HOST_STR("--output", "-o", &out), HOST_NUM_GT("--still", &still, 0.5, 3600),
-                                 HOST_OPT_END};
+                                 HOST_STR("--device", "-d", &dev), HOST_OPT_END};
     host_cmd_t c = {.cmd = cmd, .help = acc ? acc_help : gyro_help, .opts = acc ? opts_a : opts_g, .pos = &in,
                     .pos_max = 1, .npos = &np};
     int prc = host_opt_parse(&c, argc, argv);
@@ -153,7 +155,8 @@ static int offline(int argc, char **argv, int acc)
         fprintf(stderr, "qtrack %s: %s: %s\n", cmd, in, msg);
         return 2;
     }
-    return out ? write_settings(out, cmd, comment, &s, parts) : 0;
+    if (out && (rc = write_settings(out, cmd, comment, &s, parts)) != 0) return rc;
+    return dev ? host_calib_upload(cmd, dev, &s, parts) : 0;
 }
 
 int cmd_calibrate_gyro(int argc, char **argv) { return offline(argc, argv, 0); }

@@ -1,6 +1,8 @@
 /* qtrack calibrate-mag and the fusion settings file (host/magcal.h). */
 #include "magcal.h"
 
+#include "calib.h"
+
 #include <errno.h>
 #include <math.h>
 #include <stddef.h>
@@ -308,20 +310,21 @@ int host_settings_read(const char *path, qt_fusion_settings_t *s, unsigned *foun
 }
 
 static const char magcal_help[] =
-    "usage: qtrack calibrate-mag IN.csv [-o SETTINGS.txt]\n"
+    "usage: qtrack calibrate-mag IN.csv [-o SETTINGS.txt] [-d DEVICE]\n"
     "\n"
     "Fits the hard-iron offset and soft-iron matrix of the magnetometer from a recording\n"
     "(mx,my,mz, uT) in which the sensor was turned through all directions, away from iron:\n"
     "an ellipsoid by least squares, mapped back to a sphere of the same mean radius. Writes a\n"
     "settings file (mag_hard, mag_soft) that `qtrack fuse --settings` reads and `qtrack config\n"
     "--calib` uploads to a device (which applies it from then on and keeps it); `qtrack calibrate\n"
-    "--mag -d DEVICE` does both steps live.\n";
+    "--mag -d DEVICE` does both steps live.\n"
+    "  -d DEVICE      also upload it to that device (qtrack config -d DEVICE shows it)\n";
 
 int cmd_calibrate_mag(int argc, char **argv)
 {
-    const char *in = NULL, *out = NULL;
+    const char *in = NULL, *out = NULL, *dev = NULL;
     int np = 0;
-    const host_opt_t opts[] = {HOST_STR("--output", "-o", &out), HOST_OPT_END};
+    const host_opt_t opts[] = {HOST_STR("--output", "-o", &out), HOST_STR("--device", "-d", &dev), HOST_OPT_END};
     host_cmd_t cmd = {.cmd = "calibrate-mag", .help = magcal_help, .opts = opts, .pos = &in, .pos_max = 1, .npos = &np};
     int prc = host_opt_parse(&cmd, argc, argv);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
@@ -330,60 +333,37 @@ int cmd_calibrate_mag(int argc, char **argv)
         return 2;
     }
     if (host_out_check(out, &in, 1, "qtrack calibrate-mag")) return 2;
-    host_csv_t c;
-    int rc = host_csv_open(&c, in);
-    int col[3] = {-1, -1, -1};
-    if (rc == 0) {
-        col[0] = host_csv_col(&c, "mx"), col[1] = host_csv_col(&c, "my"), col[2] = host_csv_col(&c, "mz");
-        if (col[0] < 0 || col[1] < 0 || col[2] < 0) rc = host_csv_fail(&c, -1, "need columns mx,my,mz");
-    }
-    double (*m)[3] = NULL;
-    size_t n = 0, cap = 0;
-    while (rc == 0 && (rc = host_csv_next(&c)) == 1) {
-        double v[3];
-        rc = 0;
-        for (int i = 0; i < 3 && rc == 0; i++) rc = host_csv_num(&c, col[i], &v[i], 0);
-        if (rc) break;
-        if (n == cap) {
-            cap = cap ? 2 * cap : 4096;
-            void *p = realloc(m, cap * sizeof *m);
-            if (!p) {
-                fprintf(stderr, "qtrack calibrate-mag: out of memory\n");
-                free(m);
-                host_csv_close(&c);
-                return 1;
-            }
-            m = p;
-        }
-        memcpy(m[n++], v, sizeof v);
-    }
-    if (rc < 0) {
-        fprintf(stderr, "qtrack calibrate-mag: %s\n", c.err);
-        free(m);
-        host_csv_close(&c);
-        return rc == -EIO ? 1 : 2;
-    }
-    host_csv_close(&c);
+    host_imu_log_t log;
+    int rc = host_imu_read(in, HOST_IMU_M, &log, "calibrate-mag");
+    if (rc) return rc;
     host_magcal_t cal;
     char msg[200];
-    if (host_magcal_fit_robust((const double(*)[3])m, n, &cal, msg, sizeof msg)) {
+    rc = host_magcal_fit_robust((const double(*)[3])log.m, log.n, &cal, msg, sizeof msg);
+    host_imu_free(&log);
+    if (rc) {
         fprintf(stderr, "qtrack calibrate-mag: %s: %s\n", in, msg);
-        free(m);
         return 2;
     }
-    free(m);
-    host_out_t o;
-    if (host_out_open(&o, out)) return 1;
-    if (host_settings_write(o.f, &cal) < 0) {
-        host_out_abort(&o);
-        fprintf(stderr, "qtrack calibrate-mag: cannot write %s\n", out ? out : "standard output");
-        return 1;
+    FILE *say = out || dev ? stdout : stderr;
+    if (out || !dev) { /* with -d alone the device takes it; else the file (or standard output) */
+        host_out_t o;
+        if (host_out_open(&o, out)) return 1;
+        if (host_settings_write(o.f, &cal) < 0) {
+            host_out_abort(&o);
+            fprintf(stderr, "qtrack calibrate-mag: cannot write %s\n", out ? out : "standard output");
+            return 1;
+        }
+        if (host_out_commit(&o)) return 1;
     }
-    if (host_out_commit(&o)) return 1;
-    fprintf(out ? stdout : stderr, "hard iron %.2f, %.2f, %.2f uT; field radius %.2f uT; residual %.3f uT RMS (%zu samples)\n",
+    fprintf(say, "hard iron %.2f, %.2f, %.2f uT; field radius %.2f uT; residual %.3f uT RMS (%zu samples)\n",
             cal.hard[0], cal.hard[1], cal.hard[2], cal.radius, cal.rms, cal.n);
     if (cal.dropped)
         fprintf(stderr, "qtrack calibrate-mag: warning: %zu sample%s far off the ellipsoid left out (glitches?)\n", cal.dropped,
                 cal.dropped > 1 ? "s" : "");
-    return 0;
+    if (!dev) return 0;
+    qt_fusion_settings_t s;
+    qt_fusion_defaults(&s);
+    for (int i = 0; i < 3; i++) s.mag_calib[i] = (float)cal.hard[i];
+    for (int i = 0; i < 9; i++) s.mag_calib[3 + i] = (float)cal.soft[i / 3][i % 3];
+    return host_calib_upload("calibrate-mag", dev, &s, HOST_SET_MAG_HARD | HOST_SET_MAG_SOFT);
 }

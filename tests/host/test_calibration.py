@@ -158,6 +158,13 @@ if m:
     check(do <= 2 and ds <= 0.2, "the device holds the guided calibration: %.2f mg, %.3f%%" % (do, ds))
 else:
     check(False, "config shows the calibration: %r" % so)
+# an offline fit uploaded from the command that made it: the gyro part joins the accelerometer's
+rc, so, se = run("calibrate-gyro", P("sf2.csv"), "-d", "sim:six-face")
+rc2, so2, _ = run("config", "-d", "sim:six-face")
+m = re.search(r"gyro_bias ([-0-9.]+),([-0-9.]+),([-0-9.]+)", so2)
+dg = max(abs(float(a) - b) for a, b in zip(m.groups(), want["gyro_bias"])) if m else 9
+check(rc == 0 and "uploaded" in so and dg <= 2e-4 and "acc_offset" in so2,
+      "calibrate-gyro -d uploads, the accelerometer part kept: %.5f rad/s off; %r %r" % (dg, so2, se))
 run("sim-device", "stop", "six-face")
 
 # ---- 3. the magnetometer calibration on the device gives the host's heading ----
