@@ -36,6 +36,7 @@ static struct {
     sbc_conf_t c;
     app_t app;
     lx_i2c_t i2c;
+    imu_bus_t bus;    /* the IMU driver keeps a pointer to it: it lives as long as the driver */
     imu_dev_t imu;
     int imu_ok;
     lx_gpio_t *gpio;
@@ -79,8 +80,8 @@ static void timer_set(uint32_t hz)
 int hal_imu_set_rate(uint32_t hz)
 {
     if (!S.imu_ok || hz < 1 || hz > 1000u) return 0;
-    imu_bus_t bus = lx_i2c_bus(&S.i2c);
-    if (imu_init(&S.imu, S.imu.chip, &bus, hz) != QT_OK) return 0;
+    S.bus = lx_i2c_bus(&S.i2c);
+    if (imu_init(&S.imu, S.imu.chip, &S.bus, hz) != QT_OK) return 0;
     S.rate = S.imu.rate_hz;
     timer_set(S.rate);
     return (int)S.rate;
@@ -139,8 +140,8 @@ static int probe_imu(char *msg, size_t msglen)
         uint8_t addr = S.c.imu_addr >= 0 ? (uint8_t)S.c.imu_addr : cand[i].addr;
         lx_i2c_close(&S.i2c);
         if (lx_i2c_open(&S.i2c, S.c.i2c, addr, msg, msglen)) return QT_EIO;
-        imu_bus_t bus = lx_i2c_bus(&S.i2c);
-        if (imu_init(&S.imu, cand[i].chip, &bus, (uint32_t)S.c.rate_hz) == QT_OK) return 0;
+        S.bus = lx_i2c_bus(&S.i2c);
+        if (imu_init(&S.imu, cand[i].chip, &S.bus, (uint32_t)S.c.rate_hz) == QT_OK) return 0;
     }
     snprintf(msg, msglen, "%s: no IMU answers (%s at %s): check the wiring and `i2cdetect -y 1`", S.c.i2c,
              S.c.imu == SBC_IMU_AUTO ? "any supported chip" : imu_chip_name((imu_chip_t)S.c.imu),
