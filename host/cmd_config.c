@@ -97,6 +97,11 @@ int cmd_config(int argc, char **argv)
                             "mag_soft)\n", calib);
             return 2;
         }
+        qt_proto_calib_t probe; /* the file's own parts in range, before the device is touched */
+        if (host_calib_record(&set, found, NULL, &probe, msg, sizeof msg)) {
+            fprintf(stderr, "qtrack config: %s: %s\n", calib, msg);
+            return 2;
+        }
     }
     int orc;
     host_link_t *l = host_link_open_for("config", dev, &orc);

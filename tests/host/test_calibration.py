@@ -272,11 +272,11 @@ check(errs_seen == [0, -66, -100, -101, -67] and all(held),
 # a settings file out of the device's range: refused by the host, the device untouched
 with open(P("bad.txt"), "w") as f:
     f.write("acc_scale 1.5,1,1\n")
-rc, so, se = run("config", "-d", "sim:spin,--duration=1", "--calib", P("bad.txt"))
+rc, so, se = run("config", "-d", "sim:spin,--duration=1,--start-paused", "--calib", P("bad.txt"))
 check(rc == 2 and "out of its range" in se, "an out-of-range settings file refused: %d %r" % (rc, se.strip()))
 with open(P("bad2.txt"), "w") as f:
     f.write("acc_scale 1,1\n")
-rc, so, se = run("config", "-d", "sim:spin,--duration=1", "--calib", P("bad2.txt"))
+rc, so, se = run("config", "-d", "sim:spin,--duration=1,--start-paused", "--calib", P("bad2.txt"))
 check(rc == 2 and "bad2.txt:1" in se, "a malformed settings file refused with its line: %d %r" % (rc, se.strip()))
 
 finish("test_calibration")
