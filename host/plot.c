@@ -5,8 +5,10 @@
  *   top right  the (q0, qx, qz) view of the same path
  *   bottom     the components against time, and the Euler angles (intrinsic ZYX) with the
  *              limit margin when the log has one
- * With --model, samples are drawn green inside and red outside, and the model's accepted
- * region is sketched by the accepted ones of 20000 random rotations (grey). */
+ * With --model, samples are drawn blue inside and orange outside (Okabe & Ito's colour-blind
+ * safe palette: one colour, one meaning, in every panel), and the model's accepted region is
+ * sketched by the accepted ones of 20000 random rotations (grey). --primitives FILE lists what
+ * was drawn (ticks, markers, arrows, colours and their meanings) for tests to read. */
 #define _POSIX_C_SOURCE 200809L
 #include <cairo-pdf.h>
 #include <cairo-svg.h>
@@ -32,21 +34,62 @@
 #define H 1000
 
 static const char plot_help[] =
-    "usage: qtrack plot LOG.csv [--model MODEL.qvol] [--columns qw,qx,qy,qz] -o FILE.png|svg|pdf\n"
+    "usage: qtrack plot LOG.csv [--model MODEL.qvol] [--columns qw,qx,qy,qz] [--raw] [--euler SEQ]\n"
+    "                   [--primitives FILE] -o FILE.png|svg|pdf\n"
     "\n"
     "Draws the quaternion pictures of the course notes from t,qw,qx,qy,qz (a qtrack stream log,\n"
     "a qtrack sim output, a fuse result): the vector part's path in the unit ball (depth cues,\n"
-    "coloured by time, the w < 0 hemisphere hollow), the (q0, qx, qz) view, the components and\n"
-    "the Euler angles against time. --model adds inside (green) / outside (red) and a sketch of\n"
-    "the model's accepted region.\n";
+    "coloured by time with a colour bar, the w < 0 hemisphere hollow, start, end, q0 and -q0\n"
+    "marked, the w = 0 crossings ringed, arrows along the path), the (q0, qx, qz) view, the\n"
+    "components and the Euler angles against time (ticks at round values). Colours are Okabe &\n"
+    "Ito's colour-blind-safe set, one meaning each.\n"
+    "  --model M      inside (blue) / outside (orange) and a sketch of the model's region\n"
+    "  --raw          the samples as given; by default each is put in its predecessor's\n"
+    "                 hemisphere (the caption says how many were flipped)\n"
+    "  --euler SEQ    the Euler sequence of the angle panel, intrinsic, e.g. ZYX (default), XYZ\n"
+    "  --primitives F list what was drawn, a line each (for tests)\n";
 
+/* Okabe & Ito (2008), the colour-blind-safe set; each colour has one meaning in every panel */
+static const double OI_BLACK[3] = {0, 0, 0}, OI_ORANGE[3] = {0.902, 0.624, 0}, OI_SKY[3] = {0.337, 0.706, 0.914},
+                    OI_GREEN[3] = {0, 0.620, 0.451}, OI_YELLOW[3] = {0.941, 0.894, 0.259},
+                    OI_BLUE[3] = {0, 0.447, 0.698}, OI_VERMILLION[3] = {0.835, 0.369, 0},
+                    OI_PURPLE[3] = {0.800, 0.475, 0.655};
+
+static FILE *prim; /* --primitives: what was drawn, a line each */
+
+static void prim_colour(const double c[3], const char *meaning)
+{
+    if (prim) fprintf(prim, "colour %.3f,%.3f,%.3f %s\n", c[0], c[1], c[2], meaning);
+}
+
+/* time colour: viridis, sampled (perceptually even, readable without red/green) */
 static void hue(double u, double *r, double *g, double *b)
 {
-    /* time colour: blue -> cyan -> yellow -> red */
+    static const double v[9][3] = {{0.267, 0.005, 0.329}, {0.283, 0.141, 0.458}, {0.254, 0.265, 0.530},
+                                   {0.207, 0.372, 0.553}, {0.164, 0.471, 0.558}, {0.128, 0.567, 0.551},
+                                   {0.135, 0.659, 0.518}, {0.478, 0.821, 0.318}, {0.993, 0.906, 0.144}};
     u = u < 0 ? 0 : u > 1 ? 1 : u;
-    *r = u < 0.5 ? 0.1 + 1.6 * u * u : 0.9 + 0.1 * u;
-    *g = u < 0.5 ? 0.3 + 1.2 * u : 1.2 - 1.1 * u;
-    *b = u < 0.5 ? 0.9 - 0.6 * u : 0.6 - 0.6 * u;
+    double x = u * 8;
+    int i = (int)x;
+    if (i > 7) i = 7;
+    double f = x - i;
+    *r = v[i][0] + f * (v[i + 1][0] - v[i][0]), *g = v[i][1] + f * (v[i + 1][1] - v[i][1]);
+    *b = v[i][2] + f * (v[i + 1][2] - v[i][2]);
+}
+
+/* Round tick steps (1, 2 or 5 times a power of ten) for [lo, hi], about n of them; the
+ * number of ticks, their values in v, the decimals their labels need in *dec. */
+static int nice_ticks(double lo, double hi, int n, double *v, int max, int *dec)
+{
+    double span = hi > lo ? hi - lo : 1, raw = span / n, p = pow(10, floor(log10(raw))), step = p;
+    if (raw > 5 * p) step = 10 * p;
+    else if (raw > 2 * p) step = 5 * p;
+    else if (raw > p) step = 2 * p;
+    *dec = step >= 1 ? 0 : (int)ceil(-log10(step) - 1e-9);
+    int k = 0;
+    for (double x = ceil(lo / step - 1e-9) * step; x <= hi + step * 1e-9 && k < max; x += step)
+        v[k++] = fabs(x) < step * 1e-9 ? 0 : x;
+    return k;
 }
 
 static void text(cairo_t *c, double x, double y, double size, const char *s, int center)
@@ -108,7 +151,7 @@ static void series_frame(cairo_t *c, double x, double y, double w, double h, dou
     text(c, x + w / 2, y - 10, 18, title, 1);
     text(c, x + w / 2, y + h + 38, 15, "time (s)", 1);
     cairo_save(c);
-    cairo_move_to(c, x - 48, y + h / 2);
+    cairo_move_to(c, x - 52, y + h / 2);
     cairo_rotate(c, -QT_PI / 2);
     cairo_set_font_size(c, 15);
     cairo_text_extents_t e;
@@ -117,17 +160,34 @@ static void series_frame(cairo_t *c, double x, double y, double w, double h, dou
     cairo_show_text(c, ylabel);
     cairo_restore(c);
     char b[32];
-    for (int k = 0; k <= 4; k++) {
-        double tv = t0 + (t1 - t0) * k / 4, xv = x + w * k / 4;
-        snprintf(b, sizeof b, "%.0f", tv);
+    double tv[24];
+    int dec, nt = nice_ticks(t0, t1, 6, tv, 24, &dec);
+    for (int k = 0; k < nt; k++) {
+        double xv = x + w * (tv[k] - t0) / (t1 > t0 ? t1 - t0 : 1);
+        snprintf(b, sizeof b, "%.*f", dec, tv[k]);
         text(c, xv, y + h + 18, 13, b, 1);
-        double v = lo + (hi - lo) * k / 4, yv = y + h - h * k / 4;
-        snprintf(b, sizeof b, "%g", v);
-        text(c, x - 30, yv + 4, 13, b, 0);
+        cairo_move_to(c, xv, y + h), cairo_line_to(c, xv, y + h + 5);
+        cairo_stroke(c);
+        if (prim) fprintf(prim, "tick time %s\n", b);
+    }
+    if (hi - lo == 360) { /* angles: the quarter turns */
+        nt = 5, dec = 0;
+        for (int k = 0; k < 5; k++) tv[k] = lo + 90 * k;
+    } else {
+        nt = nice_ticks(lo, hi, 4, tv, 24, &dec);
+    }
+    for (int k = 0; k < nt; k++) {
+        double yv = y + h - h * (tv[k] - lo) / (hi - lo);
+        snprintf(b, sizeof b, "%.*f", dec, tv[k]);
+        cairo_text_extents_t te;
+        cairo_set_font_size(c, 13);
+        cairo_text_extents(c, b, &te);
+        text(c, x - 8 - te.width, yv + 4, 13, b, 0);
         cairo_set_source_rgba(c, 0, 0, 0, 0.12);
         cairo_move_to(c, x, yv), cairo_line_to(c, x + w, yv);
         cairo_stroke(c);
         cairo_set_source_rgb(c, 0, 0, 0);
+        if (prim) fprintf(prim, "tick %s %s\n", ylabel, b);
     }
 }
 
@@ -149,7 +209,9 @@ static int plot_parse(int argc, char **argv, host_plot_opts_t *o)
     const char *cols_s = NULL, *pos[1];
     int np = 0;
     const host_opt_t opts[] = {HOST_STR("--output", "-o", &o->out), HOST_STR("--model", NULL, &o->model),
-                               HOST_STR("--columns", NULL, &cols_s), HOST_OPT_END};
+                               HOST_STR("--columns", NULL, &cols_s), HOST_FLAG("--raw", NULL, &o->raw),
+                               HOST_STR("--euler", NULL, &o->euler), HOST_STR("--primitives", NULL, &o->primitives),
+                               HOST_OPT_END};
     host_cmd_t c = {.cmd = "plot", .help = plot_help, .opts = opts, .pos = pos, .pos_max = 1, .npos = &np};
     int rc = host_opt_parse(&c, argc, argv);
     if (rc) return rc;
@@ -164,6 +226,11 @@ static int plot_parse(int argc, char **argv, host_plot_opts_t *o)
     }
     if (!o->out) {
         fprintf(stderr, "qtrack plot: where to? (-o FILE.png, .svg or .pdf)\n");
+        return 2;
+    }
+    qt_euler_seq_t seq;
+    if (o->euler && qt_euler_seq_parse(o->euler, &seq)) {
+        fprintf(stderr, "qtrack plot: --euler %s: three axes such as ZYX, XYZ or ZXZ\n", o->euler);
         return 2;
     }
     const char *ext = strrchr(o->out, '.');
@@ -212,7 +279,17 @@ int host_plot_run(const host_plot_opts_t *po)
         }
         have_model = 1;
     }
-    host_hemi_chain(p.q, p.n, NULL);
+    size_t flipped = po->raw ? 0 : host_hemi_chain(p.q, p.n, NULL);
+    size_t crossings = 0;
+    for (size_t i = 1; i < p.n; i++) crossings += (p.q[i].w < 0) != (p.q[i - 1].w < 0);
+    if (po->primitives && !(prim = fopen(po->primitives, "w"))) {
+        fprintf(stderr, "qtrack plot: --primitives %s: cannot write\n", po->primitives);
+        host_poses_free(&p);
+        return 1;
+    }
+    qt_euler_seq_t seq;
+    const char *seqname = po->euler ? po->euler : "ZYX";
+    (void)qt_euler_seq_parse(seqname, &seq);
     cairo_surface_t *surf = !strcmp(ext, ".png")   ? cairo_image_surface_create(CAIRO_FORMAT_RGB24, W, H)
                             : !strcmp(ext, ".svg") ? cairo_svg_surface_create(out, W, H)
                                                    : cairo_pdf_surface_create(out, W, H);
@@ -225,6 +302,12 @@ int host_plot_run(const host_plot_opts_t *po)
     snprintf(title, sizeof title, "%s: %zu orientations over %.1f s", in, p.n, t1 - t0);
     cairo_set_source_rgb(c, 0, 0, 0);
     text(c, W / 2.0, 30, 22, title, 1);
+    char cap[200];
+    if (po->raw) snprintf(cap, sizeof cap, "samples as given (--raw): %zu crossings of w = 0", crossings);
+    else snprintf(cap, sizeof cap, "hemisphere-continuous: %zu of %zu samples flipped into their predecessor's hemisphere "
+                  "(--raw draws them as given); %zu crossings of w = 0", flipped, p.n, crossings);
+    text(c, W / 2.0, H - 22, 14, cap, 1);
+    if (prim) fprintf(prim, "caption %s\n", cap);
 
     /* the model's region: accepted random rotations, faint */
     const double bx = 330, by = 290, br = 200, vx = 1020, vy = 290, vr = 200;
@@ -252,10 +335,8 @@ int host_plot_run(const host_plot_opts_t *po)
         qt_quatd_t q = p.q[i];
         double r, g, b, u = (p.t[i] - t0) / (t1 - t0 > 0 ? t1 - t0 : 1);
         hue(u, &r, &g, &b);
-        if (have_model) {
-            int ins = qt_qvol_check(&m, qt_quat_make((float)q.w, (float)q.x, (float)q.y, (float)q.z), NULL);
-            r = ins ? 0.1 : 0.85, g = ins ? 0.6 : 0.1, b = ins ? 0.2 : 0.1;
-        }
+        int outside = have_model && !qt_qvol_check(&m, qt_quat_make((float)q.w, (float)q.x, (float)q.y, (float)q.z), NULL);
+        if (outside) r = OI_YELLOW[0], g = OI_YELLOW[1], b = OI_YELLOW[2];
         double px, py, depth = project(q.x, q.y, q.z, bx, by, br, &px, &py);
         double shade = 0.65 + 0.35 * (depth + 1) / 2, size = 1.6 + 1.4 * (depth + 1) / 2;
         cairo_set_source_rgb(c, r * shade, g * shade, b * shade);
@@ -275,22 +356,95 @@ int host_plot_run(const host_plot_opts_t *po)
         cairo_move_to(c, vx + vr * q.w, vy - vr * q.z), cairo_rel_line_to(c, 6 * q.x, -6 * q.x);
         cairo_stroke(c);
     }
-    if (!have_model) {
-        const char *nm[2] = {"start", "end"};
-        const double col[2][3] = {{0.1, 0.3, 0.9}, {1.0, 0.1, 0.0}};
-        legend(c, 40, 470, nm, col, 2);
+    /* the landmarks: q0 and -q0 (the start and its antipode: the belt's 360 deg ends there),
+     * start and end, the w = 0 crossings, arrows along the path */
+    {
+        qt_quatd_t q0 = p.q[0], qe = p.q[p.n - 1];
+        double px, py;
         cairo_set_source_rgb(c, 0, 0, 0);
-        text(c, 40, 520, 13, "colour: time; hollow: the w < 0 hemisphere", 0);
-    } else {
-        const char *nm[3] = {"inside the model", "outside", "model region (random)"};
-        const double col[3][3] = {{0.1, 0.6, 0.2}, {0.85, 0.1, 0.1}, {0.6, 0.6, 0.6}};
-        legend(c, 40, 470, nm, col, 3);
+        cairo_set_line_width(c, 2);
+        project(q0.x, q0.y, q0.z, bx, by, br, &px, &py); /* start: a triangle */
+        cairo_move_to(c, px, py - 9), cairo_line_to(c, px - 8, py + 6), cairo_line_to(c, px + 8, py + 6), cairo_close_path(c);
+        cairo_stroke(c);
+        text(c, px + 10, py - 8, 13, "start, q0", 0);
+        if (prim) fprintf(prim, "marker start %.4f %.4f %.4f\nmarker q0 %.4f %.4f %.4f\n", q0.x, q0.y, q0.z, q0.x, q0.y, q0.z);
+        project(-q0.x, -q0.y, -q0.z, bx, by, br, &px, &py); /* -q0: a ring with a cross */
+        cairo_new_sub_path(c), cairo_arc(c, px, py, 7, 0, 2 * QT_PI), cairo_stroke(c);
+        cairo_move_to(c, px - 5, py - 5), cairo_line_to(c, px + 5, py + 5), cairo_move_to(c, px + 5, py - 5),
+            cairo_line_to(c, px - 5, py + 5), cairo_stroke(c);
+        text(c, px + 10, py + 14, 13, "-q0", 0);
+        if (prim) fprintf(prim, "marker -q0 %.4f %.4f %.4f\n", -q0.x, -q0.y, -q0.z);
+        project(qe.x, qe.y, qe.z, bx, by, br, &px, &py); /* end: a square */
+        cairo_rectangle(c, px - 6, py - 6, 12, 12), cairo_stroke(c);
+        text(c, px + 10, py + 4, 13, "end", 0);
+        if (prim) fprintf(prim, "marker end %.4f %.4f %.4f\n", qe.x, qe.y, qe.z);
+        cairo_set_source_rgb(c, 0.45, 0.45, 0.45);
+        cairo_set_line_width(c, 1.2);
+        for (size_t i = 1; i < p.n; i++)
+            if ((p.q[i].w < 0) != (p.q[i - 1].w < 0)) { /* w = 0: the ball's surface, a grey ring */
+                project(p.q[i].x, p.q[i].y, p.q[i].z, bx, by, br, &px, &py);
+                cairo_new_sub_path(c), cairo_arc(c, px, py, 6, 0, 2 * QT_PI), cairo_stroke(c);
+                if (prim) fprintf(prim, "marker crossing %.4f %.4f %.4f\n", p.q[i].x, p.q[i].y, p.q[i].z);
+            }
+        /* arrows: every eighth of the path's length in the projection, pointing along it */
+        double len = 0, next = 0, qx0 = 0, qy0 = 0;
+        project(p.q[0].x, p.q[0].y, p.q[0].z, bx, by, br, &qx0, &qy0);
+        double total = 0, ax = qx0, ay = qy0;
+        for (size_t i = 1; i < p.n; i++) {
+            double x1, y1;
+            project(p.q[i].x, p.q[i].y, p.q[i].z, bx, by, br, &x1, &y1);
+            total += hypot(x1 - ax, y1 - ay), ax = x1, ay = y1;
+        }
+        next = total / 8, ax = qx0, ay = qy0;
+        cairo_set_source_rgb(c, 0, 0, 0);
+        for (size_t i = 1; i < p.n && total > 20; i++) {
+            double x1, y1;
+            project(p.q[i].x, p.q[i].y, p.q[i].z, bx, by, br, &x1, &y1);
+            double d = hypot(x1 - ax, y1 - ay);
+            len += d;
+            if (len >= next && d > 0) {
+                double ux = (x1 - ax) / d, uy = (y1 - ay) / d;
+                cairo_move_to(c, x1, y1), cairo_line_to(c, x1 - 11 * ux + 5 * uy, y1 - 11 * uy - 5 * ux);
+                cairo_line_to(c, x1 - 11 * ux - 5 * uy, y1 - 11 * uy + 5 * ux), cairo_close_path(c);
+                cairo_fill(c);
+                if (prim) fprintf(prim, "arrow %.1f %.1f %.3f %.3f\n", x1, y1, ux, uy);
+                next += total / 8;
+            }
+            ax = x1, ay = y1;
+        }
+        /* the time colour bar */
+        const double cbx = 40, cby = 470, cbw = 220, cbh = 12;
+        for (int k = 0; k < 110; k++) {
+            double r, g, b;
+            hue(k / 109.0, &r, &g, &b);
+            cairo_set_source_rgb(c, r, g, b);
+            cairo_rectangle(c, cbx + cbw * k / 110, cby, cbw / 110 + 0.6, cbh);
+            cairo_fill(c);
+        }
+        cairo_set_source_rgb(c, 0, 0, 0);
+        char tb[48];
+        snprintf(tb, sizeof tb, "%.3g s", t0);
+        text(c, cbx, cby + 28, 12, tb, 0);
+        snprintf(tb, sizeof tb, "%.3g s", t1);
+        text(c, cbx + cbw - 30, cby + 28, 12, tb, 0);
+        text(c, cbx + cbw / 2, cby - 6, 13, "time", 1);
+        if (prim) fprintf(prim, "colourbar time %.6g %.6g\n", t0, t1);
+        text(c, cbx, cby + 50, 13, "hollow: the w < 0 hemisphere; grey ring: a w = 0 crossing", 0);
+        if (have_model) {
+            const char *nm[2] = {"outside the model", "model region (random rotations)"};
+            const double col[2][3] = {{OI_YELLOW[0], OI_YELLOW[1], OI_YELLOW[2]}, {0.6, 0.6, 0.6}};
+            legend(c, 40, cby + 72, nm, col, 2);
+            prim_colour(OI_YELLOW, "outside");
+        }
     }
 
     /* components and Euler angles against time */
     const double sx = 100, sy = 600, sw = 520, sh = 300;
     series_frame(c, sx, sy, sw, sh, t0, t1, -1, 1, "quaternion components", "component");
-    const double ccol[4][3] = {{0, 0, 0}, {0.85, 0.1, 0.1}, {0.1, 0.6, 0.1}, {0.1, 0.2, 0.9}};
+    const double ccol[4][3] = {{OI_BLACK[0], OI_BLACK[1], OI_BLACK[2]}, {OI_VERMILLION[0], OI_VERMILLION[1], OI_VERMILLION[2]},
+                               {OI_GREEN[0], OI_GREEN[1], OI_GREEN[2]}, {OI_PURPLE[0], OI_PURPLE[1], OI_PURPLE[2]}};
+    const double ecol[3][3] = {{OI_ORANGE[0], OI_ORANGE[1], OI_ORANGE[2]}, {OI_SKY[0], OI_SKY[1], OI_SKY[2]},
+                               {OI_BLUE[0], OI_BLUE[1], OI_BLUE[2]}};
     for (int k = 0; k < 4; k++) {
         cairo_set_source_rgb(c, ccol[k][0], ccol[k][1], ccol[k][2]);
         cairo_set_line_width(c, 1.4);
@@ -304,12 +458,13 @@ int host_plot_run(const host_plot_opts_t *po)
     }
     const char *cn[4] = {"qw", "qx", "qy", "qz"};
     legend(c, sx + sw + 8, sy + 10, cn, ccol, 4);
+    for (int k = 0; k < 4; k++) prim_colour(ccol[k], cn[k]);
     const double ex = 810, ew = 480;
-    series_frame(c, ex, sy, ew, sh, t0, t1, -180, 180, "Euler angles (intrinsic ZYX)", "degrees");
-    qt_euler_seq_t seq;
-    qt_euler_seq_parse("ZYX", &seq);
+    char etitle[64];
+    snprintf(etitle, sizeof etitle, "Euler angles (intrinsic %s)", seqname);
+    series_frame(c, ex, sy, ew, sh, t0, t1, -180, 180, etitle, "degrees");
     for (int k = 0; k < 3; k++) {
-        cairo_set_source_rgb(c, ccol[k + 1][0], ccol[k + 1][1], ccol[k + 1][2]);
+        cairo_set_source_rgb(c, ecol[k][0], ecol[k][1], ecol[k][2]);
         cairo_set_line_width(c, 1.2);
         double prev = 0;
         for (size_t i = 0; i < p.n; i += step) {
@@ -322,8 +477,14 @@ int host_plot_run(const host_plot_opts_t *po)
         }
         cairo_stroke(c);
     }
-    const char *en[3] = {"yaw z", "pitch y", "roll x"};
-    legend(c, ex + ew + 8, sy + 10, en, &ccol[1], 3);
+    char enb[3][24];
+    const char *en[3];
+    for (int k = 0; k < 3; k++) {
+        snprintf(enb[k], sizeof enb[k], "%d: about %c", k + 1, seqname[k] | 0x20);
+        en[k] = enb[k];
+        prim_colour(ecol[k], en[k]);
+    }
+    legend(c, ex + ew + 8, sy + 10, en, ecol, 3);
 
     int wrc = 0;
     cairo_destroy(c);
@@ -332,6 +493,8 @@ int host_plot_run(const host_plot_opts_t *po)
     if (cairo_surface_status(surf) != CAIRO_STATUS_SUCCESS) wrc = 1;
     cairo_surface_destroy(surf);
     host_poses_free(&p);
+    if (prim && fclose(prim) != 0) wrc = 1;
+    prim = NULL;
     if (wrc) {
         fprintf(stderr, "qtrack plot: cannot write %s\n", out);
         return 1;

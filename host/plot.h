@@ -9,6 +9,9 @@ typedef struct {
     const char *model;    /* MODEL.qvol or NULL */
     const char *cols[4];  /* quaternion columns; cols[0] NULL: qw,qx,qy,qz */
     char colbuf[4][32];
+    int raw;                /* draw the samples as given (no hemisphere chaining) */
+    const char *euler;      /* the angle panel's sequence, NULL: ZYX */
+    const char *primitives; /* where to list what was drawn, or NULL */
 } host_plot_opts_t;
 
 /* Draws the pictures; the process exit code (0, 1 I/O, 2 bad input), messages on stderr. */

@@ -1,9 +1,14 @@
 #!/usr/bin/python3
 """qtrack plot (host/plot.c): PNG, SVG and PDF of a simulation and of a log with a model,
-with the labels a reader needs; bad input refused.
+with the labels a reader needs; bad input refused. From the drawing's own list of primitives
+(--primitives): ticks at round values (1, 2 or 5 times a power of ten, evenly spaced; a 42 s
+log reads 0 10 20 30 40, a 1 s log 0 0.2 .. 1), the markers (start, end, q0, -q0, the w = 0
+crossings) and the arrows present, one meaning per colour across the panels, and the caption
+telling how many samples the hemisphere chaining flipped (none with --raw).
 
 usage: test_plot.py QTRACK
 """
+import math
 import os
 import struct
 import subprocess
@@ -43,6 +48,91 @@ run("sim", "shoulder", "--duration", "60", "--rate", "20", "-o", csv)
 run("learn", csv, "-o", model)
 rc, _, err = run("plot", csv, "--model", model, "-o", os.path.join(tmp, "sh.png"))
 check(rc == 0, "plot with a model: %s" % err)
+
+
+def primitives(path):
+    out = {"tick": {}, "marker": [], "arrow": 0, "colour": [], "caption": ""}
+    for line in open(path):
+        f = line.split()
+        if f[0] == "tick":
+            out["tick"].setdefault(f[1], []).append(f[2])
+        elif f[0] == "marker":
+            out["marker"].append(f[1])
+        elif f[0] == "arrow":
+            out["arrow"] += 1
+        elif f[0] == "colour":
+            out["colour"].append((f[1], " ".join(f[2:])))
+        elif f[0] == "caption":
+            out["caption"] = line[8:].strip()
+    return out
+
+
+def round_ticks(labels):
+    """evenly spaced multiples of a 1-2-5 step"""
+    v = [float(x) for x in labels]
+    if len(v) < 3:
+        return False
+    step = v[1] - v[0]
+    m = step / 10 ** math.floor(math.log10(step))
+    even = all(abs((v[k + 1] - v[k]) - step) < 1e-9 * max(1, abs(step)) for k in range(len(v) - 1))
+    return even and any(abs(m - c) < 1e-9 for c in (1, 2, 5)) and all(abs(x / step - round(x / step)) < 1e-9 for x in v)
+
+
+for sc, dur, want in [("gimbal", None, ["0", "10", "20", "30", "40"]), ("belt360", "1", ["0.0", "0.2", "0.4", "0.6", "0.8", "1.0"])]:
+    c2 = os.path.join(tmp, "t_%s.csv" % sc)
+    run("sim", sc, "-o", c2, *(["--duration", dur] if dur else []))
+    pr = os.path.join(tmp, "p_%s.txt" % sc)
+    rc, _, err = run("plot", c2, "-o", os.path.join(tmp, "t.png"), "--primitives", pr)
+    P = primitives(pr) if rc == 0 else {"tick": {}}
+    t = P["tick"].get("time", [])[:len(want)]
+    check(t == want, "%s: time ticks %s, want %s" % (sc, t, want))
+    for axis, labels in P["tick"].items():
+        if axis != "degrees":
+            check(round_ticks(labels[:len(labels) // 2] if axis == "time" else labels),
+                  "%s: %s ticks at round values: %s" % (sc, axis, labels))
+    check(P["tick"].get("degrees", [])[:5] == ["-180", "-90", "0", "90", "180"], "angles in quarter turns")
+
+# belt 360: its ends at q0 and -q0 marked, a crossing of w = 0, arrows along the path
+c2 = os.path.join(tmp, "b360.csv")
+run("sim", "belt360", "-o", c2)
+pr = os.path.join(tmp, "p_b.txt")
+run("plot", c2, "-o", os.path.join(tmp, "b.png"), "--primitives", pr)
+P = primitives(pr)
+check(all(m in P["marker"] for m in ("start", "end", "q0", "-q0", "crossing")) and P["arrow"] >= 6,
+      "belt360: start, end, q0, -q0, a w = 0 crossing and %d arrows" % P["arrow"])
+# one meaning per colour, and one colour per meaning, across the panels (a model's too)
+rc, _, err = run("plot", csv, "--model", model, "-o", os.path.join(tmp, "shm.png"), "--primitives", pr)
+P = primitives(pr)
+cols = {}
+for col, meaning in P["colour"]:
+    cols.setdefault(col, set()).add(meaning)
+check(len(P["colour"]) >= 8 and all(len(v) == 1 for v in cols.values()) and len(cols) == len(P["colour"]),
+      "one meaning per colour: %s" % P["colour"])
+# the hemisphere: a log with qw >= 0 everywhere is chained (and says so), drawn as given with --raw
+rows = open(c2).read().splitlines()
+hdr = rows[0].split(",")
+iw = hdr.index("qw")
+pos = [hdr]
+flips = 0
+for r in rows[1:]:
+    f = r.split(",")
+    if float(f[iw]) < 0:
+        f = f[:iw] + [repr(-float(x)) for x in f[iw:iw + 4]] + f[iw + 4:]
+        flips += 1
+    pos.append(f)
+c3 = os.path.join(tmp, "pos.csv")
+open(c3, "w").write("\n".join(",".join(f) for f in pos) + "\n")
+run("plot", c3, "-o", os.path.join(tmp, "pos.png"), "--primitives", pr)
+cap = primitives(pr)["caption"]
+check(flips > 100 and ("%d of" % flips) in cap, "the chaining says it flipped %d samples: %r" % (flips, cap))
+run("plot", c3, "--raw", "-o", os.path.join(tmp, "pos.png"), "--primitives", pr)
+cap = primitives(pr)["caption"]
+check("as given" in cap and "flipped" not in cap, "--raw: the samples as given: %r" % cap)
+rc, _, err = run("plot", c3, "--euler", "XYZ", "-o", os.path.join(tmp, "pos.png"), "--primitives", pr)
+check(rc == 0 and "1: about x" in " ".join(m for _, m in primitives(pr)["colour"]), "--euler XYZ: %s" % err)
+rc, _, err = run("plot", c3, "--euler", "XQZ", "-o", os.path.join(tmp, "pos.png"))
+check(rc == 2 and "--euler" in err, "--euler XQZ refused: %r" % err)
+
 for args, what in [(["plot", csv], "no output"), (["plot", csv, "-o", "x.gif"], "unknown format"),
                    (["plot", os.path.join(tmp, "nope.csv"), "-o", os.path.join(tmp, "n.png")], "missing file"),
                    (["plot", csv, "--model", csv, "-o", os.path.join(tmp, "n.png")], "not a model")]:
