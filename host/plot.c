@@ -77,6 +77,19 @@ static void hue(double u, double *r, double *g, double *b)
     *b = v[i][2] + f * (v[i + 1][2] - v[i][2]);
 }
 
+/* Path thinning to the figure's resolution: a point is drawn only when it is at least min
+ * pixels from the last one drawn (a 12k-row log no longer makes a 5.7 MB SVG). */
+typedef struct {
+    double x, y;
+    int have;
+} thin_t;
+static int thin_keep(thin_t *t, double x, double y, double min)
+{
+    if (t->have && fabs(x - t->x) < min && fabs(y - t->y) < min) return 0;
+    t->x = x, t->y = y, t->have = 1;
+    return 1;
+}
+
 /* Round tick steps (1, 2 or 5 times a power of ten) for [lo, hi], about n of them; the
  * number of ticks, their values in v, the decimals their labels need in *dec. */
 static int nice_ticks(double lo, double hi, int n, double *v, int max, int *dec)
@@ -330,31 +343,54 @@ int host_plot_run(const host_plot_opts_t *po)
         }
     }
     /* the paths */
-    size_t step = p.n > 6000 ? p.n / 6000 : 1;
-    for (size_t i = 0; i < p.n; i += step) {
-        qt_quatd_t q = p.q[i];
-        double r, g, b, u = (p.t[i] - t0) / (t1 - t0 > 0 ? t1 - t0 : 1);
-        hue(u, &r, &g, &b);
-        int outside = have_model && !qt_qvol_check(&m, qt_quat_make((float)q.w, (float)q.x, (float)q.y, (float)q.z), NULL);
-        if (outside) r = OI_YELLOW[0], g = OI_YELLOW[1], b = OI_YELLOW[2];
-        double px, py, depth = project(q.x, q.y, q.z, bx, by, br, &px, &py);
-        double shade = 0.65 + 0.35 * (depth + 1) / 2, size = 1.6 + 1.4 * (depth + 1) / 2;
-        cairo_set_source_rgb(c, r * shade, g * shade, b * shade);
-        cairo_new_sub_path(c);
-        cairo_arc(c, px, py, size, 0, 2 * QT_PI);
-        if (q.w < 0) { /* the other hemisphere: hollow */
-            cairo_set_line_width(c, 0.8);
-            cairo_stroke(c);
-        } else {
-            cairo_fill(c);
+    /* the paths: the dots thinned to the figure's resolution and drawn in runs of one colour
+     * (time in 48 steps, depth in 3), each run one path: a 12k-row log makes a small SVG */
+    size_t step = 1;
+    for (int panel = 0; panel < 2; panel++) {
+        thin_t th = {0, 0, 0};
+        int key = -1, hollow = 0;
+        double kr = 0, kg = 0, kb = 0;
+        for (size_t i = 0; i <= p.n; i += step) {
+            int k = -2, hemi = 0;
+            double px = 0, py = 0, size = 1.8, r = 0, g = 0, b = 0, shade = 1;
+            if (i < p.n) {
+                qt_quatd_t q = p.q[i];
+                double u = (p.t[i] - t0) / (t1 - t0 > 0 ? t1 - t0 : 1);
+                int ub = (int)(u * 47.999), sb = 2;
+                hue((ub + 0.5) / 48, &r, &g, &b);
+                int outside = have_model && !qt_qvol_check(&m, qt_quat_make((float)q.w, (float)q.x, (float)q.y, (float)q.z), NULL);
+                if (outside) r = OI_YELLOW[0], g = OI_YELLOW[1], b = OI_YELLOW[2], ub = 48;
+                hemi = panel == 0 && q.w < 0;
+                if (panel == 0) {
+                    double depth = project(q.x, q.y, q.z, bx, by, br, &px, &py);
+                    sb = (int)((depth + 1) / 2 * 2.999);
+                    shade = 0.65 + 0.35 * (sb + 0.5) / 3, size = 1.6 + 1.4 * (sb + 0.5) / 3;
+                } else {
+                    px = vx + vr * q.w, py = vy - vr * q.z;
+                }
+                if (!thin_keep(&th, px, py, 1.2) && i + 1 < p.n) continue;
+                k = (ub * 3 + sb) * 2 + hemi;
+            }
+            if (k != key && key != -1) { /* the run ends */
+                cairo_set_source_rgb(c, kr, kg, kb);
+                if (hollow) cairo_set_line_width(c, 0.8), cairo_stroke(c);
+                else cairo_fill(c);
+            }
+            if (i == p.n) break;
+            if (k != key) key = k, hollow = hemi, kr = r * shade, kg = g * shade, kb = b * shade, cairo_new_path(c);
+            cairo_rectangle(c, px - size, py - size, 2 * size, 2 * size);
         }
-        cairo_set_source_rgb(c, r, g, b);
-        cairo_arc(c, vx + vr * q.w, vy - vr * q.z, 1.8, 0, 2 * QT_PI);
-        cairo_fill(c);
-        /* qx as the third coordinate of that view: a short tick */
-        cairo_set_line_width(c, 0.6);
-        cairo_move_to(c, vx + vr * q.w, vy - vr * q.z), cairo_rel_line_to(c, 6 * q.x, -6 * q.x);
-        cairo_stroke(c);
+        if (panel == 1) { /* qx as the third coordinate of that view: short ticks, one path */
+            thin_t tq = {0, 0, 0};
+            cairo_set_source_rgba(c, 0, 0, 0, 0.35);
+            cairo_set_line_width(c, 0.6);
+            for (size_t i = 0; i < p.n; i++) {
+                double px = vx + vr * p.q[i].w, py = vy - vr * p.q[i].z;
+                if (!thin_keep(&tq, px, py, 3)) continue;
+                cairo_move_to(c, px, py), cairo_rel_line_to(c, 6 * p.q[i].x, -6 * p.q[i].x);
+            }
+            cairo_stroke(c);
+        }
     }
     /* the landmarks: q0 and -q0 (the start and its antipode: the belt's 360 deg ends there),
      * start and end, the w = 0 crossings, arrows along the path */
@@ -448,11 +484,12 @@ int host_plot_run(const host_plot_opts_t *po)
     for (int k = 0; k < 4; k++) {
         cairo_set_source_rgb(c, ccol[k][0], ccol[k][1], ccol[k][2]);
         cairo_set_line_width(c, 1.4);
+        thin_t tl = {0, 0, 0};
         for (size_t i = 0; i < p.n; i += step) {
             double v = k == 0 ? p.q[i].w : k == 1 ? p.q[i].x : k == 2 ? p.q[i].y : p.q[i].z;
             double x = sx + sw * (p.t[i] - t0) / (t1 - t0), y = sy + sh * (1 - (v + 1) / 2);
-            if (i == 0) cairo_move_to(c, x, y);
-            else cairo_line_to(c, x, y);
+            if (i == 0) cairo_move_to(c, x, y), thin_keep(&tl, x, y, 0.5);
+            else if (thin_keep(&tl, x, y, 0.5) || i == p.n - 1) cairo_line_to(c, x, y);
         }
         cairo_stroke(c);
     }
@@ -467,12 +504,13 @@ int host_plot_run(const host_plot_opts_t *po)
         cairo_set_source_rgb(c, ecol[k][0], ecol[k][1], ecol[k][2]);
         cairo_set_line_width(c, 1.2);
         double prev = 0;
+        thin_t tl = {0, 0, 0};
         for (size_t i = 0; i < p.n; i += step) {
             double e[3];
             qt_quatd_to_euler(p.q[i], seq, e);
             double v = e[k] * 180 / QT_PI, x = ex + ew * (p.t[i] - t0) / (t1 - t0), y = sy + sh * (1 - (v + 180) / 360);
-            if (i == 0 || fabs(v - prev) > 180) cairo_move_to(c, x, y); /* no line across a wrap */
-            else cairo_line_to(c, x, y);
+            if (i == 0 || fabs(v - prev) > 180) cairo_move_to(c, x, y), tl.have = 0, thin_keep(&tl, x, y, 0.5); /* no line across a wrap */
+            else if (thin_keep(&tl, x, y, 0.5) || i == p.n - 1) cairo_line_to(c, x, y);
             prev = v;
         }
         cairo_stroke(c);
