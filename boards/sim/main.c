@@ -109,8 +109,23 @@ static void frame_out(uint8_t kind, const uint8_t *p, uint32_t n)
 {
     uint8_t enc[QT_FRAME_MAX];
     uint32_t e = qt_frame_enc(kind, p, n, enc);
-    if (B.listen) { /* no tool, or one that does not read: the frame is dropped, never waited for */
-        if (write(B.wfd, enc, e) != (ssize_t)e) B.unsent += e;
+    if (B.listen) {
+        /* no tool, or one that does not read: the frame is dropped, never waited for long; a
+         * frame begun is finished within 50 ms (a slow tool, a loaded machine), so that what a
+         * tool reads is whole frames and lost ones, as from a USB device, not cut ones */
+        ssize_t w = write(B.wfd, enc, e);
+        if (w <= 0) {
+            B.unsent += e;
+            return;
+        }
+        for (int tries = 0; w < (ssize_t)e && tries < 50; tries++) {
+            struct pollfd pw = {B.wfd, POLLOUT, 0};
+            if (poll(&pw, 1, 1) > 0) {
+                ssize_t more = write(B.wfd, enc + w, e - (uint32_t)w);
+                if (more > 0) w += more;
+            }
+        }
+        if (w < (ssize_t)e) B.unsent += e - (uint32_t)w;
         return;
     }
     if (!B.end && fwrite(enc, 1, e, stdout) != e) B.end = 1; /* the host went away: end the run, files complete */
