@@ -277,7 +277,7 @@ static const sim_param_def_t p_belt[] = {
 };
 static const sim_param_def_t p_ball[] = {
     {"ball-radius", 1, {0.1}, "m", "radius of the ball", 0, 10, 1},
-    {"circle-radius", 1, {0.02}, "m", "radius of the hand's circles on top of the ball", 0, 10, 1},
+    {"circle-radius", 1, {0.08}, "m", "radius of the hand's circles on top of the ball (0.08: the notes' epicycles show)", 0, 10, 1},
     {"freq", 1, {1}, "Hz", "circles per second (counterclockwise seen from above)", 0, 100, 1},
 };
 static const sim_param_def_t p_gimbal[] = {

@@ -114,12 +114,13 @@ static void test_rolling_ball(void)
 {
     static sim_scenario_t s;
     if (build(&s, "rolling-ball", 1, 10, NULL, NULL)) return;
-    /* defaults: R = 0.1 m, r = 0.02 m, 1 Hz, 10 loops; k = r / 2R */
-    double k = 0.02 / (2 * 0.1), loops = 10, theory = loops * 2 * QT_PI * (sqrt(1 + k * k) - 1);
+    /* defaults: R = 0.1 m, r = 0.08 m, 1 Hz; k = r / 2R; 5 loops, so that the net turn (2.42
+     * rad) stays below pi and its rotation vector is the closed form's, not its wrap */
+    double k = 0.08 / (2 * 0.1), loops = 5, theory = loops * 2 * QT_PI * (sqrt(1 + k * k) - 1);
     qt_taitd_t it;
     qt_taitd_init(&it, QT_TAIT_CONING3, sim_scenario_q(&s, 0));
     double h = 1.0 / 600;
-    for (long n = 1; n <= 6000; n++) qt_taitd_update_inc(&it, sim_scenario_inc(&s, (n - 1) * h, n * h));
+    for (long n = 1; n <= 3000; n++) qt_taitd_update_inc(&it, sim_scenario_inc(&s, (n - 1) * h, n * h));
     qt_quatd_t net = qt_quatd_mul(it.q, qt_quatd_conj(sim_scenario_q(&s, 0))); /* world frame */
     qt_vec3d_t r = qt_quatd_to_rotvec(net);
     /* closed form: q(t) = exp(W t z/2) exp(t c/2), c = (-a, 0, -W), a = k W, so after N
@@ -127,7 +128,7 @@ static void test_rolling_ball(void)
      * mostly about -z, against the counterclockwise circles */
     qt_vec3d_t want = qt_vec3d_scale(qt_vec3d_make(-k, 0, -1), theory / sqrt(1 + k * k));
     double err = qt_vec3d_norm(qt_vec3d_sub(r, want));
-    printf("rolling-ball: net turn after 10 loops %.6f rad (about -z %.6f), closed form %.6f rad (off %.2e)\n",
+    printf("rolling-ball: net turn after 5 loops %.6f rad (about -z %.6f), closed form %.6f rad (off %.2e)\n",
            qt_vec3d_norm(r), -r.z, theory, err / theory);
     CHECK(err <= 0.01 * theory, "holonomy %.6g,%.6g,%.6g vs %.6g,%.6g,%.6g", r.x, r.y, r.z, want.x, want.y, want.z);
     CHECK(-r.z > 0.99 * theory / sqrt(1 + k * k), "the ball turns against the circles");
