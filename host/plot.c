@@ -35,6 +35,7 @@
 
 static const char plot_help[] =
     "usage: qtrack plot LOG.csv [--model MODEL.qvol] [--columns qw,qx,qy,qz] [--raw] [--euler SEQ]\n"
+    "                   [--view AZ,EL] [--components A,T,U] [--panel P] [--size WxH] [--font-scale F]\n"
     "                   [--primitives FILE] -o FILE.png|svg|pdf\n"
     "\n"
     "Draws the quaternion pictures of the course notes from t,qw,qx,qy,qz (a qtrack stream log,\n"
@@ -47,6 +48,13 @@ static const char plot_help[] =
     "  --raw          the samples as given; by default each is put in its predecessor's\n"
     "                 hemisphere (the caption says how many were flipped)\n"
     "  --euler SEQ    the Euler sequence of the angle panel, intrinsic, e.g. ZYX (default), XYZ\n"
+    "  --view AZ,EL   the ball's viewing direction, degrees (default 35,20)\n"
+    "  --components A,T,U  the second view's three components: across, as the tick, up\n"
+    "                 (default q0,qx,qz; any three of q0, qx, qy, qz)\n"
+    "  --panel P      one panel only: ball, view, components or euler (default all)\n"
+    "  --size WxH     the output's size in pixels (PNG) or points (SVG, PDF); default 1400x1000,\n"
+    "                 a panel its part of it\n"
+    "  --font-scale F text larger or smaller (0.2..5, default 1)\n"
     "  --primitives F list what was drawn, a line each (for tests)\n";
 
 /* Okabe & Ito (2008), the colour-blind-safe set; each colour has one meaning in every panel */
@@ -105,10 +113,16 @@ static int nice_ticks(double lo, double hi, int n, double *v, int max, int *dec)
     return k;
 }
 
+/* --view, --font-scale, --components: how the figure is drawn */
+static double view_az = 35, view_el = 20, font_scale = 1;
+static int vcomp[3] = {0, 1, 3}; /* the second view: across, the tick, up (0 w, 1 x, 2 y, 3 z) */
+static const char *comp_name[4] = {"q0", "qx", "qy", "qz"};
+static double comp(qt_quatd_t q, int i) { return i == 0 ? q.w : i == 1 ? q.x : i == 2 ? q.y : q.z; }
+
 static void text(cairo_t *c, double x, double y, double size, const char *s, int center)
 {
     cairo_new_path(c);
-    cairo_set_font_size(c, size);
+    cairo_set_font_size(c, size * font_scale);
     cairo_text_extents_t e;
     cairo_text_extents(c, s, &e);
     cairo_move_to(c, center ? x - e.width / 2 : x, y);
@@ -116,10 +130,10 @@ static void text(cairo_t *c, double x, double y, double size, const char *s, int
     cairo_new_path(c);
 }
 
-/* oblique projection of the ball: azimuth 35 deg, elevation 20 deg; returns depth (+near) */
+/* oblique projection of the ball: azimuth 35 deg, elevation 20 deg (--view); returns depth (+near) */
 static double project(double x, double y, double z, double cx, double cy, double r, double *px, double *py)
 {
-    const double az = 35 * QT_PI / 180, el = 20 * QT_PI / 180;
+    const double az = view_az * QT_PI / 180, el = view_el * QT_PI / 180;
     double x1 = x * cos(az) - y * sin(az), y1 = x * sin(az) + y * cos(az);
     double depth = y1 * cos(el) - z * sin(el), up = z * cos(el) + y1 * sin(el);
     *px = cx + r * x1, *py = cy - r * up;
@@ -166,7 +180,7 @@ static void series_frame(cairo_t *c, double x, double y, double w, double h, dou
     cairo_save(c);
     cairo_move_to(c, x - 52, y + h / 2);
     cairo_rotate(c, -QT_PI / 2);
-    cairo_set_font_size(c, 15);
+    cairo_set_font_size(c, 15 * font_scale);
     cairo_text_extents_t e;
     cairo_text_extents(c, ylabel, &e);
     cairo_rel_move_to(c, -e.width / 2, 0);
@@ -193,7 +207,7 @@ static void series_frame(cairo_t *c, double x, double y, double w, double h, dou
         double yv = y + h - h * (tv[k] - lo) / (hi - lo);
         snprintf(b, sizeof b, "%.*f", dec, tv[k]);
         cairo_text_extents_t te;
-        cairo_set_font_size(c, 13);
+        cairo_set_font_size(c, 13 * font_scale);
         cairo_text_extents(c, b, &te);
         text(c, x - 8 - te.width, yv + 4, 13, b, 0);
         cairo_set_source_rgba(c, 0, 0, 0, 0.12);
@@ -219,12 +233,14 @@ static void legend(cairo_t *c, double x, double y, const char **names, const dou
 static int plot_parse(int argc, char **argv, host_plot_opts_t *o)
 {
     memset(o, 0, sizeof *o);
-    const char *cols_s = NULL, *pos[1];
+    const char *cols_s = NULL, *pos[1], *comps_s = NULL, *panel_s = NULL, *size_s = NULL;
     int np = 0;
     const host_opt_t opts[] = {HOST_STR("--output", "-o", &o->out), HOST_STR("--model", NULL, &o->model),
                                HOST_STR("--columns", NULL, &cols_s), HOST_FLAG("--raw", NULL, &o->raw),
                                HOST_STR("--euler", NULL, &o->euler), HOST_STR("--primitives", NULL, &o->primitives),
-                               HOST_OPT_END};
+                               HOST_LIST("--view", o->view, 2, 2, &o->view_set), HOST_STR("--components", NULL, &comps_s),
+                               HOST_STR("--panel", NULL, &panel_s), HOST_STR("--size", NULL, &size_s),
+                               HOST_NUM_GT("--font-scale", &o->font_scale, 0.2, 5), HOST_OPT_END};
     host_cmd_t c = {.cmd = "plot", .help = plot_help, .opts = opts, .pos = pos, .pos_max = 1, .npos = &np};
     int rc = host_opt_parse(&c, argc, argv);
     if (rc) return rc;
@@ -240,6 +256,44 @@ static int plot_parse(int argc, char **argv, host_plot_opts_t *o)
     if (!o->out) {
         fprintf(stderr, "qtrack plot: where to? (-o FILE.png, .svg or .pdf)\n");
         return 2;
+    }
+    if (o->view_set && !(o->view[1] >= -90 && o->view[1] <= 90 && fabs(o->view[0]) <= 360)) {
+        fprintf(stderr, "qtrack plot: --view AZ,EL: azimuth within +-360 deg, elevation within +-90\n");
+        return 2;
+    }
+    if (comps_s) { /* three of q0 (or qw), qx, qy, qz: across, the tick, up */
+        char buf[64];
+        snprintf(buf, sizeof buf, "%s", comps_s);
+        int n = 0, seen = 0;
+        for (char *t = strtok(buf, ","); t; t = strtok(NULL, ","), n++) {
+            int k = !strcmp(t, "q0") || !strcmp(t, "qw") ? 0 : !strcmp(t, "qx") ? 1 : !strcmp(t, "qy") ? 2 : !strcmp(t, "qz") ? 3 : -1;
+            if (k < 0 || n >= 3 || (seen >> k & 1)) n = 9;
+            else o->comps[n] = k, seen |= 1 << k;
+        }
+        if (n != 3) {
+            fprintf(stderr, "qtrack plot: --components %s: three different of q0, qx, qy, qz (across, tick, up)\n", comps_s);
+            return 2;
+        }
+        o->comps_set = 1;
+    }
+    if (panel_s) {
+        static const char *names[5] = {"all", "ball", "view", "components", "euler"};
+        o->panel = -1;
+        for (int k = 0; k < 5; k++)
+            if (!strcmp(panel_s, names[k])) o->panel = k;
+        if (o->panel < 0) {
+            fprintf(stderr, "qtrack plot: --panel %s: all, ball, view, components or euler\n", panel_s);
+            return 2;
+        }
+    }
+    if (size_s) {
+        char *e;
+        long w = strtol(size_s, &e, 10), h = *e == 'x' ? strtol(e + 1, &e, 10) : 0;
+        if (*e || w < 100 || h < 100 || w > 10000 || h > 10000) {
+            fprintf(stderr, "qtrack plot: --size %s: WxH in pixels (points for SVG and PDF), 100..10000 each\n", size_s);
+            return 2;
+        }
+        o->width = (double)w, o->height = (double)h;
     }
     qt_euler_seq_t seq;
     if (o->euler && qt_euler_seq_parse(o->euler, &seq)) {
@@ -303,30 +357,46 @@ int host_plot_run(const host_plot_opts_t *po)
     qt_euler_seq_t seq;
     const char *seqname = po->euler ? po->euler : "ZYX";
     (void)qt_euler_seq_parse(seqname, &seq);
-    cairo_surface_t *surf = !strcmp(ext, ".png")   ? cairo_image_surface_create(CAIRO_FORMAT_RGB24, W, H)
-                            : !strcmp(ext, ".svg") ? cairo_svg_surface_create(out, W, H)
-                                                   : cairo_pdf_surface_create(out, W, H);
+    /* the figure is laid out on W x H; a panel is its quarter, scaled to --size */
+    static const double panels[5][4] = {{0, 0, W, H}, {0, 40, W / 2.0, 530}, {W / 2.0, 40, W / 2.0, 530},
+                                        {0, 545, W / 2.0, 410}, {W / 2.0, 545, W / 2.0, 410}};
+    const double *pr = panels[po->panel];
+    double ow = po->width > 0 ? po->width : pr[2], oh = po->height > 0 ? po->height : pr[3];
+    view_az = po->view_set ? po->view[0] : 35, view_el = po->view_set ? po->view[1] : 20;
+    font_scale = po->font_scale > 0 ? po->font_scale : 1;
+    for (int k = 0; k < 3; k++) vcomp[k] = po->comps_set ? po->comps[k] : (int[]){0, 1, 3}[k];
+    cairo_surface_t *surf = !strcmp(ext, ".png")   ? cairo_image_surface_create(CAIRO_FORMAT_RGB24, (int)ow, (int)oh)
+                            : !strcmp(ext, ".svg") ? cairo_svg_surface_create(out, ow, oh)
+                                                   : cairo_pdf_surface_create(out, ow, oh);
     cairo_t *c = cairo_create(surf);
     cairo_set_source_rgb(c, 1, 1, 1);
     cairo_paint(c);
+    cairo_scale(c, ow / pr[2], oh / pr[3]);
+    cairo_translate(c, -pr[0], -pr[1]);
+    cairo_rectangle(c, pr[0], pr[1], pr[2], pr[3]);
+    cairo_clip(c); /* nothing of the next panel */
+    if (prim) fprintf(prim, "figure %.0f %.0f panel %d\n", ow, oh, po->panel);
     cairo_select_font_face(c, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
     double t0 = p.t[0], t1 = p.t[p.n - 1];
     char title[200];
     snprintf(title, sizeof title, "%s: %zu orientations over %.1f s", in, p.n, t1 - t0);
     cairo_set_source_rgb(c, 0, 0, 0);
-    text(c, W / 2.0, 30, 22, title, 1);
+    if (!po->panel) text(c, W / 2.0, 30, 22, title, 1); /* a single panel has its own title only */
     char cap[200];
     if (po->raw) snprintf(cap, sizeof cap, "samples as given (--raw): %zu crossings of w = 0", crossings);
     else snprintf(cap, sizeof cap, "hemisphere-continuous: %zu of %zu samples flipped into their predecessor's hemisphere "
                   "(--raw draws them as given); %zu crossings of w = 0", flipped, p.n, crossings);
-    text(c, W / 2.0, H - 22, 14, cap, 1);
+    if (!po->panel) text(c, W / 2.0, H - 22, 14, cap, 1);
     if (prim) fprintf(prim, "caption %s\n", cap);
 
     /* the model's region: accepted random rotations, faint */
     const double bx = 330, by = 290, br = 200, vx = 1020, vy = 290, vr = 200;
-    const char *lab3[3] = {"qx", "qy", "qz"}, *labv[3] = {"q0", "", "qz"};
+    const char *lab3[3] = {"qx", "qy", "qz"}, *labv[3] = {comp_name[vcomp[0]], "", comp_name[vcomp[2]]};
     ball_frame(c, bx, by, br, "vector part (qx, qy, qz) in the unit ball", lab3, 1);
-    ball_frame(c, vx, vy, vr, "the (q0, qx, qz) view: q0 across, qz up", labv, 0);
+    char vt[96];
+    snprintf(vt, sizeof vt, "the (%s, %s, %s) view: %s across, %s up", comp_name[vcomp[0]], comp_name[vcomp[1]],
+             comp_name[vcomp[2]], comp_name[vcomp[0]], comp_name[vcomp[2]]);
+    ball_frame(c, vx, vy, vr, vt, labv, 0);
     qt_quatd_t mean = qt_quatd_make(0, 0, 0, 0);
     for (size_t i = 0; i < p.n; i++) mean = qt_quatd_make(mean.w + p.q[i].w, mean.x + p.q[i].x, mean.y + p.q[i].y, mean.z + p.q[i].z);
     if (have_model) {
@@ -366,7 +436,7 @@ int host_plot_run(const host_plot_opts_t *po)
                     sb = (int)((depth + 1) / 2 * 2.999);
                     shade = 0.65 + 0.35 * (sb + 0.5) / 3, size = 1.6 + 1.4 * (sb + 0.5) / 3;
                 } else {
-                    px = vx + vr * q.w, py = vy - vr * q.z;
+                    px = vx + vr * comp(q, vcomp[0]), py = vy - vr * comp(q, vcomp[2]);
                 }
                 if (!thin_keep(&th, px, py, 1.2) && i + 1 < p.n) continue;
                 k = (ub * 3 + sb) * 2 + hemi;
@@ -385,9 +455,9 @@ int host_plot_run(const host_plot_opts_t *po)
             cairo_set_source_rgba(c, 0, 0, 0, 0.35);
             cairo_set_line_width(c, 0.6);
             for (size_t i = 0; i < p.n; i++) {
-                double px = vx + vr * p.q[i].w, py = vy - vr * p.q[i].z;
+                double px = vx + vr * comp(p.q[i], vcomp[0]), py = vy - vr * comp(p.q[i], vcomp[2]), t3 = comp(p.q[i], vcomp[1]);
                 if (!thin_keep(&tq, px, py, 3)) continue;
-                cairo_move_to(c, px, py), cairo_rel_line_to(c, 6 * p.q[i].x, -6 * p.q[i].x);
+                cairo_move_to(c, px, py), cairo_rel_line_to(c, 6 * t3, -6 * t3);
             }
             cairo_stroke(c);
         }

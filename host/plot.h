@@ -12,6 +12,12 @@ typedef struct {
     int raw;                /* draw the samples as given (no hemisphere chaining) */
     const char *euler;      /* the angle panel's sequence, NULL: ZYX */
     const char *primitives; /* where to list what was drawn, or NULL */
+    double view[2];         /* the ball's azimuth, elevation, deg (with view_set) */
+    int view_set;
+    int comps[3], comps_set; /* the second view: across, tick, up (0 w .. 3 z) */
+    int panel;              /* 0 all, 1 ball, 2 view, 3 components, 4 euler */
+    double width, height;   /* output size (0: the layout's) */
+    double font_scale;      /* 0: 1 */
 } host_plot_opts_t;
 
 /* Draws the pictures; the process exit code (0, 1 I/O, 2 bad input), messages on stderr. */

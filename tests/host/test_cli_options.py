@@ -68,7 +68,8 @@ NUMERIC = [
     ("sim", ["random"], "--rest-start"), ("sim-device", ["start", "shoulder"], "--rest-start"),
     ("eval-orientation", ["a.csv", "b.csv"], "--from"),
     ("calibrate-acc", ["x.csv"], "--gravity"), ("calibrate-gyro", ["x.csv"], "--still"),
-    ("calibrate", ["--acc"], "--timeout"), ("config", [], "--rate"),
+    ("calibrate", ["--acc"], "--timeout"), ("config", [], "--rate"), ("plot", ["x.csv"], "--font-scale"),
+    ("plot", ["x.csv"], "--view"),
 ]
 # every scenario's own options are numbers too
 rc, lst, _ = run("sim", "--list")

@@ -133,6 +133,22 @@ check(rc == 0 and "1: about x" in " ".join(m for _, m in primitives(pr)["colour"
 rc, _, err = run("plot", c3, "--euler", "XQZ", "-o", os.path.join(tmp, "pos.png"))
 check(rc == 2 and "--euler" in err, "--euler XQZ refused: %r" % err)
 
+# one panel, a size, the second view's components, the view angle
+for pn, size in [("ball", (700, 530)), ("view", (700, 530)), ("components", (700, 410)), ("euler", (700, 410))]:
+    out = os.path.join(tmp, "panel_%s.png" % pn)
+    rc, _, err = run("plot", c3, "--panel", pn, "-o", out)
+    b = open(out, "rb").read() if rc == 0 else b""
+    check(rc == 0 and struct.unpack(">II", b[16:24]) == size, "--panel %s: %s %s" % (pn, b[16:24] and struct.unpack(">II", b[16:24]), err))
+out = os.path.join(tmp, "sized.png")
+rc, _, err = run("plot", c3, "--size", "700x500", "--font-scale", "1.3", "--view", "60,30", "--components", "qy,qx,q0",
+                 "-o", out, "--primitives", pr)
+b = open(out, "rb").read() if rc == 0 else b""
+check(rc == 0 and struct.unpack(">II", b[16:24]) == (700, 500), "--size 700x500: %s" % err)
+for bad in (["--size", "50x50"], ["--size", "700"], ["--view", "10,95"], ["--components", "qx,qx,qz"],
+            ["--components", "qa,qx,qz"], ["--panel", "top"], ["--font-scale", "9"]):
+    rc, _, err = run("plot", c3, *bad, "-o", os.path.join(tmp, "bad.png"))
+    check(rc == 2 and bad[0] in err and not os.path.exists(os.path.join(tmp, "bad.png")), "%s refused: %r" % (bad, err.strip()))
+
 for args, what in [(["plot", csv], "no output"), (["plot", csv, "-o", "x.gif"], "unknown format"),
                    (["plot", os.path.join(tmp, "nope.csv"), "-o", os.path.join(tmp, "n.png")], "missing file"),
                    (["plot", csv, "--model", csv, "-o", os.path.join(tmp, "n.png")], "not a model")]:
