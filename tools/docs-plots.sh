@@ -1,0 +1,18 @@
+#!/bin/sh
+# Makes the pictures docs/ and the README show (docs/img/*.png) from the simulator's scenarios,
+# with the tool of build/host: the belt trick's 360 and 720 deg, the rolling ball's epicycles,
+# gimbal lock. Run it after a change to qtrack plot or to those scenarios, and commit the result.
+#   usage: tools/docs-plots.sh [QTRACK]
+set -e
+QT=${1:-build/host/host/qtrack}
+[ -x "$QT" ] || { echo "docs-plots.sh: $QT not built (make build)" >&2; exit 1; }
+QT=$(cd "$(dirname "$QT")" && pwd)/$(basename "$QT")
+out=$(pwd)/docs/img
+mkdir -p "$out"
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+for sc in belt360 belt720 rolling-ball gimbal; do
+    "$QT" sim "$sc" --rate 100 -o "$tmp/$sc.csv"
+    (cd "$tmp" && "$QT" plot "$sc.csv" --size 700x500 --font-scale 1.5 -o "$out/$sc.png" >/dev/null) # titled by the file's name
+    echo "$out/$sc.png"
+done
