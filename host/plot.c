@@ -119,8 +119,83 @@ static int vcomp[3] = {0, 1, 3}; /* the second view: across, the tick, up (0 w, 
 static const char *comp_name[4] = {"q0", "qx", "qy", "qz"};
 static double comp(qt_quatd_t q, int i) { return i == 0 ? q.w : i == 1 ? q.x : i == 2 ? q.y : q.z; }
 
+/* SVG: text as text. cairo's SVG surface writes glyph outlines, which no one can select,
+ * search or restyle; for .svg the labels are collected here and written as <text> elements
+ * into the file after cairo has finished it. */
+typedef struct {
+    double x, y, size, angle; /* device units, degrees */
+    double rgb[3];
+    int center;
+    char s[200];
+} svg_text_t;
+static svg_text_t *svgt;
+static size_t svgt_n, svgt_cap;
+static int svg_mode;
+static double svg_w, svg_h;
+
+static void svg_add(cairo_t *c, double x, double y, double size, const char *s, int center, double angle)
+{
+    double dx = x, dy = y, sx = size, sy = 0;
+    cairo_user_to_device(c, &dx, &dy);
+    cairo_user_to_device_distance(c, &sx, &sy);
+    if (dx < -50 || dy < 0 || dx > svg_w + 50 || dy > svg_h + 20) return; /* another panel's */
+    if (svgt_n == svgt_cap) {
+        size_t cap = svgt_cap ? 2 * svgt_cap : 64;
+        void *q = realloc(svgt, cap * sizeof *svgt);
+        if (!q) return;
+        svgt = q, svgt_cap = cap;
+    }
+    svg_text_t *t = &svgt[svgt_n++];
+    double a = 1;
+    t->x = dx, t->y = dy, t->size = hypot(sx, sy), t->angle = angle, t->center = center;
+    if (cairo_pattern_get_rgba(cairo_get_source(c), &t->rgb[0], &t->rgb[1], &t->rgb[2], &a) != CAIRO_STATUS_SUCCESS)
+        t->rgb[0] = t->rgb[1] = t->rgb[2] = 0;
+    snprintf(t->s, sizeof t->s, "%s", s);
+}
+
+/* the collected labels into the finished SVG, before its closing tag: 0, or -1 */
+static int svg_inject(const char *path)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) return -1;
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *buf = n > 0 ? malloc((size_t)n + 1) : NULL;
+    if (!buf || fread(buf, 1, (size_t)n, f) != (size_t)n) return fclose(f), free(buf), -1;
+    fclose(f);
+    buf[n] = '\0';
+    char *end = strstr(buf, "</svg>");
+    if (!end) return free(buf), -1;
+    if (!(f = fopen(path, "wb"))) return free(buf), -1;
+    fwrite(buf, 1, (size_t)(end - buf), f);
+    fputs("<g font-family=\"DejaVu Sans, Bitstream Vera Sans, sans-serif\">\n", f);
+    for (size_t i = 0; i < svgt_n; i++) {
+        const svg_text_t *t = &svgt[i];
+        fprintf(f, "<text x=\"%.1f\" y=\"%.1f\" font-size=\"%.1f\" fill=\"rgb(%d,%d,%d)\"%s", t->x, t->y, t->size,
+                (int)(t->rgb[0] * 255 + 0.5), (int)(t->rgb[1] * 255 + 0.5), (int)(t->rgb[2] * 255 + 0.5),
+                t->center ? " text-anchor=\"middle\"" : "");
+        if (t->angle != 0) fprintf(f, " transform=\"rotate(%.0f %.1f %.1f)\"", t->angle, t->x, t->y);
+        fputc('>', f);
+        for (const char *q = t->s; *q; q++)
+            if (*q == '&') fputs("&amp;", f);
+            else if (*q == '<') fputs("&lt;", f);
+            else if (*q == '>') fputs("&gt;", f);
+            else fputc(*q, f);
+        fputs("</text>\n", f);
+    }
+    fputs("</g>\n", f);
+    fputs(end, f);
+    free(buf);
+    return fclose(f) == 0 ? 0 : -1;
+}
+
 static void text(cairo_t *c, double x, double y, double size, const char *s, int center)
 {
+    if (svg_mode) {
+        svg_add(c, x, y, size * font_scale, s, center, 0);
+        return;
+    }
     cairo_new_path(c);
     cairo_set_font_size(c, size * font_scale);
     cairo_text_extents_t e;
@@ -177,15 +252,19 @@ static void series_frame(cairo_t *c, double x, double y, double w, double h, dou
     cairo_stroke(c);
     text(c, x + w / 2, y - 10, 18, title, 1);
     text(c, x + w / 2, y + h + 38, 15, "time (s)", 1);
-    cairo_save(c);
-    cairo_move_to(c, x - 52, y + h / 2);
-    cairo_rotate(c, -QT_PI / 2);
-    cairo_set_font_size(c, 15 * font_scale);
-    cairo_text_extents_t e;
-    cairo_text_extents(c, ylabel, &e);
-    cairo_rel_move_to(c, -e.width / 2, 0);
-    cairo_show_text(c, ylabel);
-    cairo_restore(c);
+    if (svg_mode) {
+        svg_add(c, x - 52, y + h / 2, 15 * font_scale, ylabel, 1, -90);
+    } else {
+        cairo_save(c);
+        cairo_move_to(c, x - 52, y + h / 2);
+        cairo_rotate(c, -QT_PI / 2);
+        cairo_set_font_size(c, 15 * font_scale);
+        cairo_text_extents_t e;
+        cairo_text_extents(c, ylabel, &e);
+        cairo_rel_move_to(c, -e.width / 2, 0);
+        cairo_show_text(c, ylabel);
+        cairo_restore(c);
+    }
     char b[32];
     double tv[24];
     int dec, nt = nice_ticks(t0, t1, 6, tv, 24, &dec);
@@ -369,6 +448,7 @@ int host_plot_run(const host_plot_opts_t *po)
                             : !strcmp(ext, ".svg") ? cairo_svg_surface_create(out, ow, oh)
                                                    : cairo_pdf_surface_create(out, ow, oh);
     cairo_t *c = cairo_create(surf);
+    svg_mode = !strcmp(ext, ".svg"), svgt_n = 0, svg_w = ow, svg_h = oh;
     cairo_set_source_rgb(c, 1, 1, 1);
     cairo_paint(c);
     cairo_scale(c, ow / pr[2], oh / pr[3]);
@@ -600,6 +680,9 @@ int host_plot_run(const host_plot_opts_t *po)
     cairo_surface_finish(surf);
     if (cairo_surface_status(surf) != CAIRO_STATUS_SUCCESS) wrc = 1;
     cairo_surface_destroy(surf);
+    if (svg_mode && !wrc && svg_inject(out)) wrc = 1;
+    svg_mode = 0;
+    free(svgt), svgt = NULL, svgt_n = svgt_cap = 0;
     host_poses_free(&p);
     if (prim && fclose(prim) != 0) wrc = 1;
     prim = NULL;

@@ -41,6 +41,11 @@ check((w, h) == (1400, 1000), "PNG size %dx%d" % (w, h))
 check(open(os.path.join(tmp, "belt720.pdf"), "rb").read(5) == b"%PDF-", "PDF signature")
 svg = open(os.path.join(tmp, "belt720.svg")).read()
 check(svg.startswith("<?xml") and "<svg" in svg, "SVG")
+# real text, not glyph outlines: an XML parser finds the labels as <text> elements
+import xml.etree.ElementTree as ET  # noqa: E402
+texts = ["".join(e.itertext()) for e in ET.fromstring(svg).iter("{http://www.w3.org/2000/svg}text")]
+check(any("orientations over" in t for t in texts) and "time (s)" in texts and "component" in texts
+      and "glyph" not in svg, "SVG text as text: %d <text> elements, e.g. %s" % (len(texts), texts[:4]))
 # with a model: learned from the simulation itself
 model = os.path.join(tmp, "m.qvol")
 csv = os.path.join(tmp, "sh.csv")
