@@ -55,6 +55,9 @@ static const char plot_help[] =
     "  --size WxH     the output's size in pixels (PNG) or points (SVG, PDF); default 1400x1000,\n"
     "                 a panel its part of it\n"
     "  --font-scale F text larger or smaller (0.2..5, default 1)\n"
+    "  --gimbal-surface SWEEP  behind the path, the surfaces R(theta,x) R(phi,y) R(psi,z),\n"
+    "                 theta and psi within +-SWEEP deg, at phi = 0, 30, 60, 80 and 90 deg, where\n"
+    "                 the surface collapses to a curve (gimbal lock; qtrack sim gimbal: 60)\n"
     "  --primitives F list what was drawn, a line each (for tests)\n";
 
 /* Okabe & Ito (2008), the colour-blind-safe set; each colour has one meaning in every panel */
@@ -319,7 +322,8 @@ static int plot_parse(int argc, char **argv, host_plot_opts_t *o)
                                HOST_STR("--euler", NULL, &o->euler), HOST_STR("--primitives", NULL, &o->primitives),
                                HOST_LIST("--view", o->view, 2, 2, &o->view_set), HOST_STR("--components", NULL, &comps_s),
                                HOST_STR("--panel", NULL, &panel_s), HOST_STR("--size", NULL, &size_s),
-                               HOST_NUM_GT("--font-scale", &o->font_scale, 0.2, 5), HOST_OPT_END};
+                               HOST_NUM_GT("--font-scale", &o->font_scale, 0.2, 5),
+                               HOST_NUM_GT("--gimbal-surface", &o->gimbal, 0, 90), HOST_OPT_END};
     host_cmd_t c = {.cmd = "plot", .help = plot_help, .opts = opts, .pos = pos, .pos_max = 1, .npos = &np};
     int rc = host_opt_parse(&c, argc, argv);
     if (rc) return rc;
@@ -493,6 +497,49 @@ int host_plot_run(const host_plot_opts_t *po)
         }
     }
     /* the paths */
+    /* --gimbal-surface: the notes' gimbal-lock figure behind the path: q(theta, psi) =
+     * R(theta, x) R(phi, y) R(psi, z) over theta, psi in +-sweep at fixed phi, a mesh for each
+     * phi, grey from light to dark as phi grows; at phi = 90 deg the surface collapses onto a
+     * curve (only theta - psi matters there): the lock, drawn thick */
+    if (po->gimbal > 0) {
+        static const double phis[5] = {0, 30, 60, 80, 90};
+        double sw = po->gimbal * QT_PI / 180;
+        for (int f = 0; f < 5; f++) {
+            double g = 0.82 - 0.16 * f, phi = phis[f] * QT_PI / 180;
+            cairo_set_source_rgb(c, g, g, g);
+            cairo_set_line_width(c, f == 4 ? 3.0 : 0.7);
+            for (int dir = 0; dir < 2; dir++)
+                for (int l = 0; l <= 6; l++) {
+                    double fixed = -sw + 2 * sw * l / 6;
+                    for (int k = 0; k <= 30; k++) {
+                        double run = -sw + 2 * sw * k / 30, th = dir ? fixed : run, ps = dir ? run : fixed;
+                        qt_quatd_t q = qt_quatd_mul(qt_quatd_mul(qt_quatd_from_axis_angle(qt_vec3d_make(1, 0, 0), th),
+                                                                 qt_quatd_from_axis_angle(qt_vec3d_make(0, 1, 0), phi)),
+                                                    qt_quatd_from_axis_angle(qt_vec3d_make(0, 0, 1), ps));
+                        if (q.w < 0) q = qt_quatd_neg(q);
+                        double px, py;
+                        project(q.x, q.y, q.z, bx, by, br, &px, &py);
+                        if (k) cairo_line_to(c, px, py);
+                        else cairo_move_to(c, px, py);
+                    }
+                    cairo_stroke(c);
+                }
+            /* labelled at the corner theta = psi = +sweep: apart for each phi */
+            qt_quatd_t qc = qt_quatd_mul(qt_quatd_mul(qt_quatd_from_axis_angle(qt_vec3d_make(1, 0, 0), sw),
+                                                      qt_quatd_from_axis_angle(qt_vec3d_make(0, 1, 0), phi)),
+                                         qt_quatd_from_axis_angle(qt_vec3d_make(0, 0, 1), -sw));
+            if (qc.w < 0) qc = qt_quatd_neg(qc);
+            double px, py;
+            project(qc.x, qc.y, qc.z, bx, by, br, &px, &py);
+            char lb[48];
+            snprintf(lb, sizeof lb, f == 4 ? "phi = 90: gimbal lock" : "phi = %.0f", phis[f]);
+            cairo_set_source_rgb(c, 0.25, 0.25, 0.25);
+            text(c, px + 8, py - 6, 12, lb, 0);
+            if (prim) fprintf(prim, "surface phi %.0f%s\n", phis[f], f == 4 ? " lock" : "");
+        }
+        double gl[3] = {0.5, 0.5, 0.5};
+        prim_colour(gl, "gimbal surfaces (grey, darker as phi grows)");
+    }
     /* the paths: the dots thinned to the figure's resolution and drawn in runs of one colour
      * (time in 48 steps, depth in 3), each run one path: a 12k-row log makes a small SVG */
     size_t step = 1;

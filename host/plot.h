@@ -18,6 +18,7 @@ typedef struct {
     int panel;              /* 0 all, 1 ball, 2 view, 3 components, 4 euler */
     double width, height;   /* output size (0: the layout's) */
     double font_scale;      /* 0: 1 */
+    double gimbal;          /* deg: draw the gimbal surfaces with this sweep (0: none) */
 } host_plot_opts_t;
 
 /* Draws the pictures; the process exit code (0, 1 I/O, 2 bad input), messages on stderr. */

@@ -13,6 +13,9 @@ tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 for sc in belt360 belt720 rolling-ball gimbal; do
     "$QT" sim "$sc" --rate 100 -o "$tmp/$sc.csv"
-    (cd "$tmp" && "$QT" plot "$sc.csv" --size 700x500 --font-scale 1.5 -o "$out/$sc.png" >/dev/null) # titled by the file's name
+    extra=""
+    [ "$sc" = gimbal ] && extra="--gimbal-surface 60"
+    # shellcheck disable=SC2086
+    (cd "$tmp" && "$QT" plot "$sc.csv" --size 840x600 $extra -o "$out/$sc.png" >/dev/null) # titled by the file's name
     echo "$out/$sc.png"
 done

@@ -154,6 +154,13 @@ for bad in (["--size", "50x50"], ["--size", "700"], ["--view", "10,95"], ["--com
     rc, _, err = run("plot", c3, *bad, "-o", os.path.join(tmp, "bad.png"))
     check(rc == 2 and bad[0] in err and not os.path.exists(os.path.join(tmp, "bad.png")), "%s refused: %r" % (bad, err.strip()))
 
+# the gimbal figure: a surface for each phi, the last (90 deg) the lock
+gcsv = os.path.join(tmp, "t_gimbal.csv")
+rc, _, err = run("plot", gcsv, "--gimbal-surface", "60", "-o", os.path.join(tmp, "gs.png"), "--primitives", pr)
+surf = [line.split()[2:] for line in open(pr) if line.startswith("surface")] if rc == 0 else []
+check([x[0] for x in surf] == ["0", "30", "60", "80", "90"] and surf[-1][1:] == ["lock"],
+      "--gimbal-surface: phi 0..90 with the lock last: %s %s" % (surf, err))
+
 for args, what in [(["plot", csv], "no output"), (["plot", csv, "-o", "x.gif"], "unknown format"),
                    (["plot", os.path.join(tmp, "nope.csv"), "-o", os.path.join(tmp, "n.png")], "missing file"),
                    (["plot", csv, "--model", csv, "-o", os.path.join(tmp, "n.png")], "not a model")]:
