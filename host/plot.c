@@ -484,17 +484,58 @@ int host_plot_run(const host_plot_opts_t *po)
     qt_quatd_t mean = qt_quatd_make(0, 0, 0, 0);
     for (size_t i = 0; i < p.n; i++) mean = qt_quatd_make(mean.w + p.q[i].w, mean.x + p.q[i].x, mean.y + p.q[i].y, mean.z + p.q[i].z);
     if (have_model) {
+        /* the model's region in both views: 60000 random rotations checked, the accepted
+         * ones' projections rasterized on a 5 px grid and closed (dilated, then eroded: the
+         * sampling's holes filled); the occupied cells shaded, and those beside an empty one
+         * (the region's outline as seen) drawn darker */
+        enum { G = 80 };
+        static unsigned char occ[2][G][G], tmpg[G][G];
+        memset(occ, 0, sizeof occ);
         uint64_t rng = 3;
-        cairo_set_source_rgba(c, 0.5, 0.5, 0.5, 0.25);
-        for (int k = 0; k < 20000; k++) {
+        for (int k = 0; k < 60000; k++) {
             qt_quatd_t q = qt_rng_rotation(&rng);
             if (!qt_qvol_check(&m, qt_quat_make((float)q.w, (float)q.x, (float)q.y, (float)q.z), NULL)) continue;
             q = qt_quatd_hemi(q, mean); /* the data's hemisphere, so that the two overlay */
             double px, py;
-            project(q.x, q.y, q.z, bx, by, br, &px, &py);
-            cairo_rectangle(c, px, py, 1.5, 1.5);
-            cairo_fill(c);
+            project(q.x, q.y, q.z, 0, 0, 1, &px, &py);
+            double ux = comp(q, vcomp[0]), uy = -comp(q, vcomp[2]);
+            int i0 = (int)((px + 1) / 2 * G), j0 = (int)((py + 1) / 2 * G), i1 = (int)((ux + 1) / 2 * G), j1 = (int)((uy + 1) / 2 * G);
+            if (i0 >= 0 && i0 < G && j0 >= 0 && j0 < G) occ[0][j0][i0] = 1;
+            if (i1 >= 0 && i1 < G && j1 >= 0 && j1 < G) occ[1][j1][i1] = 1;
         }
+        for (int v = 0; v < 2; v++)
+            for (int op = 0; op < 2; op++) { /* 0 dilate, 1 erode, over the 3 x 3 neighbourhood */
+                for (int j = 0; j < G; j++)
+                    for (int i = 0; i < G; i++) {
+                        int any = 0, all = 1;
+                        for (int dj = -1; dj <= 1; dj++)
+                            for (int di = -1; di <= 1; di++) {
+                                int jj = j + dj, ii = i + di, o = jj >= 0 && jj < G && ii >= 0 && ii < G && occ[v][jj][ii];
+                                any |= o, all &= o;
+                            }
+                        tmpg[j][i] = (unsigned char)(op ? all : any);
+                    }
+                memcpy(occ[v], tmpg, sizeof tmpg);
+            }
+        long cells = 0, edge = 0;
+        for (int v = 0; v < 2; v++) {
+            double cx = v ? vx : bx, cy = v ? vy : by, r = v ? vr : br, cs = 2 * r / G;
+            for (int pass = 0; pass < 2; pass++) {
+                cairo_set_source_rgba(c, 0.45, 0.45, 0.45, pass ? 0.55 : 0.18);
+                for (int j = 0; j < G; j++)
+                    for (int i = 0; i < G; i++) {
+                        if (!occ[v][j][i]) continue;
+                        int border = i == 0 || j == 0 || i == G - 1 || j == G - 1 || !occ[v][j][i - 1] ||
+                                     !occ[v][j][i + 1] || !occ[v][j - 1][i] || !occ[v][j + 1][i];
+                        if (pass && !border) continue;
+                        cairo_rectangle(c, cx - r + i * cs, cy - r + j * cs, cs + 0.2, cs + 0.2);
+                        if (!pass) cells++;
+                        else edge++;
+                    }
+                cairo_fill(c);
+            }
+        }
+        if (prim) fprintf(prim, "region cells %ld outline %ld\n", cells, edge);
     }
     /* the paths */
     /* --gimbal-surface: the notes' gimbal-lock figure behind the path: q(theta, psi) =
@@ -664,7 +705,7 @@ int host_plot_run(const host_plot_opts_t *po)
         if (prim) fprintf(prim, "colourbar time %.6g %.6g\n", t0, t1);
         text(c, cbx, cby + 50, 13, "hollow: the w < 0 hemisphere; grey ring: a w = 0 crossing", 0);
         if (have_model) {
-            const char *nm[2] = {"outside the model", "model region (random rotations)"};
+            const char *nm[2] = {"outside the model", "model region, its outline darker"};
             const double col[2][3] = {{OI_YELLOW[0], OI_YELLOW[1], OI_YELLOW[2]}, {0.6, 0.6, 0.6}};
             legend(c, 40, cby + 72, nm, col, 2);
             prim_colour(OI_YELLOW, "outside");

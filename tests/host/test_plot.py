@@ -108,6 +108,9 @@ check(all(m in P["marker"] for m in ("start", "end", "q0", "-q0", "crossing")) a
 # one meaning per colour, and one colour per meaning, across the panels (a model's too)
 rc, _, err = run("plot", csv, "--model", model, "-o", os.path.join(tmp, "shm.png"), "--primitives", pr)
 P = primitives(pr)
+reg = [line.split() for line in open(pr) if line.startswith("region")]
+check(reg and int(reg[0][2]) > 500 and 0 < int(reg[0][4]) < int(reg[0][2]),
+      "the model's region shaded in both views with its outline: %s" % reg)
 cols = {}
 for col, meaning in P["colour"]:
     cols.setdefault(col, set()).add(meaning)
