@@ -58,6 +58,9 @@ static const char plot_help[] =
     "  --gimbal-surface SWEEP  behind the path, the surfaces R(theta,x) R(phi,y) R(psi,z),\n"
     "                 theta and psi within +-SWEEP deg, at phi = 0, 30, 60, 80 and 90 deg, where\n"
     "                 the surface collapses to a curve (gimbal lock; qtrack sim gimbal: 60)\n"
+    "  --tube CURVE.csv  LOG.csv holds frames of the curve in CURVE.csv (qtrack frame's input and\n"
+    "                 output): the second view shows the curve as a ribbon along each frame's y\n"
+    "                 axis, striped so that its twist shows, beside the frames' path in the ball\n"
     "  --primitives F list what was drawn, a line each (for tests)\n";
 
 /* Okabe & Ito (2008), the colour-blind-safe set; each colour has one meaning in every panel */
@@ -323,7 +326,8 @@ static int plot_parse(int argc, char **argv, host_plot_opts_t *o)
                                HOST_LIST("--view", o->view, 2, 2, &o->view_set), HOST_STR("--components", NULL, &comps_s),
                                HOST_STR("--panel", NULL, &panel_s), HOST_STR("--size", NULL, &size_s),
                                HOST_NUM_GT("--font-scale", &o->font_scale, 0.2, 5),
-                               HOST_NUM_GT("--gimbal-surface", &o->gimbal, 0, 90), HOST_OPT_END};
+                               HOST_NUM_GT("--gimbal-surface", &o->gimbal, 0, 90), HOST_STR("--tube", NULL, &o->tube),
+                               HOST_OPT_END};
     host_cmd_t c = {.cmd = "plot", .help = plot_help, .opts = opts, .pos = pos, .pos_max = 1, .npos = &np};
     int rc = host_opt_parse(&c, argc, argv);
     if (rc) return rc;
@@ -396,9 +400,100 @@ int cmd_plot(int argc, char **argv)
     host_plot_opts_t o;
     int rc = plot_parse(argc, argv, &o);
     if (rc) return rc == HOST_OPT_HELP ? 0 : rc;
-    const char *ins[2] = {o.in, o.model};
-    if (host_out_check(o.out, ins, 2, "qtrack plot")) return 2;
+    const char *ins[3] = {o.in, o.model, o.tube};
+    if (host_out_check(o.out, ins, 3, "qtrack plot")) return 2;
     return host_plot_run(&o);
+}
+
+/* --tube: the framed curve beside its frames' quaternion path (the notes' part II): the
+ * curve of CURVE.csv (t,x,y,z, the rows of the frames' file) in the same oblique view as the
+ * ball, fitted to the panel, with a ribbon along the frames' y axis, shaded by how it faces
+ * the viewer and striped across every few samples so that its twist shows. */
+typedef struct {
+    double depth, x[4], y[4], shade;
+    int stripe;
+} quad_t;
+static int quad_cmp(const void *a, const void *b)
+{
+    double d = ((const quad_t *)a)->depth - ((const quad_t *)b)->depth;
+    return d < 0 ? -1 : d > 0;
+}
+
+static int draw_tube(cairo_t *c, const char *path, const host_poses_t *p, double cx, double cy, double r)
+{
+    host_csv_t f;
+    if (host_csv_open(&f, path)) {
+        fprintf(stderr, "qtrack plot: --tube %s: %s\n", path, f.err);
+        return 2;
+    }
+    int col[3] = {host_csv_col(&f, "x"), host_csv_col(&f, "y"), host_csv_col(&f, "z")}, rc = 0;
+    if (col[0] < 0 || col[1] < 0 || col[2] < 0) rc = host_csv_fail(&f, -1, "need columns x,y,z");
+    double (*pt)[3] = malloc((p->n + 1) * sizeof *pt);
+    size_t n = 0;
+    while (rc == 0 && pt && (rc = host_csv_next(&f)) == 1) {
+        rc = 0;
+        for (int i = 0; i < 3 && rc == 0; i++) rc = host_csv_num(&f, col[i], &pt[n][i], 0);
+        if (rc == 0 && ++n > p->n) rc = host_csv_fail(&f, -1, "more rows than the frames' file");
+    }
+    if (rc < 0 || !pt || n != p->n) {
+        fprintf(stderr, "qtrack plot: --tube %s: %s\n", path,
+                !pt ? "out of memory" : rc < 0 ? f.err : "not as many rows as the frames' file (qtrack frame's input)");
+        host_csv_close(&f), free(pt);
+        return 2;
+    }
+    host_csv_close(&f);
+    double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300}, mid[3], rad = 0;
+    for (size_t i = 0; i < n; i++)
+        for (int k = 0; k < 3; k++) lo[k] = fmin(lo[k], pt[i][k]), hi[k] = fmax(hi[k], pt[i][k]);
+    for (int k = 0; k < 3; k++) mid[k] = (lo[k] + hi[k]) / 2;
+    for (size_t i = 0; i < n; i++)
+        rad = fmax(rad, sqrt(pow(pt[i][0] - mid[0], 2) + pow(pt[i][1] - mid[1], 2) + pow(pt[i][2] - mid[2], 2)));
+    if (!(rad > 0)) rad = 1;
+    double width = 0.09 * rad; /* the ribbon's half width */
+    size_t step = n > 400 ? n / 400 : 1, nq = 0;
+    quad_t *qd = malloc((n / step + 2) * sizeof *qd);
+    if (!qd) return free(pt), 1;
+    const double az = view_az * QT_PI / 180, el = view_el * QT_PI / 180;
+    qt_vec3d_t view = qt_vec3d_make(sin(az) * cos(el), -cos(az) * cos(el), sin(el)); /* toward the viewer */
+    double ex[2][2], prevd = 0;
+    int have = 0;
+    for (size_t i = 0; i < n; i += step) {
+        qt_quatd_t q = p->q[i];
+        qt_vec3d_t yv = qt_quatd_rotate(q, qt_vec3d_make(0, 1, 0)), zv = qt_quatd_rotate(q, qt_vec3d_make(0, 0, 1));
+        double e[2][2], d = 0;
+        for (int sd = 0; sd < 2; sd++) {
+            double sgn = sd ? 1 : -1, u[3] = {pt[i][0] - mid[0] + sgn * width * yv.x, pt[i][1] - mid[1] + sgn * width * yv.y,
+                                              pt[i][2] - mid[2] + sgn * width * yv.z};
+            d += project(u[0] / rad * 0.85, u[1] / rad * 0.85, u[2] / rad * 0.85, cx, cy, r, &e[sd][0], &e[sd][1]) / 2;
+        }
+        if (have) {
+            quad_t *o = &qd[nq++];
+            o->x[0] = ex[0][0], o->y[0] = ex[0][1], o->x[1] = ex[1][0], o->y[1] = ex[1][1];
+            o->x[2] = e[1][0], o->y[2] = e[1][1], o->x[3] = e[0][0], o->y[3] = e[0][1];
+            o->depth = (d + prevd) / 2, o->stripe = (int)((i / step) % 8 == 0);
+            double facing = fabs(zv.x * view.x + zv.y * view.y + zv.z * view.z);
+            o->shade = 0.45 + 0.5 * facing;
+        }
+        memcpy(ex, e, sizeof e), prevd = d, have = 1;
+    }
+    qsort(qd, nq, sizeof *qd, quad_cmp); /* far ones first */
+    long stripes = 0;
+    for (size_t k = 0; k < nq; k++) {
+        const quad_t *o = &qd[k];
+        double g = o->stripe ? 0.15 : o->shade;
+        stripes += o->stripe;
+        cairo_set_source_rgb(c, g * OI_SKY[0], g * OI_SKY[1], g * OI_SKY[2]);
+        cairo_move_to(c, o->x[0], o->y[0]);
+        for (int j = 1; j < 4; j++) cairo_line_to(c, o->x[j], o->y[j]);
+        cairo_close_path(c);
+        cairo_fill_preserve(c);
+        cairo_set_line_width(c, 0.4);
+        cairo_stroke(c);
+    }
+    if (prim) fprintf(prim, "tube quads %zu stripes %ld\n", nq, stripes);
+    prim_colour(OI_SKY, "the framed ribbon");
+    free(qd), free(pt);
+    return 0;
 }
 
 int host_plot_run(const host_plot_opts_t *po)
@@ -480,7 +575,19 @@ int host_plot_run(const host_plot_opts_t *po)
     char vt[96];
     snprintf(vt, sizeof vt, "the (%s, %s, %s) view: %s across, %s up", comp_name[vcomp[0]], comp_name[vcomp[1]],
              comp_name[vcomp[2]], comp_name[vcomp[0]], comp_name[vcomp[2]]);
-    ball_frame(c, vx, vy, vr, vt, labv, 0);
+    if (po->tube) {
+        cairo_set_source_rgb(c, 0, 0, 0);
+        text(c, vx, vy - vr - 28, 20, "the framed curve: a ribbon along each frame's y axis", 1);
+        text(c, vx, vy + vr + 30, 13, "striped every 8th sample: the ribbon's twist is the frames'", 1);
+        int trc = draw_tube(c, po->tube, &p, vx, vy, vr);
+        if (trc) {
+            cairo_destroy(c), cairo_surface_destroy(surf), host_poses_free(&p);
+            if (prim) fclose(prim), prim = NULL;
+            return trc;
+        }
+    } else {
+        ball_frame(c, vx, vy, vr, vt, labv, 0);
+    }
     qt_quatd_t mean = qt_quatd_make(0, 0, 0, 0);
     for (size_t i = 0; i < p.n; i++) mean = qt_quatd_make(mean.w + p.q[i].w, mean.x + p.q[i].x, mean.y + p.q[i].y, mean.z + p.q[i].z);
     if (have_model) {
@@ -584,7 +691,7 @@ int host_plot_run(const host_plot_opts_t *po)
     /* the paths: the dots thinned to the figure's resolution and drawn in runs of one colour
      * (time in 48 steps, depth in 3), each run one path: a 12k-row log makes a small SVG */
     size_t step = 1;
-    for (int panel = 0; panel < 2; panel++) {
+    for (int panel = 0; panel < (po->tube ? 1 : 2); panel++) {
         thin_t th = {0, 0, 0};
         int key = -1, hollow = 0;
         double kr = 0, kg = 0, kb = 0;

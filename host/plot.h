@@ -19,6 +19,7 @@ typedef struct {
     double width, height;   /* output size (0: the layout's) */
     double font_scale;      /* 0: 1 */
     double gimbal;          /* deg: draw the gimbal surfaces with this sweep (0: none) */
+    const char *tube;       /* CURVE.csv of the frames in `in`: the framed ribbon (NULL: none) */
 } host_plot_opts_t;
 
 /* Draws the pictures; the process exit code (0, 1 I/O, 2 bad input), messages on stderr. */

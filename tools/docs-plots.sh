@@ -19,3 +19,9 @@ for sc in belt360 belt720 rolling-ball gimbal; do
     (cd "$tmp" && "$QT" plot "$sc.csv" --size 840x600 $extra -o "$out/$sc.png" >/dev/null) # titled by the file's name
     echo "$out/$sc.png"
 done
+# the notes' part II: a (2,3) torus knot with its minimal-twist frames, as a striped ribbon
+awk 'BEGIN { print "t,x,y,z"; for (i = 0; i <= 600; i++) { s = 2 * 3.14159265358979 * i / 600; r = 2 + cos(3 * s);
+             printf "%d,%.9f,%.9f,%.9f\n", i, r * cos(2 * s), r * sin(2 * s), -sin(3 * s) } }' > "$tmp/knot.csv"
+"$QT" frame "$tmp/knot.csv" --method minimal -o "$tmp/knot-frames.csv" 2>/dev/null
+(cd "$tmp" && "$QT" plot knot-frames.csv --tube knot.csv --size 840x600 -o "$out/tube.png" >/dev/null)
+echo "$out/tube.png"

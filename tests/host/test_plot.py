@@ -164,6 +164,22 @@ surf = [line.split()[2:] for line in open(pr) if line.startswith("surface")] if 
 check([x[0] for x in surf] == ["0", "30", "60", "80", "90"] and surf[-1][1:] == ["lock"],
       "--gimbal-surface: phi 0..90 with the lock last: %s %s" % (surf, err))
 
+# the framed tube: a torus knot's frames beside their path
+knot = os.path.join(tmp, "knot.csv")
+with open(knot, "w") as f:
+    f.write("t,x,y,z\n")
+    for i in range(301):
+        u = 2 * math.pi * i / 300
+        r = 2 + math.cos(3 * u)
+        f.write("%d,%.9f,%.9f,%.9f\n" % (i, r * math.cos(2 * u), r * math.sin(2 * u), -math.sin(3 * u)))
+kf = os.path.join(tmp, "knotf.csv")
+run("frame", knot, "--method", "minimal", "-o", kf)
+rc, _, err = run("plot", kf, "--tube", knot, "-o", os.path.join(tmp, "tube.png"), "--primitives", pr)
+tb = [line.split() for line in open(pr) if line.startswith("tube")] if rc == 0 else []
+check(tb and int(tb[0][2]) >= 290 and int(tb[0][4]) >= 30, "--tube: the ribbon's quads and stripes: %s %s" % (tb, err))
+rc, _, err = run("plot", kf, "--tube", c3, "-o", os.path.join(tmp, "tube2.png"))
+check(rc == 2 and "x,y,z" in err, "--tube with a file that is no curve refused: %r" % err.strip())
+
 for args, what in [(["plot", csv], "no output"), (["plot", csv, "-o", "x.gif"], "unknown format"),
                    (["plot", os.path.join(tmp, "nope.csv"), "-o", os.path.join(tmp, "n.png")], "missing file"),
                    (["plot", csv, "--model", csv, "-o", os.path.join(tmp, "n.png")], "not a model")]:
