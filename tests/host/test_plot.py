@@ -38,7 +38,19 @@ png = open(os.path.join(tmp, "belt720.png"), "rb").read()
 check(png[:8] == b"\x89PNG\r\n\x1a\n", "PNG signature")
 w, h = struct.unpack(">II", png[16:24])
 check((w, h) == (1400, 1000), "PNG size %dx%d" % (w, h))
-check(open(os.path.join(tmp, "belt720.pdf"), "rb").read(5) == b"%PDF-", "PDF signature")
+pdf = open(os.path.join(tmp, "belt720.pdf"), "rb").read()
+check(pdf[:5] == b"%PDF-", "PDF signature")
+# the PDF's labels are text (show-text operators over an embedded font with a Unicode map)
+import re  # noqa: E402
+import zlib  # noqa: E402
+ops = 0
+for mm in re.finditer(rb"stream\r?\n(.*?)\r?\nendstream", pdf, re.S):
+    try:
+        body = zlib.decompress(mm.group(1))
+    except zlib.error:
+        continue
+    ops += body.count(b"Tj") + body.count(b"TJ")
+check(ops >= 30 and b"/ToUnicode" in pdf, "PDF text as text: %d show-text operators" % ops)
 svg = open(os.path.join(tmp, "belt720.svg")).read()
 check(svg.startswith("<?xml") and "<svg" in svg, "SVG")
 # real text, not glyph outlines: an XML parser finds the labels as <text> elements
