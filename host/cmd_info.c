@@ -19,8 +19,8 @@ static const char info_help[] =
     "usage: qtrack info [-d DEVICE]\n"
     "\n"
     "Shows a device's board, IMU, serial number, firmware and protocol version, its rate and\n"
-    "fusion mode, what it streams, and its limit model (size and CRC-32, an upload in progress,\n"
-    "the reason of the last refused upload).\n"
+    "fusion mode, what it streams, its limit model (size and CRC-32, an upload in progress,\n"
+    "the reason of the last refused upload) and which calibrations it applies.\n"
     "\n" HOST_DEVICE_HELP;
 
 int cmd_list(int argc, char **argv)
@@ -89,6 +89,14 @@ int cmd_info(int argc, char **argv)
                 printf("; an upload is open: %u of %u bytes received", st.received, st.expected);
             if (st.last_error) printf("; last upload refused: %s (error %d)", qt_err_str(st.last_error), st.last_error);
             printf("\n");
+        }
+        qt_proto_calib_t cal;
+        if (host_link_get(l, QT_PROTO_ID_CALIB, rep) == 0 && qt_proto_dec_calib(rep, sizeof rep, &cal) == 0) {
+            printf("calibration:%s%s%s%s (qtrack config shows the values)\n", cal.parts ? "" : " none",
+                   cal.parts & QT_PROTO_CAL_GYRO ? " gyro bias" : "", cal.parts & QT_PROTO_CAL_ACC ? " accelerometer" : "",
+                   cal.parts & QT_PROTO_CAL_MAG ? " magnetometer" : "");
+        } else {
+            printf("calibration: not reported (firmware before the CALIB report)\n");
         }
     }
     host_link_close(l);

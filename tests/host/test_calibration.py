@@ -152,6 +152,8 @@ rc, so, se = run("sim-device", "start", "six-face", "--noise", "mpu6050", "--see
 check(rc == 0, "sim-device start six-face: %s" % se)
 rc, so, se = run("calibrate", "--acc", "-d", "sim:six-face", "-o", P("guided.txt"))
 check(rc == 0 and "uploaded" in so and "faces 6 of 6" in se, "calibrate --acc: %d %r %r" % (rc, so[-200:], se[-200:]))
+rc, so, se = run("info", "-d", "sim:six-face")
+check(rc == 0 and "calibration: accelerometer" in so, "info names the calibration in force: %r" % so)
 rc, so, se = run("config", "-d", "sim:six-face")
 m = re.search(r"acc_offset ([-0-9.]+),([-0-9.]+),([-0-9.]+)\nacc_scale ([-0-9.]+),([-0-9.]+),([-0-9.]+)", so)
 if m:
