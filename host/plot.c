@@ -841,7 +841,7 @@ int host_plot_run(const host_plot_opts_t *po)
     const char *cn[4] = {"qw", "qx", "qy", "qz"};
     legend(c, sx + sw + 8, sy + 10, cn, ccol, 4);
     for (int k = 0; k < 4; k++) prim_colour(ccol[k], cn[k]);
-    const double ex = 810, ew = 480;
+    const double ex = 790, ew = 460; /* room for the legend on the right */
     char etitle[64];
     snprintf(etitle, sizeof etitle, "Euler angles (intrinsic %s)", seqname);
     series_frame(c, ex, sy, ew, sh, t0, t1, -180, 180, etitle, "degrees");
