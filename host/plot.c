@@ -5,9 +5,8 @@
  *   top right  the (q0, qx, qz) view of the same path
  *   bottom     the components against time, and the Euler angles (intrinsic ZYX) with the
  *              limit margin when the log has one
- * With --model, samples are drawn blue inside and orange outside (Okabe & Ito's colour-blind
- * safe palette: one colour, one meaning, in every panel), and the model's accepted region is
- * sketched by the accepted ones of 20000 random rotations (grey). --primitives FILE lists what
+ * With --model, samples outside are drawn yellow (Okabe & Ito's colour-blind safe palette:
+ * one colour, one meaning, in every panel), and the model's region is shaded in both views. --primitives FILE lists what
  * was drawn (ticks, markers, arrows, colours and their meanings) for tests to read. */
 #define _POSIX_C_SOURCE 200809L
 #include <cairo-pdf.h>
@@ -36,7 +35,7 @@
 static const char plot_help[] =
     "usage: qtrack plot LOG.csv [--model MODEL.qvol] [--columns qw,qx,qy,qz] [--raw] [--euler SEQ]\n"
     "                   [--view AZ,EL] [--components A,T,U] [--panel P] [--size WxH] [--font-scale F]\n"
-    "                   [--primitives FILE] -o FILE.png|svg|pdf\n"
+    "                   [--gimbal-surface SWEEP] [--tube CURVE.csv] [--primitives FILE] -o FILE.png|svg|pdf\n"
     "\n"
     "Draws the quaternion pictures of the course notes from t,qw,qx,qy,qz (a qtrack stream log,\n"
     "a qtrack sim output, a fuse result): the vector part's path in the unit ball (depth cues,\n"
@@ -44,7 +43,8 @@ static const char plot_help[] =
     "marked, the w = 0 crossings ringed, arrows along the path), the (q0, qx, qz) view, the\n"
     "components and the Euler angles against time (ticks at round values). Colours are Okabe &\n"
     "Ito's colour-blind-safe set, one meaning each.\n"
-    "  --model M      inside (blue) / outside (orange) and a sketch of the model's region\n"
+    "  --model M      samples outside the model yellow, and the model's region shaded (its\n"
+    "                 outline darker) in both views\n"
     "  --raw          the samples as given; by default each is put in its predecessor's\n"
     "                 hemisphere (the caption says how many were flipped)\n"
     "  --euler SEQ    the Euler sequence of the angle panel, intrinsic, e.g. ZYX (default), XYZ\n"
