@@ -47,7 +47,8 @@ static const char plot_help[] =
     "                 outline darker) in both views\n"
     "  --raw          the samples as given; by default each is put in its predecessor's\n"
     "                 hemisphere (the caption says how many were flipped)\n"
-    "  --euler SEQ    the Euler sequence of the angle panel, intrinsic, e.g. ZYX (default), XYZ\n"
+    "  --euler SEQ    the Euler sequence of the angle panel, intrinsic, e.g. ZYX (default; XYZ for\n"
+    "                 a log with the gimbal scenario's theta_deg, phi_deg, psi_deg), XYZ, ZXZ\n"
     "  --view AZ,EL   the ball's viewing direction, degrees (default 35,20)\n"
     "  --components A,T,U  the second view's three components: across, as the tick, up\n"
     "                 (default q0,qx,qz; any three of q0, qx, qy, qz)\n"
@@ -534,6 +535,15 @@ int host_plot_run(const host_plot_opts_t *po)
     }
     qt_euler_seq_t seq;
     const char *seqname = po->euler ? po->euler : "ZYX";
+    if (!po->euler) { /* a log that carries its own angles (the gimbal scenario's R(theta,x) R(phi,y)
+                       * R(psi,z): intrinsic XYZ) is drawn in its own sequence */
+        host_csv_t hc;
+        if (host_csv_open(&hc, in) == 0) {
+            if (host_csv_col(&hc, "theta_deg") >= 0 && host_csv_col(&hc, "phi_deg") >= 0 && host_csv_col(&hc, "psi_deg") >= 0)
+                seqname = "XYZ";
+            host_csv_close(&hc);
+        }
+    }
     (void)qt_euler_seq_parse(seqname, &seq);
     /* the figure is laid out on W x H; a panel is its quarter, scaled to --size */
     static const double panels[5][4] = {{0, 0, W, H}, {0, 40, W / 2.0, 530}, {W / 2.0, 40, W / 2.0, 530},

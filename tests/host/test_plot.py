@@ -175,6 +175,8 @@ rc, _, err = run("plot", gcsv, "--gimbal-surface", "60", "-o", os.path.join(tmp,
 surf = [line.split()[2:] for line in open(pr) if line.startswith("surface")] if rc == 0 else []
 check([x[0] for x in surf] == ["0", "30", "60", "80", "90"] and surf[-1][1:] == ["lock"],
       "--gimbal-surface: phi 0..90 with the lock last: %s %s" % (surf, err))
+# the gimbal log carries its own angles: drawn in their sequence (R(theta,x) R(phi,y) R(psi,z))
+check("1: about x" in [m for _, m in primitives(pr)["colour"]], "the gimbal log's own sequence, XYZ")
 
 # the framed tube: a torus knot's frames beside their path
 knot = os.path.join(tmp, "knot.csv")
