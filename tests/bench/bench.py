@@ -46,7 +46,8 @@ def fusion(build, bench):
     p = subprocess.run(["/usr/bin/python3", os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "host",
                                                            "test_fusion_broad.py"),
                         os.path.join(build, "host", "qtrack"), data], capture_output=True, text=True)
-    print("BROAD (9D total / 6D inclination RMSE; VQF 1.68 / 0.71, Madgwick 5.48 / 2.84, Fusion 4.98 / 2.69):")
+    print("BROAD (9D total / 6D inclination RMSE; the peers as published, without our heading alignment:\n"
+          "  VQF 1.68 / 0.71, Madgwick 5.48 / 2.84, Fusion 4.98 / 2.69; compare them with 'offset kept'):")
     for line in p.stdout.splitlines():
         print("  " + line)
     print("simulator, 10-minute runs:")
