@@ -140,11 +140,10 @@ static int solve(int n, double A[6][6], double b[6])
     return 0;
 }
 
-int host_accal_fit(const host_still_t *p, int n, double gravity, host_accal_t *out, char *msg, size_t msglen)
+int host_faces(const host_still_t *p, int n, int want, const char *sep, char *names, size_t len)
 {
-    memset(out, 0, sizeof *out);
-    /* the six faces: each axis within 45 deg of up (+) and of down (-) in some pose */
-    char missing[32] = "";
+    int seen_n = 0;
+    if (names && len) names[0] = '\0';
     for (int i = 0; i < 3; i++)
         for (int sg = 1; sg >= -1; sg -= 2) {
             int seen = 0;
@@ -152,12 +151,20 @@ int host_accal_fit(const host_still_t *p, int n, double gravity, host_accal_t *o
                 double na = sqrt(p[k].a[0] * p[k].a[0] + p[k].a[1] * p[k].a[1] + p[k].a[2] * p[k].a[2]);
                 seen = na > 0 && sg * p[k].a[i] / na > 0.7071;
             }
-            if (!seen) {
-                size_t l = strlen(missing);
-                snprintf(missing + l, sizeof missing - l, "%s%c%c", l ? ", " : "", sg > 0 ? '+' : '-', "xyz"[i]);
+            seen_n += seen;
+            if (names && seen == want) {
+                size_t l = strlen(names);
+                snprintf(names + l, len - l, "%s%c%c", l ? sep : "", sg > 0 ? '+' : '-', "xyz"[i]);
             }
         }
-    if (missing[0]) {
+    return seen_n;
+}
+
+int host_accal_fit(const host_still_t *p, int n, double gravity, host_accal_t *out, char *msg, size_t msglen)
+{
+    memset(out, 0, sizeof *out);
+    char missing[32];
+    if (host_faces(p, n, 0, ", ", missing, sizeof missing) < 6) {
         snprintf(msg, msglen,
                  "%d still poses, but none with %s up: hold the sensor still for 2 s or more on each of its six faces",
                  n, missing);

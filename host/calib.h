@@ -36,6 +36,11 @@ typedef struct {
 #define HOST_STILL_ACC 0.3   /* m/s^2 from the stretch's mean */
 int host_still_find(const host_imu_log_t *log, double min_s, host_still_t *out, int max);
 
+/* The faces the poses show: each axis within 45 deg of up (+) or of down (-). Returns how
+ * many of the six; in names (may be NULL) those seen (want 1) or those missing (want 0), as
+ * "+x -z ..." joined by sep. */
+int host_faces(const host_still_t *p, int n, int want, const char *sep, char *names, size_t len);
+
 /* The accelerometer's offset and scale from still poses: scale (a - offset) has norm
  * gravity in every pose (Gauss-Newton on the 6 unknowns). The poses must hold each axis
  * within 45 deg of up and of down once (the six-face procedure), else QT_EINVAL with msg

@@ -217,20 +217,7 @@ static void collect(void *ctx, const host_sample_t *s)
 static int faces(const host_imu_log_t *log, char *out, size_t n)
 {
     static host_still_t p[MAX_POSES];
-    int np = host_still_find(log, 1.5, p, MAX_POSES), seen = 0;
-    out[0] = '\0';
-    for (int i = 0; i < 3; i++)
-        for (int sg = 1; sg >= -1; sg -= 2)
-            for (int k = 0; k < np; k++) {
-                double na = sqrt(p[k].a[0] * p[k].a[0] + p[k].a[1] * p[k].a[1] + p[k].a[2] * p[k].a[2]);
-                if (na > 0 && sg * p[k].a[i] / na > 0.7071) {
-                    size_t l = strlen(out);
-                    snprintf(out + l, n - l, "%s%c%c", l ? " " : "", sg > 0 ? '+' : '-', "xyz"[i]);
-                    seen++;
-                    break;
-                }
-            }
-    return seen;
+    return host_faces(p, host_still_find(log, 1.5, p, MAX_POSES), 1, " ", out, n);
 }
 
 int cmd_calibrate(int argc, char **argv)
@@ -253,18 +240,10 @@ int cmd_calibrate(int argc, char **argv)
     int orc;
     host_link_t *l = host_link_open_for("calibrate", dev, &orc);
     if (!l) return orc;
-    uint8_t rep[QT_PROTO_REPORT_LEN];
-    qt_proto_config_t cf;
+    uint8_t rep[QT_PROTO_REPORT_LEN], old_stream = QT_PROTO_STREAM_ORIENT;
     qt_proto_calib_t cal;
-    if (host_device_settings(l, "calibrate", &cf, &cal)) {
-        host_link_close(l);
-        return 1;
-    }
-    uint8_t old_stream = cf.stream;
-    cf.stream = QT_PROTO_STREAM_ORIENT | QT_PROTO_STREAM_RAW;
-    qt_proto_enc_config(&cf, rep);
-    if (host_link_set(l, rep)) {
-        fprintf(stderr, "qtrack calibrate: the device does not stream raw readings: %s\n", host_link_error(l));
+    if (host_device_settings(l, "calibrate", NULL, &cal) ||
+        host_stream_bits(l, "calibrate", QT_PROTO_STREAM_ORIENT | QT_PROTO_STREAM_RAW, &old_stream)) {
         host_link_close(l);
         return 1;
     }
@@ -309,11 +288,7 @@ int cmd_calibrate(int argc, char **argv)
         if (!done && el > timeout) break;
     }
     int ended = gone && host_link_sim_ended(l);
-    if (!gone) {
-        cf.stream = old_stream;
-        qt_proto_enc_config(&cf, rep);
-        (void)host_link_set(l, rep);
-    }
+    if (!gone) (void)host_stream_bits(l, "calibrate", old_stream, NULL); /* as it was for the next tool */
     if (col.oom) fprintf(stderr, "qtrack calibrate: out of memory\n"), rc = 1;
     else if (!done && stop_flag) fprintf(stderr, "qtrack calibrate: stopped; nothing changed on the device\n"), rc = 1;
     else if (!done && gone && !ended)
@@ -347,8 +322,7 @@ int cmd_calibrate(int argc, char **argv)
             if (!rc) {
                 printf("hard iron %+.2f %+.2f %+.2f uT, field %.1f uT, residual %.2f uT RMS over %zu samples\n", mc.hard[0],
                        mc.hard[1], mc.hard[2], mc.radius, mc.rms, mc.n);
-                for (int i = 0; i < 3; i++) s.mag_calib[i] = (float)mc.hard[i];
-                for (int i = 0; i < 9; i++) s.mag_calib[3 + i] = (float)mc.soft[i / 3][i % 3];
+                host_magcal_settings(&mc, &s);
                 parts = HOST_SET_MAG_HARD | HOST_SET_MAG_SOFT;
             }
         }

@@ -67,8 +67,7 @@ int cmd_config(int argc, char **argv)
     int8_t mnt[9];
     int md = -1;
     if (mode) {
-        md = !strcmp(mode, "gyro") ? QT_PROTO_MODE_GYRO : !strcmp(mode, "6d") ? QT_PROTO_MODE_6D
-                                                         : !strcmp(mode, "9d") ? QT_PROTO_MODE_9D : -1;
+        md = host_parse_mode(mode);
         if (md < 0) {
             fprintf(stderr, "qtrack config: --mode %s: want gyro, 6d or 9d\n", mode);
             return 2;

@@ -86,9 +86,8 @@ static int fuse_run(const fuse_opts_t *fo)
     int has_mag = col[7] >= 0 && col[8] >= 0 && col[9] >= 0;
     qt_fusion_mode_t mode = has_mag ? QT_FUSION_9D : QT_FUSION_6D;
     if (mode_s) {
-        if (!strcmp(mode_s, "gyro")) mode = QT_FUSION_GYRO;
-        else if (!strcmp(mode_s, "6d")) mode = QT_FUSION_6D;
-        else if (!strcmp(mode_s, "9d")) mode = QT_FUSION_9D;
+        int md = host_parse_mode(mode_s);
+        if (md >= 0) mode = (qt_fusion_mode_t)md;
         else {
             fprintf(stderr, "qtrack fuse: --mode gyro|6d|9d, not '%s'\n", mode_s);
             host_csv_close(&c);
@@ -122,27 +121,7 @@ static int fuse_run(const fuse_opts_t *fo)
     qt_fusion_init(&f, mode, &set);
     /* the fixed path takes the same settings, converted to its formats */
     qt_fusionx_settings_t sx;
-    qt_fusionx_defaults(&sx);
-    sx.tau_acc_us = (uint32_t)llround(set.tau_acc * 1e6), sx.tau_mag_us = (uint32_t)llround(set.tau_mag * 1e6);
-    sx.tau_bias_us = (uint32_t)llround(set.tau_bias * 1e6), sx.rest_time_us = (uint32_t)llround(set.rest_time * 1e6);
-    sx.mag_new_time_us = (uint32_t)llround(set.mag_new_time * 1e6), sx.rest_tau_us = (uint32_t)llround(set.rest_tau * 1e6);
-    sx.bias_max_q24 = (int32_t)llround(set.bias_max * 16777216.0), sx.rest_gyro_q24 = (int32_t)llround(set.rest_gyro * 16777216.0);
-    sx.rest_acc_q16 = (int32_t)llround(set.rest_acc * 65536.0), sx.mag_norm_tol_q16 = (int32_t)llround(set.mag_norm_tol * 65536.0);
-    sx.mag_dip_tol_q29 = (int32_t)llround(set.mag_dip_tol * 536870912.0);
-    sx.corr_interval_us = (uint32_t)llround(1e6 / (set.corr_rate > 0 ? set.corr_rate : 25));
-    sx.acc_min_q16 = (int32_t)llround(set.acc_min * QT_FUSION_G * 65536.0);
-    sx.acc_max_q16 = (int32_t)llround(set.acc_max * QT_FUSION_G * 65536.0);
-    sx.gyro_max_q24 = qt_fix_sat32(llround(set.gyro_max * 16777216.0));
-    for (int k = 0; k < 12; k++) sx.mag_calib_q16[k] = qt_fix_sat32(llround(set.mag_calib[k] * 65536.0));
-    sx.bias_var0_q32 = qt_fix_sat32(llround((double)set.bias_sigma0 * set.bias_sigma0 * 4294967296.0));
-    sx.bias_drift2_q32 = qt_fix_sat32(llround((double)set.bias_drift * set.bias_drift * 4294967296.0));
-    sx.bias_var_rest_q32 = qt_fix_sat32(llround((double)set.bias_sigma_rest * set.bias_sigma_rest * 4294967296.0));
-    sx.bias_var_motion_q32 = qt_fix_sat32(llround((double)set.bias_sigma_motion * set.bias_sigma_motion * 4294967296.0));
-    for (int k = 0; k < 3; k++) {
-        sx.acc_offset_q16[k] = qt_fix_sat32(llround(set.acc_offset[k] * 65536.0));
-        sx.acc_scale_q30[k] = qt_fix_sat32(llround(set.acc_scale[k] * 1073741824.0));
-        sx.gyro_bias_q24[k] = qt_fix_sat32(llround(set.gyro_bias[k] * 16777216.0));
-    }
+    qt_fusion_settings_fixed(&set, &sx);
     qt_fusionx_init(&fx, mode, &sx);
     double tp = 0;
     unsigned long rows = 0, rejected = 0;

@@ -56,23 +56,6 @@ static void pose_row(void *ctx, const host_sample_t *p)
     fprintf(f, "%.7f,%.7f,%.7f,%.7f\n", p->q[0], p->q[1], p->q[2], p->q[3]);
 }
 
-/* the stream bits of the device's CONFIG: the old ones in *old; 0, or 1 after a message */
-static int set_stream(host_link_t *l, const char *cmd, uint8_t bits, uint8_t *old)
-{
-    uint8_t rep[QT_PROTO_REPORT_LEN];
-    qt_proto_config_t c;
-    if (host_device_settings(l, cmd, &c, NULL)) return 1;
-    if (old) *old = c.stream;
-    if (c.stream == bits) return 0;
-    c.stream = bits;
-    qt_proto_enc_config(&c, rep);
-    if (host_link_set(l, rep)) {
-        fprintf(stderr, "qtrack %s: the device does not stream raw readings: %s\n", cmd, host_link_error(l));
-        return 1;
-    }
-    return 0;
-}
-
 static int set_record(host_link_t *l, uint8_t op)
 {
     uint8_t rep[QT_PROTO_REPORT_LEN];
@@ -126,7 +109,7 @@ static int stream_run(const stream_opts_t *so)
     fprintf(stderr, "qtrack %s: %s, IMU %s, %u Hz, %s%s\n", cmd, in.board, in.imu, in.rate_hz,
             host_mode_name(in.mode), so->raw ? ", raw readings" : "");
     uint8_t old_stream = QT_PROTO_STREAM_ORIENT;
-    if (so->raw && set_stream(l, cmd, QT_PROTO_STREAM_ORIENT | QT_PROTO_STREAM_RAW, &old_stream)) {
+    if (so->raw && host_stream_bits(l, cmd, QT_PROTO_STREAM_ORIENT | QT_PROTO_STREAM_RAW, &old_stream)) {
         if (out) host_out_abort(&o);
         host_link_close(l);
         return 1;
@@ -154,7 +137,7 @@ static int stream_run(const stream_opts_t *so)
     }
     int ended = gone && host_link_sim_ended(l); /* the simulated scenario is over: a normal end */
     if (rec && !gone) (void)set_record(l, QT_PROTO_REC_STOP);
-    if (so->raw && !gone) (void)set_stream(l, cmd, old_stream, NULL); /* as it was for the next tool */
+    if (so->raw && !gone) (void)host_stream_bits(l, cmd, old_stream, NULL); /* as it was for the next tool */
     gone = gone && !ended;
     host_stream_status_end(&s, stderr);
     fprintf(stderr, "%lu samples, %lu lost, %lu rejected reports", s.n, s.lost, s.bad + host_link_dropped(l));

@@ -215,6 +215,12 @@ int host_magcal_fit_robust(const double (*m)[3], size_t n, host_magcal_t *out, c
     return 0;
 }
 
+void host_magcal_settings(const host_magcal_t *c, qt_fusion_settings_t *s)
+{
+    for (int i = 0; i < 3; i++) s->mag_calib[i] = (float)c->hard[i];
+    for (int i = 0; i < 9; i++) s->mag_calib[3 + i] = (float)c->soft[i / 3][i % 3];
+}
+
 int host_settings_write(FILE *f, const host_magcal_t *c)
 {
     fprintf(f, "# qtrack fusion settings (qtrack calibrate-mag), for qtrack fuse --settings\n");
@@ -363,7 +369,6 @@ int cmd_calibrate_mag(int argc, char **argv)
     if (!dev) return 0;
     qt_fusion_settings_t s;
     qt_fusion_defaults(&s);
-    for (int i = 0; i < 3; i++) s.mag_calib[i] = (float)cal.hard[i];
-    for (int i = 0; i < 9; i++) s.mag_calib[3 + i] = (float)cal.soft[i / 3][i % 3];
+    host_magcal_settings(&cal, &s);
     return host_calib_upload("calibrate-mag", dev, &s, HOST_SET_MAG_HARD | HOST_SET_MAG_SOFT);
 }

@@ -27,6 +27,8 @@ int host_magcal_fit(const double (*m)[3], size_t n, host_magcal_t *out, char *ms
  * msg) when more than 5% are outliers or the residual exceeds 5% of the field. */
 int host_magcal_fit_robust(const double (*m)[3], size_t n, host_magcal_t *out, char *msg, size_t msglen);
 int host_settings_write(FILE *f, const host_magcal_t *c);
+/* The fit as the settings' mag_calib (hard iron, then the soft-iron matrix). */
+void host_magcal_settings(const host_magcal_t *c, qt_fusion_settings_t *s);
 /* Reads a settings file over s (keys not in the file keep their values); 0 or QT_EINVAL with
  * msg naming file:line. *found (may be NULL): the calibration vectors the file holds. */
 #define HOST_SET_MAG_HARD 0x01

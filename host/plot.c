@@ -700,12 +700,11 @@ int host_plot_run(const host_plot_opts_t *po)
     }
     /* the paths: the dots thinned to the figure's resolution and drawn in runs of one colour
      * (time in 48 steps, depth in 3), each run one path: a 12k-row log makes a small SVG */
-    size_t step = 1;
     for (int panel = 0; panel < (po->tube ? 1 : 2); panel++) {
         thin_t th = {0, 0, 0};
         int key = -1, hollow = 0;
         double kr = 0, kg = 0, kb = 0;
-        for (size_t i = 0; i <= p.n; i += step) {
+        for (size_t i = 0; i <= p.n; i++) {
             int k = -2, hemi = 0;
             double px = 0, py = 0, size = 1.8, r = 0, g = 0, b = 0, shade = 1;
             if (i < p.n) {
@@ -840,7 +839,7 @@ int host_plot_run(const host_plot_opts_t *po)
         cairo_set_source_rgb(c, ccol[k][0], ccol[k][1], ccol[k][2]);
         cairo_set_line_width(c, 1.4);
         thin_t tl = {0, 0, 0};
-        for (size_t i = 0; i < p.n; i += step) {
+        for (size_t i = 0; i < p.n; i++) {
             double v = k == 0 ? p.q[i].w : k == 1 ? p.q[i].x : k == 2 ? p.q[i].y : p.q[i].z;
             double x = sx + sw * (p.t[i] - t0) / (t1 - t0), y = sy + sh * (1 - (v + 1) / 2);
             if (i == 0) cairo_move_to(c, x, y), thin_keep(&tl, x, y, 0.5);
@@ -860,7 +859,7 @@ int host_plot_run(const host_plot_opts_t *po)
         cairo_set_line_width(c, 1.2);
         double prev = 0;
         thin_t tl = {0, 0, 0};
-        for (size_t i = 0; i < p.n; i += step) {
+        for (size_t i = 0; i < p.n; i++) {
             double e[3];
             qt_quatd_to_euler(p.q[i], seq, e);
             double v = e[k] * 180 / QT_PI, x = ex + ew * (p.t[i] - t0) / (t1 - t0), y = sy + sh * (1 - (v + 180) / 360);

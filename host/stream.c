@@ -44,19 +44,12 @@ static void join(host_stream_t *s, uint16_t seq, int have, const host_sample_t *
 {
     host_join_t *j = &s->join[seq % HOST_JOIN];
     if (j->have && j->seq != seq) s->unjoined++, j->have = 0; /* its other half never came */
-    if (!j->have) memset(&j->s, 0, sizeof j->s);
     j->seq = seq;
-    if (have == 1) {
-        double g[3], a[3], m[3];
-        memcpy(g, j->s.g, sizeof g), memcpy(a, j->s.a, sizeof a), memcpy(m, j->s.m, sizeof m);
-        j->s = *part;
-        memcpy(j->s.g, g, sizeof g), memcpy(j->s.a, a, sizeof a), memcpy(j->s.m, m, sizeof m);
-    } else {
-        memcpy(j->s.g, part->g, sizeof part->g), memcpy(j->s.a, part->a, sizeof part->a);
-        memcpy(j->s.m, part->m, sizeof part->m);
-    }
+    if (have == 1) j->s = *part;
+    else memcpy(j->g, part->g, sizeof j->g), memcpy(j->a, part->a, sizeof j->a), memcpy(j->m, part->m, sizeof j->m);
     j->have |= have;
     if (j->have == 3) {
+        memcpy(j->s.g, j->g, sizeof j->g), memcpy(j->s.a, j->a, sizeof j->a), memcpy(j->s.m, j->m, sizeof j->m);
         j->s.has_raw = 1;
         emit(s, &j->s, cb, ctx);
         j->have = 0;
@@ -100,6 +93,7 @@ int host_stream_report(host_stream_t *s, const uint8_t *rep, host_sample_cb cb, 
         if (s->n && t_us < s->last_t_us) s->t_wraps++;
         s->last_t_us = t_us;
         host_sample_t hs;
+        memset(&hs, 0, sizeof hs); /* no raw half (has_raw 0) until a join adds it */
         hs.t = ((double)s->t_wraps * 4294967296.0 + t_us) * 1e-6;
         hs.seq = seq;
         for (int i = 0; i < 4; i++) hs.q[i] = r.s[k].q[i] / 16384.0;
@@ -112,8 +106,6 @@ int host_stream_report(host_stream_t *s, const uint8_t *rep, host_sample_cb cb, 
         s->n++;
         if (hs.model) s->n_model++, s->n_inside += (unsigned long)hs.inside;
         s->last = hs;
-        hs.has_raw = 0;
-        memset(hs.g, 0, sizeof hs.g), memset(hs.a, 0, sizeof hs.a), memset(hs.m, 0, sizeof hs.m);
         if (s->raw) join(s, seq, 1, &hs, cb, ctx);
         else emit(s, &hs, cb, ctx);
     }
@@ -245,6 +237,22 @@ int host_calib_set(host_link_t *l, const qt_proto_calib_t *c, char *msg, size_t 
         memcmp(back.mag_hard, c->mag_hard, sizeof c->mag_hard) || memcmp(back.mag_soft, c->mag_soft, sizeof c->mag_soft)) {
         snprintf(msg, msglen, "the calibration read back differs from the one sent");
         return QT_EIO;
+    }
+    return 0;
+}
+
+int host_stream_bits(host_link_t *l, const char *cmd, uint8_t bits, uint8_t *old)
+{
+    uint8_t rep[QT_PROTO_REPORT_LEN];
+    qt_proto_config_t c;
+    if (host_device_settings(l, cmd, &c, NULL)) return 1;
+    if (old) *old = c.stream;
+    if (c.stream == bits) return 0;
+    c.stream = bits;
+    qt_proto_enc_config(&c, rep);
+    if (host_link_set(l, rep)) {
+        fprintf(stderr, "qtrack %s: the device does not stream raw readings: %s\n", cmd, host_link_error(l));
+        return 1;
     }
     return 0;
 }

@@ -26,7 +26,8 @@ typedef struct {
 typedef struct {
     int have; /* bit 0 orientation, bit 1 raw */
     uint16_t seq;
-    host_sample_t s;
+    host_sample_t s;          /* the orientation half */
+    double g[3], a[3], m[3];  /* the raw half */
 } host_join_t;
 
 typedef struct {
@@ -66,6 +67,10 @@ void host_stream_status_end(host_stream_t *s, FILE *f); /* ends a line left in p
 /* The device's settings and calibration (GET CONFIG, CALIB; either may be NULL): 0, or
  * QT_EIO after "qtrack CMD: cannot read the device's settings: why" on stderr. */
 int host_device_settings(host_link_t *l, const char *cmd, qt_proto_config_t *cf, qt_proto_calib_t *cal);
+/* Sets what the device streams (the CONFIG report's stream bits, QT_PROTO_STREAM_*; its
+ * settings otherwise as they are), the bits it had in *old (may be NULL): 0, or 1 after
+ * "qtrack CMD: why" on stderr. */
+int host_stream_bits(host_link_t *l, const char *cmd, uint8_t bits, uint8_t *old);
 /* Sets a calibration: 0 taken (and read back equal); QT_EINVAL refused (msg: the device's
  * reason), QT_EIO no answer. */
 int host_calib_set(host_link_t *l, const qt_proto_calib_t *c, char *msg, size_t msglen);

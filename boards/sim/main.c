@@ -297,8 +297,7 @@ int main(int argc, char **argv)
     B.sc->rest = rest, dur += rest;
     B.rate = rate, B.dur = dur;
     sim_sensor_init(&B.sen, B.prof, &B.env, rate, B.seed);
-    int md = !strcmp(mode, "gyro") ? QT_PROTO_MODE_GYRO : !strcmp(mode, "6d") ? QT_PROTO_MODE_6D
-                                                       : !strcmp(mode, "9d") ? QT_PROTO_MODE_9D : -1;
+    int md = host_parse_mode(mode);
     if (md < 0) {
         fprintf(stderr, "qtrack-sim-board: --mode %s: gyro, 6d or 9d\n", mode);
         return 2;

@@ -24,27 +24,38 @@ static void load_model(app_t *a, const uint8_t *blob, uint32_t len)
     a->model_ok = 1;
 }
 
-/* ---- the filter and quaternion arithmetic of the chosen path ---- */
-#if defined(APP_FIXED) && APP_FIXED
-static app_quat_t q_identity(void) { return qt_qfix_identity(); }
-/* the calibration (proto.h CALIB units) in the filter's formats */
-static void calib_settings(const qt_proto_calib_t *c, qt_fusionx_settings_t *s)
+/* the calibration (proto.h CALIB units) in the float settings */
+static void calib_float(const qt_proto_calib_t *c, qt_fusion_settings_t *s)
 {
     for (int i = 0; i < 3; i++) {
-        if (c->parts & QT_PROTO_CAL_GYRO) s->gyro_bias_q24[i] = (int32_t)lrintf((float)c->gyro_bias[i] * 1677.7216f);
+        if (c->parts & QT_PROTO_CAL_GYRO) s->gyro_bias[i] = (float)c->gyro_bias[i] * (float)QT_PROTO_CAL_BIAS_LSB;
         if (c->parts & QT_PROTO_CAL_ACC) {
-            s->acc_offset_q16[i] = (int32_t)lrintf((float)c->acc_offset[i] * 65.536f);
-            s->acc_scale_q30[i] = (int32_t)((1 << 30) + lrintf((float)c->acc_scale[i] * 10737.41824f));
+            s->acc_offset[i] = (float)c->acc_offset[i] * (float)QT_PROTO_CAL_OFFSET_LSB;
+            s->acc_scale[i] = 1.0f + (float)c->acc_scale[i] * (float)QT_PROTO_CAL_SCALE_LSB;
         }
-        if (c->parts & QT_PROTO_CAL_MAG) s->mag_calib_q16[i] = (int32_t)lrintf((float)c->mag_hard[i] * 655.36f);
+        if (c->parts & QT_PROTO_CAL_MAG) s->mag_calib[i] = (float)c->mag_hard[i] * (float)QT_PROTO_CAL_HARD_LSB;
     }
     if (c->parts & QT_PROTO_CAL_MAG)
-        for (int i = 0; i < 9; i++) s->mag_calib_q16[3 + i] = (int32_t)c->mag_soft[i] * 8; /* Q2.13 -> Q16.16 */
+        for (int i = 0; i < 9; i++) s->mag_calib[3 + i] = (float)c->mag_soft[i] / (float)QT_PROTO_CAL_SOFT_ONE;
+}
+
+/* ---- the filter and quaternion arithmetic of the chosen path ---- */
+/* corrections at rest so far (both filters count them): a gyro bias is known */
+static uint32_t filter_rest_n(const app_t *a) { return a->fusion.rest_n; }
+#if defined(APP_FIXED) && APP_FIXED
+static app_quat_t q_identity(void) { return qt_qfix_identity(); }
+/* the calibration in the fixed filter's formats: through the float settings (calib_float) and
+ * the core's one conversion, as `qtrack fuse --fixed` does */
+static void calib_settings(const qt_proto_calib_t *c, qt_fusionx_settings_t *x)
+{
+    qt_fusion_settings_t s;
+    qt_fusion_defaults(&s);
+    calib_float(c, &s);
+    qt_fusion_settings_fixed(&s, x);
 }
 static void filter_init(app_t *a, qt_fusion_mode_t m)
 {
     qt_fusionx_settings_t s;
-    qt_fusionx_defaults(&s);
     calib_settings(&a->cal, &s);
     qt_fusionx_init(&a->fusion, m, &s);
 }
@@ -52,7 +63,6 @@ static void filter_init(app_t *a, qt_fusion_mode_t m)
 static void filter_calib(app_t *a)
 {
     qt_fusionx_settings_t s;
-    qt_fusionx_defaults(&s);
     calib_settings(&a->cal, &s);
     qt_fusionx_settings_t *f = &a->fusion.set;
     memcpy(f->acc_offset_q16, s.acc_offset_q16, sizeof s.acc_offset_q16);
@@ -61,7 +71,6 @@ static void filter_calib(app_t *a)
     memcpy(f->gyro_bias_q24, s.gyro_bias_q24, sizeof s.gyro_bias_q24);
     if (a->cal.parts & QT_PROTO_CAL_GYRO) memcpy(a->fusion.bias, s.gyro_bias_q24, sizeof s.gyro_bias_q24);
 }
-static uint32_t filter_rest_n(const app_t *a) { return a->fusion.rest_n; }
 static app_quat_t filter_quat(const app_t *a) { return qt_fusionx_quat(&a->fusion); }
 static app_quat_t q_tare(app_quat_t tare, app_quat_t q) { return qt_qfix_mul(qt_qfix_conj(tare), q); }
 static app_quat_t q_hemi(app_quat_t q, app_quat_t ref) { return qt_qfix_hemi(q, ref); }
@@ -99,31 +108,18 @@ static int limit_check(const app_t *a, app_quat_t q, int16_t *margin_64ths)
 }
 #else
 static app_quat_t q_identity(void) { return qt_quat_identity(); }
-static void calib_settings(const qt_proto_calib_t *c, qt_fusion_settings_t *s)
-{
-    for (int i = 0; i < 3; i++) {
-        if (c->parts & QT_PROTO_CAL_GYRO) s->gyro_bias[i] = (float)c->gyro_bias[i] * (float)QT_PROTO_CAL_BIAS_LSB;
-        if (c->parts & QT_PROTO_CAL_ACC) {
-            s->acc_offset[i] = (float)c->acc_offset[i] * (float)QT_PROTO_CAL_OFFSET_LSB;
-            s->acc_scale[i] = 1.0f + (float)c->acc_scale[i] * (float)QT_PROTO_CAL_SCALE_LSB;
-        }
-        if (c->parts & QT_PROTO_CAL_MAG) s->mag_calib[i] = (float)c->mag_hard[i] * (float)QT_PROTO_CAL_HARD_LSB;
-    }
-    if (c->parts & QT_PROTO_CAL_MAG)
-        for (int i = 0; i < 9; i++) s->mag_calib[3 + i] = (float)c->mag_soft[i] / (float)QT_PROTO_CAL_SOFT_ONE;
-}
 static void filter_init(app_t *a, qt_fusion_mode_t m)
 {
     qt_fusion_settings_t s;
     qt_fusion_defaults(&s);
-    calib_settings(&a->cal, &s);
+    calib_float(&a->cal, &s);
     qt_fusion_init(&a->fusion, m, &s);
 }
 static void filter_calib(app_t *a)
 {
     qt_fusion_settings_t s;
     qt_fusion_defaults(&s);
-    calib_settings(&a->cal, &s);
+    calib_float(&a->cal, &s);
     qt_fusion_settings_t *f = &a->fusion.set;
     memcpy(f->acc_offset, s.acc_offset, sizeof s.acc_offset);
     memcpy(f->acc_scale, s.acc_scale, sizeof s.acc_scale);
@@ -131,7 +127,6 @@ static void filter_calib(app_t *a)
     memcpy(f->gyro_bias, s.gyro_bias, sizeof s.gyro_bias);
     if (a->cal.parts & QT_PROTO_CAL_GYRO) a->fusion.bias = qt_vec3_make(s.gyro_bias[0], s.gyro_bias[1], s.gyro_bias[2]);
 }
-static uint32_t filter_rest_n(const app_t *a) { return a->fusion.rest_n; }
 static app_quat_t filter_quat(const app_t *a) { return qt_fusion_quat(&a->fusion); }
 static app_quat_t q_tare(app_quat_t tare, app_quat_t q) { return qt_quat_mul(qt_quat_conj(tare), q); }
 static app_quat_t q_hemi(app_quat_t q, app_quat_t ref) { return qt_quat_hemi(q, ref); }

@@ -379,3 +379,30 @@ qt_quat_t qt_fusion_quat(const qt_fusion_t *f)
 {
     return fq_normalize(fq_mul(f->q_mag, fq_mul(f->q_acc, f->q_gyr)));
 }
+
+static int32_t fix(double v, double one) { return qt_fix_sat32(llround(v * one)); }
+
+void qt_fusion_settings_fixed(const qt_fusion_settings_t *s, qt_fusionx_settings_t *x)
+{
+    qt_fusionx_defaults(x);
+    const double us = 1e6, q16 = 65536.0, q24 = 16777216.0, q30 = 1073741824.0, q32 = 4294967296.0;
+    x->tau_acc_us = (uint32_t)llround(s->tau_acc * us), x->tau_mag_us = (uint32_t)llround(s->tau_mag * us);
+    x->tau_bias_us = (uint32_t)llround(s->tau_bias * us), x->rest_time_us = (uint32_t)llround(s->rest_time * us);
+    x->mag_new_time_us = (uint32_t)llround(s->mag_new_time * us), x->rest_tau_us = (uint32_t)llround(s->rest_tau * us);
+    x->bias_max_q24 = fix(s->bias_max, q24), x->rest_gyro_q24 = fix(s->rest_gyro, q24);
+    x->rest_acc_q16 = fix(s->rest_acc, q16), x->mag_norm_tol_q16 = fix(s->mag_norm_tol, q16);
+    x->mag_dip_tol_q29 = fix(s->mag_dip_tol, 536870912.0);
+    x->corr_interval_us = (uint32_t)llround(us / (s->corr_rate > 0 ? s->corr_rate : 25));
+    x->acc_min_q16 = fix(s->acc_min * QT_FUSION_G, q16), x->acc_max_q16 = fix(s->acc_max * QT_FUSION_G, q16);
+    x->gyro_max_q24 = fix(s->gyro_max, q24);
+    for (int k = 0; k < 12; k++) x->mag_calib_q16[k] = fix(s->mag_calib[k], q16);
+    x->bias_var0_q32 = fix((double)s->bias_sigma0 * s->bias_sigma0, q32);
+    x->bias_drift2_q32 = fix((double)s->bias_drift * s->bias_drift, q32);
+    x->bias_var_rest_q32 = fix((double)s->bias_sigma_rest * s->bias_sigma_rest, q32);
+    x->bias_var_motion_q32 = fix((double)s->bias_sigma_motion * s->bias_sigma_motion, q32);
+    for (int k = 0; k < 3; k++) {
+        x->acc_offset_q16[k] = fix(s->acc_offset[k], q16);
+        x->acc_scale_q30[k] = fix(s->acc_scale[k], q30);
+        x->gyro_bias_q24[k] = fix(s->gyro_bias[k], q24);
+    }
+}

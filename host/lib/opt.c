@@ -155,3 +155,11 @@ int host_opt_parse(const host_cmd_t *c, int argc, char **argv)
     if (c->npos) *c->npos = np;
     return 0;
 }
+
+int host_parse_mode(const char *s)
+{
+    static const char *names[3] = {"gyro", "6d", "9d"};
+    for (int k = 0; k < 3; k++)
+        if (s && !strcmp(s, names[k])) return k;
+    return -1;
+}

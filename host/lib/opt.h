@@ -61,4 +61,8 @@ int host_opt_parse(const host_cmd_t *c, int argc, char **argv);
  * number): 0, or QT_EINVAL (empty, trailing characters, inf, nan, beyond double's range). */
 int host_parse_list(const char *s, double *v, int n);
 
+/* A fusion mode's name: "gyro", "6d", "9d" -> 0, 1, 2 (the numbering of QT_PROTO_MODE_* and
+ * qt_fusion_mode_t alike), -1 for anything else. */
+int host_parse_mode(const char *s);
+
 #endif

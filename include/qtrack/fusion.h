@@ -176,6 +176,10 @@ typedef struct {
 } qt_fusionx_t;
 
 void qt_fusionx_defaults(qt_fusionx_settings_t *s);
+/* The float settings in the fixed path's formats (rounded, saturated): one conversion for the
+ * host's `fuse --fixed` and the fixed-point device's calibration. In fusion.c: it uses floats,
+ * and an image that links only the fixed path (tests/cross/fixonly.c) does not need it. */
+void qt_fusion_settings_fixed(const qt_fusion_settings_t *s, qt_fusionx_settings_t *x);
 void qt_fusionx_init(qt_fusionx_t *f, qt_fusion_mode_t mode, const qt_fusionx_settings_t *s);
 void qt_fusionx_align(qt_fusionx_t *f, const int32_t acc_q16[3], const int32_t *mag_q16);
 /* dt_us in (0, 1 s); -1 refused. */
