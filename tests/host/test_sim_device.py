@@ -41,8 +41,10 @@ def rows(path):
 blob = limit_model(QT, tmp)  # a cone of the first 25 s of a shoulder session: later moves leave it
 model = os.path.join(tmp, "m.qvol")
 try:
-    # 30 s of motion at 20 times real time, then the body lies still (for the tare below)
-    rc, out, err = run("sim-device", "start", "shoulder", "--speed", "20", "--seed", "1", "--duration", "30")
+    # 60 s of motion at 10 times real time, then the body lies still (for the tare below): long
+    # enough that the stream below sees the moves that leave the model however slowly the
+    # commands before it run (a loaded machine under ASan took over 1.5 s for them)
+    rc, out, err = run("sim-device", "start", "shoulder", "--speed", "10", "--seed", "1", "--duration", "60")
     t_start = time.time()
     check(rc == 0 and "sim:shoulder is up" in out, "start: %d %s %s" % (rc, out, err))
     rc, out, err = run("sim-device", "start", "shoulder")
@@ -61,14 +63,14 @@ try:
     check(rc == 0 and "model %d bytes, CRC %s" % (len(blob), crc) in out, "info after the upload (a new command): %r" % out)
 
     log1 = os.path.join(tmp, "s1.csv")
-    rc, _, err = run("stream", "-d", "sim:shoulder", "--duration", "8", "-o", log1)
+    rc, _, err = run("stream", "-d", "sim:shoulder", "--duration", "20", "-o", log1)
     r1 = rows(log1) if rc == 0 else []
     check(rc == 0 and len(r1) > 700 and all(r["flags"] & 2 for r in r1) and any(not r["inside"] for r in r1),
           "stream: the uploaded model checked, violations flagged: %d rows %r" % (len(r1), err[-200:]))
 
     # once the scenario is over the board lies still: a tare then makes the next stream start
     # at the identity, however long the commands take in between
-    time.sleep(max(0.0, t_start + 30 / 20 + 0.5 - time.time()))
+    time.sleep(max(0.0, t_start + 60 / 10 + 0.5 - time.time()))
     rc, out, err = run("tare", "-d", "sim:shoulder")
     check(rc == 0 and "tared" in out, "tare: %r" % err)
     log2 = os.path.join(tmp, "s2.csv")
