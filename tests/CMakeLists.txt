@@ -6,6 +6,7 @@ add_subdirectory(unit)
 add_subdirectory(host)
 add_subdirectory(bench)
 add_subdirectory(fuzz)
+add_subdirectory(kernel)
 
 # the layering (docs/architecture.md): includes checked from the sources, links at configure
 # time (cmake/layers.cmake), each checker seen to catch a violation
