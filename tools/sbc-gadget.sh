@@ -67,7 +67,7 @@ case "$cmd" in
     echo "qtrack" > "$G/configs/c.1/strings/0x409/configuration"
     echo 100 > "$G/configs/c.1/MaxPower"
     func hid.usb0 vendor 64
-    func hid.usb1 sensor 18
+    func hid.usb1 sensor 19
     echo "$udc" > "$G/UDC"
     echo "sbc-gadget.sh: qtrack gadget up on $udc"
     ;;

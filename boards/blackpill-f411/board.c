@@ -252,11 +252,8 @@ static int hid_get(void *a, uint8_t iface, uint8_t type, uint8_t id, uint8_t *bu
     (void)a;
     if (cap < QT_PROTO_REPORT_LEN) return QT_ENOMEM;
     if (iface == 0 && type == USBD_REPORT_FEATURE) return app_get_feature(&app, id, buf);
-    if (iface == 1 && id == QT_PROTO_SENSOR_ID && type == USBD_REPORT_FEATURE) return app_sensor_get_feature(&app, buf);
-    if (iface == 1 && id == QT_PROTO_SENSOR_ID && type == USBD_REPORT_INPUT) {
-        app_sensor_input(&app, buf);
-        return QT_PROTO_SENSOR_INPUT_LEN;
-    }
+    if (iface == 1 && id == QT_PROTO_SENSOR_FEATURE_ID && type == USBD_REPORT_FEATURE) return app_sensor_get_feature(&app, buf);
+    if (iface == 1 && id == QT_PROTO_SENSOR_INPUT_ID && type == USBD_REPORT_INPUT) return app_sensor_input(&app, buf, 1);
     return QT_ENOENT;
 }
 
@@ -264,7 +261,7 @@ static int hid_set(void *a, uint8_t iface, uint8_t type, uint8_t id, const uint8
 {
     (void)a;
     if (iface == 0 && type == USBD_REPORT_FEATURE) return app_set_feature(&app, d, n) == 0 ? 0 : QT_EINVAL;
-    if (iface == 1 && id == QT_PROTO_SENSOR_ID && type == USBD_REPORT_FEATURE) return app_sensor_set_feature(&app, d, n);
+    if (iface == 1 && id == QT_PROTO_SENSOR_FEATURE_ID && type == USBD_REPORT_FEATURE) return app_sensor_set_feature(&app, d, n);
     return QT_ENOENT;
 }
 
@@ -300,8 +297,7 @@ int main(void)
         app_button(&app, hal_button(), now);
         if (usb.state == USBD_CONFIGURED && now - sensor_last_us >= app.sensor_interval_ms * 1000u) {
             uint8_t sr[QT_PROTO_SENSOR_INPUT_LEN];
-            app_sensor_input(&app, sr);
-            if (usbd_send_report(&usb, 1, sr, sizeof sr) == 0) sensor_last_us = now;
+            if (!app_sensor_input(&app, sr, 0) || usbd_send_report(&usb, 1, sr, sizeof sr) == 0) sensor_last_us = now;
         }
         if (boot_pending && now - boot_at_us > 50000u) { /* 50 ms: the status stage is long done */
             board_boot_request = BOARD_BOOT_MAGIC;

@@ -55,7 +55,8 @@ uint32_t hal_time_us(void)
 {
     struct timespec t;
     clock_gettime(CLOCK_MONOTONIC, &t);
-    return (uint32_t)((uint64_t)t.tv_sec * 1000000u + (uint64_t)t.tv_nsec / 1000u);
+    uint64_t us = (uint64_t)t.tv_sec * 1000000u + (uint64_t)t.tv_nsec / 1000u;
+    return (uint32_t)(us * (uint64_t)S.c.clock_scale); /* clock_scale 1 but on emulated rigs */
 }
 
 int hal_imu_read(hal_imu_sample_t *s)
@@ -72,7 +73,7 @@ static int timer_fd = -1;
 static void timer_set(uint32_t hz)
 {
     if (timer_fd < 0) return;
-    long ns = 1000000000L / (long)hz;
+    long ns = 1000000000L / ((long)hz * S.c.clock_scale);
     struct itimerspec it = {{ns / 1000000000L, ns % 1000000000L}, {ns / 1000000000L, ns % 1000000000L}};
     timerfd_settime(timer_fd, 0, &it, NULL);
 }
@@ -126,9 +127,12 @@ uint32_t hal_store_read(uint8_t *d, uint32_t cap) { return lx_store_read(S.c.mod
 /* ---- the gadget's feature reports ---- */
 static int vendor_get(void *ctx, uint8_t id, uint8_t *buf) { return app_get_feature(ctx, id, buf); }
 static int vendor_set(void *ctx, const uint8_t *d, uint16_t n) { return app_set_feature(ctx, d, n); }
+/* f_hid hands over only the report ID asked for: the input and the feature have their own */
 static int sensor_get(void *ctx, uint8_t id, uint8_t *buf)
 {
-    return id == QT_PROTO_SENSOR_ID ? app_sensor_get_feature(ctx, buf) : -1;
+    if (id == QT_PROTO_SENSOR_FEATURE_ID) return app_sensor_get_feature(ctx, buf);
+    if (id == QT_PROTO_SENSOR_INPUT_ID) return app_sensor_input(ctx, buf, 1);
+    return -1;
 }
 static int sensor_set(void *ctx, const uint8_t *d, uint16_t n) { return app_sensor_set_feature(ctx, d, n); }
 
@@ -239,8 +243,7 @@ int main(int argc, char **argv)
         app_button(&S.app, hal_button(), now);
         if (S.have_sensor && now - sensor_last >= S.app.sensor_interval_ms * 1000u) {
             uint8_t sr[QT_PROTO_SENSOR_INPUT_LEN];
-            app_sensor_input(&S.app, sr);
-            if (lx_hidg_send(&S.sensor, sr, sizeof sr) == 0) sensor_last = now;
+            if (!app_sensor_input(&S.app, sr, 0) || lx_hidg_send(&S.sensor, sr, sizeof sr) == 0) sensor_last = now;
         }
     }
     app_flush(&S.app);

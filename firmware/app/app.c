@@ -226,6 +226,8 @@ void app_init(app_t *a, const qt_proto_config_t *board_defaults)
     a->cal = no_calib;
     a->tare = q_identity();
     a->sensor_interval_ms = 10;
+    a->sensor_reporting = QT_PROTO_SENSOR_REPORT_ALL, a->sensor_power = QT_PROTO_SENSOR_POWER_D0;
+    a->led = -1;
     qt_proto_upload_init(&a->up, a->stage, HAL_MODEL_MAX);
     load_store(a, hal_store_read(a->stage, sizeof a->stage), &c);
     filter_init(a, fusion_mode(c.mode));
@@ -343,7 +345,7 @@ void app_sample(app_t *a, const void *hs)
         else if (!a->violation) a->st.c[QT_PROTO_ST_VIOLATIONS]++;
         a->violation = !(flags & QT_PROTO_F_INSIDE);
     }
-    hal_led(a->violation);
+    if (a->led != a->violation) a->led = a->violation, hal_led(a->led);
     if (a->recording) {
         a->ring[a->ring_head] = q;
         a->ring_head = (a->ring_head + 1) % APP_RING;
@@ -380,27 +382,44 @@ void app_button(app_t *a, int pressed, uint32_t now_us)
     a->button_was = pressed;
 }
 
-void app_sensor_input(const app_t *a, uint8_t out[QT_PROTO_SENSOR_INPUT_LEN])
+int app_sensor_input(app_t *a, uint8_t out[QT_PROTO_SENSOR_INPUT_LEN], int poll)
 {
     int16_t q[4];
-    for (int i = 0; i < 4; i++) q[i] = q14(a->last, i);
-    (void)qt_proto_enc_sensor_input(q, 1, out); /* state 1: ready */
+    int moved = 0;
+    for (int i = 0; i < 4; i++) {
+        q[i] = q14(a->last, i);
+        /* 1e-4 of a component in Q1.14 steps: sens * 16384 / 10000 */
+        int d = q[i] - a->sensor_sent[i];
+        if ((int32_t)(d < 0 ? -d : d) * 10000 >= (int32_t)a->sensor_sensitivity * 16384) moved = 1;
+    }
+    if (!poll && (a->sensor_reporting == QT_PROTO_SENSOR_REPORT_NONE || a->sensor_power != QT_PROTO_SENSOR_POWER_D0 ||
+                  (a->sensor_sensitivity && !moved)))
+        return 0;
+    if (!poll) memcpy(a->sensor_sent, q, sizeof q);
+    return qt_proto_enc_sensor_input(q, QT_PROTO_SENSOR_STATE_READY,
+                                     poll ? QT_PROTO_SENSOR_EV_POLL_RESPONSE : QT_PROTO_SENSOR_EV_DATA_UPDATED, out);
 }
 
 int app_sensor_get_feature(const app_t *a, uint8_t *buf)
 {
-    const uint32_t iv = a->sensor_interval_ms;
-    const uint8_t f[QT_PROTO_SENSOR_FEATURE_LEN] = {QT_PROTO_SENSOR_ID, 1, 1, (uint8_t)iv, (uint8_t)(iv >> 8),
-                                                     (uint8_t)(iv >> 16), (uint8_t)(iv >> 24)};
-    memcpy(buf, f, sizeof f);
-    return (int)sizeof f;
+    memset(buf, 0, QT_PROTO_SENSOR_FEATURE_LEN);
+    buf[0] = QT_PROTO_SENSOR_FEATURE_ID;
+    buf[1] = a->sensor_reporting, buf[2] = a->sensor_power, buf[3] = QT_PROTO_SENSOR_STATE_READY;
+    qt_le_put32(buf + 4, a->sensor_interval_ms);
+    qt_le_put32(buf + 8, QT_PROTO_SENSOR_MIN_INTERVAL_MS);
+    qt_le_put16(buf + 12, a->sensor_sensitivity);
+    return QT_PROTO_SENSOR_FEATURE_LEN;
 }
 
 int app_sensor_set_feature(app_t *a, const uint8_t *d, uint16_t n)
 {
-    if (n < QT_PROTO_SENSOR_FEATURE_LEN || d[0] != QT_PROTO_SENSOR_ID) return QT_EINVAL;
-    uint32_t iv = (uint32_t)d[3] | (uint32_t)d[4] << 8 | (uint32_t)d[5] << 16 | (uint32_t)d[6] << 24;
-    a->sensor_interval_ms = iv < 4u ? 4u : iv > 1000u ? 1000u : iv; /* the interrupt EP polls every 4 ms */
+    if (n < QT_PROTO_SENSOR_FEATURE_LEN || d[0] != QT_PROTO_SENSOR_FEATURE_ID || d[1] > 5 || d[2] > 5) return QT_EINVAL;
+    uint32_t iv = qt_le_get32(d + 4);
+    uint16_t sens = qt_le_get16(d + 12);
+    if (sens > 10000u) return QT_EINVAL;
+    a->sensor_reporting = d[1], a->sensor_power = d[2], a->sensor_sensitivity = sens;
+    /* the interrupt endpoint polls every 4 ms; the sensor state and the minimum are read-only */
+    a->sensor_interval_ms = iv < QT_PROTO_SENSOR_MIN_INTERVAL_MS ? QT_PROTO_SENSOR_MIN_INTERVAL_MS : iv > 1000u ? 1000u : iv;
     return 0;
 }
 

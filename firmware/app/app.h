@@ -61,9 +61,14 @@ typedef struct {
     uint16_t seq;
     qt_proto_status_t st;
     int violation;           /* current pose outside the model */
+    int led;                 /* what the LED shows (-1 not set yet): written on a change only, a
+                                line behind an I2C/USB bridge costs a transfer a write */
     int started;
     /* USB boards' HID sensor interface (interface 1) */
     uint32_t sensor_interval_ms;
+    uint8_t sensor_reporting, sensor_power; /* selector indexes the host set (proto.h) */
+    uint16_t sensor_sensitivity;            /* change sensitivity, 1e-4 of a component */
+    int16_t sensor_sent[4];                 /* the pose of the last input report, Q1.14 */
     /* the tare button: pressed since (us), 0 released */
     uint32_t button_down_us;
     int button_was;
@@ -87,11 +92,13 @@ int app_set_feature(app_t *a, const uint8_t *report, uint16_t len);
  * released tares (the pose becomes the reference), shorter ones are contact bounce. */
 void app_button(app_t *a, int pressed, uint32_t now_us);
 
-/* The HID sensor interface of USB boards (proto.h, report ID QT_PROTO_SENSOR_ID): the input
- * report of the current pose, the feature report (reporting and power state, report
- * interval) and its SET (0, or QT_EINVAL malformed). The board sends an input report every
- * sensor_interval_ms. */
-void app_sensor_input(const app_t *a, uint8_t out[QT_PROTO_SENSOR_INPUT_LEN]);
+/* The HID sensor interface of USB boards (proto.h, QT_PROTO_SENSOR_*): the input report of
+ * the current pose, the feature report (reporting, power and sensor state, report interval,
+ * change sensitivity) and its SET (0, or QT_EINVAL malformed). The board asks for an input
+ * report every sensor_interval_ms (poll 0): its length when one is due, 0 when the host set
+ * reporting off or a power state below D0, or the pose moved less than the change
+ * sensitivity since the last one sent; a GET_REPORT of the input (poll 1) always answers. */
+int app_sensor_input(app_t *a, uint8_t out[QT_PROTO_SENSOR_INPUT_LEN], int poll);
 int app_sensor_get_feature(const app_t *a, uint8_t *buf); /* its length */
 int app_sensor_set_feature(app_t *a, const uint8_t *d, uint16_t n);
 

@@ -380,15 +380,16 @@ int qt_proto_dec_boot(const uint8_t *in, size_t len)
 
 /* ---- HID sensor input ---- */
 
-int qt_proto_enc_sensor_input(const int16_t q[4], uint8_t state, uint8_t *out)
+int qt_proto_enc_sensor_input(const int16_t q[4], uint8_t state, uint8_t event, uint8_t *out)
 {
     /* Q1.14 -> units of 1e-8, order x, y, z, w: v * 1e8 / 2^14 = v * 6103.515625 */
-    out[0] = QT_PROTO_SENSOR_ID;
+    out[0] = QT_PROTO_SENSOR_INPUT_ID;
     out[1] = state;
+    out[2] = event;
     static const int order[4] = {1, 2, 3, 0};
     for (int i = 0; i < 4; i++) {
         int64_t v = ((int64_t)q[order[i]] * 100000000 + (q[order[i]] >= 0 ? 8192 : -8192)) / 16384;
-        qt_le_put32(out + 2 + 4 * i, (uint32_t)(int32_t)v);
+        qt_le_put32(out + 3 + 4 * i, (uint32_t)(int32_t)v);
     }
     return QT_PROTO_SENSOR_INPUT_LEN;
 }

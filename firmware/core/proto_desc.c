@@ -33,7 +33,8 @@ const uint8_t qt_proto_hid_sensor_desc[] = {
     0x05, 0x20,                         /* Usage Page (Sensor) */
     0x09, 0x8A,                         /* Usage (Orientation: Device Orientation) */
     0xA1, 0x00,                         /* Collection (Physical) */
-    0x85, QT_PROTO_SENSOR_ID,           /*   Report ID (1) */
+    /* ---- feature, report ID 1: the properties ---- */
+    0x85, QT_PROTO_SENSOR_FEATURE_ID,   /*   Report ID (1) */
     0x0A, 0x16, 0x03,                   /*   Usage (Property: Reporting State) */
     0x15, 0x00, 0x25, 0x05, 0x75, 0x08, 0x95, 0x01, /* Logical 0..5, 8 bits, 1 */
     0xA1, 0x02,                         /*   Collection (Logical) */
@@ -48,16 +49,39 @@ const uint8_t qt_proto_hid_sensor_desc[] = {
     SEL(0x53, 0x08), SEL(0x54, 0x08), SEL(0x55, 0x08), /* D2 standby with wake, D3 sleep, D4 off */
     0xB1, 0x00,                         /*     Feature (Data,Array,Abs) */
     0xC0,                               /*   End Collection */
-    0x0A, 0x0E, 0x03,                   /*   Usage (Property: Report Interval), ms */
-    0x15, 0x00, 0x27, 0xFF, 0xFF, 0xFF, 0x7F, /* Logical 0 .. 0x7FFFFFFF */
-    0x75, 0x20, 0x95, 0x01,             /*   32 bits, 1 */
-    0x55, 0x00,                         /*   Unit Exponent (0) */
-    0xB1, 0x02,                         /*   Feature (Data,Var,Abs) */
     0x0A, 0x01, 0x02,                   /*   Usage (Sensor State) */
     0x15, 0x00, 0x25, 0x06, 0x75, 0x08, 0x95, 0x01,
     0xA1, 0x02,                         /*   Collection (Logical) */
     SEL(0x00, 0x08), SEL(0x01, 0x08), SEL(0x02, 0x08), SEL(0x03, 0x08), /* unknown, ready, n/a, no data */
     SEL(0x04, 0x08), SEL(0x05, 0x08), SEL(0x06, 0x08),                  /* initializing, denied, error */
+    0xB1, 0x00,                         /*     Feature (Data,Array,Abs) */
+    0xC0,                               /*   End Collection */
+    0x0A, 0x0E, 0x03,                   /*   Usage (Property: Report Interval), ms */
+    0x15, 0x00, 0x27, 0xFF, 0xFF, 0xFF, 0x7F, /* Logical 0 .. 0x7FFFFFFF */
+    0x75, 0x20, 0x95, 0x01,             /*   32 bits, 1 */
+    0x55, 0x00,                         /*   Unit Exponent (0) */
+    0xB1, 0x02,                         /*   Feature (Data,Var,Abs) */
+    0x0A, 0x04, 0x03,                   /*   Usage (Property: Minimum Report Interval), ms */
+    0xB1, 0x03,                         /*   Feature (Const,Var,Abs): read-only */
+    0x0A, 0x83, 0x14,                   /*   Usage (Orientation Quaternion | Change Sensitivity Absolute) */
+    0x15, 0x00, 0x26, 0x10, 0x27,       /*   Logical 0 .. 10000 */
+    0x75, 0x10, 0x95, 0x01,             /*   16 bits, 1 */
+    0x55, 0x0C,                         /*   Unit Exponent (-4) */
+    0xB1, 0x02,                         /*   Feature (Data,Var,Abs) */
+    /* ---- input, report ID 2: the reading ---- */
+    0x85, QT_PROTO_SENSOR_INPUT_ID,     /*   Report ID (2) */
+    0x0A, 0x01, 0x02,                   /*   Usage (Sensor State) */
+    0x15, 0x00, 0x25, 0x06, 0x75, 0x08, 0x95, 0x01,
+    0xA1, 0x02,                         /*   Collection (Logical) */
+    SEL(0x00, 0x08), SEL(0x01, 0x08), SEL(0x02, 0x08), SEL(0x03, 0x08),
+    SEL(0x04, 0x08), SEL(0x05, 0x08), SEL(0x06, 0x08),
+    0x81, 0x00,                         /*     Input (Data,Array,Abs) */
+    0xC0,                               /*   End Collection */
+    0x0A, 0x02, 0x02,                   /*   Usage (Sensor Event) */
+    0x15, 0x00, 0x25, 0x05, 0x75, 0x08, 0x95, 0x01,
+    0xA1, 0x02,                         /*   Collection (Logical) */
+    SEL(0x10, 0x02), SEL(0x11, 0x02), SEL(0x12, 0x02), /* unknown, state changed, property changed */
+    SEL(0x13, 0x02), SEL(0x14, 0x02), SEL(0x15, 0x02), /* data updated, poll response, change sensitivity */
     0x81, 0x00,                         /*     Input (Data,Array,Abs) */
     0xC0,                               /*   End Collection */
     0x0A, 0x83, 0x04,                   /*   Usage (Data: Orientation Quaternion), x, y, z, w */

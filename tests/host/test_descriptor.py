@@ -98,7 +98,9 @@ ids = {m.group(1): int(m.group(2), 16) for m in re.finditer(r"QT_PROTO_ID_(\w+) 
 report_len = int(re.search(r"#define QT_PROTO_REPORT_LEN (\d+)", hdr).group(1))
 sens_in = int(re.search(r"#define QT_PROTO_SENSOR_INPUT_LEN (\d+)", hdr).group(1))
 sens_feat = int(re.search(r"#define QT_PROTO_SENSOR_FEATURE_LEN (\d+)", hdr).group(1))
-sens_id = int(re.search(r"#define QT_PROTO_SENSOR_ID (\d+)", hdr).group(1))
+sens_fid = int(re.search(r"#define QT_PROTO_SENSOR_FEATURE_ID (\d+)", hdr).group(1))
+sens_iid = int(re.search(r"#define QT_PROTO_SENSOR_INPUT_ID (\d+)", hdr).group(1))
+sens_min = int(re.search(r"#define QT_PROTO_SENSOR_MIN_INTERVAL_MS (\d+)", hdr).group(1))
 check(set(ids) == {"SAMPLES", "RAW", "INFO", "CONFIG", "TARE", "MODEL", "RECORD", "STATUS", "BOOT", "CALIB"},
       "ids %s" % ids)
 
@@ -119,8 +121,10 @@ for key, fields in rep.items():
 # --- interface 1: HID Sensor Device Orientation as hid-sensor-hub and -rotation need ---
 rep, colls = parse(sensor)
 check(colls[0][0] == 0 and colls[0][1] == 0x0020008A, "physical collection with Device Orientation: %s" % (colls[0],))
-check(set(rep) == {("input", sens_id), ("feature", sens_id)}, "sensor reports %s" % sorted(rep))
-inp, feat = rep.get(("input", sens_id), []), rep.get(("feature", sens_id), [])
+# the input and the feature under their own IDs: a gadget's user space learns only the ID of a
+# GET_REPORT (Linux f_hid), and a synchronous read of the input must not get the feature
+check(sens_fid != sens_iid and set(rep) == {("input", sens_iid), ("feature", sens_fid)}, "sensor reports %s" % sorted(rep))
+inp, feat = rep.get(("input", sens_iid), []), rep.get(("feature", sens_fid), [])
 check(bits(inp) == 8 * (sens_in - 1) and bits(feat) == 8 * (sens_feat - 1),
       "sensor report lengths %d/%d bits vs proto.h %d/%d bytes" % (bits(inp), bits(feat), sens_in, sens_feat))
 quat = [f for f in inp if f["usages"] == [0x00200483]]
@@ -149,7 +153,17 @@ selector(0x200316, 0x200840, 6, feat)
 selector(0x200319, 0x200850, 6, feat)
 ri = [f for f in feat if f["usages"] == [0x0020030E]]
 check(len(ri) == 1 and ri[0]["size"] == 32 and ri[0]["flags"] & 2, "report interval: 32-bit variable feature")
+# Windows' sensor class driver: sensor state as a feature too, minimum report interval, change
+# sensitivity of the data field (modifier 0x1000), and the sensor event in the input
+selector(0x200201, 0x200800, 7, feat)
+mi = [f for f in feat if f["usages"] == [0x00200304]]
+check(len(mi) == 1 and mi[0]["size"] == 32 and mi[0]["flags"] & 1, "minimum report interval: 32-bit constant feature")
+cs = [f for f in feat if f["usages"] == [0x00201483]]
+check(len(cs) == 1 and cs[0]["size"] == 16 and cs[0]["uexp"] == -4 and cs[0]["lmax"] == 10000,
+      "quaternion change sensitivity (absolute): 16 bits of 1e-4 up to 1: %s" % cs)
 selector(0x200201, 0x200800, 7, inp)
+selector(0x200202, 0x200210, 6, inp)
+check(sens_min == 4, "minimum interval = the endpoint's 4 ms")
 # a sensor collection must be a physical collection (hid-core assigns HID_GROUP_SENSOR_HUB)
 check(all(c[0] in (0, 2) for c in colls), "only physical/logical collections on interface 1")
 

@@ -51,7 +51,7 @@ for iface in (0, 1):
     o = subprocess.run([QT, "descriptor", "--interface", str(iface)], capture_output=True, text=True, check=True).stdout
     rows = [ln for ln in o.splitlines() if re.fullmatch(r"(?:[0-9a-f]{2} ?)+", ln.strip())]
     hexes[iface] = bytes(int(h, 16) for ln in rows for h in ln.split())
-for fn, iface, length in (("hid.usb0", 0, b"64\n"), ("hid.usb1", 1, b"18\n")):
+for fn, iface, length in (("hid.usb0", 0, b"64\n"), ("hid.usb1", 1, b"19\n")):
     check(attr("functions/%s/report_length" % fn) == length and attr("functions/%s/no_out_endpoint" % fn) == b"1\n",
           "%s: report length %r, no OUT endpoint" % (fn, length))
     d = attr("functions/%s/report_desc" % fn)

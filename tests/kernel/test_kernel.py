@@ -68,7 +68,9 @@ kill $EMU; wait $EMU; grep QTK /tmp/emu.log
 
 
 def explore(a):
-    return "qtrack list; qtrack info; dmesg | tail -30\n"
+    return ("T0=$(cut -d' ' -f1 /proc/uptime); qtrack stream --duration 10 -o /tmp/s.csv 2>&1 | tail -c 400; "
+            "echo QTK wall $T0 $(cut -d' ' -f1 /proc/uptime); wc -l /tmp/s.csv; ls /sys/bus/iio/devices/; "
+            "cat /sys/bus/iio/devices/*/name; qtrack info | tail -3\n")
 
 
 def main():

@@ -37,26 +37,52 @@ int main(void)
     a.last = (qt_quat_t){0.70710678f, 0, 0, 0.70710678f};
 #endif
     uint8_t in[QT_PROTO_SENSOR_INPUT_LEN];
-    app_sensor_input(&a, in);
+    CHECK(app_sensor_input(&a, in, 0) == QT_PROTO_SENSOR_INPUT_LEN, "an input report is due");
     /* Q1.14 of 0.70710678 is 11585 (11585.24 rounded); 11585 / 16384 * 1e8 = 70709228.5 */
-    CHECK(in[0] == QT_PROTO_SENSOR_ID && in[1] == 1, "report ID 1, state ready");
-    CHECK(le32(in + 2) == 0 && le32(in + 6) == 0, "x = y = 0: %d %d", le32(in + 2), le32(in + 6));
-    CHECK(abs(le32(in + 10) - 70709229) <= 1 && abs(le32(in + 14) - 70709229) <= 1, "z = w = 0.70709229e8: %d %d",
-          le32(in + 10), le32(in + 14));
-    /* feature report: states and the 10 ms default interval */
+    CHECK(in[0] == 2 && in[1] == 1 && in[2] == 3, "report ID 2 (not the feature's), state ready, event data updated");
+    CHECK(le32(in + 3) == 0 && le32(in + 7) == 0, "x = y = 0: %d %d", le32(in + 3), le32(in + 7));
+    CHECK(abs(le32(in + 11) - 70709229) <= 1 && abs(le32(in + 15) - 70709229) <= 1, "z = w = 0.70709229e8: %d %d",
+          le32(in + 11), le32(in + 15));
+    CHECK(app_sensor_input(&a, in, 1) == QT_PROTO_SENSOR_INPUT_LEN && in[0] == 2 && in[2] == 4, "a GET_REPORT: poll response");
+    /* feature report (ID 1): reporting all, D0, ready, the 10 ms default, minimum 4 ms, sensitivity 0 */
     uint8_t f[QT_PROTO_REPORT_LEN];
     int n = app_sensor_get_feature(&a, f);
-    CHECK(n == QT_PROTO_SENSOR_FEATURE_LEN && f[0] == 1 && f[3] == 10 && !f[4] && !f[5] && !f[6], "feature: %d bytes, %u ms",
-          n, f[3]);
-    const uint8_t set20[7] = {1, 1, 1, 20, 0, 0, 0}, set1[7] = {1, 1, 1, 1, 0, 0, 0}, setbig[7] = {1, 1, 1, 0, 0, 1, 0};
-    CHECK(app_sensor_set_feature(&a, set20, 7) == 0 && a.sensor_interval_ms == 20, "interval 20 ms");
-    CHECK(app_sensor_set_feature(&a, set1, 7) == 0 && a.sensor_interval_ms == 4, "1 ms raised to the 4 ms the endpoint polls");
-    CHECK(app_sensor_set_feature(&a, setbig, 7) == 0 && a.sensor_interval_ms == 1000, "65536 ms capped at 1 s");
-    CHECK(app_sensor_set_feature(&a, set20, 6) == QT_EINVAL && a.sensor_interval_ms == 1000, "a short report refused");
-    const uint8_t wrongid[7] = {2, 1, 1, 20, 0, 0, 0};
-    CHECK(app_sensor_set_feature(&a, wrongid, 7) == QT_EINVAL, "another report ID refused");
+    CHECK(n == QT_PROTO_SENSOR_FEATURE_LEN && f[0] == 1 && f[1] == 1 && f[2] == 1 && f[3] == 1 && le32(f + 4) == 10 &&
+              le32(f + 8) == 4 && !f[12] && !f[13],
+          "feature: %d bytes, %d ms", n, le32(f + 4));
+    uint8_t set[14] = {1, 1, 1, 1, 20, 0, 0, 0, 4, 0, 0, 0, 0, 0};
+    CHECK(app_sensor_set_feature(&a, set, 14) == 0 && a.sensor_interval_ms == 20, "interval 20 ms");
+    set[4] = 1;
+    CHECK(app_sensor_set_feature(&a, set, 14) == 0 && a.sensor_interval_ms == 4, "1 ms raised to the 4 ms the endpoint polls");
+    set[4] = 0, set[6] = 1;
+    CHECK(app_sensor_set_feature(&a, set, 14) == 0 && a.sensor_interval_ms == 1000, "65536 ms capped at 1 s");
+    CHECK(app_sensor_set_feature(&a, set, 13) == QT_EINVAL && a.sensor_interval_ms == 1000, "a short report refused");
+    set[0] = 2;
+    CHECK(app_sensor_set_feature(&a, set, 14) == QT_EINVAL, "the input's report ID refused");
+    set[0] = 1, set[2] = 6;
+    CHECK(app_sensor_set_feature(&a, set, 14) == QT_EINVAL, "a power state past the six selectors refused");
     app_sensor_get_feature(&a, f);
-    CHECK(f[3] == 0xE8 && f[4] == 0x03, "the feature reads back 1000 ms");
+    CHECK(le32(f + 4) == 1000 && f[2] == 1, "the feature reads back 1000 ms, D0");
+    /* reporting off, or power D4: no input reports the board sends on its own; a GET still answers */
+    set[2] = 1, set[1] = 0;
+    CHECK(app_sensor_set_feature(&a, set, 14) == 0 && app_sensor_input(&a, in, 0) == 0 &&
+              app_sensor_input(&a, in, 1) == QT_PROTO_SENSOR_INPUT_LEN,
+          "reporting state no events");
+    set[1] = 1, set[2] = 5;
+    CHECK(app_sensor_set_feature(&a, set, 14) == 0 && app_sensor_input(&a, in, 0) == 0, "power state D4 off");
+    /* change sensitivity 0.01: the same pose again is not sent; a move of 0.02 in a component is */
+    set[2] = 1, set[12] = 100;
+    CHECK(app_sensor_set_feature(&a, set, 14) == 0 && app_sensor_input(&a, in, 0) == 0,
+          "sensitivity 0.01: the pose last sent, unchanged, is not sent again");
+#if defined(APP_FIXED) && APP_FIXED
+    a.last = (qt_qfix_t){744317832, 0, 0, 773845733};
+#else
+    a.last = (qt_quat_t){0.6932f, 0, 0, 0.7207f};
+#endif
+    CHECK(app_sensor_input(&a, in, 0) == QT_PROTO_SENSOR_INPUT_LEN, "a change of 0.014 in w and z is sent");
+    CHECK(app_sensor_input(&a, in, 0) == 0, "and not again while it holds");
+    set[12] = 0x11, set[13] = 0x27;
+    CHECK(app_sensor_set_feature(&a, set, 14) == QT_EINVAL, "sensitivity past 10000 refused");
 
     /* settings and calibration survive a restart (the same store, a new program) */
     uint8_t rep[QT_PROTO_REPORT_LEN];

@@ -243,7 +243,7 @@ int main(void)
     CHECK(sent == 1000, "1000 reports in 1000 polls: %d", sent);
     uint8_t sens[QT_PROTO_SENSOR_INPUT_LEN];
     const int16_t q[4] = {16384, 0, 0, 0};
-    qt_proto_enc_sensor_input(q, 1, sens);
+    qt_proto_enc_sensor_input(q, QT_PROTO_SENSOR_STATE_READY, QT_PROTO_SENSOR_EV_DATA_UPDATED, sens);
     CHECK(usbd_send_report(&D, 1, sens, sizeof sens) == 0, "sensor report queued on EP2");
     CHECK(fk_in(2, got, &gl) == FK_ACK && gl == sizeof sens && !memcmp(got, sens, gl), "sensor report arrives (%u)",
           gl);
