@@ -20,7 +20,9 @@ static const char info_help[] =
     "\n"
     "Shows a device's board, IMU, serial number, firmware and protocol version, its rate and\n"
     "fusion mode, what it streams, its limit model (size and CRC-32, an upload in progress,\n"
-    "the reason of the last refused upload) and which calibrations it applies.\n"
+    "the reason of the last refused upload), which calibrations it applies, and its counters\n"
+    "(samples, dropped because the loop was late, rejected and saturated readings, limit\n"
+    "violations, rejected reports and uploads, loop overruns, uptime).\n"
     "\n" HOST_DEVICE_HELP;
 
 int cmd_list(int argc, char **argv)
@@ -97,6 +99,18 @@ int cmd_info(int argc, char **argv)
                    cal.parts & QT_PROTO_CAL_MAG ? " magnetometer" : "");
         } else {
             printf("calibration: not reported (firmware before the CALIB report)\n");
+        }
+        qt_proto_status_t sc;
+        if (host_link_get(l, QT_PROTO_ID_STATUS, rep) == 0 && qt_proto_dec_status(rep, sizeof rep, &sc) == 0) {
+            const uint32_t *k = sc.c;
+            printf("counters: %lu samples, %lu dropped (the loop was late), %lu rejected sensor values, saturated gyro "
+                   "%lu / accelerometer %lu, %lu limit violations, %lu rejected reports, %lu rejected uploads, %lu loop "
+                   "overruns, up %.1f s\n",
+                   (unsigned long)k[QT_PROTO_ST_SAMPLES], (unsigned long)k[QT_PROTO_ST_DROPPED],
+                   (unsigned long)k[QT_PROTO_ST_BADIN], (unsigned long)k[QT_PROTO_ST_GSAT],
+                   (unsigned long)k[QT_PROTO_ST_ASAT], (unsigned long)k[QT_PROTO_ST_VIOLATIONS],
+                   (unsigned long)k[QT_PROTO_ST_BADREPORT], (unsigned long)k[QT_PROTO_ST_BADUPLOAD],
+                   (unsigned long)k[QT_PROTO_ST_OVERRUNS], k[QT_PROTO_ST_UPTIME_MS] / 1000.0);
         }
     }
     host_link_close(l);

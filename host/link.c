@@ -431,6 +431,14 @@ int host_link_get(host_link_t *l, uint8_t id, uint8_t *rep)
             snprintf(l->err, sizeof l->err, "GET_REPORT 0x%02x failed: %ls", id, hid_error(l->hid));
             return QT_EIO;
         }
+        int zero = 1; /* no report is all zeros after its ID: its CRC-16 is not */
+        for (int i = 1; i < QT_PROTO_REPORT_LEN; i++) zero &= rep[i] == 0;
+        if (zero) {
+            snprintf(l->err, sizeof l->err,
+                     "GET_REPORT 0x%02x answered with zeros: a Linux gadget whose f_hid answers it itself "
+                     "(Debian 12's 6.1); run the board on Linux 6.12+ (docs/boards/sbc.md)", id);
+            return QT_EIO;
+        }
         return 0;
     }
     l->have_answer = 0, l->want_id = id;
@@ -456,8 +464,16 @@ int host_link_get(host_link_t *l, uint8_t id, uint8_t *rep)
 
 int host_link_set(host_link_t *l, const uint8_t *rep)
 {
-    if (l->hid) /* a refused SET_REPORT is a stall: hidapi reports it as a failure */
-        return hid_send_feature_report(l->hid, rep, QT_PROTO_REPORT_LEN) == QT_PROTO_REPORT_LEN ? 0 : 1;
+    if (l->hid) { /* a refused SET_REPORT is a stall: hidapi reports it as a failure */
+        if (hid_send_feature_report(l->hid, rep, QT_PROTO_REPORT_LEN) != QT_PROTO_REPORT_LEN) return 1;
+        /* A Linux USB gadget (f_hid without an OUT endpoint) completes a SET_REPORT before its
+         * program has read it and keeps only the last one: a second SET overwrites the first
+         * (an upload lost chunks, tests/kernel). A GET waits for the program, which reads a
+         * pending SET before it answers; a microcontroller has applied it already. */
+        uint8_t st[QT_PROTO_REPORT_LEN] = {QT_PROTO_ID_STATUS};
+        (void)hid_get_feature_report(l->hid, st, sizeof st);
+        return 0;
+    }
     l->have_answer = 0, l->want_id = rep[0];
     if (send_frame(l, QT_FRAME_SET, rep, QT_PROTO_REPORT_LEN)) return QT_EIO;
     if (pump(l, 1, 2000) != 1 || l->answer[0] != QT_FRAME_ACK || l->answer[1] != rep[0]) {

@@ -4,7 +4,8 @@
 set -euo pipefail
 
 base=(cmake make gcc libc6-dev pkg-config libcairo2-dev libhidapi-dev)
-test_pkgs=(python3 python3-numpy python3-scipy gcc-arm-none-eabi libnewlib-arm-none-eabi valgrind qemu-system-arm libgpiod-dev)
+test_pkgs=(python3 python3-numpy python3-scipy gcc-arm-none-eabi libnewlib-arm-none-eabi valgrind qemu-system-arm libgpiod-dev
+           qemu-system-x86)  # tests/kernel: Debian's kernels in a guest
 bench_pkgs=(valgrind gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm)
 board_pkgs=(cmake make gcc libc6-dev pkg-config gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm libgpiod-dev libhidapi-dev libcairo2-dev)
 fuzz_pkgs=(clang libclang-rt-14-dev)

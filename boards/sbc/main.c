@@ -222,7 +222,8 @@ int main(int argc, char **argv)
             S.have_sensor ? S.c.sensor_hidg : "");
     notify("READY=1");
     const lx_hidg_app_t va = {&S.app, vendor_get, vendor_set}, sa = {&S.app, sensor_get, sensor_set};
-    uint32_t sensor_last = 0;
+    uint32_t sensor_last = 0, button_at = 0;
+    int pressed = 0;
     while (!stop) {
         struct pollfd p[3] = {{drdy >= 0 ? drdy : timer_fd, POLLIN, 0}, {S.hid.fd, POLLIN | POLLPRI, 0},
                               {S.have_sensor ? S.sensor.fd : -1, POLLIN | POLLPRI, 0}};
@@ -240,15 +241,19 @@ int main(int argc, char **argv)
         if (p[2].revents) lx_hidg_service(&S.sensor, p[2].revents, &sa);
         (void)app_poll(&S.app);
         uint32_t now = hal_time_us();
-        app_button(&S.app, hal_button(), now);
+        /* the button is read every 5 ms of real time at most: behind a USB/I2C bridge a read is
+         * a transfer, and the debounce wants 30 ms */
+        uint32_t real = now / (uint32_t)S.c.clock_scale;
+        if (real - button_at >= 5000u) button_at = real, pressed = hal_button();
+        app_button(&S.app, pressed, now);
         if (S.have_sensor && now - sensor_last >= S.app.sensor_interval_ms * 1000u) {
             uint8_t sr[QT_PROTO_SENSOR_INPUT_LEN];
             if (!app_sensor_input(&S.app, sr, 0) || lx_hidg_send(&S.sensor, sr, sizeof sr) == 0) sensor_last = now;
         }
     }
     app_flush(&S.app);
-    fprintf(stderr, "qtrack-sbc: stopped after %lu samples (%u reports the host did not take)\n",
-            (unsigned long)S.app.st.c[QT_PROTO_ST_SAMPLES], S.hid.busy);
+    fprintf(stderr, "qtrack-sbc: stopped after %lu samples, %lu dropped (%u reports the host did not take)\n",
+            (unsigned long)S.app.st.c[QT_PROTO_ST_SAMPLES], (unsigned long)S.app.st.c[QT_PROTO_ST_DROPPED], S.hid.busy);
     lx_hidg_close(&S.hid), lx_hidg_close(&S.sensor), lx_i2c_close(&S.i2c), lx_gpio_close(S.gpio);
     return 0;
 }

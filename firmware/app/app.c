@@ -413,7 +413,9 @@ int app_sensor_get_feature(const app_t *a, uint8_t *buf)
 
 int app_sensor_set_feature(app_t *a, const uint8_t *d, uint16_t n)
 {
-    if (n < QT_PROTO_SENSOR_FEATURE_LEN || d[0] != QT_PROTO_SENSOR_FEATURE_ID || d[1] > 5 || d[2] > 5) return QT_EINVAL;
+    if (n < QT_PROTO_SENSOR_FEATURE_LEN || d[0] != QT_PROTO_SENSOR_FEATURE_ID || d[1] < 1 ||
+        d[1] > QT_PROTO_SENSOR_REPORT_MAX || d[2] < 1 || d[2] > QT_PROTO_SENSOR_POWER_D4_OFF)
+        return QT_EINVAL;
     uint32_t iv = qt_le_get32(d + 4);
     uint16_t sens = qt_le_get16(d + 12);
     if (sens > 10000u) return QT_EINVAL;

@@ -66,7 +66,7 @@ typedef struct {
     int started;
     /* USB boards' HID sensor interface (interface 1) */
     uint32_t sensor_interval_ms;
-    uint8_t sensor_reporting, sensor_power; /* selector indexes the host set (proto.h) */
+    uint8_t sensor_reporting, sensor_power; /* selector values the host set (proto.h) */
     uint16_t sensor_sensitivity;            /* change sensitivity, 1e-4 of a component */
     int16_t sensor_sent[4];                 /* the pose of the last input report, Q1.14 */
     /* the tare button: pressed since (us), 0 released */

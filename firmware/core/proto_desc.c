@@ -27,7 +27,10 @@ const uint8_t qt_proto_hid_vendor_desc[] = {
 const uint16_t qt_proto_hid_vendor_desc_len = sizeof qt_proto_hid_vendor_desc;
 
 /* Interface 1: HID Sensor page, Device Orientation (0x20008A) as a physical collection,
- * which makes Linux bind hid-sensor-hub and then hid-sensor-rotation ("HID-SENSOR-20008a"). */
+ * which makes Linux bind hid-sensor-hub and then hid-sensor-rotation ("HID-SENSOR-20008a").
+ * Every selector array has Logical Minimum 1: the value is 1 + the selector's index, which is
+ * what the HID specification's array rule gives and what Linux's hid-sensor code writes
+ * whatever the descriptor says (seen in tests/kernel: D0 = 2, D4 = 6 with a minimum of 0). */
 #define SEL(lo, hi) 0x0A, lo, hi /* Usage (selector), 2-byte usage on page 0x20 */
 const uint8_t qt_proto_hid_sensor_desc[] = {
     0x05, 0x20,                         /* Usage Page (Sensor) */
@@ -36,21 +39,21 @@ const uint8_t qt_proto_hid_sensor_desc[] = {
     /* ---- feature, report ID 1: the properties ---- */
     0x85, QT_PROTO_SENSOR_FEATURE_ID,   /*   Report ID (1) */
     0x0A, 0x16, 0x03,                   /*   Usage (Property: Reporting State) */
-    0x15, 0x00, 0x25, 0x05, 0x75, 0x08, 0x95, 0x01, /* Logical 0..5, 8 bits, 1 */
+    0x15, 0x01, 0x25, 0x06, 0x75, 0x08, 0x95, 0x01, /* Logical 1..6, 8 bits, 1 */
     0xA1, 0x02,                         /*   Collection (Logical) */
     SEL(0x40, 0x08), SEL(0x41, 0x08), SEL(0x42, 0x08), /* no events, all events, threshold */
     SEL(0x43, 0x08), SEL(0x44, 0x08), SEL(0x45, 0x08), /* the same with wake */
     0xB1, 0x00,                         /*     Feature (Data,Array,Abs) */
     0xC0,                               /*   End Collection */
     0x0A, 0x19, 0x03,                   /*   Usage (Property: Power State) */
-    0x15, 0x00, 0x25, 0x05, 0x75, 0x08, 0x95, 0x01,
+    0x15, 0x01, 0x25, 0x06, 0x75, 0x08, 0x95, 0x01,
     0xA1, 0x02,                         /*   Collection (Logical) */
     SEL(0x50, 0x08), SEL(0x51, 0x08), SEL(0x52, 0x08), /* undefined, D0 full power, D1 low */
     SEL(0x53, 0x08), SEL(0x54, 0x08), SEL(0x55, 0x08), /* D2 standby with wake, D3 sleep, D4 off */
     0xB1, 0x00,                         /*     Feature (Data,Array,Abs) */
     0xC0,                               /*   End Collection */
     0x0A, 0x01, 0x02,                   /*   Usage (Sensor State) */
-    0x15, 0x00, 0x25, 0x06, 0x75, 0x08, 0x95, 0x01,
+    0x15, 0x01, 0x25, 0x07, 0x75, 0x08, 0x95, 0x01,
     0xA1, 0x02,                         /*   Collection (Logical) */
     SEL(0x00, 0x08), SEL(0x01, 0x08), SEL(0x02, 0x08), SEL(0x03, 0x08), /* unknown, ready, n/a, no data */
     SEL(0x04, 0x08), SEL(0x05, 0x08), SEL(0x06, 0x08),                  /* initializing, denied, error */
@@ -71,14 +74,14 @@ const uint8_t qt_proto_hid_sensor_desc[] = {
     /* ---- input, report ID 2: the reading ---- */
     0x85, QT_PROTO_SENSOR_INPUT_ID,     /*   Report ID (2) */
     0x0A, 0x01, 0x02,                   /*   Usage (Sensor State) */
-    0x15, 0x00, 0x25, 0x06, 0x75, 0x08, 0x95, 0x01,
+    0x15, 0x01, 0x25, 0x07, 0x75, 0x08, 0x95, 0x01,
     0xA1, 0x02,                         /*   Collection (Logical) */
     SEL(0x00, 0x08), SEL(0x01, 0x08), SEL(0x02, 0x08), SEL(0x03, 0x08),
     SEL(0x04, 0x08), SEL(0x05, 0x08), SEL(0x06, 0x08),
     0x81, 0x00,                         /*     Input (Data,Array,Abs) */
     0xC0,                               /*   End Collection */
     0x0A, 0x02, 0x02,                   /*   Usage (Sensor Event) */
-    0x15, 0x00, 0x25, 0x05, 0x75, 0x08, 0x95, 0x01,
+    0x15, 0x01, 0x25, 0x06, 0x75, 0x08, 0x95, 0x01,
     0xA1, 0x02,                         /*   Collection (Logical) */
     SEL(0x10, 0x02), SEL(0x11, 0x02), SEL(0x12, 0x02), /* unknown, state changed, property changed */
     SEL(0x13, 0x02), SEL(0x14, 0x02), SEL(0x15, 0x02), /* data updated, poll response, change sensitivity */

@@ -287,21 +287,21 @@ extern const uint16_t qt_proto_hid_sensor_desc_len;
  * requires as features and its input fields. The input and the feature have their own report
  * IDs: a host's synchronous read of the input (GET_REPORT) must not be answered with the
  * feature, and a USB gadget (Linux f_hid) tells its user space only the ID asked for.
- * Feature (ID 1): u8 reporting state, u8 power state, u8 sensor state (selector indexes),
+ * Feature (ID 1): u8 reporting state, u8 power state, u8 sensor state (selectors, 1-based),
  *   u32 report interval (ms), u32 minimum report interval (ms, read-only), u16 change
  *   sensitivity (absolute, of any quaternion component, units of 1e-4; 0: every interval).
- * Input (ID 2): u8 sensor state, u8 sensor event (selector indexes), 4 x i32 quaternion
+ * Input (ID 2): u8 sensor state, u8 sensor event (selectors, 1-based), 4 x i32 quaternion
  *   x, y, z, w in units of 1e-8 (unit exponent -8). */
 #define QT_PROTO_SENSOR_FEATURE_ID 1
 #define QT_PROTO_SENSOR_INPUT_ID 2
 #define QT_PROTO_SENSOR_INPUT_LEN 19
 #define QT_PROTO_SENSOR_FEATURE_LEN 14
 #define QT_PROTO_SENSOR_MIN_INTERVAL_MS 4 /* the interrupt endpoint's polling interval */
-/* selector indexes: reporting state, power state, sensor state, sensor event */
-enum { QT_PROTO_SENSOR_REPORT_NONE = 0, QT_PROTO_SENSOR_REPORT_ALL = 1 };
-enum { QT_PROTO_SENSOR_POWER_D0 = 1, QT_PROTO_SENSOR_POWER_D4_OFF = 5 };
-enum { QT_PROTO_SENSOR_STATE_READY = 1 };
-enum { QT_PROTO_SENSOR_EV_DATA_UPDATED = 3, QT_PROTO_SENSOR_EV_POLL_RESPONSE = 4 };
+/* selector values on the wire: 1 + the selector's index (Logical Minimum 1) */
+enum { QT_PROTO_SENSOR_REPORT_NONE = 1, QT_PROTO_SENSOR_REPORT_ALL = 2, QT_PROTO_SENSOR_REPORT_MAX = 6 };
+enum { QT_PROTO_SENSOR_POWER_D0 = 2, QT_PROTO_SENSOR_POWER_D4_OFF = 6 };
+enum { QT_PROTO_SENSOR_STATE_READY = 2 };
+enum { QT_PROTO_SENSOR_EV_DATA_UPDATED = 4, QT_PROTO_SENSOR_EV_POLL_RESPONSE = 5 };
 int qt_proto_enc_sensor_input(const int16_t q_q14[4], uint8_t state, uint8_t event, uint8_t *out);
 
 #endif

@@ -144,7 +144,9 @@ def selector(usage, first, n, fields):
     if f:
         check(f[0]["usages"] == list(range(first, first + n)), "selectors 0x%06x.. (%d)" % (first, n))
         check(f[0]["size"] == 8 and f[0]["count"] == 1 and not f[0]["flags"] & 2, "8-bit array field")
-        check(f[0]["lmin"] == 0 and f[0]["lmax"] == n - 1, "logical range 0..%d" % (n - 1))
+        # 1-based: the HID array rule (value - Logical Minimum = index), and what Linux's
+        # hid-sensor code writes (1 + index) whatever the minimum (tests/kernel)
+        check(f[0]["lmin"] == 1 and f[0]["lmax"] == n, "logical range 1..%d" % n)
 
 
 # the properties hid_sensor_parse_common_attributes reads: reporting state, power state

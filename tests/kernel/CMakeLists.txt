@@ -9,3 +9,20 @@ endif()
 add_executable(cp2112_emu cp2112_emu.c ${PROJECT_SOURCE_DIR}/tests/unit/hal/imu_fake.c)
 target_include_directories(cp2112_emu PRIVATE ${PROJECT_SOURCE_DIR}/tests/unit/hal)
 target_link_libraries(cp2112_emu PRIVATE qtrack_imu m)
+
+# One guest each, run alone (RUN_SERIAL): they measure rates on an emulated CPU. The kernels
+# are fetched into build/kernel once (apt-get download; tests/kernel/guest.py).
+set(KARGS --build ${PROJECT_BINARY_DIR}/.. --qtrack $<TARGET_FILE:qtrack> --sbc $<TARGET_FILE:qtrack-sbc>
+          --emu $<TARGET_FILE:cp2112_emu> --gadget ${PROJECT_SOURCE_DIR}/tools/sbc-gadget.sh)
+foreach(series 6.12 6.1)
+  foreach(which usb iio i2c-gpio)
+    string(REPLACE "-" "_" name ${which})
+    set(extra "")
+    if(which STREQUAL "usb" AND series STREQUAL "6.1")
+      set(extra --minutes 2) # 6.1 shows the documented GET_REPORT limit; the ten minutes run on 6.12
+    endif()
+    add_test(NAME kernel_${name}_${series}
+             COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_kernel.py ${which} ${series} ${KARGS} ${extra})
+    set_tests_properties(kernel_${name}_${series} PROPERTIES RUN_SERIAL TRUE TIMEOUT 600)
+  endforeach()
+endforeach()

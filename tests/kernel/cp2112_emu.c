@@ -59,7 +59,7 @@ static struct {
     uint16_t npending, off, xfer_len;
     uint8_t gpio_dir, gpio_pp, gpio_out, smbus[13];
     int button_down, drdy;
-    long led_changes, transfers, samples, nacks, gets, sets;
+    long led_changes, gpio_sets, transfers, samples, nacks, gets, sets;
 } E;
 
 static volatile sig_atomic_t stop;
@@ -212,6 +212,7 @@ static int feature_set(const uint8_t *d, unsigned n)
     case R_GPIO_SET: {
         if (n < 3) return -1;
         uint8_t before = E.gpio_out;
+        if (d[2] & (1u << GPIO_LED)) E.gpio_sets++;
         E.gpio_out = (uint8_t)((E.gpio_out & ~d[2]) | (d[1] & d[2]));
         if ((before ^ E.gpio_out) & (1u << GPIO_LED)) {
             E.led_changes++;
@@ -351,7 +352,7 @@ int main(int argc, char **argv)
     memset(&ev, 0, sizeof ev);
     ev.type = UHID_DESTROY;
     (void)send_event(&ev);
-    printf("QTK emu samples %ld transfers %ld nacks %ld led_changes %ld gets %ld sets %ld\n", E.samples, E.transfers,
-           E.nacks, E.led_changes, E.gets, E.sets);
+    printf("QTK emu samples %ld transfers %ld nacks %ld led_changes %ld led_writes %ld gets %ld sets %ld\n", E.samples,
+           E.transfers, E.nacks, E.led_changes, E.gpio_sets, E.gets, E.sets);
     return 0;
 }

@@ -82,10 +82,8 @@ def fetch(series, build):
 
 
 def busybox(build):
-    """busybox-static's binary: the installed one, else the package downloaded into build/kernel."""
-    if os.path.exists("/bin/busybox") and "statically linked" in subprocess.run(
-            ["file", "-L", "/bin/busybox"], capture_output=True, text=True).stdout:
-        return "/bin/busybox"
+    """busybox-static's binary, from the package downloaded into build/kernel (the machine's own
+    busybox, if any, may be the dynamic one)."""
     top = os.path.join(os.path.abspath(build), "kernel")
     out = os.path.join(top, "busybox")
     if os.path.exists(out):
@@ -132,6 +130,10 @@ def modules(moddir, names):
     for p in glob.glob(os.path.join(moddir, "kernel", "**", "*.ko*"), recursive=True):
         n = os.path.basename(p).split(".ko")[0].replace("-", "_")
         index[n] = p
+    builtin = set()
+    bf = os.path.join(moddir, "modules.builtin")
+    if os.path.exists(bf):
+        builtin = {os.path.basename(ln.strip()).split(".ko")[0].replace("-", "_") for ln in open(bf)}
     order, seen = [], set()
 
     def visit(n):
@@ -139,6 +141,8 @@ def modules(moddir, names):
         if n in seen:
             return
         seen.add(n)
+        if n not in index and n in builtin:
+            return
         if n not in index:
             raise SystemExit("guest: module %s not in %s (built in?)" % (n, moddir))
         elf = _read_module(index[n])
@@ -245,12 +249,18 @@ poweroff -f
 """
 
 
-def run(vmlinuz, initrd, timeout, memory=1024, smp=2, console=None):
-    """Boots the guest; returns (marked lines, reached end, rc of the script, wall seconds)."""
+def run(vmlinuz, initrd, timeout, memory=1024, smp=2, console=None, outdisk=None):
+    """Boots the guest; returns (marked lines, reached end, rc of the script, wall seconds).
+    OUTDISK: a file the guest sees as /dev/vda (virtio_blk): the test writes a tar of its
+    results there (`tar -cf /dev/vda -C /out .`), read back with files_from()."""
     console = console or initrd + ".console"
     cmd = ["qemu-system-x86_64", "-accel", "tcg", "-m", str(memory), "-smp", str(smp), "-nographic", "-no-reboot",
            "-kernel", vmlinuz, "-initrd", initrd, "-serial", "file:" + console, "-monitor", "none",
            "-append", "console=ttyS0 panic=-1 quiet loglevel=4 rdinit=/init", "-nic", "none"]
+    if outdisk:
+        with open(outdisk, "wb") as f:
+            f.truncate(256 << 20)
+        cmd += ["-drive", "file=%s,format=raw,if=virtio" % outdisk]
     t0 = time.time()
     try:
         subprocess.run(cmd, timeout=timeout, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL)
@@ -261,6 +271,14 @@ def run(vmlinuz, initrd, timeout, memory=1024, smp=2, console=None):
     marked = [ln.split("QTK ", 1)[1].strip() for ln in text.splitlines() if "QTK " in ln and "QTK-END" not in ln]
     end = re.search(r"QTK-END rc=(\d+)", text)
     return marked, bool(end), int(end.group(1)) if end else None, wall
+
+
+def files_from(outdisk, into):
+    """Extracts the tar the guest wrote to its /dev/vda; returns the names."""
+    import tarfile
+    with tarfile.open(outdisk, "r:") as t:
+        t.extractall(into)
+        return t.getnames()
 
 
 def values(marked, key):

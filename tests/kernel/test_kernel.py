@@ -15,24 +15,34 @@ usage: test_kernel.py WHICH SERIES --build BUILD --qtrack Q --sbc S --emu E --ga
   sensor in IIO), i2c-gpio (the IMU and the GPIO lines through hid-cp2112)
 """
 import argparse
+import math
 import os
 import re
+import struct
 import subprocess
 import sys
 import tempfile
+import zlib
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "host"))
 import guest  # noqa: E402
+import testlib  # noqa: E402
 from testlib import check, finish  # noqa: E402
 
 MODULES = ["dummy_hcd", "libcomposite", "usb_f_hid", "usbhid", "hid_generic", "uhid", "hid_cp2112", "i2c_dev",
-           "hid_sensor_hub", "hid_sensor_rotation"]
+           "hid_sensor_hub", "hid_sensor_rotation", "virtio_pci", "virtio_blk"]
 
-# the guest side common to every test: the bridge, the gadget, the device program
+# The guest side every test shares: the bridge, the gadget, the device program (sbc_up with
+# the rate, data-ready line and clock scale), results into /out, a tar of /out on /dev/vda.
 PRELUDE = r"""
-fail() { echo "QTK fail $*"; exit 1; }
-cp2112_emu --csv /data/imu.csv --ctl /tmp/button {emu_opts} > /tmp/emu.log 2>&1 &
+mkdir -p /out
+KSERIES={series}
+fail() { # the reason, what the commands printed, and the results so far
+  echo "QTK fail $*"; for f in /out/*.txt /tmp/sbc.log; do [ -f $f ] && sed "s|^|QTK   $(basename $f): |" $f | tail -n 4; done
+  tar -cf /dev/vda -C /out .; sync; exit 1
+}
+cp2112_emu --csv /data/imu.csv --ctl /tmp/button --drdy-hz 10 > /tmp/emu.log 2>&1 &
 EMU=$!
 for i in $(seq 50); do
   for d in /sys/bus/i2c/devices/i2c-*; do grep -q CP2112 $d/name 2>/dev/null && I2C=/dev/$(basename $d); done
@@ -40,67 +50,384 @@ for i in $(seq 50); do
 done
 [ -n "$I2C" ] || { cat /tmp/emu.log; fail no CP2112 adapter; }
 echo "QTK i2c $I2C $(cat /sys/bus/i2c/devices/$(basename $I2C)/name | tr ' ' _)"
-echo "QTK gpiochip $(for c in /sys/bus/gpio/devices/gpiochip*; do cat $c/../label 2>/dev/null || basename $c; done | tr '\n' ' ')"
-cat > /etc/qtrack.conf <<EOF
-i2c = $I2C
-imu = mpu6050
-rate = {rate}
-mode = 6d
-gpiochip = cp2112_gpio
-drdy = {drdy}
-led = 1
-button = 2
-model = /var/lib/qtrack/model.qvol
-realtime = 0
-EOF
-sh /bin/sbc-gadget.sh up --sbc /bin/qtrack-sbc || fail gadget
-qtrack-sbc -c /etc/qtrack.conf > /tmp/sbc.log 2>&1 &
-SBC=$!
-for i in $(seq 50); do ls /dev/hidraw* >/dev/null 2>&1 && [ $(ls /dev/hidraw* | wc -l) -ge 3 ] && break; sleep 0.1; done
-echo "QTK hidraw $(ls /dev/hidraw* | tr '\n' ' ')"
-echo "QTK sbc-start $(head -c 300 /tmp/sbc.log | tr '\n' '|')"
+for c in /sys/bus/gpio/devices/gpiochip*; do echo "QTK gpiochip $(basename $c) $(cat $c/../label 2>/dev/null)"; done
+sh /bin/sbc-gadget.sh up --sbc /bin/qtrack-sbc > /tmp/gadget.log 2>&1 || { cat /tmp/gadget.log; fail gadget; }
+sbc_up() { # RATE DRDY CLOCK_SCALE
+  printf 'i2c = %s\nimu = mpu6050\nrate = %s\nmode = 6d\ngpiochip = cp2112_gpio\ndrdy = %s\nled = 1\nbutton = 2\nmodel = /var/lib/qtrack/model.qvol\nrealtime = 0\nclock_scale = %s\n' "$I2C" $1 $2 $3 > /etc/qtrack.conf
+  qtrack-sbc -c /etc/qtrack.conf > /tmp/sbc.log 2>&1 &
+  SBC=$!
+  for i in $(seq 100); do qtrack list 2>/dev/null | grep -q 1209:0001 && break; sleep 0.1; done
+  echo "QTK sbc-start $(head -n 1 /tmp/sbc.log | tr ' ' _)"
+}
+sbc_down() {
+  kill $SBC; wait $SBC; echo "QTK sbc-exit $? $(tail -n 1 /tmp/sbc.log | tr ' ' _)"
+}
+vendor_hidraw() { # the hidraw node of interface 0 (hid-generic), not the sensor's (hid-sensor-hub)
+  for h in /sys/class/hidraw/hidraw*; do
+    grep -q 'HID_ID=0003:00001209:00000001' $h/device/uevent && grep -q 'DRIVER=hid-generic' $h/device/uevent && echo /dev/$(basename $h)
+  done | head -n 1
+}
+# the vendor stream for S seconds of device time into /out/NAME: through qtrack stream where the
+# kernel passes GET_REPORT to the gadget's program (6.12), else the input reports read straight
+# from hidraw (6.1: the tool cannot read the device's INFO there)
+vstream() { # S NAME CLOCK_SCALE
+  if [ "$KSERIES" = 6.1 ]; then
+    timeout $(awk "BEGIN{print $1/$3}") cat $(vendor_hidraw) > /out/$2.bin; true
+  else
+    qtrack stream --duration $1 -o /out/$2.csv > /out/$2.txt 2>&1 || fail stream $2
+  fi
+}
 """
 
 EPILOGUE = r"""
-kill $SBC; wait $SBC; echo "QTK sbc-exit $? $(tail -n 2 /tmp/sbc.log | tr '\n' '|')"
 kill $EMU; wait $EMU; grep QTK /tmp/emu.log
+dmesg | grep -iE "cp2112|hid-sensor|f_hid|hidg|warn|error|BUG|Oops" | tail -n 20 > /out/dmesg.txt
+tar -cf /dev/vda -C /out .
+sync
 """
 
 
-def explore(a):
-    return ("T0=$(cut -d' ' -f1 /proc/uptime); qtrack stream --duration 10 -o /tmp/s.csv 2>&1 | tail -c 400; "
-            "echo QTK wall $T0 $(cut -d' ' -f1 /proc/uptime); wc -l /tmp/s.csv; ls /sys/bus/iio/devices/; "
-            "cat /sys/bus/iio/devices/*/name; qtrack info | tail -3\n")
+def body_usb(a):
+    """6.12: qtrack list/info/record/learn/upload/info/stream/tare over hidraw for ten minutes of
+    device time; 6.1: list, the clear refusal of info, and the stream read from hidraw."""
+    if a.series == "6.1":
+        return r"""
+sbc_up %(rate)d -1 %(scale)d
+qtrack list > /out/list.txt 2>&1
+qtrack info > /out/info0.txt 2>&1; echo "QTK info-rc $?"
+echo "QTK vendor-hidraw $(vendor_hidraw)"
+T0=$(cut -d' ' -f1 /proc/uptime)
+vstream %(secs)d stream %(scale)d
+echo "QTK stream-wall $T0 $(cut -d' ' -f1 /proc/uptime)"
+sbc_down
+""" % {"rate": a.rate, "scale": a.scale, "secs": int(a.minutes * 60)}
+    return r"""
+sbc_up %(rate)d -1 %(scale)d
+qtrack list > /out/list.txt 2>&1
+qtrack info > /out/info0.txt 2>&1 || fail info
+qtrack record --duration 30 -o /out/rec.csv > /out/record.txt 2>&1 || fail record
+qtrack learn /out/rec.csv -o /out/model.qvol > /out/learn.txt 2>&1 || fail learn
+qtrack upload /out/model.qvol > /out/upload.txt 2>&1 || fail upload
+qtrack info > /out/info1.txt 2>&1 || fail info
+T0=$(cut -d' ' -f1 /proc/uptime)
+vstream %(secs)d stream %(scale)d
+echo "QTK stream-wall $T0 $(cut -d' ' -f1 /proc/uptime)"
+qtrack info > /out/info2.txt 2>&1 || fail info
+qtrack tare > /out/tare.txt 2>&1 || fail tare
+qtrack tare --clear > /out/untare.txt 2>&1 || fail tare clear
+sbc_down
+""" % {"rate": a.rate, "scale": a.scale, "secs": int(a.minutes * 60)}
+
+
+def body_iio(a):
+    """the orientation sensor in IIO: the raw attribute and the buffered scan beside the vendor stream."""
+    return r"""
+sbc_up 100 -1 1
+for i in $(seq 50); do D=$(grep -l dev_rotation /sys/bus/iio/devices/*/name 2>/dev/null | head -n 1); [ -n "$D" ] && break; sleep 0.1; done
+[ -n "$D" ] || fail no IIO rotation device
+D=$(dirname $D); N=$(basename $D)
+echo "QTK iio $N $(cat $D/name) scale $(cat $D/in_rot_scale)"
+echo "QTK iio-raw-off $(cat $D/in_rot_quaternion_raw | tr ' ' ,)"
+vstream 3 settle 1
+echo 1 > $D/scan_elements/in_rot_quaternion_en
+echo 0 > $D/scan_elements/in_timestamp_en
+echo "QTK iio-trigger $(cat $D/trigger/current_trigger) freq $(cat $D/in_rot_sampling_frequency)"
+echo 1 > $D/buffer/enable || fail buffer enable
+timeout 2 cat /dev/$N > /out/scan.bin
+vstream 1 before 1
+echo "QTK iio-raw $(cat $D/in_rot_quaternion_raw | tr ' ' ,)"
+vstream 1 after 1
+echo 0 > $D/buffer/enable
+echo "QTK iio-scan-bytes $(stat -c %s /out/scan.bin)"
+sbc_down
+"""
+
+
+def body_i2c_gpio(a):
+    """qtrack-sbc through hid-cp2112: timer-paced rate, data-ready-paced rate, the button, the LED
+    (6.12: with a model uploaded, so that the tared pose is a violation the LED shows)."""
+    model = "" if a.series == "6.1" else r"""
+qtrack record --duration 2 -o /out/rec.csv > /dev/null 2>&1 || fail record
+qtrack learn /out/rec.csv -o /out/model.qvol > /dev/null 2>&1 || fail learn
+qtrack upload /out/model.qvol > /out/upload.txt 2>&1 || fail upload
+"""
+    return r"""
+sbc_up 200 -1 1
+vstream 5 timer 1
+""" + model + r"""
+( sleep 1.5; echo press > /tmp/button; sleep 0.3; echo release > /tmp/button ) &
+BP=$!
+vstream 4 button 1
+wait $BP
+sbc_down
+rm -f /var/lib/qtrack/model.qvol  # the stored settings (rate 200) would win over the file's 10 Hz
+sbc_up 10 0 1
+vstream 4 drdy 1
+sbc_down
+"""
+
+
+def read_csv(path):
+    rows = [ln.strip().split(",") for ln in open(path) if ln.strip() and not ln.startswith("#")]
+    head = rows[0] if rows else []
+    return [dict(zip(head, r)) for r in rows[1:]]
+
+
+def qangle(a, b):
+    """degrees between two unit quaternions (either sign)"""
+    d = abs(sum(x * y for x, y in zip(a, b)))
+    return math.degrees(2 * math.acos(min(1.0, d)))
+
+
+def quats(rows):
+    return [[float(r[k]) for k in ("qw", "qx", "qy", "qz")] for r in rows]
+
+
+def seq_gaps(rows):
+    s = [int(r["seq"]) for r in rows]
+    return sum(1 for x, y in zip(s, s[1:]) if (y - x) % 65536 != 1)
+
+
+def still_pose_csv(work, qtrack, seconds):
+    """a sensor held still in a tilted pose (50 deg about z after 70 deg about x), ideal noise"""
+    truth = os.path.join(work, "still-truth.csv")
+    cx, sx = math.cos(math.radians(35)), math.sin(math.radians(35))
+    cz, sz = math.cos(math.radians(25)), math.sin(math.radians(25))
+    q = (cz * cx, cz * sx, sz * sx, sz * cx)  # (cz,0,0,sz) * (cx,sx,0,0)
+    with open(truth, "w") as f:
+        f.write("t,qw,qx,qy,qz\n")
+        for k in range(int(seconds * 10) + 1):
+            f.write("%.1f,%.9f,%.9f,%.9f,%.9f\n" % ((k / 10.0,) + q))
+    out = os.path.join(work, "imu.csv")
+    subprocess.run([qtrack, "sim", "replay", truth, "--rate", "200", "--noise", "ideal", "-o", out], check=True)
+    return out
+
+
+def load_stream(out, name):
+    """(rows, corrupted reports, summary) of a vendor stream: qtrack stream's CSV, or the input
+    reports read from hidraw (64 bytes each, decoded here from docs/protocol.md by testlib)"""
+    csv = os.path.join(out, name + ".csv")
+    if os.path.exists(csv):
+        return read_csv(csv), 0, text(out, name + ".txt")
+    raw = open(os.path.join(out, name + ".bin"), "rb").read() if os.path.exists(os.path.join(out, name + ".bin")) else b""
+    reps = [raw[k:k + 64] for k in range(0, len(raw) - 63, 64)]
+    good = [r for r in reps if r[0] == 0x01 and struct.unpack("<H", r[62:64])[0] == testlib.crc16(r[:62])]
+    bad = len([r for r in reps if r[0] == 0x01]) - len(good)
+    rows = []
+    for s in testlib.samples([b"\x01" + r for r in good]):
+        q = [c / 16384.0 for c in s["q"]]
+        rows.append({"t": "%.6f" % (s["t"] * 1e-6), "seq": str(s["seq"]), "qw": q[0], "qx": q[1], "qy": q[2],
+                     "qz": q[3], "inside": "1" if s["flags"] & 1 else ("0" if s["flags"] & 2 else "-1"),
+                     "flags": s["flags"]})
+    return rows, bad, "%d input reports read from hidraw (%d with a bad CRC)" % (len(reps), bad)
+
+
+def text(out, name):
+    p = os.path.join(out, name)
+    return open(p, errors="replace").read() if os.path.exists(p) else ""
+
+
+def check_stream(a, rows, bad, summary, secs, rate, what, dropped=None):
+    """ROWS cover SECS of device time at RATE with no gap in seq and no corrupted report. DROPPED:
+    the samples the device itself counted as not taken (its loop late: the emulated CPU), which
+    then account for the rest; without it the rows themselves must hold the rate."""
+    gaps = seq_gaps(rows) if rows else -1
+    m = re.search(r"(\d+) samples, (\d+) lost, (\d+) rejected", summary)
+    lost0 = (m is not None and m.group(2) == "0" and m.group(3) == "0") if m else bad == 0
+    want = int(secs * rate) + 1
+    print("%s %s: %s: %d samples in %.0f s of device time at %d Hz (the device counted %s dropped), %d seq gaps, "
+          "%d corrupted; %s" % (a.which, a.series, what, len(rows), secs, rate, "?" if dropped is None else dropped, gaps,
+                               bad, summary.strip().splitlines()[-1] if summary.strip() else ""))
+    # at the real-time clock the rate holds to 1%; with the device clock compressed (x8) the
+    # emulated CPU's timer jitter merges some ticks (the device counts them as dropped), so 2%
+    check(len(rows) >= (0.99 if dropped is None else 0.98) * want, "%s: %d of %d samples" % (what, len(rows), want))
+    check(gaps == 0 and bad == 0 and lost0, "%s: 0 lost, 0 corrupted" % what)
+
+
+def counter(info, name):
+    m = re.search(r"(\d+) %s" % name, info)
+    return int(m.group(1)) if m else None
+
+
+def check_usb(a, out, marked):
+    secs = a.minutes * 60
+    rows, bad, summary = load_stream(out, "stream")
+    w = guest.values(marked, "stream-wall")
+    wall = float(w[0][1]) - float(w[0][0]) if w else 0
+    print("usb %s: the stream took %.1f s of wall time (device clock x%d)" % (a.series, wall, a.scale))
+    span = float(rows[-1]["t"]) - float(rows[0]["t"]) if len(rows) > 1 else 0
+    # the samples the device counted as dropped over the stream: its counters just before and
+    # after (6.12), or over the whole run of qtrack-sbc, which does nothing else there (6.1)
+    if a.series == "6.1":
+        ex = guest.values(marked, "sbc-exit")
+        m = re.search(r"after_(\d+)_samples,_(\d+)_dropped", ex[0][1]) if ex and len(ex[0]) > 1 else None
+        dropped = int(m.group(2)) if m else None
+    else:
+        d1, d2 = counter(text(out, "info1.txt"), "dropped"), counter(text(out, "info2.txt"), "dropped")
+        dropped = d2 - d1 if d1 is not None and d2 is not None else None
+    check_stream(a, rows, bad, summary, span, a.rate, "%.0f min of device time" % (secs / 60), dropped)
+    # qtrack stream stops at the device time asked; the hidraw capture (6.1) at a wall time
+    check(span >= (secs - 1 if a.series != "6.1" else 0.9 * secs), "the stream spans %.1f s of device time" % span)
+    lst = text(out, "list.txt")
+    check(re.search(r"hid:1209:0001:\S+\s+/dev/hidraw\d", lst) is not None, "qtrack list: the device on hidraw: %s" % lst)
+    info0 = text(out, "info0.txt")
+    if a.series == "6.1":
+        rc = guest.values(marked, "info-rc")
+        print("usb 6.1: qtrack info exits %s: %s" % (rc and rc[0][0], info0.strip()))
+        check(rc and rc[0][0] != "0" and "answered with zeros" in info0 and "6.12" in info0,
+              "6.1: qtrack info refuses with the reason (f_hid answers GET_REPORT itself with zeros)")
+        return
+    check("board sbc-linux, IMU MPU-6050" in info0 and "rate %d Hz" % a.rate in info0, "qtrack info: %s" % info0[:200])
+    up, info1 = text(out, "upload.txt"), text(out, "info1.txt")
+    cu = re.search(r"CRC(?:-32)?\s*([0-9a-f]{8})", up)
+    ci = re.search(r"CRC(?:-32)?\s*([0-9a-f]{8})", info1)
+    print("usb %s: upload: %s | info: %s" % (a.series, up.strip().replace("\n", " / ")[-120:],
+                                           [ln for ln in info1.splitlines() if "model" in ln]))
+    check(cu is not None and ci is not None and cu.group(1) == ci.group(1), "the model read back: upload and info agree")
+    # the device's inside flag against the host's own check of the same poses and model
+    csvq = os.path.join(out, "stream-q.csv")
+    with open(csvq, "w") as f:
+        f.write("t,qw,qx,qy,qz\n")
+        for r in rows:
+            f.write("%s,%s,%s,%s,%s\n" % (r["t"], r["qw"], r["qx"], r["qy"], r["qz"]))
+    chk = os.path.join(out, "check.csv")
+    subprocess.run([a.qtrack, "check", os.path.join(out, "model.qvol"), csvq, "-o", chk], check=True,
+                   capture_output=True)
+    host_in = [r["inside"] == "1" for r in read_csv(chk)]
+    dev_in = [r["inside"] == "1" for r in rows]
+    agree = sum(1 for x, y in zip(host_in, dev_in) if x == y) / max(1, len(rows))
+    outside = dev_in.count(False) / max(1, len(rows))
+    print("usb %s: %.1f%% of the stream outside the model (device flag); device and host check agree on %.3f%%" % (
+        a.series, 100 * outside, 100 * agree))
+    check(0.02 < outside < 0.98, "the stream flags violations of the uploaded model, not every pose: %.3f" % outside)
+    check(len(host_in) == len(dev_in) and agree >= 0.995, "the device's flag = the host's check of the streamed poses")
+    # the tare's effect on the pose is measured with the still sensor (kernel_i2c_gpio: the button)
+    check("tare" in text(out, "tare.txt").lower() or text(out, "tare.txt") == "", "qtrack tare answered: %s" %
+          text(out, "tare.txt").strip())
+
+
+def le_i32(b, o):
+    return struct.unpack_from("<i", b, o)[0]
+
+
+def check_iio(a, out, marked):
+    iio = guest.values(marked, "iio")
+    check(bool(iio) and iio[0][1] == "dev_rotation", "IIO device dev_rotation: %s" % iio)
+    scale = float(iio[0][3]) if iio and len(iio[0]) > 3 else 0
+    check(abs(scale - 1e-8) < 1e-12, "in_rot_scale = 1e-8 (unit exponent -8): %g" % scale)
+    before, after = load_stream(out, "before")[0], load_stream(out, "after")[0]
+    if not before or not after:
+        check(False, "vendor streams around the reads")
+        return
+    # the pose is held still: the vendor stream's samples just before and after the read
+    ref, aft = quats(before)[-1], quats(after)[0]
+    off = guest.values(marked, "iio-raw-off")
+    raw = guest.values(marked, "iio-raw")
+    vals = [int(x) for x in raw[0][0].split(",") if x.lstrip("-").isdigit()] if raw and raw[0] else []
+    print("iio %s: vendor stream (w,x,y,z) %s; in_rot_quaternion_raw (x,y,z,w) %s (before power-on: %s)" % (
+        a.series, ["%.5f" % x for x in ref], vals, off and off[0]))
+    check(len(vals) == 4, "4 components from in_rot_quaternion_raw: %s" % raw)
+    if len(vals) == 4:
+        q = [vals[3] * scale, vals[0] * scale, vals[1] * scale, vals[2] * scale]
+        d = min(max(abs(x - y) for x, y in zip(q, r)) for r in (ref, aft))
+        print("iio %s: in_rot_quaternion_raw x scale vs the vendor stream: largest component difference %.2e" % (
+            a.series, d))
+        check(d <= 1.0 / 16384, "in_rot_quaternion_raw = the vendor stream to a Q1.14 step: %.2e" % d)
+    scan = open(os.path.join(out, "scan.bin"), "rb").read() if os.path.exists(os.path.join(out, "scan.bin")) else b""
+    n = len(scan) // 16
+    worst = 0.0
+    for k in range(n):
+        x, y, z, w = (le_i32(scan, 16 * k + 4 * i) * scale for i in range(4))
+        worst = max(worst, min(max(abs(u - v) for u, v in zip((w, x, y, z), r)) for r in (ref, aft)))
+    print("iio %s: buffered scan: %d samples of 4 x s32 in 2 s; largest component difference from the vendor "
+          "stream %.2e" % (a.series, n, worst))
+    check(n >= 100, "buffered samples at the 10 ms report interval from /dev/iio:deviceN: %d in 2 s" % n)
+    check(n > 0 and worst <= 1.0 / 16384, "every buffered quaternion = the vendor stream to a Q1.14 step")
+
+
+def check_i2c_gpio(a, out, marked):
+    starts = [x[0] for x in guest.values(marked, "sbc-start") if x]
+    check(len(starts) == 2 and "MPU-6050_on_/dev/i2c-" in starts[0] and "timer" in starts[0],
+          "the IMU on the CP2112's I2C adapter, paced by a timer: %s" % starts[:1])
+    check(len(starts) == 2 and "10_Hz" in starts[1] and "data-ready" in starts[1],
+          "then at 10 Hz by the data-ready line: %s" % starts[1:])
+    t, bad, tsum = load_stream(out, "timer")
+    check_stream(a, t, bad, tsum, 5, 200, "timer-paced 200 Hz over i2c-dev")
+    d, bad, dsum = load_stream(out, "drdy")
+    span = float(d[-1]["t"]) - float(d[0]["t"]) if len(d) > 1 else 0
+    hz = (len(d) - 1) / span if span else 0
+    print("i2c-gpio %s: data-ready-paced: %d samples over %.2f s = %.2f Hz" % (a.series, len(d), span, hz))
+    check(9.5 <= hz <= 10.5 and d and seq_gaps(d) == 0 and bad == 0,
+          "10 Hz held by the data-ready edges through gpiolib (hid-cp2112 polls its pins every 10 jiffies)")
+    b = load_stream(out, "button")[0]
+    if not b:
+        check(False, "a stream during the button press")
+        return
+    q = quats(b)
+    flips = sum(1 for x, y in zip(b, b[1:]) if x["inside"] != y["inside"])
+    led = [ln for ln in marked if ln.startswith("emu samples")]
+    counts = dict(zip(led[0].split()[1::2], led[0].split()[2::2])) if led else {}
+    print("i2c-gpio %s: button: %.1f deg from the identity before, %.2f after; inside flips %d; emulator %s" % (
+        a.series, qangle(q[0], (1, 0, 0, 0)), qangle(q[-1], (1, 0, 0, 0)), flips, counts))
+    check(qangle(q[0], (1, 0, 0, 0)) > 60 and qangle(q[-1], (1, 0, 0, 0)) < 0.5,
+          "the tare button re-zeroes the stream's orientation")
+    changes = 0
+    if a.series != "6.1":
+        # a model was uploaded: the tared pose leaves it, once; the LED turns on, and off again
+        # when the program starts anew without a model (the data-ready part)
+        check(b[0]["inside"] == "1" and b[-1]["inside"] == "0" and flips == 1, "the tared pose leaves the model, once")
+        changes = 2
+    check(counts.get("led_changes") == str(changes), "the LED line changed %s times, want %d" % (
+        counts.get("led_changes"), changes))
+    # per start of qtrack-sbc gpiolib writes the line's value when it is requested as an output
+    # and the program sets its first state; after that only changes (two starts here)
+    check("led_writes" in counts and int(counts["led_writes"]) <= changes + 4,
+          "the LED line written on a change of state only: %s writes for %d changes" % (counts.get("led_writes"), changes))
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("which")
-    ap.add_argument("series")
+    ap = argparse.ArgumentParser(description="the real-kernel tests (tests/kernel)")
+    ap.add_argument("which", choices=["usb", "iio", "i2c-gpio"])
+    ap.add_argument("series", choices=["6.1", "6.12"])
     ap.add_argument("--build", required=True)
     ap.add_argument("--qtrack", required=True)
     ap.add_argument("--sbc", required=True)
     ap.add_argument("--emu", required=True)
     ap.add_argument("--gadget", required=True)
-    ap.add_argument("--rate", type=int, default=200)
-    ap.add_argument("--minutes", type=float, default=10)
+    ap.add_argument("--rate", type=int, default=100, help="the board's rate in the usb test (Hz)")
+    ap.add_argument("--scale", type=int, default=8, help="device clock compression in the usb test")
+    ap.add_argument("--minutes", type=float, default=10, help="device time streamed in the usb test")
     a = ap.parse_args()
     vml, moddir, ver = guest.fetch(a.series, a.build)
     work = tempfile.mkdtemp(prefix="qtrack-kernel-")
-    csv = os.path.join(work, "imu.csv")
-    subprocess.run([a.qtrack, "sim", "shoulder", "--rate", str(a.rate), "--duration", "30", "--noise", "mpu6050",
-                    "-o", csv], check=True)
-    body = {"explore": explore}[a.which](a)
-    script = PRELUDE.replace("{emu_opts}", "--loop").replace("{rate}", str(a.rate)).replace("{drdy}", "-1") + body + EPILOGUE
+    if a.which == "usb":
+        csv = os.path.join(work, "imu.csv")
+        subprocess.run([a.qtrack, "sim", "shoulder", "--rate", str(a.rate), "--duration", str(a.minutes * 60 + 60),
+                        "--noise", "mpu6050", "--seed", "3", "-o", csv], check=True)
+        body = body_usb(a)
+    else:
+        csv = still_pose_csv(work, a.qtrack, 120)
+        body = body_iio(a) if a.which == "iio" else body_i2c_gpio(a)
     rd = os.path.join(work, "initrd.cpio")
     guest.initramfs(rd, a.build, moddir, MODULES, {"qtrack": a.qtrack, "qtrack-sbc": a.sbc, "cp2112_emu": a.emu},
-                    {"data/imu.csv": csv, "bin/sbc-gadget.sh": a.gadget}, script)
-    marked, end, rc, wall = guest.run(vml, rd, 300)
-    print(open(rd + ".console", errors="replace").read()[-6000:])
+                    {"data/imu.csv": csv, "bin/sbc-gadget.sh": a.gadget}, PRELUDE.replace("{series}", a.series) + body + EPILOGUE)
+    disk = os.path.join(work, "out.img")
+    marked, end, rc, wall = guest.run(vml, rd, 400, outdisk=disk)
     for ln in marked:
-        print("  " + ln)
-    check(end and rc == 0, "the guest reached its end (rc %s) in %.1f s" % (rc, wall))
-    finish("kernel_" + a.which + "_" + a.series)
+        print("  guest: " + ln)
+    print("kernel %s: guest wall time %.1f s" % (ver, wall))
+    if not (end and rc == 0):
+        print(open(rd + ".console", errors="replace").read()[-4000:])
+    check(end and rc == 0, "the guest reached its end marker (rc %s)" % rc)
+    check(not [ln for ln in marked if ln.startswith("insmod-failed")], "every module loaded")
+    out = os.path.join(work, "out")
+    try:
+        guest.files_from(disk, out)
+    except Exception as e:  # noqa: BLE001 - any tar error: the guest wrote nothing usable
+        check(False, "the guest's results: %s" % e)
+    if end and rc == 0 and os.path.isdir(out):
+        {"usb": check_usb, "iio": check_iio, "i2c-gpio": check_i2c_gpio}[a.which](a, out, marked)
+    finish("kernel_%s_%s" % (a.which.replace("-", "_"), a.series))
 
 
 if __name__ == "__main__":

@@ -39,18 +39,21 @@ int main(void)
     uint8_t in[QT_PROTO_SENSOR_INPUT_LEN];
     CHECK(app_sensor_input(&a, in, 0) == QT_PROTO_SENSOR_INPUT_LEN, "an input report is due");
     /* Q1.14 of 0.70710678 is 11585 (11585.24 rounded); 11585 / 16384 * 1e8 = 70709228.5 */
-    CHECK(in[0] == 2 && in[1] == 1 && in[2] == 3, "report ID 2 (not the feature's), state ready, event data updated");
+    /* selector values are 1 + the index (Logical Minimum 1): ready 0x801 -> 2, data updated 0x213 -> 4 */
+    CHECK(in[0] == 2 && in[1] == 2 && in[2] == 4, "report ID 2 (not the feature's), state ready, event data updated");
     CHECK(le32(in + 3) == 0 && le32(in + 7) == 0, "x = y = 0: %d %d", le32(in + 3), le32(in + 7));
     CHECK(abs(le32(in + 11) - 70709229) <= 1 && abs(le32(in + 15) - 70709229) <= 1, "z = w = 0.70709229e8: %d %d",
           le32(in + 11), le32(in + 15));
-    CHECK(app_sensor_input(&a, in, 1) == QT_PROTO_SENSOR_INPUT_LEN && in[0] == 2 && in[2] == 4, "a GET_REPORT: poll response");
-    /* feature report (ID 1): reporting all, D0, ready, the 10 ms default, minimum 4 ms, sensitivity 0 */
+    CHECK(app_sensor_input(&a, in, 1) == QT_PROTO_SENSOR_INPUT_LEN && in[0] == 2 && in[2] == 5, "a GET_REPORT: poll response");
+    /* feature report (ID 1): reporting all (0x841 -> 2), D0 (0x851 -> 2), ready (2), the 10 ms
+     * default, minimum 4 ms, sensitivity 0 */
     uint8_t f[QT_PROTO_REPORT_LEN];
     int n = app_sensor_get_feature(&a, f);
-    CHECK(n == QT_PROTO_SENSOR_FEATURE_LEN && f[0] == 1 && f[1] == 1 && f[2] == 1 && f[3] == 1 && le32(f + 4) == 10 &&
+    CHECK(n == QT_PROTO_SENSOR_FEATURE_LEN && f[0] == 1 && f[1] == 2 && f[2] == 2 && f[3] == 2 && le32(f + 4) == 10 &&
               le32(f + 8) == 4 && !f[12] && !f[13],
           "feature: %d bytes, %d ms", n, le32(f + 4));
-    uint8_t set[14] = {1, 1, 1, 1, 20, 0, 0, 0, 4, 0, 0, 0, 0, 0};
+    /* what Linux's hid-sensor-hub writes to power on: reporting all events, D0 */
+    uint8_t set[14] = {1, 2, 2, 2, 20, 0, 0, 0, 4, 0, 0, 0, 0, 0};
     CHECK(app_sensor_set_feature(&a, set, 14) == 0 && a.sensor_interval_ms == 20, "interval 20 ms");
     set[4] = 1;
     CHECK(app_sensor_set_feature(&a, set, 14) == 0 && a.sensor_interval_ms == 4, "1 ms raised to the 4 ms the endpoint polls");
@@ -59,19 +62,22 @@ int main(void)
     CHECK(app_sensor_set_feature(&a, set, 13) == QT_EINVAL && a.sensor_interval_ms == 1000, "a short report refused");
     set[0] = 2;
     CHECK(app_sensor_set_feature(&a, set, 14) == QT_EINVAL, "the input's report ID refused");
-    set[0] = 1, set[2] = 6;
+    set[0] = 1, set[2] = 7;
     CHECK(app_sensor_set_feature(&a, set, 14) == QT_EINVAL, "a power state past the six selectors refused");
+    set[2] = 0;
+    CHECK(app_sensor_set_feature(&a, set, 14) == QT_EINVAL, "0 is below the Logical Minimum");
     app_sensor_get_feature(&a, f);
-    CHECK(le32(f + 4) == 1000 && f[2] == 1, "the feature reads back 1000 ms, D0");
-    /* reporting off, or power D4: no input reports the board sends on its own; a GET still answers */
-    set[2] = 1, set[1] = 0;
+    CHECK(le32(f + 4) == 1000 && f[2] == 2, "the feature reads back 1000 ms, D0");
+    /* reporting off (no events = 1), or power D4 (6): no input reports the board sends on its
+     * own (Linux writes these when the IIO buffer is disabled); a GET still answers */
+    set[2] = 2, set[1] = 1;
     CHECK(app_sensor_set_feature(&a, set, 14) == 0 && app_sensor_input(&a, in, 0) == 0 &&
               app_sensor_input(&a, in, 1) == QT_PROTO_SENSOR_INPUT_LEN,
           "reporting state no events");
-    set[1] = 1, set[2] = 5;
+    set[1] = 2, set[2] = 6;
     CHECK(app_sensor_set_feature(&a, set, 14) == 0 && app_sensor_input(&a, in, 0) == 0, "power state D4 off");
-    /* change sensitivity 0.01: the same pose again is not sent; a move of 0.02 in a component is */
-    set[2] = 1, set[12] = 100;
+    /* change sensitivity 0.01: the same pose again is not sent; a move of 0.014 in a component is */
+    set[2] = 2, set[12] = 100;
     CHECK(app_sensor_set_feature(&a, set, 14) == 0 && app_sensor_input(&a, in, 0) == 0,
           "sensitivity 0.01: the pose last sent, unchanged, is not sent again");
 #if defined(APP_FIXED) && APP_FIXED

@@ -59,7 +59,7 @@ static int app_get(void *a, uint8_t iface, uint8_t type, uint8_t id, uint8_t *bu
         return qt_proto_enc_info(&info, buf);
     }
     if (iface == 1 && type == USBD_REPORT_FEATURE && id == QT_PROTO_SENSOR_FEATURE_ID) {
-        const uint8_t f[QT_PROTO_SENSOR_FEATURE_LEN] = {QT_PROTO_SENSOR_FEATURE_ID, 1, 1, 1, 10, 0, 0, 0, 4, 0, 0, 0, 0, 0};
+        const uint8_t f[QT_PROTO_SENSOR_FEATURE_LEN] = {QT_PROTO_SENSOR_FEATURE_ID, 2, 2, 2, 10, 0, 0, 0, 4, 0, 0, 0, 0, 0};
         memcpy(buf, f, sizeof f);
         return sizeof f;
     }
@@ -222,7 +222,7 @@ static void test_rules(void)
     CHECK(ctl_out(0x21, 0x09, 0x0300 | QT_PROTO_ID_CONFIG, 0, rep, 64) == -1 && last_cfg.rate_hz == 500, "bad report stalls");
     /* sensor interface */
     CHECK(ctl_in(0xA1, 0x01, 0x0300 | QT_PROTO_SENSOR_FEATURE_ID, 1, 255) == QT_PROTO_SENSOR_FEATURE_LEN, "sensor feature");
-    CHECK(F.data[0] == 1 && F.data[2] == 1, "power state readable (hid-sensor-hub reads it at probe)");
+    CHECK(F.data[0] == 1 && F.data[2] == 2, "power state readable (hid-sensor-hub reads it at probe)");
     CHECK(ctl_in(0xA1, 0x01, 0x0100 | QT_PROTO_SENSOR_INPUT_ID, 1, 255) == QT_PROTO_SENSOR_INPUT_LEN, "sensor input");
     CHECK(F.data[0] == 2 && le16(F.data + 15) == (100000000 & 0xFFFF), "input report ID 2, w = 1 in units of 1e-8, last");
     CHECK(ctl_in(0xA1, 0x01, 0x0100 | QT_PROTO_SENSOR_FEATURE_ID, 1, 255) == -1, "no input report under the feature's ID");
