@@ -435,8 +435,8 @@ int host_link_get(host_link_t *l, uint8_t id, uint8_t *rep)
         for (int i = 1; i < QT_PROTO_REPORT_LEN; i++) zero &= rep[i] == 0;
         if (zero) {
             snprintf(l->err, sizeof l->err,
-                     "GET_REPORT 0x%02x answered with zeros: a Linux gadget whose f_hid answers it itself "
-                     "(Debian 12's 6.1); run the board on Linux 6.12+ (docs/boards/sbc.md)", id);
+                     "GET_REPORT 0x%02x answered with zeros: a Linux gadget whose program is not running, "
+                     "or whose f_hid answers itself (before 6.12; docs/boards/sbc.md)", id);
             return QT_EIO;
         }
         return 0;

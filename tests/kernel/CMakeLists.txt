@@ -9,11 +9,12 @@ endif()
 add_executable(cp2112_emu cp2112_emu.c ${PROJECT_SOURCE_DIR}/tests/unit/hal/imu_fake.c)
 target_include_directories(cp2112_emu PRIVATE ${PROJECT_SOURCE_DIR}/tests/unit/hal)
 target_link_libraries(cp2112_emu PRIVATE qtrack_imu m)
+add_executable(hidraw_get hidraw_get.c)
 
 # One guest each, run alone (RUN_SERIAL): they measure rates on an emulated CPU. The kernels
 # are fetched into build/kernel once (apt-get download; tests/kernel/guest.py).
 set(KARGS --build ${PROJECT_BINARY_DIR}/.. --qtrack $<TARGET_FILE:qtrack> --sbc $<TARGET_FILE:qtrack-sbc>
-          --emu $<TARGET_FILE:cp2112_emu> --gadget ${PROJECT_SOURCE_DIR}/tools/sbc-gadget.sh)
+          --emu $<TARGET_FILE:cp2112_emu> --hidraw-get $<TARGET_FILE:hidraw_get> --gadget ${PROJECT_SOURCE_DIR}/tools/sbc-gadget.sh)
 foreach(series 6.12 6.1)
   foreach(which usb iio i2c-gpio)
     string(REPLACE "-" "_" name ${which})

@@ -39,7 +39,9 @@ PRELUDE = r"""
 mkdir -p /out
 KSERIES={series}
 fail() { # the reason, what the commands printed, and the results so far
-  echo "QTK fail $*"; for f in /out/*.txt /tmp/sbc.log; do [ -f $f ] && sed "s|^|QTK   $(basename $f): |" $f | tail -n 4; done
+  echo "QTK fail $*"
+  if [ -n "$SBC" ] && ! kill -0 $SBC 2>/dev/null; then wait $SBC; echo "QTK sbc-died rc=$? (139: SIGSEGV)"; fi
+  for f in /out/*.txt /tmp/sbc.log; do [ -f $f ] && sed "s|^|QTK   $(basename $f): |" $f | tail -n 4; done
   tar -cf /dev/vda -C /out .; sync; exit 1
 }
 cp2112_emu --csv /data/imu.csv --ctl /tmp/button --drdy-hz 10 > /tmp/emu.log 2>&1 &
@@ -62,11 +64,12 @@ sbc_up() { # RATE DRDY CLOCK_SCALE
 sbc_down() {
   kill $SBC; wait $SBC; echo "QTK sbc-exit $? $(tail -n 1 /tmp/sbc.log | tr ' ' _)"
 }
-vendor_hidraw() { # the hidraw node of interface 0 (hid-generic), not the sensor's (hid-sensor-hub)
+hidraw_of() { # DRIVER: the hidraw node of interface 0 (hid-generic) or 1 (hid-sensor-hub)
   for h in /sys/class/hidraw/hidraw*; do
-    grep -q 'HID_ID=0003:00001209:00000001' $h/device/uevent && grep -q 'DRIVER=hid-generic' $h/device/uevent && echo /dev/$(basename $h)
+    grep -q 'HID_ID=0003:00001209:00000001' $h/device/uevent && grep -q "DRIVER=$1" $h/device/uevent && echo /dev/$(basename $h)
   done | head -n 1
 }
+vendor_hidraw() { hidraw_of hid-generic; }
 # the vendor stream for S seconds of device time into /out/NAME: through qtrack stream where the
 # kernel passes GET_REPORT to the gadget's program (6.12), else the input reports read straight
 # from hidraw (6.1: the tool cannot read the device's INFO there)
@@ -136,6 +139,10 @@ echo 1 > $D/buffer/enable || fail buffer enable
 timeout 2 cat /dev/$N > /out/scan.bin
 vstream 1 before 1
 echo "QTK iio-raw $(cat $D/in_rot_quaternion_raw | tr ' ' ,)"
+H=$(hidraw_of hid-sensor-hub)
+for h in /sys/class/hidraw/hidraw*; do echo "QTK hidraw-node $(basename $h) $(grep -E 'DRIVER|HID_ID' $h/device/uevent | tr '\n' ' ')"; done
+echo "QTK get-input $(hidraw_get $H input 2 19 2>&1 | tr ' ' ,)"
+echo "QTK get-feature $(hidraw_get $H feature 1 14 2>&1 | tr ' ' ,)"
 vstream 1 after 1
 echo 0 > $D/buffer/enable
 echo "QTK iio-scan-bytes $(stat -c %s /out/scan.bin)"
@@ -274,7 +281,7 @@ def check_usb(a, out, marked):
     if a.series == "6.1":
         rc = guest.values(marked, "info-rc")
         print("usb 6.1: qtrack info exits %s: %s" % (rc and rc[0][0], info0.strip()))
-        check(rc and rc[0][0] != "0" and "answered with zeros" in info0 and "6.12" in info0,
+        check(rc and rc[0][0] != "0" and "answered with zeros" in info0 and "before 6.12" in info0,
               "6.1: qtrack info refuses with the reason (f_hid answers GET_REPORT itself with zeros)")
         return
     check("board sbc-linux, IMU MPU-6050" in info0 and "rate %d Hz" % a.rate in info0, "qtrack info: %s" % info0[:200])
@@ -333,6 +340,30 @@ def check_iio(a, out, marked):
         print("iio %s: in_rot_quaternion_raw x scale vs the vendor stream: largest component difference %.2e" % (
             a.series, d))
         check(d <= 1.0 / 16384, "in_rot_quaternion_raw = the vendor stream to a Q1.14 step: %.2e" % d)
+    # a synchronous read of the input report (GET_REPORT, input, ID 2), as a kernel driver makes
+    # it: answered by the device's program through f_hid on 6.12, by f_hid itself on 6.1
+    gi = guest.values(marked, "get-input")
+    gin = [int(x, 16) for x in gi[0][0].split(",")] if gi and gi[0] and all(
+        len(x) == 2 for x in gi[0][0].split(",")) else []
+    gf = guest.values(marked, "get-feature")
+    print("iio %s: GET_REPORT input 2: %s; feature 1: %s" % (a.series, gi and gi[0], gf and gf[0]))
+    nodes = [ln for ln in marked if ln.startswith("hidraw-node") and "hid-sensor-hub" in ln]
+    if a.series == "6.1":
+        # 6.1's hid-sensor-hub makes no hidraw node for the sensor interface, so there is no
+        # user-space GET_REPORT on it; f_hid's zero answer is shown on interface 0 (kernel_usb_6.1)
+        check(not nodes and not gin, "6.1: no hidraw node on the sensor interface: %s" % nodes)
+    else:
+        check(len(gin) == 19 and gin[0] == 2 and gin[1] == 2 and gin[2] == 5,
+              "GET_REPORT of the input: its own report ID 2, sensor ready, event poll response: %s" % gin)
+        if len(gin) == 19:
+            x, y, z, w = (le_i32(bytes(gin), 3 + 4 * i) * 1e-8 for i in range(4))
+            d = min(max(abs(u - v) for u, v in zip((w, x, y, z), r)) for r in (ref, aft))
+            print("iio %s: the GET_REPORT input's quaternion vs the vendor stream: largest component difference %.2e" % (
+                a.series, d))
+            check(d <= 1.0 / 16384, "the synchronous read of the input = the vendor stream to a Q1.14 step")
+        gfb = [int(x, 16) for x in gf[0][0].split(",")] if gf and gf[0] else []
+        check(len(gfb) == 14 and gfb[:4] == [1, 2, 2, 2],
+              "GET_REPORT of the feature (ID 1): reporting all events, D0, ready, while IIO's buffer runs: %s" % gfb)
     scan = open(os.path.join(out, "scan.bin"), "rb").read() if os.path.exists(os.path.join(out, "scan.bin")) else b""
     n = len(scan) // 16
     worst = 0.0
@@ -394,6 +425,7 @@ def main():
     ap.add_argument("--sbc", required=True)
     ap.add_argument("--emu", required=True)
     ap.add_argument("--gadget", required=True)
+    ap.add_argument("--hidraw-get", required=True, help="tests/kernel/hidraw_get (GET_REPORT through hidraw)")
     ap.add_argument("--rate", type=int, default=100, help="the board's rate in the usb test (Hz)")
     ap.add_argument("--scale", type=int, default=8, help="device clock compression in the usb test")
     ap.add_argument("--minutes", type=float, default=10, help="device time streamed in the usb test")
@@ -409,7 +441,7 @@ def main():
         csv = still_pose_csv(work, a.qtrack, 120)
         body = body_iio(a) if a.which == "iio" else body_i2c_gpio(a)
     rd = os.path.join(work, "initrd.cpio")
-    guest.initramfs(rd, a.build, moddir, MODULES, {"qtrack": a.qtrack, "qtrack-sbc": a.sbc, "cp2112_emu": a.emu},
+    guest.initramfs(rd, a.build, moddir, MODULES, {"qtrack": a.qtrack, "qtrack-sbc": a.sbc, "cp2112_emu": a.emu, "hidraw_get": a.hidraw_get},
                     {"data/imu.csv": csv, "bin/sbc-gadget.sh": a.gadget}, PRELUDE.replace("{series}", a.series) + body + EPILOGUE)
     disk = os.path.join(work, "out.img")
     marked, end, rc, wall = guest.run(vml, rd, 400, outdisk=disk)
