@@ -241,10 +241,10 @@ int main(int argc, char **argv)
         if (p[2].revents) lx_hidg_service(&S.sensor, p[2].revents, &sa);
         (void)app_poll(&S.app);
         uint32_t now = hal_time_us();
-        /* the button is read every 5 ms of real time at most: behind a USB/I2C bridge a read is
-         * a transfer, and the debounce wants 30 ms */
+        /* the button is read every 10 ms of real time at most: behind a USB/I2C bridge a read
+         * is a transfer, and a press is 30 ms or more */
         uint32_t real = now / (uint32_t)S.c.clock_scale;
-        if (real - button_at >= 5000u) button_at = real, pressed = hal_button();
+        if (real - button_at >= 10000u) button_at = real, pressed = hal_button();
         app_button(&S.app, pressed, now);
         if (S.have_sensor && now - sensor_last >= S.app.sensor_interval_ms * 1000u) {
             uint8_t sr[QT_PROTO_SENSOR_INPUT_LEN];

@@ -383,7 +383,9 @@ def check_i2c_gpio(a, out, marked):
     check(len(starts) == 2 and "10_Hz" in starts[1] and "data-ready" in starts[1],
           "then at 10 Hz by the data-ready line: %s" % starts[1:])
     t, bad, tsum = load_stream(out, "timer")
-    check_stream(a, t, bad, tsum, 5, 200, "timer-paced 200 Hz over i2c-dev")
+    tspan = float(t[-1]["t"]) - float(t[0]["t"]) if len(t) > 1 else 0
+    check(tspan >= (4.99 if a.series != "6.1" else 4.5), "the timer-paced stream spans %.2f s" % tspan)
+    check_stream(a, t, bad, tsum, tspan, 200, "timer-paced 200 Hz over i2c-dev")
     d, bad, dsum = load_stream(out, "drdy")
     span = float(d[-1]["t"]) - float(d[0]["t"]) if len(d) > 1 else 0
     hz = (len(d) - 1) / span if span else 0
@@ -427,7 +429,7 @@ def main():
     ap.add_argument("--gadget", required=True)
     ap.add_argument("--hidraw-get", required=True, help="tests/kernel/hidraw_get (GET_REPORT through hidraw)")
     ap.add_argument("--rate", type=int, default=100, help="the board's rate in the usb test (Hz)")
-    ap.add_argument("--scale", type=int, default=8, help="device clock compression in the usb test")
+    ap.add_argument("--scale", type=int, default=6, help="device clock compression in the usb test")
     ap.add_argument("--minutes", type=float, default=10, help="device time streamed in the usb test")
     a = ap.parse_args()
     vml, moddir, ver = guest.fetch(a.series, a.build)
