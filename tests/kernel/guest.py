@@ -51,9 +51,18 @@ def fetch(series, build):
         f.write("deb http://deb.debian.org/debian bookworm main\n"
                 "deb http://deb.debian.org/debian bookworm-backports main\n")
     o = _apt_opts(apt)
-    if not glob.glob(os.path.join(apt, "lists", "*Packages*")):
-        log("apt-get update (bookworm, bookworm-backports) into " + apt)
-        subprocess.run(["apt-get", *o, "update", "-qq"], check=True)
+    for attempt in (0, 1):  # stale package lists name a version the archive no longer has: refresh once
+        if attempt or not glob.glob(os.path.join(apt, "lists", "*Packages*")):
+            log("apt-get update (bookworm, bookworm-backports) into " + apt)
+            subprocess.run(["apt-get", *o, "update", "-qq"], check=True)
+        try:
+            return _fetch_from_lists(series, top, kdir, o)
+        except subprocess.CalledProcessError:
+            if attempt:
+                raise
+
+
+def _fetch_from_lists(series, top, kdir, o):
     pol = subprocess.run(["apt-cache", *o, "show", "linux-image-amd64"], check=True, capture_output=True,
                          text=True).stdout
     pkg = None
