@@ -23,6 +23,7 @@ endif()
 add_subdirectory(firmware/core)
 add_subdirectory(hal/usb)
 add_subdirectory(hal/imu)
+add_subdirectory(hal/spiflash)
 
 # QTRACK_BOARD: a bare-metal board image (boards/<name>) instead of the host build.
 set(QTRACK_BOARD "" CACHE STRING "Bare-metal board to build (e.g. qemu-mps2-an386)")

@@ -40,6 +40,11 @@ add_executable(test_imu hal/test_imu.c hal/imu_fake.c)
 target_link_libraries(test_imu PRIVATE qtrack_imu qtrack_sim)
 add_test(NAME unit_imu COMMAND test_imu)
 
+# the W25Q SPI NOR flash driver against a register-level fake of the chip (hal/spiflash)
+add_executable(test_w25q hal/test_w25q.c hal/w25q_fake.c)
+target_link_libraries(test_w25q PRIVATE qtrack_w25q)
+add_test(NAME unit_w25q COMMAND test_w25q)
+
 # the STM32F4 OTG_FS port against a fake register block (hal/stm32/otgfs.c)
 add_executable(test_otgfs hal/test_otgfs.c hal/otgfs_fake.c ${PROJECT_SOURCE_DIR}/hal/stm32/otgfs.c)
 target_compile_definitions(test_otgfs PRIVATE OTGFS_FAKE)
