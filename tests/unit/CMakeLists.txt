@@ -25,6 +25,7 @@ qtrack_unit(qfix core qtrack_core ${QUAT_REF})
 set_tests_properties(unit_qfix PROPERTIES FIXTURES_REQUIRED quat_ref)
 
 qtrack_unit(tait core qtrack_sim)
+qtrack_unit(log core qtrack_core)
 qtrack_unit(sim_scenario sim qtrack_sim)
 qtrack_unit(sim_sensor sim qtrack_sim)
 qtrack_unit(crc core qtrack_core)
