@@ -20,7 +20,8 @@ static const char info_help[] =
     "\n"
     "Shows a device's board, IMU, serial number, firmware and protocol version, its rate and\n"
     "fusion mode, what it streams, its limit model (size and CRC-32, an upload in progress,\n"
-    "the reason of the last refused upload), which calibrations it applies, and its counters\n"
+    "the reason of the last refused upload), which calibrations it applies, its sample log's\n"
+    "use (samples held, capacity, hours left at the rate), and its counters\n"
     "(samples, dropped because the loop was late, rejected and saturated readings, limit\n"
     "violations, rejected reports and uploads, loop overruns, uptime).\n"
     "\n" HOST_DEVICE_HELP;
@@ -99,6 +100,16 @@ int cmd_info(int argc, char **argv)
                    cal.parts & QT_PROTO_CAL_MAG ? " magnetometer" : "");
         } else {
             printf("calibration: not reported (firmware before the CALIB report)\n");
+        }
+        qt_proto_record_t rec;
+        if (host_link_get(l, QT_PROTO_ID_RECORD, rep) == 0 && qt_proto_dec_record(rep, sizeof rep, &rec) == 0) {
+            if (rec.capacity)
+                printf("sample log: %lu samples of %lu (%.1f%%; %.2f h left at %u Hz)%s\n", (unsigned long)rec.stored,
+                       (unsigned long)rec.capacity, 100.0 * rec.stored / rec.capacity,
+                       in.rate_hz ? (double)(rec.capacity - rec.stored) / in.rate_hz / 3600.0 : 0.0, in.rate_hz,
+                       rec.state ? ", recording" : "");
+            else
+                printf("sample log: none on this board%s\n", rec.state ? " (recording marks the stream only)" : "");
         }
         qt_proto_status_t sc;
         if (host_link_get(l, QT_PROTO_ID_STATUS, rep) == 0 && qt_proto_dec_status(rep, sizeof rep, &sc) == 0) {

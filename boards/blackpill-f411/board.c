@@ -242,6 +242,8 @@ __attribute__((section(".ramfunc"), noinline)) static int f_program(void *ctx, i
 static const fstore_t store = {NULL, 16384u, {_store0, _store1}, f_erase, f_program};
 int hal_store_write(const uint8_t *d, uint32_t len) { return fstore_write(&store, d, len); }
 uint32_t hal_store_read(uint8_t *d, uint32_t cap) { return fstore_read(&store, d, cap); }
+/* no sample log yet: the SPI flash (hal/spiflash) or the free internal sectors are to come */
+const qt_log_flash_t *hal_log_flash(void) { return NULL; }
 
 /* ---- USB: interface 0 carries the protocol's reports, interface 1 the HID sensor ---- */
 int hal_link_send_input(const uint8_t *r, uint16_t len) { return usbd_send_report(&usb, 0, r, len); }

@@ -47,6 +47,7 @@ static int model_fd = -1;
 
 /* hal.h store: the model file */
 int hal_store_write(const uint8_t *d, uint32_t len) { return (void)d, (void)len, -1; }
+const qt_log_flash_t *hal_log_flash(void) { return NULL; } /* the bench measures the filter and the check */
 uint32_t hal_store_read(uint8_t *d, uint32_t cap)
 {
     int32_t n = model_fd >= 0 ? semi_read(model_fd, d, cap) : 0;

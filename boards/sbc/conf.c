@@ -22,6 +22,8 @@ void sbc_conf_defaults(sbc_conf_t *c)
     snprintf(c->sensor_hidg, sizeof c->sensor_hidg, "/dev/hidg1");
     snprintf(c->model, sizeof c->model, "/var/lib/qtrack/model.qvol");
     c->realtime = 50, c->clock_scale = 1;
+    snprintf(c->log, sizeof c->log, "/var/lib/qtrack/log.bin");
+    c->log_mib = 16;
 }
 
 static int num(const char *v, long lo, long hi, long *out)
@@ -70,6 +72,8 @@ static int apply(sbc_conf_t *c, const char *k, const char *v)
     if (!strcmp(k, "sensor_hidg")) return str(c->sensor_hidg, sizeof c->sensor_hidg, v) ? QT_EINVAL : 0;
     if (!strcmp(k, "model")) return !*v || str(c->model, sizeof c->model, v) ? QT_EINVAL : 0;
     if (!strcmp(k, "realtime")) return num(v, 0, 99, &x) ? QT_EINVAL : (c->realtime = (int)x, 0);
+    if (!strcmp(k, "log")) return str(c->log, sizeof c->log, v) ? QT_EINVAL : 0;
+    if (!strcmp(k, "log_mib")) return num(v, 1, 1024, &x) ? QT_EINVAL : (c->log_mib = (int)x, 0);
     if (!strcmp(k, "clock_scale")) return num(v, 1, 100, &x) ? QT_EINVAL : (c->clock_scale = (int)x, 0);
     return QT_ENOENT;
 }
@@ -108,7 +112,7 @@ int sbc_conf_parse(sbc_conf_t *c, const char *text, const char *name, char *msg,
         int r = apply(c, k, v);
         if (r == QT_ENOENT) {
             snprintf(msg, msglen, "%s:%d: unknown key '%s' (i2c, imu, imu_addr, rate, mode, gpiochip, drdy, led, "
-                                  "button, hidg, sensor_hidg, model, realtime, clock_scale)", name, ln, k);
+                                  "button, hidg, sensor_hidg, model, log, log_mib, realtime, clock_scale)", name, ln, k);
             return QT_EINVAL;
         }
         if (r == QT_EINVAL) {

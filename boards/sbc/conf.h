@@ -19,6 +19,8 @@ typedef struct {
     char hidg[64], sensor_hidg[64]; /* /dev/hidg0, /dev/hidg1 ("" none) */
     char model[256];      /* the stored limit model */
     int realtime;         /* SCHED_FIFO priority, 0 off */
+    char log[256];        /* the sample log file ("" none) */
+    int log_mib;          /* its size, MiB */
     int clock_scale;      /* 1: the device clock is CLOCK_MONOTONIC; N: runs N times faster, for
                              emulated rigs that compress device time (tests/kernel) */
 } sbc_conf_t;

@@ -45,6 +45,8 @@ static struct {
     int tick;         /* a sample is due (data-ready edge or timer) */
     uint32_t rate;
     char serial[32];
+    lx_log_t log;     /* the sample log's file */
+    int have_log;
 } S;
 
 static volatile sig_atomic_t stop;
@@ -123,6 +125,7 @@ const char *hal_serial(void) { return S.serial; }
 int hal_link_send_input(const uint8_t *r, uint16_t len) { return lx_hidg_send(&S.hid, r, len); }
 int hal_store_write(const uint8_t *d, uint32_t len) { return lx_store_write(S.c.model, d, len); }
 uint32_t hal_store_read(uint8_t *d, uint32_t cap) { return lx_store_read(S.c.model, d, cap); }
+const qt_log_flash_t *hal_log_flash(void) { return S.have_log ? &S.log.fl : NULL; }
 
 /* ---- the gadget's feature reports ---- */
 static int vendor_get(void *ctx, uint8_t id, uint8_t *buf) { return app_get_feature(ctx, id, buf); }
@@ -211,6 +214,10 @@ int main(int argc, char **argv)
     }
     S.have_sensor = S.c.sensor_hidg[0] && lx_hidg_open(&S.sensor, S.c.sensor_hidg, msg, sizeof msg) == 0;
     if (S.c.sensor_hidg[0] && !S.have_sensor) fprintf(stderr, "qtrack-sbc: %s (no HID sensor interface)\n", msg);
+    if (S.c.log[0]) {
+        S.have_log = lx_log_open(&S.log, S.c.log, (uint32_t)S.c.log_mib, msg, sizeof msg) == 0;
+        if (!S.have_log) fprintf(stderr, "qtrack-sbc: %s (recording without a sample log)\n", msg);
+    }
     int drdy = lx_gpio_drdy_fd(S.gpio);
     if (drdy < 0) timer_fd = timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC);
     const qt_proto_config_t c0 = {(uint16_t)S.c.rate_hz, (uint8_t)S.c.mode, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY};

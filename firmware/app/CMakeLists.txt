@@ -7,7 +7,7 @@ add_library(qtrack_app_fixed STATIC app.c)
 target_include_directories(qtrack_app_fixed PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(qtrack_app_fixed PUBLIC APP_FIXED=1)
 target_link_libraries(qtrack_app_fixed PUBLIC qtrack_core)
-# board-chosen sizes, e.g. "HAL_MODEL_MAX=2048;APP_RING=32" (they change app_t's layout, so
+# board-chosen sizes, e.g. "HAL_MODEL_MAX=2048" (they change app_t's layout, so
 # they travel with the library to everything that links it)
 set(QTRACK_APP_DEFS "" CACHE STRING "Compile definitions of the device program (buffer sizes)")
 if(QTRACK_APP_DEFS)

@@ -228,6 +228,8 @@ void app_init(app_t *a, const qt_proto_config_t *board_defaults)
     a->sensor_interval_ms = 10;
     a->sensor_reporting = QT_PROTO_SENSOR_REPORT_ALL, a->sensor_power = QT_PROTO_SENSOR_POWER_D0;
     a->led = -1;
+    const qt_log_flash_t *fl = hal_log_flash();
+    a->log_ok = fl && qt_log_open(&a->log, fl, 0) == 0; /* stop when full: never lose the oldest silently */
     qt_proto_upload_init(&a->up, a->stage, HAL_MODEL_MAX);
     load_store(a, hal_store_read(a->stage, sizeof a->stage), &c);
     filter_init(a, fusion_mode(c.mode));
@@ -346,12 +348,14 @@ void app_sample(app_t *a, const void *hs)
         a->violation = !(flags & QT_PROTO_F_INSIDE);
     }
     if (a->led != a->violation) a->led = a->violation, hal_led(a->led);
-    if (a->recording) {
-        a->ring[a->ring_head] = q;
-        a->ring_head = (a->ring_head + 1) % APP_RING;
-        if (a->ring_n < APP_RING) a->ring_n++;
+    if (a->recording && a->log_ok) { /* the same numbers the stream carries */
+        qt_log_sample_t ls = {s->t_us, a->seq, {q14(q, 0), q14(q, 1), q14(q, 2), q14(q, 3)}, margin, flags};
+        if (qt_log_append(&a->log, &ls) == QT_EIO) a->st.c[QT_PROTO_ST_OVERRUNS]++;
     }
-    if (!(a->cfg.stream & QT_PROTO_STREAM_ORIENT)) return;
+    if (!(a->cfg.stream & QT_PROTO_STREAM_ORIENT)) { /* seq counts samples, streamed or not */
+        a->seq++;
+        return;
+    }
     /* pack: a sample whose offset from the report's first would not fit starts a new report */
     if (a->rep.count && (uint32_t)(s->t_us - a->rep.t0_us) > 65535u) flush_report(a);
     qt_proto_sample_t *ps = &a->rep.s[a->rep.count];
@@ -457,7 +461,8 @@ int app_get_feature(app_t *a, uint8_t id, uint8_t *buf)
         return qt_proto_enc_model_state(&ms, buf);
     }
     case QT_PROTO_ID_RECORD: {
-        qt_proto_record_t r = {0, (uint8_t)a->recording, a->ring_n, APP_RING};
+        qt_proto_record_t r = {0, (uint8_t)a->recording, a->log_ok ? a->log.samples : 0,
+                               a->log_ok ? a->log.nblocks * QT_LOG_PER_BLOCK : 0};
         return qt_proto_enc_record(&r, buf);
     }
     case QT_PROTO_ID_CALIB: {
@@ -536,9 +541,17 @@ int app_set_feature(app_t *a, const uint8_t *r, uint16_t len)
     case QT_PROTO_ID_RECORD: {
         qt_proto_record_t c;
         if (qt_proto_dec_record(r, len, &c) || c.op == 0) return bad(a);
-        if (c.op == QT_PROTO_REC_START) a->recording = 1;
-        else if (c.op == QT_PROTO_REC_STOP) a->recording = 0;
-        else a->ring_n = a->ring_head = 0;
+        if (c.op == QT_PROTO_REC_START && !a->recording) {
+            /* a session marker: what the samples after it were checked and calibrated with */
+            qt_log_session_t ss = {a->model_ok ? a->model_crc : 0, a->cfg.rate_hz, a->cfg.mode, a->cal.parts};
+            if (a->log_ok) (void)qt_log_session(&a->log, &ss, hal_time_us());
+            a->recording = 1;
+        } else if (c.op == QT_PROTO_REC_STOP) {
+            if (a->recording && a->log_ok) (void)qt_log_flush(&a->log);
+            a->recording = 0;
+        } else if (c.op != QT_PROTO_REC_START) {
+            return bad(a); /* clearing the flash log is the log's erase, to come with its download */
+        }
         return 0;
     }
     case QT_PROTO_ID_BOOT:

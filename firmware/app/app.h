@@ -14,10 +14,7 @@
 #include "qtrack/qfix.h"
 #include "qtrack/qvol.h"
 
-/* Boards with little RAM shrink these (the micro:bit has 16 KiB); HAL_MODEL_MAX in hal.h. */
-#ifndef APP_RING
-#define APP_RING 1024 /* recorded samples kept (hemisphere-consistent) */
-#endif
+/* Boards with little RAM shrink HAL_MODEL_MAX (hal.h; the micro:bit has 16 KiB). */
 
 /* APP_FIXED (boards without an FPU, e.g. Cortex-M0): the filter, tare, hemisphere and
  * limit check run in integers (qt_fusionx_*, Q1.30 quaternions, qt_qvol_checkx); else in
@@ -51,9 +48,9 @@ typedef struct {
     qt_proto_calib_t cal;
     int8_t cal_err;
     int persist_pending;     /* settings changed while an upload held the stage: store after it */
-    /* recording ring */
-    app_quat_t ring[APP_RING];
-    uint32_t ring_n, ring_head;
+    /* recording: the sample log in the board's flash (qtrack/log.h), if it has one */
+    qt_log_t log;
+    int log_ok;
     int recording;
     /* reports being filled */
     qt_proto_samples_t rep;

@@ -78,7 +78,7 @@ int qt_log_open(qt_log_t *l, const qt_log_flash_t *fl, int wrap)
         qt_log_block_t h;
         if (read_block(l, i, b)) return QT_EIO;
         if (qt_log_block_check(b, &h)) continue;
-        l->used++;
+        l->used++, l->samples += h.count;
         if (!have || (int32_t)(h.seq - nh.seq) > 0) have = 1, newest = i, nh = h;
     }
     if (!have) return l->seq = 1, 0;
@@ -94,15 +94,15 @@ int qt_log_open(qt_log_t *l, const qt_log_flash_t *fl, int wrap)
     return 0;
 }
 
-/* the valid blocks of the sector that starts at block s */
-static int valid_in(qt_log_t *l, uint32_t s, uint32_t *n)
+/* the valid blocks of the sector that starts at block s, and their samples */
+static int valid_in(qt_log_t *l, uint32_t s, uint32_t *n, uint32_t *samples)
 {
     uint8_t b[QT_LOG_BLOCK];
-    *n = 0;
+    *n = *samples = 0;
     for (uint32_t i = 0; i < per_sector(l); i++) {
         qt_log_block_t h;
         if (read_block(l, s + i, b)) return QT_EIO;
-        if (!qt_log_block_check(b, &h)) (*n)++;
+        if (!qt_log_block_check(b, &h)) (*n)++, *samples += h.count;
     }
     return 0;
 }
@@ -117,14 +117,14 @@ static int write_block(qt_log_t *l, uint8_t kind, uint8_t count)
     b[H_COUNT] = count, b[17] = b[18] = b[19] = 0;
     qt_le_put32(b + H_CRC, qt_crc32(0, b, H_CRC));
     if (l->next % per_sector(l) == 0) { /* a new sector: erase it, unless it holds what stop mode keeps */
-        uint32_t v;
-        if (valid_in(l, l->next, &v)) return l->errors++, QT_EIO;
+        uint32_t v, vs;
+        if (valid_in(l, l->next, &v, &vs)) return l->errors++, QT_EIO;
         if (v && !l->wrap) return QT_ENOSPC;
         if (l->fl->erase(l->fl->ctx, l->next / per_sector(l))) return l->errors++, QT_EIO;
-        l->used -= v;
+        l->used -= v, l->samples -= vs;
     }
     if (l->fl->program(l->fl->ctx, l->next * QT_LOG_BLOCK, b, QT_LOG_BLOCK)) return l->errors++, QT_EIO;
-    l->next = (l->next + 1) % l->nblocks, l->seq++, l->used++;
+    l->next = (l->next + 1) % l->nblocks, l->seq++, l->used++, l->samples += count;
     return 0;
 }
 

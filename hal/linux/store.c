@@ -6,7 +6,10 @@
 #include <libgen.h>
 #include <stdio.h>
 #include <string.h>
+#include <errno.h>
+#include <sys/stat.h>
 #include <unistd.h>
+
 #include "qtrack/err.h"
 
 int lx_store_write(const char *path, const uint8_t *data, uint32_t len)
@@ -36,4 +39,39 @@ uint32_t lx_store_read(const char *path, uint8_t *data, uint32_t cap)
     int more = fgetc(f) != EOF;
     fclose(f);
     return more ? 0 : (uint32_t)n;
+}
+
+static int log_read(void *ctx, uint32_t a, uint8_t *b, uint32_t n)
+{
+    const lx_log_t *lg = ctx;
+    return pread(lg->fd, b, n, (off_t)a) == (ssize_t)n ? 0 : QT_EIO;
+}
+
+static int log_program(void *ctx, uint32_t a, const uint8_t *d, uint32_t n)
+{
+    const lx_log_t *lg = ctx;
+    return pwrite(lg->fd, d, n, (off_t)a) == (ssize_t)n && fdatasync(lg->fd) == 0 ? 0 : QT_EIO;
+}
+
+static int log_erase(void *ctx, uint32_t s)
+{
+    const lx_log_t *lg = ctx;
+    uint8_t ff[4096];
+    memset(ff, 0xFF, sizeof ff);
+    return pwrite(lg->fd, ff, sizeof ff, (off_t)s * 4096) == (ssize_t)sizeof ff ? 0 : QT_EIO;
+}
+
+int lx_log_open(lx_log_t *lg, const char *path, uint32_t mib, char *msg, size_t msglen)
+{
+    lg->fd = open(path, O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    struct stat st;
+    off_t want = (off_t)mib << 20;
+    if (lg->fd < 0 || fstat(lg->fd, &st) != 0 || (st.st_size < want && ftruncate(lg->fd, want) != 0)) {
+        snprintf(msg, msglen, "%s: %s", path, strerror(errno));
+        if (lg->fd >= 0) close(lg->fd), lg->fd = -1;
+        return QT_EIO;
+    }
+    const qt_log_flash_t fl = {lg, 4096, mib * 256u, log_read, log_program, log_erase};
+    lg->fl = fl;
+    return 0;
 }

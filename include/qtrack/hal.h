@@ -8,6 +8,8 @@
 
 #include <stdint.h>
 
+#include "qtrack/log.h"
+
 /* ---- IMU ---- */
 #define HAL_IMU_GSAT 0x01 /* a gyro axis at full scale */
 #define HAL_IMU_ASAT 0x02 /* an accelerometer axis at full scale */
@@ -53,5 +55,10 @@ const char *hal_serial(void);
 int hal_store_write(const uint8_t *data, uint32_t len);
 /* Length read (0 if empty), at most cap bytes. */
 uint32_t hal_store_read(uint8_t *data, uint32_t cap);
+
+/* ---- the sample log's flash (qtrack/log.h) ---- */
+/* The erase units the device's own sample log lives in, or NULL where the board has none
+ * (recording then only marks the stream). */
+const qt_log_flash_t *hal_log_flash(void);
 
 #endif

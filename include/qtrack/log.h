@@ -63,6 +63,7 @@ typedef struct {
     int wrap;                 /* full: 1 erase the oldest sector, 0 stop (QT_ENOSPC, counted) */
     uint32_t next;            /* block index written next (0 .. nblocks-1) */
     uint32_t nblocks, used;   /* blocks in the log, valid blocks it holds */
+    uint32_t samples;         /* samples in those blocks */
     uint32_t seq;             /* sequence of the next block */
     uint16_t session;         /* current session (0: none started yet) */
     uint32_t refused, errors; /* samples not logged because the log is full; flash failures */

@@ -30,6 +30,8 @@ import guest  # noqa: E402
 import testlib  # noqa: E402
 from testlib import check, finish  # noqa: E402
 
+QT_LOG_PER_BLOCK = 17  # include/qtrack/log.h
+
 MODULES = ["dummy_hcd", "libcomposite", "usb_f_hid", "usbhid", "hid_generic", "uhid", "hid_cp2112", "i2c_dev",
            "hid_sensor_hub", "hid_sensor_rotation", "virtio_pci", "virtio_blk"]
 
@@ -291,6 +293,12 @@ def check_usb(a, out, marked):
     print("usb %s: upload: %s | info: %s" % (a.series, up.strip().replace("\n", " / ")[-120:],
                                            [ln for ln in info1.splitlines() if "model" in ln]))
     check(cu is not None and ci is not None and cu.group(1) == ci.group(1), "the model read back: upload and info agree")
+    # qtrack record wrote into the SBC's sample log file (docs/log.md): info counts them
+    nrec = len(read_csv(os.path.join(out, "rec.csv")))
+    lg = re.search(r"sample log: (\d+) samples of (\d+)", info1)
+    print("usb %s: %d poses recorded; info: %s" % (a.series, nrec, lg.group(0) if lg else info1[-200:]))
+    check(lg is not None and abs(int(lg.group(1)) - nrec) <= QT_LOG_PER_BLOCK + 1 and
+          int(lg.group(2)) == 16 * 1048576 // 256 * QT_LOG_PER_BLOCK, "the recording is in the device's 16 MiB log file")
     # the device's inside flag against the host's own check of the same poses and model
     csvq = os.path.join(out, "stream-q.csv")
     with open(csvq, "w") as f:

@@ -15,6 +15,8 @@ typedef struct {
     int sent;
     uint8_t store[HAL_STORE_MAX];
     uint32_t store_len;
+    uint8_t logmem[16 * 4096]; /* the sample log's flash: 16 sectors of 4 KiB (NOR rules) */
+    int log_off;               /* 1: the board has no log flash */
 } hal_fake_t;
 extern hal_fake_t hal_fake;
 

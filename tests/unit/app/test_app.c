@@ -14,6 +14,25 @@
 
 static int32_t le32(const uint8_t *p) { return (int32_t)((uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24); }
 
+/* every samples report the device sent, to compare the log with the stream */
+static qt_proto_samples_t sent[256];
+static int nsent;
+static uint32_t stream_t;
+static int capture(const uint8_t *rep, uint16_t len)
+{
+    if (len == QT_PROTO_REPORT_LEN && rep[0] == QT_PROTO_ID_SAMPLES && nsent < 256 &&
+        qt_proto_dec_samples(rep, len, &sent[nsent]) == 0)
+        nsent++;
+    return 0;
+}
+static const qt_proto_sample_t *streamed(uint16_t seq)
+{
+    for (int i = 0; i < nsent; i++)
+        for (int k = 0; k < sent[i].count; k++)
+            if ((uint16_t)(sent[i].seq + k) == seq) return stream_t = sent[i].t0_us + sent[i].s[k].dt_us, &sent[i].s[k];
+    return NULL;
+}
+
 static int tared(const app_t *a) { return a->tared; } /* also the TARED bit of every report's status */
 
 int main(void)
@@ -124,5 +143,47 @@ int main(void)
     app_init(&c, &defaults);
     CHECK(c.cfg.rate_hz == 100 && c.cfg.mode == QT_PROTO_MODE_9D && c.cal.parts == 0,
           "damaged settings not taken: %u Hz, parts %u", c.cfg.rate_hz, c.cal.parts);
+
+    /* recording: the samples of the stream, the same numbers, into the board's log flash */
+    static app_t r;
+    app_init(&r, NULL);
+    CHECK(r.log_ok && r.log.used == 0, "the log opens on the board's flash");
+    hal_fake.send = capture;
+    qt_proto_record_t rc = {QT_PROTO_REC_START, 0, 0, 0};
+    qt_proto_enc_record(&rc, rep);
+    CHECK(app_set_feature(&r, rep, sizeof rep) == 0 && r.recording, "RECORD start");
+    for (int k = 0; k < 500; k++) {
+        hal_imu_sample_t s = {1000000u + 10000u * (uint32_t)k, {0.3f, -0.2f, 0.5f}, {0.5f, 0.2f, 9.7f}, {0}, 0};
+        app_sample(&r, &s);
+    }
+    rc.op = QT_PROTO_REC_STOP;
+    qt_proto_enc_record(&rc, rep);
+    CHECK(app_set_feature(&r, rep, sizeof rep) == 0 && !r.recording, "RECORD stop");
+    app_flush(&r);
+    CHECK(app_get_feature(&r, QT_PROTO_ID_RECORD, rep) == QT_PROTO_REPORT_LEN && qt_proto_dec_record(rep, 64, &rc) == 0 &&
+              rc.stored == 500 && rc.capacity == 16 * 16 * QT_LOG_PER_BLOCK,
+          "RECORD state: %u samples stored of %u", rc.stored, rc.capacity);
+    int logged = 0, same = 0, sessions = 0;
+    for (uint32_t i = 0; i < sizeof hal_fake.logmem / QT_LOG_BLOCK; i++) {
+        const uint8_t *blk = hal_fake.logmem + i * QT_LOG_BLOCK;
+        qt_log_block_t h;
+        if (qt_log_block_check(blk, &h)) continue;
+        if (h.kind == QT_LOG_KIND_SESSION) {
+            qt_log_session_t ss;
+            sessions += qt_log_block_session(blk, &ss) == 0 && ss.rate_hz == r.cfg.rate_hz && ss.mode == r.cfg.mode;
+            continue;
+        }
+        qt_log_sample_t out[QT_LOG_PER_BLOCK];
+        int cnt = qt_log_block_samples(blk, out);
+        for (int k = 0; k < cnt; k++, logged++) {
+            const qt_proto_sample_t *st = streamed(out[k].seq);
+            same += st && st->q[0] == out[k].q[0] && st->q[1] == out[k].q[1] && st->q[2] == out[k].q[2] &&
+                    st->q[3] == out[k].q[3] && st->margin == out[k].margin && st->flags == out[k].flags &&
+                    stream_t == out[k].t_us;
+        }
+    }
+    CHECK(sessions == 1 && logged == 500 && same == 500, "the log = the stream: %d sessions, %d logged, %d the same", sessions,
+          logged, same);
+    hal_fake.send = NULL;
     return check_report("test_app");
 }
