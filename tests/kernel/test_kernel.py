@@ -60,6 +60,8 @@ sbc_up() { # RATE DRDY CLOCK_SCALE
   printf 'i2c = %s\nimu = mpu6050\nrate = %s\nmode = 6d\ngpiochip = cp2112_gpio\ndrdy = %s\nled = 1\nbutton = 2\nmodel = /var/lib/qtrack/model.qvol\nrealtime = 0\nclock_scale = %s\n' "$I2C" $1 $2 $3 > /etc/qtrack.conf
   qtrack-sbc -c /etc/qtrack.conf > /tmp/sbc.log 2>&1 &
   SBC=$!
+  # its start-up line (after it has scanned its sample log), then the device on the bus
+  for i in $(seq 200); do grep -q "^qtrack-sbc: IMU" /tmp/sbc.log 2>/dev/null && break; sleep 0.1; done
   for i in $(seq 100); do qtrack list 2>/dev/null | grep -q 1209:0001 && break; sleep 0.1; done
   echo "QTK sbc-start $(head -n 1 /tmp/sbc.log | tr ' ' _)"
 }
