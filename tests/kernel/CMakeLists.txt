@@ -20,7 +20,7 @@ foreach(series 6.12 6.1)
     string(REPLACE "-" "_" name ${which})
     set(extra "")
     if(which STREQUAL "usb" AND series STREQUAL "6.1")
-      set(extra --minutes 1) # 6.1 shows the documented GET_REPORT limit; the ten minutes run on 6.12
+      set(extra --minutes 1 --scale 4) # 6.1 shows the documented GET_REPORT limit; the ten minutes run on 6.12
     endif()
     add_test(NAME kernel_${name}_${series}
              COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_kernel.py ${which} ${series} ${KARGS} ${extra})

@@ -249,9 +249,15 @@ def check_stream(a, rows, bad, summary, secs, rate, what, dropped=None):
     print("%s %s: %s: %d samples in %.0f s of device time at %d Hz (the device counted %s dropped), %d seq gaps, "
           "%d corrupted; %s" % (a.which, a.series, what, len(rows), secs, rate, "?" if dropped is None else dropped, gaps,
                                bad, summary.strip().splitlines()[-1] if summary.strip() else ""))
-    # at the real-time clock the rate holds to 1%; with the device clock compressed (x8) the
-    # emulated CPU's timer jitter merges some ticks (the device counts them as dropped), so 2%
-    check(len(rows) >= (0.99 if dropped is None else 0.98) * want, "%s: %d of %d samples" % (what, len(rows), want))
+    if dropped is None:  # the real-time clock: the rows themselves hold the rate to 1%
+        check(len(rows) >= 0.99 * want, "%s: %d of %d samples" % (what, len(rows), want))
+    else:
+        # the device clock compressed (x6): the emulated CPU's timer jitter merges some ticks
+        # (0.7% to 5% from run to run under TCG), which the device counts as dropped; every
+        # sample of the device time is then streamed or counted, and the loss stays small
+        check(len(rows) + dropped >= 0.99 * want, "%s: %d streamed + %d counted as dropped of %d" % (
+            what, len(rows), dropped, want))
+        check(dropped <= 0.06 * want, "%s: the emulated board kept up: %d dropped of %d" % (what, dropped, want))
     check(gaps == 0 and bad == 0 and lost0, "%s: 0 lost, 0 corrupted" % what)
 
 
@@ -272,10 +278,11 @@ def check_usb(a, out, marked):
     if a.series == "6.1":
         ex = guest.values(marked, "sbc-exit")
         m = re.search(r"after_(\d+)_samples,_(\d+)_dropped", ex[0][1]) if ex and len(ex[0]) > 1 else None
-        dropped = int(m.group(2)) if m else None
+        dropped = int(m.group(2)) if m else -1
     else:
         d1, d2 = counter(text(out, "info1.txt"), "dropped"), counter(text(out, "info2.txt"), "dropped")
-        dropped = d2 - d1 if d1 is not None and d2 is not None else None
+        dropped = d2 - d1 if d1 is not None and d2 is not None else -1
+    check(dropped >= 0, "the device's dropped count read")
     check_stream(a, rows, bad, summary, span, a.rate, "%.0f min of device time" % (secs / 60), dropped)
     # qtrack stream stops at the device time asked; the hidraw capture (6.1) at a wall time
     check(span >= (secs - 1 if a.series != "6.1" else 0.9 * secs), "the stream spans %.1f s of device time" % span)
