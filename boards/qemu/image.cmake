@@ -5,7 +5,7 @@ set(QTRACK_QEMU_DIR ${CMAKE_CURRENT_LIST_DIR})
 function(qtrack_board_image name app ld)
   add_executable(${name}.elf ${ARGN} ${QTRACK_QEMU_DIR}/replay.c
                  ${QTRACK_QEMU_DIR}/startup.c ${QTRACK_QEMU_DIR}/semihost.c
-                 ${PROJECT_SOURCE_DIR}/hal/store/ramstore.c)
+                 ${PROJECT_SOURCE_DIR}/hal/store/ramstore.c ${PROJECT_SOURCE_DIR}/hal/store/ramlog.c)
   target_include_directories(${name}.elf PRIVATE ${QTRACK_QEMU_DIR})
   target_link_libraries(${name}.elf PRIVATE ${app} m)
   target_link_options(${name}.elf PRIVATE -nostartfiles --specs=nano.specs --specs=nosys.specs -T${ld}

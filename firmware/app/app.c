@@ -348,9 +348,10 @@ void app_sample(app_t *a, const void *hs)
         a->violation = !(flags & QT_PROTO_F_INSIDE);
     }
     if (a->led != a->violation) a->led = a->violation, hal_led(a->led);
-    if (a->recording && a->log_ok) { /* the same numbers the stream carries */
-        qt_log_sample_t ls = {s->t_us, a->seq, {q14(q, 0), q14(q, 1), q14(q, 2), q14(q, 3)}, margin, flags};
-        if (qt_log_append(&a->log, &ls) == QT_EIO) a->st.c[QT_PROTO_ST_OVERRUNS]++;
+    const int16_t qr[4] = {q14(q, 0), q14(q, 1), q14(q, 2), q14(q, 3)}; /* the report's and the log's */
+    if (a->recording && a->log_ok) { /* the numbers the stream carries; the log counts its failures */
+        qt_log_sample_t ls = {s->t_us, a->seq, {qr[0], qr[1], qr[2], qr[3]}, margin, flags};
+        (void)qt_log_append(&a->log, &ls);
     }
     if (!(a->cfg.stream & QT_PROTO_STREAM_ORIENT)) { /* seq counts samples, streamed or not */
         a->seq++;
@@ -365,7 +366,7 @@ void app_sample(app_t *a, const void *hs)
         flush_report(a);
         a->rep.seq = a->seq, a->rep.t0_us = s->t_us, ps = &a->rep.s[0], ps->dt_us = 0;
     }
-    for (int i = 0; i < 4; i++) ps->q[i] = q14(q, i);
+    memcpy(ps->q, qr, sizeof qr);
     ps->margin = margin;
     ps->flags = flags;
     a->seq++;

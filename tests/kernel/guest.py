@@ -36,6 +36,22 @@ def _apt_opts(base):
             "-o", "APT::Get::List-Cleanup=0", "-o", "Debug::NoLocking=1"]
 
 
+def _lists(top, refresh=False):
+    """apt options for the private package lists of bookworm and bookworm-backports under
+    TOP/apt, made (or REFRESHed) first."""
+    apt = os.path.join(top, "apt")
+    os.makedirs(os.path.join(apt, "lists", "partial"), exist_ok=True)
+    os.makedirs(os.path.join(apt, "cache", "archives", "partial"), exist_ok=True)
+    with open(os.path.join(apt, "sources.list"), "w") as f:
+        f.write("deb http://deb.debian.org/debian bookworm main\n"
+                "deb http://deb.debian.org/debian bookworm-backports main\n")
+    o = _apt_opts(apt)
+    if refresh or not glob.glob(os.path.join(apt, "lists", "*Packages*")):
+        log("apt-get update (bookworm, bookworm-backports) into " + apt)
+        subprocess.run(["apt-get", *o, "update", "-qq"], check=True)
+    return o
+
+
 def fetch(series, build):
     """The kernel of SERIES ("6.1" or "6.12"): (vmlinuz, modules dir, version), cached in build/kernel."""
     top = os.path.join(os.path.abspath(build), "kernel")
@@ -44,17 +60,8 @@ def fetch(series, build):
     if os.path.exists(stamp):
         ver = open(stamp).read().strip()
         return os.path.join(kdir, "boot", "vmlinuz-" + ver), os.path.join(kdir, "lib", "modules", ver), ver
-    apt = os.path.join(top, "apt")
-    os.makedirs(os.path.join(apt, "lists", "partial"), exist_ok=True)
-    os.makedirs(os.path.join(apt, "cache", "archives", "partial"), exist_ok=True)
-    with open(os.path.join(apt, "sources.list"), "w") as f:
-        f.write("deb http://deb.debian.org/debian bookworm main\n"
-                "deb http://deb.debian.org/debian bookworm-backports main\n")
-    o = _apt_opts(apt)
     for attempt in (0, 1):  # stale package lists name a version the archive no longer has: refresh once
-        if attempt or not glob.glob(os.path.join(apt, "lists", "*Packages*")):
-            log("apt-get update (bookworm, bookworm-backports) into " + apt)
-            subprocess.run(["apt-get", *o, "update", "-qq"], check=True)
+        o = _lists(top, refresh=attempt == 1)
         try:
             return _fetch_from_lists(series, top, kdir, o)
         except subprocess.CalledProcessError:
@@ -97,10 +104,9 @@ def busybox(build):
     out = os.path.join(top, "busybox")
     if os.path.exists(out):
         return out
-    apt = os.path.join(top, "apt")
-    fetch("6.1", build)  # makes the package lists
     dl = os.path.join(top, "debs")
-    subprocess.run(["apt-get", *_apt_opts(apt), "download", "busybox-static"], check=True, cwd=dl)
+    os.makedirs(dl, exist_ok=True)
+    subprocess.run(["apt-get", *_lists(top), "download", "busybox-static"], check=True, cwd=dl)
     deb = glob.glob(os.path.join(dl, "busybox-static_*.deb"))[0]
     tmp = os.path.join(top, "bb.tmp")
     subprocess.run(["dpkg-deb", "-x", deb, tmp], check=True)

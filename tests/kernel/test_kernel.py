@@ -326,8 +326,9 @@ def check_usb(a, out, marked):
     check(0.02 < outside < 0.98, "the stream flags violations of the uploaded model, not every pose: %.3f" % outside)
     check(len(host_in) == len(dev_in) and agree >= 0.995, "the device's flag = the host's check of the streamed poses")
     # the tare's effect on the pose is measured with the still sensor (kernel_i2c_gpio: the button)
-    check("tare" in text(out, "tare.txt").lower() or text(out, "tare.txt") == "", "qtrack tare answered: %s" %
-          text(out, "tare.txt").strip())
+    check("tared: the current pose is the reference" in text(out, "tare.txt") and "tare cleared" in text(out, "untare.txt"),
+          "qtrack tare and tare --clear confirmed by the device: %s / %s" % (text(out, "tare.txt").strip(),
+                                                                         text(out, "untare.txt").strip()))
 
 
 def le_i32(b, o):

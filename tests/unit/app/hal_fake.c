@@ -5,7 +5,7 @@
 
 #include "qtrack/hal.h"
 
-hal_fake_t hal_fake = {100, 0, 0, 0, NULL, {0}, 0, {0}, 0, {0}, 0};
+hal_fake_t hal_fake = {100, 0, 0, 0, NULL, {0}, 0, {0}, 0};
 
 int hal_imu_read(hal_imu_sample_t *s) { return (void)s, 0; }
 int hal_imu_set_rate(uint32_t hz) { return (int)(hal_fake.rate = hz); }
@@ -36,29 +36,3 @@ uint32_t hal_store_read(uint8_t *d, uint32_t cap)
     return hal_fake.store_len;
 }
 
-static int log_read(void *ctx, uint32_t a, uint8_t *b, uint32_t n)
-{
-    (void)ctx;
-    if (a > sizeof hal_fake.logmem || n > sizeof hal_fake.logmem - a) return -1;
-    memcpy(b, hal_fake.logmem + a, n);
-    return 0;
-}
-static int log_program(void *ctx, uint32_t a, const uint8_t *d, uint32_t n)
-{
-    (void)ctx;
-    if (a > sizeof hal_fake.logmem || n > sizeof hal_fake.logmem - a) return -1;
-    for (uint32_t i = 0; i < n; i++) hal_fake.logmem[a + i] &= d[i];
-    return 0;
-}
-static int log_erase(void *ctx, uint32_t s)
-{
-    (void)ctx;
-    if (s >= 16) return -1;
-    memset(hal_fake.logmem + 4096 * s, 0xFF, 4096);
-    return 0;
-}
-const qt_log_flash_t *hal_log_flash(void)
-{
-    static const qt_log_flash_t fl = {NULL, 4096, 16, log_read, log_program, log_erase};
-    return hal_fake.log_off ? NULL : &fl;
-}

@@ -1,5 +1,5 @@
 /* A board for the device program in unit tests (hal.h): no sensor, a settable clock, the
- * link and the store in memory, counters for what the app asked of the board. */
+ * link and the store in memory (the sample log in hal/store/ramlog.c's RAM flash), counters for what the app asked of the board. */
 #ifndef QTRACK_HAL_FAKE_H
 #define QTRACK_HAL_FAKE_H
 
@@ -15,8 +15,6 @@ typedef struct {
     int sent;
     uint8_t store[HAL_STORE_MAX];
     uint32_t store_len;
-    uint8_t logmem[16 * 4096]; /* the sample log's flash: 16 sectors of 4 KiB (NOR rules) */
-    int log_off;               /* 1: the board has no log flash */
 } hal_fake_t;
 extern hal_fake_t hal_fake;
 

@@ -164,10 +164,11 @@ int main(void)
               rc.stored == 500 && rc.capacity == 16 * 16 * QT_LOG_PER_BLOCK,
           "RECORD state: %u samples stored of %u", rc.stored, rc.capacity);
     int logged = 0, same = 0, sessions = 0;
-    for (uint32_t i = 0; i < sizeof hal_fake.logmem / QT_LOG_BLOCK; i++) {
-        const uint8_t *blk = hal_fake.logmem + i * QT_LOG_BLOCK;
+    const qt_log_flash_t *fl = hal_log_flash();
+    for (uint32_t i = 0; i < fl->nsectors * fl->sector_size / QT_LOG_BLOCK; i++) {
+        uint8_t blk[QT_LOG_BLOCK];
         qt_log_block_t h;
-        if (qt_log_block_check(blk, &h)) continue;
+        if (fl->read(fl->ctx, i * QT_LOG_BLOCK, blk, sizeof blk) || qt_log_block_check(blk, &h)) continue;
         if (h.kind == QT_LOG_KIND_SESSION) {
             qt_log_session_t ss;
             sessions += qt_log_block_session(blk, &ss) == 0 && ss.rate_hz == r.cfg.rate_hz && ss.mode == r.cfg.mode;

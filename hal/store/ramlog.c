@@ -1,0 +1,44 @@
+/* hal.h sample-log flash for boards without one (sim, QEMU) and the unit tests' board: RAM with
+ * NOR flash's rules (programming only clears bits, an erase sets a 4 KiB sector to 0xFF), so
+ * that the log's writer runs as on a chip. HAL_LOG_RAM bytes, a multiple of 4 KiB; 0: no log
+ * (hal_log_flash() is NULL). Kept until the run ends. */
+#include <string.h>
+
+#include "qtrack/err.h"
+#include "qtrack/hal.h"
+#ifndef HAL_LOG_RAM
+#define HAL_LOG_RAM 0
+#endif
+#if HAL_LOG_RAM
+static uint8_t logmem[HAL_LOG_RAM];
+static int ram_read(void *ctx, uint32_t a, uint8_t *b, uint32_t n)
+{
+    (void)ctx;
+    if (a > sizeof logmem || n > sizeof logmem - a) return QT_EINVAL;
+    memcpy(b, logmem + a, n);
+    return 0;
+}
+static int ram_program(void *ctx, uint32_t a, const uint8_t *d, uint32_t n)
+{
+    (void)ctx;
+    if (a > sizeof logmem || n > sizeof logmem - a) return QT_EINVAL;
+    for (uint32_t i = 0; i < n; i++) logmem[a + i] &= d[i];
+    return 0;
+}
+static int ram_erase(void *ctx, uint32_t s)
+{
+    (void)ctx;
+    if (s >= sizeof logmem / 4096u) return QT_EINVAL;
+    memset(logmem + 4096u * s, 0xFF, 4096u);
+    return 0;
+}
+const qt_log_flash_t *hal_log_flash(void)
+{
+    static const qt_log_flash_t fl = {NULL, 4096u, HAL_LOG_RAM / 4096u, ram_read, ram_program, ram_erase};
+    static int erased;
+    if (!erased) memset(logmem, 0xFF, sizeof logmem), erased = 1;
+    return &fl;
+}
+#else
+const qt_log_flash_t *hal_log_flash(void) { return NULL; }
+#endif
