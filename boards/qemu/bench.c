@@ -223,7 +223,7 @@ int main(void)
     if (arg[3]) poses_stage(qv, arg[3], ipt100);
 
     uint8_t rep[QT_PROTO_REPORT_LEN];
-    qt_proto_config_t c = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY};
+    qt_proto_config_t c = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0};
     qt_proto_enc_config(&c, rep);
     (void)app_set_feature(&app, rep, sizeof rep);
     /* past the filter's start-up as above: the samples cycled with their times moved on */

@@ -302,7 +302,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "qtrack-sim-board: --mode %s: gyro, 6d or 9d\n", mode);
         return 2;
     }
-    const qt_proto_config_t c0 = {(uint16_t)rate, (uint8_t)md, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY};
+    const qt_proto_config_t c0 = {(uint16_t)rate, (uint8_t)md, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0};
     app_init(&app, &c0);
     /* a host that closes the link (SIGPIPE) or stops the board (SIGTERM) ends the run
      * between samples, with the recording and the trace complete */

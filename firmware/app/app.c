@@ -210,15 +210,29 @@ static int apply_config(app_t *a, const qt_proto_config_t *c)
     int restart = !a->cfg.rate_hz || fm != a->fusion.mode || memcmp(c->mount, a->cfg.mount, sizeof c->mount);
     a->cfg = *c;
     a->cfg.rate_hz = (uint16_t)got;
+    a->log.wrap = (c->log & QT_PROTO_LOG_WRAP) != 0;
     a->period_us = 1000000u / (uint32_t)got;
     if (restart) filter_init(a, fm), a->started = 0; /* another mode or body frame: align anew */
     return 0;
 }
 
+/* recording on (a session marker first: what the samples after it were checked and
+ * calibrated with) or off (the pending block written) */
+static void record(app_t *a, int on)
+{
+    if (on && !a->recording) {
+        qt_log_session_t ss = {a->model_ok ? a->model_crc : 0, a->cfg.rate_hz, a->cfg.mode, a->cal.parts};
+        if (a->log_ok) (void)qt_log_session(&a->log, &ss, hal_time_us());
+    } else if (!on && a->recording && a->log_ok) {
+        (void)qt_log_flush(&a->log);
+    }
+    a->recording = on;
+}
+
 void app_init(app_t *a, const qt_proto_config_t *board_defaults)
 {
     memset(a, 0, sizeof *a);
-    qt_proto_config_t c = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY};
+    qt_proto_config_t c = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0};
     if (board_defaults) {
         c = *board_defaults;
         if (!qt_proto_mount_ok(c.mount)) memset(c.mount, 0, sizeof c.mount), c.mount[0] = c.mount[4] = c.mount[8] = 1;
@@ -234,6 +248,7 @@ void app_init(app_t *a, const qt_proto_config_t *board_defaults)
     load_store(a, hal_store_read(a->stage, sizeof a->stage), &c);
     filter_init(a, fusion_mode(c.mode));
     if (apply_config(a, &c) != 0 && board_defaults) (void)apply_config(a, board_defaults); /* a stored rate the IMU lost */
+    if (a->cfg.log & QT_PROTO_LOG_POWERUP) record(a, 1); /* a session without a host */
 }
 
 /* the reading in the body frame: body = mount chip, a signed permutation (each output one
@@ -377,8 +392,13 @@ void app_flush(app_t *a) { flush_report(a), flush_raw(a); }
 
 void app_button(app_t *a, int pressed, uint32_t now_us)
 {
-    if (pressed && !a->button_was) a->button_down_us = now_us;
-    if (!pressed && a->button_was && now_us - a->button_down_us >= 30000u) {
+    if (pressed && !a->button_was) a->button_down_us = now_us, a->button_long = 0;
+    uint32_t held = now_us - a->button_down_us;
+    if (pressed && a->button_was && !a->button_long && held >= APP_BUTTON_LONG_US) {
+        a->button_long = 1; /* at 2 s, not at the release: the LED answers while it is held */
+        record(a, !a->recording);
+    }
+    if (!pressed && a->button_was && !a->button_long && held >= 30000u) {
         uint8_t rep[QT_PROTO_REPORT_LEN];
         qt_proto_tare_t t = {QT_PROTO_TARE_NOW, {0, 0, 0, 0}};
         qt_proto_enc_tare(&t, rep);
@@ -439,6 +459,69 @@ int app_poll(app_t *a)
     return n;
 }
 
+/* GET LOG: the summary, or the next piece of the blocks the last READ asked for */
+static int log_get(app_t *a, uint8_t *buf)
+{
+    qt_proto_log_t r;
+    memset(&r, 0, sizeof r);
+    qt_log_t *l = &a->log;
+    const qt_log_flash_t *fl = l->fl;
+    if (a->log_ok && a->log_view == QT_PROTO_LOGV_BLOCK) {
+        uint32_t off = QT_PROTO_LOG_PART * a->log_part;
+        uint32_t n = a->log_part == QT_PROTO_LOG_PARTS - 1 ? QT_LOG_BLOCK - off : QT_PROTO_LOG_PART;
+        r.view = QT_PROTO_LOGV_BLOCK, r.index = a->log_idx, r.part = a->log_part;
+        if (fl->read(fl->ctx, a->log_idx * QT_LOG_BLOCK + off, r.data, n) == 0) {
+            if (++a->log_part == QT_PROTO_LOG_PARTS) a->log_part = 0, a->log_idx = (a->log_idx + 1) % l->nblocks;
+            return qt_proto_enc_log(&r, buf);
+        }
+        a->log_err = QT_EIO, a->log_view = QT_PROTO_LOGV_INFO; /* answered with the summary, naming it */
+    } else if (a->log_ok && a->log_view == QT_PROTO_LOGV_HEADERS) {
+        uint8_t b[QT_LOG_BLOCK];
+        r.view = QT_PROTO_LOGV_HEADERS, r.index = a->log_idx, r.n = 2;
+        int ok = 1;
+        for (int k = 0; k < 2 && ok; k++) {
+            qt_log_block_t h;
+            ok = fl->read(fl->ctx, a->log_idx * QT_LOG_BLOCK, b, QT_LOG_BLOCK) == 0;
+            int e = qt_log_block_check(b, &h), blank = 1;
+            for (uint32_t i = 0; i < QT_LOG_BLOCK && blank; i++) blank = b[i] == 0xFF;
+            r.data[21 * k] = (uint8_t)(int8_t)(blank ? 1 : e);
+            memcpy(r.data + 21 * k + 1, b, QT_PROTO_LOG_HDR);
+            a->log_idx = (a->log_idx + 1) % l->nblocks;
+        }
+        if (ok) return qt_proto_enc_log(&r, buf);
+        a->log_err = QT_EIO, a->log_view = QT_PROTO_LOGV_INFO;
+        memset(&r, 0, sizeof r);
+    }
+    r.view = QT_PROTO_LOGV_INFO, r.last_error = a->log_err;
+    r.flags = (uint8_t)((a->recording ? QT_PROTO_LOGF_RECORDING : 0) | (a->log.wrap ? QT_PROTO_LOGF_WRAP : 0));
+    if (a->log_ok) {
+        r.flags |= QT_PROTO_LOGF_PRESENT;
+        r.nblocks = l->nblocks, r.used = l->used, r.samples = l->samples, r.oldest = l->oldest, r.next = l->next;
+        r.newest_seq = qt_log_newest_seq(l), r.refused = l->refused, r.errors = l->errors;
+        uint8_t b[QT_LOG_BLOCK];
+        qt_log_block_t h;
+        if (l->used && fl->read(fl->ctx, l->oldest * QT_LOG_BLOCK, b, QT_LOG_BLOCK) == 0 && qt_log_block_check(b, &h) == 0)
+            r.first_session = h.session, r.last_session = l->session;
+    }
+    return qt_proto_enc_log(&r, buf);
+}
+
+/* SET LOG: 0, or the refusal (kept for the summary's last error) */
+static int log_set(app_t *a, const qt_proto_log_req_t *q)
+{
+    int e = 0;
+    if (q->op == QT_PROTO_LOG_INFO) return a->log_view = QT_PROTO_LOGV_INFO, 0; /* the last refusal stays readable */
+    if (!a->log_ok) e = QT_E_LOG_NONE;
+    else if (q->op == QT_PROTO_LOG_READ && q->index >= a->log.nblocks) e = QT_E_LOG_RANGE;
+    else if (q->op == QT_PROTO_LOG_READ)
+        a->log_view = q->what ? QT_PROTO_LOGV_HEADERS : QT_PROTO_LOGV_BLOCK, a->log_idx = q->index, a->log_part = 0;
+    else if (a->recording) e = QT_E_LOG_BUSY;
+    else if (q->newest_seq != qt_log_newest_seq(&a->log) || q->used != a->log.used) e = QT_E_LOG_STALE;
+    else e = qt_log_erase(&a->log) ? QT_EIO : 0, a->log_view = QT_PROTO_LOGV_INFO;
+    a->log_err = (int8_t)e;
+    return e;
+}
+
 int app_get_feature(app_t *a, uint8_t id, uint8_t *buf)
 {
     switch (id) {
@@ -471,6 +554,7 @@ int app_get_feature(app_t *a, uint8_t id, uint8_t *buf)
         c.last_error = a->cal_err;
         return qt_proto_enc_calib(&c, buf);
     }
+    case QT_PROTO_ID_LOG: return log_get(a, buf);
     case QT_PROTO_ID_STATUS:
         a->st.c[QT_PROTO_ST_UPTIME_MS] = hal_time_us() / 1000u;
         a->st.c[QT_PROTO_ST_BADUPLOAD] = a->up.bad;
@@ -492,7 +576,8 @@ int app_set_feature(app_t *a, const uint8_t *r, uint16_t len)
     case QT_PROTO_ID_CONFIG: {
         qt_proto_config_t c;
         if (qt_proto_dec_config(r, len, &c)) return bad(a);
-        int same = c.rate_hz == a->cfg.rate_hz && c.mode == a->cfg.mode && !memcmp(c.mount, a->cfg.mount, 9);
+        int same = c.rate_hz == a->cfg.rate_hz && c.mode == a->cfg.mode && !memcmp(c.mount, a->cfg.mount, 9) &&
+                   c.log == a->cfg.log;
         if (apply_config(a, &c)) return bad(a);
         if (!same) (void)persist(a); /* settings, not the stream bits (no flash write per session) */
         return 0;
@@ -542,18 +627,16 @@ int app_set_feature(app_t *a, const uint8_t *r, uint16_t len)
     case QT_PROTO_ID_RECORD: {
         qt_proto_record_t c;
         if (qt_proto_dec_record(r, len, &c) || c.op == 0) return bad(a);
-        if (c.op == QT_PROTO_REC_START && !a->recording) {
-            /* a session marker: what the samples after it were checked and calibrated with */
-            qt_log_session_t ss = {a->model_ok ? a->model_crc : 0, a->cfg.rate_hz, a->cfg.mode, a->cal.parts};
-            if (a->log_ok) (void)qt_log_session(&a->log, &ss, hal_time_us());
-            a->recording = 1;
-        } else if (c.op == QT_PROTO_REC_STOP) {
-            if (a->recording && a->log_ok) (void)qt_log_flush(&a->log);
-            a->recording = 0;
-        } else if (c.op != QT_PROTO_REC_START) {
-            return bad(a); /* clearing the flash log is the log's erase, to come with its download */
-        }
+        if (c.op == QT_PROTO_REC_CLEAR) return bad(a); /* erasing is LOG ERASE's, after a verified copy */
+        record(a, c.op == QT_PROTO_REC_START);
         return 0;
+    }
+    case QT_PROTO_ID_LOG: {
+        qt_proto_log_req_t q;
+        if (qt_proto_dec_log_req(r, len, &q)) return bad(a);
+        int e = log_set(a, &q);
+        if (e) a->st.c[QT_PROTO_ST_BADREPORT]++;
+        return e;
     }
     case QT_PROTO_ID_BOOT:
         if (qt_proto_dec_boot(r, len)) return bad(a);

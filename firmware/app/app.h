@@ -52,6 +52,10 @@ typedef struct {
     qt_log_t log;
     int log_ok;
     int recording;
+    /* reading it back (proto.h LOG): what the next GET answers, where it is, the last refusal */
+    uint8_t log_view, log_part;
+    uint32_t log_idx;
+    int8_t log_err;
     /* reports being filled */
     qt_proto_samples_t rep;
     qt_proto_raw_t raw;
@@ -69,6 +73,7 @@ typedef struct {
     /* the tare button: pressed since (us), 0 released */
     uint32_t button_down_us;
     int button_was;
+    int button_long;  /* this press was held long enough to start or stop recording */
 } app_t;
 
 /* Starts the program: the stored model, settings and calibration; the board's own settings
@@ -86,7 +91,9 @@ int app_get_feature(app_t *a, uint8_t id, uint8_t *buf);
 int app_set_feature(app_t *a, const uint8_t *report, uint16_t len);
 
 /* The board's button: call every loop turn with its state; a press held 30 ms or more and
- * released tares (the pose becomes the reference), shorter ones are contact bounce. */
+ * released within 2 s tares (the pose becomes the reference), shorter ones are contact
+ * bounce; one held 2 s starts recording into the sample log, or stops it (at the 2 s). */
+#define APP_BUTTON_LONG_US 2000000u
 void app_button(app_t *a, int pressed, uint32_t now_us);
 
 /* The HID sensor interface of USB boards (proto.h, QT_PROTO_SENSOR_*): the input report of

@@ -34,6 +34,10 @@ const char *qt_err_str(int e)
     case QT_E_RATE: return "the IMU has no such output rate";
     case QT_E_CAL_VERSION: return "a calibration format version this firmware does not read";
     case QT_E_CAL_RANGE: return "a calibration value out of its range (bias, offset, scale or iron)";
+    case QT_E_LOG_NONE: return "this board has no sample log";
+    case QT_E_LOG_RANGE: return "a block index past the end of the sample log";
+    case QT_E_LOG_BUSY: return "the device is recording: stop it before erasing its log";
+    case QT_E_LOG_STALE: return "the sample log changed since it was read: nothing erased";
     }
     return "unknown error";
 }

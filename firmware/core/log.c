@@ -73,13 +73,15 @@ int qt_log_open(qt_log_t *l, const qt_log_flash_t *fl, int wrap)
     uint8_t b[QT_LOG_BLOCK];
     int have = 0;
     uint32_t newest = 0;
-    qt_log_block_t nh = {0};
+    qt_log_block_t nh = {0}, oh = {0};
     for (uint32_t i = 0; i < l->nblocks; i++) {
         qt_log_block_t h;
         if (read_block(l, i, b)) return QT_EIO;
         if (qt_log_block_check(b, &h)) continue;
         l->used++, l->samples += h.count;
-        if (!have || (int32_t)(h.seq - nh.seq) > 0) have = 1, newest = i, nh = h;
+        if (!have || (int32_t)(h.seq - nh.seq) > 0) newest = i, nh = h;
+        if (!have || (int32_t)(h.seq - oh.seq) < 0) l->oldest = i, oh = h;
+        have = 1;
     }
     if (!have) return l->seq = 1, 0;
     l->seq = nh.seq + 1, l->session = nh.session;
@@ -122,9 +124,31 @@ static int write_block(qt_log_t *l, uint8_t kind, uint8_t count)
         if (v && !l->wrap) return QT_ENOSPC;
         if (l->fl->erase(l->fl->ctx, l->next / per_sector(l))) return l->errors++, QT_EIO;
         l->used -= v, l->samples -= vs;
+        if (v && l->oldest / per_sector(l) == l->next / per_sector(l)) /* the oldest sector went */
+            l->oldest = (l->next + per_sector(l)) % l->nblocks;
     }
+    if (!l->used) l->oldest = l->next;
     if (l->fl->program(l->fl->ctx, l->next * QT_LOG_BLOCK, b, QT_LOG_BLOCK)) return l->errors++, QT_EIO;
     l->next = (l->next + 1) % l->nblocks, l->seq++, l->used++, l->samples += count;
+    return 0;
+}
+
+uint32_t qt_log_newest_seq(const qt_log_t *l) { return l->used ? l->seq - 1 : 0; }
+
+int qt_log_erase(qt_log_t *l)
+{
+    l->n = 0;
+    if (l->used) { /* the sectors from the oldest block's through the one written last */
+        uint32_t ps = per_sector(l), ns = l->fl->nsectors;
+        uint32_t first = l->oldest / ps, last = (l->next + l->nblocks - 1) % l->nblocks / ps;
+        for (uint32_t k = first;; k = (k + 1) % ns) {
+            if (l->fl->erase(l->fl->ctx, k)) return l->errors++, QT_EIO;
+            if (k == last) break;
+        }
+    }
+    l->used = l->samples = 0;
+    l->next -= l->next % per_sector(l); /* an erased sector: written from its first block */
+    l->oldest = l->next;
     return 0;
 }
 

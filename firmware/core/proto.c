@@ -6,6 +6,10 @@
 #include "qtrack/crc.h"
 #include "qtrack/le.h"
 #include "qtrack/err.h"
+#include "qtrack/log.h"
+
+/* the last part of a log block on the link */
+enum { LOG_LAST = QT_LOG_BLOCK - (QT_PROTO_LOG_PARTS - 1) * QT_PROTO_LOG_PART };
 
 uint16_t qt_proto_crc16(const uint8_t *p, size_t n)
 {
@@ -219,17 +223,18 @@ int qt_proto_enc_config(const qt_proto_config_t *r, uint8_t *out)
     qt_le_put16(out + 1, r->rate_hz);
     out[3] = r->mode, out[4] = r->stream;
     for (int i = 0; i < 9; i++) out[5 + i] = (uint8_t)r->mount[i];
+    out[14] = r->log;
     return finish(out);
 }
 
 int qt_proto_dec_config(const uint8_t *in, size_t len, qt_proto_config_t *r)
 {
-    int e = check(in, len, QT_PROTO_ID_CONFIG, 14);
+    int e = check(in, len, QT_PROTO_ID_CONFIG, 15);
     if (e) return e;
-    qt_proto_config_t t = {qt_le_get16(in + 1), in[3], in[4], QT_PROTO_MOUNT_IDENTITY};
+    qt_proto_config_t t = {qt_le_get16(in + 1), in[3], in[4], QT_PROTO_MOUNT_IDENTITY, in[14]};
     for (int i = 0; i < 9; i++) t.mount[i] = (int8_t)in[5 + i];
     if (t.rate_hz < 1 || t.rate_hz > QT_PROTO_MAX_RATE_HZ || t.mode > QT_PROTO_MODE_9D || t.stream > 3 ||
-        !qt_proto_mount_ok(t.mount))
+        !qt_proto_mount_ok(t.mount) || t.log > (QT_PROTO_LOG_WRAP | QT_PROTO_LOG_POWERUP))
         return QT_E_FIELD;
     *r = t;
     return QT_OK;
@@ -345,6 +350,103 @@ int qt_proto_dec_record(const uint8_t *in, size_t len, qt_proto_record_t *r)
     if (e) return e;
     qt_proto_record_t t = {in[1], in[1], qt_le_get32(in + 2), qt_le_get32(in + 6)};
     if (t.op > QT_PROTO_REC_CLEAR || t.stored > t.capacity) return QT_E_FIELD;
+    *r = t;
+    return QT_OK;
+}
+
+/* ---- 0x28 log ---- */
+
+int qt_proto_enc_log_req(const qt_proto_log_req_t *r, uint8_t *out)
+{
+    if (r->op < QT_PROTO_LOG_INFO || r->op > QT_PROTO_LOG_ERASE || r->what > 1) return QT_E_FIELD;
+    begin(out, QT_PROTO_ID_LOG);
+    out[1] = r->op;
+    if (r->op == QT_PROTO_LOG_READ) qt_le_put32(out + 2, r->index), out[6] = r->what;
+    if (r->op == QT_PROTO_LOG_ERASE) qt_le_put32(out + 2, r->newest_seq), qt_le_put32(out + 6, r->used);
+    return finish(out);
+}
+
+int qt_proto_dec_log_req(const uint8_t *in, size_t len, qt_proto_log_req_t *r)
+{
+    int e = check(in, len, QT_PROTO_ID_LOG, 10);
+    if (e) return e;
+    qt_proto_log_req_t t = {in[1], 0, 0, 0, 0};
+    if (t.op == QT_PROTO_LOG_INFO) {
+        for (int i = 2; i < 10; i++)
+            if (in[i]) return QT_E_FIELD;
+    } else if (t.op == QT_PROTO_LOG_READ) {
+        t.index = qt_le_get32(in + 2), t.what = in[6];
+        if (t.what > 1 || in[7] || in[8] || in[9]) return QT_E_FIELD;
+    } else if (t.op == QT_PROTO_LOG_ERASE) {
+        t.newest_seq = qt_le_get32(in + 2), t.used = qt_le_get32(in + 6);
+    } else {
+        return QT_E_FIELD;
+    }
+    *r = t;
+    return QT_OK;
+}
+
+int qt_proto_enc_log(const qt_proto_log_t *r, uint8_t *out)
+{
+    begin(out, QT_PROTO_ID_LOG);
+    out[1] = r->view;
+    switch (r->view) {
+    case QT_PROTO_LOGV_INFO:
+        qt_le_put32(out + 2, r->nblocks), qt_le_put32(out + 6, r->used), qt_le_put32(out + 10, r->samples);
+        qt_le_put32(out + 14, r->oldest), qt_le_put32(out + 18, r->next), qt_le_put32(out + 22, r->newest_seq);
+        qt_le_put16(out + 26, r->first_session), qt_le_put16(out + 28, r->last_session);
+        qt_le_put32(out + 30, r->refused), qt_le_put32(out + 34, r->errors);
+        out[38] = r->flags, out[39] = (uint8_t)r->last_error;
+        break;
+    case QT_PROTO_LOGV_BLOCK:
+    case QT_PROTO_LOGV_HEADERS: {
+        int n = r->view == QT_PROTO_LOGV_BLOCK ? (r->part == QT_PROTO_LOG_PARTS - 1 ? LOG_LAST : QT_PROTO_LOG_PART)
+                                               : 21 * r->n;
+        if (r->view == QT_PROTO_LOGV_BLOCK ? r->part >= QT_PROTO_LOG_PARTS : r->n < 1 || r->n > 2) return QT_E_FIELD;
+        qt_le_put32(out + 2, r->index);
+        out[6] = r->view == QT_PROTO_LOGV_BLOCK ? r->part : r->n;
+        memcpy(out + 7, r->data, (size_t)n);
+        break;
+    }
+    default: return QT_E_FIELD;
+    }
+    return finish(out);
+}
+
+int qt_proto_dec_log(const uint8_t *in, size_t len, qt_proto_log_t *r)
+{
+    int e = check(in, len, QT_PROTO_ID_LOG, 59);
+    if (e) return e;
+    qt_proto_log_t t;
+    memset(&t, 0, sizeof t);
+    t.view = in[1];
+    int zero_from = 59;
+    if (t.view == QT_PROTO_LOGV_INFO) {
+        t.nblocks = qt_le_get32(in + 2), t.used = qt_le_get32(in + 6), t.samples = qt_le_get32(in + 10);
+        t.oldest = qt_le_get32(in + 14), t.next = qt_le_get32(in + 18), t.newest_seq = qt_le_get32(in + 22);
+        t.first_session = qt_le_get16(in + 26), t.last_session = qt_le_get16(in + 28);
+        t.refused = qt_le_get32(in + 30), t.errors = qt_le_get32(in + 34);
+        t.flags = in[38], t.last_error = (int8_t)in[39];
+        zero_from = 40;
+        if (t.flags > 7 || t.used > t.nblocks || (t.nblocks && (t.oldest >= t.nblocks || t.next >= t.nblocks)) ||
+            t.samples > t.used * QT_LOG_PER_BLOCK)
+            return QT_E_FIELD;
+    } else if (t.view == QT_PROTO_LOGV_BLOCK) {
+        t.index = qt_le_get32(in + 2), t.part = in[6];
+        if (t.part >= QT_PROTO_LOG_PARTS) return QT_E_FIELD;
+        int n = t.part == QT_PROTO_LOG_PARTS - 1 ? LOG_LAST : QT_PROTO_LOG_PART;
+        memcpy(t.data, in + 7, (size_t)n);
+        zero_from = 7 + n;
+    } else if (t.view == QT_PROTO_LOGV_HEADERS) {
+        t.index = qt_le_get32(in + 2), t.n = in[6];
+        if (t.n < 1 || t.n > 2) return QT_E_FIELD;
+        memcpy(t.data, in + 7, 21u * t.n);
+        zero_from = 7 + 21 * t.n;
+    } else {
+        return QT_E_FIELD;
+    }
+    for (int i = zero_from; i < 62; i++)
+        if (in[i]) return QT_E_FIELD;
     *r = t;
     return QT_OK;
 }

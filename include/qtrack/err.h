@@ -44,6 +44,11 @@ typedef enum {
     /* calibration (proto.h, CALIB) */
     QT_E_CAL_VERSION = -100,  /* a calibration format version this build does not read */
     QT_E_CAL_RANGE = -101,    /* a calibration value out of its range */
+    /* the sample log (log.h, proto.h LOG) */
+    QT_E_LOG_NONE = -120,     /* the board has no sample log */
+    QT_E_LOG_RANGE = -121,    /* a block index past the log's end */
+    QT_E_LOG_BUSY = -122,     /* recording: the log cannot be erased now */
+    QT_E_LOG_STALE = -123,    /* the log changed since the host read it: not erased */
 } qt_err_t;
 
 /* A short English sentence for any code (for host messages; "unknown error -N" else). */

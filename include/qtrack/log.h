@@ -62,6 +62,8 @@ typedef struct {
     const qt_log_flash_t *fl;
     int wrap;                 /* full: 1 erase the oldest sector, 0 stop (QT_ENOSPC, counted) */
     uint32_t next;            /* block index written next (0 .. nblocks-1) */
+    uint32_t oldest;          /* index of the oldest valid block (= next when the log is empty):
+                                 a reader walks oldest .. next-1, ring order */
     uint32_t nblocks, used;   /* blocks in the log, valid blocks it holds */
     uint32_t samples;         /* samples in those blocks */
     uint32_t seq;             /* sequence of the next block */
@@ -81,6 +83,12 @@ int qt_log_session(qt_log_t *l, const qt_log_session_t *s, uint32_t t_us);
 int qt_log_append(qt_log_t *l, const qt_log_sample_t *s);
 /* Writes a partly filled block now (at stop, before power-off). */
 int qt_log_flush(qt_log_t *l);
+
+/* Erases every sector that holds a block (the pending samples dropped): 0 or QT_EIO. The block
+ * sequence goes on. */
+int qt_log_erase(qt_log_t *l);
+/* The newest block's sequence (0: none written since the log was opened empty). */
+uint32_t qt_log_newest_seq(const qt_log_t *l);
 
 /* Checks a block read from flash or received over the link: 0, or QT_E_CRC, QT_E_FIELD. */
 int qt_log_block_check(const uint8_t b[QT_LOG_BLOCK], qt_log_block_t *h);

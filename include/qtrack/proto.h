@@ -21,6 +21,8 @@
  *   0x26 BOOT     set: jump to the bootloader (with a magic number)
  *   0x27 CALIB    get/set: the sensor calibration the device applies (gyro bias,
  *                 accelerometer offset and scale, magnetometer hard and soft iron)
+ *   0x28 LOG      set: what the next GETs answer (the log's summary, its blocks or their
+ *                 headers from an index), or erase a log the host has copied; get: that
  * Prefix qt_proto_.
  */
 #ifndef QTRACK_PROTO_H
@@ -55,6 +57,7 @@ enum {
     QT_PROTO_ID_STATUS = 0x25,
     QT_PROTO_ID_BOOT = 0x26,
     QT_PROTO_ID_CALIB = 0x27,
+    QT_PROTO_ID_LOG = 0x28,
 };
 
 /* Why a report was rejected: QT_E_LEN, QT_E_ID, QT_E_CRC, QT_E_FIELD (err.h). */
@@ -128,12 +131,15 @@ typedef struct {
 
 /* 0x21: off 1 u16 rate_hz (1..QT_PROTO_MAX_RATE_HZ), 3 mode (0..2), 4 stream (bits 0..1),
  * 5 9 x i8 mount matrix, row-major (body = M chip; each row and column one +-1, det +1),
- * 14..61 zero, 62 CRC. */
+ * 14 u8 log (QT_PROTO_LOG_*), 15..61 zero, 62 CRC. */
 #define QT_PROTO_MOUNT_IDENTITY {1, 0, 0, 0, 1, 0, 0, 0, 1}
+#define QT_PROTO_LOG_WRAP 0x01    /* a full sample log erases its oldest sector (else it stops) */
+#define QT_PROTO_LOG_POWERUP 0x02 /* recording starts at power-up */
 typedef struct {
     uint16_t rate_hz;
     uint8_t mode, stream;
     int8_t mount[9];
+    uint8_t log;     /* QT_PROTO_LOG_* */
 } qt_proto_config_t;
 /* 1 when m is a rotation among the axes (a signed permutation with determinant +1). */
 int qt_proto_mount_ok(const int8_t m[9]);
@@ -180,6 +186,51 @@ typedef struct {
 #define QT_PROTO_REC_START 1
 #define QT_PROTO_REC_STOP 2
 #define QT_PROTO_REC_CLEAR 3
+
+/* 0x28 LOG, reading the sample log back (qtrack/log.h, docs/log.md).
+ * set: off 1 op; INFO: nothing; READ: 2 u32 block index (< nblocks), 6 u8 what (0 whole
+ * blocks, 1 headers); ERASE: 2 u32 newest block seq, 6 u32 valid blocks, as the host read
+ * them from INFO (refused, QT_E_LOG_STALE, when the log has changed since: nothing is erased
+ * that the host has not had); 10..61 zero.
+ * get, by the last SET: 1 view (QT_PROTO_LOGV_*);
+ *   INFO: 2 u32 blocks, 6 u32 valid blocks, 10 u32 samples, 14 u32 oldest block's index,
+ *   18 u32 next index written, 22 u32 newest block seq, 26 u16 oldest session, 28 u16 newest
+ *   session, 30 u32 samples refused (full), 34 u32 flash errors, 38 u8 flags (QT_PROTO_LOGF_*),
+ *   39 i8 the last refused LOG request (qt_err_t, 0 none), 40..61 zero;
+ *   BLOCK: 2 u32 index, 6 u8 part (0..4), 7..58 the block's bytes part * 52 .. (the last part
+ *   48 bytes, then zero); each GET the next part, after part 4 the next block (the ring wraps);
+ *   HEADERS: 2 u32 index of the first, 6 u8 n (1..2), 7 + 21 k: i8 state (0 a valid block,
+ *   1 erased, else its qt_err_t), 20 header bytes; each GET the next two blocks.
+ * A board without a log answers INFO with flags 0 and refuses READ and ERASE (QT_E_LOG_NONE). */
+#define QT_PROTO_LOG_INFO 1
+#define QT_PROTO_LOG_READ 2
+#define QT_PROTO_LOG_ERASE 3
+#define QT_PROTO_LOGV_INFO 1
+#define QT_PROTO_LOGV_BLOCK 2
+#define QT_PROTO_LOGV_HEADERS 3
+#define QT_PROTO_LOGF_PRESENT 0x01
+#define QT_PROTO_LOGF_RECORDING 0x02
+#define QT_PROTO_LOGF_WRAP 0x04
+#define QT_PROTO_LOG_PART 52
+#define QT_PROTO_LOG_PARTS 5
+#define QT_PROTO_LOG_HDR 20
+typedef struct {
+    uint8_t op, what;
+    uint32_t index;                  /* READ */
+    uint32_t newest_seq, used;       /* ERASE */
+} qt_proto_log_req_t;
+typedef struct {
+    uint8_t view;
+    /* INFO */
+    uint32_t nblocks, used, samples, oldest, next, newest_seq, refused, errors;
+    uint16_t first_session, last_session;
+    uint8_t flags;
+    int8_t last_error;
+    /* BLOCK, HEADERS */
+    uint32_t index;
+    uint8_t part, n;
+    uint8_t data[QT_PROTO_LOG_PART];
+} qt_proto_log_t;
 
 /* 0x25 get: off 1 + 4 k: u32 counters in this order, 1 + 4 QT_PROTO_NSTATUS .. 61 zero. */
 enum {
@@ -244,6 +295,10 @@ int qt_proto_enc_model_state(const qt_proto_model_state_t *r, uint8_t *out);
 int qt_proto_dec_model_state(const uint8_t *in, size_t len, qt_proto_model_state_t *r);
 int qt_proto_enc_record(const qt_proto_record_t *r, uint8_t *out);
 int qt_proto_dec_record(const uint8_t *in, size_t len, qt_proto_record_t *r);
+int qt_proto_enc_log_req(const qt_proto_log_req_t *r, uint8_t *out);
+int qt_proto_dec_log_req(const uint8_t *in, size_t len, qt_proto_log_req_t *r);
+int qt_proto_enc_log(const qt_proto_log_t *r, uint8_t *out);
+int qt_proto_dec_log(const uint8_t *in, size_t len, qt_proto_log_t *r);
 int qt_proto_enc_status(const qt_proto_status_t *r, uint8_t *out);
 int qt_proto_dec_status(const uint8_t *in, size_t len, qt_proto_status_t *r);
 int qt_proto_enc_calib(const qt_proto_calib_t *r, uint8_t *out);

@@ -45,6 +45,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     ROUND(qt_proto_dec_model_state, qt_proto_enc_model_state, qt_proto_model_state_t);
     ROUND(qt_proto_dec_status, qt_proto_enc_status, qt_proto_status_t);
     ROUND(qt_proto_dec_calib, qt_proto_enc_calib, qt_proto_calib_t);
+    ROUND(qt_proto_dec_log_req, qt_proto_enc_log_req, qt_proto_log_req_t);
+    ROUND(qt_proto_dec_log, qt_proto_enc_log, qt_proto_log_t);
     if (qt_proto_dec_boot(data, size) == QT_OK) accepted++;
     uint8_t frame[QT_PROTO_REPORT_LEN * 2];
     (void)qt_frame_cobs_dec(data, size, frame, sizeof frame);
@@ -73,7 +75,7 @@ static uint32_t rnd(void)
 int main(int argc, char **argv)
 {
     long iters = argc > 1 ? atol(argv[1]) : 200000;
-    uint8_t seeds[11][QT_PROTO_REPORT_LEN];
+    uint8_t seeds[15][QT_PROTO_REPORT_LEN];
     qt_proto_samples_t s = {2, 7, 1000, 0, {{0, {16384, 0, 0, 0}, 64, 3}, {1000, {0, 16384, 0, 0}, -64, 2}}};
     qt_proto_enc_samples(&s, seeds[0]);
     qt_proto_raw_t raw = {1, 1, 5, {{0, {1, 2, 3}, {4, 5, 6}, {7, 8, 9}}}};
@@ -82,7 +84,7 @@ int main(int argc, char **argv)
     memset(&info, 0, sizeof info);
     strcpy(info.board, "b"), info.rate_hz = 100;
     qt_proto_enc_info(&info, seeds[2]);
-    qt_proto_config_t c = {100, 1, 1, QT_PROTO_MOUNT_IDENTITY};
+    qt_proto_config_t c = {100, 1, 1, QT_PROTO_MOUNT_IDENTITY, 0};
     qt_proto_enc_config(&c, seeds[3]);
     qt_proto_tare_t t = {1, {1 << 30, 0, 0, 0}};
     qt_proto_enc_tare(&t, seeds[4]);
@@ -100,20 +102,30 @@ int main(int argc, char **argv)
     qt_proto_calib_t cal = {QT_PROTO_CALIB_VERSION, 7, {10, -20, 30}, {100, 0, -50}, {200, -300, 0}, {1000, 0, 0},
                             {8192, 0, 0, 0, 8192, 0, 0, 0, 8192}, 0};
     qt_proto_enc_calib(&cal, seeds[10]);
+    qt_proto_log_req_t lq = {QT_PROTO_LOG_READ, 1, 77, 0, 0};
+    qt_proto_enc_log_req(&lq, seeds[11]);
+    qt_proto_log_t lg;
+    memset(&lg, 0, sizeof lg);
+    lg.view = QT_PROTO_LOGV_INFO, lg.nblocks = 4096, lg.used = 40, lg.samples = 600, lg.oldest = 3, lg.next = 43;
+    qt_proto_enc_log(&lg, seeds[12]);
+    lg.view = QT_PROTO_LOGV_BLOCK, lg.part = 4, lg.data[0] = 0x51;
+    qt_proto_enc_log(&lg, seeds[13]);
+    lg.view = QT_PROTO_LOGV_HEADERS, lg.n = 2;
+    qt_proto_enc_log(&lg, seeds[14]);
     static uint8_t buf[4096];
     long base = 0;
-    for (int k = 0; k < 11; k++) LLVMFuzzerTestOneInput(seeds[k], QT_PROTO_REPORT_LEN);
+    for (int k = 0; k < 15; k++) LLVMFuzzerTestOneInput(seeds[k], QT_PROTO_REPORT_LEN);
     base = accepted;
-    if (base < 10) fail("valid seeds were not accepted");
+    if (base < 14) fail("valid seeds were not accepted");
     for (long it = 0; it < iters; it++) {
         size_t n = QT_PROTO_REPORT_LEN;
-        memcpy(buf, seeds[rnd() % 11], n);
+        memcpy(buf, seeds[rnd() % 15], n);
         int edits = 1 + (int)(rnd() % 3);
         for (int e = 0; e < edits && n > 0; e++) {
             switch (rnd() % 4) {
             case 0: buf[rnd() % n] ^= (uint8_t)(1 + rnd() % 255); break;
             case 1: n = rnd() % (QT_PROTO_REPORT_LEN + 8); break;
-            case 2: memcpy(buf + rnd() % 32, seeds[rnd() % 10] + rnd() % 32, rnd() % 32); break;
+            case 2: memcpy(buf + rnd() % 32, seeds[rnd() % 15] + rnd() % 32, rnd() % 32); break;
             default: buf[rnd() % n] = 0; break;
             }
         }

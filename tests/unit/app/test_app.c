@@ -111,7 +111,7 @@ int main(void)
 
     /* settings and calibration survive a restart (the same store, a new program) */
     uint8_t rep[QT_PROTO_REPORT_LEN];
-    qt_proto_config_t cf = {200, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT | QT_PROTO_STREAM_RAW, {0, -1, 0, 1, 0, 0, 0, 0, 1}};
+    qt_proto_config_t cf = {200, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT | QT_PROTO_STREAM_RAW, {0, -1, 0, 1, 0, 0, 0, 0, 1}, 0};
     qt_proto_enc_config(&cf, rep);
     CHECK(app_set_feature(&a, rep, sizeof rep) == 0, "CONFIG set");
     qt_proto_calib_t cal = {QT_PROTO_CALIB_VERSION, QT_PROTO_CAL_GYRO | QT_PROTO_CAL_ACC, {100, -200, 300}, {50, 0, -50},
@@ -119,7 +119,7 @@ int main(void)
     qt_proto_enc_calib(&cal, rep);
     CHECK(app_set_feature(&a, rep, sizeof rep) == 0, "CALIB set");
     static app_t b;
-    const qt_proto_config_t defaults = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY};
+    const qt_proto_config_t defaults = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0};
     app_init(&b, &defaults);
     CHECK(b.cfg.rate_hz == 200 && b.cfg.mode == QT_PROTO_MODE_6D && b.cfg.mount[1] == -1 && b.cfg.mount[3] == 1,
           "the stored settings win over the board's defaults: %u Hz mode %u", b.cfg.rate_hz, b.cfg.mode);
@@ -185,6 +185,103 @@ int main(void)
     }
     CHECK(sessions == 1 && logged == 500 && same == 500, "the log = the stream: %d sessions, %d logged, %d the same", sessions,
           logged, same);
+
+    /* reading the log back over LOG (0x28): the summary, the blocks in parts, the headers */
+    qt_proto_log_req_t lq = {QT_PROTO_LOG_INFO, 0, 0, 0, 0};
+    qt_proto_log_t li, lp;
+    qt_proto_enc_log_req(&lq, rep);
+    CHECK(app_set_feature(&r, rep, sizeof rep) == 0 && app_get_feature(&r, QT_PROTO_ID_LOG, rep) == 64 &&
+              qt_proto_dec_log(rep, 64, &li) == 0 && li.view == QT_PROTO_LOGV_INFO,
+          "LOG INFO answered");
+    uint32_t nblk = fl->nsectors * fl->sector_size / QT_LOG_BLOCK;
+    CHECK(li.flags == QT_PROTO_LOGF_PRESENT && li.nblocks == nblk && li.used == 31 && li.samples == 500 && li.oldest == 0 &&
+              li.next == 31 && li.newest_seq == 31 && li.first_session == 1 && li.last_session == 1 && !li.last_error,
+          "LOG INFO: %u blocks, %u used, %u samples, oldest %u next %u newest seq %u sessions %u..%u", li.nblocks, li.used,
+          li.samples, li.oldest, li.next, li.newest_seq, li.first_session, li.last_session);
+    lq.op = QT_PROTO_LOG_READ, lq.index = nblk - 1, lq.what = 0; /* from the last block: the ring wraps to 0 */
+    qt_proto_enc_log_req(&lq, rep);
+    CHECK(app_set_feature(&r, rep, sizeof rep) == 0, "LOG READ from the last block");
+    int parts_ok = 1;
+    for (uint32_t bi = 0; bi < 3; bi++) {
+        uint8_t want[QT_LOG_BLOCK], got[QT_LOG_BLOCK];
+        uint32_t idx = (nblk - 1 + bi) % nblk;
+        fl->read(fl->ctx, idx * QT_LOG_BLOCK, want, sizeof want);
+        for (int part = 0; part < QT_PROTO_LOG_PARTS; part++) {
+            parts_ok &= app_get_feature(&r, QT_PROTO_ID_LOG, rep) == 64 && qt_proto_dec_log(rep, 64, &lp) == 0 &&
+                        lp.view == QT_PROTO_LOGV_BLOCK && lp.index == idx && lp.part == part;
+            int pn = part == QT_PROTO_LOG_PARTS - 1 ? QT_LOG_BLOCK - 4 * QT_PROTO_LOG_PART : QT_PROTO_LOG_PART;
+            memcpy(got + QT_PROTO_LOG_PART * part, lp.data, (size_t)pn);
+        }
+        parts_ok &= !memcmp(want, got, sizeof want);
+    }
+    CHECK(parts_ok, "LOG blocks in 5 parts = the flash's bytes, index and part in order, the ring wrapping");
+    lq.index = 30, lq.what = 1;
+    qt_proto_enc_log_req(&lq, rep);
+    int hdr_ok = app_set_feature(&r, rep, sizeof rep) == 0 && app_get_feature(&r, QT_PROTO_ID_LOG, rep) == 64 &&
+                 qt_proto_dec_log(rep, 64, &lp) == 0 && lp.view == QT_PROTO_LOGV_HEADERS && lp.index == 30 && lp.n == 2;
+    uint8_t b30[QT_LOG_BLOCK];
+    fl->read(fl->ctx, 30 * QT_LOG_BLOCK, b30, sizeof b30);
+    CHECK(hdr_ok && lp.data[0] == 0 && !memcmp(lp.data + 1, b30, QT_PROTO_LOG_HDR) && lp.data[21] == 1,
+          "LOG headers: block 30 valid with its header, block 31 erased");
+    lq.index = nblk;
+    qt_proto_enc_log_req(&lq, rep);
+    int e = app_set_feature(&r, rep, sizeof rep);
+    app_get_feature(&r, QT_PROTO_ID_LOG, rep), qt_proto_dec_log(rep, 64, &lp);
+    CHECK(e == QT_E_LOG_RANGE && lp.view == QT_PROTO_LOGV_HEADERS && lp.index == 32,
+          "a block index past the end refused (%d), the reading as it was", e);
+    lq.op = QT_PROTO_LOG_INFO;
+    qt_proto_enc_log_req(&lq, rep);
+    app_set_feature(&r, rep, sizeof rep), app_get_feature(&r, QT_PROTO_ID_LOG, rep), qt_proto_dec_log(rep, 64, &lp);
+    CHECK(lp.last_error == QT_E_LOG_RANGE, "the summary names the refusal (%d)", lp.last_error);
+
+    /* erase: refused while recording and when the log moved on since the host's summary */
+    lq.op = QT_PROTO_LOG_ERASE, lq.newest_seq = li.newest_seq, lq.used = li.used;
+    rc.op = QT_PROTO_REC_START;
+    qt_proto_enc_record(&rc, rep), app_set_feature(&r, rep, sizeof rep);
+    qt_proto_enc_log_req(&lq, rep);
+    CHECK(app_set_feature(&r, rep, sizeof rep) == QT_E_LOG_BUSY && r.log.used == 32, "ERASE while recording refused");
+    rc.op = QT_PROTO_REC_STOP;
+    qt_proto_enc_record(&rc, rep), app_set_feature(&r, rep, sizeof rep);
+    qt_proto_enc_log_req(&lq, rep);
+    CHECK(app_set_feature(&r, rep, sizeof rep) == QT_E_LOG_STALE && r.log.used == 32,
+          "ERASE after a new session the host has not read refused: %u blocks kept", r.log.used);
+    lq.newest_seq = qt_log_newest_seq(&r.log), lq.used = r.log.used;
+    qt_proto_enc_log_req(&lq, rep);
+    int blank_all = 1;
+    CHECK(app_set_feature(&r, rep, sizeof rep) == 0 && r.log.used == 0 && r.log.samples == 0, "ERASE of what was read");
+    for (uint32_t i = 0; i < fl->nsectors * fl->sector_size && blank_all; i++) {
+        uint8_t byte;
+        fl->read(fl->ctx, i, &byte, 1);
+        blank_all = byte == 0xFF;
+    }
+    CHECK(blank_all, "the flash erased");
+
+    /* the button: a long press starts recording (a session marker), the next one stops it */
+    app_button(&r, 1, 5000000u);
+    app_button(&r, 1, 6999000u);
+    CHECK(!r.recording, "not yet at 1.999 s");
+    app_button(&r, 1, 7000000u);
+    app_button(&r, 0, 7500000u);
+    qt_proto_tare_t tq;
+    app_get_feature(&r, QT_PROTO_ID_TARE, rep), qt_proto_dec_tare(rep, 64, &tq);
+    CHECK(r.recording && r.log.used == 1 && !r.tared, "held 2 s: recording (a marker written), no tare at its release");
+    app_button(&r, 1, 8000000u), app_button(&r, 0, 8100000u);
+    CHECK(r.recording && r.tared, "a short press still tares while recording");
+    app_button(&r, 1, 9000000u), app_button(&r, 1, 11000000u), app_button(&r, 0, 11000100u);
+    CHECK(!r.recording, "held 2 s again: stopped");
+
+    /* settings: recording at power-up, and wrap when full */
+    qt_proto_config_t pc = r.cfg;
+    pc.log = QT_PROTO_LOG_POWERUP | QT_PROTO_LOG_WRAP;
+    qt_proto_enc_config(&pc, rep);
+    CHECK(app_set_feature(&r, rep, sizeof rep) == 0 && r.log.wrap, "CONFIG log: wrap");
+    static app_t pu;
+    app_init(&pu, NULL);
+    CHECK(pu.recording && pu.log.wrap && pu.log.session == 4 && pu.log.used == 2,
+          "stored power-up setting: recording from app_init (session 4: after the 1st, the erase test's and the button's), session %u", pu.log.session);
+    pc.log = 0x04;
+    qt_proto_enc_config(&pc, rep);
+    CHECK(app_set_feature(&pu, rep, sizeof rep) != 0, "an unknown log setting bit refused");
     hal_fake.send = NULL;
     return check_report("test_app");
 }

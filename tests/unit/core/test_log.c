@@ -83,6 +83,20 @@ static qt_log_sample_t gen(uint32_t k)
     return s;
 }
 
+/* the index of the valid block with the lowest sequence among nb, found by reading them all
+ * (the reader's starting point, which the writer keeps as l.oldest) */
+static uint32_t oldest_of(uint32_t nb, uint32_t dflt)
+{
+    uint32_t best = dflt, bs = 0;
+    int have = 0;
+    for (uint32_t i = 0; i < nb; i++) {
+        qt_log_block_t h;
+        if (qt_log_block_check(flash + i * QT_LOG_BLOCK, &h)) continue;
+        if (!have || h.seq < bs) best = i, bs = h.seq, have = 1;
+    }
+    return best;
+}
+
 static const qt_log_flash_t FL = {NULL, SECTOR, NSECT, fl_read, fl_program, fl_erase};
 
 /* every valid block of the flash, in sequence order, checked against the generator: the
@@ -198,6 +212,8 @@ int main(void)
         int s2;
         CHECK(verify(1, 0, &m2, &s2) == written, "trial %d: the first session still intact", trial);
         CHECK(verify(2, 200000, &m2, &s2) == 1000 && s2 == 2, "trial %d: the second session's 1000 samples", trial);
+        CHECK(l2.oldest == oldest_of(l2.nblocks, l2.next), "trial %d: the oldest block %u (the flash's: %u)", trial, l2.oldest,
+              oldest_of(l2.nblocks, l2.next));
     }
 
     /* full: stop mode refuses and counts, never overwrites; wrap mode drops the oldest sector */
@@ -217,10 +233,13 @@ int main(void)
           l.refused);
     CHECK(qt_log_block_check(flash, &(qt_log_block_t){0}) == 0 && qt_le_get32(flash + 4) == 1, "the first block kept");
     CHECK(qt_log_open(&l, &SMALL, 1) == 0, "reopened in wrap mode");
+    int oldest_ok = 1;
     for (k = 0; k < 17 * 20; k++) {
         qt_log_sample_t s = gen(100000 + k);
         CHECK(qt_log_append(&l, &s) == 0, "wrap append %u", k);
+        oldest_ok &= l.oldest == oldest_of(64, l.next);
     }
+    CHECK(oldest_ok, "wrap: the oldest block followed sector by sector as the ring turns");
     {
         uint32_t lo = 0xFFFFFFFFu, hi = 0, valid = 0;
         for (uint32_t i = 0; i < 64; i++) {
@@ -229,6 +248,25 @@ int main(void)
             valid++, lo = h.seq < lo ? h.seq : lo, hi = h.seq > hi ? h.seq : hi;
         }
         CHECK(hi == 84 && valid == hi - lo + 1 && valid >= 48, "wrap: the newest blocks, contiguous: %u..%u (%u)", lo, hi, valid);
+    }
+
+    /* erase: every block gone, the sequence goes on, the log writes from an erased sector */
+    {
+        uint32_t seq0 = l.seq;
+        CHECK(qt_log_erase(&l) == 0 && l.used == 0 && l.samples == 0 && l.oldest == l.next && l.next % 16 == 0,
+              "erase: empty, next %u at a sector start", l.next);
+        int blank = 1;
+        for (uint32_t i = 0; i < 64 * QT_LOG_BLOCK; i++) blank &= flash[i] == 0xFF;
+        CHECK(blank, "erase: the flash blank");
+        for (k = 0; k < 40; k++) {
+            qt_log_sample_t s = gen(300000 + k);
+            (void)qt_log_append(&l, &s);
+        }
+        CHECK(qt_log_flush(&l) == 0 && l.used == 3 && l.samples == 40 && qt_log_newest_seq(&l) == seq0 + 2,
+              "after the erase: 3 blocks, 40 samples, sequence %u on", qt_log_newest_seq(&l));
+        qt_log_t l3;
+        CHECK(qt_log_open(&l3, &SMALL, 1) == 0 && l3.used == 3 && l3.samples == 40 && l3.oldest == oldest_of(64, 0),
+              "after the erase: reopens with them, oldest %u", l3.oldest);
     }
 
     /* bad blocks: any flipped bit is a CRC error; well-formed CRC over bad fields is refused */

@@ -58,6 +58,8 @@ DEC(qt_proto_dec_model_state, qt_proto_model_state_t)
 DEC(qt_proto_dec_record, qt_proto_record_t)
 DEC(qt_proto_dec_status, qt_proto_status_t)
 DEC(qt_proto_dec_calib, qt_proto_calib_t)
+DEC(qt_proto_dec_log_req, qt_proto_log_req_t)
+DEC(qt_proto_dec_log, qt_proto_log_t)
 static int boot_v(const uint8_t *b, size_t n, void *r) { (void)r; return qt_proto_dec_boot(b, n); }
 
 static void test_samples(void)
@@ -107,6 +109,8 @@ static void test_features(void)
         qt_proto_record_t rec;
         qt_proto_status_t st;
         qt_proto_calib_t cal;
+        qt_proto_log_t log;
+        qt_proto_log_req_t lreq;
     } u;
 
     qt_proto_raw_t raw = {2, 77, 123456, {{0, {1, -2, 3}, {4, 5, -6}, {7, 8, 9}}, {500, {-1, 2, -3}, {-4, -5, 6}, {-7, -8, -9}}}};
@@ -130,11 +134,11 @@ static void test_features(void)
     reseal(b);
     CHECK(qt_proto_dec_info(b, 64, &u.info) == QT_E_FIELD, "non-printable name");
 
-    qt_proto_config_t cfg = {1000, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY};
+    qt_proto_config_t cfg = {1000, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0};
     qt_proto_enc_config(&cfg, b);
     CHECK(qt_proto_dec_config(b, 64, &u.cfg) == 0 && !memcmp(&u.cfg, &cfg, sizeof cfg), "config round trip");
     flips(b, qt_proto_dec_config_v, &u, "config");
-    qt_proto_config_t bad = {0, 0, 0, QT_PROTO_MOUNT_IDENTITY};
+    qt_proto_config_t bad = {0, 0, 0, QT_PROTO_MOUNT_IDENTITY, 0};
     qt_proto_enc_config(&bad, b);
     CHECK(qt_proto_dec_config(b, 64, &u.cfg) == QT_E_FIELD, "rate 0 refused");
     bad.rate_hz = QT_PROTO_MAX_RATE_HZ + 1;
@@ -156,7 +160,7 @@ static void test_features(void)
                 int v = sg >> i & 1 ? -1 : 1;
                 m[3 * i + perms[pi][i]] = (int8_t)v, sign *= v;
             }
-            qt_proto_config_t mc = {100, 1, 1, QT_PROTO_MOUNT_IDENTITY};
+            qt_proto_config_t mc = {100, 1, 1, QT_PROTO_MOUNT_IDENTITY, 0};
             memcpy(mc.mount, m, 9);
             qt_proto_enc_config(&mc, b);
             int ok = qt_proto_dec_config(b, 64, &u.cfg) == 0;
@@ -165,7 +169,7 @@ static void test_features(void)
         }
     CHECK(rotations == 24, "24 axis rotations accepted (%d)", rotations);
     {
-        qt_proto_config_t mc = {100, 1, 1, {1, 0, 0, 0, 1, 0, 0, 0, 0}};
+        qt_proto_config_t mc = {100, 1, 1, {1, 0, 0, 0, 1, 0, 0, 0, 0}, 0};
         qt_proto_enc_config(&mc, b);
         CHECK(qt_proto_dec_config(b, 64, &u.cfg) == QT_E_FIELD, "a mount with a zero row refused");
         int8_t two[9] = {2, 0, 0, 0, 1, 0, 0, 0, 1}, both[9] = {1, 1, 0, 0, 1, 0, 0, 0, 1};
@@ -253,6 +257,38 @@ static void test_features(void)
     CHECK(qt_proto_dec_record(b, 64, &u.rec) == 0 && u.rec.stored == 500 && u.rec.capacity == 4096, "record round trip");
     flips(b, qt_proto_dec_record_v, &u, "record");
 
+    /* LOG: the requests and the three views; a block's 256 bytes travel in 5 parts */
+    qt_proto_log_req_t lq = {QT_PROTO_LOG_READ, 1, 123456, 0, 0}, lqd;
+    qt_proto_enc_log_req(&lq, b);
+    CHECK(qt_proto_dec_log_req(b, 64, &lqd) == 0 && lqd.op == 2 && lqd.what == 1 && lqd.index == 123456, "log READ round trip");
+    flips(b, qt_proto_dec_log_req_v, &u, "log request");
+    lq = (qt_proto_log_req_t){QT_PROTO_LOG_ERASE, 0, 0, 0xDEADBEEFu, 4242};
+    qt_proto_enc_log_req(&lq, b);
+    CHECK(qt_proto_dec_log_req(b, 64, &lqd) == 0 && lqd.newest_seq == 0xDEADBEEFu && lqd.used == 4242, "log ERASE round trip");
+    b[1] = 4, reseal(b);
+    CHECK(qt_proto_dec_log_req(b, 64, &lqd) == QT_E_FIELD, "an unknown log op refused");
+    qt_proto_log_t lg, lgd;
+    memset(&lg, 0, sizeof lg);
+    lg.view = QT_PROTO_LOGV_INFO, lg.nblocks = 65536, lg.used = 1000, lg.samples = 16000, lg.oldest = 65000, lg.next = 464;
+    lg.newest_seq = 77777, lg.first_session = 3, lg.last_session = 9, lg.refused = 5, lg.errors = 1, lg.flags = 7;
+    lg.last_error = QT_E_LOG_STALE;
+    qt_proto_enc_log(&lg, b);
+    CHECK(qt_proto_dec_log(b, 64, &lgd) == 0 && lgd.nblocks == 65536 && lgd.used == 1000 && lgd.samples == 16000 &&
+              lgd.oldest == 65000 && lgd.next == 464 && lgd.newest_seq == 77777 && lgd.first_session == 3 &&
+              lgd.last_session == 9 && lgd.refused == 5 && lgd.errors == 1 && lgd.flags == 7 && lgd.last_error == QT_E_LOG_STALE,
+          "log INFO round trip");
+    flips(b, qt_proto_dec_log_v, &u, "log info");
+    lg.samples = 1000 * 17 + 1, qt_proto_enc_log(&lg, b);
+    CHECK(qt_proto_dec_log(b, 64, &lgd) == QT_E_FIELD, "more samples than the blocks can hold refused");
+    memset(&lg, 0, sizeof lg);
+    lg.view = QT_PROTO_LOGV_BLOCK, lg.index = 9, lg.part = 4;
+    for (int i = 0; i < 48; i++) lg.data[i] = (uint8_t)(i + 1);
+    qt_proto_enc_log(&lg, b);
+    CHECK(qt_proto_dec_log(b, 64, &lgd) == 0 && lgd.part == 4 && lgd.data[47] == 48 && b[7 + 48] == 0, "log block's last part: 48 bytes");
+    b[7 + 48] = 1, reseal(b);
+    CHECK(qt_proto_dec_log(b, 64, &lgd) == QT_E_FIELD, "a byte past the block's end refused");
+    lg.part = 5;
+    CHECK(qt_proto_enc_log(&lg, b) == QT_E_FIELD, "part 5 is not encoded");
     qt_proto_status_t st;
     for (int k = 0; k < QT_PROTO_NSTATUS; k++) st.c[k] = rnd();
     qt_proto_enc_status(&st, b);
