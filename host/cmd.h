@@ -26,6 +26,7 @@ int cmd_stream(int argc, char **argv);
 int cmd_record(int argc, char **argv);
 int cmd_tare(int argc, char **argv);
 int cmd_upload(int argc, char **argv);
+int cmd_download(int argc, char **argv);
 int cmd_sim_device(int argc, char **argv);
 int cmd_frame(int argc, char **argv);
 

@@ -33,7 +33,7 @@ static const char stream_help[] =
     "\n" HOST_DEVICE_HELP;
 
 static const char record_help[] =
-    "usage: qtrack record -o POSES.csv [-d DEVICE] [--raw] [--duration S]\n"
+    "usage: qtrack record -o POSES.csv [-d DEVICE] [--raw] [--duration S] [--log LOG.csv]\n"
     "\n"
     "Streams like qtrack stream with the device recording (RECORD start, stop at the end) and\n"
     "writes the training poses for `qtrack learn`: t,qw,qx,qy,qz, one row a sample (samples\n"
@@ -42,6 +42,8 @@ static const char record_help[] =
     "                 (as qtrack sim writes them)\n"
     "  --duration S   stop after S seconds of device time from the first sample\n"
     "  --stall S      end with an error when no report comes for S seconds (default 10)\n"
+    "  --log LOG.csv  the stream's log as well, in qtrack stream's columns (what the device's own\n"
+    "                 sample log holds of the session: qtrack download)\n"
     "\n" HOST_DEVICE_HELP;
 
 /* record: the poses for learn */
@@ -65,7 +67,7 @@ static int set_record(host_link_t *l, uint8_t op)
 }
 
 typedef struct {
-    const char *dev, *out;
+    const char *dev, *out, *log; /* log: record's stream log */
     double duration; /* s of device time, 0: until Ctrl-C */
     double stall;    /* s without a report that end the stream, 0: automatic */
     int rec, raw;
@@ -84,8 +86,9 @@ static int stream_run(const stream_opts_t *so)
     int rc = 0;
     uint8_t rep[QT_PROTO_REPORT_LEN];
     int rec = so->rec;
-    host_out_t o = {0};
-    if (out && host_out_open(&o, out)) {
+    host_out_t o = {0}, lo = {0};
+    if ((out && host_out_open(&o, out)) || (so->log && host_out_open(&lo, so->log))) {
+        if (out && o.f) host_out_abort(&o);
         host_link_close(l);
         return 1;
     }
@@ -94,6 +97,7 @@ static int stream_run(const stream_opts_t *so)
         if (set_record(l, QT_PROTO_REC_START)) {
             fprintf(stderr, "qtrack record: %s\n", host_link_error(l));
             host_out_abort(&o);
+            if (so->log) host_out_abort(&lo);
             host_link_close(l);
             return 1;
         }
@@ -103,6 +107,7 @@ static int stream_run(const stream_opts_t *so)
         fprintf(stderr, "qtrack %s: %s does not answer (%s): is it a qtrack device?\n", cmd,
                 dev ? dev : "the USB device", host_link_error(l));
         if (out) host_out_abort(&o);
+        if (so->log) host_out_abort(&lo);
         host_link_close(l);
         return 1;
     }
@@ -111,11 +116,12 @@ static int stream_run(const stream_opts_t *so)
     uint8_t old_stream = QT_PROTO_STREAM_ORIENT;
     if (so->raw && host_stream_bits(l, cmd, QT_PROTO_STREAM_ORIENT | QT_PROTO_STREAM_RAW, &old_stream)) {
         if (out) host_out_abort(&o);
+        if (so->log) host_out_abort(&lo);
         host_link_close(l);
         return 1;
     }
     host_stream_t s;
-    host_stream_init(&s, out && !rec ? o.f : NULL, so->raw);
+    host_stream_init(&s, out && !rec ? o.f : so->log ? lo.f : NULL, so->raw);
     /* a device that stops sending while its port stays open: a stall, reported, not a hang
      * (a report carries up to 4 samples, so at a low rate reports come seldom) */
     double stall = so->stall > 0 ? so->stall : fmax(10, in.rate_hz ? 32.0 / in.rate_hz : 0);
@@ -157,17 +163,18 @@ static int stream_run(const stream_opts_t *so)
         rc = 1;
     }
     if (out && host_out_commit(&o)) rc = 1;
+    if (so->log && host_out_commit(&lo)) rc = 1;
     host_link_close(l);
     return rc;
 }
 
 static int stream_cmd(int argc, char **argv, int rec)
 {
-    stream_opts_t o = {NULL, NULL, 0, 0, rec, 0};
+    stream_opts_t o = {NULL, NULL, NULL, 0, 0, rec, 0};
     const host_opt_t opts[] = {HOST_STR("--device", "-d", &o.dev), HOST_STR("--output", "-o", &o.out),
                                HOST_FLAG("--raw", NULL, &o.raw),
                                HOST_NUM_GT("--duration", &o.duration, 0, 1e9), HOST_NUM_GT("--stall", &o.stall, 0, 1e6),
-                               HOST_OPT_END};
+                               HOST_STR("--log", NULL, &o.log), HOST_OPT_END};
     host_cmd_t c = {.cmd = rec ? "record" : "stream", .help = rec ? record_help : stream_help, .opts = opts};
     int prc = host_opt_parse(&c, argc, argv);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
@@ -175,7 +182,13 @@ static int stream_cmd(int argc, char **argv, int rec)
         fprintf(stderr, "qtrack record: where to? (-o POSES.csv)\n");
         return 2;
     }
-    if (host_out_check(o.out, NULL, 0, rec ? "qtrack record" : "qtrack stream")) return 2;
+    if (o.log && !rec) {
+        fprintf(stderr, "qtrack stream: --log is record's (qtrack stream -o LOG.csv writes the log)\n");
+        return 2;
+    }
+    if (host_out_check(o.out, NULL, 0, rec ? "qtrack record" : "qtrack stream") ||
+        (o.log && host_out_check(o.log, NULL, 0, "qtrack record")))
+        return 2;
     return stream_run(&o);
 }
 

@@ -34,6 +34,7 @@ static const cmd_entry_t commands[] = {
     {"tare", cmd_tare, "make the current pose the device's reference"},
     {"config", cmd_config, "a device's rate, fusion mode, mount matrix and calibration"},
     {"record", cmd_record, "record training poses from a device for learn (t,qw,qx,qy,qz)"},
+    {"download", cmd_download, "read back the sample log the device recorded on its own (sessions, CSV)"},
     {"upload", cmd_upload, "upload a joint-limit model to a device (CRC read back)"},
     {"frame", cmd_frame, "quaternion frames along a curve: Frenet, parallel transport, minimal twist"},
     {"plot", cmd_plot, "the quaternion pictures of a log (unit ball, q0-qx-qz view, time series)"},

@@ -26,16 +26,32 @@ void host_stream_init(host_stream_t *s, FILE *log, int raw)
     if (log) fprintf(log, "t,seq,%sqw,qx,qy,qz,inside,margin_deg,flags\n", raw ? "gx,gy,gz,ax,ay,az,mx,my,mz," : "");
 }
 
+void host_stream_row(FILE *f, const host_sample_t *hs, long session)
+{
+    fprintf(f, "%.6f,%u,", hs->t, hs->seq);
+    if (hs->has_raw)
+        fprintf(f, "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,", hs->g[0], hs->g[1], hs->g[2], hs->a[0], hs->a[1],
+                hs->a[2], hs->m[0], hs->m[1], hs->m[2]);
+    fprintf(f, "%.5f,%.5f,%.5f,%.5f,%d,%.3f,%u", hs->q[0], hs->q[1], hs->q[2], hs->q[3], hs->model ? hs->inside : -1,
+            hs->margin, hs->flags);
+    if (session >= 0) fprintf(f, ",%ld", session);
+    fputc('\n', f);
+}
+
+void host_sample_set(host_sample_t *hs, double t, uint16_t seq, const int16_t q[4], int16_t margin, uint8_t flags)
+{
+    memset(hs, 0, sizeof *hs); /* no raw half (has_raw 0) until a join adds it */
+    hs->t = t, hs->seq = seq;
+    for (int i = 0; i < 4; i++) hs->q[i] = q[i] / 16384.0;
+    hs->inside = flags & QT_PROTO_F_INSIDE ? 1 : 0;
+    hs->model = flags & QT_PROTO_F_MODEL ? 1 : 0;
+    hs->margin = margin / 64.0;
+    hs->flags = flags;
+}
+
 static void emit(host_stream_t *s, const host_sample_t *hs, host_sample_cb cb, void *ctx)
 {
-    if (s->log) {
-        fprintf(s->log, "%.6f,%u,", hs->t, hs->seq);
-        if (hs->has_raw)
-            fprintf(s->log, "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,", hs->g[0], hs->g[1], hs->g[2], hs->a[0],
-                    hs->a[1], hs->a[2], hs->m[0], hs->m[1], hs->m[2]);
-        fprintf(s->log, "%.5f,%.5f,%.5f,%.5f,%d,%.3f,%u\n", hs->q[0], hs->q[1], hs->q[2], hs->q[3],
-                hs->model ? hs->inside : -1, hs->margin, hs->flags);
-    }
+    if (s->log) host_stream_row(s->log, hs, -1);
     if (cb) cb(ctx, hs);
 }
 
@@ -93,14 +109,8 @@ int host_stream_report(host_stream_t *s, const uint8_t *rep, host_sample_cb cb, 
         if (s->n && t_us < s->last_t_us) s->t_wraps++;
         s->last_t_us = t_us;
         host_sample_t hs;
-        memset(&hs, 0, sizeof hs); /* no raw half (has_raw 0) until a join adds it */
-        hs.t = ((double)s->t_wraps * 4294967296.0 + t_us) * 1e-6;
-        hs.seq = seq;
-        for (int i = 0; i < 4; i++) hs.q[i] = r.s[k].q[i] / 16384.0;
-        hs.inside = r.s[k].flags & QT_PROTO_F_INSIDE ? 1 : 0;
-        hs.model = r.s[k].flags & QT_PROTO_F_MODEL ? 1 : 0;
-        hs.margin = r.s[k].margin / 64.0;
-        hs.flags = r.s[k].flags;
+        host_sample_set(&hs, ((double)s->t_wraps * 4294967296.0 + t_us) * 1e-6, seq, r.s[k].q, r.s[k].margin,
+                        r.s[k].flags);
         hs.status = r.status;
         if (!s->n) s->t_first = hs.t;
         s->n++;

@@ -53,6 +53,10 @@ double host_mono_s(void);
 
 typedef void (*host_sample_cb)(void *ctx, const host_sample_t *s);
 
+/* One log row (the columns host_stream_init names), with a last column session when >= 0. */
+void host_stream_row(FILE *f, const host_sample_t *hs, long session);
+/* A sample from the numbers a report or the device's log carries (Q1.14, 1/64 degree). */
+void host_sample_set(host_sample_t *hs, double t, uint16_t seq, const int16_t q[4], int16_t margin, uint8_t flags);
 /* Writes the log header: t,seq,qw,qx,qy,qz,inside,margin_deg,flags, and with raw the sensor
  * columns gx..mz after seq. */
 void host_stream_init(host_stream_t *s, FILE *log, int raw);

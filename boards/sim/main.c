@@ -32,6 +32,7 @@
 #include "sim_sensor.h"
 #include "opt.h"
 #include "poses.h"
+#include "ramlog.h"
 
 static struct {
     sim_scenario_t *sc;
@@ -173,15 +174,50 @@ static int host_frames(app_t *a, int block)
     return configured;
 }
 
+static double mono(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+/* waits w seconds until the next sample, answering the host meanwhile, as a board's USB or
+ * UART interrupt does: a download or an upload is not paced by the sample rate */
+static void wait_serving(app_t *a, double w)
+{
+    double end = mono() + w;
+    for (;;) {
+        double left = end - mono();
+        if (left <= 0) return;
+        struct pollfd p = {B.rfd, POLLIN, 0};
+        int ms = (int)(left * 1000.0); /* whole ms in poll, the rest asleep */
+        int r = in_eof || term_flag || ms < 1 ? 0 : poll(&p, 1, ms);
+        if (r > 0 && (p.revents & POLLIN) && !(p.revents & POLLHUP)) {
+            host_frames(a, 0);
+            continue;
+        }
+        if (r == 0 && ms >= 1) continue; /* the whole ms passed */
+        left = end - mono();
+        if (left > 0) { /* no tool on the line (hung up), or under a millisecond */
+            struct timespec d = {(time_t)left, (long)(fmod(left, 1.0) * 1e9)};
+            nanosleep(&d, NULL);
+        }
+        return;
+    }
+}
+
 static const char usage[] =
     "usage: qtrack-sim-board SCENARIO | replay FILE.csv [--rate HZ] [--duration S] [--seed N] [--noise PROFILE]\n"
     "                        [--start-paused] [--realtime | --speed X] [--nan-at S] [--gap-at S] [--sat-at S]\n"
     "                        [--imu-out FILE | --imu-in FILE] [--trace FILE] [--rest-start S]\n"
     "                        [--hard-iron x,y,z] [--soft-iron m11,...,m33] [--mode gyro|6d|9d]\n"
+    "                        [--log-image FILE]\n"
     "The firmware on the simulator; the link is stdin/stdout, COBS frames (docs/protocol.md).\n"
     "--start-paused waits for a CONFIG feature report (or the end of input) before sampling;\n"
     "--realtime paces the samples at their rate, --speed X at X times it;\n"
     "--hard-iron, --soft-iron put iron near its magnetometer (uT, as qtrack sim);\n"
+    "--log-image FILE keeps the board's flash (its 1 MiB sample log) in FILE across runs: read\n"
+    "   at power-up (a missing file is an erased flash), written back at power-off;\n"
     "--rest-start S lies still in the first pose for S seconds first (a board powered up on a table);\n"
     "--nan-at, --gap-at, --sat-at inject 50 ms of NaN readings, lost samples or saturation;\n"
     "--imu-out records the IMU samples (44-byte records, firmware/app/app.h), --imu-in replays\n"
@@ -191,6 +227,44 @@ static const char usage[] =
     "--listen PATH makes it a device that stays up: its link a pseudo-terminal, PATH a link to\n"
     "it (serial:PATH), real time unless --speed X, still in the last pose after the scenario,\n"
     "until SIGTERM (qtrack sim-device start/stop).\n";
+
+/* --log-image: the RAM flash of the sample log from a file and back */
+static int load_log(const char *path)
+{
+    uint32_t n;
+    uint8_t *m = hal_ramlog_mem(&n);
+    FILE *f = fopen(path, "rb");
+    if (!f) {
+        if (errno == ENOENT) return 0; /* a new board: erased flash */
+        fprintf(stderr, "qtrack-sim-board: --log-image %s: %s\n", path, strerror(errno));
+        return 1;
+    }
+    size_t got = fread(m, 1, n, f);
+    int more = fgetc(f) != EOF;
+    fclose(f);
+    if (got != n || more) {
+        fprintf(stderr, "qtrack-sim-board: --log-image %s: %zu bytes%s, not the board's %u\n", path, got,
+                more ? " or more" : "", n);
+        memset(m, 0xFF, n);
+        return 1;
+    }
+    return 0;
+}
+
+static int save_log(const char *path)
+{
+    uint32_t n;
+    const uint8_t *m = hal_ramlog_mem(&n);
+    char tmp[4096];
+    snprintf(tmp, sizeof tmp, "%s.tmp", path);
+    FILE *f = fopen(tmp, "wb");
+    if (!f || fwrite(m, 1, n, f) != n || fclose(f) || rename(tmp, path)) {
+        fprintf(stderr, "qtrack-sim-board: --log-image %s: %s\n", path, strerror(errno));
+        (void)unlink(tmp);
+        return 1;
+    }
+    return 0;
+}
 
 int main(int argc, char **argv)
 {
@@ -228,7 +302,7 @@ int main(int argc, char **argv)
     int nhard = 0, nsoft = 0;
     B.seed = 1, B.nan_at = B.gap_at = B.sat_at = -1;
     B.prof = sim_noise_find("icm42688");
-    const char *trace = NULL, *imu_in = NULL, *imu_out = NULL, *noise = NULL, *listen_path = NULL;
+    const char *trace = NULL, *imu_in = NULL, *imu_out = NULL, *noise = NULL, *listen_path = NULL, *log_image = NULL;
     int realtime = 0;
     const host_opt_t opts[] = {HOST_FLAG("--start-paused", NULL, &paused), HOST_FLAG("--realtime", NULL, &realtime),
                                HOST_NUM_GT("--speed", &speed, 0, 1e6), HOST_NUM("--rate", &rate, 1, QT_PROTO_MAX_RATE_HZ),
@@ -238,7 +312,8 @@ int main(int argc, char **argv)
                                HOST_STR("--imu-in", NULL, &imu_in), HOST_STR("--imu-out", NULL, &imu_out),
                                HOST_STR("--noise", NULL, &noise), HOST_STR("--listen", NULL, &listen_path),
                                HOST_NUM("--rest-start", &rest, 0, 1e6), HOST_LIST("--hard-iron", hard, 3, 3, &nhard),
-                               HOST_LIST("--soft-iron", soft, 9, 9, &nsoft), HOST_STR("--mode", NULL, &mode), HOST_OPT_END};
+                               HOST_LIST("--soft-iron", soft, 9, 9, &nsoft), HOST_STR("--mode", NULL, &mode),
+                               HOST_STR("--log-image", NULL, &log_image), HOST_OPT_END};
     host_cmd_t cmd = {.prog = "qtrack-sim-board", .help = usage, .opts = opts};
     int prc = host_opt_parse(&cmd, argc - 1, argv + 1);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
@@ -302,6 +377,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "qtrack-sim-board: --mode %s: gyro, 6d or 9d\n", mode);
         return 2;
     }
+    if (log_image && load_log(log_image)) return 2;
     const qt_proto_config_t c0 = {(uint16_t)rate, (uint8_t)md, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0};
     app_init(&app, &c0);
     /* a host that closes the link (SIGPIPE) or stops the board (SIGTERM) ends the run
@@ -328,8 +404,7 @@ int main(int argc, char **argv)
             if (B.t > el) {
                 double w = (B.t - el) / speed;
                 if (!B.listen) fflush(stdout);
-                struct timespec d = {(time_t)w, (long)(fmod(w, 1.0) * 1e9)};
-                nanosleep(&d, NULL);
+                wait_serving(&app, w);
             }
         }
     }
@@ -341,6 +416,7 @@ int main(int argc, char **argv)
             (unsigned long)app.st.c[QT_PROTO_ST_SAMPLES], (unsigned long)app.st.c[QT_PROTO_ST_VIOLATIONS], B.led_on,
             (unsigned long)app.st.c[QT_PROTO_ST_BADREPORT], B.boot ? " (bootloader requested)" : "");
     if (B.listen) fprintf(stderr, "qtrack-sim-board: %lu bytes dropped while no tool read them\n", B.unsent);
+    if (log_image && save_log(log_image)) return 1;
     free(B.sc);
     host_poses_free(&rp);
     if (B.imu_in) fclose(B.imu_in);

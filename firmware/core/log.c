@@ -11,9 +11,8 @@ enum { H_COUNT = 16, H_RECORDS = 20, H_CRC = 252, REC = 13 };
 
 static uint32_t per_sector(const qt_log_t *l) { return l->fl->sector_size / QT_LOG_BLOCK; }
 
-int qt_log_block_check(const uint8_t b[QT_LOG_BLOCK], qt_log_block_t *h)
+int qt_log_header(const uint8_t b[QT_LOG_HEADER], qt_log_block_t *h)
 {
-    if (qt_le_get32(b + H_CRC) != qt_crc32(0, b, H_CRC)) return QT_E_CRC;
     if (qt_le_get16(b) != QT_LOG_MAGIC || b[2] != 1 || (b[3] != QT_LOG_KIND_SAMPLES && b[3] != QT_LOG_KIND_SESSION) ||
         b[17] || b[18] || b[19])
         return QT_E_FIELD;
@@ -22,6 +21,12 @@ int qt_log_block_check(const uint8_t b[QT_LOG_BLOCK], qt_log_block_t *h)
     h->seq = qt_le_get32(b + 4), h->session = qt_le_get16(b + 8), h->first_seq = qt_le_get16(b + 10);
     h->t0_us = qt_le_get32(b + 12);
     return 0;
+}
+
+int qt_log_block_check(const uint8_t b[QT_LOG_BLOCK], qt_log_block_t *h)
+{
+    if (qt_le_get32(b + H_CRC) != qt_crc32(0, b, H_CRC)) return QT_E_CRC;
+    return qt_log_header(b, h);
 }
 
 int qt_log_block_samples(const uint8_t b[QT_LOG_BLOCK], qt_log_sample_t out[QT_LOG_PER_BLOCK])

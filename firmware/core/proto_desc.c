@@ -22,6 +22,7 @@ const uint8_t qt_proto_hid_vendor_desc[] = {
     VENDOR_REPORT(QT_PROTO_ID_STATUS, 0xB1),
     VENDOR_REPORT(QT_PROTO_ID_BOOT, 0xB1),
     VENDOR_REPORT(QT_PROTO_ID_CALIB, 0xB1),
+    VENDOR_REPORT(QT_PROTO_ID_LOG, 0xB1),
     0xC0,                   /* End Collection */
 };
 const uint16_t qt_proto_hid_vendor_desc_len = sizeof qt_proto_hid_vendor_desc;

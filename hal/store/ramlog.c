@@ -6,6 +6,7 @@
 
 #include "qtrack/err.h"
 #include "qtrack/hal.h"
+#include "ramlog.h"
 #ifndef HAL_LOG_RAM
 #define HAL_LOG_RAM 0
 #endif
@@ -32,13 +33,21 @@ static int ram_erase(void *ctx, uint32_t s)
     memset(logmem + 4096u * s, 0xFF, 4096u);
     return 0;
 }
+uint8_t *hal_ramlog_mem(uint32_t *size)
+{
+    static int erased;
+    if (!erased) memset(logmem, 0xFF, sizeof logmem), erased = 1;
+    *size = sizeof logmem;
+    return logmem;
+}
 const qt_log_flash_t *hal_log_flash(void)
 {
     static const qt_log_flash_t fl = {NULL, 4096u, HAL_LOG_RAM / 4096u, ram_read, ram_program, ram_erase};
-    static int erased;
-    if (!erased) memset(logmem, 0xFF, sizeof logmem), erased = 1;
+    uint32_t n;
+    (void)hal_ramlog_mem(&n);
     return &fl;
 }
 #else
+uint8_t *hal_ramlog_mem(uint32_t *size) { return *size = 0, NULL; }
 const qt_log_flash_t *hal_log_flash(void) { return NULL; }
 #endif

@@ -25,6 +25,7 @@
 #include <stdint.h>
 
 #define QT_LOG_BLOCK 256u
+#define QT_LOG_HEADER 20u
 #define QT_LOG_PER_BLOCK 17u
 #define QT_LOG_MAGIC 0x4C51u
 enum { QT_LOG_KIND_SAMPLES = 1, QT_LOG_KIND_SESSION = 2 };
@@ -90,6 +91,9 @@ int qt_log_erase(qt_log_t *l);
 /* The newest block's sequence (0: none written since the log was opened empty). */
 uint32_t qt_log_newest_seq(const qt_log_t *l);
 
+/* The fields of a block's header (its first QT_LOG_HEADER bytes), the CRC not checked: 0 or
+ * QT_E_FIELD. */
+int qt_log_header(const uint8_t b[QT_LOG_HEADER], qt_log_block_t *h);
 /* Checks a block read from flash or received over the link: 0, or QT_E_CRC, QT_E_FIELD. */
 int qt_log_block_check(const uint8_t b[QT_LOG_BLOCK], qt_log_block_t *h);
 /* Decodes a checked samples block into out[count]: the count. */

@@ -101,7 +101,7 @@ sens_feat = int(re.search(r"#define QT_PROTO_SENSOR_FEATURE_LEN (\d+)", hdr).gro
 sens_fid = int(re.search(r"#define QT_PROTO_SENSOR_FEATURE_ID (\d+)", hdr).group(1))
 sens_iid = int(re.search(r"#define QT_PROTO_SENSOR_INPUT_ID (\d+)", hdr).group(1))
 sens_min = int(re.search(r"#define QT_PROTO_SENSOR_MIN_INTERVAL_MS (\d+)", hdr).group(1))
-check(set(ids) == {"SAMPLES", "RAW", "INFO", "CONFIG", "TARE", "MODEL", "RECORD", "STATUS", "BOOT", "CALIB"},
+check(set(ids) == {"SAMPLES", "RAW", "INFO", "CONFIG", "TARE", "MODEL", "RECORD", "STATUS", "BOOT", "CALIB", "LOG"},
       "ids %s" % ids)
 
 vendor, sensor = descriptors()
@@ -111,7 +111,7 @@ rep, colls = parse(vendor)
 check(colls[0][0] == 1 and colls[0][1] == 0xFF000001, "vendor application collection: %s" % colls)
 want = {("input", ids["SAMPLES"]), ("input", ids["RAW"])} | {("feature", ids[k]) for k in
                                                              ["INFO", "CONFIG", "TARE", "MODEL", "RECORD", "STATUS", "BOOT",
-                                                              "CALIB"]}
+                                                              "CALIB", "LOG"]}
 check(set(rep) == want, "vendor reports %s vs proto.h %s" % (sorted(rep), sorted(want)))
 for key, fields in rep.items():
     check(bits(fields) == 8 * (report_len - 1), "%s 0x%02x: %d bits, want %d" % (key[0], key[1], bits(fields),

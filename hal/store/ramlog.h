@@ -1,0 +1,11 @@
+/* The RAM sample-log flash of boards without a chip (ramlog.c): its bytes, for a board that
+ * keeps them in a file across runs (the sim board's --log-image). Prefix hal_. */
+#ifndef QTRACK_HAL_RAMLOG_H
+#define QTRACK_HAL_RAMLOG_H
+
+#include <stdint.h>
+
+/* The memory (erased on the first call) and its size in bytes; NULL when HAL_LOG_RAM is 0. */
+uint8_t *hal_ramlog_mem(uint32_t *size);
+
+#endif
