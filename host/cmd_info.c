@@ -8,6 +8,7 @@
 #include "link.h"
 #include "opt.h"
 #include "qtrack/err.h"
+#include "qtrack/log.h"
 
 static const char list_help[] =
     "usage: qtrack list\n"
@@ -21,7 +22,8 @@ static const char info_help[] =
     "Shows a device's board, IMU, serial number, firmware and protocol version, its rate and\n"
     "fusion mode, what it streams, its limit model (size and CRC-32, an upload in progress,\n"
     "the reason of the last refused upload), which calibrations it applies, its sample log's\n"
-    "use (samples held, capacity, hours left at the rate), and its counters\n"
+    "use (sessions, samples, blocks and bytes held, hours left at the rate, what it does when\n"
+    "full), and its counters\n"
     "(samples, dropped because the loop was late, rejected and saturated readings, limit\n"
     "violations, rejected reports and uploads, loop overruns, uptime).\n"
     "\n" HOST_DEVICE_HELP;
@@ -102,8 +104,27 @@ int cmd_info(int argc, char **argv)
             printf("calibration: not reported (firmware before the CALIB report)\n");
         }
         qt_proto_record_t rec;
-        if (host_link_get(l, QT_PROTO_ID_RECORD, rep) == 0 && qt_proto_dec_record(rep, sizeof rep, &rec) == 0) {
-            if (rec.capacity)
+        qt_proto_log_t lg;
+        uint8_t lq[QT_PROTO_REPORT_LEN];
+        qt_proto_log_req_t q = {QT_PROTO_LOG_INFO, 0, 0, 0, 0};
+        qt_proto_enc_log_req(&q, lq);
+        int have_log = host_link_set(l, lq) == 0 && host_link_get(l, QT_PROTO_ID_LOG, rep) == 0 &&
+                       qt_proto_dec_log(rep, sizeof rep, &lg) == 0 && lg.view == QT_PROTO_LOGV_INFO;
+        if (have_log && (lg.flags & QT_PROTO_LOGF_PRESENT)) {
+            unsigned sessions = lg.used ? (unsigned)(uint16_t)(lg.last_session - lg.first_session) + 1 : 0;
+            printf("sample log: %u session%s (%u..%u), %lu samples in %lu of %lu blocks (%.1f of %.1f KiB, %.1f%%); "
+                   "%.2f h left at %u Hz%s%s\n",
+                   sessions, sessions == 1 ? "" : "s", lg.first_session, lg.last_session, (unsigned long)lg.samples,
+                   (unsigned long)lg.used, (unsigned long)lg.nblocks, lg.used * (QT_LOG_BLOCK / 1024.0),
+                   lg.nblocks * (QT_LOG_BLOCK / 1024.0), lg.nblocks ? 100.0 * lg.used / lg.nblocks : 0.0,
+                   in.rate_hz ? (double)(lg.nblocks - lg.used) * QT_LOG_PER_BLOCK / in.rate_hz / 3600.0 : 0.0, in.rate_hz,
+                   lg.flags & QT_PROTO_LOGF_WRAP ? ", wraps when full" : ", stops when full",
+                   lg.flags & QT_PROTO_LOGF_RECORDING ? ", recording" : "");
+            if (lg.refused || lg.errors)
+                printf("sample log: %lu samples refused (full), %lu flash errors\n", (unsigned long)lg.refused,
+                       (unsigned long)lg.errors);
+        } else if (host_link_get(l, QT_PROTO_ID_RECORD, rep) == 0 && qt_proto_dec_record(rep, sizeof rep, &rec) == 0) {
+            if (rec.capacity) /* firmware before the LOG report */
                 printf("sample log: %lu samples of %lu (%.1f%%; %.2f h left at %u Hz)%s\n", (unsigned long)rec.stored,
                        (unsigned long)rec.capacity, 100.0 * rec.stored / rec.capacity,
                        in.rate_hz ? (double)(rec.capacity - rec.stored) / in.rate_hz / 3600.0 : 0.0, in.rate_hz,

@@ -13,8 +13,7 @@
  * lies still in the last pose until SIGTERM. Tools come and go; the board keeps its state
  * (model, tare, settings) between them. Reports sent while no tool is attached are dropped,
  * as a USB device's are while no host polls. */
-#define _XOPEN_SOURCE 600 /* posix_openpt, grantpt, unlockpt, ptsname */
-#define _POSIX_C_SOURCE 200809L
+#define _GNU_SOURCE /* ppoll; posix_openpt, grantpt, unlockpt, ptsname */
 #include <errno.h>
 #include <fcntl.h>
 #include <math.h>
@@ -189,20 +188,21 @@ static void wait_serving(app_t *a, double w)
     for (;;) {
         double left = end - mono();
         if (left <= 0) return;
+        struct timespec d = {(time_t)left, (long)(fmod(left, 1.0) * 1e9)};
         struct pollfd p = {B.rfd, POLLIN, 0};
-        int ms = (int)(left * 1000.0); /* whole ms in poll, the rest asleep */
-        int r = in_eof || term_flag || ms < 1 ? 0 : poll(&p, 1, ms);
-        if (r > 0 && (p.revents & POLLIN) && !(p.revents & POLLHUP)) {
-            host_frames(a, 0);
-            continue;
-        }
-        if (r == 0 && ms >= 1) continue; /* the whole ms passed */
-        left = end - mono();
-        if (left > 0) { /* no tool on the line (hung up), or under a millisecond */
-            struct timespec d = {(time_t)left, (long)(fmod(left, 1.0) * 1e9)};
+        if (in_eof || term_flag) {
             nanosleep(&d, NULL);
+            return;
         }
-        return;
+        int r = ppoll(&p, 1, &d, NULL);
+        if (r <= 0) return; /* the time is up */
+        if (p.revents & POLLHUP) { /* no tool on the line */
+            left = end - mono();
+            d = (struct timespec){(time_t)(left > 0 ? left : 0), (long)(left > 0 ? fmod(left, 1.0) * 1e9 : 0)};
+            nanosleep(&d, NULL);
+            return;
+        }
+        host_frames(a, 0);
     }
 }
 

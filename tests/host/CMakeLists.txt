@@ -28,6 +28,11 @@ add_test(NAME host_sim_device
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_sim_device.py $<TARGET_FILE:qtrack>)
 set_tests_properties(host_sim_device PROPERTIES TIMEOUT 300)
 
+# the device's sample log read back: qtrack download against the live stream and the flash image
+add_test(NAME host_download
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_download.py $<TARGET_FILE:qtrack>)
+set_tests_properties(host_download PROPERTIES TIMEOUT 300)
+
 # quaternion frames along curves against closed forms
 add_test(NAME host_calibration
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_calibration.py $<TARGET_FILE:qtrack>

@@ -1,0 +1,266 @@
+#!/usr/bin/python3
+"""The device's own sample log read back (qtrack download, docs/log.md) on the simulated board
+that stays up, its flash kept in a file across power cycles (--log-image):
+- two sessions recorded with qtrack record --log: the download equals the live stream of the
+  same sessions (every sample the device logged, the same seq, time, pose, margin, flags), and
+  the log image decoded here from docs/log.md's layout (zlib's CRC-32) equals the download;
+- the board powered off and on: the log is still there and logs on (a third session, the
+  block sequence continuing); --session N; qtrack info's sessions;
+- an interrupted download (the board stops answering) keeps LOG.csv.part and the same command
+  continues, with the same result as an uninterrupted one;
+- bad input: a session that does not exist (exit 2), a block index past the end (refused, the
+  summary names it), a flipped bit and two blocks swapped in the flash (named and skipped, the
+  rest kept, --erase refused and nothing erased), --erase while recording (refused), and
+  --erase after a whole verified copy (the log empty afterwards).
+
+usage: test_download.py QTRACK
+"""
+import csv
+import os
+import re
+import signal
+import struct
+import subprocess
+import sys
+import tempfile
+import time
+import zlib
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from testlib import check, cobs_dec, finish, get_feature, report, set_feature  # noqa: E402
+
+QT = sys.argv[1]
+tmp = tempfile.mkdtemp(prefix="qtrack-download-")
+env = dict(os.environ, XDG_RUNTIME_DIR=tmp)
+IMG = os.path.join(tmp, "flash.bin")
+NAME = "dl"
+PTY = os.path.join(tmp, "qtrack", NAME + ".pty")
+PIDF = os.path.join(tmp, "qtrack", NAME + ".pid")
+
+
+def run(*args, timeout=120):
+    p = subprocess.run([QT, *args], capture_output=True, text=True, timeout=timeout, env=env)
+    return p.returncode, p.stdout, p.stderr
+
+
+def start(speed="50"):
+    rc, _, se = run("sim-device", "start", "shoulder", "--name", NAME, "--speed", speed, "--seed", "3", "--log-image", IMG)
+    check(rc == 0, "sim-device start: %s" % se)
+    time.sleep(0.3)
+
+
+def stop():
+    run("sim-device", "stop", NAME)
+    time.sleep(0.2)
+
+
+def read_csv(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+# --- the log image, decoded from docs/log.md ---
+def blocks(img):
+    out = []
+    for i in range(len(img) // 256):
+        b = img[256 * i:256 * i + 256]
+        if b == b"\xff" * 256:
+            continue
+        ok = struct.unpack("<I", b[252:256])[0] == zlib.crc32(b[:252])
+        magic, ver, kind, seq, sess, fseq, t0, cnt = struct.unpack("<HBBIHHIB", b[:17])
+        out.append(dict(i=i, ok=ok and magic == 0x4C51 and ver == 1, kind=kind, seq=seq, session=sess, fseq=fseq, t0=t0,
+                        count=cnt, raw=b))
+    return out
+
+
+def samples_of(b):
+    t, out = b["t0"], []
+    for k in range(b["count"]):
+        r = b["raw"][20 + 13 * k:33 + 13 * k]
+        dt, w, x, y, z, margin, flags = struct.unpack("<HhhhhhB", r)
+        t += dt
+        out.append(dict(seq=(b["fseq"] + k) & 0xFFFF, t=t, q=(w, x, y, z), margin=margin, flags=flags,
+                        session=b["session"]))
+    return out
+
+
+def image_samples(img, skip=()):
+    out = []
+    for b in sorted(blocks(img), key=lambda b: b["seq"]):
+        if b["ok"] and b["kind"] == 1 and b["i"] not in skip:
+            out += samples_of(b)
+    return out
+
+
+def same_rows(rows, ref):
+    """CSV rows against decoded samples: the numbers the stream's formatting gives them."""
+    if len(rows) != len(ref):
+        return "%d rows, %d samples" % (len(rows), len(ref))
+    for r, s in zip(rows, ref):
+        want = ["%.6f" % (s["t"] * 1e-6), str(s["seq"])] + ["%.5f" % (v / 16384.0) for v in s["q"]] + [
+            str(s["flags"] & 1 if s["flags"] & 2 else -1), "%.3f" % (s["margin"] / 64.0), str(s["flags"]),
+            str(s["session"])]
+        got = [r[k] for k in ["t", "seq", "qw", "qx", "qy", "qz", "inside", "margin_deg", "flags", "session"]]
+        if got != want:
+            return "seq %s: %s vs %s" % (s["seq"], got, want)
+    return ""
+
+
+# --- raw frames on the board's terminal (no tool attached meanwhile) ---
+def frames_exchange(data, want_kind, n_answers=1, timeout=3.0):
+    fd = os.open(PTY, os.O_RDWR | os.O_NOCTTY)
+    import termios
+    a = termios.tcgetattr(fd)
+    a[0] = a[1] = a[3] = 0
+    a[6][termios.VMIN], a[6][termios.VTIME] = 0, 1
+    termios.tcsetattr(fd, termios.TCSANOW, a)
+    os.write(fd, b"\x00" + data)
+    buf, got, end = b"", [], time.time() + timeout
+    while len(got) < n_answers and time.time() < end:
+        chunk = os.read(fd, 4096)
+        buf += chunk
+        while b"\x00" in buf:
+            fr, buf = buf.split(b"\x00", 1)
+            if fr:
+                d = cobs_dec(fr)
+                if d and d[0] in want_kind:
+                    got.append(d)
+    os.close(fd)
+    return got
+
+
+def rec_op(op):
+    ans = frames_exchange(set_feature(report(0x24, bytes([op]))), (0x05,))
+    return ans and ans[0][1:3] == bytes([0x24, 0])
+
+
+# ---------------------------------------------------------------------------------------
+start()
+rc, _, se = run("record", "-d", "sim:" + NAME, "-o", os.path.join(tmp, "p1.csv"), "--log", os.path.join(tmp, "live1.csv"),
+                "--duration", "30")
+check(rc == 0, "record session 1: %s" % se)
+rc, _, se = run("record", "-d", "sim:" + NAME, "-o", os.path.join(tmp, "p2.csv"), "--log", os.path.join(tmp, "live2.csv"),
+                "--duration", "8")
+check(rc == 0, "record session 2: %s" % se)
+rc, so, se = run("download", "-d", "sim:" + NAME, "--list")
+check(rc == 0 and re.search(r"^1 .* 100 +9D +none +0$", so, re.M) and re.search(r"^2 ", so, re.M),
+      "--list: two sessions, 100 Hz 9D, no calibration, no bad blocks:\n%s%s" % (so, se))
+out = os.path.join(tmp, "all.csv")
+rc, _, se = run("download", "-d", "sim:" + NAME, "-o", out)
+check(rc == 0 and "0 bad blocks" in se, "download of both sessions: %s" % se)
+rate = re.search(r"\(([\d.]+) samples/s", se)
+print("download over the sim link: %s samples/s" % (rate.group(1) if rate else "?"))
+dl = read_csv(out)
+check(list(dl[0].keys()) == ["t", "seq", "qw", "qx", "qy", "qz", "inside", "margin_deg", "flags", "session"],
+      "the stream's columns and the session: %s" % list(dl[0].keys()))
+for sess, live_path in ((1, "live1.csv"), (2, "live2.csv")):
+    live = {r["seq"]: r for r in read_csv(os.path.join(tmp, live_path))}
+    d = [r for r in dl if r["session"] == str(sess)]
+    seqs = [int(r["seq"]) for r in d]
+    check(len(d) > 500 and all((b - a) & 0xFFFF == 1 for a, b in zip(seqs, seqs[1:])),
+          "session %d: %d samples, seq without gaps" % (sess, len(d)))
+    inside = [s for s in live if d and int(d[0]["seq"]) <= int(s) <= int(d[-1]["seq"])]
+    same = sum(1 for r in d if r["seq"] in live and all(r[k] == live[r["seq"]][k] for k in live[r["seq"]]))
+    check(same == len(d) and len(inside) == len(d) and len(d) >= len(live) - 8,
+          "session %d: download = live stream: %d of %d the same (stream %d rows, %d within the session)" %
+          (sess, same, len(d), len(live), len(inside)))
+rc, so, _ = run("info", "-d", "sim:" + NAME)
+check(re.search(r"sample log: 2 sessions \(1\.\.2\), %d samples" % len(dl), so) is not None, "info: %s" % so)
+
+# power off and on: the log stays, and logs on
+stop()
+img = open(IMG, "rb").read()
+check(len(img) == 1 << 20, "the board's flash saved at power-off: %d bytes" % len(img))
+msg = same_rows(dl, image_samples(img))
+check(msg == "", "the download = the flash image decoded from docs/log.md: %s" % msg)
+start()
+rc, _, se = run("record", "-d", "sim:" + NAME, "-o", os.path.join(tmp, "p3.csv"), "--duration", "5")
+rc, so, se = run("download", "-d", "sim:" + NAME, "--list")
+check(rc == 0 and re.search(r"^3 ", so, re.M) and re.search(r"^1 ", so, re.M), "after a power cycle: sessions 1-3\n%s" % so)
+out3 = os.path.join(tmp, "s3.csv")
+rc, _, se = run("download", "-d", "sim:" + NAME, "--session", "3", "-o", out3)
+s3 = read_csv(out3)
+check(rc == 0 and len(s3) > 400 and {r["session"] for r in s3} == {"3"}, "--session 3: %d rows" % len(s3))
+rc, _, se = run("download", "-d", "sim:" + NAME, "--session", "9", "-o", os.path.join(tmp, "s9.csv"))
+check(rc == 2 and "session 9 is not in the log" in se and "1..3" in se and not os.path.exists(os.path.join(tmp, "s9.csv")),
+      "a session that does not exist: exit %d, %s" % (rc, se.strip()))
+
+# a block index past the end: refused; the summary names it
+ans = frames_exchange(set_feature(report(0x28, struct.pack("<BIB", 2, 4096, 0))), (0x05,))
+check(ans and ans[0][1:3] == bytes([0x28, 1]), "READ at block 4096 of 4096 refused: %s" % ans)
+ans = frames_exchange(set_feature(report(0x28, b"\x01")) + get_feature(0x28), (0x04,))
+check(ans and struct.unpack("b", ans[0][1 + 39:1 + 40])[0] == -121, "the summary's last error: past the end (-121)")
+
+# an interrupted download continues (a longer session first: about 2,000 blocks)
+rc, _, se = run("record", "-d", "sim:" + NAME, "-o", os.path.join(tmp, "p4.csv"), "--duration", "300", timeout=300)
+check(rc == 0, "record session 4 (300 s): %s" % se)
+ref = os.path.join(tmp, "ref.csv")
+rc, _, se = run("download", "-d", "sim:" + NAME, "-o", ref)
+check(rc == 0, "an uninterrupted download: %s" % se)
+part_out = os.path.join(tmp, "resumed.csv")
+pid = int(open(PIDF).read().split()[0])
+p = subprocess.Popen([QT, "download", "-d", "sim:" + NAME, "-o", part_out], env=env, stdout=subprocess.PIPE,
+                     stderr=subprocess.PIPE, text=True)
+part = part_out + ".part"
+end = time.time() + 20
+while time.time() < end and (not os.path.exists(part) or os.path.getsize(part) < 20 + 260 * 300):
+    time.sleep(0.0005)
+os.kill(pid, signal.SIGSTOP)  # the board stops answering mid-download
+_, se = p.communicate(timeout=60)
+os.kill(pid, signal.SIGCONT)
+kept = (os.path.getsize(part) - 20) // 260 if os.path.exists(part) else 0
+check(p.returncode == 1 and "the same command continues" in se and 300 <= kept < 2000 and not os.path.exists(part_out),
+      "interrupted: exit %s, %d blocks kept in .part: %s" % (p.returncode, kept, se.strip()[-300:]))
+rc, _, se = run("download", "-d", "sim:" + NAME, "-o", part_out)
+check(rc == 0 and ("%d of" % kept) in se and "continuing" in se and not os.path.exists(part),
+      "resumed from block %d: %s" % (kept, se.strip()))
+check(open(part_out).read() == open(ref).read(), "the resumed download = the uninterrupted one")
+
+# --erase is refused while the device records, and leaves everything
+check(rec_op(1), "RECORD start over the terminal")
+rc, _, se = run("download", "-d", "sim:" + NAME, "-o", os.path.join(tmp, "busy.csv"), "--erase")
+check(rc == 1 and "recording" in se, "--erase while recording refused: %s" % se.strip()[-200:])
+check(rec_op(2), "RECORD stop")
+
+# a flipped bit and two blocks swapped in the flash: named, skipped, the rest kept, not erased
+stop()
+img = bytearray(open(IMG, "rb").read())
+bl = [b for b in blocks(img) if b["ok"] and b["kind"] == 1]
+flip, sw = bl[10]["i"], bl[40]["i"]
+img[flip * 256 + 100] ^= 0x04
+a, b = img[sw * 256:sw * 256 + 256], img[(sw + 1) * 256:(sw + 2) * 256]
+img[sw * 256:sw * 256 + 256], img[(sw + 1) * 256:(sw + 2) * 256] = b, a
+open(IMG, "wb").write(img)
+start()
+bad_out = os.path.join(tmp, "bad.csv")
+rc, _, se = run("download", "-d", "sim:" + NAME, "-o", bad_out, "--erase")
+check(rc == 1 and ("block %d" % flip) in se and "CRC-32 mismatch" in se and ("block %d out of order" % (sw + 1)) in se
+      and "not erased" in se, "damaged blocks named, --erase refused: %s" % se.strip())
+want = image_samples(bytes(img), skip=(flip, sw + 1))  # the swapped pair: the one behind in sequence is skipped
+got = read_csv(bad_out)
+# the CSV is in flash order; the swapped block that is kept comes one place early
+got_sorted = sorted(got, key=lambda r: (int(r["session"]), float(r["t"])))
+msg = same_rows(got_sorted, sorted(want, key=lambda s: (s["session"], s["t"])))
+check(msg == "", "every other block's samples kept: %s" % msg)
+rc, so, _ = run("download", "-d", "sim:" + NAME, "--list")
+check(rc == 0 and re.search(r"^4 ", so, re.M), "nothing erased:\n%s" % so)
+
+# after a whole verified copy, --erase empties the log
+stop()
+img = bytearray(open(IMG, "rb").read())
+img[flip * 256 + 100] ^= 0x04  # repaired
+a, b = img[sw * 256:sw * 256 + 256], img[(sw + 1) * 256:(sw + 2) * 256]
+img[sw * 256:sw * 256 + 256], img[(sw + 1) * 256:(sw + 2) * 256] = b, a
+open(IMG, "wb").write(img)
+start()
+final = os.path.join(tmp, "final.csv")
+rc, _, se = run("download", "-d", "sim:" + NAME, "-o", final, "--erase")
+check(rc == 0 and "the log is erased" in se, "--erase after a verified copy: %s" % se.strip()[-300:])
+fin = read_csv(final)
+check([r for r in fin if r["session"] != "5"] == read_csv(ref) and {r["session"] for r in fin} == {"1", "2", "3", "4", "5"},
+      "the copy holds every sample: sessions 1-4 as before, and session 5 (the terminal's start and stop)")
+rc, so, se = run("download", "-d", "sim:" + NAME, "--list")
+check(rc == 0 and "the log is empty" in se, "afterwards the log is empty: %s" % se)
+stop()
+check(image_samples(open(IMG, "rb").read()) == [], "the flash holds no block")
+finish("test_download")
