@@ -8,7 +8,9 @@
  * With the word "uart" in place of HOST.bin the host's frames arrive on the UART instead, all
  * through the run (the tool's serial: link): the device waits for the host's first frame
  * before its first sample, so nothing is sent before someone listens.
- * Semihosting arguments: PROG IMU.bin HOST.bin|uart [TRACE.bin] [hang=N] (docs/boards.md). */
+ * With the word "stay" (uart only) the device goes on answering the host after the recording
+ * ends, as an idle board does (a download of its sample log after the session).
+ * Semihosting arguments: PROG IMU.bin HOST.bin|uart [TRACE.bin] [hang=N] [stay] (docs/boards.md). */
 #include <stdint.h>
 #include <string.h>
 
@@ -129,10 +131,13 @@ int main(void)
     static char cmd[384];
     const char *words[8] = {0}, *arg[4] = {0};
     uint32_t hang_at = 0; /* "hang=N": stop after N samples without kicking (the watchdog test) */
+    int stay = 0;
     int nw = semi_args(cmd, sizeof cmd, words, 8), n = 0;
     for (int i = 0; i < nw; i++) {
         if (!strncmp(words[i], "hang=", 5))
             for (const char *d = words[i] + 5; *d >= '0' && *d <= '9'; d++) hang_at = hang_at * 10u + (uint32_t)(*d - '0');
+        else if (!strcmp(words[i], "stay"))
+            stay = 1;
         else if (n < 4)
             arg[n++] = words[i];
     }
@@ -190,6 +195,11 @@ int main(void)
         }
     }
     app_flush(&app);
+    if (B.live && stay)
+        for (;;) { /* idle: the host's requests only */
+            (void)uart_frames(&app);
+            board_watchdog_kick(), board_pause();
+        }
     if (B.trace_fd >= 0) {
         if (ntr) (void)semi_write(B.trace_fd, tr, ntr * (uint32_t)sizeof tr[0]);
         semi_close(B.trace_fd);

@@ -32,6 +32,11 @@ set_tests_properties(host_sim_device PROPERTIES TIMEOUT 300)
 add_test(NAME host_download
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_download.py $<TARGET_FILE:qtrack>)
 set_tests_properties(host_download PROPERTIES TIMEOUT 300)
+add_test(NAME host_download_qemu_mps2_an386
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_download.py $<TARGET_FILE:qtrack> qemu
+                 $<TARGET_FILE:qtrack-sim-board>
+                 ${QTRACK_BOARD_BUILD_DIR}/qemu-mps2-an386/boards/qemu/mps2-an386/qtrack-mps2-an386.elf mps2-an386)
+set_tests_properties(host_download_qemu_mps2_an386 PROPERTIES TIMEOUT 300)
 
 # quaternion frames along curves against closed forms
 add_test(NAME host_calibration

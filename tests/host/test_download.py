@@ -13,7 +13,10 @@ that stays up, its flash kept in a file across power cycles (--log-image):
   rest kept, --erase refused and nothing erased), --erase while recording (refused), and
   --erase after a whole verified copy (the log empty afterwards).
 
-usage: test_download.py QTRACK
+With "qemu SIM_BOARD IMAGE MACHINE": the same download = live stream comparison on a
+bare-metal image under qemu-system-arm (its UART on QEMU's pty, its log in the board's RAM flash).
+
+usage: test_download.py QTRACK [qemu SIM_BOARD IMAGE MACHINE]
 """
 import csv
 import os
@@ -30,6 +33,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from testlib import check, cobs_dec, finish, get_feature, report, set_feature  # noqa: E402
 
 QT = sys.argv[1]
+QEMU_MODE = len(sys.argv) > 2 and sys.argv[2] == "qemu"
 tmp = tempfile.mkdtemp(prefix="qtrack-download-")
 env = dict(os.environ, XDG_RUNTIME_DIR=tmp)
 IMG = os.path.join(tmp, "flash.bin")
@@ -134,6 +138,65 @@ def rec_op(op):
     return ans and ans[0][1:3] == bytes([0x24, 0])
 
 
+def compare_live(dl, live_path, sess, what):
+    live = {r["seq"]: r for r in read_csv(live_path)}
+    d = [r for r in dl if r["session"] == str(sess)]
+    seqs = [int(r["seq"]) for r in d]
+    check(len(d) > 500 and all((b - a) & 0xFFFF == 1 for a, b in zip(seqs, seqs[1:])),
+          "%s session %d: %d samples, seq without gaps" % (what, sess, len(d)))
+    common = [r for r in d if r["seq"] in live]
+    same = sum(1 for r in common if all(r[k] == live[r["seq"]][k] for k in live[r["seq"]]))
+    missing = [s for s in live if d and int(d[0]["seq"]) <= int(s) <= int(d[-1]["seq"]) and s not in {r["seq"] for r in d}]
+    lo, hi = min(int(s) for s in live), max(int(s) for s in live)
+    inner = [r for r in d if lo <= int(r["seq"]) <= hi and r["seq"] not in live]
+    # the log may hold a few samples more at the ends: those the device took between the
+    # tool's last read and its RECORD stop (a device faster than real time runs ahead)
+    check(same == len(common) and not missing and not inner and len(common) >= len(live) - 8,
+          "%s session %d: download = live stream: %d of %d common samples the same, %d of the stream's missing, %d "
+          "logged within the stream's span but not streamed (stream %d rows, log %d)" %
+          (what, sess, same, len(common), len(missing), len(inner), len(live), len(d)))
+
+
+def qemu_mode(board, image, machine):
+    import shutil
+    qemu = shutil.which("qemu-system-arm")
+    if not qemu or not os.path.exists(image):
+        print("FAIL: need %s (make boards; make test does it) and qemu-system-arm (tools/deps.sh test)" % image)
+        sys.exit(1)
+    imu = os.path.join(tmp, "imu.bin")
+    subprocess.run([board, "shoulder", "--seed", "5", "--duration", "60", "--imu-out", imu], input=b"",
+                   capture_output=True, timeout=120, check=True)
+    q = subprocess.Popen([qemu, "-M", machine, "-display", "none", "-monitor", "none", "-serial", "pty",
+                          "-semihosting-config", "enable=on,target=native,arg=qtrack,arg=%s,arg=uart,arg=stay" % imu,
+                          "-kernel", image], stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    pty = None
+    t0 = time.time()
+    while time.time() - t0 < 30 and not pty:
+        m = re.search(rb"(/dev/pts/\d+)", q.stdout.readline())
+        pty = m.group(1).decode() if m else None
+    check(pty is not None, "QEMU names its pty")
+    try:
+        dev = "serial:" + pty
+        live = os.path.join(tmp, "qlive.csv")
+        rc, _, se = run("record", "-d", dev, "-o", os.path.join(tmp, "qp.csv"), "--log", live, "--duration", "20")
+        check(rc == 0, "record on %s: %s" % (machine, se))
+        rc, so, se = run("download", "-d", dev, "--list")
+        check(rc == 0 and re.search(r"^1 ", so, re.M), "%s --list: %s%s" % (machine, so, se))
+        out = os.path.join(tmp, "qdl.csv")
+        rc, _, se = run("download", "-d", dev, "-o", out)
+        check(rc == 0 and "0 bad blocks" in se, "%s download: %s" % (machine, se))
+        rate = re.search(r"\(([\d.]+) samples/s", se)
+        print("download over %s's UART (QEMU pty): %s samples/s" % (machine, rate.group(1) if rate else "?"))
+        compare_live(read_csv(out), live, 1, machine)
+    finally:
+        q.kill()
+        q.wait()
+    finish("test_download (%s)" % machine)
+
+
+if QEMU_MODE:
+    qemu_mode(*sys.argv[3:6])
+
 # ---------------------------------------------------------------------------------------
 start()
 rc, _, se = run("record", "-d", "sim:" + NAME, "-o", os.path.join(tmp, "p1.csv"), "--log", os.path.join(tmp, "live1.csv"),
@@ -154,16 +217,7 @@ dl = read_csv(out)
 check(list(dl[0].keys()) == ["t", "seq", "qw", "qx", "qy", "qz", "inside", "margin_deg", "flags", "session"],
       "the stream's columns and the session: %s" % list(dl[0].keys()))
 for sess, live_path in ((1, "live1.csv"), (2, "live2.csv")):
-    live = {r["seq"]: r for r in read_csv(os.path.join(tmp, live_path))}
-    d = [r for r in dl if r["session"] == str(sess)]
-    seqs = [int(r["seq"]) for r in d]
-    check(len(d) > 500 and all((b - a) & 0xFFFF == 1 for a, b in zip(seqs, seqs[1:])),
-          "session %d: %d samples, seq without gaps" % (sess, len(d)))
-    inside = [s for s in live if d and int(d[0]["seq"]) <= int(s) <= int(d[-1]["seq"])]
-    same = sum(1 for r in d if r["seq"] in live and all(r[k] == live[r["seq"]][k] for k in live[r["seq"]]))
-    check(same == len(d) and len(inside) == len(d) and len(d) >= len(live) - 8,
-          "session %d: download = live stream: %d of %d the same (stream %d rows, %d within the session)" %
-          (sess, same, len(d), len(live), len(inside)))
+    compare_live(dl, os.path.join(tmp, live_path), sess, "sim")
 rc, so, _ = run("info", "-d", "sim:" + NAME)
 check(re.search(r"sample log: 2 sessions \(1\.\.2\), %d samples" % len(dl), so) is not None, "info: %s" % so)
 
