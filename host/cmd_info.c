@@ -112,9 +112,11 @@ int cmd_info(int argc, char **argv)
                        qt_proto_dec_log(rep, sizeof rep, &lg) == 0 && lg.view == QT_PROTO_LOGV_INFO;
         if (have_log && (lg.flags & QT_PROTO_LOGF_PRESENT)) {
             unsigned sessions = lg.used ? (unsigned)(uint16_t)(lg.last_session - lg.first_session) + 1 : 0;
-            printf("sample log: %u session%s (%u..%u), %lu samples in %lu of %lu blocks (%.1f of %.1f KiB, %.1f%%); "
+            char which[48] = "";
+            if (sessions) snprintf(which, sizeof which, " (%u..%u)", lg.first_session, lg.last_session);
+            printf("sample log: %u session%s%s, %lu samples in %lu of %lu blocks (%.1f of %.1f KiB, %.1f%%); "
                    "%.2f h left at %u Hz%s%s\n",
-                   sessions, sessions == 1 ? "" : "s", lg.first_session, lg.last_session, (unsigned long)lg.samples,
+                   sessions, sessions == 1 ? "" : "s", which, (unsigned long)lg.samples,
                    (unsigned long)lg.used, (unsigned long)lg.nblocks, lg.used * (QT_LOG_BLOCK / 1024.0),
                    lg.nblocks * (QT_LOG_BLOCK / 1024.0), lg.nblocks ? 100.0 * lg.used / lg.nblocks : 0.0,
                    in.rate_hz ? (double)(lg.nblocks - lg.used) * QT_LOG_PER_BLOCK / in.rate_hz / 3600.0 : 0.0, in.rate_hz,

@@ -112,16 +112,25 @@ sbc_down
 sbc_up %(rate)d -1 %(scale)d
 qtrack list > /out/list.txt 2>&1
 qtrack info > /out/info0.txt 2>&1 || fail info
-qtrack record --duration 30 -o /out/rec.csv > /out/record.txt 2>&1 || fail record
+qtrack record --duration 30 -o /out/rec.csv --log /out/reclive.csv > /out/record.txt 2>&1 || fail record
 qtrack learn /out/rec.csv -o /out/model.qvol > /out/learn.txt 2>&1 || fail learn
 qtrack upload /out/model.qvol > /out/upload.txt 2>&1 || fail upload
 qtrack info > /out/info1.txt 2>&1 || fail info
+qtrack download -o /out/dl.csv > /out/download.txt 2>&1 || fail download
 T0=$(cut -d' ' -f1 /proc/uptime)
 vstream %(secs)d stream %(scale)d
 echo "QTK stream-wall $T0 $(cut -d' ' -f1 /proc/uptime)"
 qtrack info > /out/info2.txt 2>&1 || fail info
 qtrack tare > /out/tare.txt 2>&1 || fail tare
 qtrack tare --clear > /out/untare.txt 2>&1 || fail tare clear
+sbc_down
+# power off and on: the log file is still there, and logs on
+sbc_up %(rate)d -1 %(scale)d
+qtrack record --duration 5 -o /out/rec2.csv --log /out/reclive2.csv > /out/record2.txt 2>&1 || fail record 2
+qtrack download --list > /out/dllist.txt 2>&1 || fail download list
+qtrack download --session 2 -o /out/dl2.csv > /out/download2.txt 2>&1 || fail download 2
+qtrack download -o /out/dlall.csv --erase > /out/download3.txt 2>&1 || fail download erase
+qtrack info > /out/info3.txt 2>&1 || fail info
 sbc_down
 """ % {"rate": a.rate, "scale": a.scale, "secs": int(a.minutes * 60)}
 
@@ -302,12 +311,34 @@ def check_usb(a, out, marked):
     print("usb %s: upload: %s | info: %s" % (a.series, up.strip().replace("\n", " / ")[-120:],
                                            [ln for ln in info1.splitlines() if "model" in ln]))
     check(cu is not None and ci is not None and cu.group(1) == ci.group(1), "the model read back: upload and info agree")
-    # qtrack record wrote into the SBC's sample log file (docs/log.md): info counts them
+    # qtrack record wrote into the SBC's sample log file (docs/log.md): info counts them, and
+    # qtrack download over hidraw gives the live stream of the session back
     nrec = len(read_csv(os.path.join(out, "rec.csv")))
-    lg = re.search(r"sample log: (\d+) samples of (\d+)", info1)
+    lg = re.search(r"sample log: 1 session \(1\.\.1\), (\d+) samples in (\d+) of (\d+) blocks", info1)
     print("usb %s: %d poses recorded; info: %s" % (a.series, nrec, lg.group(0) if lg else info1[-200:]))
     check(lg is not None and abs(int(lg.group(1)) - nrec) <= QT_LOG_PER_BLOCK + 1 and
-          int(lg.group(2)) == 16 * 1048576 // 256 * QT_LOG_PER_BLOCK, "the recording is in the device's 16 MiB log file")
+          int(lg.group(3)) == 16 * 1048576 // 256, "the recording is in the device's 16 MiB log file")
+    dlt = text(out, "download.txt")
+    rate = re.search(r"\(([\d.]+) samples/s", dlt)
+    print("usb %s: download over HID (hidraw, GET_REPORT): %s samples/s: %s" % (
+        a.series, rate.group(1) if rate else "?", dlt.strip().splitlines()[-1] if dlt.strip() else ""))
+    for dl_name, live_name, sess in (("dl.csv", "reclive.csv", "1"), ("dl2.csv", "reclive2.csv", "2")):
+        d = [r for r in read_csv(os.path.join(out, dl_name)) if r["session"] == sess]
+        live = {r["seq"]: r for r in read_csv(os.path.join(out, live_name))}
+        common = [r for r in d if r["seq"] in live]
+        same = sum(1 for r in common if all(r[k] == live[r["seq"]][k] for k in live[r["seq"]]))
+        dseq = {r["seq"] for r in d}
+        lo = min(int(x) for x in dseq) if dseq else 0
+        missing = [x for x in live if int(x) >= lo and x not in dseq]
+        check(len(d) > 100 and same == len(common) and len(common) >= len(live) - 8 and not missing,
+              "session %s: download over HID = the live stream: %d of %d common the same, %d missing (stream %d, log %d)"
+              % (sess, same, len(common), len(missing), len(live), len(d)))
+    lst = text(out, "dllist.txt")
+    check(re.search(r"^1 ", lst, re.M) and re.search(r"^2 ", lst, re.M), "after qtrack-sbc restarted: sessions 1 and 2:\n" + lst)
+    check("the log is erased" in text(out, "download3.txt") and
+          len(read_csv(os.path.join(out, "dlall.csv"))) >= len(read_csv(os.path.join(out, "dl.csv"))),
+          "download --erase after the whole copy: %s" % text(out, "download3.txt").strip()[-200:])
+    check("sample log: 0 sessions" in text(out, "info3.txt"), "afterwards the log is empty: %s" % text(out, "info3.txt"))
     # the device's inside flag against the host's own check of the same poses and model
     csvq = os.path.join(out, "stream-q.csv")
     with open(csvq, "w") as f:
