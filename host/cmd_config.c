@@ -15,7 +15,8 @@
 
 static const char config_help[] =
     "usage: qtrack config [-d DEVICE] [--rate HZ] [--mode gyro|6d|9d] [--mount AXES]\n"
-    "                     [--calib SETTINGS.txt] [--clear-calib]\n"
+    "                     [--calib SETTINGS.txt] [--clear-calib] [--log-full stop|wrap]\n"
+    "                     [--log-powerup on|off]\n"
     "\n"
     "Shows the device's settings and calibration; with options, changes them first. The device\n"
     "keeps them across power-off where it has storage (flash, a file; the simulated and QEMU\n"
@@ -29,6 +30,10 @@ static const char config_help[] =
     "                 mag_hard, mag_soft, as qtrack calibrate-gyro, calibrate-acc and\n"
     "                 calibrate-mag write them); parts the file does not hold stay as they are\n"
     "  --clear-calib  forget the calibration (the gyro bias is then learned at rest and in motion)\n"
+    "  --log-full W   when the sample log is full: stop (refuse new samples, counted; the default)\n"
+    "                 or wrap (erase the oldest sector for the newest)\n"
+    "  --log-powerup on|off  start recording into the log at power-up (a session without a\n"
+    "                 host: qtrack download reads it later)\n"
     "\n" HOST_DEVICE_HELP;
 
 /* "x,-y,z": body axis i is chip axis |a_i| with its sign */
@@ -55,12 +60,13 @@ static void print_mount(const int8_t m[9])
 
 int cmd_config(int argc, char **argv)
 {
-    const char *dev = NULL, *mode = NULL, *mount = NULL, *calib = NULL;
+    const char *dev = NULL, *mode = NULL, *mount = NULL, *calib = NULL, *full = NULL, *powerup = NULL;
     double rate = 0;
     int clear = 0;
     const host_opt_t opts[] = {HOST_STR("--device", "-d", &dev), HOST_NUM("--rate", &rate, 1, QT_PROTO_MAX_RATE_HZ),
                                HOST_STR("--mode", NULL, &mode), HOST_STR("--mount", NULL, &mount),
-                               HOST_STR("--calib", NULL, &calib), HOST_FLAG("--clear-calib", NULL, &clear), HOST_OPT_END};
+                               HOST_STR("--calib", NULL, &calib), HOST_FLAG("--clear-calib", NULL, &clear),
+                               HOST_STR("--log-full", NULL, &full), HOST_STR("--log-powerup", NULL, &powerup), HOST_OPT_END};
     host_cmd_t c = {.cmd = "config", .help = config_help, .opts = opts};
     int prc = host_opt_parse(&c, argc, argv);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
@@ -76,6 +82,11 @@ int cmd_config(int argc, char **argv)
     if (mount && parse_mount(mount, mnt)) {
         fprintf(stderr, "qtrack config: --mount %s: want three signed axes naming a rotation, e.g. -y,x,z "
                         "(each of x, y, z once; a mirror such as -x,y,z is no mounting)\n", mount);
+        return 2;
+    }
+    if ((full && strcmp(full, "stop") && strcmp(full, "wrap")) || (powerup && strcmp(powerup, "on") && strcmp(powerup, "off"))) {
+        fprintf(stderr, "qtrack config: %s: want %s\n", full && strcmp(full, "stop") && strcmp(full, "wrap") ? "--log-full" : "--log-powerup",
+                full && strcmp(full, "stop") && strcmp(full, "wrap") ? "stop or wrap" : "on or off");
         return 2;
     }
     if (calib && clear) {
@@ -113,7 +124,10 @@ int cmd_config(int argc, char **argv)
         host_link_close(l);
         return 1;
     }
-    if (rate > 0 || md >= 0 || mount) {
+    if (rate > 0 || md >= 0 || mount || full || powerup) {
+        if (full) cf.log = (uint8_t)(!strcmp(full, "wrap") ? cf.log | QT_PROTO_LOG_WRAP : cf.log & ~QT_PROTO_LOG_WRAP);
+        if (powerup)
+            cf.log = (uint8_t)(!strcmp(powerup, "on") ? cf.log | QT_PROTO_LOG_POWERUP : cf.log & ~QT_PROTO_LOG_POWERUP);
         if (rate > 0) cf.rate_hz = (uint16_t)rate;
         if (md >= 0) cf.mode = (uint8_t)md;
         if (mount) memcpy(cf.mount, mnt, 9);
@@ -144,7 +158,8 @@ int cmd_config(int argc, char **argv)
     } else {
         printf("rate %u Hz, mode %s, mount ", cf.rate_hz, host_mode_name(cf.mode));
         print_mount(cf.mount);
-        printf("\n");
+        printf(", sample log: %s when full, recording at power-up %s\n", cf.log & QT_PROTO_LOG_WRAP ? "wraps" : "stops",
+               cf.log & QT_PROTO_LOG_POWERUP ? "on" : "off");
         host_calib_print(stdout, &cal, "");
     }
     host_link_close(l);

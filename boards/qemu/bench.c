@@ -10,7 +10,11 @@
  * shoulder poses): the limit check on each of them, read NS at a time outside the timing,
  * with the mean and the largest single check.
  * The model reaches the program as its stored model (hal_store_read below), straight into
- * the program's own buffer: no third copy on the micro:bit's 16 KiB. */
+ * the program's own buffer: no third copy on the micro:bit's 16 KiB.
+ * Last, the sample log: qt_log_append on a RAM flash of two 512-byte sectors (wrapping; the micro:bit's 16 KiB), mean and
+ * the dearest append (the one that packs, CRCs and programs its block; programming here is a
+ * RAM copy: a chip's own program time comes on top, docs/log.md), and app_sample while
+ * recording into it. */
 #include <stdint.h>
 #include <string.h>
 
@@ -47,7 +51,18 @@ static int model_fd = -1;
 
 /* hal.h store: the model file */
 int hal_store_write(const uint8_t *d, uint32_t len) { return (void)d, (void)len, -1; }
-const qt_log_flash_t *hal_log_flash(void) { return NULL; } /* the bench measures the filter and the check */
+/* the sample log's flash: 1 KiB of RAM with NOR rules (a program clears bits) */
+static uint8_t logmem[1024];
+static int lg_read(void *c, uint32_t a, uint8_t *b, uint32_t n) { return (void)c, memcpy(b, logmem + a, n), 0; }
+static int lg_prog(void *c, uint32_t a, const uint8_t *d, uint32_t n)
+{
+    (void)c;
+    for (uint32_t i = 0; i < n; i++) logmem[a + i] &= d[i];
+    return 0;
+}
+static int lg_erase(void *c, uint32_t sct) { return (void)c, memset(logmem + 512u * sct, 0xFF, 512u), 0; }
+static const qt_log_flash_t log_fl = {NULL, 512u, 2u, lg_read, lg_prog, lg_erase};
+const qt_log_flash_t *hal_log_flash(void) { return &log_fl; }
 uint32_t hal_store_read(uint8_t *d, uint32_t cap)
 {
     int32_t n = model_fd >= 0 ? semi_read(model_fd, d, cap) : 0;
@@ -237,5 +252,32 @@ int main(void)
         }
     }
     report("whole sample (app_sample)", ticks_since(t0), ipt100, NS);
+
+    /* the sample log: appends (a block written every 17th), then the device recording */
+    qt_log_t *lg = &app.log; /* the program's own log (opened by app_init), in wrap mode */
+    lg->wrap = 1;
+    uint32_t lworst = 0, ltotal = 0, nlog = 8u * QT_LOG_PER_BLOCK; /* 8 blocks: the ring turned twice */
+    for (uint32_t k = 0; k < nlog; k++) {
+        qt_log_sample_t ls = {10000u * k, (uint16_t)k, {16384, 0, 0, 0}, 640, 3};
+        ls.q[1] = (int16_t)(k * 37u), ls.q[0] = (int16_t)(16000 - (int16_t)(k & 255u));
+        uint32_t t1 = ticks_now();
+        (void)qt_log_append(lg, &ls);
+        uint32_t d = ticks_since(t1);
+        ltotal += d, lworst = d > lworst ? d : lworst;
+    }
+    report("sample log append (mean, blocks included)", ltotal, ipt100, nlog);
+    report("sample log append, dearest (a block out)", lworst + 1, ipt100, 1);
+    qt_proto_record_t rc = {QT_PROTO_REC_START, 0, 0, 0};
+    qt_proto_enc_record(&rc, rep);
+    (void)app_set_feature(&app, rep, sizeof rep);
+    for (int w = WARM + 1; w <= WARM + 4; w++) {
+        if (w == WARM + 1) t0 = ticks_now();
+        for (int k = 0; k < NS; k++) {
+            hal_imu_sample_t s = smp[k];
+            s.t_us += (uint32_t)w * span;
+            app_sample(&app, &s);
+        }
+    }
+    report("whole sample, recording into the log", ticks_since(t0), ipt100, 4u * NS);
     return 0;
 }

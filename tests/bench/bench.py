@@ -216,6 +216,51 @@ def main():
 
 
     boards(a.build)
+    sample_log(a.build)
+
+
+def sample_log(build):
+    """The device's sample log (docs/log.md): its packing, and qtrack download's throughput over
+    the simulated board's link and over HID in the real-kernel guest."""
+    print("\n== Sample log (docs/log.md) ==")
+    per = 17  # samples a 256-byte block (include/qtrack/log.h)
+    print("  packing: %d samples a 256-byte block, %.2f bytes a sample, %.3f hours a MiB at 100 Hz (%.2f h in a 16 MiB "
+          "W25Q128)" % (per, 256 / per, (1 << 20) / 256 * per / 100 / 3600, (16 << 20) / 256 * per / 100 / 3600))
+    print("  (the log's cost per sample on the M0 image: the table of the QEMU boards above)")
+    qt = os.path.join(build, "host", "qtrack")
+    tmp = tempfile.mkdtemp(prefix="qtrack-bench-log-")
+    env = dict(os.environ, XDG_RUNTIME_DIR=tmp)
+    img = os.path.join(tmp, "flash.bin")
+    subprocess.run([qt, "sim-device", "start", "random", "--name", "b", "--speed", "50", "--log-image", img], env=env,
+                   check=True, capture_output=True)
+    try:
+        subprocess.run([qt, "record", "-d", "sim:b", "-o", os.path.join(tmp, "p.csv"), "--duration", "600"], env=env,
+                       check=True, capture_output=True, timeout=300)
+        rates = []
+        for k in range(5):
+            p = subprocess.run([qt, "download", "-d", "sim:b", "-o", os.path.join(tmp, "d.csv")], env=env,
+                               capture_output=True, text=True, timeout=300)
+            m = re.search(r"(\d+) samples of .*\(([\d.]+) samples/s", p.stderr)
+            if m:
+                rates.append(float(m.group(2)))
+                n = int(m.group(1))
+        if rates:
+            print("  download over the simulated board's link (pty, COBS frames): %d samples, %.0f samples/s median, "
+                  "%.0f slowest of %d" % (n, sorted(rates)[len(rates) // 2], min(rates), len(rates)))
+    finally:
+        subprocess.run([qt, "sim-device", "stop", "b"], env=env, capture_output=True)
+    kt = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "kernel", "test_kernel.py")
+    sbc, emu = os.path.join(build, "boards", "sbc", "qtrack-sbc"), os.path.join(build, "tests", "kernel", "cp2112_emu")
+    hg = os.path.join(build, "tests", "kernel", "hidraw_get")
+    if not all(os.path.exists(x) for x in (sbc, emu, hg)):
+        print("  download over HID: the kernel layer is not built (make test builds it)")
+        return
+    p = subprocess.run(["/usr/bin/python3", kt, "download", "6.12", "--build", os.path.dirname(os.path.abspath(build)),
+                        "--qtrack", qt, "--sbc", sbc, "--emu", emu, "--hidraw-get", hg, "--gadget",
+                        os.path.join(os.path.dirname(kt), "..", "..", "tools", "sbc-gadget.sh")],
+                       capture_output=True, text=True, timeout=900)
+    line = [ln for ln in p.stdout.splitlines() if ln.startswith("download over HID")]
+    print("  " + (line[0] if line else "download over HID: the guest failed: " + (p.stdout + p.stderr)[-300:]))
 
 
 BOARD_IMAGES = [  # (preset, machine, image, what)

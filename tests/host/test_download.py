@@ -218,6 +218,12 @@ check(list(dl[0].keys()) == ["t", "seq", "qw", "qx", "qy", "qz", "inside", "marg
       "the stream's columns and the session: %s" % list(dl[0].keys()))
 for sess, live_path in ((1, "live1.csv"), (2, "live2.csv")):
     compare_live(dl, os.path.join(tmp, live_path), sess, "sim")
+rc, so, _ = run("config", "-d", "sim:" + NAME, "--log-full", "wrap")
+check(rc == 0 and "sample log: wraps when full" in so, "config --log-full wrap: %s" % so)
+rc, so, _ = run("info", "-d", "sim:" + NAME)
+check("wraps when full" in so, "info: the log wraps when full")
+rc, so, _ = run("config", "-d", "sim:" + NAME, "--log-full", "stop")
+check(rc == 0 and "sample log: stops when full" in so, "config --log-full stop: %s" % so)
 rc, so, _ = run("info", "-d", "sim:" + NAME)
 check(re.search(r"sample log: 2 sessions \(1\.\.2\), %d samples" % len(dl), so) is not None, "info: %s" % so)
 

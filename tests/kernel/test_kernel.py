@@ -12,7 +12,8 @@ stack (hid-sensor-hub, hid-sensor-rotation) binds the sensor interface to IIO.
 
 usage: test_kernel.py WHICH SERIES --build BUILD --qtrack Q --sbc S --emu E --gadget G
   WHICH: usb (qtrack list/info/upload/tare/stream/record over hidraw), iio (the orientation
-  sensor in IIO), i2c-gpio (the IMU and the GPIO lines through hid-cp2112)
+  sensor in IIO), i2c-gpio (the IMU and the GPIO lines through hid-cp2112), download (make
+  bench: qtrack download's throughput over hidraw, three downloads of a 2-minute session)
 """
 import argparse
 import math
@@ -133,6 +134,30 @@ qtrack download -o /out/dlall.csv --erase > /out/download3.txt 2>&1 || fail down
 qtrack info > /out/info3.txt 2>&1 || fail info
 sbc_down
 """ % {"rate": a.rate, "scale": a.scale, "secs": int(a.minutes * 60)}
+
+
+def body_download(a):
+    """make bench: a 2-minute session recorded, then downloaded three times over hidraw."""
+    return r"""
+sbc_up 100 -1 6
+qtrack record --duration 120 -o /out/rec.csv > /out/record.txt 2>&1 || fail record
+for k in 1 2 3; do qtrack download -o /out/dl$k.csv > /out/download$k.txt 2>&1 || fail download $k; done
+sbc_down
+"""
+
+
+def check_download(a, out, marked):
+    rates = []
+    for k in (1, 2, 3):
+        t = text(out, "download%d.txt" % k)
+        m = re.search(r"(\d+) samples of .* (\d+) blocks read now in ([\d.]+) s \(([\d.]+) samples/s", t)
+        check(m is not None, "download %d: %s" % (k, t.strip()[-200:]))
+        if m:
+            rates.append(float(m.group(4)))
+            n = int(m.group(1))
+    if rates:
+        print("download over HID (Linux %s hidraw GET_REPORT, f_hid gadget, emulated CPU): %d samples, %.0f samples/s "
+              "median, %.0f slowest of 3" % (a.series, n, sorted(rates)[1] if len(rates) == 3 else rates[0], min(rates)))
 
 
 def body_iio(a):
@@ -469,7 +494,7 @@ def check_i2c_gpio(a, out, marked):
 
 def main():
     ap = argparse.ArgumentParser(description="the real-kernel tests (tests/kernel)")
-    ap.add_argument("which", choices=["usb", "iio", "i2c-gpio"])
+    ap.add_argument("which", choices=["usb", "iio", "i2c-gpio", "download"])
     ap.add_argument("series", choices=["6.1", "6.12"])
     ap.add_argument("--build", required=True)
     ap.add_argument("--qtrack", required=True)
@@ -483,7 +508,12 @@ def main():
     a = ap.parse_args()
     vml, moddir, ver = guest.fetch(a.series, a.build)
     work = tempfile.mkdtemp(prefix="qtrack-kernel-")
-    if a.which == "usb":
+    if a.which == "download":
+        csv = os.path.join(work, "imu.csv")
+        subprocess.run([a.qtrack, "sim", "shoulder", "--rate", "100", "--duration", "200", "--noise", "mpu6050",
+                        "--seed", "3", "-o", csv], check=True)
+        body = body_download(a)
+    elif a.which == "usb":
         csv = os.path.join(work, "imu.csv")
         subprocess.run([a.qtrack, "sim", "shoulder", "--rate", str(a.rate), "--duration", str(a.minutes * 60 + 60),
                         "--noise", "mpu6050", "--seed", "3", "-o", csv], check=True)
@@ -509,7 +539,7 @@ def main():
     except Exception as e:  # noqa: BLE001 - any tar error: the guest wrote nothing usable
         check(False, "the guest's results: %s" % e)
     if end and rc == 0 and os.path.isdir(out):
-        {"usb": check_usb, "iio": check_iio, "i2c-gpio": check_i2c_gpio}[a.which](a, out, marked)
+        {"usb": check_usb, "iio": check_iio, "i2c-gpio": check_i2c_gpio, "download": check_download}[a.which](a, out, marked)
     finish("kernel_%s_%s" % (a.which.replace("-", "_"), a.series))
 
 
