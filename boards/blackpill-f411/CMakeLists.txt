@@ -4,7 +4,7 @@ add_executable(qtrack-blackpill-f411.elf board.c startup.c ${PROJECT_SOURCE_DIR}
                ${PROJECT_SOURCE_DIR}/hal/store/flashstore.c)
 target_include_directories(qtrack-blackpill-f411.elf PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
                            ${PROJECT_SOURCE_DIR}/hal/stm32 ${PROJECT_SOURCE_DIR}/hal/store)
-target_link_libraries(qtrack-blackpill-f411.elf PRIVATE qtrack_app qtrack_usb qtrack_imu m)
+target_link_libraries(qtrack-blackpill-f411.elf PRIVATE qtrack_app qtrack_usb qtrack_imu qtrack_w25q m)
 set(_ld ${CMAKE_CURRENT_SOURCE_DIR}/link.ld)
 target_link_options(qtrack-blackpill-f411.elf PRIVATE -nostartfiles --specs=nano.specs --specs=nosys.specs -T${_ld}
                     -Wl,-Map=qtrack-blackpill-f411.map)

@@ -12,6 +12,7 @@
 #include "board.h"
 #include "f411.h"
 #include "flashstore.h"
+#include "w25q.h"
 #include "imu.h"
 #include "otgfs.h"
 #include "qtrack/hal.h"
@@ -217,33 +218,117 @@ __attribute__((section(".ramfunc"), noinline)) static int flash_wait(void)
     return err ? -1 : 0;
 }
 
-__attribute__((section(".ramfunc"), noinline)) static int f_erase(void *ctx, int slot)
+__attribute__((section(".ramfunc"), noinline)) static int flash_erase_sector(uint32_t sector)
 {
-    (void)ctx;
     FLASH_KEYR = FLASH_KEY1, FLASH_KEYR = FLASH_KEY2;
-    FLASH_CR = (2u << 8) | (1u << 1) | ((uint32_t)(1 + slot) << 3); /* x32, SER, sector 1 or 2 */
+    FLASH_CR = (2u << 8) | (1u << 1) | (sector << 3); /* x32, SER, the sector */
     FLASH_CR |= 1u << 16;
-    int rc = flash_wait();
+    int rc = flash_wait(); /* a 128 KiB sector: 1-2 s (4 s at most), the watchdog kicked meanwhile */
     FLASH_CR = 1u << 31; /* lock */
     return rc;
 }
 
-__attribute__((section(".ramfunc"), noinline)) static int f_program(void *ctx, int slot, uint32_t off, uint32_t w)
+/* n words at addr, each assembled from 4 bytes (no library call from RAM code) */
+__attribute__((section(".ramfunc"), noinline)) static int flash_program(uintptr_t addr, const uint8_t *b, uint32_t n)
 {
-    (void)ctx;
+    int rc = 0;
     FLASH_KEYR = FLASH_KEY1, FLASH_KEYR = FLASH_KEY2;
     FLASH_CR = (2u << 8) | 1u; /* x32, PG */
-    *(volatile uint32_t *)((slot ? (uintptr_t)_store1 : (uintptr_t)_store0) + off) = w;
-    int rc = flash_wait();
+    for (uint32_t i = 0; i < n && !rc; i++, b += 4) {
+        *(volatile uint32_t *)(addr + 4u * i) = (uint32_t)b[0] | (uint32_t)b[1] << 8 | (uint32_t)b[2] << 16 | (uint32_t)b[3] << 24;
+        rc = flash_wait();
+    }
     FLASH_CR = 1u << 31;
     return rc;
+}
+
+static int f_erase(void *ctx, int slot) { return (void)ctx, flash_erase_sector(1u + (uint32_t)slot); }
+static int f_program(void *ctx, int slot, uint32_t off, uint32_t w)
+{
+    (void)ctx;
+    uint8_t b[4] = {(uint8_t)w, (uint8_t)(w >> 8), (uint8_t)(w >> 16), (uint8_t)(w >> 24)};
+    return flash_program((slot ? (uintptr_t)_store1 : (uintptr_t)_store0) + off, b, 1);
 }
 
 static const fstore_t store = {NULL, 16384u, {_store0, _store1}, f_erase, f_program};
 int hal_store_write(const uint8_t *d, uint32_t len) { return fstore_write(&store, d, len); }
 uint32_t hal_store_read(uint8_t *d, uint32_t cap) { return fstore_read(&store, d, cap); }
-/* no sample log yet: the SPI flash (hal/spiflash) or the free internal sectors are to come */
-const qt_log_flash_t *hal_log_flash(void) { return NULL; }
+
+/* ---- the sample log: a W25Q chip on the WeAct footprint (SPI1: PA4 CS, PA5 SCK, PA6 MISO,
+ * PA7 MOSI; mode 0, 24 MHz), else flash sectors 6 and 7 (2 x 128 KiB) ---- */
+extern const uint8_t _logflash[];
+
+static int spi_byte(uint8_t out, uint8_t *in)
+{
+    uint32_t g = 0;
+    while (!(SPI1_SR & 2u))
+        if (++g > 10000u) return QT_ETIMEDOUT;
+    *(volatile uint8_t *)&SPI1_DR = out;
+    while (!(SPI1_SR & 1u))
+        if (++g > 20000u) return QT_ETIMEDOUT;
+    *in = *(volatile uint8_t *)&SPI1_DR;
+    return 0;
+}
+
+static int spi_xfer(void *ctx, const uint8_t *tx, uint32_t ntx, uint8_t *rx, uint32_t nrx)
+{
+    (void)ctx;
+    uint8_t d;
+    int rc = 0;
+    GPIO_BSRR(PORTA) = 1u << (4 + 16); /* CS low */
+    for (uint32_t i = 0; i < ntx && !rc; i++) rc = spi_byte(tx[i], &d);
+    for (uint32_t i = 0; i < nrx && !rc; i++) rc = spi_byte(0xFF, &rx[i]);
+    while (SPI1_SR & (1u << 7)) {
+    }
+    GPIO_BSRR(PORTA) = 1u << 4; /* CS high: at least 50 ns before the next command (tSHSL) */
+    for (volatile int k = 0; k < 8; k++) {
+    }
+    return rc;
+}
+
+static void spi_delay_us(void *ctx, uint32_t us)
+{
+    (void)ctx;
+    uint32_t t0 = hal_time_us();
+    while (hal_time_us() - t0 < us) {
+    }
+}
+
+static const w25q_bus_t spi_bus = {spi_xfer, spi_delay_us, NULL};
+static w25q_t chip;
+
+static int ext_read(void *c, uint32_t a, uint8_t *b, uint32_t n) { return (void)c, w25q_read(&chip, a, b, n); }
+static int ext_program(void *c, uint32_t a, const uint8_t *d, uint32_t n) { return (void)c, w25q_program(&chip, a, d, n); }
+static int ext_erase(void *c, uint32_t s) { return (void)c, w25q_erase_sector(&chip, s * W25Q_SECTOR); }
+
+static int int_read(void *c, uint32_t a, uint8_t *b, uint32_t n) { return (void)c, memcpy(b, _logflash + a, n), 0; }
+static int int_program(void *c, uint32_t a, const uint8_t *d, uint32_t n)
+{
+    (void)c;
+    return n % 4u ? QT_EINVAL : flash_program((uintptr_t)_logflash + a, d, n / 4u);
+}
+static int int_erase(void *c, uint32_t s) { return (void)c, s > 1u ? QT_EINVAL : flash_erase_sector(6u + s); }
+
+const qt_log_flash_t *hal_log_flash(void)
+{
+    static qt_log_flash_t fl;
+    static int probed;
+    if (!probed) {
+        probed = 1;
+        RCC_APB2ENR |= 1u << 12; /* SPI1 */
+        GPIO_BSRR(PORTA) = 1u << 4, gpio_mode(PORTA, 4, 1, 0); /* CS, high */
+        gpio_mode(PORTA, 5, 2, 5), gpio_mode(PORTA, 6, 2, 5), gpio_mode(PORTA, 7, 2, 5);
+        GPIO_OSPEEDR(PORTA) |= (3u << 8) | (3u << 10) | (3u << 14);
+        GPIO_PUPDR(PORTA) = (GPIO_PUPDR(PORTA) & ~(3u << 12)) | (1u << 12); /* MISO pulled up: no chip reads FF */
+        SPI1_CR1 = (1u << 2) | (1u << 3) | (1u << 8) | (1u << 9); /* master, /4 (24 MHz), software CS */
+        SPI1_CR1 |= 1u << 6;
+        if (w25q_init(&chip, &spi_bus) == 0)
+            fl = (qt_log_flash_t){NULL, W25Q_SECTOR, chip.size / W25Q_SECTOR, ext_read, ext_program, ext_erase};
+        else
+            fl = (qt_log_flash_t){NULL, 128u * 1024u, 2u, int_read, int_program, int_erase};
+    }
+    return &fl;
+}
 
 /* ---- USB: interface 0 carries the protocol's reports, interface 1 the HID sensor ---- */
 int hal_link_send_input(const uint8_t *r, uint16_t len) { return usbd_send_report(&usb, 0, r, len); }

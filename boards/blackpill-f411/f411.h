@@ -14,7 +14,7 @@
 #define RCC_AHB1ENR REG(0x40023830u) /* GPIOA 0, GPIOB 1, GPIOC 2 */
 #define RCC_AHB2ENR REG(0x40023834u) /* OTGFS 7 */
 #define RCC_APB1ENR REG(0x40023840u) /* I2C1 21, PWR 28 */
-#define RCC_APB2ENR REG(0x40023844u) /* SYSCFG 14 */
+#define RCC_APB2ENR REG(0x40023844u) /* SPI1 12, SYSCFG 14 */
 #define RCC_CSR REG(0x40023874u)     /* LSION 0, LSIRDY 1 */
 /* PWR (5.4): VOS [15:14] = 3, scale 1, for HCLK above 84 MHz */
 #define PWR_CR REG(0x40007000u)
@@ -48,6 +48,10 @@
 #define I2C1_CCR REG(0x4000541Cu)   /* F/S 15, CCR [11:0] */
 #define I2C1_TRISE REG(0x40005420u)
 /* IWDG (15.4), clocked by the LSI (~32 kHz) */
+#define SPI1_CR1 REG(0x40013000u)   /* CPHA 0, CPOL 1, MSTR 2, BR [5:3], SPE 6, SSI 8, SSM 9 */
+#define SPI1_SR REG(0x40013008u)    /* RXNE 0, TXE 1, BSY 7 */
+#define SPI1_DR REG(0x4001300Cu)
+
 #define IWDG_KR REG(0x40003000u)
 #define IWDG_PR REG(0x40003004u)
 #define IWDG_RLR REG(0x40003008u)

@@ -101,15 +101,17 @@ int qt_log_open(qt_log_t *l, const qt_log_flash_t *fl, int wrap)
     return 0;
 }
 
-/* the valid blocks of the sector that starts at block s, and their samples */
-static int valid_in(qt_log_t *l, uint32_t s, uint32_t *n, uint32_t *samples)
+/* the valid blocks of the sector that starts at block s, their samples, and whether every
+ * byte is erased */
+static int valid_in(qt_log_t *l, uint32_t s, uint32_t *n, uint32_t *samples, int *erased)
 {
     uint8_t b[QT_LOG_BLOCK];
-    *n = *samples = 0;
+    *n = *samples = 0, *erased = 1;
     for (uint32_t i = 0; i < per_sector(l); i++) {
         qt_log_block_t h;
         if (read_block(l, s + i, b)) return QT_EIO;
         if (!qt_log_block_check(b, &h)) (*n)++, *samples += h.count;
+        if (*erased) *erased = blank(b);
     }
     return 0;
 }
@@ -125,9 +127,12 @@ static int write_block(qt_log_t *l, uint8_t kind, uint8_t count)
     qt_le_put32(b + H_CRC, qt_crc32(0, b, H_CRC));
     if (l->next % per_sector(l) == 0) { /* a new sector: erase it, unless it holds what stop mode keeps */
         uint32_t v, vs;
-        if (valid_in(l, l->next, &v, &vs)) return l->errors++, QT_EIO;
+        int erased;
+        if (valid_in(l, l->next, &v, &vs, &erased)) return l->errors++, QT_EIO;
         if (v && !l->wrap) return QT_ENOSPC;
-        if (l->fl->erase(l->fl->ctx, l->next / per_sector(l))) return l->errors++, QT_EIO;
+        /* an erased sector is not erased again: an erase costs 45 ms (W25Q) to 2 s (a 128 KiB
+         * sector of the STM32F4), during which no sample is taken */
+        if (!erased && l->fl->erase(l->fl->ctx, l->next / per_sector(l))) return l->errors++, QT_EIO;
         l->used -= v, l->samples -= vs;
         if (v && l->oldest / per_sector(l) == l->next / per_sector(l)) /* the oldest sector went */
             l->oldest = (l->next + per_sector(l)) % l->nblocks;

@@ -268,9 +268,10 @@ BOARD_IMAGES = [  # (preset, machine, image, what)
     ("qemu-microbit", "microbit", "qtrack-bench-microbit", "Cortex-M0 fixed point"),
     ("qemu-microbit", "microbit", "qtrack-bench-microbit-soft", "Cortex-M0 soft-float"),
 ]
-# flash, RAM for the program (the Black Pill's 512 KiB less the 32 KiB of the model store)
+# flash, RAM for the program (the Black Pill's sectors 3-5: 512 KiB less the boot sector, the 32 KiB
+# of the model store and the 256 KiB of its internal sample log)
 BUDGET = {"qemu-microbit": (256 * 1024, 16 * 1024), "qemu-mps2-an386": (4 << 20, 4 << 20),
-          "blackpill-f411": (480 * 1024, 128 * 1024)}
+          "blackpill-f411": (208 * 1024, 128 * 1024)}
 
 
 def board_dir(preset):
