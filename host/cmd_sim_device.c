@@ -23,6 +23,7 @@ static const char help[] =
     "usage: qtrack sim-device start SCENARIO [--name NAME] [--speed X] [--rate HZ] [--seed N]\n"
     "                                [--noise PROFILE] [--duration S] [--rest-start S] [--fixed]\n"
     "                                [--start-paused] [--hard-iron x,y,z] [--log-image FILE]\n"
+    "                                [--power-cut-at N]\n"
     "       qtrack sim-device stop [NAME]\n"
     "       qtrack sim-device list\n"
     "\n"
@@ -35,13 +36,14 @@ static const char help[] =
     "--rest-start S lies still for S seconds first (powered up on a table); --start-paused\n"
     "holds the scenario until the first tool sets its settings (stream, config, calibrate);\n"
     "--hard-iron puts iron near its magnetometer (uT), for qtrack calibrate --mag; --log-image\n"
-    "FILE keeps its flash (the 1 MiB sample log) in FILE across starts, as a board's chip does.\n"
+    "FILE keeps its flash (the 2 MiB sample log) in FILE across starts, as a board's chip does;\n"
+    "--power-cut-at N kills it during its N-th flash program or erase (the operation halfway).\n"
     "The boards live in $XDG_RUNTIME_DIR/qtrack (else /tmp/qtrack-UID): NAME.pid, NAME.pty (the\n"
     "board's terminal, also serial:PATH), NAME.log.\n";
 
 static int start(int argc, char **argv)
 {
-    const char *name = NULL, *noise = NULL, *pos[1] = {NULL}, *hard = NULL, *log_image = NULL;
+    const char *name = NULL, *noise = NULL, *pos[1] = {NULL}, *hard = NULL, *log_image = NULL, *cut = NULL;
     double speed = 1, rate = 100, dur = 0, rest = 0;
     uint64_t seed = 1;
     int fixed = 0, np = 0, paused = 0;
@@ -50,7 +52,8 @@ static int start(int argc, char **argv)
                                HOST_STR("--noise", NULL, &noise), HOST_NUM_GT("--duration", &dur, 0, 1e7),
                                HOST_FLAG("--fixed", NULL, &fixed), HOST_NUM("--rest-start", &rest, 0, 1e6),
                                HOST_FLAG("--start-paused", NULL, &paused), HOST_STR("--hard-iron", NULL, &hard),
-                               HOST_STR("--log-image", NULL, &log_image), HOST_OPT_END};
+                               HOST_STR("--log-image", NULL, &log_image), HOST_STR("--power-cut-at", NULL, &cut),
+                               HOST_OPT_END};
     host_cmd_t c = {.cmd = "sim-device start", .help = help, .opts = opts, .pos = pos, .pos_max = 1, .npos = &np};
     int prc = host_opt_parse(&c, argc, argv);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
@@ -96,6 +99,7 @@ static int start(int argc, char **argv)
     if (paused) bargv[n++] = "--start-paused";
     if (hard) bargv[n++] = "--hard-iron", bargv[n++] = (char *)hard;
     if (log_image) bargv[n++] = "--log-image", bargv[n++] = (char *)log_image;
+    if (cut) bargv[n++] = "--power-cut-at", bargv[n++] = (char *)cut;
     bargv[n] = NULL;
     (void)unlink(pty);
     pid_t pid = fork();

@@ -211,13 +211,15 @@ static const char usage[] =
     "                        [--start-paused] [--realtime | --speed X] [--nan-at S] [--gap-at S] [--sat-at S]\n"
     "                        [--imu-out FILE | --imu-in FILE] [--trace FILE] [--rest-start S]\n"
     "                        [--hard-iron x,y,z] [--soft-iron m11,...,m33] [--mode gyro|6d|9d]\n"
-    "                        [--log-image FILE]\n"
+    "                        [--log-image FILE] [--power-cut-at N]\n"
     "The firmware on the simulator; the link is stdin/stdout, COBS frames (docs/protocol.md).\n"
     "--start-paused waits for a CONFIG feature report (or the end of input) before sampling;\n"
     "--realtime paces the samples at their rate, --speed X at X times it;\n"
     "--hard-iron, --soft-iron put iron near its magnetometer (uT, as qtrack sim);\n"
-    "--log-image FILE keeps the board's flash (its 1 MiB sample log) in FILE across runs: read\n"
+    "--log-image FILE keeps the board's flash (its 2 MiB sample log) in FILE across runs: read\n"
     "   at power-up (a missing file is an erased flash), written back at power-off;\n"
+    "--power-cut-at N cuts the power during the N-th flash program or erase: that operation\n"
+    "   stops halfway and the board dies at once (the flash image as the cut left it);\n"
     "--rest-start S lies still in the first pose for S seconds first (a board powered up on a table);\n"
     "--nan-at, --gap-at, --sat-at inject 50 ms of NaN readings, lost samples or saturation;\n"
     "--imu-out records the IMU samples (44-byte records, firmware/app/app.h), --imu-in replays\n"
@@ -296,6 +298,7 @@ int main(int argc, char **argv)
     double rate = 100, dur = replay ? rp.t[rp.n - 1] - rp.t[0] : info->duration;
     int paused = 0;
     double speed = 0; /* 0: as fast as possible; else times real time */
+    double cut_at = 0;
     double rest = 0;  /* s still before the scenario (a device powered up on a table) */
     double hard[3] = {0}, soft[9];
     const char *mode = "9d";
@@ -313,7 +316,8 @@ int main(int argc, char **argv)
                                HOST_STR("--noise", NULL, &noise), HOST_STR("--listen", NULL, &listen_path),
                                HOST_NUM("--rest-start", &rest, 0, 1e6), HOST_LIST("--hard-iron", hard, 3, 3, &nhard),
                                HOST_LIST("--soft-iron", soft, 9, 9, &nsoft), HOST_STR("--mode", NULL, &mode),
-                               HOST_STR("--log-image", NULL, &log_image), HOST_OPT_END};
+                               HOST_STR("--log-image", NULL, &log_image), HOST_NUM("--power-cut-at", &cut_at, 0, 1e9),
+                               HOST_OPT_END};
     host_cmd_t cmd = {.prog = "qtrack-sim-board", .help = usage, .opts = opts};
     int prc = host_opt_parse(&cmd, argc - 1, argv + 1);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
@@ -378,6 +382,7 @@ int main(int argc, char **argv)
         return 2;
     }
     if (log_image && load_log(log_image)) return 2;
+    hal_ramlog_cut_at((uint32_t)cut_at);
     const qt_proto_config_t c0 = {(uint16_t)rate, (uint8_t)md, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0};
     app_init(&app, &c0);
     /* a host that closes the link (SIGPIPE) or stops the board (SIGTERM) ends the run
@@ -397,6 +402,11 @@ int main(int argc, char **argv)
         if (B.gap_at >= 0 && B.t >= B.gap_at && B.t < B.gap_at + 0.05) continue; /* samples lost */
         B.have_sample = 1;
         if (app_poll(&app) == 1 && B.trace && fwrite(&app.last, sizeof app.last, 1, B.trace) != 1) exit(1);
+        if (hal_ramlog_dead()) { /* the power cut: nothing more is sent or written, the flash as it is */
+            fprintf(stderr, "qtrack-sim-board: power cut during a flash operation at %.3f s\n", B.t);
+            if (listen_path) unlink(listen_path);
+            return log_image && save_log(log_image) ? 1 : 3;
+        }
         if (speed > 0) {
             struct timespec now;
             clock_gettime(CLOCK_MONOTONIC, &now);

@@ -12,6 +12,12 @@
 #endif
 #if HAL_LOG_RAM
 static uint8_t logmem[HAL_LOG_RAM];
+static uint32_t cut_at, ops;
+static int dead;
+void hal_ramlog_cut_at(uint32_t op) { cut_at = op, ops = 0; }
+int hal_ramlog_dead(void) { return dead; }
+/* 1 when this operation is the one the power cut stops halfway */
+static int cut(void) { return cut_at && ++ops == cut_at ? (dead = 1) : 0; }
 static int ram_read(void *ctx, uint32_t a, uint8_t *b, uint32_t n)
 {
     (void)ctx;
@@ -23,15 +29,18 @@ static int ram_program(void *ctx, uint32_t a, const uint8_t *d, uint32_t n)
 {
     (void)ctx;
     if (a > sizeof logmem || n > sizeof logmem - a) return QT_EINVAL;
-    for (uint32_t i = 0; i < n; i++) logmem[a + i] &= d[i];
-    return 0;
+    if (dead) return QT_EIO;
+    uint32_t m = cut() ? n / 2 : n;
+    for (uint32_t i = 0; i < m; i++) logmem[a + i] &= d[i];
+    return dead ? QT_EIO : 0;
 }
 static int ram_erase(void *ctx, uint32_t s)
 {
     (void)ctx;
     if (s >= sizeof logmem / 4096u) return QT_EINVAL;
-    memset(logmem + 4096u * s, 0xFF, 4096u);
-    return 0;
+    if (dead) return QT_EIO;
+    memset(logmem + 4096u * s, 0xFF, cut() ? 2048u : 4096u);
+    return dead ? QT_EIO : 0;
 }
 uint8_t *hal_ramlog_mem(uint32_t *size)
 {
@@ -49,5 +58,7 @@ const qt_log_flash_t *hal_log_flash(void)
 }
 #else
 uint8_t *hal_ramlog_mem(uint32_t *size) { return *size = 0, NULL; }
+void hal_ramlog_cut_at(uint32_t op) { (void)op; }
+int hal_ramlog_dead(void) { return 0; }
 const qt_log_flash_t *hal_log_flash(void) { return NULL; }
 #endif

@@ -8,6 +8,9 @@ that stays up, its flash kept in a file across power cycles (--log-image):
   block sequence continuing); --session N; qtrack info's sessions;
 - an interrupted download (the board stops answering) keeps LOG.csv.part and the same command
   continues, with the same result as an uninterrupted one;
+- power cuts at random flash operations in sessions of 100,000 samples (--power-cut-at): every
+  block before the cut downloads intact (= the live stream up to the cut, less at most the
+  block being written and the samples waiting for it), and the board logs on after power-up;
 - bad input: a session that does not exist (exit 2), a block index past the end (refused, the
   summary names it), a flipped bit and two blocks swapped in the flash (named and skipped, the
   rest kept, --erase refused and nothing erased), --erase while recording (refused), and
@@ -47,8 +50,9 @@ def run(*args, timeout=120):
     return p.returncode, p.stdout, p.stderr
 
 
-def start(speed="50"):
-    rc, _, se = run("sim-device", "start", "shoulder", "--name", NAME, "--speed", speed, "--seed", "3", "--log-image", IMG)
+def start(speed="50", *extra):
+    rc, _, se = run("sim-device", "start", "shoulder", "--name", NAME, "--speed", speed, "--seed", "3", "--log-image", IMG,
+                    *extra)
     check(rc == 0, "sim-device start: %s" % se)
     time.sleep(0.3)
 
@@ -230,7 +234,7 @@ check(re.search(r"sample log: 2 sessions \(1\.\.2\), %d samples" % len(dl), so) 
 # power off and on: the log stays, and logs on
 stop()
 img = open(IMG, "rb").read()
-check(len(img) == 1 << 20, "the board's flash saved at power-off: %d bytes" % len(img))
+check(len(img) == 2 << 20, "the board's flash saved at power-off: %d bytes" % len(img))
 msg = same_rows(dl, image_samples(img))
 check(msg == "", "the download = the flash image decoded from docs/log.md: %s" % msg)
 start()
@@ -246,8 +250,8 @@ check(rc == 2 and "session 9 is not in the log" in se and "1..3" in se and not o
       "a session that does not exist: exit %d, %s" % (rc, se.strip()))
 
 # a block index past the end: refused; the summary names it
-ans = frames_exchange(set_feature(report(0x28, struct.pack("<BIB", 2, 4096, 0))), (0x05,))
-check(ans and ans[0][1:3] == bytes([0x28, 1]), "READ at block 4096 of 4096 refused: %s" % ans)
+ans = frames_exchange(set_feature(report(0x28, struct.pack("<BIB", 2, 8192, 0))), (0x05,))
+check(ans and ans[0][1:3] == bytes([0x28, 1]), "READ at block 8192 of 8192 refused: %s" % ans)
 ans = frames_exchange(set_feature(report(0x28, b"\x01")) + get_feature(0x28), (0x04,))
 check(ans and struct.unpack("b", ans[0][1 + 39:1 + 40])[0] == -121, "the summary's last error: past the end (-121)")
 
@@ -323,4 +327,43 @@ rc, so, se = run("download", "-d", "sim:" + NAME, "--list")
 check(rc == 0 and "the log is empty" in se, "afterwards the log is empty: %s" % se)
 stop()
 check(image_samples(open(IMG, "rb").read()) == [], "the flash holds no block")
+
+# power cuts in sessions of 100,000 samples: at a random flash operation the board dies; every
+# block written before the cut downloads intact (= the live stream up to the cut), and after
+# the next power-up the board logs on
+import random
+rng = random.Random(24)
+for trial in range(3):
+    os.remove(IMG) if os.path.exists(IMG) else None
+    cut = rng.randrange(50, 100000 // 17)  # a block program of the session (an erased flash needs no erase)
+    start("200", "--power-cut-at", str(cut))
+    live = os.path.join(tmp, "cut%d.csv" % trial)
+    rc, _, se = run("record", "-d", "sim:" + NAME, "-o", os.path.join(tmp, "pc.csv"), "--log", live, "--duration", "1000",
+                    timeout=300)
+    check(rc == 1 and "went away" in se, "trial %d: the board died at flash operation %d mid-record: %s" % (
+        trial, cut, se.strip()[-160:]))
+    time.sleep(0.3)
+    run("sim-device", "stop", NAME)
+    start("200")
+    rc, _, se = run("record", "-d", "sim:" + NAME, "-o", os.path.join(tmp, "pc2.csv"), "--duration", "5")
+    check(rc == 0, "trial %d: records after the power-up: %s" % (trial, se.strip()[-160:]))
+    out = os.path.join(tmp, "cutdl%d.csv" % trial)
+    rc, so, se = run("download", "-d", "sim:" + NAME, "-o", out)
+    d = [r for r in read_csv(out) if r["session"] == "1"] if rc == 0 else []
+    lv = {r["t"]: r for r in read_csv(live)}  # by device time: seq wraps at 65536 in 100,000 samples
+    same = sum(1 for r in d if r["t"] in lv and all(r[k] == lv[r["t"]][k] for k in lv[r["t"]]))
+    t_lo, t_hi = (float(d[0]["t"]), float(d[-1]["t"])) if d else (0, 0)
+    have = {r["t"] for r in d}
+    missing = sum(1 for t in lv if t_lo <= float(t) <= t_hi and t not in have)
+    after = sum(1 for t in lv if float(t) > t_hi)
+    print("power cut %d at block %d: %d samples downloaded = the live stream, %d streamed after the last block kept; %s"
+          % (trial, cut, len(d), after, "the cut block named" if "bad block" in se and " 0 bad" not in se else
+             "no block left half-written"))
+    # lost to the cut: the block being written and the samples not yet in a block (17 each)
+    check(rc == 0 and len(d) > 17 and same == len(d) and not missing and after <= 2 * 17 + 8,
+          "trial %d (cut at block %d): %d samples downloaded, all = the live stream, %d missing, %d streamed after the "
+          "last block kept: %s" % (trial, cut, len(d), missing, after, se.strip()[-200:]))
+    rc, so, _ = run("download", "-d", "sim:" + NAME, "--list")
+    check(re.search(r"^2 ", so, re.M) is not None, "trial %d: the session after the power-up is logged:\n%s" % (trial, so))
+    stop()
 finish("test_download")
