@@ -196,6 +196,14 @@ qtrack record --duration 2 -o /out/rec.csv > /dev/null 2>&1 || fail record
 qtrack learn /out/rec.csv -o /out/model.qvol > /dev/null 2>&1 || fail learn
 qtrack upload /out/model.qvol > /out/upload.txt 2>&1 || fail upload
 """
+    # 6.12: the button held 2 s starts recording into the sample log, held again stops it
+    longpress = "" if a.series == "6.1" else r"""
+( sleep 0.5; echo press > /tmp/button; sleep 2.5; echo release > /tmp/button; sleep 2; echo press > /tmp/button; sleep 2.5; echo release > /tmp/button ) &
+LP=$!
+vstream 9 longpress 1
+wait $LP
+qtrack download --list > /out/lplist.txt 2>&1 || fail download list
+"""
     return r"""
 sbc_up 200 -1 1
 vstream 5 timer 1
@@ -204,6 +212,7 @@ vstream 5 timer 1
 BP=$!
 vstream 4 button 1
 wait $BP
+""" + longpress + r"""
 sbc_down
 rm -f /var/lib/qtrack/model.qvol  # the stored settings (rate 200) would win over the file's 10 Hz
 sbc_up 10 0 1
@@ -484,6 +493,16 @@ def check_i2c_gpio(a, out, marked):
         # when the program starts anew without a model (the data-ready part)
         check(b[0]["inside"] == "1" and b[-1]["inside"] == "0" and flips == 1, "the tared pose leaves the model, once")
         changes = 2
+        # the long presses: a session from the first 2 s hold to the second (about 4.5 s at 200 Hz),
+        # and no tare from either (the stream's pose stays where the short press put it)
+        lst = text(out, "lplist.txt")
+        m = re.search(r"^2\s+\S+\s+(\S+)\s+(\d+)", lst, re.M)
+        lp = load_stream(out, "longpress")[0]
+        print("i2c-gpio %s: long presses: %s; the stream moved %.2f deg" % (
+            a.series, m.group(0) if m else lst.strip(), max(qangle(x, quats(lp)[0]) for x in quats(lp)) if lp else -1))
+        check(m is not None and 3.5 <= float(m.group(1)) <= 5.5 and 700 <= int(m.group(2)) <= 1100,
+              "the button held 2 s started a session of the sample log, held again stopped it:\n" + lst)
+        check(lp and max(qangle(x, quats(lp)[0]) for x in quats(lp)) < 0.5, "a long press does not tare")
     check(counts.get("led_changes") == str(changes), "the LED line changed %s times, want %d" % (
         counts.get("led_changes"), changes))
     # per start of qtrack-sbc gpiolib writes the line's value when it is requested as an output
