@@ -1,7 +1,8 @@
 /* hal.h sample-log flash for boards without one (sim, QEMU) and the unit tests' board: RAM with
  * NOR flash's rules (programming only clears bits, an erase sets a 4 KiB sector to 0xFF), so
  * that the log's writer runs as on a chip. HAL_LOG_RAM bytes, a multiple of 4 KiB; 0: no log
- * (hal_log_flash() is NULL). Kept until the run ends. */
+ * (hal_log_flash() is NULL, unless HAL_LOG_BOARD says the board has its own). Kept until the
+ * run ends. */
 #include <string.h>
 
 #include "qtrack/err.h"
@@ -60,5 +61,7 @@ const qt_log_flash_t *hal_log_flash(void)
 uint8_t *hal_ramlog_mem(uint32_t *size) { return *size = 0, NULL; }
 void hal_ramlog_cut_at(uint32_t op) { (void)op; }
 int hal_ramlog_dead(void) { return 0; }
+#ifndef HAL_LOG_BOARD /* a board with a flash of its own defines hal_log_flash itself */
 const qt_log_flash_t *hal_log_flash(void) { return NULL; }
+#endif
 #endif

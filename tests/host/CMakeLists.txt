@@ -36,7 +36,11 @@ add_test(NAME host_download_qemu_mps2_an386
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_download.py $<TARGET_FILE:qtrack> qemu
                  $<TARGET_FILE:qtrack-sim-board>
                  ${QTRACK_BOARD_BUILD_DIR}/qemu-mps2-an386/boards/qemu/mps2-an386/qtrack-mps2-an386.elf mps2-an386)
-set_tests_properties(host_download_qemu_mps2_an386 PROPERTIES TIMEOUT 300)
+add_test(NAME host_download_qemu_microbit
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_download.py $<TARGET_FILE:qtrack> qemu
+                 $<TARGET_FILE:qtrack-sim-board-fixed>
+                 ${QTRACK_BOARD_BUILD_DIR}/qemu-microbit/boards/qemu/microbit/qtrack-microbit.elf microbit)
+set_tests_properties(host_download_qemu_mps2_an386 host_download_qemu_microbit PROPERTIES TIMEOUT 300)
 
 # quaternion frames along curves against closed forms
 add_test(NAME host_calibration

@@ -1,5 +1,11 @@
-/* BBC micro:bit (nRF51822, Cortex-M0): the nRF51 UART at 0x40002000. */
+/* BBC micro:bit (nRF51822, Cortex-M0): the nRF51 UART at 0x40002000; the sample log in the
+ * last 64 KiB of its flash through the NVMC (nRF51 Reference Manual, NVMC: CONFIG WEN/EEN,
+ * ERASEPAGE, word writes that only clear bits), as QEMU's nrf51 model does it too. */
+#include <string.h>
+
 #include "board.h"
+#include "qtrack/err.h"
+#include "qtrack/hal.h"
 
 #define UART_STARTRX (*(volatile uint32_t *)0x40002000u)
 #define UART_STARTTX (*(volatile uint32_t *)0x40002008u)
@@ -46,3 +52,52 @@ void board_watchdog_start(uint32_t timeout_ms)
 }
 
 void board_watchdog_kick(void) { WDT_RR0 = 0x6E524635u; }
+
+/* ---- the sample log: flash pages 192..255 (1 KiB each) ---- */
+#define NVMC_READY (*(volatile uint32_t *)0x4001E400u)     /* 1: ready */
+#define NVMC_CONFIG (*(volatile uint32_t *)0x4001E504u)    /* 0 read, 1 write, 2 erase */
+#define NVMC_ERASEPAGE (*(volatile uint32_t *)0x4001E508u) /* the page's address */
+#define LOG_PAGE 1024u
+#define LOG_PAGES 64u
+extern const uint8_t _logflash[];
+
+static int nvmc_wait(void)
+{
+    for (uint32_t g = 0; g < 1000000u; g++) /* a page erase: 21 ms at most, a word 46 us */
+        if (NVMC_READY & 1u) return 0;
+    return QT_ETIMEDOUT;
+}
+
+static int nv_read(void *c, uint32_t a, uint8_t *b, uint32_t n) { return (void)c, memcpy(b, _logflash + a, n), 0; }
+
+static int nv_program(void *c, uint32_t a, const uint8_t *d, uint32_t n)
+{
+    (void)c;
+    if (a % 4u || n % 4u || a + n > LOG_PAGE * LOG_PAGES) return QT_EINVAL;
+    int rc = 0;
+    NVMC_CONFIG = 1u;
+    for (uint32_t i = 0; i < n && !rc; i += 4u, d += 4) {
+        *(volatile uint32_t *)((uintptr_t)_logflash + a + i) =
+            (uint32_t)d[0] | (uint32_t)d[1] << 8 | (uint32_t)d[2] << 16 | (uint32_t)d[3] << 24;
+        rc = nvmc_wait();
+    }
+    NVMC_CONFIG = 0u;
+    return rc;
+}
+
+static int nv_erase(void *c, uint32_t page)
+{
+    (void)c;
+    if (page >= LOG_PAGES) return QT_EINVAL;
+    NVMC_CONFIG = 2u;
+    NVMC_ERASEPAGE = (uint32_t)(uintptr_t)_logflash + LOG_PAGE * page;
+    int rc = nvmc_wait();
+    NVMC_CONFIG = 0u;
+    return rc;
+}
+
+const qt_log_flash_t *hal_log_flash(void)
+{
+    static const qt_log_flash_t fl = {NULL, LOG_PAGE, LOG_PAGES, nv_read, nv_program, nv_erase};
+    return &fl;
+}
