@@ -32,15 +32,6 @@ set_tests_properties(host_sim_device PROPERTIES TIMEOUT 300)
 add_test(NAME host_download
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_download.py $<TARGET_FILE:qtrack>)
 set_tests_properties(host_download PROPERTIES TIMEOUT 300)
-add_test(NAME host_download_qemu_mps2_an386
-         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_download.py $<TARGET_FILE:qtrack> qemu
-                 $<TARGET_FILE:qtrack-sim-board>
-                 ${QTRACK_BOARD_BUILD_DIR}/qemu-mps2-an386/boards/qemu/mps2-an386/qtrack-mps2-an386.elf mps2-an386)
-add_test(NAME host_download_qemu_microbit
-         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_download.py $<TARGET_FILE:qtrack> qemu
-                 $<TARGET_FILE:qtrack-sim-board-fixed>
-                 ${QTRACK_BOARD_BUILD_DIR}/qemu-microbit/boards/qemu/microbit/qtrack-microbit.elf microbit)
-set_tests_properties(host_download_qemu_mps2_an386 host_download_qemu_microbit PROPERTIES TIMEOUT 300)
 
 # quaternion frames along curves against closed forms
 add_test(NAME host_calibration
@@ -99,6 +90,16 @@ add_test(NAME host_qemu_microbit
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_qemu_board.py $<TARGET_FILE:qtrack>
                  $<TARGET_FILE:qtrack-sim-board-fixed>
                  ${QTRACK_BOARD_BUILD_DIR}/qemu-microbit/boards/qemu/microbit/qtrack-microbit.elf microbit fixed)
+# the QEMU images' sample logs read back over their UARTs (tests/host/test_download.py)
+add_test(NAME host_download_qemu_mps2_an386
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_download.py $<TARGET_FILE:qtrack> qemu
+                 $<TARGET_FILE:qtrack-sim-board>
+                 ${QTRACK_BOARD_BUILD_DIR}/qemu-mps2-an386/boards/qemu/mps2-an386/qtrack-mps2-an386.elf mps2-an386)
+add_test(NAME host_download_qemu_microbit
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_download.py $<TARGET_FILE:qtrack> qemu
+                 $<TARGET_FILE:qtrack-sim-board-fixed>
+                 ${QTRACK_BOARD_BUILD_DIR}/qemu-microbit/boards/qemu/microbit/qtrack-microbit.elf microbit)
+set_tests_properties(host_download_qemu_mps2_an386 host_download_qemu_microbit PROPERTIES TIMEOUT 300)
 
 # the tool's byte-stream links end to end (test_link.py): ten minutes of 1 kHz samples from
 # the simulated board and from the micro:bit image over QEMU's pty, and faults through a relay

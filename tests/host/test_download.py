@@ -287,20 +287,26 @@ check(rc == 1 and "recording" in se, "--erase while recording refused: %s" % se.
 check(rec_op(2), "RECORD stop")
 
 # a flipped bit and two blocks swapped in the flash: named, skipped, the rest kept, not erased
+def damage(flip, sw):
+    """flips a bit of block flip and swaps blocks sw and sw + 1 in the saved flash (twice: undone)"""
+    img = bytearray(open(IMG, "rb").read())
+    img[flip * 256 + 100] ^= 0x04
+    a, b = img[sw * 256:sw * 256 + 256], img[(sw + 1) * 256:(sw + 2) * 256]
+    img[sw * 256:sw * 256 + 256], img[(sw + 1) * 256:(sw + 2) * 256] = b, a
+    open(IMG, "wb").write(img)
+    return bytes(img)
+
+
 stop()
-img = bytearray(open(IMG, "rb").read())
-bl = [b for b in blocks(img) if b["ok"] and b["kind"] == 1]
+bl = [b for b in blocks(open(IMG, "rb").read()) if b["ok"] and b["kind"] == 1]
 flip, sw = bl[10]["i"], bl[40]["i"]
-img[flip * 256 + 100] ^= 0x04
-a, b = img[sw * 256:sw * 256 + 256], img[(sw + 1) * 256:(sw + 2) * 256]
-img[sw * 256:sw * 256 + 256], img[(sw + 1) * 256:(sw + 2) * 256] = b, a
-open(IMG, "wb").write(img)
+img = damage(flip, sw)
 start()
 bad_out = os.path.join(tmp, "bad.csv")
 rc, _, se = run("download", "-d", "sim:" + NAME, "-o", bad_out, "--erase")
 check(rc == 1 and ("block %d" % flip) in se and "CRC-32 mismatch" in se and ("block %d out of order" % (sw + 1)) in se
       and "not erased" in se, "damaged blocks named, --erase refused: %s" % se.strip())
-want = image_samples(bytes(img), skip=(flip, sw + 1))  # the swapped pair: the one behind in sequence is skipped
+want = image_samples(img, skip=(flip, sw + 1))  # the swapped pair: the one behind in sequence is skipped
 got = read_csv(bad_out)
 # the CSV is in flash order; the swapped block that is kept comes one place early
 got_sorted = sorted(got, key=lambda r: (int(r["session"]), float(r["t"])))
@@ -311,13 +317,11 @@ check(rc == 0 and re.search(r"^4 ", so, re.M), "nothing erased:\n%s" % so)
 
 # after a whole verified copy, --erase empties the log
 stop()
-img = bytearray(open(IMG, "rb").read())
-img[flip * 256 + 100] ^= 0x04  # repaired
-a, b = img[sw * 256:sw * 256 + 256], img[(sw + 1) * 256:(sw + 2) * 256]
-img[sw * 256:sw * 256 + 256], img[(sw + 1) * 256:(sw + 2) * 256] = b, a
-open(IMG, "wb").write(img)
-start()
+damage(flip, sw)  # repaired
+# a .part file that is not one (another program's, or cut in its header): started over
 final = os.path.join(tmp, "final.csv")
+open(final + ".part", "wb").write(b"QTDLPRT1" + os.urandom(300))
+start()
 rc, _, se = run("download", "-d", "sim:" + NAME, "-o", final, "--erase")
 check(rc == 0 and "the log is erased" in se, "--erase after a verified copy: %s" % se.strip()[-300:])
 fin = read_csv(final)

@@ -132,6 +132,13 @@ qtrack download --list > /out/dllist.txt 2>&1 || fail download list
 qtrack download --session 2 -o /out/dl2.csv > /out/download2.txt 2>&1 || fail download 2
 qtrack download -o /out/dlall.csv --erase > /out/download3.txt 2>&1 || fail download erase
 qtrack info > /out/info3.txt 2>&1 || fail info
+# recording from power-up, a stored setting: qtrack-sbc started again records without a host
+qtrack config --log-powerup on > /out/config.txt 2>&1 || fail config
+sbc_down
+sbc_up %(rate)d -1 %(scale)d
+sleep 1
+qtrack info > /out/info4.txt 2>&1 || fail info
+qtrack config --log-powerup off > /dev/null 2>&1 || fail config off
 sbc_down
 """ % {"rate": a.rate, "scale": a.scale, "secs": int(a.minutes * 60)}
 
@@ -373,6 +380,11 @@ def check_usb(a, out, marked):
           len(read_csv(os.path.join(out, "dlall.csv"))) >= len(read_csv(os.path.join(out, "dl.csv"))),
           "download --erase after the whole copy: %s" % text(out, "download3.txt").strip()[-200:])
     check("sample log: 0 sessions" in text(out, "info3.txt"), "afterwards the log is empty: %s" % text(out, "info3.txt"))
+    i4 = [ln for ln in text(out, "info4.txt").splitlines() if ln.startswith("sample log")]
+    print("usb %s: after qtrack config --log-powerup on and a restart: %s" % (a.series, i4))
+    # (an erased log that opens again numbers its sessions from 1)
+    check("recording at power-up on" in text(out, "config.txt") and i4 and "1 session (1..1)" in i4[0] and
+          i4[0].endswith("recording"), "recording from power-up (a stored setting): %s" % i4)
     # the device's inside flag against the host's own check of the same poses and model
     csvq = os.path.join(out, "stream-q.csv")
     with open(csvq, "w") as f:

@@ -285,6 +285,23 @@ int main(void)
     CHECK(qt_log_block_check(b, &h) == QT_E_FIELD, "count past 21 refused");
     memset(b, 0xFF, sizeof b);
     CHECK(qt_log_block_check(b, &h) != 0, "an erased page is no block");
+    /* blocks from outside (a flash, the link) with a good CRC over random fields: accepted only
+     * when every field is in range, decoded within the block (ASan build: no read past it) */
+    int accepted = 0, wrong = 0;
+    for (int it = 0; it < 20000; it++) {
+        for (uint32_t i = 0; i < QT_LOG_BLOCK; i++) b[i] = (uint8_t)rnd(256);
+        qt_le_put16(b, QT_LOG_MAGIC), b[2] = 1;
+        b[3] = (uint8_t)rnd(4), b[16] = (uint8_t)rnd(24);
+        if (rnd(2)) b[17] = b[18] = b[19] = 0;
+        qt_le_put32(b + 252, qt_crc32(0, b, 252));
+        int ok = qt_log_block_check(b, &h) == 0;
+        int want = (b[3] == 1 && b[16] >= 1 && b[16] <= 17) || (b[3] == 2 && b[16] == 0);
+        want = want && !b[17] && !b[18] && !b[19];
+        qt_log_sample_t out[QT_LOG_PER_BLOCK];
+        int n = ok ? qt_log_block_samples(b, out) : 0;
+        accepted += ok, wrong += ok != want || n > (int)QT_LOG_PER_BLOCK || (ok && h.kind == 1 && n != h.count);
+    }
+    CHECK(wrong == 0 && accepted > 100, "random fields under a good CRC: %d accepted, %d judged wrongly", accepted, wrong);
     static const qt_log_flash_t ODD = {NULL, 1000, 4, fl_read, fl_program, fl_erase};
     CHECK(qt_log_open(&l, &ODD, 0) == QT_EINVAL, "a sector not a multiple of the block refused");
     return check_report("test_log");
