@@ -9,6 +9,8 @@
 #include "opt.h"
 #include "qtrack/err.h"
 #include "qtrack/log.h"
+#include "learn.h"
+#include "qtrack/crc.h"
 
 static const char list_help[] =
     "usage: qtrack list\n"
@@ -18,8 +20,13 @@ static const char list_help[] =
 
 static const char info_help[] =
     "usage: qtrack info [-d DEVICE]\n"
+    "       qtrack info MODEL.qvol\n"
     "\n"
-    "Shows a device's board, IMU, serial number, firmware and protocol version, its rate and\n"
+    "With a model file: what it checks (the pose and the columns it was learned from), its\n"
+    "kind, size and CRC-32 (the number qtrack upload and the device show), name, training size,\n"
+    "share of rotation space, reference and twist axis, and the kind's parameters.\n"
+    "\n"
+    "With a device: its board, IMU, serial number, firmware and protocol version, its rate and\n"
     "fusion mode, what it streams, its limit model (size and CRC-32, an upload in progress,\n"
     "the reason of the last refused upload), which calibrations it applies, its sample log's\n"
     "use (sessions, samples, blocks and bytes held, hours left at the rate, what it does when\n"
@@ -59,13 +66,45 @@ int cmd_list(int argc, char **argv)
     return 0;
 }
 
+static int model_info(const char *path)
+{
+    static uint8_t blob[QT_QVOL_HEADER_LEN + QT_QVOL_MAX_LEN];
+    size_t n;
+    qt_qvol_t m;
+    int e = host_qvol_read(path, blob, sizeof blob, &n, &m, 0, "qtrack info");
+    if (e) return e == QT_EIO ? 1 : 2;
+    qt_qvol_meta_t d;
+    int has = qt_qvol_meta(&m, &d) == 0;
+    printf("%s: %s model, format version %u, %u bytes, CRC-32 %08x (the number qtrack upload and the device show)\n",
+           path, host_qvol_kind_name(m.kind), blob[4], m.len, qt_crc32(0, blob, m.len));
+    if (has) {
+        printf("checks: %s, learned from the columns %s\n", host_qvol_pose_text(&d), d.columns);
+        printf("name: %s\n", d.name[0] ? d.name : "(none)");
+        printf("learned from %lu poses; accepts %.2f%% of rotation space\n", (unsigned long)d.training, d.share_1e4 / 100.0);
+    } else {
+        printf("no description (format version 1): it does not say which poses it checks or what it was learned from\n");
+    }
+    printf("reference: %.6f %.6f %.6f %.6f (w x y z), twist axis %c\n", m.ref.w / 1073741824.0, m.ref.x / 1073741824.0,
+           m.ref.y / 1073741824.0, m.ref.z / 1073741824.0, 'x' + m.axis);
+    if (m.kind == QT_QVOL_GRID) printf("grid: %u x %u cells a cube face, %u twist bins\n", m.p1, m.p1, m.p2);
+    else if (m.kind == QT_QVOL_IMPLICIT) printf("implicit: %u primitives\n", m.p1);
+    else printf("cone: swing ellipse and twist range\n");
+    return 0;
+}
+
 int cmd_info(int argc, char **argv)
 {
-    const char *dev = NULL;
+    const char *dev = NULL, *file[1] = {NULL};
+    int np = 0;
     const host_opt_t opts[] = {HOST_STR("--device", "-d", &dev), HOST_OPT_END};
-    host_cmd_t c = {.cmd = "info", .help = info_help, .opts = opts};
+    host_cmd_t c = {.cmd = "info", .help = info_help, .opts = opts, .pos = file, .pos_max = 1, .npos = &np};
     int prc = host_opt_parse(&c, argc, argv);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
+    if (file[0] && dev) {
+        fprintf(stderr, "qtrack info: a model file or a device (-d), not both\n");
+        return 2;
+    }
+    if (file[0]) return model_info(file[0]);
     int orc;
     host_link_t *l = host_link_open_for("info", dev, &orc);
     if (!l) return orc;

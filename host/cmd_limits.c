@@ -17,7 +17,8 @@
 
 static const char learn_help[] =
     "usage: qtrack learn POSES.csv... [--kind grid|cone|implicit] [--reference w,x,y,z]\n"
-    "                    [--columns qw,qx,qy,qz] [--axis x|y|z] [-o MODEL.qvol] [kind options]\n"
+    "                    [--columns qw,qx,qy,qz] [--axis x|y|z] [--pose P] [--name NAME]\n"
+    "                    [-o MODEL.qvol] [kind options]\n"
     "\n"
     "Learns a joint-limit model (a closed volume of orientations) from pose samples: the\n"
     "qw,qx,qy,qz columns of every file (other columns ignored; empty fields skipped). The\n"
@@ -31,6 +32,11 @@ static const char learn_help[] =
     "  --reference Q    reference orientation (w,x,y,z); default: the axis's mean direction\n"
     "  --columns C      the four quaternion columns (e.g. rw,rx,ry,rz for qtrack sim shoulder)\n"
     "  --axis A         twist axis of the body (default: the axis whose direction varies least)\n"
+    "  --pose P         what the poses are, written into the model's description: sensor (one\n"
+    "                   sensor's orientation, what a one-sensor device checks), arm-thorax (the\n"
+    "                   upper arm relative to the thorax), stick-base; default: arm-thorax for\n"
+    "                   columns r.. (qtrack sim shoulder's rw..rz), else sensor\n"
+    "  --name NAME      a name in the description (32 characters; qtrack info MODEL.qvol shows it)\n"
     "  -o MODEL.qvol    output (default model.qvol)\n"
     "grid:     --max-share F (0.29): grow the dilation through a fixed schedule, up to this share\n"
     "          of rotation space, to generalize to new people; or set it yourself with\n"
@@ -41,20 +47,22 @@ static const char learn_help[] =
     "implicit: --primitives K (32), --growth F (1.0), --coverage F (0.999)\n";
 
 static const char check_help[] =
-    "usage: qtrack check MODEL.qvol POSES.csv [--columns qw,qx,qy,qz] [--fixed] [-o OUT.csv]\n"
+    "usage: qtrack check MODEL.qvol POSES.csv [--columns C] [--any-columns] [--fixed] [-o OUT.csv]\n"
     "\n"
     "Checks every pose against the model as the device does; writes t,inside,margin_deg per\n"
     "row (margin: approximate degrees to the boundary, positive inside; t is the row number\n"
-    "when the file has none) and prints the fraction inside. --fixed runs the Q1.30 check.\n";
+    "when the file has none) and prints the fraction inside. --fixed runs the Q1.30 check.\n"
+    "The poses are read from the columns the model was learned on (its description; qw..qz for\n"
+    "a version-1 model); --columns other than those is refused unless --any-columns.\n";
 
 static const char eval_help[] =
-    "usage: qtrack eval-limits MODEL.qvol HELDOUT.csv... [--columns qw,qx,qy,qz] [--random N]\n"
+    "usage: qtrack eval-limits MODEL.qvol HELDOUT.csv... [--columns C] [--any-columns] [--random N]\n"
     "\n"
     "Prints the true-positive rate on the held-out poses, the accepted fraction of N uniformly\n"
     "random rotations (default 200000: the model's share of rotation space, smaller is\n"
     "tighter; for a grid also the exact share, from its cells' solid angles), the model's\n"
     "size, the check's time, and how often the fixed-point check agrees with the float one (on\n"
-    "the held-out poses and on random rotations).\n";
+    "the held-out poses and on random rotations). Columns as qtrack check reads them.\n";
 
 /* a model file for check and eval-limits: 0, or the exit code (1 unreadable, 2 not a model) */
 static int read_model(const char *path, uint8_t *buf, size_t cap, qt_qvol_t *m, const char *who)
@@ -64,13 +72,43 @@ static int read_model(const char *path, uint8_t *buf, size_t cap, qt_qvol_t *m, 
     return e == 0 ? 0 : e == QT_EIO ? 1 : 2;
 }
 
+/* The columns to check a model on: the ones it was learned from (its description) unless
+ * --columns says otherwise, which is refused unless --any-columns (other poses than the
+ * model's would be judged); a version-1 model has no description: qw..qz, said so. 0 or 2. */
+static int model_columns(const qt_qvol_t *m, const char *path, const char *cols_s, int any, char colbuf[4][32],
+                         const char *cols[4], const char *who)
+{
+    qt_qvol_meta_t d;
+    if (qt_qvol_meta(m, &d) != 0) {
+        if (!cols_s)
+            fprintf(stderr, "%s: %s is a version-1 model and does not say which poses it checks: the columns %s,%s,%s,%s\n",
+                    who, path, cols[0], cols[1], cols[2], cols[3]);
+        return 0;
+    }
+    if (!cols_s) {
+        if (host_parse_cols(d.columns, colbuf, cols)) {
+            fprintf(stderr, "%s: %s: its description names the columns '%s', not four names\n", who, path, d.columns);
+            return 2;
+        }
+        return 0;
+    }
+    char given[4 * 33];
+    snprintf(given, sizeof given, "%s,%s,%s,%s", cols[0], cols[1], cols[2], cols[3]);
+    if (strcmp(given, d.columns) && !any) {
+        fprintf(stderr, "%s: %s was learned on the columns %s (%s); --columns %s would judge other poses against it "
+                        "(--any-columns to do it anyway)\n", who, path, d.columns, host_qvol_pose_text(&d), given);
+        return 2;
+    }
+    return 0;
+}
+
 int cmd_learn(int argc, char **argv)
 {
     host_learn_opts_t o;
     host_learn_defaults(&o);
     const char *out = "model.qvol", *cols[4] = {"qw", "qx", "qy", "qz"};
     char colbuf[4][32];
-    const char *files[256], *kind_s = NULL, *cols_s = NULL, *axis_s = NULL;
+    const char *files[256], *kind_s = NULL, *cols_s = NULL, *axis_s = NULL, *pose_s = NULL;
     int nf = 0, have_ref = 0, g_dilate = 0, g_pool = 0, g_twist = 0;
     double ref[4];
     const host_opt_t opts[] = {
@@ -83,7 +121,8 @@ int cmd_learn(int argc, char **argv)
         {.name = "--pool", .type = HOST_OPT_NUM, .dst = &o.pool_deg, .lo = 0, .hi = 180, .given = &g_pool},
         {.name = "--twist-margin", .type = HOST_OPT_INT, .dst = &o.twist_margin, .lo = 0, .hi = 16, .given = &g_twist},
         HOST_NUM_GT("--coverage", &o.coverage, 0, 1), HOST_INT("--primitives", &o.k, 1, QT_QVOL_IMPLICIT_MAX_K),
-        HOST_NUM_GT("--growth", &o.growth, 0, 100), HOST_OPT_END};
+        HOST_NUM_GT("--growth", &o.growth, 0, 100), HOST_STR("--name", NULL, &o.name), HOST_STR("--pose", NULL, &pose_s),
+        HOST_OPT_END};
     host_cmd_t c = {.cmd = "learn", .help = learn_help, .opts = opts, .pos = files, .pos_max = 256, .npos = &nf};
     int prc = host_opt_parse(&c, argc, argv);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
@@ -100,6 +139,22 @@ int cmd_learn(int argc, char **argv)
     }
     if (cols_s && host_parse_cols(cols_s, colbuf, cols)) {
         fprintf(stderr, "qtrack learn: --columns wants four different names, e.g. rw,rx,ry,rz, not '%s'\n", cols_s);
+        return 2;
+    }
+    char joined[4 * 33];
+    snprintf(joined, sizeof joined, "%s,%s,%s,%s", cols[0], cols[1], cols[2], cols[3]);
+    if (strlen(joined) > 16) {
+        fprintf(stderr, "qtrack learn: --columns %s: the model's description holds 16 characters of column names\n", joined);
+        return 2;
+    }
+    o.columns = joined;
+    if (pose_s && (o.pose = host_pose_kind_parse(pose_s)) < 0) {
+        fprintf(stderr, "qtrack learn: --pose wants sensor, arm-thorax or stick-base, not '%s'\n", pose_s);
+        return 2;
+    }
+    if (o.name && (strlen(o.name) > 32 || strspn(o.name, " !\"#$%&'()*+,-./0123456789:;<=>?@ABCDEFGHIJKLMNOPQRSTUVWXYZ"
+                                                   "[\\]^_`abcdefghijklmnopqrstuvwxyz{|}~") != strlen(o.name))) {
+        fprintf(stderr, "qtrack learn: --name: at most 32 printable ASCII characters\n");
         return 2;
     }
     if (axis_s) {
@@ -181,9 +236,9 @@ int cmd_check(int argc, char **argv)
     const char *files[2] = {0}, *out = NULL, *cols[4] = {"qw", "qx", "qy", "qz"};
     char colbuf[4][32];
     const char *cols_s = NULL;
-    int nf = 0, fixed = 0;
+    int nf = 0, fixed = 0, any = 0;
     const host_opt_t opts[] = {HOST_FLAG("--fixed", NULL, &fixed), HOST_STR("--output", "-o", &out),
-                               HOST_STR("--columns", NULL, &cols_s), HOST_OPT_END};
+                               HOST_STR("--columns", NULL, &cols_s), HOST_FLAG("--any-columns", NULL, &any), HOST_OPT_END};
     host_cmd_t c = {.cmd = "check", .help = check_help, .opts = opts, .pos = files, .pos_max = 2, .npos = &nf};
     int prc = host_opt_parse(&c, argc, argv);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
@@ -200,6 +255,7 @@ int cmd_check(int argc, char **argv)
     qt_qvol_t m;
     int rc = read_model(files[0], blob, sizeof blob, &m, "qtrack check");
     if (rc) return rc;
+    if ((rc = model_columns(&m, files[0], cols_s, any, colbuf, cols, "qtrack check")) != 0) return rc;
     host_poses_t p = {0};
     if ((rc = host_poses_read(&p, files[1], cols, 0, "qtrack check")) != 0) return rc;
     if (p.n == 0) {
@@ -242,8 +298,9 @@ int cmd_eval_limits(int argc, char **argv)
     const char *files[256], *cols[4] = {"qw", "qx", "qy", "qz"};
     char colbuf[4][32];
     const char *cols_s = NULL;
-    int nf = 0, nr = 200000;
-    const host_opt_t opts[] = {HOST_STR("--columns", NULL, &cols_s), HOST_INT("--random", &nr, 1000, 1e8), HOST_OPT_END};
+    int nf = 0, nr = 200000, any = 0;
+    const host_opt_t opts[] = {HOST_STR("--columns", NULL, &cols_s), HOST_INT("--random", &nr, 1000, 1e8),
+                               HOST_FLAG("--any-columns", NULL, &any), HOST_OPT_END};
     host_cmd_t c = {.cmd = "eval-limits", .help = eval_help, .opts = opts, .pos = files, .pos_max = 256, .npos = &nf};
     int prc = host_opt_parse(&c, argc, argv);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
@@ -260,6 +317,7 @@ int cmd_eval_limits(int argc, char **argv)
     qt_qvol_t m;
     int rc = read_model(files[0], blob, sizeof blob, &m, "qtrack eval-limits");
     if (rc) return rc;
+    if ((rc = model_columns(&m, files[0], cols_s, any, colbuf, cols, "qtrack eval-limits")) != 0) return rc;
     host_poses_t p = {0};
     for (int k = 1; k < nf; k++)
         if ((rc = host_poses_read(&p, files[k], cols, 0, "qtrack eval-limits")) != 0) {

@@ -20,6 +20,7 @@ void host_learn_defaults(host_learn_opts_t *o)
     memset(o, 0, sizeof *o);
     o->kind = QT_QVOL_GRID;
     o->axis = -1;
+    o->pose = -1;
     o->ref = qt_quatd_identity();
     o->max_share = 0.29;
     o->fill_share = 0.2975;
@@ -127,14 +128,64 @@ size_t host_hemi_chain(qt_quatd_t *q, size_t n, const qt_quatd_t *ref)
     return flips;
 }
 
-void host_qvol_seal(uint8_t *b, qt_qvol_kind_t kind, uint32_t plen)
+static void seal(uint8_t *b, qt_qvol_kind_t kind, uint32_t plen, int version)
 {
     memcpy(b, "QVOL", 4);
-    b[4] = QT_QVOL_VERSION;
+    b[4] = (uint8_t)version;
     b[5] = (uint8_t)kind;
     b[6] = b[7] = 0;
     qt_le_put32(b + 8, plen);
     qt_le_put32(b + 12, qt_crc32(qt_crc32(0, b, 12), b + QT_QVOL_HEADER_LEN, plen));
+}
+
+void host_qvol_seal(uint8_t *b, qt_qvol_kind_t kind, uint32_t plen) { seal(b, kind, plen, QT_QVOL_VERSION_BARE); }
+
+int host_pose_kind_parse(const char *s)
+{
+    return !strcmp(s, "sensor") ? HOST_POSE_SENSOR : !strcmp(s, "arm-thorax") ? HOST_POSE_ARM_THORAX
+           : !strcmp(s, "stick-base")                 ? HOST_POSE_STICK_BASE
+                                                      : -1;
+}
+
+void host_pose_kind_meta(int k, qt_qvol_meta_t *d)
+{
+    d->pose = k == HOST_POSE_SENSOR ? QT_QVOL_POSE_SENSOR : QT_QVOL_POSE_RELATIVE;
+    d->segment = k == HOST_POSE_ARM_THORAX ? QT_QVOL_SEG_UPPER_ARM : k == HOST_POSE_STICK_BASE ? QT_QVOL_SEG_STICK
+                                                                                             : QT_QVOL_SEG_UNSPECIFIED;
+    d->relative_to = k == HOST_POSE_ARM_THORAX ? QT_QVOL_REL_THORAX : k == HOST_POSE_STICK_BASE ? QT_QVOL_REL_BASE
+                                                                                              : QT_QVOL_REL_WORLD;
+}
+
+const char *host_qvol_pose_text(const qt_qvol_meta_t *d)
+{
+    if (d->pose == QT_QVOL_POSE_SENSOR) return "one sensor's orientation in the world (tared on the device)";
+    if (d->segment == QT_QVOL_SEG_UPPER_ARM && d->relative_to == QT_QVOL_REL_THORAX) return "the upper arm relative to the thorax";
+    if (d->segment == QT_QVOL_SEG_STICK && d->relative_to == QT_QVOL_REL_BASE) return "the stick relative to its base";
+    return "one segment relative to another";
+}
+
+/* the description after the model's payload: version 2 */
+static long describe(uint8_t *b, long len, size_t cap, const host_learn_opts_t *o, size_t n, char *msg, size_t msglen)
+{
+    qt_qvol_t m;
+    if (len < 0) return len;
+    if ((size_t)len + QT_QVOL_META_LEN > cap || qt_qvol_load(&m, b, (size_t)len) != QT_OK) {
+        snprintf(msg, msglen, "no room for the model's description");
+        return QT_EINVAL;
+    }
+    qt_qvol_meta_t d;
+    memset(&d, 0, sizeof d);
+    const char *cols = o->columns ? o->columns : "qw,qx,qy,qz";
+    int pk = o->pose >= 0 ? o->pose : cols[0] == 'r' ? HOST_POSE_ARM_THORAX : HOST_POSE_SENSOR;
+    host_pose_kind_meta(pk, &d);
+    double share = m.kind == QT_QVOL_GRID ? host_qvol_grid_share(&m) : host_qvol_accept_fraction(&m, 50000, 11);
+    d.share_1e4 = (uint16_t)lround(share * 1e4);
+    d.training = n > 0xFFFFFFFFu ? 0xFFFFFFFFu : (uint32_t)n;
+    snprintf(d.columns, sizeof d.columns, "%s", cols);
+    snprintf(d.name, sizeof d.name, "%s", o->name ? o->name : "");
+    qt_qvol_meta_put(&d, b + len);
+    seal(b, m.kind, (uint32_t)(len - QT_QVOL_HEADER_LEN + QT_QVOL_META_LEN), QT_QVOL_VERSION);
+    return len + QT_QVOL_META_LEN;
 }
 
 static int32_t q30(double v)
@@ -647,9 +698,9 @@ long host_learn(const qt_quatd_t *q, size_t n, const host_learn_opts_t *o, uint8
      * that the swing-twist singularity (the axis turned half a turn) lies opposite the data */
     qt_quatd_t ref = o->have_ref ? qt_quatd_normalize(o->ref) : qt_quatd_from_two_vectors(axis_vec(axis), mean);
     switch (o->kind) {
-    case QT_QVOL_GRID: return learn_grid(q, n, axis, ref, o, out, cap, msg, msglen);
-    case QT_QVOL_CONE: return learn_cone(q, n, axis, ref, o, out, cap, msg, msglen);
-    case QT_QVOL_IMPLICIT: return learn_implicit(q, n, ref, o, out, cap, msg, msglen);
+    case QT_QVOL_GRID: return describe(out, learn_grid(q, n, axis, ref, o, out, cap, msg, msglen), cap, o, n, msg, msglen);
+    case QT_QVOL_CONE: return describe(out, learn_cone(q, n, axis, ref, o, out, cap, msg, msglen), cap, o, n, msg, msglen);
+    case QT_QVOL_IMPLICIT: return describe(out, learn_implicit(q, n, ref, o, out, cap, msg, msglen), cap, o, n, msg, msglen);
     }
     snprintf(msg, msglen, "unknown kind");
     return QT_EINVAL;

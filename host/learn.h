@@ -28,7 +28,18 @@ typedef struct {
     int k;                /* primitives (default 32) */
     double growth;        /* threshold factor beyond the training coverage (default 1.0) */
     double min_sigma_deg; /* smallest primitive spread (default 3) */
+    /* the description written with the model (qvol.h qt_qvol_meta_t) */
+    const char *columns;  /* the CSV columns the poses came from (default "qw,qx,qy,qz") */
+    const char *name;     /* default "" */
+    int pose;             /* host_pose_kind_t, or -1: from the columns (r..: the arm to the thorax) */
 } host_learn_opts_t;
+
+/* What a model's poses are, as learn's --pose names them. */
+typedef enum { HOST_POSE_SENSOR = 0, HOST_POSE_ARM_THORAX = 1, HOST_POSE_STICK_BASE = 2 } host_pose_kind_t;
+int host_pose_kind_parse(const char *s);            /* -1 unknown */
+void host_pose_kind_meta(int kind, qt_qvol_meta_t *d); /* pose, segment, relative_to */
+/* "the sensor's orientation in the world", "the upper arm relative to the thorax", ... */
+const char *host_qvol_pose_text(const qt_qvol_meta_t *d);
 
 void host_learn_defaults(host_learn_opts_t *o);
 
@@ -41,7 +52,8 @@ size_t host_hemi_chain(qt_quatd_t *q, size_t n, const qt_quatd_t *ref);
 long host_learn(const qt_quatd_t *q, size_t n, const host_learn_opts_t *o, uint8_t *out, size_t cap, char *msg,
                 size_t msglen);
 
-/* Finalizes a blob: header (magic, version, kind, payload length) and CRC. */
+/* Finalizes a blob without a description (version 1): header (magic, version, kind, payload
+ * length) and CRC; host_learn then adds the description (version 2). */
 void host_qvol_seal(uint8_t *blob, qt_qvol_kind_t kind, uint32_t payload_len);
 
 const char *host_qvol_kind_name(qt_qvol_kind_t k);

@@ -13,10 +13,20 @@
 #define FW_MINOR 1
 #define FW_PATCH 0
 
+/* a model this device can check: it measures one sensor's orientation (tared), so a model of
+ * one segment relative to another (its description says so) is refused */
+static qt_err_t model_fits(const uint8_t *blob, uint32_t len, qt_qvol_t *m)
+{
+    qt_qvol_meta_t d;
+    qt_err_t e = qt_qvol_load(m, blob, len);
+    if (e == QT_OK && qt_qvol_meta(m, &d) == 0 && d.pose != QT_QVOL_POSE_SENSOR) e = QT_E_MODEL_POSE;
+    return e;
+}
+
 static void load_model(app_t *a, const uint8_t *blob, uint32_t len)
 {
     qt_qvol_t m;
-    if (len > HAL_MODEL_MAX || qt_qvol_load(&m, blob, len) != QT_OK) return;
+    if (len > HAL_MODEL_MAX || model_fits(blob, len, &m) != QT_OK) return;
     memcpy(a->model, blob, len);
     a->model_len = len;
     a->model_crc = qt_crc32(0, a->model, len);
@@ -611,7 +621,7 @@ int app_set_feature(app_t *a, const uint8_t *r, uint16_t len)
         }
         if (rc == 1) {
             qt_qvol_t v;
-            qt_err_t e = qt_qvol_load(&v, a->stage, a->up.expected);
+            qt_err_t e = model_fits(a->stage, a->up.expected, &v);
             if (e != QT_OK) {
                 a->up.last_error = (int8_t)e, a->up.bad++;
                 if (a->persist_pending) (void)persist(a);

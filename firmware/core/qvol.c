@@ -8,12 +8,14 @@
 #include "qtrack/err.h"
 
 static int32_t get_i32(const uint8_t *p) { return (int32_t)qt_le_get32(p); }
+static int meta_check(const uint8_t *d);
 
 qt_err_t qt_qvol_load(qt_qvol_t *m, const uint8_t *b, size_t len)
 {
     if (!b || len < QT_QVOL_HEADER_LEN) return QT_E_MODEL_SHORT;
     if (b[0] != 'Q' || b[1] != 'V' || b[2] != 'O' || b[3] != 'L') return QT_E_MODEL_MAGIC;
-    if (b[4] != QT_QVOL_VERSION) return QT_E_MODEL_VERSION;
+    if (b[4] != QT_QVOL_VERSION && b[4] != QT_QVOL_VERSION_BARE) return QT_E_MODEL_VERSION;
+    uint32_t meta_len = b[4] == QT_QVOL_VERSION ? QT_QVOL_META_LEN : 0;
     uint8_t kind = b[5];
     if (kind < QT_QVOL_GRID || kind > QT_QVOL_IMPLICIT) return QT_E_MODEL_KIND;
     if (b[6] || b[7]) return QT_E_MODEL_PARAM;
@@ -23,7 +25,7 @@ qt_err_t qt_qvol_load(qt_qvol_t *m, const uint8_t *b, size_t len)
     const uint8_t *pl = b + QT_QVOL_HEADER_LEN;
     uint32_t crc = qt_crc32(qt_crc32(0, b, 12), pl, plen);
     if (crc != qt_le_get32(b + 12)) return QT_E_MODEL_CRC;
-    if (plen < QT_QVOL_COMMON_LEN) return QT_E_MODEL_SIZE;
+    if (plen < QT_QVOL_COMMON_LEN + meta_len) return QT_E_MODEL_SIZE;
     qt_qfix_t ref = {get_i32(pl), get_i32(pl + 4), get_i32(pl + 8), get_i32(pl + 12)};
     uint8_t axis = pl[16], p1 = pl[17], p2 = pl[18], p3 = pl[19];
     int64_t n2 = ((int64_t)ref.w * ref.w >> 2) + ((int64_t)ref.x * ref.x >> 2) + ((int64_t)ref.y * ref.y >> 2) +
@@ -31,7 +33,9 @@ qt_err_t qt_qvol_load(qt_qvol_t *m, const uint8_t *b, size_t len)
     int64_t one = (int64_t)1 << 58, tol = (int64_t)1 << 48;
     if (axis > 2 || n2 < one - tol || n2 > one + tol) return QT_E_MODEL_PARAM;
     const uint8_t *part = pl + QT_QVOL_COMMON_LEN;
-    uint32_t part_len = plen - QT_QVOL_COMMON_LEN;
+    uint32_t part_len = plen - QT_QVOL_COMMON_LEN - meta_len;
+    const uint8_t *meta = meta_len ? part + part_len : NULL;
+    if (meta && meta_check(meta)) return QT_E_MODEL_PARAM;
     switch (kind) {
     case QT_QVOL_GRID:
         if (p1 < 1 || p1 > QT_QVOL_GRID_MAX_N || p2 != QT_QVOL_GRID_BINS) return QT_E_MODEL_PARAM;
@@ -61,7 +65,54 @@ qt_err_t qt_qvol_load(qt_qvol_t *m, const uint8_t *b, size_t len)
     m->part_len = part_len;
     m->len = (uint32_t)len;
     m->crc = crc;
+    m->meta = meta;
     return QT_OK;
+}
+
+/* printable ASCII, then NUL to the end of the field */
+static int text_ok(const uint8_t *p, int n)
+{
+    int i = 0;
+    for (; i < n && p[i]; i++)
+        if (p[i] < 0x20 || p[i] > 0x7E) return 0;
+    for (; i < n; i++)
+        if (p[i]) return 0;
+    return 1;
+}
+
+/* the description: 0 meta version 1, 1 pose, 2 u16 share (1e-4), 4 u32 training poses,
+ * 8 columns[16], 24 name[32], 56 segment, 57 relative to, 58..63 zero */
+static int meta_check(const uint8_t *d)
+{
+    if (d[0] != 1 || d[1] > QT_QVOL_POSE_RELATIVE || qt_le_get16(d + 2) > 10000 || !text_ok(d + 8, 16) ||
+        !text_ok(d + 24, 32) || d[56] > QT_QVOL_SEG_STICK || d[57] > QT_QVOL_REL_BASE)
+        return 1;
+    for (int i = 58; i < QT_QVOL_META_LEN; i++)
+        if (d[i]) return 1;
+    return 0;
+}
+
+int qt_qvol_meta(const qt_qvol_t *m, qt_qvol_meta_t *o)
+{
+    if (!m->meta) return QT_ENOENT;
+    const uint8_t *d = m->meta;
+    o->pose = d[1], o->share_1e4 = qt_le_get16(d + 2), o->training = qt_le_get32(d + 4);
+    o->segment = d[56], o->relative_to = d[57];
+    for (int i = 0; i < 16; i++) o->columns[i] = (char)d[8 + i];
+    for (int i = 0; i < 32; i++) o->name[i] = (char)d[24 + i];
+    o->columns[16] = o->name[32] = '\0';
+    return 0;
+}
+
+void qt_qvol_meta_put(const qt_qvol_meta_t *s, uint8_t d[QT_QVOL_META_LEN])
+{
+    for (int i = 0; i < QT_QVOL_META_LEN; i++) d[i] = 0;
+    d[0] = 1, d[1] = s->pose;
+    qt_le_put16(d + 2, s->share_1e4 > 10000 ? 10000 : s->share_1e4);
+    qt_le_put32(d + 4, s->training);
+    for (int i = 0; i < 16 && s->columns[i]; i++) d[8 + i] = (uint8_t)s->columns[i];
+    for (int i = 0; i < 32 && s->name[i]; i++) d[24 + i] = (uint8_t)s->name[i];
+    d[56] = s->segment, d[57] = s->relative_to;
 }
 
 /* ---- shared integer logic ---- */

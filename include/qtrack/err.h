@@ -37,6 +37,7 @@ typedef enum {
     QT_E_MODEL_SIZE = -84,    /* payload length does not match the kind's parameters */
     QT_E_MODEL_CRC = -85,     /* model CRC-32 mismatch (corrupt) */
     QT_E_MODEL_PARAM = -86,   /* a parameter out of range (N, K, axis, reference, reserved) */
+    QT_E_MODEL_POSE = -87,    /* the model checks a pose this device does not measure */
     /* IMU chips (hal/imu) */
     QT_E_BUS = -90,           /* the bus failed (NACK, timeout) */
     QT_E_CHIPID = -91,        /* WHO_AM_I is not the chip's */

@@ -11,6 +11,9 @@
  *   12     4     CRC-32 (qt_crc32) of bytes 0..11 followed by the payload
  *   16     ...   payload: common part, then the kind's part
  *
+ * Version 2 (written now) ends the payload with a 64-byte description of what the model checks
+ * (docs/model-format.md); version 1, without it, still loads.
+ *
  * Common part (20 bytes): reference orientation ref (4 x i32, Q1.30, unit), then u8 axis
  * (the twist axis in the body: 0 x, 1 y, 2 z), u8 p1, u8 p2, u8 p3 (kind parameters).
  * Every kind judges r = ref* q (w >= 0), decomposed into swing and twist about the axis:
@@ -44,7 +47,9 @@
 #include "qtrack/qfix.h"
 #include "qtrack/quat.h"
 
-#define QT_QVOL_VERSION 1
+#define QT_QVOL_VERSION 2      /* written: the model and its description */
+#define QT_QVOL_VERSION_BARE 1 /* also read: no description */
+#define QT_QVOL_META_LEN 64
 #define QT_QVOL_HEADER_LEN 16
 #define QT_QVOL_COMMON_LEN 20
 #define QT_QVOL_MAX_LEN 16384
@@ -58,6 +63,23 @@ typedef enum { QT_QVOL_GRID = 1, QT_QVOL_CONE = 2, QT_QVOL_IMPLICIT = 3 } qt_qvo
 
 /* Why a blob was refused: QT_E_MODEL_* (err.h). */
 
+/* What a model checks (the description of version 2). */
+enum {
+    QT_QVOL_POSE_SENSOR = 0,   /* one sensor's orientation in the world (as the device tares it) */
+    QT_QVOL_POSE_RELATIVE = 1, /* a segment relative to another (the arm to the thorax, a stick to its base) */
+};
+enum { QT_QVOL_SEG_UNSPECIFIED = 0, QT_QVOL_SEG_UPPER_ARM = 1, QT_QVOL_SEG_STICK = 2 };
+enum { QT_QVOL_REL_WORLD = 0, QT_QVOL_REL_THORAX = 1, QT_QVOL_REL_BASE = 2 };
+typedef struct {
+    uint8_t pose;        /* QT_QVOL_POSE_* */
+    uint8_t segment;     /* QT_QVOL_SEG_*: the moving segment */
+    uint8_t relative_to; /* QT_QVOL_REL_*: what its pose is relative to */
+    uint16_t share_1e4;  /* share of rotation space the model accepts, 1e-4 (0..10000) */
+    uint32_t training;   /* poses it was learned from */
+    char columns[17];    /* the CSV columns it was learned from, e.g. "rw,rx,ry,rz" */
+    char name[33];       /* printable, may be empty */
+} qt_qvol_meta_t;
+
 /* A validated view of a blob; the blob must outlive it. */
 typedef struct {
     qt_qvol_kind_t kind;
@@ -67,12 +89,19 @@ typedef struct {
     const uint8_t *part;      /* the kind's part of the payload */
     uint32_t part_len;
     uint32_t len;             /* whole blob, bytes */
-    uint32_t crc;
+    uint32_t crc;             /* the header's CRC field (header and payload); the number tools
+                                 show is the whole file's CRC-32 (qt_crc32 of the blob) */
+    const uint8_t *meta;      /* the description (QT_QVOL_META_LEN bytes), NULL in version 1 */
 } qt_qvol_t;
 
 /* Validates blob[0..len) completely (header, sizes, CRC, parameters) before filling m;
  * on error m is untouched. Never reads outside blob[0..len). */
 qt_err_t qt_qvol_load(qt_qvol_t *m, const uint8_t *blob, size_t len);
+
+/* The description of a loaded model: 0, or QT_ENOENT for a version-1 model (none). */
+int qt_qvol_meta(const qt_qvol_t *m, qt_qvol_meta_t *out);
+/* Writes a description into out[QT_QVOL_META_LEN] (strings cut to their fields). */
+void qt_qvol_meta_put(const qt_qvol_meta_t *d, uint8_t out[QT_QVOL_META_LEN]);
 
 /* 1 inside, 0 outside; margin in degrees (float) or 1/64 degree (fixed), may be NULL. */
 int qt_qvol_check(const qt_qvol_t *m, qt_quat_t q, float *margin_deg);

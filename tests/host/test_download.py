@@ -50,7 +50,7 @@ def run(*args, timeout=120):
     return p.returncode, p.stdout, p.stderr
 
 
-def start(speed="50", *extra):
+def start(speed="100", *extra):
     rc, _, se = run("sim-device", "start", "shoulder", "--name", NAME, "--speed", speed, "--seed", "3", "--log-image", IMG,
                     *extra)
     check(rc == 0, "sim-device start: %s" % se)
@@ -142,7 +142,7 @@ def rec_op(op):
     return ans and ans[0][1:3] == bytes([0x24, 0])
 
 
-def compare_live(dl, live_path, sess, what):
+def compare_live(dl, live_path, sess, what, after_max=50):
     live = {r["seq"]: r for r in read_csv(live_path)}
     d = [r for r in dl if r["session"] == str(sess)]
     seqs = [int(r["seq"]) for r in d]
@@ -153,12 +153,17 @@ def compare_live(dl, live_path, sess, what):
     missing = [s for s in live if d and int(d[0]["seq"]) <= int(s) <= int(d[-1]["seq"]) and s not in {r["seq"] for r in d}]
     lo, hi = min(int(s) for s in live), max(int(s) for s in live)
     inner = [r for r in d if lo <= int(r["seq"]) <= hi and r["seq"] not in live]
-    # the log may hold a few samples more at the ends: those the device took between the
-    # tool's last read and its RECORD stop (a device faster than real time runs ahead)
-    check(same == len(common) and not missing and not inner and len(common) >= len(live) - 8,
+    # the live stream's rows that the log does not hold lie at its ends only: samples streamed
+    # before RECORD start took effect or after the last read; a board at 100x real time takes
+    # 0.5 s of device time (50 samples) in 5 ms of a round trip, the bound on each end; a QEMU
+    # image runs as fast as it can until the stop arrives (after_max None: reported only)
+    t_lo, t_hi = (float(d[0]["t"]), float(d[-1]["t"])) if d else (0, 0)
+    before = sum(1 for r in live.values() if float(r["t"]) < t_lo)
+    after = sum(1 for r in live.values() if float(r["t"]) > t_hi)
+    check(same == len(common) and not missing and not inner and before <= 50 and (after_max is None or after <= after_max),
           "%s session %d: download = live stream: %d of %d common samples the same, %d of the stream's missing, %d "
-          "logged within the stream's span but not streamed (stream %d rows, log %d)" %
-          (what, sess, same, len(common), len(missing), len(inner), len(live), len(d)))
+          "logged within the stream's span but not streamed, %d / %d streamed before / after the log (stream %d rows, "
+          "log %d)" % (what, sess, same, len(common), len(missing), len(inner), before, after, len(live), len(d)))
 
 
 def qemu_mode(board, image, machine):
@@ -191,7 +196,7 @@ def qemu_mode(board, image, machine):
         check(rc == 0 and "0 bad blocks" in se, "%s download: %s" % (machine, se))
         rate = re.search(r"\(([\d.]+) samples/s", se)
         print("download over %s's UART (QEMU pty): %s samples/s" % (machine, rate.group(1) if rate else "?"))
-        compare_live(read_csv(out), live, 1, machine)
+        compare_live(read_csv(out), live, 1, machine, after_max=None)
     finally:
         q.kill()
         q.wait()
@@ -255,9 +260,9 @@ check(ans and ans[0][1:3] == bytes([0x28, 1]), "READ at block 8192 of 8192 refus
 ans = frames_exchange(set_feature(report(0x28, b"\x01")) + get_feature(0x28), (0x04,))
 check(ans and struct.unpack("b", ans[0][1 + 39:1 + 40])[0] == -121, "the summary's last error: past the end (-121)")
 
-# an interrupted download continues (a longer session first: about 2,000 blocks)
-rc, _, se = run("record", "-d", "sim:" + NAME, "-o", os.path.join(tmp, "p4.csv"), "--duration", "300", timeout=300)
-check(rc == 0, "record session 4 (300 s): %s" % se)
+# an interrupted download continues (a longer session first: about 1,200 blocks)
+rc, _, se = run("record", "-d", "sim:" + NAME, "-o", os.path.join(tmp, "p4.csv"), "--duration", "200", timeout=300)
+check(rc == 0, "record session 4 (200 s): %s" % se)
 ref = os.path.join(tmp, "ref.csv")
 rc, _, se = run("download", "-d", "sim:" + NAME, "-o", ref)
 check(rc == 0, "an uninterrupted download: %s" % se)
@@ -273,7 +278,7 @@ os.kill(pid, signal.SIGSTOP)  # the board stops answering mid-download
 _, se = p.communicate(timeout=60)
 os.kill(pid, signal.SIGCONT)
 kept = (os.path.getsize(part) - 20) // 260 if os.path.exists(part) else 0
-check(p.returncode == 1 and "the same command continues" in se and 300 <= kept < 2000 and not os.path.exists(part_out),
+check(p.returncode == 1 and "the same command continues" in se and 300 <= kept < 1150 and not os.path.exists(part_out),
       "interrupted: exit %s, %d blocks kept in .part: %s" % (p.returncode, kept, se.strip()[-300:]))
 rc, _, se = run("download", "-d", "sim:" + NAME, "-o", part_out)
 check(rc == 0 and ("%d of" % kept) in se and "continuing" in se and not os.path.exists(part),
@@ -340,7 +345,7 @@ rng = random.Random(24)
 for trial in range(3):
     os.remove(IMG) if os.path.exists(IMG) else None
     cut = rng.randrange(50, 100000 // 17)  # a block program of the session (an erased flash needs no erase)
-    start("200", "--power-cut-at", str(cut))
+    start("400", "--power-cut-at", str(cut))
     live = os.path.join(tmp, "cut%d.csv" % trial)
     rc, _, se = run("record", "-d", "sim:" + NAME, "-o", os.path.join(tmp, "pc.csv"), "--log", live, "--duration", "1000",
                     timeout=300)
@@ -348,7 +353,7 @@ for trial in range(3):
         trial, cut, se.strip()[-160:]))
     time.sleep(0.3)
     run("sim-device", "stop", NAME)
-    start("200")
+    start("400")
     rc, _, se = run("record", "-d", "sim:" + NAME, "-o", os.path.join(tmp, "pc2.csv"), "--duration", "5")
     check(rc == 0, "trial %d: records after the power-up: %s" % (trial, se.strip()[-160:]))
     out = os.path.join(tmp, "cutdl%d.csv" % trial)

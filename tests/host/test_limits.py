@@ -131,6 +131,66 @@ for kind in ["grid", "cone", "implicit"]:
     rc, so2, _ = run("check", mk, sims[4], "--columns", "rw,rx,ry,rz", "--fixed", "-o", out)
     check(rc == 0, "check --fixed")
 
+# --- self-describing models: what a model checks travels with it (docs/model-format.md) ---
+import struct
+import zlib
+desc = os.path.join(tmp, "desc.qvol")
+rc, so, err = run("learn", *sims[:3], "--columns", "rw,rx,ry,rz", "--name", "sim shoulder, seeds 1-3", "-o", desc)
+check(rc == 0, "learn with a name: %s" % err)
+blob = open(desc, "rb").read()
+n_train = sum(len(open(f).read().splitlines()) - 1 for f in sims[:3])
+rc, so, err = run("info", desc)
+print("qtrack info MODEL:\n" + so)
+share = re.search(r"accepts ([0-9.]+)% of rotation space", so)
+_, ev, _ = run("eval-limits", desc, sims[4])
+exact = re.search(r"exact share of rotation space .*: ([0-9.]+)", ev)
+check(rc == 0 and "format version 2" in so and "the upper arm relative to the thorax" in so and "columns rw,rx,ry,rz" in so
+      and "name: sim shoulder, seeds 1-3" in so and ("learned from %d poses" % n_train) in so
+      and ("CRC-32 %08x" % zlib.crc32(blob)) in so and share and exact
+      and abs(float(share.group(1)) / 100 - float(exact.group(1))) <= 0.0001,
+      "info MODEL.qvol: pose, columns, name, %d training poses, the file's CRC-32, the share of rotation space as "
+      "eval-limits computes it (%s vs %s)" % (n_train, share and share.group(1), exact and exact.group(1)))
+rc, so_d, err = run("check", desc, sims[4], "-o", os.path.join(tmp, "d.csv"))
+rc2, so_e, _ = run("check", desc, sims[4], "--columns", "rw,rx,ry,rz", "-o", os.path.join(tmp, "e.csv"))
+check(rc == 0 and rc2 == 0 and open(os.path.join(tmp, "d.csv")).read() == open(os.path.join(tmp, "e.csv")).read(),
+      "check reads the columns the model was learned on by default: %s" % so_d.strip())
+rc, _, err = run("check", desc, sims[4], "--columns", "qw,qx,qy,qz")
+check(rc == 2 and "learned on the columns rw,rx,ry,rz" in err and "--any-columns" in err,
+      "check on other columns refused: %s" % err.strip())
+rc, _, err = run("eval-limits", desc, sims[4], "--columns", "qw,qx,qy,qz")
+check(rc == 2 and "rw,rx,ry,rz" in err, "eval-limits on other columns refused: %s" % err.strip())
+rc, _, err = run("check", desc, sims[4], "--columns", "qw,qx,qy,qz", "--any-columns", "-o", os.path.join(tmp, "f.csv"))
+check(rc == 0, "--any-columns checks anyway")
+# a version-1 model (the description cut off, the header resealed here) still loads: qw..qz, said so
+plen = struct.unpack("<I", blob[8:12])[0] - 64
+v1 = bytearray(blob[:16 + plen])
+v1[4], v1[8:12] = 1, struct.pack("<I", plen)
+v1[12:16] = struct.pack("<I", zlib.crc32(bytes(v1[:12]) + bytes(v1[16:])))
+p1 = os.path.join(tmp, "v1.qvol")
+open(p1, "wb").write(bytes(v1))
+rc, so, err = run("check", p1, sims[4], "--columns", "rw,rx,ry,rz", "-o", os.path.join(tmp, "g.csv"))
+check(rc == 0 and open(os.path.join(tmp, "g.csv")).read() == open(os.path.join(tmp, "d.csv")).read(),
+      "a version-1 model checks as its version-2 twin: %s" % err)
+rc, so, err = run("check", p1, sims[4], "-o", os.path.join(tmp, "h.csv"))
+check(rc == 0 and "version-1 model" in err and "qw,qx,qy,qz" in err, "a version-1 model: the default columns, said so")
+rc, so, _ = run("info", p1)
+check("no description (format version 1)" in so, "info of a version-1 model")
+# a description with a byte out of place (a control character in the name) is refused
+bad_d = bytearray(blob)
+bad_d[len(blob) - 64 + 24] = 0x01
+bad_d[12:16] = struct.pack("<I", zlib.crc32(bytes(bad_d[:12]) + bytes(bad_d[16:])))
+p2 = os.path.join(tmp, "badname.qvol")
+open(p2, "wb").write(bytes(bad_d))
+rc, _, err = run("check", p2, sims[4])
+check(rc == 2 and "refused" in err and "parameter" in err, "a bad description refused: %s" % err.strip())
+# the device measures one sensor's orientation: a model of the arm relative to the thorax is refused
+rc, _, err = run("upload", desc, "-d", "sim:shoulder,--start-paused")
+check(rc == 1 and "error -87" in err and "relative" in err, "the device refuses a relative model: %s" % err.strip())
+world = os.path.join(tmp, "world.qvol")
+run("learn", *sims[:3], "-o", world)
+rc, so, err = run("upload", world, "-d", "sim:shoulder,--start-paused")
+check(rc == 0 and ("CRC %08x" % zlib.crc32(open(world, "rb").read())) in so, "a sensor model uploads: %s %s" % (so, err))
+
 # --- bad models are refused with the reason, exit 2 ---
 with open(model, "rb") as fh:
     good = fh.read()

@@ -97,7 +97,7 @@ static void test_loader(void)
         int reseal;
         qt_err_t want;
     } cases[] = {
-        {0, 'X', 1, QT_E_MODEL_MAGIC}, {4, 2, 1, QT_E_MODEL_VERSION}, {5, 9, 1, QT_E_MODEL_KIND},
+        {0, 'X', 1, QT_E_MODEL_MAGIC}, {4, 3, 1, QT_E_MODEL_VERSION}, {5, 9, 1, QT_E_MODEL_KIND},
         {6, 1, 1, QT_E_MODEL_PARAM},   {40, 0xFF, 0, QT_E_MODEL_CRC}, {33, 0, 1, QT_E_MODEL_PARAM},
         {33, 17, 1, QT_E_MODEL_PARAM}, {34, 16, 1, QT_E_MODEL_PARAM}, {32, 3, 1, QT_E_MODEL_PARAM},
         {19, 0x20, 1, QT_E_MODEL_PARAM}, /* reference far from unit */
@@ -275,5 +275,41 @@ int main(void)
     test_extreme_inputs();
     test_grid_semantics();
     test_cone_semantics();
+    /* the description (version 2): written, read back, checked; version 1 still loads */
+    {
+        size_t l1 = make_cone();
+        qt_qvol_t v1m, v2m;
+        CHECK(qt_qvol_load(&v1m, blob, l1) == QT_OK && v1m.meta == NULL, "a version-1 model loads, no description");
+        qt_qvol_meta_t d = {QT_QVOL_POSE_RELATIVE, QT_QVOL_SEG_UPPER_ARM, QT_QVOL_REL_THORAX, 2890, 123456,
+                            "rw,rx,ry,rz", "left shoulder"}, back;
+        qt_qvol_meta_put(&d, blob + l1);
+        blob[4] = 2;
+        put32(blob + 8, (uint32_t)(l1 - 16 + QT_QVOL_META_LEN));
+        put32(blob + 12, qt_crc32(qt_crc32(0, blob, 12), blob + 16, l1 - 16 + QT_QVOL_META_LEN));
+        size_t l2 = l1 + QT_QVOL_META_LEN;
+        CHECK(qt_qvol_load(&v2m, blob, l2) == QT_OK && qt_qvol_meta(&v2m, &back) == 0 && back.pose == d.pose &&
+                  back.segment == d.segment && back.relative_to == d.relative_to && back.share_1e4 == 2890 &&
+                  back.training == 123456 && !strcmp(back.columns, "rw,rx,ry,rz") && !strcmp(back.name, "left shoulder"),
+              "the description round trip");
+        CHECK(v2m.part_len == v1m.part_len && qt_qvol_meta(&v1m, &back) == QT_ENOENT, "the kind's part unchanged");
+        qt_quat_t q = qt_quat_make(0.9f, 0.1f, 0.3f, -0.2f);
+        float m1, m2;
+        q = qt_quat_normalize(q);
+        CHECK(qt_qvol_check(&v1m, q, &m1) == qt_qvol_check(&v2m, q, &m2) && m1 == m2, "both versions check alike");
+        static const struct { int off; uint8_t v; const char *what; } bad[] = {
+            {0, 2, "meta version"}, {1, 2, "pose"}, {3, 0x28, "share past 10000"}, {8 + 3, 0x07, "control character in columns"},
+            {24 + 20, 0x80, "byte 128 in the name"}, {56, 3, "segment"}, {57, 3, "relative to"}, {60, 1, "reserved byte"},
+            {8 + 15, 'x', "columns without their NUL... then text after it"}};
+        for (size_t k = 0; k < sizeof bad / sizeof bad[0]; k++) {
+            static uint8_t b2[QT_QVOL_HEADER_LEN + QT_QVOL_MAX_LEN];
+            memcpy(b2, blob, l2);
+            uint8_t *md = b2 + l1;
+            md[bad[k].off] = bad[k].v;
+            if (bad[k].off == 8 + 15) md[8 + 11] = 0; /* a NUL, then text again */
+            put32(b2 + 12, qt_crc32(qt_crc32(0, b2, 12), b2 + 16, l2 - 16));
+            qt_qvol_t t;
+            CHECK(qt_qvol_load(&t, b2, l2) == QT_E_MODEL_PARAM, "description refused: %s", bad[k].what);
+        }
+    }
     return check_report("test_qvol");
 }
