@@ -43,14 +43,17 @@ check(pdf[:5] == b"%PDF-", "PDF signature")
 # the PDF's labels are text (show-text operators over an embedded font with a Unicode map)
 import re  # noqa: E402
 import zlib  # noqa: E402
-ops = 0
+ops = undecoded = 0
 for mm in re.finditer(rb"stream\r?\n(.*?)\r?\nendstream", pdf, re.S):
     try:
         body = zlib.decompress(mm.group(1))
     except zlib.error:
+        undecoded += 1
         continue
     ops += body.count(b"Tj") + body.count(b"TJ")
-check(ops >= 30 and b"/ToUnicode" in pdf, "PDF text as text: %d show-text operators" % ops)
+# (a CI run once saw 0 operators here; the fonts and streams are named so that a repeat says why)
+check(ops >= 30 and b"/ToUnicode" in pdf, "PDF text as text: %d show-text operators (%d bytes, %d streams not zlib, "
+      "fonts %s)" % (ops, len(pdf), undecoded, sorted(set(re.findall(rb"/BaseFont\s*/(\S+)", pdf)))))
 svg = open(os.path.join(tmp, "belt720.svg")).read()
 check(svg.startswith("<?xml") and "<svg" in svg, "SVG")
 # real text, not glyph outlines: an XML parser finds the labels as <text> elements
