@@ -129,3 +129,9 @@ if(TARGET qtrack-sbc)
 endif()
 # a hang (a link that never answers) fails in minutes, not at ctest's 25-minute default
 set_tests_properties(host_link_sim host_link_qemu_microbit host_link_faults PROPERTIES TIMEOUT 600)
+
+# The longest tests start first (ctest -j2 in a fresh clone has no timing of its own yet), so
+# that two cores stay busy to the end instead of waiting on one long test started last.
+set_tests_properties(host_link_qemu_microbit PROPERTIES COST 1000)
+set_tests_properties(host_calibration host_download host_cli_options PROPERTIES COST 500)
+set_tests_properties(host_limits host_bad_input host_link_sim PROPERTIES COST 200)

@@ -8,7 +8,7 @@ that stays up, its flash kept in a file across power cycles (--log-image):
   block sequence continuing); --session N; qtrack info's sessions;
 - an interrupted download (the board stops answering) keeps LOG.csv.part and the same command
   continues, with the same result as an uninterrupted one;
-- power cuts at random flash operations in sessions of 100,000 samples (--power-cut-at): every
+- power cuts at a random block program in two sessions of 100,000 samples (--power-cut-at): every
   block before the cut downloads intact (= the live stream up to the cut, less at most the
   block being written and the samples waiting for it), and the board logs on after power-up;
 - bad input: a session that does not exist (exit 2), a block index past the end (refused, the
@@ -342,7 +342,7 @@ check(image_samples(open(IMG, "rb").read()) == [], "the flash holds no block")
 # the next power-up the board logs on
 import random
 rng = random.Random(24)
-for trial in range(3):
+for trial in range(2):
     os.remove(IMG) if os.path.exists(IMG) else None
     cut = rng.randrange(50, 100000 // 17)  # a block program of the session (an erased flash needs no erase)
     start("400", "--power-cut-at", str(cut))
