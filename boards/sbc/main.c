@@ -232,8 +232,8 @@ int main(int argc, char **argv)
     uint32_t sensor_last = 0, button_at = 0;
     int pressed = 0;
     while (!stop) {
-        struct pollfd p[3] = {{drdy >= 0 ? drdy : timer_fd, POLLIN, 0}, {S.hid.fd, POLLIN | POLLPRI, 0},
-                              {S.have_sensor ? S.sensor.fd : -1, POLLIN | POLLPRI, 0}};
+        struct pollfd p[3] = {{drdy >= 0 ? drdy : timer_fd, POLLIN, 0}, {S.hid.fd, lx_hidg_events(&S.hid), 0},
+                              {S.have_sensor ? S.sensor.fd : -1, lx_hidg_events(&S.sensor), 0}};
         int r = poll(p, 3, 100);
         if (r < 0 && errno != EINTR) break;
         if (p[0].revents & POLLIN) {

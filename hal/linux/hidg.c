@@ -24,16 +24,36 @@ int lx_hidg_open(lx_hidg_t *h, const char *path, char *msg, size_t msglen)
     return 0;
 }
 
+/* writes the waiting reports in order until the gadget is full again */
+static void flush(lx_hidg_t *h)
+{
+    while (h->qn) {
+        unsigned k = h->qhead;
+        if (lx_sys->write(h->fd, h->q[k], h->qlen[k]) != (ssize_t)h->qlen[k]) return;
+        h->qhead = (k + 1) % LX_HIDG_QUEUE, h->qn--;
+    }
+}
+
 int lx_hidg_send(lx_hidg_t *h, const uint8_t *rep, uint16_t len)
 {
-    ssize_t n = lx_sys->write(h->fd, rep, len);
-    if (n == (ssize_t)len) return 0;
-    h->busy++; /* EAGAIN: the host has not polled the last one yet (or is not there) */
-    return QT_EBUSY;
+    if (len > LX_HIDG_REPORT_MAX) return QT_EINVAL;
+    flush(h);
+    if (!h->qn && lx_sys->write(h->fd, rep, len) == (ssize_t)len) return 0;
+    if (h->qn == LX_HIDG_QUEUE) { /* the host has not polled for 32 reports (or is not there) */
+        h->busy++;
+        return QT_EBUSY;
+    }
+    unsigned k = (h->qhead + h->qn) % LX_HIDG_QUEUE;
+    memcpy(h->q[k], rep, len);
+    h->qlen[k] = len, h->qn++, h->queued++;
+    return 0;
 }
+
+short lx_hidg_events(const lx_hidg_t *h) { return (short)(POLLIN | POLLPRI | (h->qn ? POLLOUT : 0)); }
 
 void lx_hidg_service(lx_hidg_t *h, short revents, const lx_hidg_app_t *app)
 {
+    if (revents & POLLOUT) flush(h);
     if (revents & POLLIN) {
         uint8_t buf[LX_HIDG_REPORT_MAX + 1];
         ssize_t n = lx_sys->read(h->fd, buf, sizeof buf);

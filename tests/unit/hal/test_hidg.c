@@ -46,11 +46,14 @@ static ssize_t g_read(int fd, void *b, size_t n)
     G.nset--;
     return (ssize_t)k;
 }
+static uint8_t seen[64]; /* byte 1 of every report written, in order */
+static int nseen;
 static ssize_t g_write(int fd, const void *b, size_t n)
 {
     (void)fd;
     if (G.full) return errno = EAGAIN, -1;
     memcpy(G.written, b, n < 64 ? n : 64), G.written_len = (int)n, G.full = 1;
+    if (nseen < 64) seen[nseen++] = ((const uint8_t *)b)[1];
     return (ssize_t)n;
 }
 static const lx_sys_t fake = {g_open, g_close, g_ioctl, g_read, g_write};
@@ -117,12 +120,23 @@ int main(void)
     lx_hidg_service(&H, POLLIN | POLLPRI, &A);
     CHECK(G.answers == answers + 1 && G.answer.report_id == QT_PROTO_ID_STATUS && H.sets == 4, "SET and GET in one poll: %u sets", H.sets);
 
-    /* input reports: one in flight */
-    uint8_t r[64] = {QT_PROTO_ID_SAMPLES, 1, 2, 3};
+    /* input reports: one in flight, 32 waiting in order, the next one dropped and counted */
+    uint8_t r[64] = {QT_PROTO_ID_SAMPLES, 0, 2, 3};
+    nseen = 0;
     CHECK(hal_link_send_input(r, 64) == 0 && G.written_len == 64 && !memcmp(G.written, r, 64), "report written");
-    CHECK(hal_link_send_input(r, 64) == QT_EBUSY && H.busy == 1, "the host has not taken it: busy, counted");
-    G.full = 0;
-    CHECK(hal_link_send_input(r, 64) == 0, "taken: the next goes");
+    CHECK(lx_hidg_events(&H) == (POLLIN | POLLPRI), "nothing waits: no POLLOUT asked");
+    int queued_ok = 1;
+    for (int k = 1; k <= LX_HIDG_QUEUE; k++) r[1] = (uint8_t)k, queued_ok &= hal_link_send_input(r, 64) == 0;
+    CHECK(queued_ok && H.queued == LX_HIDG_QUEUE && H.busy == 0 && (lx_hidg_events(&H) & POLLOUT),
+          "the host has not taken it: 32 reports wait (%u), POLLOUT asked", H.queued);
+    r[1] = 99;
+    CHECK(hal_link_send_input(r, 64) == QT_EBUSY && H.busy == 1, "the 34th: the queue full, dropped and counted");
+    for (int k = 0; k < 40 && H.qn; k++) G.full = 0, lx_hidg_service(&H, POLLOUT, &A); /* the host polls one a time */
+    int order = nseen == 1 + LX_HIDG_QUEUE;
+    for (int k = 0; k < nseen && order; k++) order = seen[k] == k;
+    CHECK(order && H.qn == 0 && !(lx_hidg_events(&H) & POLLOUT), "the waiting reports went out in order (%d)", nseen);
+    G.full = 0, r[1] = 100;
+    CHECK(hal_link_send_input(r, 64) == 0 && G.written[1] == 100, "taken: the next goes at once");
     lx_hidg_close(&H);
     return check_report("test_hidg");
 }
