@@ -28,7 +28,7 @@ def run(*args):
 
 
 COMMANDS = ["integrate", "sim", "sim-device", "fuse", "eval-orientation", "calibrate-gyro", "calibrate-acc", "calibrate-mag",
-            "calibrate", "learn", "check", "eval-limits", "list", "info", "stream", "tare", "config", "record", "upload",
+            "calibrate", "learn", "check", "eval-limits", "list", "info", "stream", "tare", "config", "record", "upload", "download",
             "frame", "plot", "flash", "descriptor", "demo"]
 
 # the top-level help names them all, and each has its own page
@@ -59,7 +59,7 @@ NUMERIC = [
     ("learn", ["x.csv"], "--twist-margin"), ("learn", ["x.csv"], "--coverage"), ("learn", ["x.csv"], "--primitives"),
     ("learn", ["x.csv"], "--growth"),
     ("eval-limits", ["m.qvol", "x.csv"], "--random"),
-    ("stream", [], "--duration"), ("record", ["-o", "p.csv"], "--duration"),
+    ("stream", [], "--duration"), ("record", ["-o", "p.csv"], "--duration"), ("download", ["-o", "d.csv"], "--session"),
     ("demo", [], "--learn"), ("demo", [], "--duration"),
     ("sim-device", ["start", "shoulder"], "--speed"), ("sim-device", ["start", "shoulder"], "--rate"),
     ("sim-device", ["start", "shoulder"], "--seed"), ("sim-device", ["start", "shoulder"], "--duration"),
