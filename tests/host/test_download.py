@@ -142,7 +142,12 @@ def rec_op(op):
     return ans and ans[0][1:3] == bytes([0x24, 0])
 
 
-def compare_live(dl, live_path, sess, what, after_max=50):
+def session_starts(listing):
+    """session number -> its start (s of device time: the marker's) from download --list"""
+    return {int(m.group(1)): float(m.group(2)) for m in re.finditer(r"^(\d+)\s+([0-9.]+)\s", listing, re.M)}
+
+
+def compare_live(dl, live_path, sess, what, t0, after_max=0):
     live = {r["seq"]: r for r in read_csv(live_path)}
     d = [r for r in dl if r["session"] == str(sess)]
     seqs = [int(r["seq"]) for r in d]
@@ -153,17 +158,19 @@ def compare_live(dl, live_path, sess, what, after_max=50):
     missing = [s for s in live if d and int(d[0]["seq"]) <= int(s) <= int(d[-1]["seq"]) and s not in {r["seq"] for r in d}]
     lo, hi = min(int(s) for s in live), max(int(s) for s in live)
     inner = [r for r in d if lo <= int(r["seq"]) <= hi and r["seq"] not in live]
-    # the live stream's rows that the log does not hold lie at its ends only: samples streamed
-    # before RECORD start took effect or after the last read; a board at 100x real time takes
-    # 0.5 s of device time (50 samples) in 5 ms of a round trip, the bound on each end; a QEMU
-    # image runs as fast as it can until the stop arrives (after_max None: reported only)
+    # the live stream's rows that the log does not hold lie at its ends only: before the
+    # session's marker (streamed before RECORD start took effect: the marker's time, from
+    # --list, to its 1 ms print) or after the stop (a QEMU image runs as fast as it can until
+    # the stop arrives: after_max None, reported only)
     t_lo, t_hi = (float(d[0]["t"]), float(d[-1]["t"])) if d else (0, 0)
-    before = sum(1 for r in live.values() if float(r["t"]) < t_lo)
+    pre = [float(r["t"]) for r in live.values() if float(r["t"]) < t_lo]
     after = sum(1 for r in live.values() if float(r["t"]) > t_hi)
-    check(same == len(common) and not missing and not inner and before <= 50 and (after_max is None or after <= after_max),
+    check(same == len(common) and not missing and not inner and all(t <= t0 + 0.0005 for t in pre) and
+          t_lo >= t0 - 0.0005 and (after_max is None or after <= after_max),
           "%s session %d: download = live stream: %d of %d common samples the same, %d of the stream's missing, %d "
-          "logged within the stream's span but not streamed, %d / %d streamed before / after the log (stream %d rows, "
-          "log %d)" % (what, sess, same, len(common), len(missing), len(inner), before, after, len(live), len(d)))
+          "logged within the stream's span but not streamed, %d streamed before the marker at %.3f s (the log from "
+          "%.3f s), %d after (stream %d rows, log %d)" % (what, sess, same, len(common), len(missing), len(inner),
+                                                         len(pre), t0, t_lo, after, len(live), len(d)))
 
 
 def qemu_mode(board, image, machine):
@@ -196,7 +203,7 @@ def qemu_mode(board, image, machine):
         check(rc == 0 and "0 bad blocks" in se, "%s download: %s" % (machine, se))
         rate = re.search(r"\(([\d.]+) samples/s", se)
         print("download over %s's UART (QEMU pty): %s samples/s" % (machine, rate.group(1) if rate else "?"))
-        compare_live(read_csv(out), live, 1, machine, after_max=None)
+        compare_live(read_csv(out), live, 1, machine, session_starts(so).get(1, -1), after_max=None)
     finally:
         q.kill()
         q.wait()
@@ -225,8 +232,9 @@ print("download over the sim link: %s samples/s" % (rate.group(1) if rate else "
 dl = read_csv(out)
 check(list(dl[0].keys()) == ["t", "seq", "qw", "qx", "qy", "qz", "inside", "margin_deg", "flags", "session"],
       "the stream's columns and the session: %s" % list(dl[0].keys()))
+starts = session_starts(so)
 for sess, live_path in ((1, "live1.csv"), (2, "live2.csv")):
-    compare_live(dl, os.path.join(tmp, live_path), sess, "sim")
+    compare_live(dl, os.path.join(tmp, live_path), sess, "sim", starts.get(sess, -1))
 rc, so, _ = run("config", "-d", "sim:" + NAME, "--log-full", "wrap")
 check(rc == 0 and "sample log: wraps when full" in so, "config --log-full wrap: %s" % so)
 rc, so, _ = run("info", "-d", "sim:" + NAME)
