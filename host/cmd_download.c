@@ -62,7 +62,7 @@ typedef struct {
     hdr_t *h;
     sess_t *s;
     uint32_t ns;
-    uint32_t bad, order, erased;
+    uint32_t bad, order; /* blocks that failed their check, out of order (erased ones are skipped) */
     double t_start;
 } dl_t;
 
@@ -126,10 +126,7 @@ static int walk_headers(dl_t *d)
     sess_t *cur = NULL;
     for (uint32_t k = 0; k < d->count; k++) {
         hdr_t *h = &d->h[k];
-        if (h->state == 1) {
-            d->erased++;
-            continue;
-        }
+        if (h->state == 1) continue; /* an erased page: nothing there */
         if (h->state) {
             d->bad++;
             if (cur) cur->bad++;
