@@ -211,9 +211,13 @@ vstream 9 longpress 1
 wait $LP
 qtrack download --list > /out/lplist.txt 2>&1 || fail download list
 """
+    # the timer-paced stream has a run of qtrack-sbc to itself, so that the count of samples its
+    # loop was too late to take (sbc-exit) is that stream's
     return r"""
 sbc_up 200 -1 1
 vstream 5 timer 1
+sbc_down
+sbc_up 200 -1 1
 """ + model + r"""
 ( sleep 1.5; echo press > /tmp/button; sleep 0.3; echo release > /tmp/button ) &
 BP=$!
@@ -473,14 +477,21 @@ def check_iio(a, out, marked):
 
 def check_i2c_gpio(a, out, marked):
     starts = [x[0] for x in guest.values(marked, "sbc-start") if x]
-    check(len(starts) == 2 and "MPU-6050_on_/dev/i2c-" in starts[0] and "timer" in starts[0],
-          "the IMU on the CP2112's I2C adapter, paced by a timer: %s" % starts[:1])
-    check(len(starts) == 2 and "10_Hz" in starts[1] and "data-ready" in starts[1],
-          "then at 10 Hz by the data-ready line: %s" % starts[1:])
+    check(len(starts) == 3 and all("MPU-6050_on_/dev/i2c-" in x and "timer" in x for x in starts[:2]),
+          "the IMU on the CP2112's I2C adapter, paced by a timer: %s" % starts[:2])
+    check(len(starts) == 3 and "10_Hz" in starts[2] and "data-ready" in starts[2],
+          "then at 10 Hz by the data-ready line: %s" % starts[2:])
     t, bad, tsum = load_stream(out, "timer")
     tspan = float(t[-1]["t"]) - float(t[0]["t"]) if len(t) > 1 else 0
     check(tspan >= (4.99 if a.series != "6.1" else 4.5), "the timer-paced stream spans %.2f s" % tspan)
-    check_stream(a, t, bad, tsum, tspan, 200, "timer-paced 200 Hz over i2c-dev")
+    # the samples qtrack-sbc's loop was too late to take during the timer-paced run: the emulated
+    # guest shares the host's two cores with the other tests and sometimes misses 5 ms ticks (a
+    # CI run: 14 of 990), which the program counts; every sample of the device time must then be
+    # streamed or counted, and the count stay small (check_stream)
+    ex = guest.values(marked, "sbc-exit")
+    m = re.search(r"after_(\d+)_samples,_(\d+)_dropped", ex[0][1]) if ex and len(ex[0]) > 1 else None
+    check(m is not None, "the timer-paced run's dropped count: %s" % (ex[:1],))
+    check_stream(a, t, bad, tsum, tspan, 200, "timer-paced 200 Hz over i2c-dev", int(m.group(2)) if m else 10 ** 6)
     d, bad, dsum = load_stream(out, "drdy")
     span = float(d[-1]["t"]) - float(d[0]["t"]) if len(d) > 1 else 0
     hz = (len(d) - 1) / span if span else 0
@@ -518,8 +529,8 @@ def check_i2c_gpio(a, out, marked):
     check(counts.get("led_changes") == str(changes), "the LED line changed %s times, want %d" % (
         counts.get("led_changes"), changes))
     # per start of qtrack-sbc gpiolib writes the line's value when it is requested as an output
-    # and the program sets its first state; after that only changes (two starts here)
-    check("led_writes" in counts and int(counts["led_writes"]) <= changes + 4,
+    # and the program sets its first state; after that only changes (three starts here)
+    check("led_writes" in counts and int(counts["led_writes"]) <= changes + 6,
           "the LED line written on a change of state only: %s writes for %d changes" % (counts.get("led_writes"), changes))
 
 
