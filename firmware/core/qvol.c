@@ -135,63 +135,285 @@ static int bit(uint32_t mask, int b) { return (int)((mask >> (b & 31)) & 1u); }
 /* mask rotated right by b (0..31): bit b of mask becomes bit 0 */
 static uint32_t rotr(uint32_t mask, int b) { return b ? mask >> b | mask << (32 - b) : mask; }
 
-/* Steps from bin b (bit 0 of rot) up and down until a bit differs from bit 0, each capped
- * at lim (<= 31): the first s = 1.. with bit (b +- s) != bit b, lim if none. Counted with
- * ctz/clz (RBIT and CLZ on the M4, short library routines on the M0) instead of stepping
- * through up to 2 x 16 bits. */
-static int twist_steps(uint32_t rot, int lim)
+/* ---- the grid's continuous margin ----
+ *
+ * The pose is a point (d, tau): the twist axis's direction d on the cube map, at gnomonic
+ * coordinates (u, v) of its face, and the twist tau. The model is a union of boxes, a cell
+ * times a twist bin. The margin is the distance from the point to the nearest box of the
+ * other state (outside for a pose inside, inside for one outside), up to reach (GRID_WIN
+ * cells at a face's centre: 18 deg at N = 10; farther reads as reach). The distance to a box
+ * is sqrt(ds^2 + dt^2): ds the angle from d to the cell's nearest point (the pose's (u, v)
+ * clamped into it on the face's plane), dt the twist from tau, moved by what that swing drags
+ * along, to the box's bins. A turn about the twist axis moves tau alone and a turn across it
+ * moves d by its angle, so for the nearest boundary of a cell or of a twist range this is the
+ * geodesic distance on SO(3), and near corners a close approximation (tests/unit/core/
+ * test_qvol.c measures it against a search along 400 geodesics). Searched: the cells within
+ * reach on the pose's face and, where that window meets an edge, on the face across it. All
+ * integer, so the float and fixed checks agree once they have located the pose; bounded
+ * time (windows of at most 2 GRID_WIN_MAX + 1 cells a side on at most 3 faces), most cells
+ * ruled out by cheap lower bounds before the one square root and two divisions of swing64. */
+static const uint8_t next3[3] = {1, 2, 0};
+
+#define GRID_WIN 2      /* cells of reach at the face's centre */
+#define GRID_WIN_MAX 12 /* cells at most each way */
+#define GRID_Q 16384 /* gnomonic coordinates in Q14 */
+#define DEG64_PER_RAD 3667 /* 64 * 180 / pi */
+#define BIN64 720          /* a twist bin, 11.25 deg, in 1/64 deg */
+#define NO_BOX INT32_MAX
+
+/* atan of t (Q14, >= 0) in 1/64 degree: pi/4 x - x (x - 1)(0.2447 + 0.0663 x) on [0, 1]
+ * (within 0.09 deg), pi/2 - atan(1/t) above */
+static int32_t atan_deg64(uint32_t t)
 {
-    uint32_t same = rot & 1u ? rot : ~rot; /* ones where the bin equals bin b */
-    uint32_t up = ~(same >> 1), down = ~same | 1u; /* first one: the nearest differing bin */
-    int ku = 1 + __builtin_ctz(up | 0x80000000u), kd = 1 + __builtin_clz(down);
-    int k = ku < kd ? ku : kd;
-    return k < lim ? k : lim;
+    int big = t > GRID_Q;
+    if (big) t = ((uint32_t)GRID_Q * GRID_Q) / t;
+    int32_t x = (int32_t)t;
+    int32_t p = 4009 + ((1086 * x) >> 14);                  /* 0.2447 + 0.0663 x, Q14 */
+    int32_t r = ((12868 * x) >> 14) - ((((x * (x - GRID_Q)) >> 14) * p) >> 14); /* rad, Q14 */
+    int32_t a = (r * DEG64_PER_RAD) >> 14;
+    return big ? 90 * 64 - a : a;
 }
 
-/* Cells (1..3) from the mask at p, stepping by stride bytes, to the first whose bit b
- * differs from want; room cells are left before the face's edge. None within 3: 4. The
- * edge itself counts as a differing cell for an inside sample (the margin stays on the
- * safe side) and as nothing for an outside one (no inside cell seen). Only the byte that
- * holds bit b is read (little-endian masks: bit b is bit b % 8 of byte b / 8). */
-static int cell_steps(const uint8_t *p, int stride, int room, int b, int want)
+/* The pose on its face: (u, v) in Q14, the face's sign sg, which of the face's axes (fa, fb,
+ * fc) is the twist axis (ia), and the length of (1, u, v), Q14. */
+typedef struct {
+    int32_t u, v, len;
+    int sg, ia;
+} grid_pose_t;
+
+/* floor(sqrt(v)), the digit method in 32 bits (the M0 has no 64-bit shifts to spare) */
+static uint32_t isqrt32(uint32_t v)
 {
-    const uint8_t *pb = p + (b >> 3);
-    int sh = b & 7, lim = room < 3 ? room : 3;
-    for (int s = 1; s <= lim; s++)
-        if (((pb[s * stride] >> sh) & 1) != want) return s;
-    return want && room < 3 ? room + 1 : 4;
+    uint32_t res = 0, bit = 1u << 30;
+    while (bit > v) bit >>= 2;
+    while (bit) {
+        if (v >= res + bit) v -= res + bit, res = (res >> 1) + bit;
+        else res >>= 1;
+        bit >>= 2;
+    }
+    return res;
 }
 
-/* Margin of a grid sample in 1/64 degree: cell (f, i, j), twist bin b. The margin counts
- * whole bins and cells: the nearest differing twist bin (11.25 deg each) and the nearest
- * differing cell along the face's rows and columns (90/N deg each), 2k - 1 half-widths. */
-static int grid_judge(const qt_qvol_t *m, int f, int i, int j, int b, int32_t *margin)
+static uint32_t isqrt_any(uint64_t v) { return v >> 32 ? qt_fix_isqrt64(v) : isqrt32((uint32_t)v); }
+
+static int32_t slot(int ia, int32_t a0, int32_t a1, int32_t a2) { return ia == 0 ? a0 : ia == 1 ? a1 : a2; }
+
+/* The angle between the pose's direction sg e_fa + u e_fb + v e_fc and the one at (uc, vc) on
+ * the face's plane, 1/64 degree (NO_BOX beyond 76 deg); and, if drag is not NULL, the twist
+ * that a swing along that arc drags along (1/64 deg): the swing-twist split's twist changes
+ * by the turn of d about the twist axis, (d x dd) . e_a / (1 + cos swing), taken at the arc's
+ * middle. */
+static int32_t swing64(const grid_pose_t *p, int32_t uc, int32_t vc, int32_t *drag)
 {
-    static const int16_t half_cell64[QT_QVOL_GRID_MAX_N] = {2880, 1440, 960, 720, 576, 480, 411, 360,
-                                                            320,  288,  261, 240, 221, 205, 192, 180};
+    int32_t u = p->u, v = p->v;
+    if (drag) *drag = 0;
+    if (u == uc && v == vc) return 0;
+    /* (1, u, v) x (1, uc, vc) in the face's axes; with sg = -1 the last two change sign */
+    int64_t cx = ((int64_t)u * vc - (int64_t)v * uc) >> 14, cy = v - vc, cz = uc - u;
+    int64_t dot = GRID_Q + (((int64_t)u * uc + (int64_t)v * vc) >> 14);
+    uint32_t cr = isqrt_any((uint64_t)(cx * cx + cy * cy + cz * cz));
+    if (dot <= 0 || cr >= 4 * (uint64_t)dot || cr >= (1u << 17)) return NO_BOX;
+    int32_t ds = atan_deg64((cr << 14) / (uint32_t)dot);
+    if (drag) { /* here |uc|, |vc| <= 1 (a cell's point), |u|, |v| <= 4: 32-bit products */
+        int32_t lb = (int32_t)isqrt32((uint32_t)(GRID_Q * GRID_Q + uc * uc + vc * vc)); /* Q14 */
+        int32_t along = slot(p->ia, (int32_t)cx, (int32_t)(p->sg * cy), (int32_t)(p->sg * cz)); /* Q14 */
+        int32_t ca = slot(p->ia, p->sg * GRID_Q, u, v), cb = slot(p->ia, p->sg * GRID_Q, uc, vc);
+        int32_t cosm = (ca * GRID_Q / p->len + cb * GRID_Q / lb) / 2; /* cos swing at the middle, Q14 */
+        if (cosm < -GRID_Q * 3 / 4) cosm = -GRID_Q * 3 / 4;         /* near the swing's singularity */
+        uint32_t den = ((((uint32_t)(GRID_Q + cosm) * (uint32_t)p->len) >> 16) * (uint32_t)lb) >> 12; /* Q14 */
+        *drag = along * DEG64_PER_RAD / (int32_t)den;
+    }
+    return ds;
+}
+
+static int32_t clamp32(int32_t x, int32_t lo, int32_t hi) { return x < lo ? lo : x > hi ? hi : x; }
+
+/* the lower edge of cell k of n on a face's extended plane, Q14 (k may be off the face) */
+static int32_t cell_lo(int k, int n) { return (int32_t)(((2 * k - n) * GRID_Q) / n); }
+
+/* floor((num / den + 1) n / 2) clamped to [0, n - 1], den > 0 */
+static int cell_of(int32_t num, int32_t den, int n)
+{
+    int32_t k = (int32_t)(((num + den) * n) / (2 * den));
+    return k < 0 ? 0 : k > n - 1 ? n - 1 : (int)k;
+}
+
+/* tan(reach) in Q14 for N = 1..16, reach = GRID_WIN cells at the face's centre (180 / N deg);
+ * 0: reach beyond 76 deg, the window is as wide as it may be */
+static const uint16_t tan_reach[QT_QVOL_GRID_MAX_N] = {0,    0,    28378, 16384, 11904, 9459, 7890, 6786,
+                                                       5963, 5323, 4811,  4390,  4038,  3740, 3483, 3259};
+
+/* The last cell of the window from cell k of the pose's row (rowwise = 1: along u) or column,
+ * in direction dir: the cell holding the point of that line at angle reach from the pose,
+ * solved from tan(angle) = |e - u| s / (1 + u e + v^2), s = |(1, v)| (on the face's plane the
+ * line's directions are (1, e, v)); at most GRID_WIN_MAX cells on; it may lie beyond the face.
+ * *capped: GRID_WIN_MAX cut it short of reach. */
+static int window_side(const grid_pose_t *p, int k, int dir, int rowwise, int n, int *capped)
+{
+    int64_t T = tan_reach[n - 1], u = rowwise ? p->u : p->v, v = rowwise ? p->v : p->u;
+    int64_t s = isqrt_any((uint64_t)(GRID_Q * GRID_Q + v * v)); /* Q14 */
+    int64_t den = dir > 0 ? s - ((T * u) >> 14) : s + ((T * u) >> 14);
+    *capped = 1;
+    if (T == 0 || den <= 0) return k + dir * GRID_WIN_MAX;
+    int64_t e = dir > 0 ? s * (((T * s) >> 14) + u) / den : s * (u - ((T * s) >> 14)) / den; /* Q14 */
+    int64_t num = (e + GRID_Q) * n, q2 = 2 * GRID_Q; /* the cell: floor(num / q2) */
+    int64_t c = num >= 0 ? num / q2 : -((-num + q2 - 1) / q2);
+    if (dir > 0 ? c > k + GRID_WIN_MAX : c < k - GRID_WIN_MAX) return k + dir * GRID_WIN_MAX;
+    *capped = 0;
+    if (dir > 0 ? c < k : c > k) c = k;
+    return (int)c;
+}
+
+/* the twist from tau (1/64 deg, inside bin b) to the nearest bin of mask in state want */
+static int32_t twist_to(uint32_t mask, int b, int32_t tau, int want)
+{
+    if (bit(mask, b) == want) return 0;
+    uint32_t rot = rotr(mask, b), same = rot & 1u ? rot : ~rot;
+    int ku = 1 + __builtin_ctz(~(same >> 1) | 0x80000000u), kd = 1 + __builtin_clz(~same | 1u);
+    int32_t lo = -180 * 64 + BIN64 * b;
+    int32_t up = lo + BIN64 * ku - tau, dn = tau - lo + BIN64 * (kd - 1);
+    return up < dn ? up : dn;
+}
+
+/* the same from any twist (1/64 deg, wrapped into [-180, 180)) */
+static int32_t twist_from(uint32_t mask, int32_t tau, int want)
+{
+    int32_t t = (tau + 180 * 64) % (360 * 64);
+    if (t < 0) t += 360 * 64;
+    return twist_to(mask, (int)(t / BIN64), t - 180 * 64, want);
+}
+
+/* The distance (1/64 deg, >= 1) from the pose to the nearest box of the other state, up to
+ * reach: cell (f0, i0, j0), twist bin b, at (u0, v0) on the face (Q14) and twist tau (1/64
+ * deg, in bin b). Searched: the window of cells around the pose on its face, and where that
+ * window meets the face's edge, the window on the face across it (the pose's direction
+ * projected onto that face's plane). A window's side clamped at a face's edge bounds the
+ * result by its distance unless the face across is searched too. */
+static int32_t grid_margin(const qt_qvol_t *m, int f0, int i0, int j0, int b, int32_t u0, int32_t v0, int32_t tau,
+                           int inside)
+{
+    int n = m->p1, want = !inside, nf = 1;
+    uint32_t none = inside ? 0xFFFFFFFFu : 0; /* a mask with nothing of the other state */
+    int32_t reach = (int32_t)(GRID_WIN * 90 * 64 / n), best = reach;
+    int32_t D[3]; /* the pose's direction, its largest component +-1 (Q14) */
+    int fa0 = f0 >> 1;
+    D[fa0] = f0 & 1 ? GRID_Q : -GRID_Q, D[next3[fa0]] = u0, D[next3[next3[fa0]]] = v0;
+    int face[5] = {f0}, win[5][4], capped[5][4], cen[5][2]; /* searched faces; their windows: first,
+                                                               last row, column; the pose's cell */
+    grid_pose_t pose[5];
+    for (int k = 0; k < nf && k < 5; k++) {
+        int F = face[k], A = F >> 1, B = next3[A], C = next3[B], S = F & 1 ? 1 : -1;
+        grid_pose_t *p = &pose[k];
+        int ci = i0, cj = j0;
+        p->sg = S, p->ia = m->axis == A ? 0 : m->axis == B ? 1 : 2;
+        if (k == 0) p->u = u0, p->v = v0;
+        else {
+            int32_t da = S * D[A]; /* >= GRID_Q / 4: checked before the face was added */
+            p->u = D[B] * GRID_Q / da, p->v = D[C] * GRID_Q / da; /* |.| <= 4 GRID_Q */
+            ci = cell_of(p->u, GRID_Q, n), cj = cell_of(p->v, GRID_Q, n);
+        }
+        p->len = (int32_t)isqrt_any((uint64_t)((int64_t)GRID_Q * GRID_Q + (int64_t)p->u * p->u + (int64_t)p->v * p->v));
+        win[k][0] = window_side(p, ci, -1, 1, n, &capped[k][0]);
+        win[k][1] = window_side(p, ci, 1, 1, n, &capped[k][1]);
+        win[k][2] = window_side(p, cj, -1, 0, n, &capped[k][2]);
+        win[k][3] = window_side(p, cj, 1, 0, n, &capped[k][3]);
+        cen[k][0] = ci, cen[k][1] = cj;
+        if (k) continue;
+        /* the faces across the edges the pose's window meets, where the pose projects onto them */
+        for (int sd = 0; sd < 4; sd++) {
+            int w = win[0][sd], hiside = sd & 1, ax = sd < 2 ? B : C;
+            if (w >= 0 && w < n) continue;
+            int32_t da = hiside ? D[ax] : -D[ax];
+            if (da >= GRID_Q / 4) face[nf++] = 2 * ax + hiside;
+        }
+    }
+    for (int k = 0; k < nf; k++) {
+        const grid_pose_t *p = &pose[k];
+        int F = face[k], A = F >> 1, B = next3[A], C = next3[B];
+        /* clamp the window to the face; an edge whose face across is not searched bounds it */
+        for (int sd = 0; sd < 4; sd++) {
+            int w = win[k][sd], hiside = sd & 1;
+            if (w >= 0 && w < n) {
+                if (capped[k][sd]) { /* the window's own side, short of reach */
+                    int32_t e = cell_lo(hiside ? w + 1 : w, n);
+                    int32_t de = swing64(p, sd < 2 ? e : p->u, sd < 2 ? p->v : e, NULL);
+                    if (de < best) best = de;
+                }
+                continue;
+            }
+            win[k][sd] = w < 0 ? 0 : n - 1;
+            int across = 2 * (sd < 2 ? B : C) + hiside, seen = 0;
+            for (int q = 0; q < nf; q++) seen |= face[q] == across;
+            if (seen) continue;
+            /* the nearest point of that edge (a pose projected from another face may lie
+             * beyond this one) */
+            int32_t e = hiside ? GRID_Q : -GRID_Q, cu = clamp32(p->u, -GRID_Q, GRID_Q), cv = clamp32(p->v, -GRID_Q, GRID_Q);
+            int32_t de = swing64(p, sd < 2 ? e : cu, sd < 2 ? cv : e, NULL);
+            if (de < best) best = de;
+        }
+        /* cells ring by ring from the pose's, each first bounded below by its distance on the
+         * plane: |(1, u, v) x (1, uc, vc)| >= |(u, v) - (uc, vc)|, |(1, uc, vc)| <= sqrt 3, so
+         * sin ds >= max(|du|, |dv|) / (1.732 len) (2117 = 3667 / 1.732) */
+        int32_t inv = (2117 << 14) / p->len, cw = 2 * GRID_Q / n;
+        /* a swing of ds drags the twist by at most ds / (1 + cos) (swing64), cos at the arc's
+         * middle at least the pose's less half of reach (in radians, 64 * 57.3 = 3667 per
+         * radian): a cell whose nearest bin of the other state is dt0 from tau without the
+         * drag lies at least dt0 / sqrt(1 + c^2) away, c = 1 / (1 + cos) */
+        int32_t cosl = slot(p->ia, p->sg * GRID_Q, p->u, p->v) * GRID_Q / p->len - reach * (GRID_Q / 2) / DEG64_PER_RAD;
+        if (cosl < -GRID_Q * 3 / 4) cosl = -GRID_Q * 3 / 4;
+        int64_t k2 = (int64_t)(GRID_Q + cosl) * (GRID_Q + cosl), kq = k2 + (int64_t)GRID_Q * GRID_Q;
+        int ci = cen[k][0], cj = cen[k][1];
+        int rmax = 0;
+        for (int sd = 0; sd < 4; sd++) {
+            int d = sd < 2 ? (win[k][sd] - ci) : (win[k][sd] - cj);
+            if (d < 0) d = -d;
+            if (d > rmax) rmax = d;
+        }
+        for (int r = 0; r <= rmax; r++) {
+            if (r > 1 && (((r - 1) * cw * inv) >> 14) >= best) break;
+            for (int ii = ci - r; ii <= ci + r; ii++) {
+                if (ii < win[k][0] || ii > win[k][1]) continue;
+                int edge = ii == ci - r || ii == ci + r;
+                for (int jj = cj - r; jj <= cj + r; jj += edge || r == 0 ? 1 : 2 * r) {
+                    if (jj < win[k][2] || jj > win[k][3]) continue;
+                    uint32_t mk = qt_le_get32(m->part + 4u * (uint32_t)((F * n + ii) * n + jj));
+                    if (mk == none) continue;
+                    int own = k == 0 && ii == i0 && jj == j0;
+                    int32_t dt0 = twist_to(mk, b, tau, want); /* tau lies in bin b */
+                    if ((int64_t)dt0 * dt0 * k2 >= (int64_t)best * best * kq) continue;
+                    int32_t uc = clamp32(p->u, cell_lo(ii, n), cell_lo(ii + 1, n));
+                    int32_t vc = clamp32(p->v, cell_lo(jj, n), cell_lo(jj + 1, n));
+                    int32_t du = uc - p->u, dv = vc - p->v;
+                    du = du < 0 ? -du : du, dv = dv < 0 ? -dv : dv;
+                    if ((((du > dv ? du : dv) * inv) >> 14) >= best) continue;
+                    int32_t drag, ds = swing64(p, uc, vc, &drag);
+                    if (ds >= best) continue;
+                    int32_t dt = own ? dt0 : twist_from(mk, tau + drag, want);
+                    if (dt >= best) continue;
+                    int32_t dd = (int32_t)isqrt32((uint32_t)(ds * ds + dt * dt));
+                    if (dd < best) best = dd;
+                }
+            }
+        }
+    }
+    return best < 1 ? 1 : best;
+}
+
+/* Cell (f, i, j), twist bin b: inside or not; with margin, the signed margin (1/64 deg), the
+ * pose at (u, v) on the face (Q14) and twist tau (1/64 deg). */
+static int grid_judge(const qt_qvol_t *m, int f, int i, int j, int b, int32_t u, int32_t v, int32_t tau,
+                      int32_t *margin)
+{
     int n = m->p1;
-    const uint8_t *p = m->part + 4u * (uint32_t)((f * n + i) * n + j);
-    uint32_t mask = qt_le_get32(p);
-    int inside = bit(mask, b);
-    int32_t cell64 = half_cell64[n - 1]; /* half a cell, 90/N deg, in 1/64 deg */
-    int kd = cell_steps(p, 4 * n, n - 1 - i, b, inside), k;
-    if ((k = cell_steps(p, -4 * n, i, b, inside)) < kd) kd = k;
-    if ((k = cell_steps(p, 4, n - 1 - j, b, inside)) < kd) kd = k;
-    if ((k = cell_steps(p, -4, j, b, inside)) < kd) kd = k;
-    if (inside) {
-        int kt = twist_steps(rotr(mask, b), 16);
-        int32_t mt = (2 * kt - 1) * 360, md = (2 * kd - 1) * cell64;
-        if (margin) *margin = mt < md ? mt : md;
-        return 1;
-    }
-    int32_t best = (2 * kd - 1) * cell64; /* kd = 4: nothing near, beyond 3.5 cells */
-    if (kd == 4) best = 4 * 2 * cell64;
-    if (mask) {
-        int32_t mt = (2 * twist_steps(rotr(mask, b), 17) - 1) * 360;
-        if (mt < best) best = mt;
-    }
-    if (margin) *margin = -best;
-    return 0;
+    int inside = bit(qt_le_get32(m->part + 4u * (uint32_t)((f * n + i) * n + j)), b);
+    if (!margin) return inside;
+    /* the pose within its own cell and bin, whatever the rounding of its location */
+    u = clamp32(u, cell_lo(i, n), cell_lo(i + 1, n));
+    v = clamp32(v, cell_lo(j, n), cell_lo(j + 1, n));
+    tau = clamp32(tau, -180 * 64 + BIN64 * b, -180 * 64 + BIN64 * (b + 1));
+    int32_t mg = grid_margin(m, f, i, j, b, u, v, tau, inside);
+    *margin = inside ? mg : -mg;
+    return inside;
 }
 
 /* ---- fixed point ---- */
@@ -250,8 +472,6 @@ static int cell_coord_fix(int32_t o, int32_t mx, int n)
     return lo;
 }
 
-static const uint8_t next3[3] = {1, 2, 0};
-
 /* Column a of R(r), d = r e_a r*, Q1.30, rounded as qt_qfix_to_mat rounds it: six products
  * instead of the whole matrix's nine. */
 static void axis_dir_fix(qt_qfix_t r, int a, int32_t d[3])
@@ -275,9 +495,18 @@ static int grid_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
         if ((d[k] < 0 ? -d[k] : d[k]) > (d[fa] < 0 ? -d[fa] : d[fa])) fa = k;
     int32_t mx = d[fa] < 0 ? -d[fa] : d[fa];
     int f = 2 * fa + (d[fa] > 0);
-    int n = m->p1, fb = next3[fa];
-    int i = cell_coord_fix(d[fb], mx, n), j = cell_coord_fix(d[next3[fb]], mx, n);
-    return grid_judge(m, f, i, j, twist_bin_fix(r.w, comp(r, a)), margin);
+    int n = m->p1, fb = next3[fa], fc = next3[fb];
+    int i = cell_coord_fix(d[fb], mx, n), j = cell_coord_fix(d[fc], mx, n);
+    int b = twist_bin_fix(r.w, comp(r, a));
+    if (!margin) return grid_judge(m, f, i, j, b, 0, 0, 0, NULL);
+    /* where in the cell and bin, for the margin: u, v = d_fb / mx, d_fc / mx (Q14; mx >= 1/sqrt 3
+     * leaves 13 bits in the divisor), tau = 2 atan2(r_a, w) from the smaller over the larger */
+    int32_t m14 = mx >> 11;
+    int32_t u = m14 ? (d[fb] >> 11) * GRID_Q / m14 : 0, v = m14 ? (d[fc] >> 11) * GRID_Q / m14 : 0;
+    int32_t ra = comp(r, a), ar = ra < 0 ? -ra : ra, aw = r.w, half;
+    if (ar <= aw) half = aw >> 16 ? atan_deg64((uint32_t)(ar >> 2) / (uint32_t)(aw >> 16)) : 0;
+    else half = 90 * 64 - (ar >> 16 ? atan_deg64((uint32_t)(aw >> 2) / (uint32_t)(ar >> 16)) : 0);
+    return grid_judge(m, f, i, j, b, u, v, ra < 0 ? -2 * half : 2 * half, margin);
 }
 
 static int32_t isqrt_q30(int64_t v) { return v <= 0 ? 0 : (int32_t)qt_fix_isqrt64((uint64_t)v << 30); }
@@ -383,7 +612,8 @@ static int cell_coord_float(float o, float mx, int n)
     return i < 0 ? 0 : i > n - 1 ? n - 1 : i;
 }
 
-void qt_qvol_grid_locate(const qt_qvol_t *m, qt_quat_t q, int *face, int *ci, int *cj, int *bin)
+/* the grid cell and bin of q, and where in them: (u, v) on the face (Q14), tau (1/64 deg) */
+static void locate_float(const qt_qvol_t *m, qt_quat_t q, int *face, int *ci, int *cj, int *bin, int32_t uvt[3])
 {
     qt_quat_t r = rel_float(m, q);
     qt_mat3_t R = qt_quat_to_mat(r);
@@ -394,21 +624,33 @@ void qt_qvol_grid_locate(const qt_qvol_t *m, qt_quat_t q, int *face, int *ci, in
         if ((d[k] < 0 ? -d[k] : d[k]) > (d[fa] < 0 ? -d[fa] : d[fa])) fa = k;
     float mx = d[fa] < 0 ? -d[fa] : d[fa];
     int n = m->p1;
+    uvt[0] = uvt[1] = uvt[2] = 0;
     if (!(mx > 0)) { /* NaN input: a fixed cell */
         *face = *ci = *cj = *bin = 0;
         return;
     }
+    int fb = next3[fa], fc = next3[fb];
     *face = 2 * fa + (d[fa] > 0);
-    *ci = cell_coord_float(d[(fa + 1) % 3], mx, n);
-    *cj = cell_coord_float(d[(fa + 2) % 3], mx, n);
+    *ci = cell_coord_float(d[fb], mx, n);
+    *cj = cell_coord_float(d[fc], mx, n);
     *bin = twist_bin_float(r.w, compf(r, a));
+    uvt[0] = (int32_t)(d[fb] / mx * (float)GRID_Q), uvt[1] = (int32_t)(d[fc] / mx * (float)GRID_Q);
+    float tau = 2.0f * atan2f(compf(r, a), r.w) * (float)(64.0 * 180.0 / 3.14159265358979);
+    uvt[2] = tau > 11520.0f ? 11520 : tau < -11520.0f ? -11520 : (int32_t)tau;
+}
+
+void qt_qvol_grid_locate(const qt_qvol_t *m, qt_quat_t q, int *face, int *ci, int *cj, int *bin)
+{
+    int32_t uvt[3];
+    locate_float(m, q, face, ci, cj, bin, uvt);
 }
 
 static int grid_check(const qt_qvol_t *m, qt_quat_t q, int32_t *margin)
 {
     int f, i, j, b;
-    qt_qvol_grid_locate(m, q, &f, &i, &j, &b);
-    return grid_judge(m, f, i, j, b, margin);
+    int32_t uvt[3];
+    locate_float(m, q, &f, &i, &j, &b, uvt);
+    return grid_judge(m, f, i, j, b, uvt[0], uvt[1], uvt[2], margin);
 }
 
 static int cone_check(const qt_qvol_t *m, qt_quat_t q, float *margin)
@@ -462,7 +704,7 @@ int qt_qvol_check(const qt_qvol_t *m, qt_quat_t q, float *margin)
     int in = 0;
     switch (m->kind) {
     case QT_QVOL_GRID:
-        in = grid_check(m, q, &m64);
+        in = grid_check(m, q, margin ? &m64 : NULL);
         if (margin) *margin = (float)m64 / 64.0f;
         return in;
     case QT_QVOL_CONE: return cone_check(m, q, margin);

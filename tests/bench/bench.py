@@ -143,8 +143,8 @@ def limits(build, bench):
         folds = [(sims[:3], sims[3:], "sim")]
         all_files = sims
         cols = ["--columns", "rw,rx,ry,rz"]
-    print("  %-9s %s %8s %8s %9s %9s" % ("kind", " ".join("%15s" % f[2] for f in folds), "bytes", "min TPR",
-                                         "ins/float", "ins/fixed"))
+    print("  %-9s %s %8s %8s %9s %9s %13s" % ("kind", " ".join("%15s" % f[2] for f in folds), "bytes", "min TPR",
+                                              "ins/float", "ins/fixed", "+margin f/x"))
     for kind in ["grid", "cone", "implicit"]:
         cells, tprs = [], []
         size = 0
@@ -160,14 +160,15 @@ def limits(build, bench):
         m = os.path.join(tmp, "%s_all.qvol" % kind)
         run_qt(build, "learn", *all_files, "--kind", kind, "-o", m, *cols)
         cost = []
-        for prec in ["float", "fixed"]:
+        for prec in ["float-decision", "fixed-decision", "float", "fixed"]:
             exe = os.path.join(bench, "bench_qvol")
             c1 = callgrind_ir(exe, [m, prec, "2000"])
             c2 = callgrind_ir(exe, [m, prec, "4000"])
             cost.append("%.0f" % ((c2 - c1) / 2000))
-        print("  %-9s %s %8d %8.4f %9s %9s" % (kind, " ".join("%15s" % c for c in cells), size, min(tprs), *cost))
-    print("  (instructions per check on random rotations, x86-64 -O2, callgrind; goal: TPR >= 0.99 at <= 0.30, "
-          "<= 4096 bytes, <= 2000 instructions)")
+        print("  %-9s %s %8d %8.4f %9s %9s %13s" % (kind, " ".join("%15s" % c for c in cells), size, min(tprs),
+                                                  cost[0], cost[1], "%s / %s" % (cost[2], cost[3])))
+    print("  (instructions per check on random rotations, x86-64 -O2, callgrind: the decision alone, float and fixed,"
+          " then with the margin; goal: TPR >= 0.99 at <= 0.30, <= 4096 bytes, <= 2000 instructions a decision)")
 
 
 def main():

@@ -227,6 +227,109 @@ static void test_cone_semantics(void)
     printf("cone: margin vs true distance to the boundary: worst %.2f deg\n", worst_margin);
 }
 
+/* grid, axis z, N = 10, version 1: the cells whose centre lies within 55 deg of +z (over five
+ * faces) allow the twist bins whose centre is in [-60 + 30 dx, 45 + 20 dy] deg (dx, dy: the
+ * centre's x and y), the rest none: a boundary stepped in swing and in twist, across faces */
+static size_t make_grid_stepped(void)
+{
+    static const int nx[3] = {1, 2, 0};
+    int N = 10;
+    memset(blob, 0, sizeof blob);
+    common(2, N, 32);
+    for (int f = 0; f < 6; f++)
+        for (int i = 0; i < N; i++)
+            for (int j = 0; j < N; j++) {
+                int fa = f / 2, fb = nx[fa], fc = nx[fb];
+                double c[3];
+                c[fa] = f & 1 ? 1 : -1, c[fb] = -1 + (2 * i + 1.0) / N, c[fc] = -1 + (2 * j + 1.0) / N;
+                double n = sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
+                uint32_t mask = 0;
+                if (acos(c[2] / n) < 55 * QT_RAD_PER_DEG)
+                    for (int b = 0; b < 32; b++) {
+                        double t = -180 + 11.25 * (b + 0.5);
+                        if (t >= -60 + 30 * c[0] / n && t <= 45 + 20 * c[1] / n) mask |= 1u << b;
+                    }
+                put32(blob + 36 + 4 * ((f * N + i) * N + j), mask);
+            }
+    return seal(1, 20 + 6 * N * N * 4);
+}
+
+/* The distance (deg) from q to the nearest rotation the model judges otherwise, by search:
+ * along 400 geodesics q exp(theta n / 2), n spread evenly on the sphere, in 0.25-degree steps
+ * to the first change, then bisected; none within lim: lim. Only the model's decisions are
+ * used, not its margin. */
+static double grid_distance(const qt_qvol_t *m, qt_quatd_t q, double lim)
+{
+    int st = qt_qvol_check(m, qf(q), NULL);
+    double best = lim;
+    for (int k = 0; k < 400; k++) {
+        double z = 1 - (2 * k + 1) / 400.0, rr = sqrt(1 - z * z), ph = k * 2.399963229728653;
+        qt_vec3d_t n = qt_vec3d_make(rr * cos(ph), rr * sin(ph), z);
+        for (double th = 0.25; th < best; th += 0.25) {
+            qt_quatd_t p = qt_quatd_mul(q, qt_quatd_from_rotvec(qt_vec3d_scale(n, th * QT_RAD_PER_DEG)));
+            if (qt_qvol_check(m, qf(p), NULL) == st) continue;
+            double lo = th - 0.25, hi = th;
+            for (int it = 0; it < 8; it++) {
+                double mid = 0.5 * (lo + hi);
+                p = qt_quatd_mul(q, qt_quatd_from_rotvec(qt_vec3d_scale(n, mid * QT_RAD_PER_DEG)));
+                if (qt_qvol_check(m, qf(p), NULL) == st) lo = mid;
+                else hi = mid;
+            }
+            if (hi < best) best = hi;
+            break;
+        }
+    }
+    return best;
+}
+
+/* The grid's margin is the distance to the boundary, continuous (no steps of whole cells or
+ * bins), and the same in float and in fixed point. */
+static void test_grid_margin(void)
+{
+    qt_qvol_t m;
+    size_t len = make_grid_stepped();
+    CHECK(qt_qvol_load(&m, blob, len) == QT_OK, "stepped grid");
+    uint64_t r = 8;
+    int n = 0, nin = 0, within1 = 0, distinct = 0;
+    double sum = 0, worst = 0, worst_fx = 0, lim = 17;
+    static int seen[64 * 64];
+    for (int it = 0; it < 400; it++) {
+        /* poses over the model's region and around it: swing up to 75 deg from +z, any twist */
+        qt_quatd_t q;
+        double sw, tw;
+        qt_vec3d_t d;
+        do {
+            q = rand_q(&r);
+            swing_twist(q, 2, &sw, &tw, &d);
+        } while (sw > 75);
+        float mg;
+        int32_t mx;
+        int in = qt_qvol_check(&m, qf(q), &mg), inx = qt_qvol_checkx(&m, qx(q), &mx);
+        double ref = grid_distance(&m, q, lim + 1);
+        CHECK(in == inx && (mg > 0) == in && (mx > 0) == in, "decision and margin sign, float and fixed");
+        worst_fx = fmax(worst_fx, fabs(mx / 64.0 - mg));
+        double e = fabs(mg) - ref;
+        if (ref < lim) {
+            n++, nin += in, sum += fabs(e), within1 += fabs(e) <= 1.0;
+            worst = fmax(worst, fabs(e));
+            int key = (int)(fabs(mg) * 64) & (64 * 64 - 1);
+            distinct += !seen[key], seen[key] = 1;
+        }
+        if (ref < lim) CHECK(fabs(mg) <= ref + 2.5, "the margin %.2f never far beyond the distance %.2f", mg, ref);
+        if (getenv("QVOL_DEBUG") && fabs(e) > 1 && ref < lim)
+            printf("pose sw %.1f tw %.1f d %.3f %.3f %.3f: in %d margin %.2f distance %.2f\n", sw, tw, d.x, d.y, d.z, in, mg, ref);
+    }
+    printf("grid margin vs the searched distance to the boundary (%d poses within %.0f deg of it, %d inside): "
+           "mean error %.2f deg, %d within 1 deg, worst %.2f; fixed vs float worst %.3f deg; %d distinct margins\n",
+           n, lim, nin, sum / n, within1, worst, worst_fx, distinct);
+    CHECK(n >= 100 && nin >= 30 && n - nin >= 30, "poses on both sides: %d, %d inside", n, nin);
+    CHECK(sum / n <= 0.5, "mean margin error %.2f deg", sum / n);
+    CHECK(within1 >= 0.9 * n, "%d of %d margins within 1 deg of the distance", within1, n);
+    CHECK(worst <= 2.5, "worst margin error %.2f deg", worst);
+    CHECK(worst_fx <= 0.25, "fixed and float margins within 0.25 deg (worst %.3f)", worst_fx);
+    CHECK(distinct >= 0.9 * n, "continuous: %d distinct margins of %d", distinct, n);
+}
+
 /* Any Q1.30 quaternion, unit or not, down to the saturated corners: the fixed check answers
  * 0 or 1 with a finite margin and without undefined behaviour (this test also runs under
  * UBSan in the host-asan preset). */
@@ -275,6 +378,7 @@ int main(void)
     test_extreme_inputs();
     test_grid_semantics();
     test_cone_semantics();
+    test_grid_margin();
     /* the description (version 2): written, read back, checked; version 1 still loads */
     {
         size_t l1 = make_cone();
