@@ -194,8 +194,6 @@ static uint32_t isqrt32(uint32_t v)
     return res;
 }
 
-static uint32_t isqrt_any(uint64_t v) { return v >> 32 ? qt_fix_isqrt64(v) : isqrt32((uint32_t)v); }
-
 static int32_t slot(int ia, int32_t a0, int32_t a1, int32_t a2) { return ia == 0 ? a0 : ia == 1 ? a1 : a2; }
 
 /* The angle between the pose's direction sg e_fa + u e_fb + v e_fc and the one at (uc, vc) on
@@ -208,15 +206,21 @@ static int32_t swing64(const grid_pose_t *p, int32_t uc, int32_t vc, int32_t *dr
     int32_t u = p->u, v = p->v;
     if (drag) *drag = 0;
     if (u == uc && v == vc) return 0;
-    /* (1, u, v) x (1, uc, vc) in the face's axes; with sg = -1 the last two change sign */
-    int64_t cx = ((int64_t)u * vc - (int64_t)v * uc) >> 14, cy = v - vc, cz = uc - u;
-    int64_t dot = GRID_Q + (((int64_t)u * uc + (int64_t)v * vc) >> 14);
-    uint32_t cr = isqrt_any((uint64_t)(cx * cx + cy * cy + cz * cz));
-    if (dot <= 0 || cr >= 4 * (uint64_t)dot || cr >= (1u << 17)) return NO_BOX;
+    /* (1, u, v) x (1, uc, vc) in the face's axes; with sg = -1 the last two change sign. Every
+     * caller passes a point of the face (|uc|, |vc| <= 1) and a pose within 4 of its centre
+     * (|u|, |v| <= 4: projected only onto a face whose axis it makes less than 76 deg with), so
+     * that halved products fit 32 bits (the M0 has no 64-bit multiply) */
+    int32_t cx = ((u >> 1) * vc - (v >> 1) * uc) >> 13, cy = v - vc, cz = uc - u;
+    int32_t dot = GRID_Q + (((u >> 1) * uc + (v >> 1) * vc) >> 13);
+    int32_t big = cx > 32767 || cx < -32767 || cy > 32767 || cy < -32767 || cz > 32767 || cz < -32767;
+    uint32_t cr = big ? isqrt32((uint32_t)((cx >> 2) * (cx >> 2)) + (uint32_t)((cy >> 2) * (cy >> 2)) +
+                                (uint32_t)((cz >> 2) * (cz >> 2))) << 2
+                      : isqrt32((uint32_t)(cx * cx) + (uint32_t)(cy * cy) + (uint32_t)(cz * cz));
+    if (dot <= 0 || cr >= 4u * (uint32_t)dot || cr >= (1u << 17)) return NO_BOX;
     int32_t ds = atan_deg64((cr << 14) / (uint32_t)dot);
-    if (drag) { /* here |uc|, |vc| <= 1 (a cell's point), |u|, |v| <= 4: 32-bit products */
+    if (drag) {
         int32_t lb = (int32_t)isqrt32((uint32_t)(GRID_Q * GRID_Q + uc * uc + vc * vc)); /* Q14 */
-        int32_t along = slot(p->ia, (int32_t)cx, (int32_t)(p->sg * cy), (int32_t)(p->sg * cz)); /* Q14 */
+        int32_t along = slot(p->ia, cx, p->sg * cy, p->sg * cz); /* Q14 */
         int32_t ca = slot(p->ia, p->sg * GRID_Q, u, v), cb = slot(p->ia, p->sg * GRID_Q, uc, vc);
         int32_t cosm = (ca * GRID_Q / p->len + cb * GRID_Q / lb) / 2; /* cos swing at the middle, Q14 */
         if (cosm < -GRID_Q * 3 / 4) cosm = -GRID_Q * 3 / 4;         /* near the swing's singularity */
@@ -243,21 +247,23 @@ static int cell_of(int32_t num, int32_t den, int n)
 static const uint16_t tan_reach[QT_QVOL_GRID_MAX_N] = {0,    0,    28378, 16384, 11904, 9459, 7890, 6786,
                                                        5963, 5323, 4811,  4390,  4038,  3740, 3483, 3259};
 
-/* The last cell of the window from cell k of the pose's row (rowwise = 1: along u) or column,
- * in direction dir: the cell holding the point of that line at angle reach from the pose,
- * solved from tan(angle) = |e - u| s / (1 + u e + v^2), s = |(1, v)| (on the face's plane the
- * line's directions are (1, e, v)); at most GRID_WIN_MAX cells on; it may lie beyond the face.
- * *capped: GRID_WIN_MAX cut it short of reach. */
-static int window_side(const grid_pose_t *p, int k, int dir, int rowwise, int n, int *capped)
+/* The last cell of the window from cell k along the pose's row (u = the pose's coordinate
+ * along it, s = |(1, v)| with v the other one, Q14) in direction dir: the cell holding the
+ * point of that line at angle reach from the pose, solved from tan(angle) = |e - u| s /
+ * (1 + u e + v^2) = |e - u| / s' (the line's directions are (1, e, v)); at most GRID_WIN_MAX
+ * cells on; it may lie beyond the face. *capped: GRID_WIN_MAX cut it short of reach. 32-bit:
+ * |u| <= 4, s < 4.2, T < 1.8 (n >= 3) in Q14, the products taken in Q12. */
+static int window_side(int32_t u, int32_t s, int k, int dir, int n, int *capped)
 {
-    int64_t T = tan_reach[n - 1], u = rowwise ? p->u : p->v, v = rowwise ? p->v : p->u;
-    int64_t s = isqrt_any((uint64_t)(GRID_Q * GRID_Q + v * v)); /* Q14 */
-    int64_t den = dir > 0 ? s - ((T * u) >> 14) : s + ((T * u) >> 14);
+    int32_t T = tan_reach[n - 1], tu = (T * (u >> 2)) >> 12, ts = (T * (s >> 2)) >> 12;
+    int32_t den = dir > 0 ? s - tu : s + tu;
     *capped = 1;
-    if (T == 0 || den <= 0) return k + dir * GRID_WIN_MAX;
-    int64_t e = dir > 0 ? s * (((T * s) >> 14) + u) / den : s * (u - ((T * s) >> 14)) / den; /* Q14 */
-    int64_t num = (e + GRID_Q) * n, q2 = 2 * GRID_Q; /* the cell: floor(num / q2) */
-    int64_t c = num >= 0 ? num / q2 : -((-num + q2 - 1) / q2);
+    if (T == 0 || den < 16) return k + dir * GRID_WIN_MAX;
+    int32_t e = ((s >> 2) * ((dir > 0 ? ts + u : u - ts) >> 2)) / (den >> 4); /* Q14 */
+    if (e > 8 * GRID_Q) e = 8 * GRID_Q;
+    if (e < -8 * GRID_Q) e = -8 * GRID_Q;
+    int32_t num = (e + GRID_Q) * n, q2 = 2 * GRID_Q; /* the cell: floor(num / q2) */
+    int32_t c = num >= 0 ? num / q2 : -((-num + q2 - 1) / q2);
     if (dir > 0 ? c > k + GRID_WIN_MAX : c < k - GRID_WIN_MAX) return k + dir * GRID_WIN_MAX;
     *capped = 0;
     if (dir > 0 ? c < k : c > k) c = k;
@@ -273,6 +279,19 @@ static int32_t twist_to(uint32_t mask, int b, int32_t tau, int want)
     int32_t lo = -180 * 64 + BIN64 * b;
     int32_t up = lo + BIN64 * ku - tau, dn = tau - lo + BIN64 * (kd - 1);
     return up < dn ? up : dn;
+}
+
+/* The bins within thr (1/64 deg) of tau (in bin b), as bits of a mask rotated so that bin b
+ * is bit 0: a cell whose rotated mask has none of the other state there lies at least thr
+ * away in twist. */
+static uint32_t near_bins(int b, int32_t tau, int32_t thr)
+{
+    int32_t lo = -180 * 64 + BIN64 * b, a = tau - thr - lo, z = tau + thr - lo;
+    int32_t off_lo = a >= 0 ? a / BIN64 : -((-a + BIN64 - 1) / BIN64), off_hi = z / BIN64;
+    if (off_hi - off_lo >= 31) return 0xFFFFFFFFu;
+    uint32_t bits = 0;
+    for (int32_t o = off_lo; o <= off_hi; o++) bits |= 1u << (o & 31);
+    return bits;
 }
 
 /* the same from any twist (1/64 deg, wrapped into [-180, 180)) */
@@ -293,102 +312,101 @@ static int32_t grid_margin(const qt_qvol_t *m, int f0, int i0, int j0, int b, in
                            int inside)
 {
     int n = m->p1, want = !inside, nf = 1;
-    uint32_t none = inside ? 0xFFFFFFFFu : 0; /* a mask with nothing of the other state */
-    int32_t reach = (int32_t)(GRID_WIN * 90 * 64 / n), best = reach;
+    int32_t reach = (int32_t)(GRID_WIN * 90 * 64 / n), best = reach, cw = 2 * GRID_Q / n;
     int32_t D[3]; /* the pose's direction, its largest component +-1 (Q14) */
     int fa0 = f0 >> 1;
     D[fa0] = f0 & 1 ? GRID_Q : -GRID_Q, D[next3[fa0]] = u0, D[next3[next3[fa0]]] = v0;
-    int face[5] = {f0}, win[5][4], capped[5][4], cen[5][2]; /* searched faces; their windows: first,
-                                                               last row, column; the pose's cell */
-    grid_pose_t pose[5];
-    for (int k = 0; k < nf && k < 5; k++) {
+    int face[5] = {f0};
+    int32_t edge_dist[5] = {0}; /* from the pose to the edge shared with the pose's face */
+    for (int k = 0; k < nf; k++) {
         int F = face[k], A = F >> 1, B = next3[A], C = next3[B], S = F & 1 ? 1 : -1;
-        grid_pose_t *p = &pose[k];
-        int ci = i0, cj = j0;
-        p->sg = S, p->ia = m->axis == A ? 0 : m->axis == B ? 1 : 2;
-        if (k == 0) p->u = u0, p->v = v0;
+        if (k && edge_dist[k] >= best) continue; /* nothing on that face can be nearer */
+        grid_pose_t p;
+        int ci = i0, cj = j0, win[4], capped[4];
+        p.sg = S, p.ia = m->axis == A ? 0 : m->axis == B ? 1 : 2;
+        if (k == 0) p.u = u0, p.v = v0;
         else {
             int32_t da = S * D[A]; /* >= GRID_Q / 4: checked before the face was added */
-            p->u = D[B] * GRID_Q / da, p->v = D[C] * GRID_Q / da; /* |.| <= 4 GRID_Q */
-            ci = cell_of(p->u, GRID_Q, n), cj = cell_of(p->v, GRID_Q, n);
+            p.u = D[B] * GRID_Q / da, p.v = D[C] * GRID_Q / da; /* |.| <= 4 GRID_Q */
+            ci = cell_of(p.u, GRID_Q, n), cj = cell_of(p.v, GRID_Q, n);
         }
-        p->len = (int32_t)isqrt_any((uint64_t)((int64_t)GRID_Q * GRID_Q + (int64_t)p->u * p->u + (int64_t)p->v * p->v));
-        win[k][0] = window_side(p, ci, -1, 1, n, &capped[k][0]);
-        win[k][1] = window_side(p, ci, 1, 1, n, &capped[k][1]);
-        win[k][2] = window_side(p, cj, -1, 0, n, &capped[k][2]);
-        win[k][3] = window_side(p, cj, 1, 0, n, &capped[k][3]);
-        cen[k][0] = ci, cen[k][1] = cj;
-        if (k) continue;
-        /* the faces across the edges the pose's window meets, where the pose projects onto them */
+        /* |(1, v)|, |(1, u)|, |(1, u, v)| in Q14, from the halves' squares (< 2^32 for |u|, |v| <= 4) */
+        int32_t h2 = GRID_Q * GRID_Q / 4, hu = (p.u >> 1) * (p.u >> 1), hv = (p.v >> 1) * (p.v >> 1);
+        int32_t su = (int32_t)isqrt32((uint32_t)(h2 + hv)) << 1, sv = (int32_t)isqrt32((uint32_t)(h2 + hu)) << 1;
+        p.len = (int32_t)isqrt32((uint32_t)h2 + (uint32_t)hu + (uint32_t)hv) << 1;
+        win[0] = window_side(p.u, su, ci, -1, n, &capped[0]), win[1] = window_side(p.u, su, ci, 1, n, &capped[1]);
+        win[2] = window_side(p.v, sv, cj, -1, n, &capped[2]), win[3] = window_side(p.v, sv, cj, 1, n, &capped[3]);
+        /* clamp the window to the face. From the pose's face: the faces across the edges its
+         * window meets, where the pose projects onto them. An edge whose face across is not
+         * searched bounds the distance, as does a side GRID_WIN_MAX cut short. */
         for (int sd = 0; sd < 4; sd++) {
-            int w = win[0][sd], hiside = sd & 1, ax = sd < 2 ? B : C;
-            if (w >= 0 && w < n) continue;
-            int32_t da = hiside ? D[ax] : -D[ax];
-            if (da >= GRID_Q / 4) face[nf++] = 2 * ax + hiside;
-        }
-    }
-    for (int k = 0; k < nf; k++) {
-        const grid_pose_t *p = &pose[k];
-        int F = face[k], A = F >> 1, B = next3[A], C = next3[B];
-        /* clamp the window to the face; an edge whose face across is not searched bounds it */
-        for (int sd = 0; sd < 4; sd++) {
-            int w = win[k][sd], hiside = sd & 1;
+            int w = win[sd], hiside = sd & 1, ax = sd < 2 ? B : C;
             if (w >= 0 && w < n) {
-                if (capped[k][sd]) { /* the window's own side, short of reach */
-                    int32_t e = cell_lo(hiside ? w + 1 : w, n);
-                    int32_t de = swing64(p, sd < 2 ? e : p->u, sd < 2 ? p->v : e, NULL);
+                if (capped[sd]) {
+                    int32_t e = (hiside ? w + 1 : w) * cw - GRID_Q;
+                    int32_t de = swing64(&p, sd < 2 ? e : p.u, sd < 2 ? p.v : e, NULL);
                     if (de < best) best = de;
                 }
                 continue;
             }
-            win[k][sd] = w < 0 ? 0 : n - 1;
-            int across = 2 * (sd < 2 ? B : C) + hiside, seen = 0;
-            for (int q = 0; q < nf; q++) seen |= face[q] == across;
-            if (seen) continue;
+            win[sd] = w < 0 ? 0 : n - 1;
+            int across = 2 * ax + hiside, seen = 0;
             /* the nearest point of that edge (a pose projected from another face may lie
              * beyond this one) */
-            int32_t e = hiside ? GRID_Q : -GRID_Q, cu = clamp32(p->u, -GRID_Q, GRID_Q), cv = clamp32(p->v, -GRID_Q, GRID_Q);
-            int32_t de = swing64(p, sd < 2 ? e : cu, sd < 2 ? cv : e, NULL);
-            if (de < best) best = de;
+            int32_t e = hiside ? GRID_Q : -GRID_Q, cu = clamp32(p.u, -GRID_Q, GRID_Q), cv = clamp32(p.v, -GRID_Q, GRID_Q);
+            int32_t de = swing64(&p, sd < 2 ? e : cu, sd < 2 ? cv : e, NULL);
+            if (k == 0 && (hiside ? D[ax] : -D[ax]) >= GRID_Q / 4) {
+                edge_dist[nf] = de, face[nf++] = across;
+                continue;
+            }
+            for (int q = 0; q < nf; q++) seen |= face[q] == across;
+            if (!seen && de < best) best = de;
         }
         /* cells ring by ring from the pose's, each first bounded below by its distance on the
          * plane: |(1, u, v) x (1, uc, vc)| >= |(u, v) - (uc, vc)|, |(1, uc, vc)| <= sqrt 3, so
          * sin ds >= max(|du|, |dv|) / (1.732 len) (2117 = 3667 / 1.732) */
-        int32_t inv = (2117 << 14) / p->len, cw = 2 * GRID_Q / n;
+        int32_t inv = (2117 << 14) / p.len;
         /* a swing of ds drags the twist by at most ds / (1 + cos) (swing64), cos at the arc's
          * middle at least the pose's less half of reach (in radians, 64 * 57.3 = 3667 per
          * radian): a cell whose nearest bin of the other state is dt0 from tau without the
-         * drag lies at least dt0 / sqrt(1 + c^2) away, c = 1 / (1 + cos) */
-        int32_t cosl = slot(p->ia, p->sg * GRID_Q, p->u, p->v) * GRID_Q / p->len - reach * (GRID_Q / 2) / DEG64_PER_RAD;
+         * drag lies at least dt0 / sqrt(1 + c^2) = dt0 / fac away, c = 1 / (1 + cos) */
+        int32_t cosl = slot(p.ia, p.sg * GRID_Q, p.u, p.v) * GRID_Q / p.len - reach * (GRID_Q / 2) / DEG64_PER_RAD;
         if (cosl < -GRID_Q * 3 / 4) cosl = -GRID_Q * 3 / 4;
-        int64_t k2 = (int64_t)(GRID_Q + cosl) * (GRID_Q + cosl), kq = k2 + (int64_t)GRID_Q * GRID_Q;
-        int ci = cen[k][0], cj = cen[k][1];
+        int32_t kc = GRID_Q + cosl; /* 1 + cos, Q14, >= 1/4 */
+        int32_t c2 = GRID_Q * GRID_Q / kc / 2; /* c / 2, Q14, <= 2 */
+        int32_t fac = (int32_t)isqrt32((uint32_t)(GRID_Q * GRID_Q / 4 + c2 * c2)) << 1; /* sqrt(1 + c^2), Q14 */
+        int32_t wb_best = -1;
+        uint32_t wb = 0;
         int rmax = 0;
         for (int sd = 0; sd < 4; sd++) {
-            int d = sd < 2 ? (win[k][sd] - ci) : (win[k][sd] - cj);
+            int d = sd < 2 ? win[sd] - ci : win[sd] - cj;
             if (d < 0) d = -d;
             if (d > rmax) rmax = d;
         }
         for (int r = 0; r <= rmax; r++) {
             if (r > 1 && (((r - 1) * cw * inv) >> 14) >= best) break;
-            for (int ii = ci - r; ii <= ci + r; ii++) {
-                if (ii < win[k][0] || ii > win[k][1]) continue;
-                int edge = ii == ci - r || ii == ci + r;
-                for (int jj = cj - r; jj <= cj + r; jj += edge || r == 0 ? 1 : 2 * r) {
-                    if (jj < win[k][2] || jj > win[k][3]) continue;
+            int ilo = ci - r < win[0] ? win[0] : ci - r, ihi = ci + r > win[1] ? win[1] : ci + r;
+            for (int ii = ilo; ii <= ihi; ii++) {
+                int full = ii == ci - r || ii == ci + r; /* the ring's first and last rows: whole */
+                int jlo = cj - r < win[2] ? win[2] : cj - r, jhi = cj + r > win[3] ? win[3] : cj + r;
+                for (int jj = jlo; jj <= jhi; jj++) {
+                    if (!full && jj != cj - r && jj != cj + r) { /* inside the ring: to its far side */
+                        if (cj + r > jhi) break;
+                        jj = cj + r;
+                    }
                     uint32_t mk = qt_le_get32(m->part + 4u * (uint32_t)((F * n + ii) * n + jj));
-                    if (mk == none) continue;
-                    int own = k == 0 && ii == i0 && jj == j0;
+                    if (best != wb_best) wb = near_bins(b, tau, (best * fac) >> 14), wb_best = best;
+                    if (!(rotr(want ? mk : ~mk, b) & wb)) continue; /* nothing of the other state near tau */
                     int32_t dt0 = twist_to(mk, b, tau, want); /* tau lies in bin b */
-                    if ((int64_t)dt0 * dt0 * k2 >= (int64_t)best * best * kq) continue;
-                    int32_t uc = clamp32(p->u, cell_lo(ii, n), cell_lo(ii + 1, n));
-                    int32_t vc = clamp32(p->v, cell_lo(jj, n), cell_lo(jj + 1, n));
-                    int32_t du = uc - p->u, dv = vc - p->v;
+                    if (dt0 >= (best * fac) >> 14) continue;
+                    int32_t uc = clamp32(p.u, ii * cw - GRID_Q, (ii + 1) * cw - GRID_Q);
+                    int32_t vc = clamp32(p.v, jj * cw - GRID_Q, (jj + 1) * cw - GRID_Q);
+                    int32_t du = uc - p.u, dv = vc - p.v;
                     du = du < 0 ? -du : du, dv = dv < 0 ? -dv : dv;
                     if ((((du > dv ? du : dv) * inv) >> 14) >= best) continue;
-                    int32_t drag, ds = swing64(p, uc, vc, &drag);
+                    int32_t drag, ds = swing64(&p, uc, vc, &drag);
                     if (ds >= best) continue;
-                    int32_t dt = own ? dt0 : twist_from(mk, tau + drag, want);
+                    int32_t dt = ds == 0 ? dt0 : twist_from(mk, tau + drag, want);
                     if (dt >= best) continue;
                     int32_t dd = (int32_t)isqrt32((uint32_t)(ds * ds + dt * dt));
                     if (dd < best) best = dd;
