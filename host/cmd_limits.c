@@ -8,6 +8,8 @@
 
 #include "cmd.h"
 #include "learn.h"
+#include "link.h"
+#include "session.h"
 #include "opt.h"
 #include "out.h"
 #include "poses.h"
@@ -19,6 +21,8 @@ static const char learn_help[] =
     "usage: qtrack learn POSES.csv... [--kind grid|cone|implicit] [--reference w,x,y,z]\n"
     "                    [--columns qw,qx,qy,qz] [--axis x|y|z] [--pose P] [--name NAME]\n"
     "                    [-o MODEL.qvol] [kind options]\n"
+    "       qtrack learn -d DEVICE --session shoulder [-o MODEL.qvol] [--poses POSES.csv]\n"
+    "                    [--duration S] [--settle S] [--no-upload] [kind options]\n"
     "\n"
     "Learns a joint-limit model (a closed volume of orientations) from pose samples: the\n"
     "qw,qx,qy,qz columns of every file (other columns ignored; empty fields skipped). The\n"
@@ -38,6 +42,17 @@ static const char learn_help[] =
     "                   columns r.. (qtrack sim shoulder's rw..rz), else sensor\n"
     "  --name NAME      a name in the description (32 characters; qtrack info MODEL.qvol shows it)\n"
     "  -o MODEL.qvol    output (default model.qvol)\n"
+    "session:  --session shoulder streams the device (the sensor on the upper arm) and guides a\n"
+    "          range-of-motion session: hold still with the arm hanging (the neutral pose), then\n"
+    "          flexion (its plane gives the thorax's frame), extension, abduction, adduction,\n"
+    "          horizontal adduction and abduction, external and internal rotation, each prompted\n"
+    "          when the one before stops growing (--settle S, default 8 s of device time) with a\n"
+    "          coverage bar; then prints the ranges beside published normal ones, learns a model\n"
+    "          from the session's poses (the sensor's orientation, what the device checks) and\n"
+    "          uploads it (--no-upload: only the file). --poses keeps the poses (t,qw,qx,qy,qz);\n"
+    "          --duration S ends it after S s of device time; Ctrl-C ends it early and learns\n"
+    "          from what there is\n"
+    HOST_DEVICE_HELP
     "grid:     --max-share F (0.29): grow the dilation through a fixed schedule, up to this share\n"
     "          of rotation space, to generalize to new people; or set it yourself with\n"
     "          --dilate DEG, --pool DEG (twist ranges pooled over neighbours), --twist-margin BINS;\n"
@@ -109,7 +124,9 @@ int cmd_learn(int argc, char **argv)
     const char *out = "model.qvol", *cols[4] = {"qw", "qx", "qy", "qz"};
     char colbuf[4][32];
     const char *files[256], *kind_s = NULL, *cols_s = NULL, *axis_s = NULL, *pose_s = NULL;
-    int nf = 0, have_ref = 0, g_dilate = 0, g_pool = 0, g_twist = 0;
+    int nf = 0, have_ref = 0, g_dilate = 0, g_pool = 0, g_twist = 0, no_upload = 0;
+    const char *dev = NULL, *session = NULL, *poses_out = NULL;
+    double duration = 0, settle = 8;
     double ref[4];
     const host_opt_t opts[] = {
         HOST_STR("--kind", NULL, &kind_s), HOST_STR("--output", "-o", &out),
@@ -122,7 +139,9 @@ int cmd_learn(int argc, char **argv)
         {.name = "--twist-margin", .type = HOST_OPT_INT, .dst = &o.twist_margin, .lo = 0, .hi = 16, .given = &g_twist},
         HOST_NUM_GT("--coverage", &o.coverage, 0, 1), HOST_INT("--primitives", &o.k, 1, QT_QVOL_IMPLICIT_MAX_K),
         HOST_NUM_GT("--growth", &o.growth, 0, 100), HOST_STR("--name", NULL, &o.name), HOST_STR("--pose", NULL, &pose_s),
-        HOST_OPT_END};
+        HOST_STR("--device", "-d", &dev), HOST_STR("--session", NULL, &session), HOST_STR("--poses", NULL, &poses_out),
+        HOST_NUM_GT("--duration", &duration, 0, 1e7), HOST_NUM_GT("--settle", &settle, 0, 3600),
+        HOST_FLAG("--no-upload", NULL, &no_upload), HOST_OPT_END};
     host_cmd_t c = {.cmd = "learn", .help = learn_help, .opts = opts, .pos = files, .pos_max = 256, .npos = &nf};
     int prc = host_opt_parse(&c, argc, argv);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
@@ -169,6 +188,31 @@ int cmd_learn(int argc, char **argv)
         /* a cell is kept with the twist range pooled within --pool: beyond it there is none */
         fprintf(stderr, "qtrack learn: --dilate %g is wider than --pool %g: cells beyond the pool have no twist range "
                         "to keep; raise --pool too\n", o.dilate_deg, o.pool_deg);
+        return 2;
+    }
+    if (session || dev) {
+        if (!session || strcmp(session, "shoulder")) {
+            fprintf(stderr, "qtrack learn: %s\n", !session ? "-d DEVICE is for a guided session (--session shoulder)"
+                                                             : "--session wants shoulder");
+            return 2;
+        }
+        if (nf) {
+            fprintf(stderr, "qtrack learn: --session learns from the device, not from files (%s)\n", files[0]);
+            return 2;
+        }
+        if (cols_s) {
+            fprintf(stderr, "qtrack learn: --session learns the device's orientations: no --columns\n");
+            return 2;
+        }
+        if (host_out_check(out, NULL, 0, "qtrack learn") || (poses_out && host_out_check(poses_out, NULL, 0, "qtrack learn")))
+            return 2;
+        host_session_opts_t so = {dev, out, poses_out, duration, settle, !no_upload, o};
+        if (!o.name) so.learn.name = "shoulder session";
+        so.learn.pose = HOST_POSE_SENSOR;
+        return host_session_run(&so);
+    }
+    if (poses_out || duration > 0 || no_upload) {
+        fprintf(stderr, "qtrack learn: --poses, --duration and --no-upload belong to a session (-d DEVICE --session shoulder)\n");
         return 2;
     }
     if (host_out_check(out, files, nf, "qtrack learn")) return 2;

@@ -42,8 +42,7 @@ static int solve(double *a, double *b, int n)
     return 0;
 }
 
-/* Eigen-decomposition of a symmetric 3x3 (Jacobi rotations): m = v diag(e) v^T. */
-static void eig3(const double m[3][3], double e[3], double v[3][3])
+void host_eig3(const double m[3][3], double e[3], double v[3][3])
 {
     double a[3][3];
     memcpy(a, m, sizeof a);
@@ -123,7 +122,7 @@ int host_magcal_fit(const double (*m)[3], size_t n, host_magcal_t *out, char *ms
     double e[3], V[3][3];
     for (int i = 0; i < 3; i++)
         for (int j = 0; j < 3; j++) M[i][j] /= k;
-    eig3(M, e, V);
+    host_eig3(M, e, V);
     if (!(e[0] > 0 && e[1] > 0 && e[2] > 0)) {
         snprintf(msg, msglen, "the fit is not an ellipsoid (too little rotation, or a disturbance in the recording)");
         return QT_EINVAL;

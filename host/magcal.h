@@ -38,4 +38,8 @@ void host_magcal_settings(const host_magcal_t *c, qt_fusion_settings_t *s);
 #define HOST_SET_GYRO_BIAS 0x10
 int host_settings_read(const char *path, qt_fusion_settings_t *s, unsigned *found, char *msg, size_t msglen);
 
+/* Eigen-decomposition of a symmetric 3x3 (Jacobi rotations): m = v diag(e) v^T, the
+ * eigenvectors in v's columns (also the session's plane fit). */
+void host_eig3(const double m[3][3], double e[3], double v[3][3]);
+
 #endif

@@ -28,6 +28,12 @@ add_test(NAME host_sim_device
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_sim_device.py $<TARGET_FILE:qtrack>)
 set_tests_properties(host_sim_device PROPERTIES TIMEOUT 300)
 
+# the guided range-of-motion session (qtrack learn -d DEVICE --session shoulder) against a
+# persistent simulated board
+add_test(NAME host_session
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_session.py $<TARGET_FILE:qtrack>)
+set_tests_properties(host_session PROPERTIES TIMEOUT 600)
+
 # the device's sample log read back: qtrack download against the live stream and the flash image
 add_test(NAME host_download
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_download.py $<TARGET_FILE:qtrack>)

@@ -1,0 +1,105 @@
+#!/usr/bin/python3
+"""qtrack learn -d DEVICE --session shoulder (host/session.c), end to end against the simulated
+board that stays up (qtrack sim-device) playing the shoulder scenario: the session finds the
+neutral pose and the thorax's frame by itself, measures every movement's range, learns and
+uploads a model. Reference: the scenario's own joint angles (qtrack sim shoulder writes them
+beside the motion: flex_deg, abd_deg, hor_deg, rot_deg), their extremes over the same span of
+time; the session's ranges must match them within 5 deg (the issue's bound) for the MPU-6050
+and ICM-42688 noise profiles. The uploaded model is the file's (its CRC-32, computed here, in
+qtrack info), and it holds the session's own poses. Bad requests: clear refusals.
+
+usage: test_session.py QTRACK
+"""
+import csv
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import zlib
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from testlib import check, finish  # noqa: E402
+
+QT = sys.argv[1]
+tmp = tempfile.mkdtemp(prefix="qtrack-session-")
+env = dict(os.environ, XDG_RUNTIME_DIR=tmp)
+SEED, REST = 2, 8
+
+
+def run(*args, timeout=120):
+    p = subprocess.run([QT, *args], capture_output=True, text=True, timeout=timeout, env=env)
+    return p.returncode, p.stdout, p.stderr
+
+
+# the scenario's joint angles, from the simulator (no fusion, no session code)
+truth_csv = os.path.join(tmp, "truth.csv")
+rc, _, err = run("sim", "shoulder", "--seed", str(SEED), "--rest-start", str(REST), "--rate", "100", "-o", truth_csv)
+check(rc == 0, "sim shoulder: %s" % err)
+truth = [(float(r["t"]), float(r["flex_deg"]), float(r["abd_deg"]), float(r["hor_deg"]), float(r["rot_deg"]))
+         for r in csv.DictReader(open(truth_csv))]
+
+
+def truth_ranges(t_end):
+    rs = [r for r in truth if r[0] <= t_end]
+    f, a, h, o = ([r[k] for r in rs] for k in (1, 2, 3, 4))
+    return {"flexion": max(f), "extension": -min(f), "abduction": max(a), "adduction": -min(a),
+            "horizontal adduction": max(h), "horizontal abduction": -min(h),
+            "external rotation": max(o), "internal rotation": -min(o)}
+
+
+for noise in ("mpu6050", "icm42688"):
+    name = "rom-" + noise
+    model, poses = os.path.join(tmp, name + ".qvol"), os.path.join(tmp, name + ".csv")
+    # 8 s still on a table first (the filter settles, the gyro's bias is learnt), then the
+    # session at 8x real time
+    rc, out, err = run("sim-device", "start", "shoulder", "--name", name, "--seed", str(SEED), "--noise", noise,
+                       "--rest-start", str(REST), "--start-paused", "--speed", "8")
+    check(rc == 0, "sim-device start: %s %s" % (out, err))
+    try:
+        rc, out, err = run("learn", "-d", "sim:" + name, "--session", "shoulder", "-o", model, "--poses", poses,
+                           timeout=240)
+        check(rc == 0, "%s: the session ends by itself, every movement made: exit %d\n%s" % (noise, rc, err[-800:]))
+        print(out.strip())
+        got = {m.group(1): float(m.group(2)) for m in re.finditer(r"^  ([a-z ]+?)\s+(-?[0-9.]+)°\s+[0-9]+°$", out, re.M)}
+        t_end = float(open(poses).read().strip().splitlines()[-1].split(",")[0]) if os.path.exists(poses) else 0
+        want = truth_ranges(t_end)
+        check(len(got) == 8 and "left arm" in out, "%s: eight ranges, the left arm (the scenario's): %s" % (noise, got))
+        worst = max((abs(got.get(k, 1e9) - v), k) for k, v in want.items())
+        print("%s: session ranges vs the scenario's over the session's %.1f s (deg): %s; worst %s %.1f" % (
+            noise, t_end, ", ".join("%s %.1f/%.1f" % (k, got.get(k, float("nan")), v) for k, v in want.items()),
+            worst[1], worst[0]))
+        check(worst[0] <= 5.0, "%s: every range within 5 deg of the scenario's (worst: %s by %.1f)" % (noise, worst[1], worst[0]))
+        # the model: written, uploaded (the device's CRC = the file's), holding the session's poses
+        blob = open(model, "rb").read() if os.path.exists(model) else b""
+        crc = "%08x" % zlib.crc32(blob)
+        check(("CRC-32 %s" % crc) in out and "uploaded" in out, "%s: learnt and uploaded, CRC %s:\n%s" % (noise, crc, out))
+        rc, info, _ = run("info", "-d", "sim:" + name)
+        check(crc in info, "%s: qtrack info shows the uploaded model's CRC %s: %s" % (noise, crc, info.strip()[-300:]))
+        rc, info, _ = run("info", model)
+        check(rc == 0 and "shoulder session" in info and "sensor" in info, "%s: the model's description: %s" % (noise, info))
+        rc, out2, err2 = run("check", model, poses)
+        m = re.search(r"(\d+) of (\d+) poses inside", out2 + err2)
+        check(m is not None and int(m.group(1)) >= 0.999 * int(m.group(2)),
+              "%s: the model holds the session's poses: %s" % (noise, (out2 + err2).strip()))
+        share = re.search(r"([0-9.]+)% of rotation space", out)
+        check(share is not None and 1 < float(share.group(1)) < 30, "%s: its share of rotation space printed: %s" % (
+            noise, share and share.group(0)))
+    finally:
+        run("sim-device", "stop", name)
+
+# bad requests
+rc, _, err = run("learn", "-d", "sim:shoulder")
+check(rc == 2 and "--session" in err, "-d without --session: %d %r" % (rc, err.strip()))
+rc, _, err = run("learn", "-d", "sim:shoulder", "--session", "knee")
+check(rc == 2 and "--session wants shoulder" in err, "an unknown session: %r" % err.strip())
+rc, _, err = run("learn", "-d", "sim:shoulder", "--session", "shoulder", truth_csv)
+check(rc == 2 and "not from files" in err, "a session with files: %r" % err.strip())
+rc, _, err = run("learn", truth_csv, "--poses", os.path.join(tmp, "p.csv"))
+check(rc == 2 and "belong to a session" in err, "--poses without a session: %r" % err.strip())
+# a device that never holds still: no neutral pose, nothing learnt, no model file
+spun = os.path.join(tmp, "spin.qvol")
+rc, out, err = run("learn", "-d", "sim:spin,--duration=20", "--session", "shoulder", "-o", spun)
+check(rc == 1 and "no still neutral pose" in err and not os.path.exists(spun),
+      "a sensor that never rests: exit 1, said, no model: %d %r" % (rc, err.strip()[-200:]))
+finish("test_session")
