@@ -28,7 +28,9 @@
 
 static const struct {
     const char *name, *how;
-    double normal; /* deg: the AAOS normal values as tabulated by Norkin & White (ext 60, ER 90, IR 70) */
+    double normal; /* deg: normal values as goniometry tables give them after the AAOS (flexion and
+                      abduction 180, extension 60, ER 90, IR 70; horizontal 135 / 45; adduction 50:
+                      the tables vary, 30-50) */
 } moves[HOST_SESSION_N] = {
     {"flexion", "raise the arm straight forward and up as high as it goes, then lower it", 180},
     {"extension", "swing the straight arm backward as far as it goes", 60},
@@ -421,7 +423,7 @@ int host_session_run(const host_session_opts_t *o)
         if (isnan(s.range[m])) printf("  %-22s %8s %7.0f°\n", moves[m].name, "-", moves[m].normal);
         else printf("  %-22s %7.1f° %7.0f°\n", moves[m].name, s.range[m], moves[m].normal);
     }
-    printf("  (normal: AAOS values as tabulated by Norkin & White; rotation at the side or at 90 deg abduction)\n");
+    printf("  (normal: goniometry tables after the AAOS; rotation measured at the side or at 90 deg abduction)\n");
     /* the model, from every pose since the neutral one */
     size_t np = a.n - from;
     qt_quatd_t *pq = malloc(np * sizeof *pq);
