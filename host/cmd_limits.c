@@ -21,7 +21,7 @@ static const char learn_help[] =
     "usage: qtrack learn POSES.csv... [--kind grid|cone|implicit] [--reference w,x,y,z]\n"
     "                    [--columns qw,qx,qy,qz] [--axis x|y|z] [--pose P] [--name NAME]\n"
     "                    [-o MODEL.qvol] [kind options]\n"
-    "       qtrack learn -d DEVICE --session shoulder [-o MODEL.qvol] [--poses POSES.csv]\n"
+    "       qtrack learn -d DEVICE --session shoulder|joystick [-o MODEL.qvol] [--poses POSES.csv]\n"
     "                    [--duration S] [--settle S] [--no-upload] [kind options]\n"
     "\n"
     "Learns a joint-limit model (a closed volume of orientations) from pose samples: the\n"
@@ -51,7 +51,9 @@ static const char learn_help[] =
     "          from the session's poses (the sensor's orientation, what the device checks) and\n"
     "          uploads it (--no-upload: only the file). --poses keeps the poses (t,qw,qx,qy,qz);\n"
     "          --duration S ends it after S s of device time; Ctrl-C ends it early and learns\n"
-    "          from what there is\n"
+    "          from what there is. --session joystick: the sensor on the stick; it rests upright\n"
+    "          (neutral), forward is where it is first pushed; then back, left, right and the twist\n"
+    "          either way; a cone (--kind to choose another)\n"
     HOST_DEVICE_HELP
     "grid:     --max-share F (0.29): grow the dilation through a fixed schedule, up to this share\n"
     "          of rotation space, to generalize to new people; or set it yourself with\n"
@@ -191,9 +193,9 @@ int cmd_learn(int argc, char **argv)
         return 2;
     }
     if (session || dev) {
-        if (!session || strcmp(session, "shoulder")) {
+        if (!session || (strcmp(session, "shoulder") && strcmp(session, "joystick"))) {
             fprintf(stderr, "qtrack learn: %s\n", !session ? "-d DEVICE is for a guided session (--session shoulder)"
-                                                             : "--session wants shoulder");
+                                                             : "--session wants shoulder or joystick");
             return 2;
         }
         if (nf) {
@@ -206,8 +208,10 @@ int cmd_learn(int argc, char **argv)
         }
         if (host_out_check(out, NULL, 0, "qtrack learn") || (poses_out && host_out_check(poses_out, NULL, 0, "qtrack learn")))
             return 2;
-        host_session_opts_t so = {dev, out, poses_out, duration, settle, !no_upload, o};
-        if (!o.name) so.learn.name = "shoulder session";
+        int joy = !strcmp(session, "joystick");
+        host_session_opts_t so = {dev, out, poses_out, duration, settle, !no_upload, joy, o};
+        if (!o.name) so.learn.name = joy ? "joystick session" : "shoulder session";
+        if (joy && !kind_s) so.learn.kind = QT_QVOL_CONE; /* the joystick's solid cone, its twist bounded */
         so.learn.pose = HOST_POSE_SENSOR;
         return host_session_run(&so);
     }

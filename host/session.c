@@ -26,29 +26,48 @@
 #define GROWTH_DEG 2.0   /* a range "grows" by at least this */
 #define AXIS_DEG 40.0    /* flexion / abduction: the turn's axis within this of the movement's */
 
-static const struct {
-    const char *name, *how;
+typedef struct {
+    const char *name, *abbr, *how;
     double normal; /* deg: normal values as goniometry tables give them after the AAOS (flexion and
                       abduction 180, extension 60, ER 90, IR 70; horizontal 135 / 45; adduction 50:
-                      the tables vary, 30-50) */
-} moves[HOST_SESSION_N] = {
-    {"flexion", "raise the arm straight forward and up as high as it goes, then lower it", 180},
-    {"extension", "swing the straight arm backward as far as it goes", 60},
-    {"abduction", "raise the arm out to the side and up as high as it goes, palm forward", 180},
-    {"adduction", "bring the straight arm across the front of the body", 50},
-    {"horizontal adduction", "arm out to the side at shoulder height, sweep it forward and across the chest", 135},
-    {"horizontal abduction", "arm out to the side at shoulder height, sweep it backward", 45},
-    {"external rotation", "elbow bent 90 deg, upper arm still: turn the forearm outward (at the side, then with the arm out to the side)", 90},
-    {"internal rotation", "the same, turning the forearm inward", 70},
+                      the tables vary, 30-50); a joystick's: 0, none */
+    double least;  /* deg reached before a movement counts as made */
+} move_t;
+
+static const move_t shoulder_moves[HOST_SESSION_N] = {
+    {"flexion", "flex", "raise the arm straight forward and up as high as it goes, then lower it", 180, 45},
+    {"extension", "ext", "swing the straight arm backward as far as it goes", 60, 15},
+    {"abduction", "abd", "raise the arm out to the side and up as high as it goes, palm forward", 180, 45},
+    {"adduction", "add", "bring the straight arm across the front of the body", 50, 12.5},
+    {"horizontal adduction", "hadd", "arm out to the side at shoulder height, sweep it forward and across the chest", 135, 34},
+    {"horizontal abduction", "habd", "arm out to the side at shoulder height, sweep it backward", 45, 11},
+    {"external rotation", "er", "elbow bent 90 deg, upper arm still: turn the forearm outward (at the side, then with the arm out to the side)", 90, 22.5},
+    {"internal rotation", "ir", "the same, turning the forearm inward", 70, 17.5},
+};
+static const move_t joystick_moves[HOST_JOY_N] = {
+    {"forward", "fwd", "push the stick forward as far as it goes (this sets what forward is)", 0, 5},
+    {"back", "back", "pull it back as far as it goes", 0, 5},
+    {"left", "left", "push it to the left as far as it goes", 0, 5},
+    {"right", "right", "push it to the right as far as it goes", 0, 5},
+    {"twist left", "twl", "twist it anticlockwise (seen from above) as far as it goes", 0, 2},
+    {"twist right", "twr", "twist it clockwise as far as it goes", 0, 2},
 };
 
-const char *host_session_name(int k) { return k >= 0 && k < HOST_SESSION_N ? moves[k].name : "?"; }
-double host_session_normal(int k) { return k >= 0 && k < HOST_SESSION_N ? moves[k].normal : 0; }
+static const move_t *tab(const host_session_meas_t *s) { return s->joystick ? joystick_moves : shoulder_moves; }
+int host_session_moves(const host_session_meas_t *s) { return s->joystick ? HOST_JOY_N : HOST_SESSION_N; }
+const char *host_session_name(const host_session_meas_t *s, int k)
+{
+    return k >= 0 && k < host_session_moves(s) ? tab(s)[k].name : "?";
+}
+double host_session_normal(const host_session_meas_t *s, int k)
+{
+    return k >= 0 && k < host_session_moves(s) ? tab(s)[k].normal : 0;
+}
 
-void host_session_meas_init(host_session_meas_t *s)
+void host_session_meas_init(host_session_meas_t *s, int joystick)
 {
     memset(s, 0, sizeof *s);
-    s->side = 1;
+    s->side = 1, s->joystick = joystick;
     for (int k = 0; k < HOST_SESSION_N; k++) s->range[k] = s->grown_v[k] = NAN, s->grown_t[k] = 0;
 }
 
@@ -152,9 +171,23 @@ int host_session_feed(host_session_meas_t *s, const double *t, const qt_quatd_t 
         if (!cal[last]) return 0;
         if (t[last] - t[k] < STILL_S) return 0;
         s->neutral = q[last], s->have_neutral = 1;
-        /* the arm hangs: its long axis (distal) is the world's down, seen from the sensor */
-        double down[3] = {0, 0, -1};
-        rotate(qt_quatd_conj(q[last]), down, s->arm);
+        /* the arm hangs: its long axis (distal) is the world's down, seen from the sensor; a
+         * stick at rest stands up */
+        double axis[3] = {0, 0, s->joystick ? 1 : -1};
+        rotate(qt_quatd_conj(q[last]), axis, s->arm);
+        return 1;
+    }
+    if (s->joystick) { /* forward: where the first tilt past 15 deg went */
+        if (s->have_frame) return 0;
+        double d[3];
+        rotate(q[last], s->arm, d);
+        if (acos(fmax(-1, fmin(1, d[2]))) * DEG < 15) return 0;
+        s->fwd[0] = d[0], s->fwd[1] = d[1], s->fwd[2] = 0;
+        normalize3(s->fwd);
+        cross_up(s->fwd, 0, s->lat);
+        s->up[0] = s->up[1] = 0, s->up[2] = 1;
+        s->heading0 = atan2(s->fwd[1], s->fwd[0]);
+        s->have_frame = 1;
         return 1;
     }
     double d[3];
@@ -193,6 +226,23 @@ void host_session_angles(host_session_meas_t *s, double t, qt_quatd_t q, int upd
     if (!s->have_frame) return;
     double d[3];
     rotate(q, s->arm, d);
+    if (s->joystick) {
+        /* the tilt from upright toward its azimuth (0 forward, 90 left), within 30 deg of each
+         * direction; the twist about the stick's axis from the rest pose (left positive) */
+        double tilt = acos(fmax(-1, fmin(1, d[2]))) * DEG, az = atan2(dot3(d, s->lat), dot3(d, s->fwd)) * DEG;
+        static const double dir[4] = {0, 180, 90, -90};
+        for (int k = 0; k < 4; k++) {
+            double off = fabs(remainder(az - dir[k], 360));
+            if (off <= 30 || tilt < 2) a[k] = tilt;
+        }
+        qt_quatd_t r = qt_quatd_mul(qt_quatd_conj(s->neutral), q);
+        if (r.w < 0) r = qt_quatd_neg(r);
+        double tw = 2 * atan2(r.x * s->arm[0] + r.y * s->arm[1] + r.z * s->arm[2], r.w) * DEG;
+        if (tilt <= 45) a[HOST_JOY_TWL] = tw, a[HOST_JOY_TWR] = -tw;
+        if (upd)
+            for (int k = 0; k < HOST_JOY_N; k++) grow(s, k, a[k], t);
+        return;
+    }
     double dx = s->side * dot3(d, s->lat), dy = dot3(d, s->up), dz = dot3(d, s->fwd);
     double pl = sin(PLANE_DEG / DEG), elev = acos(fmax(-1, fmin(1, -dy))) * DEG;
     if (upd && fabs(dz) <= pl && elev >= 70) {
@@ -289,16 +339,17 @@ static void replay(host_session_meas_t *s, const samples_t *a, size_t from)
     for (size_t i = from; i < a->n; i++) host_session_angles(s, a->t[i], a->q[i], 1, ang);
 }
 
-/* the movement to ask for: the first not yet done (reached a quarter of its normal range and
- * not grown for settle s); HOST_SESSION_N: all done. One never made stays asked for: a
+/* the movement to ask for: the first not yet done (reached its least, a quarter of its normal
+ * range, and not grown for settle s); host_session_moves(s): all done. One never made stays asked for: a
  * person who cannot make it ends the session (Ctrl-C, --duration). */
 static int next_move(const host_session_meas_t *s, double now, double settle)
 {
-    for (int k = 0; k < HOST_SESSION_N; k++) {
-        int reached = !isnan(s->range[k]) && s->range[k] >= 0.25 * moves[k].normal;
+    int n = host_session_moves(s);
+    for (int k = 0; k < n; k++) {
+        int reached = !isnan(s->range[k]) && s->range[k] >= tab(s)[k].least;
         if (!reached || now - s->grown_t[k] < settle) return k;
     }
-    return HOST_SESSION_N;
+    return n;
 }
 
 static void bar(FILE *f, double v, double normal)
@@ -339,13 +390,18 @@ int host_session_run(const host_session_opts_t *o)
         return 1;
     }
     int tty = isatty(fileno(stderr));
-    fprintf(stderr, "qtrack %s: %s, IMU %s, %u Hz. A shoulder range-of-motion session: the sensor on the upper "
-                    "arm; follow the prompts, Ctrl-C ends it early.\n", cmd, in.board, in.imu, in.rate_hz);
-    fprintf(stderr, "  first: stand or sit upright, let the arm hang at your side, palm to the thigh, and hold still\n");
+    int joy = o->joystick;
+    fprintf(stderr, "qtrack %s: %s, IMU %s, %u Hz. A %s range-of-motion session: the sensor on the %s; follow the "
+                    "prompts, Ctrl-C ends it early.\n", cmd, in.board, in.imu, in.rate_hz, joy ? "joystick" : "shoulder",
+            joy ? "stick" : "upper arm");
+    fprintf(stderr, "  first: %s\n", joy ? "leave the stick centred, upright, and hold still"
+                                        : "stand or sit upright, let the arm hang at your side, palm to the thigh, and hold still");
     host_stream_t st;
     host_stream_init(&st, NULL, 0);
     host_session_meas_t s;
-    host_session_meas_init(&s);
+    host_session_meas_init(&s, joy);
+    const move_t *mv = tab(&s);
+    int nm = host_session_moves(&s);
     samples_t a = {0};
     size_t from = 0, fed = 0;
     int asked = -2, gone = 0, stalled = 0, rc = 0;
@@ -376,7 +432,8 @@ int host_session_run(const host_session_opts_t *o)
                     fprintf(stderr, "  neutral pose taken at %.1f s\n", a.t[fed]);
                 } else {
                     replay(&s, &a, from);
-                    fprintf(stderr, "  the thorax's frame found from the first flexion (%zu poses)\n", s.fn);
+                    if (joy) fprintf(stderr, "  forward: the first tilt's direction\n");
+                    else fprintf(stderr, "  the thorax's frame found from the first flexion (%zu poses)\n", s.fn);
                 }
                 continue;
             }
@@ -384,21 +441,20 @@ int host_session_run(const host_session_opts_t *o)
             if (s.side != side) replay(&s, &a, from); /* the arm is the other one: measured again */
         }
         double now = a.n ? a.t[a.n - 1] : 0;
-        int k = !s.have_neutral ? -1 : !s.have_frame ? HOST_SESSION_FLEX : next_move(&s, now, o->settle);
-        if (s.have_frame && k == HOST_SESSION_N) break; /* every movement done */
+        int k = !s.have_neutral ? -1 : !s.have_frame ? 0 : next_move(&s, now, o->settle);
+        if (s.have_frame && k == nm) break; /* every movement done */
         if (k != asked && k >= 0) {
             if (tty && asked != -2) fputc('\n', stderr);
-            fprintf(stderr, "  now: %s: %s\n", moves[k].name, moves[k].how);
+            fprintf(stderr, "  now: %s: %s\n", mv[k].name, mv[k].how);
             asked = k;
         }
         double wall = host_mono_s();
         if (s.have_frame && wall - last_line >= (tty ? 0.5 : 5.0)) {
             last_line = wall;
             fprintf(stderr, "%s  %.0f s", tty ? "\r" : "", now - t_neutral);
-            for (int m = 0; m < HOST_SESSION_N; m++) {
-                static const char *abbr[HOST_SESSION_N] = {"flex", "ext", "abd", "add", "hadd", "habd", "er", "ir"};
-                fprintf(stderr, " %s %3.0f", abbr[m], isnan(s.range[m]) ? 0 : s.range[m]);
-                if (m == k) bar(stderr, s.range[m], moves[m].normal);
+            for (int m = 0; m < nm; m++) {
+                fprintf(stderr, " %s %3.0f", mv[m].abbr, isnan(s.range[m]) ? 0 : s.range[m]);
+                if (m == k) bar(stderr, s.range[m], mv[m].normal > 0 ? mv[m].normal : 4 * mv[m].least);
             }
             fputs(tty ? "  " : "\n", stderr);
         }
@@ -410,20 +466,27 @@ int host_session_run(const host_session_opts_t *o)
     if (stalled) fprintf(stderr, "qtrack %s: the device sent nothing for %.0f s\n", cmd, stall);
     if (!s.have_frame) {
         fprintf(stderr, "qtrack %s: no %s yet (%zu samples): nothing learned\n", cmd,
-                !s.have_neutral ? "still neutral pose" : "first flexion (up past 60 deg and back down)", a.n);
+                !s.have_neutral ? "still neutral pose"
+                : joy           ? "first tilt (past 15 deg)"
+                                : "first flexion (up past 60 deg and back down)",
+                a.n);
         free(a.t), free(a.q), free(a.cal);
         host_link_close(l);
         return 1;
     }
     /* the ranges */
-    printf("shoulder range of motion (%s arm, %.0f s, %zu poses):\n", s.side > 0 ? "left" : "right",
-           a.t[a.n - 1] - t_neutral, a.n - from);
-    printf("  %-22s %8s %8s\n", "movement", "session", "normal");
-    for (int m = 0; m < HOST_SESSION_N; m++) {
-        if (isnan(s.range[m])) printf("  %-22s %8s %7.0f°\n", moves[m].name, "-", moves[m].normal);
-        else printf("  %-22s %7.1f° %7.0f°\n", moves[m].name, s.range[m], moves[m].normal);
+    if (joy) printf("joystick range of motion (%.0f s, %zu poses):\n", a.t[a.n - 1] - t_neutral, a.n - from);
+    else
+        printf("shoulder range of motion (%s arm, %.0f s, %zu poses):\n", s.side > 0 ? "left" : "right",
+               a.t[a.n - 1] - t_neutral, a.n - from);
+    printf("  %-22s %8s %8s\n", "movement", "session", joy ? "" : "normal");
+    for (int m = 0; m < nm; m++) {
+        char v[16] = "-", nv[16] = "";
+        if (!isnan(s.range[m])) snprintf(v, sizeof v, "%.1f°", s.range[m]);
+        if (mv[m].normal > 0) snprintf(nv, sizeof nv, "%.0f°", mv[m].normal);
+        printf("  %-22s %8s %8s\n", mv[m].name, v, nv);
     }
-    printf("  (normal: goniometry tables after the AAOS; rotation measured at the side or at 90 deg abduction)\n");
+    if (!joy) printf("  (normal: goniometry tables after the AAOS; rotation measured at the side or at 90 deg abduction)\n");
     /* the model, from every pose since the neutral one */
     size_t np = a.n - from;
     qt_quatd_t *pq = malloc(np * sizeof *pq);
@@ -445,9 +508,9 @@ int host_session_run(const host_session_opts_t *o)
             fwrite(blob, 1, (size_t)len, f.f);
             if (host_out_commit(&f)) rc = 1;
         } else rc = 1;
-        qt_qvol_t mv;
+        qt_qvol_t lm;
         qt_qvol_meta_t md;
-        if (rc == 0 && qt_qvol_load(&mv, blob, (size_t)len) == QT_OK && qt_qvol_meta(&mv, &md) == 0)
+        if (rc == 0 && qt_qvol_load(&lm, blob, (size_t)len) == QT_OK && qt_qvol_meta(&lm, &md) == 0)
             printf("%s: %s model, %ld bytes, CRC-32 %08x, from %zu poses: %.1f%% of rotation space\n", o->out,
                    host_qvol_kind_name(o->learn.kind), len, (unsigned)qt_crc32(0, blob, (size_t)len), np,
                    md.share_1e4 / 100.0);

@@ -1,12 +1,13 @@
 #!/usr/bin/python3
-"""qtrack learn -d DEVICE --session shoulder (host/session.c), end to end against the simulated
+"""qtrack learn -d DEVICE --session shoulder|joystick (host/session.c), end to end against the simulated
 board that stays up (qtrack sim-device) playing the shoulder scenario: the session finds the
 neutral pose and the thorax's frame by itself, measures every movement's range, learns and
 uploads a model. Reference: the scenario's own joint angles (qtrack sim shoulder writes them
 beside the motion: flex_deg, abd_deg, hor_deg, rot_deg), their extremes over the same span of
 time; the session's ranges must match them within 5 deg (the issue's bound) for the MPU-6050
 and ICM-42688 noise profiles. The uploaded model is the file's (its CRC-32, computed here, in
-qtrack info), and it holds the session's own poses. Bad requests: clear refusals.
+qtrack info), and it holds the session's own poses. The joystick's session against the joystick
+scenario's true orientation, the same way. Bad requests: clear refusals.
 
 usage: test_session.py QTRACK
 """
@@ -88,11 +89,68 @@ for noise in ("mpu6050", "icm42688"):
     finally:
         run("sim-device", "stop", name)
 
+# the joystick: tilt toward each direction of the base and the twist either way, against the
+# scenario's true orientation (stick axis body z; forward: where the first tilt past 15 deg
+# went, the session's own rule applied to the truth). ICM-42688 noise: with the MPU-6050's
+# the 6D filter's heading drifts about 5 deg in the session's 25 s, and the twist with it
+jt_csv = os.path.join(tmp, "jtruth.csv")
+rc, _, err = run("sim", "joystick", "--seed", "3", "--rest-start", str(REST), "--rate", "100", "-o", jt_csv)
+check(rc == 0, "sim joystick: %s" % err)
+jt = [(float(r["t"]), float(r["qw"]), float(r["qx"]), float(r["qy"]), float(r["qz"])) for r in csv.DictReader(open(jt_csv))]
+
+
+def joy_truth(t_end):
+    import math
+    out = {"forward": 0, "back": 0, "left": 0, "right": 0, "twist left": -1e9, "twist right": -1e9}
+    fwd = None
+    for t, w, x, y, z in jt:
+        if t > t_end:
+            break
+        d = (2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y))  # R(q) e_z
+        tilt = math.degrees(math.acos(max(-1, min(1, d[2]))))
+        if fwd is None and tilt >= 15:
+            fwd = math.atan2(d[1], d[0])
+        if fwd is not None:
+            az = math.degrees(math.atan2(d[1], d[0]) - fwd)
+            for name, c in (("forward", 0), ("back", 180), ("left", 90), ("right", -90)):
+                if abs((az - c + 180) % 360 - 180) <= 30 or tilt < 2:
+                    out[name] = max(out[name], tilt)
+        sw, sz = (w, z) if w >= 0 else (-w, -z)  # the twist about the stick: q = swing twist_z
+        tw = 2 * math.degrees(math.atan2(sz, sw))
+        if tilt <= 45:
+            out["twist left"], out["twist right"] = max(out["twist left"], tw), max(out["twist right"], -tw)
+    return out
+
+
+name = "joy"
+model, poses = os.path.join(tmp, "joy.qvol"), os.path.join(tmp, "joy.csv")
+rc, out, err = run("sim-device", "start", "joystick", "--name", name, "--seed", "3", "--noise", "icm42688",
+                   "--rest-start", str(REST), "--start-paused", "--speed", "8")
+check(rc == 0, "sim-device start joystick: %s %s" % (out, err))
+try:
+    rc, out, err = run("learn", "-d", "sim:" + name, "--session", "joystick", "-o", model, "--poses", poses, timeout=240)
+    check(rc == 0, "joystick: the session ends by itself: exit %d\n%s" % (rc, err[-800:]))
+    print(out.strip())
+    got = {m.group(1): float(m.group(2)) for m in re.finditer(r"^  ([a-z ]+?)\s+(-?[0-9.]+)°\s*$", out, re.M)}
+    t_end = float(open(poses).read().strip().splitlines()[-1].split(",")[0]) if os.path.exists(poses) else 0
+    want = joy_truth(t_end)
+    worst = max((abs(got.get(k, 1e9) - v), k) for k, v in want.items())
+    print("joystick: session ranges vs the scenario's over %.1f s (deg): %s; worst %s %.1f" % (
+        t_end, ", ".join("%s %.1f/%.1f" % (k, got.get(k, float("nan")), v) for k, v in want.items()), worst[1], worst[0]))
+    check(len(got) == 6 and worst[0] <= 5.0, "joystick: every range within 5 deg (worst %s by %.1f)" % (worst[1], worst[0]))
+    blob = open(model, "rb").read() if os.path.exists(model) else b""
+    rc, info, _ = run("info", model)
+    check("cone" in out and rc == 0 and "joystick session" in info, "joystick: a cone model, named: %s" % info)
+    rc, info, _ = run("info", "-d", "sim:" + name)
+    check(("%08x" % zlib.crc32(blob)) in info, "joystick: uploaded, the device's CRC is the file's")
+finally:
+    run("sim-device", "stop", name)
+
 # bad requests
 rc, _, err = run("learn", "-d", "sim:shoulder")
 check(rc == 2 and "--session" in err, "-d without --session: %d %r" % (rc, err.strip()))
 rc, _, err = run("learn", "-d", "sim:shoulder", "--session", "knee")
-check(rc == 2 and "--session wants shoulder" in err, "an unknown session: %r" % err.strip())
+check(rc == 2 and "--session wants shoulder or joystick" in err, "an unknown session: %r" % err.strip())
 rc, _, err = run("learn", "-d", "sim:shoulder", "--session", "shoulder", truth_csv)
 check(rc == 2 and "not from files" in err, "a session with files: %r" % err.strip())
 rc, _, err = run("learn", truth_csv, "--poses", os.path.join(tmp, "p.csv"))
