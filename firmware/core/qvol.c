@@ -555,6 +555,9 @@ static int cone_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
     /* twist margin ~ 2 e / n rad = 114.59 e / n deg */
     int64_t mt = n > 0 ? (e * 7509842) / n : 0;            /* 114.59 deg in Q16.16 = 7509842 */
     int64_t mg = ms < mt ? ms : mt;
+    /* outside both the swing's ellipse and the twist's range: the corner is as far as both
+     * together (the swing and the twist are orthogonal turns) */
+    if (ms < 0 && mt < 0) mg = -(int64_t)qt_fix_isqrt64((uint64_t)(ms * ms + mt * mt));
     if (margin) *margin = (int32_t)(mg >> 10);               /* Q16.16 -> 1/64 deg */
     return inside_s && inside_t;
 }
@@ -692,7 +695,7 @@ static int cone_check(const qt_qvol_t *m, qt_quat_t q, float *margin)
     int inside_t = elo >= 0 && ehi >= 0;
     float e = elo < ehi ? elo : ehi;
     float mt = n > 0 ? e / n * 114.591559f : 0;
-    if (margin) *margin = ms < mt ? ms : mt;
+    if (margin) *margin = ms < 0 && mt < 0 ? -sqrtf(ms * ms + mt * mt) : ms < mt ? ms : mt; /* as cone_checkx */
     return inside_s && inside_t;
 }
 

@@ -330,6 +330,34 @@ static void test_grid_margin(void)
     CHECK(distinct >= 0.9 * n, "continuous: %d distinct margins of %d", distinct, n);
 }
 
+/* The cone's margin against the same search, on both sides of the boundary, within 2 deg (a
+ * pose outside both the swing and the twist: the two together); float = fixed. */
+static void test_cone_margin(void)
+{
+    qt_qvol_t m;
+    size_t len = make_cone();
+    CHECK(qt_qvol_load(&m, blob, len) == QT_OK, "cone");
+    uint64_t r = 12;
+    int n_in = 0, n_out = 0;
+    double worst_in = 0, worst_out = 0, sum_out = 0;
+    for (int it = 0; it < 200; it++) {
+        qt_quatd_t q = qt_quatd_from_rotvec(qt_vec3d_make(0.5 * qt_rng_gauss(&r), 0.5 * qt_rng_gauss(&r), 0.45 * qt_rng_gauss(&r)));
+        float mg;
+        int32_t mx;
+        int in = qt_qvol_check(&m, qf(q), &mg), inx = qt_qvol_checkx(&m, qx(q), &mx);
+        CHECK(in == inx && fabs(mx / 64.0 - mg) < 0.1, "cone: fixed %d %.2f vs float %d %.2f", inx, mx / 64.0, in, mg);
+        double ref = grid_distance(&m, q, 18);
+        if (ref >= 17) continue;
+        double e = fabs(fabs(mg) - ref);
+        if (in) n_in++, worst_in = fmax(worst_in, e);
+        else n_out++, worst_out = fmax(worst_out, e), sum_out += e;
+    }
+    printf("cone margin vs the searched distance (poses within 17 deg): inside %d, worst error %.2f deg; outside %d, "
+           "mean %.2f, worst %.2f deg\n", n_in, worst_in, n_out, n_out ? sum_out / n_out : 0, worst_out);
+    CHECK(n_in >= 20 && worst_in <= 2.0, "cone margin inside within 2 deg of the distance (worst %.2f)", worst_in);
+    CHECK(n_out >= 20 && worst_out <= 2.0, "cone margin outside within 2 deg of the distance (worst %.2f)", worst_out);
+}
+
 /* Any Q1.30 quaternion, unit or not, down to the saturated corners: the fixed check answers
  * 0 or 1 with a finite margin and without undefined behaviour (this test also runs under
  * UBSan in the host-asan preset). */
@@ -379,6 +407,7 @@ int main(void)
     test_grid_semantics();
     test_cone_semantics();
     test_grid_margin();
+    test_cone_margin();
     /* the description (version 2): written, read back, checked; version 1 still loads */
     {
         size_t l1 = make_cone();
