@@ -55,7 +55,7 @@ for noise in ("mpu6050", "icm42688"):
     # 8 s still on a table first (the filter settles, the gyro's bias is learnt), then the
     # session at 8x real time
     rc, out, err = run("sim-device", "start", "shoulder", "--name", name, "--seed", str(SEED), "--noise", noise,
-                       "--rest-start", str(REST), "--start-paused", "--speed", "8")
+                       "--rest-start", str(REST), "--start-paused", "--speed", "16")
     check(rc == 0, "sim-device start: %s %s" % (out, err))
     try:
         rc, out, err = run("learn", "-d", "sim:" + name, "--session", "shoulder", "-o", model, "--poses", poses,
@@ -125,7 +125,7 @@ def joy_truth(t_end):
 name = "joy"
 model, poses = os.path.join(tmp, "joy.qvol"), os.path.join(tmp, "joy.csv")
 rc, out, err = run("sim-device", "start", "joystick", "--name", name, "--seed", "3", "--noise", "icm42688",
-                   "--rest-start", str(REST), "--start-paused", "--speed", "8")
+                   "--rest-start", str(REST), "--start-paused", "--speed", "16")
 check(rc == 0, "sim-device start joystick: %s %s" % (out, err))
 try:
     rc, out, err = run("learn", "-d", "sim:" + name, "--session", "joystick", "-o", model, "--poses", poses, timeout=240)
