@@ -358,6 +358,57 @@ static void test_cone_margin(void)
     CHECK(n_out >= 20 && worst_out <= 2.0, "cone margin outside within 2 deg of the distance (worst %.2f)", worst_out);
 }
 
+/* implicit, K = 2 isotropic primitives of 40 deg radius (A = I / sin^2 20, tau = 1), one at the
+ * identity and one turned 50 deg about x: a union of two balls of rotations. scale: the
+ * degrees per unit of sqrt(m) at the boundary, 2 sin 20 / cos 20 rad. */
+static size_t make_implicit2(void)
+{
+    memset(blob, 0, sizeof blob);
+    common(0, 2, 0);
+    uint8_t *p = blob + 36;
+    put32(p, 1u << 16);
+    double sg = sin(20 * QT_RAD_PER_DEG), a = 1 / (sg * sg), scale = 2 * sg / cos(20 * QT_RAD_PER_DEG) / QT_RAD_PER_DEG;
+    for (int k = 0; k < 2; k++) {
+        uint8_t *pr = p + 4 + 44 * k;
+        double h = k ? 25 * QT_RAD_PER_DEG : 0;
+        int32_t c[4] = {q30(cos(h)), q30(sin(h)), 0, 0};
+        for (int i = 0; i < 4; i++) put32(pr + 4 * i, (uint32_t)c[i]);
+        int32_t A[6] = {(int32_t)lround(a * 524288), 0, 0, (int32_t)lround(a * 524288), 0, (int32_t)lround(a * 524288)};
+        for (int i = 0; i < 6; i++) put32(pr + 16 + 4 * i, (uint32_t)A[i]);
+        put32(pr + 40, (uint32_t)lround(scale * 65536));
+    }
+    return seal(3, 20 + 4 + 2 * 44);
+}
+
+/* The implicit kind's margin, (tau - sqrt m) scale of the primitive with the least m, against
+ * the geodesic search: within 3 deg either side here (a linearization at the boundary, and
+ * inside, where the balls overlap, the union reaches farther than either; the largest of the
+ * primitives' own margins measured the same, 2.54 deg, and was not kept). */
+static void test_implicit_margin(void)
+{
+    qt_qvol_t m;
+    size_t len = make_implicit2();
+    CHECK(qt_qvol_load(&m, blob, len) == QT_OK, "implicit");
+    uint64_t r = 13;
+    int n_in = 0, n_out = 0;
+    double w_in = 0, w_out = 0, s_in = 0, s_out = 0;
+    for (int it = 0; it < 200; it++) {
+        qt_quatd_t q = qt_quatd_from_rotvec(qt_vec3d_make(0.7 * qt_rng_gauss(&r) + 0.4, 0.5 * qt_rng_gauss(&r), 0.5 * qt_rng_gauss(&r)));
+        float mg;
+        int in = qt_qvol_check(&m, qf(q), &mg);
+        double ref = grid_distance(&m, q, 18);
+        if (ref >= 17) continue;
+        double e = fabs(fabs(mg) - ref);
+        if (in) n_in++, w_in = fmax(w_in, e), s_in += e;
+        else n_out++, w_out = fmax(w_out, e), s_out += e;
+    }
+    printf("implicit margin vs the searched distance (two 40-deg balls, poses within 17 deg): inside %d, mean %.2f, "
+           "worst %.2f deg; outside %d, mean %.2f, worst %.2f deg\n", n_in, n_in ? s_in / n_in : 0, w_in, n_out,
+           n_out ? s_out / n_out : 0, w_out);
+    CHECK(n_in >= 20 && n_out >= 20 && w_in <= 3 && w_out <= 3, "implicit: poses on both sides (%d, %d), margin within "
+          "3 deg of the distance (worst %.2f inside, %.2f outside)", n_in, n_out, w_in, w_out);
+}
+
 /* Any Q1.30 quaternion, unit or not, down to the saturated corners: the fixed check answers
  * 0 or 1 with a finite margin and without undefined behaviour (this test also runs under
  * UBSan in the host-asan preset). */
@@ -408,6 +459,7 @@ int main(void)
     test_cone_semantics();
     test_grid_margin();
     test_cone_margin();
+    test_implicit_margin();
     /* the description (version 2): written, read back, checked; version 1 still loads */
     {
         size_t l1 = make_cone();
