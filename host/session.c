@@ -23,7 +23,7 @@
 #define PLANE_DEG 20.0   /* a pose measures a plane's movement within this of the plane */
 #define LEVEL_DEG 10.0   /* horizontal ab/adduction: the arm within this of shoulder height */
 #define NEAR_DEG 30.0    /* rotation: the arm within this of hanging or of 90 deg abduction */
-#define GROWTH_DEG 2.0   /* a range "grows" by at least this */
+#define GIVE_UP_S 60.0   /* s of device time a movement is asked for without growing, then passed */
 #define AXIS_DEG 40.0    /* flexion / abduction: the turn's axis within this of the movement's */
 
 typedef struct {
@@ -31,26 +31,29 @@ typedef struct {
     double normal; /* deg: normal values as goniometry tables give them after the AAOS (flexion and
                       abduction 180, extension 60, ER 90, IR 70; horizontal 135 / 45; adduction 50:
                       the tables vary, 30-50); a joystick's: 0, none */
-    double least;  /* deg reached before a movement counts as made */
+    double least;  /* deg (circles) reached before a movement counts as made */
+    double growth; /* deg (circles): what counts as the range growing */
 } move_t;
 
 static const move_t shoulder_moves[HOST_SESSION_N] = {
-    {"flexion", "flex", "raise the arm straight forward and up as high as it goes, then lower it", 180, 45},
-    {"extension", "ext", "swing the straight arm backward as far as it goes", 60, 15},
-    {"abduction", "abd", "raise the arm out to the side and up as high as it goes, palm forward", 180, 45},
-    {"adduction", "add", "bring the straight arm across the front of the body", 50, 12.5},
-    {"horizontal adduction", "hadd", "arm out to the side at shoulder height, sweep it forward and across the chest", 135, 34},
-    {"horizontal abduction", "habd", "arm out to the side at shoulder height, sweep it backward", 45, 11},
-    {"external rotation", "er", "elbow bent 90 deg, upper arm still: turn the forearm outward (at the side, then with the arm out to the side)", 90, 22.5},
-    {"internal rotation", "ir", "the same, turning the forearm inward", 70, 17.5},
+    {"flexion", "flex", "raise the arm straight forward and up as high as it goes, then lower it", 180, 45, 2},
+    {"extension", "ext", "swing the straight arm backward as far as it goes", 60, 15, 2},
+    {"abduction", "abd", "raise the arm out to the side and up as high as it goes, palm forward", 180, 45, 2},
+    {"adduction", "add", "bring the straight arm across the front of the body", 50, 12.5, 2},
+    {"horizontal adduction", "hadd", "arm out to the side at shoulder height, sweep it forward and across the chest", 135, 34, 2},
+    {"horizontal abduction", "habd", "arm out to the side at shoulder height, sweep it backward", 45, 11, 2},
+    {"external rotation", "er", "elbow bent 90 deg, upper arm still: turn the forearm outward (at the side, then with the arm out to the side)", 90, 22.5, 2},
+    {"internal rotation", "ir", "the same, turning the forearm inward", 70, 17.5, 2},
+    {"circumduction, one way", "circ", "draw big circles with the straight arm, one way", 0, 1, 0.1},
+    {"circumduction, the other way", "circ2", "and the other way", 0, 1, 0.1},
 };
 static const move_t joystick_moves[HOST_JOY_N] = {
-    {"forward", "fwd", "push the stick forward as far as it goes (this sets what forward is)", 0, 5},
-    {"back", "back", "pull it back as far as it goes", 0, 5},
-    {"left", "left", "push it to the left as far as it goes", 0, 5},
-    {"right", "right", "push it to the right as far as it goes", 0, 5},
-    {"twist left", "twl", "twist it anticlockwise (seen from above) as far as it goes", 0, 2},
-    {"twist right", "twr", "twist it clockwise as far as it goes", 0, 2},
+    {"forward", "fwd", "push the stick forward as far as it goes (this sets what forward is)", 0, 5, 2},
+    {"back", "back", "pull it back as far as it goes", 0, 5, 2},
+    {"left", "left", "push it to the left as far as it goes", 0, 5, 2},
+    {"right", "right", "push it to the right as far as it goes", 0, 5, 2},
+    {"twist left", "twl", "twist it anticlockwise (seen from above) as far as it goes", 0, 2, 2},
+    {"twist right", "twr", "twist it clockwise as far as it goes", 0, 2, 2},
 };
 
 static const move_t *tab(const host_session_meas_t *s) { return s->joystick ? joystick_moves : shoulder_moves; }
@@ -214,10 +217,48 @@ static void grow(host_session_meas_t *s, int k, double v, double t)
 {
     if (isnan(v)) return;
     if (isnan(s->range[k]) || v > s->range[k]) {
-        /* grown: GROWTH_DEG past the range when it last grew (small steps add up) */
-        if (isnan(s->range[k]) || v >= s->grown_v[k] + GROWTH_DEG) s->grown_t[k] = t, s->grown_v[k] = v;
+        /* grown: the movement's growth past the range when it last grew (small steps add up) */
+        if (isnan(s->range[k]) || v >= s->grown_v[k] + tab(s)[k].growth) s->grown_t[k] = t, s->grown_v[k] = v;
         s->range[k] = v;
     }
+}
+
+/* Circumduction: the angle of the arm's direction about its running centre (the average of
+ * the last CIRC_TAU s), counted while the arm is at least CIRC_RHO from the centre and
+ * CIRC_ELEV up from hanging; the winding's largest rise and fall within one such bout are the
+ * circles drawn each way (a movement to and fro winds back and counts for little). */
+#define CIRC_TAU 2.0
+#define CIRC_RHO 10.0
+#define CIRC_ELEV 20.0
+static void circles(host_session_meas_t *s, double t, double dx, double dy, double dz, double elev)
+{
+    double d[3] = {dx, dy, dz};
+    if (!s->have_c) {
+        memcpy(s->c, d, sizeof d), s->have_c = 1, s->t_last = t;
+        return;
+    }
+    double al = fmin(1, fmax(0, (t - s->t_last) / CIRC_TAU));
+    s->t_last = t;
+    for (int i = 0; i < 3; i++) s->c[i] += al * (d[i] - s->c[i]);
+    normalize3(s->c);
+    double rho = acos(fmax(-1, fmin(1, dot3(d, s->c)))) * DEG;
+    /* about c: e1 the thorax's up across c, e2 = c x e1 */
+    double e1[3] = {-s->c[1] * s->c[0], 1 - s->c[1] * s->c[1], -s->c[1] * s->c[2]};
+    double n1 = sqrt(dot3(e1, e1));
+    if (rho < CIRC_RHO || elev < CIRC_ELEV || n1 < 0.2) {
+        s->have_psi = 0; /* the bout ends */
+        return;
+    }
+    for (int i = 0; i < 3; i++) e1[i] /= n1;
+    double e2[3] = {s->c[1] * e1[2] - s->c[2] * e1[1], s->c[2] * e1[0] - s->c[0] * e1[2], s->c[0] * e1[1] - s->c[1] * e1[0]};
+    double psi = atan2(dot3(d, e2), dot3(d, e1));
+    if (!s->have_psi) s->wind = s->wmin = s->wmax = 0, s->have_psi = 1;
+    else {
+        s->wind += remainder(psi - s->psi, 2 * QT_PI);
+        if (s->wind < s->wmin) s->wmin = s->wind;
+        if (s->wind > s->wmax) s->wmax = s->wind;
+    }
+    s->psi = psi;
 }
 
 void host_session_angles(host_session_meas_t *s, double t, qt_quatd_t q, int upd, double a[HOST_SESSION_N])
@@ -291,8 +332,12 @@ void host_session_angles(host_session_meas_t *s, double t, qt_quatd_t q, int upd
         double tw = 2 * atan2(r.x * s->arm[0] + r.y * s->arm[1] + r.z * s->arm[2], r.w) * DEG;
         a[HOST_SESSION_ER] = -s->side * tw, a[HOST_SESSION_IR] = s->side * tw;
     }
-    if (upd)
+    if (upd) {
+        circles(s, t, dx, dy, dz, elev);
+        a[HOST_SESSION_CIRC1] = s->wind - s->wmin > 0 ? (s->wind - s->wmin) / (2 * QT_PI) : 0;
+        a[HOST_SESSION_CIRC2] = s->wmax - s->wind > 0 ? (s->wmax - s->wind) / (2 * QT_PI) : 0;
         for (int k = 0; k < HOST_SESSION_N; k++) grow(s, k, a[k], t);
+    }
 }
 
 /* ---- the session ---- */
@@ -336,18 +381,21 @@ static void replay(host_session_meas_t *s, const samples_t *a, size_t from)
 {
     double ang[HOST_SESSION_N];
     for (int k = 0; k < HOST_SESSION_N; k++) s->range[k] = s->grown_v[k] = NAN, s->grown_t[k] = 0;
+    s->have_c = s->have_psi = 0;
     for (size_t i = from; i < a->n; i++) host_session_angles(s, a->t[i], a->q[i], 1, ang);
 }
 
 /* the movement to ask for: the first not yet done (reached its least, a quarter of its normal
- * range, and not grown for settle s); host_session_moves(s): all done. One never made stays asked for: a
- * person who cannot make it ends the session (Ctrl-C, --duration). */
-static int next_move(const host_session_meas_t *s, double now, double settle)
+ * range, and not grown for settle s); host_session_moves(s): all done. One that has not grown
+ * for GIVE_UP_S since it was first asked for is passed over (the person cannot make it; its
+ * range stays as it is, or "-"). */
+static int next_move(const host_session_meas_t *s, double now, double settle, const double *asked)
 {
     int n = host_session_moves(s);
     for (int k = 0; k < n; k++) {
         int reached = !isnan(s->range[k]) && s->range[k] >= tab(s)[k].least;
-        if (!reached || now - s->grown_t[k] < settle) return k;
+        int stuck = asked[k] >= 0 && now - asked[k] >= GIVE_UP_S && (isnan(s->range[k]) || now - s->grown_t[k] >= GIVE_UP_S);
+        if (!stuck && (!reached || now - s->grown_t[k] < settle)) return k;
     }
     return n;
 }
@@ -405,6 +453,8 @@ int host_session_run(const host_session_opts_t *o)
     samples_t a = {0};
     size_t from = 0, fed = 0;
     int asked = -2, gone = 0, stalled = 0, rc = 0;
+    double asked_t[HOST_SESSION_N]; /* device time each movement was first asked for, -1 not yet */
+    for (int m = 0; m < HOST_SESSION_N; m++) asked_t[m] = -1;
     double last_rep = host_mono_s(), last_line = 0, t_neutral = 0;
     double stall = fmax(10, in.rate_hz ? 32.0 / in.rate_hz : 0);
     while (!stop_flag) {
@@ -441,19 +491,20 @@ int host_session_run(const host_session_opts_t *o)
             if (s.side != side) replay(&s, &a, from); /* the arm is the other one: measured again */
         }
         double now = a.n ? a.t[a.n - 1] : 0;
-        int k = !s.have_neutral ? -1 : !s.have_frame ? 0 : next_move(&s, now, o->settle);
+        int k = !s.have_neutral ? -1 : !s.have_frame ? 0 : next_move(&s, now, o->settle, asked_t);
         if (s.have_frame && k == nm) break; /* every movement done */
         if (k != asked && k >= 0) {
             if (tty && asked != -2) fputc('\n', stderr);
             fprintf(stderr, "  now: %s: %s\n", mv[k].name, mv[k].how);
             asked = k;
+            if (k < nm && asked_t[k] < 0) asked_t[k] = now;
         }
         double wall = host_mono_s();
         if (s.have_frame && wall - last_line >= (tty ? 0.5 : 5.0)) {
             last_line = wall;
             fprintf(stderr, "%s  %.0f s", tty ? "\r" : "", now - t_neutral);
             for (int m = 0; m < nm; m++) {
-                fprintf(stderr, " %s %3.0f", mv[m].abbr, isnan(s.range[m]) ? 0 : s.range[m]);
+                fprintf(stderr, mv[m].growth < 1 ? " %s %.1f" : " %s %3.0f", mv[m].abbr, isnan(s.range[m]) ? 0 : s.range[m]);
                 if (m == k) bar(stderr, s.range[m], mv[m].normal > 0 ? mv[m].normal : 4 * mv[m].least);
             }
             fputs(tty ? "  " : "\n", stderr);
@@ -479,12 +530,12 @@ int host_session_run(const host_session_opts_t *o)
     else
         printf("shoulder range of motion (%s arm, %.0f s, %zu poses):\n", s.side > 0 ? "left" : "right",
                a.t[a.n - 1] - t_neutral, a.n - from);
-    printf("  %-22s %8s %8s\n", "movement", "session", joy ? "" : "normal");
+    printf("  %-30s %8s %8s\n", "movement", "session", joy ? "" : "normal");
     for (int m = 0; m < nm; m++) {
         char v[16] = "-", nv[16] = "";
-        if (!isnan(s.range[m])) snprintf(v, sizeof v, "%.1f°", s.range[m]);
+        if (!isnan(s.range[m])) snprintf(v, sizeof v, mv[m].growth < 1 ? "%.1f x" : "%.1f°", s.range[m]); /* circles */
         if (mv[m].normal > 0) snprintf(nv, sizeof nv, "%.0f°", mv[m].normal);
-        printf("  %-22s %8s %8s\n", mv[m].name, v, nv);
+        printf("  %-30s %8s %8s\n", mv[m].name, v, nv);
     }
     if (!joy) printf("  (normal: goniometry tables after the AAOS; rotation measured at the side or at 90 deg abduction)\n");
     /* the model, from every pose since the neutral one */

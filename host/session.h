@@ -23,6 +23,8 @@ enum {
     HOST_SESSION_HABD, /* horizontal abduction: from the side backward, arm level */
     HOST_SESSION_ER,   /* external rotation about the arm's axis (at the side or at 90 abduction) */
     HOST_SESSION_IR,   /* internal rotation */
+    HOST_SESSION_CIRC1, /* circumduction one way: circles the arm's direction drew around its */
+    HOST_SESSION_CIRC2, /* running centre, and the other way (circles, not degrees) */
     HOST_SESSION_N
 };
 /* A joystick's: the tilt toward each direction of its base (forward: the first tilt's), the
@@ -48,6 +50,10 @@ typedef struct {
     size_t fn;
     int flex_up;  /* the arm has passed 60 deg in this movement */
     int reframed;    /* movements that set the heading again */
+    /* circumduction: the arm's direction (thorax frame) about its running centre c (3 s
+     * average): the winding W (rad) of a bout, its lowest and highest, the last angle */
+    double c[3], t_last, psi, wind, wmin, wmax;
+    int have_c, have_psi;
     double heading0; /* rad, the forward axis's heading in the world when the frame was first set */
 } host_session_meas_t;
 

@@ -35,18 +35,62 @@ def run(*args, timeout=120):
 
 # the scenario's joint angles, from the simulator (no fusion, no session code)
 truth_csv = os.path.join(tmp, "truth.csv")
-rc, _, err = run("sim", "shoulder", "--seed", str(SEED), "--rest-start", str(REST), "--rate", "100", "-o", truth_csv)
+DUR = 200  # the scenario's first round of every movement, its circumduction included, ends by ~150 s
+rc, _, err = run("sim", "shoulder", "--seed", str(SEED), "--rest-start", str(REST), "--rate", "100",
+                 "--duration", str(DUR), "-o", truth_csv)
 check(rc == 0, "sim shoulder: %s" % err)
-truth = [(float(r["t"]), float(r["flex_deg"]), float(r["abd_deg"]), float(r["hor_deg"]), float(r["rot_deg"]))
-         for r in csv.DictReader(open(truth_csv))]
+truth = [(float(r["t"]), float(r["flex_deg"]), float(r["abd_deg"]), float(r["hor_deg"]), float(r["rot_deg"]),
+          [float(r[k]) for k in ("rw", "rx", "ry", "rz")]) for r in csv.DictReader(open(truth_csv))]
+
+
+def circles(rows):
+    """circles the arm's direction drew each way, as docs/host.md defines them, from the true
+    arm-to-thorax orientation (the arm along x at its identity, the thorax x left, y up, z
+    forward): the winding of the direction about its running centre (2 s average) while 10 deg
+    from it and 20 deg up from hanging; a bout's largest rise and fall of the winding"""
+    import math
+    c = None
+    tl = psl = None
+    wind = wmin = wmax = best1 = best2 = 0.0
+    for r in rows:
+        t, (w, x, y, z) = r[0], r[5]
+        d = (1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y))  # R(q) e_x
+        if c is None:
+            c, tl = list(d), t
+            continue
+        al = min(1.0, max(0.0, (t - tl) / 2.0))
+        tl = t
+        c = [ci + al * (di - ci) for ci, di in zip(c, d)]
+        n = math.sqrt(sum(v * v for v in c))
+        c = [v / n for v in c]
+        rho = math.degrees(math.acos(max(-1, min(1, sum(a * b for a, b in zip(d, c))))))
+        elev = math.degrees(math.acos(max(-1, min(1, -d[1]))))
+        e1 = [-c[1] * c[0], 1 - c[1] * c[1], -c[1] * c[2]]
+        n1 = math.sqrt(sum(v * v for v in e1))
+        if rho < 10 or elev < 20 or n1 < 0.2:
+            psl = None
+            continue
+        e1 = [v / n1 for v in e1]
+        e2 = [c[1] * e1[2] - c[2] * e1[1], c[2] * e1[0] - c[0] * e1[2], c[0] * e1[1] - c[1] * e1[0]]
+        psi = math.atan2(sum(a * b for a, b in zip(d, e2)), sum(a * b for a, b in zip(d, e1)))
+        if psl is None:
+            wind = wmin = wmax = 0.0
+        else:
+            wind += math.remainder(psi - psl, 2 * math.pi)
+            wmin, wmax = min(wmin, wind), max(wmax, wind)
+            best1, best2 = max(best1, (wind - wmin) / (2 * math.pi)), max(best2, (wmax - wind) / (2 * math.pi))
+        psl = psi
+    return best1, best2
 
 
 def truth_ranges(t_end):
     rs = [r for r in truth if r[0] <= t_end]
     f, a, h, o = ([r[k] for r in rs] for k in (1, 2, 3, 4))
+    c1, c2 = circles(rs)
     return {"flexion": max(f), "extension": -min(f), "abduction": max(a), "adduction": -min(a),
             "horizontal adduction": max(h), "horizontal abduction": -min(h),
-            "external rotation": max(o), "internal rotation": -min(o)}
+            "external rotation": max(o), "internal rotation": -min(o),
+            "circumduction, one way": c1, "circumduction, the other way": c2}
 
 
 for noise in ("mpu6050", "icm42688"):
@@ -55,7 +99,7 @@ for noise in ("mpu6050", "icm42688"):
     # 8 s still on a table first (the filter settles, the gyro's bias is learnt), then the
     # session at 8x real time
     rc, out, err = run("sim-device", "start", "shoulder", "--name", name, "--seed", str(SEED), "--noise", noise,
-                       "--rest-start", str(REST), "--start-paused", "--speed", "16")
+                       "--rest-start", str(REST), "--start-paused", "--speed", "16", "--duration", str(DUR))
     check(rc == 0, "sim-device start: %s %s" % (out, err))
     try:
         rc, out, err = run("learn", "-d", "sim:" + name, "--session", "shoulder", "-o", model, "--poses", poses,
@@ -63,9 +107,16 @@ for noise in ("mpu6050", "icm42688"):
         check(rc == 0, "%s: the session ends by itself, every movement made: exit %d\n%s" % (noise, rc, err[-800:]))
         print(out.strip())
         got = {m.group(1): float(m.group(2)) for m in re.finditer(r"^  ([a-z ]+?)\s+(-?[0-9.]+)°\s+[0-9]+°$", out, re.M)}
+        circ = {m.group(1): float(m.group(2)) for m in re.finditer(r"^  (circumduction[a-z ,]+?)\s+([0-9.]+) x\s*$", out, re.M)}
         t_end = float(open(poses).read().strip().splitlines()[-1].split(",")[0]) if os.path.exists(poses) else 0
         want = truth_ranges(t_end)
-        check(len(got) == 8 and "left arm" in out, "%s: eight ranges, the left arm (the scenario's): %s" % (noise, got))
+        check(len(got) == 8 and len(circ) == 2 and "left arm" in out,
+              "%s: eight ranges and two circle counts, the left arm (the scenario's): %s %s" % (noise, got, circ))
+        wc = {k: want.pop(k) for k in list(want) if k.startswith("circumduction")}
+        worst_c = max((abs(circ.get(k, 1e9) - v), k) for k, v in wc.items())
+        print("%s: circles drawn %s; from the true motion %s" % (noise, circ, {k: round(v, 2) for k, v in wc.items()}))
+        check(worst_c[0] <= 0.3 and min(wc.values()) >= 3, "%s: the circles within 0.3 of the true motion's, "
+              "at least three each way (worst %s by %.2f)" % (noise, worst_c[1], worst_c[0]))
         worst = max((abs(got.get(k, 1e9) - v), k) for k, v in want.items())
         print("%s: session ranges vs the scenario's over the session's %.1f s (deg): %s; worst %s %.1f" % (
             noise, t_end, ", ".join("%s %.1f/%.1f" % (k, got.get(k, float("nan")), v) for k, v in want.items()),
