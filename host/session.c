@@ -58,14 +58,6 @@ static const move_t joystick_moves[HOST_JOY_N] = {
 
 static const move_t *tab(const host_session_meas_t *s) { return s->joystick ? joystick_moves : shoulder_moves; }
 int host_session_moves(const host_session_meas_t *s) { return s->joystick ? HOST_JOY_N : HOST_SESSION_N; }
-const char *host_session_name(const host_session_meas_t *s, int k)
-{
-    return k >= 0 && k < host_session_moves(s) ? tab(s)[k].name : "?";
-}
-double host_session_normal(const host_session_meas_t *s, int k)
-{
-    return k >= 0 && k < host_session_moves(s) ? tab(s)[k].normal : 0;
-}
 
 void host_session_meas_init(host_session_meas_t *s, int joystick)
 {
@@ -157,7 +149,6 @@ static int movement_done(host_session_meas_t *s)
         for (int i = 0; i < 3; i++) s->fwd[i] = cf < 0 ? -n[i] : n[i];
         cross_up(s->fwd, 0, s->lat);
     }
-    s->reframed++;
     return 0;
 }
 

@@ -49,7 +49,6 @@ typedef struct {
     double fs[3], fss[3][3];
     size_t fn;
     int flex_up;  /* the arm has passed 60 deg in this movement */
-    int reframed;    /* movements that set the heading again */
     /* circumduction: the arm's direction (thorax frame) about its running centre c (3 s
      * average): the winding W (rad) of a bout, its lowest and highest, the last angle */
     double c[3], t_last, psi, wind, wmin, wmax;
@@ -68,8 +67,6 @@ int host_session_feed(host_session_meas_t *s, const double *t, const qt_quatd_t 
 void host_session_angles(host_session_meas_t *s, double t, qt_quatd_t q, int upd, double out[HOST_SESSION_N]);
 
 int host_session_moves(const host_session_meas_t *s); /* how many movements */
-const char *host_session_name(const host_session_meas_t *s, int k);
-double host_session_normal(const host_session_meas_t *s, int k); /* published normal range, deg; 0 none */
 
 typedef struct {
     const char *dev, *out, *poses; /* model, and the session's poses (t,qw,qx,qy,qz) */

@@ -232,9 +232,6 @@ static int32_t swing64(const grid_pose_t *p, int32_t uc, int32_t vc, int32_t *dr
 
 static int32_t clamp32(int32_t x, int32_t lo, int32_t hi) { return x < lo ? lo : x > hi ? hi : x; }
 
-/* the lower edge of cell k of n on a face's extended plane, Q14 (k may be off the face) */
-static int32_t cell_lo(int k, int n) { return (int32_t)(((2 * k - n) * GRID_Q) / n); }
-
 /* floor((num / den + 1) n / 2) clamped to [0, n - 1], den > 0 */
 static int cell_of(int32_t num, int32_t den, int n)
 {
@@ -425,9 +422,11 @@ static int grid_judge(const qt_qvol_t *m, int f, int i, int j, int b, int32_t u,
     int n = m->p1;
     int inside = bit(qt_le_get32(m->part + 4u * (uint32_t)((f * n + i) * n + j)), b);
     if (!margin) return inside;
-    /* the pose within its own cell and bin, whatever the rounding of its location */
-    u = clamp32(u, cell_lo(i, n), cell_lo(i + 1, n));
-    v = clamp32(v, cell_lo(j, n), cell_lo(j + 1, n));
+    /* the pose within its own cell and bin, whatever the rounding of its location; the cell's
+     * edges as grid_margin takes them (k cw - 1) */
+    int32_t cw = 2 * GRID_Q / n;
+    u = clamp32(u, i * cw - GRID_Q, (i + 1) * cw - GRID_Q);
+    v = clamp32(v, j * cw - GRID_Q, (j + 1) * cw - GRID_Q);
     tau = clamp32(tau, -180 * 64 + BIN64 * b, -180 * 64 + BIN64 * (b + 1));
     int32_t mg = grid_margin(m, f, i, j, b, u, v, tau, inside);
     *margin = inside ? mg : -mg;

@@ -314,10 +314,8 @@ static void test_grid_margin(void)
             worst = fmax(worst, fabs(e));
             int key = (int)(fabs(mg) * 64) & (64 * 64 - 1);
             distinct += !seen[key], seen[key] = 1;
+            CHECK(fabs(mg) <= ref + 2.5, "the margin %.2f never far beyond the distance %.2f", mg, ref);
         }
-        if (ref < lim) CHECK(fabs(mg) <= ref + 2.5, "the margin %.2f never far beyond the distance %.2f", mg, ref);
-        if (getenv("QVOL_DEBUG") && fabs(e) > 1 && ref < lim)
-            printf("pose sw %.1f tw %.1f d %.3f %.3f %.3f: in %d margin %.2f distance %.2f\n", sw, tw, d.x, d.y, d.z, in, mg, ref);
     }
     printf("grid margin vs the searched distance to the boundary (%d poses within %.0f deg of it, %d inside): "
            "mean error %.2f deg, %d within 1 deg, worst %.2f; fixed vs float worst %.3f deg; %d distinct margins\n",
@@ -330,6 +328,40 @@ static void test_grid_margin(void)
     CHECK(distinct >= 0.9 * n, "continuous: %d distinct margins of %d", distinct, n);
 }
 
+/* A model's margin against grid_distance on poses exp(sd * gauss + off) within 17 deg of its
+ * boundary, split by side: counts, mean and worst |error| (deg); with fixed, the fixed check
+ * is held to the float one (decision, and margin within 0.1 deg). */
+typedef struct {
+    int n[2];             /* outside, inside */
+    double sum[2], worst[2];
+} margin_err_t;
+
+static margin_err_t margin_errors(const qt_qvol_t *m, uint64_t seed, int poses, const double sd[3], double off_x,
+                                  int fixed, const char *what)
+{
+    margin_err_t e = {{0, 0}, {0, 0}, {0, 0}};
+    uint64_t r = seed;
+    for (int it = 0; it < poses; it++) {
+        qt_quatd_t q = qt_quatd_from_rotvec(qt_vec3d_make(sd[0] * qt_rng_gauss(&r) + off_x, sd[1] * qt_rng_gauss(&r),
+                                                          sd[2] * qt_rng_gauss(&r)));
+        float mg;
+        int in = qt_qvol_check(m, qf(q), &mg);
+        if (fixed) {
+            int32_t mx;
+            int inx = qt_qvol_checkx(m, qx(q), &mx);
+            CHECK(in == inx && fabs(mx / 64.0 - mg) < 0.1, "%s: fixed %d %.2f vs float %d %.2f", what, inx, mx / 64.0, in, mg);
+        }
+        double ref = grid_distance(m, q, 18);
+        if (ref >= 17) continue;
+        double err = fabs(fabs(mg) - ref);
+        e.n[in]++, e.sum[in] += err, e.worst[in] = fmax(e.worst[in], err);
+    }
+    printf("%s margin vs the searched distance (poses within 17 deg): inside %d, mean %.2f, worst %.2f deg; outside %d, "
+           "mean %.2f, worst %.2f deg\n", what, e.n[1], e.n[1] ? e.sum[1] / e.n[1] : 0, e.worst[1], e.n[0],
+           e.n[0] ? e.sum[0] / e.n[0] : 0, e.worst[0]);
+    return e;
+}
+
 /* The cone's margin against the same search, on both sides of the boundary, within 2 deg (a
  * pose outside both the swing and the twist: the two together); float = fixed. */
 static void test_cone_margin(void)
@@ -337,25 +369,10 @@ static void test_cone_margin(void)
     qt_qvol_t m;
     size_t len = make_cone();
     CHECK(qt_qvol_load(&m, blob, len) == QT_OK, "cone");
-    uint64_t r = 12;
-    int n_in = 0, n_out = 0;
-    double worst_in = 0, worst_out = 0, sum_out = 0;
-    for (int it = 0; it < 200; it++) {
-        qt_quatd_t q = qt_quatd_from_rotvec(qt_vec3d_make(0.5 * qt_rng_gauss(&r), 0.5 * qt_rng_gauss(&r), 0.45 * qt_rng_gauss(&r)));
-        float mg;
-        int32_t mx;
-        int in = qt_qvol_check(&m, qf(q), &mg), inx = qt_qvol_checkx(&m, qx(q), &mx);
-        CHECK(in == inx && fabs(mx / 64.0 - mg) < 0.1, "cone: fixed %d %.2f vs float %d %.2f", inx, mx / 64.0, in, mg);
-        double ref = grid_distance(&m, q, 18);
-        if (ref >= 17) continue;
-        double e = fabs(fabs(mg) - ref);
-        if (in) n_in++, worst_in = fmax(worst_in, e);
-        else n_out++, worst_out = fmax(worst_out, e), sum_out += e;
-    }
-    printf("cone margin vs the searched distance (poses within 17 deg): inside %d, worst error %.2f deg; outside %d, "
-           "mean %.2f, worst %.2f deg\n", n_in, worst_in, n_out, n_out ? sum_out / n_out : 0, worst_out);
-    CHECK(n_in >= 20 && worst_in <= 2.0, "cone margin inside within 2 deg of the distance (worst %.2f)", worst_in);
-    CHECK(n_out >= 20 && worst_out <= 2.0, "cone margin outside within 2 deg of the distance (worst %.2f)", worst_out);
+    static const double sd[3] = {0.5, 0.5, 0.45};
+    margin_err_t e = margin_errors(&m, 12, 200, sd, 0, 1, "cone");
+    CHECK(e.n[1] >= 20 && e.worst[1] <= 2.0, "cone margin inside within 2 deg of the distance (worst %.2f)", e.worst[1]);
+    CHECK(e.n[0] >= 20 && e.worst[0] <= 2.0, "cone margin outside within 2 deg of the distance (worst %.2f)", e.worst[0]);
 }
 
 /* implicit, K = 2 isotropic primitives of 40 deg radius (A = I / sin^2 20, tau = 1), one at the
@@ -389,24 +406,10 @@ static void test_implicit_margin(void)
     qt_qvol_t m;
     size_t len = make_implicit2();
     CHECK(qt_qvol_load(&m, blob, len) == QT_OK, "implicit");
-    uint64_t r = 13;
-    int n_in = 0, n_out = 0;
-    double w_in = 0, w_out = 0, s_in = 0, s_out = 0;
-    for (int it = 0; it < 200; it++) {
-        qt_quatd_t q = qt_quatd_from_rotvec(qt_vec3d_make(0.7 * qt_rng_gauss(&r) + 0.4, 0.5 * qt_rng_gauss(&r), 0.5 * qt_rng_gauss(&r)));
-        float mg;
-        int in = qt_qvol_check(&m, qf(q), &mg);
-        double ref = grid_distance(&m, q, 18);
-        if (ref >= 17) continue;
-        double e = fabs(fabs(mg) - ref);
-        if (in) n_in++, w_in = fmax(w_in, e), s_in += e;
-        else n_out++, w_out = fmax(w_out, e), s_out += e;
-    }
-    printf("implicit margin vs the searched distance (two 40-deg balls, poses within 17 deg): inside %d, mean %.2f, "
-           "worst %.2f deg; outside %d, mean %.2f, worst %.2f deg\n", n_in, n_in ? s_in / n_in : 0, w_in, n_out,
-           n_out ? s_out / n_out : 0, w_out);
-    CHECK(n_in >= 20 && n_out >= 20 && w_in <= 3 && w_out <= 3, "implicit: poses on both sides (%d, %d), margin within "
-          "3 deg of the distance (worst %.2f inside, %.2f outside)", n_in, n_out, w_in, w_out);
+    static const double sd[3] = {0.7, 0.5, 0.5};
+    margin_err_t e = margin_errors(&m, 13, 200, sd, 0.4, 0, "implicit (two 40-deg balls)");
+    CHECK(e.n[1] >= 20 && e.n[0] >= 20 && e.worst[1] <= 3 && e.worst[0] <= 3, "implicit: poses on both sides (%d, %d), "
+          "margin within 3 deg of the distance (worst %.2f inside, %.2f outside)", e.n[1], e.n[0], e.worst[1], e.worst[0]);
 }
 
 /* Any Q1.30 quaternion, unit or not, down to the saturated corners: the fixed check answers
