@@ -18,7 +18,7 @@
 void host_learn_defaults(host_learn_opts_t *o)
 {
     memset(o, 0, sizeof *o);
-    o->kind = QT_QVOL_GRID;
+    o->kind = QT_QVOL_FIELD;
     o->axis = -1;
     o->pose = -1;
     o->ref = qt_quatd_identity();
@@ -106,7 +106,7 @@ void host_qvol_explain(const uint8_t *b, size_t len, int e, char *out, size_t n)
 
 const char *host_qvol_kind_name(qt_qvol_kind_t k)
 {
-    return k == QT_QVOL_GRID ? "grid" : k == QT_QVOL_CONE ? "cone" : k == QT_QVOL_IMPLICIT ? "implicit" : "?";
+    return k == QT_QVOL_GRID ? "grid" : k == QT_QVOL_CONE ? "cone" : k == QT_QVOL_IMPLICIT ? "implicit" : k == QT_QVOL_FIELD ? "field" : "?";
 }
 
 int host_qvol_kind_parse(const char *s, qt_qvol_kind_t *k)
@@ -114,6 +114,7 @@ int host_qvol_kind_parse(const char *s, qt_qvol_kind_t *k)
     if (!strcmp(s, "grid")) *k = QT_QVOL_GRID;
     else if (!strcmp(s, "cone")) *k = QT_QVOL_CONE;
     else if (!strcmp(s, "implicit")) *k = QT_QVOL_IMPLICIT;
+    else if (!strcmp(s, "field")) *k = QT_QVOL_FIELD;
     else return QT_EINVAL;
     return 0;
 }
@@ -178,7 +179,9 @@ static long describe(uint8_t *b, long len, size_t cap, const host_learn_opts_t *
     const char *cols = o->columns ? o->columns : "qw,qx,qy,qz";
     int pk = o->pose >= 0 ? o->pose : cols[0] == 'r' ? HOST_POSE_ARM_THORAX : HOST_POSE_SENSOR;
     host_pose_kind_meta(pk, &d);
-    double share = m.kind == QT_QVOL_GRID ? host_qvol_grid_share(&m) : host_qvol_accept_fraction(&m, 50000, 11);
+    double share = m.kind == QT_QVOL_GRID    ? host_qvol_grid_share(&m)
+                   : m.kind == QT_QVOL_FIELD ? host_qvol_field_share(&m)
+                                             : host_qvol_accept_fraction(&m, 50000, 11);
     d.share_1e4 = (uint16_t)lround(share * 1e4);
     d.training = n > 0xFFFFFFFFu ? 0xFFFFFFFFu : (uint32_t)n;
     snprintf(d.columns, sizeof d.columns, "%s", cols);
@@ -452,6 +455,306 @@ static long learn_grid(const qt_quatd_t *q, size_t n, int axis, qt_quatd_t ref, 
     return len;
 }
 
+
+/* ---- field: the grid made smooth, with its distance (qvol.c) ----
+ *
+ * Learned as the grid is (the same schedule and fill), then sampled at the cells' corners:
+ * each corner's twist range is the mean of those of the cells around it that hold any (a
+ * cell's range: its allowed bins less their largest gap), the corners with none take their
+ * neighbours' (outward, ring by ring); s, the angle to the swing boundary, starts as +1 / 0 /
+ * -1 (all cells around the corner held, some, none) and is made the distance to the boundary
+ * the device then draws, twice: the zero line of the bilinear field as the device
+ * interpolates it, sampled FIELD_SUB times a cell, and each corner's angle to its nearest
+ * point. So s is the distance to the boundary the check uses, not to the staircase. */
+#define FIELD_SUB 16
+#define FIELD_ROUNDS 1
+
+/* a cell's twist range: middle c and half-width h (deg); 0 when it allows no twist */
+static int mask_range(uint32_t mask, double *c, double *h)
+{
+    if (!mask) return 0;
+    if (mask == 0xFFFFFFFFu) {
+        *c = 0, *h = 180;
+        return 1;
+    }
+    int gap = 0, gap_start = 0;
+    for (int b = 0; b < 32; b++) {
+        if ((mask >> b) & 1u || !((mask >> ((b + 31) % 32)) & 1u)) continue; /* a gap starts at b */
+        int len = 0;
+        while (!((mask >> ((b + len) % 32)) & 1u)) len++;
+        if (len > gap) gap = len, gap_start = b;
+    }
+    int first = (gap_start + gap) % 32;
+    double width = 11.25 * (32 - gap), lo = -180 + 11.25 * first;
+    *h = width / 2, *c = remainder(lo + width / 2, 360.0);
+    return 1;
+}
+
+/* v unwrapped to within half a turn of ref (deg) */
+static double near_turn(double v, double ref) { return ref + remainder(v - ref, 360.0); }
+
+typedef struct {
+    int N, W, nv, nu;  /* cells a face edge, corners a face edge, corners stored, distinct corners */
+    int *uid;          /* stored corner -> distinct corner */
+    qt_vec3d_t *dir;   /* distinct corner's direction */
+    int (*adj)[8];     /* distinct corner's cells (-1 ends) */
+} field_net_t;
+
+static void field_net_free(field_net_t *t) { free(t->uid), free(t->dir), free(t->adj); }
+
+static int field_net(field_net_t *t, int N)
+{
+    int W = N + 1, E = 2 * N + 1;
+    t->N = N, t->W = W, t->nv = 6 * W * W, t->nu = 0;
+    t->uid = malloc((size_t)t->nv * sizeof *t->uid), t->dir = malloc((size_t)t->nv * sizeof *t->dir);
+    t->adj = malloc((size_t)t->nv * sizeof *t->adj);
+    int *key = malloc((size_t)E * E * E * sizeof *key);
+    if (!t->uid || !t->dir || !t->adj || !key) {
+        free(key), field_net_free(t);
+        return -1;
+    }
+    for (int k = 0; k < E * E * E; k++) key[k] = -1;
+    for (int f = 0; f < 6; f++)
+        for (int i = 0; i < W; i++)
+            for (int j = 0; j < W; j++) {
+                int fa = f / 2, p[3];
+                p[fa] = (f & 1) ? N : -N, p[(fa + 1) % 3] = 2 * i - N, p[(fa + 2) % 3] = 2 * j - N;
+                int kk = ((p[0] + N) * E + p[1] + N) * E + p[2] + N, u = key[kk];
+                if (u < 0) {
+                    u = key[kk] = t->nu++;
+                    t->dir[u] = qt_vec3d_normalize(qt_vec3d_make(p[0], p[1], p[2]));
+                    for (int a = 0; a < 8; a++) t->adj[u][a] = -1;
+                }
+                t->uid[(f * W + i) * W + j] = u;
+                for (int di = -1; di <= 0; di++)
+                    for (int dj = -1; dj <= 0; dj++) {
+                        int ci = i + di, cj = j + dj;
+                        if (ci < 0 || cj < 0 || ci >= N || cj >= N) continue;
+                        int cell = (f * N + ci) * N + cj, a = 0;
+                        while (a < 8 && t->adj[u][a] >= 0 && t->adj[u][a] != cell) a++;
+                        if (a < 8 && t->adj[u][a] < 0) t->adj[u][a] = cell;
+                    }
+            }
+    free(key);
+    return 0;
+}
+
+/* the corners' values into the blob's three arrays (s in 0.5 deg, c in 1.5 deg, h in 0.75 deg) */
+static void field_put(uint8_t *part, const field_net_t *t, const double *sd, const double *c, const double *h)
+{
+    for (int k = 0; k < t->nv; k++) {
+        int u = t->uid[k];
+        long q = lround(fmax(-127, fmin(127, sd[u] / 0.5)));
+        if (q == 0 && sd[u] < 0) q = -1; /* a corner outside stays outside: no drift of the boundary */
+        part[k] = (uint8_t)(int8_t)q;
+        part[t->nv + k] = (uint8_t)(int8_t)lround(fmax(-120, fmin(120, c[u] / 1.5)));
+        part[2 * t->nv + k] = (uint8_t)lround(fmax(0, fmin(255, h[u] / 0.75)));
+    }
+}
+
+static qt_vec3d_t face_dir(int f, double u, double v)
+{
+    int fa = f / 2;
+    double d[3];
+    d[fa] = (f & 1) ? 1 : -1, d[(fa + 1) % 3] = u, d[(fa + 2) % 3] = v;
+    return qt_vec3d_normalize(qt_vec3d_make(d[0], d[1], d[2]));
+}
+
+static int32_t to_q14(double x) { return (int32_t)lround(x * 16384.0); }
+
+/* the points where the model's s crosses zero, FIELD_SUB a cell side; returns the count
+ * (*pts grown as needed), -1 out of memory */
+static long field_zero_line(const qt_qvol_t *m, qt_vec3d_t **pts, long *cap)
+{
+    int N = m->p1, K = FIELD_SUB, G = N * K + 1;
+    long np = 0;
+    int32_t *row = malloc((size_t)G * 2 * sizeof *row);
+    if (!row) return -1;
+    for (int f = 0; f < 6; f++)
+        for (int a = 0; a < G; a++)
+            for (int b = 0; b < G; b++) {
+                double u = 2.0 * a / (G - 1) - 1, v = 2.0 * b / (G - 1) - 1;
+                qt_qvol_field_t F;
+                qt_qvol_field_at(m, f, to_q14(u), to_q14(v), &F);
+                int32_t s = F.s, *cur = row + (a & 1) * G, *prev = row + ((a + 1) & 1) * G;
+                cur[b] = s;
+                double du = 2.0 / (G - 1);
+                for (int e = 0; e < 2; e++) {
+                    if (e == 0 && b == 0) continue;
+                    if (e == 1 && a == 0) continue;
+                    int32_t o = e == 0 ? cur[b - 1] : prev[b];
+                    if ((o >= 0) == (s >= 0)) continue;
+                    double t = (double)o / (double)(o - s); /* from the other sample toward this one */
+                    double uu = e == 0 ? u : u - du * (1 - t), vv = e == 0 ? v - du * (1 - t) : v;
+                    if (np == *cap) {
+                        long nc = *cap ? 2 * *cap : 4096;
+                        qt_vec3d_t *g = realloc(*pts, (size_t)nc * sizeof *g);
+                        if (!g) {
+                            free(row);
+                            return -1;
+                        }
+                        *pts = g, *cap = nc;
+                    }
+                    (*pts)[np++] = face_dir(f, uu, vv);
+                }
+            }
+    free(row);
+    return np;
+}
+
+/* Exact for the device's interpolation up to the sampling: each cell split FIELD_SUB / 2 ways
+ * a side, each part's solid angle times the twist fraction at its middle. */
+double host_qvol_field_share(const qt_qvol_t *m)
+{
+    int N = m->p1, K = FIELD_SUB / 2, G = N * K;
+    double sum = 0;
+    for (int f = 0; f < 6; f++)
+        for (int a = 0; a < G; a++)
+            for (int b = 0; b < G; b++) {
+                double u0 = 2.0 * a / G - 1, u1 = 2.0 * (a + 1) / G - 1, v0 = 2.0 * b / G - 1, v1 = 2.0 * (b + 1) / G - 1;
+                qt_qvol_field_t F;
+                qt_qvol_field_at(m, f, to_q14((u0 + u1) / 2), to_q14((v0 + v1) / 2), &F);
+                if (F.s < 0) continue;
+                double frac = F.h >= 180 * 64 ? 1.0 : (F.h > 0 ? 2.0 * F.h / (360.0 * 64) : 0);
+                sum += rect_solid_angle(u0, u1, v0, v1) * frac;
+            }
+    return sum / (4 * QT_PI);
+}
+
+/* The field of grid g's cells into out (its header, common part and corners); 0, or -1 out
+ * of memory. */
+static int field_build(const qt_qvol_t *g, const field_net_t *t, qt_quatd_t ref, int axis, uint8_t *out, size_t plen)
+{
+    int N = t->N, nu = t->nu, ret = -1;
+    double *sd = calloc((size_t)nu, sizeof *sd), *c = calloc((size_t)nu, sizeof *c), *h = calloc((size_t)nu, sizeof *h);
+    int *set = calloc((size_t)nu, sizeof *set), *nxt = calloc((size_t)nu, sizeof *nxt);
+    qt_vec3d_t *pts = NULL;
+    long np = 0, pcap = 0;
+    qt_qvol_t m;
+    if (!sd || !c || !h || !set || !nxt) goto done;
+    /* the corners' twist ranges and their first s */
+    for (int u = 0; u < nu; u++) {
+        int held = 0, cells = 0;
+        double cs = 0, hs = 0, c0 = 0;
+        for (int a = 0; a < 8 && t->adj[u][a] >= 0; a++) {
+            double cc, hh;
+            cells++;
+            if (!mask_range(qt_le_get32(g->part + 4u * (uint32_t)t->adj[u][a]), &cc, &hh)) continue;
+            if (!held) c0 = cc;
+            cs += near_turn(cc, c0), hs += hh, held++;
+        }
+        sd[u] = held == cells ? 1 : held ? 0 : -1;
+        if (held) c[u] = remainder(cs / held, 360.0), h[u] = hs / held, set[u] = 1;
+    }
+    /* corners with no held cell around: their neighbours' ranges, ring by ring outward */
+    for (int changed = 1; changed;) {
+        changed = 0;
+        for (int u = 0; u < nu; u++) {
+            nxt[u] = 0;
+            if (set[u]) continue;
+            int k = 0;
+            double cs = 0, hs = 0, c0 = 0;
+            for (int a = 0; a < 8 && t->adj[u][a] >= 0; a++) {
+                int cell = t->adj[u][a], f = cell / (N * N), ci = cell / N % N, cj = cell % N;
+                for (int di = 0; di <= 1; di++)
+                    for (int dj = 0; dj <= 1; dj++) {
+                        int w = t->uid[(f * (N + 1) + ci + di) * (N + 1) + cj + dj];
+                        if (w == u || !set[w]) continue;
+                        if (!k) c0 = c[w];
+                        cs += near_turn(c[w], c0), hs += h[w], k++;
+                    }
+            }
+            if (k) c[u] = remainder(cs / k, 360.0), h[u] = hs / k, nxt[u] = 1, changed = 1;
+        }
+        for (int u = 0; u < nu; u++)
+            if (nxt[u]) set[u] = 1;
+    }
+    memset(out, 0, QT_QVOL_HEADER_LEN + plen);
+    put_common(out + QT_QVOL_HEADER_LEN, ref, axis, N, 0, 0);
+    uint8_t *part = out + QT_QVOL_HEADER_LEN + QT_QVOL_COMMON_LEN;
+    for (int round = 0; round <= FIELD_ROUNDS; round++) {
+        field_put(part, t, sd, c, h);
+        host_qvol_seal(out, QT_QVOL_FIELD, (uint32_t)plen);
+        if (round == FIELD_ROUNDS) break;
+        if (qt_qvol_load(&m, out, QT_QVOL_HEADER_LEN + plen) != QT_OK) goto done;
+        np = field_zero_line(&m, &pts, &pcap);
+        if (np < 0) goto done;
+        for (int u = 0; u < nu; u++) {
+            double best = -2;
+            for (long k = 0; k < np; k++) {
+                double d = qt_vec3d_dot(t->dir[u], pts[k]);
+                if (d > best) best = d;
+            }
+            double ang = np ? acos(fmax(-1, fmin(1, best))) / QT_RAD_PER_DEG : 180;
+            int in = 0; /* the sign the device gives the corner now */
+            for (int k = 0; k < t->nv; k++)
+                if (t->uid[k] == u) {
+                    in = (int8_t)part[k] >= 0;
+                    break;
+                }
+            sd[u] = in ? ang : -ang;
+        }
+    }
+    ret = 0;
+done:
+    free(sd), free(c), free(h), free(set), free(nxt), free(pts);
+    return ret;
+}
+
+/* The grid's schedule and fill, then the field; the field's smooth boundary takes a little
+ * more or less than the cells it comes from, so the grid's fill budget (or, when that is
+ * used up, its max_share) is moved by the difference (twice at most) to keep the field's
+ * share within fill_share. */
+static long learn_field(const qt_quatd_t *q, size_t n, int axis, qt_quatd_t ref, const host_learn_opts_t *o,
+                        uint8_t *out, size_t cap, char *msg, size_t msglen)
+{
+    int N = o->grid_n;
+    if (N < 1 || N > QT_QVOL_GRID_MAX_N) {
+        snprintf(msg, msglen, "cells per face edge must be 1..%d", QT_QVOL_GRID_MAX_N);
+        return QT_EINVAL;
+    }
+    size_t gcap = QT_QVOL_HEADER_LEN + QT_QVOL_COMMON_LEN + 4u * 6u * (size_t)N * (size_t)N;
+    size_t nv = 6u * (size_t)(N + 1) * (size_t)(N + 1), plen = QT_QVOL_COMMON_LEN + 3 * nv;
+    if (QT_QVOL_HEADER_LEN + plen > cap) {
+        snprintf(msg, msglen, "model too large");
+        return QT_EINVAL;
+    }
+    uint8_t *grid = malloc(gcap);
+    field_net_t t;
+    if (!grid || field_net(&t, N)) {
+        free(grid);
+        snprintf(msg, msglen, "out of memory");
+        return QT_EINVAL;
+    }
+    host_learn_opts_t tg = *o;
+    double target = o->fill_share > 0 ? o->fill_share : o->max_share, share = 0;
+    char grid_msg[240] = "";
+    long ret = QT_EINVAL;
+    for (int pass = 0; pass < 3; pass++) {
+        qt_qvol_t g, m;
+        long gl = learn_grid(q, n, axis, ref, &tg, grid, gcap, msg, msglen);
+        if (gl < 0 || qt_qvol_load(&g, grid, (size_t)gl) != QT_OK) goto done;
+        snprintf(grid_msg, sizeof grid_msg, "%s", msg);
+        if (field_build(&g, &t, ref, axis, out, plen)) {
+            snprintf(msg, msglen, "out of memory");
+            goto done;
+        }
+        if (qt_qvol_load(&m, out, QT_QVOL_HEADER_LEN + plen) != QT_OK) goto done;
+        share = host_qvol_field_share(&m);
+        double excess = share - target;
+        if (!(target > 0) || excess <= 0.0005 || o->max_share <= 0) break;
+        /* from the notches' fill first: lowering max_share may move the schedule a level */
+        if (tg.fill_share > 0 && tg.fill_share - excess > tg.max_share) tg.fill_share -= excess;
+        else tg.max_share -= excess, tg.fill_share = tg.fill_share > 0 ? tg.max_share : 0;
+    }
+    snprintf(msg, msglen, "field from the %s: %.1f%% of rotation space", grid_msg, 100 * share);
+    ret = (long)(QT_QVOL_HEADER_LEN + plen);
+done:
+    free(grid);
+    field_net_free(&t);
+    return ret;
+}
+
 /* ---- cone ---- */
 
 static long learn_cone(const qt_quatd_t *q, size_t n, int axis, qt_quatd_t ref, const host_learn_opts_t *o,
@@ -675,7 +978,7 @@ long host_learn(const qt_quatd_t *q, size_t n, const host_learn_opts_t *o, uint8
     }
     qt_vec3d_t mean = qt_vec3d_make(1, 0, 0);
     int axis = pick_axis(q, n, o, &mean);
-    if ((o->kind == QT_QVOL_CONE || o->kind == QT_QVOL_GRID) && o->axis < 0) {
+    if ((o->kind == QT_QVOL_CONE || o->kind == QT_QVOL_GRID || o->kind == QT_QVOL_FIELD) && o->axis < 0) {
         /* the axis whose model takes the least rotation space: for a cone as fitted, for a
          * grid at the schedule's middle level (its share is exact, a cone's sampled) */
         host_learn_opts_t t = *o;
@@ -701,6 +1004,7 @@ long host_learn(const qt_quatd_t *q, size_t n, const host_learn_opts_t *o, uint8
     case QT_QVOL_GRID: return describe(out, learn_grid(q, n, axis, ref, o, out, cap, msg, msglen), cap, o, n, msg, msglen);
     case QT_QVOL_CONE: return describe(out, learn_cone(q, n, axis, ref, o, out, cap, msg, msglen), cap, o, n, msg, msglen);
     case QT_QVOL_IMPLICIT: return describe(out, learn_implicit(q, n, ref, o, out, cap, msg, msglen), cap, o, n, msg, msglen);
+    case QT_QVOL_FIELD: return describe(out, learn_field(q, n, axis, ref, o, out, cap, msg, msglen), cap, o, n, msg, msglen);
     }
     snprintf(msg, msglen, "unknown kind");
     return QT_EINVAL;

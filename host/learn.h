@@ -10,7 +10,7 @@
 #include "qtrack/quat.h"
 
 typedef struct {
-    qt_qvol_kind_t kind;  /* default QT_QVOL_GRID */
+    qt_qvol_kind_t kind;  /* default QT_QVOL_FIELD */
     int axis;             /* twist axis 0..2, or -1: the body axis whose direction varies least */
     int have_ref;
     qt_quatd_t ref;       /* reference; default: the shortest arc from the axis to its mean direction */
@@ -72,6 +72,8 @@ int host_qvol_kind_parse(const char *s, qt_qvol_kind_t *k);
  * angle times its allowed twist fraction, over 4 pi (the swing direction and the twist
  * of a uniformly random rotation are uniform and independent). */
 double host_qvol_grid_share(const qt_qvol_t *m);
+/* The same for a field model, by the device's own interpolation over a fine subdivision. */
+double host_qvol_field_share(const qt_qvol_t *m);
 
 /* Fraction of n uniformly random rotations (seeded) the model accepts. */
 double host_qvol_accept_fraction(const qt_qvol_t *m, long n, uint64_t seed);

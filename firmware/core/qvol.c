@@ -17,7 +17,7 @@ qt_err_t qt_qvol_load(qt_qvol_t *m, const uint8_t *b, size_t len)
     if (b[4] != QT_QVOL_VERSION && b[4] != QT_QVOL_VERSION_BARE) return QT_E_MODEL_VERSION;
     uint32_t meta_len = b[4] == QT_QVOL_VERSION ? QT_QVOL_META_LEN : 0;
     uint8_t kind = b[5];
-    if (kind < QT_QVOL_GRID || kind > QT_QVOL_IMPLICIT) return QT_E_MODEL_KIND;
+    if (kind < QT_QVOL_GRID || kind > QT_QVOL_KIND_MAX) return QT_E_MODEL_KIND;
     if (b[6] || b[7]) return QT_E_MODEL_PARAM;
     uint32_t plen = qt_le_get32(b + 8);
     if (plen > QT_QVOL_MAX_LEN || plen > len - QT_QVOL_HEADER_LEN) return QT_E_MODEL_SHORT;
@@ -47,6 +47,10 @@ qt_err_t qt_qvol_load(qt_qvol_t *m, const uint8_t *b, size_t len)
         if (a1 <= 0 || a2 <= 0 || a1 > QT_Q30_ONE || a2 > QT_Q30_ONE || clo < 0 || chi < 0) return QT_E_MODEL_PARAM;
         break;
     }
+    case QT_QVOL_FIELD:
+        if (p1 < 1 || p1 > QT_QVOL_GRID_MAX_N || p2 || p3) return QT_E_MODEL_PARAM;
+        if (part_len != 3u * 6u * (p1 + 1u) * (p1 + 1u)) return QT_E_MODEL_SIZE;
+        break;
     case QT_QVOL_IMPLICIT:
         if (p1 < 1 || p1 > QT_QVOL_IMPLICIT_MAX_K) return QT_E_MODEL_PARAM;
         if (part_len != 4u + (uint32_t)p1 * QT_QVOL_IMPLICIT_PRIM_LEN) return QT_E_MODEL_SIZE;
@@ -433,6 +437,271 @@ static int grid_judge(const qt_qvol_t *m, int f, int i, int j, int b, int32_t u,
     return inside;
 }
 
+
+/* ---- the field: a smooth boundary and its distance ----
+ *
+ * Three fields over the twist axis's direction d, bilinear between the cube map's cell
+ * corners (qvol.h): s, the angle from d to the swing boundary (a distance on the sphere, so
+ * it is the geodesic distance on SO(3) to the boundary: the nearest pose across it differs by
+ * that swing alone), and the twist range c +- h. The twist bounds are the surfaces tau =
+ * L(d) = c - h and tau = H(d) = c + h; the distance to one is its first-order value f / |grad
+ * f| with f = H - tau (or tau - L) in the metric of SO(3): a turn phi about d moves tau by phi,
+ * a turn across it moves d by its angle and drags tau by D . dd, D = (e_a x d) / (1 + cos
+ * swing), so |grad f|^2 = 1 + |grad H - D|^2 on the sphere. In the face's gnomonic (u, v) the
+ * sphere's inverse metric is rho^2 [[1 + u^2, uv], [uv, 1 + v^2]], rho^2 = 1 + u^2 + v^2, so a
+ * covector (Fu, Fv) has |F|^2 = rho^2 (Fu^2 + Fv^2 + (u Fu + v Fv)^2). Inside the region the
+ * margin is the least of the three distances (the region is their intersection, so this is
+ * exact up to the first-order step); outside, the violated one, or the root of both squares
+ * when both swing and twist are out (as the cone). All 32-bit integer once the pose is
+ * located: the float and fixed checks agree. */
+#define FIELD_S64 32 /* s: 0.5 deg in 1/64 deg */
+#define FIELD_C64 96 /* c: 1.5 deg */
+#define FIELD_H64 48 /* h: 0.75 deg */
+#define TURN64 (360 * 64)
+#define FREE_TWIST (180 * 64) /* a half-width that allows every twist */
+
+/* sum of the four corners' values weighted bilinearly, Q20 (a, b in Q10) */
+static int32_t bilin(const int32_t v[4], int32_t a, int32_t b)
+{
+    int32_t lo = v[0] * (1024 - b) + v[1] * b, hi = v[2] * (1024 - b) + v[3] * b; /* Q10 */
+    return lo * (1024 - a) + hi * a;
+}
+
+/* slopes along a and b (per cell), Q10 */
+static int32_t slope_a(const int32_t v[4], int32_t b) { return (v[2] - v[0]) * (1024 - b) + (v[3] - v[1]) * b; }
+static int32_t slope_b(const int32_t v[4], int32_t a) { return (v[1] - v[0]) * (1024 - a) + (v[3] - v[2]) * a; }
+
+/* Q20 units -> 1/64 deg; Q10 per cell -> 1/64 deg per unit of u (a cell is 2 / n of it) */
+static int32_t units64(int32_t q20, int32_t unit) { return ((q20 >> 8) * unit) >> 12; }
+static int32_t per_u64(int32_t q10, int32_t unit, int n) { return (((q10 >> 2) * unit) >> 8) * n / 2; }
+
+void qt_qvol_field_at(const qt_qvol_t *m, int f, int32_t u, int32_t v, qt_qvol_field_t *o)
+{
+    int n = m->p1, w = n + 1;
+    uint32_t nv = 6u * (uint32_t)w * (uint32_t)w;
+    u = clamp32(u, -GRID_Q, GRID_Q), v = clamp32(v, -GRID_Q, GRID_Q);
+    int32_t U = (u + GRID_Q) * n, W = (v + GRID_Q) * n; /* cells, Q15 */
+    int i = (int)(U >> 15), j = (int)(W >> 15);
+    if (i > n - 1) i = n - 1;
+    if (j > n - 1) j = n - 1;
+    if (f < 0 || f > 5) f = 0;
+    int32_t a = (U - ((int32_t)i << 15)) >> 5, b = (W - ((int32_t)j << 15)) >> 5; /* Q10 */
+    uint32_t k = ((uint32_t)f * (uint32_t)w + (uint32_t)i) * (uint32_t)w + (uint32_t)j;
+    uint32_t kk[4] = {k, k + 1, k + (uint32_t)w, k + (uint32_t)w + 1}; /* (i, j), (i, j+1), (i+1, j), (i+1, j+1) */
+    const uint8_t *S = m->part, *C = S + nv, *H = C + nv;
+    int32_t sv[4], cv[4], hv[4];
+    for (int t = 0; t < 4; t++) sv[t] = (int8_t)S[kk[t]], cv[t] = (int8_t)C[kk[t]], hv[t] = H[kk[t]];
+    /* the middles on one turn with the first corner's (240 units a turn) */
+    for (int t = 1; t < 4; t++) cv[t] += cv[t] - cv[0] > 120 ? -240 : cv[t] - cv[0] < -120 ? 240 : 0;
+    o->s = units64(bilin(sv, a, b), FIELD_S64);
+    o->c = units64(bilin(cv, a, b), FIELD_C64);
+    o->h = units64(bilin(hv, a, b), FIELD_H64);
+    o->su = per_u64(slope_a(sv, b), FIELD_S64, n), o->sv = per_u64(slope_b(sv, a), FIELD_S64, n);
+    o->cu = per_u64(slope_a(cv, b), FIELD_C64, n), o->cv = per_u64(slope_b(cv, a), FIELD_C64, n);
+    o->hu = per_u64(slope_a(hv, b), FIELD_H64, n), o->hv = per_u64(slope_b(hv, a), FIELD_H64, n);
+}
+
+/* The pose's frame on its face for the twist's distance: rho (Q14), the drag D's covector
+ * (Q8 radians per unit of u, v). */
+typedef struct {
+    int f, ia;               /* face, which of its axes is the twist axis */
+    int32_t u, v, rho, rho2; /* Q14 */
+    int32_t du, dv;          /* the drag's covector, Q8 radians per unit */
+} field_pose_t;
+
+static void field_pose(const qt_qvol_t *m, int f, int32_t u, int32_t v, field_pose_t *p)
+{
+    int A = f >> 1, ia = m->axis == A ? 0 : m->axis == next3[A] ? 1 : 2;
+    int32_t sg = f & 1 ? GRID_Q : -GRID_Q;
+    p->f = f, p->ia = ia, p->u = u, p->v = v;
+    uint32_t r2 = (uint32_t)(GRID_Q * GRID_Q) + (uint32_t)(u * u) + (uint32_t)(v * v); /* Q28, < 3 2^28 */
+    int32_t rho = (int32_t)isqrt32(r2);                                             /* Q14 */
+    p->rho2 = (int32_t)(r2 >> 14), p->rho = rho;
+    /* (e_a x P) . (e_b, e_c), P = sg e_A + u e_B + v e_C; 1 + cos swing = 1 + P_a / rho */
+    int32_t xu = ia == 0 ? -v : ia == 1 ? 0 : sg, xv = ia == 0 ? u : ia == 1 ? -sg : 0;
+    int32_t pa = slot(ia, sg, u, v);
+    if (pa < -rho * 3 / 4) pa = -rho * 3 / 4; /* near the swing's singularity */
+    int32_t den = (rho * (rho + pa)) >> 14;    /* rho^2 (1 + cos), Q14, >= 1/4 */
+    p->du = xu ? (xu << 8) / den : 0, p->dv = xv ? (xv << 8) / den : 0;
+}
+
+/* A slope (1/64 deg per unit of u or v) in Q8 radians per unit (256 / 3667 = 4575 / 2^16) */
+static int32_t rad8(int32_t g) { return (clamp32(g, -(1 << 18), 1 << 18) * 4575) >> 16; }
+
+/* the sphere's inner product of two covectors (Q8 per unit), Q16 */
+static int32_t dot_uv(const field_pose_t *p, int32_t au, int32_t av, int32_t bu, int32_t bv)
+{
+    int32_t ta = (p->u * au + p->v * av) >> 14, tb = (p->u * bu + p->v * bv) >> 14; /* Q8 */
+    int32_t sum = au * bu + av * bv + ta * tb;                                       /* Q16, |.| < 2^25 */
+    return ((sum >> 4) * (p->rho2 >> 6)) >> 4; /* 32-bit products (the M0 has no 64-bit multiply) */
+}
+
+/* A twist bound of slopes (gu, gv): its f's covector F = grad X - D (Q8, capped at 8), and
+ * |grad f| = sqrt(1 + |F|^2) (Q8). */
+typedef struct {
+    int32_t fu, fv, k;
+} twist_bound_t;
+
+static void twist_bound(const field_pose_t *p, int32_t gu, int32_t gv, twist_bound_t *b)
+{
+    b->fu = clamp32(rad8(gu) - p->du, -2048, 2048), b->fv = clamp32(rad8(gv) - p->dv, -2048, 2048);
+    b->k = (int32_t)isqrt32(65536u + (uint32_t)dot_uv(p, b->fu, b->fv, b->fu, b->fv)); /* Q8 */
+}
+
+/* x (1/64 deg, >= 0) over |grad f| */
+static int32_t twist_dist(const twist_bound_t *b, int32_t x) { return (int32_t)(((uint32_t)x << 8) / (uint32_t)b->k); }
+
+/* The nearest point of the region within two linearized boundaries, from a pose outside one
+ * at least: the swing's (a1 = -s to go, unit normal n1 along grad s) and a twist bound's (a2
+ * its distance to go; either negative when the pose is already within it by that much;
+ * normal n2, c = n1 . n2 in Q14): a projection onto one that satisfies the other, else the
+ * point on both. The step is al n1 + be n2 (1/64 deg); returns its length. */
+static int32_t two_planes(int32_t a1, int32_t a2, int32_t c, int32_t *al, int32_t *be)
+{
+    *al = 0, *be = 0;
+    if (a1 <= 0 && a2 <= 0) return 0; /* within both already */
+    a1 = clamp32(a1, -46080, 46080), a2 = clamp32(a2, -46080, 46080);
+    if (a1 > 0 && ((a1 * c) >> 14) >= a2) return *al = a1;
+    if (a2 > 0 && ((a2 * c) >> 14) >= a1) return *be = a2;
+    int32_t den = 16384 - ((c * c) >> 14); /* 1 - c^2, Q14 */
+    if (den < 64) return a1 > a2 ? (*al = a1) : (*be = a2); /* parallel */
+    int32_t A = ((a1 - ((c * a2) >> 14)) << 12) / den, B = ((a2 - ((c * a1) >> 14)) << 12) / den; /* 1/16 deg */
+    if (A < 0 || B < 0) return a1 > a2 ? (*al = a1) : (*be = a2); /* (rounding at the rule's edges) */
+    A = clamp32(A, 0, 23040), B = clamp32(B, 0, 23040);
+    *al = A << 2, *be = B << 2;
+    return (int32_t)isqrt32((uint32_t)(A * A) + (uint32_t)(B * B) + (uint32_t)((((A * c) >> 14) * B) << 1)) << 2;
+}
+
+/* the vector of a covector (Q8 per unit) on the sphere, g^-1 cov = rho^2 (cov + (u, v) (u cov_u
+ * + v cov_v)), Q8 units per radian */
+static void raise_uv(const field_pose_t *p, int32_t cu, int32_t cv, int32_t *vu, int32_t *vv)
+{
+    int32_t t = (p->u * cu + p->v * cv) >> 14;
+    *vu = ((cu + ((p->u * t) >> 14)) * (p->rho2 >> 4)) >> 10;
+    *vv = ((cv + ((p->v * t) >> 14)) * (p->rho2 >> 4)) >> 10;
+}
+
+/* a step of len (1/64 deg) along the vector (vu, vv) (Q8) of length n (Q8): in u, v (Q14) */
+static int32_t step_uv(int32_t len, int32_t vu, int32_t n)
+{
+    int32_t t = clamp32(len, -65536, 65536) * clamp32(vu, -8192, 8192) / n; /* 1/64 deg units per radian */
+    return ((t >> 4) * 4575) >> 6;
+}
+
+/* The pose's direction moved along the great circle that the chart's step (du, dv) (Q14)
+ * starts, by its angle: where it ends (face, u, v) and the twist that swing drags (1/64 deg),
+ * 2 atan of e_a . (d x d') / (1 + e_a . d + d . d' + d' . e_a) (the spherical triangle of
+ * e_a, d and d': its area is the swing-twist split's change of twist). Q14 vectors. */
+static int32_t field_step(const qt_qvol_t *m, const field_pose_t *p, int32_t du, int32_t dv, int *f2, int32_t *u2,
+                          int32_t *v2)
+{
+    int A = p->f >> 1, B = next3[A], C = next3[B];
+    int32_t sg = p->f & 1 ? GRID_Q : -GRID_Q, inv = (GRID_Q << 14) / p->rho; /* 1 / rho, Q14 */
+    int32_t d[3], w[3], t[3], e[3];
+    d[A] = (sg * inv) >> 14, d[B] = (p->u * inv) >> 14, d[C] = (p->v * inv) >> 14;
+    w[A] = 0, w[B] = clamp32(du, -GRID_Q, GRID_Q), w[C] = clamp32(dv, -GRID_Q, GRID_Q);
+    int32_t wd = (w[0] * d[0] + w[1] * d[1] + w[2] * d[2]) >> 14;
+    for (int k = 0; k < 3; k++) t[k] = w[k] - ((wd * d[k]) >> 14); /* d/dt normalize(P + t W) times rho */
+    int32_t tl = (int32_t)isqrt32((uint32_t)(t[0] * t[0] + t[1] * t[1] + t[2] * t[2])); /* Q14 */
+    *f2 = p->f, *u2 = p->u, *v2 = p->v;
+    if (tl < 4) return 0;
+    int32_t x = (tl << 14) / p->rho; /* the step's angle, Q14 radians */
+    if (x > 3 * GRID_Q / 2) x = 3 * GRID_Q / 2;
+    int32_t x2 = (x * x) >> 14, sn = x - ((((x * x2) >> 14) * (GRID_Q - x2 / 20)) >> 14) / 6;
+    int32_t cs = GRID_Q - x2 / 2 + ((((x2 * x2) >> 14) * (GRID_Q - x2 / 30)) >> 14) / 24; /* Q14 */
+    for (int k = 0; k < 3; k++) e[k] = ((cs * d[k]) >> 14) + ((sn * ((t[k] << 14) / tl)) >> 14);
+    /* the twist axis a, the triangle's numerator and denominator */
+    int a = m->axis;
+    int32_t num = (d[next3[a]] * e[next3[next3[a]]] - d[next3[next3[a]]] * e[next3[a]]) >> 14;
+    int32_t den = GRID_Q + d[a] + e[a] + ((d[0] * e[0] + d[1] * e[1] + d[2] * e[2]) >> 14);
+    int32_t drag = 0;
+    if (den > 256) {
+        int32_t an = num < 0 ? -num : num;
+        int32_t half = an <= den ? atan_deg64((uint32_t)((an << 14) / den)) : 90 * 64 - atan_deg64((uint32_t)((den << 14) / an));
+        drag = num < 0 ? -2 * half : 2 * half;
+    }
+    /* the new direction's face and (u, v) */
+    int fa = 0;
+    for (int k = 1; k < 3; k++)
+        if ((e[k] < 0 ? -e[k] : e[k]) > (e[fa] < 0 ? -e[fa] : e[fa])) fa = k;
+    int32_t mx = e[fa] < 0 ? -e[fa] : e[fa];
+    if (mx < GRID_Q / 4) return drag;
+    *f2 = 2 * fa + (e[fa] > 0);
+    *u2 = (clamp32(e[next3[fa]], -mx, mx) << 14) / mx, *v2 = (clamp32(e[next3[next3[fa]]], -mx, mx) << 14) / mx;
+    return drag;
+}
+
+/* With refine, a pose outside whose nearest point moves its twist is judged again at the
+ * nearest point of its linearized region (when that lies on its face), and what is left there
+ * added: one Newton step, for the twist bound's curvature and the swing-twist chart's (seen
+ * from 30 deg away). s is a distance already: a step in swing alone is exact. */
+static int field_judge(const qt_qvol_t *m, int f, int32_t u, int32_t v, int32_t tau, int32_t *margin, int refine)
+{
+    qt_qvol_field_t F;
+    qt_qvol_field_at(m, f, u, v, &F);
+    int free_t = F.h >= FREE_TWIST;
+    int32_t width = 2 * F.h, dlo = tau - (F.c - F.h); /* from the lower bound up, on [0, a turn) */
+    while (dlo < 0) dlo += TURN64;
+    while (dlo >= TURN64) dlo -= TURN64;
+    int in_s = F.s >= 0, in_t = free_t || dlo <= width, inside = in_s && in_t;
+    if (!margin) return inside;
+    int32_t mt = INT32_MAX, mg;
+    twist_bound_t tb = {0, 0, 256};
+    int32_t sg_t = 1; /* +1: the bound is the upper (H - tau >= 0), -1 the lower */
+    field_pose_t p = {0, 0, 0, 0, GRID_Q, GRID_Q, 0, 0};
+    if (!free_t) {
+        /* inside: up to the upper bound or down to the lower; outside: past the upper or
+         * below the lower */
+        int32_t xh = in_t ? width - dlo : dlo - width, xl = in_t ? dlo : TURN64 - dlo;
+        field_pose(m, f, u, v, &p);
+        int hi_first = xh <= xl;
+        sg_t = hi_first ? 1 : -1;
+        twist_bound(&p, F.cu + sg_t * F.hu, F.cv + sg_t * F.hv, &tb);
+        mt = twist_dist(&tb, hi_first ? xh : xl);
+        int32_t x2 = hi_first ? xl : xh;
+        if (x2 < mt) { /* the farther bound, but steeper, may be nearer */
+            twist_bound_t t2;
+            twist_bound(&p, F.cu - sg_t * F.hu, F.cv - sg_t * F.hv, &t2);
+            int32_t m2 = twist_dist(&t2, x2);
+            if (m2 < mt) mt = m2, tb = t2, sg_t = -sg_t;
+        }
+    }
+    if (inside) mg = F.s < mt ? F.s : mt;
+    else if (free_t) mg = F.s;
+    else {
+        /* the nearest point of the region past one boundary may lie past the other (a twist
+         * bound tilting against the way to the swing's boundary, or the reverse) */
+        int32_t su = rad8(F.su), sv = rad8(F.sv);
+        int32_t gs = (int32_t)isqrt32((uint32_t)dot_uv(&p, su, sv, su, sv)); /* |grad s|, Q8 */
+        int32_t c = 0, al, be;
+        if (gs > 16) {
+            /* n2 = sg_t (F, -1) / k: c = sg_t <grad s, F> / (|grad s| k) */
+            int32_t num = clamp32(dot_uv(&p, su, sv, tb.fu, tb.fv) * sg_t, -(1 << 22), 1 << 22); /* Q16 */
+            c = clamp32((num << 6) / ((gs * tb.k) >> 8), -16384, 16384);
+        } else gs = 256;
+        int32_t d0 = two_planes(-F.s, in_t ? -mt : mt, c, &al, &be);
+        if (refine && be && d0 > 64) {
+            /* the step al n1 + be n2: n1 = (grad s / |grad s|, 0), n2 = sg_t (F, -1) / k: its
+             * swing part in (u, v) through g^-1, taken along the great circle; its twist part
+             * plus what that swing drags (exactly, field_step) */
+            int32_t vsu, vsv, vfu, vfv;
+            raise_uv(&p, su, sv, &vsu, &vsv);
+            raise_uv(&p, tb.fu, tb.fv, &vfu, &vfv);
+            int32_t bs = sg_t * be;
+            int32_t du = step_uv(al, vsu, gs) + step_uv(bs, vfu, tb.k), dv = step_uv(al, vsv, gs) + step_uv(bs, vfv, tb.k);
+            int f2;
+            int32_t u2, v2, t2 = tau - ((bs << 8) / tb.k), m2;
+            t2 += field_step(m, &p, du, dv, &f2, &u2, &v2);
+            field_judge(m, f2, u2, v2, t2, &m2, 0);
+            d0 -= m2;
+        }
+        mg = d0 > 1 ? -d0 : -1;
+    }
+    if (inside && mg < 1) mg = 1; /* inside reads positive */
+    *margin = mg;
+    return inside;
+}
+
 /* ---- fixed point ---- */
 
 
@@ -526,6 +795,55 @@ static int grid_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
     return grid_judge(m, f, i, j, b, u, v, ra < 0 ? -2 * half : 2 * half, margin);
 }
 
+
+/* The field's pose in fixed point from 15-bit factors in 32-bit products (the M0 has no
+ * 64-bit multiply; 2^-15 is 0.002 deg, far below the margin's resolution): r = ref* q (w >=
+ * 0), Q28; the twist axis's direction d = r e_a r* and its face; u, v (Q14) and tau (1/64 deg). */
+
+/* tau = 2 atan2(ra, w) (1/64 deg) for ra, w in Q28 (w >= 0), from the smaller over the larger
+ * (Q14): the float and fixed field checks both take it so, and agree. */
+static int32_t twist64(int32_t ra, int32_t w)
+{
+    int32_t ar = ra < 0 ? -ra : ra, half;
+    if (ar <= w) half = w >> 14 ? atan_deg64((uint32_t)ar / (uint32_t)(w >> 14)) : 0;
+    else half = 90 * 64 - (ar >> 14 ? atan_deg64((uint32_t)w / (uint32_t)(ar >> 14)) : 0);
+    return ra < 0 ? -2 * half : 2 * half;
+}
+
+static int32_t q15(int32_t x) { return clamp32(x, -(1 << 30), 1 << 30) >> 15; }
+
+static int field_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
+{
+    qt_qfix_t c = m->ref_conj;
+    int32_t aw = q15(c.w), ax = q15(c.x), ay = q15(c.y), az = q15(c.z);
+    int32_t bw = q15(q.w), bx = q15(q.x), by = q15(q.y), bz = q15(q.z);
+    int32_t r[4] = {((aw * bw) >> 2) - ((ax * bx) >> 2) - ((ay * by) >> 2) - ((az * bz) >> 2),
+                    ((aw * bx) >> 2) + ((ax * bw) >> 2) + ((ay * bz) >> 2) - ((az * by) >> 2),
+                    ((aw * by) >> 2) - ((ax * bz) >> 2) + ((ay * bw) >> 2) + ((az * bx) >> 2),
+                    ((aw * bz) >> 2) + ((ax * by) >> 2) - ((ay * bx) >> 2) + ((az * bw) >> 2)}; /* Q28 */
+    if (r[0] < 0)
+        for (int k = 0; k < 4; k++) r[k] = -r[k];
+    int a = m->axis, b = next3[a], cc = next3[b];
+    int32_t w15 = clamp32(r[0], -(1 << 28), 1 << 28) >> 13, v15[3];
+    for (int k = 0; k < 3; k++) v15[k] = clamp32(r[k + 1], -(1 << 28), 1 << 28) >> 13;
+    int32_t d[3]; /* Q28 */
+    d[a] = (1 << 28) - ((v15[b] * v15[b]) >> 1) - ((v15[cc] * v15[cc]) >> 1);
+    d[b] = ((v15[a] * v15[b]) >> 1) + ((w15 * v15[cc]) >> 1);
+    d[cc] = ((v15[a] * v15[cc]) >> 1) - ((w15 * v15[b]) >> 1);
+    int fa = 0;
+    for (int k = 1; k < 3; k++)
+        if ((d[k] < 0 ? -d[k] : d[k]) > (d[fa] < 0 ? -d[fa] : d[fa])) fa = k;
+    int32_t mx = d[fa] < 0 ? -d[fa] : d[fa], m16 = mx >> 12;
+    int fb = next3[fa], fc = next3[fb];
+    int32_t u = 0, v = 0;
+    if (m16 > 0) {
+        u = (clamp32(d[fb], -mx, mx) >> 12 << 14) / m16;
+        v = (clamp32(d[fc], -mx, mx) >> 12 << 14) / m16;
+    }
+    int32_t ra = r[a + 1];
+    return field_judge(m, 2 * fa + (d[fa] > 0), u, v, twist64(ra, r[0]), margin, 1);
+}
+
 static int32_t isqrt_q30(int64_t v) { return v <= 0 ? 0 : (int32_t)qt_fix_isqrt64((uint64_t)v << 30); }
 
 static int cone_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
@@ -595,6 +913,7 @@ int qt_qvol_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
     case QT_QVOL_GRID: return grid_checkx(m, q, margin);
     case QT_QVOL_CONE: return cone_checkx(m, q, margin);
     case QT_QVOL_IMPLICIT: return implicit_checkx(m, q, margin);
+    case QT_QVOL_FIELD: return field_checkx(m, q, margin);
     }
     if (margin) *margin = 0;
     return 0;
@@ -646,14 +965,15 @@ static void locate_float(const qt_qvol_t *m, qt_quat_t q, int *face, int *ci, in
     int n = m->p1;
     uvt[0] = uvt[1] = uvt[2] = 0;
     if (!(mx > 0)) { /* NaN input: a fixed cell */
-        *face = *ci = *cj = *bin = 0;
+        *face = *ci = *cj = 0;
+        if (bin) *bin = 0;
         return;
     }
     int fb = next3[fa], fc = next3[fb];
     *face = 2 * fa + (d[fa] > 0);
     *ci = cell_coord_float(d[fb], mx, n);
     *cj = cell_coord_float(d[fc], mx, n);
-    *bin = twist_bin_float(r.w, compf(r, a));
+    if (bin) *bin = twist_bin_float(r.w, compf(r, a)); /* the grid's */
     uvt[0] = (int32_t)(d[fb] / mx * (float)GRID_Q), uvt[1] = (int32_t)(d[fc] / mx * (float)GRID_Q);
     float tau = 2.0f * atan2f(compf(r, a), r.w) * (float)(64.0 * 180.0 / 3.14159265358979);
     uvt[2] = tau > 11520.0f ? 11520 : tau < -11520.0f ? -11520 : (int32_t)tau;
@@ -718,6 +1038,29 @@ static int implicit_check(const qt_qvol_t *m, qt_quat_t q, float *margin)
     return root <= tau;
 }
 
+
+/* The field's pose in float: the twist axis's direction (one column of R(r)), its face and
+ * (u, v); the twist by the integer twist64, as the fixed check takes it. */
+static int field_check(const qt_qvol_t *m, qt_quat_t q, int32_t *margin)
+{
+    qt_quat_t r = rel_float(m, q);
+    int a = m->axis, b = next3[a], c = next3[b];
+    float v[3] = {r.x, r.y, r.z}, d[3];
+    d[a] = 1.0f - 2.0f * (v[b] * v[b] + v[c] * v[c]);
+    d[b] = 2.0f * (v[a] * v[b] + r.w * v[c]);
+    d[c] = 2.0f * (v[a] * v[c] - r.w * v[b]);
+    int fa = 0;
+    for (int k = 1; k < 3; k++)
+        if ((d[k] < 0 ? -d[k] : d[k]) > (d[fa] < 0 ? -d[fa] : d[fa])) fa = k;
+    float mx = d[fa] < 0 ? -d[fa] : d[fa];
+    if (!(mx > 0) || !(r.w >= 0) || !(r.w <= 2.0f)) return field_judge(m, 0, 0, 0, 0, margin, 1); /* NaN or junk */
+    int fb = next3[fa], fc = next3[fb];
+    float ra = v[a] < -2.0f ? -2.0f : v[a] > 2.0f ? 2.0f : v[a];
+    int32_t u = (int32_t)(d[fb] / mx * (float)GRID_Q), vv = (int32_t)(d[fc] / mx * (float)GRID_Q);
+    int32_t tau = twist64((int32_t)(ra * 268435456.0f * 0.5f) * 2, (int32_t)(r.w * 268435456.0f * 0.5f) * 2);
+    return field_judge(m, 2 * fa + (d[fa] > 0), u, vv, tau, margin, 1);
+}
+
 int qt_qvol_check(const qt_qvol_t *m, qt_quat_t q, float *margin)
 {
     int32_t m64 = 0;
@@ -725,6 +1068,10 @@ int qt_qvol_check(const qt_qvol_t *m, qt_quat_t q, float *margin)
     switch (m->kind) {
     case QT_QVOL_GRID:
         in = grid_check(m, q, margin ? &m64 : NULL);
+        if (margin) *margin = (float)m64 / 64.0f;
+        return in;
+    case QT_QVOL_FIELD:
+        in = field_check(m, q, margin ? &m64 : NULL);
         if (margin) *margin = (float)m64 / 64.0f;
         return in;
     case QT_QVOL_CONE: return cone_check(m, q, margin);

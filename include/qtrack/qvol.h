@@ -27,6 +27,14 @@
  *   CONE     swing ellipse semi-axes a1, a2 (Q1.30, sin of half the swing angle, along the
  *            body axes axis+1 and axis+2), half-twist bounds cos/sin lo, cos/sin hi (Q1.30),
  *            semi-axes in degrees (Q16.16) for the margin.
+ *   FIELD    p1 = N (1..QT_QVOL_GRID_MAX_N), p2 = p3 = 0. The grid's smooth successor: three
+ *            fields sampled at the cube map's cell corners, V = 6 (N + 1)^2 vertices (face f,
+ *            row i, column j at index (f (N + 1) + i)(N + 1) + j; a corner on a face's edge is
+ *            stored on each face that holds it, with the same values), as three arrays of V
+ *            bytes: s (i8, 0.5 deg) the signed angle from d to the swing boundary, positive
+ *            inside; c (i8, 1.5 deg) the middle of the allowed twist range; h (u8, 0.75 deg)
+ *            its half-width (>= 180 deg: any twist). Between corners each field is bilinear in
+ *            the gnomonic (u, v) of its face; inside when s >= 0 and tau lies within c +- h.
  *   IMPLICIT p1 = K primitives (1..QT_QVOL_IMPLICIT_MAX_K), i32 tau (Q16.16), then per
  *            primitive: centre c (4 x Q1.30), A (6 x Q12.19: a00 a01 a02 a11 a12 a22), scale
  *            (Q16.16 degrees per unit). Field m_k = v' A_k v, v = vec(c_k* q) (sign of
@@ -59,7 +67,8 @@
 #define QT_QVOL_CONE_LEN 32
 #define QT_QVOL_IMPLICIT_PRIM_LEN 44
 
-typedef enum { QT_QVOL_GRID = 1, QT_QVOL_CONE = 2, QT_QVOL_IMPLICIT = 3 } qt_qvol_kind_t;
+typedef enum { QT_QVOL_GRID = 1, QT_QVOL_CONE = 2, QT_QVOL_IMPLICIT = 3, QT_QVOL_FIELD = 4 } qt_qvol_kind_t;
+#define QT_QVOL_KIND_MAX QT_QVOL_FIELD
 
 /* Why a blob was refused: QT_E_MODEL_* (err.h). */
 
@@ -111,5 +120,14 @@ int qt_qvol_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin_64ths);
  * reference and axis (m->p1 = N); the learner uses it so that learning and checking
  * locate a pose identically. */
 void qt_qvol_grid_locate(const qt_qvol_t *m, qt_quat_t q, int *face, int *i, int *j, int *bin);
+
+/* A field model's fields at (u, v) (Q14, [-1, 1]) on face f: what the check interpolates,
+ * exported so that the learner measures the model the device runs. Values in 1/64 degree,
+ * slopes in 1/64 degree per unit of u or v. */
+typedef struct {
+    int32_t s, c, h;
+    int32_t su, sv, cu, cv, hu, hv;
+} qt_qvol_field_t;
+void qt_qvol_field_at(const qt_qvol_t *m, int face, int32_t u, int32_t v, qt_qvol_field_t *out);
 
 #endif

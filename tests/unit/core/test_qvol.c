@@ -254,33 +254,65 @@ static size_t make_grid_stepped(void)
     return seal(1, 20 + 6 * N * N * 4);
 }
 
+/* The distance (deg) along the geodesic q exp(theta n / 2) to the first rotation the model
+ * judges otherwise than q, stepped by 0.25 deg then bisected to 0.001 deg; lim when none
+ * before it. Only the model's decisions are used, not its margin. */
+static double ray_distance(const qt_qvol_t *m, qt_quatd_t q, qt_vec3d_t n, int st, double lim)
+{
+    for (double th = 0.25; th < lim; th += 0.25) {
+        qt_quatd_t p = qt_quatd_mul(q, qt_quatd_from_rotvec(qt_vec3d_scale(n, th * QT_RAD_PER_DEG)));
+        if (qt_qvol_check(m, qf(p), NULL) == st) continue;
+        double lo = th - 0.25, hi = th;
+        for (int it = 0; it < 8; it++) {
+            double mid = 0.5 * (lo + hi);
+            p = qt_quatd_mul(q, qt_quatd_from_rotvec(qt_vec3d_scale(n, mid * QT_RAD_PER_DEG)));
+            if (qt_qvol_check(m, qf(p), NULL) == st) lo = mid;
+            else hi = mid;
+        }
+        return hi;
+    }
+    return lim;
+}
+
 /* The distance (deg) from q to the nearest rotation the model judges otherwise, by search:
- * along 400 geodesics q exp(theta n / 2), n spread evenly on the sphere, in 0.25-degree steps
- * to the first change, then bisected; none within lim: lim. Only the model's decisions are
- * used, not its margin. */
-static double grid_distance(const qt_qvol_t *m, qt_quatd_t q, double lim)
+ * along 400 geodesics, n spread evenly on the sphere; none within lim: lim. With refine, the
+ * three best directions are searched again, 200 geodesics each within 12 deg of them (the
+ * nearest point of a region's corner, far off, lies in a narrow cone of directions). */
+static double search_distance(const qt_qvol_t *m, qt_quatd_t q, double lim, int refine)
 {
     int st = qt_qvol_check(m, qf(q), NULL);
-    double best = lim;
+    double best = lim, top[3] = {lim, lim, lim};
+    qt_vec3d_t dir[3] = {{0, 0, 1}, {0, 0, 1}, {0, 0, 1}};
     for (int k = 0; k < 400; k++) {
         double z = 1 - (2 * k + 1) / 400.0, rr = sqrt(1 - z * z), ph = k * 2.399963229728653;
         qt_vec3d_t n = qt_vec3d_make(rr * cos(ph), rr * sin(ph), z);
-        for (double th = 0.25; th < best; th += 0.25) {
-            qt_quatd_t p = qt_quatd_mul(q, qt_quatd_from_rotvec(qt_vec3d_scale(n, th * QT_RAD_PER_DEG)));
-            if (qt_qvol_check(m, qf(p), NULL) == st) continue;
-            double lo = th - 0.25, hi = th;
-            for (int it = 0; it < 8; it++) {
-                double mid = 0.5 * (lo + hi);
-                p = qt_quatd_mul(q, qt_quatd_from_rotvec(qt_vec3d_scale(n, mid * QT_RAD_PER_DEG)));
-                if (qt_qvol_check(m, qf(p), NULL) == st) lo = mid;
-                else hi = mid;
+        double d = ray_distance(m, q, n, st, refine ? top[2] : best);
+        if (d < best) best = d;
+        for (int t = 0; t < 3; t++)
+            if (d < top[t]) {
+                for (int u = 2; u > t; u--) top[u] = top[u - 1], dir[u] = dir[u - 1];
+                top[t] = d, dir[t] = n;
+                break;
             }
-            if (hi < best) best = hi;
-            break;
+    }
+    for (int t = 0; refine && t < 3; t++) {
+        if (top[t] >= lim) continue;
+        /* a frame about dir[t]: directions at angles up to 12 deg from it, a spiral */
+        qt_vec3d_t a = dir[t], e1 = qt_vec3d_normalize(qt_vec3d_cross(a, fabs(a.z) < 0.9 ? qt_vec3d_make(0, 0, 1)
+                                                                                             : qt_vec3d_make(1, 0, 0)));
+        qt_vec3d_t e2 = qt_vec3d_cross(a, e1);
+        for (int k = 0; k < 200; k++) {
+            double al = 12 * QT_RAD_PER_DEG * sqrt((k + 0.5) / 200.0), ph = k * 2.399963229728653;
+            qt_vec3d_t n = qt_vec3d_add(qt_vec3d_scale(a, cos(al)),
+                                        qt_vec3d_add(qt_vec3d_scale(e1, sin(al) * cos(ph)), qt_vec3d_scale(e2, sin(al) * sin(ph))));
+            double d = ray_distance(m, q, n, st, best);
+            if (d < best) best = d;
         }
     }
     return best;
 }
+
+static double grid_distance(const qt_qvol_t *m, qt_quatd_t q, double lim) { return search_distance(m, q, lim, 0); }
 
 /* The grid's margin is the distance to the boundary, continuous (no steps of whole cells or
  * bins), and the same in float and in fixed point. */
@@ -412,6 +444,80 @@ static void test_implicit_margin(void)
           "margin within 3 deg of the distance (worst %.2f inside, %.2f outside)", e.n[1], e.n[0], e.worst[1], e.worst[0]);
 }
 
+
+/* field, axis z, N = 10: s the angle to a 55-deg cap about +z (the exact distance on the
+ * sphere), twist range [-60 + 30 dx, 45 + 20 dy] deg (dx, dy: the direction's x and y) as
+ * middle and half-width -- the stepped grid's region made smooth, its twist bounds sloped,
+ * across five faces. */
+static size_t make_field(int N)
+{
+    static const int nx[3] = {1, 2, 0};
+    int W = N + 1, V = 6 * W * W;
+    memset(blob, 0, sizeof blob);
+    common(2, N, 0);
+    uint8_t *S = blob + 36, *C = S + V, *H = C + V;
+    for (int f = 0; f < 6; f++)
+        for (int i = 0; i < W; i++)
+            for (int j = 0; j < W; j++) {
+                int fa = f / 2, fb = nx[fa], fc = nx[fb], k = (f * W + i) * W + j;
+                double c[3];
+                c[fa] = f & 1 ? 1 : -1, c[fb] = -1 + 2.0 * i / N, c[fc] = -1 + 2.0 * j / N;
+                double n = sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]), dx = c[0] / n, dy = c[1] / n;
+                double sd = 55 - acos(c[2] / n) / QT_RAD_PER_DEG, lo = -60 + 30 * dx, hi = 45 + 20 * dy;
+                S[k] = (uint8_t)(int8_t)lround(fmax(-127, fmin(127, sd / 0.5)));
+                C[k] = (uint8_t)(int8_t)lround((lo + hi) / 2 / 1.5);
+                H[k] = (uint8_t)lround((hi - lo) / 2 / 0.75);
+            }
+    return seal(4, 20 + 3 * (size_t)V);
+}
+
+/* The field's margin against the geodesic search, poses within 30 deg of the boundary on
+ * either side: |error| <= 2 deg (the issue's bound), continuous, float = fixed. */
+static void test_field_margin(void)
+{
+    qt_qvol_t m;
+    size_t len = make_field(10);
+    CHECK(qt_qvol_load(&m, blob, len) == QT_OK, "field");
+    uint64_t r = 21;
+    int n[2] = {0, 0}, distinct = 0, far = 0;
+    double sum[2] = {0, 0}, worst[2] = {0, 0}, worst_fx[2] = {0, 0}, worst_fx_all = 0, lim = 30;
+    static int seen[1 << 14];
+    for (int it = 0; it < 400; it++) {
+        qt_quatd_t q;
+        double sw, tw;
+        qt_vec3d_t d;
+        do {
+            q = rand_q(&r);
+            swing_twist(q, 2, &sw, &tw, &d);
+        } while (sw > 90);
+        float mg;
+        int32_t mx;
+        int in = qt_qvol_check(&m, qf(q), &mg), inx = qt_qvol_checkx(&m, qx(q), &mx);
+        CHECK(in == inx && (mg > 0) == in && (mx > 0) == in, "field: decision and margin sign, float and fixed");
+        worst_fx_all = fmax(worst_fx_all, fabs(mx / 64.0 - mg));
+        double ref = search_distance(&m, q, lim + 1, 1);
+        if (ref >= lim) continue;
+        worst_fx[in] = fmax(worst_fx[in], fabs(mx / 64.0 - mg));
+        double e = fabs(fabs(mg) - ref);
+        n[in]++, sum[in] += e, worst[in] = fmax(worst[in], e), far += ref > 18;
+        int key = (int)(fabs(mg) * 64) & ((1 << 14) - 1);
+        distinct += !seen[key], seen[key] = 1;
+    }
+    printf("field margin vs the searched distance (poses within %.0f deg, %d of them beyond 18): inside %d, mean %.2f, "
+           "worst %.2f deg; outside %d, mean %.2f, worst %.2f deg; fixed vs float worst %.3f inside, %.3f outside (%.3f "
+           "at any distance); %d distinct\n", lim, far, n[1], sum[1] / n[1], worst[1], n[0], sum[0] / n[0], worst[0],
+           worst_fx[1], worst_fx[0], worst_fx_all, distinct);
+    CHECK(n[1] >= 40 && n[0] >= 40 && far >= 30, "poses on both sides (%d, %d), %d beyond 18 deg", n[1], n[0], far);
+    CHECK(worst[1] <= 2.0 && worst[0] <= 2.0, "field margin within 2 deg (worst %.2f inside, %.2f outside)", worst[1],
+          worst[0]);
+    /* outside, the margin takes a second look at its linearized foot, located again: the two
+     * paths' located poses (2^-15 apart) part there by up to 0.19 deg (20000 poses) */
+    CHECK(worst_fx[1] <= 0.05 && worst_fx[0] <= 0.25, "fixed and float margins within 0.05 deg inside, 0.25 outside "
+          "(worst %.3f, %.3f)", worst_fx[1], worst_fx[0]);
+    CHECK(worst_fx_all <= 0.5, "fixed and float margins within 0.5 deg anywhere (worst %.3f)", worst_fx_all);
+    CHECK(distinct >= 0.9 * (n[0] + n[1]), "continuous: %d distinct margins of %d", distinct, n[0] + n[1]);
+}
+
 /* Any Q1.30 quaternion, unit or not, down to the saturated corners: the fixed check answers
  * 0 or 1 with a finite margin and without undefined behaviour (this test also runs under
  * UBSan in the host-asan preset). */
@@ -463,6 +569,7 @@ int main(void)
     test_grid_margin();
     test_cone_margin();
     test_implicit_margin();
+    test_field_margin();
     /* the description (version 2): written, read back, checked; version 1 still loads */
     {
         size_t l1 = make_cone();
