@@ -88,6 +88,9 @@ static int model_info(const char *path)
            m.ref.y / 1073741824.0, m.ref.z / 1073741824.0, 'x' + m.axis);
     if (m.kind == QT_QVOL_GRID) printf("grid: %u x %u cells a cube face, %u twist bins\n", m.p1, m.p1, m.p2);
     else if (m.kind == QT_QVOL_IMPLICIT) printf("implicit: %u primitives\n", m.p1);
+    else if (m.kind == QT_QVOL_FIELD)
+        printf("field: swing distance and twist range at the corners of %u x %u cells a cube face (%u corners)\n", m.p1,
+               m.p1, 6u * (m.p1 + 1u) * (m.p1 + 1u));
     else printf("cone: swing ellipse and twist range\n");
     return 0;
 }

@@ -18,7 +18,7 @@
 #include "qtrack/err.h"
 
 static const char learn_help[] =
-    "usage: qtrack learn POSES.csv... [--kind grid|cone|implicit] [--reference w,x,y,z]\n"
+    "usage: qtrack learn POSES.csv... [--kind field|grid|cone|implicit] [--reference w,x,y,z]\n"
     "                    [--columns qw,qx,qy,qz] [--axis x|y|z] [--pose P] [--name NAME]\n"
     "                    [-o MODEL.qvol] [kind options]\n"
     "       qtrack learn -d DEVICE --session shoulder|joystick [-o MODEL.qvol] [--poses POSES.csv]\n"
@@ -29,8 +29,11 @@ static const char learn_help[] =
     "samples are first made hemisphere-consistent (each into the hemisphere of its predecessor,\n"
     "the first into that of --reference). Writes the binary model (docs/model-format.md).\n"
     "\n"
-    "  --kind K         grid (default): swing-twist occupancy grid, a cube map of the body\n"
-    "                   axis's direction times 32 twist bins, dilated to generalize;\n"
+    "  --kind K         field (default): the grid made smooth, its swing boundary's distance and\n"
+    "                   twist range at the cube map's cell corners, interpolated: a smooth\n"
+    "                   boundary and a continuous margin in degrees, cheap on the device;\n"
+    "                   grid: swing-twist occupancy grid, a cube map of the body axis's\n"
+    "                   direction times 32 twist bins, dilated to generalize;\n"
     "                   cone: elliptical swing cone plus a twist range (the baseline);\n"
     "                   implicit: Herda-style field of K ellipsoidal primitives and a threshold\n"
     "  --reference Q    reference orientation (w,x,y,z); default: the axis's mean direction\n"
@@ -56,11 +59,12 @@ static const char learn_help[] =
     "          (neutral), forward is where it is first pushed; then back, left, right and the twist\n"
     "          either way; a cone (--kind to choose another)\n"
     HOST_DEVICE_HELP
-    "grid:     --max-share F (0.29): grow the dilation through a fixed schedule, up to this share\n"
+    "field, grid: --max-share F (0.29): grow the dilation through a fixed schedule, up to this share\n"
     "          of rotation space, to generalize to new people; or set it yourself with\n"
     "          --dilate DEG, --pool DEG (twist ranges pooled over neighbours), --twist-margin BINS;\n"
     "          --fill-share F (0.2975): then fill the notches of the boundary up to this share (0: no)\n"
-    "          --cells N (10) per cube-face edge\n"
+    "          --cells N (10) per cube-face edge. A field is learned as a grid, then made smooth;\n"
+    "          its fill budget is moved by the difference so that the field holds --fill-share\n"
     "cone:     --coverage F (0.999)\n"
     "implicit: --primitives K (32), --growth F (1.0), --coverage F (0.999)\n";
 
@@ -78,7 +82,7 @@ static const char eval_help[] =
     "\n"
     "Prints the true-positive rate on the held-out poses, the accepted fraction of N uniformly\n"
     "random rotations (default 200000: the model's share of rotation space, smaller is\n"
-    "tighter; for a grid also the exact share, from its cells' solid angles), the model's\n"
+    "tighter; for a grid or a field also the exact share, from solid angles), the model's\n"
     "size, the check's time, and how often the fixed-point check agrees with the float one (on\n"
     "the held-out poses and on random rotations). Columns as qtrack check reads them.\n";
 
@@ -149,7 +153,7 @@ int cmd_learn(int argc, char **argv)
     int prc = host_opt_parse(&c, argc, argv);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
     if (kind_s && host_qvol_kind_parse(kind_s, &o.kind)) {
-        fprintf(stderr, "qtrack learn: --kind wants grid, cone or implicit, not '%s'\n", kind_s);
+        fprintf(stderr, "qtrack learn: --kind wants field, grid, cone or implicit, not '%s'\n", kind_s);
         return 2;
     }
     if (have_ref) {
@@ -400,6 +404,9 @@ int cmd_eval_limits(int argc, char **argv)
     printf("random rotations: %ld, accepted fraction %.4f (+- %.4f)\n", nrand, acc, sqrt(acc * (1 - acc) / (double)nrand));
     if (m.kind == QT_QVOL_GRID) /* uniform rotations: swing direction uniform on S^2, twist uniform and independent */
         printf("exact share of rotation space (cells' solid angles x allowed twist): %.4f\n", host_qvol_grid_share(&m));
+    else if (m.kind == QT_QVOL_FIELD)
+        printf("exact share of rotation space (the field as the check interpolates it, 64 parts a cell: solid angles x "
+               "allowed twist): %.4f\n", host_qvol_field_share(&m));
     printf("check: %.0f ns per pose (float, this host; instructions in make bench); fixed point agrees on %.4f of the "
            "held-out poses, %.4f of %ld random rotations\n",
            p.n ? 1e9 * (t1 - t0) / ((double)reps * (double)p.n) : 0, p.n ? (double)agree / (double)p.n : 1, agree_r,

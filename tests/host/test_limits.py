@@ -44,12 +44,12 @@ def evaluate(model, files, cols=None):
           "fixed point agrees on random rotations: %s" % (agree_r and agree_r.group(1)))
     nrand = int(re.search(r"random rotations: (\d+)", so).group(1))
     exact = re.search(r"exact share of rotation space .*: ([0-9.]+)", so)
-    if "model: grid" in so:
+    if "model: grid" in so or "model: field" in so:
         # the closed form (solid angles of the cube-map cells times the allowed share of twist)
         # against the sampled fraction: within 4 standard errors
         sd = (acc * (1 - acc) / nrand) ** 0.5
         check(exact and abs(float(exact.group(1)) - acc) <= 4 * sd + 1e-4,
-              "grid share: exact %s vs sampled %.4f (+- %.4f)" % (exact and exact.group(1), acc, sd))
+              "grid / field share: exact %s vs sampled %.4f (+- %.4f)" % (exact and exact.group(1), acc, sd))
         acc = max(acc, float(exact.group(1)) if exact else 1.0)  # the goal holds for both
     return tpr, acc, size, agree
 
@@ -88,12 +88,12 @@ for seed in range(1, 6):
     sims.append(f)
 model = os.path.join(tmp, "sh.qvol")
 rc, so, err = run("learn", *sims[:3], "--columns", "rw,rx,ry,rz", "-o", model)
-check(rc == 0 and "grid model" in so, "learn sim shoulder: %s %s" % (so, err))
+check(rc == 0 and "field model" in so, "learn sim shoulder (the default kind, a field): %s %s" % (so, err))
 tpr, acc, size, agree = evaluate(model, sims[3:], "rw,rx,ry,rz")
 print("sim shoulder, learn seeds 1-3, check 4-5: TPR %.4f, accepted %.4f, %d bytes" % (tpr, acc, size))
 check(tpr >= 0.995 and acc <= 0.30 and size <= 4096 and agree >= 0.999, "sim shoulder figures")
 # every kind's fixed-point check against its float one, held out and on random rotations
-for kind in ("cone", "implicit"):
+for kind in ("grid", "cone", "implicit"):
     km = os.path.join(tmp, "sh_%s.qvol" % kind)
     rc, so, err = run("learn", *sims[:3], "--columns", "rw,rx,ry,rz", "--kind", kind, "-o", km)
     check(rc == 0, "learn %s: %s" % (kind, err))
@@ -114,7 +114,7 @@ for half, tw in [(30, 10), (20, 5), (45, 15)]:
         check(-tw - 1 <= t1 <= -tw + 2 and tw - 2 <= t2 <= tw + 1, "twist bounds %.2f .. %.2f" % (t1, t2))
 
 # --- every kind learns, loads and checks; check writes one row per pose ---
-for kind in ["grid", "cone", "implicit"]:
+for kind in ["field", "grid", "cone", "implicit"]:
     mk = os.path.join(tmp, "k_%s.qvol" % kind)
     rc, so, err = run("learn", *sims[:2], "--columns", "rw,rx,ry,rz", "--kind", kind, "-o", mk)
     check(rc == 0, "learn %s: %s" % (kind, err))
