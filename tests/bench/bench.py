@@ -145,7 +145,8 @@ def limits(build, bench):
         cols = ["--columns", "rw,rx,ry,rz"]
     print("  %-9s %s %8s %8s %9s %9s %13s" % ("kind", " ".join("%15s" % f[2] for f in folds), "bytes", "min TPR",
                                               "ins/float", "ins/fixed", "+margin f/x"))
-    for kind in ["grid", "cone", "implicit"]:
+    margins = []
+    for kind in ["field", "grid", "cone", "implicit"]:
         cells, tprs = [], []
         size = 0
         for train, test, name in folds:
@@ -157,6 +158,9 @@ def limits(build, bench):
             size = int(re.search(r"(\d+) bytes", out).group(1))
             cells.append("%.4f / %.3f" % (tpr, acc))
             tprs.append(tpr)
+            if kind == "field":
+                margins.append(subprocess.run([os.path.join(bench, "bench_margin"), m, "1000"], capture_output=True,
+                                              text=True, check=True).stdout)
         m = os.path.join(tmp, "%s_all.qvol" % kind)
         run_qt(build, "learn", *all_files, "--kind", kind, "-o", m, *cols)
         cost = []
@@ -169,6 +173,10 @@ def limits(build, bench):
                                                   cost[0], cost[1], "%s / %s" % (cost[2], cost[3])))
     print("  (instructions per check on random rotations, x86-64 -O2, callgrind: the decision alone, float and fixed,"
           " then with the margin; goal: TPR >= 0.99 at <= 0.30, <= 4096 bytes, <= 2000 instructions a decision)")
+    print("\nThe field's margin on each fold's model against the geodesic search (tests/unit/qvol_search.h), random\n"
+          "rotations whose margin reads within 32 deg, by band of the searched distance (goal: |error| <= 2 deg):")
+    for (train, test, name), out in zip(folds, margins):
+        print("  " + name + ": " + out.rstrip().replace("\n", "\n  "))
 
 
 def main():
@@ -327,9 +335,9 @@ def boards(build):
     subprocess.run([os.path.join(build, "boards", "sim", "qtrack-sim-board"), "shoulder", "--duration", "5",
                     "--imu-out", imu], stdin=subprocess.DEVNULL, capture_output=True, check=True)
     run_qt(build, "sim", "shoulder", "--seed", "1", "--duration", "25", "--rate", "50", "-o", sim)
-    run_qt(build, "learn", sim, "-o", model)  # the default kind (a grid)
+    run_qt(build, "learn", sim, "-o", model)  # the default kind (a field)
     runs = [(None, model, None)]
-    for subject, train, poses in held_out_poses(build, tmp):  # the default grid on a person it has not seen
+    for subject, train, poses in held_out_poses(build, tmp):  # the default kind on a person it has not seen
         m = os.path.join(tmp, subject + ".qvol")
         run_qt(build, "learn", *train, "-o", m)
         runs.append((subject, m, poses))
@@ -360,9 +368,9 @@ def boards(build):
     print("  %-42s %s" % ("", " ".join("%22s" % c for c in cols)))
     for stage, row in table.items():
         print("  %-42s %s" % (stage, " ".join("%22s" % row.get(c, "-") for c in cols)))
-    print("  (limit check: the bench's own model and poses; held out: the default grid learned from the other three\n"
-          "   subjects, every pose of the fourth, mean and the largest single check to within a SysTick tick;\n"
-          "   goal <= 2000)")
+    print("  (limit check, with its margin: the bench's own model and poses; held out: the default kind (a field)\n"
+          "   learned from the other three subjects, every pose of the fourth, mean and the largest single check\n"
+          "   to within a SysTick tick; goal <= 2000)")
     plain = [k for k in table if not k.startswith("limit check, ")]
     if all(c in table[k] for k in plain for c in cols[1:]):
         print("  fixed point on the M0 saves: " + ", ".join(

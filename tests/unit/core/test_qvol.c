@@ -13,6 +13,7 @@
 #include "qtrack/err.h"
 #include "sim_motion.h"
 #include "sim_sensor.h"
+#include "qvol_search.h"
 
 
 static uint8_t blob[QT_QVOL_HEADER_LEN + QT_QVOL_MAX_LEN];
@@ -254,65 +255,7 @@ static size_t make_grid_stepped(void)
     return seal(1, 20 + 6 * N * N * 4);
 }
 
-/* The distance (deg) along the geodesic q exp(theta n / 2) to the first rotation the model
- * judges otherwise than q, stepped by 0.25 deg then bisected to 0.001 deg; lim when none
- * before it. Only the model's decisions are used, not its margin. */
-static double ray_distance(const qt_qvol_t *m, qt_quatd_t q, qt_vec3d_t n, int st, double lim)
-{
-    for (double th = 0.25; th < lim; th += 0.25) {
-        qt_quatd_t p = qt_quatd_mul(q, qt_quatd_from_rotvec(qt_vec3d_scale(n, th * QT_RAD_PER_DEG)));
-        if (qt_qvol_check(m, qf(p), NULL) == st) continue;
-        double lo = th - 0.25, hi = th;
-        for (int it = 0; it < 8; it++) {
-            double mid = 0.5 * (lo + hi);
-            p = qt_quatd_mul(q, qt_quatd_from_rotvec(qt_vec3d_scale(n, mid * QT_RAD_PER_DEG)));
-            if (qt_qvol_check(m, qf(p), NULL) == st) lo = mid;
-            else hi = mid;
-        }
-        return hi;
-    }
-    return lim;
-}
-
-/* The distance (deg) from q to the nearest rotation the model judges otherwise, by search:
- * along 400 geodesics, n spread evenly on the sphere; none within lim: lim. With refine, the
- * three best directions are searched again, 200 geodesics each within 12 deg of them (the
- * nearest point of a region's corner, far off, lies in a narrow cone of directions). */
-static double search_distance(const qt_qvol_t *m, qt_quatd_t q, double lim, int refine)
-{
-    int st = qt_qvol_check(m, qf(q), NULL);
-    double best = lim, top[3] = {lim, lim, lim};
-    qt_vec3d_t dir[3] = {{0, 0, 1}, {0, 0, 1}, {0, 0, 1}};
-    for (int k = 0; k < 400; k++) {
-        double z = 1 - (2 * k + 1) / 400.0, rr = sqrt(1 - z * z), ph = k * 2.399963229728653;
-        qt_vec3d_t n = qt_vec3d_make(rr * cos(ph), rr * sin(ph), z);
-        double d = ray_distance(m, q, n, st, refine ? top[2] : best);
-        if (d < best) best = d;
-        for (int t = 0; t < 3; t++)
-            if (d < top[t]) {
-                for (int u = 2; u > t; u--) top[u] = top[u - 1], dir[u] = dir[u - 1];
-                top[t] = d, dir[t] = n;
-                break;
-            }
-    }
-    for (int t = 0; refine && t < 3; t++) {
-        if (top[t] >= lim) continue;
-        /* a frame about dir[t]: directions at angles up to 12 deg from it, a spiral */
-        qt_vec3d_t a = dir[t], e1 = qt_vec3d_normalize(qt_vec3d_cross(a, fabs(a.z) < 0.9 ? qt_vec3d_make(0, 0, 1)
-                                                                                             : qt_vec3d_make(1, 0, 0)));
-        qt_vec3d_t e2 = qt_vec3d_cross(a, e1);
-        for (int k = 0; k < 200; k++) {
-            double al = 12 * QT_RAD_PER_DEG * sqrt((k + 0.5) / 200.0), ph = k * 2.399963229728653;
-            qt_vec3d_t n = qt_vec3d_add(qt_vec3d_scale(a, cos(al)),
-                                        qt_vec3d_add(qt_vec3d_scale(e1, sin(al) * cos(ph)), qt_vec3d_scale(e2, sin(al) * sin(ph))));
-            double d = ray_distance(m, q, n, st, best);
-            if (d < best) best = d;
-        }
-    }
-    return best;
-}
-
-static double grid_distance(const qt_qvol_t *m, qt_quatd_t q, double lim) { return search_distance(m, q, lim, 0); }
+static double grid_distance(const qt_qvol_t *m, qt_quatd_t q, double lim) { return qvs_distance(m, q, lim, 0); }
 
 /* The grid's margin is the distance to the boundary, continuous (no steps of whole cells or
  * bins), and the same in float and in fixed point. */
@@ -495,7 +438,7 @@ static void test_field_margin(void)
         int in = qt_qvol_check(&m, qf(q), &mg), inx = qt_qvol_checkx(&m, qx(q), &mx);
         CHECK(in == inx && (mg > 0) == in && (mx > 0) == in, "field: decision and margin sign, float and fixed");
         worst_fx_all = fmax(worst_fx_all, fabs(mx / 64.0 - mg));
-        double ref = search_distance(&m, q, lim + 1, 1);
+        double ref = qvs_distance(&m, q, lim + 1, 1);
         if (ref >= lim) continue;
         worst_fx[in] = fmax(worst_fx[in], fabs(mx / 64.0 - mg));
         double e = fabs(fabs(mg) - ref);
