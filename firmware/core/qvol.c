@@ -879,11 +879,50 @@ static int cone_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
     return inside_s && inside_t;
 }
 
+
+/* The rotation angle 2 acos(w) (1/64 deg) of a unit quaternion with |w| = aw (Q30), by the
+ * integer arctangent: the float and fixed implicit checks both take it. */
+static int32_t angle64(uint32_t aw)
+{
+    int64_t w30 = aw > (1u << 30) ? (1 << 30) : aw;
+    int32_t w = (int32_t)(w30 >> 15);                                                        /* Q15 */
+    int32_t sn = (int32_t)isqrt32((uint32_t)((((int64_t)1 << 60) - w30 * w30) >> 30)); /* Q15: small angles kept */
+    int32_t half = sn <= w ? (w ? atan_deg64((uint32_t)(((int64_t)sn << 14) / w)) : 0)
+                           : 90 * 64 - (sn ? atan_deg64((uint32_t)(((int64_t)w << 14) / sn)) : 0);
+    return 2 * half;
+}
+
+/* The margin (1/64 deg) of a pose inside the union of two balls of rotations: t1, t2 its
+ * angles to their centres, g1, g2 its margins to their spheres (so radii t + g), D the angle
+ * between the centres; flat geometry in the plane of the centres and the pose. The union's
+ * boundary is each sphere where the other ball does not hold it: the nearest point of a
+ * sphere (on the ray from its centre through the pose) counts when it lies outside the other
+ * ball, else the circle where the spheres meet. Never less than g1 (the first ball holds the
+ * pose and all within g1 of it). 32-bit: angles <= 180 deg, in 1/16 deg. */
+static int32_t union2_margin(int32_t t1, int32_t g1, int32_t t2, int32_t g2, int32_t D)
+{
+    int32_t R1 = (t1 + g1) >> 2, R2 = (t2 + g2) >> 2, a = t1 >> 2, b = t2 >> 2, d = D >> 2;
+    if (d <= 0 || R1 <= 0 || R2 <= 0 || d >= R1 + R2) return g1; /* apart: the first ball alone */
+    int32_t x = (a * a - b * b + d * d) / (2 * d), y2 = a * a - x * x, y = y2 > 0 ? (int32_t)isqrt32((uint32_t)y2) : 0;
+    int32_t x0 = (d * d + R1 * R1 - R2 * R2) / (2 * d), c2 = R1 * R1 - x0 * x0;
+    if (c2 <= 0) return g1; /* one ball within the other: no circle */
+    int32_t rc = (int32_t)isqrt32((uint32_t)c2);
+    int32_t dc = (int32_t)isqrt32((uint32_t)((x - x0) * (x - x0) + (y - rc) * (y - rc)));
+    int32_t px = a > 0 ? R1 * x / a : -R1, py = a > 0 ? R1 * y / a : 0;                /* sphere 1's nearest */
+    int32_t qx = b > 0 ? d + R2 * (x - d) / b : d + R2, qy = b > 0 ? R2 * y / b : 0; /* sphere 2's nearest */
+    int32_t k1 = (px - d) * (px - d) + py * py > R2 * R2 ? (g1 < 0 ? -g1 : g1) >> 2 : dc;
+    int32_t k2 = qx * qx + qy * qy > R1 * R1 ? (g2 < 0 ? -g2 : g2) >> 2 : dc;
+    int32_t u = (k1 < k2 ? k1 : k2) << 2;
+    return u > g1 ? u : g1;
+}
+
 static int implicit_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
 {
     const uint8_t *p = m->part;
     int64_t tau = get_i32(p); /* Q16.16 */
-    int64_t best = INT64_MAX, best_scale = 0;
+    int64_t best[2] = {INT64_MAX, INT64_MAX};
+    int who[2] = {0, 0};
+    uint32_t aw[2] = {0, 0};
     for (int k = 0; k < m->p1; k++) {
         const uint8_t *pr = p + 4 + k * QT_QVOL_IMPLICIT_PRIM_LEN;
         qt_qfix_t c = {get_i32(pr), get_i32(pr + 4), get_i32(pr + 8), get_i32(pr + 12)};
@@ -895,16 +934,32 @@ static int implicit_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
         int64_t yy = qt_fix_rshr(vy * vy, 40), yz = qt_fix_rshr(vy * vz, 40), zz = qt_fix_rshr(vz * vz, 40);
         int64_t mk = xx * get_i32(pr + 16) + 2 * xy * get_i32(pr + 20) + 2 * xz * get_i32(pr + 24) +
                      yy * get_i32(pr + 28) + 2 * yz * get_i32(pr + 32) + zz * get_i32(pr + 36); /* Q39 */
-        if (mk < best) best = mk, best_scale = get_i32(pr + 40);
+        if (mk < best[0]) best[1] = best[0], who[1] = who[0], aw[1] = aw[0], best[0] = mk, who[0] = k, aw[0] = (uint32_t)v.w;
+        else if (mk < best[1]) best[1] = mk, who[1] = k, aw[1] = (uint32_t)v.w;
     }
     /* sqrt(m) in Q16.16 is the integer root of m in Q32: exact, and no cap is needed (the
      * old Q30 root of a capped m wrapped to a negative int32 beyond m = 4, so every pose far
      * outside read as inside) */
-    int64_t m32 = qt_fix_rshr(best, 7); /* Q32, < 2^50 */
-    int64_t root16 = (int64_t)qt_fix_isqrt64((uint64_t)m32); /* sqrt(m), Q16.16 */
-    int64_t mg = ((tau - root16) * best_scale) >> 16;
-    if (margin) *margin = (int32_t)(mg >> 10);
-    return root16 <= tau;
+    int32_t g[2] = {0, 0};
+    int inside = 0;
+    for (int k = 0; k < 2 && k < m->p1; k++) {
+        int64_t root16 = (int64_t)qt_fix_isqrt64((uint64_t)qt_fix_rshr(best[k], 7)); /* sqrt(m), Q16.16 */
+        int64_t mg = ((tau - root16) * get_i32(p + 4 + who[k] * QT_QVOL_IMPLICIT_PRIM_LEN + 40)) >> 16;
+        if (mg > (int64_t)1 << 30) mg = (int64_t)1 << 30;
+        if (mg < -((int64_t)1 << 30)) mg = -((int64_t)1 << 30);
+        g[k] = (int32_t)(mg >> 10);
+        if (k == 0) inside = root16 <= tau;
+    }
+    if (!margin) return inside;
+    *margin = g[0];
+    if (inside && m->p1 > 1) { /* where two primitives overlap the union reaches farther than either */
+        const uint8_t *c0 = p + 4 + who[0] * QT_QVOL_IMPLICIT_PRIM_LEN, *c1 = p + 4 + who[1] * QT_QVOL_IMPLICIT_PRIM_LEN;
+        int64_t dot = ((int64_t)get_i32(c0) * get_i32(c1) + (int64_t)get_i32(c0 + 4) * get_i32(c1 + 4) +
+                       (int64_t)get_i32(c0 + 8) * get_i32(c1 + 8) + (int64_t)get_i32(c0 + 12) * get_i32(c1 + 12)) >> 30;
+        uint32_t ad = (uint32_t)(dot < 0 ? -dot : dot);
+        *margin = union2_margin(angle64(aw[0]), g[0], angle64(aw[1]), g[1], angle64(ad));
+    }
+    return inside;
 }
 
 int qt_qvol_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
@@ -1021,7 +1076,8 @@ static int cone_check(const qt_qvol_t *m, qt_quat_t q, float *margin)
 static int implicit_check(const qt_qvol_t *m, qt_quat_t q, float *margin)
 {
     const uint8_t *p = m->part;
-    float tau = (float)get_i32(p) / 65536.0f, best = 3.4e38f, scale = 0;
+    float tau = (float)get_i32(p) / 65536.0f, best[2] = {3.4e38f, 3.4e38f}, aw[2] = {0, 0};
+    int who[2] = {0, 0};
     const float qa = 1.0f / 524288.0f; /* Q12.19 */
     for (int k = 0; k < m->p1; k++) {
         const uint8_t *pr = p + 4 + k * QT_QVOL_IMPLICIT_PRIM_LEN;
@@ -1031,13 +1087,28 @@ static int implicit_check(const qt_qvol_t *m, qt_quat_t q, float *margin)
         float mk = qa * (v.x * v.x * (float)get_i32(pr + 16) + 2 * v.x * v.y * (float)get_i32(pr + 20) +
                          2 * v.x * v.z * (float)get_i32(pr + 24) + v.y * v.y * (float)get_i32(pr + 28) +
                          2 * v.y * v.z * (float)get_i32(pr + 32) + v.z * v.z * (float)get_i32(pr + 36));
-        if (mk < best) best = mk, scale = (float)get_i32(pr + 40) / 65536.0f;
+        if (mk < best[0]) best[1] = best[0], who[1] = who[0], aw[1] = aw[0], best[0] = mk, who[0] = k, aw[0] = v.w;
+        else if (mk < best[1]) best[1] = mk, who[1] = k, aw[1] = v.w;
     }
-    float root = sqrtf(best > 0 ? best : 0);
-    if (margin) *margin = (tau - root) * scale;
-    return root <= tau;
+    float root = sqrtf(best[0] > 0 ? best[0] : 0);
+    int inside = root <= tau;
+    if (!margin) return inside;
+    float g0 = (tau - root) * (float)get_i32(p + 4 + who[0] * QT_QVOL_IMPLICIT_PRIM_LEN + 40) / 65536.0f;
+    *margin = g0;
+    if (inside && m->p1 > 1 && g0 < 2.0e7f) { /* as implicit_checkx: two overlapping primitives */
+        float r1 = sqrtf(best[1] > 0 ? best[1] : 0);
+        float g1 = (tau - r1) * (float)get_i32(p + 4 + who[1] * QT_QVOL_IMPLICIT_PRIM_LEN + 40) / 65536.0f;
+        const uint8_t *c0 = p + 4 + who[0] * QT_QVOL_IMPLICIT_PRIM_LEN, *c1 = p + 4 + who[1] * QT_QVOL_IMPLICIT_PRIM_LEN;
+        float dot = 0;
+        for (int i = 0; i < 4; i++) dot += Q30F(get_i32(c0 + 4 * i)) * Q30F(get_i32(c1 + 4 * i));
+        g1 = g1 < -2.0e7f ? -2.0e7f : g1;
+        int32_t u = union2_margin(angle64((uint32_t)(aw[0] * 1073741824.0f)), (int32_t)(g0 * 64.0f),
+                                  angle64((uint32_t)(aw[1] * 1073741824.0f)), (int32_t)(g1 * 64.0f),
+                                  angle64((uint32_t)((dot < 0 ? -dot : dot) * 1073741824.0f)));
+        *margin = (float)u / 64.0f;
+    }
+    return inside;
 }
-
 
 /* The field's pose in float: the twist axis's direction (one column of R(r)), its face and
  * (u, v); the twist by the integer twist64, as the fixed check takes it. */

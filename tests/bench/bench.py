@@ -158,9 +158,10 @@ def limits(build, bench):
             size = int(re.search(r"(\d+) bytes", out).group(1))
             cells.append("%.4f / %.3f" % (tpr, acc))
             tprs.append(tpr)
-            if kind == "field":
-                margins.append(subprocess.run([os.path.join(bench, "bench_margin"), m, "1000"], capture_output=True,
-                                              text=True, check=True).stdout)
+            if kind == "field" or name == folds[0][2]:  # every fold's field, the first fold's other kinds
+                margins.append((kind, name, subprocess.run([os.path.join(bench, "bench_margin"), m,
+                                                            "400" if kind == "implicit" else "1000"],
+                                                           capture_output=True, text=True, check=True).stdout))
         m = os.path.join(tmp, "%s_all.qvol" % kind)
         run_qt(build, "learn", *all_files, "--kind", kind, "-o", m, *cols)
         cost = []
@@ -173,10 +174,11 @@ def limits(build, bench):
                                                   cost[0], cost[1], "%s / %s" % (cost[2], cost[3])))
     print("  (instructions per check on random rotations, x86-64 -O2, callgrind: the decision alone, float and fixed,"
           " then with the margin; goal: TPR >= 0.99 at <= 0.30, <= 4096 bytes, <= 2000 instructions a decision)")
-    print("\nThe field's margin on each fold's model against the geodesic search (tests/unit/qvol_search.h), random\n"
-          "rotations whose margin reads within 32 deg, by band of the searched distance (goal: |error| <= 2 deg):")
-    for (train, test, name), out in zip(folds, margins):
-        print("  " + name + ": " + out.rstrip().replace("\n", "\n  "))
+    print("\nThe margin on the learned models against the geodesic search (tests/unit/qvol_search.h), random\n"
+          "rotations whose margin reads within 32 deg, by band of the searched distance (goal: |error| <= 2 deg\n"
+          "within 30 deg); every fold's field, the other kinds on the first fold:")
+    for kind, name, out in margins:
+        print("  %s, %s held out: %s" % (kind, name, out.rstrip().replace("\n", "\n  ")))
 
 
 def main():

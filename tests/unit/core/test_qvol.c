@@ -303,7 +303,7 @@ static void test_grid_margin(void)
     CHECK(distinct >= 0.9 * n, "continuous: %d distinct margins of %d", distinct, n);
 }
 
-/* A model's margin against grid_distance on poses exp(sd * gauss + off) within 17 deg of its
+/* A model's margin against the geodesic search on poses exp(sd * gauss + off) within 30 deg of its
  * boundary, split by side: counts, mean and worst |error| (deg); with fixed, the fixed check
  * is held to the float one (decision, and margin within 0.1 deg). */
 typedef struct {
@@ -326,12 +326,12 @@ static margin_err_t margin_errors(const qt_qvol_t *m, uint64_t seed, int poses, 
             int inx = qt_qvol_checkx(m, qx(q), &mx);
             CHECK(in == inx && fabs(mx / 64.0 - mg) < 0.1, "%s: fixed %d %.2f vs float %d %.2f", what, inx, mx / 64.0, in, mg);
         }
-        double ref = grid_distance(m, q, 18);
-        if (ref >= 17) continue;
+        double ref = qvs_distance(m, q, 31, 1);
+        if (ref >= 30) continue;
         double err = fabs(fabs(mg) - ref);
         e.n[in]++, e.sum[in] += err, e.worst[in] = fmax(e.worst[in], err);
     }
-    printf("%s margin vs the searched distance (poses within 17 deg): inside %d, mean %.2f, worst %.2f deg; outside %d, "
+    printf("%s margin vs the searched distance (poses within 30 deg): inside %d, mean %.2f, worst %.2f deg; outside %d, "
            "mean %.2f, worst %.2f deg\n", what, e.n[1], e.n[1] ? e.sum[1] / e.n[1] : 0, e.worst[1], e.n[0],
            e.n[0] ? e.sum[0] / e.n[0] : 0, e.worst[0]);
     return e;
@@ -372,21 +372,21 @@ static size_t make_implicit2(void)
     return seal(3, 20 + 4 + 2 * 44);
 }
 
-/* The implicit kind's margin, (tau - sqrt m) scale of the primitive with the least m, against
- * the geodesic search: within 3 deg either side here (a linearization at the boundary, and
- * inside, where the balls overlap, the union reaches farther than either; the largest of the
- * primitives' own margins measured the same, 2.54 deg, and was not kept). */
+/* The implicit kind's margin against the geodesic search, within 30 deg of the boundary, within
+ * 2 deg either side: (tau - sqrt m) scale of the primitive with the least m, and where the pose
+ * lies in two primitives, the union of the two as balls (inside where the balls overlap the
+ * union reaches farther than either: the largest of the primitives' own margins measured 2.54
+ * deg there); the fixed check held to the float one. */
 static void test_implicit_margin(void)
 {
     qt_qvol_t m;
     size_t len = make_implicit2();
     CHECK(qt_qvol_load(&m, blob, len) == QT_OK, "implicit");
     static const double sd[3] = {0.7, 0.5, 0.5};
-    margin_err_t e = margin_errors(&m, 13, 200, sd, 0.4, 0, "implicit (two 40-deg balls)");
-    CHECK(e.n[1] >= 20 && e.n[0] >= 20 && e.worst[1] <= 3 && e.worst[0] <= 3, "implicit: poses on both sides (%d, %d), "
-          "margin within 3 deg of the distance (worst %.2f inside, %.2f outside)", e.n[1], e.n[0], e.worst[1], e.worst[0]);
+    margin_err_t e = margin_errors(&m, 13, 200, sd, 0.4, 1, "implicit (two 40-deg balls)");
+    CHECK(e.n[1] >= 20 && e.n[0] >= 20 && e.worst[1] <= 2 && e.worst[0] <= 2, "implicit: poses on both sides (%d, %d), "
+          "margin within 2 deg of the distance (worst %.2f inside, %.2f outside)", e.n[1], e.n[0], e.worst[1], e.worst[0]);
 }
-
 
 /* field, axis z, N = 10: s the angle to a 55-deg cap about +z (the exact distance on the
  * sphere), twist range [-60 + 30 dx, 45 + 20 dy] deg (dx, dy: the direction's x and y) as
