@@ -522,7 +522,7 @@ static void field_pose(const qt_qvol_t *m, int f, int32_t u, int32_t v, field_po
     int32_t pa = slot(ia, sg, u, v);
     if (pa < -rho * 3 / 4) pa = -rho * 3 / 4; /* near the swing's singularity */
     int32_t den = (rho * (rho + pa)) >> 14;    /* rho^2 (1 + cos), Q14, >= 1/4 */
-    p->du = xu ? (xu << 8) / den : 0, p->dv = xv ? (xv << 8) / den : 0;
+    p->du = xu ? xu * 256 / den : 0, p->dv = xv ? xv * 256 / den : 0;
 }
 
 /* A slope (1/64 deg per unit of u or v) in Q8 radians per unit (256 / 3667 = 4575 / 2^16) */
@@ -565,11 +565,11 @@ static int32_t two_planes(int32_t a1, int32_t a2, int32_t c, int32_t *al, int32_
     if (a2 > 0 && ((a2 * c) >> 14) >= a1) return *be = a2;
     int32_t den = 16384 - ((c * c) >> 14); /* 1 - c^2, Q14 */
     if (den < 64) return a1 > a2 ? (*al = a1) : (*be = a2); /* parallel */
-    int32_t A = ((a1 - ((c * a2) >> 14)) << 12) / den, B = ((a2 - ((c * a1) >> 14)) << 12) / den; /* 1/16 deg */
+    int32_t A = (a1 - ((c * a2) >> 14)) * 4096 / den, B = (a2 - ((c * a1) >> 14)) * 4096 / den; /* 1/16 deg */
     if (A < 0 || B < 0) return a1 > a2 ? (*al = a1) : (*be = a2); /* (rounding at the rule's edges) */
     A = clamp32(A, 0, 23040), B = clamp32(B, 0, 23040);
     *al = A << 2, *be = B << 2;
-    return (int32_t)isqrt32((uint32_t)(A * A) + (uint32_t)(B * B) + (uint32_t)((((A * c) >> 14) * B) << 1)) << 2;
+    return (int32_t)isqrt32((uint32_t)(A * A) + (uint32_t)(B * B) + (uint32_t)(((A * c) >> 14) * B * 2)) << 2;
 }
 
 /* the vector of a covector (Q8 per unit) on the sphere, g^-1 cov = rho^2 (cov + (u, v) (u cov_u
@@ -609,7 +609,7 @@ static int32_t field_step(const qt_qvol_t *m, const field_pose_t *p, int32_t du,
     if (x > 3 * GRID_Q / 2) x = 3 * GRID_Q / 2;
     int32_t x2 = (x * x) >> 14, sn = x - ((((x * x2) >> 14) * (GRID_Q - x2 / 20)) >> 14) / 6;
     int32_t cs = GRID_Q - x2 / 2 + ((((x2 * x2) >> 14) * (GRID_Q - x2 / 30)) >> 14) / 24; /* Q14 */
-    for (int k = 0; k < 3; k++) e[k] = ((cs * d[k]) >> 14) + ((sn * ((t[k] << 14) / tl)) >> 14);
+    for (int k = 0; k < 3; k++) e[k] = ((cs * d[k]) >> 14) + ((sn * (t[k] * GRID_Q / tl)) >> 14);
     /* the twist axis a, the triangle's numerator and denominator */
     int a = m->axis;
     int32_t num = (d[next3[a]] * e[next3[next3[a]]] - d[next3[next3[a]]] * e[next3[a]]) >> 14;
@@ -627,7 +627,7 @@ static int32_t field_step(const qt_qvol_t *m, const field_pose_t *p, int32_t du,
     int32_t mx = e[fa] < 0 ? -e[fa] : e[fa];
     if (mx < GRID_Q / 4) return drag;
     *f2 = 2 * fa + (e[fa] > 0);
-    *u2 = (clamp32(e[next3[fa]], -mx, mx) << 14) / mx, *v2 = (clamp32(e[next3[next3[fa]]], -mx, mx) << 14) / mx;
+    *u2 = clamp32(e[next3[fa]], -mx, mx) * GRID_Q / mx, *v2 = clamp32(e[next3[next3[fa]]], -mx, mx) * GRID_Q / mx;
     return drag;
 }
 
@@ -677,7 +677,7 @@ static int field_judge(const qt_qvol_t *m, int f, int32_t u, int32_t v, int32_t 
         if (gs > 16) {
             /* n2 = sg_t (F, -1) / k: c = sg_t <grad s, F> / (|grad s| k) */
             int32_t num = clamp32(dot_uv(&p, su, sv, tb.fu, tb.fv) * sg_t, -(1 << 22), 1 << 22); /* Q16 */
-            c = clamp32((num << 6) / ((gs * tb.k) >> 8), -16384, 16384);
+            c = clamp32(num * 64 / ((gs * tb.k) >> 8), -16384, 16384);
         } else gs = 256;
         int32_t d0 = two_planes(-F.s, in_t ? -mt : mt, c, &al, &be);
         if (refine && be && d0 > 64) {
@@ -690,7 +690,7 @@ static int field_judge(const qt_qvol_t *m, int f, int32_t u, int32_t v, int32_t 
             int32_t bs = sg_t * be;
             int32_t du = step_uv(al, vsu, gs) + step_uv(bs, vfu, tb.k), dv = step_uv(al, vsv, gs) + step_uv(bs, vfv, tb.k);
             int f2;
-            int32_t u2, v2, t2 = tau - ((bs << 8) / tb.k), m2;
+            int32_t u2, v2, t2 = tau - bs * 256 / tb.k, m2;
             t2 += field_step(m, &p, du, dv, &f2, &u2, &v2);
             field_judge(m, f2, u2, v2, t2, &m2, 0);
             d0 -= m2;
@@ -833,12 +833,14 @@ static int field_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
     int fa = 0;
     for (int k = 1; k < 3; k++)
         if ((d[k] < 0 ? -d[k] : d[k]) > (d[fa] < 0 ? -d[fa] : d[fa])) fa = k;
-    int32_t mx = d[fa] < 0 ? -d[fa] : d[fa], m16 = mx >> 12;
+    /* u, v = d_fb / mx, d_fc / mx in Q14 from 17-bit operands (|d| <= mx; a far-from-unit
+     * input, mx past 1, one more shift) */
+    int32_t mx = d[fa] < 0 ? -d[fa] : d[fa], sh = mx > (1 << 28) ? 15 : 12, m16 = mx >> sh;
     int fb = next3[fa], fc = next3[fb];
     int32_t u = 0, v = 0;
     if (m16 > 0) {
-        u = (clamp32(d[fb], -mx, mx) >> 12 << 14) / m16;
-        v = (clamp32(d[fc], -mx, mx) >> 12 << 14) / m16;
+        u = (clamp32(d[fb], -mx, mx) >> sh) * GRID_Q / m16;
+        v = (clamp32(d[fc], -mx, mx) >> sh) * GRID_Q / m16;
     }
     int32_t ra = r[a + 1];
     return field_judge(m, 2 * fa + (d[fa] > 0), u, v, twist64(ra, r[0]), margin, 1);

@@ -414,6 +414,52 @@ static size_t make_field(int N)
     return seal(4, 20 + 3 * (size_t)V);
 }
 
+
+/* A field blob: every truncation and a wrong N or p2 refused; any bytes in its three arrays
+ * (resealed, so that they load) checked on any pose, unit or not, without undefined
+ * behaviour (UBSan in host-asan) and with a margin whose sign is the decision. */
+static void test_field_loader(void)
+{
+    qt_qvol_t m;
+    size_t len = make_field(4);
+    CHECK(qt_qvol_load(&m, blob, len) == QT_OK && m.kind == QT_QVOL_FIELD && m.p1 == 4, "valid field loads");
+    for (size_t l = 0; l < len; l++) CHECK(qt_qvol_load(&m, blob, l) != QT_OK, "field truncated to %zu accepted", l);
+    blob[33] = 5; /* N against the payload */
+    put32(blob + 12, qt_crc32(qt_crc32(0, blob, 12), blob + 16, len - 16));
+    CHECK(qt_qvol_load(&m, blob, len) == QT_E_MODEL_SIZE, "field N inconsistent with its size");
+    len = make_field(4);
+    blob[34] = 32; /* p2 must be 0 */
+    put32(blob + 12, qt_crc32(qt_crc32(0, blob, 12), blob + 16, len - 16));
+    CHECK(qt_qvol_load(&m, blob, len) == QT_E_MODEL_PARAM, "field p2 not 0");
+    uint64_t r = 31;
+    int bad = 0;
+    for (int it = 0; it < 300; it++) {
+        len = make_field(1 + it % 6);
+        for (size_t k = 36; k < len; k++) blob[k] = (uint8_t)qt_rng_next(&r);
+        blob[32] = (uint8_t)(it % 3);
+        put32(blob + 12, qt_crc32(qt_crc32(0, blob, 12), blob + 16, len - 16));
+        if (qt_qvol_load(&m, blob, len) != QT_OK) {
+            bad++;
+            continue;
+        }
+        for (int k = 0; k < 40; k++) {
+            qt_quatd_t q = rand_q(&r);
+            float mg;
+            int32_t mx;
+            int in = qt_qvol_check(&m, qf(q), &mg), inx = qt_qvol_checkx(&m, qx(q), &mx);
+            if ((mg > 0) != in || (mx > 0) != inx || !(fabsf(mg) < 400)) bad++;
+        }
+        static const int32_t ex[] = {INT32_MIN, -QT_Q30_ONE, 0, QT_Q30_ONE, INT32_MAX};
+        for (int k = 0; k < 25; k++) {
+            qt_qfix_t qq = {ex[k % 5], ex[(k / 5) % 5], ex[(k + 2) % 5], ex[(k + 3) % 5]};
+            int32_t mx;
+            int inx = qt_qvol_checkx(&m, qq, &mx);
+            if ((mx > 0) != inx) bad++;
+        }
+    }
+    CHECK(bad == 0, "random field contents: %d loads refused or margins off their decision", bad);
+}
+
 /* The field's margin against the geodesic search, poses within 30 deg of the boundary on
  * either side: |error| <= 2 deg (the issue's bound), continuous, float = fixed. */
 static void test_field_margin(void)
@@ -512,6 +558,7 @@ int main(void)
     test_grid_margin();
     test_cone_margin();
     test_implicit_margin();
+    test_field_loader();
     test_field_margin();
     /* the description (version 2): written, read back, checked; version 1 still loads */
     {
