@@ -462,10 +462,10 @@ static long learn_grid(const qt_quatd_t *q, size_t n, int axis, qt_quatd_t ref, 
  * each corner's twist range is the mean of those of the cells around it that hold any (a
  * cell's range: its allowed bins less their largest gap), the corners with none take their
  * neighbours' (outward, ring by ring); s, the angle to the swing boundary, starts as +1 / 0 /
- * -1 (all cells around the corner held, some, none) and is made the distance to the boundary
- * the device then draws, twice: the zero line of the bilinear field as the device
- * interpolates it, sampled FIELD_SUB times a cell, and each corner's angle to its nearest
- * point. So s is the distance to the boundary the check uses, not to the staircase. */
+ * -1 (all cells around the corner held, some, none) -- whose bilinear zero line is the held
+ * cells' boundary -- and is then made the angle to that line, sampled FIELD_SUB times a cell
+ * side as the device interpolates it (FIELD_ROUNDS passes; a second one moved cmu005's
+ * held-out TPR from 0.9906 to 0.9895 and is not made). */
 #define FIELD_SUB 16
 #define FIELD_ROUNDS 1
 

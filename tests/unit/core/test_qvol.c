@@ -84,6 +84,19 @@ static void swing_twist(qt_quatd_t q, int a, double *swing, double *twist, qt_ve
     *twist = 2 * atan2(ra, q.w) / QT_RAD_PER_DEG;
 }
 
+/* a random rotation whose swing of +z is at most max_sw deg (any twist) */
+static qt_quatd_t rand_swing_within(uint64_t *r, double max_sw)
+{
+    qt_quatd_t q;
+    double sw, tw;
+    qt_vec3d_t d;
+    do {
+        q = rand_q(r);
+        swing_twist(q, 2, &sw, &tw, &d);
+    } while (sw > max_sw);
+    return q;
+}
+
 static void test_loader(void)
 {
     qt_qvol_t m;
@@ -270,13 +283,7 @@ static void test_grid_margin(void)
     static int seen[64 * 64];
     for (int it = 0; it < 400; it++) {
         /* poses over the model's region and around it: swing up to 75 deg from +z, any twist */
-        qt_quatd_t q;
-        double sw, tw;
-        qt_vec3d_t d;
-        do {
-            q = rand_q(&r);
-            swing_twist(q, 2, &sw, &tw, &d);
-        } while (sw > 75);
+        qt_quatd_t q = rand_swing_within(&r, 75);
         float mg;
         int32_t mx;
         int in = qt_qvol_check(&m, qf(q), &mg), inx = qt_qvol_checkx(&m, qx(q), &mx);
@@ -472,13 +479,7 @@ static void test_field_margin(void)
     double sum[2] = {0, 0}, worst[2] = {0, 0}, worst_fx[2] = {0, 0}, worst_fx_all = 0, lim = 30;
     static int seen[1 << 14];
     for (int it = 0; it < 400; it++) {
-        qt_quatd_t q;
-        double sw, tw;
-        qt_vec3d_t d;
-        do {
-            q = rand_q(&r);
-            swing_twist(q, 2, &sw, &tw, &d);
-        } while (sw > 90);
+        qt_quatd_t q = rand_swing_within(&r, 90);
         float mg;
         int32_t mx;
         int in = qt_qvol_check(&m, qf(q), &mg), inx = qt_qvol_checkx(&m, qx(q), &mx);
