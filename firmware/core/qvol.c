@@ -698,7 +698,7 @@ static int field_judge(const qt_qvol_t *m, int f, int32_t u, int32_t v, int32_t 
         mg = d0 > 1 ? -d0 : -1;
     }
     if (inside && mg < 1) mg = 1; /* inside reads positive */
-    *margin = mg;
+    *margin = clamp32(mg, -180 * 64, 180 * 64); /* no rotation is farther than half a turn */
     return inside;
 }
 
