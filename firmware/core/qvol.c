@@ -680,7 +680,7 @@ static int field_judge(const qt_qvol_t *m, int f, int32_t u, int32_t v, int32_t 
             c = clamp32(num * 64 / ((gs * tb.k) >> 8), -16384, 16384);
         } else gs = 256;
         int32_t d0 = two_planes(-F.s, in_t ? -mt : mt, c, &al, &be);
-        if (refine && be && d0 > 64) {
+        if (refine && be && d0 > 64 && d0 < 32 * 64) { /* (beyond 32 deg the first-order figure stands) */
             /* the step al n1 + be n2: n1 = (grad s / |grad s|, 0), n2 = sg_t (F, -1) / k: its
              * swing part in (u, v) through g^-1, taken along the great circle; its twist part
              * plus what that swing drags (exactly, field_step) */
