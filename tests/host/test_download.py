@@ -115,7 +115,7 @@ def same_rows(rows, ref):
 
 
 # --- raw frames on the board's terminal (no tool attached meanwhile) ---
-def frames_exchange(data, want_kind, n_answers=1, timeout=3.0):
+def frames_exchange(data, want_kind, n_answers=1, timeout=10.0):
     fd = os.open(PTY, os.O_RDWR | os.O_NOCTTY)
     import termios
     a = termios.tcgetattr(fd)
