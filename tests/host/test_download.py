@@ -115,17 +115,24 @@ def same_rows(rows, ref):
 
 
 # --- raw frames on the board's terminal (no tool attached meanwhile) ---
-def frames_exchange(data, want_kind, n_answers=1, timeout=10.0):
+def frames_exchange(data, want_kind, n_answers=1, timeout=10.0, resend=False):
+    """Sends data (frames) on the board's PTY and returns the first n_answers frames of the
+    kinds wanted. The board drops a frame it cannot write (a full PTY: its stream of samples
+    fills it while no tool reads), so what is waiting is read first, and with resend an
+    idempotent request goes again every 2 s that brings no answer (its answer was dropped)."""
     fd = os.open(PTY, os.O_RDWR | os.O_NOCTTY)
     import termios
     a = termios.tcgetattr(fd)
     a[0] = a[1] = a[3] = 0
     a[6][termios.VMIN], a[6][termios.VTIME] = 0, 1
     termios.tcsetattr(fd, termios.TCSANOW, a)
+    drain_end = time.time() + 0.5
+    while time.time() < drain_end and len(os.read(fd, 65536)) == 65536:
+        pass
     os.write(fd, b"\x00" + data)
-    buf, got, end = b"", [], time.time() + timeout
+    buf, got, end, again = b"", [], time.time() + timeout, time.time() + 2
     while len(got) < n_answers and time.time() < end:
-        chunk = os.read(fd, 4096)
+        chunk = os.read(fd, 65536)
         buf += chunk
         while b"\x00" in buf:
             fr, buf = buf.split(b"\x00", 1)
@@ -133,6 +140,9 @@ def frames_exchange(data, want_kind, n_answers=1, timeout=10.0):
                 d = cobs_dec(fr)
                 if d and d[0] in want_kind:
                     got.append(d)
+        if resend and not got and time.time() > again:
+            os.write(fd, b"\x00" + data)
+            again = time.time() + 2
     os.close(fd)
     return got
 
@@ -263,9 +273,9 @@ check(rc == 2 and "session 9 is not in the log" in se and "1..3" in se and not o
       "a session that does not exist: exit %d, %s" % (rc, se.strip()))
 
 # a block index past the end: refused; the summary names it
-ans = frames_exchange(set_feature(report(0x28, struct.pack("<BIB", 2, 8192, 0))), (0x05,))
+ans = frames_exchange(set_feature(report(0x28, struct.pack("<BIB", 2, 8192, 0))), (0x05,), resend=True)
 check(ans and ans[0][1:3] == bytes([0x28, 1]), "READ at block 8192 of 8192 refused: %s" % ans)
-ans = frames_exchange(set_feature(report(0x28, b"\x01")) + get_feature(0x28), (0x04,))
+ans = frames_exchange(set_feature(report(0x28, b"\x01")) + get_feature(0x28), (0x04,), resend=True)
 check(ans and struct.unpack("b", ans[0][1 + 39:1 + 40])[0] == -121, "the summary's last error: past the end (-121)")
 
 # an interrupted download continues (a longer session first: about 1,200 blocks)
