@@ -389,6 +389,8 @@ int cmd_eval_limits(int argc, char **argv)
         agree += a == b;
     }
     double acc = host_qvol_accept_fraction(&m, nrand, 2024), agree_r = host_qvol_fixed_agreement(&m, nrand / 4, 2025);
+    long near_n = 0;
+    double agree_near = host_qvol_fixed_agreement_near(&m, 2000, 2.0, 2026, &near_n);
     /* time per check over the held-out poses, repeated to at least 0.2 s */
     double t0 = host_mono_s(), t1;
     long reps = 0;
@@ -408,9 +410,9 @@ int cmd_eval_limits(int argc, char **argv)
         printf("exact share of rotation space (the field as the check interpolates it, 64 parts a cell: solid angles x "
                "allowed twist): %.4f\n", host_qvol_field_share(&m));
     printf("check: %.0f ns per pose (float, this host; instructions in make bench); fixed point agrees on %.4f of the "
-           "held-out poses, %.4f of %ld random rotations\n",
+           "held-out poses, %.4f of %ld random rotations, %.4f of %ld within 2 deg of the boundary\n",
            p.n ? 1e9 * (t1 - t0) / ((double)reps * (double)p.n) : 0, p.n ? (double)agree / (double)p.n : 1, agree_r,
-           nrand / 4);
+           nrand / 4, agree_near, near_n);
     host_poses_free(&p);
     return 0;
 }

@@ -1021,6 +1021,21 @@ double host_qvol_fixed_agreement(const qt_qvol_t *m, long n, uint64_t seed)
     return (double)same / (double)n;
 }
 
+double host_qvol_fixed_agreement_near(const qt_qvol_t *m, long n, double deg, uint64_t seed, long *found)
+{
+    uint64_t rng = seed;
+    long same = 0, k = 0;
+    for (long i = 0; i < 200 * n && k < n; i++) {
+        qt_quatd_t q = qt_rng_rotation(&rng);
+        float mg;
+        int a = qt_qvol_check(m, host_pose_f(q), &mg);
+        if (!(fabsf(mg) <= deg)) continue;
+        k++, same += a == qt_qvol_checkx(m, host_pose_q30(q), NULL);
+    }
+    *found = k;
+    return k ? (double)same / (double)k : 1;
+}
+
 double host_qvol_accept_fraction(const qt_qvol_t *m, long n, uint64_t seed)
 {
     uint64_t rng = seed;

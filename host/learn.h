@@ -81,5 +81,9 @@ double host_qvol_accept_fraction(const qt_qvol_t *m, long n, uint64_t seed);
  * (qt_qvol_checkx) says what the float one says: the whole space, not only the poses a
  * model was learned for. */
 double host_qvol_fixed_agreement(const qt_qvol_t *m, long n, uint64_t seed);
+/* The same on n random rotations whose float margin reads within deg of the boundary (where
+ * the two checks' located poses, a few bits apart, can fall on either side): drawn until n are
+ * found or 200 n drawn; *found gets how many were. */
+double host_qvol_fixed_agreement_near(const qt_qvol_t *m, long n, double deg, uint64_t seed, long *found);
 
 #endif

@@ -130,6 +130,14 @@ def frames_exchange(data, want_kind, n_answers=1, timeout=10.0, resend=False):
     while time.time() < drain_end and len(os.read(fd, 65536)) == 65536:
         pass
     os.write(fd, b"\x00" + data)
+    # what is read first may begin inside a frame (the tail of one the stream was writing):
+    # a frame counts only with its kind's shape (an ACK is kind, ID, status 0 or 1; a FEAT
+    # kind and one report)
+    def shaped(d):
+        if d[0] == 0x05:
+            return len(d) == 3 and d[2] in (0, 1)
+        return len(d) == 1 + 64 if d[0] == 0x04 else True
+
     buf, got, end, again = b"", [], time.time() + timeout, time.time() + 2
     while len(got) < n_answers and time.time() < end:
         chunk = os.read(fd, 65536)
@@ -138,7 +146,7 @@ def frames_exchange(data, want_kind, n_answers=1, timeout=10.0, resend=False):
             fr, buf = buf.split(b"\x00", 1)
             if fr:
                 d = cobs_dec(fr)
-                if d and d[0] in want_kind:
+                if d and d[0] in want_kind and shaped(d):
                     got.append(d)
         if resend and not got and time.time() > again:
             os.write(fd, b"\x00" + data)

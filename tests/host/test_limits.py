@@ -42,6 +42,10 @@ def evaluate(model, files, cols=None):
     # once accepted every rotation far outside an implicit model)
     check(agree_r and float(agree_r.group(1)) >= 0.99,
           "fixed point agrees on random rotations: %s" % (agree_r and agree_r.group(1)))
+    # and where it is hardest, next to the boundary (issue 21: agreement measured there too)
+    agree_b = re.search(r", ([0-9.]+) of (\d+) within 2 deg of the boundary", so)
+    check(agree_b and int(agree_b.group(2)) >= 500 and float(agree_b.group(1)) >= 0.99,
+          "fixed point agrees within 2 deg of the boundary: %s" % (agree_b and agree_b.group(0)))
     nrand = int(re.search(r"random rotations: (\d+)", so).group(1))
     exact = re.search(r"exact share of rotation space .*: ([0-9.]+)", so)
     if "model: grid" in so or "model: field" in so:
