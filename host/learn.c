@@ -283,14 +283,19 @@ double host_qvol_grid_share(const qt_qvol_t *m)
     return s / (4 * QT_PI);
 }
 
+/* --cells in range (grid and field), else a message */
+static int cells_ok(int n, char *msg, size_t msglen)
+{
+    if (n >= 1 && n <= QT_QVOL_GRID_MAX_N) return 1;
+    snprintf(msg, msglen, "grid cells per face edge must be 1..%d", QT_QVOL_GRID_MAX_N);
+    return 0;
+}
+
 static long grid_once(const qt_quatd_t *q, size_t n, int axis, qt_quatd_t ref, const host_learn_opts_t *o,
                       uint8_t *out, size_t cap, char *msg, size_t msglen)
 {
     int N = o->grid_n;
-    if (N < 1 || N > QT_QVOL_GRID_MAX_N) {
-        snprintf(msg, msglen, "grid cells per face edge must be 1..%d", QT_QVOL_GRID_MAX_N);
-        return QT_EINVAL;
-    }
+    if (!cells_ok(N, msg, msglen)) return QT_EINVAL;
     size_t cells = 6u * (size_t)N * (size_t)N, plen = QT_QVOL_COMMON_LEN + 4 * cells;
     if (QT_QVOL_HEADER_LEN + plen > cap) {
         snprintf(msg, msglen, "model too large");
@@ -496,20 +501,22 @@ static double near_turn(double v, double ref) { return ref + remainder(v - ref, 
 typedef struct {
     int N, W, nv, nu;  /* cells a face edge, corners a face edge, corners stored, distinct corners */
     int *uid;          /* stored corner -> distinct corner */
+    int *first;        /* distinct corner -> its first stored copy */
     qt_vec3d_t *dir;   /* distinct corner's direction */
     int (*adj)[8];     /* distinct corner's cells (-1 ends) */
 } field_net_t;
 
-static void field_net_free(field_net_t *t) { free(t->uid), free(t->dir), free(t->adj); }
+static void field_net_free(field_net_t *t) { free(t->uid), free(t->first), free(t->dir), free(t->adj); }
 
 static int field_net(field_net_t *t, int N)
 {
     int W = N + 1, E = 2 * N + 1;
     t->N = N, t->W = W, t->nv = 6 * W * W, t->nu = 0;
     t->uid = malloc((size_t)t->nv * sizeof *t->uid), t->dir = malloc((size_t)t->nv * sizeof *t->dir);
+    t->first = malloc((size_t)t->nv * sizeof *t->first);
     t->adj = malloc((size_t)t->nv * sizeof *t->adj);
     int *key = malloc((size_t)E * E * E * sizeof *key);
-    if (!t->uid || !t->dir || !t->adj || !key) {
+    if (!t->uid || !t->first || !t->dir || !t->adj || !key) {
         free(key), field_net_free(t);
         return -1;
     }
@@ -522,6 +529,7 @@ static int field_net(field_net_t *t, int N)
                 int kk = ((p[0] + N) * E + p[1] + N) * E + p[2] + N, u = key[kk];
                 if (u < 0) {
                     u = key[kk] = t->nu++;
+                    t->first[u] = (f * W + i) * W + j;
                     t->dir[u] = qt_vec3d_normalize(qt_vec3d_make(p[0], p[1], p[2]));
                     for (int a = 0; a < 8; a++) t->adj[u][a] = -1;
                 }
@@ -686,13 +694,7 @@ static int field_build(const qt_qvol_t *g, const field_net_t *t, qt_quatd_t ref,
                 if (d > best) best = d;
             }
             double ang = np ? acos(fmax(-1, fmin(1, best))) / QT_RAD_PER_DEG : 180;
-            int in = 0; /* the sign the device gives the corner now */
-            for (int k = 0; k < t->nv; k++)
-                if (t->uid[k] == u) {
-                    in = (int8_t)part[k] >= 0;
-                    break;
-                }
-            sd[u] = in ? ang : -ang;
+            sd[u] = (int8_t)part[t->first[u]] >= 0 ? ang : -ang; /* the sign the device gives the corner now */
         }
     }
     ret = 0;
@@ -709,10 +711,7 @@ static long learn_field(const qt_quatd_t *q, size_t n, int axis, qt_quatd_t ref,
                         uint8_t *out, size_t cap, char *msg, size_t msglen)
 {
     int N = o->grid_n;
-    if (N < 1 || N > QT_QVOL_GRID_MAX_N) {
-        snprintf(msg, msglen, "cells per face edge must be 1..%d", QT_QVOL_GRID_MAX_N);
-        return QT_EINVAL;
-    }
+    if (!cells_ok(N, msg, msglen)) return QT_EINVAL;
     size_t gcap = QT_QVOL_HEADER_LEN + QT_QVOL_COMMON_LEN + 4u * 6u * (size_t)N * (size_t)N;
     size_t nv = 6u * (size_t)(N + 1) * (size_t)(N + 1), plen = QT_QVOL_COMMON_LEN + 3 * nv;
     if (QT_QVOL_HEADER_LEN + plen > cap) {

@@ -769,6 +769,16 @@ static void axis_dir_fix(qt_qfix_t r, int a, int32_t d[3])
     d[c] = qt_fix_sat32(qt_fix_rshr(qt_fix_mul64(u[a], u[c]) - qt_fix_mul64(r.w, u[b]), 29));
 }
 
+/* tau = 2 atan2(ra, w) (1/64 deg) for ra, w in Q28 (w >= 0), from the smaller over the larger
+ * (Q14): every fixed check and the float field check take it so. */
+static int32_t twist64(int32_t ra, int32_t w)
+{
+    int32_t ar = ra < 0 ? -ra : ra, half;
+    if (ar <= w) half = w >> 14 ? atan_deg64((uint32_t)ar / (uint32_t)(w >> 14)) : 0;
+    else half = 90 * 64 - (ar >> 14 ? atan_deg64((uint32_t)w / (uint32_t)(ar >> 14)) : 0);
+    return ra < 0 ? -2 * half : 2 * half;
+}
+
 static int grid_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
 {
     qt_qfix_t r = rel_fix(m, q);
@@ -789,26 +799,14 @@ static int grid_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
      * leaves 13 bits in the divisor), tau = 2 atan2(r_a, w) from the smaller over the larger */
     int32_t m14 = mx >> 11;
     int32_t u = m14 ? (d[fb] >> 11) * GRID_Q / m14 : 0, v = m14 ? (d[fc] >> 11) * GRID_Q / m14 : 0;
-    int32_t ra = comp(r, a), ar = ra < 0 ? -ra : ra, aw = r.w, half;
-    if (ar <= aw) half = aw >> 16 ? atan_deg64((uint32_t)(ar >> 2) / (uint32_t)(aw >> 16)) : 0;
-    else half = 90 * 64 - (ar >> 16 ? atan_deg64((uint32_t)(aw >> 2) / (uint32_t)(ar >> 16)) : 0);
-    return grid_judge(m, f, i, j, b, u, v, ra < 0 ? -2 * half : 2 * half, margin);
+    int32_t ra = comp(r, a), ra28 = ra < 0 ? -((-ra) >> 2) : ra >> 2; /* Q1.30 -> Q28 */
+    return grid_judge(m, f, i, j, b, u, v, twist64(ra28, r.w >> 2), margin);
 }
 
 
 /* The field's pose in fixed point from 15-bit factors in 32-bit products (the M0 has no
  * 64-bit multiply; 2^-15 is 0.002 deg, far below the margin's resolution): r = ref* q (w >=
  * 0), Q28; the twist axis's direction d = r e_a r* and its face; u, v (Q14) and tau (1/64 deg). */
-
-/* tau = 2 atan2(ra, w) (1/64 deg) for ra, w in Q28 (w >= 0), from the smaller over the larger
- * (Q14): the float and fixed field checks both take it so, and agree. */
-static int32_t twist64(int32_t ra, int32_t w)
-{
-    int32_t ar = ra < 0 ? -ra : ra, half;
-    if (ar <= w) half = w >> 14 ? atan_deg64((uint32_t)ar / (uint32_t)(w >> 14)) : 0;
-    else half = 90 * 64 - (ar >> 14 ? atan_deg64((uint32_t)w / (uint32_t)(ar >> 14)) : 0);
-    return ra < 0 ? -2 * half : 2 * half;
-}
 
 static int32_t q15(int32_t x) { return clamp32(x, -(1 << 30), 1 << 30) >> 15; }
 
@@ -1022,15 +1020,14 @@ static void locate_float(const qt_qvol_t *m, qt_quat_t q, int *face, int *ci, in
     int n = m->p1;
     uvt[0] = uvt[1] = uvt[2] = 0;
     if (!(mx > 0)) { /* NaN input: a fixed cell */
-        *face = *ci = *cj = 0;
-        if (bin) *bin = 0;
+        *face = *ci = *cj = *bin = 0;
         return;
     }
     int fb = next3[fa], fc = next3[fb];
     *face = 2 * fa + (d[fa] > 0);
     *ci = cell_coord_float(d[fb], mx, n);
     *cj = cell_coord_float(d[fc], mx, n);
-    if (bin) *bin = twist_bin_float(r.w, compf(r, a)); /* the grid's */
+    *bin = twist_bin_float(r.w, compf(r, a));
     uvt[0] = (int32_t)(d[fb] / mx * (float)GRID_Q), uvt[1] = (int32_t)(d[fc] / mx * (float)GRID_Q);
     float tau = 2.0f * atan2f(compf(r, a), r.w) * (float)(64.0 * 180.0 / 3.14159265358979);
     uvt[2] = tau > 11520.0f ? 11520 : tau < -11520.0f ? -11520 : (int32_t)tau;
