@@ -32,8 +32,11 @@ install: build
 	cmake --install build/host
 	@echo "udev rule installed: replug the board (or: udevadm control --reload && udevadm trigger)"
 
+# The real-kernel tests need Debian's kernel packages (about 150 MB): their fetch starts in the
+# background at once and runs while the rest builds (its fixtures wait for it under a lock).
 test:
 	@tools/deps.sh test
+	@mkdir -p build && (/usr/bin/python3 tests/kernel/guest.py fetch build >build/kernel-fetch.log 2>&1 &)
 	$(MAKE) --no-print-directory boards test-host test-asan cross
 
 boards:

@@ -4,15 +4,19 @@ script inside it: the layer under tests/kernel (docs/boards/sbc.md, "Tested kern
 
 - fetch(): Debian's kernel packages, found through the linux-image-amd64 metapackage of
   bookworm (6.1) and bookworm-backports (6.12) with apt-get download and a private package
-  list under build/kernel/apt (the machine's own sources are not touched), cached in
-  build/kernel/<series>/ and extracted with dpkg-deb.
+  list under build/kernel/apt (the machine's own sources are not touched), each .deb checked
+  against the lists' SHA256 before use, cached in build/kernel/<series>/ and extracted with
+  dpkg-deb; `guest.py fetch BUILD` does it alone (the kernel_fetch fixtures, make test's
+  background prefetch), under a lock so that concurrent fetchers wait for each other.
 - initramfs(): busybox-static, the named modules and everything they depend on (read from
   each module's .modinfo, decompressed when they are .ko.xz) in load order, the given
   programs with the libraries ldd names, data files and the test script; a newc cpio.
 - run(): boots it (serial console to a file), returns the lines the guest marked "QTK " and
   whether it reached "QTK-END"; a guest that does not reach its end marker fails.
 """
+import fcntl
 import glob
+import hashlib
 import lzma
 import os
 import re
@@ -52,21 +56,88 @@ def _lists(top, refresh=False):
     return o
 
 
+class _Lock:
+    """An exclusive lock on TOP/fetch.lock: the background prefetch (make test), the
+    kernel_fetch fixtures and a test run by hand may fetch at once; the second one waits and
+    then finds the first one's result."""
+
+    def __init__(self, top):
+        os.makedirs(top, exist_ok=True)
+        self.path = os.path.join(top, "fetch.lock")
+
+    def __enter__(self):
+        self.f = open(self.path, "w")
+        try:
+            fcntl.flock(self.f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            log("waiting for another fetch into " + os.path.dirname(self.path))
+            fcntl.flock(self.f, fcntl.LOCK_EX)
+        return self
+
+    def __exit__(self, *exc):
+        self.f.close()
+
+
+def _sha256(path):
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _download(pkg, o, dl):
+    """PKG's .deb in DL, checked against the Size and SHA256 the package lists give (a
+    download cut by a timeout once left a truncated .deb under its final name, and every later
+    test failed on it). apt-get writes into DL/partial; only a checked file is moved into DL.
+    A file already in DL that does not match is removed and fetched again."""
+    show = subprocess.run(["apt-cache", *o, "show", pkg], check=True, capture_output=True, text=True).stdout
+    para = show.split("\n\n")[0]
+    name = os.path.basename(re.search(r"^Filename: (\S+)", para, re.M).group(1))
+    size = int(re.search(r"^Size: (\d+)", para, re.M).group(1))
+    sha = re.search(r"^SHA256: ([0-9a-f]{64})", para, re.M).group(1)
+    deb = os.path.join(dl, name)
+    if os.path.exists(deb):
+        if os.path.getsize(deb) == size and _sha256(deb) == sha:
+            return deb
+        log("%s does not match its package list (size or SHA256): fetched again" % name)
+        os.remove(deb)
+    part = os.path.join(dl, "partial")
+    shutil.rmtree(part, ignore_errors=True)
+    os.makedirs(part)
+    for attempt in range(3):
+        log("apt-get download %s (%.1f MB)%s" % (pkg, size / 1e6, " again" if attempt else ""))
+        t0 = time.time()
+        r = subprocess.run(["apt-get", *o, "-o", "Acquire::Retries=3", "-o", "Acquire::http::Timeout=60",
+                            "download", pkg], cwd=part)
+        got = (glob.glob(os.path.join(part, "*.deb")) or [""])[0]  # apt names it with the epoch (1%3a...)
+        if r.returncode == 0 and got and os.path.getsize(got) == size and _sha256(got) == sha:
+            log("%s: %.1f MB in %.0f s, SHA256 checked" % (name, size / 1e6, time.time() - t0))
+            os.rename(got, deb)
+            shutil.rmtree(part, ignore_errors=True)
+            return deb
+        log("%s: download failed or does not match its package list" % name)
+        for f in glob.glob(os.path.join(part, "*")):
+            os.remove(f)
+    raise SystemExit("guest: could not fetch %s from deb.debian.org" % pkg)
+
+
 def fetch(series, build):
     """The kernel of SERIES ("6.1" or "6.12"): (vmlinuz, modules dir, version), cached in build/kernel."""
     top = os.path.join(os.path.abspath(build), "kernel")
     kdir = os.path.join(top, series)
     stamp = os.path.join(kdir, "version")
-    if os.path.exists(stamp):
-        ver = open(stamp).read().strip()
-        return os.path.join(kdir, "boot", "vmlinuz-" + ver), os.path.join(kdir, "lib", "modules", ver), ver
-    for attempt in (0, 1):  # stale package lists name a version the archive no longer has: refresh once
-        o = _lists(top, refresh=attempt == 1)
-        try:
-            return _fetch_from_lists(series, top, kdir, o)
-        except subprocess.CalledProcessError:
-            if attempt:
-                raise
+    with _Lock(top):
+        if os.path.exists(stamp):
+            ver = open(stamp).read().strip()
+            return os.path.join(kdir, "boot", "vmlinuz-" + ver), os.path.join(kdir, "lib", "modules", ver), ver
+        for attempt in (0, 1):  # stale package lists name a version the archive no longer has: refresh once
+            o = _lists(top, refresh=attempt == 1)
+            try:
+                return _fetch_from_lists(series, top, kdir, o)
+            except subprocess.CalledProcessError:
+                if attempt:
+                    raise
 
 
 def _fetch_from_lists(series, top, kdir, o):
@@ -82,10 +153,7 @@ def _fetch_from_lists(series, top, kdir, o):
         raise SystemExit("guest: no linux-image package of the %s series in %s" % (series, SUITES[series]))
     dl = os.path.join(top, "debs")
     os.makedirs(dl, exist_ok=True)
-    if not glob.glob(os.path.join(dl, pkg + "_*.deb")):
-        log("apt-get download %s" % pkg)
-        subprocess.run(["apt-get", *o, "download", pkg], check=True, cwd=dl)
-    deb = glob.glob(os.path.join(dl, pkg + "_*.deb"))[0]
+    deb = _download(pkg, o, dl)
     tmp = kdir + ".tmp"
     shutil.rmtree(tmp, ignore_errors=True)
     subprocess.run(["dpkg-deb", "-x", deb, tmp], check=True)
@@ -102,17 +170,19 @@ def busybox(build):
     busybox, if any, may be the dynamic one)."""
     top = os.path.join(os.path.abspath(build), "kernel")
     out = os.path.join(top, "busybox")
-    if os.path.exists(out):
+    with _Lock(top):
+        if os.path.exists(out):
+            return out
+        dl = os.path.join(top, "debs")
+        os.makedirs(dl, exist_ok=True)
+        deb = _download("busybox-static", _lists(top), dl)
+        tmp = os.path.join(top, "bb.tmp")
+        shutil.rmtree(tmp, ignore_errors=True)
+        subprocess.run(["dpkg-deb", "-x", deb, tmp], check=True)
+        shutil.copy(os.path.join(tmp, "bin", "busybox"), out + ".tmp")
+        os.rename(out + ".tmp", out)
+        shutil.rmtree(tmp)
         return out
-    dl = os.path.join(top, "debs")
-    os.makedirs(dl, exist_ok=True)
-    subprocess.run(["apt-get", *_lists(top), "download", "busybox-static"], check=True, cwd=dl)
-    deb = glob.glob(os.path.join(dl, "busybox-static_*.deb"))[0]
-    tmp = os.path.join(top, "bb.tmp")
-    subprocess.run(["dpkg-deb", "-x", deb, tmp], check=True)
-    shutil.copy(os.path.join(tmp, "bin", "busybox"), out)
-    shutil.rmtree(tmp)
-    return out
 
 
 def _read_module(path):
@@ -302,7 +372,17 @@ def values(marked, key):
 
 
 if __name__ == "__main__":
-    # smoke: guest.py SERIES BUILD -> boots and prints the marked lines
+    # guest.py fetch BUILD [SERIES...]: the kernels (default both) and busybox into BUILD/kernel,
+    #   as the kernel_fetch fixtures and make test's background prefetch do;
+    # guest.py SERIES BUILD: a smoke boot that prints the marked lines.
+    if sys.argv[1:2] == ["fetch"]:
+        build = sys.argv[2]
+        for series in sys.argv[3:] or ["6.12", "6.1"]:
+            vml, moddir, ver = fetch(series, build)
+            log("kernel %s ready: %s" % (series, ver))
+        busybox(build)
+        log("busybox-static ready")
+        sys.exit(0)
     series, build = sys.argv[1], sys.argv[2]
     vml, moddir, ver = fetch(series, build)
     rd = os.path.join(build, "kernel", "smoke-%s.cpio" % series)
