@@ -29,5 +29,6 @@ int cmd_upload(int argc, char **argv);
 int cmd_download(int argc, char **argv);
 int cmd_sim_device(int argc, char **argv);
 int cmd_frame(int argc, char **argv);
+int cmd_view(int argc, char **argv);
 
 #endif

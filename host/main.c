@@ -32,6 +32,7 @@ static const cmd_entry_t commands[] = {
     {"info", cmd_info, "show a device's board, IMU, firmware, rate and limit model"},
     {"stream", cmd_stream, "stream orientations from a device: live status line, CSV log"},
     {"tare", cmd_tare, "make the current pose the device's reference"},
+    {"view", cmd_view, "a live page in the browser: the body, the quaternion ball, the limit, the stream"},
     {"config", cmd_config, "a device's rate, fusion mode, mount matrix and calibration"},
     {"record", cmd_record, "record training poses from a device for learn (t,qw,qx,qy,qz)"},
     {"download", cmd_download, "read back the sample log the device recorded on its own (sessions, CSV)"},

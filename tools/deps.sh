@@ -3,11 +3,13 @@
 # usage: tools/deps.sh [build|test|demo|bench|fuzz|boards|all]   (default: all)
 set -euo pipefail
 
-base=(cmake make gcc libc6-dev pkg-config libcairo2-dev libhidapi-dev)
+base=(cmake make gcc libc6-dev pkg-config libcairo2-dev libhidapi-dev libwebsockets-dev libcjson-dev libjs-three)
 test_pkgs=(python3 python3-numpy python3-scipy gcc-arm-none-eabi libnewlib-arm-none-eabi valgrind qemu-system-arm libgpiod-dev
-           qemu-system-x86)  # tests/kernel: Debian's kernels in a guest
-bench_pkgs=(valgrind gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm)
-board_pkgs=(cmake make gcc libc6-dev pkg-config gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm libgpiod-dev libhidapi-dev libcairo2-dev)
+           qemu-system-x86  # tests/kernel: Debian's kernels in a guest
+           chromium python3-websocket)  # qtrack view: the page in a real browser, driven over DevTools
+bench_pkgs=(valgrind gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm chromium python3-websocket)
+board_pkgs=(cmake make gcc libc6-dev pkg-config gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm libgpiod-dev libhidapi-dev libcairo2-dev
+            libwebsockets-dev libcjson-dev)
 fuzz_pkgs=(clang libclang-rt-14-dev)
 
 case "${1:-all}" in

@@ -1,0 +1,116 @@
+#!/usr/bin/python3
+"""Debian's chromium, headless, driven over the DevTools protocol (python3-websocket): the
+layer under the page tests of qtrack view (tests/host/test_view.py, tests/bench)."""
+import base64
+import json
+import os
+import shutil
+import socket
+import subprocess
+import tempfile
+import time
+import urllib.request
+
+import websocket
+
+
+def free_port():
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    p = s.getsockname()[1]
+    s.close()
+    return p
+
+
+def chromium_path():
+    for c in ("/usr/bin/chromium", "/usr/bin/chromium-browser"):
+        if os.path.exists(c):
+            return c
+    raise SystemExit("chromium is not installed: apt-get install chromium (tools/deps.sh test)")
+
+
+class Browser:
+    """One headless chromium with one page; call() sends a DevTools command and waits for its answer."""
+
+    def __init__(self, width=1440, height=1000):
+        self.port = free_port()
+        self.prof = tempfile.mkdtemp(prefix="qtrack-chromium-")
+        self.proc = subprocess.Popen(
+            [chromium_path(), "--headless=new", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
+             "--enable-unsafe-swiftshader", "--remote-debugging-port=%d" % self.port, "--user-data-dir=" + self.prof,
+             "--window-size=%d,%d" % (width, height), "--no-first-run", "--disable-extensions",
+             "--disable-background-timer-throttling", "--disable-renderer-backgrounding", "about:blank"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        t0 = time.time()
+        target = None
+        while time.time() - t0 < 30:
+            try:
+                lst = json.load(urllib.request.urlopen("http://127.0.0.1:%d/json" % self.port, timeout=2))
+                target = next(t for t in lst if t.get("type") == "page")
+                break
+            except Exception:
+                time.sleep(0.2)
+        if not target:
+            self.close()
+            raise SystemExit("chromium did not offer its DevTools port")
+        self.ws = websocket.create_connection(target["webSocketDebuggerUrl"], timeout=60, suppress_origin=True)
+        self.n = 0
+        self.events = []
+        self.call("Page.enable")
+        self.call("Runtime.enable")
+        self.call("Emulation.setDeviceMetricsOverride", width=width, height=height, deviceScaleFactor=1, mobile=False)
+
+    def call(self, method, **params):
+        self.n += 1
+        my = self.n
+        self.ws.send(json.dumps({"id": my, "method": method, "params": params}))
+        while True:
+            m = json.loads(self.ws.recv())
+            if m.get("id") == my:
+                if "error" in m:
+                    raise RuntimeError("%s: %s" % (method, m["error"]))
+                return m.get("result", {})
+            self.events.append(m)
+
+    def eval(self, expr):
+        r = self.call("Runtime.evaluate", expression=expr, returnByValue=True, awaitPromise=True)
+        if "exceptionDetails" in r:
+            raise RuntimeError("page: %s: %s" % (expr[:60], r["exceptionDetails"].get("text")))
+        return r["result"].get("value")
+
+    def goto(self, url):
+        self.call("Page.navigate", url=url)
+
+    def wait(self, expr, timeout=30):
+        t0 = time.time()
+        while time.time() - t0 < timeout:
+            try:
+                if self.eval(expr):
+                    return True
+            except RuntimeError:
+                pass
+            time.sleep(0.1)
+        return False
+
+    def screenshot(self, path=None):
+        data = base64.b64decode(self.call("Page.captureScreenshot", format="png")["data"])
+        if path:
+            with open(path, "wb") as f:
+                f.write(data)
+        return data
+
+    def console_errors(self):
+        return [e for e in self.events if e.get("method") == "Runtime.exceptionThrown" or
+                (e.get("method") == "Runtime.consoleAPICalled" and e["params"].get("type") == "error")]
+
+    def close(self):
+        try:
+            self.ws.close()
+        except Exception:
+            pass
+        self.proc.terminate()
+        try:
+            self.proc.wait(10)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+        shutil.rmtree(self.prof, ignore_errors=True)
