@@ -46,6 +46,7 @@ static struct {
     double nan_at, gap_at, sat_at; /* fault injection times (s), < 0 none */
     int boot, end;
     FILE *imu_in, *imu_out; /* replayed / recorded samples (app_imu_rec_*) */
+    FILE *send_times;       /* --send-times: when each sample's report went out (latency benchmarks) */
     FILE *trace;            /* output quaternions, app_quat_t per sample: 4 float32, or 4 int32 Q1.30 in the fixed build */
     int rfd, wfd;           /* the link: stdin/stdout, or the pty master (--listen) */
     int listen;             /* a device that stays up */
@@ -134,6 +135,14 @@ static void frame_out(uint8_t kind, const uint8_t *p, uint32_t n)
 int hal_link_send_input(const uint8_t *r, uint16_t len)
 {
     frame_out(QT_FRAME_INPUT, r, len);
+    qt_proto_samples_t sr;
+    if (B.send_times && r[0] == QT_PROTO_ID_SAMPLES && qt_proto_dec_samples(r, len, &sr) == 0) {
+        struct timespec now;
+        clock_gettime(CLOCK_REALTIME, &now);
+        for (int k = 0; k < sr.count; k++) /* seq, the sample's device time, the report's wall time */
+            fprintf(B.send_times, "%u,%.6f,%.6f\n", (unsigned)(uint16_t)(sr.seq + k), (sr.t0_us + sr.s[k].dt_us) * 1e-6,
+                    (double)now.tv_sec + 1e-9 * (double)now.tv_nsec);
+    }
     return 0;
 }
 
@@ -211,7 +220,7 @@ static const char usage[] =
     "                        [--start-paused] [--realtime | --speed X] [--nan-at S] [--gap-at S] [--sat-at S]\n"
     "                        [--imu-out FILE | --imu-in FILE] [--trace FILE] [--rest-start S]\n"
     "                        [--hard-iron x,y,z] [--soft-iron m11,...,m33] [--mode gyro|6d|9d]\n"
-    "                        [--log-image FILE] [--power-cut-at N]\n"
+    "                        [--log-image FILE] [--power-cut-at N] [--send-times FILE]\n"
     "The firmware on the simulator; the link is stdin/stdout, COBS frames (docs/protocol.md).\n"
     "--start-paused waits for a CONFIG feature report (or the end of input) before sampling;\n"
     "--realtime paces the samples at their rate, --speed X at X times it;\n"
@@ -224,6 +233,8 @@ static const char usage[] =
     "--nan-at, --gap-at, --sat-at inject 50 ms of NaN readings, lost samples or saturation;\n"
     "--imu-out records the IMU samples (44-byte records, firmware/app/app.h), --imu-in replays\n"
     "such a recording instead of the scenario (the QEMU boards read the same files);\n"
+    "--send-times FILE writes seq,t,wall for every streamed sample: its device time and the\n"
+    "   wall-clock time (CLOCK_REALTIME, s) its report went out (the latency benchmarks);\n"
     "--trace writes each output quaternion (w x y z) as 4 float32, or as 4 int32 Q1.30 from\n"
     "qtrack-sim-board-fixed.\n"
     "--listen PATH makes it a device that stays up: its link a pseudo-terminal, PATH a link to\n"
@@ -305,6 +316,7 @@ int main(int argc, char **argv)
     int nhard = 0, nsoft = 0;
     B.seed = 1, B.nan_at = B.gap_at = B.sat_at = -1;
     B.prof = sim_noise_find("icm42688");
+    const char *send_times = NULL;
     const char *trace = NULL, *imu_in = NULL, *imu_out = NULL, *noise = NULL, *listen_path = NULL, *log_image = NULL;
     int realtime = 0;
     const host_opt_t opts[] = {HOST_FLAG("--start-paused", NULL, &paused), HOST_FLAG("--realtime", NULL, &realtime),
@@ -317,7 +329,7 @@ int main(int argc, char **argv)
                                HOST_NUM("--rest-start", &rest, 0, 1e6), HOST_LIST("--hard-iron", hard, 3, 3, &nhard),
                                HOST_LIST("--soft-iron", soft, 9, 9, &nsoft), HOST_STR("--mode", NULL, &mode),
                                HOST_STR("--log-image", NULL, &log_image), HOST_NUM("--power-cut-at", &cut_at, 0, 1e9),
-                               HOST_OPT_END};
+                               HOST_STR("--send-times", NULL, &send_times), HOST_OPT_END};
     host_cmd_t cmd = {.prog = "qtrack-sim-board", .help = usage, .opts = opts};
     int prc = host_opt_parse(&cmd, argc - 1, argv + 1);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
@@ -340,6 +352,11 @@ int main(int argc, char **argv)
         B.rfd = B.wfd = m, B.listen = 1;
         fprintf(stderr, "qtrack-sim-board: listening on %s (%s)\n", listen_path, slave);
     }
+    if (send_times && !(B.send_times = fopen(send_times, "w"))) {
+        fprintf(stderr, "qtrack-sim-board: %s: %s\n", send_times, strerror(errno));
+        return 2;
+    }
+    if (B.send_times) fprintf(B.send_times, "seq,t,wall\n");
     if (trace && !(B.trace = fopen(trace, "wb"))) {
         fprintf(stderr, "qtrack-sim-board: %s: %s\n", trace, strerror(errno));
         return 2;
@@ -430,7 +447,7 @@ int main(int argc, char **argv)
     free(B.sc);
     host_poses_free(&rp);
     if (B.imu_in) fclose(B.imu_in);
-    if ((B.trace && fclose(B.trace)) || (B.imu_out && fclose(B.imu_out))) {
+    if ((B.trace && fclose(B.trace)) || (B.imu_out && fclose(B.imu_out)) || (B.send_times && fclose(B.send_times))) {
         fprintf(stderr, "qtrack-sim-board: cannot write the IMU recording or the trace\n");
         return 1;
     }

@@ -395,7 +395,8 @@ void app_sample(app_t *a, const void *hs)
     ps->margin = margin;
     ps->flags = flags;
     a->seq++;
-    if (++a->rep.count == QT_PROTO_SAMPLES_MAX) flush_report(a);
+    uint32_t period_us = a->cfg.rate_hz ? 1000000u / a->cfg.rate_hz : 0;
+    if (++a->rep.count == QT_PROTO_SAMPLES_MAX || (uint32_t)ps->dt_us + period_us >= APP_REPORT_WAIT_US) flush_report(a);
 }
 
 void app_flush(app_t *a) { flush_report(a), flush_raw(a); }

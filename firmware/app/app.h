@@ -90,6 +90,12 @@ void app_flush(app_t *a);
 int app_get_feature(app_t *a, uint8_t id, uint8_t *buf);
 int app_set_feature(app_t *a, const uint8_t *report, uint16_t len);
 
+/* A SAMPLES report goes out once the next sample would make its first one wait this long (or
+ * when it is full): at 100 Hz every sample alone, at 200 Hz two a report, at 1 kHz four. A live
+ * view then gets each sample within one period, and the link carries at most 100 reports a
+ * second below 400 Hz (a UART at 115200 baud has room for 170). */
+#define APP_REPORT_WAIT_US 10000u
+
 /* The board's button: call every loop turn with its state; a press held 30 ms or more and
  * released within 2 s tares (the pose becomes the reference), shorter ones are contact
  * bounce; one held 2 s starts recording into the sample log, or stops it (at the 2 s). */

@@ -76,9 +76,12 @@ function label(text, color) {
 
 function rod(dir, len, radius, color, onTop) {
   /* a cylinder from the origin along dir (three.js coordinates) */
-  const g = new THREE.CylinderGeometry(radius, radius, len, 12);
-  g.translate(0, len / 2, 0);
-  const m = new THREE.Mesh(g, new THREE.MeshBasicMaterial({ color, depthTest: !onTop }));
+  /* it starts a little off the origin, where the three would cover one another */
+  const g = new THREE.CylinderGeometry(radius, radius, len * 0.88, 12);
+  g.translate(0, len * 0.56, 0);
+  /* transparent (at full opacity) so that it is drawn in the transparent pass after the
+   * translucent body, by renderOrder, and keeps its pure colour */
+  const m = new THREE.Mesh(g, new THREE.MeshBasicMaterial({ color, depthTest: !onTop, transparent: onTop }));
   m.quaternion.setFromUnitVectors(new THREE.Vector3(0, 1, 0), dir.clone().normalize());
   if (onTop) m.renderOrder = 5;
   return m;
@@ -205,11 +208,12 @@ function trailParts(scene) {
   const strip = new THREE.LineSegments(sg, new THREE.LineBasicMaterial({ color: COLORS.strip }));
   strip.frustumCulled = false;
   const cross = new THREE.Group();
-  const point = new THREE.Mesh(new THREE.SphereGeometry(0.045, 16, 12), new THREE.MeshBasicMaterial({ color: COLORS.point, depthTest: false }));
-  point.renderOrder = 8;
+  const point = new THREE.Mesh(new THREE.SphereGeometry(0.045, 16, 12),
+                               new THREE.MeshBasicMaterial({ color: COLORS.point, depthTest: false, transparent: true }));
+  point.renderOrder = 12; /* over the labels too */
   const hollow = new THREE.Mesh(new THREE.SphereGeometry(0.05, 10, 8),
-                                new THREE.MeshBasicMaterial({ color: COLORS.point, wireframe: true, depthTest: false }));
-  hollow.renderOrder = 8;
+                                new THREE.MeshBasicMaterial({ color: COLORS.point, wireframe: true, depthTest: false, transparent: true }));
+  hollow.renderOrder = 12;
   scene.add(trail, strip, cross, point, hollow);
   return { trail, strip, cross, point, hollow, N };
 }
@@ -403,10 +407,10 @@ function drawSource(src) {
 
 function frame() {
   window.qt.frames++;
-  if (!state.paused)
-    for (const src of state.sources)
-      if (src.dirty) { src.dirty = false; drawSource(src); }
-  if (state.sources.length === 2 && !state.paused && (state.sources[0].last && state.sources[1].last)) drawSkeleton();
+  let any = false;
+  for (const src of state.sources)
+    if (src.dirty) { src.dirty = false; drawSource(src); any = true; }
+  if (any && state.sources.length === 2 && state.sources[0].last && state.sources[1].last) drawSkeleton();
   requestAnimationFrame(frame);
 }
 
@@ -468,7 +472,7 @@ function onStatus(st) {
     el.querySelector(".devt").textContent = x.dev_t.toFixed(2) + " s";
     el.querySelector(".mode").textContent = x.mode;
     el.querySelector(".cal").textContent = x.cal;
-    el.querySelector(".viol").textContent = x.viol + (x.host_checked ? " (checked here, --model)" : "");
+    el.querySelector(".viol").textContent = x.viol + (x.host_checked ? " (" + x.host_checked + " samples checked by the tool: the device had no model)" : "");
     el.querySelector(".recst").textContent = x.rec ? x.rec + " (" + x.rec_rows + ")" : "off";
     rec = rec || !!x.rec;
     if (x.ended && x.err && !src.endNoted) { src.endNoted = true; note("err", "source " + i + ": " + x.err); }
@@ -488,17 +492,28 @@ function onStatus(st) {
 function onSamples(m) {
   const src = state.sources[m.d];
   if (!src) return;
-  for (const s of m.s) {
+  window.qt.received += m.s.length;
+  if (state.paused && !(state.hello && state.hello.replay)) {
+    /* a live stream goes on while the drawing is frozen: its samples wait (the tool logs them) */
+    src.held.push(...m.s);
+    if (src.held.length > 200000) src.held.splice(0, src.held.length - 200000);
+    return;
+  }
+  addSamples(src, m.s);
+}
+
+function addSamples(src, list) {
+  if (!list.length) return;
+  for (const s of list) {
+    if (src.last && s[1] < src.last[1]) { src.samples = []; src.last = null; } /* a replay sought back */
     if (src.last && (src.last[2] >= 0) !== (s[2] >= 0)) src.newCrossings.push(s);
     src.samples.push(s);
     src.last = s;
   }
-  window.qt.received += m.s.length;
   /* keep the last KEEP_S seconds */
   const tEnd = src.last[1];
   let cut = 0;
   while (cut < src.samples.length && src.samples[cut][1] < tEnd - KEEP_S) cut++;
-  if (src.samples.length && src.samples[0][1] > tEnd) cut = src.samples.length - 1; /* a seek back */
   if (cut) src.samples.splice(0, cut);
   src.dirty = true;
 }
@@ -518,7 +533,7 @@ function connect() {
     if (m.t === "hello") {
       state.hello = m;
       $("sources").textContent = "";
-      state.sources = m.sources.map((x) => Object.assign(makeSource(x), { newCrossings: [] }));
+      state.sources = m.sources.map((x) => Object.assign(makeSource(x), { newCrossings: [], held: [] }));
       if (m.replay) {
         $("replay").classList.remove("hidden");
         $("scrub").max = m.duration;
@@ -555,6 +570,7 @@ function setup() {
   for (const id of ["series", "seq", "win"]) $(id).onchange = () => { for (const s of state.sources) s.dirty = true; };
   $("pause").onclick = () => {
     state.paused = !state.paused;
+    if (!state.paused) for (const s of state.sources) addSamples(s, s.held.splice(0));
     $("pause").textContent = state.paused ? "resume" : "pause";
     $("pause").classList.toggle("on", state.paused);
     if (state.hello && state.hello.replay) send({ t: "pause", on: state.paused });

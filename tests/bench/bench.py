@@ -228,6 +228,17 @@ def main():
 
     boards(a.build)
     sample_log(a.build)
+    view(a.build)
+
+
+def view(build):
+    """qtrack view in headless chromium (tests/bench/bench_view.py): latency from the report
+    leaving the simulated board to the page's frame, the frame rate at 1 kHz, the log's losses."""
+    print("\n== qtrack view: sample -> page latency and frame rate (headless chromium, real time) ==")
+    sys.stdout.flush()
+    subprocess.run(["/usr/bin/python3", os.path.join(os.path.dirname(os.path.abspath(__file__)), "bench_view.py"),
+                    os.path.join(build, "host", "qtrack"), os.path.join(build, "boards", "sim", "qtrack-sim-board"), "15"],
+                   check=True)
 
 
 def sample_log(build):

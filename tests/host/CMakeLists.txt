@@ -141,3 +141,11 @@ set_tests_properties(host_link_sim host_link_qemu_microbit host_link_faults PROP
 set_tests_properties(host_link_qemu_microbit PROPERTIES COST 1000)
 set_tests_properties(host_calibration host_download host_cli_options PROPERTIES COST 500)
 set_tests_properties(host_limits host_bad_input host_link_sim PROPERTIES COST 200)
+
+# qtrack view in a real browser (headless chromium over DevTools): the drawn axes, the ball's
+# point, the model's boundary and the inside/outside state measured from the screenshot's
+# pixels; junk from a second page; the recording; the README's screenshot (build/.../view.png)
+add_test(NAME host_view
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_view.py $<TARGET_FILE:qtrack>
+                 $<TARGET_FILE:qtrack-sim-board> ${CMAKE_CURRENT_BINARY_DIR}/view)
+set_tests_properties(host_view PROPERTIES TIMEOUT 300)

@@ -114,3 +114,58 @@ class Browser:
         except subprocess.TimeoutExpired:
             self.proc.kill()
         shutil.rmtree(self.prof, ignore_errors=True)
+
+
+def png_rgb(data):
+    """The pixels of an 8-bit, non-interlaced PNG (what chromium writes) as a numpy array
+    (height, width, 3) of uint8: a small decoder, so that the tests need no imaging package."""
+    import struct
+    import zlib
+    import numpy as np
+    if data[:8] != b"\x89PNG\r\n\x1a\n":
+        raise ValueError("not a PNG")
+    pos, idat, w = 8, [], None
+    while pos < len(data):
+        n, kind = struct.unpack(">I4s", data[pos:pos + 8])
+        body = data[pos + 8:pos + 8 + n]
+        if kind == b"IHDR":
+            w, h, depth, ctype, _, _, interlace = struct.unpack(">IIBBBBB", body)
+            if depth != 8 or ctype not in (2, 6) or interlace:
+                raise ValueError("PNG depth %d colour type %d interlace %d: not handled" % (depth, ctype, interlace))
+            bpp = 4 if ctype == 6 else 3
+        elif kind == b"IDAT":
+            idat.append(body)
+        pos += 12 + n
+    raw = zlib.decompress(b"".join(idat))
+    stride = w * bpp
+    out = np.zeros((h, stride), dtype=np.uint8)
+    prev = np.zeros(stride, dtype=np.int32)
+    for y in range(h):
+        f = raw[y * (stride + 1)]
+        line = np.frombuffer(raw, dtype=np.uint8, count=stride, offset=y * (stride + 1) + 1).astype(np.int32)
+        if f == 0:
+            cur = line
+        elif f == 1:  # Sub: a running sum per channel
+            cur = np.cumsum(line.reshape(w, bpp), axis=0).reshape(-1) % 256
+        elif f == 2:
+            cur = (line + prev) % 256
+        else:
+            cur = np.zeros(stride, dtype=np.int32)
+            lp = line.tolist()
+            pp = prev.tolist()
+            cl = [0] * stride
+            for i in range(stride):
+                a = cl[i - bpp] if i >= bpp else 0
+                b = pp[i]
+                if f == 3:
+                    cl[i] = (lp[i] + ((a + b) >> 1)) & 255
+                else:
+                    c = pp[i - bpp] if i >= bpp else 0
+                    p = a + b - c
+                    pa, pb, pc = abs(p - a), abs(p - b), abs(p - c)
+                    pr = a if pa <= pb and pa <= pc else b if pb <= pc else c
+                    cl[i] = (lp[i] + pr) & 255
+            cur = np.array(cl, dtype=np.int32)
+        out[y] = cur
+        prev = cur
+    return out.reshape(h, w, bpp)[:, :, :3]

@@ -331,7 +331,11 @@ elif MODE == "faults":
     n, lost, bad = summary(out)
     rows = read_log(log)
     check(rc == 0 and r.spoiled == 2, "stream with spoiled reports ends normally (%d, spoiled %d)" % (rc, r.spoiled))
-    check(bad == 2 and lost == 8, "both spoiled reports counted, their 4 samples each a gap (%d, %d)" % (bad, lost))
+    # samples a report carries at this rate (docs/protocol.md: a report goes out once its next
+    # sample would make its first wait 10 ms, or at 4): at 100 Hz one
+    per = min(4, -(-10000 // (1000000 // 100)))
+    check(bad == 2 and lost == 2 * per, "both spoiled reports counted, their %d sample(s) each a gap (%d, %d)" %
+          (per, bad, lost))
     check(float(rows[-1][0]) - float(rows[0][0]) >= 20 and len(rows) == n, "the stream went on to the end (%d)" % n)
     gaps = [i for i in range(1, len(rows)) if (int(rows[i][1]) - int(rows[i - 1][1])) % 65536 != 1]
     check(len(gaps) == 2, "two gaps in the log (%s)" % gaps)

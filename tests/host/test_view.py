@@ -1,0 +1,376 @@
+#!/usr/bin/python3
+"""qtrack view in a real browser (Debian's chromium, headless, over DevTools): known
+orientations streamed from the simulated board (a replayed path that holds each pose), and for
+each, measured from the screenshot's pixels:
+- the body's axes (pure red, green, blue rods) point where the streamed quaternion says: the
+  top view gives their (east, north) parts, the front view (east, up); within 3 degrees;
+- the ball's point sits at (qx, qy) in the top view and (qx, qz) in the front view, in units of
+  the ball's radius measured from its silhouette ring; within 0.02;
+- the model's boundary (a cone learned from poses within 30 degrees of identity, uploaded
+  through the page's own file control) is drawn, and poses 10 degrees from identity show
+  INSIDE (a green point) and poses 70 degrees and more OUTSIDE (red).
+The reference is the quaternion the tool streamed (read by a second WebSocket client of the
+test's own, by sequence number), checked against the path's truth. That second client also
+sends junk and requests it may not make: each is refused with a reason, and neither the page's
+stream, the recording started from the page (every sample, no sequence gap) nor the device
+(not tared) is disturbed. A page from another origin is refused. The page's Euler angles
+agree with scipy's for every sequence it offers. The README's screenshot is made here.
+
+usage: test_view.py QTRACK SIM_BOARD OUTDIR
+"""
+import json
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+import websocket
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import cdp  # noqa: E402
+
+QTRACK, BOARD, OUT = sys.argv[1], sys.argv[2], sys.argv[3]
+os.makedirs(OUT, exist_ok=True)
+fails = []
+checks = 0
+
+
+def check(ok, what):
+    global checks
+    checks += 1
+    print(("ok   " if ok else "FAIL ") + what, flush=True)
+    if not ok:
+        fails.append(what)
+
+
+def quat_of(rotvec_deg):
+    r = Rotation.from_rotvec(np.radians(rotvec_deg))
+    x, y, z, w = r.as_quat()
+    return np.array([w, x, y, z])
+
+
+def slerp(a, b, u):
+    d = float(np.dot(a, b))
+    th = math.acos(max(-1.0, min(1.0, d)))
+    if th < 1e-9:
+        return a.copy()
+    return (math.sin((1 - u) * th) * a + math.sin(u * th) * b) / math.sin(th)
+
+
+def angle_deg(a, b):
+    return math.degrees(2 * math.acos(min(1.0, abs(float(np.dot(a, b))))))
+
+
+# ---- the poses: (name, rotation vector in degrees, expected side of the model) ----
+POSES = [("a", [6, 6, 0], "in"), ("b", [0, 0, 70], "out"), ("c", [69, -69, 69], "out"),
+         ("d", [0, 106, 106], "out"), ("e", [7, 0, -7], "in")]
+REST, MOVE, HOLD, RATE = 5.0, 1.5, 5.0, 100.0
+tmp = tempfile.mkdtemp(prefix="qtrack-view-")
+path = os.path.join(tmp, "path.csv")
+holds = []  # (start, end) s of device time
+rows = []
+t = 0.0
+prev = quat_of(POSES[0][1])
+segs = [(REST, prev, prev)]
+holds_at = []
+tt = REST
+for k, (_, rv, _) in enumerate(POSES):
+    q = quat_of(rv)
+    if np.dot(q, prev) < 0:
+        q = -q
+    if k:
+        segs.append((MOVE, prev, q))
+        tt += MOVE
+    segs.append((HOLD, q, q))
+    holds.append((tt, tt + HOLD))
+    tt += HOLD
+    prev = q
+# a last movement: the arm's axis circling 40 degrees off, for the README's picture
+circle = [quat_of(40 * np.array([math.cos(a), math.sin(a), 0.3])) for a in np.linspace(0, 2 * math.pi, 25)]
+for c in circle:
+    c2 = c if np.dot(c, prev) >= 0 else -c
+    segs.append((0.3, prev, c2))
+    prev = c2
+segs.append((3.0, prev, prev))
+with open(path, "w") as f:
+    f.write("t,qw,qx,qy,qz\n")
+    t0 = 0.0
+    for dur, a, b in segs:
+        n = int(round(dur * RATE))
+        for i in range(n):
+            q = slerp(a, b, i / n)
+            f.write("%.4f,%.9f,%.9f,%.9f,%.9f\n" % (t0 + i / RATE, *q))
+        t0 += n / RATE
+    f.write("%.4f,%.9f,%.9f,%.9f,%.9f\n" % (t0, *prev))
+total = t0
+
+# ---- the model: a cone learned from poses within 30 degrees of identity ----
+rng = np.random.default_rng(7)
+train = os.path.join(tmp, "train.csv")
+with open(train, "w") as f:
+    f.write("t,qw,qx,qy,qz\n")
+    for i in range(4000):
+        v = rng.normal(size=3)
+        v *= 30 * rng.random() ** (1 / 3) / np.linalg.norm(v)
+        f.write("%d,%.9f,%.9f,%.9f,%.9f\n" % (i, *quat_of(v)))
+model = os.path.join(tmp, "cone.qvol")
+r = subprocess.run([QTRACK, "learn", train, "--kind", "cone", "--reference", "1,0,0,0", "--name", "view test",
+                    "-o", model], capture_output=True, text=True)
+check(r.returncode == 0, "learn the test's cone: " + (r.stdout + r.stderr).strip().splitlines()[-1])
+
+# ---- the board, the tool, the browser ----
+pty = os.path.join(tmp, "board.pty")
+board = subprocess.Popen([BOARD, "replay", path, "--listen", pty, "--rate", "100"],
+                         stdout=subprocess.DEVNULL, stderr=open(os.path.join(tmp, "board.log"), "w"))
+for _ in range(100):
+    if os.path.exists(pty):
+        break
+    time.sleep(0.05)
+port = cdp.free_port()
+recdir = os.path.join(tmp, "rec")
+os.makedirs(recdir)
+view = subprocess.Popen([QTRACK, "view", "-d", "serial:" + pty, "--no-open", "--port", str(port), "--record-dir", recdir],
+                        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+url = "http://127.0.0.1:%d/" % port
+for _ in range(100):
+    try:
+        websocket.create_connection("ws://127.0.0.1:%d/ws" % port, subprotocols=["qtrack-view"], timeout=1).close()
+        break
+    except Exception:
+        time.sleep(0.1)
+
+browser = cdp.Browser(1440, 1000)
+
+
+class Watcher(threading.Thread):
+    """The test's own page: every sample by sequence, the notes, the status."""
+
+    def __init__(self):
+        super().__init__(daemon=True)
+        self.ws = websocket.create_connection("ws://127.0.0.1:%d/ws" % port, subprotocols=["qtrack-view"], timeout=30)
+        self.samples = {}
+        self.order = []
+        self.notes = []
+        self.status = None
+        self.hello = None
+        self.lock = threading.Lock()
+        self.alive = True
+
+    def run(self):
+        while self.alive:
+            try:
+                m = json.loads(self.ws.recv())
+            except Exception:
+                break
+            with self.lock:
+                if m["t"] == "s":
+                    for s in m["s"]:
+                        self.samples[s[0]] = s
+                        self.order.append(s)
+                elif m["t"] == "note":
+                    self.notes.append(m)
+                elif m["t"] == "st":
+                    self.status = m
+                elif m["t"] == "hello":
+                    self.hello = m
+
+    def last_t(self):
+        with self.lock:
+            return self.order[-1][1] if self.order else -1
+
+
+try:
+    browser.goto(url)
+    check(browser.wait("window.qt && window.qt.ready && window.qt.received > 20", 30), "the page connects and gets samples")
+    w = Watcher()
+    w.start()
+    time.sleep(0.5)
+    check(w.hello is not None and w.hello["controller"] is False, "a second page is told it only watches")
+
+    # upload the model through the page's own file control
+    doc = browser.call("DOM.getDocument")
+    node = browser.call("DOM.querySelector", nodeId=doc["root"]["nodeId"], selector="#upload")
+    browser.call("DOM.setFileInputFiles", files=[model], nodeId=node["nodeId"])
+    check(browser.wait("window.qt.modelFaces > 0", 15), "the uploaded model's boundary reaches the page")
+    check(browser.wait("document.getElementById('notes').textContent.includes('model uploaded')", 15),
+          "the page shows the device took the model")
+    browser.eval("document.getElementById('rec').click()")
+    check(browser.wait("document.querySelector('.recst').textContent.includes('qtrack-view-')", 10),
+          "recording from the page starts")
+
+    # junk and forbidden requests from the watching page
+    received0 = browser.eval("window.qt.received")
+    bad = ["junk", "{\"t\":\"tare\",\"d\":0}", "{\"t\":\"tare\",\"d\":7}", "{\"t\":\"rec\",\"on\":1}",
+           "{\"t\":\"upload\",\"d\":0,\"model\":\"!!!\"}", "[1,2,3]", "{\"t\":\"fly\"}", "{\"t\":\"seek\"}",
+           "{\"t\":\"tare\",\"d\":0,\"extra\":1}", "x" * 40000]
+    for b in bad:
+        w.ws.send(b)
+    w.ws.send_binary(b"\x00\x01\x02")
+    time.sleep(1.5)
+    with w.lock:
+        refused = [n["msg"] for n in w.notes if n["msg"].startswith("refused")]
+    check(len(refused) == len(bad) + 1, "every junk or forbidden message refused with a reason: %d of %d (%s)" %
+          (len(refused), len(bad) + 1, "; ".join(sorted(set(refused)))[:300]))
+    time.sleep(0.5)
+    check(browser.eval("window.qt.received") > received0 + 100, "the page's stream goes on meanwhile")
+
+    truth = {}
+    for k, (name, rv, side) in enumerate(POSES):
+        t_at = holds[k][0] + 2.5
+        while w.last_t() < t_at:
+            time.sleep(0.05)
+        browser.eval("document.getElementById('pause').click()")
+        time.sleep(0.3)
+        seq = browser.eval("window.qt.drawn[window.qt.drawn.length-1][1]")
+        with w.lock:
+            s = w.samples.get(seq)
+        check(s is not None, "pose %s: the drawn sample %s is in the stream" % (name, seq))
+        q = np.array(s[2:6])
+        qt = quat_of(rv)
+        check(angle_deg(q, qt) < 4, "pose %s: the streamed pose is %.2f deg from the path's truth" % (name, angle_deg(q, qt)))
+        R = Rotation.from_quat([q[1], q[2], q[3], q[0]]).as_matrix()
+        shots = {}
+        for preset in ("top", "front"):
+            f0 = browser.eval("window.qt.frames")
+            browser.eval("var p=document.getElementById('preset'); p.value='%s'; p.dispatchEvent(new Event('change'))" % preset)
+            browser.wait("window.qt.frames > %d + 3" % f0, 5)
+            shots[preset] = {}
+            for cls in ("body", "ball"):
+                rect = browser.eval("(function(){var r=document.querySelector('canvas.%s').getBoundingClientRect();"
+                                    "return [r.left, r.top, r.width, r.height];})()" % cls)
+                png = browser.call("Page.captureScreenshot", format="png",
+                                   clip={"x": rect[0], "y": rect[1], "width": rect[2], "height": rect[3], "scale": 1})
+                import base64
+                shots[preset][cls] = cdp.png_rgb(base64.b64decode(png["data"])).astype(int)
+        if k == 0:
+            shutil.copy(os.path.join(tmp, "path.csv"), os.path.join(OUT, "view-path.csv"))
+        # the body's axes: the centroid of each rod's pixels is half its projection
+        errs = []
+        for i, (col, name_ax) in enumerate(((0, "x"), (1, "y"), (2, "z"))):
+            parts = {}
+            for preset in ("top", "front"):
+                img = shots[preset]["body"]
+                h, wd = img.shape[:2]
+                mask = (img[:, :, col] >= 200) & (np.delete(img, col, axis=2).max(axis=2) <= 60)
+                ys, xs = np.nonzero(mask)
+                if len(xs) < 5:
+                    parts[preset] = (0.0, 0.0)
+                else:
+                    parts[preset] = (2 * (xs.mean() - (wd - 1) / 2), 2 * ((h - 1) / 2 - ys.mean()))
+            e = (parts["top"][0] + parts["front"][0]) / 2
+            v = np.array([e, parts["top"][1], parts["front"][1]])
+            want = R[:, i]
+            err = math.degrees(math.acos(max(-1, min(1, float(np.dot(v, want)) / (np.linalg.norm(v) + 1e-12)))))
+            errs.append(err)
+        check(max(errs) <= 3.0, "pose %s: the body's axes x, y, z drawn %.2f, %.2f, %.2f deg from the quaternion's"
+              % (name, *errs))
+        # the ball's point, in units of the radius of its silhouette ring (grey 128)
+        for preset, comps in (("top", (1, 2)), ("front", (1, 3))):
+            img = shots[preset]["ball"]
+            h, wd = img.shape[:2]
+            cx, cy = (wd - 1) / 2, (h - 1) / 2
+            ring = (np.abs(img - 128).max(axis=2) <= 6)
+            ys, xs = np.nonzero(ring)
+            rad = np.hypot(xs - cx, ys - cy)
+            rad = float(np.median(rad[rad > 0.8 * min(h, wd) / 2 * 0.5]))
+            colours = {"in": (32, 192, 64), "out": (224, 32, 32)}
+            want_col = colours[side]
+            other_col = colours["out" if side == "in" else "in"]
+            pm = (np.abs(img - np.array(want_col)).max(axis=2) <= 12)
+            po = (np.abs(img - np.array(other_col)).max(axis=2) <= 12)
+            ys, xs = np.nonzero(pm)
+            check(len(xs) > 30 and po.sum() < 5, "pose %s (%s view): the point is %s (%d pixels of its colour, %d of the other)"
+                  % (name, preset, "green: inside" if side == "in" else "red: outside", len(xs), po.sum()))
+            if len(xs):
+                got = ((xs.mean() - cx) / rad, (cy - ys.mean()) / rad)
+                want = (q[comps[0]], q[comps[1]])
+                d = math.hypot(got[0] - want[0], got[1] - want[1])
+                check(d <= 0.02, "pose %s (%s view): the ball's point at (%.3f, %.3f), the quaternion's (%.3f, %.3f): off %.4f "
+                      "of the radius (%.1f px)" % (name, preset, got[0], got[1], want[0], want[1], d, rad))
+            if preset == "top":
+                teal = ((img[:, :, 1] - img[:, :, 0] > 12) & (img[:, :, 2] - img[:, :, 0] > 12) & (img[:, :, 1] < 140)).sum()
+                check(teal > 400, "pose %s: the model's boundary drawn in the ball (%d pixels)" % (name, teal))
+        badge = browser.eval("document.querySelector('.badge').textContent")
+        check(badge == ("INSIDE" if side == "in" else "OUTSIDE"), "pose %s: the badge says %s" % (name, badge))
+        browser.eval("var p=document.getElementById('preset'); p.value='iso'; p.dispatchEvent(new Event('change'))")
+        browser.eval("document.getElementById('pause').click()")
+
+    # the README's picture: the circling movement with its trail, the model in the ball
+    t_at = holds[-1][1] + 0.3 * len(circle) * 0.8
+    while w.last_t() < t_at:
+        time.sleep(0.05)
+    rect = browser.eval("(function(){var r=document.querySelector('section.src').getBoundingClientRect();"
+                        "return [0, 0, 1440, r.bottom + 4];})()")
+    import base64
+    png = base64.b64decode(browser.call("Page.captureScreenshot", format="png",
+                                        clip={"x": 0, "y": 0, "width": rect[2], "height": rect[3], "scale": 0.75})["data"])
+    with open(os.path.join(OUT, "view.png"), "wb") as f:
+        f.write(png)
+    print("the README's screenshot: %s (%d bytes)" % (os.path.join(OUT, "view.png"), len(png)))
+
+    # Euler angles against scipy, every sequence the page offers
+    seqs = browser.eval("Array.from(document.getElementById('seq').options).map(o => o.value)")
+    qs = Rotation.random(300, random_state=3)
+    worst = 0
+    for sq in seqs:
+        got = np.array(browser.eval("%s.map(q => window.qtEuler(q, '%s'))" % (
+            json.dumps([[float(x[3]), float(x[0]), float(x[1]), float(x[2])] for x in qs.as_quat()]), sq)))
+        ref = qs.as_euler(sq)
+        d = np.abs((got - ref + math.pi) % (2 * math.pi) - math.pi)
+        worst = max(worst, float(d.max()))
+    check(worst < 1e-9, "the page's Euler angles equal scipy's for %s: worst %.2e rad" % (" ".join(seqs), worst))
+
+    # a page from another origin may not connect
+    try:
+        websocket.create_connection("ws://127.0.0.1:%d/ws" % port, subprotocols=["qtrack-view"], timeout=5,
+                                    origin="http://evil.example").close()
+        check(False, "a page from another origin is refused")
+    except Exception:
+        check(True, "a page from another origin is refused")
+
+    browser.eval("document.getElementById('rec').click()")
+    check(browser.wait("document.querySelector('.recst').textContent === 'off'", 10), "recording stops")
+    errs = browser.console_errors()
+    check(not errs, "no script errors on the page (%d)" % len(errs))
+finally:
+    try:
+        browser.close()
+    except Exception:
+        pass
+    view.send_signal(signal.SIGINT)
+    try:
+        vout, verr = view.communicate(timeout=20)
+    except subprocess.TimeoutExpired:
+        view.kill()
+        vout, verr = view.communicate()
+    board.terminate()
+    board.wait(10)
+
+print(vout.strip())
+check(view.returncode == 0, "qtrack view ends at Ctrl-C with 0 (%s)" % view.returncode)
+check(" 0 lost," in vout, "the tool lost no sample")
+recs = [os.path.join(recdir, f) for f in os.listdir(recdir)]
+check(len(recs) == 1, "one recording: %s" % recs)
+if recs:
+    a = np.genfromtxt(recs[0], delimiter=",", names=True)
+    seqs = a["seq"].astype(int)
+    gaps = int(((np.diff(seqs) % 65536) != 1).sum())
+    check(len(a) > 20 * RATE and gaps == 0, "the recording holds every sample while it ran: %d rows, %d gaps, %.1f s"
+          % (len(a), gaps, a["t"][-1] - a["t"][0]))
+    tared = np.array([a["qw"], a["qx"], a["qy"], a["qz"]]).T
+    # not tared by the watcher: where the path holds pose a, the log shows pose a itself
+    hold_a = (a["t"] > holds[0][0] + 1) & (a["t"] < holds[0][1] - 0.5)
+    if hold_a.any():
+        check(angle_deg(tared[hold_a][0], quat_of(POSES[0][1])) < 4, "the device was not tared by the watching page")
+check(w is not None and len(w.order) > 0 and int(((np.diff([s[0] for s in w.order]) % 65536) != 1).sum()) == 0,
+      "the watching page saw every sample in order")
+shutil.rmtree(tmp, ignore_errors=True)
+print("test_view: %d checks, %d failed" % (checks, len(fails)))
+sys.exit(1 if fails else 0)
