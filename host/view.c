@@ -254,7 +254,7 @@ typedef struct {
 } vsample_t;
 
 #define RING 8192 /* samples kept for the pages: 8 s at 1 kHz (a page behind by more skips ahead) */
-#define NOTES 8
+#define NOTES 32 /* notes waiting for a page (more are dropped: counted in its bad_msgs) */
 
 typedef struct view view_t;
 
@@ -803,12 +803,14 @@ static int samples_msg(view_t *v, pss_t *p, sb_t *b)
     return 0;
 }
 
-static void page_request(view_t *v, pss_t *p, const char *txt, size_t n)
+/* a message from page p (txt NULL: one refused for the reason pre) */
+static void page_request(view_t *v, pss_t *p, const char *txt, size_t n, const char *pre)
 {
     host_view_msg_t m;
     char err[200];
     pthread_mutex_lock(&v->mu);
-    int rc = host_view_parse(txt, n, v->nsrc, &m, p->blob, sizeof p->blob, err, sizeof err);
+    int rc = txt ? host_view_parse(txt, n, v->nsrc, &m, p->blob, sizeof p->blob, err, sizeof err) : QT_EINVAL;
+    if (!txt) snprintf(err, sizeof err, "%s", pre);
     const char *refuse = NULL;
     char why[300];
     if (rc) refuse = err;
@@ -930,11 +932,9 @@ static int cb_view(struct lws *wsi, enum lws_callback_reasons reason, void *user
             }
         }
         if (!final) break;
-        if (p->rx_over) {
-            const char *msg = p->rx_over == 2 ? "{\"t\":\"binary\"}" : "{\"t\":\"too long\"}";
-            page_request(v, p, msg, strlen(msg)); /* refused with the reason */
-        } else
-            page_request(v, p, p->rx, p->rxlen);
+        if (p->rx_over == 2) page_request(v, p, NULL, 0, "a binary message (the page sends JSON text)");
+        else if (p->rx_over) page_request(v, p, NULL, 0, "a message longer than 32 KiB");
+        else page_request(v, p, p->rx, p->rxlen, NULL);
         break;
     }
     case LWS_CALLBACK_SERVER_WRITEABLE: {
