@@ -78,9 +78,11 @@ int host_view_parse(const char *txt, size_t n, int nsrc, host_view_msg_t *m, uin
                {"pause", HOST_VIEW_PAUSE, "on"},      {"seek", HOST_VIEW_SEEK, "s"}};
     memset(m, 0, sizeof *m);
     if (n > HOST_VIEW_MSG_MAX) return bad(err, errlen, "a message of %zu bytes (at most %d)", n, HOST_VIEW_MSG_MAX);
-    cJSON *j = cJSON_ParseWithLength(txt, n);
+    const char *end = NULL;
+    cJSON *j = cJSON_ParseWithLengthOpts(txt, n, &end, 0);
     int rc = QT_EINVAL;
-    if (!j || !cJSON_IsObject(j)) {
+    while (j && end && end < txt + n && (*end == ' ' || *end == '\t' || *end == '\r' || *end == '\n')) end++;
+    if (!j || !cJSON_IsObject(j) || end != txt + n) { /* one object and nothing after it */
         bad(err, errlen, "not a JSON object");
         goto out;
     }

@@ -145,7 +145,12 @@ set_tests_properties(host_limits host_bad_input host_link_sim PROPERTIES COST 20
 # qtrack view in a real browser (headless chromium over DevTools): the drawn axes, the ball's
 # point, the model's boundary and the inside/outside state measured from the screenshot's
 # pixels; junk from a second page; the recording; the README's screenshot (build/.../view.png)
-add_test(NAME host_view
-         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_view.py $<TARGET_FILE:qtrack>
+add_test(NAME host_view_page
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_view_page.py $<TARGET_FILE:qtrack>
                  $<TARGET_FILE:qtrack-sim-board> ${CMAKE_CURRENT_BINARY_DIR}/view)
-set_tests_properties(host_view PROPERTIES TIMEOUT 300)
+set_tests_properties(host_view_page PROPERTIES TIMEOUT 300)
+# the page's messages (RFC 4648 vectors, malformed and randomly edited messages) and the model's
+# boundary (closed, ray-cast consistent, its volume the model's share of rotation space)
+add_executable(test_view test_view.c)
+target_link_libraries(test_view PRIVATE qtrack_host)
+add_test(NAME host_view COMMAND test_view 20000)

@@ -15,12 +15,12 @@
 static int32_t le32(const uint8_t *p) { return (int32_t)((uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24); }
 
 /* every samples report the device sent, to compare the log with the stream */
-static qt_proto_samples_t sent[256];
+static qt_proto_samples_t sent[1024]; /* at 100 Hz a report carries one sample */
 static int nsent;
 static uint32_t stream_t;
 static int capture(const uint8_t *rep, uint16_t len)
 {
-    if (len == QT_PROTO_REPORT_LEN && rep[0] == QT_PROTO_ID_SAMPLES && nsent < 256 &&
+    if (len == QT_PROTO_REPORT_LEN && rep[0] == QT_PROTO_ID_SAMPLES && nsent < 1024 &&
         qt_proto_dec_samples(rep, len, &sent[nsent]) == 0)
         nsent++;
     return 0;

@@ -16,7 +16,7 @@ stream, the recording started from the page (every sample, no sequence gap) nor 
 (not tared) is disturbed. A page from another origin is refused. The page's Euler angles
 agree with scipy's for every sequence it offers. The README's screenshot is made here.
 
-usage: test_view.py QTRACK SIM_BOARD OUTDIR
+usage: test_view_page.py QTRACK SIM_BOARD OUTDIR
 """
 import json
 import math
@@ -372,5 +372,5 @@ if recs:
 check(w is not None and len(w.order) > 0 and int(((np.diff([s[0] for s in w.order]) % 65536) != 1).sum()) == 0,
       "the watching page saw every sample in order")
 shutil.rmtree(tmp, ignore_errors=True)
-print("test_view: %d checks, %d failed" % (checks, len(fails)))
+print("test_view_page: %d checks, %d failed" % (checks, len(fails)))
 sys.exit(1 if fails else 0)
