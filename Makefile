@@ -15,7 +15,7 @@ help:
 	@echo "make test     the whole suite: host, host-asan (ASan+UBSan), Cortex-M0/M4F core builds"
 	@echo "make boards   the bare-metal images for QEMU (build/<board>/boards/<board>/*.elf)"
 	@echo "make bench    print accuracy and cost figures (callgrind instruction counts)"
-	@echo "make fuzz     libFuzzer on the report decoders, the model loader and the filters (clang)"
+	@echo "make fuzz     libFuzzer on the report decoders, the model loader, the filters and the view's messages (clang)"
 	@echo "make install  install qtrack to /usr/local/bin and the udev rule (root)"
 	@echo "make clean    remove build/"
 
@@ -74,10 +74,11 @@ FUZZ_SECONDS ?= 60
 fuzz:
 	@tools/deps.sh fuzz
 	cmake --preset fuzz
-	cmake --build --preset fuzz -j $(JOBS) --target fuzz_proto fuzz_fusion
-	mkdir -p build/fuzz/corpus build/fuzz/corpus-fusion
+	cmake --build --preset fuzz -j $(JOBS) --target fuzz_proto fuzz_fusion fuzz_view
+	mkdir -p build/fuzz/corpus build/fuzz/corpus-fusion build/fuzz/corpus-view
 	build/fuzz/tests/fuzz/fuzz_proto -max_total_time=$(FUZZ_SECONDS) build/fuzz/corpus
 	build/fuzz/tests/fuzz/fuzz_fusion -max_total_time=$(FUZZ_SECONDS) build/fuzz/corpus-fusion
+	build/fuzz/tests/fuzz/fuzz_view -max_total_time=$(FUZZ_SECONDS) build/fuzz/corpus-view
 
 clean:
 	rm -rf build

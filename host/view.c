@@ -273,6 +273,7 @@ typedef struct {
     double rate, dev_t, rate_t0;  /* rate: samples per second of device time over the last second */
     unsigned long rate_n0;
     char mode[8], cal[64];
+    char mount[16];               /* the body's axes as the chip's, "+x+y+z" (CONFIG's mount matrix) */
     int last_inside;              /* for the violations: -1 unknown */
     int ended;
     char err[200];
@@ -515,6 +516,13 @@ static void dev_status(src_t *s)
     int have_cal = host_link_get(s->link, QT_PROTO_ID_CALIB, rep) == 0 && qt_proto_dec_calib(rep, sizeof rep, &cal) == 0;
     pthread_mutex_lock(&s->v->mu);
     snprintf(s->mode, sizeof s->mode, "%s", have_cf ? host_mode_name(cf.mode) : "?");
+    if (have_cf) { /* each row of the mount matrix: one chip axis, signed */
+        char *o = s->mount;
+        for (int i = 0; i < 3; i++)
+            for (int j = 0; j < 3; j++)
+                if (cf.mount[3 * i + j]) *o++ = cf.mount[3 * i + j] > 0 ? '+' : '-', *o++ = "xyz"[j];
+        *o = 0;
+    }
     if (!have_cal) snprintf(s->cal, sizeof s->cal, "not reported");
     else
         snprintf(s->cal, sizeof s->cal, "%s%s%s%s", cal.parts ? "" : "none", cal.parts & QT_PROTO_CAL_GYRO ? "gyro " : "",
@@ -772,6 +780,8 @@ static void status_msg(view_t *v, pss_t *p, sb_t *b)
         sb_str(b, s->mode);
         sb_printf(b, ",\"cal\":");
         sb_str(b, s->cal);
+        sb_printf(b, ",\"mount\":");
+        sb_str(b, s->mount);
         sb_printf(b, ",\"viol\":%lu,\"host_checked\":%lu,\"ended\":%s,\"err\":", s->viol, s->host_checked,
                   s->ended ? "true" : "false");
         sb_str(b, s->err);

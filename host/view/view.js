@@ -472,6 +472,9 @@ function onStatus(st) {
     el.querySelector(".devt").textContent = x.dev_t.toFixed(2) + " s";
     el.querySelector(".mode").textContent = x.mode;
     el.querySelector(".cal").textContent = x.cal;
+    el.querySelector(".bodycap").textContent = x.mount ?
+      "body x y z = chip " + x.mount.replace(/(.)(.)/g, "$1$2 ").trim() + (x.mount === "+x+y+z" ? " (mount identity)" : " (config --mount)") + ", world ENU" :
+      "body frame as logged, world ENU";
     el.querySelector(".viol").textContent = x.viol + (x.host_checked ? " (" + x.host_checked + " samples checked by the tool: the device had no model)" : "");
     el.querySelector(".recst").textContent = x.rec ? x.rec + " (" + x.rec_rows + ")" : "off";
     rec = rec || !!x.rec;

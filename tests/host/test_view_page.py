@@ -186,6 +186,38 @@ class Watcher(threading.Thread):
             return self.order[-1][1] if self.order else -1
 
 
+def set_preset(br, preset):
+    f0 = br.eval("window.qt.frames")
+    br.eval("var p=document.getElementById('preset'); p.value='%s'; p.dispatchEvent(new Event('change'))" % preset)
+    br.wait("window.qt.frames > %d + 3" % f0, 5)
+
+
+def canvas_shot(br, selector):
+    import base64
+    rect = br.eval("(function(){var r=document.querySelector('%s').getBoundingClientRect();"
+                   "return [r.left + window.scrollX, r.top + window.scrollY, r.width, r.height];})()" % selector)
+    png = br.call("Page.captureScreenshot", format="png", captureBeyondViewport=True,
+                  clip={"x": rect[0], "y": rect[1], "width": rect[2], "height": rect[3], "scale": 1})
+    return cdp.png_rgb(base64.b64decode(png["data"])).astype(int)
+
+
+def body_axes_error(shots, q):
+    """deg between each body axis measured from the top and front views' pixels and q's"""
+    R = Rotation.from_quat([q[1], q[2], q[3], q[0]]).as_matrix()
+    errs = []
+    for i in range(3):
+        parts = {}
+        for preset in ("top", "front"):
+            img = shots[preset]
+            h, wd = img.shape[:2]
+            mask = (img[:, :, i] >= 200) & (np.delete(img, i, axis=2).max(axis=2) <= 60)
+            ys, xs = np.nonzero(mask)
+            parts[preset] = (0.0, 0.0) if len(xs) < 5 else (2 * (xs.mean() - (wd - 1) / 2), 2 * ((h - 1) / 2 - ys.mean()))
+        v = np.array([(parts["top"][0] + parts["front"][0]) / 2, parts["top"][1], parts["front"][1]])
+        errs.append(math.degrees(math.acos(max(-1, min(1, float(np.dot(v, R[:, i])) / (np.linalg.norm(v) + 1e-12))))))
+    return errs
+
+
 try:
     browser.goto(url)
     check(browser.wait("window.qt && window.qt.ready && window.qt.received > 20", 30), "the page connects and gets samples")
@@ -235,40 +267,11 @@ try:
         q = np.array(s[2:6])
         qt = quat_of(rv)
         check(angle_deg(q, qt) < 4, "pose %s: the streamed pose is %.2f deg from the path's truth" % (name, angle_deg(q, qt)))
-        R = Rotation.from_quat([q[1], q[2], q[3], q[0]]).as_matrix()
         shots = {}
         for preset in ("top", "front"):
-            f0 = browser.eval("window.qt.frames")
-            browser.eval("var p=document.getElementById('preset'); p.value='%s'; p.dispatchEvent(new Event('change'))" % preset)
-            browser.wait("window.qt.frames > %d + 3" % f0, 5)
-            shots[preset] = {}
-            for cls in ("body", "ball"):
-                rect = browser.eval("(function(){var r=document.querySelector('canvas.%s').getBoundingClientRect();"
-                                    "return [r.left, r.top, r.width, r.height];})()" % cls)
-                png = browser.call("Page.captureScreenshot", format="png",
-                                   clip={"x": rect[0], "y": rect[1], "width": rect[2], "height": rect[3], "scale": 1})
-                import base64
-                shots[preset][cls] = cdp.png_rgb(base64.b64decode(png["data"])).astype(int)
-        if k == 0:
-            shutil.copy(os.path.join(tmp, "path.csv"), os.path.join(OUT, "view-path.csv"))
-        # the body's axes: the centroid of each rod's pixels is half its projection
-        errs = []
-        for i, (col, name_ax) in enumerate(((0, "x"), (1, "y"), (2, "z"))):
-            parts = {}
-            for preset in ("top", "front"):
-                img = shots[preset]["body"]
-                h, wd = img.shape[:2]
-                mask = (img[:, :, col] >= 200) & (np.delete(img, col, axis=2).max(axis=2) <= 60)
-                ys, xs = np.nonzero(mask)
-                if len(xs) < 5:
-                    parts[preset] = (0.0, 0.0)
-                else:
-                    parts[preset] = (2 * (xs.mean() - (wd - 1) / 2), 2 * ((h - 1) / 2 - ys.mean()))
-            e = (parts["top"][0] + parts["front"][0]) / 2
-            v = np.array([e, parts["top"][1], parts["front"][1]])
-            want = R[:, i]
-            err = math.degrees(math.acos(max(-1, min(1, float(np.dot(v, want)) / (np.linalg.norm(v) + 1e-12)))))
-            errs.append(err)
+            set_preset(browser, preset)
+            shots[preset] = {cls: canvas_shot(browser, "canvas." + cls) for cls in ("body", "ball")}
+        errs = body_axes_error({p: shots[p]["body"] for p in shots}, q)
         check(max(errs) <= 3.0, "pose %s: the body's axes x, y, z drawn %.2f, %.2f, %.2f deg from the quaternion's"
               % (name, *errs))
         # the ball's point, in units of the radius of its silhouette ring (grey 128)
@@ -310,7 +313,7 @@ try:
                         "return [0, 0, 1440, r.bottom + 4];})()")
     import base64
     png = base64.b64decode(browser.call("Page.captureScreenshot", format="png",
-                                        clip={"x": 0, "y": 0, "width": rect[2], "height": rect[3], "scale": 0.75})["data"])
+                                        clip={"x": 0, "y": 0, "width": rect[2], "height": rect[3], "scale": 0.6})["data"])
     with open(os.path.join(OUT, "view.png"), "wb") as f:
         f.write(png)
     print("the README's screenshot: %s (%d bytes)" % (os.path.join(OUT, "view.png"), len(png)))
@@ -340,10 +343,6 @@ try:
     errs = browser.console_errors()
     check(not errs, "no script errors on the page (%d)" % len(errs))
 finally:
-    try:
-        browser.close()
-    except Exception:
-        pass
     view.send_signal(signal.SIGINT)
     try:
         vout, verr = view.communicate(timeout=20)
@@ -371,6 +370,98 @@ if recs:
         check(angle_deg(tared[hold_a][0], quat_of(POSES[0][1])) < 4, "the device was not tared by the watching page")
 check(w is not None and len(w.order) > 0 and int(((np.diff([s[0] for s in w.order]) % 65536) != 1).sum()) == 0,
       "the watching page saw every sample in order")
+
+
+def stop(proc):
+    proc.send_signal(signal.SIGINT)
+    try:
+        out, _ = proc.communicate(timeout=20)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, _ = proc.communicate()
+    return out or ""
+
+
+# ---- replay: the recording plays at its real speed, the scrubber seeks, pause holds ----
+try:
+    if recs:
+        port2 = cdp.free_port()
+        rv = subprocess.Popen([QTRACK, "view", recs[0], "--no-open", "--port", str(port2)], stdout=subprocess.PIPE,
+                              stderr=subprocess.STDOUT, text=True)
+        time.sleep(1.0)
+        browser.goto("http://127.0.0.1:%d/" % port2)
+        check(browser.wait("window.qt.ready && window.qt.received > 5", 20), "replay: the page gets the log's samples")
+        check(browser.eval("!document.getElementById('replay').classList.contains('hidden')"), "replay: the scrubber shows")
+        dur = a["t"][-1] - a["t"][0]
+        check(abs(float(browser.eval("document.getElementById('scrub').max")) - dur) < 0.05,
+              "replay: the scrubber spans the log (%.2f s)" % dur)
+        p0 = browser.eval("+document.getElementById('scrub').value")
+        time.sleep(3.0)
+        p1 = browser.eval("+document.getElementById('scrub').value")
+        check(2.4 <= p1 - p0 <= 3.6, "replay: real speed, %.2f s of the log in 3 s" % (p1 - p0))
+        # seek with the scrubber to the middle of pose c's hold, then pause there
+        kc = 2
+        t_seek = holds[kc][0] + HOLD / 2 - a["t"][0]
+        browser.eval("var s=document.getElementById('scrub'); s.value=%f; s.dispatchEvent(new Event('input'));"
+                     "s.dispatchEvent(new Event('change'))" % t_seek)
+        time.sleep(0.3)
+        browser.eval("document.getElementById('play').click()")
+        check(browser.wait("document.getElementById('play').textContent === 'play'", 5), "replay: paused from the page")
+        time.sleep(0.5)
+        q0 = browser.eval("+document.getElementById('scrub').value")
+        time.sleep(1.0)
+        q1 = browser.eval("+document.getElementById('scrub').value")
+        check(abs(q1 - q0) < 0.02 and abs(q0 - t_seek) < 0.6, "replay: holds at %.2f s (sought %.2f s)" % (q0, t_seek))
+        seq = browser.eval("window.qt.drawn[window.qt.drawn.length-1][1]")
+        row = np.nonzero(seqs == seq)[0]
+        check(len(row) == 1, "replay: the drawn sample %s is the log's" % seq)
+        if len(row):
+            qlog = np.array([a["qw"][row[0]], a["qx"][row[0]], a["qy"][row[0]], a["qz"][row[0]]])
+            shots = {}
+            for preset in ("top", "front"):
+                set_preset(browser, preset)
+                shots[preset] = canvas_shot(browser, "canvas.body")
+            errs = body_axes_error(shots, qlog)
+            check(max(errs) <= 3.0, "replay: the body's axes %.2f, %.2f, %.2f deg from the log's pose at %.2f s" %
+                  (*errs, q0))
+        out = stop(rv)
+        check(rv.returncode == 0, "replay: qtrack view ends with 0: %s" % out.strip().splitlines()[-2:])
+
+    # ---- two devices on one page, and as one skeleton ----
+    boards2, ptys = [], []
+    for i in range(2):
+        pt = os.path.join(tmp, "two%d.pty" % i)
+        boards2.append(subprocess.Popen([BOARD, "shoulder", "--listen", pt, "--seed", str(i + 1)],
+                                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        ptys.append(pt)
+    for pt in ptys:
+        for _ in range(100):
+            if os.path.exists(pt):
+                break
+            time.sleep(0.05)
+    port3 = cdp.free_port()
+    tv = subprocess.Popen([QTRACK, "view", "-d", "serial:" + ptys[0], "-d", "serial:" + ptys[1], "--no-open", "--port",
+                           str(port3)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    time.sleep(1.0)
+    browser.goto("http://127.0.0.1:%d/" % port3)
+    check(browser.wait("window.qt.ready && document.querySelectorAll('section.src').length === 2 && "
+                       "!document.getElementById('skeleton').classList.contains('hidden')", 20),
+          "two devices: two rows and the skeleton")
+    time.sleep(1.0)
+    n2 = browser.eval("Array.from(document.querySelectorAll('.n')).map(e => +e.textContent)")
+    check(len(n2) == 2 and min(n2) > 50, "two devices: both stream (%s samples)" % n2)
+    sk = canvas_shot(browser, "#skel")
+    drawn_px = int((np.abs(sk - np.array([17, 19, 23])).max(axis=2) > 20).sum())
+    check(drawn_px > 2000, "two devices: the skeleton is drawn (%d pixels)" % drawn_px)
+    browser.screenshot(os.path.join(OUT, "view-two.png"))
+    out = stop(tv)
+    for b in boards2:
+        b.terminate()
+        b.wait(10)
+    check(tv.returncode == 0 and out.count(" 0 lost,") == 2, "two devices: both sources end without losses")
+finally:
+    browser.close()
+
 shutil.rmtree(tmp, ignore_errors=True)
 print("test_view_page: %d checks, %d failed" % (checks, len(fails)))
 sys.exit(1 if fails else 0)
