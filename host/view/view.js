@@ -521,6 +521,50 @@ function addSamples(src, list) {
   src.dirty = true;
 }
 
+/* The tool's messages are checked before use (docs/view.md, "Messages"): a message of the
+ * wrong shape is dropped with a note, never half drawn. Returns null or what is wrong. */
+const isNum = (x) => typeof x === "number" && Number.isFinite(x);
+const isInt = (x, lo, hi) => Number.isInteger(x) && x >= lo && x <= hi;
+function checkMessage(m) {
+  if (!m || typeof m !== "object" || Array.isArray(m) || typeof m.t !== "string") return "not an object with a type";
+  const nsrc = state.sources.length;
+  switch (m.t) {
+  case "hello":
+    if (!Array.isArray(m.sources) || m.sources.length < 1 || m.sources.length > 4) return "hello: 1 to 4 sources";
+    if (!m.sources.every((x, i) => x && x.id === i && typeof x.name === "string")) return "hello: a source without id or name";
+    if (typeof m.replay !== "boolean" || !isNum(m.duration) || m.duration < 0) return "hello: replay and duration";
+    return null;
+  case "model":
+    if (m.none === true) return null;
+    if (!isInt(m.n, 2, 255) || !Array.isArray(m.faces) || m.faces.length % 4) return "model: n and faces";
+    for (let i = 0; i < m.faces.length; i++)
+      if (!isInt(m.faces[i], 0, i % 4 === 3 ? 5 : m.n - 1)) return "model: face " + (i >> 2) + " out of range";
+    if (typeof m.desc !== "string" || typeof m.pose !== "string" || !isNum(m.share)) return "model: description";
+    return null;
+  case "s":
+    if (!isInt(m.d, 0, nsrc - 1)) return "samples of an unknown source";
+    if (!Array.isArray(m.s)) return "samples: not a list";
+    for (const x of m.s) {
+      if (!Array.isArray(x) || x.length !== 10 || !x.every(isNum)) return "a sample of the wrong shape";
+      const n = Math.hypot(x[2], x[3], x[4], x[5]);
+      if (Math.abs(n - 1) > 0.01 || !isInt(x[0], 0, 65535) || !isInt(x[6], -1, 1) || !isInt(x[8], 0, 255))
+        return "a sample out of range (seq, |q|, inside, flags)";
+    }
+    return null;
+  case "st":
+    if (!Array.isArray(m.src) || m.src.length !== nsrc) return "status: one entry a source";
+    for (const x of m.src)
+      if (!x || !["rate", "n", "lost", "bad", "dev_t", "viol", "pos"].every((k) => isNum(x[k])) ||
+          typeof x.mode !== "string" || typeof x.cal !== "string") return "status: a source's fields";
+    return null;
+  case "note":
+    return typeof m.msg === "string" ? null : "note without text";
+  }
+  return "unknown message type";
+}
+window.qtCheckMessage = checkMessage; /* for the tests */
+let droppedMsgs = 0;
+
 function connect() {
   const ws = new WebSocket((location.protocol === "https:" ? "wss://" : "ws://") + location.host + "/ws", "qtrack-view");
   state.ws = ws;
@@ -532,7 +576,13 @@ function connect() {
   ws.onmessage = (ev) => {
     let m;
     try { m = JSON.parse(ev.data); } catch (e) { note("err", "a message from the tool that is not JSON"); return; }
-    if (!m || typeof m.t !== "string") return;
+    const bad = checkMessage(m);
+    if (bad) {
+      droppedMsgs++;
+      window.qt.dropped = droppedMsgs;
+      if (droppedMsgs <= 5) note("err", "a message from the tool was dropped: " + bad);
+      return;
+    }
     if (m.t === "hello") {
       state.hello = m;
       $("sources").textContent = "";

@@ -330,6 +330,22 @@ try:
         worst = max(worst, float(d.max()))
     check(worst < 1e-9, "the page's Euler angles equal scipy's for %s: worst %.2e rad" % (" ".join(seqs), worst))
 
+    # the page checks the tool's messages too: each of these is dropped with a reason
+    junk_in = [None, 5, [], {}, {"t": 3}, {"t": "what"}, {"t": "s", "d": 9, "s": []}, {"t": "s", "d": 0, "s": [[1, 2]]},
+               {"t": "s", "d": 0, "s": [[1, 0.1, 2, 0, 0, 0, 1, 0, 0, 0]]}, {"t": "s", "d": 0, "s": "x"},
+               {"t": "s", "d": 0, "s": [[1, 0.1, 1, 0, 0, 0, 7, 0, 0, 0]]},
+               {"t": "model", "n": 40, "faces": [1, 2, 3]}, {"t": "model", "n": 40, "faces": [1, 2, 40, 0]},
+               {"t": "model", "n": 40, "faces": [1, 2, 3, 6]}, {"t": "st", "src": []}, {"t": "st", "src": [{"rate": "x"}]},
+               {"t": "hello", "sources": []}, {"t": "note"}]
+    verdicts = browser.eval("%s.map(m => window.qtCheckMessage(m))" % json.dumps(junk_in))
+    check(all(isinstance(v, str) and v for v in verdicts), "the page refuses each malformed message of the tool: %s" %
+          "; ".join(sorted(set(str(v) for v in verdicts))))
+    good = [{"t": "s", "d": 0, "s": [[1, 0.1, 1, 0, 0, 0, -1, 0, 0, 0.5]]}, {"t": "note", "level": "ok", "msg": "x"},
+            {"t": "model", "none": True}]
+    check(browser.eval("%s.every(m => window.qtCheckMessage(m) === null)" % json.dumps(good)),
+          "and takes well-formed ones")
+    check(not browser.eval("window.qt.dropped || 0"), "no message of the tool itself was dropped")
+
     # a page from another origin may not connect
     try:
         websocket.create_connection("ws://127.0.0.1:%d/ws" % port, subprotocols=["qtrack-view"], timeout=5,
