@@ -31,18 +31,10 @@ import cdp  # noqa: E402
 def run(qtrack, board, rate, seconds, browser):
     tmp = tempfile.mkdtemp(prefix="qtrack-bench-view-")
     pty, times = os.path.join(tmp, "b.pty"), os.path.join(tmp, "send.csv")
-    b = subprocess.Popen([board, "shoulder", "--listen", pty, "--rate", str(rate), "--duration", "1000",
-                          "--send-times", times], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    for _ in range(100):
-        if os.path.exists(pty):
-            break
-        time.sleep(0.05)
-    port = cdp.free_port()
+    b = cdp.start_board(board, ["shoulder", "--rate", str(rate), "--duration", "1000", "--send-times", times], pty)
     recdir = os.path.join(tmp, "rec")
     os.makedirs(recdir)
-    v = subprocess.Popen([qtrack, "view", "-d", "serial:" + pty, "--no-open", "--port", str(port), "--record-dir", recdir],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(1.0)
+    v, port = cdp.start_view(qtrack, ["-d", "serial:" + pty, "--record-dir", recdir])
     browser.goto("http://127.0.0.1:%d/" % port)
     if not browser.wait("window.qt && window.qt.ready && window.qt.received > 50", 30):
         raise SystemExit("bench_view: the page got no samples")

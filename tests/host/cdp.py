@@ -169,3 +169,32 @@ def png_rgb(data):
         out[y] = cur
         prev = cur
     return out.reshape(h, w, bpp)[:, :, :3]
+
+
+def start_board(board, args, pty, log=None):
+    """qtrack-sim-board ARGS as a device that stays up on the pseudo-terminal PTY (--listen), once
+    its link exists."""
+    p = subprocess.Popen([board, *args, "--listen", pty], stdout=subprocess.DEVNULL,
+                         stderr=open(log, "w") if log else subprocess.DEVNULL)
+    for _ in range(200):
+        if os.path.exists(pty) or p.poll() is not None:
+            break
+        time.sleep(0.05)
+    return p
+
+
+def start_view(qtrack, args):
+    """qtrack view ARGS --no-open on a free port, once it accepts connections: (process, port).
+    Its output (stdout and stderr) is the process's stdout."""
+    port = free_port()
+    p = subprocess.Popen([qtrack, "view", *args, "--no-open", "--port", str(port)], stdout=subprocess.PIPE,
+                         stderr=subprocess.STDOUT, text=True)
+    for _ in range(200):
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=1).close()
+            break
+        except OSError:
+            if p.poll() is not None:
+                break
+            time.sleep(0.05)
+    return p, port

@@ -14,20 +14,11 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "check.h"
 #include "learn.h"
 #include "poses.h"
 #include "qtrack/err.h"
 #include "view.h"
-
-static int fails, checks;
-#define CHECK(c, ...)                                                           \
-    do {                                                                        \
-        checks++;                                                               \
-        if (!(c)) {                                                             \
-            fails++;                                                            \
-            printf("FAIL %s:%d: ", __FILE__, __LINE__), printf(__VA_ARGS__), puts(""); \
-        }                                                                       \
-    } while (0)
 
 static uint64_t rs = 88172645463325252ull;
 static uint64_t rnd(void)
@@ -218,6 +209,5 @@ int main(int argc, char **argv)
     edits(n);
     mesh(QT_QVOL_CONE, 40);
     mesh(QT_QVOL_FIELD, 50);
-    printf("test_view: %d checks, %d failed\n", checks, fails);
-    return fails != 0;
+    return check_report("test_view");
 }

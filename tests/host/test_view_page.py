@@ -127,24 +127,11 @@ check(r.returncode == 0, "learn the test's cone: " + (r.stdout + r.stderr).strip
 
 # ---- the board, the tool, the browser ----
 pty = os.path.join(tmp, "board.pty")
-board = subprocess.Popen([BOARD, "replay", path, "--listen", pty, "--rate", "100"],
-                         stdout=subprocess.DEVNULL, stderr=open(os.path.join(tmp, "board.log"), "w"))
-for _ in range(100):
-    if os.path.exists(pty):
-        break
-    time.sleep(0.05)
-port = cdp.free_port()
+board = cdp.start_board(BOARD, ["replay", path, "--rate", "100"], pty, os.path.join(tmp, "board.log"))
 recdir = os.path.join(tmp, "rec")
 os.makedirs(recdir)
-view = subprocess.Popen([QTRACK, "view", "-d", "serial:" + pty, "--no-open", "--port", str(port), "--record-dir", recdir],
-                        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+view, port = cdp.start_view(QTRACK, ["-d", "serial:" + pty, "--record-dir", recdir])
 url = "http://127.0.0.1:%d/" % port
-for _ in range(100):
-    try:
-        websocket.create_connection("ws://127.0.0.1:%d/ws" % port, subprotocols=["qtrack-view"], timeout=1).close()
-        break
-    except Exception:
-        time.sleep(0.1)
 
 browser = cdp.Browser(1440, 1000)
 
@@ -216,6 +203,17 @@ def body_axes_error(shots, q):
         v = np.array([(parts["top"][0] + parts["front"][0]) / 2, parts["top"][1], parts["front"][1]])
         errs.append(math.degrees(math.acos(max(-1, min(1, float(np.dot(v, R[:, i])) / (np.linalg.norm(v) + 1e-12))))))
     return errs
+
+
+
+def stop(proc):
+    proc.send_signal(signal.SIGINT)
+    try:
+        out, _ = proc.communicate(timeout=20)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, _ = proc.communicate()
+    return out or ""
 
 
 try:
@@ -359,12 +357,7 @@ try:
     errs = browser.console_errors()
     check(not errs, "no script errors on the page (%d)" % len(errs))
 finally:
-    view.send_signal(signal.SIGINT)
-    try:
-        vout, verr = view.communicate(timeout=20)
-    except subprocess.TimeoutExpired:
-        view.kill()
-        vout, verr = view.communicate()
+    vout = stop(view)
     board.terminate()
     board.wait(10)
 
@@ -388,23 +381,10 @@ check(w is not None and len(w.order) > 0 and int(((np.diff([s[0] for s in w.orde
       "the watching page saw every sample in order")
 
 
-def stop(proc):
-    proc.send_signal(signal.SIGINT)
-    try:
-        out, _ = proc.communicate(timeout=20)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        out, _ = proc.communicate()
-    return out or ""
-
-
 # ---- replay: the recording plays at its real speed, the scrubber seeks, pause holds ----
 try:
     if recs:
-        port2 = cdp.free_port()
-        rv = subprocess.Popen([QTRACK, "view", recs[0], "--no-open", "--port", str(port2)], stdout=subprocess.PIPE,
-                              stderr=subprocess.STDOUT, text=True)
-        time.sleep(1.0)
+        rv, port2 = cdp.start_view(QTRACK, [recs[0]])
         browser.goto("http://127.0.0.1:%d/" % port2)
         check(browser.wait("window.qt.ready && window.qt.received > 5", 20), "replay: the page gets the log's samples")
         check(browser.eval("!document.getElementById('replay').classList.contains('hidden')"), "replay: the scrubber shows")
@@ -444,21 +424,9 @@ try:
         check(rv.returncode == 0, "replay: qtrack view ends with 0: %s" % out.strip().splitlines()[-2:])
 
     # ---- two devices on one page, and as one skeleton ----
-    boards2, ptys = [], []
-    for i in range(2):
-        pt = os.path.join(tmp, "two%d.pty" % i)
-        boards2.append(subprocess.Popen([BOARD, "shoulder", "--listen", pt, "--seed", str(i + 1)],
-                                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
-        ptys.append(pt)
-    for pt in ptys:
-        for _ in range(100):
-            if os.path.exists(pt):
-                break
-            time.sleep(0.05)
-    port3 = cdp.free_port()
-    tv = subprocess.Popen([QTRACK, "view", "-d", "serial:" + ptys[0], "-d", "serial:" + ptys[1], "--no-open", "--port",
-                           str(port3)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    time.sleep(1.0)
+    ptys = [os.path.join(tmp, "two%d.pty" % i) for i in range(2)]
+    boards2 = [cdp.start_board(BOARD, ["shoulder", "--seed", str(i + 1)], ptys[i]) for i in range(2)]
+    tv, port3 = cdp.start_view(QTRACK, ["-d", "serial:" + ptys[0], "-d", "serial:" + ptys[1]])
     browser.goto("http://127.0.0.1:%d/" % port3)
     check(browser.wait("window.qt.ready && document.querySelectorAll('section.src').length === 2 && "
                        "!document.getElementById('skeleton').classList.contains('hidden')", 20),
