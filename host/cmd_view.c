@@ -22,7 +22,8 @@ static const char help[] =
     "side (two: also as one skeleton, the first the thorax). A LOG.csv (qtrack stream's columns)\n"
     "plays at its real speed instead, with a scrubber.\n"
     "Every file the page needs is served by the tool (three.js from libjs-three): no network.\n"
-    "The first page opened has the controls; later ones watch.\n"
+    "The first page opened has the controls; later ones watch. A one-shot simulated board\n"
+    "(sim:SCENARIO, no board of that name running) runs in real time here.\n"
     "  --model FILE    a model to draw, to upload from the page, and to check the poses against\n"
     "                  on the host while the device has none\n"
     "  --port N        the HTTP port (default 8700)\n"
@@ -65,6 +66,17 @@ int cmd_view(int argc, char **argv)
     int prc = host_opt_parse(&c, argc, argv);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
     o.port = port, o.open = !no_open, o.replay = pos[0];
+    /* a one-shot simulated board runs as fast as it can: a live view wants it in real time */
+    static char rt[HOST_VIEW_MAX_SRC][300];
+    for (int i = 0; i < o.ndev; i++) {
+        const char *u = o.dev[i];
+        char pty[256];
+        if (strncmp(u, "sim:", 4) || strstr(u, "--realtime") || strstr(u, "--speed") ||
+            (!strchr(u, ',') && strlen(u + 4) < 64 && host_sim_running(u + 4, pty, sizeof pty)))
+            continue;
+        snprintf(rt[i], sizeof rt[i], "%s,--realtime", u);
+        o.dev[i] = rt[i];
+    }
     if (o.replay && o.ndev) {
         fprintf(stderr, "qtrack view: a log or devices, not both\n");
         return 2;

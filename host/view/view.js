@@ -428,10 +428,13 @@ function drawSkeleton() {
     /* the thorax (x left, y up, z forward, docs/simulator.md) and the humerus along the arm's +x */
     skel.thorax = new THREE.Group();
     const t = new THREE.Mesh(new THREE.BoxGeometry(0.55, 0.18, 0.7), new THREE.MeshLambertMaterial({ color: 0x8890a0 }));
-    t.position.set(0, -0.1, 0); /* three.js: thorax x -> X, y (up) -> -Z in its own frame mapped like the body */
+    /* in its own frame mapped like the body (x -> X, y -> -Z, z -> Y): 0.55 wide (x), 0.7 tall
+     * (y), 0.18 deep (z), its top at the shoulders (y = 0.25) */
+    t.position.set(0, 0, 0.1);
     skel.thorax.add(t);
     skel.scene.add(skel.thorax);
     skel.arm = makeBody("arm");
+    skel.arm.scale.setScalar(0.5); /* a humerus about 0.7 of the thorax's height */
     skel.scene.add(skel.arm);
     aim(skel.cam, "iso");
   }
