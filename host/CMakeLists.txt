@@ -15,7 +15,7 @@ target_include_directories(qtrack_hostlib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/lib
 target_link_libraries(qtrack_hostlib PUBLIC qtrack_core m)
 set_target_properties(qtrack_hostlib PROPERTIES QTRACK_LAYER hostlib)
 
-add_library(qtrack_host STATIC cmd_integrate.c cmd_demo.c cmd_sim.c learn.c cmd_limits.c cmd_descriptor.c cmd_fuse.c magcal.c link.c stream.c cmd_stream.c cmd_info.c cmd_tare.c cmd_upload.c cmd_download.c session.c cmd_sim_device.c cmd_frame.c cmd_flash.c plot.c calib.c cmd_config.c cmd_calibrate.c view.c cmd_view.c)
+add_library(qtrack_host STATIC cmd_integrate.c cmd_demo.c cmd_sim.c learn.c cmd_limits.c cmd_descriptor.c cmd_fuse.c magcal.c link.c stream.c cmd_stream.c cmd_info.c cmd_tare.c cmd_upload.c cmd_download.c session.c cmd_sim_device.c cmd_frame.c cmd_flash.c plot.c calib.c cmd_config.c cmd_calibrate.c view.c cmd_view.c relative.c)
 target_include_directories(qtrack_host PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(qtrack_host PUBLIC qtrack_hostlib qtrack_core qtrack_sim qtrack_usb PkgConfig::CAIRO PkgConfig::HIDAPI
                       PkgConfig::LWS PkgConfig::CJSON Threads::Threads m)

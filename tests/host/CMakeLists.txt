@@ -155,3 +155,10 @@ add_executable(test_view test_view.c)
 target_link_libraries(test_view PRIVATE qtrack_host)
 target_include_directories(test_view PRIVATE ${PROJECT_SOURCE_DIR}/tests/unit)
 add_test(NAME host_view COMMAND test_view 20000)
+
+# two devices, one joint: qtrack stream -d REF -d MOV --relative against two simulated boards
+# replaying real thorax and arm motion (tests/data/segments), a trunk turn, a board that dies
+add_test(NAME host_relative
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_relative.py $<TARGET_FILE:qtrack>
+                 $<TARGET_FILE:qtrack-sim-board> ${QTRACK_TEST_DATA}/segments)
+set_tests_properties(host_relative PROPERTIES TIMEOUT 300 FIXTURES_REQUIRED test_data)
