@@ -29,17 +29,14 @@ from scipy.spatial.transform import Rotation, Slerp
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import cdp  # noqa: E402  (start_board)
+import testlib  # noqa: E402
+from testlib import check  # noqa: E402
+
+testlib.verbose = True  # the measures are the output
 
 QT, BOARD, SEG = sys.argv[1], sys.argv[2], sys.argv[3]
-fails, checks = [], 0
 
 
-def check(ok, what):
-    global checks
-    checks += 1
-    print(("ok   " if ok else "FAIL ") + what, flush=True)
-    if not ok:
-        fails.append(what)
 
 
 def rot(wxyz):
@@ -196,5 +193,4 @@ if rows:
           "after it the arm's rows go on (to %.1f s) with no relative pose and inside -1" % tr[-1])
     check(not np.any((ins == 1) & norel), "no row says inside without a relative pose")
 
-print("test_relative: %d checks, %d failed" % (checks, len(fails)))
-sys.exit(1 if fails else 0)
+testlib.finish("test_relative")

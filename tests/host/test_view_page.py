@@ -35,19 +35,15 @@ import websocket
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import cdp  # noqa: E402
+import testlib  # noqa: E402
+from testlib import check  # noqa: E402
+
+testlib.verbose = True
 
 QTRACK, BOARD, OUT = sys.argv[1], sys.argv[2], sys.argv[3]
 os.makedirs(OUT, exist_ok=True)
-fails = []
-checks = 0
 
 
-def check(ok, what):
-    global checks
-    checks += 1
-    print(("ok   " if ok else "FAIL ") + what, flush=True)
-    if not ok:
-        fails.append(what)
 
 
 def quat_of(rotvec_deg):
@@ -447,5 +443,4 @@ finally:
     browser.close()
 
 shutil.rmtree(tmp, ignore_errors=True)
-print("test_view_page: %d checks, %d failed" % (checks, len(fails)))
-sys.exit(1 if fails else 0)
+testlib.finish("test_view_page")

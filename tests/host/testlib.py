@@ -6,15 +6,18 @@ import zlib
 
 failures = 0
 checks = 0
+verbose = False  # a test that reports its measures sets it: every check printed, "ok" or "FAIL"
 
 
 def check(cond, what):
-    """Counts a check; prints what failed."""
+    """Counts a check; prints what failed (with verbose, what passed too)."""
     global failures, checks
     checks += 1
     if not cond:
         failures += 1
-        print("FAIL:", what)
+        print("FAIL:", what, flush=True)
+    elif verbose:
+        print("ok   " + what, flush=True)
 
 
 def finish(name):
