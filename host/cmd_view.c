@@ -9,7 +9,7 @@
 
 static const char help[] =
     "usage: qtrack view [-d DEVICE]... [LOG.csv] [--model MODEL.qvol] [--port N] [--listen ADDR]\n"
-    "                   [--no-open] [--record-dir DIR] [--duration S]\n"
+    "                   [--no-open] [--record-dir DIR] [--duration S] [--relative]\n"
     "\n"
     "Serves a page that shows the stream live and opens it in the browser (or prints its URL):\n"
     "the body turning with the device over the world's axes (ENU); the quaternion as the course\n"
@@ -33,6 +33,9 @@ static const char help[] =
     "  --record-dir D  where the page's recordings go (default: the current folder), one CSV a\n"
     "                  source, qtrack stream's columns, every sample\n"
     "  --duration S    end after S seconds (default: at Ctrl-C)\n"
+    "  --relative      two devices, one joint: a third row shows the second device's pose\n"
+    "                  relative to the first's (the arm to the thorax; paired as qtrack stream\n"
+    "                  --relative does), checked against --model on the host\n"
     "  --assets DIR    the page's files (default: installed beside the tool, else the sources')\n"
     "\n" HOST_DEVICE_HELP;
 
@@ -60,7 +63,8 @@ int cmd_view(int argc, char **argv)
     const host_opt_t opts[] = {HOST_STR("--model", NULL, &o.model),     HOST_INT("--port", &port, 1, 65535),
                                HOST_STR("--listen", NULL, &o.listen),   HOST_FLAG("--no-open", NULL, &no_open),
                                HOST_STR("--record-dir", NULL, &o.rec_dir), HOST_NUM_GT("--duration", &o.duration, 0, 1e7),
-                               HOST_STR("--assets", NULL, &o.assets),   HOST_OPT_END};
+                               HOST_STR("--assets", NULL, &o.assets),   HOST_FLAG("--relative", NULL, &o.relative),
+                               HOST_OPT_END};
     host_cmd_t c = {.cmd = "view", .help = help, .opts = opts, .pos = pos, .pos_max = 1, .npos = &np,
                     .extra = more_devices, .extra_ctx = &o};
     int prc = host_opt_parse(&c, argc, argv);

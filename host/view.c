@@ -23,6 +23,7 @@
 #include "poses.h"
 #include "qtrack/crc.h"
 #include "qtrack/err.h"
+#include "relative.h"
 #include "stream.h"
 
 /* ---- messages from the page ---- */
@@ -329,6 +330,10 @@ struct view {
     char model_desc[200];
     uint8_t *faces;
     long nfaces;
+    /* --relative: the two devices' samples paired (under rel_mu), rows into src[2] */
+    int relative;
+    pthread_mutex_t rel_mu;
+    host_rel_t rel;
     /* pages */
     pss_t *pages;
     unsigned long next_id, pages_total, bad_msgs;
@@ -411,7 +416,7 @@ static void push(src_t *s, const host_sample_t *hs)
     for (int i = 0; i < 4; i++) r->q[i] = (float)hs->q[i];
     r->inside = hs->model ? (int8_t)hs->inside : -1;
     r->margin = (float)hs->margin;
-    if (!hs->model && v->have_model) {
+    if (!hs->model && v->have_model && !(v->relative && s->id < 2)) { /* --relative: the model is the joint's */
         float mg = 0;
         qt_quatd_t q = {hs->q[0], hs->q[1], hs->q[2], hs->q[3]};
         r->inside = (int8_t)(qt_qvol_check(&v->model, host_pose_f(q), &mg) == 1);
@@ -469,11 +474,33 @@ static void rec_update(src_t *s)
     }
 }
 
+/* --relative: a device's sample into the pairing, the rows that are ready into the relative
+ * source (its check the host's: the devices check world orientations) */
+static void relative_feed(view_t *v, int seg, const host_sample_t *hs, int gone)
+{
+    pthread_mutex_lock(&v->rel_mu);
+    if (gone) host_rel_gone(&v->rel, seg);
+    else host_rel_push(&v->rel, seg, hs->t, host_mono_s(), (qt_quatd_t){hs->q[0], hs->q[1], hs->q[2], hs->q[3]}, hs->seq,
+                       hs->flags);
+    host_rel_out_t row;
+    src_t *r = v->src[2];
+    while (host_rel_next(&v->rel, host_mono_s(), &row)) {
+        if (!row.ref_ok || !row.mov_ok) continue; /* no relative pose without both */
+        host_sample_t h = {0};
+        h.t = row.t, h.seq = row.seq, h.flags = (uint8_t)(row.flags_mov & ~(QT_PROTO_F_INSIDE | QT_PROTO_F_MODEL));
+        h.q[0] = row.rel.w, h.q[1] = row.rel.x, h.q[2] = row.rel.y, h.q[3] = row.rel.z;
+        if (r->rec) host_stream_row(r->rec, &h, -1), r->rec_rows++;
+        push(r, &h);
+    }
+    pthread_mutex_unlock(&v->rel_mu);
+}
+
 static void on_sample(void *ctx, const host_sample_t *hs)
 {
     src_t *s = ctx;
     if (s->rec) host_stream_row(s->rec, hs, -1), s->rec_rows++;
     push(s, hs);
+    if (s->v->relative && s->id < 2) relative_feed(s->v, s->id, hs, 0);
 }
 
 static void dev_requests(src_t *s)
@@ -567,10 +594,31 @@ static void *dev_thread(void *arg)
         rec_update(s);
         if (host_mono_s() - last_status > 2) dev_status(s), last_status = host_mono_s();
     }
+    if (v->relative) relative_feed(v, s->id, NULL, 1);
     pthread_mutex_lock(&v->mu);
     s->rec_want = 0;
     pthread_mutex_unlock(&v->mu);
     rec_update(s);
+    return NULL;
+}
+
+/* the relative source: no device of its own; its recording follows the others' */
+static void *relative_thread(void *arg)
+{
+    src_t *s = arg;
+    view_t *v = s->v;
+    while (!v->stop) {
+        pthread_mutex_lock(&v->rel_mu);
+        rec_update(s); /* under rel_mu: the rows are written by the devices' threads */
+        pthread_mutex_unlock(&v->rel_mu);
+        sleep_ms(20);
+    }
+    pthread_mutex_lock(&v->mu);
+    s->rec_want = 0;
+    pthread_mutex_unlock(&v->mu);
+    pthread_mutex_lock(&v->rel_mu);
+    rec_update(s);
+    pthread_mutex_unlock(&v->rel_mu);
     return NULL;
 }
 
@@ -743,7 +791,8 @@ static void hello(view_t *v, pss_t *p, sb_t *b)
     for (int i = 0; i < v->nsrc; i++) {
         sb_printf(b, "%s{\"id\":%d,\"name\":", i ? "," : "", i);
         sb_str(b, v->src[i]->name);
-        sb_printf(b, "}");
+        sb_printf(b, ",\"model\":%s,\"relative\":%s}", !v->relative || i == 2 ? "true" : "false",
+                  v->relative && i == 2 ? "true" : "false");
     }
     sb_printf(b, "]}");
 }
@@ -1068,6 +1117,14 @@ int host_view_run(const host_view_opts_t *o)
     int rc = 0;
     v->replay = o->replay != NULL;
     v->nsrc = o->replay ? 1 : (o->ndev ? o->ndev : 1);
+    if (o->relative && (o->replay || o->ndev != 2)) {
+        fprintf(stderr, "qtrack view: --relative wants two devices: -d REFERENCE -d MOVING\n");
+        return 2;
+    }
+    v->relative = o->relative;
+    pthread_mutex_init(&v->rel_mu, NULL);
+    host_rel_init(&v->rel);
+    if (v->relative) v->nsrc = 3;
     for (int i = 0; i < v->nsrc; i++) {
         src_t *s = calloc(1, sizeof *s);
         if (!s) {
@@ -1085,7 +1142,7 @@ int host_view_run(const host_view_opts_t *o)
         if ((rc = replay_read(s, o->replay))) goto done;
         v->duration = s->rt[s->rn - 1] - s->rt[0];
     } else
-        for (int i = 0; i < v->nsrc; i++) {
+        for (int i = 0; i < (v->relative ? 2 : v->nsrc); i++) {
             src_t *s = v->src[i];
             const char *uri = o->ndev ? o->dev[i] : NULL;
             snprintf(s->name, sizeof s->name, "%s", uri ? uri : "the first qtrack device on USB");
@@ -1096,6 +1153,12 @@ int host_view_run(const host_view_opts_t *o)
             }
         }
 
+    if (v->relative) {
+        src_t *s = v->src[2];
+        snprintf(s->name, sizeof s->name, "the pose of source 1 relative to source 0 (q0* q1, checked by the tool)");
+        snprintf(s->mode, sizeof s->mode, "rel");
+        snprintf(s->cal, sizeof s->cal, "the devices'");
+    }
     struct lws_http_mount m_three = {0}, m_root = {0};
     m_three.mountpoint = "/three";
     m_three.mountpoint_len = 6;
@@ -1143,7 +1206,8 @@ int host_view_run(const host_view_opts_t *o)
     }
     for (int i = 0; i < v->nsrc; i++) {
         src_t *s = v->src[i];
-        if (pthread_create(&s->th, NULL, v->replay ? replay_thread : dev_thread, s) == 0) s->started = 1;
+        void *(*fn)(void *) = v->replay ? replay_thread : v->relative && i == 2 ? relative_thread : dev_thread;
+        if (pthread_create(&s->th, NULL, fn, s) == 0) s->started = 1;
     }
     pthread_t tk;
     int tk_ok = pthread_create(&tk, NULL, ticker, v) == 0;

@@ -52,6 +52,7 @@ long host_view_mesh(const qt_qvol_t *m, int n, uint8_t *faces, size_t cap);
 typedef struct {
     const char *dev[HOST_VIEW_MAX_SRC]; /* device URIs */
     int ndev;
+    int relative;        /* two devices: also the second's pose relative to the first's (relative.h) */
     const char *replay;  /* a log (qtrack stream's columns) to play instead of devices */
     const char *model;   /* a model file: drawn, uploaded on request, checked on the host when a device has none */
     const char *listen;  /* address to bind (default 127.0.0.1) */

@@ -286,7 +286,12 @@ function makeSource(info) {
   el.dataset.src = info.id;
   el.querySelector(".name").textContent = "source " + info.id + ": " + info.name;
   $("sources").appendChild(el);
-  const src = { id: info.id, el, samples: [], last: null, lastW: null, crossings: [] };
+  /* --relative: the third source is the joint's pose (no device: no tare), the model its own */
+  const src = { id: info.id, el, samples: [], last: null, lastW: null, crossings: [], usesModel: info.model !== false };
+  if (info.relative) {
+    el.querySelector(".tare").disabled = el.querySelector(".untare").disabled = true;
+    el.querySelector(".bodycap").textContent = "source 1's body in source 0's frame";
+  }
   const body = el.querySelector("canvas.body"), ball = el.querySelector("canvas.ball"), ball2 = el.querySelector("canvas.ball2");
   src.body = { r: renderer(body), scene: new THREE.Scene(), cam: camera(1.35) };
   src.body.scene.add(new THREE.AmbientLight(0xffffff, 0.6));
@@ -315,7 +320,7 @@ function setModel(msg) {
     "model: " + msg.desc + " — " + msg.pose + (msg.share >= 0 ? ", " + (100 * msg.share).toFixed(1) + "% of rotation space" : "");
   for (const s of state.sources) {
     if (s.modelMesh) { s.ball.scene.remove(s.modelMesh); s.modelMesh.geometry.dispose(); s.modelMesh = null; }
-    if (!msg.none) { s.modelMesh = modelMesh(msg); s.ball.scene.add(s.modelMesh); }
+    if (!msg.none && s.usesModel) { s.modelMesh = modelMesh(msg); s.ball.scene.add(s.modelMesh); }
   }
   window.qt.modelFaces = msg.none ? 0 : msg.faces.length / 4;
 }
@@ -410,7 +415,8 @@ function frame() {
   let any = false;
   for (const src of state.sources)
     if (src.dirty) { src.dirty = false; drawSource(src); any = true; }
-  if (any && state.sources.length === 2 && state.sources[0].last && state.sources[1].last) drawSkeleton();
+  const two = state.sources.length === 2 || (state.sources.length === 3 && state.hello.sources[2].relative);
+  if (any && two && state.sources[0].last && state.sources[1].last) drawSkeleton();
   requestAnimationFrame(frame);
 }
 
@@ -475,7 +481,7 @@ function onStatus(st) {
     el.querySelector(".devt").textContent = x.dev_t.toFixed(2) + " s";
     el.querySelector(".mode").textContent = x.mode;
     el.querySelector(".cal").textContent = x.cal;
-    el.querySelector(".bodycap").textContent = x.mount ?
+    if (!state.hello.sources[i].relative) el.querySelector(".bodycap").textContent = x.mount ?
       "body x y z = chip " + x.mount.replace(/(.)(.)/g, "$1$2 ").trim() + (x.mount === "+x+y+z" ? " (mount identity)" : " (config --mount)") + ", world ENU" :
       "body frame as logged, world ENU";
     el.querySelector(".viol").textContent = x.viol + (x.host_checked ? " (" + x.host_checked + " samples checked by the tool: the device had no model)" : "");
@@ -594,7 +600,7 @@ function connect() {
         $("replay").classList.remove("hidden");
         $("scrub").max = m.duration;
       }
-      for (const el of document.querySelectorAll(".tare, .untare")) el.disabled = m.replay;
+      if (m.replay) for (const el of document.querySelectorAll(".tare, .untare")) el.disabled = true;
       if (state.model) setModel(state.model);
       window.qt.ready = true;
     } else if (m.t === "model") setModel(m);

@@ -292,7 +292,7 @@ try:
                 check(d <= 0.02, "pose %s (%s view): the ball's point at (%.3f, %.3f), the quaternion's (%.3f, %.3f): off %.4f "
                       "of the radius (%.1f px)" % (name, preset, got[0], got[1], want[0], want[1], d, rad))
             if preset == "top":
-                teal = ((img[:, :, 1] - img[:, :, 0] > 12) & (img[:, :, 2] - img[:, :, 0] > 12) & (img[:, :, 1] < 140)).sum()
+                teal = ((img[:, :, 0] < 45) & (img[:, :, 1] - img[:, :, 0] > 12) & (img[:, :, 2] - img[:, :, 0] > 12) & (img[:, :, 1] < 140)).sum()
                 check(teal > 400, "pose %s: the model's boundary drawn in the ball (%d pixels)" % (name, teal))
         badge = browser.eval("document.querySelector('.badge').textContent")
         check(badge == ("INSIDE" if side == "in" else "OUTSIDE"), "pose %s: the badge says %s" % (name, badge))
@@ -439,6 +439,64 @@ try:
         b.terminate()
         b.wait(10)
     check(tv.returncode == 0 and out.count(" 0 lost,") == 2, "two devices: both sources end without losses")
+
+    # ---- two devices as one joint (--relative): the trunk turns 180 deg, the arm hangs still in it ----
+    rt = np.arange(0, 12.0, 0.01)
+    psi = np.radians(180) * np.clip((rt - 3.0) / 4.0, 0, 1)
+    thor = Rotation.from_euler("z", psi) * Rotation.from_euler("x", 90, degrees=True)  # thorax y up, turning about up
+    hang = Rotation.from_euler("z", -90, degrees=True)  # the arm hanging (docs/simulator.md)
+    paths = []
+    for i, r in enumerate((thor, thor * hang)):
+        pth = os.path.join(tmp, "rel%d.csv" % i)
+        qx = r.as_quat()
+        with open(pth, "w") as f:
+            f.write("t,qw,qx,qy,qz\n")
+            for ti, qi in zip(rt, qx):
+                f.write("%.4f,%.9f,%.9f,%.9f,%.9f\n" % (ti, qi[3], qi[0], qi[1], qi[2]))
+        paths.append(pth)
+    v = rng.normal(size=(3000, 3))
+    v *= (np.radians(25) * rng.random(3000) ** (1 / 3) / np.linalg.norm(v, axis=1))[:, None]
+    tr_rel = os.path.join(tmp, "train-rel.csv")
+    with open(tr_rel, "w") as f:
+        f.write("t,qw,qx,qy,qz\n")
+        for i, qi in enumerate((Rotation.from_rotvec(v) * hang).as_quat()):
+            f.write("%d,%.9f,%.9f,%.9f,%.9f\n" % (i, qi[3], qi[0], qi[1], qi[2]))
+    mrel = os.path.join(tmp, "rel.qvol")
+    subprocess.run([QTRACK, "learn", tr_rel, "--kind", "cone", "--pose", "arm-thorax", "-o", mrel], check=True,
+                   capture_output=True)
+    rptys = [os.path.join(tmp, "relb%d.pty" % i) for i in range(2)]
+    rboards = [cdp.start_board(BOARD, ["replay", paths[i]], rptys[i]) for i in range(2)]
+    rview, port4 = cdp.start_view(QTRACK, ["-d", "serial:" + rptys[0], "-d", "serial:" + rptys[1], "--relative",
+                                           "--model", mrel])
+    browser.goto("http://127.0.0.1:%d/" % port4)
+    check(browser.wait("window.qt.ready && document.querySelectorAll('section.src').length === 3", 20),
+          "--relative: a third row for the joint")
+    badges = []
+    t_end = time.time() + 9.0
+    while time.time() < t_end:  # through the turn (3..7 s of the boards' time)
+        badges.append(browser.eval("document.querySelectorAll('.badge')[2].textContent"))
+        time.sleep(0.25)
+    ins = sum(b == "INSIDE" for b in badges[4:])
+    check(ins == len(badges) - 4, "--relative: the joint stays INSIDE while the trunk turns 180 deg (%d of %d looks)"
+          % (ins, len(badges) - 4))
+    qs = browser.eval("Array.from(document.querySelectorAll('td.q')).map(e => e.textContent)")
+    qn = [np.array([float(x) for x in q.split()]) for q in qs]
+    d_rel = math.degrees(2 * math.acos(min(1, abs(float(np.dot(qn[2], [hang.as_quat()[3], *hang.as_quat()[:3]]))))))
+    d_thor = math.degrees(2 * math.acos(min(1, abs(float(np.dot(qn[0], [math.sqrt(0.5), math.sqrt(0.5), 0, 0]))))))
+    check(d_rel < 4 and d_thor > 170, "--relative: the thorax turned %.1f deg, the joint's pose is %.2f deg from the "
+          "arm hanging" % (d_thor, d_rel))
+    teal = []
+    for k in range(3):
+        img = canvas_shot(browser, "section.src:nth-of-type(%d) canvas.ball" % (k + 1))
+        teal.append(int(((img[:, :, 0] < 45) & (img[:, :, 1] - img[:, :, 0] > 12) & (img[:, :, 2] - img[:, :, 0] > 12) & (img[:, :, 1] < 140)).sum()))
+    check(teal[2] > 300 and teal[0] < 50 and teal[1] < 50, "--relative: the model drawn in the joint's ball only (%s)" % teal)
+    browser.screenshot(os.path.join(OUT, "view-relative.png"))
+    out = stop(rview)
+    for b in rboards:
+        b.terminate()
+        b.wait(10)
+    check(rview.returncode == 0 and out.count(" 0 lost,") == 3, "--relative: all three sources end without losses: %s"
+          % [ln for ln in out.splitlines() if "samples," in ln])
 finally:
     browser.close()
 
