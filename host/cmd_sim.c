@@ -121,19 +121,15 @@ typedef struct {
 static int sim_extra(void *ctx, const char *o, const char *arg)
 {
     const sim_extra_t *x = ctx;
-    for (int i = 0; i < x->info->nparams; i++) {
-        const sim_param_def_t *p = &x->info->params[i];
-        if (o[0] == '-' && o[1] == '-' && !strcmp(o + 2, p->name)) {
-            if (!arg) return 1; /* "needs a value" */
-            if (host_parse_list(arg, x->vals[i], p->n)) {
-                fprintf(stderr, "qtrack sim: %s wants %d comma-separated number%s, not '%s'\n", o, p->n,
-                        p->n > 1 ? "s" : "", arg);
-                return -2;
-            }
-            return 1;
-        }
+    int r = sim_scenario_param(x->info, o, arg, x->vals);
+    if (r == -2) {
+        const sim_param_def_t *p = NULL;
+        for (int i = 0; i < x->info->nparams; i++)
+            if (!strcmp(o + 2, x->info->params[i].name)) p = &x->info->params[i];
+        fprintf(stderr, "qtrack sim: %s wants %d comma-separated number%s, not '%s'\n", o, p ? p->n : 1,
+                p && p->n > 1 ? "s" : "", arg);
     }
-    return -1;
+    return r == 0 ? 1 : r; /* 1 with no value: "needs a value" */
 }
 
 int cmd_sim(int argc, char **argv)

@@ -21,12 +21,14 @@ static volatile sig_atomic_t stop_flag;
 static void on_sigint(int s) { (void)s, stop_flag = 1; }
 
 static const char stream_help[] =
-    "usage: qtrack stream [-d DEVICE] [--raw] [--duration S] [-o LOG.csv]\n"
+    "usage: qtrack stream [-d DEVICE] [--raw] [--segments] [--duration S] [-o LOG.csv]\n"
     "       qtrack stream -d REFERENCE -d MOVING --relative [--model MODEL.qvol] [--duration S] [-o LOG.csv]\n"
     "\n"
     "Streams orientations from a device with a live status line (rate, samples lost by sequence\n"
     "gaps, pose, limit state). Ctrl-C ends it and closes the log, one row a sample:\n"
     "t,seq,qw,qx,qy,qz,inside,margin_deg,flags (inside -1: no model loaded).\n"
+    "  --segments     a device with two sensors (the pose relative): each segment's world orientation\n"
+    "                 too, columns tw,tx,ty,tz (reference) uw,ux,uy,uz (moving) flags_ref,flags_mov\n"
     "  --raw          the sensor readings too, in columns gx,gy,gz,ax,ay,az,mx,my,mz after seq\n"
     "                 (rad/s, m/s^2, uT; the board's axes after its mount matrix, calibration\n"
     "                 not applied; at the raw report's resolution, docs/protocol.md): the log\n"
@@ -86,7 +88,7 @@ typedef struct {
     int relative;
     double duration; /* s of device time, 0: until Ctrl-C */
     double stall;    /* s without a report that end the stream, 0: automatic */
-    int rec, raw;
+    int rec, raw, seg;
 } stream_opts_t;
 
 static int stream_run(const stream_opts_t *so)
@@ -130,14 +132,25 @@ static int stream_run(const stream_opts_t *so)
     fprintf(stderr, "qtrack %s: %s, IMU %s, %u Hz, %s%s\n", cmd, in.board, in.imu, in.rate_hz,
             host_mode_name(in.mode), so->raw ? ", raw readings" : "");
     uint8_t old_stream = QT_PROTO_STREAM_ORIENT;
-    if (so->raw && host_stream_bits(l, cmd, QT_PROTO_STREAM_ORIENT | QT_PROTO_STREAM_RAW, &old_stream)) {
+    qt_proto_config_t dcf = {0};
+    int two = (in.flags & QT_PROTO_INFO_TWO_IMU) && host_device_settings(l, cmd, &dcf, NULL) == 0 && dcf.ref;
+    if (two) fprintf(stderr, "qtrack %s: two sensors: q is the moving segment relative to the reference (q_ref* q_mov)\n", cmd);
+    if (so->seg && !two) {
+        fprintf(stderr, "qtrack %s: --segments: the device reports one sensor (a board with two IMUs: qtrack config --ref on)\n", cmd);
+        if (out) host_out_abort(&o);
+        if (so->log) host_out_abort(&lo);
+        host_link_close(l);
+        return 1;
+    }
+    uint8_t bits = (uint8_t)(QT_PROTO_STREAM_ORIENT | (so->raw ? QT_PROTO_STREAM_RAW : 0) | (so->seg ? QT_PROTO_STREAM_SEGMENTS : 0));
+    if ((so->raw || so->seg) && host_stream_bits(l, cmd, bits, &old_stream)) {
         if (out) host_out_abort(&o);
         if (so->log) host_out_abort(&lo);
         host_link_close(l);
         return 1;
     }
     host_stream_t s;
-    host_stream_init(&s, out && !rec ? o.f : so->log ? lo.f : NULL, so->raw);
+    host_stream_init(&s, out && !rec ? o.f : so->log ? lo.f : NULL, (so->raw ? HOST_STREAM_RAW : 0) | (so->seg ? HOST_STREAM_SEG : 0));
     /* a device that stops sending while its port stays open: a stall, reported, not a hang
      * (a report carries up to 4 samples, so at a low rate reports come seldom) */
     double stall = so->stall > 0 ? so->stall : fmax(10, in.rate_hz ? 32.0 / in.rate_hz : 0);
@@ -149,7 +162,10 @@ static int stream_run(const stream_opts_t *so)
             gone = 1;
             break;
         }
-        if (r == 1) last_rep = host_mono_s(), host_stream_report(&s, rep, rec ? pose_row : NULL, rec ? o.f : NULL);
+        if (r == 1) {
+            last_rep = host_mono_s(), host_stream_report(&s, rep, rec ? pose_row : NULL, rec ? o.f : NULL);
+            if (two && s.n) host_stream_warn(&s, s.last.status, stderr);
+        }
         else if (host_mono_s() - last_rep > stall) {
             stalled = 1;
             break;
@@ -159,11 +175,12 @@ static int stream_run(const stream_opts_t *so)
     }
     int ended = gone && host_link_sim_ended(l); /* the simulated scenario is over: a normal end */
     if (rec && !gone) (void)set_record(l, QT_PROTO_REC_STOP);
-    if (so->raw && !gone) (void)host_stream_bits(l, cmd, old_stream, NULL); /* as it was for the next tool */
+    if ((so->raw || so->seg) && !gone) (void)host_stream_bits(l, cmd, old_stream, NULL); /* as it was for the next tool */
     gone = gone && !ended;
     host_stream_status_end(&s, stderr);
     fprintf(stderr, "%lu samples, %lu lost, %lu rejected reports", s.n, s.lost, s.bad + host_link_dropped(l));
-    if (so->raw) fprintf(stderr, ", %lu without their raw half", s.unjoined);
+    if (so->raw || so->seg) fprintf(stderr, ", %lu without all their parts", s.unjoined);
+    if (two) fprintf(stderr, ", %lu with a sensor lost", s.n_seglost);
     fputc('\n', stderr);
     if (ended)
         fprintf(stderr, "qtrack %s: the simulated scenario ended after %.1f s of device time%s%s\n", cmd,
@@ -344,12 +361,16 @@ static int stream_cmd(int argc, char **argv, int rec)
     const host_opt_t opts[] = {HOST_STR("--output", "-o", &o.out), HOST_FLAG("--raw", NULL, &o.raw),
                                HOST_NUM_GT("--duration", &o.duration, 0, 1e9), HOST_NUM_GT("--stall", &o.stall, 0, 1e6),
                                HOST_STR("--log", NULL, &o.log), HOST_FLAG("--relative", NULL, &o.relative),
-                               HOST_STR("--model", NULL, &o.model), HOST_OPT_END};
+                               HOST_STR("--model", NULL, &o.model), HOST_FLAG("--segments", NULL, &o.seg), HOST_OPT_END};
     host_cmd_t c = {.cmd = rec ? "record" : "stream", .help = rec ? record_help : stream_help, .opts = opts,
                     .extra = more_devices, .extra_ctx = &o};
     int prc = host_opt_parse(&c, argc, argv);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
     const char *who = rec ? "qtrack record" : "qtrack stream";
+    if (o.seg && (rec || o.relative)) {
+        fprintf(stderr, "%s: --segments is for one device with two sensors (qtrack stream)\n", who);
+        return 2;
+    }
     if (rec && (o.relative || o.dev2 || o.model)) {
         fprintf(stderr, "qtrack record: one device (--relative and --model are stream's)\n");
         return 2;

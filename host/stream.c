@@ -18,12 +18,14 @@ double host_mono_s(void)
     return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
 
-void host_stream_init(host_stream_t *s, FILE *log, int raw)
+void host_stream_init(host_stream_t *s, FILE *log, int what)
 {
     memset(s, 0, sizeof *s);
     s->log = log;
-    s->raw = raw;
-    if (log) fprintf(log, "t,seq,%sqw,qx,qy,qz,inside,margin_deg,flags\n", raw ? "gx,gy,gz,ax,ay,az,mx,my,mz," : "");
+    s->raw = (what & HOST_STREAM_RAW) != 0, s->seg = (what & HOST_STREAM_SEG) != 0;
+    if (log)
+        fprintf(log, "t,seq,%sqw,qx,qy,qz,inside,margin_deg,flags%s\n", s->raw ? "gx,gy,gz,ax,ay,az,mx,my,mz," : "",
+                s->seg ? ",tw,tx,ty,tz,uw,ux,uy,uz,flags_ref,flags_mov" : "");
 }
 
 void host_stream_row(FILE *f, const host_sample_t *hs, long session)
@@ -34,6 +36,9 @@ void host_stream_row(FILE *f, const host_sample_t *hs, long session)
                 hs->a[2], hs->m[0], hs->m[1], hs->m[2]);
     fprintf(f, "%.5f,%.5f,%.5f,%.5f,%d,%.3f,%u", hs->q[0], hs->q[1], hs->q[2], hs->q[3], hs->model ? hs->inside : -1,
             hs->margin, hs->flags);
+    if (hs->has_seg)
+        fprintf(f, ",%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%u,%u", hs->qr[0], hs->qr[1], hs->qr[2], hs->qr[3], hs->qm[0],
+                hs->qm[1], hs->qm[2], hs->qm[3], hs->fr, hs->fm);
     if (session >= 0) fprintf(f, ",%ld", session);
     fputc('\n', f);
 }
@@ -55,21 +60,43 @@ static void emit(host_stream_t *s, const host_sample_t *hs, host_sample_cb cb, v
     if (cb) cb(ctx, hs);
 }
 
-/* one half of a raw row (have: 1 orientation, 2 raw); the row goes out when both are in */
+/* one part of a joined row (have: 1 orientation, 2 raw, 4 segments); the row goes out when
+ * every part asked for is in */
 static void join(host_stream_t *s, uint16_t seq, int have, const host_sample_t *part, host_sample_cb cb, void *ctx)
 {
     host_join_t *j = &s->join[seq % HOST_JOIN];
-    if (j->have && j->seq != seq) s->unjoined++, j->have = 0; /* its other half never came */
+    if (j->have && j->seq != seq) s->unjoined++, j->have = 0; /* its other part never came */
     j->seq = seq;
     if (have == 1) j->s = *part;
-    else memcpy(j->g, part->g, sizeof j->g), memcpy(j->a, part->a, sizeof j->a), memcpy(j->m, part->m, sizeof j->m);
+    else if (have == 2) memcpy(j->g, part->g, sizeof j->g), memcpy(j->a, part->a, sizeof j->a), memcpy(j->m, part->m, sizeof j->m);
+    else memcpy(j->qr, part->qr, sizeof j->qr), memcpy(j->qm, part->qm, sizeof j->qm), j->fr = part->fr, j->fm = part->fm;
     j->have |= have;
-    if (j->have == 3) {
-        memcpy(j->s.g, j->g, sizeof j->g), memcpy(j->s.a, j->a, sizeof j->a), memcpy(j->s.m, j->m, sizeof j->m);
-        j->s.has_raw = 1;
+    int need = 1 | (s->raw ? 2 : 0) | (s->seg ? 4 : 0);
+    if (j->have == need) {
+        if (s->raw) memcpy(j->s.g, j->g, sizeof j->g), memcpy(j->s.a, j->a, sizeof j->a), memcpy(j->s.m, j->m, sizeof j->m);
+        if (s->seg) memcpy(j->s.qr, j->qr, sizeof j->qr), memcpy(j->s.qm, j->qm, sizeof j->qm), j->s.fr = j->fr, j->s.fm = j->fm;
+        j->s.has_raw = s->raw, j->s.has_seg = s->seg;
         emit(s, &j->s, cb, ctx);
         j->have = 0;
     }
+}
+
+static int seg_report(host_stream_t *s, const uint8_t *rep, host_sample_cb cb, void *ctx)
+{
+    qt_proto_segments_t r;
+    int e = qt_proto_dec_segments(rep, QT_PROTO_REPORT_LEN, &r);
+    if (e) {
+        s->bad++;
+        return e;
+    }
+    for (int k = 0; k < r.count; k++) {
+        host_sample_t h;
+        memset(&h, 0, sizeof h);
+        for (int i = 0; i < 4; i++) h.qr[i] = r.s[k].q_ref[i] / 16384.0, h.qm[i] = r.s[k].q_mov[i] / 16384.0;
+        h.fr = r.s[k].flags_ref, h.fm = r.s[k].flags_mov;
+        join(s, (uint16_t)(r.seq + k), 4, &h, cb, ctx);
+    }
+    return 0;
 }
 
 static int raw_report(host_stream_t *s, const uint8_t *rep, host_sample_cb cb, void *ctx)
@@ -95,6 +122,7 @@ int host_stream_report(host_stream_t *s, const uint8_t *rep, host_sample_cb cb, 
 {
     if (s->raw && rep[0] == QT_PROTO_ID_RAW) return raw_report(s, rep, cb, ctx);
     if (!s->raw && rep[0] == QT_PROTO_ID_RAW) return 0; /* another tool asked for them */
+    if (rep[0] == QT_PROTO_ID_SEGMENTS) return s->seg ? seg_report(s, rep, cb, ctx) : 0;
     qt_proto_samples_t r;
     int e = qt_proto_dec_samples(rep, QT_PROTO_REPORT_LEN, &r);
     if (e) {
@@ -115,12 +143,27 @@ int host_stream_report(host_stream_t *s, const uint8_t *rep, host_sample_cb cb, 
         if (!s->n) s->t_first = hs.t;
         s->n++;
         if (hs.model) s->n_model++, s->n_inside += (unsigned long)hs.inside;
+        if (hs.flags & QT_PROTO_F_SEGLOST) s->n_seglost++;
         s->last = hs;
-        if (s->raw) join(s, seq, 1, &hs, cb, ctx);
+        if (s->raw || s->seg) join(s, seq, 1, &hs, cb, ctx);
         else emit(s, &hs, cb, ctx);
     }
     if (s->log) fflush(s->log); /* an unplug loses at most what the OS buffered */
     return 0;
+}
+
+void host_stream_warn(host_stream_t *s, uint16_t status, FILE *f)
+{
+    uint16_t b = status & (QT_PROTO_S_REF_LOST | QT_PROTO_S_MOV_LOST);
+    if (b == s->lost_bits) return;
+    host_stream_status_end(s, f);
+    if (b)
+        fprintf(f, "qtrack: the device's %s sensor sends nothing or only refused readings: the pose is not the joint's"
+                   " (flag 0x80), the other one streams on, no limit check\n",
+                b == (QT_PROTO_S_REF_LOST | QT_PROTO_S_MOV_LOST) ? "reference and moving" : b & QT_PROTO_S_REF_LOST ? "reference" : "moving");
+    else
+        fprintf(f, "qtrack: both of the device's sensors are back: the joint's pose again\n");
+    s->lost_bits = b;
 }
 
 void host_stream_status(host_stream_t *s, FILE *f)

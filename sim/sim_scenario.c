@@ -2,6 +2,7 @@
 #include "sim_scenario.h"
 
 #include <math.h>
+#include <stdlib.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -205,6 +206,37 @@ double sim_scenario_extra(const sim_scenario_t *s, int k, double t)
     return s->extra_sign[k] * v / QT_RAD_PER_DEG + s->extra_offset[k];
 }
 
+int sim_scenario_param(const sim_scenario_info_t *info, const char *opt, const char *arg, double vals[][3])
+{
+    for (int i = 0; i < info->nparams; i++) {
+        const sim_param_def_t *p = &info->params[i];
+        if (opt[0] != '-' || opt[1] != '-' || strcmp(opt + 2, p->name)) continue;
+        if (!arg) return 0;
+        double v[3];
+        const char *c = arg;
+        for (int k = 0; k < p->n; k++) {
+            char *end;
+            v[k] = strtod(c, &end);
+            if (end == c || !isfinite(v[k]) || *end != (k + 1 < p->n ? ',' : '\0')) return -2;
+            c = end + 1;
+        }
+        memcpy(vals[i], v, sizeof(double) * (size_t)p->n);
+        return 1;
+    }
+    return -1;
+}
+
+int sim_scenario_reference(const sim_scenario_t *s, qt_vec3d_t lever, sim_scenario_t *out)
+{
+    if (s->rel_start <= 0 || s->rn) return -1;
+    *out = *s;
+    out->n = out->rel_start = s->rel_start;
+    out->lever = lever;
+    out->pivot = qt_vec3d_make(0, 0, 0);
+    out->nextra = 0;
+    return 0;
+}
+
 /* ---- building helpers ---- */
 
 static sim_elem_t *add_elem(sim_scenario_t *s, qt_vec3d_t axis)
@@ -293,6 +325,9 @@ static const sim_param_def_t p_shoulder[] = {
     {"sway", 1, {2}, "deg", "torso sway amplitude (0 = still)", 0, 45, 0},
     {"speed", 1, {1}, "", "movement speed factor", 0, 10, 1},
     {"lever", 1, {0.15}, "m", "sensor distance from the shoulder along the upper arm", 0, 1, 0},
+    {"trunk-turn", 1, {0}, "deg", "largest heading of the trunk turning in place (0 = facing one way)", 0, 720, 0},
+    {"bend", 1, {0}, "deg", "largest forward bend of the trunk (reaching; 0 = upright)", 0, 90, 0},
+    {"walk", 1, {0}, "steps/s", "walking in place: the trunk bobs and rocks at this step rate (0 = seated)", 0, 4, 0},
 };
 static const sim_param_def_t p_joystick[] = {
     {"half-angle", 1, {30}, "deg", "cone half-angle the stick stays in", 0, 90, 1},
@@ -322,7 +357,7 @@ static const sim_scenario_info_t infos[] = {
      NP(p_gimbal), "theta_deg,phi_deg,psi_deg"},
     {"coning", "classic coning: half-angle a at frequency f (strapdown closed form)", 10, p_coning, NP(p_coning),
      NULL},
-    {"shoulder", "seated shoulder range-of-motion session (upper arm relative to torso in rw..rz)", 120, p_shoulder,
+    {"shoulder", "shoulder range-of-motion session, seated or with the trunk moving (upper arm relative to torso in rw..rz)", 120, p_shoulder,
      NP(p_shoulder), "rw,rx,ry,rz,flex_deg,abd_deg,hor_deg,rot_deg"},
     {"joystick", "stick on a base moving inside a cone with bounded twist (stick in base in rw..rz)", 60, p_joystick,
      NP(p_joystick), "rw,rx,ry,rz"},
@@ -432,9 +467,38 @@ static qt_quatd_t thorax_in_enu(void)
     return qt_quatd_from_mat(m);
 }
 
+/* The trunk moving (trunk-turn, bend, walk): turns about the vertical and forward bends to
+ * random targets, minimum-jerk moves of 1.5-5 s with holds of 0.5-4 s; walking bobs the
+ * trunk 3 cm at the step rate and rocks it 2 deg at half of it. Its own random numbers, so
+ * that the arm's session is the same with and without it. */
+static void trunk_moves(sim_scenario_t *s, const double v[][3], uint64_t seed, double duration)
+{
+    uint64_t r = seed * 0xD1B54A32D192ED03ull + 29;
+    double turn = v[3][0] * QT_RAD_PER_DEG, bend = v[4][0] * QT_RAD_PER_DEG, steps = v[5][0];
+    sim_elem_t *yaw = add_elem(s, Z), *fwd = add_elem(s, X), *rock = add_elem(s, Y);
+    sim_profile_t *p[2] = {&yaw->angle, &fwd->angle};
+    moves_t m;
+    moves_init(&m, 2, p);
+    while ((turn > 0 || bend > 0) && m.t < duration && !m.overflow) {
+        double tg[2] = {turn > 0 ? urand(&r, -turn, turn) : 0, bend > 0 ? urand(&r, 0, bend) : 0};
+        if (turn > 0 && qt_rng_uniform(&r) < 0.3) tg[0] = turn * (qt_rng_uniform(&r) < 0.5 ? -1 : 1); /* the extremes too */
+        unsigned which = (turn > 0 ? 1u : 0) | (bend > 0 && qt_rng_uniform(&r) < 0.5 ? 2u : 0);
+        if (!(which & 2)) tg[1] = m.cur[1];
+        double span = fabs(tg[0] - m.cur[0]) + fabs(tg[1] - m.cur[1]);
+        moves_to(&m, which ? which : 2u, tg, 1.5 + 3.5 * fmin(1, span / QT_PI));
+        moves_hold(&m, urand(&r, 0.5, 4));
+    }
+    if (steps > 0) {
+        rock->angle.nsin = 1;
+        rock->angle.amp[0] = 2 * QT_RAD_PER_DEG, rock->angle.freq[0] = QT_PI * steps;
+        s->tr_amp[2] = 0.03, s->tr_freq[2] = 2 * QT_PI * steps;
+    }
+}
+
 static int build_shoulder(sim_scenario_t *s, const double v[][3], uint64_t seed, double duration)
 {
     uint64_t r = seed * 0x9E3779B97F4A7C15ull + 17;
+    if (v[3][0] > 0 || v[4][0] > 0 || v[5][0] > 0) trunk_moves(s, v, seed, duration);
     /* torso sway: two slow sinusoids about the world's north and east axes */
     sim_elem_t *sw1 = add_elem(s, Y), *sw2 = add_elem(s, X);
     double sway = v[0][0] * QT_RAD_PER_DEG;

@@ -21,7 +21,7 @@
 
 #define SIM_MAX_SINES 8
 #define SIM_MAX_KNOTS 2048
-#define SIM_MAX_CHAIN 10
+#define SIM_MAX_CHAIN 12
 #define SIM_MAX_PARAMS 8
 #define SIM_MAX_EXTRA 4
 
@@ -93,6 +93,11 @@ int sim_scenario_count(void);
 const sim_scenario_info_t *sim_scenario_info(int i);
 const sim_scenario_info_t *sim_scenario_find(const char *name);
 
+/* A scenario option "--NAME" with its value ARG (comma-separated numbers) into vals (indexed
+ * as info->params): 1 taken, 0 taken but ARG is needed (NULL), -1 not one of the scenario's,
+ * -2 ARG is not p->n numbers. */
+int sim_scenario_param(const sim_scenario_info_t *info, const char *opt, const char *arg, double vals[][3]);
+
 /* Builds a scenario: vals[i] holds the values of info->params[i]; duration (s) lets
  * open-ended scenarios (shoulder, joystick, random) fill the time. 0 or -1 with msg. */
 int sim_scenario_build(sim_scenario_t *s, const sim_scenario_info_t *info, const double vals[][3],
@@ -102,6 +107,13 @@ int sim_scenario_build(sim_scenario_t *s, const sim_scenario_info_t *info, const
  * caller. Makes q sign-continuous in place. 0, or -1 with msg. */
 int sim_scenario_build_replay(sim_scenario_t *s, const double *t, qt_quatd_t *q, int n, char *msg, int msglen);
 extern const sim_scenario_info_t sim_replay_info;
+
+/* The reference segment of a scenario with a joint (shoulder: the thorax; joystick: the
+ * base) as a scenario of its own: the chain's elements before rel_start and the same
+ * translation, its sensor at lever (m, in that segment's frame), so that its orientation,
+ * rates and accelerations are exact too (two simulated IMUs). 0, or -1 when s has no
+ * reference segment (rel_start 0) or is a replay. */
+int sim_scenario_reference(const sim_scenario_t *s, qt_vec3d_t lever, sim_scenario_t *out);
 
 qt_quatd_t sim_scenario_q(const sim_scenario_t *s, double t);          /* body -> world */
 qt_quatd_t sim_scenario_q_rel(const sim_scenario_t *s, double t);      /* relative pose */

@@ -194,6 +194,8 @@ int hal_imu_read(hal_imu_sample_t *s)
     return 1;
 }
 
+int hal_imu_count(void) { return 1; }
+
 int hal_imu_set_rate(uint32_t hz)
 {
     if (!imu_ok || hz < 1 || hz > 1000u || imu_init(&imu, imu.chip, &imu_bus, hz) != QT_OK) return 0;
@@ -371,7 +373,7 @@ int main(void)
     i2c_init();
     imu_probe();
     /* no magnetometer on these chips; stored settings (qtrack config) win */
-    const qt_proto_config_t c0 = {100, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0};
+    const qt_proto_config_t c0 = {100, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}};
     app_init(&app, &c0);
     RCC_AHB2ENR |= 1u << 7; /* OTG_FS, 48 MHz from PLLQ */
     otgfs_init(&otg, &usb, delay_ms);

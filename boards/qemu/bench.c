@@ -34,6 +34,7 @@
 /* hal.h for the app without a link or a sensor */
 int hal_imu_read(hal_imu_sample_t *s) { return (void)s, 0; }
 int hal_imu_set_rate(uint32_t hz) { return (int)hz; }
+int hal_imu_count(void) { return 2; } /* the two-sensor figures too */
 const char *hal_imu_name(void) { return "bench"; }
 uint32_t hal_time_us(void) { return 0; }
 void hal_led(int on) { (void)on; }
@@ -238,7 +239,7 @@ int main(void)
     if (arg[3]) poses_stage(qv, arg[3], ipt100);
 
     uint8_t rep[QT_PROTO_REPORT_LEN];
-    qt_proto_config_t c = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0};
+    qt_proto_config_t c = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}};
     qt_proto_enc_config(&c, rep);
     (void)app_set_feature(&app, rep, sizeof rep);
     /* past the filter's start-up as above: the samples cycled with their times moved on */

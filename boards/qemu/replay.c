@@ -76,6 +76,8 @@ int hal_imu_set_rate(uint32_t hz)
     return (int)hz;
 }
 
+/* a recording may hold both sensors' samples (app_imu_rec_*: the sensor in the flags) */
+int hal_imu_count(void) { return 2; }
 const char *hal_imu_name(void) { return "replay"; }
 uint32_t hal_time_us(void) { return B.t_us; }
 void hal_led(int on)
@@ -165,7 +167,7 @@ int main(void)
         uint32_t dt = s1.t_us - s0.t_us;
         if (dt >= 1000000u / QT_PROTO_MAX_RATE_HZ && dt <= 1000000u) hz = (1000000u + dt / 2) / dt;
     }
-    const qt_proto_config_t c0 = {(uint16_t)hz, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0};
+    const qt_proto_config_t c0 = {(uint16_t)hz, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}};
     app_init(&app, &c0);
     if (B.live)
         /* until the host speaks; meanwhile a lone delimiter now and then (an empty frame,

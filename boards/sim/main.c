@@ -36,6 +36,11 @@
 static struct {
     sim_scenario_t *sc;
     sim_sensor_t sen;
+    /* --two-imu: the reference segment's IMU (the scenario's thorax or base, or --ref-replay) */
+    int two;
+    sim_scenario_t *ref_sc;
+    sim_sensor_t ref_sen;
+    double ref_lost_at, mov_lost_at; /* a sensor sends nothing from then on (s), < 0 never */
     const sim_noise_profile_t *prof;
     sim_mag_env_t env;
     uint64_t seed;
@@ -54,10 +59,34 @@ static struct {
 } B;
 
 /* ---- hal.h ---- */
+/* one simulated IMU's reading of the scenario at B.t */
+static void sim_read(const sim_scenario_t *sc, sim_sensor_t *sen, hal_imu_sample_t *s)
+{
+    /* a device that stays up lies still in its last pose once the scenario is over */
+    int still = B.listen && B.t > B.dur;
+    double ts = still ? B.dur : B.t;
+    qt_quatd_t q = sim_scenario_q(sc, ts);
+    sim_reading_t r;
+    sim_sensor_sample(sen, B.t, still ? qt_vec3d_make(0, 0, 0) : sim_scenario_rate(sc, ts), qt_vec3d_make(0, 0, 0), q,
+                      still ? qt_vec3d_make(0, 0, 0) : sim_scenario_acc(sc, ts), &r);
+    memset(s, 0, sizeof *s);
+    s->t_us = (uint32_t)llround(B.t * 1e6);
+    for (int i = 0; i < 3; i++) s->g[i] = (float)r.g[i], s->a[i] = (float)r.a[i], s->m[i] = (float)r.m[i];
+    s->flags = HAL_IMU_MAG;
+}
+
+/* B.have_sample: the samples of this instant still to read (with --two-imu the reference's
+ * first, then the moving one's) */
 int hal_imu_read(hal_imu_sample_t *s)
 {
-    if (!B.have_sample) return 0;
-    B.have_sample = 0;
+    int ref;
+    for (;;) {
+        if (!B.have_sample) return 0;
+        ref = B.two && B.have_sample == 2;
+        B.have_sample--;
+        double lost_at = ref ? B.ref_lost_at : B.mov_lost_at;
+        if (B.imu_in || !(lost_at >= 0 && B.t >= lost_at)) break; /* else that sensor is gone (a cable pulled) */
+    }
     if (B.imu_in) {
         uint8_t rec[APP_IMU_REC_LEN];
         if (fread(rec, 1, sizeof rec, B.imu_in) != sizeof rec) return B.end = 1, 0; /* the end of the recording */
@@ -65,18 +94,14 @@ int hal_imu_read(hal_imu_sample_t *s)
         B.t = s->t_us * 1e-6;
         return 1;
     }
-    /* a device that stays up lies still in its last pose once the scenario is over */
-    int still = B.listen && B.t > B.dur;
-    double ts = still ? B.dur : B.t;
-    qt_quatd_t q = sim_scenario_q(B.sc, ts);
-    sim_reading_t r;
-    sim_sensor_sample(&B.sen, B.t, still ? qt_vec3d_make(0, 0, 0) : sim_scenario_rate(B.sc, ts), qt_vec3d_make(0, 0, 0), q,
-                      still ? qt_vec3d_make(0, 0, 0) : sim_scenario_acc(B.sc, ts), &r);
-    s->t_us = (uint32_t)llround(B.t * 1e6);
-    for (int i = 0; i < 3; i++) s->g[i] = (float)r.g[i], s->a[i] = (float)r.a[i], s->m[i] = (float)r.m[i];
-    s->flags = HAL_IMU_MAG;
-    if (B.nan_at >= 0 && B.t >= B.nan_at && B.t < B.nan_at + 0.05) s->g[0] = NAN, s->a[1] = NAN;
-    if (B.sat_at >= 0 && B.t >= B.sat_at && B.t < B.sat_at + 0.05) s->flags |= HAL_IMU_GSAT;
+    if (ref) {
+        sim_read(B.ref_sc, &B.ref_sen, s);
+        s->sensor = HAL_IMU_REF;
+    } else {
+        sim_read(B.sc, &B.sen, s);
+        if (B.nan_at >= 0 && B.t >= B.nan_at && B.t < B.nan_at + 0.05) s->g[0] = NAN, s->a[1] = NAN;
+        if (B.sat_at >= 0 && B.t >= B.sat_at && B.t < B.sat_at + 0.05) s->flags |= HAL_IMU_GSAT;
+    }
     if (B.imu_out) {
         uint8_t rec[APP_IMU_REC_LEN];
         app_imu_rec_enc(s, rec);
@@ -90,8 +115,11 @@ int hal_imu_set_rate(uint32_t hz)
     if (hz < 1 || hz > QT_PROTO_MAX_RATE_HZ) return 0;
     B.rate = hz;
     sim_sensor_init(&B.sen, B.prof, &B.env, hz, B.seed);
+    sim_sensor_init(&B.ref_sen, B.prof, &B.env, hz, B.seed + 7919); /* another chip: its own errors */
     return (int)hz;
 }
+
+int hal_imu_count(void) { return B.two ? 2 : 1; }
 
 const char *hal_imu_name(void) { return B.prof ? B.prof->name : "sim"; }
 uint32_t hal_time_us(void) { return (uint32_t)llround(B.t * 1e6); }
@@ -221,6 +249,7 @@ static const char usage[] =
     "                        [--imu-out FILE | --imu-in FILE] [--trace FILE] [--rest-start S]\n"
     "                        [--hard-iron x,y,z] [--soft-iron m11,...,m33] [--mode gyro|6d|9d]\n"
     "                        [--log-image FILE] [--power-cut-at N] [--send-times FILE]\n"
+    "                        [--two-imu [--ref-replay FILE.csv] [--ref-lost-at S] [--mov-lost-at S]]\n"
     "The firmware on the simulator; the link is stdin/stdout, COBS frames (docs/protocol.md).\n"
     "--start-paused waits for a CONFIG feature report (or the end of input) before sampling;\n"
     "--realtime paces the samples at their rate, --speed X at X times it;\n"
@@ -229,7 +258,13 @@ static const char usage[] =
     "   at power-up (a missing file is an erased flash), written back at power-off;\n"
     "--power-cut-at N cuts the power during the N-th flash program or erase: that operation\n"
     "   stops halfway and the board dies at once (the flash image as the cut left it);\n"
+    "The scenario's own options as qtrack sim takes them (qtrack sim SCENARIO --help), e.g.\n"
+    "   shoulder --trunk-turn 180 --bend 30 --walk 1.8;\n"
     "--rest-start S lies still in the first pose for S seconds first (a board powered up on a table);\n"
+    "--two-imu gives the board a second IMU on the reference segment (the scenario's thorax or\n"
+    "   base; with replay, the orientations of --ref-replay FILE.csv, the same take's thorax),\n"
+    "   its own chip errors, and the device reports the relative pose (CONFIG ref on);\n"
+    "--ref-lost-at S, --mov-lost-at S: the reference or the moving IMU sends nothing from S on;\n"
     "--nan-at, --gap-at, --sat-at inject 50 ms of NaN readings, lost samples or saturation;\n"
     "--imu-out records the IMU samples (44-byte records, firmware/app/app.h), --imu-in replays\n"
     "such a recording instead of the scenario (the QEMU boards read the same files);\n"
@@ -240,6 +275,20 @@ static const char usage[] =
     "--listen PATH makes it a device that stays up: its link a pseudo-terminal, PATH a link to\n"
     "it (serial:PATH), real time unless --speed X, still in the last pose after the scenario,\n"
     "until SIGTERM (qtrack sim-device start/stop).\n";
+
+/* the scenario's own options (host_opt_parse's extra hook), as qtrack sim takes them */
+typedef struct {
+    const sim_scenario_info_t *info;
+    double (*vals)[3];
+} board_extra_t;
+
+static int board_extra(void *ctx, const char *o, const char *arg)
+{
+    const board_extra_t *x = ctx;
+    int r = sim_scenario_param(x->info, o, arg, x->vals);
+    if (r == -2) fprintf(stderr, "qtrack-sim-board: %s: '%s' is not the numbers it wants\n", o, arg);
+    return r == 0 ? 1 : r;
+}
 
 /* --log-image: the RAM flash of the sample log from a file and back */
 static int load_log(const char *path)
@@ -314,7 +363,8 @@ int main(int argc, char **argv)
     double hard[3] = {0}, soft[9];
     const char *mode = "9d";
     int nhard = 0, nsoft = 0;
-    B.seed = 1, B.nan_at = B.gap_at = B.sat_at = -1;
+    B.seed = 1, B.nan_at = B.gap_at = B.sat_at = B.ref_lost_at = B.mov_lost_at = -1;
+    const char *ref_replay = NULL;
     B.prof = sim_noise_find("icm42688");
     const char *send_times = NULL;
     const char *trace = NULL, *imu_in = NULL, *imu_out = NULL, *noise = NULL, *listen_path = NULL, *log_image = NULL;
@@ -329,8 +379,13 @@ int main(int argc, char **argv)
                                HOST_NUM("--rest-start", &rest, 0, 1e6), HOST_LIST("--hard-iron", hard, 3, 3, &nhard),
                                HOST_LIST("--soft-iron", soft, 9, 9, &nsoft), HOST_STR("--mode", NULL, &mode),
                                HOST_STR("--log-image", NULL, &log_image), HOST_NUM("--power-cut-at", &cut_at, 0, 1e9),
-                               HOST_STR("--send-times", NULL, &send_times), HOST_OPT_END};
-    host_cmd_t cmd = {.prog = "qtrack-sim-board", .help = usage, .opts = opts};
+                               HOST_STR("--send-times", NULL, &send_times), HOST_FLAG("--two-imu", NULL, &B.two),
+                               HOST_STR("--ref-replay", NULL, &ref_replay), HOST_NUM("--ref-lost-at", &B.ref_lost_at, 0, 1e7),
+                               HOST_NUM("--mov-lost-at", &B.mov_lost_at, 0, 1e7), HOST_OPT_END};
+    static double v[SIM_MAX_PARAMS][3];
+    for (int i = 0; i < info->nparams; i++) memcpy(v[i], info->params[i].def, sizeof v[i]);
+    board_extra_t bx = {info, v};
+    host_cmd_t cmd = {.prog = "qtrack-sim-board", .help = usage, .opts = opts, .extra = board_extra, .extra_ctx = &bx};
     int prc = host_opt_parse(&cmd, argc - 1, argv + 1);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
     if (realtime) speed = 1;
@@ -375,9 +430,8 @@ int main(int argc, char **argv)
     }
     B.sc = malloc(sizeof *B.sc);
     static app_t app;
-    double v[SIM_MAX_PARAMS][3];
-    for (int i = 0; i < info->nparams; i++) memcpy(v[i], info->params[i].def, sizeof v[i]);
     char msg[160];
+    double rp_t0 = replay ? rp.t[0] : 0;
     if (replay)
         for (size_t i = 1; i < rp.n; i++) rp.t[i] -= rp.t[0]; /* the session starts at 0 */
     if (replay) rp.t[0] = 0;
@@ -386,11 +440,33 @@ int main(int argc, char **argv)
         fprintf(stderr, "qtrack-sim-board: %s\n", B.sc ? msg : "out of memory");
         return 2;
     }
+    static host_poses_t rr;
+    if (ref_replay && (!B.two || !replay)) {
+        fprintf(stderr, "qtrack-sim-board: --ref-replay goes with replay and --two-imu\n");
+        return 2;
+    }
+    if (B.two) {
+        B.ref_sc = malloc(sizeof *B.ref_sc);
+        if (!B.ref_sc) return 2;
+        if (ref_replay) {
+            if (host_poses_read(&rr, ref_replay, NULL, 1, "qtrack-sim-board")) return 2;
+            for (size_t i = 0; i < rr.n; i++) rr.t[i] -= rp_t0; /* the take's clock, as the moving segment's */
+            if (rr.n < 2 || sim_scenario_build_replay(B.ref_sc, rr.t, rr.q, (int)rr.n, msg, sizeof msg)) {
+                fprintf(stderr, "qtrack-sim-board: %s: %s\n", ref_replay, rr.n < 2 ? "fewer than two poses" : msg);
+                return 2;
+            }
+        } else if (sim_scenario_reference(B.sc, qt_vec3d_make(0, 0.35, 0.1), B.ref_sc)) { /* on the sternum */
+            fprintf(stderr, "qtrack-sim-board: --two-imu: scenario '%s' has no reference segment (shoulder and joystick have;"
+                            " with replay give --ref-replay)\n", info->name);
+            return 2;
+        }
+    }
     sim_mag_env_default(&B.env);
     for (int i = 0; i < 3; i++) B.env.hard[i] = hard[i];
     if (nsoft)
         for (int k = 0; k < 9; k++) B.env.soft[k / 3][k % 3] = soft[k];
     B.sc->rest = rest, dur += rest;
+    if (B.ref_sc) B.ref_sc->rest = rest;
     B.rate = rate, B.dur = dur;
     sim_sensor_init(&B.sen, B.prof, &B.env, rate, B.seed);
     int md = host_parse_mode(mode);
@@ -400,7 +476,8 @@ int main(int argc, char **argv)
     }
     if (log_image && load_log(log_image)) return 2;
     hal_ramlog_cut_at((uint32_t)cut_at);
-    const qt_proto_config_t c0 = {(uint16_t)rate, (uint8_t)md, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0};
+    const qt_proto_config_t c0 = {(uint16_t)rate, (uint8_t)md, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0,
+                                  (uint8_t)B.two, QT_PROTO_MOUNT_IDENTITY};
     app_init(&app, &c0);
     /* a host that closes the link (SIGPIPE) or stops the board (SIGTERM) ends the run
      * between samples, with the recording and the trace complete */
@@ -417,8 +494,8 @@ int main(int argc, char **argv)
          B.t = (double)(++k) / B.rate) {
         host_frames(&app, 0);
         if (B.gap_at >= 0 && B.t >= B.gap_at && B.t < B.gap_at + 0.05) continue; /* samples lost */
-        B.have_sample = 1;
-        if (app_poll(&app) == 1 && B.trace && fwrite(&app.last, sizeof app.last, 1, B.trace) != 1) exit(1);
+        B.have_sample = B.two ? 2 : 1;
+        if (app_poll(&app) >= 1 && B.trace && fwrite(&app.last, sizeof app.last, 1, B.trace) != 1) exit(1);
         if (hal_ramlog_dead()) { /* the power cut: nothing more is sent or written, the flash as it is */
             fprintf(stderr, "qtrack-sim-board: power cut during a flash operation at %.3f s\n", B.t);
             if (listen_path) unlink(listen_path);
@@ -445,7 +522,9 @@ int main(int argc, char **argv)
     if (B.listen) fprintf(stderr, "qtrack-sim-board: %lu bytes dropped while no tool read them\n", B.unsent);
     if (log_image && save_log(log_image)) return 1;
     free(B.sc);
+    free(B.ref_sc);
     host_poses_free(&rp);
+    host_poses_free(&rr);
     if (B.imu_in) fclose(B.imu_in);
     if ((B.trace && fclose(B.trace)) || (B.imu_out && fclose(B.imu_out)) || (B.send_times && fclose(B.send_times))) {
         fprintf(stderr, "qtrack-sim-board: cannot write the IMU recording or the trace\n");

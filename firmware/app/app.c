@@ -13,25 +13,36 @@
 #define FW_MINOR 1
 #define FW_PATCH 0
 
-/* a model this device can check: it measures one sensor's orientation (tared), so a model of
- * one segment relative to another (its description says so) is refused */
-static qt_err_t model_fits(const uint8_t *blob, uint32_t len, qt_qvol_t *m)
+/* the pose this configuration reports: one sensor's orientation (tared), or with two the
+ * moving segment relative to the reference */
+static uint8_t pose_kind(const app_t *a) { return a->cfg.ref ? QT_QVOL_POSE_RELATIVE : QT_QVOL_POSE_SENSOR; }
+
+/* a model this device can check now: a model of another pose (its description says which)
+ * is refused */
+static qt_err_t model_fits(const app_t *a, const uint8_t *blob, uint32_t len, qt_qvol_t *m, uint8_t *pose)
 {
     qt_qvol_meta_t d;
     qt_err_t e = qt_qvol_load(m, blob, len);
-    if (e == QT_OK && qt_qvol_meta(m, &d) == 0 && d.pose != QT_QVOL_POSE_SENSOR) e = QT_E_MODEL_POSE;
+    *pose = QT_QVOL_POSE_SENSOR;
+    if (e == QT_OK && qt_qvol_meta(m, &d) == 0) *pose = d.pose;
+    if (e == QT_OK && *pose != pose_kind(a)) e = QT_E_MODEL_POSE;
     return e;
 }
 
+/* a stored model is kept whatever its pose (the settings may change back); it is checked only
+ * while its pose is the one reported */
 static void load_model(app_t *a, const uint8_t *blob, uint32_t len)
 {
     qt_qvol_t m;
-    if (len > HAL_MODEL_MAX || model_fits(blob, len, &m) != QT_OK) return;
+    uint8_t pose;
+    qt_err_t e = len > HAL_MODEL_MAX ? QT_E_LEN : model_fits(a, blob, len, &m, &pose);
+    if (e != QT_OK && e != QT_E_MODEL_POSE) return;
     memcpy(a->model, blob, len);
     a->model_len = len;
     a->model_crc = qt_crc32(0, a->model, len);
     (void)qt_qvol_load(&a->qvol, a->model, len); /* the view points into a->model */
-    a->model_ok = 1;
+    a->model_loaded = 1, a->model_pose = pose;
+    a->model_ok = e == QT_OK;
 }
 
 /* the calibration (proto.h CALIB units) in the float settings */
@@ -50,8 +61,13 @@ static void calib_float(const qt_proto_calib_t *c, qt_fusion_settings_t *s)
 }
 
 /* ---- the filter and quaternion arithmetic of the chosen path ---- */
+#if defined(APP_FIXED) && APP_FIXED
+#define APP_IS_FIXED 1
+#else
+#define APP_IS_FIXED 0
+#endif
 /* corrections at rest so far (both filters count them): a gyro bias is known */
-static uint32_t filter_rest_n(const app_t *a) { return a->fusion.rest_n; }
+static uint32_t filter_rest_n(const app_seg_t *g) { return g->fusion.rest_n; }
 #if defined(APP_FIXED) && APP_FIXED
 static app_quat_t q_identity(void) { return qt_qfix_identity(); }
 /* the calibration in the fixed filter's formats: through the float settings (calib_float) and
@@ -63,25 +79,25 @@ static void calib_settings(const qt_proto_calib_t *c, qt_fusionx_settings_t *x)
     calib_float(c, &s);
     qt_fusion_settings_fixed(&s, x);
 }
-static void filter_init(app_t *a, qt_fusion_mode_t m)
+static void filter_init(app_seg_t *g, qt_fusion_mode_t m)
 {
     qt_fusionx_settings_t s;
-    calib_settings(&a->cal, &s);
-    qt_fusionx_init(&a->fusion, m, &s);
+    calib_settings(&g->cal, &s);
+    qt_fusionx_init(&g->fusion, m, &s);
 }
 /* a new calibration into the running filter: its orientation goes on */
-static void filter_calib(app_t *a)
+static void filter_calib(app_seg_t *g)
 {
     qt_fusionx_settings_t s;
-    calib_settings(&a->cal, &s);
-    qt_fusionx_settings_t *f = &a->fusion.set;
+    calib_settings(&g->cal, &s);
+    qt_fusionx_settings_t *f = &g->fusion.set;
     memcpy(f->acc_offset_q16, s.acc_offset_q16, sizeof s.acc_offset_q16);
     memcpy(f->acc_scale_q30, s.acc_scale_q30, sizeof s.acc_scale_q30);
     memcpy(f->mag_calib_q16, s.mag_calib_q16, sizeof s.mag_calib_q16);
     memcpy(f->gyro_bias_q24, s.gyro_bias_q24, sizeof s.gyro_bias_q24);
-    if (a->cal.parts & QT_PROTO_CAL_GYRO) memcpy(a->fusion.bias, s.gyro_bias_q24, sizeof s.gyro_bias_q24);
+    if (g->cal.parts & QT_PROTO_CAL_GYRO) memcpy(g->fusion.bias, s.gyro_bias_q24, sizeof s.gyro_bias_q24);
 }
-static app_quat_t filter_quat(const app_t *a) { return qt_fusionx_quat(&a->fusion); }
+static app_quat_t filter_quat(const app_seg_t *g) { return qt_fusionx_quat(&g->fusion); }
 static app_quat_t q_tare(app_quat_t tare, app_quat_t q) { return qt_qfix_mul(qt_qfix_conj(tare), q); }
 static app_quat_t q_hemi(app_quat_t q, app_quat_t ref) { return qt_qfix_hemi(q, ref); }
 static int32_t q30(app_quat_t q, int i) { return i == 0 ? q.w : i == 1 ? q.x : i == 2 ? q.y : q.z; }
@@ -100,14 +116,14 @@ static int to_fix(const float v[3], float scale, float lim, int32_t out[3])
     return 1;
 }
 /* 0, or -1 for a refused reading (the estimate is held) */
-static int filter_step(app_t *a, const hal_imu_sample_t *s, int use_mag, uint32_t dt_us, int first)
+static int filter_step(app_seg_t *f, const hal_imu_sample_t *s, int use_mag, uint32_t dt_us, int first)
 {
     int32_t g[3], acc[3], m[3];
     if (!to_fix(s->g, 16777216.0f, 127.0f, g) || !to_fix(s->a, 65536.0f, 32000.0f, acc) ||
         (use_mag && !to_fix(s->m, 65536.0f, 32000.0f, m)))
         return QT_EINVAL;
-    if (first) return qt_fusionx_align(&a->fusion, acc, use_mag ? m : NULL), 0;
-    return qt_fusionx_update(&a->fusion, g, acc, use_mag ? m : NULL, dt_us) != 0 ? -1 : 0;
+    if (first) return qt_fusionx_align(&f->fusion, acc, use_mag ? m : NULL), 0;
+    return qt_fusionx_update(&f->fusion, g, acc, use_mag ? m : NULL, dt_us) != 0 ? -1 : 0;
 }
 static int limit_check(const app_t *a, app_quat_t q, int16_t *margin_64ths)
 {
@@ -118,26 +134,26 @@ static int limit_check(const app_t *a, app_quat_t q, int16_t *margin_64ths)
 }
 #else
 static app_quat_t q_identity(void) { return qt_quat_identity(); }
-static void filter_init(app_t *a, qt_fusion_mode_t m)
+static void filter_init(app_seg_t *g, qt_fusion_mode_t m)
 {
     qt_fusion_settings_t s;
     qt_fusion_defaults(&s);
-    calib_float(&a->cal, &s);
-    qt_fusion_init(&a->fusion, m, &s);
+    calib_float(&g->cal, &s);
+    qt_fusion_init(&g->fusion, m, &s);
 }
-static void filter_calib(app_t *a)
+static void filter_calib(app_seg_t *g)
 {
     qt_fusion_settings_t s;
     qt_fusion_defaults(&s);
-    calib_float(&a->cal, &s);
-    qt_fusion_settings_t *f = &a->fusion.set;
+    calib_float(&g->cal, &s);
+    qt_fusion_settings_t *f = &g->fusion.set;
     memcpy(f->acc_offset, s.acc_offset, sizeof s.acc_offset);
     memcpy(f->acc_scale, s.acc_scale, sizeof s.acc_scale);
     memcpy(f->mag_calib, s.mag_calib, sizeof s.mag_calib);
     memcpy(f->gyro_bias, s.gyro_bias, sizeof s.gyro_bias);
-    if (a->cal.parts & QT_PROTO_CAL_GYRO) a->fusion.bias = qt_vec3_make(s.gyro_bias[0], s.gyro_bias[1], s.gyro_bias[2]);
+    if (g->cal.parts & QT_PROTO_CAL_GYRO) g->fusion.bias = qt_vec3_make(s.gyro_bias[0], s.gyro_bias[1], s.gyro_bias[2]);
 }
-static app_quat_t filter_quat(const app_t *a) { return qt_fusion_quat(&a->fusion); }
+static app_quat_t filter_quat(const app_seg_t *g) { return qt_fusion_quat(&g->fusion); }
 static app_quat_t q_tare(app_quat_t tare, app_quat_t q) { return qt_quat_mul(qt_quat_conj(tare), q); }
 static app_quat_t q_hemi(app_quat_t q, app_quat_t ref) { return qt_quat_hemi(q, ref); }
 static float qf(app_quat_t q, int i) { return i == 0 ? q.w : i == 1 ? q.x : i == 2 ? q.y : q.z; }
@@ -148,12 +164,12 @@ static int16_t q14(app_quat_t q, int i)
     s = s > 32767 ? 32767 : s < -32768 ? -32768 : s;
     return (int16_t)lrintf(s);
 }
-static int filter_step(app_t *a, const hal_imu_sample_t *s, int use_mag, uint32_t dt_us, int first)
+static int filter_step(app_seg_t *f, const hal_imu_sample_t *s, int use_mag, uint32_t dt_us, int first)
 {
     qt_vec3_t g = qt_vec3_make(s->g[0], s->g[1], s->g[2]), acc = qt_vec3_make(s->a[0], s->a[1], s->a[2]);
     qt_vec3_t m = qt_vec3_make(s->m[0], s->m[1], s->m[2]);
-    if (first) return qt_fusion_align(&a->fusion, acc, use_mag ? &m : NULL), 0;
-    return qt_fusion_update(&a->fusion, g, acc, use_mag ? &m : NULL, (float)dt_us * 1e-6f) != 0 ? -1 : 0;
+    if (first) return qt_fusion_align(&f->fusion, acc, use_mag ? &m : NULL), 0;
+    return qt_fusion_update(&f->fusion, g, acc, use_mag ? &m : NULL, (float)dt_us * 1e-6f) != 0 ? -1 : 0;
 }
 static int limit_check(const app_t *a, app_quat_t q, int16_t *margin_64ths)
 {
@@ -170,7 +186,7 @@ static qt_fusion_mode_t fusion_mode(uint8_t m)
     return m == QT_PROTO_MODE_GYRO ? QT_FUSION_GYRO : m == QT_PROTO_MODE_6D ? QT_FUSION_6D : QT_FUSION_9D;
 }
 
-static const qt_proto_calib_t no_calib = {QT_PROTO_CALIB_VERSION, 0, {0}, {0}, {0}, {0}, {0}, 0};
+static const qt_proto_calib_t no_calib = {QT_PROTO_CALIB_VERSION, 0, {0}, {0}, {0}, {0}, {0}, 0, 0};
 
 /* the store image (app.h) of the active model and settings, built in the stage */
 static int persist(app_t *a)
@@ -181,12 +197,14 @@ static int persist(app_t *a)
     memcpy(p, "QTS1", 4);
     qt_le_put16(p + 4, (uint16_t)a->model_len), qt_le_put16(p + 6, APP_STORE_SETTINGS);
     memcpy(p + APP_STORE_HEADER, a->model, a->model_len);
-    qt_proto_calib_t c = a->cal;
-    c.last_error = 0;
     qt_proto_config_t cf = a->cfg;
     cf.stream = QT_PROTO_STREAM_ORIENT; /* what to stream is the session's, not a setting */
     (void)qt_proto_enc_config(&cf, set);
-    (void)qt_proto_enc_calib(&c, set + QT_PROTO_REPORT_LEN);
+    for (int k = 0; k < 2; k++) {
+        qt_proto_calib_t c = a->seg[k].cal;
+        c.last_error = 0, c.sensor = (uint8_t)k;
+        (void)qt_proto_enc_calib(&c, set + QT_PROTO_REPORT_LEN * (1 + k));
+    }
     qt_le_put32(p + 8, qt_crc32(0, set, APP_STORE_SETTINGS));
     return hal_store_write(p, APP_STORE_HEADER + a->model_len + APP_STORE_SETTINGS);
 }
@@ -200,29 +218,50 @@ static void load_store(app_t *a, uint32_t n, qt_proto_config_t *cfg)
         return;
     }
     uint32_t ml = qt_le_get16(p + 4), sl = qt_le_get16(p + 6);
-    if (sl != APP_STORE_SETTINGS || APP_STORE_HEADER + ml + sl != n) return;
-    if (ml) load_model(a, p + APP_STORE_HEADER, ml);
+    /* 2 reports: firmware before two sensors (the moving sensor's calibration only) */
+    if ((sl != APP_STORE_SETTINGS && sl != 2 * QT_PROTO_REPORT_LEN) || APP_STORE_HEADER + ml + sl != n) return;
     const uint8_t *set = p + APP_STORE_HEADER + ml;
     qt_proto_config_t c;
-    qt_proto_calib_t k;
-    if (qt_le_get32(p + 8) != qt_crc32(0, set, sl) || qt_proto_dec_config(set, QT_PROTO_REPORT_LEN, &c) ||
-        qt_proto_dec_calib(set + QT_PROTO_REPORT_LEN, QT_PROTO_REPORT_LEN, &k))
-        return;
-    *cfg = c;
-    a->cal = k, a->cal.last_error = 0;
+    qt_proto_calib_t k[2] = {no_calib, no_calib};
+    int bad = qt_le_get32(p + 8) != qt_crc32(0, set, sl) || qt_proto_dec_config(set, QT_PROTO_REPORT_LEN, &c);
+    for (uint32_t i = 0; !bad && i + 1 < sl / QT_PROTO_REPORT_LEN; i++)
+        bad = qt_proto_dec_calib(set + QT_PROTO_REPORT_LEN * (1 + i), QT_PROTO_REPORT_LEN, &k[i]) || k[i].sensor != i;
+    if (!bad) {
+        *cfg = c;
+        a->cfg.ref = c.ref; /* the model's pose is judged against the stored configuration */
+        for (int i = 0; i < 2; i++) a->seg[i].cal = k[i], a->seg[i].cal.last_error = 0;
+    }
+    if (ml) load_model(a, p + APP_STORE_HEADER, ml);
+}
+
+static void seg_restart(app_seg_t *g, qt_fusion_mode_t fm)
+{
+    filter_init(g, fm);
+    g->started = g->seen = g->ok_seen = 0;
+    g->q = q_identity();
 }
 
 static int apply_config(app_t *a, const qt_proto_config_t *c)
 {
+    if (c->ref && hal_imu_count() < 2) return QT_E_FIELD; /* no reference IMU on this board */
     int got = hal_imu_set_rate(c->rate_hz);
     if (got <= 0) return QT_E_RATE;
     qt_fusion_mode_t fm = fusion_mode(c->mode);
-    int restart = !a->cfg.rate_hz || fm != a->fusion.mode || memcmp(c->mount, a->cfg.mount, sizeof c->mount);
+    int first = !a->cfg.rate_hz, ref_changed = c->ref != a->cfg.ref;
+    int restart = first || fm != a->seg[0].fusion.mode || memcmp(c->mount, a->cfg.mount, sizeof c->mount);
+    int restart_ref = first || ref_changed || fm != a->seg[1].fusion.mode ||
+                      memcmp(c->ref_mount, a->cfg.ref_mount, sizeof c->ref_mount);
     a->cfg = *c;
     a->cfg.rate_hz = (uint16_t)got;
     a->log.wrap = (c->log & QT_PROTO_LOG_WRAP) != 0;
     a->period_us = 1000000u / (uint32_t)got;
-    if (restart) filter_init(a, fm), a->started = 0; /* another mode or body frame: align anew */
+    if (restart) seg_restart(&a->seg[0], fm); /* another mode or body frame: align anew */
+    if (restart_ref) seg_restart(&a->seg[1], fm);
+    if (restart || restart_ref) a->t0_set = 0;
+    if (ref_changed || first) { /* another pose reported: the tare and the model's fit with it */
+        a->tare = q_identity(), a->tared = 0, a->have_last = 0;
+        a->model_ok = a->model_loaded && a->model_pose == pose_kind(a);
+    }
     return 0;
 }
 
@@ -231,7 +270,7 @@ static int apply_config(app_t *a, const qt_proto_config_t *c)
 static void record(app_t *a, int on)
 {
     if (on && !a->recording) {
-        qt_log_session_t ss = {a->model_ok ? a->model_crc : 0, a->cfg.rate_hz, a->cfg.mode, a->cal.parts};
+        qt_log_session_t ss = {a->model_ok ? a->model_crc : 0, a->cfg.rate_hz, a->cfg.mode, a->seg[0].cal.parts};
         if (a->log_ok) (void)qt_log_session(&a->log, &ss, hal_time_us());
     } else if (!on && a->recording && a->log_ok) {
         (void)qt_log_flush(&a->log);
@@ -242,12 +281,13 @@ static void record(app_t *a, int on)
 void app_init(app_t *a, const qt_proto_config_t *board_defaults)
 {
     memset(a, 0, sizeof *a);
-    qt_proto_config_t c = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0};
+    qt_proto_config_t c = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}};
     if (board_defaults) {
         c = *board_defaults;
         if (!qt_proto_mount_ok(c.mount)) memset(c.mount, 0, sizeof c.mount), c.mount[0] = c.mount[4] = c.mount[8] = 1;
     }
-    a->cal = no_calib;
+    a->seg[0].cal = a->seg[1].cal = no_calib;
+    a->seg[1].cal.sensor = 1;
     a->tare = q_identity();
     a->sensor_interval_ms = 10;
     a->sensor_reporting = QT_PROTO_SENSOR_REPORT_ALL, a->sensor_power = QT_PROTO_SENSOR_POWER_D0;
@@ -255,8 +295,9 @@ void app_init(app_t *a, const qt_proto_config_t *board_defaults)
     const qt_log_flash_t *fl = hal_log_flash();
     a->log_ok = fl && qt_log_open(&a->log, fl, 0) == 0; /* stop when full: never lose the oldest silently */
     qt_proto_upload_init(&a->up, a->stage, HAL_MODEL_MAX);
+    if (c.ref && !qt_proto_mount_ok(c.ref_mount)) memset(c.ref_mount, 0, 9), c.ref_mount[0] = c.ref_mount[4] = c.ref_mount[8] = 1;
     load_store(a, hal_store_read(a->stage, sizeof a->stage), &c);
-    filter_init(a, fusion_mode(c.mode));
+    a->cfg.ref = 0; /* apply_config sets it, with the model's fit */
     if (apply_config(a, &c) != 0 && board_defaults) (void)apply_config(a, board_defaults); /* a stored rate the IMU lost */
     if (a->cfg.log & QT_PROTO_LOG_POWERUP) record(a, 1); /* a session without a host */
 }
@@ -323,50 +364,107 @@ static void add_raw(app_t *a, const hal_imu_sample_t *s, const int16_t k[9])
     if (++a->raw.count == QT_PROTO_RAW_MAX) flush_raw(a);
 }
 
+static int gyro_known(const app_seg_t *g) { return (g->cal.parts & QT_PROTO_CAL_GYRO) || filter_rest_n(g); }
+
+static void flush_segments(app_t *a)
+{
+    if (!a->segs.count) return;
+    uint8_t buf[QT_PROTO_REPORT_LEN];
+    if (qt_proto_enc_segments(&a->segs, buf) == QT_PROTO_REPORT_LEN && hal_link_send_input(buf, sizeof buf) != 0)
+        a->st.c[QT_PROTO_ST_OVERRUNS]++;
+    a->segs.count = 0;
+}
+
 static void flush_report(app_t *a)
 {
+    flush_segments(a); /* the segments of an instant go out before its relative pose */
     if (!a->rep.count) return;
     uint8_t buf[QT_PROTO_REPORT_LEN];
+    int gyro_cal = gyro_known(&a->seg[0]) && (!a->cfg.ref || gyro_known(&a->seg[1]));
     a->rep.status = (uint16_t)((a->recording ? QT_PROTO_S_RECORDING : 0) | (a->tared ? QT_PROTO_S_TARED : 0) |
-                               (a->up.receiving ? QT_PROTO_S_UPLOADING : 0) |
-                               ((a->cal.parts & QT_PROTO_CAL_GYRO) || filter_rest_n(a) ? QT_PROTO_S_GYRO_CAL : 0));
+                               (a->up.receiving ? QT_PROTO_S_UPLOADING : 0) | (gyro_cal ? QT_PROTO_S_GYRO_CAL : 0) |
+                               (a->cfg.ref ? QT_PROTO_S_RELATIVE : 0) | a->lost);
     if (qt_proto_enc_samples(&a->rep, buf) == QT_PROTO_REPORT_LEN && hal_link_send_input(buf, sizeof buf) != 0)
         a->st.c[QT_PROTO_ST_OVERRUNS]++;
     a->rep.count = 0;
 }
 
-void app_sample(app_t *a, const void *hs)
+/* One sensor's sample through its mount and filter; returns its sensor flags. */
+static uint8_t seg_step(app_t *a, app_seg_t *g, const hal_imu_sample_t *in, const int8_t mnt[9], int raw)
 {
-    hal_imu_sample_t body = *(const hal_imu_sample_t *)hs;
+    hal_imu_sample_t body = *in;
     const hal_imu_sample_t *s = &body;
-    mount(a->cfg.mount, ((const hal_imu_sample_t *)hs)->g, body.g);
-    mount(a->cfg.mount, ((const hal_imu_sample_t *)hs)->a, body.a);
-    mount(a->cfg.mount, ((const hal_imu_sample_t *)hs)->m, body.m);
+    mount(mnt, in->g, body.g);
+    mount(mnt, in->a, body.a);
+    mount(mnt, in->m, body.m);
     int16_t k[9];
     to_grid(&body, k);
-    if (a->cfg.stream & QT_PROTO_STREAM_RAW) add_raw(a, s, k);
+    if (raw) add_raw(a, s, k);
     uint8_t flags = 0;
-    a->st.c[QT_PROTO_ST_SAMPLES]++;
     if (s->flags & HAL_IMU_GSAT) flags |= QT_PROTO_F_GSAT, a->st.c[QT_PROTO_ST_GSAT]++;
     if (s->flags & HAL_IMU_ASAT) flags |= QT_PROTO_F_ASAT, a->st.c[QT_PROTO_ST_ASAT]++;
     int use_mag = a->cfg.mode == QT_PROTO_MODE_9D && (s->flags & HAL_IMU_MAG);
-    uint32_t dt = s->t_us - a->last_t_us; /* wraps correctly */
-    if (a->started && a->period_us && dt > a->period_us + a->period_us / 2) {
+    uint32_t dt = s->t_us - g->last_t_us; /* wraps correctly */
+    if (g->started && a->period_us && dt > a->period_us + a->period_us / 2) {
         flags |= QT_PROTO_F_GAP;
         a->st.c[QT_PROTO_ST_DROPPED] += dt / a->period_us - 1;
     }
-    if (filter_step(a, s, use_mag, dt, !a->started) != 0) {
+    if (filter_step(g, s, use_mag, dt, !g->started) != 0) {
         flags |= QT_PROTO_F_BADIN; /* held: the previous estimate is reported again */
         a->st.c[QT_PROTO_ST_BADIN]++;
     } else {
-        a->started = 1;
+        g->started = 1, g->ok_seen = 1, g->ok_t_us = s->t_us;
     }
-    a->last_t_us = s->t_us;
-    app_quat_t q = q_tare(a->tare, filter_quat(a));
+    if (!a->t0_set) a->t0_us = s->t_us, a->t0_set = 1;
+    g->last_t_us = s->t_us, g->seen = 1;
+    g->q = filter_quat(g);
+    g->flags = flags;
+    return flags;
+}
+
+/* two sensors: one without an accepted reading for APP_SEG_LOST_PERIODS periods at t */
+static int seg_lost(const app_t *a, const app_seg_t *g, uint32_t t_us)
+{
+    return t_us - (g->ok_seen ? g->ok_t_us : a->t0_us) > APP_SEG_LOST_PERIODS * a->period_us;
+}
+
+/* the pose reported, before the tare: one sensor's orientation, or the moving segment in the
+ * reference's frame */
+static app_quat_t pose_now(const app_t *a)
+{
+    return a->cfg.ref ? q_tare(a->seg[HAL_IMU_REF].q, a->seg[HAL_IMU_MOVING].q) : filter_quat(&a->seg[0]);
+}
+
+static void add_segments(app_t *a, uint32_t t_us)
+{
+    qt_proto_segments_t *r = &a->segs;
+    if (r->count && ((uint32_t)(t_us - r->t0_us) > 65535u || (uint16_t)(t_us - r->t0_us) <= r->s[r->count - 1].dt_us))
+        flush_segments(a);
+    if (!r->count) r->seq = a->seq, r->t0_us = t_us;
+    int n = r->count;
+    r->s[n].dt_us = (uint16_t)(t_us - r->t0_us);
+    for (int i = 0; i < 4; i++) r->s[n].q_ref[i] = q14(a->seg[1].q, i), r->s[n].q_mov[i] = q14(a->seg[0].q, i);
+    uint8_t lr = a->lost & QT_PROTO_S_REF_LOST ? QT_PROTO_F_SEGLOST : 0, lm = a->lost & QT_PROTO_S_MOV_LOST ? QT_PROTO_F_SEGLOST : 0;
+    r->s[n].flags_ref = (uint8_t)(a->seg[1].flags | lr), r->s[n].flags_mov = (uint8_t)(a->seg[0].flags | lm);
+    if (++r->count == QT_PROTO_SEGMENTS_MAX) flush_segments(a);
+}
+
+/* The output of an instant: the pose tared, hemisphere-chained, checked, logged, packed. */
+static void output(app_t *a, uint32_t t_us, uint8_t flags)
+{
+    a->st.c[QT_PROTO_ST_SAMPLES]++;
+    if (a->cfg.ref) {
+        a->lost = (uint8_t)((seg_lost(a, &a->seg[1], t_us) ? QT_PROTO_S_REF_LOST : 0) |
+                            (seg_lost(a, &a->seg[0], t_us) ? QT_PROTO_S_MOV_LOST : 0));
+        if (a->lost) flags |= QT_PROTO_F_SEGLOST, a->st.c[QT_PROTO_ST_SEGLOST]++;
+    } else {
+        a->lost = 0;
+    }
+    app_quat_t q = q_tare(a->tare, pose_now(a));
     if (a->have_last) q = q_hemi(q, a->last);
     a->last = q, a->have_last = 1;
     int16_t margin = 0; /* 1/64 deg */
-    if (a->model_ok) {
+    if (a->model_ok && !(flags & QT_PROTO_F_SEGLOST)) { /* no pose of the joint, no verdict on it */
         flags |= QT_PROTO_F_MODEL;
         if (limit_check(a, q, &margin)) flags |= QT_PROTO_F_INSIDE;
         else if (!a->violation) a->st.c[QT_PROTO_ST_VIOLATIONS]++;
@@ -375,21 +473,22 @@ void app_sample(app_t *a, const void *hs)
     if (a->led != a->violation) a->led = a->violation, hal_led(a->led);
     const int16_t qr[4] = {q14(q, 0), q14(q, 1), q14(q, 2), q14(q, 3)}; /* the report's and the log's */
     if (a->recording && a->log_ok) { /* the numbers the stream carries; the log counts its failures */
-        qt_log_sample_t ls = {s->t_us, a->seq, {qr[0], qr[1], qr[2], qr[3]}, margin, flags};
+        qt_log_sample_t ls = {t_us, a->seq, {qr[0], qr[1], qr[2], qr[3]}, margin, flags};
         (void)qt_log_append(&a->log, &ls);
     }
     if (!(a->cfg.stream & QT_PROTO_STREAM_ORIENT)) { /* seq counts samples, streamed or not */
         a->seq++;
         return;
     }
+    if (a->cfg.ref && (a->cfg.stream & QT_PROTO_STREAM_SEGMENTS)) add_segments(a, t_us);
     /* pack: a sample whose offset from the report's first would not fit starts a new report */
-    if (a->rep.count && (uint32_t)(s->t_us - a->rep.t0_us) > 65535u) flush_report(a);
+    if (a->rep.count && (uint32_t)(t_us - a->rep.t0_us) > 65535u) flush_report(a);
     qt_proto_sample_t *ps = &a->rep.s[a->rep.count];
-    if (!a->rep.count) a->rep.seq = a->seq, a->rep.t0_us = s->t_us;
-    ps->dt_us = (uint16_t)(s->t_us - a->rep.t0_us);
+    if (!a->rep.count) a->rep.seq = a->seq, a->rep.t0_us = t_us;
+    ps->dt_us = (uint16_t)(t_us - a->rep.t0_us);
     if (a->rep.count && ps->dt_us <= a->rep.s[a->rep.count - 1].dt_us) { /* clock went backwards */
         flush_report(a);
-        a->rep.seq = a->seq, a->rep.t0_us = s->t_us, ps = &a->rep.s[0], ps->dt_us = 0;
+        a->rep.seq = a->seq, a->rep.t0_us = t_us, ps = &a->rep.s[0], ps->dt_us = 0;
     }
     memcpy(ps->q, qr, sizeof qr);
     ps->margin = margin;
@@ -397,6 +496,24 @@ void app_sample(app_t *a, const void *hs)
     a->seq++;
     uint32_t period_us = a->cfg.rate_hz ? 1000000u / a->cfg.rate_hz : 0;
     if (++a->rep.count == QT_PROTO_SAMPLES_MAX || (uint32_t)ps->dt_us + period_us >= APP_REPORT_WAIT_US) flush_report(a);
+}
+
+void app_sample(app_t *a, const void *hs)
+{
+    const hal_imu_sample_t *in = hs;
+    app_seg_t *mv = &a->seg[HAL_IMU_MOVING], *rf = &a->seg[HAL_IMU_REF];
+    if (in->sensor == HAL_IMU_REF && a->cfg.ref) {
+        uint8_t fr = seg_step(a, rf, in, a->cfg.ref_mount, 0);
+        /* the moving sensor silent: the reference's samples carry the stream on (its last
+         * estimate stands in, flagged) */
+        uint32_t since = in->t_us - (mv->seen ? mv->last_t_us : a->t0_us);
+        if (since > APP_SEG_LOST_PERIODS * a->period_us) output(a, in->t_us, fr);
+        return;
+    }
+    if (in->sensor != HAL_IMU_MOVING) return; /* a reference's sample with one sensor configured */
+    uint8_t f = seg_step(a, mv, in, a->cfg.mount, (a->cfg.stream & QT_PROTO_STREAM_RAW) != 0);
+    if (a->cfg.ref) f |= rf->flags & (uint8_t)~QT_PROTO_F_GAP; /* the reference's state of this instant */
+    output(a, in->t_us, f);
 }
 
 void app_flush(app_t *a) { flush_report(a), flush_raw(a); }
@@ -541,6 +658,7 @@ int app_get_feature(app_t *a, uint8_t id, uint8_t *buf)
         memset(&in, 0, sizeof in);
         in.proto = QT_PROTO_VERSION, in.fw[0] = FW_MAJOR, in.fw[1] = FW_MINOR, in.fw[2] = FW_PATCH;
         in.mode = a->cfg.mode, in.stream = a->cfg.stream, in.rate_hz = a->cfg.rate_hz, in.max_rate_hz = QT_PROTO_MAX_RATE_HZ;
+        in.flags = (uint8_t)((APP_IS_FIXED ? QT_PROTO_INFO_FIXED : 0) | (hal_imu_count() > 1 ? QT_PROTO_INFO_TWO_IMU : 0));
         strncpy(in.board, hal_board_name(), 16), strncpy(in.imu, hal_imu_name(), 12), strncpy(in.serial, hal_serial(), 16);
         return qt_proto_enc_info(&in, buf);
     }
@@ -561,7 +679,7 @@ int app_get_feature(app_t *a, uint8_t id, uint8_t *buf)
         return qt_proto_enc_record(&r, buf);
     }
     case QT_PROTO_ID_CALIB: {
-        qt_proto_calib_t c = a->cal;
+        qt_proto_calib_t c = a->seg[a->cal_view].cal;
         c.last_error = a->cal_err;
         return qt_proto_enc_calib(&c, buf);
     }
@@ -598,16 +716,18 @@ int app_set_feature(app_t *a, const uint8_t *r, uint16_t len)
         int e = qt_proto_dec_calib(r, len, &c);
         if (!e && c.last_error) e = QT_E_FIELD; /* get-only */
         a->cal_err = (int8_t)e;
+        if (!e && c.sensor == HAL_IMU_REF && hal_imu_count() < 2) e = QT_E_FIELD; /* no such sensor */
+        a->cal_err = (int8_t)e;
         if (e) return bad(a), e; /* the calibration in force stays */
-        a->cal = c;
-        filter_calib(a);
+        a->seg[c.sensor].cal = c, a->cal_view = c.sensor;
+        filter_calib(&a->seg[c.sensor]);
         (void)persist(a); /* a board without storage keeps it until power-off */
         return 0;
     }
     case QT_PROTO_ID_TARE: {
         qt_proto_tare_t t;
         if (qt_proto_dec_tare(r, len, &t) || t.op == 0) return bad(a);
-        if (t.op == QT_PROTO_TARE_NOW) a->tare = filter_quat(a), a->tared = 1;
+        if (t.op == QT_PROTO_TARE_NOW) a->tare = pose_now(a), a->tared = 1;
         else a->tare = q_identity(), a->tared = 0;
         a->have_last = 0;
         return 0;
@@ -622,7 +742,8 @@ int app_set_feature(app_t *a, const uint8_t *r, uint16_t len)
         }
         if (rc == 1) {
             qt_qvol_t v;
-            qt_err_t e = model_fits(a->stage, a->up.expected, &v);
+            uint8_t pose;
+            qt_err_t e = model_fits(a, a->stage, a->up.expected, &v, &pose);
             if (e != QT_OK) {
                 a->up.last_error = (int8_t)e, a->up.bad++;
                 if (a->persist_pending) (void)persist(a);
@@ -694,7 +815,7 @@ void app_imu_rec_enc(const hal_imu_sample_t *s, uint8_t out[APP_IMU_REC_LEN])
             memcpy(&b, &v[k][i], 4);
             qt_le_put32(out + 4 + 12 * k + 4 * i, b);
         }
-    qt_le_put32(out + 40, s->flags);
+    qt_le_put32(out + 40, (uint32_t)s->flags | (uint32_t)s->sensor << 8);
 }
 
 void app_imu_rec_dec(const uint8_t in[APP_IMU_REC_LEN], hal_imu_sample_t *s)
@@ -706,7 +827,8 @@ void app_imu_rec_dec(const uint8_t in[APP_IMU_REC_LEN], hal_imu_sample_t *s)
             uint32_t b = qt_le_get32(in + 4 + 12 * k + 4 * i);
             memcpy(&v[k][i], &b, 4);
         }
-    s->flags = (uint8_t)qt_le_get32(in + 40);
+    uint32_t f = qt_le_get32(in + 40);
+    s->flags = (uint8_t)f, s->sensor = (uint8_t)(f >> 8);
 }
 
 int app_link_rx(app_t *a, app_rx_t *rx, const uint8_t *bytes, uint32_t n, app_frame_out_t out)

@@ -27,26 +27,48 @@ typedef qt_fusion_t app_filter_t;
 typedef qt_quat_t app_quat_t;
 #endif
 
+/* One IMU's state: its filter and calibration, and where its samples left it. A board with
+ * two (cfg.ref) has the moving segment's in seg[HAL_IMU_MOVING] and the reference's in
+ * seg[HAL_IMU_REF]; the output is then q_ref* q_mov, the moving segment in the reference's
+ * frame. */
 typedef struct {
     app_filter_t fusion;
+    qt_proto_calib_t cal;    /* calibration in force (proto.h CALIB) */
+    uint32_t last_t_us;      /* its last sample (device clock, us) */
+    uint32_t ok_t_us;        /* its last reading the filter took */
+    int started;             /* aligned: a usable first sample seen */
+    int seen, ok_seen;       /* a sample / an accepted reading since the filter started */
+    uint8_t flags;           /* its last sample's sensor flags (QT_PROTO_F_GSAT .. GAP) */
+    app_quat_t q;            /* its orientation, body -> world, hemisphere-chained */
+} app_seg_t;
+
+/* Two sensors: one is lost (QT_PROTO_F_SEGLOST) once it has had no accepted reading for this
+ * many sample periods, counted at the other's samples; a reference lost is replaced by its last
+ * estimate, a moving sensor lost by its last estimate, output at the reference's samples. */
+#define APP_SEG_LOST_PERIODS 3u
+
+typedef struct {
+    app_seg_t seg[2];        /* [HAL_IMU_MOVING], [HAL_IMU_REF] (cfg.ref) */
     qt_proto_config_t cfg;
     app_quat_t tare;         /* output = tare* q */
     int tared;
     app_quat_t last;         /* last output, for hemisphere continuity */
     int have_last;
-    uint32_t last_t_us;
     uint32_t period_us;      /* nominal sample period */
     /* limit model: active one and the upload staging area */
     uint8_t model[HAL_MODEL_MAX];
     uint32_t model_len;
     uint32_t model_crc;      /* CRC-32 of the whole blob, as the host computed it for BEGIN */
     qt_qvol_t qvol;
-    int model_ok;
+    int model_loaded;        /* a valid model is held (stored with the settings) */
+    uint8_t model_pose;      /* the pose it checks (QT_QVOL_POSE_*) */
+    int model_ok;            /* it is checked: loaded, and its pose the one this configuration
+                                reports (one sensor's or the relative one) */
     uint8_t stage[HAL_STORE_MAX]; /* upload staging, and where the store image is built */
     qt_proto_upload_t up;
-    /* calibration in force (proto.h CALIB) and the last refusal of one */
-    qt_proto_calib_t cal;
+    /* the last refusal of a calibration, and which sensor's a GET CALIB answers (the last SET's) */
     int8_t cal_err;
+    uint8_t cal_view;
     int persist_pending;     /* settings changed while an upload held the stage: store after it */
     /* recording: the sample log in the board's flash (qtrack/log.h), if it has one */
     qt_log_t log;
@@ -64,7 +86,11 @@ typedef struct {
     int violation;           /* current pose outside the model */
     int led;                 /* what the LED shows (-1 not set yet): written on a change only, a
                                 line behind an I2C/USB bridge costs a transfer a write */
-    int started;
+    uint8_t lost;            /* QT_PROTO_S_REF_LOST | QT_PROTO_S_MOV_LOST as of the last output */
+    uint32_t t0_us;          /* the first sample since the filters started (t0_set): a sensor
+                                silent since then is lost after APP_SEG_LOST_PERIODS */
+    int t0_set;
+    qt_proto_segments_t segs; /* SEGMENTS report being filled (cfg.ref, QT_PROTO_STREAM_SEGMENTS) */
     /* USB boards' HID sensor interface (interface 1) */
     uint32_t sensor_interval_ms;
     uint8_t sensor_reporting, sensor_power; /* selector values the host set (proto.h) */
@@ -128,17 +154,19 @@ typedef struct {
 /* Returns 1 when a CONFIG report was applied among the frames. */
 int app_link_rx(app_t *a, app_rx_t *rx, const uint8_t *bytes, uint32_t n, app_frame_out_t out);
 
-/* The store's image (hal_store_*): "QTS1", u16 model length, u16 settings length (128),
- * u32 CRC-32 of the settings, the model, then the settings: the CONFIG and CALIB reports
- * as the link carries them (each with its CRC-16, the calibration with its version). An
+/* The store's image (hal_store_*): "QTS1", u16 model length, u16 settings length (192; 128
+ * from firmware before two sensors), u32 CRC-32 of the settings, the model, then the
+ * settings: the CONFIG report and each sensor's CALIB report as the link carries them (each
+ * with its CRC-16, the calibration with its version and sensor). An
  * image that does not begin with the magic is a bare model (firmware before the settings
  * were stored). A store whose settings fail any check keeps its model, and the board's
  * defaults stand. */
 #define APP_STORE_HEADER 12
-#define APP_STORE_SETTINGS (2 * QT_PROTO_REPORT_LEN)
+#define APP_STORE_SETTINGS (3 * QT_PROTO_REPORT_LEN)
 
 /* Recorded IMU samples (replayed by boards without a sensor, e.g. in QEMU): 44 bytes,
- * little-endian: u32 t_us, f32 g[3] (rad/s), f32 a[3] (m/s^2), f32 m[3] (uT), u32 flags. */
+ * little-endian: u32 t_us, f32 g[3] (rad/s), f32 a[3] (m/s^2), f32 m[3] (uT), u32 flags
+ * (bits 0..7 HAL_IMU_*, bits 8..15 the sensor). */
 #define APP_IMU_REC_LEN 44
 void app_imu_rec_enc(const hal_imu_sample_t *s, uint8_t out[APP_IMU_REC_LEN]);
 void app_imu_rec_dec(const uint8_t in[APP_IMU_REC_LEN], hal_imu_sample_t *s);

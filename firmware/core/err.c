@@ -29,7 +29,7 @@ const char *qt_err_str(int e)
     case QT_E_MODEL_SIZE: return "model payload size does not match its parameters";
     case QT_E_MODEL_CRC: return "model CRC mismatch (corrupt model)";
     case QT_E_MODEL_PARAM: return "model parameter out of range";
-    case QT_E_MODEL_POSE: return "the model checks one segment relative to another, and this device measures one sensor's orientation";
+    case QT_E_MODEL_POSE: return "the model checks another pose than the device reports (one sensor's orientation, or with two sensors the relative pose): learn it with --pose to match";
     case QT_E_BUS: return "IMU bus error";
     case QT_E_CHIPID: return "IMU chip ID (WHO_AM_I) is not the expected chip's";
     case QT_E_RATE: return "the IMU has no such output rate";

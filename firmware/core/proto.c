@@ -46,6 +46,14 @@ static int check(const uint8_t *in, size_t len, uint8_t id, int zero_from)
     return QT_OK;
 }
 
+/* a unit quaternion in Q1.14: |q|^2 = 2^28 (+- rounding) */
+static int unit14(const int16_t q[4])
+{
+    int32_t n2 = 0;
+    for (int i = 0; i < 4; i++) n2 += (int32_t)q[i] * q[i];
+    return n2 >= (1 << 28) - (1 << 18) && n2 <= (1 << 28) + (1 << 18);
+}
+
 /* ---- 0x01 samples ---- */
 
 int qt_proto_enc_samples(const qt_proto_samples_t *r, uint8_t *out)
@@ -84,17 +92,11 @@ int qt_proto_dec_samples(const uint8_t *in, size_t len, qt_proto_samples_t *r)
     for (int k = 0; k < n; k++) {
         const uint8_t *p = in + 10 + 13 * k;
         t.s[k].dt_us = qt_le_get16(p);
-        int32_t n2 = 0;
-        for (int i = 0; i < 4; i++) {
-            t.s[k].q[i] = (int16_t)qt_le_get16(p + 2 + 2 * i);
-            n2 += (int32_t)t.s[k].q[i] * t.s[k].q[i];
-        }
+        for (int i = 0; i < 4; i++) t.s[k].q[i] = (int16_t)qt_le_get16(p + 2 + 2 * i);
         t.s[k].margin = (int16_t)qt_le_get16(p + 10);
         t.s[k].flags = p[12];
-        /* a unit quaternion in Q1.14 has |q|^2 = 2^28 (+- rounding), times increase */
-        int32_t one = 1 << 28, tol = 1 << 18;
-        if (n2 < one - tol || n2 > one + tol) return QT_E_FIELD;
-        if ((t.s[k].flags & 0x80) || (k > 0 && t.s[k].dt_us <= prev) || (k == 0 && t.s[k].dt_us != 0))
+        if (!unit14(t.s[k].q)) return QT_E_FIELD; /* times increase: */
+        if ((k > 0 && t.s[k].dt_us <= prev) || (k == 0 && t.s[k].dt_us != 0))
             return QT_E_FIELD;
         prev = t.s[k].dt_us;
     }
@@ -148,6 +150,53 @@ int qt_proto_dec_raw(const uint8_t *in, size_t len, qt_proto_raw_t *r)
     return QT_OK;
 }
 
+/* ---- 0x03 segments ---- */
+
+int qt_proto_enc_segments(const qt_proto_segments_t *r, uint8_t *out)
+{
+    if (r->count < 1 || r->count > QT_PROTO_SEGMENTS_MAX) return QT_E_FIELD;
+    begin(out, QT_PROTO_ID_SEGMENTS);
+    out[1] = r->count;
+    qt_le_put16(out + 2, r->seq);
+    qt_le_put32(out + 4, r->t0_us);
+    for (int k = 0; k < r->count; k++) {
+        uint8_t *p = out + 8 + 20 * k;
+        qt_le_put16(p, r->s[k].dt_us);
+        for (int i = 0; i < 4; i++)
+            qt_le_put16(p + 2 + 2 * i, (uint16_t)r->s[k].q_ref[i]), qt_le_put16(p + 10 + 2 * i, (uint16_t)r->s[k].q_mov[i]);
+        p[18] = r->s[k].flags_ref, p[19] = r->s[k].flags_mov;
+    }
+    return finish(out);
+}
+
+int qt_proto_dec_segments(const uint8_t *in, size_t len, qt_proto_segments_t *r)
+{
+    int e = check(in, len, QT_PROTO_ID_SEGMENTS, 48);
+    if (e) return e;
+    uint8_t n = in[1];
+    if (n < 1 || n > QT_PROTO_SEGMENTS_MAX) return QT_E_FIELD;
+    for (int i = 8 + 20 * n; i < 48; i++)
+        if (in[i]) return QT_E_FIELD;
+    qt_proto_segments_t t;
+    memset(&t, 0, sizeof t);
+    t.count = n, t.seq = qt_le_get16(in + 2), t.t0_us = qt_le_get32(in + 4);
+    /* sensor flags only: the model's bits belong to the SAMPLES report */
+    const uint8_t sensor_bits = (uint8_t) ~(QT_PROTO_F_INSIDE | QT_PROTO_F_MODEL);
+    for (int k = 0; k < n; k++) {
+        const uint8_t *p = in + 8 + 20 * k;
+        t.s[k].dt_us = qt_le_get16(p);
+        if ((k == 0 && t.s[k].dt_us) || (k > 0 && t.s[k].dt_us <= t.s[k - 1].dt_us)) return QT_E_FIELD;
+        for (int i = 0; i < 4; i++)
+            t.s[k].q_ref[i] = (int16_t)qt_le_get16(p + 2 + 2 * i), t.s[k].q_mov[i] = (int16_t)qt_le_get16(p + 10 + 2 * i);
+        t.s[k].flags_ref = p[18], t.s[k].flags_mov = p[19];
+        if (!unit14(t.s[k].q_ref) || !unit14(t.s[k].q_mov) || (t.s[k].flags_ref & ~sensor_bits) ||
+            (t.s[k].flags_mov & ~sensor_bits))
+            return QT_E_FIELD;
+    }
+    *r = t;
+    return QT_OK;
+}
+
 /* ---- 0x20 info ---- */
 
 static void put_str(uint8_t *p, const char *s, int n)
@@ -193,7 +242,8 @@ int qt_proto_dec_info(const uint8_t *in, size_t len, qt_proto_info_t *r)
     t.rate_hz = qt_le_get16(in + 6), t.max_rate_hz = qt_le_get16(in + 8);
     t.stream = in[54], t.flags = in[55];
     if (get_str(in + 10, 16, t.board) || get_str(in + 26, 12, t.imu) || get_str(in + 38, 16, t.serial) ||
-        t.mode > QT_PROTO_MODE_9D || t.stream > 3 || t.flags > 1)
+        t.mode > QT_PROTO_MODE_9D || t.stream > QT_PROTO_STREAM_ALL ||
+        (t.flags & ~(QT_PROTO_INFO_FIXED | QT_PROTO_INFO_TWO_IMU)))
         return QT_E_FIELD;
     *r = t;
     return QT_OK;
@@ -224,17 +274,25 @@ int qt_proto_enc_config(const qt_proto_config_t *r, uint8_t *out)
     out[3] = r->mode, out[4] = r->stream;
     for (int i = 0; i < 9; i++) out[5 + i] = (uint8_t)r->mount[i];
     out[14] = r->log;
+    out[15] = r->ref;
+    for (int i = 0; i < 9; i++) out[16 + i] = (uint8_t)r->ref_mount[i];
     return finish(out);
 }
 
 int qt_proto_dec_config(const uint8_t *in, size_t len, qt_proto_config_t *r)
 {
-    int e = check(in, len, QT_PROTO_ID_CONFIG, 15);
+    int e = check(in, len, QT_PROTO_ID_CONFIG, 25);
     if (e) return e;
-    qt_proto_config_t t = {qt_le_get16(in + 1), in[3], in[4], QT_PROTO_MOUNT_IDENTITY, in[14]};
-    for (int i = 0; i < 9; i++) t.mount[i] = (int8_t)in[5 + i];
-    if (t.rate_hz < 1 || t.rate_hz > QT_PROTO_MAX_RATE_HZ || t.mode > QT_PROTO_MODE_9D || t.stream > 3 ||
-        !qt_proto_mount_ok(t.mount) || t.log > (QT_PROTO_LOG_WRAP | QT_PROTO_LOG_POWERUP))
+    qt_proto_config_t t = {qt_le_get16(in + 1), in[3], in[4], QT_PROTO_MOUNT_IDENTITY, in[14], in[15], {0}};
+    int ref_zero = 1;
+    for (int i = 0; i < 9; i++) {
+        t.mount[i] = (int8_t)in[5 + i], t.ref_mount[i] = (int8_t)in[16 + i];
+        ref_zero &= !t.ref_mount[i];
+    }
+    if (t.rate_hz < 1 || t.rate_hz > QT_PROTO_MAX_RATE_HZ || t.mode > QT_PROTO_MODE_9D ||
+        t.stream > QT_PROTO_STREAM_ALL || !qt_proto_mount_ok(t.mount) ||
+        t.log > (QT_PROTO_LOG_WRAP | QT_PROTO_LOG_POWERUP) || t.ref > 1 ||
+        !(qt_proto_mount_ok(t.ref_mount) || (ref_zero && !t.ref)))
         return QT_E_FIELD;
     *r = t;
     return QT_OK;
@@ -584,12 +642,13 @@ int qt_proto_enc_calib(const qt_proto_calib_t *r, uint8_t *out)
     put3(out + 3, r->gyro_bias, 3), put3(out + 9, r->acc_offset, 3), put3(out + 15, r->acc_scale, 3);
     put3(out + 21, r->mag_hard, 3), put3(out + 27, r->mag_soft, 9);
     out[45] = (uint8_t)r->last_error;
+    out[46] = r->sensor;
     return finish(out);
 }
 
 int qt_proto_dec_calib(const uint8_t *in, size_t len, qt_proto_calib_t *r)
 {
-    int e = check(in, len, QT_PROTO_ID_CALIB, 46);
+    int e = check(in, len, QT_PROTO_ID_CALIB, 47);
     if (e) return e;
     qt_proto_calib_t t;
     memset(&t, 0, sizeof t);
@@ -597,6 +656,8 @@ int qt_proto_dec_calib(const uint8_t *in, size_t len, qt_proto_calib_t *r)
     get3(in + 3, t.gyro_bias, 3), get3(in + 9, t.acc_offset, 3), get3(in + 15, t.acc_scale, 3);
     get3(in + 21, t.mag_hard, 3), get3(in + 27, t.mag_soft, 9);
     t.last_error = (int8_t)in[45];
+    t.sensor = in[46];
+    if (t.sensor > 1) return QT_E_FIELD;
     if ((e = qt_proto_calib_check(&t)) != QT_OK) return e;
     *r = t;
     return QT_OK;

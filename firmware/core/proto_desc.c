@@ -14,6 +14,7 @@ const uint8_t qt_proto_hid_vendor_desc[] = {
     0x95, 0x3F,             /*   Report Count (63) */
     VENDOR_REPORT(QT_PROTO_ID_SAMPLES, 0x81), /* Input (Data,Var,Abs) */
     VENDOR_REPORT(QT_PROTO_ID_RAW, 0x81),
+    VENDOR_REPORT(QT_PROTO_ID_SEGMENTS, 0x81),
     VENDOR_REPORT(QT_PROTO_ID_INFO, 0xB1),    /* Feature (Data,Var,Abs) */
     VENDOR_REPORT(QT_PROTO_ID_CONFIG, 0xB1),
     VENDOR_REPORT(QT_PROTO_ID_TARE, 0xB1),

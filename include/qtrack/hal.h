@@ -21,10 +21,18 @@ typedef struct {
     float a[3];      /* m/s^2, specific force */
     float m[3];      /* uT (valid with HAL_IMU_MAG) */
     uint8_t flags;   /* HAL_IMU_* */
+    uint8_t sensor;  /* HAL_IMU_MOVING (the one IMU of a one-sensor board) or HAL_IMU_REF */
 } hal_imu_sample_t;
+#define HAL_IMU_MOVING 0 /* the moving segment's IMU: the upper arm, a joystick's stick */
+#define HAL_IMU_REF 1    /* the reference segment's: the thorax, the stick's base */
 
-/* 1: a sample was read; 0: none ready; < 0: bus error (counted by the caller). */
+/* 1: a sample was read (of either sensor: s->sensor says which; a board with two reads the
+ * reference's sample of an instant before the moving one's); 0: none ready; < 0: bus error
+ * (counted by the caller). */
 int hal_imu_read(hal_imu_sample_t *s);
+/* How many IMUs the board has: 1, or 2 with a reference IMU (the device program's relative
+ * pose, CONFIG ref; docs/boards.md says on which bus and address). */
+int hal_imu_count(void);
 /* The IMU's sample rate in Hz; 0 on failure. */
 int hal_imu_set_rate(uint32_t hz);
 const char *hal_imu_name(void);
@@ -50,7 +58,7 @@ const char *hal_serial(void);
 #define HAL_MODEL_MAX 4096
 #endif
 /* What the store holds: the model and the device's settings and calibration (app.h). */
-#define HAL_STORE_MAX (HAL_MODEL_MAX + 160)
+#define HAL_STORE_MAX (HAL_MODEL_MAX + 224)
 /* 0 stored, or a negative qt_err_t (the previous contents stay valid). */
 int hal_store_write(const uint8_t *data, uint32_t len);
 /* Length read (0 if empty), at most cap bytes. */

@@ -11,6 +11,7 @@
  * Input reports (device -> host, interrupt IN):
  *   0x01 SAMPLES  up to 4 orientation samples
  *   0x02 RAW      up to 2 raw IMU samples
+ *   0x03 SEGMENTS up to 2 samples of both segments' world orientations (two-sensor boards)
  * Feature reports (GET_REPORT / SET_REPORT on the control pipe):
  *   0x20 INFO     get: board, IMU, firmware, serial, rate, units
  *   0x21 CONFIG   get/set: rate, mode, what to stream
@@ -49,6 +50,7 @@
 enum {
     QT_PROTO_ID_SAMPLES = 0x01,
     QT_PROTO_ID_RAW = 0x02,
+    QT_PROTO_ID_SEGMENTS = 0x03,
     QT_PROTO_ID_INFO = 0x20,
     QT_PROTO_ID_CONFIG = 0x21,
     QT_PROTO_ID_TARE = 0x22,
@@ -71,6 +73,9 @@ uint16_t qt_proto_crc16(const uint8_t *p, size_t n);
 #define QT_PROTO_F_MAGDIST 0x10  /* magnetic disturbance detected: heading held */
 #define QT_PROTO_F_BADIN 0x20    /* sensor value rejected (NaN, impossible): sample held */
 #define QT_PROTO_F_GAP 0x40      /* samples were lost before this one (timestamp gap) */
+#define QT_PROTO_F_SEGLOST 0x80  /* two sensors: one of them is missing or failing, q is not the
+                                    joint's pose (the lost one's last estimate stands in); the
+                                    model is not checked (MODEL and INSIDE clear) */
 
 /* Report status (qt_proto_samples_t.status). */
 #define QT_PROTO_S_RECORDING 0x0001
@@ -78,6 +83,9 @@ uint16_t qt_proto_crc16(const uint8_t *p, size_t n);
 #define QT_PROTO_S_UPLOADING 0x0004
 #define QT_PROTO_S_GYRO_CAL 0x0008  /* the gyro bias is known (a rest seen, or a stored calibration);
                                        until then the orientation drifts at the turn-on bias */
+#define QT_PROTO_S_RELATIVE 0x0010  /* two sensors: q is the moving segment relative to the reference */
+#define QT_PROTO_S_REF_LOST 0x0020  /* the reference sensor sends nothing or only refused readings */
+#define QT_PROTO_S_MOV_LOST 0x0040  /* the moving sensor sends nothing or only refused readings */
 
 typedef struct {
     uint16_t dt_us;  /* time after t0_us, us */
@@ -114,9 +122,29 @@ typedef struct {
     } s[QT_PROTO_RAW_MAX];
 } qt_proto_raw_t;
 
+/* 0x03 (two-sensor boards, with QT_PROTO_STREAM_SEGMENTS): off 1 count (1..2), 2 u16 seq
+ * of the first sample (the SAMPLES report's seq of the same instant), 4 u32 t0_us,
+ * 8 + 20 k: u16 dt_us, 4 x i16 q_ref, 4 x i16 q_mov (each segment's orientation, body ->
+ * world, mount and calibration applied, not tared; Q1.14), u8 flags_ref, u8 flags_mov
+ * (QT_PROTO_F_* of that sensor: GSAT, ASAT, MAGDIST, BADIN, GAP, SEGLOST when it is the
+ * lost one); 48..61 zero, 62 CRC. */
+#define QT_PROTO_SEGMENTS_MAX 2
+typedef struct {
+    uint8_t count;
+    uint16_t seq;
+    uint32_t t0_us;
+    struct {
+        uint16_t dt_us;
+        int16_t q_ref[4], q_mov[4]; /* Q1.14 */
+        uint8_t flags_ref, flags_mov;
+    } s[QT_PROTO_SEGMENTS_MAX];
+} qt_proto_segments_t;
+
 /* 0x20: off 1 proto version, 2 fw major, 3 minor, 4 patch, 5 mode, 6 u16 rate_hz,
  * 8 u16 max_rate_hz, 10 char board[16], 26 char imu[12], 38 char serial[16] (NUL
- * padded), 54 u8 stream, 55 u8 flags (bit0 fixed point), 56..61 zero, 62 CRC. */
+ * padded), 54 u8 stream, 55 u8 flags (QT_PROTO_INFO_*), 56..61 zero, 62 CRC. */
+#define QT_PROTO_INFO_FIXED 0x01    /* the filter runs in fixed point */
+#define QT_PROTO_INFO_TWO_IMU 0x02  /* the board has a reference IMU (CONFIG ref) */
 typedef struct {
     uint8_t proto, fw[3], mode, stream, flags;
     uint16_t rate_hz, max_rate_hz;
@@ -128,10 +156,15 @@ typedef struct {
 #define QT_PROTO_MODE_9D 2
 #define QT_PROTO_STREAM_ORIENT 0x01
 #define QT_PROTO_STREAM_RAW 0x02
+#define QT_PROTO_STREAM_SEGMENTS 0x04 /* SEGMENTS reports too (with ref on) */
+#define QT_PROTO_STREAM_ALL 0x07
 
 /* 0x21: off 1 u16 rate_hz (1..QT_PROTO_MAX_RATE_HZ), 3 mode (0..2), 4 stream (bits 0..1),
  * 5 9 x i8 mount matrix, row-major (body = M chip; each row and column one +-1, det +1),
- * 14 u8 log (QT_PROTO_LOG_*), 15..61 zero, 62 CRC. */
+ * 14 u8 log (QT_PROTO_LOG_*), 15 u8 ref (0: one sensor; 1: two, the board's second IMU on
+ * the reference segment, and the pose reported and checked is the moving sensor's relative
+ * to it), 16 9 x i8 the reference IMU's mount matrix (as mount; all zero allowed with ref 0),
+ * 25..61 zero, 62 CRC. */
 #define QT_PROTO_MOUNT_IDENTITY {1, 0, 0, 0, 1, 0, 0, 0, 1}
 #define QT_PROTO_LOG_WRAP 0x01    /* a full sample log erases its oldest sector (else it stops) */
 #define QT_PROTO_LOG_POWERUP 0x02 /* recording starts at power-up */
@@ -140,6 +173,8 @@ typedef struct {
     uint8_t mode, stream;
     int8_t mount[9];
     uint8_t log;     /* QT_PROTO_LOG_* */
+    uint8_t ref;     /* 1: two sensors, the relative pose */
+    int8_t ref_mount[9];
 } qt_proto_config_t;
 /* 1 when m is a rotation among the axes (a signed permutation with determinant +1). */
 int qt_proto_mount_ok(const int8_t m[9]);
@@ -236,7 +271,7 @@ typedef struct {
 enum {
     QT_PROTO_ST_SAMPLES, QT_PROTO_ST_DROPPED, QT_PROTO_ST_GSAT, QT_PROTO_ST_ASAT, QT_PROTO_ST_BADIN,
     QT_PROTO_ST_BADREPORT, QT_PROTO_ST_BADUPLOAD, QT_PROTO_ST_VIOLATIONS, QT_PROTO_ST_UPTIME_MS,
-    QT_PROTO_ST_OVERRUNS, QT_PROTO_NSTATUS
+    QT_PROTO_ST_OVERRUNS, QT_PROTO_ST_SEGLOST, QT_PROTO_NSTATUS
 };
 typedef struct {
     uint32_t c[QT_PROTO_NSTATUS];
@@ -251,7 +286,8 @@ typedef struct {
  * 3 3 x i16 gyro bias (1e-4 rad/s), 9 3 x i16 accelerometer offset (1e-3 m/s^2),
  * 15 3 x i16 accelerometer scale - 1 (1e-5), 21 3 x i16 hard iron (0.01 uT),
  * 27 9 x i16 soft iron row-major (Q2.13), 45 i8 get: the last refusal (qt_err_t, 0 none),
- * set: zero; 46..61 zero, 62 CRC. A part not held is zero on the wire and not applied.
+ * set: zero; 46 u8 sensor (HAL_IMU_MOVING 0, or HAL_IMU_REF 1 on a two-sensor board: whose
+ * calibration this is; a GET answers for the sensor of the last SET); 47..61 zero, 62 CRC. A part not held is zero on the wire and not applied.
  * Ranges (else QT_E_CAL_RANGE): bias <= 0.35 rad/s a component, offset <= 2 m/s^2, scale
  * 0.8..1.2, hard iron <= 300 uT, the soft-iron matrix's determinant 0.25..4 with entries
  * within +-3.9. */
@@ -267,6 +303,7 @@ typedef struct {
     int16_t mag_hard[3];   /* 0.01 uT */
     int16_t mag_soft[9];   /* Q2.13 */
     int8_t last_error;     /* get only */
+    uint8_t sensor;        /* 0 the moving (or only) sensor, 1 the reference */
 } qt_proto_calib_t;
 #define QT_PROTO_CAL_BIAS_LSB 1e-4
 #define QT_PROTO_CAL_OFFSET_LSB 1e-3
@@ -285,6 +322,8 @@ int qt_proto_enc_raw(const qt_proto_raw_t *r, uint8_t *out);
 int qt_proto_dec_raw(const uint8_t *in, size_t len, qt_proto_raw_t *r);
 int qt_proto_enc_info(const qt_proto_info_t *r, uint8_t *out);
 int qt_proto_dec_info(const uint8_t *in, size_t len, qt_proto_info_t *r);
+int qt_proto_enc_segments(const qt_proto_segments_t *r, uint8_t *out);
+int qt_proto_dec_segments(const uint8_t *in, size_t len, qt_proto_segments_t *r);
 int qt_proto_enc_config(const qt_proto_config_t *r, uint8_t *out);
 int qt_proto_dec_config(const uint8_t *in, size_t len, qt_proto_config_t *r);
 int qt_proto_enc_tare(const qt_proto_tare_t *r, uint8_t *out);

@@ -84,7 +84,7 @@ int main(int argc, char **argv)
     memset(&info, 0, sizeof info);
     strcpy(info.board, "b"), info.rate_hz = 100;
     qt_proto_enc_info(&info, seeds[2]);
-    qt_proto_config_t c = {100, 1, 1, QT_PROTO_MOUNT_IDENTITY, 0};
+    qt_proto_config_t c = {100, 1, 1, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}};
     qt_proto_enc_config(&c, seeds[3]);
     qt_proto_tare_t t = {1, {1 << 30, 0, 0, 0}};
     qt_proto_enc_tare(&t, seeds[4]);
@@ -100,7 +100,7 @@ int main(int argc, char **argv)
     qt_proto_record_t rec = {0, 1, 2, 3};
     qt_proto_enc_record(&rec, seeds[9]);
     qt_proto_calib_t cal = {QT_PROTO_CALIB_VERSION, 7, {10, -20, 30}, {100, 0, -50}, {200, -300, 0}, {1000, 0, 0},
-                            {8192, 0, 0, 0, 8192, 0, 0, 0, 8192}, 0};
+                            {8192, 0, 0, 0, 8192, 0, 0, 0, 8192}, 0, 0};
     qt_proto_enc_calib(&cal, seeds[10]);
     qt_proto_log_req_t lq = {QT_PROTO_LOG_READ, 1, 77, 0, 0};
     qt_proto_enc_log_req(&lq, seeds[11]);

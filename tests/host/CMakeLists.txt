@@ -162,3 +162,10 @@ add_test(NAME host_relative
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_relative.py $<TARGET_FILE:qtrack>
                  $<TARGET_FILE:qtrack-sim-board> ${QTRACK_TEST_DATA}/segments)
 set_tests_properties(host_relative PROPERTIES TIMEOUT 300 FIXTURES_REQUIRED test_data)
+
+# one board, two IMUs: the device's relative pose and its check (a trunk turn, an arm raise, the
+# thorax IMU pulled mid-stream), against scipy's inverse(thorax) x arm
+add_test(NAME host_two_imu
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_two_imu.py $<TARGET_FILE:qtrack>
+                 $<TARGET_FILE:qtrack-sim-board>)
+set_tests_properties(host_two_imu PROPERTIES TIMEOUT 300)

@@ -101,7 +101,7 @@ sens_feat = int(re.search(r"#define QT_PROTO_SENSOR_FEATURE_LEN (\d+)", hdr).gro
 sens_fid = int(re.search(r"#define QT_PROTO_SENSOR_FEATURE_ID (\d+)", hdr).group(1))
 sens_iid = int(re.search(r"#define QT_PROTO_SENSOR_INPUT_ID (\d+)", hdr).group(1))
 sens_min = int(re.search(r"#define QT_PROTO_SENSOR_MIN_INTERVAL_MS (\d+)", hdr).group(1))
-check(set(ids) == {"SAMPLES", "RAW", "INFO", "CONFIG", "TARE", "MODEL", "RECORD", "STATUS", "BOOT", "CALIB", "LOG"},
+check(set(ids) == {"SAMPLES", "RAW", "SEGMENTS", "INFO", "CONFIG", "TARE", "MODEL", "RECORD", "STATUS", "BOOT", "CALIB", "LOG"},
       "ids %s" % ids)
 
 vendor, sensor = descriptors()
@@ -109,7 +109,7 @@ vendor, sensor = descriptors()
 # --- interface 0: vendor reports, exactly those of proto.h, each a full 64-byte report ---
 rep, colls = parse(vendor)
 check(colls[0][0] == 1 and colls[0][1] == 0xFF000001, "vendor application collection: %s" % colls)
-want = {("input", ids["SAMPLES"]), ("input", ids["RAW"])} | {("feature", ids[k]) for k in
+want = {("input", ids["SAMPLES"]), ("input", ids["RAW"]), ("input", ids["SEGMENTS"])} | {("feature", ids[k]) for k in
                                                              ["INFO", "CONFIG", "TARE", "MODEL", "RECORD", "STATUS", "BOOT",
                                                               "CALIB", "LOG"]}
 check(set(rep) == want, "vendor reports %s vs proto.h %s" % (sorted(rep), sorted(want)))

@@ -1,4 +1,5 @@
-/* Minimal test support: CHECK macros that count failures, and a reader for the
+/* Minimal test support: CHECK macros that count failures (with QT_CHECK_VERBOSE set in the
+ * environment, passes are printed too: the figures a check measured), and a reader for the
  * reference-vector files of tests/ref (one case a line: "OP in... : out..."). */
 #ifndef QTRACK_TEST_CHECK_H
 #define QTRACK_TEST_CHECK_H
@@ -21,6 +22,10 @@ static int check_failures, check_count;
                 fprintf(stderr, __VA_ARGS__);                                             \
                 fputc('\n', stderr);                                                      \
             }                                                                             \
+        } else if (getenv("QT_CHECK_VERBOSE")) {                                          \
+            printf("ok   ");                                                              \
+            printf(__VA_ARGS__);                                                          \
+            putchar('\n');                                                                \
         }                                                                                 \
     } while (0)
 

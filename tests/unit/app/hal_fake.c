@@ -5,10 +5,11 @@
 
 #include "qtrack/hal.h"
 
-hal_fake_t hal_fake = {100, 0, 0, 0, NULL, {0}, 0, {0}, 0};
+hal_fake_t hal_fake = {100, 0, 0, 0, NULL, {0}, 0, {0}, 0, 0};
 
 int hal_imu_read(hal_imu_sample_t *s) { return (void)s, 0; }
 int hal_imu_set_rate(uint32_t hz) { return (int)(hal_fake.rate = hz); }
+int hal_imu_count(void) { return hal_fake.nimu ? hal_fake.nimu : 1; }
 const char *hal_imu_name(void) { return "fake"; }
 uint32_t hal_time_us(void) { return hal_fake.t_us; }
 void hal_led(int on) { hal_fake.led = on; }

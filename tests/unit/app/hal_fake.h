@@ -15,6 +15,7 @@ typedef struct {
     int sent;
     uint8_t store[HAL_STORE_MAX];
     uint32_t store_len;
+    int nimu; /* IMUs the board says it has (0: 1) */
 } hal_fake_t;
 extern hal_fake_t hal_fake;
 

@@ -3,13 +3,17 @@
  * reports: the input report in the units of the HID Sensor usage tables (quaternion x, y, z,
  * w in 1e-8, unit exponent -8), the feature report and its interval limits; settings and
  * calibration kept in the store across a restart, and a store whose settings are damaged
- * (the model kept, the board's defaults standing). The end-to-end
+ * (the model kept, the board's defaults standing); two sensors: the relative pose, checked
+ * against a relative model, through a trunk turn and an arm raise, and a sensor lost. The end-to-end
  * behaviour of the app is tested through the boards (host_sim_board, host_qemu_*). */
+#include <math.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "app.h"
 #include "check.h"
 #include "hal_fake.h"
+#include "qtrack/crc.h"
 #include "qtrack/err.h"
 
 static int32_t le32(const uint8_t *p) { return (int32_t)((uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24); }
@@ -31,6 +35,208 @@ static const qt_proto_sample_t *streamed(uint16_t seq)
         for (int k = 0; k < sent[i].count; k++)
             if ((uint16_t)(sent[i].seq + k) == seq) return stream_t = sent[i].t0_us + sent[i].s[k].dt_us, &sent[i].s[k];
     return NULL;
+}
+
+
+/* ---- two sensors ---- */
+
+static void put32(uint8_t *p, uint32_t v) { p[0] = (uint8_t)v, p[1] = (uint8_t)(v >> 8), p[2] = (uint8_t)(v >> 16), p[3] = (uint8_t)(v >> 24); }
+static int32_t fix30(double v) { return (int32_t)lrint(v * 1073741824.0); }
+
+/* a version-2 cone model (docs/model-format.md) about body z, swing <= 30 deg, twist +-20
+ * deg, identity reference, describing the pose it checks */
+static size_t cone_model(uint8_t *b, uint8_t pose)
+{
+    memset(b, 0, 16 + 20 + 32 + QT_QVOL_META_LEN);
+    memcpy(b, "QVOL", 4);
+    b[4] = 2, b[5] = QT_QVOL_CONE;
+    uint8_t *p = b + 16;
+    put32(p, (uint32_t)fix30(1)), p[16] = 2;
+    double h = 15 * QT_RAD_PER_DEG, t = 10 * QT_RAD_PER_DEG;
+    int32_t v[8] = {fix30(sin(h)), fix30(sin(h)), fix30(cos(-t)), fix30(sin(-t)), fix30(cos(t)), fix30(sin(t)), 30 << 16, 30 << 16};
+    for (int k = 0; k < 8; k++) put32(p + 20 + 4 * k, (uint32_t)v[k]);
+    qt_qvol_meta_t d = {pose, QT_QVOL_SEG_UPPER_ARM, pose ? QT_QVOL_REL_THORAX : QT_QVOL_REL_WORLD, 1000, 100, "rw,rx,ry,rz", "test"};
+    qt_qvol_meta_put(&d, p + 52);
+    uint32_t plen = 20 + 32 + QT_QVOL_META_LEN;
+    put32(b + 8, plen);
+    put32(b + 12, qt_crc32(qt_crc32(0, b, 12), b + 16, plen));
+    return 16 + plen;
+}
+
+/* a model through MODEL reports, as the host uploads it: the COMMIT's answer */
+static int upload(app_t *a, const uint8_t *blob, uint32_t n)
+{
+    uint8_t rep[QT_PROTO_REPORT_LEN];
+    qt_proto_model_t m = {QT_PROTO_MODEL_BEGIN, n, qt_crc32(0, blob, n), 0, 0, {0}};
+    qt_proto_enc_model(&m, rep);
+    if (app_set_feature(a, rep, sizeof rep)) return -100;
+    for (uint32_t off = 0; off < n; off += QT_PROTO_CHUNK_MAX) {
+        m.op = QT_PROTO_MODEL_CHUNK, m.offset = off, m.len = (uint8_t)(n - off < QT_PROTO_CHUNK_MAX ? n - off : QT_PROTO_CHUNK_MAX);
+        memcpy(m.data, blob + off, m.len);
+        qt_proto_enc_model(&m, rep);
+        if (app_set_feature(a, rep, sizeof rep)) return -101;
+    }
+    m.op = QT_PROTO_MODEL_COMMIT;
+    qt_proto_enc_model(&m, rep);
+    return app_set_feature(a, rep, sizeof rep);
+}
+
+/* every SEGMENTS report too */
+static qt_proto_segments_t segs[1024];
+static int nsegs;
+static int capture2(const uint8_t *rep, uint16_t len)
+{
+    if (len == QT_PROTO_REPORT_LEN && rep[0] == QT_PROTO_ID_SEGMENTS && nsegs < 1024 &&
+        qt_proto_dec_segments(rep, len, &segs[nsegs]) == 0)
+        nsegs++;
+    return capture(rep, len);
+}
+
+static qt_quatd_t pose_of(const qt_proto_sample_t *s)
+{
+    return qt_quatd_normalize(qt_quatd_make(s->q[0], s->q[1], s->q[2], s->q[3]));
+}
+
+/* The two segments' truth, piecewise-constant body rates (exact: q <- q exp(w dt / 2)), and
+ * the readings of two ideal 6D sensors fed in time order, the reference's first. */
+typedef struct {
+    qt_quatd_t qt, qa; /* thorax, arm: body -> world */
+    uint32_t t_us;
+} truth_t;
+
+static void feed(app_t *a, truth_t *x, qt_vec3d_t w_thorax, qt_vec3d_t w_arm_rel, double secs, int ref_on, int mov_on)
+{
+    for (int k = 0; k < (int)lrint(secs * 100); k++) {
+        /* the arm's body rate: the thorax's seen from the arm plus its own */
+        qt_quatd_t rel = qt_quatd_mul(qt_quatd_conj(x->qt), x->qa);
+        qt_vec3d_t wa = qt_vec3d_add(qt_quatd_rotate(qt_quatd_conj(rel), w_thorax), w_arm_rel);
+        x->qt = qt_quatd_normalize(qt_quatd_mul(x->qt, qt_quatd_from_rotvec(qt_vec3d_scale(w_thorax, 0.01))));
+        x->qa = qt_quatd_normalize(qt_quatd_mul(x->qa, qt_quatd_from_rotvec(qt_vec3d_scale(wa, 0.01))));
+        x->t_us += 10000;
+        const qt_vec3d_t up = {0, 0, 9.81};
+        for (int sensor = 1; sensor >= 0; sensor--) {
+            if (!(sensor ? ref_on : mov_on)) continue;
+            qt_vec3d_t w = sensor ? w_thorax : wa, f = qt_quatd_rotate(qt_quatd_conj(sensor ? x->qt : x->qa), up);
+            hal_imu_sample_t s = {x->t_us, {(float)w.x, (float)w.y, (float)w.z}, {(float)f.x, (float)f.y, (float)f.z}, {0}, 0,
+                                  (uint8_t)sensor};
+            app_sample(a, &s);
+        }
+    }
+}
+
+static void test_two_sensors(void)
+{
+    static app_t a;
+    static uint8_t blob[256];
+    uint8_t rep[QT_PROTO_REPORT_LEN];
+    hal_fake.store_len = 0, hal_fake.nimu = 1;
+    app_init(&a, NULL);
+    qt_proto_config_t c = {100, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT | QT_PROTO_STREAM_SEGMENTS, QT_PROTO_MOUNT_IDENTITY,
+                           0, 1, QT_PROTO_MOUNT_IDENTITY};
+    qt_proto_enc_config(&c, rep);
+    CHECK(app_set_feature(&a, rep, sizeof rep) == QT_EINVAL && !a.cfg.ref, "ref refused on a board with one IMU");
+    hal_fake.nimu = 2;
+    app_init(&a, NULL);
+    CHECK(app_get_feature(&a, QT_PROTO_ID_INFO, rep) > 0 && (rep[55] & QT_PROTO_INFO_TWO_IMU), "INFO says two IMUs");
+    size_t n = cone_model(blob, QT_QVOL_POSE_RELATIVE);
+    CHECK(upload(&a, blob, (uint32_t)n) == QT_E_MODEL_POSE && !a.model_ok, "one sensor: a relative model refused");
+    CHECK(app_set_feature(&a, rep, (uint16_t)(qt_proto_enc_config(&c, rep))) == 0 && a.cfg.ref, "CONFIG ref on");
+    n = cone_model(blob, QT_QVOL_POSE_SENSOR);
+    CHECK(upload(&a, blob, (uint32_t)n) == QT_E_MODEL_POSE && !a.model_ok, "two sensors: a one-sensor model refused");
+    n = cone_model(blob, QT_QVOL_POSE_RELATIVE);
+    CHECK(upload(&a, blob, (uint32_t)n) == 0 && a.model_ok, "two sensors: the relative model taken");
+
+    nsent = nsegs = 0;
+    hal_fake.send = capture2;
+    truth_t x = {qt_quatd_identity(), qt_quatd_identity(), 1000000u};
+    const qt_vec3d_t still = {0, 0, 0};
+    feed(&a, &x, still, still, 1, 1, 1);
+    uint32_t viol0 = a.st.c[QT_PROTO_ST_VIOLATIONS];
+    /* the trunk turns 180 deg about the vertical, the arm hanging with it */
+    feed(&a, &x, qt_vec3d_make(0, 0, QT_PI / 2), still, 2, 1, 1);
+    feed(&a, &x, still, still, 0.5, 1, 1);
+    app_flush(&a);
+    double worst = 0, turned = qt_quatd_angle(x.qt) / QT_RAD_PER_DEG;
+    int inside = 0, rel = 0, lost = 0, total = 0;
+    for (int i = 0; i < nsent; i++)
+        for (int k = 0; k < sent[i].count; k++, total++) {
+            double e = qt_quatd_angle(qt_quatd_mul(qt_quatd_conj(qt_quatd_mul(qt_quatd_conj(x.qt), x.qa)), pose_of(&sent[i].s[k])));
+            worst = fmax(worst, e / QT_RAD_PER_DEG);
+            inside += (sent[i].s[k].flags & (QT_PROTO_F_MODEL | QT_PROTO_F_INSIDE)) == (QT_PROTO_F_MODEL | QT_PROTO_F_INSIDE);
+            rel += (sent[i].status & QT_PROTO_S_RELATIVE) != 0;
+            lost += (sent[i].s[k].flags & QT_PROTO_F_SEGLOST) != 0;
+        }
+    CHECK(total == 350 && rel == total && lost == 0, "one output an instant, all relative, none lost: %d, %d, %d", total, rel, lost);
+    CHECK(turned > 179.9 && worst < 0.5, "thorax turned %.2f deg: the joint's pose within 0.5 deg of hanging (worst %.3f)", turned, worst);
+    CHECK(inside == total && a.st.c[QT_PROTO_ST_VIOLATIONS] == viol0, "inside the model throughout, no violation: %d of %d", inside, total);
+    /* the segments' reports: each segment's world orientation, the same seq */
+    double wr = 0, wm = 0;
+    int nseg = 0;
+    for (int i = 0; i < nsegs; i++)
+        for (int k = 0; k < segs[i].count; k++, nseg++) {
+            qt_quatd_t r = qt_quatd_normalize(qt_quatd_make(segs[i].s[k].q_ref[0], segs[i].s[k].q_ref[1], segs[i].s[k].q_ref[2], segs[i].s[k].q_ref[3]));
+            qt_quatd_t m = qt_quatd_normalize(qt_quatd_make(segs[i].s[k].q_mov[0], segs[i].s[k].q_mov[1], segs[i].s[k].q_mov[2], segs[i].s[k].q_mov[3]));
+            if (i == nsegs - 1 && k == segs[i].count - 1)
+                wr = qt_quatd_angle(qt_quatd_mul(qt_quatd_conj(x.qt), r)) / QT_RAD_PER_DEG,
+                wm = qt_quatd_angle(qt_quatd_mul(qt_quatd_conj(x.qa), m)) / QT_RAD_PER_DEG;
+        }
+    CHECK(nseg == total && segs[0].seq == sent[0].seq, "a SEGMENTS sample for every output, seq matched: %d", nseg);
+    CHECK(wr < 0.5 && wm < 0.5, "the segments' last orientations are the truth's (thorax %.3f, arm %.3f deg)", wr, wm);
+
+    /* with the trunk turned, the arm raised 60 deg about its x: outside the 30 deg cone */
+    nsent = 0;
+    feed(&a, &x, still, qt_vec3d_make(QT_PI / 3, 0, 0), 1, 1, 1);
+    feed(&a, &x, still, still, 0.5, 1, 1);
+    app_flush(&a);
+    const qt_proto_sample_t *last = &sent[nsent - 1].s[sent[nsent - 1].count - 1];
+    CHECK(a.st.c[QT_PROTO_ST_VIOLATIONS] == viol0 + 1 && (last->flags & QT_PROTO_F_MODEL) && !(last->flags & QT_PROTO_F_INSIDE) &&
+              hal_fake.led,
+          "the arm raised past the boundary: one violation, outside, the LED on (margin %.1f deg)", last->margin / 64.0);
+
+    /* the reference sensor gone: the moving one streams on, every sample flagged, no verdict */
+    nsent = 0;
+    feed(&a, &x, still, still, 1, 0, 1);
+    app_flush(&a);
+    int flagged = 0, checked = 0, st_lost = 0;
+    total = 0;
+    for (int i = 0; i < nsent; i++)
+        for (int k = 0; k < sent[i].count; k++, total++) {
+            flagged += (sent[i].s[k].flags & QT_PROTO_F_SEGLOST) != 0;
+            checked += (sent[i].s[k].flags & (QT_PROTO_F_MODEL | QT_PROTO_F_INSIDE)) != 0;
+            st_lost += (sent[i].status & QT_PROTO_S_REF_LOST) != 0;
+        }
+    CHECK(total == 100 && flagged == 100 - APP_SEG_LOST_PERIODS && checked == APP_SEG_LOST_PERIODS && st_lost == flagged,
+          "reference lost: 100 samples on, %d flagged SEGLOST (the first %u within the allowance), %d checked, REF_LOST in %d reports",
+          flagged, APP_SEG_LOST_PERIODS, checked, st_lost);
+    /* it comes back: the joint again */
+    nsent = 0;
+    feed(&a, &x, still, still, 0.2, 1, 1);
+    app_flush(&a);
+    last = &sent[nsent - 1].s[sent[nsent - 1].count - 1];
+    CHECK(!(last->flags & QT_PROTO_F_SEGLOST) && (last->flags & QT_PROTO_F_MODEL) && !(sent[nsent - 1].status & QT_PROTO_S_REF_LOST),
+          "the reference back: checked again, not flagged");
+    /* the moving sensor gone: the reference's samples carry the stream, flagged */
+    nsent = 0;
+    feed(&a, &x, still, still, 1, 1, 0);
+    app_flush(&a);
+    flagged = checked = st_lost = total = 0;
+    for (int i = 0; i < nsent; i++)
+        for (int k = 0; k < sent[i].count; k++, total++) {
+            flagged += (sent[i].s[k].flags & QT_PROTO_F_SEGLOST) != 0;
+            checked += (sent[i].s[k].flags & QT_PROTO_F_MODEL) != 0;
+            st_lost += (sent[i].status & QT_PROTO_S_MOV_LOST) != 0;
+        }
+    CHECK(total == 100 - APP_SEG_LOST_PERIODS && flagged == total && checked == 0 && st_lost == total,
+          "moving sensor lost: %d samples from the reference's clock, all flagged, none checked, MOV_LOST in every report", total);
+    /* a second calibration, the reference's */
+    qt_proto_calib_t cal = {QT_PROTO_CALIB_VERSION, QT_PROTO_CAL_GYRO, {100, -200, 300}, {0}, {0}, {0}, {0}, 0, HAL_IMU_REF};
+    qt_proto_enc_calib(&cal, rep);
+    CHECK(app_set_feature(&a, rep, sizeof rep) == 0 && a.seg[1].cal.parts == QT_PROTO_CAL_GYRO && a.seg[0].cal.parts == 0,
+          "CALIB for the reference sensor: its own");
+    static app_t b;
+    app_init(&b, NULL);
+    CHECK(b.cfg.ref && b.seg[1].cal.gyro_bias[2] == 300 && b.model_ok, "two sensors, their calibrations and the relative model stored");
+    hal_fake.send = NULL, hal_fake.nimu = 0, hal_fake.store_len = 0;
 }
 
 static int tared(const app_t *a) { return a->tared; } /* also the TARED bit of every report's status */
@@ -111,38 +317,38 @@ int main(void)
 
     /* settings and calibration survive a restart (the same store, a new program) */
     uint8_t rep[QT_PROTO_REPORT_LEN];
-    qt_proto_config_t cf = {200, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT | QT_PROTO_STREAM_RAW, {0, -1, 0, 1, 0, 0, 0, 0, 1}, 0};
+    qt_proto_config_t cf = {200, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT | QT_PROTO_STREAM_RAW, {0, -1, 0, 1, 0, 0, 0, 0, 1}, 0, 0, {0}};
     qt_proto_enc_config(&cf, rep);
     CHECK(app_set_feature(&a, rep, sizeof rep) == 0, "CONFIG set");
     qt_proto_calib_t cal = {QT_PROTO_CALIB_VERSION, QT_PROTO_CAL_GYRO | QT_PROTO_CAL_ACC, {100, -200, 300}, {50, 0, -50},
-                            {1000, -1000, 0}, {0}, {0}, 0};
+                            {1000, -1000, 0}, {0}, {0}, 0, 0};
     qt_proto_enc_calib(&cal, rep);
     CHECK(app_set_feature(&a, rep, sizeof rep) == 0, "CALIB set");
     static app_t b;
-    const qt_proto_config_t defaults = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0};
+    const qt_proto_config_t defaults = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}};
     app_init(&b, &defaults);
     CHECK(b.cfg.rate_hz == 200 && b.cfg.mode == QT_PROTO_MODE_6D && b.cfg.mount[1] == -1 && b.cfg.mount[3] == 1,
           "the stored settings win over the board's defaults: %u Hz mode %u", b.cfg.rate_hz, b.cfg.mode);
     CHECK(b.cfg.stream == QT_PROTO_STREAM_ORIENT, "what to stream is not a setting: %u", b.cfg.stream);
-    CHECK(b.cal.parts == cal.parts && b.cal.gyro_bias[2] == 300 && b.cal.acc_scale[1] == -1000, "the calibration back");
+    CHECK(b.seg[0].cal.parts == cal.parts && b.seg[0].cal.gyro_bias[2] == 300 && b.seg[0].cal.acc_scale[1] == -1000, "the calibration back");
 #if defined(APP_FIXED) && APP_FIXED
-    CHECK(b.fusion.bias[2] == 503316, "the filter starts at the stored bias (0.03 rad/s, Q7.24): %d", (int)b.fusion.bias[2]);
+    CHECK(b.seg[0].fusion.bias[2] == 503316, "the filter starts at the stored bias (0.03 rad/s, Q7.24): %d", (int)b.seg[0].fusion.bias[2]);
 #else
-    CHECK(b.fusion.bias.z > 0.0299f && b.fusion.bias.z < 0.0301f, "the filter starts at the stored bias: %g", b.fusion.bias.z);
+    CHECK(b.seg[0].fusion.bias.z > 0.0299f && b.seg[0].fusion.bias.z < 0.0301f, "the filter starts at the stored bias: %g", b.seg[0].fusion.bias.z);
 #endif
     /* a bad calibration changes nothing, and says why */
     qt_proto_calib_t badc = cal;
     badc.acc_scale[0] = 25000;
     qt_proto_enc_calib(&badc, rep);
-    CHECK(app_set_feature(&b, rep, sizeof rep) == QT_E_CAL_RANGE && b.cal.acc_scale[0] == 1000, "out of range refused");
+    CHECK(app_set_feature(&b, rep, sizeof rep) == QT_E_CAL_RANGE && b.seg[0].cal.acc_scale[0] == 1000, "out of range refused");
     CHECK(app_get_feature(&b, QT_PROTO_ID_CALIB, rep) == QT_PROTO_REPORT_LEN && (int8_t)rep[45] == QT_E_CAL_RANGE,
           "GET CALIB names the refusal");
     /* damaged settings in the store: not taken, the board's defaults stand */
     hal_fake.store[hal_fake.store_len - 70] ^= 0x10;
     static app_t c;
     app_init(&c, &defaults);
-    CHECK(c.cfg.rate_hz == 100 && c.cfg.mode == QT_PROTO_MODE_9D && c.cal.parts == 0,
-          "damaged settings not taken: %u Hz, parts %u", c.cfg.rate_hz, c.cal.parts);
+    CHECK(c.cfg.rate_hz == 100 && c.cfg.mode == QT_PROTO_MODE_9D && c.seg[0].cal.parts == 0,
+          "damaged settings not taken: %u Hz, parts %u", c.cfg.rate_hz, c.seg[0].cal.parts);
 
     /* recording: the samples of the stream, the same numbers, into the board's log flash */
     static app_t r;
@@ -153,7 +359,7 @@ int main(void)
     qt_proto_enc_record(&rc, rep);
     CHECK(app_set_feature(&r, rep, sizeof rep) == 0 && r.recording, "RECORD start");
     for (int k = 0; k < 500; k++) {
-        hal_imu_sample_t s = {1000000u + 10000u * (uint32_t)k, {0.3f, -0.2f, 0.5f}, {0.5f, 0.2f, 9.7f}, {0}, 0};
+        hal_imu_sample_t s = {1000000u + 10000u * (uint32_t)k, {0.3f, -0.2f, 0.5f}, {0.5f, 0.2f, 9.7f}, {0}, 0, 0};
         app_sample(&r, &s);
     }
     rc.op = QT_PROTO_REC_STOP;
@@ -283,5 +489,6 @@ int main(void)
     qt_proto_enc_config(&pc, rep);
     CHECK(app_set_feature(&pu, rep, sizeof rep) != 0, "an unknown log setting bit refused");
     hal_fake.send = NULL;
+    test_two_sensors();
     return check_report("test_app");
 }

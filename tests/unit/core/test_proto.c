@@ -50,6 +50,7 @@ static void flips(const uint8_t *good, dec_fn dec, void *scratch, const char *na
 #define DEC(fn, T) static int fn##_v(const uint8_t *b, size_t n, void *r) { return fn(b, n, (T *)r); }
 DEC(qt_proto_dec_samples, qt_proto_samples_t)
 DEC(qt_proto_dec_raw, qt_proto_raw_t)
+DEC(qt_proto_dec_segments, qt_proto_segments_t)
 DEC(qt_proto_dec_info, qt_proto_info_t)
 DEC(qt_proto_dec_config, qt_proto_config_t)
 DEC(qt_proto_dec_tare, qt_proto_tare_t)
@@ -101,6 +102,7 @@ static void test_features(void)
     uint8_t b[64];
     union {
         qt_proto_raw_t raw;
+        qt_proto_segments_t seg;
         qt_proto_info_t info;
         qt_proto_config_t cfg;
         qt_proto_tare_t tare;
@@ -122,6 +124,35 @@ static void test_features(void)
           "raw round trip");
     flips(b, qt_proto_dec_raw_v, &u, "raw");
 
+    /* segments: both segments' orientations (Q1.14), each sensor's flags; the layout by hand */
+    qt_proto_segments_t segr = {2, 900, 7000000u, {{0, {16384, 0, 0, 0}, {11585, 0, 0, 11585}, QT_PROTO_F_GAP, 0},
+                                                 {10000, {0, 16384, 0, 0}, {-11585, 11585, 0, 0}, 0, QT_PROTO_F_SEGLOST}}};
+    CHECK(qt_proto_enc_segments(&segr, b) == 64 && b[0] == QT_PROTO_ID_SEGMENTS && b[1] == 2 && b[2] == 0x84 && b[3] == 3 &&
+              b[8 + 20 + 0] == 0x10 && b[8 + 20 + 1] == 0x27 && b[8 + 18] == QT_PROTO_F_GAP && b[8 + 20 + 19] == QT_PROTO_F_SEGLOST &&
+              b[8 + 10] == (11585 & 0xFF) && b[8 + 17] == (11585 >> 8),
+          "segments: the layout of proto.h");
+    CHECK(qt_proto_dec_segments(b, 64, &u.seg) == 0 && qt_proto_enc_segments(&u.seg, b2) == 64 && !memcmp(b, b2, 64) &&
+              u.seg.s[1].q_mov[0] == -11585 && u.seg.s[1].flags_mov == QT_PROTO_F_SEGLOST,
+          "segments round trip");
+    flips(b, qt_proto_dec_segments_v, &u, "segments");
+    qt_proto_segments_t sb = segr;
+    sb.s[0].q_ref[0] = 8000; /* not a unit quaternion */
+    qt_proto_enc_segments(&sb, b);
+    CHECK(qt_proto_dec_segments(b, 64, &u.seg) == QT_E_FIELD, "segments: a non-unit orientation refused");
+    sb = segr, sb.s[1].flags_ref = QT_PROTO_F_INSIDE;
+    qt_proto_enc_segments(&sb, b);
+    CHECK(qt_proto_dec_segments(b, 64, &u.seg) == QT_E_FIELD, "segments: the model's flags are not a sensor's");
+    sb = segr, sb.s[1].dt_us = 0;
+    qt_proto_enc_segments(&sb, b);
+    CHECK(qt_proto_dec_segments(b, 64, &u.seg) == QT_E_FIELD, "segments: times that do not increase refused");
+    sb = segr, sb.count = 3;
+    CHECK(qt_proto_enc_segments(&sb, b) == QT_E_FIELD, "segments: three do not fit");
+    sb = segr, sb.count = 1;
+    qt_proto_enc_segments(&sb, b);
+    CHECK(qt_proto_dec_segments(b, 64, &u.seg) == 0 && u.seg.count == 1, "segments: one sample");
+    b[8 + 20 + 3] = 1, reseal(b);
+    CHECK(qt_proto_dec_segments(b, 64, &u.seg) == QT_E_FIELD, "segments: bytes past the count must be zero");
+
     qt_proto_info_t info;
     memset(&info, 0, sizeof info);
     info.proto = QT_PROTO_VERSION, info.fw[0] = 0, info.fw[1] = 1, info.fw[2] = 0, info.mode = 2, info.stream = 3;
@@ -134,11 +165,34 @@ static void test_features(void)
     reseal(b);
     CHECK(qt_proto_dec_info(b, 64, &u.info) == QT_E_FIELD, "non-printable name");
 
-    qt_proto_config_t cfg = {1000, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0};
+    qt_proto_config_t cfg = {1000, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}};
     qt_proto_enc_config(&cfg, b);
     CHECK(qt_proto_dec_config(b, 64, &u.cfg) == 0 && !memcmp(&u.cfg, &cfg, sizeof cfg), "config round trip");
     flips(b, qt_proto_dec_config_v, &u, "config");
-    qt_proto_config_t bad = {0, 0, 0, QT_PROTO_MOUNT_IDENTITY, 0};
+    /* two sensors: the reference's mount, a rotation; all zero only with ref off */
+    qt_proto_config_t cref = {100, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT | QT_PROTO_STREAM_SEGMENTS, QT_PROTO_MOUNT_IDENTITY, 0,
+                             1, {0, 1, 0, -1, 0, 0, 0, 0, 1}};
+    qt_proto_enc_config(&cref, b);
+    CHECK(b[15] == 1 && b[16 + 1] == 1 && b[16 + 3] == 0xFF && qt_proto_dec_config(b, 64, &u.cfg) == 0 &&
+              !memcmp(&u.cfg, &cref, sizeof cref),
+          "config with a reference sensor round trip");
+    flips(b, qt_proto_dec_config_v, &u, "config ref");
+    cref.ref_mount[1] = 0;
+    qt_proto_enc_config(&cref, b);
+    CHECK(qt_proto_dec_config(b, 64, &u.cfg) == QT_E_FIELD, "a reference mount with a zero row refused");
+    memset(cref.ref_mount, 0, 9);
+    qt_proto_enc_config(&cref, b);
+    CHECK(qt_proto_dec_config(b, 64, &u.cfg) == QT_E_FIELD, "ref on wants a reference mount");
+    cref.ref = 0;
+    qt_proto_enc_config(&cref, b);
+    CHECK(qt_proto_dec_config(b, 64, &u.cfg) == 0, "ref off: the reference mount may be all zero (older hosts)");
+    cref.ref = 2;
+    qt_proto_enc_config(&cref, b);
+    CHECK(qt_proto_dec_config(b, 64, &u.cfg) == QT_E_FIELD, "ref 2 refused");
+    cref.ref = 0, cref.stream = 0x08;
+    qt_proto_enc_config(&cref, b);
+    CHECK(qt_proto_dec_config(b, 64, &u.cfg) == QT_E_FIELD, "an unknown stream bit refused");
+    qt_proto_config_t bad = {0, 0, 0, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}};
     qt_proto_enc_config(&bad, b);
     CHECK(qt_proto_dec_config(b, 64, &u.cfg) == QT_E_FIELD, "rate 0 refused");
     bad.rate_hz = QT_PROTO_MAX_RATE_HZ + 1;
@@ -160,7 +214,7 @@ static void test_features(void)
                 int v = sg >> i & 1 ? -1 : 1;
                 m[3 * i + perms[pi][i]] = (int8_t)v, sign *= v;
             }
-            qt_proto_config_t mc = {100, 1, 1, QT_PROTO_MOUNT_IDENTITY, 0};
+            qt_proto_config_t mc = {100, 1, 1, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}};
             memcpy(mc.mount, m, 9);
             qt_proto_enc_config(&mc, b);
             int ok = qt_proto_dec_config(b, 64, &u.cfg) == 0;
@@ -169,7 +223,7 @@ static void test_features(void)
         }
     CHECK(rotations == 24, "24 axis rotations accepted (%d)", rotations);
     {
-        qt_proto_config_t mc = {100, 1, 1, {1, 0, 0, 0, 1, 0, 0, 0, 0}, 0};
+        qt_proto_config_t mc = {100, 1, 1, {1, 0, 0, 0, 1, 0, 0, 0, 0}, 0, 0, {0}};
         qt_proto_enc_config(&mc, b);
         CHECK(qt_proto_dec_config(b, 64, &u.cfg) == QT_E_FIELD, "a mount with a zero row refused");
         int8_t two[9] = {2, 0, 0, 0, 1, 0, 0, 0, 1}, both[9] = {1, 1, 0, 0, 1, 0, 0, 0, 1};
@@ -179,7 +233,7 @@ static void test_features(void)
     /* calibration: round trip, its version and every range */
     qt_proto_calib_t cal = {QT_PROTO_CALIB_VERSION, QT_PROTO_CAL_GYRO | QT_PROTO_CAL_ACC | QT_PROTO_CAL_MAG,
                             {1200, -3500, 3500}, {-2000, 15, 2000}, {-20000, 7, 20000}, {-30000, 100, 30000},
-                            {8192, 100, -50, 0, 9000, 0, 10, 0, 7000}, 0};
+                            {8192, 100, -50, 0, 9000, 0, 10, 0, 7000}, 0, 0};
     qt_proto_enc_calib(&cal, b);
     CHECK(qt_proto_dec_calib(b, 64, &u.cal) == 0 && u.cal.version == cal.version && u.cal.parts == cal.parts &&
               !memcmp(u.cal.gyro_bias, cal.gyro_bias, 6) && !memcmp(u.cal.acc_offset, cal.acc_offset, 6) &&
