@@ -99,7 +99,7 @@ int cmd_demo(int argc, char **argv)
     }
     printf("device: board %s, IMU %s (simulated), firmware %u.%u.%u; shoulder session of %.0f s at 100 Hz, 15x real time\n",
            info.board, info.imu, info.fw[0], info.fw[1], info.fw[2], dur);
-    qt_proto_config_t cfg = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}};
+    qt_proto_config_t cfg = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}, {0}};
     qt_proto_enc_config(&cfg, rep);
     host_out_t o;
     if (host_link_set(l, rep) != 0 || host_out_open(&o, out) != 0) {

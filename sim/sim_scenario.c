@@ -175,8 +175,8 @@ qt_vec3d_t sim_scenario_inc(const sim_scenario_t *s, double t0, double t1)
 
 qt_vec3d_t sim_scenario_pos(const sim_scenario_t *s, double t)
 {
+    qt_vec3d_t p = qt_quatd_rotate(sim_scenario_q(s, t), s->lever); /* sim_scenario_q takes the rest off itself */
     t = st(s, t);
-    qt_vec3d_t p = qt_quatd_rotate(sim_scenario_q(s, t), s->lever);
     if (s->pivot.x != 0 || s->pivot.y != 0 || s->pivot.z != 0) {
         qt_quatd_t pre = qt_quatd_identity();
         for (int i = 0; i < s->rel_start; i++) pre = qt_quatd_mul(pre, elem_q(&s->e[i], t, NULL));
@@ -468,9 +468,12 @@ static qt_quatd_t thorax_in_enu(void)
 }
 
 /* The trunk moving (trunk-turn, bend, walk): turns about the vertical and forward bends to
- * random targets, minimum-jerk moves of 1.5-5 s with holds of 0.5-4 s; walking bobs the
- * trunk 3 cm at the step rate and rocks it 2 deg at half of it. Its own random numbers, so
- * that the arm's session is the same with and without it. */
+ * random targets, minimum-jerk moves of 1.5-5 s with holds of 0.5-4 s; walking (on the spot,
+ * as on a treadmill) bobs the trunk 3 cm at the step rate, surges it to and fro at the step rate
+ * (1.5 m/s^2) and sways it sideways at half of it (1 m/s^2), the trunk accelerations measured
+ * in gait (about 2, 1.5 and 1 m/s^2 RMS vertically, forward and sideways), and rocks it 2 deg
+ * at half the step rate. Its own random numbers, so that the arm's session is the same with
+ * and without it. */
 static void trunk_moves(sim_scenario_t *s, const double v[][3], uint64_t seed, double duration)
 {
     uint64_t r = seed * 0xD1B54A32D192ED03ull + 29;
@@ -491,7 +494,10 @@ static void trunk_moves(sim_scenario_t *s, const double v[][3], uint64_t seed, d
     if (steps > 0) {
         rock->angle.nsin = 1;
         rock->angle.amp[0] = 2 * QT_RAD_PER_DEG, rock->angle.freq[0] = QT_PI * steps;
-        s->tr_amp[2] = 0.03, s->tr_freq[2] = 2 * QT_PI * steps;
+        double w2 = 2 * QT_PI * steps, w1 = QT_PI * steps;
+        s->tr_amp[2] = 0.03, s->tr_freq[2] = w2;
+        s->tr_amp[1] = 1.5 / (w2 * w2), s->tr_freq[1] = w2, s->tr_phase[1] = QT_PI / 2; /* north: forward */
+        s->tr_amp[0] = 1.0 / (w1 * w1), s->tr_freq[0] = w1;                               /* east: sideways */
     }
 }
 

@@ -373,7 +373,7 @@ int main(void)
     i2c_init();
     imu_probe();
     /* no magnetometer on these chips; stored settings (qtrack config) win */
-    const qt_proto_config_t c0 = {100, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}};
+    const qt_proto_config_t c0 = {100, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}, {0}};
     app_init(&app, &c0);
     RCC_AHB2ENR |= 1u << 7; /* OTG_FS, 48 MHz from PLLQ */
     otgfs_init(&otg, &usb, delay_ms);

@@ -27,7 +27,7 @@
 #define SYST_RVR (*(volatile uint32_t *)0xE000E014u)
 #define SYST_CVR (*(volatile uint32_t *)0xE000E018u)
 #ifndef NS
-#define NS 32 /* samples per stage (the micro:bit has 16 KiB of RAM) */
+#define NS 24 /* samples per stage (the micro:bit has 16 KiB of RAM, most of it the program's) */
 #endif
 #define WARM 25 /* passes over the samples before a filter is timed: 8 s, past its start-up */
 
@@ -239,7 +239,7 @@ int main(void)
     if (arg[3]) poses_stage(qv, arg[3], ipt100);
 
     uint8_t rep[QT_PROTO_REPORT_LEN];
-    qt_proto_config_t c = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}};
+    qt_proto_config_t c = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}, {0}};
     qt_proto_enc_config(&c, rep);
     (void)app_set_feature(&app, rep, sizeof rep);
     /* past the filter's start-up as above: the samples cycled with their times moved on */
@@ -280,5 +280,55 @@ int main(void)
         }
     }
     report("whole sample, recording into the log", ticks_since(t0), ipt100, 4u * NS);
+    rc.op = QT_PROTO_REC_STOP;
+    qt_proto_enc_record(&rc, rep);
+    (void)app_set_feature(&app, rep, sizeof rep);
+
+    /* two sensors: the reference's sample of each instant, then the moving one's (another part of
+     * the recording), the relative pose, the joint constraint (the lever arms of the simulated
+     * shoulder) and the check of the relative pose (the bench's model taken as one) */
+    c.ref = 1;
+    const int8_t ident[9] = QT_PROTO_MOUNT_IDENTITY;
+    const int16_t jmm[6] = {180, 100, -100, -150, 0, 0};
+    memcpy(c.ref_mount, ident, sizeof ident), memcpy(c.joint_mm, jmm, sizeof jmm);
+    qt_proto_enc_config(&c, rep);
+    if (app_set_feature(&app, rep, sizeof rep) != 0) semi_puts("qtrack-bench: two sensors refused\n");
+    app.model_pose = QT_QVOL_POSE_RELATIVE, app.model_ok = app.model_loaded;
+    for (uint8_t sn = 0; sn < 2; sn++) { /* both gyro biases known (a stored calibration): the joint runs */
+        qt_proto_calib_t cb = {QT_PROTO_CALIB_VERSION, QT_PROTO_CAL_GYRO, {0}, {0}, {0}, {0}, {0}, 0, sn};
+        qt_proto_enc_calib(&cb, rep);
+        (void)app_set_feature(&app, rep, sizeof rep);
+    }
+    uint32_t jt = 0, jn = 0, jworst = 0;
+    for (int w = WARM + 5; w <= 2 * WARM + 6; w++) {
+        if (w == 2 * WARM + 6) t0 = ticks_now();
+        for (int k = 0; k < NS; k++) {
+            hal_imu_sample_t r = smp[k], s = smp[(k + NS / 2) % NS];
+            r.t_us += (uint32_t)w * span, s.t_us = r.t_us;
+            r.sensor = HAL_IMU_REF, s.sensor = HAL_IMU_MOVING;
+            uint32_t used = app.joint.used, t1 = ticks_now();
+            app_sample(&app, &r);
+            app_sample(&app, &s);
+            uint32_t d = ticks_since(t1);
+            if (w == 2 * WARM + 6) jworst = d > jworst ? d : jworst, jn += app.joint.used != used, jt += d;
+        }
+    }
+    report("whole sample, two sensors (both IMUs' samples of an instant)", jt, ipt100, NS);
+    report("whole sample, two sensors, the dearest", jworst + 1, ipt100, 1);
+    semi_puts("two sensors: the joint constraint steered on "), semi_put_u32(jn), semi_puts(" of "), semi_put_u32(NS);
+    semi_puts(" instants\n");
+    /* the joint constraint's update alone (float; soft-float on the M0) */
+    qt_joint_t *jj = &app.joint; /* the program's own (RAM is short on the micro:bit) */
+    qt_joint_settings_t js;
+    qt_joint_defaults(&js, qt_vec3_make(0.18f, 0.10f, -0.10f), qt_vec3_make(-0.15f, 0, 0));
+    qt_joint_init(jj, &js);
+    qt_quat_t qid = qt_quat_identity();
+    t0 = ticks_now();
+    for (int k = 0; k < NS; k++) {
+        const hal_imu_sample_t *r = &smp[k], *s = &smp[(k + NS / 2) % NS];
+        bench_sink += qt_joint_update(jj, qid, qid, qt_vec3_make(r->g[0], r->g[1], r->g[2]), qt_vec3_make(s->g[0], s->g[1], s->g[2]),
+                                      qt_vec3_make(r->a[0], r->a[1], r->a[2]), qt_vec3_make(s->a[0], s->a[1], s->a[2]), 0.01f);
+    }
+    report("joint constraint update (float)", ticks_since(t0), ipt100, NS);
     return 0;
 }

@@ -167,7 +167,7 @@ int main(void)
         uint32_t dt = s1.t_us - s0.t_us;
         if (dt >= 1000000u / QT_PROTO_MAX_RATE_HZ && dt <= 1000000u) hz = (1000000u + dt / 2) / dt;
     }
-    const qt_proto_config_t c0 = {(uint16_t)hz, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}};
+    const qt_proto_config_t c0 = {(uint16_t)hz, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}, {0}};
     app_init(&app, &c0);
     if (B.live)
         /* until the host speaks; meanwhile a lone delimiter now and then (an empty frame,

@@ -221,7 +221,7 @@ int main(int argc, char **argv)
     }
     int drdy = lx_gpio_drdy_fd(S.gpio);
     if (drdy < 0) timer_fd = timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC);
-    const qt_proto_config_t c0 = {(uint16_t)S.c.rate_hz, (uint8_t)S.c.mode, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}};
+    const qt_proto_config_t c0 = {(uint16_t)S.c.rate_hz, (uint8_t)S.c.mode, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}, {0}};
     app_init(&S.app, &c0); /* settings stored by qtrack config win over the file's */
     S.rate = S.imu_ok ? S.imu.rate_hz : (uint32_t)S.c.rate_hz;
     timer_set(S.rate);

@@ -249,7 +249,7 @@ static const char usage[] =
     "                        [--imu-out FILE | --imu-in FILE] [--trace FILE] [--rest-start S]\n"
     "                        [--hard-iron x,y,z] [--soft-iron m11,...,m33] [--mode gyro|6d|9d]\n"
     "                        [--log-image FILE] [--power-cut-at N] [--send-times FILE]\n"
-    "                        [--two-imu [--ref-replay FILE.csv] [--ref-lost-at S] [--mov-lost-at S]]\n"
+    "                        [--two-imu [--ref-replay FILE.csv] [--ref-lost-at S] [--mov-lost-at S] [--no-joint]]\n"
     "The firmware on the simulator; the link is stdin/stdout, COBS frames (docs/protocol.md).\n"
     "--start-paused waits for a CONFIG feature report (or the end of input) before sampling;\n"
     "--realtime paces the samples at their rate, --speed X at X times it;\n"
@@ -265,6 +265,8 @@ static const char usage[] =
     "   base; with replay, the orientations of --ref-replay FILE.csv, the same take's thorax),\n"
     "   its own chip errors, and the device reports the relative pose (CONFIG ref on);\n"
     "--ref-lost-at S, --mov-lost-at S: the reference or the moving IMU sends nothing from S on;\n"
+    "   the board's settings name the joint centre from each sensor (the scenario's geometry:\n"
+    "   the relative heading kept by the joint, qtrack/joint.h); --no-joint leaves them zero;\n"
     "--nan-at, --gap-at, --sat-at inject 50 ms of NaN readings, lost samples or saturation;\n"
     "--imu-out records the IMU samples (44-byte records, firmware/app/app.h), --imu-in replays\n"
     "such a recording instead of the scenario (the QEMU boards read the same files);\n"
@@ -275,6 +277,9 @@ static const char usage[] =
     "--listen PATH makes it a device that stays up: its link a pseudo-terminal, PATH a link to\n"
     "it (serial:PATH), real time unless --speed X, still in the last pose after the scenario,\n"
     "until SIGTERM (qtrack sim-device start/stop).\n";
+
+/* --two-imu: the reference IMU on the sternum, m in the thorax frame (docs/simulator.md) */
+#define REF_LEVER qt_vec3d_make(0, 0.35, 0.1)
 
 /* the scenario's own options (host_opt_parse's extra hook), as qtrack sim takes them */
 typedef struct {
@@ -365,6 +370,7 @@ int main(int argc, char **argv)
     int nhard = 0, nsoft = 0;
     B.seed = 1, B.nan_at = B.gap_at = B.sat_at = B.ref_lost_at = B.mov_lost_at = -1;
     const char *ref_replay = NULL;
+    int no_joint = 0;
     B.prof = sim_noise_find("icm42688");
     const char *send_times = NULL;
     const char *trace = NULL, *imu_in = NULL, *imu_out = NULL, *noise = NULL, *listen_path = NULL, *log_image = NULL;
@@ -381,7 +387,8 @@ int main(int argc, char **argv)
                                HOST_STR("--log-image", NULL, &log_image), HOST_NUM("--power-cut-at", &cut_at, 0, 1e9),
                                HOST_STR("--send-times", NULL, &send_times), HOST_FLAG("--two-imu", NULL, &B.two),
                                HOST_STR("--ref-replay", NULL, &ref_replay), HOST_NUM("--ref-lost-at", &B.ref_lost_at, 0, 1e7),
-                               HOST_NUM("--mov-lost-at", &B.mov_lost_at, 0, 1e7), HOST_OPT_END};
+                               HOST_NUM("--mov-lost-at", &B.mov_lost_at, 0, 1e7), HOST_FLAG("--no-joint", NULL, &no_joint),
+                               HOST_OPT_END};
     static double v[SIM_MAX_PARAMS][3];
     for (int i = 0; i < info->nparams; i++) memcpy(v[i], info->params[i].def, sizeof v[i]);
     board_extra_t bx = {info, v};
@@ -455,7 +462,7 @@ int main(int argc, char **argv)
                 fprintf(stderr, "qtrack-sim-board: %s: %s\n", ref_replay, rr.n < 2 ? "fewer than two poses" : msg);
                 return 2;
             }
-        } else if (sim_scenario_reference(B.sc, qt_vec3d_make(0, 0.35, 0.1), B.ref_sc)) { /* on the sternum */
+        } else if (sim_scenario_reference(B.sc, REF_LEVER, B.ref_sc)) {
             fprintf(stderr, "qtrack-sim-board: --two-imu: scenario '%s' has no reference segment (shoulder and joystick have;"
                             " with replay give --ref-replay)\n", info->name);
             return 2;
@@ -476,8 +483,13 @@ int main(int argc, char **argv)
     }
     if (log_image && load_log(log_image)) return 2;
     hal_ramlog_cut_at((uint32_t)cut_at);
-    const qt_proto_config_t c0 = {(uint16_t)rate, (uint8_t)md, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0,
-                                  (uint8_t)B.two, QT_PROTO_MOUNT_IDENTITY};
+    qt_proto_config_t c0 = {(uint16_t)rate, (uint8_t)md, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0,
+                            (uint8_t)B.two, QT_PROTO_MOUNT_IDENTITY, {0}};
+    if (B.two && !replay && !no_joint) { /* the board knows where its sensors sit: the joint centre from each, mm */
+        qt_vec3d_t jr = qt_vec3d_sub(B.sc->pivot, REF_LEVER), jm = qt_vec3d_scale(B.sc->lever, -1);
+        const double v6[6] = {jr.x, jr.y, jr.z, jm.x, jm.y, jm.z};
+        for (int i = 0; i < 6; i++) c0.joint_mm[i] = (int16_t)lrint(v6[i] * 1000);
+    }
     app_init(&app, &c0);
     /* a host that closes the link (SIGPIPE) or stops the board (SIGTERM) ends the run
      * between samples, with the recording and the trace complete */

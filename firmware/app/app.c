@@ -100,7 +100,32 @@ static void filter_calib(app_seg_t *g)
 static app_quat_t filter_quat(const app_seg_t *g) { return qt_fusionx_quat(&g->fusion); }
 static app_quat_t q_tare(app_quat_t tare, app_quat_t q) { return qt_qfix_mul(qt_qfix_conj(tare), q); }
 static app_quat_t q_hemi(app_quat_t q, app_quat_t ref) { return qt_qfix_hemi(q, ref); }
+static app_quat_t q_mul(app_quat_t a, app_quat_t b) { return qt_qfix_mul(a, b); }
+static app_quat_t q_from30(const int32_t q[4]) { return (qt_qfix_t){q[0], q[1], q[2], q[3]}; }
+/* the part of q that turns about the world's vertical (its twist about z), unit; identity when
+ * q has none (a half turn about a horizontal axis) */
+static app_quat_t q_twist_z(app_quat_t q)
+{
+    qt_qfix_t t = {q.w, 0, 0, q.z}, u;
+    return qt_qfix_normalize(t, &u) == 0 ? u : qt_qfix_identity();
+}
 static int32_t q30(app_quat_t q, int i) { return i == 0 ? q.w : i == 1 ? q.x : i == 2 ? q.y : q.z; }
+/* the joint constraint runs in float (qtrack/joint.h) */
+static qt_quat_t q_to_f(app_quat_t q)
+{
+    const float k = 1.0f / 1073741824.0f;
+    return qt_quat_make((float)q.w * k, (float)q.x * k, (float)q.y * k, (float)q.z * k);
+}
+static app_quat_t q_from_f(qt_quat_t q)
+{
+    return (qt_qfix_t){(int32_t)lrintf(q.w * 1073741824.0f), (int32_t)lrintf(q.x * 1073741824.0f),
+                       (int32_t)lrintf(q.y * 1073741824.0f), (int32_t)lrintf(q.z * 1073741824.0f)};
+}
+static qt_vec3_t bias_f(const app_seg_t *g)
+{
+    const float k = 1.0f / 16777216.0f; /* Q7.24 */
+    return qt_vec3_make((float)g->fusion.bias[0] * k, (float)g->fusion.bias[1] * k, (float)g->fusion.bias[2] * k);
+}
 static int16_t q14(app_quat_t q, int i)
 {
     int32_t v = (int32_t)(((int64_t)q30(q, i) + (1 << 15)) >> 16); /* Q1.30 -> Q1.14, rounded */
@@ -156,6 +181,19 @@ static void filter_calib(app_seg_t *g)
 static app_quat_t filter_quat(const app_seg_t *g) { return qt_fusion_quat(&g->fusion); }
 static app_quat_t q_tare(app_quat_t tare, app_quat_t q) { return qt_quat_mul(qt_quat_conj(tare), q); }
 static app_quat_t q_hemi(app_quat_t q, app_quat_t ref) { return qt_quat_hemi(q, ref); }
+static app_quat_t q_mul(app_quat_t a, app_quat_t b) { return qt_quat_mul(a, b); }
+static app_quat_t q_from30(const int32_t q[4])
+{
+    return qt_quat_normalize(qt_quat_make((float)q[0], (float)q[1], (float)q[2], (float)q[3]));
+}
+static app_quat_t q_twist_z(app_quat_t q)
+{
+    float n = sqrtf(q.w * q.w + q.z * q.z);
+    return n > 1e-6f ? qt_quat_make(q.w / n, 0, 0, q.z / n) : qt_quat_identity();
+}
+static qt_quat_t q_to_f(app_quat_t q) { return q; }
+static app_quat_t q_from_f(qt_quat_t q) { return q; }
+static qt_vec3_t bias_f(const app_seg_t *g) { return g->fusion.bias; }
 static float qf(app_quat_t q, int i) { return i == 0 ? q.w : i == 1 ? q.x : i == 2 ? q.y : q.z; }
 static int32_t q30(app_quat_t q, int i) { return (int32_t)lrintf(qf(q, i) * 1073741824.0f); }
 static int16_t q14(app_quat_t q, int i)
@@ -234,11 +272,13 @@ static void load_store(app_t *a, uint32_t n, qt_proto_config_t *cfg)
     if (ml) load_model(a, p + APP_STORE_HEADER, ml);
 }
 
+static int gyro_known(const app_seg_t *g) { return (g->cal.parts & QT_PROTO_CAL_GYRO) || filter_rest_n(g); }
+
 static void seg_restart(app_seg_t *g, qt_fusion_mode_t fm)
 {
     filter_init(g, fm);
     g->started = g->seen = g->ok_seen = 0;
-    g->q = q_identity();
+    g->q = g->head = q_identity();
 }
 
 static int apply_config(app_t *a, const qt_proto_config_t *c)
@@ -258,6 +298,16 @@ static int apply_config(app_t *a, const qt_proto_config_t *c)
     if (restart) seg_restart(&a->seg[0], fm); /* another mode or body frame: align anew */
     if (restart_ref) seg_restart(&a->seg[1], fm);
     if (restart || restart_ref) a->t0_set = 0;
+    int jon = 0;
+    for (int i = 0; i < 6; i++) jon |= c->joint_mm[i] != 0;
+    a->joint_on = jon && c->ref;
+    if (a->joint_on) { /* the evidence starts again from the heading held */
+        qt_joint_settings_t js;
+        const int16_t *m = c->joint_mm;
+        qt_joint_defaults(&js, qt_vec3_make(m[0] * 1e-3f, m[1] * 1e-3f, m[2] * 1e-3f), qt_vec3_make(m[3] * 1e-3f, m[4] * 1e-3f, m[5] * 1e-3f));
+        qt_joint_init(&a->joint, &js);
+        a->joint.h = q_to_f(a->seg[HAL_IMU_REF].head); /* and it acquires from there */
+    }
     if (ref_changed || first) { /* another pose reported: the tare and the model's fit with it */
         a->tare = q_identity(), a->tared = 0, a->have_last = 0;
         a->model_ok = a->model_loaded && a->model_pose == pose_kind(a);
@@ -281,7 +331,7 @@ static void record(app_t *a, int on)
 void app_init(app_t *a, const qt_proto_config_t *board_defaults)
 {
     memset(a, 0, sizeof *a);
-    qt_proto_config_t c = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}};
+    qt_proto_config_t c = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}, {0}};
     if (board_defaults) {
         c = *board_defaults;
         if (!qt_proto_mount_ok(c.mount)) memset(c.mount, 0, sizeof c.mount), c.mount[0] = c.mount[4] = c.mount[8] = 1;
@@ -364,8 +414,6 @@ static void add_raw(app_t *a, const hal_imu_sample_t *s, const int16_t k[9])
     if (++a->raw.count == QT_PROTO_RAW_MAX) flush_raw(a);
 }
 
-static int gyro_known(const app_seg_t *g) { return (g->cal.parts & QT_PROTO_CAL_GYRO) || filter_rest_n(g); }
-
 static void flush_segments(app_t *a)
 {
     if (!a->segs.count) return;
@@ -418,6 +466,8 @@ static uint8_t seg_step(app_t *a, app_seg_t *g, const hal_imu_sample_t *in, cons
     if (!a->t0_set) a->t0_us = s->t_us, a->t0_set = 1;
     g->last_t_us = s->t_us, g->seen = 1;
     g->q = filter_quat(g);
+    if (!(flags & QT_PROTO_F_BADIN))
+        g->w = qt_vec3_sub(qt_vec3_make(s->g[0], s->g[1], s->g[2]), bias_f(g)), g->f = qt_vec3_make(s->a[0], s->a[1], s->a[2]);
     g->flags = flags;
     return flags;
 }
@@ -432,7 +482,8 @@ static int seg_lost(const app_t *a, const app_seg_t *g, uint32_t t_us)
  * reference's frame */
 static app_quat_t pose_now(const app_t *a)
 {
-    return a->cfg.ref ? q_tare(a->seg[HAL_IMU_REF].q, a->seg[HAL_IMU_MOVING].q) : filter_quat(&a->seg[0]);
+    const app_seg_t *r = &a->seg[HAL_IMU_REF];
+    return a->cfg.ref ? q_tare(q_mul(r->head, r->q), a->seg[HAL_IMU_MOVING].q) : filter_quat(&a->seg[0]);
 }
 
 static void add_segments(app_t *a, uint32_t t_us)
@@ -443,7 +494,8 @@ static void add_segments(app_t *a, uint32_t t_us)
     if (!r->count) r->seq = a->seq, r->t0_us = t_us;
     int n = r->count;
     r->s[n].dt_us = (uint16_t)(t_us - r->t0_us);
-    for (int i = 0; i < 4; i++) r->s[n].q_ref[i] = q14(a->seg[1].q, i), r->s[n].q_mov[i] = q14(a->seg[0].q, i);
+    app_quat_t qr = q_mul(a->seg[1].head, a->seg[1].q); /* in the moving sensor's world: q = qr* q_mov */
+    for (int i = 0; i < 4; i++) r->s[n].q_ref[i] = q14(qr, i), r->s[n].q_mov[i] = q14(a->seg[0].q, i);
     uint8_t lr = a->lost & QT_PROTO_S_REF_LOST ? QT_PROTO_F_SEGLOST : 0, lm = a->lost & QT_PROTO_S_MOV_LOST ? QT_PROTO_F_SEGLOST : 0;
     r->s[n].flags_ref = (uint8_t)(a->seg[1].flags | lr), r->s[n].flags_mov = (uint8_t)(a->seg[0].flags | lm);
     if (++r->count == QT_PROTO_SEGMENTS_MAX) flush_segments(a);
@@ -513,6 +565,13 @@ void app_sample(app_t *a, const void *hs)
     if (in->sensor != HAL_IMU_MOVING) return; /* a reference's sample with one sensor configured */
     uint8_t f = seg_step(a, mv, in, a->cfg.mount, (a->cfg.stream & QT_PROTO_STREAM_RAW) != 0);
     if (a->cfg.ref) f |= rf->flags & (uint8_t)~QT_PROTO_F_GAP; /* the reference's state of this instant */
+    /* the joint's evidence: both sensors' samples of this instant, their gyro biases known (a
+     * filter that drifts at its turn-on bias turns its world faster than the joint can tell) */
+    if (a->joint_on && rf->seen && rf->last_t_us == in->t_us && rf->started && mv->started && gyro_known(rf) &&
+        gyro_known(mv) &&
+        !((f | rf->flags) & (QT_PROTO_F_BADIN | QT_PROTO_F_GAP)) &&
+        qt_joint_update(&a->joint, q_to_f(rf->q), q_to_f(mv->q), rf->w, mv->w, rf->f, mv->f, (float)a->period_us * 1e-6f))
+        rf->head = q_from_f(qt_joint_heading(&a->joint));
     output(a, in->t_us, f);
 }
 
@@ -727,8 +786,18 @@ int app_set_feature(app_t *a, const uint8_t *r, uint16_t len)
     case QT_PROTO_ID_TARE: {
         qt_proto_tare_t t;
         if (qt_proto_dec_tare(r, len, &t) || t.op == 0) return bad(a);
-        if (t.op == QT_PROTO_TARE_NOW) a->tare = pose_now(a), a->tared = 1;
-        else a->tare = q_identity(), a->tared = 0;
+        app_seg_t *rs = &a->seg[HAL_IMU_REF];
+        if (t.op == QT_PROTO_TARE_HEADING) {
+            if (!a->cfg.ref) return bad(a); /* one sensor: its heading is the world's */
+            /* (h q_ref)* q_mov = q_cal wants h = q_mov (q_ref q_cal)*: its turn about the vertical */
+            rs->head = q_twist_z(q_mul(a->seg[HAL_IMU_MOVING].q, q_tare(q_mul(rs->q, q_from30(t.q)), q_identity())));
+            if (a->joint_on) qt_joint_set_heading(&a->joint, q_to_f(rs->head));
+        } else if (t.op == QT_PROTO_TARE_NOW) {
+            a->tare = pose_now(a), a->tared = 1;
+        } else {
+            a->tare = rs->head = q_identity(), a->tared = 0;
+            if (a->joint_on) qt_joint_init(&a->joint, &a->joint.set); /* it acquires the heading again */
+        }
         a->have_last = 0;
         return 0;
     }

@@ -9,6 +9,7 @@
 
 #include "qtrack/frame.h"
 #include "qtrack/fusion.h"
+#include "qtrack/joint.h"
 #include "qtrack/hal.h"
 #include "qtrack/proto.h"
 #include "qtrack/qfix.h"
@@ -39,7 +40,10 @@ typedef struct {
     int started;             /* aligned: a usable first sample seen */
     int seen, ok_seen;       /* a sample / an accepted reading since the filter started */
     uint8_t flags;           /* its last sample's sensor flags (QT_PROTO_F_GSAT .. GAP) */
-    app_quat_t q;            /* its orientation, body -> world, hemisphere-chained */
+    app_quat_t q;            /* its orientation, body -> world */
+    app_quat_t head;         /* the reference's: a turn about the vertical from its world to the
+                                moving sensor's (TARE HEADING, then the joint constraint) */
+    qt_vec3_t w, f;          /* its last body rate (bias removed), rad/s, and specific force, m/s^2 */
 } app_seg_t;
 
 /* Two sensors: one is lost (QT_PROTO_F_SEGLOST) once it has had no accepted reading for this
@@ -87,6 +91,9 @@ typedef struct {
     int led;                 /* what the LED shows (-1 not set yet): written on a change only, a
                                 line behind an I2C/USB bridge costs a transfer a write */
     uint8_t lost;            /* QT_PROTO_S_REF_LOST | QT_PROTO_S_MOV_LOST as of the last output */
+    /* two sensors with the joint centre configured (cfg.joint_mm): the relative heading kept */
+    qt_joint_t joint;
+    int joint_on;
     uint32_t t0_us;          /* the first sample since the filters started (t0_set): a sensor
                                 silent since then is lost after APP_SEG_LOST_PERIODS */
     int t0_set;

@@ -35,7 +35,7 @@ void qt_fusion_defaults(qt_fusion_settings_t *s)
     s->bias_drift = 0.001f;
     s->bias_sigma_rest = 0.005f;
     s->bias_sigma_motion = 0.1f;
-    s->bias_max = 0.35f;
+    s->bias_max = 0.6f;
     s->rest_gyro = 0.035f;
     s->rest_acc = 0.5f;
     s->rest_time = 1.5f;

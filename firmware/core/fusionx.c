@@ -20,7 +20,7 @@ void qt_fusionx_defaults(qt_fusionx_settings_t *s)
 {
     memset(s, 0, sizeof *s);
     s->tau_acc_us = 3000000, s->tau_mag_us = 9000000, s->tau_bias_us = 60000000;
-    s->bias_max_q24 = 5872026;   /* 0.35 rad/s */
+    s->bias_max_q24 = 10066330;  /* 0.6 rad/s */
     s->rest_gyro_q24 = 587203;   /* 0.035 rad/s */
     s->rest_acc_q16 = 32768;     /* 0.5 m/s^2 */
     s->rest_time_us = 1500000;

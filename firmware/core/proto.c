@@ -276,14 +276,16 @@ int qt_proto_enc_config(const qt_proto_config_t *r, uint8_t *out)
     out[14] = r->log;
     out[15] = r->ref;
     for (int i = 0; i < 9; i++) out[16 + i] = (uint8_t)r->ref_mount[i];
+    for (int i = 0; i < 6; i++) qt_le_put16(out + 25 + 2 * i, (uint16_t)r->joint_mm[i]);
     return finish(out);
 }
 
 int qt_proto_dec_config(const uint8_t *in, size_t len, qt_proto_config_t *r)
 {
-    int e = check(in, len, QT_PROTO_ID_CONFIG, 25);
+    int e = check(in, len, QT_PROTO_ID_CONFIG, 37);
     if (e) return e;
-    qt_proto_config_t t = {qt_le_get16(in + 1), in[3], in[4], QT_PROTO_MOUNT_IDENTITY, in[14], in[15], {0}};
+    qt_proto_config_t t = {qt_le_get16(in + 1), in[3], in[4], QT_PROTO_MOUNT_IDENTITY, in[14], in[15], {0}, {0}};
+    for (int i = 0; i < 6; i++) t.joint_mm[i] = (int16_t)qt_le_get16(in + 25 + 2 * i);
     int ref_zero = 1;
     for (int i = 0; i < 9; i++) {
         t.mount[i] = (int8_t)in[5 + i], t.ref_mount[i] = (int8_t)in[16 + i];
@@ -316,7 +318,13 @@ int qt_proto_dec_tare(const uint8_t *in, size_t len, qt_proto_tare_t *r)
     memset(&t, 0, sizeof t);
     t.op = in[1];
     for (int i = 0; i < 4; i++) t.q[i] = (int32_t)qt_le_get32(in + 2 + 4 * i);
-    if (t.op > QT_PROTO_TARE_CLEAR) return QT_E_FIELD;
+    if (t.op > QT_PROTO_TARE_HEADING) return QT_E_FIELD;
+    if (t.op == QT_PROTO_TARE_HEADING) { /* a unit quaternion: |q|^2 = 2^60 within 2^-10 */
+        int64_t n2 = 0;
+        for (int i = 0; i < 4; i++) n2 += ((int64_t)t.q[i] * t.q[i]) >> 4;
+        int64_t one = (int64_t)1 << 56, tol = one >> 10;
+        if (n2 < one - tol || n2 > one + tol) return QT_E_FIELD;
+    }
     *r = t;
     return QT_OK;
 }

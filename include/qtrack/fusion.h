@@ -46,7 +46,8 @@ typedef struct {
     float bias_sigma_rest;  /* rad/s, noise of the rest measurement (0.005) */
     float bias_sigma_motion; /* rad/s, noise of the motion measurement (0.1: linear accelerations
                                steer the corrections too, correlated over the low-pass) */
-    float bias_max;         /* rad/s, largest bias believed (0.35 = 20 deg/s) */
+    float bias_max;         /* rad/s, largest bias believed, a norm (0.6: 20 deg/s on each axis, the
+                               MPU-6050's initial zero-rate tolerance, is 0.605) */
     float rest_gyro;        /* rad/s, rest: gyro within this of its low-pass (0.035 = 2 deg/s) */
     float rest_acc;         /* m/s^2, rest: accelerometer within this of its low-pass (0.5) */
     float rest_time;        /* s, rest lasts this long before its bias is used (1.5) */
@@ -126,7 +127,7 @@ qt_quat_t qt_fusion_quat(const qt_fusion_t *f); /* body -> ENU */
  * microseconds; quaternions Q1.30; angles Q3.29 rad. */
 typedef struct {
     uint32_t tau_acc_us, tau_mag_us, tau_bias_us; /* 3 s, 9 s, 60 s */
-    int32_t bias_max_q24;       /* rad/s, Q7.24 (0.35) */
+    int32_t bias_max_q24;       /* rad/s, Q7.24 (0.6) */
     int32_t rest_gyro_q24;      /* rad/s, Q7.24 (0.035) */
     int32_t rest_acc_q16;       /* m/s^2, Q16.16 (0.5) */
     uint32_t rest_time_us;      /* 1.5 s */

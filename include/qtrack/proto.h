@@ -125,7 +125,9 @@ typedef struct {
 /* 0x03 (two-sensor boards, with QT_PROTO_STREAM_SEGMENTS): off 1 count (1..2), 2 u16 seq
  * of the first sample (the SAMPLES report's seq of the same instant), 4 u32 t0_us,
  * 8 + 20 k: u16 dt_us, 4 x i16 q_ref, 4 x i16 q_mov (each segment's orientation, body ->
- * world, mount and calibration applied, not tared; Q1.14), u8 flags_ref, u8 flags_mov
+ * world, mount and calibration applied, not tared; Q1.14; the world the moving sensor's, the
+ * reference's turned by the relative heading, so that the pose is q_ref* q_mov before the
+ * tare), u8 flags_ref, u8 flags_mov
  * (QT_PROTO_F_* of that sensor: GSAT, ASAT, MAGDIST, BADIN, GAP, SEGLOST when it is the
  * lost one); 48..61 zero, 62 CRC. */
 #define QT_PROTO_SEGMENTS_MAX 2
@@ -164,7 +166,9 @@ typedef struct {
  * 14 u8 log (QT_PROTO_LOG_*), 15 u8 ref (0: one sensor; 1: two, the board's second IMU on
  * the reference segment, and the pose reported and checked is the moving sensor's relative
  * to it), 16 9 x i8 the reference IMU's mount matrix (as mount; all zero allowed with ref 0),
- * 25..61 zero, 62 CRC. */
+ * 25 3 x i16 r_ref, 31 3 x i16 r_mov: the joint centre from each sensor in its body frame, mm
+ * (qtrack/joint.h: the relative heading kept by the joint; all zero: not used), 37..61 zero,
+ * 62 CRC. */
 #define QT_PROTO_MOUNT_IDENTITY {1, 0, 0, 0, 1, 0, 0, 0, 1}
 #define QT_PROTO_LOG_WRAP 0x01    /* a full sample log erases its oldest sector (else it stops) */
 #define QT_PROTO_LOG_POWERUP 0x02 /* recording starts at power-up */
@@ -175,6 +179,7 @@ typedef struct {
     uint8_t log;     /* QT_PROTO_LOG_* */
     uint8_t ref;     /* 1: two sensors, the relative pose */
     int8_t ref_mount[9];
+    int16_t joint_mm[6]; /* r_ref x y z, r_mov x y z, mm (0: the joint constraint off) */
 } qt_proto_config_t;
 /* 1 when m is a rotation among the axes (a signed permutation with determinant +1). */
 int qt_proto_mount_ok(const int8_t m[9]);
@@ -186,7 +191,12 @@ typedef struct {
     int32_t q[4];
 } qt_proto_tare_t;
 #define QT_PROTO_TARE_NOW 1
-#define QT_PROTO_TARE_CLEAR 2
+#define QT_PROTO_TARE_CLEAR 2 /* the tare and the heading (HEADING) cleared */
+/* Two sensors: the joint is in pose q now (Q1.30, unit: a calibration pose the user takes,
+ * e.g. the arm hanging): the reference's heading is turned about the vertical so that the
+ * relative pose's heading matches q's; its elevation and twist stay measured. 6D sensors
+ * start each at a heading of their own: this sets their difference. */
+#define QT_PROTO_TARE_HEADING 3
 
 /* 0x23 set: off 1 op; BEGIN: 2 u32 total length (1..QT_QVOL max), 6 u32 CRC-32 of the
  * whole model; CHUNK: 2 u32 offset, 6 u8 len (1..48), 7 data[48]; COMMIT, ABORT: nothing.

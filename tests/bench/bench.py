@@ -229,6 +229,16 @@ def main():
     boards(a.build)
     sample_log(a.build)
     view(a.build)
+    relative(a.build)
+
+
+def relative(build):
+    """Two IMUs on one board (tests/bench/bench_relative.py): the shoulder pose on every real take,
+    both arms, two profiles, 6D; ten simulated minutes of a moving trunk, the relative heading
+    with and without the joint constraint."""
+    sys.stdout.flush()
+    subprocess.run(["/usr/bin/python3", os.path.join(os.path.dirname(os.path.abspath(__file__)), "bench_relative.py"),
+                    os.path.join(build, "host", "qtrack"), os.path.join(build, "tests", "data", "segments")], check=True)
 
 
 def view(build):

@@ -84,7 +84,7 @@ int main(int argc, char **argv)
     memset(&info, 0, sizeof info);
     strcpy(info.board, "b"), info.rate_hz = 100;
     qt_proto_enc_info(&info, seeds[2]);
-    qt_proto_config_t c = {100, 1, 1, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}};
+    qt_proto_config_t c = {100, 1, 1, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}, {0}};
     qt_proto_enc_config(&c, seeds[3]);
     qt_proto_tare_t t = {1, {1 << 30, 0, 0, 0}};
     qt_proto_enc_tare(&t, seeds[4]);

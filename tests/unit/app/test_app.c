@@ -132,7 +132,7 @@ static void test_two_sensors(void)
     hal_fake.store_len = 0, hal_fake.nimu = 1;
     app_init(&a, NULL);
     qt_proto_config_t c = {100, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT | QT_PROTO_STREAM_SEGMENTS, QT_PROTO_MOUNT_IDENTITY,
-                           0, 1, QT_PROTO_MOUNT_IDENTITY};
+                           0, 1, QT_PROTO_MOUNT_IDENTITY, {0}};
     qt_proto_enc_config(&c, rep);
     CHECK(app_set_feature(&a, rep, sizeof rep) == QT_EINVAL && !a.cfg.ref, "ref refused on a board with one IMU");
     hal_fake.nimu = 2;
@@ -317,7 +317,7 @@ int main(void)
 
     /* settings and calibration survive a restart (the same store, a new program) */
     uint8_t rep[QT_PROTO_REPORT_LEN];
-    qt_proto_config_t cf = {200, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT | QT_PROTO_STREAM_RAW, {0, -1, 0, 1, 0, 0, 0, 0, 1}, 0, 0, {0}};
+    qt_proto_config_t cf = {200, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT | QT_PROTO_STREAM_RAW, {0, -1, 0, 1, 0, 0, 0, 0, 1}, 0, 0, {0}, {0}};
     qt_proto_enc_config(&cf, rep);
     CHECK(app_set_feature(&a, rep, sizeof rep) == 0, "CONFIG set");
     qt_proto_calib_t cal = {QT_PROTO_CALIB_VERSION, QT_PROTO_CAL_GYRO | QT_PROTO_CAL_ACC, {100, -200, 300}, {50, 0, -50},
@@ -325,7 +325,7 @@ int main(void)
     qt_proto_enc_calib(&cal, rep);
     CHECK(app_set_feature(&a, rep, sizeof rep) == 0, "CALIB set");
     static app_t b;
-    const qt_proto_config_t defaults = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}};
+    const qt_proto_config_t defaults = {100, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}, {0}};
     app_init(&b, &defaults);
     CHECK(b.cfg.rate_hz == 200 && b.cfg.mode == QT_PROTO_MODE_6D && b.cfg.mount[1] == -1 && b.cfg.mount[3] == 1,
           "the stored settings win over the board's defaults: %u Hz mode %u", b.cfg.rate_hz, b.cfg.mode);

@@ -165,17 +165,18 @@ static void test_features(void)
     reseal(b);
     CHECK(qt_proto_dec_info(b, 64, &u.info) == QT_E_FIELD, "non-printable name");
 
-    qt_proto_config_t cfg = {1000, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}};
+    qt_proto_config_t cfg = {1000, QT_PROTO_MODE_9D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}, {0}};
     qt_proto_enc_config(&cfg, b);
     CHECK(qt_proto_dec_config(b, 64, &u.cfg) == 0 && !memcmp(&u.cfg, &cfg, sizeof cfg), "config round trip");
     flips(b, qt_proto_dec_config_v, &u, "config");
     /* two sensors: the reference's mount, a rotation; all zero only with ref off */
     qt_proto_config_t cref = {100, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT | QT_PROTO_STREAM_SEGMENTS, QT_PROTO_MOUNT_IDENTITY, 0,
-                             1, {0, 1, 0, -1, 0, 0, 0, 0, 1}};
+                             1, {0, 1, 0, -1, 0, 0, 0, 0, 1}, {180, 100, -100, -150, 0, 0}};
     qt_proto_enc_config(&cref, b);
-    CHECK(b[15] == 1 && b[16 + 1] == 1 && b[16 + 3] == 0xFF && qt_proto_dec_config(b, 64, &u.cfg) == 0 &&
+    CHECK(b[15] == 1 && b[16 + 1] == 1 && b[16 + 3] == 0xFF && b[25] == 180 && b[29] == 0x9C && b[30] == 0xFF &&
+              qt_proto_dec_config(b, 64, &u.cfg) == 0 &&
               !memcmp(&u.cfg, &cref, sizeof cref),
-          "config with a reference sensor round trip");
+          "config with a reference sensor and the joint centre (mm, 25..36) round trip");
     flips(b, qt_proto_dec_config_v, &u, "config ref");
     cref.ref_mount[1] = 0;
     qt_proto_enc_config(&cref, b);
@@ -192,7 +193,7 @@ static void test_features(void)
     cref.ref = 0, cref.stream = 0x08;
     qt_proto_enc_config(&cref, b);
     CHECK(qt_proto_dec_config(b, 64, &u.cfg) == QT_E_FIELD, "an unknown stream bit refused");
-    qt_proto_config_t bad = {0, 0, 0, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}};
+    qt_proto_config_t bad = {0, 0, 0, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}, {0}};
     qt_proto_enc_config(&bad, b);
     CHECK(qt_proto_dec_config(b, 64, &u.cfg) == QT_E_FIELD, "rate 0 refused");
     bad.rate_hz = QT_PROTO_MAX_RATE_HZ + 1;
@@ -214,7 +215,7 @@ static void test_features(void)
                 int v = sg >> i & 1 ? -1 : 1;
                 m[3 * i + perms[pi][i]] = (int8_t)v, sign *= v;
             }
-            qt_proto_config_t mc = {100, 1, 1, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}};
+            qt_proto_config_t mc = {100, 1, 1, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}, {0}};
             memcpy(mc.mount, m, 9);
             qt_proto_enc_config(&mc, b);
             int ok = qt_proto_dec_config(b, 64, &u.cfg) == 0;
@@ -223,7 +224,7 @@ static void test_features(void)
         }
     CHECK(rotations == 24, "24 axis rotations accepted (%d)", rotations);
     {
-        qt_proto_config_t mc = {100, 1, 1, {1, 0, 0, 0, 1, 0, 0, 0, 0}, 0, 0, {0}};
+        qt_proto_config_t mc = {100, 1, 1, {1, 0, 0, 0, 1, 0, 0, 0, 0}, 0, 0, {0}, {0}};
         qt_proto_enc_config(&mc, b);
         CHECK(qt_proto_dec_config(b, 64, &u.cfg) == QT_E_FIELD, "a mount with a zero row refused");
         int8_t two[9] = {2, 0, 0, 0, 1, 0, 0, 0, 1}, both[9] = {1, 1, 0, 0, 1, 0, 0, 0, 1};

@@ -87,7 +87,7 @@ int main(void)
     CHECK(!strcmp(in.board, "sbc-linux") && !strcmp(in.serial, "SN42") && !strcmp(in.imu, "fake"), "INFO names the board");
 
     /* SET_REPORT(CONFIG 500 Hz), then INFO says so */
-    qt_proto_config_t c = {500, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}};
+    qt_proto_config_t c = {500, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}, {0}};
     qt_proto_enc_config(&c, G.set[0]);
     G.set_len[0] = QT_PROTO_REPORT_LEN, G.nset = 1;
     lx_hidg_service(&H, POLLIN, &A);
@@ -96,7 +96,7 @@ int main(void)
     CHECK(qt_proto_dec_info(G.answer.data, G.answer.length, &in) == 0 && in.rate_hz == 500, "INFO rate %u", in.rate_hz);
 
     /* a SET whose CRC is spoiled: refused by the app, counted; the config stays */
-    qt_proto_config_t c2 = {50, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}};
+    qt_proto_config_t c2 = {50, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}, {0}};
     qt_proto_enc_config(&c2, G.set[0]);
     G.set[0][10] ^= 0x40;
     G.set_len[0] = QT_PROTO_REPORT_LEN, G.nset = 1;

@@ -210,7 +210,7 @@ int main(void)
 
     /* feature reports: SET (an OUT data stage) and GET */
     uint8_t rep[64];
-    qt_proto_config_t cfg = {250, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}};
+    qt_proto_config_t cfg = {250, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}, {0}};
     qt_proto_enc_config(&cfg, rep);
     CHECK(ctl_out(0x21, 0x09, 0x0300 | QT_PROTO_ID_CONFIG, 0, rep, 64) == 0, "SET_REPORT feature CONFIG");
     CHECK(set_calls == 1 && !memcmp(last_set, rep, 64), "the application got the 64 bytes (%d)", set_calls);

@@ -214,7 +214,7 @@ static void test_rules(void)
     CHECK(ctl_in(0xA1, 0x01, 0x0300 | QT_PROTO_ID_INFO, 0, 64) == 64 && F.npkt == 1, "exactly wLength: no ZLP");
     CHECK(ctl_in(0xA1, 0x01, 0x0300 | QT_PROTO_ID_INFO, 0, 20) == 20 && F.npkt == 1, "truncated report");
     /* SET_REPORT feature, data stage OUT */
-    qt_proto_config_t c = {500, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT | QT_PROTO_STREAM_RAW, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}};
+    qt_proto_config_t c = {500, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT | QT_PROTO_STREAM_RAW, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}, {0}};
     uint8_t rep[64];
     qt_proto_enc_config(&c, rep);
     CHECK(ctl_out(0x21, 0x09, 0x0300 | QT_PROTO_ID_CONFIG, 0, rep, 64) == 0 && last_cfg.rate_hz == 500, "SET_REPORT");

@@ -1,0 +1,179 @@
+#!/usr/bin/python3
+"""Two IMUs on one board (issue 20): the shoulder pose the device reports, q_ref* q_mov, against
+the truth, on real human motion and on ten simulated minutes of a moving trunk.
+
+Real motion: every take of tests/data/segments (CMU, thorax and both upper arms in the world),
+each arm, the icm42688 and mpu6050 profiles, 6D (magnetometer-free): the simulated board with
+--two-imu replays the take's thorax on its reference IMU and the arm on the other, after 3 s at
+rest in the first pose (each sensor's power-up calibration). 6D filters start each at a heading
+of its own, so the pair's relative heading is set once, at 2.5 s, as `qtrack tare --heading`
+does on the device (the calibration pose's true relative pose given): h = twist_z(q_mov (q_ref
+q_cal)*), q_rel = (h q_ref)* q_mov. Printed: the relative pose's RMSE and worst (geodesic), its
+parts (the error's rotation vector in the thorax frame: about the thorax's x, y = heading, z),
+each filter's own inclination error, and the same without the calibration (the raw 6D figure).
+
+Ten minutes (simulator, shoulder with the trunk turning +-180 deg and walking in place, 6D): the
+relative heading error with the joint constraint (qtrack/joint.h: no calibration pose, the board's
+settings name the joint centre from each sensor) beside the same board without it (the heading
+set once at 4 s) and each filter's own heading drift.
+
+usage: bench_relative.py QTRACK SEGMENTS_DIR [--quick]
+"""
+import os
+import subprocess
+import sys
+import tempfile
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+QT, SEG = sys.argv[1], sys.argv[2]
+QUICK = "--quick" in sys.argv
+tmp = tempfile.mkdtemp(prefix="qtrack-bench-rel-")
+REST, CAL_T = 3.0, 2.5
+
+
+def rot(a):
+    a = np.atleast_2d(a)
+    return Rotation.from_quat(np.c_[a[:, 1], a[:, 2], a[:, 3], a[:, 0]])
+
+
+def wxyz(r):
+    q = r.as_quat()
+    return np.c_[q[:, 3], q[:, :3]]
+
+
+def write_path(path, t, q):
+    with open(path, "w") as f:
+        f.write("t,qw,qx,qy,qz\n")
+        for ti, qi in zip(t, q):
+            f.write("%.6f,%.9f,%.9f,%.9f,%.9f\n" % (ti, *qi))
+
+
+def twist_z(r):
+    q = r.as_quat()  # x y z w
+    n = np.hypot(q[:, 3], q[:, 2])
+    return Rotation.from_quat(np.c_[0 * n, 0 * n, q[:, 2] / n, q[:, 3] / n])
+
+
+def stream(dev, log):
+    p = subprocess.run([QT, "stream", "-d", dev, "--segments", "-o", log], capture_output=True, text=True, timeout=900)
+    if p.returncode != 0 or not os.path.exists(log):
+        raise SystemExit("bench_relative: qtrack stream failed: %s" % p.stderr[-500:])
+    return np.genfromtxt(log, delimiter=",", names=True)
+
+
+def heading_of(r):
+    """the world-frame turn about the vertical of a world-frame error rotation, deg"""
+    q = r.as_quat()
+    return np.degrees(2 * np.arctan2(q[:, 2], q[:, 3]))
+
+
+def real_motion():
+    print("\n== Two IMUs on one board: the shoulder pose on real motion (6D, magnetometer-free) ==")
+    print("  the device's q_ref* q_mov against inverse(thorax) x arm; relative heading set once at %.1f s (the "
+          "calibration pose, as qtrack tare --heading); 'raw' without it" % CAL_T)
+    print("  %-26s %-4s %-8s | %6s %6s | %5s %5s %5s | %5s %5s | %6s" % (
+        "take", "arm", "profile", "RMSE", "worst", "x", "head", "z", "incl", "incl", "raw"))
+    print("  %-26s %-4s %-8s | %6s %6s | %17s | %5s %5s | %6s" % ("", "", "", "deg", "deg", "parts RMSE, deg",
+                                                                 "thor", "arm", "RMSE"))
+    takes = sorted(f[:-4] for f in os.listdir(SEG) if f.endswith(".csv"))
+    if QUICK:
+        takes = takes[:2]
+    allr = {}
+    for take in takes:
+        a = np.genfromtxt(os.path.join(SEG, take + ".csv"), delimiter=",", names=True)
+        t = a["t"] - a["t"][0]
+        pre = np.arange(0, REST, 1 / 100)
+        tt = np.r_[pre, t + REST]
+        qt = np.c_[a["tw"], a["tx"], a["ty"], a["tz"]]
+        tpath = os.path.join(tmp, take + "-t.csv")
+        write_path(tpath, tt, np.r_[np.repeat(qt[:1], len(pre), 0), qt])
+        for arm in ("l", "r"):
+            qa = np.c_[a[arm + "w"], a[arm + "x"], a[arm + "y"], a[arm + "z"]]
+            apath = os.path.join(tmp, take + "-" + arm + ".csv")
+            write_path(apath, tt, np.r_[np.repeat(qa[:1], len(pre), 0), qa])
+            from scipy.spatial.transform import Slerp
+            st, sa = Slerp(tt, rot(np.r_[np.repeat(qt[:1], len(pre), 0), qt])), Slerp(tt, rot(np.r_[np.repeat(qa[:1], len(pre), 0), qa]))
+            for prof in ("icm42688", "mpu6050"):
+                log = os.path.join(tmp, "%s-%s-%s.log" % (take, arm, prof))
+                d = stream("sim:replay,%s,--two-imu,--ref-replay=%s,--noise=%s,--mode=6d,--start-paused" % (apath, tpath, prof),
+                           log)
+                te = d["t"]
+                keep = (te >= REST) & (te <= tt[-1])
+                qr, qm = rot(np.c_[d["tw"], d["tx"], d["ty"], d["tz"]]), rot(np.c_[d["uw"], d["ux"], d["uy"], d["uz"]])
+                k0 = int(np.searchsorted(te, CAL_T))
+                qcal = st(te[k0:k0 + 1]).inv() * sa(te[k0:k0 + 1])
+                h = twist_z(qm[k0:k0 + 1] * (qr[k0:k0 + 1] * qcal).inv())
+                est = (h * qr[keep]).inv() * qm[keep]
+                truth = st(te[keep]).inv() * sa(te[keep])
+                err = truth.inv() * est
+                ang = np.degrees(err.magnitude())
+                parts = np.degrees(np.sqrt(np.mean(err.as_rotvec() ** 2, axis=0)))
+                raw = np.degrees((truth.inv() * rot(np.c_[d["qw"], d["qx"], d["qy"], d["qz"]])[keep]).magnitude())
+
+                def incl(e, tr):  # the filter's inclination error: the angle between its up and the truth's
+                    up = np.array([0, 0, 1.0])
+                    return np.degrees(np.arccos(np.clip(np.sum(e.inv().apply(up) * tr.inv().apply(up), axis=1), -1, 1)))
+                it, ia = incl(qr[keep], st(te[keep])), incl(qm[keep], sa(te[keep]))
+                rmse = np.sqrt(np.mean(ang ** 2))
+                allr.setdefault(prof, []).append((rmse, ang.max()))
+                print("  %-26s %-4s %-8s | %6.2f %6.2f | %5.2f %5.2f %5.2f | %5.2f %5.2f | %6.1f" % (
+                    take, arm, prof, rmse, ang.max(), *parts, np.sqrt(np.mean(it ** 2)), np.sqrt(np.mean(ia ** 2)),
+                    np.sqrt(np.mean(raw ** 2))))
+                sys.stdout.flush()
+    for prof, v in allr.items():
+        v = np.array(v)
+        print("  %s: %d runs, RMSE mean %.2f deg, median %.2f, worst run %.2f (goal <= 2); worst single error %.1f deg"
+              % (prof, len(v), v[:, 0].mean(), np.median(v[:, 0]), v[:, 0].max(), v[:, 1].max()))
+
+
+def ten_minutes():
+    minutes = 2 if QUICK else 10
+    print("\n== Two IMUs: %d simulated minutes of the trunk turning (+-180 deg) and walking in place, 6D ==" % minutes)
+    print("  the relative heading error (moving filter's world heading error minus the reference's, the device's"
+          " correction included), deg; the joint constraint (qtrack/joint.h, no calibration pose: it acquires the"
+          " filters' heading difference) beside the same board without it (--no-joint, heading set at 4 s as by"
+          " qtrack tare --heading), and each filter's own heading drift")
+    dur = 60 * minutes
+    truth = os.path.join(tmp, "truth.csv")
+    opts = ["--trunk-turn", "180", "--walk", "1.8", "--seed", "11", "--rate", "100", "--duration", str(dur), "--rest-start", "5"]
+    subprocess.run([QT, "sim", "shoulder", *opts, "-o", truth], check=True, capture_output=True)
+    tr = np.genfromtxt(truth, delimiter=",", names=True)
+    for prof in ("icm42688", "mpu6050"):
+        for joint in (1, 0):
+            d = stream("sim:shoulder,--two-imu,--trunk-turn=180,--walk=1.8,--seed=11,--duration=%d,--rest-start=5,--mode=6d,"
+                       "--noise=%s,--start-paused%s" % (dur, prof, "" if joint else ",--no-joint"),
+                       os.path.join(tmp, "ten-%s-%d.log" % (prof, joint)))
+            n = min(len(tr), len(d))
+            qa = rot(np.c_[tr["qw"], tr["qx"], tr["qy"], tr["qz"]][:n])
+            qt = qa * rot(np.c_[tr["rw"], tr["rx"], tr["ry"], tr["rz"]][:n]).inv()
+            er, em = rot(np.c_[d["tw"], d["tx"], d["ty"], d["tz"]][:n]), rot(np.c_[d["uw"], d["ux"], d["uy"], d["uz"]][:n])
+            t = d["t"][:n]
+            hr = np.degrees(np.unwrap(np.radians(heading_of(er * qt.inv()))))
+            hm = np.degrees(np.unwrap(np.radians(heading_of(em * qa.inv()))))
+            k0 = int(np.searchsorted(t, 4.0))
+            rel = hm - hr
+            if joint:
+                rel = (rel + 180) % 360 - 180
+                bad = np.nonzero(np.abs(rel) >= 3)[0]
+                t_acq = "%.0f s" % t[bad[-1] + 1] if len(bad) and bad[-1] + 1 < n else "the start" if not len(bad) else "never"
+                t_in = t[np.argmax(np.abs(rel) < 3)]
+                after = t >= 65.0
+                slope = np.polyfit(t[after] / 60, rel[after], 1)[0]
+                print("  %-8s joint:    the filters' headings %.1f deg apart at the start, within 3 deg at %.0f s, for good from"
+                      " %s; after 60 s of the scenario max %.2f deg, RMS %.2f, drift %+.3f deg/min (goal <= 3 max, no trend)" % (
+                          prof, ((hm - hr)[k0] + 180) % 360 - 180, t_in, t_acq, np.abs(rel[after]).max(),
+                          np.sqrt(np.mean(rel[after] ** 2)), slope))
+            else:
+                rel = rel - rel[k0]
+                after = t >= 4.0
+                own = [(np.abs(h[after] - h[k0]).max(), np.polyfit(t[after] / 60, h[after] - h[k0], 1)[0]) for h in (hr, hm)]
+                print("  %-8s no joint: relative heading max %.2f deg, drift %+.2f deg/min; the filters' own heading:"
+                      " thorax max %.2f (%+.2f deg/min), arm max %.2f (%+.2f deg/min)" % (
+                          prof, np.abs(rel[after]).max(), np.polyfit(t[after] / 60, rel[after], 1)[0], *own[0], *own[1]))
+            sys.stdout.flush()
+
+
+real_motion()
+ten_minutes()
