@@ -38,6 +38,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     ROUND(qt_proto_dec_samples, qt_proto_enc_samples, qt_proto_samples_t);
     ROUND(qt_proto_dec_raw, qt_proto_enc_raw, qt_proto_raw_t);
+    ROUND(qt_proto_dec_segments, qt_proto_enc_segments, qt_proto_segments_t);
     ROUND(qt_proto_dec_info, qt_proto_enc_info, qt_proto_info_t);
     ROUND(qt_proto_dec_config, qt_proto_enc_config, qt_proto_config_t);
     ROUND(qt_proto_dec_tare, qt_proto_enc_tare, qt_proto_tare_t);
@@ -75,7 +76,7 @@ static uint32_t rnd(void)
 int main(int argc, char **argv)
 {
     long iters = argc > 1 ? atol(argv[1]) : 200000;
-    uint8_t seeds[15][QT_PROTO_REPORT_LEN];
+    uint8_t seeds[16][QT_PROTO_REPORT_LEN];
     qt_proto_samples_t s = {2, 7, 1000, 0, {{0, {16384, 0, 0, 0}, 64, 3}, {1000, {0, 16384, 0, 0}, -64, 2}}};
     qt_proto_enc_samples(&s, seeds[0]);
     qt_proto_raw_t raw = {1, 1, 5, {{0, {1, 2, 3}, {4, 5, 6}, {7, 8, 9}}}};
@@ -114,18 +115,20 @@ int main(int argc, char **argv)
     qt_proto_enc_log(&lg, seeds[14]);
     static uint8_t buf[4096];
     long base = 0;
-    for (int k = 0; k < 15; k++) LLVMFuzzerTestOneInput(seeds[k], QT_PROTO_REPORT_LEN);
+    qt_proto_segments_t sg = {1, 3, 70, {{0, {16384, 0, 0, 0}, {0, 0, 16384, 0}, 0, QT_PROTO_F_SEGLOST}}};
+    qt_proto_enc_segments(&sg, seeds[15]);
+    for (int k = 0; k < 16; k++) LLVMFuzzerTestOneInput(seeds[k], QT_PROTO_REPORT_LEN);
     base = accepted;
     if (base < 14) fail("valid seeds were not accepted");
     for (long it = 0; it < iters; it++) {
         size_t n = QT_PROTO_REPORT_LEN;
-        memcpy(buf, seeds[rnd() % 15], n);
+        memcpy(buf, seeds[rnd() % 16], n);
         int edits = 1 + (int)(rnd() % 3);
         for (int e = 0; e < edits && n > 0; e++) {
             switch (rnd() % 4) {
             case 0: buf[rnd() % n] ^= (uint8_t)(1 + rnd() % 255); break;
             case 1: n = rnd() % (QT_PROTO_REPORT_LEN + 8); break;
-            case 2: memcpy(buf + rnd() % 32, seeds[rnd() % 15] + rnd() % 32, rnd() % 32); break;
+            case 2: memcpy(buf + rnd() % 32, seeds[rnd() % 16] + rnd() % 32, rnd() % 32); break;
             default: buf[rnd() % n] = 0; break;
             }
         }
