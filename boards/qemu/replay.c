@@ -162,8 +162,9 @@ int main(void)
      * when it has fewer than two samples */
     uint32_t hz = 100;
     hal_imu_sample_t s0, s1;
-    if (fill(2 * APP_IMU_REC_LEN)) {
+    if (fill(3 * APP_IMU_REC_LEN)) { /* two sensors: the first two records are one instant's */
         app_imu_rec_dec(B.recs, &s0), app_imu_rec_dec(B.recs + APP_IMU_REC_LEN, &s1);
+        if (s1.t_us == s0.t_us) app_imu_rec_dec(B.recs + 2 * APP_IMU_REC_LEN, &s1);
         uint32_t dt = s1.t_us - s0.t_us;
         if (dt >= 1000000u / QT_PROTO_MAX_RATE_HZ && dt <= 1000000u) hz = (1000000u + dt / 2) / dt;
     }
@@ -186,12 +187,13 @@ int main(void)
     hal_imu_sample_t smp;
     while (!B.boot && hal_imu_read(&smp) == 1) {
         if (B.live) (void)uart_frames(&app);
+        uint32_t outs = app.st.c[QT_PROTO_ST_SAMPLES];
         app_sample(&app, &smp);
         if (hang_at && app.st.c[QT_PROTO_ST_SAMPLES] >= hang_at)
             for (;;) { /* a stuck loop: only the watchdog gets out */
             }
         hal_watchdog_kick();
-        if (B.trace_fd >= 0) {
+        if (B.trace_fd >= 0 && app.st.c[QT_PROTO_ST_SAMPLES] != outs) { /* an output: not a reference's sample */
             tr[ntr] = app.last;
             if (++ntr == 8) (void)semi_write(B.trace_fd, tr, sizeof tr), ntr = 0;
         }

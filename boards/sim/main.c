@@ -507,7 +507,8 @@ int main(int argc, char **argv)
         host_frames(&app, 0);
         if (B.gap_at >= 0 && B.t >= B.gap_at && B.t < B.gap_at + 0.05) continue; /* samples lost */
         B.have_sample = B.two ? 2 : 1;
-        if (app_poll(&app) >= 1 && B.trace && fwrite(&app.last, sizeof app.last, 1, B.trace) != 1) exit(1);
+        uint32_t outs = app.st.c[QT_PROTO_ST_SAMPLES];
+        if (app_poll(&app) >= 1 && app.st.c[QT_PROTO_ST_SAMPLES] != outs && B.trace && fwrite(&app.last, sizeof app.last, 1, B.trace) != 1) exit(1);
         if (hal_ramlog_dead()) { /* the power cut: nothing more is sent or written, the flash as it is */
             fprintf(stderr, "qtrack-sim-board: power cut during a flash operation at %.3f s\n", B.t);
             if (listen_path) unlink(listen_path);

@@ -23,7 +23,6 @@ qt_quat_t qt_joint_heading(const qt_joint_t *j) { return j->h; }
 void qt_joint_set_heading(qt_joint_t *j, qt_quat_t h)
 {
     j->h = h;
-    j->angle = 2 * atan2f(h.z, h.w);
     j->t_steered = j->set.t_acq; /* told: no acquisition */
     j->n = 0, j->cr = j->dt_ = j->ea = j->eb = 0; /* the evidence starts again */
     j->mx[0] = j->mx[1] = j->my[0] = j->my[1] = 0;
@@ -31,13 +30,6 @@ void qt_joint_set_heading(qt_joint_t *j, qt_quat_t h)
 
 static int finite3(qt_vec3_t v) { return isfinite(v.x) && isfinite(v.y) && isfinite(v.z); }
 
-/* wraps to (-pi, pi] */
-static float wrap(float a)
-{
-    while (a > (float)QT_PI) a -= 2 * (float)QT_PI;
-    while (a <= -(float)QT_PI) a += 2 * (float)QT_PI;
-    return a;
-}
 
 int qt_joint_update(qt_joint_t *j, qt_quat_t q_ref, qt_quat_t q_mov, qt_vec3_t w_ref, qt_vec3_t w_mov, qt_vec3_t f_ref,
                     qt_vec3_t f_mov, float dt)
@@ -75,10 +67,17 @@ int qt_joint_update(qt_joint_t *j, qt_quat_t q_ref, qt_quat_t q_mov, qt_vec3_t w
          * noise, or a constraint that does not hold, correlates poorly */
         float energy = sqrtf(j->cr * j->cr + j->dt_ * j->dt_), both = sqrtf(j->ea * j->eb);
         if (both >= s->min_acc * s->min_acc && energy >= s->min_corr * both) {
-            float meas = atan2f(j->cr, j->dt_);
+            /* the measured turn m = (dot, cross) / energy against h's own, c = (cos, sin) of twice
+             * h's half angle: the sine of their difference steers (its sign beyond 90 deg), no
+             * trigonometric function (the same bits from every libm: the QEMU images match the
+             * host's build to the bit) */
+            float mx = j->dt_ / energy, my = j->cr / energy, hw = j->h.w, hz = j->h.z;
+            float cx = hw * hw - hz * hz, cy = 2 * hw * hz;
+            float sn = cx * my - cy * mx, cs = cx * mx + cy * my;
             float tau = j->t_steered < s->t_acq ? s->tau_acq : s->tau;
-            j->angle = wrap(j->angle + wrap(meas - j->angle) * dt / tau);
-            j->h = qt_quat_make(cosf(0.5f * j->angle), 0, 0, sinf(0.5f * j->angle));
+            float step = (cs >= 0 ? sn : sn >= 0 ? 1.0f : -1.0f) * dt / tau;
+            /* h <- Rz(step) h to first order (z (x) h = (-h.z, 0, 0, h.w)), renormalized */
+            j->h = qt_quat_normalize(qt_quat_make(hw - 0.5f * step * hz, 0, 0, hz + 0.5f * step * hw));
             j->t_steered += dt;
             j->used++, steered = 1;
         }

@@ -69,7 +69,6 @@ typedef struct {
     float mx[2], my[2];     /* the horizontal forces' means (the high-pass), m/s^2 */
     float cr, dt_;          /* low-passed cross and dot, (m/s^2)^2 */
     float ea, eb;           /* low-passed |a|^2, |b|^2, (m/s^2)^2 */
-    float angle;            /* rad: h's turn about the vertical */
     uint32_t used;          /* samples that steered h */
     float t_steered;        /* s of steering so far (acquisition while below t_acq) */
 } qt_joint_t;

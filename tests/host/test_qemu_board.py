@@ -4,7 +4,8 @@ simulated board, of the same path): both get the same recorded IMU samples and t
 host frames; their link output must agree frame for frame (all but INFO, which names the
 board), and their output quaternions: the float path (mps2-an386, Cortex-M4F) within 1e-6,
 the fixed-point path (microbit, Cortex-M0) bit for bit (Q1.30 traces).
-Scenarios: shoulder with a learned limit model uploaded, coning in 6D.
+Scenarios: shoulder with a learned limit model uploaded, coning in 6D, two IMUs (a thorax and an
+arm, the relative pose, SEGMENTS reports and the joint constraint) in 6D.
 
 usage: test_qemu_board.py QTRACK SIM_BOARD IMAGE MACHINE float|fixed
 """
@@ -112,6 +113,19 @@ fh, fq, th, tq, out = run_pair("coning", ["coning", "--seed", "2", "--duration",
 compare("coning", fh, fq, th, tq)
 s = samples(fq)
 check(len(s) == 6001 and all(x["flags"] & 0x02 for x in s), "coning: 200 Hz for 30 s, every sample checked")
+
+# two IMUs in 6D: the recording carries both sensors' samples (the reference's of each instant
+# first); CONFIG turns the relative pose, the SEGMENTS reports and the joint centre on (the
+# simulated shoulder's geometry): the joint constraint runs in float on both (soft-float on the M0)
+cfg2 = struct.pack("<HBB9bBB9b6h", 100, 1, 1 | 4, *IDENTITY, 0, 1, *IDENTITY, 180, 100, -100, -150, 0, 0)
+host = get_feature(0x20) + set_feature(report(0x21, cfg2))
+fh, fq, th, tq, out = run_pair("two-imu", ["shoulder", "--two-imu", "--trunk-turn", "180", "--walk", "1.8", "--seed", "4",
+                                           "--duration", "40", "--rest-start", "3"], host)
+compare("two-imu", fh, fq, th, tq)
+s = samples(fq)
+segs = [f for f in fq if f[:2] == b"\x01\x03"]
+check(len(s) == 4301 and not any(x["flags"] & 0x80 for x in s), "two-imu: 4301 instants, none with a sensor lost")
+check(len(segs) >= 4301 // 2, "two-imu: the SEGMENTS reports streamed (%d)" % len(segs))
 
 # faults: NaN readings, lost samples, saturation (made by the simulated board and carried
 # by the recording), a malformed frame and a corrupt model upload after a good one; both

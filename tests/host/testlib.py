@@ -81,7 +81,7 @@ def get_feature(rid):
 def samples(frames):
     out = []
     for f in frames:
-        if f[0] != 0x01:
+        if f[0] != 0x01 or len(f) < 2 or f[1] != 0x01:  # input frames of the SAMPLES report (not RAW, SEGMENTS)
             continue
         r = f[1:]
         check(len(r) == 64 and struct.unpack("<H", r[62:64])[0] == crc16(r[:62]), "input report CRC")
