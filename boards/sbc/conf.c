@@ -5,6 +5,7 @@
 #include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <math.h>
 #include <string.h>
 
 #include "imu.h"
@@ -16,6 +17,7 @@ void sbc_conf_defaults(sbc_conf_t *c)
     memset(c, 0, sizeof *c);
     snprintf(c->i2c, sizeof c->i2c, "/dev/i2c-1");
     c->imu = SBC_IMU_AUTO, c->imu_addr = -1, c->rate_hz = 200, c->mode = QT_PROTO_MODE_6D;
+    c->ref_imu = SBC_IMU_NONE, c->ref_imu_addr = -1;
     snprintf(c->gpiochip, sizeof c->gpiochip, "gpiochip0");
     c->drdy = c->led = c->button = -1;
     snprintf(c->hidg, sizeof c->hidg, "/dev/hidg0");
@@ -48,16 +50,31 @@ static int apply(sbc_conf_t *c, const char *k, const char *v)
 {
     long x;
     if (!strcmp(k, "i2c")) return str(c->i2c, sizeof c->i2c, v) ? QT_EINVAL : 0;
-    if (!strcmp(k, "imu")) {
+    if (!strcmp(k, "imu") || !strcmp(k, "ref_imu")) {
         static const char *const names[] = {"mpu6050", "mpu6500", "icm42688", "lsm6dso"};
-        if (!strcmp(v, "auto")) return c->imu = SBC_IMU_AUTO, 0;
+        int *dst = k[0] == 'r' ? &c->ref_imu : &c->imu;
+        if (!strcmp(v, "auto")) return *dst = SBC_IMU_AUTO, 0;
+        if (k[0] == 'r' && !strcmp(v, "none")) return *dst = SBC_IMU_NONE, 0;
         for (int i = 0; i < 4; i++)
-            if (!strcmp(v, names[i])) return c->imu = i, 0;
+            if (!strcmp(v, names[i])) return *dst = i, 0;
         return QT_EINVAL;
     }
-    if (!strcmp(k, "imu_addr")) {
-        if (!strcmp(v, "auto")) return c->imu_addr = -1, 0;
-        return num(v, 0x08, 0x77, &x) ? QT_EINVAL : (c->imu_addr = (int)x, 0);
+    if (!strcmp(k, "imu_addr") || !strcmp(k, "ref_imu_addr")) {
+        int *dst = k[0] == 'r' ? &c->ref_imu_addr : &c->imu_addr;
+        if (!strcmp(v, "auto")) return *dst = -1, 0;
+        return num(v, 0x08, 0x77, &x) ? QT_EINVAL : (*dst = (int)x, 0);
+    }
+    if (!strcmp(k, "joint")) { /* six numbers in metres, or off */
+        if (!strcmp(v, "off")) return memset(c->joint_mm, 0, sizeof c->joint_mm), 0;
+        int mm[6];
+        const char *p = v;
+        for (int i = 0; i < 6; i++) {
+            char *end;
+            double d = strtod(p, &end);
+            if (end == p || !(d > -32.0 && d < 32.0) || *end != (i < 5 ? ',' : '\0')) return QT_EINVAL;
+            mm[i] = (int)lrint(d * 1000), p = end + 1;
+        }
+        return memcpy(c->joint_mm, mm, sizeof mm), 0;
     }
     if (!strcmp(k, "rate")) return num(v, 1, 1000, &x) ? QT_EINVAL : (c->rate_hz = (int)x, 0);
     if (!strcmp(k, "mode")) {
@@ -111,8 +128,9 @@ int sbc_conf_parse(sbc_conf_t *c, const char *text, const char *name, char *msg,
         *ve = '\0';
         int r = apply(c, k, v);
         if (r == QT_ENOENT) {
-            snprintf(msg, msglen, "%s:%d: unknown key '%s' (i2c, imu, imu_addr, rate, mode, gpiochip, drdy, led, "
-                                  "button, hidg, sensor_hidg, model, log, log_mib, realtime, clock_scale)", name, ln, k);
+            snprintf(msg, msglen, "%s:%d: unknown key '%s' (i2c, imu, imu_addr, ref_imu, ref_imu_addr, joint, rate, mode, "
+                                  "gpiochip, drdy, led, button, hidg, sensor_hidg, model, log, log_mib, realtime, "
+                                  "clock_scale)", name, ln, k);
             return QT_EINVAL;
         }
         if (r == QT_EINVAL) {

@@ -7,11 +7,18 @@
 #include <stddef.h>
 
 #define SBC_IMU_AUTO (-1)
+#define SBC_IMU_NONE (-2)
 
 typedef struct {
     char i2c[64];         /* /dev/i2c-1 */
     int imu;              /* imu_chip_t, or SBC_IMU_AUTO: probe */
     int imu_addr;         /* 7-bit, or -1: the chip's usual ones */
+    int ref_imu;          /* a second IMU on the reference segment (thorax, a stick's base):
+                             imu_chip_t, SBC_IMU_AUTO, or SBC_IMU_NONE (the default) */
+    int ref_imu_addr;     /* 7-bit, or -1: the moving IMU's other address (0x68 <-> 0x69 by AD0,
+                             0x6A <-> 0x6B by SA0) */
+    int joint_mm[6];      /* the joint centre from the reference and from the moving IMU, mm
+                             (docs/joint.md; 0: the joint constraint off) */
     int rate_hz;          /* 1..1000 */
     int mode;             /* QT_PROTO_MODE_GYRO / _6D */
     char gpiochip[64];    /* gpiochip0 */

@@ -39,10 +39,17 @@ static struct {
     imu_bus_t bus;    /* the IMU driver keeps a pointer to it: it lives as long as the driver */
     imu_dev_t imu;
     int imu_ok;
+    /* the reference segment's IMU (ref_imu): its own handle on the bus, at its own address */
+    lx_i2c_t i2c2;
+    imu_bus_t bus2;
+    imu_dev_t imu2;
+    int imu2_ok;
+    uint8_t imu_addr, imu2_addr;
+    unsigned long ref_errors; /* reads of the reference IMU that failed */
     lx_gpio_t *gpio;
     lx_hidg_t hid, sensor;
     int have_sensor;
-    int tick;         /* a sample is due (data-ready edge or timer) */
+    int tick;         /* samples due (data-ready edge or timer): 1, or 2 with the reference IMU */
     uint32_t rate;
     char serial[32];
     lx_log_t log;     /* the sample log's file */
@@ -61,13 +68,24 @@ uint32_t hal_time_us(void)
     return (uint32_t)(us * (uint64_t)S.c.clock_scale); /* clock_scale 1 but on emulated rigs */
 }
 
+/* one instant: the reference IMU's sample first (when there is one), then the moving one's,
+ * both stamped with the instant's time */
+static uint32_t tick_us;
 int hal_imu_read(hal_imu_sample_t *s)
 {
     if (!S.imu_ok || !S.tick) return 0;
-    S.tick = 0;
+    int ref = S.imu2_ok && S.tick == 2;
+    if (S.tick == (S.imu2_ok ? 2 : 1)) tick_us = hal_time_us();
+    S.tick--;
     memset(s, 0, sizeof *s);
-    if (imu_read(&S.imu, s) != QT_OK) return QT_EIO;
-    s->t_us = hal_time_us();
+    if (ref && imu_read(&S.imu2, s) != QT_OK) {
+        /* the reference does not answer (unplugged, a bus error): the instant's moving sample
+         * still comes, and the device program flags the reference lost */
+        S.ref_errors++, ref = 0, S.tick--;
+        memset(s, 0, sizeof *s);
+    }
+    if (!ref && imu_read(&S.imu, s) != QT_OK) return QT_EIO;
+    s->t_us = tick_us, s->sensor = ref ? HAL_IMU_REF : HAL_IMU_MOVING;
     return 1;
 }
 
@@ -85,11 +103,15 @@ int hal_imu_set_rate(uint32_t hz)
     if (!S.imu_ok || hz < 1 || hz > 1000u) return 0;
     S.bus = lx_i2c_bus(&S.i2c);
     if (imu_init(&S.imu, S.imu.chip, &S.bus, hz) != QT_OK) return 0;
+    if (S.imu2_ok) { /* the same rate on both: the pair is read at one instant */
+        S.bus2 = lx_i2c_bus(&S.i2c2);
+        if (imu_init(&S.imu2, S.imu2.chip, &S.bus2, hz) != QT_OK) return 0;
+    }
     S.rate = S.imu.rate_hz;
     timer_set(S.rate);
     return (int)S.rate;
 }
-int hal_imu_count(void) { return 1; }
+int hal_imu_count(void) { return S.imu2_ok ? 2 : 1; }
 const char *hal_imu_name(void) { return S.imu_ok ? imu_chip_name(S.imu.chip) : "none"; }
 void hal_led(int on)
 {
@@ -149,11 +171,32 @@ static int probe_imu(char *msg, size_t msglen)
         lx_i2c_close(&S.i2c);
         if (lx_i2c_open(&S.i2c, S.c.i2c, addr, msg, msglen)) return QT_EIO;
         S.bus = lx_i2c_bus(&S.i2c);
-        if (imu_init(&S.imu, cand[i].chip, &S.bus, (uint32_t)S.c.rate_hz) == QT_OK) return 0;
+        if (imu_init(&S.imu, cand[i].chip, &S.bus, (uint32_t)S.c.rate_hz) == QT_OK) return S.imu_addr = addr, 0;
     }
     snprintf(msg, msglen, "%s: no IMU answers (%s at %s): check the wiring and `i2cdetect -y 1`", S.c.i2c,
              S.c.imu == SBC_IMU_AUTO ? "any supported chip" : imu_chip_name((imu_chip_t)S.c.imu),
              S.c.imu_addr >= 0 ? "the configured address" : "0x68/0x69/0x6A/0x6B");
+    return QT_ENOENT;
+}
+
+/* the reference IMU (ref_imu): the chip named (or any), at the address named or at the moving
+ * IMU's other one (AD0 / SA0 the other way) */
+static int probe_ref(char *msg, size_t msglen)
+{
+    const imu_candidate_t *cand = imu_candidates;
+    uint8_t other = (uint8_t)(S.imu_addr ^ 1);
+    for (unsigned i = 0; i < imu_ncandidates; i++) {
+        if (S.c.ref_imu != SBC_IMU_AUTO && (int)cand[i].chip != S.c.ref_imu) continue;
+        uint8_t addr = S.c.ref_imu_addr >= 0 ? (uint8_t)S.c.ref_imu_addr : other;
+        if (addr == S.imu_addr || (S.c.ref_imu_addr < 0 && cand[i].addr != other)) continue;
+        lx_i2c_close(&S.i2c2);
+        if (lx_i2c_open(&S.i2c2, S.c.i2c, addr, msg, msglen)) return QT_EIO;
+        S.bus2 = lx_i2c_bus(&S.i2c2);
+        if (imu_init(&S.imu2, cand[i].chip, &S.bus2, (uint32_t)S.c.rate_hz) == QT_OK) return S.imu2_addr = addr, 0;
+    }
+    snprintf(msg, msglen, "%s: no reference IMU answers at 0x%02x (ref_imu %s): check its AD0/SA0 wiring and "
+             "`i2cdetect -y 1`", S.c.i2c, S.c.ref_imu_addr >= 0 ? S.c.ref_imu_addr : other,
+             S.c.ref_imu == SBC_IMU_AUTO ? "auto" : imu_chip_name((imu_chip_t)S.c.ref_imu));
     return QT_ENOENT;
 }
 
@@ -200,9 +243,13 @@ int main(int argc, char **argv)
     if (!sn || !fgets(S.serial, sizeof S.serial, sn)) snprintf(S.serial, sizeof S.serial, "SBC%08lx", gethostid());
     if (sn) fclose(sn);
     S.serial[strcspn(S.serial, "\n")] = '\0';
-    S.i2c.fd = -1;
+    S.i2c.fd = -1, S.i2c2.fd = -1;
     S.imu_ok = probe_imu(msg, sizeof msg) == 0;
     if (!S.imu_ok) fprintf(stderr, "qtrack-sbc: %s; running without an IMU (INFO says IMU none)\n", msg);
+    if (S.imu_ok && S.c.ref_imu != SBC_IMU_NONE) {
+        S.imu2_ok = probe_ref(msg, sizeof msg) == 0;
+        if (!S.imu2_ok) fprintf(stderr, "qtrack-sbc: %s; running with one IMU\n", msg);
+    }
     msg[0] = '\0';
     S.gpio = lx_gpio_open(S.c.gpiochip, S.c.drdy, S.c.led, S.c.button, msg, sizeof msg);
     if (!S.gpio) {
@@ -221,13 +268,19 @@ int main(int argc, char **argv)
     }
     int drdy = lx_gpio_drdy_fd(S.gpio);
     if (drdy < 0) timer_fd = timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC);
-    const qt_proto_config_t c0 = {(uint16_t)S.c.rate_hz, (uint8_t)S.c.mode, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}, {0}};
+    qt_proto_config_t c0 = {(uint16_t)S.c.rate_hz, (uint8_t)S.c.mode, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0,
+                            (uint8_t)S.imu2_ok, QT_PROTO_MOUNT_IDENTITY, {0}};
+    for (int i = 0; i < 6; i++) c0.joint_mm[i] = (int16_t)S.c.joint_mm[i];
     app_init(&S.app, &c0); /* settings stored by qtrack config win over the file's */
     S.rate = S.imu_ok ? S.imu.rate_hz : (uint32_t)S.c.rate_hz;
     timer_set(S.rate);
     fprintf(stderr, "qtrack-sbc: IMU %s on %s, %u Hz, paced by %s; reports on %s%s%s\n", hal_imu_name(), S.c.i2c, S.rate,
             drdy >= 0 ? "the data-ready line" : "a timer", S.c.hidg, S.have_sensor ? " and " : "",
             S.have_sensor ? S.c.sensor_hidg : "");
+    if (S.imu2_ok)
+        fprintf(stderr, "qtrack-sbc: two IMUs: the moving one at 0x%02x, the reference %s at 0x%02x%s\n", S.imu_addr,
+                imu_chip_name(S.imu2.chip), S.imu2_addr, S.app.cfg.ref ? "; the pose reported is the relative one" :
+                                                                          " (a stored setting has ref off)");
     notify("READY=1");
     const lx_hidg_app_t va = {&S.app, vendor_get, vendor_set}, sa = {&S.app, sensor_get, sensor_set};
     uint32_t sensor_last = 0, button_at = 0;
@@ -243,7 +296,7 @@ int main(int argc, char **argv)
                 uint64_t ticks;
                 (void)!read(timer_fd, &ticks, sizeof ticks);
             }
-            S.tick = 1;
+            S.tick = S.imu2_ok ? 2 : 1;
         }
         if (p[1].revents) lx_hidg_service(&S.hid, p[1].revents, &va);
         if (p[2].revents) lx_hidg_service(&S.sensor, p[2].revents, &sa);
@@ -260,8 +313,9 @@ int main(int argc, char **argv)
         }
     }
     app_flush(&S.app);
+    if (S.imu2_ok) fprintf(stderr, "qtrack-sbc: %lu reads of the reference IMU failed\n", S.ref_errors);
     fprintf(stderr, "qtrack-sbc: stopped after %lu samples, %lu dropped (%u reports the host did not take)\n",
             (unsigned long)S.app.st.c[QT_PROTO_ST_SAMPLES], (unsigned long)S.app.st.c[QT_PROTO_ST_DROPPED], S.hid.busy);
-    lx_hidg_close(&S.hid), lx_hidg_close(&S.sensor), lx_i2c_close(&S.i2c), lx_gpio_close(S.gpio);
+    lx_hidg_close(&S.hid), lx_hidg_close(&S.sensor), lx_i2c_close(&S.i2c), lx_i2c_close(&S.i2c2), lx_gpio_close(S.gpio);
     return 0;
 }

@@ -5,13 +5,15 @@
  * configuration, GPIO configuration/get/set and the PROM fields; output reports for the
  * transfer requests; input reports 0x13 (read data) and 0x16 (transfer status).
  *
- * Behind the bridge: one IMU register model (tests/unit/hal/imu_fake.c, an MPU-6050 at 0x68)
+ * Behind the bridge: an IMU register model (tests/unit/hal/imu_fake.c, an MPU-6050 at 0x68)
  * fed from a simulator CSV (t,gx,gy,gz,ax,ay,az,...: `qtrack sim`): every burst read of the
- * data registers takes the next row, so the device integrates exactly the simulated motion.
+ * data registers takes the next row, so the device integrates exactly the simulated motion;
+ * with --csv2 a second one at 0x69 (a reference segment's IMU), which "unplug2" on the --ctl
+ * FIFO takes off the bus (its address NACKs from then on).
  * GPIO: pin 0 data ready (a square wave at --drdy-hz, or held low), pin 1 the LED (every
  * change counted), pin 2 the button (active low; "press"/"release" written to --ctl FIFO).
  *
- * usage: cp2112_emu --csv FILE [--ctl FIFO] [--drdy-hz N] [--loop]
+ * usage: cp2112_emu --csv FILE [--csv2 FILE] [--ctl FIFO] [--drdy-hz N] [--loop]
  * Prints "QTK emu ..." lines: when created, on each LED change, and its counts at SIGTERM. */
 #define _GNU_SOURCE
 #include <errno.h>
@@ -47,12 +49,20 @@ static const struct { uint8_t id, kind, len; } reports[] = {
     {R_USB_CONFIG, 0, 9}, {R_MANUFACTURER, 0, 63}, {R_PRODUCT, 0, 63}, {R_SERIAL, 0, 63},
 };
 
-static struct {
-    int fd;
+/* an IMU on the bus: its register model and the rows it plays */
+typedef struct {
+    uint8_t addr;
+    int gone; /* unplugged */
     imu_fake_t imu;
     imu_bus_t bus;
     double (*rows)[6];
     long nrows, next;
+} chip_t;
+
+static struct {
+    int fd;
+    chip_t chip[2];
+    int nchips;
     int loop;
     /* the transfer in flight: status and the bytes waiting for READ_FORCE */
     uint8_t st0, st1, pending[512];
@@ -106,14 +116,14 @@ static uint8_t gpio_levels(void)
 }
 
 /* the next simulated reading into the register model */
-static void feed_next(void)
+static void feed_next(chip_t *c)
 {
-    if (E.next >= E.nrows) {
-        if (!E.loop || !E.nrows) return;
-        E.next = 0;
+    if (c->next >= c->nrows) {
+        if (!E.loop || !c->nrows) return;
+        c->next = 0;
     }
-    const double *r = E.rows[E.next++];
-    imu_fake_feed(&E.imu, r, r + 3);
+    const double *r = c->rows[c->next++];
+    imu_fake_feed(&c->imu, r, r + 3);
     E.samples++;
 }
 
@@ -121,15 +131,18 @@ static void feed_next(void)
 static void transfer(uint8_t addr7, const uint8_t *w, unsigned nw, unsigned nr)
 {
     E.transfers++, E.npending = E.off = 0;
-    if (addr7 != IMU_ADDR) { /* nobody answers: address NACK */
+    chip_t *c = NULL;
+    for (int k = 0; k < E.nchips; k++)
+        if (E.chip[k].addr == addr7 && !E.chip[k].gone) c = &E.chip[k];
+    if (!c) { /* nobody answers: address NACK */
         E.nacks++, E.st0 = 3, E.st1 = 0, E.xfer_len = 0;
         return;
     }
     uint8_t reg = nw ? w[0] : 0;
-    for (unsigned i = 1; i < nw; i++) (void)E.bus.write(E.bus.ctx, (uint8_t)(reg + i - 1), w[i]);
+    for (unsigned i = 1; i < nw; i++) (void)c->bus.write(c->bus.ctx, (uint8_t)(reg + i - 1), w[i]);
     if (nr) {
-        if (reg == 0x3B && nr >= 12) feed_next(); /* ACCEL_XOUT_H burst: the next sample */
-        if (nr > sizeof E.pending || E.bus.read(E.bus.ctx, reg, E.pending, nr) != 0) {
+        if (reg == 0x3B && nr >= 12) feed_next(c); /* ACCEL_XOUT_H burst: the next sample */
+        if (nr > sizeof E.pending || c->bus.read(c->bus.ctx, reg, E.pending, nr) != 0) {
             E.st0 = 3, E.st1 = 3, E.xfer_len = 0; /* read incomplete */
             return;
         }
@@ -256,7 +269,7 @@ static void on_event(const struct uhid_event *ev)
     }
 }
 
-static long load_csv(const char *path)
+static long load_csv(chip_t *c, const char *path)
 {
     FILE *f = fopen(path, "r");
     if (!f) return fprintf(stderr, "cp2112_emu: %s: %s\n", path, strerror(errno)), -1;
@@ -274,32 +287,38 @@ static long load_csv(const char *path)
             p = *e == ',' ? e + 1 : e;
         }
         if (k < 7) continue;
-        if (E.nrows == cap) {
+        if (c->nrows == cap) {
             cap = cap ? 2 * cap : 4096;
-            void *n = realloc(E.rows, (size_t)cap * sizeof *E.rows);
+            void *n = realloc(c->rows, (size_t)cap * sizeof *c->rows);
             if (!n) return fclose(f), -1;
-            E.rows = n;
+            c->rows = n;
         }
-        memcpy(E.rows[E.nrows++], v + 1, sizeof E.rows[0]);
+        memcpy(c->rows[c->nrows++], v + 1, sizeof c->rows[0]);
     }
     fclose(f);
-    return E.nrows;
+    return c->nrows;
 }
 
 int main(int argc, char **argv)
 {
-    const char *csv = NULL, *ctl = NULL;
+    const char *csv = NULL, *csv2 = NULL, *ctl = NULL;
     double drdy_hz = 0;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--csv") && i + 1 < argc) csv = argv[++i];
+        else if (!strcmp(argv[i], "--csv2") && i + 1 < argc) csv2 = argv[++i];
         else if (!strcmp(argv[i], "--ctl") && i + 1 < argc) ctl = argv[++i];
         else if (!strcmp(argv[i], "--drdy-hz") && i + 1 < argc) drdy_hz = atof(argv[++i]);
         else if (!strcmp(argv[i], "--loop")) E.loop = 1;
-        else return fprintf(stderr, "usage: cp2112_emu --csv FILE [--ctl FIFO] [--drdy-hz N] [--loop]\n"), 2;
+        else return fprintf(stderr, "usage: cp2112_emu --csv FILE [--csv2 FILE] [--ctl FIFO] [--drdy-hz N] [--loop]\n"), 2;
     }
-    if (!csv || load_csv(csv) <= 0) return fprintf(stderr, "cp2112_emu: no samples (--csv FILE from qtrack sim)\n"), 2;
-    imu_fake_init(&E.imu, IMU_MPU6050);
-    E.bus = imu_fake_bus(&E.imu);
+    E.nchips = csv2 ? 2 : 1;
+    for (int k = 0; k < E.nchips; k++) {
+        chip_t *c = &E.chip[k];
+        c->addr = (uint8_t)(IMU_ADDR + k);
+        if (load_csv(c, k ? csv2 : csv) <= 0) return fprintf(stderr, "cp2112_emu: no samples (--csv FILE from qtrack sim)\n"), 2;
+        imu_fake_init(&c->imu, IMU_MPU6050);
+        c->bus = imu_fake_bus(&c->imu);
+    }
     E.fd = open("/dev/uhid", O_RDWR | O_CLOEXEC);
     if (E.fd < 0) return fprintf(stderr, "cp2112_emu: /dev/uhid: %s (modprobe uhid)\n", strerror(errno)), 1;
     int cfd = -1;
@@ -325,7 +344,7 @@ int main(int argc, char **argv)
     ev.u.create2.bus = 0x03; /* BUS_USB: hid-cp2112 matches USB 10c4:ea90 */
     ev.u.create2.vendor = 0x10C4, ev.u.create2.product = 0xEA90, ev.u.create2.version = 0x0100;
     if (send_event(&ev)) return 1;
-    printf("QTK emu created rows %ld\n", E.nrows), fflush(stdout);
+    printf("QTK emu created rows %ld chips %d\n", E.chip[0].nrows, E.nchips), fflush(stdout);
 
     while (!stop) {
         struct pollfd p[3] = {{E.fd, POLLIN, 0}, {cfd, POLLIN, 0}, {tfd, POLLIN, 0}};
@@ -339,9 +358,14 @@ int main(int argc, char **argv)
             ssize_t k = read(cfd, buf, sizeof buf - 1);
             if (k > 0) {
                 buf[k] = 0;
-                if (strstr(buf, "release")) E.button_down = 0;
-                else if (strstr(buf, "press")) E.button_down = 1;
-                printf("QTK emu button %s\n", E.button_down ? "down" : "up"), fflush(stdout);
+                if (strstr(buf, "unplug2") && E.nchips > 1) {
+                    E.chip[1].gone = 1;
+                    printf("QTK emu unplugged 0x%02x\n", E.chip[1].addr), fflush(stdout);
+                } else {
+                    if (strstr(buf, "release")) E.button_down = 0;
+                    else if (strstr(buf, "press")) E.button_down = 1;
+                    printf("QTK emu button %s\n", E.button_down ? "down" : "up"), fflush(stdout);
+                }
             }
         }
         if (p[2].revents & POLLIN) {

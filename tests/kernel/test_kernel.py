@@ -47,7 +47,7 @@ fail() { # the reason, what the commands printed, and the results so far
   for f in /out/*.txt /tmp/sbc.log; do [ -f $f ] && sed "s|^|QTK   $(basename $f): |" $f | tail -n 4; done
   tar -cf /dev/vda -C /out .; sync; exit 1
 }
-cp2112_emu --csv /data/imu.csv --ctl /tmp/button --drdy-hz 10 > /tmp/emu.log 2>&1 &
+cp2112_emu --csv /data/imu.csv --csv2 /data/imu2.csv --ctl /tmp/button --drdy-hz 10 > /tmp/emu.log 2>&1 &
 EMU=$!
 for i in $(seq 50); do
   for d in /sys/bus/i2c/devices/i2c-*; do grep -q CP2112 $d/name 2>/dev/null && I2C=/dev/$(basename $d); done
@@ -57,8 +57,8 @@ done
 echo "QTK i2c $I2C $(cat /sys/bus/i2c/devices/$(basename $I2C)/name | tr ' ' _)"
 for c in /sys/bus/gpio/devices/gpiochip*; do echo "QTK gpiochip $(basename $c) $(cat $c/../label 2>/dev/null)"; done
 sh /bin/sbc-gadget.sh up --sbc /bin/qtrack-sbc > /tmp/gadget.log 2>&1 || { cat /tmp/gadget.log; fail gadget; }
-sbc_up() { # RATE DRDY CLOCK_SCALE
-  printf 'i2c = %s\nimu = mpu6050\nrate = %s\nmode = 6d\ngpiochip = cp2112_gpio\ndrdy = %s\nled = 1\nbutton = 2\nmodel = /var/lib/qtrack/model.qvol\nrealtime = 0\nclock_scale = %s\n' "$I2C" $1 $2 $3 > /etc/qtrack.conf
+sbc_up() { # RATE DRDY CLOCK_SCALE [MORE CONF LINES]
+  printf 'i2c = %s\nimu = mpu6050\nrate = %s\nmode = 6d\ngpiochip = cp2112_gpio\ndrdy = %s\nled = 1\nbutton = 2\nmodel = /var/lib/qtrack/model.qvol\nrealtime = 0\nclock_scale = %s\n'"${4:-}" "$I2C" $1 $2 $3 > /etc/qtrack.conf
   qtrack-sbc -c /etc/qtrack.conf > /tmp/sbc.log 2>&1 &
   SBC=$!
   # its start-up line (after it has scanned its sample log), then the device on the bus
@@ -211,6 +211,19 @@ vstream 9 longpress 1
 wait $LP
 qtrack download --list > /out/lplist.txt 2>&1 || fail download list
 """
+    # 6.12: two IMUs (the emulator's second MPU-6050 at 0x69 as the reference segment's): the
+    # relative pose and both segments streamed, then the reference unplugged
+    two = "" if a.series == "6.1" else r"""
+rm -f /var/lib/qtrack/model.qvol
+sbc_up 100 -1 1 "ref_imu = mpu6050\nref_imu_addr = 0x69\n"
+echo "QTK sbc-two $(grep 'two IMUs' /tmp/sbc.log | tr ' ' _)"
+qtrack stream --segments --duration 3 -o /out/two.csv > /out/two.txt 2>&1 || fail stream two
+( sleep 1; echo unplug2 > /tmp/button ) &
+UP=$!
+qtrack stream --segments --duration 4 -o /out/twolost.csv > /out/twolost.txt 2>&1 || fail stream twolost
+wait $UP
+sbc_down
+"""
     # the timer-paced stream has a run of qtrack-sbc to itself, so that the count of samples its
     # loop was too late to take (sbc-exit) is that stream's
     return r"""
@@ -229,7 +242,7 @@ rm -f /var/lib/qtrack/model.qvol  # the stored settings (rate 200) would win ove
 sbc_up 10 0 1
 vstream 4 drdy 1
 sbc_down
-"""
+""" + two
 
 
 def read_csv(path):
@@ -253,17 +266,20 @@ def seq_gaps(rows):
     return sum(1 for x, y in zip(s, s[1:]) if (y - x) % 65536 != 1)
 
 
-def still_pose_csv(work, qtrack, seconds):
-    """a sensor held still in a tilted pose (50 deg about z after 70 deg about x), ideal noise"""
-    truth = os.path.join(work, "still-truth.csv")
-    cx, sx = math.cos(math.radians(35)), math.sin(math.radians(35))
-    cz, sz = math.cos(math.radians(25)), math.sin(math.radians(25))
-    q = (cz * cx, cz * sx, sz * sx, sz * cx)  # (cz,0,0,sz) * (cx,sx,0,0)
+STILL_Q = (math.cos(math.radians(25)) * math.cos(math.radians(35)), math.cos(math.radians(25)) * math.sin(math.radians(35)),
+           math.sin(math.radians(25)) * math.sin(math.radians(35)), math.sin(math.radians(25)) * math.cos(math.radians(35)))
+REF_Q = (math.cos(math.radians(10)), math.sin(math.radians(10)), 0.0, 0.0)  # the reference IMU: 20 deg about x
+
+
+def still_pose_csv(work, qtrack, seconds, q=STILL_Q, name="imu.csv"):
+    """a sensor held still in a tilted pose (by default 50 deg about z after 70 deg about x: STILL_Q),
+    ideal noise"""
+    truth = os.path.join(work, name + "-truth.csv")
     with open(truth, "w") as f:
         f.write("t,qw,qx,qy,qz\n")
         for k in range(int(seconds * 10) + 1):
-            f.write("%.1f,%.9f,%.9f,%.9f,%.9f\n" % ((k / 10.0,) + q))
-    out = os.path.join(work, "imu.csv")
+            f.write("%.1f,%.9f,%.9f,%.9f,%.9f\n" % ((k / 10.0,) + tuple(q)))
+    out = os.path.join(work, name)
     subprocess.run([qtrack, "sim", "replay", truth, "--rate", "200", "--noise", "ideal", "-o", out], check=True)
     return out
 
@@ -477,9 +493,10 @@ def check_iio(a, out, marked):
 
 def check_i2c_gpio(a, out, marked):
     starts = [x[0] for x in guest.values(marked, "sbc-start") if x]
-    check(len(starts) == 3 and all("MPU-6050_on_/dev/i2c-" in x and "timer" in x for x in starts[:2]),
+    nstarts = 3 if a.series == "6.1" else 4  # 6.12: a fourth with two IMUs
+    check(len(starts) == nstarts and all("MPU-6050_on_/dev/i2c-" in x and "timer" in x for x in starts[:2]),
           "the IMU on the CP2112's I2C adapter, paced by a timer: %s" % starts[:2])
-    check(len(starts) == 3 and "10_Hz" in starts[2] and "data-ready" in starts[2],
+    check(len(starts) == nstarts and "10_Hz" in starts[2] and "data-ready" in starts[2],
           "then at 10 Hz by the data-ready line: %s" % starts[2:])
     t, bad, tsum = load_stream(out, "timer")
     tspan = float(t[-1]["t"]) - float(t[0]["t"]) if len(t) > 1 else 0
@@ -526,12 +543,62 @@ def check_i2c_gpio(a, out, marked):
         check(m is not None and 3.5 <= float(m.group(1)) <= 5.5 and 700 <= int(m.group(2)) <= 1100,
               "the button held 2 s started a session of the sample log, held again stopped it:\n" + lst)
         check(lp and max(qangle(x, quats(lp)[0]) for x in quats(lp)) < 0.5, "a long press does not tare")
+    if a.series != "6.1":
+        check_two_imu(a, out, marked)
     check(counts.get("led_changes") == str(changes), "the LED line changed %s times, want %d" % (
         counts.get("led_changes"), changes))
     # per start of qtrack-sbc gpiolib writes the line's value when it is requested as an output
-    # and the program sets its first state; after that only changes (three starts here)
-    check("led_writes" in counts and int(counts["led_writes"]) <= changes + 6,
-          "the LED line written on a change of state only: %s writes for %d changes" % (counts.get("led_writes"), changes))
+    # and the program sets its first state; after that only changes (three starts here, four on 6.12)
+    check("led_writes" in counts and int(counts["led_writes"]) <= changes + 2 * len(starts),
+          "the LED line written on a change of state only: %s writes for %d changes, %d starts" % (
+              counts.get("led_writes"), changes, len(starts)))
+
+
+def check_two_imu(a, out, marked):
+    """two IMUs through hid-cp2112: the reference found at 0x69, the relative pose and the segments
+    streamed, each segment's inclination its still pose's, the pose q = q_ref* q_mov of the
+    segments' own columns; the reference unplugged: every later row flagged, the arm's on"""
+    two = guest.values(marked, "sbc-two")
+    check(two and two[0] and "moving_one_at_0x68,_the_reference_MPU-6050_at_0x69" in two[0][0],
+          "qtrack-sbc finds the reference IMU at 0x69: %s" % two)
+    rows = read_csv(os.path.join(out, "two.csv")) if os.path.exists(os.path.join(out, "two.csv")) else []
+    check(len(rows) > 250 and "two sensors" in text(out, "two.txt"), "two IMUs: %d rows at 100 Hz, the tool says two "
+          "sensors" % len(rows))
+    if rows:
+        def q_of(r, k):
+            return [float(r[c]) for c in k]
+
+        def up_in_body(q):  # the world's up in the body frame: q* (0,0,1) q
+            w, x, y, z = q
+            return (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y))
+
+        def incl(qe, qt):
+            u, v = up_in_body(qe), up_in_body(qt)
+            return math.degrees(math.acos(max(-1.0, min(1.0, sum(p * s for p, s in zip(u, v))))))
+        last = rows[-1]
+        ir = incl(q_of(last, ("tw", "tx", "ty", "tz")), REF_Q)
+        im = incl(q_of(last, ("uw", "ux", "uy", "uz")), STILL_Q)
+        # q against q_ref* q_mov of the columns (the device's own arithmetic, Q1.14 rounding)
+        tw, tx, ty, tz = q_of(last, ("tw", "tx", "ty", "tz"))
+        u = q_of(last, ("uw", "ux", "uy", "uz"))
+        rel = (tw * u[0] + tx * u[1] + ty * u[2] + tz * u[3], tw * u[1] - tx * u[0] - ty * u[3] + tz * u[2],
+               tw * u[2] + tx * u[3] - ty * u[0] - tz * u[1], tw * u[3] - tx * u[2] + ty * u[1] - tz * u[0])
+        d = qangle(rel, q_of(last, ("qw", "qx", "qy", "qz")))
+        print("two-imu %s: inclination thorax %.2f deg, arm %.2f deg; q vs q_ref* q_mov %.3f deg" % (a.series, ir, im, d))
+        check(ir < 1.0 and im < 1.0 and d < 0.1, "each segment's inclination within 1 deg of its pose (%.2f, %.2f), q = "
+              "q_ref* q_mov (%.3f deg)" % (ir, im, d))
+        check(not any(int(r["flags"]) & 0x80 for r in rows), "no sensor flagged lost while both answer")
+    lost = read_csv(os.path.join(out, "twolost.csv")) if os.path.exists(os.path.join(out, "twolost.csv")) else []
+    msg = [ln for ln in text(out, "twolost.txt").splitlines() if "reference sensor" in ln]
+    if lost:
+        t = [float(r["t"]) for r in lost]
+        late = [r for r, ti in zip(lost, t) if ti > t[-1] - 1.5]
+        check(late and all(int(r["flags"]) & 0x80 and r["inside"] == "-1" for r in late) and t[-1] - t[0] > 3.5,
+              "the reference unplugged: the last %d rows flagged 0x80, no verdict, the stream on to %.1f s" % (
+                  len(late), t[-1] - t[0]))
+        im = incl(q_of(lost[-1], ("uw", "ux", "uy", "uz")), STILL_Q)
+        check(im < 1.0, "the arm's own orientation streams on (inclination %.2f deg)" % im)
+    check(msg, "the tool says the reference sensor is lost: %s" % msg)
 
 
 def main():
@@ -563,9 +630,10 @@ def main():
     else:
         csv = still_pose_csv(work, a.qtrack, 120)
         body = body_iio(a) if a.which == "iio" else body_i2c_gpio(a)
+    csv2 = still_pose_csv(work, a.qtrack, 120, REF_Q, "imu2.csv") if a.which == "i2c-gpio" else csv
     rd = os.path.join(work, "initrd.cpio")
     guest.initramfs(rd, a.build, moddir, MODULES, {"qtrack": a.qtrack, "qtrack-sbc": a.sbc, "cp2112_emu": a.emu, "hidraw_get": a.hidraw_get},
-                    {"data/imu.csv": csv, "bin/sbc-gadget.sh": a.gadget}, PRELUDE.replace("{series}", a.series) + body + EPILOGUE)
+                    {"data/imu.csv": csv, "data/imu2.csv": csv2, "bin/sbc-gadget.sh": a.gadget}, PRELUDE.replace("{series}", a.series) + body + EPILOGUE)
     disk = os.path.join(work, "out.img")
     marked, end, rc, wall = guest.run(vml, rd, 400, outdisk=disk)
     for ln in marked:

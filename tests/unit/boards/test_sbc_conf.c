@@ -61,6 +61,20 @@ int main(int argc, char **argv)
     char longline[700];
     memset(longline, 'x', sizeof longline - 1), longline[sizeof longline - 1] = 0;
     CHECK(parse(&c, longline, msg) == QT_EINVAL && strstr(msg, "too long"), "a long line: %s", msg);
+    /* a second IMU on the reference segment, and the joint centre from each (metres -> mm) */
+    sbc_conf_defaults(&c);
+    CHECK(c.ref_imu == SBC_IMU_NONE && c.ref_imu_addr == -1 && c.joint_mm[0] == 0, "no reference IMU by default");
+    CHECK(parse(&c, "ref_imu = mpu6050\nref_imu_addr = 0x69\njoint = 0.18, 0.10,-0.1,-0.15,0,0\n", msg) == 0 &&
+              c.ref_imu == IMU_MPU6050 && c.ref_imu_addr == 0x69 && c.joint_mm[0] == 180 && c.joint_mm[1] == 100 &&
+              c.joint_mm[2] == -100 && c.joint_mm[3] == -150 && c.joint_mm[5] == 0,
+          "ref_imu, ref_imu_addr, joint: %s", msg);
+    CHECK(parse(&c, "ref_imu = auto\njoint = off\n", msg) == 0 && c.ref_imu == SBC_IMU_AUTO && c.joint_mm[0] == 0,
+          "ref_imu auto, joint off");
+    CHECK(parse(&c, "joint = 0.1,0.2\n", msg) == QT_EINVAL && strstr(msg, "bad value"), "joint wants six numbers: %s", msg);
+    CHECK(parse(&c, "joint = 0.1,0.2,0.3,0.4,0.5,40\n", msg) == QT_EINVAL, "a lever arm of 40 m refused");
+    CHECK(parse(&c, "ref_imu = bmi270\n", msg) == QT_EINVAL && parse(&c, "ref_imu_addr = 0x80\n", msg) == QT_EINVAL,
+          "an unknown chip, an address past 0x77 refused");
+    CHECK(parse(&c, "imu = none\n", msg) == QT_EINVAL, "none is for the reference IMU only");
     CHECK(sbc_conf_load(&c, "/nonexistent/qtrack.conf", 0, msg, sizeof msg) == 0, "a missing optional file is fine");
     CHECK(sbc_conf_load(&c, "/nonexistent/qtrack.conf", 1, msg, sizeof msg) == QT_EINVAL && strstr(msg, "No such file"),
           "a missing -c file is an error: %s", msg);
