@@ -169,8 +169,13 @@ static int bus_read(void *ctx, uint8_t reg, uint8_t *buf, uint32_t n)
     return 0;
 }
 
-static i2c_dev_t imu_addr;
-static const imu_bus_t imu_bus = {bus_read, bus_write, &imu_addr};
+static i2c_dev_t imu_addr, imu2_addr;
+static const imu_bus_t imu_bus = {bus_read, bus_write, &imu_addr}, imu2_bus = {bus_read, bus_write, &imu2_addr};
+/* a second IMU on the same bus at the first one's other address (AD0 / SA0 the other way):
+ * the reference segment's (docs/boards/blackpill.md, "Two IMUs") */
+static imu_dev_t imu2;
+static int imu2_ok, mov_due; /* the moving sample of the instant whose reference sample went out */
+static uint32_t tick_us;
 
 static void imu_probe(void)
 {
@@ -178,27 +183,43 @@ static void imu_probe(void)
         imu_addr.addr = imu_candidates[i].addr;
         imu_ok = imu_init(&imu, imu_candidates[i].chip, &imu_bus, rate_hz) == QT_OK;
     }
+    for (unsigned i = 0; i < imu_ncandidates && imu_ok && !imu2_ok; i++) {
+        if (imu_candidates[i].addr != (imu_addr.addr ^ 1u)) continue;
+        imu2_addr.addr = imu_candidates[i].addr;
+        imu2_ok = imu_init(&imu2, imu_candidates[i].chip, &imu2_bus, rate_hz) == QT_OK;
+    }
 }
 
-/* ---- hal.h: IMU, sampled when its period is due ---- */
+/* ---- hal.h: IMU, sampled when its period is due (the reference's sample of an instant first) ---- */
 int hal_imu_read(hal_imu_sample_t *s)
 {
     if (!imu_ok) return 0;
-    uint32_t now = hal_time_us();
-    if ((int32_t)(now - next_us) < 0) return 0;
-    next_us += 1000000u / rate_hz;
-    if ((int32_t)(now - next_us) > 0) next_us = now; /* fell behind: no burst of old samples */
     memset(s, 0, sizeof *s);
+    if (!mov_due) {
+        uint32_t now = hal_time_us();
+        if ((int32_t)(now - next_us) < 0) return 0;
+        next_us += 1000000u / rate_hz;
+        if ((int32_t)(now - next_us) > 0) next_us = now; /* fell behind: no burst of old samples */
+        tick_us = now;
+        /* a reference that does not answer: the moving sample still comes (the app flags it lost) */
+        if (imu2_ok && imu_read(&imu2, s) == QT_OK) {
+            s->t_us = tick_us, s->sensor = HAL_IMU_REF, mov_due = 1;
+            return 1;
+        }
+        memset(s, 0, sizeof *s);
+    }
+    mov_due = 0;
     if (imu_read(&imu, s) != QT_OK) return QT_EIO;
-    s->t_us = now;
+    s->t_us = tick_us;
     return 1;
 }
 
-int hal_imu_count(void) { return 1; }
+int hal_imu_count(void) { return imu2_ok ? 2 : 1; }
 
 int hal_imu_set_rate(uint32_t hz)
 {
     if (!imu_ok || hz < 1 || hz > 1000u || imu_init(&imu, imu.chip, &imu_bus, hz) != QT_OK) return 0;
+    if (imu2_ok && imu_init(&imu2, imu2.chip, &imu2_bus, hz) != QT_OK) return 0; /* one rate for the pair */
     rate_hz = imu.rate_hz;
     return (int)rate_hz;
 }
@@ -373,7 +394,9 @@ int main(void)
     i2c_init();
     imu_probe();
     /* no magnetometer on these chips; stored settings (qtrack config) win */
-    const qt_proto_config_t c0 = {100, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0, 0, {0}, {0}};
+    /* a second IMU found: the relative pose by default (qtrack config --ref off for the one) */
+    const qt_proto_config_t c0 = {100, QT_PROTO_MODE_6D, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0,
+                                  (uint8_t)imu2_ok, QT_PROTO_MOUNT_IDENTITY, {0}};
     app_init(&app, &c0);
     RCC_AHB2ENR |= 1u << 7; /* OTG_FS, 48 MHz from PLLQ */
     otgfs_init(&otg, &usb, delay_ms);
