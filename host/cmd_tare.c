@@ -52,8 +52,8 @@ int cmd_tare(int argc, char **argv)
         fprintf(stderr, "qtrack tare: the device refused the %s\n",
                 nh ? "heading (a device with one sensor has the world's: qtrack config --ref on for two)" : "tare");
     else
-        printf("%s\n", clear ? "tare and heading cleared" : nh ? "heading set: the joint's heading is the calibration pose's"
-                                                               : "tared: the current pose is the reference");
+        printf("%s\n", clear ? "tare cleared" : nh ? "heading set: the joint's heading is the calibration pose's"
+                                                   : "tared: the current pose is the reference");
     host_link_close(l);
     return rc;
 }

@@ -336,7 +336,10 @@ elif MODE == "faults":
     per = min(4, -(-10000 // (1000000 // 100)))
     check(bad == 2 and lost == 2 * per, "both spoiled reports counted, their %d sample(s) each a gap (%d, %d)" %
           (per, bad, lost))
-    check(float(rows[-1][0]) - float(rows[0][0]) >= 20 and len(rows) == n, "the stream went on to the end (%d)" % n)
+    # in whole microseconds, as the log writes them (two %.6f times subtracted in binary floating
+    # point can come out a hair under 20 when the tool, in its own arithmetic, saw exactly 20)
+    span_us = round(float(rows[-1][0]) * 1e6) - round(float(rows[0][0]) * 1e6)
+    check(span_us >= 20000000 and len(rows) == n, "the stream went on to the end (%d samples, %d us)" % (n, span_us))
     gaps = [i for i in range(1, len(rows)) if (int(rows[i][1]) - int(rows[i - 1][1])) % 65536 != 1]
     check(len(gaps) == 2, "two gaps in the log (%s)" % gaps)
     check(all(int(x[8]) & 0x02 for x in rows), "the new model is active")
