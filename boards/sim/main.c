@@ -56,6 +56,7 @@ static struct {
     int rfd, wfd;           /* the link: stdin/stdout, or the pty master (--listen) */
     int listen;             /* a device that stays up */
     unsigned long unsent;   /* bytes dropped while no tool read them (--listen) */
+    int cut;                /* the last frame written was cut short: the next begins with a delimiter */
 } B;
 
 /* ---- hal.h ---- */
@@ -136,13 +137,23 @@ const char *hal_serial(void) { return "SIM0001"; }
 
 static void frame_out(uint8_t kind, const uint8_t *p, uint32_t n)
 {
-    uint8_t enc[QT_FRAME_MAX];
+    uint8_t buf[QT_FRAME_MAX + 1], *enc = buf + 1;
     uint32_t e = qt_frame_enc(kind, p, n, enc);
     if (B.listen) {
         /* no tool, or one that does not read: the frame is dropped, never waited for long; a
          * frame begun is finished within 50 ms (a slow tool, a loaded machine), so that what a
-         * tool reads is whole frames and lost ones, as from a USB device, not cut ones */
+         * tool reads is whole frames and lost ones, as from a USB device, not cut ones. A frame
+         * cut all the same (the 50 ms passed) leaves no delimiter behind it: the next one starts
+         * with one, else the tool would read the cut bytes and the next frame as one bad frame
+         * (an ACK lost so, and the tool waiting for it, under ASan on a loaded machine) */
+        if (B.cut) enc = buf, enc[0] = 0, e++;
         ssize_t w = write(B.wfd, enc, e);
+        /* an answer (FEAT, ACK) is what a tool waits for: room for it is waited for up to 0.5 s
+         * (a tool that was busy reads its backlog first); a report is dropped at once */
+        for (int tries = 0; w <= 0 && kind != QT_FRAME_INPUT && tries < 500; tries++) {
+            struct pollfd pw = {B.wfd, POLLOUT, 0};
+            if (poll(&pw, 1, 1) > 0) w = write(B.wfd, enc, e);
+        }
         if (w <= 0) {
             B.unsent += e;
             return;
@@ -155,6 +166,7 @@ static void frame_out(uint8_t kind, const uint8_t *p, uint32_t n)
             }
         }
         if (w < (ssize_t)e) B.unsent += e - (uint32_t)w;
+        B.cut = w < (ssize_t)e;
         return;
     }
     if (!B.end && fwrite(enc, 1, e, stdout) != e) B.end = 1; /* the host went away: end the run, files complete */
