@@ -48,6 +48,11 @@ test-host:
 	cmake --build --preset host -j $(JOBS)
 	ctest --preset host $(CTEST_FLAGS)
 
+# The host tests again under ASan/UBSan, but for two whose time goes to something the sanitizers
+# do not look at (CMakePresets.json's host-asan test filter): host_link_qemu_microbit (90 s of an
+# emulated Cortex-M0 behind a UART; the tool's link code is under ASan in host_link_sim and
+# host_link_faults) and host_view_page (a minute of headless chromium; the view's parser and
+# server run under ASan in host_view and fuzz_view). Both run in the host preset.
 test-asan:
 	cmake --preset host-asan
 	cmake --build --preset host-asan -j $(JOBS)
