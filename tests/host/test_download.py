@@ -377,6 +377,9 @@ for trial in range(2):
                     timeout=300)
     check(rc == 1 and "went away" in se, "trial %d: the board died at flash operation %d mid-record: %s" % (
         trial, cut, se.strip()[-160:]))
+    # what the live link itself lost (a loaded machine: its reports dropped and counted as gaps)
+    m_lost = re.search(r"(\d+) samples, (\d+) lost", se)
+    live_lost = int(m_lost.group(2)) if m_lost else 0
     time.sleep(0.3)
     run("sim-device", "stop", NAME)
     start("400")
@@ -387,6 +390,7 @@ for trial in range(2):
     d = [r for r in read_csv(out) if r["session"] == "1"] if rc == 0 else []
     lv = {r["t"]: r for r in read_csv(live)}  # by device time: seq wraps at 65536 in 100,000 samples
     same = sum(1 for r in d if r["t"] in lv and all(r[k] == lv[r["t"]][k] for k in lv[r["t"]]))
+    unseen = sum(1 for r in d if r["t"] not in lv)  # in the log but lost on the live link (counted there)
     t_lo, t_hi = (float(d[0]["t"]), float(d[-1]["t"])) if d else (0, 0)
     have = {r["t"] for r in d}
     missing = sum(1 for t in lv if t_lo <= float(t) <= t_hi and t not in have)
@@ -394,10 +398,13 @@ for trial in range(2):
     print("power cut %d at block %d: %d samples downloaded = the live stream, %d streamed after the last block kept; %s"
           % (trial, cut, len(d), after, "the cut block named" if "bad block" in se and " 0 bad" not in se else
              "no block left half-written"))
-    # lost to the cut: the block being written and the samples not yet in a block (17 each)
-    check(rc == 0 and len(d) > 17 and same == len(d) and not missing and after <= 2 * 17 + 8,
-          "trial %d (cut at block %d): %d samples downloaded, all = the live stream, %d missing, %d streamed after the "
-          "last block kept: %s" % (trial, cut, len(d), missing, after, se.strip()[-200:]))
+    # lost to the cut: the block being written and the samples not yet in a block (17 each); a
+    # downloaded sample the live link lost (and counted) has nothing to be compared with
+    check(rc == 0 and len(d) > 17 and same == len(d) - unseen and unseen <= live_lost and not missing and
+          after <= 2 * 17 + 8,
+          "trial %d (cut at block %d): %d samples downloaded, %d = the live stream, %d the live link lost (it counted %d),"
+          " %d missing, %d streamed after the last block kept: %s" % (
+              trial, cut, len(d), same, unseen, live_lost, missing, after, se.strip()[-200:]))
     rc, so, _ = run("download", "-d", "sim:" + NAME, "--list")
     check(re.search(r"^2 ", so, re.M) is not None, "trial %d: the session after the power-up is logged:\n%s" % (trial, so))
     stop()

@@ -337,7 +337,23 @@ poweroff -f
 def run(vmlinuz, initrd, timeout, memory=1024, smp=2, console=None, outdisk=None):
     """Boots the guest; returns (marked lines, reached end, rc of the script, wall seconds).
     OUTDISK: a file the guest sees as /dev/vda (virtio_blk): the test writes a tar of its
-    results there (`tar -cf /dev/vda -C /out .`), read back with files_from()."""
+    results there (`tar -cf /dev/vda -C /out .`), read back with files_from().
+    A kernel that panics before the test script has printed anything (once in a CI run: an
+    int3 oops in sched_clock_cpu 1.4 s into the boot, TCG patching the kernel's text on two
+    vCPUs) is booted once more, and says so; a panic after the script began is the test's."""
+    for attempt in range(2):
+        r = _run_once(vmlinuz, initrd, timeout, memory, smp, console, outdisk)
+        if r[0] or r[1] or attempt:
+            return r
+        text = open(console or initrd + ".console", "rb").read().decode(errors="replace")
+        if "Kernel panic" not in text:
+            return r
+        log("the kernel panicked while booting, before the test began: booting it once more (%s)" %
+            next((ln.strip() for ln in text.splitlines() if "Oops" in ln or "Kernel panic" in ln), ""))
+    return r
+
+
+def _run_once(vmlinuz, initrd, timeout, memory, smp, console, outdisk):
     console = console or initrd + ".console"
     cmd = ["qemu-system-x86_64", "-accel", "tcg", "-m", str(memory), "-smp", str(smp), "-nographic", "-no-reboot",
            "-kernel", vmlinuz, "-initrd", initrd, "-serial", "file:" + console, "-monitor", "none",
