@@ -479,11 +479,11 @@ static int seg_lost(const app_t *a, const app_seg_t *g, uint32_t t_us)
 }
 
 /* the pose reported, before the tare: one sensor's orientation, or the moving segment in the
- * reference's frame */
+ * reference's frame (each segment's q read out of its filter once, by seg_step) */
 static app_quat_t pose_now(const app_t *a)
 {
-    const app_seg_t *r = &a->seg[HAL_IMU_REF];
-    return a->cfg.ref ? q_tare(q_mul(r->head, r->q), a->seg[HAL_IMU_MOVING].q) : filter_quat(&a->seg[0]);
+    const app_seg_t *r = &a->seg[HAL_IMU_REF], *m = &a->seg[HAL_IMU_MOVING];
+    return a->cfg.ref ? q_tare(q_mul(r->head, r->q), m->q) : m->q;
 }
 
 static void add_segments(app_t *a, uint32_t t_us)

@@ -7,7 +7,7 @@
 void qt_joint_defaults(qt_joint_settings_t *s, qt_vec3_t r_ref, qt_vec3_t r_mov)
 {
     s->r_ref = r_ref, s->r_mov = r_mov;
-    s->tau = 4, s->tau_b = 0, s->tau_hp = 2, s->tau_ev = 2, s->min_acc = 0.2f, s->min_corr = 0.7f;
+    s->tau = 4, s->tau_hp = 2, s->tau_ev = 2, s->min_acc = 0.2f, s->min_corr = 0.7f;
     s->tau_acq = 2, s->t_acq = 10;
 }
 
@@ -38,26 +38,17 @@ int qt_joint_update(qt_joint_t *j, qt_quat_t q_ref, qt_quat_t q_mov, qt_vec3_t w
     const qt_joint_settings_t *s = &j->set;
     int steered = 0;
     if (j->n >= 2) { /* the previous instant, with the rate's central difference */
-        float a_b = s->tau_b > 0 ? dt / (s->tau_b + dt) : 0, a_hp = dt / (s->tau_hp + dt), a_ev = dt / (s->tau_ev + dt);
+        float a_hp = dt / (s->tau_hp + dt), a_ev = dt / (s->tau_ev + dt);
         float hx[2], hy[2];
         const qt_vec3_t wn[2] = {w_ref, w_mov};
         const qt_vec3_t r[2] = {s->r_ref, s->r_mov};
-        const qt_vec3_t up = qt_vec3_make(0, 0, 9.81f);
         for (int k = 0; k < 2; k++) {
-            /* what the accelerometer reads beyond gravity, less its body-frame mean */
-            qt_vec3_t d = qt_vec3_sub(j->f[k], qt_quat_rotate(qt_quat_conj(j->q[k]), up));
-            if (s->tau_b > 0) {
-                if (!j->mb_set) j->mb[k] = d;
-                j->mb[k] = qt_vec3_add(j->mb[k], qt_vec3_scale(qt_vec3_sub(d, j->mb[k]), a_b));
-                d = qt_vec3_sub(d, j->mb[k]);
-            }
             qt_vec3_t wd = qt_vec3_scale(qt_vec3_sub(wn[k], j->w_prev[k]), 0.5f / dt);
-            qt_vec3_t dj = qt_vec3_add(d, qt_vec3_add(qt_vec3_cross(wd, r[k]), qt_vec3_cross(j->w[k], qt_vec3_cross(j->w[k], r[k]))));
-            qt_vec3_t v = qt_quat_rotate(j->q[k], dj); /* in that sensor's own world */
+            qt_vec3_t dj = qt_vec3_add(j->f[k], qt_vec3_add(qt_vec3_cross(wd, r[k]), qt_vec3_cross(j->w[k], qt_vec3_cross(j->w[k], r[k]))));
+            qt_vec3_t v = qt_quat_rotate(j->q[k], dj); /* in that sensor's own world: gravity on z, unused */
             j->mx[k] += a_hp * (v.x - j->mx[k]), j->my[k] += a_hp * (v.y - j->my[k]);
             hx[k] = v.x - j->mx[k], hy[k] = v.y - j->my[k];
         }
-        j->mb_set = 1;
         /* b = Rz(angle) a: the cross and dot of a (reference) and b (moving), energy-weighted */
         j->cr += a_ev * ((hx[0] * hy[1] - hy[0] * hx[1]) - j->cr);
         j->dt_ += a_ev * ((hx[0] * hx[1] + hy[0] * hy[1]) - j->dt_);

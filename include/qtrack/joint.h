@@ -10,10 +10,8 @@
  * reads the same specific force there (Seel, Schauer & Raisch 2012, the joint position
  * constraint). In each filter's world the two agree in their vertical part and differ in the
  * horizontal part by the turn about the vertical between the two worlds: the relative heading.
- * Each sensor's reading less the gravity its filter expects, f - R* g, is high-passed in its
- * own body frame first (a mean over tau_b): an accelerometer's offset is constant there, and
- * the filter absorbs it into its tilt at rest. The horizontal parts in each world are
- * high-passed again (tau_hp): an inclination error leaks gravity into the horizontal as a slowly
+ * Only the horizontal parts in each world are used (gravity is vertical in both), high-passed
+ * (tau_hp): an inclination error leaks gravity into the horizontal as a slowly
  * varying offset, while the joint centre's accelerations average out (its position is bounded).
  * Their cross and dot products, low-passed over tau_ev (each instant weighted by its energy),
  * give the angle between the two worlds directly -- the measurement does not go through the
@@ -47,8 +45,6 @@ typedef struct {
                                difference must be followed within seconds, not minutes */
     float tau_acq, t_acq;   /* s: faster at first (2), for the first t_acq s of steering (10): the
                                filters' own headings may differ by anything at the start */
-    float tau_b;            /* s: the body-frame mean of f - R* g taken off (0: not; it also takes
-                               off a body turning about a fixed axis's mean centripetal part) */
     float tau_hp;           /* s: the high-pass of the horizontal joint-centre forces (2) */
     float tau_ev;           /* s: the low-pass of their cross and dot products (2) */
     float min_acc;          /* m/s^2: the least RMS horizontal acceleration that steers (0.2) */
@@ -64,8 +60,6 @@ typedef struct {
     qt_quat_t q[2];
     qt_vec3_t w[2], w_prev[2], f[2];
     int n;                  /* samples seen (0, 1, 2+) */
-    qt_vec3_t mb[2];        /* each sensor's body-frame mean of f - R* g, m/s^2 */
-    int mb_set;
     float mx[2], my[2];     /* the horizontal forces' means (the high-pass), m/s^2 */
     float cr, dt_;          /* low-passed cross and dot, (m/s^2)^2 */
     float ea, eb;           /* low-passed |a|^2, |b|^2, (m/s^2)^2 */

@@ -27,27 +27,13 @@ import tempfile
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "host"))
+from testlib import rot, write_path  # noqa: E402
+
 QT, SEG = sys.argv[1], sys.argv[2]
 QUICK = "--quick" in sys.argv
 tmp = tempfile.mkdtemp(prefix="qtrack-bench-rel-")
 REST, CAL_T = 3.0, 2.5
-
-
-def rot(a):
-    a = np.atleast_2d(a)
-    return Rotation.from_quat(np.c_[a[:, 1], a[:, 2], a[:, 3], a[:, 0]])
-
-
-def wxyz(r):
-    q = r.as_quat()
-    return np.c_[q[:, 3], q[:, :3]]
-
-
-def write_path(path, t, q):
-    with open(path, "w") as f:
-        f.write("t,qw,qx,qy,qz\n")
-        for ti, qi in zip(t, q):
-            f.write("%.6f,%.9f,%.9f,%.9f,%.9f\n" % (ti, *qi))
 
 
 def twist_z(r):

@@ -30,25 +30,11 @@ from scipy.spatial.transform import Rotation, Slerp
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import cdp  # noqa: E402  (start_board)
 import testlib  # noqa: E402
-from testlib import check  # noqa: E402
+from testlib import check, rot, wxyz, write_path  # noqa: E402
 
 testlib.verbose = True  # the measures are the output
 
 QT, BOARD, SEG = sys.argv[1], sys.argv[2], sys.argv[3]
-
-
-
-
-def rot(wxyz):
-    a = np.atleast_2d(wxyz)
-    return Rotation.from_quat(np.c_[a[:, 1], a[:, 2], a[:, 3], a[:, 0]])
-
-
-def write_path(path, t, q):
-    with open(path, "w") as f:
-        f.write("t,qw,qx,qy,qz\n")
-        for ti, qi in zip(t, q):
-            f.write("%.6f,%.9f,%.9f,%.9f,%.9f\n" % (ti, *qi))
 
 
 def read_csv(path):
@@ -150,15 +136,14 @@ hang = Rotation.from_euler("z", -90, degrees=True)  # arm hanging: its +x (humer
 rel_true = Rotation.from_euler("z", raise_) * hang  # raised about the thorax's z (forward): abduction
 thor = Rotation.from_euler("z", psi) * Rotation.from_euler("x", 90, degrees=True)  # thorax y up in ENU, turning about up
 arm = thor * rel_true
-to_wxyz = lambda r: np.c_[r.as_quat()[:, 3], r.as_quat()[:, :3]]  # noqa: E731
-write_path(os.path.join(tmp, "turn-t.csv"), tt, to_wxyz(thor))
-write_path(os.path.join(tmp, "turn-a.csv"), tt, to_wxyz(arm))
+write_path(os.path.join(tmp, "turn-t.csv"), tt, wxyz(thor))
+write_path(os.path.join(tmp, "turn-a.csv"), tt, wxyz(arm))
 # the model: a cone around the hanging pose, learned from relative poses within 25 deg of it
 rng = np.random.default_rng(4)
 v = rng.normal(size=(3000, 3))
 v *= (np.radians(25) * rng.random(3000) ** (1 / 3) / np.linalg.norm(v, axis=1))[:, None]
 train = Rotation.from_rotvec(v) * hang
-write_path(os.path.join(tmp, "train.csv"), np.arange(3000), to_wxyz(train))
+write_path(os.path.join(tmp, "train.csv"), np.arange(3000), wxyz(train))
 model = os.path.join(tmp, "cone.qvol")
 subprocess.run([QT, "learn", os.path.join(tmp, "train.csv"), "--kind", "cone", "--pose", "arm-thorax", "-o", model],
                check=True, capture_output=True)

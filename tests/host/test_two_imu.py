@@ -21,7 +21,6 @@ import os
 import subprocess
 import sys
 import tempfile
-import time
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -29,29 +28,12 @@ from scipy.spatial.transform import Rotation
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import cdp  # noqa: E402  (start_board)
 import testlib  # noqa: E402
-from testlib import check  # noqa: E402
+from testlib import check, rot, wxyz, write_path  # noqa: E402
 
 testlib.verbose = True  # the measures are the output
 
 QT, BOARD = sys.argv[1], sys.argv[2]
 tmp = tempfile.mkdtemp(prefix="qtrack-two-imu-")
-
-
-def rot(wxyz):
-    a = np.atleast_2d(wxyz)
-    return Rotation.from_quat(np.c_[a[:, 1], a[:, 2], a[:, 3], a[:, 0]])
-
-
-def to_wxyz(r):
-    q = r.as_quat()
-    return np.c_[q[:, 3], q[:, :3]]
-
-
-def write_path(path, t, q):
-    with open(path, "w") as f:
-        f.write("t,qw,qx,qy,qz\n")
-        for ti, qi in zip(t, q):
-            f.write("%.6f,%.9f,%.9f,%.9f,%.9f\n" % (ti, *qi))
 
 
 # the motion: still 3 s, the trunk turns 180 deg (3-8 s), the arm rises 80 deg (10-12 s)
@@ -63,12 +45,12 @@ hang = Rotation.from_euler("z", -90, degrees=True)  # the arm hanging (docs/simu
 rel_true = Rotation.from_euler("z", raise_) * hang
 thor = Rotation.from_euler("z", psi) * Rotation.from_euler("x", 90, degrees=True)
 arm = thor * rel_true
-write_path(os.path.join(tmp, "t.csv"), tt, to_wxyz(thor))
-write_path(os.path.join(tmp, "a.csv"), tt, to_wxyz(arm))
+write_path(os.path.join(tmp, "t.csv"), tt, wxyz(thor))
+write_path(os.path.join(tmp, "a.csv"), tt, wxyz(arm))
 rng = np.random.default_rng(4)
 v = rng.normal(size=(3000, 3))
 v *= (np.radians(25) * rng.random(3000) ** (1 / 3) / np.linalg.norm(v, axis=1))[:, None]
-write_path(os.path.join(tmp, "train.csv"), np.arange(3000), to_wxyz(Rotation.from_rotvec(v) * hang))
+write_path(os.path.join(tmp, "train.csv"), np.arange(3000), wxyz(Rotation.from_rotvec(v) * hang))
 model = os.path.join(tmp, "cone.qvol")
 subprocess.run([QT, "learn", os.path.join(tmp, "train.csv"), "--kind", "cone", "--pose", "arm-thorax", "-o", model],
                check=True, capture_output=True)

@@ -114,3 +114,27 @@ def limit_model(qt, tmp, kind="cone"):
     model = os.path.join(tmp, "m.qvol")
     subprocess.run([qt, "learn", sim, "--kind", kind, "-o", model], check=True, capture_output=True)
     return open(model, "rb").read()
+
+
+# ---- orientation paths (scipy), for the tests and benchmarks that replay motion ----
+def rot(wxyz):
+    """scipy Rotations of rows w, x, y, z"""
+    import numpy as np
+    from scipy.spatial.transform import Rotation
+    a = np.atleast_2d(wxyz)
+    return Rotation.from_quat(np.c_[a[:, 1], a[:, 2], a[:, 3], a[:, 0]])
+
+
+def wxyz(r):
+    """rows w, x, y, z of scipy Rotations"""
+    import numpy as np
+    q = r.as_quat()
+    return np.c_[q[:, 3], q[:, :3]]
+
+
+def write_path(path, t, q):
+    """a t,qw,qx,qy,qz file (qtrack sim replay's, the simulated board's replay)"""
+    with open(path, "w") as f:
+        f.write("t,qw,qx,qy,qz\n")
+        for ti, qi in zip(t, q):
+            f.write("%.6f,%.9f,%.9f,%.9f,%.9f\n" % (ti, *qi))
