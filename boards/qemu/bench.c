@@ -123,6 +123,52 @@ static void poses_stage(const qt_qvol_t *qv, const char *path, uint32_t ipt100)
     semi_puts(" instructions or fewer ("), semi_put_u32(n), semi_puts(" poses)\n");
 }
 
+/* The filter as the device runs it, one sample = the update and the orientation's read-out,
+ * past its start-up (8 s: the motion bias updates run from 6 s on; the recorded samples cycled,
+ * at the rate asked), then timed sample by sample over whole correction windows: the mean and
+ * the dearest sample (to within a SysTick tick). */
+#define FUSION_TIMED (5 * NS) /* 120 samples: whole windows at 100 Hz (4) and 1 kHz (40) */
+#if defined(APP_FIXED) && APP_FIXED
+static int32_t fg[NS][3], fa[NS][3], fmg[NS][3];
+static void fusion_cost(qt_fusionx_t *f, qt_fusion_mode_t mode, uint32_t dt_us, uint32_t ipt100)
+{
+    qt_fusionx_init(f, mode, NULL);
+    qt_fusionx_align(f, fa[0], fmg[0]);
+    uint32_t warm = 8000000u / dt_us, total = 0, worst = 0;
+    for (uint32_t k = 0; k < warm + FUSION_TIMED; k++) {
+        uint32_t t1 = ticks_now();
+        (void)qt_fusionx_update(f, fg[k % NS], fa[k % NS], fmg[k % NS], dt_us);
+        bench_sink += qt_fusionx_quat(f).w;
+        uint32_t d = ticks_since(t1);
+        if (k >= warm) total += d, worst = d > worst ? d : worst;
+    }
+#else
+static void fusion_cost(qt_fusion_t *f, qt_fusion_mode_t mode, uint32_t dt_us, uint32_t ipt100)
+{
+    float dt = (float)dt_us * 1e-6f;
+    qt_vec3_t a0 = qt_vec3_make(smp[0].a[0], smp[0].a[1], smp[0].a[2]), m0 = qt_vec3_make(smp[0].m[0], smp[0].m[1], smp[0].m[2]);
+    qt_fusion_init(f, mode, NULL);
+    qt_fusion_align(f, a0, &m0);
+    uint32_t warm = 8000000u / dt_us, total = 0, worst = 0;
+    for (uint32_t k = 0; k < warm + FUSION_TIMED; k++) {
+        const hal_imu_sample_t *s = &smp[k % NS];
+        qt_vec3_t g = qt_vec3_make(s->g[0], s->g[1], s->g[2]), a = qt_vec3_make(s->a[0], s->a[1], s->a[2]);
+        qt_vec3_t m = qt_vec3_make(s->m[0], s->m[1], s->m[2]);
+        uint32_t t1 = ticks_now();
+        (void)qt_fusion_update(f, g, a, &m, dt);
+        bench_sink += (int32_t)(qt_fusion_quat(f).w * 1000.0f);
+        uint32_t d = ticks_since(t1);
+        if (k >= warm) total += d, worst = d > worst ? d : worst;
+    }
+#endif
+    char what[64];
+    const char *md = mode == QT_FUSION_9D ? "9D" : "6D", *hz = dt_us == 1000u ? "1 kHz" : "100 Hz";
+    strcpy(what, "fusion "), strcat(what, md), strcat(what, " at "), strcat(what, hz), strcat(what, ", a sample");
+    report(what, total, ipt100, FUSION_TIMED);
+    strcat(what, ", the dearest");
+    report(what, worst + 1, ipt100, 1);
+}
+
 int main(void)
 {
     static char cmd[384];
@@ -166,30 +212,17 @@ int main(void)
     report("integrator (exp)", ticks_since(t0), ipt100, NS);
     bench_sink = ts.q.w;
 
-    static int32_t g[NS][3], a[NS][3], m[NS][3];
     for (int k = 0; k < NS; k++)
         for (int i = 0; i < 3; i++)
-            g[k][i] = (int32_t)(smp[k].g[i] * 16777216.0f), a[k][i] = (int32_t)(smp[k].a[i] * 65536.0f),
-            m[k][i] = (int32_t)(smp[k].m[i] * 65536.0f);
+            fg[k][i] = (int32_t)(smp[k].g[i] * 16777216.0f), fa[k][i] = (int32_t)(smp[k].a[i] * 65536.0f),
+            fmg[k][i] = (int32_t)(smp[k].m[i] * 65536.0f);
     static qt_fusionx_t f;
-    qt_fusionx_init(&f, QT_FUSION_9D, NULL);
-    qt_fusionx_align(&f, a[0], m[0]);
-    /* past the start-up (8 s: the motion bias updates run from 6 s on), the samples cycled */
-    for (int w = 0; w < WARM; w++)
-        for (int k = 0; k < NS; k++) (void)qt_fusionx_update(&f, g[k], a[k], m[k], 10000u);
-    uint32_t worst = 0;
-    t0 = ticks_now();
-    for (int k = 0; k < NS; k++) (void)qt_fusionx_update(&f, g[k], a[k], m[k], 10000u);
-    report("fusion (9D, 100 Hz)", ticks_since(t0), ipt100, NS);
-    for (int k = 0; k < NS; k++) {
-        uint32_t t1 = ticks_now();
-        (void)qt_fusionx_update(&f, g[k], a[k], m[k], 10000u);
-        uint32_t d = ticks_since(t1);
-        worst = d > worst ? d : worst;
-    }
-    report("fusion, the dearest update (a correction)", worst, ipt100, 1);
+    fusion_cost(&f, QT_FUSION_6D, 10000u, ipt100);
+    fusion_cost(&f, QT_FUSION_6D, 1000u, ipt100);
+    fusion_cost(&f, QT_FUSION_9D, 1000u, ipt100);
+    fusion_cost(&f, QT_FUSION_9D, 10000u, ipt100); /* last: the 9D 100 Hz state for the check below */
     static qt_qfix_t qs[NS];
-    for (int k = 0; k < NS; k++) (void)qt_fusionx_update(&f, g[k], a[k], m[k], 10000u), qs[k] = qt_fusionx_quat(&f);
+    for (int k = 0; k < NS; k++) (void)qt_fusionx_update(&f, fg[k], fa[k], fmg[k], 10000u), qs[k] = qt_fusionx_quat(&f);
     t0 = ticks_now();
     for (int k = 0; k < NS; k++) {
         int32_t mg;
@@ -206,28 +239,15 @@ int main(void)
     report("integrator (exp)", ticks_since(t0), ipt100, NS);
     bench_sink = (int32_t)(ts.q.w * 1000.0f);
     static qt_fusion_t f;
-    qt_fusion_init(&f, QT_FUSION_9D, NULL);
-    qt_vec3_t a0 = qt_vec3_make(smp[0].a[0], smp[0].a[1], smp[0].a[2]), m0 = qt_vec3_make(smp[0].m[0], smp[0].m[1], smp[0].m[2]);
-    qt_fusion_align(&f, a0, &m0);
-    uint32_t worst = 0;
-    for (int w = 0; w <= WARM + 1; w++) { /* past the start-up, then timed: all, then each */
-        if (w == WARM) t0 = ticks_now();
-        for (int k = 0; k < NS; k++) {
-            qt_vec3_t g = qt_vec3_make(smp[k].g[0], smp[k].g[1], smp[k].g[2]);
-            qt_vec3_t a = qt_vec3_make(smp[k].a[0], smp[k].a[1], smp[k].a[2]), m = qt_vec3_make(smp[k].m[0], smp[k].m[1], smp[k].m[2]);
-            uint32_t t1 = ticks_now();
-            (void)qt_fusion_update(&f, g, a, &m, dt);
-            uint32_t d = ticks_since(t1);
-            if (w == WARM + 1) worst = d > worst ? d : worst;
-        }
-        if (w == WARM) report("fusion (9D, 100 Hz)", ticks_since(t0), ipt100, NS);
-    }
-    report("fusion, the dearest update (a correction)", worst, ipt100, 1);
+    fusion_cost(&f, QT_FUSION_6D, 10000u, ipt100);
+    fusion_cost(&f, QT_FUSION_6D, 1000u, ipt100);
+    fusion_cost(&f, QT_FUSION_9D, 1000u, ipt100);
+    fusion_cost(&f, QT_FUSION_9D, 10000u, ipt100); /* last: the 9D 100 Hz state for the check below */
     static qt_quat_t qs[NS];
     for (int k = 0; k < NS; k++) {
         qt_vec3_t g = qt_vec3_make(smp[k].g[0], smp[k].g[1], smp[k].g[2]);
         qt_vec3_t a = qt_vec3_make(smp[k].a[0], smp[k].a[1], smp[k].a[2]), m = qt_vec3_make(smp[k].m[0], smp[k].m[1], smp[k].m[2]);
-        (void)qt_fusion_update(&f, g, a, &m, dt), qs[k] = qt_fusion_quat(&f);
+        (void)qt_fusion_update(&f, g, a, &m, 0.01f), qs[k] = qt_fusion_quat(&f);
     }
     t0 = ticks_now();
     for (int k = 0; k < NS; k++) {

@@ -57,7 +57,7 @@ void qt_fusion_init(qt_fusion_t *f, qt_fusion_mode_t mode, const qt_fusion_setti
     if (s) f->set = *s;
     else qt_fusion_defaults(&f->set);
     f->mode = mode;
-    f->q_gyr = f->q_acc = f->q_mag = fq_identity();
+    f->q = f->q_acc = f->q_mag = f->q_win = fq_identity();
     f->acc_lo = f->set.acc_min * (float)QT_FUSION_G, f->acc_hi = f->set.acc_max * (float)QT_FUSION_G;
     f->bias = fv_make(f->set.gyro_bias[0], f->set.gyro_bias[1], f->set.gyro_bias[2]);
     /* a calibrated bias starts as well known as a rest measures it */
@@ -67,17 +67,6 @@ void qt_fusion_init(qt_fusion_t *f, qt_fusion_mode_t mode, const qt_fusion_setti
 }
 
 /* ---- the bias's Kalman filter: state b (3), covariance P (symmetric, 6 stored) ---- */
-static void P_full(const float *p, float P[3][3])
-{
-    P[0][0] = p[0], P[1][1] = p[1], P[2][2] = p[2];
-    P[0][1] = P[1][0] = p[3], P[0][2] = P[2][0] = p[4], P[1][2] = P[2][1] = p[5];
-}
-static void P_store(float *p, float P[3][3])
-{
-    p[0] = P[0][0], p[1] = P[1][1], p[2] = P[2][2];
-    p[3] = 0.5f * (P[0][1] + P[1][0]), p[4] = 0.5f * (P[0][2] + P[2][0]), p[5] = 0.5f * (P[1][2] + P[2][1]);
-}
-
 /* the bias wanders: P grows by drift^2 dt on the diagonal, up to the prior */
 static void bias_predict(qt_fusion_t *f, float dt)
 {
@@ -86,24 +75,24 @@ static void bias_predict(qt_fusion_t *f, float dt)
 }
 
 /* One scalar measurement y = h . b + noise of variance r (several with independent noise
- * are taken one after the other: the same as their joint update, and no matrix inverse). */
+ * are taken one after the other: the same as their joint update, and no matrix inverse).
+ * P - P h h' P / S keeps P symmetric: only its six entries are updated. */
 static void bias_update(qt_fusion_t *f, const float h[3], float y, float r)
 {
-    float P[3][3], Ph[3], b[3] = {f->bias.x, f->bias.y, f->bias.z};
-    P_full(f->bias_P, P);
-    for (int i = 0; i < 3; i++) Ph[i] = P[i][0] * h[0] + P[i][1] * h[1] + P[i][2] * h[2];
-    float S = h[0] * Ph[0] + h[1] * Ph[1] + h[2] * Ph[2] + r, inn = y - (h[0] * b[0] + h[1] * b[1] + h[2] * b[2]);
+    float *p = f->bias_P; /* xx yy zz xy xz yz */
+    float ph0 = p[0] * h[0] + p[3] * h[1] + p[4] * h[2], ph1 = p[3] * h[0] + p[1] * h[1] + p[5] * h[2];
+    float ph2 = p[4] * h[0] + p[5] * h[1] + p[2] * h[2];
+    float S = h[0] * ph0 + h[1] * ph1 + h[2] * ph2 + r;
+    float inn = y - (h[0] * f->bias.x + h[1] * f->bias.y + h[2] * f->bias.z);
     if (!(S > 0) || inn - inn != 0) return;
-    for (int i = 0; i < 3; i++) {
-        float k = Ph[i] / S;
-        b[i] += k * inn;
-        for (int j = 0; j < 3; j++) P[i][j] -= k * Ph[j];
-        if (!(P[i][i] > 1e-12f)) P[i][i] = 1e-12f; /* rounding must not make it indefinite */
-    }
-    P_store(f->bias_P, P);
-    float bm = f->set.bias_max, b2 = b[0] * b[0] + b[1] * b[1] + b[2] * b[2];
-    float sc = b2 > bm * bm ? bm / sqrtf(b2) : 1.0f;
-    f->bias = fv_make(b[0] * sc, b[1] * sc, b[2] * sc);
+    float is = 1 / S, k0 = ph0 * is, k1 = ph1 * is, k2 = ph2 * is;
+    float b0 = f->bias.x + k0 * inn, b1 = f->bias.y + k1 * inn, b2 = f->bias.z + k2 * inn;
+    p[0] -= k0 * ph0, p[1] -= k1 * ph1, p[2] -= k2 * ph2, p[3] -= k0 * ph1, p[4] -= k0 * ph2, p[5] -= k1 * ph2;
+    for (int i = 0; i < 3; i++)
+        if (!(p[i] > 1e-12f)) p[i] = 1e-12f; /* rounding must not make it indefinite */
+    float bm = f->set.bias_max, bb = b0 * b0 + b1 * b1 + b2 * b2;
+    float sc = bb > bm * bm ? bm / sqrtf(bb) : 1.0f;
+    f->bias = fv_make(b0 * sc, b1 * sc, b2 * sc);
 }
 
 static qt_vec3_t calib_acc(const qt_fusion_settings_t *s, qt_vec3_t a)
@@ -112,25 +101,32 @@ static qt_vec3_t calib_acc(const qt_fusion_settings_t *s, qt_vec3_t a)
                    (a.z - s->acc_offset[2]) * s->acc_scale[2]);
 }
 
-/* Butterworth second-order low-pass with cut-off sqrt(2)/(2 pi tau), bilinear transform */
+/* Butterworth second-order low-pass with cut-off sqrt(2)/(2 pi tau): the bilinear transform
+ * (pre-warped) of the analog filter, as a trapezoidal state-variable filter -- the same response
+ * as the direct form, but its two states are integrators that move by small steps, so float
+ * rounding stays at the signal's own 1e-7 instead of being amplified by 1/(1 - pole)^2 (~1e4
+ * here): no double arithmetic, which the M4F would run in software. */
 static void lp_design(qt_fusion_t *f, float dt)
 {
-    const double pi = 3.14159265358979;
-    double fc = 1.4142135623731 / (2 * pi * f->set.tau_acc);
-    double K = tan(pi * fc * dt), K2 = K * K, n = 1 / (K2 + 1.4142135623731 * K + 1);
-    f->lp_b[0] = K2 * n, f->lp_b[1] = 2 * K2 * n, f->lp_b[2] = K2 * n;
-    f->lp_a[0] = 2 * (K2 - 1) * n, f->lp_a[1] = (K2 - 1.4142135623731 * K + 1) * n;
+    const double pi = 3.14159265358979, k = 1.4142135623731; /* k = 1/Q */
+    /* g = tan x, x = pi fc T, by its series (x < 0.25 for any window: the next term 17 x^7 / 315
+     * is below 3e-6 of it): no libm (qt_fusion_align says why) */
+    double x = pi * (k / (2 * pi * f->set.tau_acc)) * dt, x2 = x * x;
+    double g = x * (1 + x2 * (1.0 / 3 + x2 * (2.0 / 15))), a1 = 1 / (1 + g * (g + k));
+    f->lp_g[0] = (float)a1, f->lp_g[1] = (float)(g * a1), f->lp_g[2] = (float)(g * g * a1);
     f->lp_dt = dt;
 }
 
-static float lp_step(qt_fusion_t *f, int c, double x)
+/* one step; s[0] the band state, s[1] the low-pass state (the output at rest) */
+static float lp_run(const float g[3], float s[2], float x)
 {
-    double y = f->lp_b[0] * x + f->lp_b[1] * f->lp_x[c][0] + f->lp_b[2] * f->lp_x[c][1] - f->lp_a[0] * f->lp_y[c][0] -
-              f->lp_a[1] * f->lp_y[c][1];
-    f->lp_x[c][1] = f->lp_x[c][0], f->lp_x[c][0] = x;
-    f->lp_y[c][1] = f->lp_y[c][0], f->lp_y[c][0] = y;
-    return (float)y;
+    float v3 = x - s[1], v1 = g[0] * s[0] + g[1] * v3, v2 = s[1] + g[1] * s[0] + g[2] * v3;
+    s[0] = 2 * v1 - s[0], s[1] = 2 * v2 - s[1];
+    return v2;
 }
+
+/* the steady state of a constant input x */
+static void lp_hold(float s[2], float x) { s[0] = 0, s[1] = x; }
 
 /* atan2(y, x) to ~0.005 rad, enough for a correction that drives the angle to zero */
 static float atan2_fast(float y, float x)
@@ -168,8 +164,7 @@ static void start(qt_fusion_t *f, qt_vec3_t acc, float dt)
 {
     if (dt > 0) lp_design(f, dt); /* else at the first update */
     /* the low-pass starts in its steady state at the first sample: instant alignment */
-    float a[3] = {acc.x, acc.y, acc.z};
-    for (int c = 0; c < 3; c++) f->lp_x[c][0] = f->lp_x[c][1] = f->lp_y[c][0] = f->lp_y[c][1] = a[c];
+    lp_hold(f->lp_s[0], acc.x), lp_hold(f->lp_s[1], acc.y), lp_hold(f->lp_s[2], acc.z);
     f->acc_lp = acc;
     f->rest_a = acc;
     f->started = 1;
@@ -182,23 +177,31 @@ void qt_fusion_align(qt_fusion_t *f, qt_vec3_t acc, const qt_vec3_t *mag)
     start(f, acc, 0);
     qt_vec3_t ae = fv_normalize(acc);
     float qw = sqrtf((ae.z + 1) * 0.5f);
-    f->q_gyr = fq_identity();
+    f->q_win = fq_identity(); /* q_gyr starts again */
     if (qw > 1e-3f) f->q_acc = fq_normalize(fq_make(qw, ae.y * 0.5f / qw, -ae.x * 0.5f / qw, 0));
     else f->q_acc = fq_make(0, 1, 0, 0); /* upside down */
     if (f->mode == QT_FUSION_9D && mag && finite3(*mag)) {
+        /* the turn about up by the heading h (the field's horizontal direction from north
+         * toward east): (1 + cos h, 0, 0, sin h) normalized is (cos h/2, 0, 0, sin h/2). No
+         * libm: the float path is +, -, *, / and sqrt only, exact in IEEE on every core, so
+         * the M4F image computes what the host does to the bit */
         qt_vec3_t me = fq_rotate(f->q_acc, calib_mag(&f->set, *mag));
-        float h = atan2f(me.x, me.y);
-        f->q_mag = fq_make(cosf(h / 2), 0, 0, sinf(h / 2));
-        f->mag_norm = fv_norm(me), f->mag_dip = atan2f(-me.z, sqrtf(me.x * me.x + me.y * me.y)), f->mag_ref = 1;
+        float h2 = me.x * me.x + me.y * me.y, hn = sqrtf(h2);
+        if (hn > 0) {
+            float c = me.y / hn, sn = me.x / hn;
+            f->q_mag = c > -1 + 1e-6f ? fq_normalize(fq_make(1 + c, 0, 0, sn)) : fq_make(0, 0, 0, 1);
+        }
+        f->mag_norm = sqrtf(h2 + me.z * me.z), f->mag_dip = atan2_fast(-me.z, hn), f->mag_ref = 1;
     }
+    f->q = fq_mul(f->q_mag, f->q_acc);
 }
 
-/* Magnetometer heading correction at a correction step (9D). Returns the heading
- * correction applied (rad, about up). */
-static float mag_step(qt_fusion_t *f, qt_vec3_t mag, float dt)
+/* Magnetometer heading correction (9D), in two stages. mag_judge: the field in E' (me, from
+ * the window's q_gyr qg) judged against the learned reference; 1 when it may steer. */
+static int mag_judge(qt_fusion_t *f, qt_vec3_t mag, qt_quat_t qg, float dt, qt_vec3_t *me_out)
 {
     const qt_fusion_settings_t *s = &f->set;
-    qt_vec3_t me = fq_rotate(fq_mul(f->q_acc, f->q_gyr), calib_mag(s, mag));
+    qt_vec3_t me = fq_rotate(fq_mul(f->q_acc, qg), calib_mag(s, mag));
     float h2 = me.x * me.x + me.y * me.y, norm = sqrtf(h2 + me.z * me.z);
     if (!(norm > 0)) return 0;
     float dip = atan2_fast(-me.z, sqrtf(h2));
@@ -218,19 +221,27 @@ static float mag_step(qt_fusion_t *f, qt_vec3_t mag, float dt)
         float kn = dt / (s->mag_ref_tau + dt);
         f->mag_norm += (norm - f->mag_norm) * kn, f->mag_dip += (dip - f->mag_dip) * kn;
     }
+    *me_out = me;
+    return 1;
+}
+
+/* mag_turn: q_mag turned toward north by the field me; returns the turn made (unit, about up) */
+static qt_quat_t mag_turn(qt_fusion_t *f, qt_vec3_t me, float dt)
+{
+    const qt_fusion_settings_t *s = &f->set;
     qt_vec3_t mh = fq_rotate(f->q_mag, me);
     float head = atan2_fast(mh.x, mh.y); /* from north toward east */
     /* the first tau_mag seconds average (fast start), then the time constant */
     float k = dt / s->tau_mag, k0 = 1.0f / (float)(f->nc < 1 ? 1 : f->nc);
     if ((float)f->nc * dt < s->tau_mag && k0 > k) k = k0;
-    float e = k * head;
-    f->q_mag = fq_normalize(fq_mul(fq_make(1, 0, 0, 0.5f * e), f->q_mag));
-    return e;
+    qt_quat_t d = fq_normalize(fq_make(1, 0, 0, 0.5f * k * head));
+    f->q_mag = fq_normalize(fq_mul(d, f->q_mag));
+    return d;
 }
 
 /* Rest: the window's mean gyro and accelerometer stay close to their low-passes for
  * rest_time; the low-passed gyro is then the bias. */
-static void rest_step(qt_fusion_t *f, qt_vec3_t g, qt_vec3_t a, float dt)
+static void rest_step(qt_fusion_t *f, qt_vec3_t g, qt_vec3_t a, float dt) /* queues the rest's measurements */
 {
     const qt_fusion_settings_t *s = &f->set;
     float kr = dt / (s->rest_tau + dt);
@@ -244,86 +255,168 @@ static void rest_step(qt_fusion_t *f, qt_vec3_t g, qt_vec3_t a, float dt)
     if (f->rest_t >= s->rest_time) {
         /* at rest the low-passed gyro is the bias; its samples overlap the low-pass's memory,
          * so one in rest_tau / dt is independent: the noise is scaled up by that */
-        static const float I3[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+        qt_fusion_window_t *w = &f->w;
         float y[3] = {f->rest_g.x, f->rest_g.y, f->rest_g.z}, r = s->bias_sigma_rest * s->bias_sigma_rest / kr;
-        for (int i = 0; i < 3; i++) bias_update(f, I3[i], y[i], r);
+        for (int i = 0; i < 3; i++) {
+            for (int j = 0; j < 3; j++) w->h[i][j] = i == j;
+            w->y[i] = y[i], w->r[i] = r;
+        }
+        w->nmeas = 3; /* applied one a sample (stage_run) */
         f->rest_n++;
     }
 }
 
-/* The correction step, every corr_every samples, on the window's means. */
-static void correct(qt_fusion_t *f, const qt_vec3_t *mag)
+/* ---- the correction, in stages ----
+ * A window closes every corr_every samples (close_window keeps its sums and the estimate at its
+ * end); the correction from it then runs one stage a sample (more when windows are short),
+ * from the closing sample on, during the next window, so that no sample pays for a whole correction: the window's means,
+ * rest, the low-pass and inclination, its turn, the field judged and its heading turn (9D), the
+ * bias's prediction and its motion measurement (its inputs, then its eight low-passes in two
+ * halves), then one scalar bias update a stage. Each stage works on the closed window's values; a turn of the frame (inclination,
+ * heading) is applied to q and to the sums of the window under way from the left, where it
+ * acts: the estimate it would be had the correction been made at the window's end. */
+enum { ST_NONE, ST_MEANS, ST_REST, ST_LP, ST_TURN, ST_MAG, ST_HEAD, ST_BIAS, ST_BIAS2, ST_BIAS3, ST_MEAS /* + index */ };
+#define ST_MAX 11 /* the most a window needs (9D): means to bias3 (9) and two motion measurements */
+
+/* q_mag q_acc: I -> ENU */
+static qt_quat_t frame(const qt_fusion_t *f) { return f->mode == QT_FUSION_9D ? fq_mul(f->q_mag, f->q_acc) : f->q_acc; }
+
+/* the frame turned by d (unit, in ENU) from the left: the estimate and the open window's sum */
+static void turn(qt_fusion_t *f, qt_quat_t d)
+{
+    f->q = fq_mul(d, f->q);
+    f->acc_sum = fq_rotate(d, f->acc_sum);
+}
+
+static void close_window(qt_fusion_t *f, const qt_vec3_t *mag)
+{
+    qt_fusion_window_t *w = &f->w;
+    w->sum = f->acc_sum, w->q = f->q, w->n = f->sum_n, w->out = f->sum_out, w->dt = f->sum_dt;
+    w->has_mag = f->mode == QT_FUSION_9D && mag;
+    if (w->has_mag) w->mag = *mag;
+    f->acc_sum = fv_make(0, 0, 0), f->sum_n = 0, f->sum_out = 0, f->sum_dt = 0;
+    f->stage = ST_MEANS;
+}
+
+/* the first half of the motion measurement's low-passes (k0 = 0) or the second (k0 = 4) */
+static void bias_lp(qt_fusion_t *f, int k0)
+{
+    qt_fusion_window_t *w = &f->w;
+    for (int k = k0; k < k0 + 4; k++) {
+        if (!f->lpR_on) lp_hold(f->lpR_s[k], w->in[k]);
+        w->in[k] = lp_run(f->lp_g, f->lpR_s[k], w->in[k]);
+    }
+}
+
+__attribute__((noinline)) static uint8_t stage_run(qt_fusion_t *f, uint8_t st)
 {
     const qt_fusion_settings_t *s = &f->set;
-    int used = f->sum_n - (f->mode == QT_FUSION_GYRO ? 0 : f->sum_out), impact = f->sum_out > 0;
-    float dt = f->sum_dt, inv = 1.0f / (float)(used > 0 ? used : 1);
-    f->nc++;
-    f->q_gyr = fq_normalize(f->q_gyr);
-    /* the window's mean gyro from the rotation it made: 2 vec(q0* q) / dt + bias */
-    qt_quat_t dq = fq_mul(fq_conj(f->q_win), f->q_gyr);
-    if (dq.w < 0) dq = fq_neg(dq);
-    qt_vec3_t gmean = fv_add(fv_make(2 * dq.x / dt, 2 * dq.y / dt, 2 * dq.z / dt), f->bias);
-    f->q_win = f->q_gyr;
-    /* rest is judged on the body-frame mean: the inertial frame turns against a resting body
-     * at the bias's rate (7 deg/s from an uncalibrated MPU-6050 moves gravity there by 0.6
-     * m/s^2 within the rest low-pass's lag) */
-    qt_vec3_t ab = fv_scale(f->ab_sum, inv), ai = f->mode == QT_FUSION_GYRO ? ab : fv_scale(f->acc_sum, inv);
-    float as = ai.x + ai.y + ai.z + ab.x + (mag ? mag->x + mag->y + mag->z : 0);
-    int ok = as - as == 0;
-    float was = f->rest_t;
-    if (ok && used > 0 && !impact) rest_step(f, gmean, ab, dt);
-    else if (ok) f->rest_t = 0; /* a zero, saturated or impact sample is no rest */
-    else f->bad_windows++;
-    /* a rest just established: the window's mean is gravity and the bias is known, so the
-     * low-pass restarts there (what drifted before, at the unknown bias, is dropped at once
-     * instead of over tau_acc) */
-    int settled = was < s->rest_time && f->rest_t >= s->rest_time;
-    f->acc_sum = f->ab_sum = fv_make(0, 0, 0), f->sum_n = 0, f->sum_out = 0, f->sum_dt = 0;
-    if (f->mode == QT_FUSION_GYRO || !ok || used == 0) return; /* nothing to steer by: the low-pass holds */
-    if (!f->started) start(f, ai, dt); /* the first usable window aligns at once */
-    if (fabsf(dt - f->lp_dt) > 0.1f * f->lp_dt) lp_design(f, dt);
-    if (settled) {
-        double a[3] = {ai.x, ai.y, ai.z};
-        for (int c = 0; c < 3; c++) f->lp_x[c][0] = f->lp_x[c][1] = f->lp_y[c][0] = f->lp_y[c][1] = a[c];
+    qt_fusion_window_t *w = &f->w;
+    float dt = w->dt;
+    switch (st) {
+    case ST_MEANS: {
+        int used = w->n - (f->mode == QT_FUSION_GYRO ? 0 : w->out);
+        qt_vec3_t mean = fv_scale(w->sum, 1.0f / (float)(used > 0 ? used : 1));
+        qt_quat_t c = fq_conj(frame(f)); /* the frame of the window's end: no stage has turned it yet */
+        w->qg = fq_mul(c, w->q);
+        /* rest is judged on the body-frame mean, which is the ENU mean turned back by q at the
+         * window's end, to within the window's turn (a degree at most while the gyro reads still) */
+        if (f->mode == QT_FUSION_GYRO) w->ab = w->ai = mean;
+        else w->ai = fq_rotate(c, mean), w->ab = fq_rotate(fq_conj(w->qg), w->ai);
+        w->used = (uint16_t)used, w->impact = w->out > 0;
+        float as = w->ai.x + w->ai.y + w->ai.z + w->ab.x + (w->has_mag ? w->mag.x + w->mag.y + w->mag.z : 0);
+        w->ok = as - as == 0;
+        return ST_REST;
     }
-    f->acc_lp = fv_make(lp_step(f, 0, ai.x), lp_step(f, 1, ai.y), lp_step(f, 2, ai.z));
-    /* inclination: align the filtered vector with up */
-    qt_vec3_t ae = fv_normalize(fq_rotate(f->q_acc, f->acc_lp));
-    float qw = sqrtf((ae.z + 1) * 0.5f);
-    qt_vec3_t corr = fv_make(0, 0, 0); /* correction rotation vector, frame E' */
-    if (qw > 1e-3f) {
-        float h = 0.5f / qw;
-        qt_quat_t qc = fq_make(qw, ae.y * h, -ae.x * h, 0);
-        f->q_acc = fq_normalize(fq_mul(qc, f->q_acc));
-        corr = fv_make(2 * qc.x, 2 * qc.y, 0);
+    case ST_REST: {
+        f->nc++;
+        /* the window's mean gyro from the rotation it made: 2 vec(q0* q) / dt + bias */
+        qt_quat_t dq = fq_mul(fq_conj(f->q_win), w->qg);
+        if (dq.w < 0) dq = fq_neg(dq);
+        qt_vec3_t gmean = fv_add(fv_make(2 * dq.x / dt, 2 * dq.y / dt, 2 * dq.z / dt), f->bias);
+        f->q_win = w->qg;
+        /* rest is judged on the body-frame mean: the inertial frame turns against a resting
+         * body at the bias's rate (7 deg/s from an uncalibrated MPU-6050 moves gravity there
+         * by 0.6 m/s^2 within the rest low-pass's lag) */
+        float was = f->rest_t;
+        w->nmeas = 0;
+        if (w->ok && w->used > 0 && !w->impact) rest_step(f, gmean, w->ab, dt);
+        else if (w->ok) f->rest_t = 0; /* a zero, saturated or impact sample is no rest */
+        else f->bad_windows++;
+        /* a rest just established: the window's mean is gravity and the bias is known, so the
+         * low-pass restarts there (what drifted before, at the unknown bias, is dropped at
+         * once instead of over tau_acc) */
+        w->settled = was < s->rest_time && f->rest_t >= s->rest_time;
+        if (f->mode == QT_FUSION_GYRO || !w->ok || w->used == 0) /* nothing to steer by: the low-pass holds */
+            return w->nmeas ? ST_MEAS : ST_NONE;
+        return ST_LP;
     }
-    /* the heading correction is not fed to the bias: a magnetic disturbance that slips
-     * through would turn into a gyro bias */
-    if (f->mode == QT_FUSION_9D && mag) (void)mag_step(f, *mag, dt);
-    /* motion bias (after VQF): a bias error e turns q_gyr by e dt in the body frame, which the
-     * inclination corrections undo through the accelerometer's low-pass: corr / dt =
-     * LP(R (b_hat - b)) in E' (rows x, y; R = body -> E'). So LP(R b_hat) - corr / dt measures
-     * LP(R) b, with the low-pass the accelerometer's (the measurement's lag modelled, not
-     * ignored). Not at rest (the rest measures it better), and not while aligning. */
-    bias_predict(f, dt);
-    if (f->rest_t < s->rest_time && (float)f->nc * dt > 2 * s->tau_acc) {
-        qt_quat_t qr = fq_mul(f->q_acc, f->q_gyr);
-        qt_vec3_t ex = fq_rotate(fq_conj(qr), fv_make(1, 0, 0)), ey = fq_rotate(fq_conj(qr), fv_make(0, 1, 0));
-        qt_vec3_t b = f->bias;
-        float in[8] = {ex.x, ex.y, ex.z, ey.x, ey.y, ey.z, fv_dot(ex, b), fv_dot(ey, b)}, out[8];
-        for (int k = 0; k < 8; k++) {
-            if (!f->lpR_on) f->lpR_x[k][0] = f->lpR_x[k][1] = f->lpR_y[k][0] = f->lpR_y[k][1] = in[k];
-            out[k] = (float)(f->lp_b[0] * in[k] + f->lp_b[1] * f->lpR_x[k][0] + f->lp_b[2] * f->lpR_x[k][1] -
-                             f->lp_a[0] * f->lpR_y[k][0] - f->lp_a[1] * f->lpR_y[k][1]);
-            f->lpR_x[k][1] = f->lpR_x[k][0], f->lpR_x[k][0] = in[k];
-            f->lpR_y[k][1] = f->lpR_y[k][0], f->lpR_y[k][0] = out[k];
+    case ST_LP: {
+        if (!f->started) start(f, w->ai, dt); /* the first usable window aligns at once */
+        if (fabsf(dt - f->lp_dt) > 0.1f * f->lp_dt) lp_design(f, dt);
+        if (w->settled) lp_hold(f->lp_s[0], w->ai.x), lp_hold(f->lp_s[1], w->ai.y), lp_hold(f->lp_s[2], w->ai.z);
+        f->acc_lp = fv_make(lp_run(f->lp_g, f->lp_s[0], w->ai.x), lp_run(f->lp_g, f->lp_s[1], w->ai.y),
+                            lp_run(f->lp_g, f->lp_s[2], w->ai.z));
+        /* inclination: the turn that aligns the filtered vector with up */
+        qt_vec3_t ae = fv_normalize(fq_rotate(f->q_acc, f->acc_lp));
+        float qw = sqrtf((ae.z + 1) * 0.5f), h = qw > 1e-3f ? 0.5f / qw : 0;
+        w->qc = fq_make(qw, ae.y * h, -ae.x * h, 0);
+        w->corr = fv_make(2 * w->qc.x, 2 * w->qc.y, 0); /* its rotation vector, frame E' */
+        return qw > 1e-3f ? ST_TURN : w->has_mag ? ST_MAG : ST_BIAS;
+    }
+    case ST_TURN:
+        f->q_acc = fq_normalize(fq_mul(w->qc, f->q_acc));
+        /* in ENU the turn is q_mag qc q_mag* (q_mag is the identity outside 9D) */
+        turn(f, f->mode == QT_FUSION_9D ? fq_mul(fq_mul(f->q_mag, w->qc), fq_conj(f->q_mag)) : w->qc);
+        return w->has_mag ? ST_MAG : ST_BIAS;
+    case ST_MAG:
+        /* the heading correction is not fed to the bias: a magnetic disturbance that slips
+         * through would turn into a gyro bias */
+        return mag_judge(f, w->mag, w->qg, dt, &w->me) ? ST_HEAD : ST_BIAS;
+    case ST_HEAD:
+        turn(f, mag_turn(f, w->me, dt));
+        return ST_BIAS;
+    case ST_BIAS: {
+        /* motion bias (after VQF): a bias error e turns q_gyr by e dt in the body frame, which
+         * the inclination corrections undo through the accelerometer's low-pass: corr / dt =
+         * LP(R (b_hat - b)) in E' (rows x, y; R = body -> E'). So LP(R b_hat) - corr / dt
+         * measures LP(R) b, with the low-pass the accelerometer's (the measurement's lag
+         * modelled, not ignored). Not at rest (the rest measures it better), and not while
+         * aligning. */
+        bias_predict(f, dt);
+        if (!(f->rest_t < s->rest_time && (float)f->nc * dt > 2 * s->tau_acc)) {
+            f->lpR_on = 0; /* started afresh after a rest */
+            return w->nmeas ? ST_MEAS : ST_NONE;
         }
+        qt_quat_t r = fq_mul(f->q_acc, w->qg);
+        float *in = w->in; /* rows x and y of R, in the body, and R b_hat */
+        in[0] = 1 - 2 * (r.y * r.y + r.z * r.z), in[1] = 2 * (r.x * r.y - r.w * r.z), in[2] = 2 * (r.x * r.z + r.w * r.y);
+        in[3] = 2 * (r.x * r.y + r.w * r.z), in[4] = 1 - 2 * (r.x * r.x + r.z * r.z), in[5] = 2 * (r.y * r.z - r.w * r.x);
+        in[6] = in[0] * f->bias.x + in[1] * f->bias.y + in[2] * f->bias.z;
+        in[7] = in[3] * f->bias.x + in[4] * f->bias.y + in[5] * f->bias.z;
+        return ST_BIAS2;
+    }
+    case ST_BIAS2:
+        bias_lp(f, 0);
+        return ST_BIAS3;
+    case ST_BIAS3: {
+        bias_lp(f, 4);
         f->lpR_on = 1;
-        float hx[3] = {out[0], out[1], out[2]}, hy[3] = {out[3], out[4], out[5]}, r = s->bias_sigma_motion * s->bias_sigma_motion;
-        bias_update(f, hx, out[6] - corr.x / dt, r);
-        bias_update(f, hy, out[7] - corr.y / dt, r);
-    } else {
-        f->lpR_on = 0; /* started afresh after a rest */
+        /* sigma_motion is the noise of a 40 ms window's measurement; the noise is correlated
+         * over the low-pass (seconds), so a longer window's measurement is worth as many
+         * 40 ms ones as it spans: the information per second does not depend on corr_rate */
+        float r2 = s->bias_sigma_motion * s->bias_sigma_motion * (0.04f / dt);
+        for (int j = 0; j < 3; j++) w->h[0][j] = w->in[j], w->h[1][j] = w->in[3 + j];
+        w->y[0] = w->in[6] - w->corr.x / dt, w->y[1] = w->in[7] - w->corr.y / dt;
+        w->r[0] = w->r[1] = r2;
+        w->nmeas = 2;
+        return ST_MEAS;
+    }
+    default: { /* ST_MEAS + i: the i-th queued measurement */
+        int i = st - ST_MEAS;
+        bias_update(f, w->h[i], w->y[i], w->r[i]);
+        return i + 1 < w->nmeas ? (uint8_t)(st + 1) : ST_NONE;
+    }
     }
 }
 
@@ -340,28 +433,37 @@ int qt_fusion_update(qt_fusion_t *f, qt_vec3_t gyr, qt_vec3_t acc, const qt_vec3
         float r = s->corr_rate > 0 ? s->corr_rate : 25;
         int k = (int)(1.0f / (dt * r));
         f->corr_every = (uint16_t)(k < 1 ? 1 : k > 64 ? 64 : k);
-        f->q_win = f->q_gyr;
+        /* the stages of a correction fit in the window's samples */
+        f->per_sample = (uint8_t)((ST_MAX + f->corr_every - 1) / f->corr_every);
+        f->q_win = fq_mul(fq_conj(frame(f)), f->q);
     }
     f->n++;
 
     /* the hot path is written out in scalars: per sample it is all the filter does */
-    if (f->mode == QT_FUSION_GYRO || usable(f, acc)) f->ab_sum.x += acc.x, f->ab_sum.y += acc.y, f->ab_sum.z += acc.z;
+    int use = usable(f, acc);
 
-    /* Tait: q_gyr = q_gyr exp((w - b) dt / 2) by its series (|w dt| << 1) */
+    /* Tait: q = q exp((w - b) dt / 2) by its series (|w dt| << 1): q_gyr's step, which the
+     * corrections' factors to its left leave as it is */
     float h = dt * 0.5f;
     float wx = (gyr.x - f->bias.x) * h, wy = (gyr.y - f->bias.y) * h, wz = (gyr.z - f->bias.z) * h;
     float t2 = wx * wx + wy * wy + wz * wz, c = 1 - 0.5f * t2, sc = 1 - t2 * (1.0f / 6);
     wx *= sc, wy *= sc, wz *= sc;
-    qt_quat_t p = f->q_gyr;
+    qt_quat_t p = f->q;
     float qw = p.w * c - p.x * wx - p.y * wy - p.z * wz;
     float qx = p.w * wx + p.x * c + p.y * wz - p.z * wy;
     float qy = p.w * wy - p.x * wz + p.y * c + p.z * wx;
     float qz = p.w * wz + p.x * wy - p.y * wx + p.z * c;
-    /* renormalized at each correction: the series keeps |q| within 1e-7 a step */
-    f->q_gyr.w = qw, f->q_gyr.x = qx, f->q_gyr.y = qy, f->q_gyr.z = qz;
-    if (f->mode != QT_FUSION_GYRO) {
-        /* accelerometer into the inertial frame: a + w t + u x t, t = 2 u x a */
-        if (usable(f, acc)) {
+    /* kept unit at every step, by the first-order step of 1/sqrt: |q|^2 = 1 + e becomes 1 + O(e^2),
+     * no root, no division. Rounding moves |q| by ~1e-7 a step, and a reader's 2 acos(w)
+     * would make an angle of 2 sqrt(2e) out of it: 0.05 deg after 10 steps */
+    float k = 1.5f - 0.5f * (qw * qw + qx * qx + qy * qy + qz * qz);
+    qw *= k, qx *= k, qy *= k, qz *= k;
+    f->q.w = qw, f->q.x = qx, f->q.y = qy, f->q.z = qz;
+    if (f->mode == QT_FUSION_GYRO) {
+        f->acc_sum.x += acc.x, f->acc_sum.y += acc.y, f->acc_sum.z += acc.z; /* in the body: rest only */
+    } else {
+        /* accelerometer into ENU (the frame's turns follow it: turn()): a + w t + u x t, t = 2 u x a */
+        if (use) {
             float tx = 2 * (qy * acc.z - qz * acc.y), ty = 2 * (qz * acc.x - qx * acc.z), tz = 2 * (qx * acc.y - qy * acc.x);
             f->acc_sum.x += acc.x + qw * tx + qy * tz - qz * ty;
             f->acc_sum.y += acc.y + qw * ty + qz * tx - qx * tz;
@@ -371,14 +473,15 @@ int qt_fusion_update(qt_fusion_t *f, qt_vec3_t gyr, qt_vec3_t acc, const qt_vec3
         }
     }
     f->sum_dt += dt;
-    if (++f->sum_n >= f->corr_every) correct(f, mag);
+    if (++f->sum_n >= f->corr_every) {
+        while (f->stage) f->stage = stage_run(f, f->stage); /* the last one's, if still pending */
+        close_window(f, mag);
+    }
+    for (int j = 0; j < f->per_sample && f->stage; j++) f->stage = stage_run(f, f->stage);
     return 0;
 }
 
-qt_quat_t qt_fusion_quat(const qt_fusion_t *f)
-{
-    return fq_normalize(fq_mul(f->q_mag, fq_mul(f->q_acc, f->q_gyr)));
-}
+qt_quat_t qt_fusion_quat(const qt_fusion_t *f) { return f->q; }
 
 static int32_t fix(double v, double one) { return qt_fix_sat32(llround(v * one)); }
 

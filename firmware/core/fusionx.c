@@ -43,7 +43,7 @@ void qt_fusionx_init(qt_fusionx_t *f, qt_fusion_mode_t mode, const qt_fusionx_se
     if (s) f->set = *s;
     else qt_fusionx_defaults(&f->set);
     f->mode = mode;
-    f->q_gyr = f->q_acc = f->q_mag = f->q_win = qt_qfix_identity();
+    f->q = f->q_acc = f->q_mag = f->q_win = qt_qfix_identity();
     for (int i = 0; i < 3; i++) f->bias[i] = f->set.gyro_bias_q24[i];
     int cal = f->bias[0] || f->bias[1] || f->bias[2];
     f->bias_P[0] = f->bias_P[1] = f->bias_P[2] = cal ? f->set.bias_var_rest_q32 : f->set.bias_var0_q32;
@@ -69,29 +69,27 @@ static int64_t atan2_x(int64_t y, int64_t x)
     return y < 0 ? -r : r;
 }
 
+/* the float path's state-variable low-pass (fusion.c): a1 = 1 / (1 + g (g + sqrt 2)), a2 = g a1,
+ * a3 = g a2, g = tan x, x = pi fc T = T / (sqrt 2 tau); tan x = x + x^3/3 (x < 0.1 here: 1e-6) */
 static void lp_design(qt_fusionx_t *f, uint32_t dt_us)
 {
-    /* K = tan(x), x = pi fc T = T / (sqrt 2 tau); tan x = x + x^3/3 (x < 0.1 here: 1e-6) */
     int64_t x = mul30(divr((int64_t)dt_us << 30, f->set.tau_acc_us), 759250125 /* 1/sqrt 2 */);
-    int64_t K = x + mul30(mul30(x, x), x) / 3, K2 = mul30(K, K), s2K = mul30(1518500250 /* sqrt 2 */, K);
-    int64_t n = divr(ONE30 << 30, K2 + s2K + ONE30); /* 1 / (K^2 + sqrt2 K + 1), Q30 */
-    f->lp_b[0] = (int32_t)mul30(K2, n), f->lp_b[1] = 2 * f->lp_b[0], f->lp_b[2] = f->lp_b[0];
-    f->lp_a[0] = (int32_t)mul30(2 * (K2 - ONE30), n), f->lp_a[1] = (int32_t)mul30(K2 - s2K + ONE30, n);
+    int64_t g = x + mul30(mul30(x, x), x) / 3, g2 = mul30(g, g), s2g = mul30(1518500250 /* sqrt 2 */, g);
+    int64_t a1 = divr(ONE30 << 30, g2 + s2g + ONE30); /* Q30 */
+    f->lp_g[0] = (int32_t)a1, f->lp_g[1] = (int32_t)mul30(g, a1), f->lp_g[2] = (int32_t)mul30(g2, a1);
     f->lp_dt_us = dt_us;
 }
 
-/* x, y: Q16.24 in int64 */
-static int64_t lp_run(const qt_fusionx_t *f, int64_t xs[2], int64_t ys[2], int64_t x)
+/* one step (s[0] band, s[1] low-pass; any Q, values within 32 bits) */
+static int64_t lp_run(const int32_t g[3], int64_t s[2], int64_t x)
 {
-    int64_t y = qt_fix_rshr(qt_fix_mul64x(f->lp_b[0], x) + qt_fix_mul64x(f->lp_b[1], xs[0]) +
-                         qt_fix_mul64x(f->lp_b[2], xs[1]) - qt_fix_mul64x(f->lp_a[0], ys[0]) -
-                         qt_fix_mul64x(f->lp_a[1], ys[1]),
-                     30);
-    xs[1] = xs[0], xs[0] = x;
-    ys[1] = ys[0], ys[0] = y;
-    return y;
+    int64_t v3 = x - s[1];
+    int64_t v1 = qt_fix_rshr(qt_fix_mul64x(g[0], s[0]) + qt_fix_mul64x(g[1], v3), 30);
+    int64_t v2 = s[1] + qt_fix_rshr(qt_fix_mul64x(g[1], s[0]) + qt_fix_mul64x(g[2], v3), 30);
+    s[0] = 2 * v1 - s[0], s[1] = 2 * v2 - s[1];
+    return v2;
 }
-static int64_t lp_step(qt_fusionx_t *f, int c, int64_t x) { return lp_run(f, f->lp_x[c], f->lp_y[c], x); }
+static void lp_hold(int64_t s[2], int64_t x) { s[0] = 0, s[1] = x; }
 
 /* ---- the bias's Kalman filter (the float path's, fusion.c): b Q24, P Q32, h Q30 ---- */
 static void bias_predict_x(qt_fusionx_t *f, uint32_t dt_us)
@@ -100,31 +98,31 @@ static void bias_predict_x(qt_fusionx_t *f, uint32_t dt_us)
     for (int i = 0; i < 3; i++) f->bias_P[i] = f->bias_P[i] + q > cap ? cap : f->bias_P[i] + q;
 }
 
+/* P - P h h' P / S: symmetric, its six entries updated (fusion.c) */
 static void bias_update_x(qt_fusionx_t *f, const int64_t h[3], int64_t y, int64_t r)
 {
-    const int64_t *p = f->bias_P;
-    int64_t P[3][3] = {{p[0], p[3], p[4]}, {p[3], p[1], p[5]}, {p[4], p[5], p[2]}}, Ph[3], b[3];
-    for (int i = 0; i < 3; i++) Ph[i] = qt_fix_rshr(P[i][0] * h[0] + P[i][1] * h[1] + P[i][2] * h[2], 30);
-    int64_t S = qt_fix_rshr(h[0] * Ph[0] + h[1] * Ph[1] + h[2] * Ph[2], 30) + r;
+    int64_t *p = f->bias_P; /* xx yy zz xy xz yz */
+    int64_t ph[3] = {qt_fix_rshr(p[0] * h[0] + p[3] * h[1] + p[4] * h[2], 30), qt_fix_rshr(p[3] * h[0] + p[1] * h[1] + p[5] * h[2], 30),
+                     qt_fix_rshr(p[4] * h[0] + p[5] * h[1] + p[2] * h[2], 30)};
+    int64_t S = qt_fix_rshr(h[0] * ph[0] + h[1] * ph[1] + h[2] * ph[2], 30) + r;
     int64_t inn = y - qt_fix_rshr(h[0] * f->bias[0] + h[1] * f->bias[1] + h[2] * f->bias[2], 30);
     if (S <= 0) return;
-    int64_t b2 = 0;
+    int64_t k[3], b[3], b2 = 0;
     for (int i = 0; i < 3; i++) {
-        int64_t k = divr(Ph[i] * ONE30, S); /* Q30 */
-        b[i] = f->bias[i] + qt_fix_rshr(k * inn, 30);
-        for (int j = 0; j < 3; j++) P[i][j] -= qt_fix_rshr(k * Ph[j], 30);
-        if (P[i][i] < 1) P[i][i] = 1;
+        k[i] = divr(ph[i] * ONE30, S); /* Q30 */
+        b[i] = f->bias[i] + qt_fix_rshr(k[i] * inn, 30);
         b2 += b[i] * b[i];
     }
+    p[0] -= qt_fix_rshr(k[0] * ph[0], 30), p[1] -= qt_fix_rshr(k[1] * ph[1], 30), p[2] -= qt_fix_rshr(k[2] * ph[2], 30);
+    p[3] -= qt_fix_rshr(k[0] * ph[1], 30), p[4] -= qt_fix_rshr(k[0] * ph[2], 30), p[5] -= qt_fix_rshr(k[1] * ph[2], 30);
+    for (int i = 0; i < 3; i++)
+        if (p[i] < 1) p[i] = 1;
     int64_t bm = f->set.bias_max_q24;
     if (b2 > bm * bm) {
         int64_t nb = isqrt64((uint64_t)b2);
         for (int i = 0; i < 3; i++) b[i] = divr(b[i] * bm, nb);
     }
     for (int i = 0; i < 3; i++) f->bias[i] = qt_fix_sat32(b[i]);
-    int64_t *o = f->bias_P;
-    o[0] = P[0][0], o[1] = P[1][1], o[2] = P[2][2];
-    o[3] = (P[0][1] + P[1][0]) / 2, o[4] = (P[0][2] + P[2][0]) / 2, o[5] = (P[1][2] + P[2][1]) / 2;
 }
 
 static qt_vfix_t calib_mag(const qt_fusionx_settings_t *s, const int32_t *m)
@@ -170,7 +168,14 @@ static int usable_x(const qt_fusionx_settings_t *s, const int32_t a[3])
 /* the quaternion that turns unit ae (Q30) to up: (qw, ae_y / 2qw, -ae_x / 2qw, 0) */
 static int up_corr(const int64_t ae[3], qt_qfix_t *qc)
 {
-    int64_t qw = isqrt64((uint64_t)((ae[2] + ONE30) / 2) << 30);
+    int64_t x = (ae[2] + ONE30) / 2, qw; /* qw = sqrt x, Q30 */
+    if (x > ONE30 - (1 << 22)) { /* near up, every correction after alignment: sqrt(1 + d) by its series
+                                    (|d| < 2^-8: the next term 5 d^4 / 128 is below 2^-37) */
+        int64_t d = x - ONE30, d2 = mul30(d, d);
+        qw = ONE30 + d / 2 - d2 / 8 + mul30(d2, d) / 16;
+    } else {
+        qw = isqrt64((uint64_t)x << 30);
+    }
     if (qw <= ONE30 / 1000) return 0;
     int64_t h = divr(ONE30 << 29, qw); /* 0.5 / qw, Q30 */
     qt_qfix_t c = {(int32_t)qw, qt_fix_sat32(mul30(ae[1], h)), qt_fix_sat32(mul30(-ae[0], h)), 0};
@@ -181,8 +186,7 @@ static int up_corr(const int64_t ae[3], qt_qfix_t *qc)
 static void start(qt_fusionx_t *f, const int32_t *acc)
 {
     for (int c = 0; c < 3; c++) {
-        int64_t a = (int64_t)acc[c] * 256; /* Q16 -> Q24 */
-        f->lp_x[c][0] = f->lp_x[c][1] = f->lp_y[c][0] = f->lp_y[c][1] = a;
+        lp_hold(f->lp_s[c], (int64_t)acc[c] * 256); /* Q16 -> Q24 */
         f->rest_a[c] = acc[c];
     }
     f->started = 1;
@@ -197,7 +201,7 @@ void qt_fusionx_align(qt_fusionx_t *f, const int32_t raw_acc[3], const int32_t *
     if (!unit3(v, ae)) return;
     start(f, acc);
     qt_qfix_t qc;
-    f->q_gyr = qt_qfix_identity();
+    f->q_win = qt_qfix_identity(); /* q_gyr starts again */
     if (up_corr(ae, &qc)) (void)qt_qfix_normalize(qc, &f->q_acc);
     else f->q_acc = (qt_qfix_t){0, (int32_t)ONE30, 0, 0};
     if (f->mode == QT_FUSION_9D && mag) {
@@ -218,6 +222,7 @@ void qt_fusionx_align(qt_fusionx_t *f, const int32_t raw_acc[3], const int32_t *
         f->mag_dip = (int32_t)atan2_x(-me.z, isqrt64(h2));
         f->mag_ref = 1;
     }
+    f->q = qt_qfix_mul(f->q_mag, f->q_acc);
 }
 
 static void rest_step(qt_fusionx_t *f, const int64_t g[3], const int64_t a[3], uint32_t dt_us)
@@ -239,22 +244,24 @@ static void rest_step(qt_fusionx_t *f, const int64_t g[3], const int64_t a[3], u
     if (f->rest_us >= s->rest_time_us) {
         /* the low-passed gyro measures the bias; one in rest_tau / dt of its values is independent */
         int64_t r = divr((int64_t)s->bias_var_rest_q32 * ONE30, kr > 0 ? kr : 1);
+        qt_fusionx_window_t *w = &f->w;
         for (int i = 0; i < 3; i++) {
-            int64_t h[3] = {0, 0, 0};
-            h[i] = ONE30;
-            bias_update_x(f, h, f->rest_g[i], r);
+            for (int j = 0; j < 3; j++) w->h[i][j] = i == j ? ONE30 : 0;
+            w->y[i] = f->rest_g[i], w->r[i] = r;
         }
+        w->nmeas = 3; /* applied one a stage */
         f->rest_n++;
     }
 }
 
-static void mag_step(qt_fusionx_t *f, const int32_t *mag, uint32_t dt_us)
+/* the field in E' judged (fusion.c's mag_judge): 1 when it may steer */
+static int mag_judge(qt_fusionx_t *f, const int32_t *mag, qt_qfix_t qg, uint32_t dt_us, qt_vfix_t *me_out)
 {
     const qt_fusionx_settings_t *s = &f->set;
-    qt_vfix_t me = qt_qfix_rotate(qt_qfix_mul(f->q_acc, f->q_gyr), calib_mag(s, mag));
+    qt_vfix_t me = qt_qfix_rotate(qt_qfix_mul(f->q_acc, qg), calib_mag(s, mag));
     uint64_t h2 = (uint64_t)((int64_t)me.x * me.x) + (uint64_t)((int64_t)me.y * me.y);
     int64_t norm = isqrt64(h2 + (uint64_t)((int64_t)me.z * me.z)); /* Q16 */
-    if (norm <= 0) return;
+    if (norm <= 0) return 0;
     int64_t dip = atan2_x(-me.z, isqrt64(h2));
     if (!f->mag_ref) f->mag_norm = (int32_t)norm, f->mag_dip = (int32_t)dip, f->mag_ref = 1;
     int64_t tol = qt_fix_rshr((int64_t)s->mag_norm_tol_q16 * f->mag_norm, 16);
@@ -267,91 +274,172 @@ static void mag_step(qt_fusionx_t *f, const int32_t *mag, uint32_t dt_us)
                      (ed < 0 ? -ed : ed) < s->mag_dip_tol_q29 / 2;
         f->mag_dist_us = steady ? f->mag_dist_us + dt_us : 0;
         if (!steady) f->mag_new_norm = (int32_t)norm, f->mag_new_dip = (int32_t)dip;
-        if (f->mag_dist_us <= s->mag_new_time_us) return;
+        if (f->mag_dist_us <= s->mag_new_time_us) return 0;
         f->mag_norm = (int32_t)norm, f->mag_dip = (int32_t)dip, f->mag_dist_us = 0;
     } else {
         f->mag_dist_us = 0;
         int64_t kn = divr((int64_t)dt_us << 30, 30000000 + dt_us);
         f->mag_norm = (int32_t)(f->mag_norm + mul30(dn, kn)), f->mag_dip = (int32_t)(f->mag_dip + mul30(dd, kn));
     }
+    *me_out = me;
+    return 1;
+}
+
+/* q_mag turned toward north by the field me; *d the turn (unit); 0 if none */
+static int mag_turn(qt_fusionx_t *f, qt_vfix_t me, uint32_t dt_us, qt_qfix_t *d)
+{
+    const qt_fusionx_settings_t *s = &f->set;
     qt_vfix_t mh = qt_qfix_rotate(f->q_mag, me);
     int64_t head = atan2_x(mh.x, mh.y); /* Q29 */
     int64_t k = divr((int64_t)dt_us << 30, s->tau_mag_us), k0 = ONE30 / (f->nc < 1 ? 1 : f->nc);
     if ((int64_t)f->nc * dt_us < s->tau_mag_us && k0 > k) k = k0;
     int64_t e = mul30(k, head); /* Q29 rad */
     qt_qfix_t qe = {(int32_t)ONE30, 0, 0, qt_fix_sat32(e / 1)}; /* (1, 0, 0, e/2) in Q30 = e in Q29 */
-    (void)qt_qfix_normalize(qt_qfix_mul(qe, f->q_mag), &f->q_mag);
+    if (qt_qfix_normalize(qe, d)) return 0;
+    (void)qt_qfix_normalize(qt_qfix_mul(*d, f->q_mag), &f->q_mag);
+    return 1;
 }
 
-static void correct(qt_fusionx_t *f, const int32_t *mag)
+/* ---- the correction in stages, as the float path's (fusion.c) ---- */
+enum { ST_NONE, ST_MEANS, ST_REST, ST_LP, ST_TURN, ST_MAG, ST_HEAD, ST_BIAS, ST_BIAS2, ST_BIAS3, ST_MEAS };
+#define ST_MAX 11
+
+static qt_qfix_t frame(const qt_fusionx_t *f) { return f->mode == QT_FUSION_9D ? qt_qfix_mul(f->q_mag, f->q_acc) : f->q_acc; }
+
+static qt_vfix_t sum_vec(const int64_t v[3]) { return (qt_vfix_t){qt_fix_sat32(v[0]), qt_fix_sat32(v[1]), qt_fix_sat32(v[2])}; }
+
+static void turn(qt_fusionx_t *f, qt_qfix_t d)
+{
+    f->q = qt_qfix_mul(d, f->q);
+    qt_vfix_t a = qt_qfix_rotate(d, sum_vec(f->acc_sum)); /* |sum| < 2^31: 64 samples of at most 8 g */
+    f->acc_sum[0] = a.x, f->acc_sum[1] = a.y, f->acc_sum[2] = a.z;
+}
+
+static void close_window(qt_fusionx_t *f, const int32_t *mag)
+{
+    qt_fusionx_window_t *w = &f->w;
+    memcpy(w->sum, f->acc_sum, sizeof w->sum);
+    w->q = f->q, w->n = f->sum_n, w->out = f->sum_out, w->dt_us = f->sum_us;
+    w->has_mag = f->mode == QT_FUSION_9D && mag;
+    if (w->has_mag) memcpy(w->mag, mag, sizeof w->mag);
+    for (int i = 0; i < 3; i++) f->acc_sum[i] = 0;
+    f->sum_n = 0, f->sum_out = 0, f->sum_us = 0;
+    f->stage = ST_MEANS;
+}
+
+static void bias_lp(qt_fusionx_t *f, int k0)
+{
+    qt_fusionx_window_t *w = &f->w;
+    for (int k = k0; k < k0 + 4; k++) {
+        if (!f->lpR_on) lp_hold(f->lpR_s[k], w->in[k]);
+        w->in[k] = lp_run(f->lp_g, f->lpR_s[k], w->in[k]);
+    }
+}
+
+__attribute__((noinline)) static uint8_t stage_run(qt_fusionx_t *f, uint8_t st)
 {
     const qt_fusionx_settings_t *s = &f->set;
-    uint32_t dt = f->sum_us;
-    int64_t n = f->sum_n - (f->mode == QT_FUSION_GYRO ? 0 : f->sum_out);
-    int impact = f->sum_out > 0;
-    f->nc++;
-    (void)qt_qfix_normalize(f->q_gyr, &f->q_gyr);
-    /* the window's mean gyro from the rotation it made: 2 vec(q0* q) / dt + bias (Q24) */
-    qt_qfix_t dq = qt_qfix_mul(qt_qfix_conj(f->q_win), f->q_gyr);
-    if (dq.w < 0) dq = qt_qfix_neg(dq);
-    int64_t gmean[3] = {divr((int64_t)dq.x * 31250, dt) + f->bias[0], divr((int64_t)dq.y * 31250, dt) + f->bias[1],
-                        divr((int64_t)dq.z * 31250, dt) + f->bias[2]}; /* Q30 * 2e6/dt >> 6 = * 31250 / dt */
-    f->q_win = f->q_gyr;
-    int64_t ai[3], ab[3]; /* rest on the body-frame mean, as the float path (the inertial frame turns at the bias) */
-    for (int i = 0; i < 3; i++) {
-        ab[i] = n > 0 ? divr(f->ab_sum[i], n) : 0; /* Q16 */
-        ai[i] = f->mode == QT_FUSION_GYRO ? ab[i] : n > 0 ? divr(f->acc_sum[i], n) : 0;
-    }
-    uint32_t was = f->rest_us;
-    if (n > 0 && !impact) rest_step(f, gmean, ab, dt);
-    else f->rest_us = 0; /* a zero, saturated or impact sample is no rest */
-    int settled = was < s->rest_time_us && f->rest_us >= s->rest_time_us; /* the low-pass restarts (fusion.c) */
-    for (int i = 0; i < 3; i++) f->acc_sum[i] = f->ab_sum[i] = 0;
-    f->sum_n = 0, f->sum_out = 0, f->sum_us = 0;
-    if (f->mode == QT_FUSION_GYRO || n == 0) return; /* nothing to steer by: the low-pass holds */
-    if (!f->started) { /* the first usable window aligns at once */
-        int32_t a32[3] = {qt_fix_sat32(ai[0]), qt_fix_sat32(ai[1]), qt_fix_sat32(ai[2])};
-        start(f, a32);
-    }
-    uint32_t dd = dt > f->lp_dt_us ? dt - f->lp_dt_us : f->lp_dt_us - dt;
-    if (10 * (uint64_t)dd > f->lp_dt_us) lp_design(f, dt);
-    if (settled)
-        for (int c = 0; c < 3; c++) f->lp_x[c][0] = f->lp_x[c][1] = f->lp_y[c][0] = f->lp_y[c][1] = ai[c] * 256;
-    int64_t lp[3];
-    for (int i = 0; i < 3; i++) lp[i] = lp_step(f, i, ai[i] * 256); /* Q24 */
-    qt_vfix_t l16 = {qt_fix_sat32(qt_fix_rshr(lp[0], 8)), qt_fix_sat32(qt_fix_rshr(lp[1], 8)), qt_fix_sat32(qt_fix_rshr(lp[2], 8))};
-    qt_vfix_t r = qt_qfix_rotate(f->q_acc, l16);
-    int64_t rv[3] = {(int64_t)r.x * 256, (int64_t)r.y * 256, (int64_t)r.z * 256}, ae[3];
-    int64_t corr[3] = {0, 0, 0}; /* Q30 rad, frame E' */
-    qt_qfix_t qc;
-    if (unit3(rv, ae) && up_corr(ae, &qc)) {
-        (void)qt_qfix_normalize(qt_qfix_mul(qc, f->q_acc), &f->q_acc);
-        corr[0] = 2 * (int64_t)qc.x, corr[1] = 2 * (int64_t)qc.y;
-    }
-    if (f->mode == QT_FUSION_9D && mag) mag_step(f, mag, dt);
-    bias_predict_x(f, dt);
-    if (f->rest_us < s->rest_time_us && (int64_t)f->nc * dt > 2 * (int64_t)s->tau_acc_us) {
-        /* motion bias: LP(R b_hat) - corr / dt measures LP(R) b (fusion.c) */
-        qt_qfix_t qr = qt_qfix_conj(qt_qfix_mul(f->q_acc, f->q_gyr));
-        qt_vfix_t ex = qt_qfix_rotate(qr, (qt_vfix_t){(int32_t)ONE30, 0, 0}), ey = qt_qfix_rotate(qr, (qt_vfix_t){0, (int32_t)ONE30, 0});
-        int64_t in[8] = {ex.x, ex.y, ex.z, ey.x, ey.y, ey.z, 0, 0}, out[8];
-        for (int i = 0; i < 3; i++) in[6] += (int64_t)in[i] * f->bias[i], in[7] += (int64_t)in[3 + i] * f->bias[i];
-        in[6] = qt_fix_rshr(in[6], 24), in[7] = qt_fix_rshr(in[7], 24); /* Q30 rad/s (|b| < 2) */
-        for (int k = 0; k < 8; k++) {
-            if (!f->lpR_on) f->lpR_x[k][0] = f->lpR_x[k][1] = f->lpR_y[k][0] = f->lpR_y[k][1] = in[k];
-            out[k] = lp_run(f, f->lpR_x[k], f->lpR_y[k], in[k]);
+    qt_fusionx_window_t *w = &f->w;
+    uint32_t dt = w->dt_us;
+    switch (st) {
+    case ST_MEANS: {
+        int64_t n = w->n - (f->mode == QT_FUSION_GYRO ? 0 : w->out), m[3];
+        for (int i = 0; i < 3; i++) m[i] = n > 0 ? divr(w->sum[i], n) : 0; /* Q16 */
+        qt_qfix_t c = qt_qfix_conj(frame(f));
+        w->qg = qt_qfix_mul(c, w->q);
+        if (f->mode == QT_FUSION_GYRO) {
+            for (int i = 0; i < 3; i++) w->ab[i] = w->ai[i] = m[i];
+        } else { /* the body-frame mean for rest: the mean turned back (fusion.c) */
+            qt_vfix_t ai = qt_qfix_rotate(c, sum_vec(m)), ab = qt_qfix_rotate(qt_qfix_conj(w->qg), ai);
+            w->ai[0] = ai.x, w->ai[1] = ai.y, w->ai[2] = ai.z, w->ab[0] = ab.x, w->ab[1] = ab.y, w->ab[2] = ab.z;
         }
+        w->used = (uint16_t)n, w->impact = w->out > 0; /* integers are always finite */
+        return ST_REST;
+    }
+    case ST_REST: {
+        f->nc++;
+        /* the window's mean gyro from the rotation it made: 2 vec(q0* q) / dt + bias (Q24) */
+        qt_qfix_t dq = qt_qfix_mul(qt_qfix_conj(f->q_win), w->qg);
+        if (dq.w < 0) dq = qt_qfix_neg(dq);
+        int64_t gmean[3] = {divr((int64_t)dq.x * 31250, dt) + f->bias[0], divr((int64_t)dq.y * 31250, dt) + f->bias[1],
+                            divr((int64_t)dq.z * 31250, dt) + f->bias[2]}; /* Q30 * 2e6/dt >> 6 = * 31250 / dt */
+        f->q_win = w->qg;
+        uint32_t was = f->rest_us;
+        w->nmeas = 0;
+        if (w->used > 0 && !w->impact) rest_step(f, gmean, w->ab, dt);
+        else f->rest_us = 0; /* a zero, saturated or impact sample is no rest */
+        w->settled = was < s->rest_time_us && f->rest_us >= s->rest_time_us; /* the low-pass restarts */
+        if (f->mode == QT_FUSION_GYRO || w->used == 0) return w->nmeas ? ST_MEAS : ST_NONE;
+        return ST_LP;
+    }
+    case ST_LP: {
+        if (!f->started) { /* the first usable window aligns at once */
+            int32_t a32[3] = {qt_fix_sat32(w->ai[0]), qt_fix_sat32(w->ai[1]), qt_fix_sat32(w->ai[2])};
+            start(f, a32);
+        }
+        uint32_t dd = dt > f->lp_dt_us ? dt - f->lp_dt_us : f->lp_dt_us - dt;
+        if (10 * (uint64_t)dd > f->lp_dt_us) lp_design(f, dt);
+        if (w->settled)
+            for (int c = 0; c < 3; c++) lp_hold(f->lp_s[c], w->ai[c] * 256);
+        int64_t lp[3];
+        for (int i = 0; i < 3; i++) lp[i] = lp_run(f->lp_g, f->lp_s[i], w->ai[i] * 256); /* Q24 */
+        qt_vfix_t l16 = {qt_fix_sat32(qt_fix_rshr(lp[0], 8)), qt_fix_sat32(qt_fix_rshr(lp[1], 8)), qt_fix_sat32(qt_fix_rshr(lp[2], 8))};
+        qt_vfix_t r = qt_qfix_rotate(f->q_acc, l16);
+        int64_t rv[3] = {(int64_t)r.x * 256, (int64_t)r.y * 256, (int64_t)r.z * 256}, ae[3];
+        w->corr[0] = w->corr[1] = 0; /* Q30 rad, frame E' */
+        if (unit3(rv, ae) && up_corr(ae, &w->qc)) {
+            w->corr[0] = 2 * (int64_t)w->qc.x, w->corr[1] = 2 * (int64_t)w->qc.y;
+            return ST_TURN;
+        }
+        return w->has_mag ? ST_MAG : ST_BIAS;
+    }
+    case ST_TURN:
+        (void)qt_qfix_normalize(qt_qfix_mul(w->qc, f->q_acc), &f->q_acc);
+        turn(f, f->mode == QT_FUSION_9D ? qt_qfix_mul(qt_qfix_mul(f->q_mag, w->qc), qt_qfix_conj(f->q_mag)) : w->qc);
+        return w->has_mag ? ST_MAG : ST_BIAS;
+    case ST_MAG:
+        return mag_judge(f, w->mag, w->qg, dt, &w->me) ? ST_HEAD : ST_BIAS;
+    case ST_HEAD: {
+        qt_qfix_t d;
+        if (mag_turn(f, w->me, dt, &d)) turn(f, d);
+        return ST_BIAS;
+    }
+    case ST_BIAS: {
+        bias_predict_x(f, dt);
+        if (!(f->rest_us < s->rest_time_us && (int64_t)f->nc * dt > 2 * (int64_t)s->tau_acc_us)) {
+            f->lpR_on = 0;
+            return w->nmeas ? ST_MEAS : ST_NONE;
+        }
+        /* motion bias: LP(R b_hat) - corr / dt measures LP(R) b (fusion.c); rows x, y of R */
+        qt_qfix_t r = qt_qfix_mul(f->q_acc, w->qg);
+        int64_t *in = w->in;
+        in[0] = ONE30 - 2 * (mul30(r.y, r.y) + mul30(r.z, r.z)), in[1] = 2 * (mul30(r.x, r.y) - mul30(r.w, r.z));
+        in[2] = 2 * (mul30(r.x, r.z) + mul30(r.w, r.y)), in[3] = 2 * (mul30(r.x, r.y) + mul30(r.w, r.z));
+        in[4] = ONE30 - 2 * (mul30(r.x, r.x) + mul30(r.z, r.z)), in[5] = 2 * (mul30(r.y, r.z) - mul30(r.w, r.x));
+        in[6] = in[7] = 0;
+        for (int i = 0; i < 3; i++) in[6] += in[i] * f->bias[i], in[7] += in[3 + i] * f->bias[i];
+        in[6] = qt_fix_rshr(in[6], 24), in[7] = qt_fix_rshr(in[7], 24); /* Q30 rad/s (|b| < 2) */
+        return ST_BIAS2;
+    }
+    case ST_BIAS2:
+        bias_lp(f, 0);
+        return ST_BIAS3;
+    case ST_BIAS3:
+        bias_lp(f, 4);
         f->lpR_on = 1;
-        /* Q30 throughout: the recursion's poles near 1 amplify its rounding, so the states keep
-         * 30 fractional bits (every value fits 32 bits, as qt_fix_mul64x wants) */
-        int64_t hx[3] = {out[0], out[1], out[2]}, hy[3] = {out[3], out[4], out[5]};
-        out[6] = qt_fix_rshr(out[6], 6), out[7] = qt_fix_rshr(out[7], 6); /* Q24 */
+        for (int j = 0; j < 3; j++) w->h[0][j] = w->in[j], w->h[1][j] = w->in[3 + j];
         /* corr (Q30 rad) / dt -> Q24 rad/s: * 1e6 / dt >> 6 */
-        int64_t cx = divr(corr[0] * 15625, dt), cy = divr(corr[1] * 15625, dt);
-        bias_update_x(f, hx, out[6] - cx, s->bias_var_motion_q32);
-        bias_update_x(f, hy, out[7] - cy, s->bias_var_motion_q32);
-    } else {
-        f->lpR_on = 0;
+        w->y[0] = qt_fix_rshr(w->in[6], 6) - divr(w->corr[0] * 15625, dt);
+        w->y[1] = qt_fix_rshr(w->in[7], 6) - divr(w->corr[1] * 15625, dt);
+        /* a 40 ms window's noise, scaled to the window's length (fusion.c) */
+        w->r[0] = w->r[1] = divr((int64_t)s->bias_var_motion_q32 * 40000, dt);
+        w->nmeas = 2;
+        return ST_MEAS;
+    default: {
+        int i = st - ST_MEAS;
+        bias_update_x(f, w->h[i], w->y[i], w->r[i]);
+        return i + 1 < w->nmeas ? (uint8_t)(st + 1) : ST_NONE;
+    }
     }
 }
 
@@ -367,35 +455,37 @@ int qt_fusionx_update(qt_fusionx_t *f, const int32_t gyr[3], const int32_t raw_a
         if (!f->started && f->mode != QT_FUSION_GYRO && usable_x(s, acc)) start(f, acc);
         uint32_t k = s->corr_interval_us / dt_us;
         f->corr_every = (uint16_t)(k < 1 ? 1 : k > 64 ? 64 : k);
-        f->q_win = f->q_gyr;
+        f->per_sample = (uint8_t)((ST_MAX + f->corr_every - 1) / f->corr_every);
+        f->q_win = qt_qfix_mul(qt_qfix_conj(frame(f)), f->q);
     }
     f->n++;
-    if (f->mode == QT_FUSION_GYRO || usable_x(s, acc))
-        for (int i = 0; i < 3; i++) f->ab_sum[i] += acc[i];
+    int use = usable_x(s, acc);
     /* Tait: the same second-order series as the float path, half-angle vector in Q30 */
     int64_t w[3];
     for (int i = 0; i < 3; i++) w[i] = qt_taitx_rate_to_inc(qt_fix_sat32((int64_t)gyr[i] - f->bias[i]), dt_us) / 2;
     int64_t t2 = mul30(w[0], w[0]) + mul30(w[1], w[1]) + mul30(w[2], w[2]);
     int64_t c = ONE30 - t2 / 2, sc = ONE30 - t2 / 6;
     qt_qfix_t d = {(int32_t)c, (int32_t)mul30(w[0], sc), (int32_t)mul30(w[1], sc), (int32_t)mul30(w[2], sc)};
-    f->q_gyr = qt_qfix_mul(f->q_gyr, d);
-    if (f->mode != QT_FUSION_GYRO) {
-        if (usable_x(s, acc)) {
-            qt_vfix_t a = {acc[0], acc[1], acc[2]};
-            qt_vfix_t ai = qt_qfix_rotate(f->q_gyr, a);
-            f->acc_sum[0] += ai.x, f->acc_sum[1] += ai.y, f->acc_sum[2] += ai.z;
-        } else {
-            f->sum_out++, f->acc_out++;
-        }
+    qt_qfix_t q = qt_qfix_mul(f->q, d);
+    /* kept unit at every step by the first-order step of 1/sqrt (fusion.c) */
+    int64_t k = 3 * (ONE30 / 2) - (qt_fix_rshr((int64_t)q.w * q.w + (int64_t)q.x * q.x + (int64_t)q.y * q.y + (int64_t)q.z * q.z, 30) / 2);
+    f->q = (qt_qfix_t){(int32_t)mul30(q.w, k), (int32_t)mul30(q.x, k), (int32_t)mul30(q.y, k), (int32_t)mul30(q.z, k)};
+    if (f->mode == QT_FUSION_GYRO) {
+        for (int i = 0; i < 3; i++) f->acc_sum[i] += acc[i];
+    } else if (use) {
+        qt_vfix_t a = {acc[0], acc[1], acc[2]};
+        qt_vfix_t ai = qt_qfix_rotate(f->q, a);
+        f->acc_sum[0] += ai.x, f->acc_sum[1] += ai.y, f->acc_sum[2] += ai.z;
+    } else {
+        f->sum_out++, f->acc_out++;
     }
     f->sum_us += dt_us;
-    if (++f->sum_n >= f->corr_every) correct(f, mag);
+    if (++f->sum_n >= f->corr_every) {
+        while (f->stage) f->stage = stage_run(f, f->stage);
+        close_window(f, mag);
+    }
+    for (int j = 0; j < f->per_sample && f->stage; j++) f->stage = stage_run(f, f->stage);
     return 0;
 }
 
-qt_qfix_t qt_fusionx_quat(const qt_fusionx_t *f)
-{
-    qt_qfix_t q;
-    (void)qt_qfix_normalize(qt_qfix_mul(f->q_mag, qt_qfix_mul(f->q_acc, f->q_gyr)), &q);
-    return q;
-}
+qt_qfix_t qt_fusionx_quat(const qt_fusionx_t *f) { return f->q; } /* kept unit */

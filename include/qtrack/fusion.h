@@ -71,31 +71,58 @@ typedef struct {
 
 void qt_fusion_defaults(qt_fusion_settings_t *s);
 
+/* What a closed correction window hands to the stages that correct from it (fusion.c). */
+typedef struct {
+    qt_vec3_t sum;               /* m/s^2, the accelerometer summed (acc_sum) */
+    qt_quat_t q;                 /* the estimate at the window's end */
+    uint16_t n, out;             /* samples, of them left out */
+    float dt;                    /* s, the window's length */
+    qt_vec3_t mag;               /* the magnetometer at the window's last sample (9D) */
+    /* worked out by the stages */
+    qt_vec3_t ai, ab;            /* m/s^2: the mean accelerometer in frame I, in the body */
+    qt_quat_t qg;                /* q_gyr (body -> I) at the window's end */
+    uint16_t used;               /* accelerometer samples in the mean */
+    uint8_t ok, impact, has_mag; /* all finite; a sample left out; a magnetometer given */
+    uint8_t settled;             /* a rest was just established */
+    uint8_t nmeas;               /* scalar bias measurements queued (rest 3, motion 2) */
+    qt_quat_t qc;                /* the inclination turn, in E' */
+    qt_vec3_t corr;              /* rad, its rotation vector */
+    qt_vec3_t me;                /* the field in E' (9D) */
+    float in[8];                 /* the motion measurement's low-pass inputs, then outputs */
+    float h[3][3], y[3], r[3];   /* the queued measurements y = h . b, noise variance r */
+} qt_fusion_window_t;
+
 typedef struct {
     qt_fusion_settings_t set;
     qt_fusion_mode_t mode;
     int started;
-    qt_quat_t q_gyr, q_acc, q_mag;
+    /* q = q_mag q_acc q_gyr, body -> ENU, kept ready: each sample turns it by the gyro
+     * (q_gyr is never stored: it is (q_mag q_acc)* q), each correction turns it from the
+     * left, so reading the orientation costs nothing */
+    qt_quat_t q, q_acc, q_mag;
     qt_vec3_t bias;              /* rad/s */
     float bias_P[6];             /* its covariance, (rad/s)^2: xx, yy, zz, xy, xz, yz */
-    double lpR_x[8][2], lpR_y[8][2]; /* low-passed rows x, y of body -> E' (6) and of R bias (2):
-                                        the recursion in double as the accelerometer's, its input
-                                        and output in float */
+    /* second-order Butterworth low-passes (tau_acc), run at the correction rate as state-
+     * variable filters (two integrator states each: no pole near 1 in the arithmetic, so
+     * float rounding is not amplified as a direct form's would be at this low a cut-off) */
+    float lp_g[3];               /* coefficients a1, a2, a3 for the interval lp_dt */
+    float lp_dt;                 /* s */
+    float lp_s[3][2];            /* the inertial-frame accelerometer's states (m/s^2) */
+    float lpR_s[8][2];           /* rows x, y of body -> E' (6) and of R bias (2, rad/s) */
     int lpR_on;                  /* those low-passes started */
-    /* second-order Butterworth low-pass of the inertial-frame accelerometer */
-    /* double: with the cut-off this far below the correction rate the poles sit at 0.99, and
-     * float rounding in the recursion would be amplified ~10^4 times (it runs at 25 Hz) */
-    double lp_b[3], lp_a[2];
-    float lp_dt;                     /* designed for the correction interval lp_dt */
-    qt_vec3_t acc_sum;               /* inertial-frame accelerometer summed since the last correction */
-    qt_vec3_t ab_sum;                /* body-frame accelerometer summed (rest detection, gyro mode) */
-    qt_quat_t q_win;                 /* q_gyr at the start of the window */
-    float sum_dt;                    /* s summed */
-    uint16_t sum_n, corr_every;      /* samples summed; samples per correction */
-    uint16_t sum_out;                /* of them, accelerometer samples left out (acc_min, acc_max) */
-    float acc_lo, acc_hi;            /* m/s^2, acc_min and acc_max */
-    double lp_x[3][2], lp_y[3][2];
-    qt_vec3_t acc_lp;            /* its output, m/s^2, frame I */
+    qt_vec3_t acc_sum;           /* accelerometer summed since the window began, in the frame
+                                    q_mag q_acc maps I to (turned with it when it changes); in
+                                    the body in gyro mode (rest detection only) */
+    qt_quat_t q_win;             /* q_gyr at the start of the window */
+    float sum_dt;                /* s summed */
+    uint16_t sum_n, corr_every;  /* samples summed; samples per correction */
+    uint16_t sum_out;            /* of them, accelerometer samples left out (acc_min, acc_max) */
+    /* the correction of the last window, in stages spread over the next window's samples:
+     * stage (0 = none pending), stages_per_sample */
+    uint8_t stage, per_sample;
+    qt_fusion_window_t w;
+    float acc_lo, acc_hi;        /* m/s^2, acc_min and acc_max */
+    qt_vec3_t acc_lp;            /* the low-pass's output, m/s^2, frame I */
     /* rest detection */
     qt_vec3_t rest_g, rest_a;    /* first-order low-passes of gyro and accelerometer */
     float rest_t;                /* s at rest so far */
@@ -120,7 +147,8 @@ void qt_fusion_align(qt_fusion_t *f, qt_vec3_t acc, const qt_vec3_t *mag);
  * outside (0, 1) s is ignored (returns QT_EINVAL); a non-finite accelerometer or magnetometer
  * drops that correction window (counted in bad_windows). */
 int qt_fusion_update(qt_fusion_t *f, qt_vec3_t gyr, qt_vec3_t acc, const qt_vec3_t *mag, float dt);
-qt_quat_t qt_fusion_quat(const qt_fusion_t *f); /* body -> ENU */
+/* body -> ENU: the state itself, kept unit at every step */
+qt_quat_t qt_fusion_quat(const qt_fusion_t *f);
 
 /* ---- fixed point (qt_fusionx_*): the same algorithm, integer only ----
  * Formats: gyro Q7.24 rad/s, accelerometer Q16.16 m/s^2, magnetometer Q16.16 uT, dt in
@@ -149,22 +177,42 @@ typedef struct {
     int32_t bias_var_motion_q32; /* motion measurement, 0.1^2 (42949673) */
 } qt_fusionx_settings_t;
 
+/* The fixed path's closed window (qt_fusion_window_t's fields in integers). */
+typedef struct {
+    int64_t sum[3];              /* m/s^2, Q16.16 sums (acc_sum) */
+    qt_qfix_t q;                 /* the estimate at the window's end, Q1.30 */
+    uint16_t n, out;
+    uint32_t dt_us;
+    int32_t mag[3];              /* uT, Q16.16 */
+    int64_t ai[3], ab[3];        /* m/s^2, Q16.16: mean in I, in the body */
+    qt_qfix_t qg;                /* q_gyr at the window's end, Q1.30 */
+    uint16_t used;
+    uint8_t impact, has_mag, settled, nmeas;
+    qt_qfix_t qc;                /* the inclination turn, Q1.30 */
+    int64_t corr[2];             /* rad, Q30: its rotation vector, x and y of E' */
+    qt_vfix_t me;                /* the field in E', Q16.16 */
+    int64_t in[8];               /* the motion measurement's low-pass inputs, then outputs, Q30 */
+    int64_t h[3][3], y[3], r[3]; /* queued measurements: h Q30, y rad/s Q24, r (rad/s)^2 Q32 */
+} qt_fusionx_window_t;
+
 typedef struct {
     qt_fusionx_settings_t set;
     qt_fusion_mode_t mode;
     int started;
-    qt_qfix_t q_gyr, q_acc, q_mag, q_win;  /* Q1.30 */
+    qt_qfix_t q, q_acc, q_mag, q_win;      /* Q1.30; q = q_mag q_acc q_gyr kept ready (float path) */
     int32_t bias[3];                       /* rad/s, Q7.24 */
     int64_t bias_P[6];                     /* its covariance, (rad/s)^2 Q0.32: xx, yy, zz, xy, xz, yz */
-    int64_t lpR_x[8][2], lpR_y[8][2];      /* the float path's lpR, Q30 */
-    int lpR_on;
-    int32_t lp_b[3], lp_a[2];              /* Q2.30 */
+    int32_t lp_g[3];                       /* the state-variable low-pass's a1, a2, a3, Q2.30 */
     uint32_t lp_dt_us;
-    int64_t lp_x[3][2], lp_y[3][2];        /* m/s^2, Q.24 */
-    int64_t acc_sum[3], ab_sum[3];         /* m/s^2, Q16.16 sums */
+    int64_t lp_s[3][2];                    /* m/s^2, Q.24 */
+    int64_t lpR_s[8][2];                   /* the float path's lpR, Q30 */
+    int lpR_on;
+    int64_t acc_sum[3];                    /* m/s^2, Q16.16 sums: ENU as the frame stands (body in gyro mode) */
     uint32_t sum_us;
     uint16_t sum_n, corr_every;
     uint16_t sum_out;                      /* accelerometer samples left out of the window */
+    uint8_t stage, per_sample;             /* the staged correction (fusion.c) */
+    qt_fusionx_window_t w;
     int32_t rest_g[3];                     /* Q7.24 */
     int32_t rest_a[3];                     /* Q16.16 */
     uint32_t rest_us;

@@ -33,6 +33,37 @@ def callgrind_ir(exe, args, fn="bench_loop"):
     raise RuntimeError("no totals in callgrind output")
 
 
+def callgrind_per_call(exe, args, fn):
+    """Instructions inside fn in each of the program's callgrind dumps (it dumps after each
+    call it wants counted alone): a list, one figure per call."""
+    with tempfile.TemporaryDirectory() as d:
+        out = os.path.join(d, "cg.out")
+        subprocess.run(["valgrind", "--tool=callgrind", "--callgrind-out-file=" + out, "--collect-atstart=no"] +
+                       ["--toggle-collect=" + f for f in fn.split(",")] + [exe] + args, check=True, capture_output=True)
+        counts = {}
+        for name in os.listdir(d):
+            m = re.match(r"cg\.out\.(\d+)$", name)
+            if not m:
+                continue
+            with open(os.path.join(d, name)) as f:
+                for line in f:
+                    t = re.match(r"(summary|totals):\s+(\d+)", line)
+                    if t:
+                        counts[int(m.group(1))] = int(t.group(2))
+                        break
+        return [counts[k] for k in sorted(counts)]
+
+
+def fusion_sample_cost(bench, mode, rate, n=600):
+    """One sample of the filter as the firmware runs it, the update and the orientation's
+    read-out (bench_fusion's bench_sample; the two calls counted, not the loop around them),
+    past the start-up (8 s: the bias's motion update runs from 6 s on): mean and worst over n
+    samples (whole correction windows)."""
+    fn = "qt_fusionx_update,qt_fusionx_quat" if mode.endswith("x") else "qt_fusion_update,qt_fusion_quat"
+    c = callgrind_per_call(os.path.join(bench, "bench_fusion"), [mode, rate, str(int(8 * float(rate))), str(n)], fn)
+    return sum(c) / len(c), max(c), c
+
+
 def run_qt(build, *args):
     return subprocess.run([os.path.join(build, "host", "qtrack"), *args], capture_output=True, text=True,
                           check=True).stdout
@@ -54,17 +85,15 @@ def fusion(build, bench):
     p = subprocess.run([os.path.join(build, "tests", "unit", "test_fusion"), "600"], capture_output=True, text=True)
     for line in p.stdout.splitlines()[:-1]:
         print("  " + line)
-    print("instructions per update (x86-64 -O2, callgrind; Madgwick ~230 6D / ~470 9D, VQF ~2200 / ~2800):")
-    print("  %-8s %10s %10s %10s %10s %10s %10s" % ("rate", "gyro", "6d", "9d", "gyro fix", "6d fix", "9d fix"))
+    print("instructions per sample, the update and the orientation's read-out (x86-64 -O2, callgrind), mean / the\n"
+          "dearest sample over 440 samples past the start-up (Madgwick ~230 6D / ~470 9D, its read-out free):")
+    print("  %-8s %12s %12s %12s %14s %14s %14s" % ("rate", "gyro", "6d", "9d", "gyro fix", "6d fix", "9d fix"))
     for rate in ["100", "286", "1000"]:
         row = []
         for mode in ["gyro", "6d", "9d", "gyrox", "6dx", "9dx"]:
-            exe = os.path.join(bench, "bench_fusion")
-            fn = "qt_fusionx_update" if mode.endswith("x") else "qt_fusion_update"  # the update call itself
-            c1 = callgrind_ir(exe, [mode, rate, "4000"], fn)
-            c2 = callgrind_ir(exe, [mode, rate, "8000"], fn)
-            row.append("%.0f" % ((c2 - c1) / 4000))
-        print("  %-8s %10s %10s %10s %10s %10s %10s" % (rate + " Hz", *row))
+            mean, worst, _ = fusion_sample_cost(bench, mode, rate, 440)
+            row.append("%.0f / %d" % (mean, worst))
+        print("  %-8s %12s %12s %12s %14s %14s %14s" % (rate + " Hz", *row))
     print("  (the plain integrator, exp scheme: see the table above)")
 
 

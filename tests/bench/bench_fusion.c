@@ -1,7 +1,10 @@
-/* Fusion cost for callgrind: `bench_fusion gyro|6d|9d|gyrox|6dx|9dx RATE N` runs N updates
+/* Fusion cost for callgrind: `bench_fusion gyro|6d|9d|gyrox|6dx|9dx RATE N [M]` runs N updates
  * (float, or fixed point with the x suffix) on a simulated stream (random motion, icm42688
- * profile, drawn before bench_loop). */
+ * profile, drawn before bench_loop), each followed by the orientation's read-out as the
+ * firmware does it (bench_sample: the cost boundary of a sample). With M, M more samples
+ * follow, each in its own callgrind dump (the single sample's cost: mean and worst). */
 #include <stdio.h>
+#include <valgrind/callgrind.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -14,24 +17,24 @@ static qt_vec3_t g[NS], a[NS], m[NS];
 static int32_t gx[NS][3], ax[NS][3], mx[NS][3];
 volatile float bench_sink;
 
-__attribute__((noinline)) void bench_loopx(qt_fusionx_t *f, long n, uint32_t dt_us);
-__attribute__((noinline)) void bench_loopx(qt_fusionx_t *f, long n, uint32_t dt_us)
+/* one sample: the update and the orientation read out (what app.c does per sample) */
+__attribute__((noinline)) void bench_samplex(qt_fusionx_t *f, long k, uint32_t dt_us);
+__attribute__((noinline)) void bench_samplex(qt_fusionx_t *f, long k, uint32_t dt_us)
 {
-    for (long k = 0; k < n; k++) qt_fusionx_update(f, gx[k % NS], ax[k % NS], mx[k % NS], dt_us);
-    bench_sink = (float)f->q_gyr.w;
+    qt_fusionx_update(f, gx[k % NS], ax[k % NS], mx[k % NS], dt_us);
+    bench_sink = (float)qt_fusionx_quat(f).w;
 }
-
-__attribute__((noinline)) void bench_loop(qt_fusion_t *f, long n, float dt);
-__attribute__((noinline)) void bench_loop(qt_fusion_t *f, long n, float dt)
+__attribute__((noinline)) void bench_sample(qt_fusion_t *f, long k, float dt);
+__attribute__((noinline)) void bench_sample(qt_fusion_t *f, long k, float dt)
 {
-    for (long k = 0; k < n; k++) qt_fusion_update(f, g[k % NS], a[k % NS], &m[k % NS], dt);
-    bench_sink = f->q_gyr.w;
+    qt_fusion_update(f, g[k % NS], a[k % NS], &m[k % NS], dt);
+    bench_sink = qt_fusion_quat(f).w;
 }
 
 int main(int argc, char **argv)
 {
-    if (argc != 4) {
-        fprintf(stderr, "usage: bench_fusion gyro|6d|9d RATE N\n");
+    if (argc != 4 && argc != 5) {
+        fprintf(stderr, "usage: bench_fusion gyro|6d|9d|gyrox|6dx|9dx RATE N [M]\n");
         return 2;
     }
     qt_fusion_mode_t mode = !strncmp(argv[1], "gyro", 4) ? QT_FUSION_GYRO : !strncmp(argv[1], "6d", 2) ? QT_FUSION_6D : QT_FUSION_9D;
@@ -58,16 +61,18 @@ int main(int argc, char **argv)
         for (int i = 0; i < 3; i++)
             gx[k][i] = (int32_t)(r.g[i] * 16777216.0), ax[k][i] = (int32_t)(r.a[i] * 65536.0), mx[k][i] = (int32_t)(r.m[i] * 65536.0);
     }
-    if (fixed) {
-        qt_fusionx_t f;
-        qt_fusionx_init(&f, mode, NULL);
-        qt_fusionx_align(&f, ax[0], mx[0]);
-        bench_loopx(&f, atol(argv[3]), (uint32_t)(1e6 / rate + 0.5));
-        return 0;
+    long n = atol(argv[3]), per = argc == 5 ? atol(argv[4]) : 0;
+    uint32_t dt_us = (uint32_t)(1e6 / rate + 0.5);
+    float dt = (float)(1 / rate);
+    static qt_fusionx_t fx;
+    static qt_fusion_t f;
+    if (fixed) qt_fusionx_init(&fx, mode, NULL), qt_fusionx_align(&fx, ax[0], mx[0]);
+    else qt_fusion_init(&f, mode, NULL), qt_fusion_align(&f, a[0], &m[0]);
+    for (long k = 0; k < n + per; k++) {
+        if (k == n) CALLGRIND_ZERO_STATS; /* the start-up is not counted */
+        if (fixed) bench_samplex(&fx, k, dt_us);
+        else bench_sample(&f, k, dt);
+        if (k >= n) CALLGRIND_DUMP_STATS; /* collected only inside bench_sample: one sample a dump */
     }
-    qt_fusion_t f;
-    qt_fusion_init(&f, mode, NULL);
-    qt_fusion_align(&f, a[0], &m[0]);
-    bench_loop(&f, atol(argv[3]), (float)(1 / rate));
     return 0;
 }

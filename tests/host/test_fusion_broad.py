@@ -36,8 +36,14 @@ for t in TRIALS:
             for la, lb in zip(a, b):
                 qa = [float(x) for x in la.split(",")[1:]]
                 qb = [float(x) for x in lb.split(",")[1:]]
-                d = min(1.0, abs(sum(x * y for x, y in zip(qa, qb))))
-                worst = max(worst, 2 * math.degrees(math.acos(d)))
+                # the angle of qa* qb as 2 atan2(|vec|, |w|): 2 acos(qa . qb) would read a norm
+                # off by 1e-7 (float rounding) as 0.04 deg of rotation
+                aw, ax, ay, az = qa
+                bw, bx, by, bz = qb
+                w = aw * bw + ax * bx + ay * by + az * bz
+                v = (aw * bx - ax * bw - ay * bz + az * by, aw * by + ax * bz - ay * bw - az * bx,
+                     aw * bz - ax * by + ay * bx - az * bw)
+                worst = max(worst, 2 * math.degrees(math.atan2(math.sqrt(sum(c * c for c in v)), abs(w))))
         res[(t, mode, "fixed")] = worst
         print("%s %s: fixed point vs float, max %.4f deg" % (t, mode, worst))
         for keep in [False, True]:

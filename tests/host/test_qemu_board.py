@@ -2,8 +2,9 @@
 """A bare-metal image under qemu-system-arm against the host build of the same firmware (the
 simulated board, of the same path): both get the same recorded IMU samples and the same
 host frames; their link output must agree frame for frame (all but INFO, which names the
-board), and their output quaternions: the float path (mps2-an386, Cortex-M4F) within 1e-6,
-the fixed-point path (microbit, Cortex-M0) bit for bit (Q1.30 traces).
+board), and their output quaternions bit for bit: the float path (mps2-an386, Cortex-M4F; its
+filter uses only IEEE-exact operations, no libm) and the fixed-point path (microbit, Cortex-M0,
+Q1.30 traces).
 Scenarios: shoulder with a learned limit model uploaded, coning in 6D, two IMUs (a thorax and an
 arm, the relative pose, SEGMENTS reports and the joint constraint) in 6D.
 
@@ -24,7 +25,7 @@ from testlib import IDENTITY, check, cobs_dec, limit_model, cobs_enc, finish, ge
 QT, BOARD, IMAGE, MACHINE, PATH = sys.argv[1:6]
 NAME = ("qemu-" + MACHINE).encode()
 FMT = "f" if PATH == "float" else "i"
-TOL = 1e-6 if PATH == "float" else 0
+TOL = 0  # both paths bit for bit: the float filter uses IEEE-exact operations only (no libm)
 QEMU = shutil.which("qemu-system-arm")
 if not os.path.exists(IMAGE) or not QEMU:
     print("FAIL: need %s (make boards; make test does it) and qemu-system-arm (tools/deps.sh test)" % IMAGE)
@@ -66,9 +67,13 @@ def run_pair(name, board_args, host):
         check(all(math.isfinite(v) for v in tf), "%s: float trace finite" % name)
         worst = 0.0
         for k in range(0, min(len(tf), len(tq)) - 3, 4):
-            dot = abs(sum(tf[k + i] * tq[k + i] / 2 ** 30 for i in range(4)))
-            worst = max(worst, 2 * math.degrees(math.acos(min(1.0, dot))))
-        # bound: twice the fixed-vs-float filter agreement measured on BROAD (0.049 deg, docs/fusion.md)
+            a, b = tf[k:k + 4], [v / 2 ** 30 for v in tq[k:k + 4]]
+            w = sum(a[i] * b[i] for i in range(4))  # the angle of a* b, 2 atan2(|vec|, |w|): norm-blind
+            v = (a[0] * b[1] - a[1] * b[0] - a[2] * b[3] + a[3] * b[2], a[0] * b[2] + a[1] * b[3] - a[2] * b[0] - a[3] * b[1],
+                 a[0] * b[3] - a[1] * b[2] + a[2] * b[1] - a[3] * b[0])
+            worst = max(worst, 2 * math.degrees(math.atan2(math.sqrt(sum(c * c for c in v)), abs(w))))
+        # bound: as before (0.1 deg, twice the 0.049 the BROAD test once read through acos; the filters
+        # agree to 0.009 deg there now, docs/fusion.md); the joint's float/fixed rounding comes on top
         check(len(tf) == len(tq) and worst < 0.1, "%s: fixed vs float path: worst %.4f deg" % (name, worst))
         print("%s: fixed vs float path on the same samples: worst %.4f deg" % (name, worst))
     return fh, fq, th, tq, (q.stdout + q.stderr).decode()
