@@ -47,7 +47,9 @@ static const char sim_help[] =
             "  --hard-iron x,y,z    hard-iron offset, uT, body frame\n"
             "  --soft-iron m11,...,m33  soft-iron matrix, row by row (9 numbers)\n"
             "  --mag-disturbance T0,DUR,AMP[,dx,dy,dz]  a passing disturbance: centre s, width s,\n"
-            "                       peak uT, direction in ENU (default east)\n";
+            "                       peak uT, direction in ENU (default east)\n"
+            "  --magnet T0,x,y,z    a magnet fixed to the sensor from T0 s on: that much more hard\n"
+            "                       iron, uT, body frame (a field that is steady in the body but wrong)\n";
 
 /* The calibration that undoes the sensor's drawn errors (sim_sensor.h: a = M diag(s) f + b):
  * offset b, scale 1 / (s M_ii); the gyro bias at the start (turn-on plus instability). */
@@ -157,12 +159,12 @@ int cmd_sim(int argc, char **argv)
     double rate = 200, duration = -1, rest = 0;
     const char *errors = NULL;
     uint64_t seed = 1;
-    int incs = 0, nfield = 0, nhard = 0, nsoft = 0, ndist = 0, np = 0;
+    int incs = 0, nfield = 0, nhard = 0, nsoft = 0, ndist = 0, nmagnet = 0, np = 0;
     const char *outpath = NULL, *noise = NULL, *pos[1] = {NULL};
     const sim_noise_profile_t *prof = sim_noise_find("ideal");
     sim_mag_env_t env;
     sim_mag_env_default(&env);
-    double vals[SIM_MAX_PARAMS][3], field[3], soft[9], dist[6];
+    double vals[SIM_MAX_PARAMS][3], field[3], soft[9], dist[6], magnet[4];
     for (int i = 0; i < info->nparams; i++) memcpy(vals[i], info->params[i].def, sizeof vals[i]);
     const host_opt_t opts[] = {HOST_NUM_GT("--rate", &rate, 0, 100000), HOST_NUM_GT("--duration", &duration, 0, 86400),
                                HOST_U64("--seed", &seed), HOST_STR("--noise", NULL, &noise),
@@ -170,6 +172,7 @@ int cmd_sim(int argc, char **argv)
                                HOST_NUM("--rest-start", &rest, 0, 86400), HOST_STR("--errors", NULL, &errors),
                                HOST_LIST("--mag-field", field, 3, 2, &nfield), HOST_LIST("--hard-iron", env.hard, 3, 3, &nhard),
                                HOST_LIST("--soft-iron", soft, 9, 9, &nsoft), HOST_LIST("--mag-disturbance", dist, 6, 3, &ndist),
+                               HOST_LIST("--magnet", magnet, 4, 4, &nmagnet),
                                HOST_OPT_END};
     static char help[8192];
     scenario_help(info, help, sizeof help);
@@ -206,6 +209,7 @@ int cmd_sim(int argc, char **argv)
             return 2;
         }
     }
+    if (nmagnet) env.magnet_t0 = magnet[0], env.magnet[0] = magnet[1], env.magnet[1] = magnet[2], env.magnet[2] = magnet[3];
     if (rate > prof->max_odr)
         fprintf(stderr, "qtrack sim: warning: %g Hz is above the %s's highest output data rate (%g Hz)\n", rate,
                 prof->name, prof->max_odr);

@@ -245,7 +245,7 @@ int host_settings_read(const char *path, qt_fusion_settings_t *s, unsigned *foun
         K(tau_acc),      K(tau_mag),     K(tau_bias),     K(bias_max),     K(rest_gyro), K(rest_acc),
         K(rest_time),    K(rest_tau),    K(mag_norm_tol), K(mag_dip_tol), K(mag_new_time), K(mag_ref_tau),
         K(corr_rate),    K(acc_min),     K(acc_max),      K(gyro_max),  K(bias_sigma0), K(bias_drift),
-        K(bias_sigma_rest), K(bias_sigma_motion),
+        K(bias_sigma_rest), K(bias_sigma_motion), K(hi_sigma),   K(hi_sigma0),    K(hi_sigma_new), K(hi_turn),
 #undef K
     };
     /* the calibration's vectors (HOST_SET_*): name, length, where, may be negative */

@@ -132,6 +132,7 @@ void sim_sensor_sample(sim_sensor_t *s, double t, qt_vec3d_t w, qt_vec3d_t inc, 
     double bv[3] = {b.x, b.y, b.z};
     for (int i = 0; i < 3; i++) {
         double m = s->env.soft[i][0] * bv[0] + s->env.soft[i][1] * bv[1] + s->env.soft[i][2] * bv[2] + s->env.hard[i];
+        if (t >= s->env.magnet_t0) m += s->env.magnet[i];
         m += p->m_noise * qt_rng_gauss(&s->rng);
         o->m[i] = p->m_lsb > 0 ? nearbyint(m / p->m_lsb) * p->m_lsb : m;
     }

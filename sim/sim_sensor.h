@@ -2,7 +2,8 @@
  *
  * gyro  = sat(quant(M_g (S_g w) + b_g + n_g))            rad/s
  * accel = sat(quant(M_a (S_a f) + b_a + n_a))            m/s^2, f = q* (a + g up) q
- * mag   = quant(soft (q* (B_earth + B_dist(t)) q) + hard + n_m)  uT
+ * mag   = quant(soft (q* (B_earth + B_dist(t)) q) + hard + magnet(t) + n_m)  uT
+ *         (magnet: a constant offset in the body frame from magnet_t0 on, a magnet fixed to the sensor)
  * with S a per-axis scale error, M a small axis misalignment, b = turn-on bias + a
  * Gauss-Markov bias (bias instability) + a random walk, n white noise whose Allan
  * deviation at 1 s is the profile's noise density (per-sample sigma = density sqrt(rate)).
@@ -53,6 +54,8 @@ typedef struct {
     double incl_deg;         /* inclination, deg, positive down (default 66) */
     double decl_deg;         /* declination, deg east of north (default 0) */
     double hard[3];          /* hard iron, uT, body frame */
+    double magnet[3];        /* a magnet attached to the sensor at magnet_t0 s: more hard iron, uT, body */
+    double magnet_t0;
     double soft[3][3];       /* soft iron matrix (identity = none) */
     double dist_t0, dist_dur, dist_amp; /* passing disturbance: centre s, width s, peak uT */
     qt_vec3d_t dist_dir;     /* its direction in the world frame (unit) */

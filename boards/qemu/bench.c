@@ -129,15 +129,25 @@ static void poses_stage(const qt_qvol_t *qv, const char *path, uint32_t ipt100)
  * the dearest sample (to within a SysTick tick). */
 #define FUSION_TIMED (5 * NS) /* 120 samples: whole windows at 100 Hz (4) and 1 kHz (40) */
 #if defined(APP_FIXED) && APP_FIXED
-static int32_t fg[NS][3], fa[NS][3], fmg[NS][3];
+/* a recorded sample in the fixed path's formats (converted outside the timing: no copies of
+ * the recording in RAM, which the micro:bit lacks) */
+static void sample_q(uint32_t k, int32_t g[3], int32_t a[3], int32_t m[3])
+{
+    for (int i = 0; i < 3; i++)
+        g[i] = (int32_t)(smp[k % NS].g[i] * 16777216.0f), a[i] = (int32_t)(smp[k % NS].a[i] * 65536.0f),
+        m[i] = (int32_t)(smp[k % NS].m[i] * 65536.0f);
+}
 static void fusion_cost(qt_fusionx_t *f, qt_fusion_mode_t mode, uint32_t dt_us, uint32_t ipt100)
 {
+    int32_t g[3], a[3], m[3];
+    sample_q(0, g, a, m);
     qt_fusionx_init(f, mode, NULL);
-    qt_fusionx_align(f, fa[0], fmg[0]);
+    qt_fusionx_align(f, a, m);
     uint32_t warm = 8000000u / dt_us, total = 0, worst = 0;
     for (uint32_t k = 0; k < warm + FUSION_TIMED; k++) {
+        sample_q(k, g, a, m);
         uint32_t t1 = ticks_now();
-        (void)qt_fusionx_update(f, fg[k % NS], fa[k % NS], fmg[k % NS], dt_us);
+        (void)qt_fusionx_update(f, g, a, m, dt_us);
         bench_sink += qt_fusionx_quat(f).w;
         uint32_t d = ticks_since(t1);
         if (k >= warm) total += d, worst = d > worst ? d : worst;
@@ -212,17 +222,17 @@ int main(void)
     report("integrator (exp)", ticks_since(t0), ipt100, NS);
     bench_sink = ts.q.w;
 
-    for (int k = 0; k < NS; k++)
-        for (int i = 0; i < 3; i++)
-            fg[k][i] = (int32_t)(smp[k].g[i] * 16777216.0f), fa[k][i] = (int32_t)(smp[k].a[i] * 65536.0f),
-            fmg[k][i] = (int32_t)(smp[k].m[i] * 65536.0f);
     static qt_fusionx_t f;
     fusion_cost(&f, QT_FUSION_6D, 10000u, ipt100);
     fusion_cost(&f, QT_FUSION_6D, 1000u, ipt100);
     fusion_cost(&f, QT_FUSION_9D, 1000u, ipt100);
     fusion_cost(&f, QT_FUSION_9D, 10000u, ipt100); /* last: the 9D 100 Hz state for the check below */
     static qt_qfix_t qs[NS];
-    for (int k = 0; k < NS; k++) (void)qt_fusionx_update(&f, fg[k], fa[k], fmg[k], 10000u), qs[k] = qt_fusionx_quat(&f);
+    for (int k = 0; k < NS; k++) {
+        int32_t g[3], a[3], m[3];
+        sample_q((uint32_t)k, g, a, m);
+        (void)qt_fusionx_update(&f, g, a, m, 10000u), qs[k] = qt_fusionx_quat(&f);
+    }
     t0 = ticks_now();
     for (int k = 0; k < NS; k++) {
         int32_t mg;

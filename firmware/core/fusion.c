@@ -25,6 +25,9 @@
 #define QT_LOCAL static inline __attribute__((unused))
 #include "quat_impl.inc"
 
+/* the stages of a correction (below: "the correction, in stages") */
+enum { ST_NONE, ST_MEANS, ST_REST, ST_LP, ST_TURN, ST_HI, ST_HIV, ST_HI2, ST_HI3, ST_HI4, ST_MAG, ST_HEAD, ST_BIAS, ST_BIAS2, ST_BIAS3, ST_MEAS /* + index */ };
+
 void qt_fusion_defaults(qt_fusion_settings_t *s)
 {
     memset(s, 0, sizeof *s);
@@ -44,6 +47,7 @@ void qt_fusion_defaults(qt_fusion_settings_t *s)
     s->mag_dip_tol = 0.175f;
     s->mag_new_time = 20.0f;
     s->mag_ref_tau = 30.0f;
+    s->hi_sigma = 1.0f, s->hi_sigma0 = 0.1f, s->hi_sigma_new = 100.0f, s->hi_turn = 0.35f;
     s->corr_rate = 25.0f;
     s->acc_min = 0.02f, s->acc_max = 8.0f;
     s->gyro_max = 70.0f;
@@ -64,6 +68,8 @@ void qt_fusion_init(qt_fusion_t *f, qt_fusion_mode_t mode, const qt_fusion_setti
     int cal = f->set.gyro_bias[0] != 0 || f->set.gyro_bias[1] != 0 || f->set.gyro_bias[2] != 0;
     float s0 = cal ? f->set.bias_sigma_rest : f->set.bias_sigma0;
     f->bias_P[0] = f->bias_P[1] = f->bias_P[2] = s0 * s0;
+    f->hi_P[0] = f->hi_P[1] = f->hi_P[2] = f->set.hi_sigma0 * f->set.hi_sigma0;
+    f->hi_nis = f->hi_nis0 = 3;
 }
 
 /* ---- the bias's Kalman filter: state b (3), covariance P (symmetric, 6 stored) ---- */
@@ -74,25 +80,32 @@ static void bias_predict(qt_fusion_t *f, float dt)
     for (int i = 0; i < 3; i++) f->bias_P[i] = f->bias_P[i] + q > cap ? cap : f->bias_P[i] + q;
 }
 
-/* One scalar measurement y = h . b + noise of variance r (several with independent noise
- * are taken one after the other: the same as their joint update, and no matrix inverse).
- * P - P h h' P / S keeps P symmetric: only its six entries are updated. */
-static void bias_update(qt_fusion_t *f, const float h[3], float y, float r)
+/* One scalar measurement y = h . x + noise of variance r of a 3-state Kalman filter (x, P;
+ * several with independent noise are taken one after the other: the same as their joint
+ * update, and no matrix inverse). P - P h h' P / S keeps P symmetric: only its six entries
+ * are updated. Returns the normalized innovation inn^2 / S, or -1 when nothing was done. */
+static float kf3_update(qt_vec3_t *x, float *p, const float h[3], float y, float r)
 {
-    float *p = f->bias_P; /* xx yy zz xy xz yz */
+    /* p: xx yy zz xy xz yz */
     float ph0 = p[0] * h[0] + p[3] * h[1] + p[4] * h[2], ph1 = p[3] * h[0] + p[1] * h[1] + p[5] * h[2];
     float ph2 = p[4] * h[0] + p[5] * h[1] + p[2] * h[2];
     float S = h[0] * ph0 + h[1] * ph1 + h[2] * ph2 + r;
-    float inn = y - (h[0] * f->bias.x + h[1] * f->bias.y + h[2] * f->bias.z);
-    if (!(S > 0) || inn - inn != 0) return;
+    float inn = y - (h[0] * x->x + h[1] * x->y + h[2] * x->z);
+    if (!(S > 0) || inn - inn != 0) return -1;
     float is = 1 / S, k0 = ph0 * is, k1 = ph1 * is, k2 = ph2 * is;
-    float b0 = f->bias.x + k0 * inn, b1 = f->bias.y + k1 * inn, b2 = f->bias.z + k2 * inn;
+    x->x += k0 * inn, x->y += k1 * inn, x->z += k2 * inn;
     p[0] -= k0 * ph0, p[1] -= k1 * ph1, p[2] -= k2 * ph2, p[3] -= k0 * ph1, p[4] -= k0 * ph2, p[5] -= k1 * ph2;
     for (int i = 0; i < 3; i++)
         if (!(p[i] > 1e-12f)) p[i] = 1e-12f; /* rounding must not make it indefinite */
-    float bm = f->set.bias_max, bb = b0 * b0 + b1 * b1 + b2 * b2;
-    float sc = bb > bm * bm ? bm / sqrtf(bb) : 1.0f;
-    f->bias = fv_make(b0 * sc, b1 * sc, b2 * sc);
+    return inn * inn * is;
+}
+
+/* the gyro bias's measurement, its norm held within bias_max */
+static void bias_update(qt_fusion_t *f, const float h[3], float y, float r)
+{
+    if (kf3_update(&f->bias, f->bias_P, h, y, r) < 0) return;
+    float bm = f->set.bias_max, bb = fv_dot(f->bias, f->bias);
+    if (bb > bm * bm) f->bias = fv_scale(f->bias, bm / sqrtf(bb));
 }
 
 static qt_vec3_t calib_acc(const qt_fusion_settings_t *s, qt_vec3_t a)
@@ -197,11 +210,12 @@ void qt_fusion_align(qt_fusion_t *f, qt_vec3_t acc, const qt_vec3_t *mag)
 }
 
 /* Magnetometer heading correction (9D), in two stages. mag_judge: the field in E' (me, from
- * the window's q_gyr qg) judged against the learned reference; 1 when it may steer. */
-static int mag_judge(qt_fusion_t *f, qt_vec3_t mag, qt_quat_t qg, float dt, qt_vec3_t *me_out)
+ * the body's field mb and the window's q_gyr qg) judged against the learned reference; 1 when
+ * it may steer. */
+static int mag_judge(qt_fusion_t *f, qt_vec3_t mb, qt_quat_t qg, float dt, qt_vec3_t *me_out)
 {
     const qt_fusion_settings_t *s = &f->set;
-    qt_vec3_t me = fq_rotate(fq_mul(f->q_acc, qg), calib_mag(s, mag));
+    qt_vec3_t me = fq_rotate(fq_mul(f->q_acc, qg), mb);
     float h2 = me.x * me.x + me.y * me.y, norm = sqrtf(h2 + me.z * me.z);
     if (!(norm > 0)) return 0;
     float dip = atan2_fast(-me.z, sqrtf(h2));
@@ -255,15 +269,106 @@ static void rest_step(qt_fusion_t *f, qt_vec3_t g, qt_vec3_t a, float dt) /* que
     if (f->rest_t >= s->rest_time) {
         /* at rest the low-passed gyro is the bias; its samples overlap the low-pass's memory,
          * so one in rest_tau / dt is independent: the noise is scaled up by that */
-        qt_fusion_window_t *w = &f->w;
-        float y[3] = {f->rest_g.x, f->rest_g.y, f->rest_g.z}, r = s->bias_sigma_rest * s->bias_sigma_rest / kr;
-        for (int i = 0; i < 3; i++) {
-            for (int j = 0; j < 3; j++) w->h[i][j] = i == j;
-            w->y[i] = y[i], w->r[i] = r;
-        }
-        w->nmeas = 3; /* applied one a sample (stage_run) */
+        f->w.r[0] = s->bias_sigma_rest * s->bias_sigma_rest / kr;
+        f->w.nmeas = 3; /* queued by rest_queue, applied one a stage (stage_run) */
         f->rest_n++;
     }
+}
+
+/* the rest's three measurements into the queue, just before they are applied (the hard iron's
+ * stages use the queue's rows in between) */
+static uint8_t rest_queue(qt_fusion_t *f, uint8_t next)
+{
+    qt_fusion_window_t *w = &f->w;
+    if (!w->nmeas) return next;
+    float y[3] = {f->rest_g.x, f->rest_g.y, f->rest_g.z};
+    for (int i = 0; i < 3; i++) {
+        for (int j = 0; j < 3; j++) w->h[i][j] = i == j;
+        w->y[i] = y[i], w->r[i] = w->r[0];
+    }
+    return ST_MEAS;
+}
+
+/* ---- the residual hard iron (9D) ----
+ * A magnet fixed to the sensor adds a constant field in the body: m = R' B + hi, which no
+ * world-frame test can tell from the Earth's field while the body holds still (the field is
+ * steady, only wrong), and which turns with the body, so every heading it steers is off. Two
+ * views of the same world field B, q_gyr q0 and q1 apart by D = R1' R0 (body 0 -> body 1), give
+ * m1 - hi = D (m0 - hi): three equations (I - D) hi = m1 - D m0, linear in hi, as soon as the
+ * body has turned by hi_turn (the anchor is then the new view; a view older than 2 s is
+ * replaced, so that the gyro's drift between them stays small). A Kalman estimate of hi takes
+ * them (noise hi_sigma); their normalized innovation, low-passed, far above its expected 3
+ * says hi changed (a magnet attached or moved): the estimate's covariance is opened to
+ * hi_sigma_new and it learns again within a few turns. While it is wrong, the field's norm
+ * and dip are off and the heading correction waits (mag_judge). */
+static int hard_iron_views(qt_fusion_t *f, qt_fusion_window_t *w)
+{
+    const qt_fusion_settings_t *s = &f->set;
+    if (!f->hi_anchor || f->hi_t > 2.0f) {
+        f->hi_m0 = w->mb, f->hi_q0 = w->qg, f->hi_t = 0, f->hi_anchor = 1;
+        return 0;
+    }
+    f->hi_t += w->dt;
+    qt_quat_t d = fq_mul(fq_conj(w->qg), f->hi_q0); /* body 0 -> body 1 for a world-fixed vector */
+    float sh = 0.5f * (s->hi_turn < 1.5f ? s->hi_turn : 1.5f);
+    sh -= sh * sh * sh * (1.0f / 6); /* sin of the half turn by its series (no libm: qt_fusion_align) */
+    if (d.x * d.x + d.y * d.y + d.z * d.z < sh * sh) return 0;
+    w->hd = d, w->hm0 = f->hi_m0; /* the pair, for hard_iron_equations */
+    f->hi_m0 = w->mb, f->hi_q0 = w->qg, f->hi_t = 0;
+    return 1;
+}
+
+/* the pair's three equations (I - D) hi = m1 - D m0 into the queue's rows */
+static void hard_iron_equations(qt_fusion_window_t *w)
+{
+    qt_quat_t d = w->hd;
+    float D[3][3] = {{1 - 2 * (d.y * d.y + d.z * d.z), 2 * (d.x * d.y - d.w * d.z), 2 * (d.x * d.z + d.w * d.y)},
+                     {2 * (d.x * d.y + d.w * d.z), 1 - 2 * (d.x * d.x + d.z * d.z), 2 * (d.y * d.z - d.w * d.x)},
+                     {2 * (d.x * d.z - d.w * d.y), 2 * (d.y * d.z + d.w * d.x), 1 - 2 * (d.x * d.x + d.y * d.y)}};
+    float m0[3] = {w->hm0.x, w->hm0.y, w->hm0.z}, m1[3] = {w->mb.x, w->mb.y, w->mb.z};
+    for (int i = 0; i < 3; i++) {
+        for (int j = 0; j < 3; j++) w->h[i][j] = (i == j) - D[i][j];
+        w->y[i] = m1[i] - (D[i][0] * m0[0] + D[i][1] * m0[1] + D[i][2] * m0[2]);
+    }
+}
+
+/* equations i0..i1-1 into the estimate while it learns; after the last, the tests: a
+ * change (the views no longer fit the estimate) and no magnet (they fit zero) */
+static void hard_iron_update(qt_fusion_t *f, qt_fusion_window_t *w, int i0, int i1)
+{
+    const qt_fusion_settings_t *s = &f->set;
+    float r = 2 * s->hi_sigma * s->hi_sigma; /* both views' noise */
+    for (int i = i0; i < i1; i++) {
+        float v = f->hi_learning ? kf3_update(&f->hi, f->hi_P, w->h[i], w->y[i], r) : -1;
+        float v0 = w->y[i] * w->y[i] / r; /* the same equation if there were no magnet */
+        w->hnis += v >= 0 ? v : v0, w->hnis0 += v0;
+    }
+    if (i1 < 3) return;
+    f->hi_nis += 0.2f * (w->hnis - f->hi_nis);
+    f->hi_nis0 += 0.2f * (w->hnis0 - f->hi_nis0);
+    if (f->hi_nis > 12 && s->hi_sigma_new > 0) { /* 4 times the expected, over about five views: hi changed */
+        float vn = s->hi_sigma_new * s->hi_sigma_new;
+        f->hi_P[0] = f->hi_P[1] = f->hi_P[2] = vn, f->hi_P[3] = f->hi_P[4] = f->hi_P[5] = 0;
+        f->hi_nis = 3, f->hi_learning = 1, f->hi_resets++;
+    } else if (f->hi_learning && f->hi_nis0 < 4) {
+        /* no magnet explains the views as well (a field that varies in the world, not in the
+         * body, set the learning off): back to the calibration's zero */
+        float v0 = s->hi_sigma0 * s->hi_sigma0;
+        f->hi = fv_make(0, 0, 0), f->hi_learning = 0;
+        f->hi_P[0] = f->hi_P[1] = f->hi_P[2] = v0, f->hi_P[3] = f->hi_P[4] = f->hi_P[5] = 0;
+    }
+}
+
+/* The field to steer by: less the learned hard iron when it explains the views four times
+ * better than none (a magnet, not a field that varies in the world); 0 while that estimate is
+ * still too uncertain (an axis beyond 10 hi_sigma0, 1 uT) to steer by. */
+static int hard_iron_field(const qt_fusion_t *f, qt_vec3_t mb, qt_vec3_t *out)
+{
+    *out = mb;
+    if (!f->hi_learning || !(4 * f->hi_nis < f->hi_nis0)) return 1;
+    float v = 100 * f->set.hi_sigma0 * f->set.hi_sigma0;
+    *out = fv_sub(mb, f->hi);
+    return f->hi_P[0] < v && f->hi_P[1] < v && f->hi_P[2] < v;
 }
 
 /* ---- the correction, in stages ----
@@ -272,11 +377,13 @@ static void rest_step(qt_fusion_t *f, qt_vec3_t g, qt_vec3_t a, float dt) /* que
  * from the closing sample on, during the next window, so that no sample pays for a whole correction: the window's means,
  * rest, the low-pass and inclination, its turn, the field judged and its heading turn (9D), the
  * bias's prediction and its motion measurement (its inputs, then its eight low-passes in two
- * halves), then one scalar bias update a stage. Each stage works on the closed window's values; a turn of the frame (inclination,
+ * halves), then one scalar bias update a stage; in 9D before the heading, the residual hard
+ * iron (a pair of views, their equations, then one equation a stage). Each stage works on the closed window's values; a turn of the frame (inclination,
  * heading) is applied to q and to the sums of the window under way from the left, where it
  * acts: the estimate it would be had the correction been made at the window's end. */
-enum { ST_NONE, ST_MEANS, ST_REST, ST_LP, ST_TURN, ST_MAG, ST_HEAD, ST_BIAS, ST_BIAS2, ST_BIAS3, ST_MEAS /* + index */ };
-#define ST_MAX 11 /* the most a window needs (9D): means to bias3 (9) and two motion measurements */
+/* the most stages a window needs: gyro means, rest, three rest measurements (5); 6D means to
+ * bias3 (7) and two motion measurements; 9D with the hard iron's four and the heading's two */
+static const uint8_t st_max[3] = {5, 9, 16};
 
 /* q_mag q_acc: I -> ENU */
 static qt_quat_t frame(const qt_fusion_t *f) { return f->mode == QT_FUSION_9D ? fq_mul(f->q_mag, f->q_acc) : f->q_acc; }
@@ -348,7 +455,7 @@ __attribute__((noinline)) static uint8_t stage_run(qt_fusion_t *f, uint8_t st)
          * once instead of over tau_acc) */
         w->settled = was < s->rest_time && f->rest_t >= s->rest_time;
         if (f->mode == QT_FUSION_GYRO || !w->ok || w->used == 0) /* nothing to steer by: the low-pass holds */
-            return w->nmeas ? ST_MEAS : ST_NONE;
+            return rest_queue(f, ST_NONE);
         return ST_LP;
     }
     case ST_LP: {
@@ -362,17 +469,31 @@ __attribute__((noinline)) static uint8_t stage_run(qt_fusion_t *f, uint8_t st)
         float qw = sqrtf((ae.z + 1) * 0.5f), h = qw > 1e-3f ? 0.5f / qw : 0;
         w->qc = fq_make(qw, ae.y * h, -ae.x * h, 0);
         w->corr = fv_make(2 * w->qc.x, 2 * w->qc.y, 0); /* its rotation vector, frame E' */
-        return qw > 1e-3f ? ST_TURN : w->has_mag ? ST_MAG : ST_BIAS;
+        return qw > 1e-3f ? ST_TURN : w->has_mag ? ST_HI : ST_BIAS;
     }
     case ST_TURN:
         f->q_acc = fq_normalize(fq_mul(w->qc, f->q_acc));
         /* in ENU the turn is q_mag qc q_mag* (q_mag is the identity outside 9D) */
         turn(f, f->mode == QT_FUSION_9D ? fq_mul(fq_mul(f->q_mag, w->qc), fq_conj(f->q_mag)) : w->qc);
-        return w->has_mag ? ST_MAG : ST_BIAS;
-    case ST_MAG:
+        return w->has_mag ? ST_HI : ST_BIAS;
+    case ST_HI: /* the residual hard iron: a new pair of views, then its equations in two stages */
+        w->mb = calib_mag(s, w->mag), w->hnis = w->hnis0 = 0;
+        return hard_iron_views(f, w) ? ST_HIV : ST_MAG;
+    case ST_HIV:
+        hard_iron_equations(w);
+        return ST_HI2;
+    case ST_HI2:
+    case ST_HI3:
+    case ST_HI4: /* one equation a stage */
+        hard_iron_update(f, w, st - ST_HI2, st - ST_HI2 + 1);
+        return st == ST_HI4 ? ST_MAG : (uint8_t)(st + 1);
+    case ST_MAG: {
         /* the heading correction is not fed to the bias: a magnetic disturbance that slips
          * through would turn into a gyro bias */
-        return mag_judge(f, w->mag, w->qg, dt, &w->me) ? ST_HEAD : ST_BIAS;
+        qt_vec3_t m;
+        int known = hard_iron_field(f, w->mb, &m);
+        return mag_judge(f, m, w->qg, dt, &w->me) && known ? ST_HEAD : ST_BIAS;
+    }
     case ST_HEAD:
         turn(f, mag_turn(f, w->me, dt));
         return ST_BIAS;
@@ -386,7 +507,7 @@ __attribute__((noinline)) static uint8_t stage_run(qt_fusion_t *f, uint8_t st)
         bias_predict(f, dt);
         if (!(f->rest_t < s->rest_time && (float)f->nc * dt > 2 * s->tau_acc)) {
             f->lpR_on = 0; /* started afresh after a rest */
-            return w->nmeas ? ST_MEAS : ST_NONE;
+            return rest_queue(f, ST_NONE);
         }
         qt_quat_t r = fq_mul(f->q_acc, w->qg);
         float *in = w->in; /* rows x and y of R, in the body, and R b_hat */
@@ -434,7 +555,7 @@ int qt_fusion_update(qt_fusion_t *f, qt_vec3_t gyr, qt_vec3_t acc, const qt_vec3
         int k = (int)(1.0f / (dt * r));
         f->corr_every = (uint16_t)(k < 1 ? 1 : k > 64 ? 64 : k);
         /* the stages of a correction fit in the window's samples */
-        f->per_sample = (uint8_t)((ST_MAX + f->corr_every - 1) / f->corr_every);
+        f->per_sample = (uint8_t)((st_max[f->mode] + f->corr_every - 1) / f->corr_every);
         f->q_win = fq_mul(fq_conj(frame(f)), f->q);
     }
     f->n++;
@@ -503,6 +624,10 @@ void qt_fusion_settings_fixed(const qt_fusion_settings_t *s, qt_fusionx_settings
     x->bias_drift2_q32 = fix((double)s->bias_drift * s->bias_drift, q32);
     x->bias_var_rest_q32 = fix((double)s->bias_sigma_rest * s->bias_sigma_rest, q32);
     x->bias_var_motion_q32 = fix((double)s->bias_sigma_motion * s->bias_sigma_motion, q32);
+    x->hi_var_q16 = fix((double)s->hi_sigma * s->hi_sigma, q16), x->hi_var0_q16 = fix((double)s->hi_sigma0 * s->hi_sigma0, q16);
+    x->hi_var_new_q16 = fix((double)s->hi_sigma_new * s->hi_sigma_new, q16);
+    double ht = 0.5 * (s->hi_turn < 1.5f ? s->hi_turn : 1.5f);
+    x->hi_turn_q30 = fix(ht - ht * ht * ht / 6, q30); /* as the float path's series */
     for (int k = 0; k < 3; k++) {
         x->acc_offset_q16[k] = fix(s->acc_offset[k], q16);
         x->acc_scale_q30[k] = fix(s->acc_scale[k], q30);

@@ -9,6 +9,9 @@
 #define ONE30 ((int64_t)1 << 30)
 #define PI29 1686629713 /* pi in Q3.29 */
 
+/* the stages of a correction (fusion.c) */
+enum { ST_NONE, ST_MEANS, ST_REST, ST_LP, ST_TURN, ST_HI, ST_HIV, ST_HI2, ST_HI3, ST_HI4, ST_MAG, ST_HEAD, ST_BIAS, ST_BIAS2, ST_BIAS3, ST_MEAS };
+
 static int64_t mul30(int64_t a, int64_t b) { return qt_fix_rshr(qt_fix_mul64x(a, b), 30); }
 static int64_t divr(int64_t n, int64_t d) /* rounded n / d, d > 0 */
 {
@@ -35,6 +38,8 @@ void qt_fusionx_defaults(qt_fusionx_settings_t *s)
     s->acc_scale_q30[0] = s->acc_scale_q30[1] = s->acc_scale_q30[2] = 1 << 30;
     s->bias_var0_q32 = 171798692, s->bias_drift2_q32 = 4295;
     s->bias_var_rest_q32 = 107374, s->bias_var_motion_q32 = 42949673;
+    s->hi_var_q16 = 65536, s->hi_var0_q16 = 655, s->hi_var_new_q16 = 655360000;
+    s->hi_turn_q30 = 186955768; /* 0.175 - 0.175^3 / 6, the float path's series */
 }
 
 void qt_fusionx_init(qt_fusionx_t *f, qt_fusion_mode_t mode, const qt_fusionx_settings_t *s)
@@ -47,6 +52,8 @@ void qt_fusionx_init(qt_fusionx_t *f, qt_fusion_mode_t mode, const qt_fusionx_se
     for (int i = 0; i < 3; i++) f->bias[i] = f->set.gyro_bias_q24[i];
     int cal = f->bias[0] || f->bias[1] || f->bias[2];
     f->bias_P[0] = f->bias_P[1] = f->bias_P[2] = cal ? f->set.bias_var_rest_q32 : f->set.bias_var0_q32;
+    f->hi_P[0] = f->hi_P[1] = f->hi_P[2] = f->set.hi_var0_q16;
+    f->hi_nis = f->hi_nis0 = 3 << 16;
 }
 
 /* the accelerometer calibration, scale (raw - offset), Q16.16 */
@@ -98,26 +105,35 @@ static void bias_predict_x(qt_fusionx_t *f, uint32_t dt_us)
     for (int i = 0; i < 3; i++) f->bias_P[i] = f->bias_P[i] + q > cap ? cap : f->bias_P[i] + q;
 }
 
-/* P - P h h' P / S: symmetric, its six entries updated (fusion.c) */
-static void bias_update_x(qt_fusionx_t *f, const int64_t h[3], int64_t y, int64_t r)
+/* One scalar measurement of a 3-state Kalman filter (fusion.c's kf3_update): x in any Q (y the
+ * same), h Q30, P and r in any other Q; P - P h h' P / S, its six entries. Returns inn^2 / S in
+ * 2Qx - Qp, or -1 when nothing was done. */
+static int64_t kf3_update_x(int32_t x[3], int64_t p[6], const int64_t h[3], int64_t y, int64_t r, int64_t out[3])
 {
-    int64_t *p = f->bias_P; /* xx yy zz xy xz yz */
     int64_t ph[3] = {qt_fix_rshr(p[0] * h[0] + p[3] * h[1] + p[4] * h[2], 30), qt_fix_rshr(p[3] * h[0] + p[1] * h[1] + p[5] * h[2], 30),
                      qt_fix_rshr(p[4] * h[0] + p[5] * h[1] + p[2] * h[2], 30)};
     int64_t S = qt_fix_rshr(h[0] * ph[0] + h[1] * ph[1] + h[2] * ph[2], 30) + r;
-    int64_t inn = y - qt_fix_rshr(h[0] * f->bias[0] + h[1] * f->bias[1] + h[2] * f->bias[2], 30);
-    if (S <= 0) return;
-    int64_t k[3], b[3], b2 = 0;
+    int64_t inn = y - qt_fix_rshr(h[0] * x[0] + h[1] * x[1] + h[2] * x[2], 30);
+    if (S <= 0) return -1;
+    int64_t k[3];
     for (int i = 0; i < 3; i++) {
         k[i] = divr(ph[i] * ONE30, S); /* Q30 */
-        b[i] = f->bias[i] + qt_fix_rshr(k[i] * inn, 30);
-        b2 += b[i] * b[i];
+        out[i] = x[i] + qt_fix_rshr(k[i] * inn, 30);
     }
     p[0] -= qt_fix_rshr(k[0] * ph[0], 30), p[1] -= qt_fix_rshr(k[1] * ph[1], 30), p[2] -= qt_fix_rshr(k[2] * ph[2], 30);
     p[3] -= qt_fix_rshr(k[0] * ph[1], 30), p[4] -= qt_fix_rshr(k[0] * ph[2], 30), p[5] -= qt_fix_rshr(k[1] * ph[2], 30);
     for (int i = 0; i < 3; i++)
         if (p[i] < 1) p[i] = 1;
-    int64_t bm = f->set.bias_max_q24;
+    int64_t a = inn < 0 ? -inn : inn;
+    return a < ((int64_t)1 << 31) ? divr(inn * inn, S) : INT64_MAX / 2;
+}
+
+/* the gyro bias (b Q24, P Q32), its norm held within bias_max */
+static void bias_update_x(qt_fusionx_t *f, const int64_t h[3], int64_t y, int64_t r)
+{
+    int64_t b[3];
+    if (kf3_update_x(f->bias, f->bias_P, h, y, r, b) < 0) return;
+    int64_t b2 = b[0] * b[0] + b[1] * b[1] + b[2] * b[2], bm = f->set.bias_max_q24;
     if (b2 > bm * bm) {
         int64_t nb = isqrt64((uint64_t)b2);
         for (int i = 0; i < 3; i++) b[i] = divr(b[i] * bm, nb);
@@ -243,22 +259,28 @@ static void rest_step(qt_fusionx_t *f, const int64_t g[3], const int64_t a[3], u
     f->rest_us = still ? f->rest_us + dt_us : 0;
     if (f->rest_us >= s->rest_time_us) {
         /* the low-passed gyro measures the bias; one in rest_tau / dt of its values is independent */
-        int64_t r = divr((int64_t)s->bias_var_rest_q32 * ONE30, kr > 0 ? kr : 1);
-        qt_fusionx_window_t *w = &f->w;
-        for (int i = 0; i < 3; i++) {
-            for (int j = 0; j < 3; j++) w->h[i][j] = i == j ? ONE30 : 0;
-            w->y[i] = f->rest_g[i], w->r[i] = r;
-        }
-        w->nmeas = 3; /* applied one a stage */
+        f->w.r[0] = divr((int64_t)s->bias_var_rest_q32 * ONE30, kr > 0 ? kr : 1);
+        f->w.nmeas = 3; /* queued by rest_queue (fusion.c) */
         f->rest_n++;
     }
 }
 
+static uint8_t rest_queue(qt_fusionx_t *f, uint8_t next)
+{
+    qt_fusionx_window_t *w = &f->w;
+    if (!w->nmeas) return next;
+    for (int i = 0; i < 3; i++) {
+        for (int j = 0; j < 3; j++) w->h[i][j] = i == j ? ONE30 : 0;
+        w->y[i] = f->rest_g[i], w->r[i] = w->r[0];
+    }
+    return ST_MEAS;
+}
+
 /* the field in E' judged (fusion.c's mag_judge): 1 when it may steer */
-static int mag_judge(qt_fusionx_t *f, const int32_t *mag, qt_qfix_t qg, uint32_t dt_us, qt_vfix_t *me_out)
+static int mag_judge(qt_fusionx_t *f, qt_vfix_t mb, qt_qfix_t qg, uint32_t dt_us, qt_vfix_t *me_out)
 {
     const qt_fusionx_settings_t *s = &f->set;
-    qt_vfix_t me = qt_qfix_rotate(qt_qfix_mul(f->q_acc, qg), calib_mag(s, mag));
+    qt_vfix_t me = qt_qfix_rotate(qt_qfix_mul(f->q_acc, qg), mb);
     uint64_t h2 = (uint64_t)((int64_t)me.x * me.x) + (uint64_t)((int64_t)me.y * me.y);
     int64_t norm = isqrt64(h2 + (uint64_t)((int64_t)me.z * me.z)); /* Q16 */
     if (norm <= 0) return 0;
@@ -300,9 +322,72 @@ static int mag_turn(qt_fusionx_t *f, qt_vfix_t me, uint32_t dt_us, qt_qfix_t *d)
     return 1;
 }
 
+/* ---- the residual hard iron, as the float path's (fusion.c) ---- */
+static int hard_iron_views(qt_fusionx_t *f, qt_fusionx_window_t *w)
+{
+    if (!f->hi_anchor || f->hi_us > 2000000u) {
+        f->hi_m0 = w->mb, f->hi_q0 = w->qg, f->hi_us = 0, f->hi_anchor = 1;
+        return 0;
+    }
+    f->hi_us += w->dt_us;
+    qt_qfix_t d = qt_qfix_mul(qt_qfix_conj(w->qg), f->hi_q0);
+    int64_t sh = f->set.hi_turn_q30;
+    if (mul30(d.x, d.x) + mul30(d.y, d.y) + mul30(d.z, d.z) < mul30(sh, sh)) return 0;
+    w->hd = d, w->hm0 = f->hi_m0;
+    f->hi_m0 = w->mb, f->hi_q0 = w->qg, f->hi_us = 0;
+    return 1;
+}
+
+static void hard_iron_equations(qt_fusionx_window_t *w)
+{
+    qt_qfix_t d = w->hd;
+    int64_t D[3][3] = {{ONE30 - 2 * (mul30(d.y, d.y) + mul30(d.z, d.z)), 2 * (mul30(d.x, d.y) - mul30(d.w, d.z)), 2 * (mul30(d.x, d.z) + mul30(d.w, d.y))},
+                       {2 * (mul30(d.x, d.y) + mul30(d.w, d.z)), ONE30 - 2 * (mul30(d.x, d.x) + mul30(d.z, d.z)), 2 * (mul30(d.y, d.z) - mul30(d.w, d.x))},
+                       {2 * (mul30(d.x, d.z) - mul30(d.w, d.y)), 2 * (mul30(d.y, d.z) + mul30(d.w, d.x)), ONE30 - 2 * (mul30(d.x, d.x) + mul30(d.y, d.y))}};
+    int64_t m0[3] = {w->hm0.x, w->hm0.y, w->hm0.z}, m1[3] = {w->mb.x, w->mb.y, w->mb.z};
+    for (int i = 0; i < 3; i++) {
+        for (int j = 0; j < 3; j++) w->h[i][j] = (i == j ? ONE30 : 0) - D[i][j];
+        w->y[i] = m1[i] - qt_fix_rshr(D[i][0] * m0[0] + D[i][1] * m0[1] + D[i][2] * m0[2], 30); /* Q16 */
+    }
+}
+
+static void hard_iron_update(qt_fusionx_t *f, qt_fusionx_window_t *w, int i0, int i1)
+{
+    const qt_fusionx_settings_t *s = &f->set;
+    int64_t r = 2 * (int64_t)s->hi_var_q16; /* uT^2 Q16 */
+    for (int i = i0; i < i1; i++) {
+        int64_t a = w->y[i] < 0 ? -w->y[i] : w->y[i];
+        int64_t v0 = a < ((int64_t)1 << 31) ? divr(w->y[i] * w->y[i], r) : INT64_MAX / 8; /* Q16 */
+        int64_t x[3], v = f->hi_learning ? kf3_update_x(f->hi, f->hi_P, w->h[i], w->y[i], r, x) : -1;
+        if (v >= 0)
+            for (int j = 0; j < 3; j++) f->hi[j] = qt_fix_sat32(x[j]);
+        w->hnis += v >= 0 ? v : v0, w->hnis0 += v0;
+    }
+    if (i1 < 3) return;
+    int64_t k5 = 13107; /* 0.2, Q16 */
+    f->hi_nis += qt_fix_rshr((w->hnis - f->hi_nis) * k5, 16);
+    f->hi_nis0 += qt_fix_rshr((w->hnis0 - f->hi_nis0) * k5, 16);
+    if (f->hi_nis > (12 << 16) && s->hi_var_new_q16 > 0) {
+        f->hi_P[0] = f->hi_P[1] = f->hi_P[2] = s->hi_var_new_q16, f->hi_P[3] = f->hi_P[4] = f->hi_P[5] = 0;
+        f->hi_nis = 3 << 16, f->hi_learning = 1, f->hi_resets++;
+    } else if (f->hi_learning && f->hi_nis0 < (4 << 16)) {
+        f->hi[0] = f->hi[1] = f->hi[2] = 0, f->hi_learning = 0;
+        f->hi_P[0] = f->hi_P[1] = f->hi_P[2] = s->hi_var0_q16, f->hi_P[3] = f->hi_P[4] = f->hi_P[5] = 0;
+    }
+}
+
+/* the field to steer by (fusion.c's hard_iron_field) */
+static int hard_iron_field(const qt_fusionx_t *f, qt_vfix_t mb, qt_vfix_t *out)
+{
+    *out = mb;
+    if (!f->hi_learning || !(4 * f->hi_nis < f->hi_nis0)) return 1;
+    int64_t v = 100 * (int64_t)f->set.hi_var0_q16;
+    *out = (qt_vfix_t){qt_fix_sat32((int64_t)mb.x - f->hi[0]), qt_fix_sat32((int64_t)mb.y - f->hi[1]), qt_fix_sat32((int64_t)mb.z - f->hi[2])};
+    return f->hi_P[0] < v && f->hi_P[1] < v && f->hi_P[2] < v;
+}
+
 /* ---- the correction in stages, as the float path's (fusion.c) ---- */
-enum { ST_NONE, ST_MEANS, ST_REST, ST_LP, ST_TURN, ST_MAG, ST_HEAD, ST_BIAS, ST_BIAS2, ST_BIAS3, ST_MEAS };
-#define ST_MAX 11
+static const uint8_t st_max[3] = {5, 9, 16}; /* fusion.c */
 
 static qt_qfix_t frame(const qt_fusionx_t *f) { return f->mode == QT_FUSION_9D ? qt_qfix_mul(f->q_mag, f->q_acc) : f->q_acc; }
 
@@ -369,7 +454,7 @@ __attribute__((noinline)) static uint8_t stage_run(qt_fusionx_t *f, uint8_t st)
         if (w->used > 0 && !w->impact) rest_step(f, gmean, w->ab, dt);
         else f->rest_us = 0; /* a zero, saturated or impact sample is no rest */
         w->settled = was < s->rest_time_us && f->rest_us >= s->rest_time_us; /* the low-pass restarts */
-        if (f->mode == QT_FUSION_GYRO || w->used == 0) return w->nmeas ? ST_MEAS : ST_NONE;
+        if (f->mode == QT_FUSION_GYRO || w->used == 0) return rest_queue(f, ST_NONE);
         return ST_LP;
     }
     case ST_LP: {
@@ -391,14 +476,28 @@ __attribute__((noinline)) static uint8_t stage_run(qt_fusionx_t *f, uint8_t st)
             w->corr[0] = 2 * (int64_t)w->qc.x, w->corr[1] = 2 * (int64_t)w->qc.y;
             return ST_TURN;
         }
-        return w->has_mag ? ST_MAG : ST_BIAS;
+        return w->has_mag ? ST_HI : ST_BIAS;
     }
     case ST_TURN:
         (void)qt_qfix_normalize(qt_qfix_mul(w->qc, f->q_acc), &f->q_acc);
         turn(f, f->mode == QT_FUSION_9D ? qt_qfix_mul(qt_qfix_mul(f->q_mag, w->qc), qt_qfix_conj(f->q_mag)) : w->qc);
-        return w->has_mag ? ST_MAG : ST_BIAS;
-    case ST_MAG:
-        return mag_judge(f, w->mag, w->qg, dt, &w->me) ? ST_HEAD : ST_BIAS;
+        return w->has_mag ? ST_HI : ST_BIAS;
+    case ST_HI:
+        w->mb = calib_mag(s, w->mag), w->hnis = w->hnis0 = 0;
+        return hard_iron_views(f, w) ? ST_HIV : ST_MAG;
+    case ST_HIV:
+        hard_iron_equations(w);
+        return ST_HI2;
+    case ST_HI2:
+    case ST_HI3:
+    case ST_HI4: /* one equation a stage */
+        hard_iron_update(f, w, st - ST_HI2, st - ST_HI2 + 1);
+        return st == ST_HI4 ? ST_MAG : (uint8_t)(st + 1);
+    case ST_MAG: {
+        qt_vfix_t m;
+        int known = hard_iron_field(f, w->mb, &m);
+        return mag_judge(f, m, w->qg, dt, &w->me) && known ? ST_HEAD : ST_BIAS;
+    }
     case ST_HEAD: {
         qt_qfix_t d;
         if (mag_turn(f, w->me, dt, &d)) turn(f, d);
@@ -408,7 +507,7 @@ __attribute__((noinline)) static uint8_t stage_run(qt_fusionx_t *f, uint8_t st)
         bias_predict_x(f, dt);
         if (!(f->rest_us < s->rest_time_us && (int64_t)f->nc * dt > 2 * (int64_t)s->tau_acc_us)) {
             f->lpR_on = 0;
-            return w->nmeas ? ST_MEAS : ST_NONE;
+            return rest_queue(f, ST_NONE);
         }
         /* motion bias: LP(R b_hat) - corr / dt measures LP(R) b (fusion.c); rows x, y of R */
         qt_qfix_t r = qt_qfix_mul(f->q_acc, w->qg);
@@ -455,7 +554,7 @@ int qt_fusionx_update(qt_fusionx_t *f, const int32_t gyr[3], const int32_t raw_a
         if (!f->started && f->mode != QT_FUSION_GYRO && usable_x(s, acc)) start(f, acc);
         uint32_t k = s->corr_interval_us / dt_us;
         f->corr_every = (uint16_t)(k < 1 ? 1 : k > 64 ? 64 : k);
-        f->per_sample = (uint8_t)((ST_MAX + f->corr_every - 1) / f->corr_every);
+        f->per_sample = (uint8_t)((st_max[f->mode] + f->corr_every - 1) / f->corr_every);
         f->q_win = qt_qfix_mul(qt_qfix_conj(frame(f)), f->q);
     }
     f->n++;

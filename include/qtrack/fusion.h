@@ -56,6 +56,12 @@ typedef struct {
     float mag_dip_tol;      /* rad, dip angle off by more = disturbed (0.175 = 10 deg) */
     float mag_new_time;     /* s, a steady new field is accepted as the reference after (20) */
     float mag_ref_tau;      /* s, the reference field's norm and dip follow an undisturbed field (30) */
+    /* the residual hard iron learned in motion (9D): a magnet fixed to the sensor (fusion.c) */
+    float hi_sigma;         /* uT, noise of one view-pair equation (1: noise and field gradients) */
+    float hi_sigma0;        /* uT, std of the estimate at the start (5: after a calibration) */
+    float hi_sigma_new;     /* uT, its std after a change is detected (100; 0: never learned) */
+    float hi_turn;          /* rad, the body turns this much between the two views of an equation
+                               (0.35; at most 1.5) */
     float corr_rate;        /* Hz, the corrections run at about this rate on the mean of the
                                samples in between (25): the cost per sample stays small */
     float gyro_max;         /* rad/s, a gyro reading beyond is refused like a NaN (70 = 4000 deg/s,
@@ -88,8 +94,13 @@ typedef struct {
     qt_quat_t qc;                /* the inclination turn, in E' */
     qt_vec3_t corr;              /* rad, its rotation vector */
     qt_vec3_t me;                /* the field in E' (9D) */
+    qt_vec3_t mb;                /* the field in the body, the static calibration applied (9D) */
+    qt_quat_t hd;                /* a pair of views of it: the turn from the first to the second */
+    qt_vec3_t hm0;               /* and the first view */
+    float hnis, hnis0;           /* their normalized innovations summed; the same for hi = 0 */
     float in[8];                 /* the motion measurement's low-pass inputs, then outputs */
-    float h[3][3], y[3], r[3];   /* the queued measurements y = h . b, noise variance r */
+    float h[3][3], y[3], r[3];   /* the queued measurements y = h . b, noise variance r; before
+                                    them the hard iron's equations h . hi = y (uT) */
 } qt_fusion_window_t;
 
 typedef struct {
@@ -130,6 +141,17 @@ typedef struct {
     float mag_norm, mag_dip;     /* learned field norm and dip (rad) */
     float mag_dist_t, mag_new_norm, mag_new_dip;
     int mag_ref;                 /* reference learned */
+    /* residual hard iron (9D): m - hi is the field a world-fixed field turns into */
+    qt_vec3_t hi;                /* uT, body */
+    float hi_P[6];               /* its covariance, uT^2: xx, yy, zz, xy, xz, yz */
+    qt_vec3_t hi_m0;             /* the anchor view: field in the body (static calibration applied) */
+    qt_quat_t hi_q0;             /* and q_gyr there */
+    float hi_t;                  /* s since the anchor */
+    float hi_nis;                /* the equations' normalized innovation, low-passed (3 expected) */
+    float hi_nis0;               /* the same had hi been 0 */
+    int hi_anchor;               /* an anchor view is held */
+    int hi_learning;             /* hi is being learned (a change was seen); else it is the calibration's 0 */
+    uint32_t hi_resets;          /* changes detected (a magnet attached or moved) */
     uint32_t mag_disturbed;      /* samples judged disturbed */
     uint32_t n;                  /* updates */
     uint32_t nc;                 /* corrections */
@@ -175,6 +197,11 @@ typedef struct {
     int32_t bias_drift2_q32;     /* growth per second, 0.001^2 (4295) */
     int32_t bias_var_rest_q32;   /* rest measurement, 0.005^2 (107374) */
     int32_t bias_var_motion_q32; /* motion measurement, 0.1^2 (42949673) */
+    /* the residual hard iron (fusion.c), variances in uT^2 Q16 */
+    int32_t hi_var_q16;          /* one equation's noise, 1^2 (65536) */
+    int32_t hi_var0_q16;         /* at the start, 0.1^2 (655) */
+    int32_t hi_var_new_q16;      /* after a change, 100^2 (655360000) */
+    int32_t hi_turn_q30;         /* sin of half the turn between the views, Q30 (0.174: 0.35 rad) */
 } qt_fusionx_settings_t;
 
 /* The fixed path's closed window (qt_fusion_window_t's fields in integers). */
@@ -191,8 +218,13 @@ typedef struct {
     qt_qfix_t qc;                /* the inclination turn, Q1.30 */
     int64_t corr[2];             /* rad, Q30: its rotation vector, x and y of E' */
     qt_vfix_t me;                /* the field in E', Q16.16 */
+    qt_vfix_t mb;                /* the field in the body, the static calibration applied, Q16.16 */
+    qt_qfix_t hd;                /* a pair of views: the turn between them, Q1.30 */
+    qt_vfix_t hm0;               /* and the first view, Q16.16 */
+    int64_t hnis, hnis0;         /* their normalized innovations, Q16 */
     int64_t in[8];               /* the motion measurement's low-pass inputs, then outputs, Q30 */
-    int64_t h[3][3], y[3], r[3]; /* queued measurements: h Q30, y rad/s Q24, r (rad/s)^2 Q32 */
+    int64_t h[3][3], y[3], r[3]; /* queued measurements: h Q30, y rad/s Q24, r (rad/s)^2 Q32; before
+                                    them the hard iron's equations (y uT Q16) */
 } qt_fusionx_window_t;
 
 typedef struct {
@@ -219,6 +251,14 @@ typedef struct {
     int32_t mag_norm, mag_dip, mag_new_norm, mag_new_dip; /* Q16.16 uT, Q3.29 rad */
     uint32_t mag_dist_us;
     int mag_ref;
+    int32_t hi[3];                         /* the residual hard iron, uT Q16.16 (fusion.c) */
+    int64_t hi_P[6];                       /* uT^2 Q16 */
+    qt_vfix_t hi_m0;                       /* the anchor view, Q16.16 */
+    qt_qfix_t hi_q0;
+    uint32_t hi_us;
+    int64_t hi_nis, hi_nis0;               /* Q16 */
+    int hi_anchor, hi_learning;
+    uint32_t hi_resets;
     uint32_t mag_disturbed, n, nc;
     uint32_t acc_out;                      /* accelerometer samples left out (no gravity) */
     uint32_t rest_n;                       /* corrections at rest that measured the bias */

@@ -186,22 +186,28 @@ rc, so, se = run("stream", "-d", "sim:mg", "--raw", "--duration", "30", "-o", P(
 run("sim-device", "stop", "mg")
 dev = table(P("magdev.csv")) if rc == 0 else []
 rc2, _, _ = run("fuse", P("magdev.csv"), "--settings", P("mag.txt"), "-o", P("maghost.csv"))
-rc3, _, _ = run("fuse", P("magdev.csv"), "-o", P("magraw.csv"))
+# uncalibrated: the filter as it would be without the calibration, and without learning the hard
+# iron in motion (hi_sigma_new 0), which would find most of the 18,-25,9 uT itself (docs/fusion.md)
+with open(P("nolearn.txt"), "w") as fh:
+    fh.write("hi_sigma_new 0\n")
+rc3, _, _ = run("fuse", P("magdev.csv"), "--settings", P("nolearn.txt"), "-o", P("magraw.csv"))
+rc4, _, _ = run("fuse", P("magdev.csv"), "-o", P("maglearn.csv"))
 truth = table(P("magrec.csv"))
 lost = re.search(r"(\d+) lost", se)
 lost = int(lost.group(1)) if lost else -1
 if dev and rc2 == 0 and rc3 == 0:
-    hst, raw = table(P("maghost.csv")), table(P("magraw.csv"))
+    hst, raw, lrn = table(P("maghost.csv")), table(P("magraw.csv")), table(P("maglearn.csv"))
     d = max_lsb(dev, hst)
     t_dev, t_host, t_raw = rmse(dev, truth)[0], rmse(hst, truth)[0], rmse(raw, truth)[0]
+    t_lrn = rmse(lrn, truth)[0] if rc4 == 0 else float("nan")
     # the device holds the calibration rounded to 0.01 uT and 1/8192: a few steps apart at most
     # a sample the link lost is a gap to the host's filter (not to the device's): compared
     # exactly only when none was lost
     check(t_dev < t_raw and (lost != 0 or (d <= 4 and abs(t_dev - t_host) <= 0.02)),
           "mag calibration: device %.3f deg total, host %.3f (largest difference %.1f Q1.14 steps, %d samples lost), "
           "uncalibrated %.3f" % (t_dev, t_host, d, lost, t_raw))
-    print("magnetometer calibration: 9D total on the device %.3f deg, on the host %.3f deg, uncalibrated %.3f deg"
-          % (t_dev, t_host, t_raw))
+    print("magnetometer calibration: 9D total on the device %.3f deg, on the host %.3f deg, uncalibrated %.3f deg "
+          "(learning the hard iron in motion: %.3f deg)" % (t_dev, t_host, t_raw, t_lrn))
 else:
     check(False, "mag calibration stream: %s" % se)
 

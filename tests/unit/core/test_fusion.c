@@ -15,6 +15,7 @@
 typedef struct {
     double incl, head, total; /* RMSE, deg */
     double max_incl;
+    double head_before, head_after; /* with a magnet: the heading's RMSE before it and after */
 } errs_t;
 
 static void err_add(qt_quatd_t est, qt_quatd_t truth, double *si, double *sh, double *st, double *mi)
@@ -27,9 +28,10 @@ static void err_add(qt_quatd_t est, qt_quatd_t truth, double *si, double *sh, do
 }
 
 /* Simulates scenario name for dur s at rate with profile, fuses in mode; scores after
- * the first 10 s (initial convergence). */
+ * the first 10 s (initial convergence). magnet (uT, body; may be NULL): a magnet fixed to the
+ * sensor from dur/2 on, the heading scored on either side of it. */
 static errs_t run(const char *name, const char *profile, qt_fusion_mode_t mode, double dur, double rate, int disturb,
-                  uint64_t seed)
+                  uint64_t seed, const double *magnet)
 {
     static sim_scenario_t sc;
     const sim_scenario_info_t *in = sim_scenario_find(name);
@@ -43,6 +45,9 @@ static errs_t run(const char *name, const char *profile, qt_fusion_mode_t mode, 
     sim_mag_env_t env;
     sim_mag_env_default(&env);
     if (disturb) env.dist_t0 = dur / 2, env.dist_dur = 20, env.dist_amp = 40, env.dist_dir = qt_vec3d_make(1, 0.3, 0.2);
+    if (magnet) env.magnet_t0 = dur / 2, memcpy(env.magnet, magnet, sizeof env.magnet);
+    double hb = 0, ha = 0;
+    long nb = 0, na = 0;
     sim_sensor_t sen;
     sim_sensor_init(&sen, sim_noise_find(profile), &env, rate, seed);
     qt_fusion_t f;
@@ -61,10 +66,14 @@ static errs_t run(const char *name, const char *profile, qt_fusion_mode_t mode, 
         else qt_fusion_update(&f, g, a, mode == QT_FUSION_9D ? &m : NULL, (float)(1 / rate));
         if (t < 10) continue;
         qt_quat_t e = qt_fusion_quat(&f);
+        double sh0 = sh;
         err_add(qt_quatd_make(e.w, e.x, e.y, e.z), q, &si, &sh, &st, &mi);
+        if (t < dur / 2) hb += sh - sh0, nb++;
+        else ha += sh - sh0, na++;
         scored++;
     }
-    errs_t r = {sqrt(si / scored) / QT_RAD_PER_DEG, sqrt(sh / scored) / QT_RAD_PER_DEG, sqrt(st / scored) / QT_RAD_PER_DEG, mi / QT_RAD_PER_DEG};
+    errs_t r = {sqrt(si / scored) / QT_RAD_PER_DEG, sqrt(sh / scored) / QT_RAD_PER_DEG, sqrt(st / scored) / QT_RAD_PER_DEG,
+                mi / QT_RAD_PER_DEG, sqrt(hb / (nb ? nb : 1)) / QT_RAD_PER_DEG, sqrt(ha / (na ? na : 1)) / QT_RAD_PER_DEG};
     return r;
 }
 
@@ -124,6 +133,8 @@ static double fixed_vs_float(const char *name, const char *profile, qt_fusion_mo
     sim_scenario_build(&sc, in, (const double(*)[3])v, 5, dur, msg, sizeof msg);
     sim_mag_env_t env;
     sim_mag_env_default(&env);
+    /* 9D: a magnet fixed to the sensor half-way, so that both learn the residual hard iron */
+    if (mode == QT_FUSION_9D) env.magnet_t0 = dur / 2, env.magnet[0] = 30, env.magnet[1] = -20, env.magnet[2] = 22;
     sim_sensor_t sen;
     sim_sensor_init(&sen, sim_noise_find(profile), &env, rate, 5);
     qt_fusion_t f;
@@ -277,7 +288,8 @@ int main(int argc, char **argv)
     test_faults();
     test_fixed_extremes();
     test_bias_at_rest();
-    /* fixed point within 0.05 deg of float throughout (shoulder with its holds and random) */
+    /* fixed point within 0.05 deg of float throughout (shoulder with its holds and random; in
+     * 9D with a magnet fixed to the sensor half-way) */
     for (int mi = 0; mi < 3; mi++) {
         qt_fusion_mode_t m = (qt_fusion_mode_t)mi;
         double w1 = fixed_vs_float("shoulder", "icm42688", m, 120, 200), w2 = fixed_vs_float("random", "bmi270", m, 120, 200);
@@ -297,14 +309,30 @@ int main(int argc, char **argv)
     for (int p = 0; p < 5; p++) {
         for (int s = 0; s < 2; s++) {
             const char *sc = s ? "shoulder" : "random";
-            errs_t e6 = run(sc, profiles[p], QT_FUSION_6D, dur, 100, 0, 3);
-            errs_t e9 = run(sc, profiles[p], QT_FUSION_9D, dur, 100, s, 3);
+            errs_t e6 = run(sc, profiles[p], QT_FUSION_6D, dur, 100, 0, 3, NULL);
+            errs_t e9 = run(sc, profiles[p], QT_FUSION_9D, dur, 100, s, 3, NULL);
             printf("%-9s %-9s %8.3f %8.3f %8.3f%s\n", profiles[p], sc, e6.incl, e9.incl, e9.head,
                    s ? "  (with a 40 uT disturbance for 20 s)" : "");
             if (dur < 600) continue; /* the bounds are for 10-minute runs */
             CHECK(e6.incl <= bound_incl[p][s] && e9.incl <= bound_incl[p][s], "%s %s inclination %.3f / %.3f > %.2f",
                   profiles[p], sc, e6.incl, e9.incl, bound_incl[p][s]);
             CHECK(e9.head <= bound_head[p][s], "%s %s heading %.3f > %.2f", profiles[p], sc, e9.head, bound_head[p][s]);
+        }
+    }
+    /* A magnet fixed to the sensor half-way (42 uT in the body, a small magnet a few cm away):
+     * the residual hard iron is learned again, and the heading after it is what it was before
+     * (bound: 1.25 times before, plus 0.5 deg). Before the estimate, the heading after such a
+     * magnet was 1.5-8x worse (docs/fusion.md). */
+    static const double mag[3] = {30, -20, 22};
+    printf("9D heading RMSE (deg) before / after a magnet is fixed to the sensor at %.0f s:\n", dur / 2);
+    for (int p = 0; p < 5; p++) {
+        for (int s = 0; s < 2; s++) {
+            const char *sc = s ? "shoulder" : "random";
+            errs_t e = run(sc, profiles[p], QT_FUSION_9D, dur, 100, 0, 3, mag);
+            printf("%-9s %-9s %8.3f %8.3f\n", profiles[p], sc, e.head_before, e.head_after);
+            if (dur < 600) continue;
+            CHECK(e.head_after <= 1.25 * e.head_before + 0.5, "%s %s: heading after the magnet %.3f, before %.3f",
+                  profiles[p], sc, e.head_after, e.head_before);
         }
     }
     return check_report("test_fusion");
