@@ -476,7 +476,7 @@ __attribute__((noinline)) static uint8_t stage_run(qt_fusion_t *f, uint8_t st)
         /* in ENU the turn is q_mag qc q_mag* (q_mag is the identity outside 9D) */
         turn(f, f->mode == QT_FUSION_9D ? fq_mul(fq_mul(f->q_mag, w->qc), fq_conj(f->q_mag)) : w->qc);
         return w->has_mag ? ST_HI : ST_BIAS;
-    case ST_HI: /* the residual hard iron: a new pair of views, then its equations in two stages */
+    case ST_HI: /* the residual hard iron: a new pair of views, its equations, one equation a stage */
         w->mb = calib_mag(s, w->mag), w->hnis = w->hnis0 = 0;
         return hard_iron_views(f, w) ? ST_HIV : ST_MAG;
     case ST_HIV:
@@ -541,6 +541,20 @@ __attribute__((noinline)) static uint8_t stage_run(qt_fusion_t *f, uint8_t st)
     }
 }
 
+/* samples per correction window for a sample interval dt, and stages per sample: the stages of a
+ * correction fit in the window's samples */
+static uint16_t window_for(const qt_fusion_settings_t *s, float dt)
+{
+    float r = s->corr_rate > 0 ? s->corr_rate : 25;
+    int k = (int)(1.0f / (dt * r));
+    return (uint16_t)(k < 1 ? 1 : k > 64 ? 64 : k);
+}
+static void window_size(qt_fusion_t *f, float dt)
+{
+    f->corr_every = window_for(&f->set, dt);
+    f->per_sample = (uint8_t)((st_max[f->mode] + f->corr_every - 1) / f->corr_every);
+}
+
 int qt_fusion_update(qt_fusion_t *f, qt_vec3_t gyr, qt_vec3_t acc, const qt_vec3_t *mag, float dt)
 {
     /* the gyro is checked here (NaN and infinities propagate through the sum); the
@@ -551,11 +565,7 @@ int qt_fusion_update(qt_fusion_t *f, qt_vec3_t gyr, qt_vec3_t acc, const qt_vec3
     acc = calib_acc(s, acc);
     if (!f->corr_every) {
         if (!f->started && f->mode != QT_FUSION_GYRO && finite3(acc) && usable(f, acc)) start(f, acc, 0);
-        float r = s->corr_rate > 0 ? s->corr_rate : 25;
-        int k = (int)(1.0f / (dt * r));
-        f->corr_every = (uint16_t)(k < 1 ? 1 : k > 64 ? 64 : k);
-        /* the stages of a correction fit in the window's samples */
-        f->per_sample = (uint8_t)((st_max[f->mode] + f->corr_every - 1) / f->corr_every);
+        window_size(f, dt);
         f->q_win = fq_mul(fq_conj(frame(f)), f->q);
     }
     f->n++;
@@ -596,6 +606,9 @@ int qt_fusion_update(qt_fusion_t *f, qt_vec3_t gyr, qt_vec3_t acc, const qt_vec3
     f->sum_dt += dt;
     if (++f->sum_n >= f->corr_every) {
         while (f->stage) f->stage = stage_run(f, f->stage); /* the last one's, if still pending */
+        /* the sample rate changed (the window's size off by a quarter: more than jitter) */
+        uint16_t want = window_for(s, f->sum_dt / (float)f->sum_n), now = f->corr_every;
+        if ((want > now ? want - now : now - want) * 4 >= (now > 4 ? now : 4)) window_size(f, f->sum_dt / (float)f->sum_n);
         close_window(f, mag);
     }
     for (int j = 0; j < f->per_sample && f->stage; j++) f->stage = stage_run(f, f->stage);

@@ -542,6 +542,18 @@ __attribute__((noinline)) static uint8_t stage_run(qt_fusionx_t *f, uint8_t st)
     }
 }
 
+/* samples per window for n samples over us microseconds (fusion.c) */
+static uint16_t window_for(const qt_fusionx_settings_t *s, uint32_t us, uint32_t n)
+{
+    uint64_t k = (uint64_t)s->corr_interval_us * n / (us ? us : 1);
+    return (uint16_t)(k < 1 ? 1 : k > 64 ? 64 : k);
+}
+static void window_size(qt_fusionx_t *f, uint32_t us, uint32_t n)
+{
+    f->corr_every = window_for(&f->set, us, n);
+    f->per_sample = (uint8_t)((st_max[f->mode] + f->corr_every - 1) / f->corr_every);
+}
+
 int qt_fusionx_update(qt_fusionx_t *f, const int32_t gyr[3], const int32_t raw_acc[3], const int32_t *mag, uint32_t dt_us)
 {
     if (dt_us == 0 || dt_us >= 1000000) return QT_EINVAL;
@@ -552,9 +564,7 @@ int qt_fusionx_update(qt_fusionx_t *f, const int32_t gyr[3], const int32_t raw_a
         if (gyr[i] > s->gyro_max_q24 || gyr[i] < -s->gyro_max_q24) return QT_EINVAL;
     if (!f->corr_every) {
         if (!f->started && f->mode != QT_FUSION_GYRO && usable_x(s, acc)) start(f, acc);
-        uint32_t k = s->corr_interval_us / dt_us;
-        f->corr_every = (uint16_t)(k < 1 ? 1 : k > 64 ? 64 : k);
-        f->per_sample = (uint8_t)((st_max[f->mode] + f->corr_every - 1) / f->corr_every);
+        window_size(f, dt_us, 1);
         f->q_win = qt_qfix_mul(qt_qfix_conj(frame(f)), f->q);
     }
     f->n++;
@@ -581,6 +591,8 @@ int qt_fusionx_update(qt_fusionx_t *f, const int32_t gyr[3], const int32_t raw_a
     f->sum_us += dt_us;
     if (++f->sum_n >= f->corr_every) {
         while (f->stage) f->stage = stage_run(f, f->stage);
+        uint16_t want = window_for(s, f->sum_us, f->sum_n), now = f->corr_every; /* the rate changed (fusion.c) */
+        if ((want > now ? want - now : now - want) * 4 >= (now > 4 ? now : 4)) window_size(f, f->sum_us, f->sum_n);
         close_window(f, mag);
     }
     for (int j = 0; j < f->per_sample && f->stage; j++) f->stage = stage_run(f, f->stage);

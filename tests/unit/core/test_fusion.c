@@ -263,6 +263,74 @@ static void test_faults(void)
 /* The fixed-point filter at the ends of its input range (run under UBSan in host-asan: a
  * signed overflow aborts): two accelerometer axes at INT32_MAX (32768 m/s^2), then 300 m/s^2
  * on every axis, each for a second, then the body at rest; its inclination comes back. */
+/* The sample rate changes under the filter (100 Hz, then 1 kHz, then 100 Hz again: a device
+ * reconfigured, a host that changed its mind): the correction windows follow (4 samples, then
+ * 40, then 4: 25 Hz throughout) and the inclination stays within 2 deg of the truth from 2 s
+ * after each change, float and fixed, 6D and 9D; every output unit. */
+static void test_rate_change(void)
+{
+    static sim_scenario_t sc;
+    const sim_scenario_info_t *in = sim_scenario_find("shoulder");
+    double v[SIM_MAX_PARAMS][3];
+    for (int i = 0; i < in->nparams; i++) memcpy(v[i], in->params[i].def, sizeof v[i]);
+    char msg[128];
+    sim_scenario_build(&sc, in, (const double(*)[3])v, 2, 30, msg, sizeof msg);
+    for (int fixed = 0; fixed < 2; fixed++)
+        for (int mi = 1; mi <= 2; mi++) {
+            qt_fusion_mode_t mode = (qt_fusion_mode_t)mi;
+            sim_mag_env_t env;
+            sim_mag_env_default(&env);
+            sim_sensor_t sen;
+            sim_sensor_init(&sen, sim_noise_find("ideal"), &env, 100, 2);
+            static qt_fusion_t f;
+            static qt_fusionx_t x;
+            qt_fusion_init(&f, mode, NULL);
+            qt_fusionx_init(&x, mode, NULL);
+            double worst = 0, t = 0;
+            int bad = 0, every[3] = {0, 0, 0};
+            for (long k = 0; t < 30; k++) {
+                double dt = t >= 10 && t < 20 ? 0.001 : 0.01;
+                if (k) t += dt;
+                sim_reading_t r;
+                qt_quatd_t qt = sim_scenario_q(&sc, t);
+                sim_sensor_sample(&sen, t, sim_scenario_rate(&sc, t), qt_vec3d_make(0, 0, 0), qt, sim_scenario_acc(&sc, t), &r);
+                qt_quatd_t e;
+                if (!fixed) {
+                    qt_vec3_t g = qt_vec3_make((float)r.g[0], (float)r.g[1], (float)r.g[2]);
+                    qt_vec3_t a = qt_vec3_make((float)r.a[0], (float)r.a[1], (float)r.a[2]);
+                    qt_vec3_t m = qt_vec3_make((float)r.m[0], (float)r.m[1], (float)r.m[2]);
+                    if (k == 0) qt_fusion_align(&f, a, &m);
+                    else (void)qt_fusion_update(&f, g, a, mode == QT_FUSION_9D ? &m : NULL, (float)dt);
+                    qt_quat_t q = qt_fusion_quat(&f);
+                    e = qt_quatd_make(q.w, q.x, q.y, q.z);
+                } else {
+                    int32_t gq[3], aq[3], mq[3];
+                    for (int i = 0; i < 3; i++)
+                        gq[i] = (int32_t)lrint(r.g[i] * 16777216.0), aq[i] = (int32_t)lrint(r.a[i] * 65536.0),
+                        mq[i] = (int32_t)lrint(r.m[i] * 65536.0);
+                    if (k == 0) qt_fusionx_align(&x, aq, mq);
+                    else (void)qt_fusionx_update(&x, gq, aq, mode == QT_FUSION_9D ? mq : NULL, (uint32_t)lrint(dt * 1e6));
+                    qt_qfix_t q = qt_fusionx_quat(&x);
+                    e = qt_quatd_make(q.w / 1073741824.0, q.x / 1073741824.0, q.y / 1073741824.0, q.z / 1073741824.0);
+                }
+                int ce = fixed ? x.corr_every : f.corr_every;
+                if (t > 9.9 && t < 10) every[0] = ce;
+                if (t > 19.9 && t < 20) every[1] = ce;
+                if (t > 29.9) every[2] = ce;
+                if (!(fabs(qt_quatd_norm(e) - 1) < 1e-5)) bad++;
+                qt_quatd_t d = qt_quatd_mul(e, qt_quatd_conj(qt));
+                double inc = 2 * acos(fmin(1, sqrt(d.w * d.w + d.z * d.z))) / QT_RAD_PER_DEG;
+                if (t > 2 && !(t >= 10 && t < 12) && !(t >= 20 && t < 22) && inc > worst) worst = inc;
+            }
+            printf("rate change, %s %s: windows of %d, %d, %d samples; inclination worst %.3f deg\n", fixed ? "fixed" : "float",
+                   mode == QT_FUSION_9D ? "9D" : "6D", every[0], every[1], every[2], worst);
+            CHECK(every[0] == 4 && every[1] == 40 && every[2] == 4, "%s mode %d: windows %d %d %d (4, 40, 4)",
+                  fixed ? "fixed" : "float", mi, every[0], every[1], every[2]);
+            CHECK(worst <= 2 && bad == 0, "%s mode %d: inclination %.2f deg after a rate change, %d outputs not unit",
+                  fixed ? "fixed" : "float", mi, worst, bad);
+        }
+}
+
 static void test_fixed_extremes(void)
 {
     for (int mi = 1; mi <= 2; mi++) {
@@ -286,6 +354,7 @@ int main(int argc, char **argv)
     double dur = argc > 1 ? atof(argv[1]) : 600;
     test_alignment_and_input();
     test_faults();
+    test_rate_change();
     test_fixed_extremes();
     test_bias_at_rest();
     /* fixed point within 0.05 deg of float throughout (shoulder with its holds and random; in
