@@ -16,7 +16,14 @@
  * all -- its largest axis below acc_min g (a zero reading, free fall) or above acc_max g (a
  * saturated axis, an impact) -- is left out of its window's mean; a window with none left
  * steers nothing (the low-pass holds), and the filter aligns at the first usable one (a zero
- * reading at power-up does not align it).
+ * reading at power-up does not align it). In 9D a field that is constant in the body (a
+ * magnet fixed to the sensor) is learned from pairs of views the gyro relates, and taken off.
+ *
+ * Cost: q itself is the state (q_gyr is never stored; the corrections turn q from the left),
+ * kept unit at every sample, so reading it costs nothing; the correction from each window of
+ * samples runs in stages, one per sample during the next window, so that no sample costs more
+ * than about twice the mean (docs/fusion.md). The float path uses only IEEE-exact operations
+ * (no libm): every core computes the same bits.
  *
  * Units: s, rad/s, m/s^2, uT (any unit for the magnetometer: only its direction and the
  * ratio to the learned norm are used). Float (qt_fusion_*) with no allocation. Prefix

@@ -174,6 +174,16 @@ static double fixed_vs_float(const char *name, const char *profile, qt_fusion_mo
 }
 
 
+/* the shoulder scenario's first 30 s (seed 2), the fault and rate-change tests' motion */
+static void shoulder_30s(sim_scenario_t *sc)
+{
+    const sim_scenario_info_t *in = sim_scenario_find("shoulder");
+    double v[SIM_MAX_PARAMS][3];
+    for (int i = 0; i < in->nparams; i++) memcpy(v[i], in->params[i].def, sizeof v[i]);
+    char msg[128];
+    sim_scenario_build(sc, in, (const double(*)[3])v, 2, 30, msg, sizeof msg);
+}
+
 /* Faults against the simulator's truth (ideal sensors, shoulder motion, 100 Hz), float and
  * fixed point, 6D and 9D: a zero accelerometer for the first 0.5 s (power-up), 0.1 s of a
  * saturated accelerometer (16 g on every axis) at 5 s, 50 ms of NaN readings at 10 s, a 0.3 s
@@ -182,11 +192,7 @@ static double fixed_vs_float(const char *name, const char *profile, qt_fusion_mo
 static void test_faults(void)
 {
     static sim_scenario_t sc;
-    const sim_scenario_info_t *in = sim_scenario_find("shoulder");
-    double v[SIM_MAX_PARAMS][3];
-    for (int i = 0; i < in->nparams; i++) memcpy(v[i], in->params[i].def, sizeof v[i]);
-    char msg[128];
-    sim_scenario_build(&sc, in, (const double(*)[3])v, 2, 30, msg, sizeof msg);
+    shoulder_30s(&sc);
     const double fault_end[4] = {0.5, 5.1, 10.05, 15.3};
     for (int fixed = 0; fixed < 2; fixed++)
         for (int mi = 1; mi <= 2; mi++) {
@@ -260,9 +266,6 @@ static void test_faults(void)
         }
 }
 
-/* The fixed-point filter at the ends of its input range (run under UBSan in host-asan: a
- * signed overflow aborts): two accelerometer axes at INT32_MAX (32768 m/s^2), then 300 m/s^2
- * on every axis, each for a second, then the body at rest; its inclination comes back. */
 /* The sample rate changes under the filter (100 Hz, then 1 kHz, then 100 Hz again: a device
  * reconfigured, a host that changed its mind): the correction windows follow (4 samples, then
  * 40, then 4: 25 Hz throughout) and the inclination stays within 2 deg of the truth from 2 s
@@ -270,11 +273,7 @@ static void test_faults(void)
 static void test_rate_change(void)
 {
     static sim_scenario_t sc;
-    const sim_scenario_info_t *in = sim_scenario_find("shoulder");
-    double v[SIM_MAX_PARAMS][3];
-    for (int i = 0; i < in->nparams; i++) memcpy(v[i], in->params[i].def, sizeof v[i]);
-    char msg[128];
-    sim_scenario_build(&sc, in, (const double(*)[3])v, 2, 30, msg, sizeof msg);
+    shoulder_30s(&sc);
     for (int fixed = 0; fixed < 2; fixed++)
         for (int mi = 1; mi <= 2; mi++) {
             qt_fusion_mode_t mode = (qt_fusion_mode_t)mi;
@@ -331,6 +330,9 @@ static void test_rate_change(void)
         }
 }
 
+/* The fixed-point filter at the ends of its input range (run under UBSan in host-asan: a
+ * signed overflow aborts): two accelerometer axes at INT32_MAX (32768 m/s^2), then 300 m/s^2
+ * on every axis, each for a second, then the body at rest; its inclination comes back. */
 static void test_fixed_extremes(void)
 {
     for (int mi = 1; mi <= 2; mi++) {
