@@ -266,6 +266,71 @@ static void test_faults(void)
         }
 }
 
+/* A magnetometer that drops out in 9D: it reads zero from 15 to 20 s, then holds one stuck value
+ * from 35 to 40 s (a stalled chip: a field constant in the body, which the hard-iron estimate
+ * could take for a magnet); random motion, icm42688, float and fixed. Nothing stays stuck: from
+ * 10 s after each fault the heading's worst is within 0.5 deg of its worst before the first
+ * (from 8 s, past the start-up), every output unit. */
+static void test_mag_dropout(void)
+{
+    static sim_scenario_t sc;
+    const sim_scenario_info_t *in = sim_scenario_find("random");
+    double v[SIM_MAX_PARAMS][3];
+    for (int i = 0; i < in->nparams; i++) memcpy(v[i], in->params[i].def, sizeof v[i]);
+    char msg[128];
+    sim_scenario_build(&sc, in, (const double(*)[3])v, 4, 60, msg, sizeof msg);
+    for (int fixed = 0; fixed < 2; fixed++) {
+        sim_mag_env_t env;
+        sim_mag_env_default(&env);
+        sim_sensor_t sen;
+        sim_sensor_init(&sen, sim_noise_find("icm42688"), &env, 100, 4);
+        static qt_fusion_t f;
+        static qt_fusionx_t x;
+        qt_fusion_init(&f, QT_FUSION_9D, NULL);
+        qt_fusionx_init(&x, QT_FUSION_9D, NULL);
+        double worst[3] = {0, 0, 0}, stuck[3] = {0, 0, 0};
+        int bad = 0;
+        for (long k = 0; k <= 6000; k++) {
+            double t = k / 100.0;
+            sim_reading_t r;
+            qt_quatd_t qt = sim_scenario_q(&sc, t);
+            sim_sensor_sample(&sen, t, sim_scenario_rate(&sc, t), qt_vec3d_make(0, 0, 0), qt, sim_scenario_acc(&sc, t), &r);
+            if (t < 35) memcpy(stuck, r.m, sizeof stuck);
+            for (int i = 0; i < 3; i++) r.m[i] = t >= 15 && t < 20 ? 0 : t >= 35 && t < 40 ? stuck[i] : r.m[i];
+            qt_quatd_t e;
+            if (!fixed) {
+                qt_vec3_t g = qt_vec3_make((float)r.g[0], (float)r.g[1], (float)r.g[2]);
+                qt_vec3_t a = qt_vec3_make((float)r.a[0], (float)r.a[1], (float)r.a[2]);
+                qt_vec3_t m = qt_vec3_make((float)r.m[0], (float)r.m[1], (float)r.m[2]);
+                if (k == 0) qt_fusion_align(&f, a, &m);
+                else (void)qt_fusion_update(&f, g, a, &m, 0.01f);
+                qt_quat_t q = qt_fusion_quat(&f);
+                e = qt_quatd_make(q.w, q.x, q.y, q.z);
+            } else {
+                int32_t gq[3], aq[3], mq[3];
+                for (int i = 0; i < 3; i++)
+                    gq[i] = (int32_t)lrint(r.g[i] * 16777216.0), aq[i] = (int32_t)lrint(r.a[i] * 65536.0),
+                    mq[i] = (int32_t)lrint(r.m[i] * 65536.0);
+                if (k == 0) qt_fusionx_align(&x, aq, mq);
+                else (void)qt_fusionx_update(&x, gq, aq, mq, 10000u);
+                qt_qfix_t q = qt_fusionx_quat(&x);
+                e = qt_quatd_make(q.w / 1073741824.0, q.x / 1073741824.0, q.y / 1073741824.0, q.z / 1073741824.0);
+            }
+            if (!(fabs(qt_quatd_norm(e) - 1) < 1e-5)) bad++;
+            qt_quatd_t d = qt_quatd_mul(e, qt_quatd_conj(qt));
+            if (d.w < 0) d = qt_quatd_neg(d);
+            double h = fabs(2 * atan2(d.z, d.w)) / QT_RAD_PER_DEG;
+            int j = t >= 8 && t < 15 ? 0 : t >= 30 && t < 35 ? 1 : t >= 50 ? 2 : -1;
+            if (j >= 0 && h > worst[j]) worst[j] = h;
+        }
+        printf("magnetometer dropped, %s: heading worst before %.3f, after reading zero %.3f, after stuck %.3f deg\n",
+               fixed ? "fixed" : "float", worst[0], worst[1], worst[2]);
+        CHECK(worst[1] <= worst[0] + 0.5 && worst[2] <= worst[0] + 0.5 && bad == 0,
+              "%s: heading %.2f before, %.2f / %.2f deg after, %d not unit", fixed ? "fixed" : "float", worst[0], worst[1],
+              worst[2], bad);
+    }
+}
+
 /* The sample rate changes under the filter (100 Hz, then 1 kHz, then 100 Hz again: a device
  * reconfigured, a host that changed its mind): the correction windows follow (4 samples, then
  * 40, then 4: 25 Hz throughout) and the inclination stays within 2 deg of the truth from 2 s
@@ -357,6 +422,7 @@ int main(int argc, char **argv)
     test_alignment_and_input();
     test_faults();
     test_rate_change();
+    test_mag_dropout();
     test_fixed_extremes();
     test_bias_at_rest();
     /* fixed point within 0.05 deg of float throughout (shoulder with its holds and random; in
