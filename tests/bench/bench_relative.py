@@ -55,14 +55,17 @@ def heading_of(r):
     return np.degrees(2 * np.arctan2(q[:, 2], q[:, 3]))
 
 
-def real_motion():
-    print("\n== Two IMUs on one board: the shoulder pose on real motion (6D, magnetometer-free) ==")
-    print("  the device's q_ref* q_mov against inverse(thorax) x arm; relative heading set once at %.1f s (the "
-          "calibration pose, as qtrack tare --heading); 'raw' without it" % CAL_T)
-    print("  %-26s %-4s %-8s | %6s %6s | %5s %5s %5s | %5s %5s | %6s" % (
-        "take", "arm", "profile", "RMSE", "worst", "x", "head", "z", "incl", "incl", "raw"))
-    print("  %-26s %-4s %-8s | %6s %6s | %17s | %5s %5s | %6s" % ("", "", "", "deg", "deg", "parts RMSE, deg",
-                                                                 "thor", "arm", "RMSE"))
+def real_motion(rate, profiles, table):
+    """every take, both arms, the profiles, the IMUs at rate Hz; the per-run table if table"""
+    if table:
+        print("\n== Two IMUs on one board: the shoulder pose on real motion (6D, magnetometer-free), IMUs at %d Hz =="
+              % rate)
+        print("  the device's q_ref* q_mov against inverse(thorax) x arm; relative heading set once at %.1f s (the "
+              "calibration pose, as qtrack tare --heading); 'raw' without it" % CAL_T)
+        print("  %-26s %-4s %-8s | %6s %6s | %5s %5s %5s | %5s %5s | %6s" % (
+            "take", "arm", "profile", "RMSE", "worst", "x", "head", "z", "incl", "incl", "raw"))
+        print("  %-26s %-4s %-8s | %6s %6s | %17s | %5s %5s | %6s" % ("", "", "", "deg", "deg", "parts RMSE, deg",
+                                                                     "thor", "arm", "RMSE"))
     takes = sorted(f[:-4] for f in os.listdir(SEG) if f.endswith(".csv"))
     if QUICK:
         takes = takes[:2]
@@ -81,10 +84,10 @@ def real_motion():
             write_path(apath, tt, np.r_[np.repeat(qa[:1], len(pre), 0), qa])
             from scipy.spatial.transform import Slerp
             st, sa = Slerp(tt, rot(np.r_[np.repeat(qt[:1], len(pre), 0), qt])), Slerp(tt, rot(np.r_[np.repeat(qa[:1], len(pre), 0), qa]))
-            for prof in ("icm42688", "mpu6050"):
-                log = os.path.join(tmp, "%s-%s-%s.log" % (take, arm, prof))
-                d = stream("sim:replay,%s,--two-imu,--ref-replay=%s,--noise=%s,--mode=6d,--start-paused" % (apath, tpath, prof),
-                           log)
+            for prof in profiles:
+                log = os.path.join(tmp, "%s-%s-%s-%d.log" % (take, arm, prof, rate))
+                d = stream("sim:replay,%s,--two-imu,--ref-replay=%s,--noise=%s,--mode=6d,--rate=%d,--start-paused"
+                           % (apath, tpath, prof, rate), log)
                 te = d["t"]
                 keep = (te >= REST) & (te <= tt[-1])
                 qr, qm = rot(np.c_[d["tw"], d["tx"], d["ty"], d["tz"]]), rot(np.c_[d["uw"], d["ux"], d["uy"], d["uz"]])
@@ -104,14 +107,15 @@ def real_motion():
                 it, ia = incl(qr[keep], st(te[keep])), incl(qm[keep], sa(te[keep]))
                 rmse = np.sqrt(np.mean(ang ** 2))
                 allr.setdefault(prof, []).append((rmse, ang.max()))
-                print("  %-26s %-4s %-8s | %6.2f %6.2f | %5.2f %5.2f %5.2f | %5.2f %5.2f | %6.1f" % (
-                    take, arm, prof, rmse, ang.max(), *parts, np.sqrt(np.mean(it ** 2)), np.sqrt(np.mean(ia ** 2)),
-                    np.sqrt(np.mean(raw ** 2))))
-                sys.stdout.flush()
+                if table:
+                    print("  %-26s %-4s %-8s | %6.2f %6.2f | %5.2f %5.2f %5.2f | %5.2f %5.2f | %6.1f" % (
+                        take, arm, prof, rmse, ang.max(), *parts, np.sqrt(np.mean(it ** 2)), np.sqrt(np.mean(ia ** 2)),
+                        np.sqrt(np.mean(raw ** 2))))
+                    sys.stdout.flush()
     for prof, v in allr.items():
         v = np.array(v)
-        print("  %s: %d runs, RMSE mean %.2f deg, median %.2f, worst run %.2f (goal <= 2); worst single error %.1f deg"
-              % (prof, len(v), v[:, 0].mean(), np.median(v[:, 0]), v[:, 0].max(), v[:, 1].max()))
+        print("  %4d Hz %-8s: %d runs, RMSE mean %.2f deg, median %.2f, worst run %.2f (goal <= 2); worst single "
+              "error %.1f deg" % (rate, prof, len(v), v[:, 0].mean(), np.median(v[:, 0]), v[:, 0].max(), v[:, 1].max()))
 
 
 def ten_minutes():
@@ -161,5 +165,14 @@ def ten_minutes():
             sys.stdout.flush()
 
 
-real_motion()
+# the IMUs at 400 Hz, the table; then the same at 100 Hz and 1 kHz, and an ideal sensor (no errors at all):
+# the simulated gyro reports the rate at its sample instant (no decimation filter), so fast arm motion
+# (the dancer's 2,200 deg/s) sampled at 100 Hz integrates to an orientation that drifts from the truth
+# even with a perfect sensor; the sample rate, not the sensor's errors, is most of the 100 Hz figure
+real_motion(400, ("icm42688", "mpu6050"), True)
+print("  the sample rate:")
+for r in (100, 1000):
+    real_motion(r, ("icm42688", "mpu6050"), False)
+for r in (100, 400):
+    real_motion(r, ("ideal",), False)
 ten_minutes()
