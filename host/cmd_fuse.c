@@ -166,6 +166,16 @@ static int fuse_run(const fuse_opts_t *fo)
         goto bad;
     }
     if (rejected) fprintf(stderr, "qtrack fuse: %lu samples rejected (dt out of range)\n", rejected);
+    /* the residual hard iron (docs/fusion.md): said when the field in the sensor changed */
+    unsigned long changes = fixed ? fx.hi_resets : f.hi_resets;
+    int learning = fixed ? fx.hi_learning : f.hi_learning;
+    if (mode == QT_FUSION_9D && changes) {
+        double h[3] = {fixed ? fx.hi[0] / 65536.0 : f.hi.x, fixed ? fx.hi[1] / 65536.0 : f.hi.y,
+                       fixed ? fx.hi[2] / 65536.0 : f.hi.z};
+        fprintf(stderr, "qtrack fuse: the field in the sensor changed %lu time%s (a magnet on it?); %s %.2f,%.2f,%.2f uT\n",
+                changes, changes == 1 ? "" : "s", learning ? "hard iron learned at the end:" : "none left at the end, last",
+                h[0], h[1], h[2]);
+    }
     host_csv_close(&c);
     return host_out_commit(&o) == 0 ? 0 : 1;
 bad:

@@ -191,7 +191,11 @@ rc2, _, _ = run("fuse", P("magdev.csv"), "--settings", P("mag.txt"), "-o", P("ma
 with open(P("nolearn.txt"), "w") as fh:
     fh.write("hi_sigma_new 0\n")
 rc3, _, _ = run("fuse", P("magdev.csv"), "--settings", P("nolearn.txt"), "-o", P("magraw.csv"))
-rc4, _, _ = run("fuse", P("magdev.csv"), "-o", P("maglearn.csv"))
+rc4, _, se4 = run("fuse", P("magdev.csv"), "-o", P("maglearn.csv"))
+# the hard iron it learned, against the simulator's (HI): the fuse says what it found
+m4 = re.search(r"hard iron learned at the end: ([-\d.]+),([-\d.]+),([-\d.]+) uT", se4)
+dh = max(abs(float(a) - float(b)) for a, b in zip(m4.groups(), HI.split(","))) if m4 else 99
+check(rc4 == 0 and dh <= 1.5, "fuse learns the uncalibrated hard iron %s uT in motion: %.2f uT off; %r" % (HI, dh, se4))
 truth = table(P("magrec.csv"))
 lost = re.search(r"(\d+) lost", se)
 lost = int(lost.group(1)) if lost else -1
