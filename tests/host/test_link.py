@@ -235,7 +235,12 @@ elif MODE == "faults":
                         continue  # the tool left meanwhile: dropped, as on a wire with nobody there
                     for i, c in enumerate(b):
                         if c == 0:
-                            self.frames_out += 1
+                            # frames are counted by their content: a delimiter right after
+                            # another (the board starts a frame with one after a cut, so that
+                            # the cut bytes end there) is no frame, and must not take a
+                            # spoil's place (a CI run under load spoiled one report, not two)
+                            if pos:
+                                self.frames_out += 1
                             pos = 0
                             continue
                         # one bit, in frame F at byte P (0: the COBS code byte, which the
