@@ -391,20 +391,26 @@ for trial in range(2):
     lv = {r["t"]: r for r in read_csv(live)}  # by device time: seq wraps at 65536 in 100,000 samples
     same = sum(1 for r in d if r["t"] in lv and all(r[k] == lv[r["t"]][k] for k in lv[r["t"]]))
     unseen = sum(1 for r in d if r["t"] not in lv)  # in the log but lost on the live link (counted there)
+    # of them, after the live stream's last sample: lost on the link in the last moment before the
+    # cut (a report dropped or still queued when the power went), which no later sample could show
+    # the tool as a gap; a loaded machine (CI) lags the link by some of a second
+    t_live = max((float(t) for t in lv), default=0.0)
+    tail = sum(1 for r in d if r["t"] not in lv and float(r["t"]) > t_live)
     t_lo, t_hi = (float(d[0]["t"]), float(d[-1]["t"])) if d else (0, 0)
     have = {r["t"] for r in d}
     missing = sum(1 for t in lv if t_lo <= float(t) <= t_hi and t not in have)
     after = sum(1 for t in lv if float(t) > t_hi)
-    print("power cut %d at block %d: %d samples downloaded = the live stream, %d streamed after the last block kept; %s"
-          % (trial, cut, len(d), after, "the cut block named" if "bad block" in se and " 0 bad" not in se else
-             "no block left half-written"))
+    print("power cut %d at block %d: %d samples downloaded = the live stream (%d lost on the link, %d of them just before"
+          " the cut), %d streamed after the last block kept; %s" % (trial, cut, len(d), unseen, tail, after,
+                                                                   "the cut block named" if "bad block" in se and " 0 bad"
+                                                                   not in se else "no block left half-written"))
     # lost to the cut: the block being written and the samples not yet in a block (17 each); a
     # downloaded sample the live link lost (and counted) has nothing to be compared with
-    check(rc == 0 and len(d) > 17 and same == len(d) - unseen and unseen <= live_lost and not missing and
-          after <= 2 * 17 + 8,
-          "trial %d (cut at block %d): %d samples downloaded, %d = the live stream, %d the live link lost (it counted %d),"
-          " %d missing, %d streamed after the last block kept: %s" % (
-              trial, cut, len(d), same, unseen, live_lost, missing, after, se.strip()[-200:]))
+    check(rc == 0 and len(d) > 17 and same == len(d) - unseen and unseen - tail <= live_lost and tail <= 400 and
+          not missing and after <= 2 * 17 + 8,
+          "trial %d (cut at block %d): %d samples downloaded, %d = the live stream, %d the live link lost (it counted %d;"
+          " %d of them in the last moment, at most 1 s: 400), %d missing, %d streamed after the last block kept: %s" % (
+              trial, cut, len(d), same, unseen, live_lost, tail, missing, after, se.strip()[-200:]))
     rc, so, _ = run("download", "-d", "sim:" + NAME, "--list")
     check(re.search(r"^2 ", so, re.M) is not None, "trial %d: the session after the power-up is logged:\n%s" % (trial, so))
     stop()
