@@ -25,8 +25,7 @@
 #define QT_LOCAL static inline __attribute__((unused))
 #include "quat_impl.inc"
 
-/* the stages of a correction (below: "the correction, in stages") */
-enum { ST_NONE, ST_MEANS, ST_REST, ST_LP, ST_TURN, ST_HI, ST_HIV, ST_HI2, ST_HI3, ST_HI4, ST_MAG, ST_HEAD, ST_BIAS, ST_BIAS2, ST_BIAS3, ST_MEAS /* + index */ };
+#include "fusion_stage.inc"
 
 void qt_fusion_defaults(qt_fusion_settings_t *s)
 {
@@ -381,10 +380,6 @@ static int hard_iron_field(const qt_fusion_t *f, qt_vec3_t mb, qt_vec3_t *out)
  * iron (a pair of views, their equations, then one equation a stage). Each stage works on the closed window's values; a turn of the frame (inclination,
  * heading) is applied to q and to the sums of the window under way from the left, where it
  * acts: the estimate it would be had the correction been made at the window's end. */
-/* the most stages a window needs: gyro means, rest, three rest measurements (5); 6D means to
- * bias3 (7) and two motion measurements; 9D with the hard iron's four and the heading's two */
-static const uint8_t st_max[3] = {5, 9, 16};
-
 /* q_mag q_acc: I -> ENU */
 static qt_quat_t frame(const qt_fusion_t *f) { return f->mode == QT_FUSION_9D ? fq_mul(f->q_mag, f->q_acc) : f->q_acc; }
 
@@ -571,8 +566,6 @@ int qt_fusion_update(qt_fusion_t *f, qt_vec3_t gyr, qt_vec3_t acc, const qt_vec3
     f->n++;
 
     /* the hot path is written out in scalars: per sample it is all the filter does */
-    int use = usable(f, acc);
-
     /* Tait: q = q exp((w - b) dt / 2) by its series (|w dt| << 1): q_gyr's step, which the
      * corrections' factors to its left leave as it is */
     float h = dt * 0.5f;
@@ -594,7 +587,7 @@ int qt_fusion_update(qt_fusion_t *f, qt_vec3_t gyr, qt_vec3_t acc, const qt_vec3
         f->acc_sum.x += acc.x, f->acc_sum.y += acc.y, f->acc_sum.z += acc.z; /* in the body: rest only */
     } else {
         /* accelerometer into ENU (the frame's turns follow it: turn()): a + w t + u x t, t = 2 u x a */
-        if (use) {
+        if (usable(f, acc)) {
             float tx = 2 * (qy * acc.z - qz * acc.y), ty = 2 * (qz * acc.x - qx * acc.z), tz = 2 * (qx * acc.y - qy * acc.x);
             f->acc_sum.x += acc.x + qw * tx + qy * tz - qz * ty;
             f->acc_sum.y += acc.y + qw * ty + qz * tx - qx * tz;

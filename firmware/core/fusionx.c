@@ -9,8 +9,7 @@
 #define ONE30 ((int64_t)1 << 30)
 #define PI29 1686629713 /* pi in Q3.29 */
 
-/* the stages of a correction (fusion.c) */
-enum { ST_NONE, ST_MEANS, ST_REST, ST_LP, ST_TURN, ST_HI, ST_HIV, ST_HI2, ST_HI3, ST_HI4, ST_MAG, ST_HEAD, ST_BIAS, ST_BIAS2, ST_BIAS3, ST_MEAS };
+#include "fusion_stage.inc"
 
 static int64_t mul30(int64_t a, int64_t b) { return qt_fix_rshr(qt_fix_mul64x(a, b), 30); }
 static int64_t divr(int64_t n, int64_t d) /* rounded n / d, d > 0 */
@@ -387,8 +386,6 @@ static int hard_iron_field(const qt_fusionx_t *f, qt_vfix_t mb, qt_vfix_t *out)
 }
 
 /* ---- the correction in stages, as the float path's (fusion.c) ---- */
-static const uint8_t st_max[3] = {5, 9, 16}; /* fusion.c */
-
 static qt_qfix_t frame(const qt_fusionx_t *f) { return f->mode == QT_FUSION_9D ? qt_qfix_mul(f->q_mag, f->q_acc) : f->q_acc; }
 
 static qt_vfix_t sum_vec(const int64_t v[3]) { return (qt_vfix_t){qt_fix_sat32(v[0]), qt_fix_sat32(v[1]), qt_fix_sat32(v[2])}; }
@@ -568,7 +565,6 @@ int qt_fusionx_update(qt_fusionx_t *f, const int32_t gyr[3], const int32_t raw_a
         f->q_win = qt_qfix_mul(qt_qfix_conj(frame(f)), f->q);
     }
     f->n++;
-    int use = usable_x(s, acc);
     /* Tait: the same second-order series as the float path, half-angle vector in Q30 */
     int64_t w[3];
     for (int i = 0; i < 3; i++) w[i] = qt_taitx_rate_to_inc(qt_fix_sat32((int64_t)gyr[i] - f->bias[i]), dt_us) / 2;
@@ -581,7 +577,7 @@ int qt_fusionx_update(qt_fusionx_t *f, const int32_t gyr[3], const int32_t raw_a
     f->q = (qt_qfix_t){(int32_t)mul30(q.w, k), (int32_t)mul30(q.x, k), (int32_t)mul30(q.y, k), (int32_t)mul30(q.z, k)};
     if (f->mode == QT_FUSION_GYRO) {
         for (int i = 0; i < 3; i++) f->acc_sum[i] += acc[i];
-    } else if (use) {
+    } else if (usable_x(s, acc)) { /* gyro mode sums every sample (rest only) */
         qt_vfix_t a = {acc[0], acc[1], acc[2]};
         qt_vfix_t ai = qt_qfix_rotate(f->q, a);
         f->acc_sum[0] += ai.x, f->acc_sum[1] += ai.y, f->acc_sum[2] += ai.z;

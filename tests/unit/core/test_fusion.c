@@ -266,6 +266,30 @@ static void test_faults(void)
         }
 }
 
+/* One sample of r into the float filter f or (fixed) the fixed one x, the reading in its formats;
+ * sample 0 aligns; the estimate back in double. The magnetometer in 9D only. */
+static qt_quatd_t step(int fixed, qt_fusion_t *f, qt_fusionx_t *x, long k, const sim_reading_t *r, qt_fusion_mode_t mode,
+                       double dt)
+{
+    if (!fixed) {
+        qt_vec3_t g = qt_vec3_make((float)r->g[0], (float)r->g[1], (float)r->g[2]);
+        qt_vec3_t a = qt_vec3_make((float)r->a[0], (float)r->a[1], (float)r->a[2]);
+        qt_vec3_t m = qt_vec3_make((float)r->m[0], (float)r->m[1], (float)r->m[2]);
+        if (k == 0) qt_fusion_align(f, a, &m);
+        else (void)qt_fusion_update(f, g, a, mode == QT_FUSION_9D ? &m : NULL, (float)dt);
+        qt_quat_t q = qt_fusion_quat(f);
+        return qt_quatd_make(q.w, q.x, q.y, q.z);
+    }
+    int32_t gq[3], aq[3], mq[3];
+    for (int i = 0; i < 3; i++)
+        gq[i] = (int32_t)lrint(r->g[i] * 16777216.0), aq[i] = (int32_t)lrint(r->a[i] * 65536.0),
+        mq[i] = (int32_t)lrint(r->m[i] * 65536.0);
+    if (k == 0) qt_fusionx_align(x, aq, mq);
+    else (void)qt_fusionx_update(x, gq, aq, mode == QT_FUSION_9D ? mq : NULL, (uint32_t)lrint(dt * 1e6));
+    qt_qfix_t q = qt_fusionx_quat(x);
+    return qt_quatd_make(q.w / 1073741824.0, q.x / 1073741824.0, q.y / 1073741824.0, q.z / 1073741824.0);
+}
+
 /* A magnetometer that drops out in 9D: it reads zero from 15 to 20 s, then holds one stuck value
  * from 35 to 40 s (a stalled chip: a field constant in the body, which the hard-iron estimate
  * could take for a magnet); random motion, icm42688, float and fixed. Nothing stays stuck: from
@@ -297,25 +321,7 @@ static void test_mag_dropout(void)
             sim_sensor_sample(&sen, t, sim_scenario_rate(&sc, t), qt_vec3d_make(0, 0, 0), qt, sim_scenario_acc(&sc, t), &r);
             if (t < 35) memcpy(stuck, r.m, sizeof stuck);
             for (int i = 0; i < 3; i++) r.m[i] = t >= 15 && t < 20 ? 0 : t >= 35 && t < 40 ? stuck[i] : r.m[i];
-            qt_quatd_t e;
-            if (!fixed) {
-                qt_vec3_t g = qt_vec3_make((float)r.g[0], (float)r.g[1], (float)r.g[2]);
-                qt_vec3_t a = qt_vec3_make((float)r.a[0], (float)r.a[1], (float)r.a[2]);
-                qt_vec3_t m = qt_vec3_make((float)r.m[0], (float)r.m[1], (float)r.m[2]);
-                if (k == 0) qt_fusion_align(&f, a, &m);
-                else (void)qt_fusion_update(&f, g, a, &m, 0.01f);
-                qt_quat_t q = qt_fusion_quat(&f);
-                e = qt_quatd_make(q.w, q.x, q.y, q.z);
-            } else {
-                int32_t gq[3], aq[3], mq[3];
-                for (int i = 0; i < 3; i++)
-                    gq[i] = (int32_t)lrint(r.g[i] * 16777216.0), aq[i] = (int32_t)lrint(r.a[i] * 65536.0),
-                    mq[i] = (int32_t)lrint(r.m[i] * 65536.0);
-                if (k == 0) qt_fusionx_align(&x, aq, mq);
-                else (void)qt_fusionx_update(&x, gq, aq, mq, 10000u);
-                qt_qfix_t q = qt_fusionx_quat(&x);
-                e = qt_quatd_make(q.w / 1073741824.0, q.x / 1073741824.0, q.y / 1073741824.0, q.z / 1073741824.0);
-            }
+            qt_quatd_t e = step(fixed, &f, &x, k, &r, QT_FUSION_9D, 0.01);
             if (!(fabs(qt_quatd_norm(e) - 1) < 1e-5)) bad++;
             qt_quatd_t d = qt_quatd_mul(e, qt_quatd_conj(qt));
             if (d.w < 0) d = qt_quatd_neg(d);
@@ -358,25 +364,7 @@ static void test_rate_change(void)
                 sim_reading_t r;
                 qt_quatd_t qt = sim_scenario_q(&sc, t);
                 sim_sensor_sample(&sen, t, sim_scenario_rate(&sc, t), qt_vec3d_make(0, 0, 0), qt, sim_scenario_acc(&sc, t), &r);
-                qt_quatd_t e;
-                if (!fixed) {
-                    qt_vec3_t g = qt_vec3_make((float)r.g[0], (float)r.g[1], (float)r.g[2]);
-                    qt_vec3_t a = qt_vec3_make((float)r.a[0], (float)r.a[1], (float)r.a[2]);
-                    qt_vec3_t m = qt_vec3_make((float)r.m[0], (float)r.m[1], (float)r.m[2]);
-                    if (k == 0) qt_fusion_align(&f, a, &m);
-                    else (void)qt_fusion_update(&f, g, a, mode == QT_FUSION_9D ? &m : NULL, (float)dt);
-                    qt_quat_t q = qt_fusion_quat(&f);
-                    e = qt_quatd_make(q.w, q.x, q.y, q.z);
-                } else {
-                    int32_t gq[3], aq[3], mq[3];
-                    for (int i = 0; i < 3; i++)
-                        gq[i] = (int32_t)lrint(r.g[i] * 16777216.0), aq[i] = (int32_t)lrint(r.a[i] * 65536.0),
-                        mq[i] = (int32_t)lrint(r.m[i] * 65536.0);
-                    if (k == 0) qt_fusionx_align(&x, aq, mq);
-                    else (void)qt_fusionx_update(&x, gq, aq, mode == QT_FUSION_9D ? mq : NULL, (uint32_t)lrint(dt * 1e6));
-                    qt_qfix_t q = qt_fusionx_quat(&x);
-                    e = qt_quatd_make(q.w / 1073741824.0, q.x / 1073741824.0, q.y / 1073741824.0, q.z / 1073741824.0);
-                }
+                qt_quatd_t e = step(fixed, &f, &x, k, &r, mode, dt);
                 int ce = fixed ? x.corr_every : f.corr_every;
                 if (t > 9.9 && t < 10) every[0] = ce;
                 if (t > 19.9 && t < 20) every[1] = ce;
