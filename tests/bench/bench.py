@@ -19,39 +19,35 @@ METHODS = ["first", "rk4", "exp", "coning2", "coning3"]
 PRECS = ["float", "double", "fixed"]
 
 
-def callgrind_ir(exe, args, fn="bench_loop"):
-    """Instructions executed inside fn (callees included)."""
-    with tempfile.TemporaryDirectory() as d:
-        out = os.path.join(d, "cg.out")
-        subprocess.run(["valgrind", "--tool=callgrind", "--callgrind-out-file=" + out, "--collect-atstart=no",
-                        "--toggle-collect=" + fn, exe] + args, check=True, capture_output=True)
-        with open(out) as f:
-            for line in f:
-                m = re.match(r"(summary|totals):\s+(\d+)", line)
-                if m:
-                    return int(m.group(2))
-    raise RuntimeError("no totals in callgrind output")
-
-
-def callgrind_per_call(exe, args, fn):
-    """Instructions inside fn in each of the program's callgrind dumps (it dumps after each
-    call it wants counted alone): a list, one figure per call."""
+def callgrind_counts(exe, args, fns):
+    """Instructions executed inside the functions fns (callees included) in each of the program's
+    callgrind dumps, in order: one figure for a program that does not dump, else one per dump (a
+    program that dumps after each call it wants counted alone)."""
     with tempfile.TemporaryDirectory() as d:
         out = os.path.join(d, "cg.out")
         subprocess.run(["valgrind", "--tool=callgrind", "--callgrind-out-file=" + out, "--collect-atstart=no"] +
-                       ["--toggle-collect=" + f for f in fn.split(",")] + [exe] + args, check=True, capture_output=True)
+                       ["--toggle-collect=" + f for f in fns] + [exe] + args, check=True, capture_output=True)
         counts = {}
         for name in os.listdir(d):
-            m = re.match(r"cg\.out\.(\d+)$", name)
+            m = re.match(r"cg\.out(?:\.(\d+))?$", name)
             if not m:
                 continue
             with open(os.path.join(d, name)) as f:
                 for line in f:
                     t = re.match(r"(summary|totals):\s+(\d+)", line)
                     if t:
-                        counts[int(m.group(1))] = int(t.group(2))
+                        counts[int(m.group(1) or 0)] = int(t.group(2))
                         break
-        return [counts[k] for k in sorted(counts)]
+    if len(counts) > 1:
+        counts.pop(0, None)  # the dumps, not what was left at the program's end
+    if not counts:
+        raise RuntimeError("no totals in callgrind output")
+    return [counts[k] for k in sorted(counts)]
+
+
+def callgrind_ir(exe, args, fn="bench_loop"):
+    """Instructions executed inside fn (callees included)."""
+    return callgrind_counts(exe, args, [fn])[0]
 
 
 def fusion_sample_cost(bench, mode, rate, n=600):
@@ -59,8 +55,8 @@ def fusion_sample_cost(bench, mode, rate, n=600):
     read-out (bench_fusion's bench_sample; the two calls counted, not the loop around them),
     past the start-up (8 s: the bias's motion update runs from 6 s on): mean and worst over n
     samples (whole correction windows)."""
-    fn = "qt_fusionx_update,qt_fusionx_quat" if mode.endswith("x") else "qt_fusion_update,qt_fusion_quat"
-    c = callgrind_per_call(os.path.join(bench, "bench_fusion"), [mode, rate, str(int(8 * float(rate))), str(n)], fn)
+    fns = ["qt_fusionx_update", "qt_fusionx_quat"] if mode.endswith("x") else ["qt_fusion_update", "qt_fusion_quat"]
+    c = callgrind_counts(os.path.join(bench, "bench_fusion"), [mode, rate, str(int(8 * float(rate))), str(n)], fns)
     return sum(c) / len(c), max(c), c
 
 

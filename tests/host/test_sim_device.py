@@ -52,7 +52,8 @@ try:
     rc, out, err = run("sim-device", "start", "random", "--name", "r2", "--rate", "0")
     check(rc == 2 and "--rate" in err, "a bad option refused before starting: %d %r" % (rc, err.strip()))
     rc, out, _ = run("sim-device", "list")
-    check("sim:shoulder" in out and "r2" not in out, "list: %r" % out)
+    # by the device's name: the listed path's random temporary folder may hold "r2" (a CI run's did)
+    check("sim:shoulder" in out and "sim:r2" not in out, "list: %r" % out)
 
     rc, out, _ = run("info", "-d", "sim:shoulder")
     check(rc == 0 and "no model" in out, "info before the upload: %r" % out)
