@@ -36,6 +36,10 @@ typedef struct {
 #define HOST_STILL_ACC 0.3   /* m/s^2 from the stretch's mean */
 int host_still_find(const host_imu_log_t *log, double min_s, host_still_t *out, int max);
 
+/* Solves the n x n system a x = b (a row-major, overwritten; x into b) by Gaussian elimination
+ * with partial pivoting: 0, or QT_EINVAL when singular (a pivot below 1e-14 of a's largest). */
+int host_solve(double *a, double *b, int n);
+
 /* The faces the poses show: each axis within 45 deg of up (+) or of down (-). Returns how
  * many of the six; in names (may be NULL) those seen (want 1) or those missing (want 0), as
  * "+x -z ..." joined by sep. */
@@ -45,12 +49,29 @@ int host_faces(const host_still_t *p, int n, int want, const char *sep, char *na
  * gravity in every pose (Gauss-Newton on the 6 unknowns). The poses must hold each axis
  * within 45 deg of up and of down once (the six-face procedure), else QT_EINVAL with msg
  * naming the faces missing. */
+#define HOST_AX_TURNS 64 /* still poses host_axcal_fit takes at most */
 typedef struct {
     double offset[3], scale[3];
     double rms_mg, worst_mg; /* residual of the norms, mg (1 g = 9.80665 m/s^2) */
     int poses;
+    /* host_axcal_fit's, when axes: the accelerometer's matrix A = A' symmetric (scale on its
+     * diagonal, cross xy xz yz off it), a = A (raw - offset); the gyro's G (row-major),
+     * w = G (raw - bias), in A's frame */
+    int axes, turns;         /* the matrices fitted; the turns between still poses used */
+    double cross[3], gyro[9];
+    double turn_rms_deg;     /* the gravity a turn's end was predicted to have, RMS off, deg */
+    double sigma;            /* the largest standard error of the matrices' entries */
 } host_accal_t;
 int host_accal_fit(const host_still_t *p, int n, double gravity, host_accal_t *out, char *msg, size_t msglen);
+/* The gyro's scale and axes from the turns between the still poses (Tedaldi et al. 2014): each
+ * turn's gyro integrated must carry the gravity of the pose before it onto that of the pose
+ * after it. Fitted with the accelerometer's full symmetric matrix (the frame both are then in:
+ * the accelerometer's, its symmetric part taken; the rotation between it and the package's is
+ * not observable), on out's offset and scale (host_accal_fit's) as the start. Needs nine still
+ * poses or more with turns between them: round the six faces twice. 0 with out->axes set; 0 with
+ * axes 0 and msg saying why when the turns do not determine them (out unchanged). */
+int host_axcal_fit(const host_imu_log_t *log, const host_still_t *p, int n, double gravity, host_accal_t *out,
+                   char *msg, size_t msglen);
 
 /* The device's calibration record of the vectors a settings file holds (found:
  * HOST_SET_*, magcal.h), rounded to the record's units; parts not in the file are taken

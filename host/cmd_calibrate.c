@@ -43,7 +43,13 @@ static int fit_acc(const host_imu_log_t *log, double gravity, host_accal_t *cal,
 {
     static host_still_t p[MAX_POSES];
     int np = host_still_find(log, 1.5, p, MAX_POSES);
-    return host_accal_fit(p, np, gravity, cal, msg, n);
+    int rc = host_accal_fit(p, np, gravity, cal, msg, n);
+    if (rc) return rc;
+    /* the gyro's axes too when the turns between the poses determine them; else said why */
+    char why[300] = "";
+    host_axcal_fit(log, p, np, gravity, cal, why, sizeof why);
+    if (!cal->axes) printf("gyro axes not fitted: %s\n", why);
+    return 0;
 }
 
 static int write_settings(const char *path, const char *cmd, const char *comment, const qt_fusion_settings_t *s,
@@ -58,15 +64,28 @@ static int write_settings(const char *path, const char *cmd, const char *comment
         fprintf(o.f, "acc_offset %.3f,%.3f,%.3f\n", s->acc_offset[0], s->acc_offset[1], s->acc_offset[2]);
     if (parts & HOST_SET_ACC_SCALE)
         fprintf(o.f, "acc_scale %.5f,%.5f,%.5f\n", s->acc_scale[0], s->acc_scale[1], s->acc_scale[2]);
+    if (parts & HOST_SET_ACC_CROSS)
+        fprintf(o.f, "acc_cross %.4f,%.4f,%.4f\n", s->acc_cross[0], s->acc_cross[1], s->acc_cross[2]);
+    if (parts & HOST_SET_GYRO_MATRIX) {
+        fprintf(o.f, "gyro_matrix");
+        for (int i = 0; i < 9; i++) fprintf(o.f, "%c%.5f", i ? ',' : ' ', s->gyro_matrix[i]);
+        fputc('\n', o.f);
+    }
     return host_out_commit(&o);
 }
 
-static void acc_settings(const host_accal_t *cal, qt_fusion_settings_t *s)
+/* the fit rounded to the device's record; returns the settings' parts it holds */
+static unsigned acc_settings(const host_accal_t *cal, qt_fusion_settings_t *s)
 {
     for (int i = 0; i < 3; i++) {
         s->acc_offset[i] = (float)host_calib_round(cal->offset[i], QT_PROTO_CAL_OFFSET_LSB);
         s->acc_scale[i] = (float)host_calib_round(cal->scale[i], QT_PROTO_CAL_SCALE_LSB);
     }
+    if (!cal->axes) return HOST_SET_ACC_OFFSET | HOST_SET_ACC_SCALE;
+    for (int i = 0; i < 3; i++) s->acc_cross[i] = (float)host_calib_round(cal->cross[i], QT_PROTO_CAL_AXIS_LSB);
+    for (int i = 0; i < 9; i++)
+        s->gyro_matrix[i] = (float)host_calib_round(cal->gyro[i], i % 4 ? QT_PROTO_CAL_AXIS_LSB : QT_PROTO_CAL_SCALE_LSB);
+    return HOST_SET_ACC_OFFSET | HOST_SET_ACC_SCALE | HOST_SET_ACC_CROSS | HOST_SET_GYRO_MATRIX;
 }
 
 static void say_acc(const host_accal_t *cal)
@@ -77,6 +96,14 @@ static void say_acc(const host_accal_t *cal)
     if (cal->poses <= 6)
         printf("(six poses determine the six unknowns exactly, so the residual checks nothing: a seventh still pose,\n"
                "at any tilt, makes it a check)\n");
+    if (cal->axes) {
+        printf("axes from %d turns: accelerometer cross terms %+.4f %+.4f %+.4f; gyro scale %.4f %.4f %.4f, cross terms"
+               " up to %.4f; the turns' gravity predicted to %.3f deg RMS, entries known to %.4f\n",
+               cal->turns, cal->cross[0], cal->cross[1], cal->cross[2], cal->gyro[0], cal->gyro[4], cal->gyro[8],
+               fmax(fmax(fmax(fabs(cal->gyro[1]), fabs(cal->gyro[2])), fmax(fabs(cal->gyro[3]), fabs(cal->gyro[5]))),
+                    fmax(fabs(cal->gyro[6]), fabs(cal->gyro[7]))),
+               cal->turn_rms_deg, cal->sigma);
+    }
 }
 
 /* ---- offline ---- */
@@ -99,6 +126,10 @@ static const char acc_help[] =
     "six-face shows it): the still poses are found, and offset and scale fitted so that\n"
     "scale (a - offset) has norm G in every pose. Prints the residual; writes acc_offset and\n"
     "acc_scale to a settings file for qtrack fuse --settings and qtrack config --calib.\n"
+    "Gone round the six faces twice (nine still poses or more, qtrack sim six-face --rounds 2),\n"
+    "the turns between them give the gyro's scale and axes too: gyro_matrix, and the\n"
+    "accelerometer's cross terms acc_cross (docs/fusion.md); a MEMS gyro's scale is good to 1-3%,\n"
+    "which every turn leaves in the heading.\n"
     "  --gravity G    the local gravity, m/s^2 (default 9.81, docs/conventions.md)\n"
     "  -d DEVICE      also upload it to that device (qtrack config -d DEVICE shows it)\n";
 
@@ -134,11 +165,12 @@ static int offline(int argc, char **argv, int acc)
         rc = fit_acc(&log, gravity, &cal, msg, sizeof msg);
         if (!rc) {
             say_acc(&cal);
-            acc_settings(&cal, &s);
-            snprintf(comment, sizeof comment, "%d still poses, residual %.2f mg RMS (worst %.2f mg)", cal.poses, cal.rms_mg,
-                     cal.worst_mg);
+            parts = acc_settings(&cal, &s);
+            snprintf(comment, sizeof comment, "%d still poses, residual %.2f mg RMS (worst %.2f mg)%s", cal.poses,
+                     cal.rms_mg, cal.worst_mg, cal.axes ? "; the gyro's axes from the turns between them" : "");
+        } else {
+            parts = 0;
         }
-        parts = HOST_SET_ACC_OFFSET | HOST_SET_ACC_SCALE;
     } else {
         double b[3], held;
         rc = fit_gyro(&log, still, b, &held, msg, sizeof msg);
@@ -173,6 +205,7 @@ static const char guided_help[] =
     "  --gyro         lay the sensor down and leave it for 5 s: the gyro's bias\n"
     "  --acc          hold it still on each of its six faces in turn, 2 s or more each: the\n"
     "                 accelerometer's offset and scale (as qtrack calibrate-acc)\n"
+    "  --rounds N     with --acc: round the six faces N times (2: the gyro's scale and axes too)\n"
     "  --mag          turn it slowly through all directions, away from iron, for 30 s: the\n"
     "                 magnetometer's hard and soft iron (as qtrack calibrate-mag)\n"
     "  --timeout S    give up after S seconds of device time (default 120)\n"
@@ -213,21 +246,23 @@ static void collect(void *ctx, const host_sample_t *s)
     L->n++;
 }
 
-/* which of the six faces the still poses so far show, as "+x -z ..." */
-static int faces(const host_imu_log_t *log, char *out, size_t n)
+/* which of the six faces the still poses so far show, as "+x -z ..."; *poses the still poses */
+static int faces(const host_imu_log_t *log, char *out, size_t n, int *poses)
 {
     static host_still_t p[MAX_POSES];
-    return host_faces(p, host_still_find(log, 1.5, p, MAX_POSES), 1, " ", out, n);
+    *poses = host_still_find(log, 1.5, p, MAX_POSES);
+    return host_faces(p, *poses, 1, " ", out, n);
 }
 
 int cmd_calibrate(int argc, char **argv)
 {
     const char *dev = NULL, *out = NULL;
     int g = 0, a = 0, m = 0, noup = 0;
-    double timeout = 120;
+    double timeout = 120, rounds = 1;
     const host_opt_t opts[] = {HOST_STR("--device", "-d", &dev), HOST_FLAG("--gyro", NULL, &g), HOST_FLAG("--acc", NULL, &a),
                                HOST_FLAG("--mag", NULL, &m), HOST_NUM_GT("--timeout", &timeout, 0, 86400),
-                               HOST_STR("--output", "-o", &out), HOST_FLAG("--no-upload", NULL, &noup), HOST_OPT_END};
+                               HOST_STR("--output", "-o", &out), HOST_FLAG("--no-upload", NULL, &noup),
+                               HOST_NUM("--rounds", &rounds, 1, 10), HOST_OPT_END};
     host_cmd_t c = {.cmd = "calibrate", .help = guided_help, .opts = opts};
     int prc = host_opt_parse(&c, argc, argv);
     if (prc) return prc == HOST_OPT_HELP ? 0 : prc;
@@ -248,13 +283,15 @@ int cmd_calibrate(int argc, char **argv)
         return 1;
     }
     fprintf(stderr, "%s\n", g ? "Lay the sensor down and leave it still for 5 s."
-                          : a ? "Hold the sensor still on each of its six faces in turn, 2 s or more each."
+                          : a ? (rounds >= 2 ? "Hold the sensor still on each of its six faces in turn, 2 s or more each; then "
+                                               "round them again (the turns between them calibrate the gyro)."
+                                             : "Hold the sensor still on each of its six faces in turn, 2 s or more each.")
                               : "Turn the sensor slowly through all directions, away from iron, for 30 s.");
     collect_t col;
     memset(&col, 0, sizeof col);
     host_stream_t st;
     host_stream_init(&st, NULL, 1);
-    int rc = 0, done = 0, gone = 0, last_faces = -1;
+    int rc = 0, done = 0, gone = 0, last_faces = -1, last_poses = -1;
     double t_first = -1, last_say = -1, bias[3] = {0}, held = 0;
     char msg[300];
     while (!stop_flag && !done) {
@@ -277,10 +314,14 @@ int cmd_calibrate(int argc, char **argv)
             if (!done) fprintf(stderr, "  %.0f s: waiting for 5 s still\n", el);
         } else if (a) {
             char fl[64];
-            int nf = faces(&col.log, fl, sizeof fl);
-            if (nf != last_faces) fprintf(stderr, "  %.0f s: faces %d of 6 (%s)\n", el, nf, nf ? fl : "none yet");
-            last_faces = nf;
-            done = nf == 6;
+            int np, nf = faces(&col.log, fl, sizeof fl, &np), want = 6 * (int)rounds;
+            if (rounds >= 2 && np != last_poses)
+                fprintf(stderr, "  %.0f s: faces %d of 6 (%s), still poses %d of %d\n", el, nf, nf ? fl : "none yet", np,
+                        want);
+            else if (rounds < 2 && nf != last_faces)
+                fprintf(stderr, "  %.0f s: faces %d of 6 (%s)\n", el, nf, nf ? fl : "none yet");
+            last_faces = nf, last_poses = np;
+            done = nf == 6 && np >= want;
         } else {
             if ((int)el % 5 == 0) fprintf(stderr, "  %.0f s of 30\n", el);
             done = el >= 30;
@@ -312,8 +353,7 @@ int cmd_calibrate(int argc, char **argv)
             rc = fit_acc(&col.log, 9.81, &ac, msg, sizeof msg) ? 2 : 0;
             if (!rc) {
                 say_acc(&ac);
-                acc_settings(&ac, &s);
-                parts = HOST_SET_ACC_OFFSET | HOST_SET_ACC_SCALE;
+                parts = acc_settings(&ac, &s);
                 snprintf(comment, sizeof comment, "%d still poses, residual %.2f mg RMS", ac.poses, ac.rms_mg);
             }
         } else {

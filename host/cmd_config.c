@@ -29,7 +29,7 @@ static const char config_help[] =
     "                 x,y,z (as it is), -y,x,z (turned 90 deg about z), x,-y,-z (upside down);\n"
     "                 a rotation (no mirror). Raw logs and the fusion use the body axes\n"
     "  --calib FILE   upload the calibration in a settings file (gyro_bias, acc_offset, acc_scale,\n"
-    "                 mag_hard, mag_soft, as qtrack calibrate-gyro, calibrate-acc and\n"
+    "                 acc_cross, gyro_matrix, mag_hard, mag_soft, as qtrack calibrate-gyro, calibrate-acc and\n"
     "                 calibrate-mag write them); parts the file does not hold stay as they are\n"
     "  --clear-calib  forget the calibration (the gyro bias is then learned at rest and in motion)\n"
     "  --log-full W   when the sample log is full: stop (refuse new samples, counted; the default)\n"
@@ -144,7 +144,7 @@ int cmd_config(int argc, char **argv)
             return 2;
         }
         if (!found) {
-            fprintf(stderr, "qtrack config: %s holds no calibration (gyro_bias, acc_offset, acc_scale, mag_hard, "
+            fprintf(stderr, "qtrack config: %s holds no calibration (gyro_bias, acc_offset, acc_scale, acc_cross, gyro_matrix, mag_hard, "
                             "mag_soft)\n", calib);
             return 2;
         }
@@ -188,8 +188,10 @@ int cmd_config(int argc, char **argv)
     if (rc == 0 && (calib || clear)) {
         qt_proto_calib_t nc;
         char msg[300];
+        int to_ref = sensor && !strcmp(sensor, "ref");
+        /* the device's settings are the moving sensor's: the reference's parts the file lacks are none */
+        if (to_ref) cal = (qt_proto_calib_t){QT_PROTO_CALIB_VERSION, 0, {0}, {0}, {0}, {0}, {0}, 0, 1, {0}, {0}, {0}};
         if (clear) memset(&nc, 0, sizeof nc), nc.version = QT_PROTO_CALIB_VERSION;
-        if (!clear && sensor && !strcmp(sensor, "ref")) cal = (qt_proto_calib_t){QT_PROTO_CALIB_VERSION, 0, {0}, {0}, {0}, {0}, {0}, 0, 1};
         else if (host_calib_record(&set, found, &cal, &nc, msg, sizeof msg)) {
             fprintf(stderr, "qtrack config: %s: %s\n", calib, msg);
             host_link_close(l);

@@ -65,6 +65,20 @@ static int write_errors(const char *path, const sim_sensor_t *sen)
             sen->a_bias0[2] + sen->a_gm[2]);
     fprintf(o.f, "acc_scale %.9g,%.9g,%.9g\n", 1 / (sen->a_scale[0] * sen->a_mis[0][0]),
             1 / (sen->a_scale[1] * sen->a_mis[1][1]), 1 / (sen->a_scale[2] * sen->a_mis[2][2]));
+    /* the gyro reads M diag(s) w + b: w = (M diag(s))^-1 (g - b), the inverse by cofactors */
+    double m[3][3], inv[3][3];
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) m[i][j] = sen->g_mis[i][j] * sen->g_scale[j];
+    double det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
+                 m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) {
+            int a = (j + 1) % 3, b = (j + 2) % 3, c = (i + 1) % 3, d = (i + 2) % 3;
+            inv[i][j] = (m[a][c] * m[b][d] - m[a][d] * m[b][c]) / det;
+        }
+    fprintf(o.f, "gyro_matrix");
+    for (int k = 0; k < 9; k++) fprintf(o.f, "%c%.9g", k ? ',' : ' ', inv[k / 3][k % 3]);
+    fputc('\n', o.f);
     return host_out_commit(&o);
 }
 

@@ -16,32 +16,6 @@
 #include "out.h"
 #include "qtrack/err.h"
 
-/* Solves the n x n system a x = b (a row-major, overwritten) by Gaussian elimination with
- * partial pivoting; 0 or -1 when singular. */
-static int solve(double *a, double *b, int n)
-{
-    for (int c = 0; c < n; c++) {
-        int p = c;
-        for (int r = c + 1; r < n; r++)
-            if (fabs(a[r * n + c]) > fabs(a[p * n + c])) p = r;
-        if (fabs(a[p * n + c]) < 1e-300) return QT_EINVAL;
-        for (int k = 0; k < n; k++) {
-            double t = a[c * n + k];
-            a[c * n + k] = a[p * n + k], a[p * n + k] = t;
-        }
-        double t = b[c];
-        b[c] = b[p], b[p] = t;
-        for (int r = 0; r < n; r++) {
-            if (r == c) continue;
-            double f = a[r * n + c] / a[c * n + c];
-            for (int k = c; k < n; k++) a[r * n + k] -= f * a[c * n + k];
-            b[r] -= f * b[c];
-        }
-    }
-    for (int c = 0; c < n; c++) b[c] /= a[c * n + c];
-    return 0;
-}
-
 void host_eig3(const double m[3][3], double e[3], double v[3][3])
 {
     double a[3][3];
@@ -104,7 +78,7 @@ int host_magcal_fit(const double (*m)[3], size_t n, host_magcal_t *out, char *ms
             for (int j = 0; j < 9; j++) A[i * 9 + j] += r[i] * r[j];
         }
     }
-    if (solve(A, B, 9)) {
+    if (host_solve(A, B, 9)) {
         snprintf(msg, msglen, "the samples do not span an ellipsoid (turn the sensor through all directions)");
         return QT_EINVAL;
     }
@@ -112,7 +86,7 @@ int host_magcal_fit(const double (*m)[3], size_t n, host_magcal_t *out, char *ms
     /* centre h = -M^-1 g; then (x - h)' M (x - h) = 1 + h' M h */
     double Mi[9] = {M[0][0], M[0][1], M[0][2], M[1][0], M[1][1], M[1][2], M[2][0], M[2][1], M[2][2]};
     double h[3] = {-g[0], -g[1], -g[2]};
-    if (solve(Mi, h, 3)) {
+    if (host_solve(Mi, h, 3)) {
         snprintf(msg, msglen, "degenerate fit");
         return QT_EINVAL;
     }
@@ -260,6 +234,8 @@ int host_settings_read(const char *path, qt_fusion_settings_t *s, unsigned *foun
         {"acc_offset", 3, offsetof(qt_fusion_settings_t, acc_offset), HOST_SET_ACC_OFFSET},
         {"acc_scale", 3, offsetof(qt_fusion_settings_t, acc_scale), HOST_SET_ACC_SCALE},
         {"gyro_bias", 3, offsetof(qt_fusion_settings_t, gyro_bias), HOST_SET_GYRO_BIAS},
+        {"acc_cross", 3, offsetof(qt_fusion_settings_t, acc_cross), HOST_SET_ACC_CROSS},
+        {"gyro_matrix", 9, offsetof(qt_fusion_settings_t, gyro_matrix), HOST_SET_GYRO_MATRIX},
     };
     char line[512];
     int ln = 0, rc = 0;

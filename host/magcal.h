@@ -36,6 +36,8 @@ void host_magcal_settings(const host_magcal_t *c, qt_fusion_settings_t *s);
 #define HOST_SET_ACC_OFFSET 0x04
 #define HOST_SET_ACC_SCALE 0x08
 #define HOST_SET_GYRO_BIAS 0x10
+#define HOST_SET_ACC_CROSS 0x20  /* the accelerometer matrix off its diagonal */
+#define HOST_SET_GYRO_MATRIX 0x40
 int host_settings_read(const char *path, qt_fusion_settings_t *s, unsigned *found, char *msg, size_t msglen);
 
 /* Eigen-decomposition of a symmetric 3x3 (Jacobi rotations): m = v diag(e) v^T, the

@@ -287,8 +287,11 @@ int host_calib_set(host_link_t *l, const qt_proto_calib_t *c, char *msg, size_t 
     }
     if (!got || back.parts != c->parts || memcmp(back.gyro_bias, c->gyro_bias, sizeof c->gyro_bias) ||
         memcmp(back.acc_offset, c->acc_offset, sizeof c->acc_offset) || memcmp(back.acc_scale, c->acc_scale, sizeof c->acc_scale) ||
-        memcmp(back.mag_hard, c->mag_hard, sizeof c->mag_hard) || memcmp(back.mag_soft, c->mag_soft, sizeof c->mag_soft)) {
-        snprintf(msg, msglen, "the calibration read back differs from the one sent");
+        memcmp(back.mag_hard, c->mag_hard, sizeof c->mag_hard) || memcmp(back.mag_soft, c->mag_soft, sizeof c->mag_soft) ||
+        memcmp(back.gyro_diag, c->gyro_diag, sizeof c->gyro_diag) || memcmp(back.gyro_off, c->gyro_off, sizeof c->gyro_off) ||
+        memcmp(back.acc_cross, c->acc_cross, sizeof c->acc_cross)) {
+        snprintf(msg, msglen, got ? "the calibration read back differs from the one sent"
+                                  : "the device did not answer the calibration's read-back");
         return QT_EIO;
     }
     return 0;

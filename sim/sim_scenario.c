@@ -338,6 +338,7 @@ static const sim_param_def_t p_sixface[] = {
     {"hold", 1, {5}, "s", "time each face is held still", 0, 3600, 1},
     {"move-time", 1, {2}, "s", "time of each turn to the next face", 0, 60, 1},
     {"tilt", 1, {4}, "deg", "largest random tilt of a pose off its face (a hand is not a jig)", 0, 30, 0},
+    {"rounds", 1, {1}, "", "times round the six faces (the turns between them calibrate the gyro)", 1, 20, 0},
 };
 static const sim_param_def_t p_random[] = {
     {"rms", 1, {90}, "deg/s", "RMS angular rate per angle", 0, 5000, 0},
@@ -448,9 +449,10 @@ static int build_sixface(sim_scenario_t *s, const double v[][3], uint64_t seed)
     moves_init(&m, 2, p);
     static const double faces[6][2] = {{0, 0}, {90, 0}, {0, -90}, {180, 0}, {-90, 0}, {0, 90}};
     double hold = v[0][0], mt = v[1][0], tilt = v[2][0];
-    for (int k = 0; k < 6; k++) {
-        double tg[2] = {(faces[k][0] + urand(&r, -tilt, tilt)) * QT_RAD_PER_DEG,
-                        (faces[k][1] + urand(&r, -tilt, tilt)) * QT_RAD_PER_DEG};
+    int rounds = (int)v[3][0];
+    for (int k = 0; k < 6 * rounds; k++) {
+        double tg[2] = {(faces[k % 6][0] + urand(&r, -tilt, tilt)) * QT_RAD_PER_DEG,
+                        (faces[k % 6][1] + urand(&r, -tilt, tilt)) * QT_RAD_PER_DEG};
         if (!k) ex->angle.c0 = tg[0], ey->angle.c0 = tg[1]; /* the first pose from the start */
         tg[0] -= ex->angle.c0, tg[1] -= ey->angle.c0;          /* the moves add to it */
         if (k) moves_to(&m, 3, tg, mt);

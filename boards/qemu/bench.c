@@ -179,6 +179,24 @@ static void fusion_cost(qt_fusion_t *f, qt_fusion_mode_t mode, uint32_t dt_us, u
     report(what, worst + 1, ipt100, 1);
 }
 
+/* two sensors' samples of each instant through the app, rounds [w0, w1], the last one timed:
+ * its total and dearest instant (ticks), and the instants the joint steered on */
+static void two_sensors(int w0, int w1, uint32_t span, uint32_t *tot, uint32_t *worst, uint32_t *steered)
+{
+    *tot = *worst = *steered = 0;
+    for (int w = w0; w <= w1; w++)
+        for (int k = 0; k < NS; k++) {
+            hal_imu_sample_t r = smp[k], s = smp[(k + NS / 2) % NS];
+            r.t_us += (uint32_t)w * span, s.t_us = r.t_us;
+            r.sensor = HAL_IMU_REF, s.sensor = HAL_IMU_MOVING;
+            uint32_t used = app.joint.used, t1 = ticks_now();
+            app_sample(&app, &r);
+            app_sample(&app, &s);
+            uint32_t d = ticks_since(t1);
+            if (w == w1) *worst = d > *worst ? d : *worst, *steered += app.joint.used != used, *tot += d;
+        }
+}
+
 int main(void)
 {
     static char cmd[384];
@@ -325,28 +343,28 @@ int main(void)
     if (app_set_feature(&app, rep, sizeof rep) != 0) semi_puts("qtrack-bench: two sensors refused\n");
     app.model_pose = QT_QVOL_POSE_RELATIVE, app.model_ok = app.model_loaded;
     for (uint8_t sn = 0; sn < 2; sn++) { /* both gyro biases known (a stored calibration): the joint runs */
-        qt_proto_calib_t cb = {QT_PROTO_CALIB_VERSION, QT_PROTO_CAL_GYRO, {0}, {0}, {0}, {0}, {0}, 0, sn};
+        qt_proto_calib_t cb = {QT_PROTO_CALIB_VERSION, QT_PROTO_CAL_GYRO, {0}, {0}, {0}, {0}, {0}, 0, sn, {0}, {0}, {0}};
         qt_proto_enc_calib(&cb, rep);
         (void)app_set_feature(&app, rep, sizeof rep);
     }
-    uint32_t jt = 0, jn = 0, jworst = 0;
-    for (int w = WARM + 5; w <= 2 * WARM + 6; w++) {
-        if (w == 2 * WARM + 6) t0 = ticks_now();
-        for (int k = 0; k < NS; k++) {
-            hal_imu_sample_t r = smp[k], s = smp[(k + NS / 2) % NS];
-            r.t_us += (uint32_t)w * span, s.t_us = r.t_us;
-            r.sensor = HAL_IMU_REF, s.sensor = HAL_IMU_MOVING;
-            uint32_t used = app.joint.used, t1 = ticks_now();
-            app_sample(&app, &r);
-            app_sample(&app, &s);
-            uint32_t d = ticks_since(t1);
-            if (w == 2 * WARM + 6) jworst = d > jworst ? d : jworst, jn += app.joint.used != used, jt += d;
-        }
-    }
+    uint32_t jt, jn, jworst;
+    two_sensors(WARM + 5, 2 * WARM + 6, span, &jt, &jworst, &jn);
     report("whole sample, two sensors (both IMUs' samples of an instant)", jt, ipt100, NS);
     report("whole sample, two sensors, the dearest", jworst + 1, ipt100, 1);
     semi_puts("two sensors: the joint constraint steered on "), semi_put_u32(jn), semi_puts(" of "), semi_put_u32(NS);
     semi_puts(" instants\n");
+    /* the same with both chips calibrated to their axes (qtrack calibrate --acc --rounds 2): the gyro's
+     * and the accelerometer's matrices applied to every reading (an MPU-6050's fit) */
+    for (uint8_t sn = 0; sn < 2; sn++) {
+        qt_proto_calib_t cb = {QT_PROTO_CALIB_VERSION, QT_PROTO_CAL_GYRO | QT_PROTO_CAL_ACC | QT_PROTO_CAL_AXES, {0},
+                               {-19, -1, 40}, {798, 1402, 44}, {0}, {0}, 0, sn, {1247, 660, -1305},
+                               {18, -40, -29, 10, 37, 3}, {8, 8, -3}};
+        qt_proto_enc_calib(&cb, rep);
+        if (app_set_feature(&app, rep, sizeof rep) != 0) semi_puts("qtrack-bench: the axes calibration refused\n");
+    }
+    two_sensors(2 * WARM + 7, 3 * WARM + 8, span, &jt, &jworst, &jn);
+    report("whole sample, two sensors, chips calibrated to their axes", jt, ipt100, NS);
+    report("whole sample, two sensors, chips calibrated to their axes, the dearest", jworst + 1, ipt100, 1);
     /* the joint constraint's update alone (float; soft-float on the M0) */
     qt_joint_t *jj = &app.joint; /* the program's own (RAM is short on the micro:bit) */
     qt_joint_settings_t js;

@@ -68,12 +68,24 @@ static void sim_read(const sim_scenario_t *sc, sim_sensor_t *sen, hal_imu_sample
     double ts = still ? B.dur : B.t;
     qt_quatd_t q = sim_scenario_q(sc, ts);
     sim_reading_t r;
-    sim_sensor_sample(sen, B.t, still ? qt_vec3d_make(0, 0, 0) : sim_scenario_rate(sc, ts), qt_vec3d_make(0, 0, 0), q,
+    uint32_t gsat = sen->g_sat, asat = sen->a_sat;
+    /* the gyro reports the mean rate over its output interval, as a decimating chip's filter does
+     * (its samples are taken at kHz and averaged down to the output rate): the instant rate would
+     * alias a motion faster than the output rate (a recording's rate, constant between its
+     * frames, steps at each frame) */
+    double h = 1 / B.rate;
+    qt_vec3d_t w = still ? qt_vec3d_make(0, 0, 0)
+                 : ts >= h ? qt_vec3d_scale(sim_scenario_inc(sc, ts - h, ts), B.rate)
+                           : sim_scenario_rate(sc, ts);
+    sim_sensor_sample(sen, B.t, w, qt_vec3d_make(0, 0, 0), q,
                       still ? qt_vec3d_make(0, 0, 0) : sim_scenario_acc(sc, ts), &r);
     memset(s, 0, sizeof *s);
     s->t_us = (uint32_t)llround(B.t * 1e6);
     for (int i = 0; i < 3; i++) s->g[i] = (float)r.g[i], s->a[i] = (float)r.a[i], s->m[i] = (float)r.m[i];
     s->flags = HAL_IMU_MAG;
+    /* an axis clipped at the chip's full scale, as its driver sees it (hal/imu/imu.c) */
+    if (sen->g_sat != gsat) s->flags |= HAL_IMU_GSAT;
+    if (sen->a_sat != asat) s->flags |= HAL_IMU_ASAT;
 }
 
 /* B.have_sample: the samples of this instant still to read (with --two-imu the reference's
@@ -260,7 +272,7 @@ static const char usage[] =
     "                        [--start-paused] [--realtime | --speed X] [--nan-at S] [--gap-at S] [--sat-at S]\n"
     "                        [--imu-out FILE | --imu-in FILE] [--trace FILE] [--rest-start S]\n"
     "                        [--hard-iron x,y,z] [--soft-iron m11,...,m33] [--mode gyro|6d|9d]\n"
-    "                        [--log-image FILE] [--power-cut-at N] [--send-times FILE]\n"
+    "                        [--log-image FILE] [--store-image FILE] [--power-cut-at N] [--send-times FILE]\n"
     "                        [--two-imu [--ref-replay FILE.csv] [--ref-lost-at S] [--mov-lost-at S] [--no-joint]]\n"
     "The firmware on the simulator; the link is stdin/stdout, COBS frames (docs/protocol.md).\n"
     "--start-paused waits for a CONFIG feature report (or the end of input) before sampling;\n"
@@ -268,6 +280,8 @@ static const char usage[] =
     "--hard-iron, --soft-iron put iron near its magnetometer (uT, as qtrack sim);\n"
     "--log-image FILE keeps the board's flash (its 2 MiB sample log) in FILE across runs: read\n"
     "   at power-up (a missing file is an erased flash), written back at power-off;\n"
+    "--store-image FILE keeps the board's settings store (limit model, configuration, each sensor's\n"
+    "   calibration) in FILE across runs, as a board keeps them in flash;\n"
     "--power-cut-at N cuts the power during the N-th flash program or erase: that operation\n"
     "   stops halfway and the board dies at once (the flash image as the cut left it);\n"
     "The scenario's own options as qtrack sim takes them (qtrack sim SCENARIO --help), e.g.\n"
@@ -330,19 +344,53 @@ static int load_log(const char *path)
     return 0;
 }
 
-static int save_log(const char *path)
+/* n bytes of m into path, whole or not at all (a temporary file renamed); opt names it in errors */
+static int save_image(const char *opt, const char *path, const uint8_t *m, uint32_t n)
 {
-    uint32_t n;
-    const uint8_t *m = hal_ramlog_mem(&n);
     char tmp[4096];
     snprintf(tmp, sizeof tmp, "%s.tmp", path);
     FILE *f = fopen(tmp, "wb");
     if (!f || fwrite(m, 1, n, f) != n || fclose(f) || rename(tmp, path)) {
-        fprintf(stderr, "qtrack-sim-board: --log-image %s: %s\n", path, strerror(errno));
+        fprintf(stderr, "qtrack-sim-board: %s %s: %s\n", opt, path, strerror(errno));
         (void)unlink(tmp);
         return 1;
     }
     return 0;
+}
+
+static int save_log(const char *path)
+{
+    uint32_t n;
+    const uint8_t *m = hal_ramlog_mem(&n);
+    return save_image("--log-image", path, m, n);
+}
+
+/* --store-image: the settings store (limit model, configuration, calibrations: what a board keeps
+ * in flash) from a file at power-up and back at power-off */
+static int load_store_image(const char *path)
+{
+    static uint8_t m[HAL_STORE_MAX];
+    FILE *f = fopen(path, "rb");
+    if (!f) {
+        if (errno == ENOENT) return 0; /* a new board: nothing stored */
+        fprintf(stderr, "qtrack-sim-board: --store-image %s: %s\n", path, strerror(errno));
+        return 1;
+    }
+    size_t got = fread(m, 1, sizeof m, f);
+    int more = fgetc(f) != EOF;
+    fclose(f);
+    if (more) {
+        fprintf(stderr, "qtrack-sim-board: --store-image %s: more than the board's %u bytes\n", path, HAL_STORE_MAX);
+        return 1;
+    }
+    return hal_store_write(m, (uint32_t)got) != 0;
+}
+
+static int save_store_image(const char *path)
+{
+    static uint8_t m[HAL_STORE_MAX];
+    uint32_t n = hal_store_read(m, sizeof m);
+    return save_image("--store-image", path, m, n);
 }
 
 int main(int argc, char **argv)
@@ -385,7 +433,8 @@ int main(int argc, char **argv)
     int no_joint = 0;
     B.prof = sim_noise_find("icm42688");
     const char *send_times = NULL;
-    const char *trace = NULL, *imu_in = NULL, *imu_out = NULL, *noise = NULL, *listen_path = NULL, *log_image = NULL;
+    const char *trace = NULL, *imu_in = NULL, *imu_out = NULL, *noise = NULL, *listen_path = NULL, *log_image = NULL,
+               *store_image = NULL;
     int realtime = 0;
     const host_opt_t opts[] = {HOST_FLAG("--start-paused", NULL, &paused), HOST_FLAG("--realtime", NULL, &realtime),
                                HOST_NUM_GT("--speed", &speed, 0, 1e6), HOST_NUM("--rate", &rate, 1, QT_PROTO_MAX_RATE_HZ),
@@ -396,7 +445,8 @@ int main(int argc, char **argv)
                                HOST_STR("--noise", NULL, &noise), HOST_STR("--listen", NULL, &listen_path),
                                HOST_NUM("--rest-start", &rest, 0, 1e6), HOST_LIST("--hard-iron", hard, 3, 3, &nhard),
                                HOST_LIST("--soft-iron", soft, 9, 9, &nsoft), HOST_STR("--mode", NULL, &mode),
-                               HOST_STR("--log-image", NULL, &log_image), HOST_NUM("--power-cut-at", &cut_at, 0, 1e9),
+                               HOST_STR("--log-image", NULL, &log_image),
+                               HOST_STR("--store-image", NULL, &store_image), HOST_NUM("--power-cut-at", &cut_at, 0, 1e9),
                                HOST_STR("--send-times", NULL, &send_times), HOST_FLAG("--two-imu", NULL, &B.two),
                                HOST_STR("--ref-replay", NULL, &ref_replay), HOST_NUM("--ref-lost-at", &B.ref_lost_at, 0, 1e7),
                                HOST_NUM("--mov-lost-at", &B.mov_lost_at, 0, 1e7), HOST_FLAG("--no-joint", NULL, &no_joint),
@@ -494,6 +544,7 @@ int main(int argc, char **argv)
         return 2;
     }
     if (log_image && load_log(log_image)) return 2;
+    if (store_image && load_store_image(store_image)) return 2;
     hal_ramlog_cut_at((uint32_t)cut_at);
     qt_proto_config_t c0 = {(uint16_t)rate, (uint8_t)md, QT_PROTO_STREAM_ORIENT, QT_PROTO_MOUNT_IDENTITY, 0,
                             (uint8_t)B.two, QT_PROTO_MOUNT_IDENTITY, {0}};
@@ -524,7 +575,7 @@ int main(int argc, char **argv)
         if (hal_ramlog_dead()) { /* the power cut: nothing more is sent or written, the flash as it is */
             fprintf(stderr, "qtrack-sim-board: power cut during a flash operation at %.3f s\n", B.t);
             if (listen_path) unlink(listen_path);
-            return log_image && save_log(log_image) ? 1 : 3;
+            return (log_image && save_log(log_image)) || (store_image && save_store_image(store_image)) ? 1 : 3;
         }
         if (speed > 0) {
             struct timespec now;
@@ -546,6 +597,7 @@ int main(int argc, char **argv)
             (unsigned long)app.st.c[QT_PROTO_ST_BADREPORT], B.boot ? " (bootloader requested)" : "");
     if (B.listen) fprintf(stderr, "qtrack-sim-board: %lu bytes dropped while no tool read them\n", B.unsent);
     if (log_image && save_log(log_image)) return 1;
+    if (store_image && save_store_image(store_image)) return 1;
     free(B.sc);
     free(B.ref_sc);
     host_poses_free(&rp);

@@ -55,6 +55,14 @@ static void calib_float(const qt_proto_calib_t *c, qt_fusion_settings_t *s)
             s->acc_scale[i] = 1.0f + (float)c->acc_scale[i] * (float)QT_PROTO_CAL_SCALE_LSB;
         }
         if (c->parts & QT_PROTO_CAL_MAG) s->mag_calib[i] = (float)c->mag_hard[i] * (float)QT_PROTO_CAL_HARD_LSB;
+        if (c->parts & QT_PROTO_CAL_AXES) {
+            s->gyro_matrix[4 * i] = 1.0f + (float)c->gyro_diag[i] * (float)QT_PROTO_CAL_SCALE_LSB;
+            s->acc_cross[i] = (float)c->acc_cross[i] * (float)QT_PROTO_CAL_AXIS_LSB;
+        }
+    }
+    if (c->parts & QT_PROTO_CAL_AXES) {
+        static const uint8_t off[6] = {1, 2, 3, 5, 6, 7}; /* xy xz yx yz zx zy, row-major */
+        for (int k = 0; k < 6; k++) s->gyro_matrix[off[k]] = (float)c->gyro_off[k] * (float)QT_PROTO_CAL_AXIS_LSB;
     }
     if (c->parts & QT_PROTO_CAL_MAG)
         for (int i = 0; i < 9; i++) s->mag_calib[3 + i] = (float)c->mag_soft[i] / (float)QT_PROTO_CAL_SOFT_ONE;
@@ -90,12 +98,7 @@ static void filter_calib(app_seg_t *g)
 {
     qt_fusionx_settings_t s;
     calib_settings(&g->cal, &s);
-    qt_fusionx_settings_t *f = &g->fusion.set;
-    memcpy(f->acc_offset_q16, s.acc_offset_q16, sizeof s.acc_offset_q16);
-    memcpy(f->acc_scale_q30, s.acc_scale_q30, sizeof s.acc_scale_q30);
-    memcpy(f->mag_calib_q16, s.mag_calib_q16, sizeof s.mag_calib_q16);
-    memcpy(f->gyro_bias_q24, s.gyro_bias_q24, sizeof s.gyro_bias_q24);
-    if (g->cal.parts & QT_PROTO_CAL_GYRO) memcpy(g->fusion.bias, s.gyro_bias_q24, sizeof s.gyro_bias_q24);
+    qt_fusionx_calibrate(&g->fusion, &s, (g->cal.parts & QT_PROTO_CAL_GYRO) != 0);
 }
 static app_quat_t filter_quat(const app_seg_t *g) { return qt_fusionx_quat(&g->fusion); }
 static app_quat_t q_tare(app_quat_t tare, app_quat_t q) { return qt_qfix_mul(qt_qfix_conj(tare), q); }
@@ -171,12 +174,7 @@ static void filter_calib(app_seg_t *g)
     qt_fusion_settings_t s;
     qt_fusion_defaults(&s);
     calib_float(&g->cal, &s);
-    qt_fusion_settings_t *f = &g->fusion.set;
-    memcpy(f->acc_offset, s.acc_offset, sizeof s.acc_offset);
-    memcpy(f->acc_scale, s.acc_scale, sizeof s.acc_scale);
-    memcpy(f->mag_calib, s.mag_calib, sizeof s.mag_calib);
-    memcpy(f->gyro_bias, s.gyro_bias, sizeof s.gyro_bias);
-    if (g->cal.parts & QT_PROTO_CAL_GYRO) g->fusion.bias = qt_vec3_make(s.gyro_bias[0], s.gyro_bias[1], s.gyro_bias[2]);
+    qt_fusion_calibrate(&g->fusion, &s, (g->cal.parts & QT_PROTO_CAL_GYRO) != 0);
 }
 static app_quat_t filter_quat(const app_seg_t *g) { return qt_fusion_quat(&g->fusion); }
 static app_quat_t q_tare(app_quat_t tare, app_quat_t q) { return qt_quat_mul(qt_quat_conj(tare), q); }
@@ -224,7 +222,7 @@ static qt_fusion_mode_t fusion_mode(uint8_t m)
     return m == QT_PROTO_MODE_GYRO ? QT_FUSION_GYRO : m == QT_PROTO_MODE_6D ? QT_FUSION_6D : QT_FUSION_9D;
 }
 
-static const qt_proto_calib_t no_calib = {QT_PROTO_CALIB_VERSION, 0, {0}, {0}, {0}, {0}, {0}, 0, 0};
+static const qt_proto_calib_t no_calib = {QT_PROTO_CALIB_VERSION, 0, {0}, {0}, {0}, {0}, {0}, 0, 0, {0}, {0}, {0}};
 
 /* the store image (app.h) of the active model and settings, built in the stage */
 static int persist(app_t *a)

@@ -52,6 +52,14 @@ void qt_fusion_defaults(qt_fusion_settings_t *s)
     s->gyro_max = 70.0f;
     s->mag_calib[3] = s->mag_calib[7] = s->mag_calib[11] = 1.0f; /* soft iron identity */
     s->acc_scale[0] = s->acc_scale[1] = s->acc_scale[2] = 1.0f;
+    s->gyro_matrix[0] = s->gyro_matrix[4] = s->gyro_matrix[8] = 1.0f;
+}
+
+/* the gyro's matrix: G v */
+static qt_vec3_t gyro_axes(const float *G, qt_vec3_t v)
+{
+    return fv_make(G[0] * v.x + G[1] * v.y + G[2] * v.z, G[3] * v.x + G[4] * v.y + G[5] * v.z,
+                   G[6] * v.x + G[7] * v.y + G[8] * v.z);
 }
 
 void qt_fusion_init(qt_fusion_t *f, qt_fusion_mode_t mode, const qt_fusion_settings_t *s)
@@ -62,13 +70,28 @@ void qt_fusion_init(qt_fusion_t *f, qt_fusion_mode_t mode, const qt_fusion_setti
     f->mode = mode;
     f->q = f->q_acc = f->q_mag = f->q_win = fq_identity();
     f->acc_lo = f->set.acc_min * (float)QT_FUSION_G, f->acc_hi = f->set.acc_max * (float)QT_FUSION_G;
-    f->bias = fv_make(f->set.gyro_bias[0], f->set.gyro_bias[1], f->set.gyro_bias[2]);
+    qt_fusion_calibrate(f, &f->set, 1);
     /* a calibrated bias starts as well known as a rest measures it */
     int cal = f->set.gyro_bias[0] != 0 || f->set.gyro_bias[1] != 0 || f->set.gyro_bias[2] != 0;
     float s0 = cal ? f->set.bias_sigma_rest : f->set.bias_sigma0;
     f->bias_P[0] = f->bias_P[1] = f->bias_P[2] = s0 * s0;
     f->hi_P[0] = f->hi_P[1] = f->hi_P[2] = f->set.hi_sigma0 * f->set.hi_sigma0;
     f->hi_nis = f->hi_nis0 = 3;
+}
+
+void qt_fusion_calibrate(qt_fusion_t *f, const qt_fusion_settings_t *s, int set_bias)
+{
+    qt_fusion_settings_t *d = &f->set;
+    if (d != s) {
+        memcpy(d->acc_offset, s->acc_offset, sizeof s->acc_offset), memcpy(d->acc_scale, s->acc_scale, sizeof s->acc_scale);
+        memcpy(d->acc_cross, s->acc_cross, sizeof s->acc_cross), memcpy(d->mag_calib, s->mag_calib, sizeof s->mag_calib);
+        memcpy(d->gyro_bias, s->gyro_bias, sizeof s->gyro_bias), memcpy(d->gyro_matrix, s->gyro_matrix, sizeof s->gyro_matrix);
+    }
+    const float *G = d->gyro_matrix, *c = d->acc_cross;
+    f->axes = c[0] != 0 || c[1] != 0 || c[2] != 0 || G[0] != 1 || G[1] != 0 || G[2] != 0 || G[3] != 0 ||
+              G[4] != 1 || G[5] != 0 || G[6] != 0 || G[7] != 0 || G[8] != 1;
+    /* the bias of the calibrated reading G raw - G bias */
+    if (set_bias) f->bias = gyro_axes(G, fv_make(d->gyro_bias[0], d->gyro_bias[1], d->gyro_bias[2]));
 }
 
 /* ---- the bias's Kalman filter: state b (3), covariance P (symmetric, 6 stored) ---- */
@@ -107,10 +130,14 @@ static void bias_update(qt_fusion_t *f, const float h[3], float y, float r)
     if (bb > bm * bm) f->bias = fv_scale(f->bias, bm / sqrtf(bb));
 }
 
-static qt_vec3_t calib_acc(const qt_fusion_settings_t *s, qt_vec3_t a)
+/* A (raw - offset): acc_scale on A's diagonal, acc_cross off it when axes (its nine products
+ * only then) */
+static qt_vec3_t calib_acc(const qt_fusion_settings_t *s, int axes, qt_vec3_t a)
 {
-    return fv_make((a.x - s->acc_offset[0]) * s->acc_scale[0], (a.y - s->acc_offset[1]) * s->acc_scale[1],
-                   (a.z - s->acc_offset[2]) * s->acc_scale[2]);
+    float x = a.x - s->acc_offset[0], y = a.y - s->acc_offset[1], z = a.z - s->acc_offset[2];
+    const float *k = s->acc_scale, *c = s->acc_cross;
+    if (!axes) return fv_make(x * k[0], y * k[1], z * k[2]);
+    return fv_make(k[0] * x + c[0] * y + c[1] * z, c[0] * x + k[1] * y + c[2] * z, c[1] * x + c[2] * y + k[2] * z);
 }
 
 /* Butterworth second-order low-pass with cut-off sqrt(2)/(2 pi tau): the bilinear transform
@@ -184,7 +211,7 @@ static void start(qt_fusion_t *f, qt_vec3_t acc, float dt)
 
 void qt_fusion_align(qt_fusion_t *f, qt_vec3_t acc, const qt_vec3_t *mag)
 {
-    acc = calib_acc(&f->set, acc);
+    acc = calib_acc(&f->set, f->axes, acc);
     if (!finite3(acc) || f->mode == QT_FUSION_GYRO || !usable(f, acc)) return; /* later, then */
     start(f, acc, 0);
     qt_vec3_t ae = fv_normalize(acc);
@@ -557,7 +584,8 @@ int qt_fusion_update(qt_fusion_t *f, qt_vec3_t gyr, qt_vec3_t acc, const qt_vec3
     float gm = f->set.gyro_max; /* NaN fails the comparisons too */
     if (!(fabsf(gyr.x) <= gm && fabsf(gyr.y) <= gm && fabsf(gyr.z) <= gm) || !(dt > 0 && dt < 1)) return QT_EINVAL;
     const qt_fusion_settings_t *s = &f->set;
-    acc = calib_acc(s, acc);
+    acc = calib_acc(s, f->axes, acc);
+    if (f->axes) gyr = gyro_axes(s->gyro_matrix, gyr);
     if (!f->corr_every) {
         if (!f->started && f->mode != QT_FUSION_GYRO && finite3(acc) && usable(f, acc)) start(f, acc, 0);
         window_size(f, dt);
@@ -636,7 +664,8 @@ void qt_fusion_settings_fixed(const qt_fusion_settings_t *s, qt_fusionx_settings
     x->hi_turn_q30 = fix(ht - ht * ht * ht / 6, q30); /* as the float path's series */
     for (int k = 0; k < 3; k++) {
         x->acc_offset_q16[k] = fix(s->acc_offset[k], q16);
-        x->acc_scale_q30[k] = fix(s->acc_scale[k], q30);
+        x->acc_scale_q30[k] = fix(s->acc_scale[k], q30), x->acc_cross_q30[k] = fix(s->acc_cross[k], q30);
         x->gyro_bias_q24[k] = fix(s->gyro_bias[k], q24);
     }
+    for (int k = 0; k < 9; k++) x->gyro_matrix_q30[k] = fix(s->gyro_matrix[k], q30);
 }

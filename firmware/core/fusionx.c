@@ -12,6 +12,12 @@
 #include "fusion_stage.inc"
 
 static int64_t mul30(int64_t a, int64_t b) { return qt_fix_rshr(qt_fix_mul64x(a, b), 30); }
+/* the gyro's matrix (Q2.30) on a Q7.24 vector: G v */
+static void gyro_axes(const int32_t G[9], const int32_t v[3], int32_t out[3])
+{
+    for (int i = 0; i < 3; i++)
+        out[i] = qt_fix_sat32(qt_fix_rshr((int64_t)G[3 * i] * v[0] + (int64_t)G[3 * i + 1] * v[1] + (int64_t)G[3 * i + 2] * v[2], 30));
+}
 static int64_t divr(int64_t n, int64_t d) /* rounded n / d, d > 0 */
 {
     return n >= 0 ? (n + d / 2) / d : -((-n + d / 2) / d);
@@ -35,6 +41,7 @@ void qt_fusionx_defaults(qt_fusionx_settings_t *s)
     s->gyro_max_q24 = 70 << 24;
     s->mag_calib_q16[3] = s->mag_calib_q16[7] = s->mag_calib_q16[11] = 65536;
     s->acc_scale_q30[0] = s->acc_scale_q30[1] = s->acc_scale_q30[2] = 1 << 30;
+    s->gyro_matrix_q30[0] = s->gyro_matrix_q30[4] = s->gyro_matrix_q30[8] = 1 << 30;
     s->bias_var0_q32 = 171798692, s->bias_drift2_q32 = 4295;
     s->bias_var_rest_q32 = 107374, s->bias_var_motion_q32 = 42949673;
     s->hi_var_q16 = 65536, s->hi_var0_q16 = 655, s->hi_var_new_q16 = 655360000;
@@ -48,18 +55,44 @@ void qt_fusionx_init(qt_fusionx_t *f, qt_fusion_mode_t mode, const qt_fusionx_se
     else qt_fusionx_defaults(&f->set);
     f->mode = mode;
     f->q = f->q_acc = f->q_mag = f->q_win = qt_qfix_identity();
-    for (int i = 0; i < 3; i++) f->bias[i] = f->set.gyro_bias_q24[i];
-    int cal = f->bias[0] || f->bias[1] || f->bias[2];
+    qt_fusionx_calibrate(f, &f->set, 1);
+    int cal = f->set.gyro_bias_q24[0] || f->set.gyro_bias_q24[1] || f->set.gyro_bias_q24[2];
     f->bias_P[0] = f->bias_P[1] = f->bias_P[2] = cal ? f->set.bias_var_rest_q32 : f->set.bias_var0_q32;
     f->hi_P[0] = f->hi_P[1] = f->hi_P[2] = f->set.hi_var0_q16;
     f->hi_nis = f->hi_nis0 = 3 << 16;
 }
 
-/* the accelerometer calibration, scale (raw - offset), Q16.16 */
-static void calib_acc(const qt_fusionx_settings_t *s, const int32_t in[3], int32_t out[3])
+void qt_fusionx_calibrate(qt_fusionx_t *f, const qt_fusionx_settings_t *s, int set_bias)
 {
-    for (int i = 0; i < 3; i++)
-        out[i] = qt_fix_sat32(qt_fix_rshr(((int64_t)in[i] - s->acc_offset_q16[i]) * s->acc_scale_q30[i], 30));
+    qt_fusionx_settings_t *d = &f->set;
+    if (d != s) {
+        memcpy(d->acc_offset_q16, s->acc_offset_q16, sizeof s->acc_offset_q16);
+        memcpy(d->acc_scale_q30, s->acc_scale_q30, sizeof s->acc_scale_q30);
+        memcpy(d->acc_cross_q30, s->acc_cross_q30, sizeof s->acc_cross_q30);
+        memcpy(d->mag_calib_q16, s->mag_calib_q16, sizeof s->mag_calib_q16);
+        memcpy(d->gyro_bias_q24, s->gyro_bias_q24, sizeof s->gyro_bias_q24);
+        memcpy(d->gyro_matrix_q30, s->gyro_matrix_q30, sizeof s->gyro_matrix_q30);
+    }
+    const int32_t *G = d->gyro_matrix_q30, *c = d->acc_cross_q30;
+    f->axes = c[0] || c[1] || c[2] || G[0] != 1 << 30 || G[1] || G[2] || G[3] || G[4] != 1 << 30 || G[5] || G[6] ||
+              G[7] || G[8] != 1 << 30;
+    if (set_bias) gyro_axes(G, d->gyro_bias_q24, f->bias); /* the bias of the calibrated reading */
+}
+
+/* the accelerometer calibration, A (raw - offset), Q16.16: A's diagonal, and its cross terms
+ * when axes */
+static void calib_acc(const qt_fusionx_settings_t *s, int axes, const int32_t in[3], int32_t out[3])
+{
+    int64_t d[3];
+    for (int i = 0; i < 3; i++) d[i] = (int64_t)in[i] - s->acc_offset_q16[i];
+    if (!axes) {
+        for (int i = 0; i < 3; i++) out[i] = qt_fix_sat32(qt_fix_rshr(d[i] * s->acc_scale_q30[i], 30));
+        return;
+    }
+    const int32_t *k = s->acc_scale_q30, *c = s->acc_cross_q30;
+    out[0] = qt_fix_sat32(qt_fix_rshr(d[0] * k[0] + d[1] * c[0] + d[2] * c[1], 30));
+    out[1] = qt_fix_sat32(qt_fix_rshr(d[0] * c[0] + d[1] * k[1] + d[2] * c[2], 30));
+    out[2] = qt_fix_sat32(qt_fix_rshr(d[0] * c[1] + d[1] * c[2] + d[2] * k[2], 30));
 }
 
 /* atan2 to ~0.005 rad with the float path's polynomial; Q29 rad in [-pi, pi] */
@@ -210,7 +243,7 @@ static void start(qt_fusionx_t *f, const int32_t *acc)
 void qt_fusionx_align(qt_fusionx_t *f, const int32_t raw_acc[3], const int32_t *mag)
 {
     int32_t acc[3];
-    calib_acc(&f->set, raw_acc, acc);
+    calib_acc(&f->set, f->axes, raw_acc, acc);
     if (f->mode == QT_FUSION_GYRO || !usable_x(&f->set, acc)) return; /* later, then */
     int64_t v[3] = {acc[0], acc[1], acc[2]}, ae[3];
     if (!unit3(v, ae)) return;
@@ -555,10 +588,11 @@ int qt_fusionx_update(qt_fusionx_t *f, const int32_t gyr[3], const int32_t raw_a
 {
     if (dt_us == 0 || dt_us >= 1000000) return QT_EINVAL;
     const qt_fusionx_settings_t *s = &f->set;
-    int32_t acc[3];
-    calib_acc(s, raw_acc, acc);
+    int32_t acc[3], gc[3];
+    calib_acc(s, f->axes, raw_acc, acc);
     for (int i = 0; i < 3; i++)
         if (gyr[i] > s->gyro_max_q24 || gyr[i] < -s->gyro_max_q24) return QT_EINVAL;
+    if (f->axes) gyro_axes(s->gyro_matrix_q30, gyr, gc), gyr = gc;
     if (!f->corr_every) {
         if (!f->started && f->mode != QT_FUSION_GYRO && usable_x(s, acc)) start(f, acc);
         window_size(f, dt_us, 1);

@@ -614,10 +614,11 @@ int qt_proto_upload_step(qt_proto_upload_t *u, const qt_proto_model_t *m)
 int qt_proto_calib_check(const qt_proto_calib_t *c)
 {
     if (c->version != QT_PROTO_CALIB_VERSION) return QT_E_CAL_VERSION;
-    if (c->parts & ~(QT_PROTO_CAL_GYRO | QT_PROTO_CAL_ACC | QT_PROTO_CAL_MAG)) return QT_E_CAL_RANGE;
+    if (c->parts & ~(QT_PROTO_CAL_GYRO | QT_PROTO_CAL_ACC | QT_PROTO_CAL_MAG | QT_PROTO_CAL_AXES)) return QT_E_CAL_RANGE;
     for (int i = 0; i < 3; i++) {
         if (c->gyro_bias[i] < -3500 || c->gyro_bias[i] > 3500 || c->acc_offset[i] < -2000 || c->acc_offset[i] > 2000 ||
-            c->acc_scale[i] < -20000 || c->acc_scale[i] > 20000 || c->mag_hard[i] < -30000 || c->mag_hard[i] > 30000)
+            c->acc_scale[i] < -20000 || c->acc_scale[i] > 20000 || c->mag_hard[i] < -30000 || c->mag_hard[i] > 30000 ||
+            c->gyro_diag[i] < -20000 || c->gyro_diag[i] > 20000)
             return QT_E_CAL_RANGE;
     }
     if (c->parts & QT_PROTO_CAL_MAG) {
@@ -651,12 +652,15 @@ int qt_proto_enc_calib(const qt_proto_calib_t *r, uint8_t *out)
     put3(out + 21, r->mag_hard, 3), put3(out + 27, r->mag_soft, 9);
     out[45] = (uint8_t)r->last_error;
     out[46] = r->sensor;
+    put3(out + 47, r->gyro_diag, 3);
+    for (int i = 0; i < 6; i++) out[53 + i] = (uint8_t)r->gyro_off[i];
+    for (int i = 0; i < 3; i++) out[59 + i] = (uint8_t)r->acc_cross[i];
     return finish(out);
 }
 
 int qt_proto_dec_calib(const uint8_t *in, size_t len, qt_proto_calib_t *r)
 {
-    int e = check(in, len, QT_PROTO_ID_CALIB, 47);
+    int e = check(in, len, QT_PROTO_ID_CALIB, 62);
     if (e) return e;
     qt_proto_calib_t t;
     memset(&t, 0, sizeof t);
@@ -665,7 +669,14 @@ int qt_proto_dec_calib(const uint8_t *in, size_t len, qt_proto_calib_t *r)
     get3(in + 21, t.mag_hard, 3), get3(in + 27, t.mag_soft, 9);
     t.last_error = (int8_t)in[45];
     t.sensor = in[46];
+    get3(in + 47, t.gyro_diag, 3);
+    for (int i = 0; i < 6; i++) t.gyro_off[i] = (int8_t)in[53 + i];
+    for (int i = 0; i < 3; i++) t.acc_cross[i] = (int8_t)in[59 + i];
     if (t.sensor > 1) return QT_E_FIELD;
+    /* a part not held is zero on the wire */
+    if (!(t.parts & QT_PROTO_CAL_AXES))
+        for (int i = 47; i < 62; i++)
+            if (in[i]) return QT_E_FIELD;
     if ((e = qt_proto_calib_check(&t)) != QT_OK) return e;
     *r = t;
     return QT_OK;

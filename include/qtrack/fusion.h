@@ -78,8 +78,12 @@ typedef struct {
                                an impact) */
     float mag_calib[12];    /* hard iron (3, uT) then soft iron (3x3 row-major): m = S (raw - h) */
     float acc_offset[3];    /* m/s^2 (0) and */
-    float acc_scale[3];     /* scale (1) of the accelerometer: a = scale (raw - offset) */
-    float gyro_bias[3];     /* rad/s, the gyro bias known at the start (0: learned at rest or in motion) */
+    float acc_scale[3];     /* scale (1) of the accelerometer: a = A (raw - offset), A symmetric */
+    float acc_cross[3];     /* with acc_scale on its diagonal and these off it: xy, xz, yz (0) */
+    float gyro_bias[3];     /* rad/s, the gyro bias known at the start (0: learned at rest or in
+                               motion), of the raw reading: w = G (raw - bias) */
+    float gyro_matrix[9];   /* G, row-major (identity): the gyro's scale and axes in the
+                               accelerometer's frame (qtrack calibrate-acc, docs/fusion.md) */
 } qt_fusion_settings_t;
 
 void qt_fusion_defaults(qt_fusion_settings_t *s);
@@ -138,6 +142,7 @@ typedef struct {
     /* the correction of the last window, in stages spread over the next window's samples:
      * stage (0 = none pending), stages_per_sample */
     uint8_t stage, per_sample;
+    uint8_t axes;                /* acc_cross or gyro_matrix other than zero and identity */
     qt_fusion_window_t w;
     float acc_lo, acc_hi;        /* m/s^2, acc_min and acc_max */
     qt_vec3_t acc_lp;            /* the low-pass's output, m/s^2, frame I */
@@ -168,6 +173,9 @@ typedef struct {
 } qt_fusion_t;
 
 void qt_fusion_init(qt_fusion_t *f, qt_fusion_mode_t mode, const qt_fusion_settings_t *s);
+/* A new calibration (s's acc_*, gyro_*, mag_calib) into a running filter: its orientation goes
+ * on; its bias estimate is set to the calibration's when set_bias. */
+void qt_fusion_calibrate(qt_fusion_t *f, const qt_fusion_settings_t *s, int set_bias);
 /* Initial alignment from the first sample: inclination from the accelerometer, heading
  * from the magnetometer (9D). Optional: without it the first update aligns. */
 void qt_fusion_align(qt_fusion_t *f, qt_vec3_t acc, const qt_vec3_t *mag);
@@ -197,8 +205,10 @@ typedef struct {
     int32_t gyro_max_q24;       /* rad/s, Q7.24 (70): a reading beyond is refused */
     int32_t mag_calib_q16[12];  /* hard iron (uT) then soft iron, Q16.16 */
     int32_t acc_offset_q16[3];  /* m/s^2, Q16.16 (0) */
-    int32_t acc_scale_q30[3];   /* Q2.30 (1): a = scale (raw - offset) */
-    int32_t gyro_bias_q24[3];   /* rad/s, Q7.24: the bias known at the start (0) */
+    int32_t acc_scale_q30[3];   /* Q2.30 (1): a = A (raw - offset), A's diagonal */
+    int32_t acc_cross_q30[3];   /* Q2.30 (0): A off its diagonal, xy xz yz */
+    int32_t gyro_bias_q24[3];   /* rad/s, Q7.24: the bias known at the start (0), of the raw reading */
+    int32_t gyro_matrix_q30[9]; /* Q2.30 (identity): w = G (raw - bias) */
     /* the bias's Kalman filter, variances in (rad/s)^2 Q0.32 (as the float path's sigmas) */
     int32_t bias_var0_q32;       /* prior, 0.2^2 (171798692) */
     int32_t bias_drift2_q32;     /* growth per second, 0.001^2 (4295) */
@@ -251,6 +261,7 @@ typedef struct {
     uint16_t sum_n, corr_every;
     uint16_t sum_out;                      /* accelerometer samples left out of the window */
     uint8_t stage, per_sample;             /* the staged correction (fusion.c) */
+    uint8_t axes;                          /* acc_cross or gyro_matrix other than zero and identity */
     qt_fusionx_window_t w;
     int32_t rest_g[3];                     /* Q7.24 */
     int32_t rest_a[3];                     /* Q16.16 */
@@ -277,6 +288,7 @@ void qt_fusionx_defaults(qt_fusionx_settings_t *s);
  * and an image that links only the fixed path (tests/cross/fixonly.c) does not need it. */
 void qt_fusion_settings_fixed(const qt_fusion_settings_t *s, qt_fusionx_settings_t *x);
 void qt_fusionx_init(qt_fusionx_t *f, qt_fusion_mode_t mode, const qt_fusionx_settings_t *s);
+void qt_fusionx_calibrate(qt_fusionx_t *f, const qt_fusionx_settings_t *s, int set_bias);
 void qt_fusionx_align(qt_fusionx_t *f, const int32_t acc_q16[3], const int32_t *mag_q16);
 /* dt_us in (0, 1 s); -1 refused. */
 int qt_fusionx_update(qt_fusionx_t *f, const int32_t gyr_q24[3], const int32_t acc_q16[3], const int32_t *mag_q16,

@@ -297,14 +297,19 @@ typedef struct {
  * 15 3 x i16 accelerometer scale - 1 (1e-5), 21 3 x i16 hard iron (0.01 uT),
  * 27 9 x i16 soft iron row-major (Q2.13), 45 i8 get: the last refusal (qt_err_t, 0 none),
  * set: zero; 46 u8 sensor (HAL_IMU_MOVING 0, or HAL_IMU_REF 1 on a two-sensor board: whose
- * calibration this is; a GET answers for the sensor of the last SET); 47..61 zero, 62 CRC. A part not held is zero on the wire and not applied.
+ * calibration this is; a GET answers for the sensor of the last SET);
+ * part AXES: 47 3 x i16 the gyro matrix's diagonal - 1 (1e-5), 53 6 x i8 its off-diagonal
+ * entries xy xz yx yz zx zy (4e-4), 59 3 x i8 the accelerometer matrix's cross terms xy xz yz
+ * (4e-4; the matrix is symmetric, acc_scale its diagonal): w = G (raw - bias),
+ * a = A (raw - offset); 62 CRC. A part not held is zero on the wire and not applied.
  * Ranges (else QT_E_CAL_RANGE): bias <= 0.35 rad/s a component, offset <= 2 m/s^2, scale
- * 0.8..1.2, hard iron <= 300 uT, the soft-iron matrix's determinant 0.25..4 with entries
- * within +-3.9. */
+ * 0.8..1.2 (the gyro's diagonal too), hard iron <= 300 uT, the soft-iron matrix's determinant
+ * 0.25..4 with entries within +-3.9; the i8 terms are within +-0.0508 by their width. */
 #define QT_PROTO_CALIB_VERSION 1
 #define QT_PROTO_CAL_GYRO 0x01
 #define QT_PROTO_CAL_ACC 0x02
 #define QT_PROTO_CAL_MAG 0x04
+#define QT_PROTO_CAL_AXES 0x08 /* the gyro's matrix and the accelerometer's cross terms */
 typedef struct {
     uint8_t version, parts;
     int16_t gyro_bias[3];  /* 1e-4 rad/s */
@@ -314,12 +319,16 @@ typedef struct {
     int16_t mag_soft[9];   /* Q2.13 */
     int8_t last_error;     /* get only */
     uint8_t sensor;        /* 0 the moving (or only) sensor, 1 the reference */
+    int16_t gyro_diag[3];  /* (G_ii - 1) in 1e-5 */
+    int8_t gyro_off[6];    /* G_xy G_xz G_yx G_yz G_zx G_zy in 4e-4 */
+    int8_t acc_cross[3];   /* A_xy A_xz A_yz in 4e-4 */
 } qt_proto_calib_t;
 #define QT_PROTO_CAL_BIAS_LSB 1e-4
 #define QT_PROTO_CAL_OFFSET_LSB 1e-3
 #define QT_PROTO_CAL_SCALE_LSB 1e-5
 #define QT_PROTO_CAL_HARD_LSB 0.01
 #define QT_PROTO_CAL_SOFT_ONE 8192
+#define QT_PROTO_CAL_AXIS_LSB 4e-4
 /* The calibration's own checks (version, ranges): QT_OK, QT_E_CAL_VERSION or QT_E_CAL_RANGE. */
 int qt_proto_calib_check(const qt_proto_calib_t *c);
 

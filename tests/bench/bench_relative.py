@@ -36,6 +36,39 @@ tmp = tempfile.mkdtemp(prefix="qtrack-bench-rel-")
 REST, CAL_T = 3.0, 2.5
 
 
+REF_SEED = 7919  # the board's reference IMU draws its chip errors from its seed + this (boards/sim/main.c)
+
+
+def calibration(prof, seed):
+    """one chip's calibration as its user makes it once: held still on its six faces, round them
+    twice (qtrack sim six-face --rounds 2, the chip's errors drawn from seed as the board draws
+    them), fitted by qtrack calibrate-acc: the accelerometer's offset and matrix and the gyro's
+    axes from the turns between the faces. The gyro bias it does not keep: a chip's turn-on bias
+    differs at each power-up, the power-up calibration learns it."""
+    six, cal = os.path.join(tmp, "six-%s-%d.csv" % (prof, seed)), os.path.join(tmp, "cal-%s-%d.txt" % (prof, seed))
+    if not os.path.exists(cal):
+        subprocess.run([QT, "sim", "six-face", "--rounds", "2", "--duration", "80", "--rate", "100", "--seed", str(seed),
+                        "--noise", prof, "-o", six], check=True, capture_output=True)
+        p = subprocess.run([QT, "calibrate-acc", six, "-o", cal], capture_output=True, text=True)
+        if p.returncode != 0 or "gyro_matrix" not in open(cal).read():
+            raise SystemExit("bench_relative: calibrate-acc on %s: %s%s" % (six, p.stdout, p.stderr))
+    return cal
+
+
+def calibrated_board(spec, prof, seed):
+    """a store image (the board's flash) holding both sensors' calibrations, uploaded as a user
+    does (qtrack config --calib, --sensor ref) to the board of spec"""
+    img = os.path.join(tmp, "store-%s-%d-%d.img" % (prof, seed, abs(hash(spec)) % 100000))
+    if not os.path.exists(img):
+        dev = spec + ",--store-image=" + img
+        for sensor, s in (("moving", seed), ("ref", seed + REF_SEED)):
+            p = subprocess.run([QT, "config", "-d", dev, "--calib", calibration(prof, s), "--sensor", sensor],
+                               capture_output=True, text=True, timeout=300)
+            if p.returncode != 0:
+                raise SystemExit("bench_relative: qtrack config --calib: %s" % p.stderr[-500:])
+    return ",--store-image=" + img
+
+
 def twist_z(r):
     q = r.as_quat()  # x y z w
     n = np.hypot(q[:, 3], q[:, 2])
@@ -55,11 +88,13 @@ def heading_of(r):
     return np.degrees(2 * np.arctan2(q[:, 2], q[:, 3]))
 
 
-def real_motion(rate, profiles, table):
-    """every take, both arms, the profiles, the IMUs at rate Hz; the per-run table if table"""
+def real_motion(rate, profiles, table, calibrated):
+    """every take, both arms, the profiles, the IMUs at rate Hz; the per-run table if table;
+    calibrated: each chip calibrated once before (calibration()), else the power-up calibration only"""
     if table:
-        print("\n== Two IMUs on one board: the shoulder pose on real motion (6D, magnetometer-free), IMUs at %d Hz =="
-              % rate)
+        print("\n== Two IMUs on one board: the shoulder pose on real motion (6D, magnetometer-free), IMUs at %d Hz, %s =="
+              % (rate, "each chip calibrated once (six faces twice round: qtrack calibrate-acc)" if calibrated else
+                 "the power-up calibration only"))
         print("  the device's q_ref* q_mov against inverse(thorax) x arm; relative heading set once at %.1f s (the "
               "calibration pose, as qtrack tare --heading); 'raw' without it" % CAL_T)
         print("  %-26s %-4s %-8s | %6s %6s | %5s %5s %5s | %5s %5s | %6s" % (
@@ -86,8 +121,9 @@ def real_motion(rate, profiles, table):
             st, sa = Slerp(tt, rot(np.r_[np.repeat(qt[:1], len(pre), 0), qt])), Slerp(tt, rot(np.r_[np.repeat(qa[:1], len(pre), 0), qa]))
             for prof in profiles:
                 log = os.path.join(tmp, "%s-%s-%s-%d.log" % (take, arm, prof, rate))
-                d = stream("sim:replay,%s,--two-imu,--ref-replay=%s,--noise=%s,--mode=6d,--rate=%d,--start-paused"
-                           % (apath, tpath, prof, rate), log)
+                spec = "sim:replay,%s,--two-imu,--ref-replay=%s,--noise=%s,--mode=6d,--rate=%d,--start-paused" % (
+                    apath, tpath, prof, rate)
+                d = stream(spec + (calibrated_board(spec, prof, 1) if calibrated and prof != "ideal" else ""), log)
                 te = d["t"]
                 keep = (te >= REST) & (te <= tt[-1])
                 qr, qm = rot(np.c_[d["tw"], d["tx"], d["ty"], d["tz"]]), rot(np.c_[d["uw"], d["ux"], d["uy"], d["uz"]])
@@ -106,7 +142,7 @@ def real_motion(rate, profiles, table):
                     return np.degrees(np.arccos(np.clip(np.sum(e.inv().apply(up) * tr.inv().apply(up), axis=1), -1, 1)))
                 it, ia = incl(qr[keep], st(te[keep])), incl(qm[keep], sa(te[keep]))
                 rmse = np.sqrt(np.mean(ang ** 2))
-                allr.setdefault(prof, []).append((rmse, ang.max()))
+                allr.setdefault(prof, []).append((rmse, ang.max(), np.sum(ang ** 2), len(ang)))
                 if table:
                     print("  %-26s %-4s %-8s | %6.2f %6.2f | %5.2f %5.2f %5.2f | %5.2f %5.2f | %6.1f" % (
                         take, arm, prof, rmse, ang.max(), *parts, np.sqrt(np.mean(it ** 2)), np.sqrt(np.mean(ia ** 2)),
@@ -114,8 +150,10 @@ def real_motion(rate, profiles, table):
                     sys.stdout.flush()
     for prof, v in allr.items():
         v = np.array(v)
-        print("  %4d Hz %-8s: %d runs, RMSE mean %.2f deg, median %.2f, worst run %.2f (goal <= 2); worst single "
-              "error %.1f deg" % (rate, prof, len(v), v[:, 0].mean(), np.median(v[:, 0]), v[:, 0].max(), v[:, 1].max()))
+        print("  %4d Hz %-8s %-10s: %d runs, RMSE mean %.2f deg, median %.2f, worst run %.2f; over all their samples "
+              "%.2f (goal <= 2); worst single error %.1f deg" % (
+                  rate, prof, "calibrated" if calibrated and prof != "ideal" else "power-up", len(v), v[:, 0].mean(),
+                  np.median(v[:, 0]), v[:, 0].max(), np.sqrt(v[:, 2].sum() / v[:, 3].sum()), v[:, 1].max()))
 
 
 def ten_minutes():
@@ -130,11 +168,14 @@ def ten_minutes():
     opts = ["--trunk-turn", "180", "--walk", "1.8", "--seed", "11", "--rate", "100", "--duration", str(dur), "--rest-start", "5"]
     subprocess.run([QT, "sim", "shoulder", *opts, "-o", truth], check=True, capture_output=True)
     tr = np.genfromtxt(truth, delimiter=",", names=True)
-    for prof in ("icm42688", "mpu6050"):
+    for prof, cal in (("icm42688", 1), ("mpu6050", 1), ("icm42688", 0), ("mpu6050", 0)):
+        if not cal and prof == "icm42688":
+            print("  without the chips' calibration:")
         for joint in (1, 0):
-            d = stream("sim:shoulder,--two-imu,--trunk-turn=180,--walk=1.8,--seed=11,--duration=%d,--rest-start=5,--mode=6d,"
-                       "--noise=%s,--start-paused%s" % (dur, prof, "" if joint else ",--no-joint"),
-                       os.path.join(tmp, "ten-%s-%d.log" % (prof, joint)))
+            spec = "sim:shoulder,--two-imu,--trunk-turn=180,--walk=1.8,--seed=11,--duration=%d,--rest-start=5,--mode=6d," \
+                   "--noise=%s,--start-paused%s" % (dur, prof, "" if joint else ",--no-joint")
+            d = stream(spec + (calibrated_board(spec, prof, 11) if cal else ""),
+                       os.path.join(tmp, "ten-%s-%d-%d.log" % (prof, joint, cal)))
             n = min(len(tr), len(d))
             qa = rot(np.c_[tr["qw"], tr["qx"], tr["qy"], tr["qz"]][:n])
             qt = qa * rot(np.c_[tr["rw"], tr["rx"], tr["ry"], tr["rz"]][:n]).inv()
@@ -169,10 +210,12 @@ def ten_minutes():
 # the simulated gyro reports the rate at its sample instant (no decimation filter), so fast arm motion
 # (the dancer's 2,200 deg/s) sampled at 100 Hz integrates to an orientation that drifts from the truth
 # even with a perfect sensor; the sample rate, not the sensor's errors, is most of the 100 Hz figure
-real_motion(400, ("icm42688", "mpu6050"), True)
+real_motion(400, ("icm42688", "mpu6050"), True, True)
+print("  without the chips' calibration (their scale, axes and accelerometer offset as they come):")
+real_motion(400, ("icm42688", "mpu6050"), False, False)
 print("  the sample rate:")
 for r in (100, 1000):
-    real_motion(r, ("icm42688", "mpu6050"), False)
+    real_motion(r, ("icm42688", "mpu6050"), False, True)
 for r in (100, 400):
-    real_motion(r, ("ideal",), False)
+    real_motion(r, ("ideal",), False, False)
 ten_minutes()

@@ -100,8 +100,8 @@ int main(int argc, char **argv)
     qt_proto_enc_boot(seeds[8]);
     qt_proto_record_t rec = {0, 1, 2, 3};
     qt_proto_enc_record(&rec, seeds[9]);
-    qt_proto_calib_t cal = {QT_PROTO_CALIB_VERSION, 7, {10, -20, 30}, {100, 0, -50}, {200, -300, 0}, {1000, 0, 0},
-                            {8192, 0, 0, 0, 8192, 0, 0, 0, 8192}, 0, 0};
+    qt_proto_calib_t cal = {QT_PROTO_CALIB_VERSION, 15, {10, -20, 30}, {100, 0, -50}, {200, -300, 0}, {1000, 0, 0},
+                            {8192, 0, 0, 0, 8192, 0, 0, 0, 8192}, 0, 0, {120, -300, 5}, {10, -4, 0, 7, -12, 3}, {2, -1, 9}};
     qt_proto_enc_calib(&cal, seeds[10]);
     qt_proto_log_req_t lq = {QT_PROTO_LOG_READ, 1, 77, 0, 0};
     qt_proto_enc_log_req(&lq, seeds[11]);

@@ -138,6 +138,78 @@ for prof in ("mpu6050", "icm42688", "bmi270", "lsm6dso"):
     dg = max(abs(a - b) for a, b in zip(got["gyro_bias"], want["gyro_bias"])) * 180 / math.pi
     check(dg <= 0.02, "calibrate-gyro %s: bias within %.4f deg/s (<= 0.02): %s" % (prof, dg, se))
 
+# the gyro's scale and axes from the turns between the faces, gone round twice (Tedaldi et al.): the
+# fitted G times the drawn errors (sim --errors: the matrix that undoes them) is a rotation (the frame:
+# the accelerometer's own misalignment, ~0.5 deg, which gravity cannot see) times a symmetric matrix
+# that must be within 0.3% of the identity (the chips come 0.4-1.7% off; a calibration worth making
+# takes most of it away); once round, the axes are not fitted and the tool says why
+import numpy as np  # noqa: E402
+
+
+def polar_parts(G, Gt):
+    """(rotation angle deg, largest entry of the symmetric part minus I) of G Gt^-1"""
+    U, S, Vt = np.linalg.svd(G @ np.linalg.inv(Gt))
+    R, Psym = U @ Vt, Vt.T @ np.diag(S) @ Vt
+    return math.degrees(math.acos(max(-1, min(1, (np.trace(R) - 1) / 2)))), np.abs(Psym - np.eye(3)).max()
+
+
+for prof in ("mpu6050", "icm42688", "bmi270", "lsm6dso"):
+    for seed in (1, 2, 3):
+        rec, errs, out = P("sf2r.csv"), P("err2r.txt"), P("acc2r.txt")
+        run("sim", "six-face", "--rounds", "2", "--duration", "80", "--noise", prof, "--seed", str(seed), "--rate", "100",
+            "--errors", errs, "-o", rec)
+        rc, so, se = run("calibrate-acc", rec, "-o", out)
+        got, want = settings(out) if rc == 0 else {}, settings(errs)
+        if "gyro_matrix" not in got:
+            check(False, "calibrate-acc %s seed %d twice round: no gyro_matrix: %s %s" % (prof, seed, so, se))
+            continue
+        Gt = np.array(want["gyro_matrix"]).reshape(3, 3)
+        rot_deg, sym = polar_parts(np.array(got["gyro_matrix"]).reshape(3, 3), Gt)
+        _, sym0 = polar_parts(np.eye(3), Gt)
+        check(sym <= 0.003 and rot_deg <= 1.5,
+              "calibrate-acc %s seed %d: the gyro's axes within %.3f%% (<= 0.3; uncalibrated %.2f%%), its frame %.2f deg "
+              "from the package's (<= 1.5)" % (prof, seed, 100 * sym, 100 * sym0, rot_deg))
+        print("calibrate-acc %s seed %d twice round: gyro axes error %.3f%% (uncalibrated %.2f%%), frame %.2f deg"
+              % (prof, seed, 100 * sym, 100 * sym0, rot_deg))
+rc, so, se = run("calibrate-acc", P("sf.csv"), "-o", P("once.txt"))
+check(rc == 0 and "gyro axes not fitted" in so and "round the six faces twice" in so and
+      "gyro_matrix" not in open(P("once.txt")).read(), "once round: offset and scale only, and why: %r" % so)
+
+# the fit in use: an MPU-6050 turned at random for two minutes, the gyro alone integrated (qtrack fuse
+# --mode gyro from the simulator's first pose, its true bias given): the orientation error at the end
+# with the fitted axes against without them
+run("sim", "six-face", "--rounds", "2", "--duration", "80", "--noise", "mpu6050", "--seed", "5", "--rate", "100",
+    "--errors", P("e5.txt"), "-o", P("sf5.csv"))
+run("calibrate-acc", P("sf5.csv"), "-o", P("c5.txt"))
+run("sim", "random", "--noise", "mpu6050", "--seed", "5", "--rate", "200", "--duration", "120", "--increments", "-o",
+    P("r5.csv"))
+truth = table(P("r5.csv"))
+ends = {}
+for name, keys in (("without", ()), ("with", ("gyro_matrix",))):
+    with open(P("s5.txt"), "w") as f:
+        f.write("gyro_bias %s\n" % ",".join("%.9g" % v for v in settings(P("e5.txt"))["gyro_bias"]))
+        for k in keys:
+            f.write("%s %s\n" % (k, ",".join("%.9g" % v for v in settings(P("c5.txt"))[k])))
+    rc, so, se = run("fuse", P("r5.csv"), "--mode", "gyro", "--settings", P("s5.txt"), "-o", P("f5.csv"))
+    est = table(P("f5.csv")) if rc == 0 else []
+
+    def qmul(a, b):
+        return [a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3], a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+                a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1], a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0]]
+
+    def conj(a):
+        return [a[0], -a[1], -a[2], -a[3]]
+    # the error in the world frame, est truth*, against its value at the start (the gyro alone keeps
+    # the start's offset): the turn accumulated since
+    world = [qmul(quat(e), conj(quat(t))) for e, t in zip(est, truth)]
+    errs_deg = [2 * math.degrees(math.atan2(math.sqrt(sum(x * x for x in d[1:])), abs(d[0])))
+                for d in (qmul(conj(world[0]), w) for w in world)] if world else []
+    ends[name] = max(errs_deg[-200:]) if errs_deg else 999
+check(ends["with"] <= 0.25 * ends["without"],
+      "the fitted gyro axes in use: 2 min of random turns integrated, %.2f deg off at the end against %.2f without "
+      "(<= a quarter)" % (ends["with"], ends["without"]))
+print("gyro integration, 2 min random, mpu6050: %.2f deg with the fitted axes, %.2f without" % (ends["with"], ends["without"]))
+
 # a recording without the six faces: refused, naming what is missing
 run("sim", "shoulder", "--duration", "20", "--rate", "50", "-o", P("sh.csv"))
 rc, so, se = run("calibrate-acc", P("sh.csv"), "-o", P("x.txt"))
@@ -171,6 +243,21 @@ dg = max(abs(float(a) - b) for a, b in zip(m.groups(), want["gyro_bias"])) if m 
 check(rc == 0 and "uploaded" in so and dg <= 2e-4 and "acc_offset" in so2,
       "calibrate-gyro -d uploads, the accelerometer part kept: %.5f rad/s off; %r %r" % (dg, so2, se))
 run("sim-device", "stop", "six-face")
+# the guided flow twice round: it waits for twelve still poses, fits the gyro's axes and uploads them; the
+# board keeps them in its flash (--store-image) for the next command. The one-shot board runs ahead of
+# the tool by what the link buffers (seconds of reports): its scenario holds the last pose long after
+# the twelfth (at 80 s), so that the upload finds it still running under load
+dev2 = "sim:six-face,--rounds=2,--duration=200,--noise=mpu6050,--seed=2,--start-paused,--store-image=" + P("st2.img")
+rc, so, se = run("calibrate", "--acc", "--rounds", "2", "-d", dev2, "-o", P("guided2.txt"))
+rc2, so2, _ = run("config", "-d", dev2)
+m = re.search(r"gyro_matrix ([-0-9.,]+)", so2)
+if rc == 0 and m and "still poses 12 of 12" in se:
+    rot_deg, sym = polar_parts(np.array([float(x) for x in m.group(1).split(",")]).reshape(3, 3),
+                               np.array(settings(errs)["gyro_matrix"]).reshape(3, 3))
+    check(sym <= 0.003 and rot_deg <= 1.5, "calibrate --acc --rounds 2: the device holds the gyro's axes, within %.3f%%, "
+                                           "frame %.2f deg" % (100 * sym, rot_deg))
+else:
+    check(False, "calibrate --acc --rounds 2: %d %r %r %r" % (rc, so[-300:], se[-300:], so2))
 
 # ---- 3. the magnetometer calibration on the device gives the host's heading ----
 HI = "18,-25,9"

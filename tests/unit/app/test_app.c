@@ -229,7 +229,7 @@ static void test_two_sensors(void)
     CHECK(total == 100 - APP_SEG_LOST_PERIODS && flagged == total && checked == 0 && st_lost == total,
           "moving sensor lost: %d samples from the reference's clock, all flagged, none checked, MOV_LOST in every report", total);
     /* a second calibration, the reference's */
-    qt_proto_calib_t cal = {QT_PROTO_CALIB_VERSION, QT_PROTO_CAL_GYRO, {100, -200, 300}, {0}, {0}, {0}, {0}, 0, HAL_IMU_REF};
+    qt_proto_calib_t cal = {QT_PROTO_CALIB_VERSION, QT_PROTO_CAL_GYRO, {100, -200, 300}, {0}, {0}, {0}, {0}, 0, HAL_IMU_REF, {0}, {0}, {0}};
     qt_proto_enc_calib(&cal, rep);
     CHECK(app_set_feature(&a, rep, sizeof rep) == 0 && a.seg[1].cal.parts == QT_PROTO_CAL_GYRO && a.seg[0].cal.parts == 0,
           "CALIB for the reference sensor: its own");
@@ -321,7 +321,7 @@ int main(void)
     qt_proto_enc_config(&cf, rep);
     CHECK(app_set_feature(&a, rep, sizeof rep) == 0, "CONFIG set");
     qt_proto_calib_t cal = {QT_PROTO_CALIB_VERSION, QT_PROTO_CAL_GYRO | QT_PROTO_CAL_ACC, {100, -200, 300}, {50, 0, -50},
-                            {1000, -1000, 0}, {0}, {0}, 0, 0};
+                            {1000, -1000, 0}, {0}, {0}, 0, 0, {0}, {0}, {0}};
     qt_proto_enc_calib(&cal, rep);
     CHECK(app_set_feature(&a, rep, sizeof rep) == 0, "CALIB set");
     static app_t b;

@@ -22,8 +22,10 @@ static void reseal(uint8_t *b)
 
 typedef int (*dec_fn)(const uint8_t *, size_t, void *);
 
-/* every single-bit flip of a valid report is refused */
-static void flips(const uint8_t *good, dec_fn dec, void *scratch, const char *name)
+/* every single-bit flip of a valid report is refused; reserved: a byte that must be zero (the one
+ * before the CRC in every report but CALIB, which uses it: its own test sets a byte of a part not
+ * held), -1 none */
+static void flips_r(const uint8_t *good, dec_fn dec, void *scratch, const char *name, int reserved)
 {
     uint8_t b[QT_PROTO_REPORT_LEN];
     int accepted = 0;
@@ -40,12 +42,14 @@ static void flips(const uint8_t *good, dec_fn dec, void *scratch, const char *na
     b[0] ^= 0x40;
     reseal(b);
     CHECK(dec(b, sizeof b, scratch) == QT_E_ID, "%s: other ID", name);
-    /* the byte before the CRC is reserved in every report: set it under a valid CRC */
+    if (reserved < 0) return;
+    /* a reserved byte set under a valid CRC */
     memcpy(b, good, sizeof b);
-    b[61] ^= 0x01;
+    b[reserved] ^= 0x01;
     reseal(b);
     CHECK(dec(b, sizeof b, scratch) == QT_E_FIELD, "%s: reserved byte", name);
 }
+static void flips(const uint8_t *good, dec_fn dec, void *scratch, const char *name) { flips_r(good, dec, scratch, name, 61); }
 
 #define DEC(fn, T) static int fn##_v(const uint8_t *b, size_t n, void *r) { return fn(b, n, (T *)r); }
 DEC(qt_proto_dec_samples, qt_proto_samples_t)
@@ -232,36 +236,46 @@ static void test_features(void)
     }
 
     /* calibration: round trip, its version and every range */
-    qt_proto_calib_t cal = {QT_PROTO_CALIB_VERSION, QT_PROTO_CAL_GYRO | QT_PROTO_CAL_ACC | QT_PROTO_CAL_MAG,
+    qt_proto_calib_t cal = {QT_PROTO_CALIB_VERSION, QT_PROTO_CAL_GYRO | QT_PROTO_CAL_ACC | QT_PROTO_CAL_MAG | QT_PROTO_CAL_AXES,
                             {1200, -3500, 3500}, {-2000, 15, 2000}, {-20000, 7, 20000}, {-30000, 100, 30000},
-                            {8192, 100, -50, 0, 9000, 0, 10, 0, 7000}, 0, 0};
+                            {8192, 100, -50, 0, 9000, 0, 10, 0, 7000}, 0, 0, {-20000, 5, 20000},
+                            {127, -128, 1, -1, 0, 50}, {-127, 3, 127}};
     qt_proto_enc_calib(&cal, b);
     CHECK(qt_proto_dec_calib(b, 64, &u.cal) == 0 && u.cal.version == cal.version && u.cal.parts == cal.parts &&
               !memcmp(u.cal.gyro_bias, cal.gyro_bias, 6) && !memcmp(u.cal.acc_offset, cal.acc_offset, 6) &&
               !memcmp(u.cal.acc_scale, cal.acc_scale, 6) && !memcmp(u.cal.mag_hard, cal.mag_hard, 6) &&
-              !memcmp(u.cal.mag_soft, cal.mag_soft, 18) && u.cal.last_error == 0,
-          "calib round trip");
-    flips(b, qt_proto_dec_calib_v, &u, "calib");
+              !memcmp(u.cal.mag_soft, cal.mag_soft, 18) && u.cal.last_error == 0 &&
+              !memcmp(u.cal.gyro_diag, cal.gyro_diag, 6) && !memcmp(u.cal.gyro_off, cal.gyro_off, 6) &&
+              !memcmp(u.cal.acc_cross, cal.acc_cross, 3),
+          "calib round trip (the axes part's ends of range included)");
+    flips_r(b, qt_proto_dec_calib_v, &u, "calib", -1);
     {
         qt_proto_calib_t c = cal;
         c.version = 2;
         qt_proto_enc_calib(&c, b);
         CHECK(qt_proto_dec_calib(b, 64, &u.cal) == QT_E_CAL_VERSION, "calib version 2 refused");
-        int16_t *fields[4] = {c.gyro_bias, c.acc_offset, c.acc_scale, c.mag_hard};
-        const int16_t lim[4] = {3500, 2000, 20000, 30000};
-        for (int f = 0; f < 4; f++)
+        int16_t *fields[5] = {c.gyro_bias, c.acc_offset, c.acc_scale, c.mag_hard, c.gyro_diag};
+        const int16_t lim[5] = {3500, 2000, 20000, 30000, 20000};
+        for (int f = 0; f < 5; f++)
             for (int sg = -1; sg <= 1; sg += 2) {
                 c = cal;
-                int16_t *v = f == 0 ? c.gyro_bias : f == 1 ? c.acc_offset : f == 2 ? c.acc_scale : c.mag_hard;
+                int16_t *v = f == 0 ? c.gyro_bias : f == 1 ? c.acc_offset : f == 2 ? c.acc_scale : f == 3 ? c.mag_hard : c.gyro_diag;
                 v[1] = (int16_t)(sg * (lim[f] + 1));
                 qt_proto_enc_calib(&c, b);
                 CHECK(qt_proto_dec_calib(b, 64, &u.cal) == QT_E_CAL_RANGE, "calib field %d at %d refused", f, v[1]);
             }
         (void)fields;
         c = cal;
-        c.parts = 8;
+        c.parts = 16 | QT_PROTO_CAL_AXES;
         qt_proto_enc_calib(&c, b);
         CHECK(qt_proto_dec_calib(b, 64, &u.cal) == QT_E_CAL_RANGE, "an unknown part refused");
+        c = cal;
+        c.parts &= (uint8_t)~QT_PROTO_CAL_AXES;
+        qt_proto_enc_calib(&c, b);
+        CHECK(qt_proto_dec_calib(b, 64, &u.cal) == QT_E_FIELD, "axes bytes without the axes part refused");
+        memset(c.gyro_diag, 0, sizeof c.gyro_diag), memset(c.gyro_off, 0, sizeof c.gyro_off), memset(c.acc_cross, 0, 3);
+        qt_proto_enc_calib(&c, b);
+        CHECK(qt_proto_dec_calib(b, 64, &u.cal) == 0, "without the axes part, its bytes zero: taken");
         /* soft iron: det 0.25..4 (Q2.13: diag 4096 = 0.5 gives 0.125; 16383 = 2 gives 8) */
         c = cal;
         for (int i = 0; i < 9; i++) c.mag_soft[i] = (int16_t)(i % 4 == 0 ? 4096 : 0);
@@ -275,6 +289,7 @@ static void test_features(void)
         CHECK(qt_proto_dec_calib(b, 64, &u.cal) == QT_E_CAL_RANGE, "a soft-iron entry beyond 3.9 refused");
         c.parts = QT_PROTO_CAL_GYRO; /* the soft iron of a part not held is not judged */
         memset(c.mag_soft, 0, sizeof c.mag_soft);
+        memset(c.gyro_diag, 0, sizeof c.gyro_diag), memset(c.gyro_off, 0, sizeof c.gyro_off), memset(c.acc_cross, 0, 3);
         qt_proto_enc_calib(&c, b);
         CHECK(qt_proto_dec_calib(b, 64, &u.cal) == 0, "gyro only, no soft iron: accepted");
     }
