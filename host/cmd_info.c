@@ -139,9 +139,10 @@ int cmd_info(int argc, char **argv)
         }
         qt_proto_calib_t cal;
         if (host_link_get(l, QT_PROTO_ID_CALIB, rep) == 0 && qt_proto_dec_calib(rep, sizeof rep, &cal) == 0) {
-            printf("calibration:%s%s%s%s (qtrack config shows the values)\n", cal.parts ? "" : " none",
+            printf("calibration:%s%s%s%s%s (qtrack config shows the values)\n", cal.parts ? "" : " none",
                    cal.parts & QT_PROTO_CAL_GYRO ? " gyro bias" : "", cal.parts & QT_PROTO_CAL_ACC ? " accelerometer" : "",
-                   cal.parts & QT_PROTO_CAL_MAG ? " magnetometer" : "");
+                   cal.parts & QT_PROTO_CAL_MAG ? " magnetometer" : "",
+                   cal.parts & QT_PROTO_CAL_AXES ? " axes (the gyro's scale and axes)" : "");
         } else {
             printf("calibration: not reported (firmware before the CALIB report)\n");
         }

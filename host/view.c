@@ -552,8 +552,9 @@ static void dev_status(src_t *s)
     }
     if (!have_cal) snprintf(s->cal, sizeof s->cal, "not reported");
     else
-        snprintf(s->cal, sizeof s->cal, "%s%s%s%s", cal.parts ? "" : "none", cal.parts & QT_PROTO_CAL_GYRO ? "gyro " : "",
-                 cal.parts & QT_PROTO_CAL_ACC ? "acc " : "", cal.parts & QT_PROTO_CAL_MAG ? "mag" : "");
+        snprintf(s->cal, sizeof s->cal, "%s%s%s%s%s", cal.parts ? "" : "none", cal.parts & QT_PROTO_CAL_GYRO ? "gyro " : "",
+                 cal.parts & QT_PROTO_CAL_ACC ? "acc " : "", cal.parts & QT_PROTO_CAL_MAG ? "mag " : "",
+                 cal.parts & QT_PROTO_CAL_AXES ? "axes" : "");
     pthread_mutex_unlock(&s->v->mu);
 }
 

@@ -123,7 +123,8 @@ static void test_bias_at_rest(void)
 }
 
 /* the fixed-point filter against the float one on the same stream: max angle (deg) */
-static double fixed_vs_float(const char *name, const char *profile, qt_fusion_mode_t mode, double dur, double rate)
+static double fixed_vs_float_set(const char *name, const char *profile, qt_fusion_mode_t mode, double dur, double rate,
+                                 const qt_fusion_settings_t *set)
 {
     static sim_scenario_t sc;
     const sim_scenario_info_t *in = sim_scenario_find(name);
@@ -139,8 +140,10 @@ static double fixed_vs_float(const char *name, const char *profile, qt_fusion_mo
     sim_sensor_init(&sen, sim_noise_find(profile), &env, rate, 5);
     qt_fusion_t f;
     qt_fusionx_t x;
-    qt_fusion_init(&f, mode, NULL);
-    qt_fusionx_init(&x, mode, NULL);
+    qt_fusionx_settings_t xs;
+    if (set) qt_fusion_settings_fixed(set, &xs);
+    qt_fusion_init(&f, mode, set);
+    qt_fusionx_init(&x, mode, set ? &xs : NULL);
     double worst = 0;
     uint32_t dt_us = (uint32_t)llround(1e6 / rate);
     for (long k = 0; k <= (long)(dur * rate); k++) {
@@ -172,7 +175,75 @@ static double fixed_vs_float(const char *name, const char *profile, qt_fusion_mo
     }
     return worst;
 }
+static double fixed_vs_float(const char *name, const char *profile, qt_fusion_mode_t mode, double dur, double rate)
+{
+    return fixed_vs_float_set(name, profile, mode, dur, rate, NULL);
+}
 
+/* The gyro's matrix (calibrate-acc's gyro_matrix): an MPU-6050 (scale 1%, axes 0.7% sigma) turned at
+ * random for two minutes, its gyro alone integrated, with the matrix that undoes the simulator's drawn
+ * errors (their inverse, the independent reference) against without it: the orientation's drift falls
+ * to a fifth or less; and the fixed path applies it as the float one does (within 0.05 deg) */
+static void test_gyro_axes(void)
+{
+    const double rate = 200, dur = 120;
+    static sim_scenario_t sc;
+    const sim_scenario_info_t *in = sim_scenario_find("random");
+    double v[SIM_MAX_PARAMS][3];
+    for (int i = 0; i < in->nparams; i++) memcpy(v[i], in->params[i].def, sizeof v[i]);
+    char msg[128];
+    sim_scenario_build(&sc, in, (const double(*)[3])v, 5, dur, msg, sizeof msg);
+    sim_mag_env_t env;
+    sim_mag_env_default(&env);
+    sim_sensor_t sen;
+    sim_sensor_init(&sen, sim_noise_find("mpu6050"), &env, rate, 5);
+    /* the inverse of M diag(s) by cofactors; the bias as drawn at the start */
+    double m[3][3];
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) m[i][j] = sen.g_mis[i][j] * sen.g_scale[j];
+    double det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
+                 m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+    qt_fusion_settings_t with, without;
+    qt_fusion_defaults(&without);
+    for (int i = 0; i < 3; i++) without.gyro_bias[i] = (float)(sen.g_bias0[i] + sen.g_gm[i]);
+    with = without;
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) {
+            int a = (j + 1) % 3, b = (j + 2) % 3, c = (i + 1) % 3, d = (i + 2) % 3;
+            with.gyro_matrix[3 * i + j] = (float)((m[a][c] * m[b][d] - m[a][d] * m[b][c]) / det);
+        }
+    qt_fusion_t f[2];
+    qt_fusion_init(&f[0], QT_FUSION_GYRO, &without);
+    qt_fusion_init(&f[1], QT_FUSION_GYRO, &with);
+    qt_quatd_t q0 = sim_scenario_q(&sc, 0);
+    for (int k = 0; k < 2; k++) f[k].q = qt_quat_make((float)q0.w, (float)q0.x, (float)q0.y, (float)q0.z);
+    double end[2] = {0, 0};
+    for (long n = 1; n <= (long)(dur * rate); n++) {
+        double t = n / rate;
+        sim_reading_t r;
+        qt_quatd_t qt = sim_scenario_q(&sc, t);
+        /* the mean rate over the sample's interval, as the simulated board's gyro reports it */
+        sim_sensor_sample(&sen, t, qt_vec3d_scale(sim_scenario_inc(&sc, t - 1 / rate, t), rate), qt_vec3d_make(0, 0, 0), qt,
+                          sim_scenario_acc(&sc, t), &r);
+        qt_vec3_t g = qt_vec3_make((float)r.g[0], (float)r.g[1], (float)r.g[2]);
+        qt_vec3_t a = qt_vec3_make((float)r.a[0], (float)r.a[1], (float)r.a[2]);
+        for (int k = 0; k < 2; k++) {
+            qt_fusion_update(&f[k], g, a, NULL, (float)(1 / rate));
+            qt_quat_t e = qt_fusion_quat(&f[k]);
+            if (n * 10 >= (long)(dur * rate) * 9)
+                end[k] = fmax(end[k], qt_quatd_dist(qt_quatd_make(e.w, e.x, e.y, e.z), qt) / QT_RAD_PER_DEG);
+        }
+    }
+    printf("gyro axes: 2 min of random turns integrated, the last 12 s %.3f deg off with the matrix, %.3f without\n",
+           end[1], end[0]);
+    CHECK(end[1] <= 0.2 * end[0], "gyro axes: %.3f deg with the matrix, %.3f without (<= a fifth)", end[1], end[0]);
+    with.acc_cross[0] = 0.004f, with.acc_cross[1] = -0.006f, with.acc_cross[2] = 0.003f;
+    for (int mi = 0; mi < 3; mi++) {
+        double w = fixed_vs_float_set("random", "mpu6050", (qt_fusion_mode_t)mi, 60, 200, &with);
+        CHECK(w <= 0.05, "fixed vs float with the gyro's matrix and the accelerometer's cross terms, mode %d: %.4f deg", mi, w);
+        printf("fixed vs float with the axes calibrated, mode %d: max %.4f deg\n", mi, w);
+    }
+}
 
 /* the shoulder scenario's first 30 s (seed 2), the fault and rate-change tests' motion */
 static void shoulder_30s(sim_scenario_t *sc)
@@ -413,6 +484,7 @@ int main(int argc, char **argv)
     test_mag_dropout();
     test_fixed_extremes();
     test_bias_at_rest();
+    test_gyro_axes();
     /* fixed point within 0.05 deg of float throughout (shoulder with its holds and random; in
      * 9D with a magnet fixed to the sensor half-way) */
     for (int mi = 0; mi < 3; mi++) {
