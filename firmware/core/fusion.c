@@ -326,7 +326,10 @@ static uint8_t rest_queue(qt_fusion_t *f, uint8_t next)
  * them (noise hi_sigma); their normalized innovation, low-passed, far above its expected 3
  * says hi changed (a magnet attached or moved): the estimate's covariance is opened to
  * hi_sigma_new and it learns again within a few turns. While it is wrong, the field's norm
- * and dip are off and the heading correction waits (mag_judge). */
+ * and dip are off and the heading correction waits (mag_judge). D comes from the gyro: while its
+ * bias is unknown (before the first rest) the gyro turns a still body, and every still view would
+ * "explain" the whole field as hard iron; so an equation's noise holds the turn's own uncertainty
+ * too, |m0| sigma_b t over the pair's t seconds (sigma_b the bias's, from its Kalman filter). */
 static int hard_iron_views(qt_fusion_t *f, qt_fusion_window_t *w)
 {
     const qt_fusion_settings_t *s = &f->set;
@@ -339,7 +342,7 @@ static int hard_iron_views(qt_fusion_t *f, qt_fusion_window_t *w)
     float sh = 0.5f * (s->hi_turn < 1.5f ? s->hi_turn : 1.5f);
     sh -= sh * sh * sh * (1.0f / 6); /* sin of the half turn by its series (no libm: qt_fusion_align) */
     if (d.x * d.x + d.y * d.y + d.z * d.z < sh * sh) return 0;
-    w->hd = d, w->hm0 = f->hi_m0; /* the pair, for hard_iron_equations */
+    w->hd = d, w->hm0 = f->hi_m0, w->ht = f->hi_t; /* the pair, for hard_iron_equations */
     f->hi_m0 = w->mb, f->hi_q0 = w->qg, f->hi_t = 0;
     return 1;
 }
@@ -363,7 +366,10 @@ static void hard_iron_equations(qt_fusion_window_t *w)
 static void hard_iron_update(qt_fusion_t *f, qt_fusion_window_t *w, int i0, int i1)
 {
     const qt_fusion_settings_t *s = &f->set;
-    float r = 2 * s->hi_sigma * s->hi_sigma; /* both views' noise */
+    const float *P = f->bias_P;
+    float sb2 = P[0] > P[1] ? (P[0] > P[2] ? P[0] : P[2]) : (P[1] > P[2] ? P[1] : P[2]);
+    /* both views' noise, and the gyro's turn between them known to sigma_b t */
+    float r = 2 * s->hi_sigma * s->hi_sigma + fv_dot(w->hm0, w->hm0) * sb2 * w->ht * w->ht;
     for (int i = i0; i < i1; i++) {
         float v = f->hi_learning ? kf3_update(&f->hi, f->hi_P, w->h[i], w->y[i], r) : -1;
         float v0 = w->y[i] * w->y[i] / r; /* the same equation if there were no magnet */

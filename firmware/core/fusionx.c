@@ -365,7 +365,7 @@ static int hard_iron_views(qt_fusionx_t *f, qt_fusionx_window_t *w)
     qt_qfix_t d = qt_qfix_mul(qt_qfix_conj(w->qg), f->hi_q0);
     int64_t sh = f->set.hi_turn_q30;
     if (mul30(d.x, d.x) + mul30(d.y, d.y) + mul30(d.z, d.z) < mul30(sh, sh)) return 0;
-    w->hd = d, w->hm0 = f->hi_m0;
+    w->hd = d, w->hm0 = f->hi_m0, w->ht_us = f->hi_us;
     f->hi_m0 = w->mb, f->hi_q0 = w->qg, f->hi_us = 0;
     return 1;
 }
@@ -386,7 +386,15 @@ static void hard_iron_equations(qt_fusionx_window_t *w)
 static void hard_iron_update(qt_fusionx_t *f, qt_fusionx_window_t *w, int i0, int i1)
 {
     const qt_fusionx_settings_t *s = &f->set;
-    int64_t r = 2 * (int64_t)s->hi_var_q16; /* uT^2 Q16 */
+    /* both views' noise, and the gyro's turn between them known to sigma_b t (fusion.c) */
+    const int64_t *P = f->bias_P;
+    int64_t sb2 = P[0] > P[1] ? (P[0] > P[2] ? P[0] : P[2]) : (P[1] > P[2] ? P[1] : P[2]); /* (rad/s)^2 Q32 */
+    int64_t mm = ((int64_t)w->hm0.x * w->hm0.x + (int64_t)w->hm0.y * w->hm0.y + (int64_t)w->hm0.z * w->hm0.z) >> 16; /* uT^2 Q16 */
+    if (mm > ((int64_t)1 << 34)) mm = (int64_t)1 << 34; /* 512 uT: far beyond any field steered by */
+    /* sb2 < 2^31 (its prior caps it): in Q24, the product < 2^57 */
+    int64_t t_ms = w->ht_us / 1000, turn = qt_fix_rshr(qt_fix_mul64x(mm, sb2 >> 8), 24); /* uT^2 (rad/s)^2 Q16 */
+    turn = divr(divr(turn * t_ms, 1000) * t_ms, 1000);
+    int64_t r = 2 * (int64_t)s->hi_var_q16 + turn; /* uT^2 Q16 */
     for (int i = i0; i < i1; i++) {
         int64_t a = w->y[i] < 0 ? -w->y[i] : w->y[i];
         int64_t v0 = a < ((int64_t)1 << 31) ? divr(w->y[i] * w->y[i], r) : INT64_MAX / 8; /* Q16 */

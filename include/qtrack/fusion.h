@@ -108,6 +108,7 @@ typedef struct {
     qt_vec3_t mb;                /* the field in the body, the static calibration applied (9D) */
     qt_quat_t hd;                /* a pair of views of it: the turn from the first to the second */
     qt_vec3_t hm0;               /* and the first view */
+    float ht;                    /* s between them */
     float hnis, hnis0;           /* their normalized innovations summed; the same for hi = 0 */
     float in[8];                 /* the motion measurement's low-pass inputs, then outputs */
     float h[3][3], y[3], r[3];   /* the queued measurements y = h . b, noise variance r; before
@@ -238,6 +239,7 @@ typedef struct {
     qt_vfix_t mb;                /* the field in the body, the static calibration applied, Q16.16 */
     qt_qfix_t hd;                /* a pair of views: the turn between them, Q1.30 */
     qt_vfix_t hm0;               /* and the first view, Q16.16 */
+    uint32_t ht_us;              /* between them */
     int64_t hnis, hnis0;         /* their normalized innovations, Q16 */
     int64_t in[8];               /* the motion measurement's low-pass inputs, then outputs, Q30 */
     int64_t h[3][3], y[3], r[3]; /* queued measurements: h Q30, y rad/s Q24, r (rad/s)^2 Q32; before
