@@ -9,7 +9,8 @@ rest in the first pose (each sensor's power-up calibration). 6D filters start ea
 of its own, so the pair's relative heading is set once, at 2.5 s, as `qtrack tare --heading`
 does on the device (the calibration pose's true relative pose given): h = twist_z(q_mov (q_ref
 q_cal)*), q_rel = (h q_ref)* q_mov. Printed: the relative pose's RMSE and worst (geodesic), its
-parts (the error's rotation vector in the thorax frame: about the thorax's x, y = heading, z),
+parts (heading: the error's turn about the thorax's vertical; elevation: the humerus's angle from
+the thorax's down, estimated less true; axial: the error's turn about the humerus),
 each filter's own inclination error, and the same without the calibration (the raw 6D figure).
 
 Ten minutes (simulator, shoulder with the trunk turning +-180 deg and walking in place, 6D): the
@@ -69,6 +70,13 @@ def calibrated_board(spec, prof, seed):
     return ",--store-image=" + img
 
 
+def twist_about(r, axis):
+    """the turn of r about a unit axis (its swing-twist twist), deg"""
+    q = r.as_quat()  # x y z w
+    q = q * np.where(q[:, 3:] < 0, -1, 1)  # w >= 0: the turn within +-180
+    return np.degrees(2 * np.arctan2(q[:, :3] @ axis, q[:, 3]))
+
+
 def twist_z(r):
     q = r.as_quat()  # x y z w
     n = np.hypot(q[:, 3], q[:, 2])
@@ -97,8 +105,10 @@ def real_motion(rate, profiles, table, calibrated):
                  "the power-up calibration only"))
         print("  the device's q_ref* q_mov against inverse(thorax) x arm; relative heading set once at %.1f s (the "
               "calibration pose, as qtrack tare --heading); 'raw' without it" % CAL_T)
+        print("  parts: head = the error's turn about the thorax's vertical (relative heading), elev = the humerus's "
+              "elevation (its angle from the thorax's down), axial = the error's turn about the humerus")
         print("  %-26s %-4s %-8s | %6s %6s | %5s %5s %5s | %5s %5s | %6s" % (
-            "take", "arm", "profile", "RMSE", "worst", "x", "head", "z", "incl", "incl", "raw"))
+            "take", "arm", "profile", "RMSE", "worst", "head", "elev", "axial", "incl", "incl", "raw"))
         print("  %-26s %-4s %-8s | %6s %6s | %17s | %5s %5s | %6s" % ("", "", "", "deg", "deg", "parts RMSE, deg",
                                                                      "thor", "arm", "RMSE"))
     takes = sorted(f[:-4] for f in os.listdir(SEG) if f.endswith(".csv"))
@@ -134,7 +144,13 @@ def real_motion(rate, profiles, table, calibrated):
                 truth = st(te[keep]).inv() * sa(te[keep])
                 err = truth.inv() * est
                 ang = np.degrees(err.magnitude())
-                parts = np.degrees(np.sqrt(np.mean(err.as_rotvec() ** 2, axis=0)))
+                # the parts (thorax: x left, y up, z forward; the arm's +x the humerus)
+                ex, ey = np.array([1.0, 0, 0]), np.array([0, 1.0, 0])
+                hd = twist_about(est * truth.inv(), ey)  # in the thorax's frame, about its vertical
+                elev = np.degrees(np.arccos(np.clip(-est.apply(ex)[:, 1], -1, 1)) -
+                                  np.arccos(np.clip(-truth.apply(ex)[:, 1], -1, 1)))
+                ax = twist_about(err, ex)  # in the arm's frame, about the humerus
+                parts = [np.sqrt(np.mean(p ** 2)) for p in (hd, elev, ax)]
                 raw = np.degrees((truth.inv() * rot(np.c_[d["qw"], d["qx"], d["qy"], d["qz"]])[keep]).magnitude())
 
                 def incl(e, tr):  # the filter's inclination error: the angle between its up and the truth's
@@ -142,7 +158,7 @@ def real_motion(rate, profiles, table, calibrated):
                     return np.degrees(np.arccos(np.clip(np.sum(e.inv().apply(up) * tr.inv().apply(up), axis=1), -1, 1)))
                 it, ia = incl(qr[keep], st(te[keep])), incl(qm[keep], sa(te[keep]))
                 rmse = np.sqrt(np.mean(ang ** 2))
-                allr.setdefault(prof, []).append((rmse, ang.max(), np.sum(ang ** 2), len(ang)))
+                allr.setdefault(prof, []).append((rmse, ang.max(), np.sum(ang ** 2), len(ang), *parts))
                 if table:
                     print("  %-26s %-4s %-8s | %6.2f %6.2f | %5.2f %5.2f %5.2f | %5.2f %5.2f | %6.1f" % (
                         take, arm, prof, rmse, ang.max(), *parts, np.sqrt(np.mean(it ** 2)), np.sqrt(np.mean(ia ** 2)),
@@ -151,9 +167,10 @@ def real_motion(rate, profiles, table, calibrated):
     for prof, v in allr.items():
         v = np.array(v)
         print("  %4d Hz %-8s %-10s: %d runs, RMSE mean %.2f deg, median %.2f, worst run %.2f; over all their samples "
-              "%.2f (goal <= 2); worst single error %.1f deg" % (
-                  rate, prof, "calibrated" if calibrated and prof != "ideal" else "power-up", len(v), v[:, 0].mean(),
-                  np.median(v[:, 0]), v[:, 0].max(), np.sqrt(v[:, 2].sum() / v[:, 3].sum()), v[:, 1].max()))
+              "%.2f (goal <= 2); worst single error %.1f deg; parts (mean of the runs' RMSE) head %.2f, elev %.2f, "
+              "axial %.2f" % (rate, prof, "calibrated" if calibrated and prof != "ideal" else "power-up", len(v),
+                              v[:, 0].mean(), np.median(v[:, 0]), v[:, 0].max(), np.sqrt(v[:, 2].sum() / v[:, 3].sum()),
+                              v[:, 1].max(), v[:, 4].mean(), v[:, 5].mean(), v[:, 6].mean()))
 
 
 def ten_minutes():
