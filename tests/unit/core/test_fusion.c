@@ -123,15 +123,21 @@ static void test_bias_at_rest(void)
 }
 
 /* the fixed-point filter against the float one on the same stream: max angle (deg) */
-static double fixed_vs_float_set(const char *name, const char *profile, qt_fusion_mode_t mode, double dur, double rate,
-                                 const qt_fusion_settings_t *set)
+/* scenario name with its default parameters, seed 5, dur s */
+static void scenario_default(sim_scenario_t *sc, const char *name, double dur)
 {
-    static sim_scenario_t sc;
     const sim_scenario_info_t *in = sim_scenario_find(name);
     double v[SIM_MAX_PARAMS][3];
     for (int i = 0; i < in->nparams; i++) memcpy(v[i], in->params[i].def, sizeof v[i]);
     char msg[128];
-    sim_scenario_build(&sc, in, (const double(*)[3])v, 5, dur, msg, sizeof msg);
+    sim_scenario_build(sc, in, (const double(*)[3])v, 5, dur, msg, sizeof msg);
+}
+
+static double fixed_vs_float_set(const char *name, const char *profile, qt_fusion_mode_t mode, double dur, double rate,
+                                 const qt_fusion_settings_t *set)
+{
+    static sim_scenario_t sc;
+    scenario_default(&sc, name, dur);
     sim_mag_env_t env;
     sim_mag_env_default(&env);
     /* 9D: a magnet fixed to the sensor half-way, so that both learn the residual hard iron */
@@ -188,11 +194,7 @@ static void test_gyro_axes(void)
 {
     const double rate = 200, dur = 120;
     static sim_scenario_t sc;
-    const sim_scenario_info_t *in = sim_scenario_find("random");
-    double v[SIM_MAX_PARAMS][3];
-    for (int i = 0; i < in->nparams; i++) memcpy(v[i], in->params[i].def, sizeof v[i]);
-    char msg[128];
-    sim_scenario_build(&sc, in, (const double(*)[3])v, 5, dur, msg, sizeof msg);
+    scenario_default(&sc, "random", dur);
     sim_mag_env_t env;
     sim_mag_env_default(&env);
     sim_sensor_t sen;
