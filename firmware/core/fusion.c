@@ -90,6 +90,8 @@ void qt_fusion_calibrate(qt_fusion_t *f, const qt_fusion_settings_t *s, int set_
     const float *G = d->gyro_matrix, *c = d->acc_cross;
     f->axes = c[0] != 0 || c[1] != 0 || c[2] != 0 || G[0] != 1 || G[1] != 0 || G[2] != 0 || G[3] != 0 ||
               G[4] != 1 || G[5] != 0 || G[6] != 0 || G[7] != 0 || G[8] != 1;
+    const float *o = d->acc_offset, *k = d->acc_scale;
+    f->acc_cal = f->axes ? 2 : o[0] != 0 || o[1] != 0 || o[2] != 0 || k[0] != 1 || k[1] != 1 || k[2] != 1;
     /* the bias of the calibrated reading G raw - G bias */
     if (set_bias) f->bias = gyro_axes(G, fv_make(d->gyro_bias[0], d->gyro_bias[1], d->gyro_bias[2]));
 }
@@ -131,7 +133,7 @@ static void bias_update(qt_fusion_t *f, const float h[3], float y, float r)
 }
 
 /* A (raw - offset): acc_scale on A's diagonal, acc_cross off it when axes (its nine products
- * only then) */
+ * only then). Without a calibration (acc_cal 0) the filter skips it: (a - 0) 1 is a exactly. */
 static qt_vec3_t calib_acc(const qt_fusion_settings_t *s, int axes, qt_vec3_t a)
 {
     float x = a.x - s->acc_offset[0], y = a.y - s->acc_offset[1], z = a.z - s->acc_offset[2];
@@ -211,7 +213,7 @@ static void start(qt_fusion_t *f, qt_vec3_t acc, float dt)
 
 void qt_fusion_align(qt_fusion_t *f, qt_vec3_t acc, const qt_vec3_t *mag)
 {
-    acc = calib_acc(&f->set, f->axes, acc);
+    if (f->acc_cal) acc = calib_acc(&f->set, f->acc_cal == 2, acc);
     if (!finite3(acc) || f->mode == QT_FUSION_GYRO || !usable(f, acc)) return; /* later, then */
     start(f, acc, 0);
     qt_vec3_t ae = fv_normalize(acc);
@@ -590,7 +592,7 @@ int qt_fusion_update(qt_fusion_t *f, qt_vec3_t gyr, qt_vec3_t acc, const qt_vec3
     float gm = f->set.gyro_max; /* NaN fails the comparisons too */
     if (!(fabsf(gyr.x) <= gm && fabsf(gyr.y) <= gm && fabsf(gyr.z) <= gm) || !(dt > 0 && dt < 1)) return QT_EINVAL;
     const qt_fusion_settings_t *s = &f->set;
-    acc = calib_acc(s, f->axes, acc);
+    if (f->acc_cal) acc = calib_acc(s, f->acc_cal == 2, acc);
     if (f->axes) gyr = gyro_axes(s->gyro_matrix, gyr);
     if (!f->corr_every) {
         if (!f->started && f->mode != QT_FUSION_GYRO && finite3(acc) && usable(f, acc)) start(f, acc, 0);

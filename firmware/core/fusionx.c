@@ -76,13 +76,20 @@ void qt_fusionx_calibrate(qt_fusionx_t *f, const qt_fusionx_settings_t *s, int s
     const int32_t *G = d->gyro_matrix_q30, *c = d->acc_cross_q30;
     f->axes = c[0] || c[1] || c[2] || G[0] != 1 << 30 || G[1] || G[2] || G[3] || G[4] != 1 << 30 || G[5] || G[6] ||
               G[7] || G[8] != 1 << 30;
+    const int32_t *o = d->acc_offset_q16, *k = d->acc_scale_q30;
+    f->acc_cal = f->axes ? 2 : o[0] || o[1] || o[2] || k[0] != 1 << 30 || k[1] != 1 << 30 || k[2] != 1 << 30;
     if (set_bias) gyro_axes(G, d->gyro_bias_q24, f->bias); /* the bias of the calibrated reading */
 }
 
 /* the accelerometer calibration, A (raw - offset), Q16.16: A's diagonal, and its cross terms
  * when axes */
-static void calib_acc(const qt_fusionx_settings_t *s, int axes, const int32_t in[3], int32_t out[3])
+static void calib_acc(const qt_fusionx_settings_t *s, int acc_cal, const int32_t in[3], int32_t out[3])
 {
+    if (!acc_cal) { /* none: as it is (the float path skips it too) */
+        out[0] = in[0], out[1] = in[1], out[2] = in[2];
+        return;
+    }
+    int axes = acc_cal == 2;
     int64_t d[3];
     for (int i = 0; i < 3; i++) d[i] = (int64_t)in[i] - s->acc_offset_q16[i];
     if (!axes) {
@@ -243,7 +250,7 @@ static void start(qt_fusionx_t *f, const int32_t *acc)
 void qt_fusionx_align(qt_fusionx_t *f, const int32_t raw_acc[3], const int32_t *mag)
 {
     int32_t acc[3];
-    calib_acc(&f->set, f->axes, raw_acc, acc);
+    calib_acc(&f->set, f->acc_cal, raw_acc, acc);
     if (f->mode == QT_FUSION_GYRO || !usable_x(&f->set, acc)) return; /* later, then */
     int64_t v[3] = {acc[0], acc[1], acc[2]}, ae[3];
     if (!unit3(v, ae)) return;
@@ -597,7 +604,7 @@ int qt_fusionx_update(qt_fusionx_t *f, const int32_t gyr[3], const int32_t raw_a
     if (dt_us == 0 || dt_us >= 1000000) return QT_EINVAL;
     const qt_fusionx_settings_t *s = &f->set;
     int32_t acc[3], gc[3];
-    calib_acc(s, f->axes, raw_acc, acc);
+    calib_acc(s, f->acc_cal, raw_acc, acc);
     for (int i = 0; i < 3; i++)
         if (gyr[i] > s->gyro_max_q24 || gyr[i] < -s->gyro_max_q24) return QT_EINVAL;
     if (f->axes) gyro_axes(s->gyro_matrix_q30, gyr, gc), gyr = gc;

@@ -144,6 +144,8 @@ typedef struct {
      * stage (0 = none pending), stages_per_sample */
     uint8_t stage, per_sample;
     uint8_t axes;                /* acc_cross or gyro_matrix other than zero and identity */
+    uint8_t acc_cal;             /* the accelerometer's calibration: 0 none (offset 0, scale 1), 1 its
+                                    diagonal, 2 with its cross terms */
     qt_fusion_window_t w;
     float acc_lo, acc_hi;        /* m/s^2, acc_min and acc_max */
     qt_vec3_t acc_lp;            /* the low-pass's output, m/s^2, frame I */
@@ -264,6 +266,7 @@ typedef struct {
     uint16_t sum_out;                      /* accelerometer samples left out of the window */
     uint8_t stage, per_sample;             /* the staged correction (fusion.c) */
     uint8_t axes;                          /* acc_cross or gyro_matrix other than zero and identity */
+    uint8_t acc_cal;                       /* 0 none, 1 the diagonal, 2 with the cross terms */
     qt_fusionx_window_t w;
     int32_t rest_g[3];                     /* Q7.24 */
     int32_t rest_a[3];                     /* Q16.16 */
