@@ -639,9 +639,6 @@ int qt_fusion_update(qt_fusion_t *f, qt_vec3_t gyr, qt_vec3_t acc, const qt_vec3
         uint16_t want = window_for(s, f->sum_dt / (float)f->sum_n), now = f->corr_every;
         if ((want > now ? want - now : now - want) * 4 >= (now > 4 ? now : 4)) window_size(f, f->sum_dt / (float)f->sum_n);
         close_window(f, mag);
-        /* closing a window is the dearest work a sample does: that sample starts no stage when the
-         * window's other samples have room for them all (not at 100 Hz: 4 samples, 16 stages) */
-        if ((f->corr_every - 1) * f->per_sample >= st_max[f->mode]) return 0;
     }
     for (int j = 0; j < f->per_sample && f->stage; j++) f->stage = stage_run(f, f->stage);
     return 0;

@@ -639,7 +639,6 @@ int qt_fusionx_update(qt_fusionx_t *f, const int32_t gyr[3], const int32_t raw_a
         uint16_t want = window_for(s, f->sum_us, f->sum_n), now = f->corr_every; /* the rate changed (fusion.c) */
         if ((want > now ? want - now : now - want) * 4 >= (now > 4 ? now : 4)) window_size(f, f->sum_us, f->sum_n);
         close_window(f, mag);
-        if ((f->corr_every - 1) * f->per_sample >= st_max[f->mode]) return 0; /* as fusion.c */
     }
     for (int j = 0; j < f->per_sample && f->stage; j++) f->stage = stage_run(f, f->stage);
     return 0;
