@@ -280,7 +280,7 @@ int host_axcal_fit(const host_imu_log_t *log, const host_still_t *p, int n, doub
         return 0;
     }
     static double x[AX_N], J[(HOST_AX_TURNS * 4) * AX_N], r[HOST_AX_TURNS * 4], r1[HOST_AX_TURNS * 4];
-    double A[AX_N * AX_N], g[AX_N], lambda = 1e-3;
+    double JJ[AX_N * AX_N], Jr[AX_N], A[AX_N * AX_N], g[AX_N], lambda = 1e-3;
     memset(x, 0, sizeof x);
     for (int i = 0; i < 3; i++) x[i] = out->offset[i], x[3 + i] = out->scale[i], x[9 + 4 * i] = 1;
     int nr = ax_resid(&m, x, r);
@@ -294,17 +294,20 @@ int host_axcal_fit(const host_imu_log_t *log, const host_still_t *p, int n, doub
             x[c] = keep;
             for (int i = 0; i < nr; i++) J[i * AX_N + c] = (r1[i] - r[i]) / h;
         }
+        /* the normal equations J'J dx = -J'r, once an iteration; each try only damps them */
+        for (int a = 0; a < AX_N; a++) {
+            Jr[a] = 0;
+            for (int i = 0; i < nr; i++) Jr[a] -= J[i * AX_N + a] * r[i];
+            for (int c = 0; c <= a; c++) {
+                double v = 0;
+                for (int i = 0; i < nr; i++) v += J[i * AX_N + a] * J[i * AX_N + c];
+                JJ[a * AX_N + c] = JJ[c * AX_N + a] = v;
+            }
+        }
         int better = 0;
         for (int tries = 0; tries < 10 && !better; tries++) {
-            for (int a = 0; a < AX_N; a++) {
-                g[a] = 0;
-                for (int i = 0; i < nr; i++) g[a] -= J[i * AX_N + a] * r[i];
-                for (int c = 0; c < AX_N; c++) {
-                    double v = 0;
-                    for (int i = 0; i < nr; i++) v += J[i * AX_N + a] * J[i * AX_N + c];
-                    A[a * AX_N + c] = v * (a == c ? 1 + lambda : 1);
-                }
-            }
+            memcpy(A, JJ, sizeof A), memcpy(g, Jr, sizeof g);
+            for (int a = 0; a < AX_N; a++) A[a * AX_N + a] *= 1 + lambda;
             if (host_solve(A, g, AX_N)) {
                 snprintf(msg, msglen, "the turns between the poses do not determine the gyro's axes (turn the sensor "
                          "about each of its axes: round the six faces twice)");
@@ -324,19 +327,13 @@ int host_axcal_fit(const host_imu_log_t *log, const host_still_t *p, int n, doub
         }
         if (better != 1) break;
     }
-    /* standard errors: the residual's variance times the diagonal of (J'J)^-1 */
+    /* standard errors: the residual's variance times the diagonal of (J'J)^-1 (the last J'J) */
     double var = cost / (nr > AX_N ? nr - AX_N : 1), sig = 0;
-    for (int a = 0; a < AX_N; a++)
-        for (int c = 0; c < AX_N; c++) {
-            double v = 0;
-            for (int i = 0; i < nr; i++) v += J[i * AX_N + a] * J[i * AX_N + c];
-            A[a * AX_N + c] = v;
-        }
     for (int e = 6; e < AX_N; e++) {
-        double col[AX_N] = {0}, Ac[AX_N * AX_N];
-        memcpy(Ac, A, sizeof Ac);
+        double col[AX_N] = {0};
+        memcpy(A, JJ, sizeof A);
         col[e] = 1;
-        if (host_solve(Ac, col, AX_N)) return snprintf(msg, msglen, "the gyro's axes are not determined"), 0;
+        if (host_solve(A, col, AX_N)) return snprintf(msg, msglen, "the gyro's axes are not determined"), 0;
         sig = fmax(sig, sqrt(fmax(col[e], 0) * var));
     }
     int finite = 1;
@@ -374,7 +371,6 @@ static int8_t q8(double v, double lsb, int *over)
     if (k > 127 || k < -128) *over = 1;
     return (int8_t)(k > 127 ? 127 : k < -128 ? -128 : k);
 }
-static const uint8_t gyro_off_at[6] = {1, 2, 3, 5, 6, 7}; /* the record's xy xz yx yz zx zy, row-major */
 
 int host_calib_record(const qt_fusion_settings_t *s, unsigned found, const qt_proto_calib_t *keep,
                       qt_proto_calib_t *out, char *msg, size_t msglen)
@@ -414,7 +410,7 @@ int host_calib_record(const qt_fusion_settings_t *s, unsigned found, const qt_pr
             if (found & HOST_SET_GYRO_MATRIX) c.gyro_diag[i] = q16(s->gyro_matrix[4 * i] - 1.0, QT_PROTO_CAL_SCALE_LSB);
         }
         for (int k = 0; k < 6; k++)
-            if (found & HOST_SET_GYRO_MATRIX) c.gyro_off[k] = q8(s->gyro_matrix[gyro_off_at[k]], QT_PROTO_CAL_AXIS_LSB, &over);
+            if (found & HOST_SET_GYRO_MATRIX) c.gyro_off[k] = q8(s->gyro_matrix[qt_proto_cal_gyro_off[k]], QT_PROTO_CAL_AXIS_LSB, &over);
     }
     int e = over ? QT_E_CAL_RANGE : qt_proto_calib_check(&c);
     if (e) {
@@ -451,7 +447,7 @@ void host_calib_print(FILE *f, const qt_proto_calib_t *c, const char *in)
                 c->acc_cross[1] * QT_PROTO_CAL_AXIS_LSB, c->acc_cross[2] * QT_PROTO_CAL_AXIS_LSB);
         double G[9] = {0};
         for (int i = 0; i < 3; i++) G[4 * i] = 1 + c->gyro_diag[i] * QT_PROTO_CAL_SCALE_LSB;
-        for (int k = 0; k < 6; k++) G[gyro_off_at[k]] = c->gyro_off[k] * QT_PROTO_CAL_AXIS_LSB;
+        for (int k = 0; k < 6; k++) G[qt_proto_cal_gyro_off[k]] = c->gyro_off[k] * QT_PROTO_CAL_AXIS_LSB;
         fprintf(f, "%sgyro_matrix", in);
         for (int i = 0; i < 9; i++) fprintf(f, "%c%.5f", i ? ',' : ' ', G[i]);
         fputc('\n', f);

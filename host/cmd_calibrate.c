@@ -97,11 +97,11 @@ static void say_acc(const host_accal_t *cal)
         printf("(six poses determine the six unknowns exactly, so the residual checks nothing: a seventh still pose,\n"
                "at any tilt, makes it a check)\n");
     if (cal->axes) {
+        double off = 0; /* the largest entry off the gyro matrix's diagonal */
+        for (int i = 0; i < 9; i++) off = i % 4 ? fmax(off, fabs(cal->gyro[i])) : off;
         printf("axes from %d turns: accelerometer cross terms %+.4f %+.4f %+.4f; gyro scale %.4f %.4f %.4f, cross terms"
                " up to %.4f; the turns' gravity predicted to %.3f deg RMS, entries known to %.4f\n",
-               cal->turns, cal->cross[0], cal->cross[1], cal->cross[2], cal->gyro[0], cal->gyro[4], cal->gyro[8],
-               fmax(fmax(fmax(fabs(cal->gyro[1]), fabs(cal->gyro[2])), fmax(fabs(cal->gyro[3]), fabs(cal->gyro[5]))),
-                    fmax(fabs(cal->gyro[6]), fabs(cal->gyro[7]))),
+               cal->turns, cal->cross[0], cal->cross[1], cal->cross[2], cal->gyro[0], cal->gyro[4], cal->gyro[8], off,
                cal->turn_rms_deg, cal->sigma);
     }
 }

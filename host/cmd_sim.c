@@ -33,7 +33,7 @@ static const char sim_help[] =
             "(shoulder: rw..rz = upper arm relative to the torso, and its joint angles).\n"
             "\n"
             "  --rate HZ            output data rate (default 200)\n"
-            "  --duration S         length (default: the scenario's own)\n"
+            "  --duration S         length (default: the scenario's own, to its end where it has one)\n"
             "  --seed N             random seed: noise, and the person/session of shoulder (default 1)\n"
             "  --noise PROFILE      ideal | mpu6050 | icm42688 | bmi270 | lsm6dso (default ideal)\n"
             "  --increments         add the angle-increment columns\n"
@@ -65,17 +65,8 @@ static int write_errors(const char *path, const sim_sensor_t *sen)
             sen->a_bias0[2] + sen->a_gm[2]);
     fprintf(o.f, "acc_scale %.9g,%.9g,%.9g\n", 1 / (sen->a_scale[0] * sen->a_mis[0][0]),
             1 / (sen->a_scale[1] * sen->a_mis[1][1]), 1 / (sen->a_scale[2] * sen->a_mis[2][2]));
-    /* the gyro reads M diag(s) w + b: w = (M diag(s))^-1 (g - b), the inverse by cofactors */
-    double m[3][3], inv[3][3];
-    for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 3; j++) m[i][j] = sen->g_mis[i][j] * sen->g_scale[j];
-    double det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
-                 m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
-    for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 3; j++) {
-            int a = (j + 1) % 3, b = (j + 2) % 3, c = (i + 1) % 3, d = (i + 2) % 3;
-            inv[i][j] = (m[a][c] * m[b][d] - m[a][d] * m[b][c]) / det;
-        }
+    double inv[3][3];
+    sim_sensor_gyro_undo(sen, inv);
     fprintf(o.f, "gyro_matrix");
     for (int k = 0; k < 9; k++) fprintf(o.f, "%c%.9g", k ? ',' : ' ', inv[k / 3][k % 3]);
     fputc('\n', o.f);
@@ -102,7 +93,7 @@ static void scenario_help(const sim_scenario_info_t *in, char *b, size_t cap)
 {
     size_t n = 0;
 #define ADD(...) (n += (size_t)snprintf(b + n, n < cap ? cap - n : 0, __VA_ARGS__))
-    ADD("qtrack sim %s: %s\ndefault duration %g s\noptions of this scenario:\n", in->name, in->summary, in->duration);
+    ADD("qtrack sim %s: %s\ndefault duration %g s (a scenario with an end: to its end)\noptions of this scenario:\n", in->name, in->summary, in->duration);
     for (int i = 0; i < in->nparams; i++) {
         const sim_param_def_t *p = &in->params[i];
         ADD("  --%-14s %s (%s; default ", p->name, p->help, p->unit[0] ? p->unit : "-");
@@ -245,8 +236,11 @@ int cmd_sim(int argc, char **argv)
         rc = sim_scenario_build_replay(sc, rec.t, rec.q, (int)rec.n, msg, sizeof msg);
         if (duration < 0) duration = rec.t[rec.n - 1] - rec.t[0];
     } else {
-        if (duration < 0) duration = info->duration;
+        int asked = duration >= 0;
+        if (!asked) duration = info->duration;
         rc = sim_scenario_build(sc, info, (const double(*)[3])vals, seed, duration, msg, sizeof msg);
+        /* a bounded scenario runs to its end (its parameters set it: six-face --rounds, a slower turn) */
+        if (!rc && !asked && sc->end_time > 0) duration = sc->end_time;
     }
     if (rc) {
         fprintf(stderr, "qtrack sim: %s\n", msg);

@@ -285,11 +285,14 @@ int host_calib_set(host_link_t *l, const qt_proto_calib_t *c, char *msg, size_t 
         else snprintf(msg, msglen, "the device refused the calibration without saying why");
         return QT_EINVAL;
     }
-    if (!got || back.parts != c->parts || memcmp(back.gyro_bias, c->gyro_bias, sizeof c->gyro_bias) ||
-        memcmp(back.acc_offset, c->acc_offset, sizeof c->acc_offset) || memcmp(back.acc_scale, c->acc_scale, sizeof c->acc_scale) ||
-        memcmp(back.mag_hard, c->mag_hard, sizeof c->mag_hard) || memcmp(back.mag_soft, c->mag_soft, sizeof c->mag_soft) ||
-        memcmp(back.gyro_diag, c->gyro_diag, sizeof c->gyro_diag) || memcmp(back.gyro_off, c->gyro_off, sizeof c->gyro_off) ||
-        memcmp(back.acc_cross, c->acc_cross, sizeof c->acc_cross)) {
+    /* every field the same, the get-only refusal aside: the two records on the wire compared */
+    uint8_t want[QT_PROTO_REPORT_LEN];
+    if (got) {
+        qt_proto_calib_t sent = *c;
+        sent.last_error = back.last_error;
+        qt_proto_enc_calib(&sent, want), qt_proto_enc_calib(&back, rep);
+    }
+    if (!got || memcmp(want, rep, sizeof rep)) {
         snprintf(msg, msglen, got ? "the calibration read back differs from the one sent"
                                   : "the device did not answer the calibration's read-back");
         return QT_EIO;

@@ -100,6 +100,20 @@ static void apply(const double M[3][3], const double sc[3], const double in[3], 
     for (int i = 0; i < 3; i++) out[i] = M[i][0] * sc[0] * in[0] + M[i][1] * sc[1] * in[1] + M[i][2] * sc[2] * in[2];
 }
 
+void sim_sensor_gyro_undo(const sim_sensor_t *s, double G[3][3])
+{
+    double m[3][3];
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) m[i][j] = s->g_mis[i][j] * s->g_scale[j];
+    double det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
+                 m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+    for (int i = 0; i < 3; i++) /* the inverse by cofactors */
+        for (int j = 0; j < 3; j++) {
+            int a = (j + 1) % 3, b = (j + 2) % 3, c = (i + 1) % 3, d = (i + 2) % 3;
+            G[i][j] = (m[a][c] * m[b][d] - m[a][d] * m[b][c]) / det;
+        }
+}
+
 void sim_sensor_sample(sim_sensor_t *s, double t, qt_vec3d_t w, qt_vec3d_t inc, qt_quatd_t q, qt_vec3d_t acc,
                        sim_reading_t *o)
 {

@@ -87,6 +87,9 @@ typedef struct {
 
 /* One sample at t: true body rate w, true increment over (t - 1/rate, t], true
  * orientation q and the sensor's world acceleration acc. */
+/* The matrix that undoes the gyro's drawn scale and axis errors: the gyro reads M diag(s) w + b, so
+ * w = G (g - b) with G = (M diag(s))^-1 (qtrack sim --errors writes it as gyro_matrix). */
+void sim_sensor_gyro_undo(const sim_sensor_t *s, double G[3][3]);
 void sim_sensor_sample(sim_sensor_t *s, double t, qt_vec3d_t w, qt_vec3d_t inc, qt_quatd_t q, qt_vec3d_t acc,
                        sim_reading_t *out);
 

@@ -420,7 +420,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "qtrack-sim-board: unknown scenario '%s'\n", argv[1]);
         return 2;
     }
-    double rate = 100, dur = replay ? rp.t[rp.n - 1] - rp.t[0] : info->duration;
+    double rate = 100, dur = -1; /* -1: the scenario's own length (below) */
     int paused = 0;
     double speed = 0; /* 0: as fast as possible; else times real time */
     double cut_at = 0;
@@ -493,6 +493,8 @@ int main(int argc, char **argv)
         fprintf(stderr, "qtrack-sim-board: unknown noise profile '%s'\n", noise);
         return 2;
     }
+    int dur_asked = dur > 0;
+    if (!dur_asked) dur = replay ? rp.t[rp.n - 1] - rp.t[0] : info->duration;
     if (!(rate >= 1 && rate <= QT_PROTO_MAX_RATE_HZ) || !(dur > 0)) {
         fprintf(stderr, "qtrack-sim-board: rate 1..%d Hz and a positive duration\n", QT_PROTO_MAX_RATE_HZ);
         return 2;
@@ -509,6 +511,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "qtrack-sim-board: %s\n", B.sc ? msg : "out of memory");
         return 2;
     }
+    if (!dur_asked && !replay && B.sc->end_time > 0) dur = B.sc->end_time; /* a bounded scenario runs to its end */
     static host_poses_t rr;
     if (ref_replay && (!B.two || !replay)) {
         fprintf(stderr, "qtrack-sim-board: --ref-replay goes with replay and --two-imu\n");

@@ -61,8 +61,8 @@ static void calib_float(const qt_proto_calib_t *c, qt_fusion_settings_t *s)
         }
     }
     if (c->parts & QT_PROTO_CAL_AXES) {
-        static const uint8_t off[6] = {1, 2, 3, 5, 6, 7}; /* xy xz yx yz zx zy, row-major */
-        for (int k = 0; k < 6; k++) s->gyro_matrix[off[k]] = (float)c->gyro_off[k] * (float)QT_PROTO_CAL_AXIS_LSB;
+        for (int k = 0; k < 6; k++)
+            s->gyro_matrix[qt_proto_cal_gyro_off[k]] = (float)c->gyro_off[k] * (float)QT_PROTO_CAL_AXIS_LSB;
     }
     if (c->parts & QT_PROTO_CAL_MAG)
         for (int i = 0; i < 9; i++) s->mag_calib[3 + i] = (float)c->mag_soft[i] / (float)QT_PROTO_CAL_SOFT_ONE;

@@ -611,6 +611,8 @@ int qt_proto_upload_step(qt_proto_upload_t *u, const qt_proto_model_t *m)
 
 /* ---- 0x27 calibration ---- */
 
+const uint8_t qt_proto_cal_gyro_off[6] = {1, 2, 3, 5, 6, 7};
+
 int qt_proto_calib_check(const qt_proto_calib_t *c)
 {
     if (c->version != QT_PROTO_CALIB_VERSION) return QT_E_CAL_VERSION;

@@ -329,6 +329,8 @@ typedef struct {
 #define QT_PROTO_CAL_HARD_LSB 0.01
 #define QT_PROTO_CAL_SOFT_ONE 8192
 #define QT_PROTO_CAL_AXIS_LSB 4e-4
+/* where gyro_off's entries sit in the row-major gyro matrix (xy xz yx yz zx zy) */
+extern const uint8_t qt_proto_cal_gyro_off[6];
 /* The calibration's own checks (version, ranges): QT_OK, QT_E_CAL_VERSION or QT_E_CAL_RANGE. */
 int qt_proto_calib_check(const qt_proto_calib_t *c);
 

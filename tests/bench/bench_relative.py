@@ -48,7 +48,7 @@ def calibration(prof, seed):
     differs at each power-up, the power-up calibration learns it."""
     six, cal = os.path.join(tmp, "six-%s-%d.csv" % (prof, seed)), os.path.join(tmp, "cal-%s-%d.txt" % (prof, seed))
     if not os.path.exists(cal):
-        subprocess.run([QT, "sim", "six-face", "--rounds", "2", "--duration", "80", "--rate", "100", "--seed", str(seed),
+        subprocess.run([QT, "sim", "six-face", "--rounds", "2", "--rate", "100", "--seed", str(seed),
                         "--noise", prof, "-o", six], check=True, capture_output=True)
         p = subprocess.run([QT, "calibrate-acc", six, "-o", cal], capture_output=True, text=True)
         if p.returncode != 0 or "gyro_matrix" not in open(cal).read():

@@ -156,7 +156,7 @@ def polar_parts(G, Gt):
 for prof in ("mpu6050", "icm42688", "bmi270", "lsm6dso"):
     for seed in (1, 2, 3):
         rec, errs, out = P("sf2r.csv"), P("err2r.txt"), P("acc2r.txt")
-        run("sim", "six-face", "--rounds", "2", "--duration", "80", "--noise", prof, "--seed", str(seed), "--rate", "100",
+        run("sim", "six-face", "--rounds", "2", "--noise", prof, "--seed", str(seed), "--rate", "100",
             "--errors", errs, "-o", rec)
         rc, so, se = run("calibrate-acc", rec, "-o", out)
         got, want = settings(out) if rc == 0 else {}, settings(errs)
@@ -178,7 +178,7 @@ check(rc == 0 and "gyro axes not fitted" in so and "round the six faces twice" i
 # the fit in use: an MPU-6050 turned at random for two minutes, the gyro alone integrated (qtrack fuse
 # --mode gyro from the simulator's first pose, its true bias given): the orientation error at the end
 # with the fitted axes against without them
-run("sim", "six-face", "--rounds", "2", "--duration", "80", "--noise", "mpu6050", "--seed", "5", "--rate", "100",
+run("sim", "six-face", "--rounds", "2", "--noise", "mpu6050", "--seed", "5", "--rate", "100",
     "--errors", P("e5.txt"), "-o", P("sf5.csv"))
 run("calibrate-acc", P("sf5.csv"), "-o", P("c5.txt"))
 run("sim", "random", "--noise", "mpu6050", "--seed", "5", "--rate", "200", "--duration", "120", "--increments", "-o",

@@ -199,21 +199,15 @@ static void test_gyro_axes(void)
     sim_mag_env_default(&env);
     sim_sensor_t sen;
     sim_sensor_init(&sen, sim_noise_find("mpu6050"), &env, rate, 5);
-    /* the inverse of M diag(s) by cofactors; the bias as drawn at the start */
-    double m[3][3];
-    for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 3; j++) m[i][j] = sen.g_mis[i][j] * sen.g_scale[j];
-    double det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
-                 m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+    /* the matrix that undoes the drawn errors; the bias as drawn at the start */
+    double G[3][3];
+    sim_sensor_gyro_undo(&sen, G);
     qt_fusion_settings_t with, without;
     qt_fusion_defaults(&without);
     for (int i = 0; i < 3; i++) without.gyro_bias[i] = (float)(sen.g_bias0[i] + sen.g_gm[i]);
     with = without;
     for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 3; j++) {
-            int a = (j + 1) % 3, b = (j + 2) % 3, c = (i + 1) % 3, d = (i + 2) % 3;
-            with.gyro_matrix[3 * i + j] = (float)((m[a][c] * m[b][d] - m[a][d] * m[b][c]) / det);
-        }
+        for (int j = 0; j < 3; j++) with.gyro_matrix[3 * i + j] = (float)G[i][j];
     qt_fusion_t f[2];
     qt_fusion_init(&f[0], QT_FUSION_GYRO, &without);
     qt_fusion_init(&f[1], QT_FUSION_GYRO, &with);
