@@ -10,6 +10,48 @@
 static int32_t get_i32(const uint8_t *p) { return (int32_t)qt_le_get32(p); }
 static int meta_check(const uint8_t *d);
 
+/* The swing's boundary at QT_QVOL_CONE_K parametric angles t (15 deg apart): p = (a1 cos t,
+ * a2 sin t), the swing's cos sqrt(1 - |p|^2) and the twist axis's image there d_b, Q14, and
+ * 1 / sin of the polygon's side from each to the next (Q8), for the margin (cone_arc,
+ * cone_edge) */
+static int32_t q15r(int32_t v30) { return (int32_t)(((int64_t)v30 + (1 << 14)) >> 15); }
+
+static void cone_vertices(qt_qvol_t *m, const uint8_t *part, int64_t a1, int64_t a2)
+{
+    qt_qvol_cone_t *cn = &m->cone;
+    for (int j = 0; j < 2; j++) {
+        int64_t aj = j ? a2 : a1; /* Q30, in (0, 1] */
+        int sh = 0;
+        while (sh < 15 && ((int64_t)1 << (45 - sh)) / aj >= 32768) sh++; /* 1 / a in Q(15 - sh) below 2^15 */
+        cn->a[j] = q15r((int32_t)aj), cn->ia[j] = (int32_t)(((int64_t)1 << (45 - sh)) / aj), cn->sh[j] = (uint8_t)sh;
+        cn->c[j] = q15r(get_i32(part + 8 + 8 * j)), cn->s[j] = q15r(get_i32(part + 12 + 8 * j));
+    }
+    static const int64_t c15 = 1037154959, s15 = 277904834; /* cos, sin 15 deg, Q30 */
+    int64_t c = (int64_t)1 << 30, s = 0;
+    for (int k = 0; k < QT_QVOL_CONE_K; k++) {
+        int64_t p1 = (a1 * c) >> 30, p2 = (a2 * s) >> 30, rho2 = (p1 * p1 + p2 * p2) >> 30;
+        int64_t cb = rho2 >= ((int64_t)1 << 30) ? 0 : (int64_t)qt_fix_isqrt64((uint64_t)(((int64_t)1 << 30) - rho2) << 30);
+        int16_t *v = m->cone.v[k];
+        v[3] = (int16_t)((cb + (1 << 15)) >> 16), v[4] = (int16_t)((p1 + (1 << 15)) >> 16), v[5] = (int16_t)((p2 + (1 << 15)) >> 16);
+        /* d_b = (1 - 2 |p|^2) e_a + 2 cb (p2 b1 - p1 b2) */
+        v[0] = (int16_t)((((int64_t)1 << 30) - 2 * rho2 + (1 << 15)) >> 16);
+        v[1] = (int16_t)((((2 * cb * p2) >> 30) + (1 << 15)) >> 16), v[2] = (int16_t)((((-2 * cb * p1) >> 30) + (1 << 15)) >> 16);
+        int64_t c2 = (c * c15 - s * s15 + ((int64_t)1 << 29)) >> 30;
+        s = (s * c15 + c * s15 + ((int64_t)1 << 29)) >> 30, c = c2;
+    }
+    for (int k = 0; k < QT_QVOL_CONE_K; k++) { /* 1 / sin of the side from vertex k to k + 1, Q8 */
+        const int16_t *a = m->cone.v[k], *b = m->cone.v[(k + 1) % QT_QVOL_CONE_K];
+        int32_t cc = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) >> 14, e2 = 0;
+        for (int j = 0; j < 3; j++) {
+            int32_t e = b[j] - ((cc * a[j]) >> 14);
+            e2 += e * e;
+        }
+        uint32_t sn = (uint32_t)qt_fix_isqrt64((uint64_t)e2); /* Q14 */
+        uint32_t inv = sn > 0 ? (1u << 22) / sn : 32767u;
+        m->cone.v[k][6] = (int16_t)(inv > 32767u ? 32767u : inv);
+    }
+}
+
 qt_err_t qt_qvol_load(qt_qvol_t *m, const uint8_t *b, size_t len)
 {
     if (!b || len < QT_QVOL_HEADER_LEN) return QT_E_MODEL_SHORT;
@@ -45,6 +87,7 @@ qt_err_t qt_qvol_load(qt_qvol_t *m, const uint8_t *b, size_t len)
         if (part_len != QT_QVOL_CONE_LEN) return QT_E_MODEL_SIZE;
         int32_t a1 = get_i32(part), a2 = get_i32(part + 4), clo = get_i32(part + 8), chi = get_i32(part + 16);
         if (a1 <= 0 || a2 <= 0 || a1 > QT_Q30_ONE || a2 > QT_Q30_ONE || clo < 0 || chi < 0) return QT_E_MODEL_PARAM;
+        cone_vertices(m, part, a1, a2);
         break;
     }
     case QT_QVOL_FIELD:
@@ -810,17 +853,24 @@ static int grid_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
 
 static int32_t q15(int32_t x) { return clamp32(x, -(1 << 30), 1 << 30) >> 15; }
 
-static int field_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
+/* r = ref* q (Q28, w >= 0) from the top 15 bits of each factor: 32-bit products only */
+static inline __attribute__((always_inline)) void rel_q28(const qt_qvol_t *m, qt_qfix_t q, int32_t r[4])
 {
     qt_qfix_t c = m->ref_conj;
     int32_t aw = q15(c.w), ax = q15(c.x), ay = q15(c.y), az = q15(c.z);
     int32_t bw = q15(q.w), bx = q15(q.x), by = q15(q.y), bz = q15(q.z);
-    int32_t r[4] = {((aw * bw) >> 2) - ((ax * bx) >> 2) - ((ay * by) >> 2) - ((az * bz) >> 2),
-                    ((aw * bx) >> 2) + ((ax * bw) >> 2) + ((ay * bz) >> 2) - ((az * by) >> 2),
-                    ((aw * by) >> 2) - ((ax * bz) >> 2) + ((ay * bw) >> 2) + ((az * bx) >> 2),
-                    ((aw * bz) >> 2) + ((ax * by) >> 2) - ((ay * bx) >> 2) + ((az * bw) >> 2)}; /* Q28 */
+    r[0] = ((aw * bw) >> 2) - ((ax * bx) >> 2) - ((ay * by) >> 2) - ((az * bz) >> 2);
+    r[1] = ((aw * bx) >> 2) + ((ax * bw) >> 2) + ((ay * bz) >> 2) - ((az * by) >> 2);
+    r[2] = ((aw * by) >> 2) - ((ax * bz) >> 2) + ((ay * bw) >> 2) + ((az * bx) >> 2);
+    r[3] = ((aw * bz) >> 2) + ((ax * by) >> 2) - ((ay * bx) >> 2) + ((az * bw) >> 2);
     if (r[0] < 0)
         for (int k = 0; k < 4; k++) r[k] = -r[k];
+}
+
+static int field_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
+{
+    int32_t r[4];
+    rel_q28(m, q, r);
     int a = m->axis, b = next3[a], cc = next3[b];
     int32_t w15 = clamp32(r[0], -(1 << 28), 1 << 28) >> 13, v15[3];
     for (int k = 0; k < 3; k++) v15[k] = clamp32(r[k + 1], -(1 << 28), 1 << 28) >> 13;
@@ -844,41 +894,6 @@ static int field_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
     return field_judge(m, 2 * fa + (d[fa] > 0), u, v, twist64(ra, r[0]), margin, 1);
 }
 
-static int32_t isqrt_q30(int64_t v) { return v <= 0 ? 0 : (int32_t)qt_fix_isqrt64((uint64_t)v << 30); }
-
-static int cone_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
-{
-    const uint8_t *p = m->part;
-    int64_t a1 = get_i32(p), a2 = get_i32(p + 4);
-    int64_t clo = get_i32(p + 8), slo = get_i32(p + 12), chi = get_i32(p + 16), shi = get_i32(p + 20);
-    int64_t ang1 = get_i32(p + 24), ang2 = get_i32(p + 28); /* Q16.16 deg */
-    qt_qfix_t r = rel_fix(m, q);
-    int a = m->axis, b1 = (a + 1) % 3, b2 = (a + 2) % 3;
-    int64_t w = r.w, ra = comp(r, a), r1 = comp(r, b1), r2 = comp(r, b2);
-    int64_t n2 = qt_fix_rshr(w * w + ra * ra, 30);                 /* |twist part|^2, Q30 */
-    int64_t s1 = qt_fix_rshr(w * r1 - ra * r2, 30), s2 = qt_fix_rshr(w * r2 + ra * r1, 30); /* swing * n, Q30 */
-    int64_t x = qt_fix_rshr(s1 * a2, 30), y = qt_fix_rshr(s2 * a1, 30), pa = qt_fix_rshr(a1 * a2, 30);
-    int64_t lhs = x * x + y * y, rhs = n2 * qt_fix_rshr(pa * pa, 30); /* Q60 */
-    int inside_s = n2 > 0 && lhs <= rhs; /* n2 = 0: a 180-degree swing, outside every cone */
-    /* rho = sqrt(lhs / rhs) in Q16 (capped at 256: far outside) */
-    int64_t den = rhs >> 16, ratio16 = den > 0 ? lhs / den : ((int64_t)1 << 32);
-    if (ratio16 > ((int64_t)1 << 32)) ratio16 = (int64_t)1 << 32;
-    int64_t rho16 = (int64_t)qt_fix_isqrt64((uint64_t)ratio16 << 16);
-    int64_t angmin = ang1 < ang2 ? ang1 : ang2;
-    int64_t ms = ((65536 - rho16) * angmin) >> 16;          /* Q16.16 deg */
-    int64_t elo = qt_fix_rshr(ra * clo - w * slo, 30), ehi = qt_fix_rshr(w * shi - ra * chi, 30); /* n sin(.), Q30 */
-    int inside_t = elo >= 0 && ehi >= 0;
-    int64_t n = isqrt_q30(n2), e = elo < ehi ? elo : ehi;
-    /* twist margin ~ 2 e / n rad = 114.59 e / n deg */
-    int64_t mt = n > 0 ? (e * 7509842) / n : 0;            /* 114.59 deg in Q16.16 = 7509842 */
-    int64_t mg = ms < mt ? ms : mt;
-    /* outside both the swing's ellipse and the twist's range: the corner is as far as both
-     * together (the swing and the twist are orthogonal turns) */
-    if (ms < 0 && mt < 0) mg = -(int64_t)qt_fix_isqrt64((uint64_t)(ms * ms + mt * mt));
-    if (margin) *margin = (int32_t)(mg >> 10);               /* Q16.16 -> 1/64 deg */
-    return inside_s && inside_t;
-}
-
 
 /* The rotation angle 2 acos(w) (1/64 deg) of a unit quaternion with |w| = aw (Q30), by the
  * integer arctangent: the float and fixed implicit checks both take it. */
@@ -891,6 +906,281 @@ static int32_t angle64(uint32_t aw)
                            : 90 * 64 - (sn ? atan_deg64((uint32_t)(((int64_t)w << 14) / sn)) : 0);
     return 2 * half;
 }
+
+/* ---- the cone's margin: exact distances, in integers for both checks ----
+ * The cone is the intersection of a swing set (the twist axis's image d = r e_a r* within a
+ * region R of the sphere: the swing's vector p = sin(theta/2) u inside the ellipse
+ * (p1/a1)^2 + (p2/a2)^2 <= 1) and a twist slab (lo <= tau <= hi). Each has an exact
+ * distance on SO(3): a turn by theta moves d by theta at most, and the turn about d x d'
+ * moves it by exactly that, so the distance to the swing's boundary is the arc from d to
+ * the boundary curve of R on the sphere; tau = lo is the great 2-sphere r . nu = 0 of S^3
+ * (nu = (-sin lo/2, cos lo/2) in the (w, a) plane), at 2 asin|r . nu|. Inside, the distance
+ * to the complement (a union) is the least of the three. Outside, the nearest point of the
+ * violated boundary is exact when it satisfies the other constraint; else the edge where the
+ * two meet is reached by two near-orthogonal moves, taken as the root of their squares. */
+
+/* 2 asin(x) (1/64 deg) for x = |.| in Q30 (<= 1), in 32 bits (the M0 has no 64-bit multiply
+ * or divide): below 1/2 by its series (no root), else as the integer arctangent of
+ * x / sqrt(1 - x^2) */
+static int32_t asin2_64(int32_t x)
+{
+    if (x < 0) x = -x;
+    if (x >= (1 << 30)) return 180 * 64;
+    int32_t x15 = x >> 15; /* Q15 */
+    if (x15 >= (1 << 14)) {
+        int32_t c15 = (int32_t)isqrt32((uint32_t)((1 << 30) - x15 * x15));
+        return c15 > 0 ? 2 * atan_deg64((uint32_t)((x15 << 14) / c15)) : 180 * 64;
+    }
+    int32_t x2 = (x15 * x15) >> 15;
+    /* asin x = x (1 + x^2/6 + 3x^4/40 + 15x^6/336 + 105x^8/3456 + ...): the terms in Q15 */
+    int32_t s = 32768 + ((x2 * (5461 + ((x2 * (2458 + ((x2 * (1463 + ((x2 * 996) >> 15))) >> 15))) >> 15))) >> 15);
+    return (((x15 * s) >> 15) * 7334) >> 15; /* rad (Q15) x 2 x 3667.1 (1/64 deg a rad) */
+}
+
+/* |x - foot|^2 (Q28) of the foot on the side of the swing's polygon from vertex a to b
+ * (inv: 1 / sin of the side, Q8), or -1 when the foot falls beyond the side; the foot out.
+ * In the orthonormal frame (a, e) of the side's plane (e = b less its part along a, made
+ * unit): oblique coordinates would magnify the vertices' rounding by 1 / sin^2 of the side. */
+static int32_t side_foot(const int32_t x[3], const int32_t a[3], const int32_t b[3], int32_t inv, int32_t xa, int32_t *foot)
+{
+    int32_t c = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) >> 14, xb = (x[0] * b[0] + x[1] * b[1] + x[2] * b[2]) >> 14;
+    if (xa - ((c * xb) >> 14) < 0 || xb - ((c * xa) >> 14) < 0) return -1; /* before a, or past b */
+    int32_t e[3], xe = 0;
+    for (int j = 0; j < 3; j++) e[j] = ((b[j] - ((c * a[j]) >> 14)) * inv) >> 8, xe += x[j] * e[j];
+    xe >>= 14;
+    int32_t r2 = 0;
+    for (int j = 0; j < 3; j++) {
+        foot[j] = (xa * a[j] + xe * e[j]) >> 14;
+        int32_t r = x[j] - foot[j];
+        r2 += r * r;
+    }
+    return r2;
+}
+
+/* The arc (1/64 deg) from d (unit, Q14, in (e_a, b1, b2)) to the swing's boundary, taken as
+ * the great-circle polygon through the model's vertices (qt_qvol_t.cone: 15 deg of the
+ * ellipse's parametric angle apart), and its nearest point there (Q14, not made unit). The
+ * nearest vertex by dot products, then the two sides meeting there: where the foot on a
+ * side's great circle lies within the side, the arc is asin |d - foot| (well conditioned near
+ * the boundary), else the chord to the vertex gives it. 32-bit only, one root. */
+static int32_t cone_arc(const qt_qvol_t *m, const int32_t d[3], int32_t foot[3])
+{
+    /* the region is symmetric about the planes (e_a, b1) and (e_a, b2), so the nearest point
+     * lies in the pose's own quadrant of p: (p1, p2) ~ (-d2, d1) */
+    int32_t s1 = -d[2], s2 = d[1];
+    int k0 = (s2 >= 0 ? (s1 >= 0 ? 0 : 1) : (s1 < 0 ? 2 : 3)) * (QT_QVOL_CONE_K / 4), best = k0;
+    int32_t bdot = INT32_MIN, v[3][3];
+    for (int k = k0; k <= k0 + QT_QVOL_CONE_K / 4; k++) {
+        const int16_t *p = m->cone.v[k % QT_QVOL_CONE_K];
+        int32_t dd = d[0] * p[0] + d[1] * p[1] + d[2] * p[2];
+        if (dd > bdot) bdot = dd, best = k % QT_QVOL_CONE_K;
+    }
+    int kb = (best + QT_QVOL_CONE_K - 1) % QT_QVOL_CONE_K;
+    for (int i = 0; i < 3; i++) { /* the vertex before, the nearest, the one after */
+        const int16_t *p = m->cone.v[(kb + i) % QT_QVOL_CONE_K];
+        v[i][0] = p[0], v[i][1] = p[1], v[i][2] = p[2];
+    }
+    int32_t xk = bdot >> 14, f[3];
+    int32_t r2 = -1, chord = 0;
+    for (int i = 0; i < 3; i += 2) {
+        int32_t q = side_foot(d, v[1], v[i], m->cone.v[i ? best : kb][6], xk, f);
+        if (q >= 0 && (r2 < 0 || q < r2)) r2 = q, foot[0] = f[0], foot[1] = f[1], foot[2] = f[2];
+    }
+    if (r2 < 0) { /* the vertex is nearest */
+        for (int j = 0; j < 3; j++) {
+            int32_t c = d[j] - v[1][j];
+            r2 += c * c;
+        }
+        r2++, chord = 1; /* r2 began at -1 */
+        foot[0] = v[1][0], foot[1] = v[1][1], foot[2] = v[1][2];
+    }
+    int32_t x = (int32_t)isqrt32((uint32_t)r2) << (chord ? 15 : 16); /* chord / 2, or sin, in Q30 */
+    return chord ? asin2_64(x) : asin2_64(x) / 2;
+}
+
+/* the nearest point of a great arc from a to b (unit, Q14, dimension n) to x (unit, Q14),
+ * given xa = x . a (Q14): sin of the angle to it (|x - foot|, Q14), or -1 when the foot on the
+ * great circle through a and b falls beyond their arc; the foot out. In the orthonormal
+ * frame (a, e) of the arc's plane (e = b less its part along a, made unit), as side_foot. */
+static int32_t arc_foot(int n, const int32_t *x, const int32_t *a, const int32_t *b, int32_t xa, int32_t *foot)
+{
+    int32_t c = 0, e[4];
+    for (int j = 0; j < n; j++) c += a[j] * b[j];
+    c >>= 14;
+    uint32_t e2 = 0;
+    for (int j = 0; j < n; j++) e[j] = b[j] - ((c * a[j]) >> 14), e2 += (uint32_t)(e[j] * e[j]);
+    int32_t sn = (int32_t)isqrt32(e2), xe = 0; /* sin of the side's angle, Q14 */
+    if (sn < 16) return -1;
+    for (int j = 0; j < n; j++) e[j] = (e[j] << 14) / sn, xe += x[j] * e[j];
+    xe >>= 14;
+    if (xe < 0 || xa * sn - xe * c < 0) return -1; /* before a, or past b */
+    uint32_t r2 = 0;
+    for (int j = 0; j < n; j++) {
+        foot[j] = (xa * a[j] + xe * e[j]) >> 14;
+        int32_t r = x[j] - foot[j];
+        r2 += (uint32_t)(r * r);
+    }
+    return (int32_t)isqrt32(r2);
+}
+
+static int32_t dot4(const int32_t a[4], const int32_t b[4]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]; }
+
+/* the edge's point at vertex k: swing(k) twist(bound), (cb ct, cb st, pb1 ct + pb2 st,
+ * pb2 ct - pb1 st) in (w, e_a, b1, b2), Q14 */
+static void cone_edge_vertex(const int16_t v[7], int32_t ct, int32_t st, int32_t q[4])
+{
+    q[0] = (v[3] * ct) >> 14, q[1] = (v[3] * st) >> 14;
+    q[2] = (v[4] * ct + v[5] * st) >> 14, q[3] = (v[5] * ct - v[4] * st) >> 14;
+}
+
+/* The angle (1/64 deg) from r (unit, Q14, in (w, e_a, b1, b2)) to the edge where the swing's
+ * boundary meets the twist bound (ct, st: cos, sin of half the bound, Q14). The edge is a
+ * curve on S^3, taken as the great-arc polygon through its points at the vertices: the
+ * nearest vertex by |r . q|, then on each side meeting there r's projection onto the side's
+ * plane, where it falls within the side; sin of half the angle = |r - foot|. */
+static int32_t cone_edge(const qt_qvol_t *m, const int32_t r0[4], int32_t ct, int32_t st)
+{
+    int best = 0;
+    int32_t bdot = -1, q[3][4], r[4], f[4];
+    for (int k = 0; k < QT_QVOL_CONE_K; k++) {
+        cone_edge_vertex(m->cone.v[k], ct, st, q[1]);
+        int32_t dd = dot4(r0, q[1]);
+        if (dd < 0) dd = -dd;
+        if (dd > bdot) bdot = dd, best = k;
+    }
+    for (int i = 0; i < 3; i++) cone_edge_vertex(m->cone.v[(best + i - 1 + QT_QVOL_CONE_K) % QT_QVOL_CONE_K], ct, st, q[i]);
+    int sg = dot4(r0, q[1]) < 0 ? -1 : 1;
+    for (int j = 0; j < 4; j++) r[j] = sg * r0[j];
+    int32_t xk = dot4(r, q[1]) >> 14, ang = -1;
+    for (int i = 0; i < 3; i += 2) {
+        int32_t sn = arc_foot(4, r, q[1], q[i], xk, f);
+        if (sn < 0) continue;
+        int32_t a = asin2_64(sn << 16); /* 2 asin |r - foot| */
+        if (ang < 0 || a < ang) ang = a;
+    }
+    if (ang < 0) {
+        int32_t c[4] = {r[0] - q[1][0], r[1] - q[1][1], r[2] - q[1][2], r[3] - q[1][3]};
+        ang = 2 * asin2_64((int32_t)isqrt32((uint32_t)dot4(c, c)) << 15); /* 4 asin(chord / 2) */
+    }
+    return ang;
+}
+
+/* the swing's ellipse test, (p1 / a1)^2 + (p2 / a2)^2 <= 1 with p = (s1, s2) / n, for r in
+ * Q15 (w, ra, r1, r2 in (w, e_a, b1, b2)): u^2 + v^2 <= n^2, u = s1 / a1 and v = s2 / a2 in Q15
+ * (a quotient keeps the precision a product of a small semi-axis's square would lose), each
+ * past 1 outside at once. n = 0 (a 180-degree swing) is outside every cone. gap: how far
+ * the test is from its boundary, scaled by the smaller semi-axis (Q30; cone_checkx). */
+static int cone_swing_in(const qt_qvol_cone_t *k, int32_t w, int32_t ra, int32_t r1, int32_t r2, int32_t *gap)
+{
+    int32_t n2 = w * w + ra * ra, s1 = w * r1 - ra * r2, s2 = w * r2 + ra * r1; /* Q30 */
+    if (s1 < 0) s1 = -s1;
+    if (s2 < 0) s2 = -s2;
+    *gap = INT32_MAX;
+    if (n2 <= 0 || s1 >= k->a[0] << 15 || s2 >= k->a[1] << 15) return 0;
+    int32_t u = ((s1 >> 15) * k->ia[0]) >> (15 - k->sh[0]), v = ((s2 >> 15) * k->ia[1]) >> (15 - k->sh[1]); /* Q15, below 1 */
+    int32_t d = n2 - u * u - v * v; /* Q30 */
+    /* d's error comes from the pose's 2^-15 divided by a semi-axis: |d| a is within 2^-13 */
+    int32_t amin = k->a[0] < k->a[1] ? k->a[0] : k->a[1];
+    *gap = ((d < 0 ? -d : d) >> 15) * amin;
+    return d >= 0;
+}
+
+/* r . nu for the twist bounds, n sin((tau - lo) / 2) and n sin((hi - tau) / 2), Q30 */
+static void cone_twist_e(const qt_qvol_cone_t *k, int32_t w, int32_t ra, int32_t *elo, int32_t *ehi)
+{
+    *elo = ra * k->c[0] - w * k->s[0], *ehi = w * k->s[1] - ra * k->c[1];
+}
+
+/* The signed margin (1/64 deg) of r (Q15, w >= 0, in (w, e_a, b1, b2)) given the check's own
+ * decisions of the swing and the twist. 32-bit products. */
+static int32_t cone_margin(const qt_qvol_t *m, const qt_qvol_cone_t *k, int32_t w, int32_t ra, int32_t r1, int32_t r2,
+                           int inside_s, int inside_t)
+{
+    int32_t n2 = w * w + ra * ra, s1 = w * r1 - ra * r2, s2 = w * r2 + ra * r1; /* Q30 */
+    int32_t d[3] = {(n2 >> 15) - (1 << 14), s2 >> 15, -(s1 >> 15)}, db[3];   /* d = r e_a r*, Q14 */
+    int32_t ds = cone_arc(m, d, db);
+    int32_t elo, ehi;
+    cone_twist_e(k, w, ra, &elo, &ehi);
+    int32_t e = elo < ehi ? elo : ehi;
+    if (inside_s && inside_t) {
+        if (e >= (1 << 29) && ds <= 60 * 64) return ds < 1 ? 1 : ds; /* the twist is 60 deg away or more */
+        int32_t dt = asin2_64(e), mg = ds < dt ? ds : dt;
+        return mg < 1 ? 1 : mg;
+    }
+    int32_t dt = asin2_64(e);
+    /* outside: the nearest point lies on a face (the violated boundary's own nearest point,
+     * where it satisfies the other constraint) or on the edge */
+    int32_t best = 180 * 64;
+    int side = elo < ehi ? 0 : 1; /* the twist bound of the edge: the violated one, else the swing foot's */
+    if (!inside_t) { /* the twist's foot: r less its part along nu, made unit again */
+        int32_t e15 = e >> 15, wf, af, cs = k->c[side], sn = k->s[side];
+        if (side == 0) wf = w + ((e15 * sn) >> 15), af = ra - ((e15 * cs) >> 15);
+        else wf = w - ((e15 * sn) >> 15), af = ra + ((e15 * cs) >> 15);
+        int32_t kk = (int32_t)isqrt32((uint32_t)((1 << 30) - e15 * e15)); /* Q15 */
+        int32_t gap;
+        if (kk > 0 && cone_swing_in(k, (wf << 15) / kk, (af << 15) / kk, (r1 << 15) / kk, (r2 << 15) / kk, &gap)) best = dt;
+    } else if (ds < 90 * 64) { /* the swing's foot: r turned by the arc from d to d_b, (1 + d . d_b, d x d_b) */
+        int32_t g[4] = {(1 << 14) + ((d[0] * db[0] + d[1] * db[1] + d[2] * db[2]) >> 14), (d[1] * db[2] - d[2] * db[1]) >> 14,
+                        (d[2] * db[0] - d[0] * db[2]) >> 14, (d[0] * db[1] - d[1] * db[0]) >> 14};
+        int32_t gn = (int32_t)isqrt32((uint32_t)dot4(g, g));
+        if (gn > 0) {
+            for (int j = 0; j < 4; j++) g[j] = (g[j] << 14) / gn;
+            int32_t rw = w >> 1, rx = ra >> 1, ry = r1 >> 1, rz = r2 >> 1; /* Q14 */
+            int32_t fw = (g[0] * rw - g[1] * rx - g[2] * ry - g[3] * rz) >> 13; /* Q28 -> Q15 */
+            int32_t fa = (g[0] * rx + g[1] * rw + g[2] * rz - g[3] * ry) >> 13;
+            if (fw < 0) fw = -fw, fa = -fa;
+            int32_t flo, fhi;
+            cone_twist_e(k, fw, fa, &flo, &fhi);
+            if (flo >= 0 && fhi >= 0) best = ds;
+            side = flo < fhi ? 0 : 1;
+        }
+    }
+    if (best > ds && best > dt) { /* no face's foot holds: the edge */
+        int32_t r14[4] = {w >> 1, ra >> 1, r1 >> 1, r2 >> 1};
+        int32_t de = cone_edge(m, r14, k->c[side] >> 1, k->s[side] >> 1);
+        if (de < best) best = de;
+    }
+    return best < 1 ? -1 : best > 180 * 64 ? -180 * 64 : -best;
+}
+
+/* The cone's decision in 64-bit products from the whole Q30 pose: the 32-bit one's values
+ * are within 2^-11 of their exact ones, so only a pose that near the boundary takes it */
+static void cone_exact(const qt_qvol_t *m, qt_qfix_t q, int *inside_s, int *inside_t)
+{
+    const uint8_t *p = m->part;
+    int64_t a1 = get_i32(p), a2 = get_i32(p + 4);
+    qt_qfix_t r = rel_fix(m, q);
+    int a = m->axis;
+    int64_t w = r.w, ra = comp(r, a), r1 = comp(r, (a + 1) % 3), r2 = comp(r, (a + 2) % 3);
+    int64_t n2 = qt_fix_rshr(w * w + ra * ra, 30);
+    int64_t s1 = qt_fix_rshr(w * r1 - ra * r2, 30), s2 = qt_fix_rshr(w * r2 + ra * r1, 30);
+    int64_t x = qt_fix_rshr(s1 * a2, 30), y = qt_fix_rshr(s2 * a1, 30), pa = qt_fix_rshr(a1 * a2, 30);
+    *inside_s = n2 > 0 && x * x + y * y <= n2 * qt_fix_rshr(pa * pa, 30);
+    int64_t elo = qt_fix_rshr(ra * get_i32(p + 8) - w * get_i32(p + 12), 30), ehi = qt_fix_rshr(w * get_i32(p + 20) - ra * get_i32(p + 16), 30);
+    *inside_t = elo >= 0 && ehi >= 0;
+}
+
+static int cone_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
+{
+    const qt_qvol_cone_t *k = &m->cone;
+    int32_t r[4];
+    rel_q28(m, q, r);
+    int a = m->axis;
+    int32_t w = clamp32(r[0], -(1 << 28), 1 << 28) >> 13, v[3]; /* Q15 */
+    for (int j = 0; j < 3; j++) v[j] = clamp32(r[j + 1], -(1 << 28), 1 << 28) >> 13;
+    int32_t ra = v[a], r1 = v[(a + 1) % 3], r2 = v[(a + 2) % 3];
+    int32_t gap, elo, ehi;
+    int inside_s = cone_swing_in(k, w, ra, r1, r2, &gap);
+    cone_twist_e(k, w, ra, &elo, &ehi);
+    int inside_t = elo >= 0 && ehi >= 0;
+    /* within the 15-bit factors' reach of a boundary: decided exactly */
+    if (gap < (1 << 19) || (elo < 0 ? -elo : elo) < (1 << 19) || (ehi < 0 ? -ehi : ehi) < (1 << 19))
+        cone_exact(m, q, &inside_s, &inside_t);
+    if (margin) *margin = cone_margin(m, k, w, ra, r1, r2, inside_s, inside_t);
+    return inside_s && inside_t;
+}
+
+
 
 /* The margin (1/64 deg) of a pose inside the union of two balls of rotations: t1, t2 its
  * angles to their centres, g1, g2 its margins to their spheres (so radii t + g), D the angle
@@ -1047,28 +1337,26 @@ static int grid_check(const qt_qvol_t *m, qt_quat_t q, int32_t *margin)
     return grid_judge(m, f, i, j, b, uvt[0], uvt[1], uvt[2], margin);
 }
 
+static int32_t q15i(float v) { return v >= 1.0f ? 32768 : v <= -1.0f ? -32768 : (int32_t)(v * 32768.0f + (v < 0 ? -0.5f : 0.5f)); }
+
 static int cone_check(const qt_qvol_t *m, qt_quat_t q, float *margin)
 {
     const uint8_t *p = m->part;
     float a1 = Q30F(get_i32(p)), a2 = Q30F(get_i32(p + 4));
     float clo = Q30F(get_i32(p + 8)), slo = Q30F(get_i32(p + 12)), chi = Q30F(get_i32(p + 16)),
           shi = Q30F(get_i32(p + 20));
-    float ang1 = (float)get_i32(p + 24) / 65536.0f, ang2 = (float)get_i32(p + 28) / 65536.0f;
     qt_quat_t r = rel_float(m, q);
     int a = m->axis;
     float w = r.w, ra = compf(r, a), r1 = compf(r, (a + 1) % 3), r2 = compf(r, (a + 2) % 3);
-    float n2 = w * w + ra * ra, n = sqrtf(n2);
+    float n2 = w * w + ra * ra;
     float s1 = w * r1 - ra * r2, s2 = w * r2 + ra * r1;
     float x = s1 * a2, y = s2 * a1, pa = a1 * a2;
-    float lhs = x * x + y * y, rhs = n2 * pa * pa;
-    int inside_s = n2 > 0 && lhs <= rhs; /* n2 = 0: a 180-degree swing, outside every cone */
-    float rho = rhs > 0 ? sqrtf(lhs / rhs) : 16.0f;
-    float ms = (1.0f - rho) * (ang1 < ang2 ? ang1 : ang2);
-    float elo = ra * clo - w * slo, ehi = w * shi - ra * chi;
-    int inside_t = elo >= 0 && ehi >= 0;
-    float e = elo < ehi ? elo : ehi;
-    float mt = n > 0 ? e / n * 114.591559f : 0;
-    if (margin) *margin = ms < 0 && mt < 0 ? -sqrtf(ms * ms + mt * mt) : ms < mt ? ms : mt; /* as cone_checkx */
+    int inside_s = n2 > 0 && x * x + y * y <= n2 * pa * pa; /* n2 = 0: a 180-degree swing, outside every cone */
+    int inside_t = ra * clo - w * slo >= 0 && w * shi - ra * chi >= 0;
+    /* the margin by the fixed check's integer code, from the pose in Q15 */
+    if (margin) {
+        *margin = (float)cone_margin(m, &m->cone, q15i(w), q15i(ra), q15i(r1), q15i(r2), inside_s, inside_t) * (1.0f / 64);
+    }
     return inside_s && inside_t;
 }
 

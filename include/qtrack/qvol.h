@@ -65,6 +65,7 @@
 #define QT_QVOL_GRID_BINS 32
 #define QT_QVOL_IMPLICIT_MAX_K 64
 #define QT_QVOL_CONE_LEN 32
+#define QT_QVOL_CONE_K 24 /* vertices of the cone's swing boundary kept for its margin */
 #define QT_QVOL_IMPLICIT_PRIM_LEN 44
 
 typedef enum { QT_QVOL_GRID = 1, QT_QVOL_CONE = 2, QT_QVOL_IMPLICIT = 3, QT_QVOL_FIELD = 4 } qt_qvol_kind_t;
@@ -90,6 +91,18 @@ typedef struct {
 } qt_qvol_meta_t;
 
 /* A validated view of a blob; the blob must outlive it. */
+/* What the cone's check keeps from its part (firmware/core/qvol.c, made at load): Q15 copies for
+ * 32-bit products, and its swing boundary as a polygon for the margin */
+typedef struct {
+    int16_t v[QT_QVOL_CONE_K][7]; /* at 15 deg steps of the ellipse's parametric angle: the twist
+                                     axis's image d_b (3), the swing's cos(swing / 2), p1, p2
+                                     (Q14), 1 / sin of the polygon's side to the next (Q8) */
+    int32_t a[2];                 /* the ellipse's semi-axes, sin of the half-angles, Q15 */
+    int32_t ia[2];                /* 1 / a, Q(15 - sh) */
+    int32_t c[2], s[2];           /* cos, sin of half the twist bounds (lo, hi), Q15 */
+    uint8_t sh[2];
+} qt_qvol_cone_t;
+
 typedef struct {
     qt_qvol_kind_t kind;
     uint8_t axis, p1, p2, p3;
@@ -101,6 +114,7 @@ typedef struct {
     uint32_t crc;             /* the header's CRC field (header and payload); the number tools
                                  show is the whole file's CRC-32 (qt_crc32 of the blob) */
     const uint8_t *meta;      /* the description (QT_QVOL_META_LEN bytes), NULL in version 1 */
+    qt_qvol_cone_t cone;      /* a cone's constants for its check, made at load */
 } qt_qvol_t;
 
 /* Validates blob[0..len) completely (header, sizes, CRC, parameters) before filling m;

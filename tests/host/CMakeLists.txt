@@ -59,6 +59,9 @@ add_test(NAME host_limits
 add_test(NAME host_limits_loso
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_limits.py $<TARGET_FILE:qtrack>
                  --loso ${QTRACK_TEST_DATA}/shoulder)
+add_test(NAME host_limits_margin
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_limits.py $<TARGET_FILE:qtrack>
+                 --margin ${QTRACK_TEST_DATA}/shoulder $<TARGET_FILE:bench_margin>)
 
 add_test(NAME host_descriptor
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_descriptor.py $<TARGET_FILE:qtrack>
@@ -67,7 +70,7 @@ add_test(NAME host_descriptor
 add_test(NAME host_fusion_broad
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_fusion_broad.py $<TARGET_FILE:qtrack>
                  ${QTRACK_TEST_DATA}/broad)
-set_tests_properties(host_cli_sim_replay host_limits_loso host_fusion_broad PROPERTIES FIXTURES_REQUIRED test_data)
+set_tests_properties(host_cli_sim_replay host_limits_loso host_limits_margin host_fusion_broad PROPERTIES FIXTURES_REQUIRED test_data)
 
 add_test(NAME host_magcal
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_magcal.py $<TARGET_FILE:qtrack>)

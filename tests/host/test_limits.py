@@ -4,6 +4,9 @@
 usage: test_limits.py QTRACK            simulator scenarios and bad model files
        test_limits.py QTRACK --loso DIR leave-one-subject-out on tests/data/shoulder
                                         (the recordings in tests/data/shoulder)
+       test_limits.py QTRACK --margin DIR BENCH_MARGIN
+                                        the margin of models learned there against the
+                                        geodesic search (tests/bench/bench_margin)
 """
 import glob
 import os
@@ -82,6 +85,34 @@ if len(sys.argv) > 3 and sys.argv[2] == "--loso":
         check(size <= 4096, "%s: model %d bytes" % (s, size))
         check(agree >= 0.999, "%s: fixed point agrees on %.4f" % (s, agree))
     finish("test_limits loso")
+
+if len(sys.argv) > 4 and sys.argv[2] == "--margin":
+    # The margin on learned models (issue 21: |error| <= 2 deg within 30 deg of the boundary)
+    # against an independent reference: bench_margin searches the geodesic distance to the
+    # nearest rotation judged otherwise, from the model's decisions alone. Held here for the
+    # kinds whose margin is exact in construction (the cone: docs/limits.md); every fold.
+    data, bench_margin = sys.argv[3], sys.argv[4]
+    files = sorted(glob.glob(os.path.join(data, "cmu*.csv")))
+    subjects = sorted({os.path.basename(f).split("_")[0] for f in files})
+    check(len(subjects) == 4, "four subjects: %s" % subjects)
+    for s in subjects:
+        train = [f for f in files if not os.path.basename(f).startswith(s + "_")]
+        model = os.path.join(tmp, "margin_cone_%s.qvol" % s)
+        rc, so, err = run("learn", *train, "--kind", "cone", "-o", model)
+        check(rc == 0, "learn a cone without %s: %s" % (s, err))
+        p = subprocess.run([bench_margin, model, "600"], capture_output=True, text=True)
+        check(p.returncode == 0, "bench_margin: %s" % p.stderr)
+        bands = re.findall(r"(\d+)-\s*(\d+) deg: inside\s+(\d+) mean ([0-9.]+) worst\s+([0-9.]+) \| outside\s+(\d+) "
+                           r"mean ([0-9.]+) worst\s+([0-9.]+)", p.stdout)
+        check(len(bands) == 4, "bench_margin prints four bands: %s" % p.stdout)
+        n = sum(int(b[2]) + int(b[5]) for b in bands)
+        worst = max(max(float(b[4]), float(b[7])) for b in bands)
+        print("cone learned without %s: %d poses within 30 deg of the boundary, margin error worst %.2f deg" % (s, n, worst))
+        check(n >= 200, "%s: %d poses near the boundary" % (s, n))
+        check(worst <= 2.0, "%s: cone margin within 2 deg of the searched distance (worst %.2f)" % (s, worst))
+        fx = float(re.search(r"fixed vs float margin: worst ([0-9.]+)", p.stdout).group(1))
+        check(fx <= 0.1, "%s: fixed and float margins agree (%.3f deg)" % (s, fx))
+    finish("test_limits margin")
 
 # --- simulated shoulder: learn on some people, check others ---
 sims = []
