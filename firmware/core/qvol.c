@@ -87,6 +87,10 @@ qt_err_t qt_qvol_load(qt_qvol_t *m, const uint8_t *b, size_t len)
         if (part_len != QT_QVOL_CONE_LEN) return QT_E_MODEL_SIZE;
         int32_t a1 = get_i32(part), a2 = get_i32(part + 4), clo = get_i32(part + 8), chi = get_i32(part + 16);
         if (a1 <= 0 || a2 <= 0 || a1 > QT_Q30_ONE || a2 > QT_Q30_ONE || clo < 0 || chi < 0) return QT_E_MODEL_PARAM;
+        for (int j = 0; j < 2; j++) { /* each bound's (cos, sin) of its half-angle: a unit vector */
+            int64_t c = get_i32(part + 8 + 8 * j), sn = get_i32(part + 12 + 8 * j), e2 = c * c + sn * sn - ((int64_t)1 << 60);
+            if (e2 > ((int64_t)1 << 50) || e2 < -((int64_t)1 << 50)) return QT_E_MODEL_PARAM;
+        }
         cone_vertices(m, part, a1, a2);
         break;
     }
@@ -1011,7 +1015,7 @@ static int32_t arc_foot(int n, const int32_t *x, const int32_t *a, const int32_t
     for (int j = 0; j < n; j++) e[j] = b[j] - ((c * a[j]) >> 14), e2 += (uint32_t)(e[j] * e[j]);
     int32_t sn = (int32_t)isqrt32(e2), xe = 0; /* sin of the side's angle, Q14 */
     if (sn < 16) return -1;
-    for (int j = 0; j < n; j++) e[j] = (e[j] << 14) / sn, xe += x[j] * e[j];
+    for (int j = 0; j < n; j++) e[j] = e[j] * 16384 / sn, xe += x[j] * e[j];
     xe >>= 14;
     if (xe < 0 || xa * sn - xe * c < 0) return -1; /* before a, or past b */
     uint32_t r2 = 0;
@@ -1063,6 +1067,17 @@ static int32_t cone_edge(const qt_qvol_t *m, const int32_t r0[4], int32_t ct, in
         ang = 2 * asin2_64((int32_t)isqrt32((uint32_t)dot4(c, c)) << 15); /* 4 asin(chord / 2) */
     }
     return ang;
+}
+
+/* r (Q15) made no longer than a unit quaternion (a pose that is none: far-from-unit or
+ * saturated input), so that its squares and products stay within 32 bits */
+static void cone_unit(int32_t r[4])
+{
+    uint32_t n = 0;
+    for (int j = 0; j < 4; j++) n += (uint32_t)((r[j] >> 1) * (r[j] >> 1)); /* Q28, <= 2^30 */
+    if (n <= (1u << 28) + (1u << 16)) return;
+    int32_t k = (int32_t)isqrt32(n); /* Q14, > 1 */
+    for (int j = 0; j < 4; j++) r[j] = r[j] * 16384 / k;
 }
 
 /* the swing's ellipse test, (p1 / a1)^2 + (p2 / a2)^2 <= 1 with p = (s1, s2) / n, for r in
@@ -1118,13 +1133,13 @@ static int32_t cone_margin(const qt_qvol_t *m, const qt_qvol_cone_t *k, int32_t 
         else wf = w - ((e15 * sn) >> 15), af = ra + ((e15 * cs) >> 15);
         int32_t kk = (int32_t)isqrt32((uint32_t)((1 << 30) - e15 * e15)); /* Q15 */
         int32_t gap;
-        if (kk > 0 && cone_swing_in(k, (wf << 15) / kk, (af << 15) / kk, (r1 << 15) / kk, (r2 << 15) / kk, &gap)) best = dt;
+        if (kk > 0 && cone_swing_in(k, wf * 32768 / kk, af * 32768 / kk, r1 * 32768 / kk, r2 * 32768 / kk, &gap)) best = dt;
     } else if (ds < 90 * 64) { /* the swing's foot: r turned by the arc from d to d_b, (1 + d . d_b, d x d_b) */
         int32_t g[4] = {(1 << 14) + ((d[0] * db[0] + d[1] * db[1] + d[2] * db[2]) >> 14), (d[1] * db[2] - d[2] * db[1]) >> 14,
                         (d[2] * db[0] - d[0] * db[2]) >> 14, (d[0] * db[1] - d[1] * db[0]) >> 14};
         int32_t gn = (int32_t)isqrt32((uint32_t)dot4(g, g));
         if (gn > 0) {
-            for (int j = 0; j < 4; j++) g[j] = (g[j] << 14) / gn;
+            for (int j = 0; j < 4; j++) g[j] = g[j] * 16384 / gn;
             int32_t rw = w >> 1, rx = ra >> 1, ry = r1 >> 1, rz = r2 >> 1; /* Q14 */
             int32_t fw = (g[0] * rw - g[1] * rx - g[2] * ry - g[3] * rz) >> 13; /* Q28 -> Q15 */
             int32_t fa = (g[0] * rx + g[1] * rw + g[2] * rz - g[3] * ry) >> 13;
@@ -1168,8 +1183,10 @@ static int cone_checkx(const qt_qvol_t *m, qt_qfix_t q, int32_t *margin)
     int a = m->axis;
     int32_t w = clamp32(r[0], -(1 << 28), 1 << 28) >> 13, v[3]; /* Q15 */
     for (int j = 0; j < 3; j++) v[j] = clamp32(r[j + 1], -(1 << 28), 1 << 28) >> 13;
-    int32_t ra = v[a], r1 = v[(a + 1) % 3], r2 = v[(a + 2) % 3];
-    int32_t gap, elo, ehi;
+    int32_t u[4] = {w, v[a], v[(a + 1) % 3], v[(a + 2) % 3]};
+    cone_unit(u);
+    int32_t ra = u[1], r1 = u[2], r2 = u[3], gap, elo, ehi;
+    w = u[0];
     int inside_s = cone_swing_in(k, w, ra, r1, r2, &gap);
     cone_twist_e(k, w, ra, &elo, &ehi);
     int inside_t = elo >= 0 && ehi >= 0;
@@ -1337,7 +1354,10 @@ static int grid_check(const qt_qvol_t *m, qt_quat_t q, int32_t *margin)
     return grid_judge(m, f, i, j, b, uvt[0], uvt[1], uvt[2], margin);
 }
 
-static int32_t q15i(float v) { return v >= 1.0f ? 32768 : v <= -1.0f ? -32768 : (int32_t)(v * 32768.0f + (v < 0 ? -0.5f : 0.5f)); }
+static int32_t q15i(float v) /* NaN reads -1 */
+{
+    return v >= 1.0f ? 32768 : v > -1.0f ? (int32_t)(v * 32768.0f + (v < 0 ? -0.5f : 0.5f)) : -32768;
+}
 
 static int cone_check(const qt_qvol_t *m, qt_quat_t q, float *margin)
 {
@@ -1355,7 +1375,9 @@ static int cone_check(const qt_qvol_t *m, qt_quat_t q, float *margin)
     int inside_t = ra * clo - w * slo >= 0 && w * shi - ra * chi >= 0;
     /* the margin by the fixed check's integer code, from the pose in Q15 */
     if (margin) {
-        *margin = (float)cone_margin(m, &m->cone, q15i(w), q15i(ra), q15i(r1), q15i(r2), inside_s, inside_t) * (1.0f / 64);
+        int32_t u[4] = {q15i(w), q15i(ra), q15i(r1), q15i(r2)};
+        cone_unit(u);
+        *margin = (float)cone_margin(m, &m->cone, u[0], u[1], u[2], u[3], inside_s, inside_t) * (1.0f / 64);
     }
     return inside_s && inside_t;
 }

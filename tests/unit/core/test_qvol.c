@@ -355,6 +355,29 @@ static void test_cone_margin(void)
     margin_err_t e = margin_errors(&m, 12, 200, sd, 0, 1, "cone");
     CHECK(e.n[1] >= 20 && e.worst[1] <= 2.0, "cone margin inside within 2 deg of the distance (worst %.2f)", e.worst[1]);
     CHECK(e.n[0] >= 20 && e.worst[0] <= 2.0, "cone margin outside within 2 deg of the distance (worst %.2f)", e.worst[0]);
+    /* poses that are not rotations (a NaN from a broken filter, zero, far from unit, the
+     * extremes of Q1.30): an answer, outside, with a margin within half a turn (the sanitizers
+     * watch the integer margin's arithmetic) */
+    const float nan = NAN;
+    qt_quat_t bad_f[5] = {{nan, 0, 0, 0}, {0, 0, 0, 0}, {3, -3, 3, -3}, {1e30f, 1e30f, -1e30f, 1e30f}, {0, nan, 1, 0}};
+    for (int i = 0; i < 5; i++) {
+        float mg = 0;
+        (void)qt_qvol_check(&m, bad_f[i], &mg);
+        CHECK(mg >= -180 && mg <= 180, "cone margin on a bad float pose %d: %.2f", i, mg);
+    }
+    qt_qfix_t bad_x[4] = {{INT32_MIN, INT32_MIN, INT32_MIN, INT32_MIN}, {INT32_MAX, INT32_MAX, INT32_MAX, INT32_MAX},
+                          {0, 0, 0, 0}, {INT32_MAX, INT32_MIN, INT32_MAX, INT32_MIN}};
+    for (int i = 0; i < 4; i++) {
+        int32_t mx = 0;
+        (void)qt_qvol_checkx(&m, bad_x[i], &mx);
+        CHECK(mx >= -180 * 64 && mx <= 180 * 64, "cone margin on a bad fixed pose %d: %d", i, (int)mx);
+    }
+    /* a bound whose (cos, sin) is not a unit vector is refused */
+    uint8_t keep[4];
+    memcpy(keep, blob + 36 + 12, 4);
+    put32(blob + 36 + 12, (uint32_t)q30(0.9));
+    CHECK(qt_qvol_load(&m, blob, seal(2, 20 + 32)) == QT_E_MODEL_PARAM, "cone with a non-unit twist bound refused");
+    memcpy(blob + 36 + 12, keep, 4);
 }
 
 /* implicit, K = 2 isotropic primitives of 40 deg radius (A = I / sin^2 20, tau = 1), one at the
