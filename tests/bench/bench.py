@@ -385,10 +385,15 @@ def boards(build):
     run_qt(build, "sim", "shoulder", "--seed", "1", "--duration", "25", "--rate", "50", "-o", sim)
     run_qt(build, "learn", sim, "-o", model)  # the default kind (a field)
     runs = [(None, model, None)]
-    for subject, train, poses in held_out_poses(build, tmp):  # the default kind on a person it has not seen
+    folds = held_out_poses(build, tmp)
+    for subject, train, poses in folds:  # the default kind on a person it has not seen
         m = os.path.join(tmp, subject + ".qvol")
         run_qt(build, "learn", *train, "-o", m)
         runs.append((subject, m, poses))
+    for subject, train, poses in folds:  # and the cone (a joystick's kind)
+        m = os.path.join(tmp, subject + "_cone.qvol")
+        run_qt(build, "learn", *train, "--kind", "cone", "-o", m)
+        runs.append((subject + " (cone)", m, poses))
     table = {}
     for preset, machine, name, what in BOARD_IMAGES:
         elf = os.path.join(board_dir(preset), name + ".elf")
@@ -416,9 +421,9 @@ def boards(build):
     print("  %-42s %s" % ("", " ".join("%22s" % c for c in cols)))
     for stage, row in table.items():
         print("  %-42s %s" % (stage, " ".join("%22s" % row.get(c, "-") for c in cols)))
-    print("  (limit check, with its margin: the bench's own model and poses; held out: the default kind (a field)\n"
-          "   learned from the other three subjects, every pose of the fourth, mean and the largest single check\n"
-          "   to within a SysTick tick; goal <= 2000)")
+    print("  (limit check, with its margin: the bench's own model and poses; held out: the default kind (a field),\n"
+          "   and a cone, learned from the other three subjects, every pose of the fourth, mean and the largest\n"
+          "   single check to within a SysTick tick; goal <= 2000)")
     plain = [k for k in table if not k.startswith("limit check, ")]
     if all(c in table[k] for k in plain for c in cols[1:]):
         print("  fixed point on the M0 saves: " + ", ".join(
