@@ -10,11 +10,13 @@
 static int32_t get_i32(const uint8_t *p) { return (int32_t)qt_le_get32(p); }
 static int meta_check(const uint8_t *d);
 
-/* The swing's boundary at QT_QVOL_CONE_K parametric angles t (15 deg apart): p = (a1 cos t,
- * a2 sin t), the swing's cos sqrt(1 - |p|^2) and the twist axis's image there d_b, Q14, and
- * 1 / sin of the polygon's side from each to the next (Q8), for the margin (cone_arc,
- * cone_edge) */
 static int32_t q15r(int32_t v30) { return (int32_t)(((int64_t)v30 + (1 << 14)) >> 15); }
+
+/* The cone's constants for its check (qt_qvol_cone_t): its part in Q15 with the semi-axes'
+ * reciprocals, and the swing's boundary at QT_QVOL_CONE_K parametric angles t (15 deg apart):
+ * p = (a1 cos t, a2 sin t), the swing's cos sqrt(1 - |p|^2) and the twist axis's image there
+ * d_b, Q14, and 1 / sin of the polygon's side from each to the next (Q8), for the margin
+ * (cone_arc, cone_edge) */
 
 static void cone_vertices(qt_qvol_t *m, const uint8_t *part, int64_t a1, int64_t a2)
 {
@@ -919,9 +921,9 @@ static int32_t angle64(uint32_t aw)
  * moves it by exactly that, so the distance to the swing's boundary is the arc from d to
  * the boundary curve of R on the sphere; tau = lo is the great 2-sphere r . nu = 0 of S^3
  * (nu = (-sin lo/2, cos lo/2) in the (w, a) plane), at 2 asin|r . nu|. Inside, the distance
- * to the complement (a union) is the least of the three. Outside, the nearest point of the
- * violated boundary is exact when it satisfies the other constraint; else the edge where the
- * two meet is reached by two near-orthogonal moves, taken as the root of their squares. */
+ * to the complement (a union) is the least of the three. Outside, the nearest point is the
+ * violated boundary's own nearest point where it satisfies the other constraint, else on the
+ * edge where the two boundaries meet (docs/limits.md, "The cone's margin"). */
 
 /* 2 asin(x) (1/64 deg) for x = |.| in Q30 (<= 1), in 32 bits (the M0 has no 64-bit multiply
  * or divide): below 1/2 by its series (no root), else as the integer arctangent of
@@ -991,11 +993,11 @@ static int32_t cone_arc(const qt_qvol_t *m, const int32_t d[3], int32_t foot[3])
         if (q >= 0 && (r2 < 0 || q < r2)) r2 = q, foot[0] = f[0], foot[1] = f[1], foot[2] = f[2];
     }
     if (r2 < 0) { /* the vertex is nearest */
+        r2 = 0, chord = 1;
         for (int j = 0; j < 3; j++) {
             int32_t c = d[j] - v[1][j];
             r2 += c * c;
         }
-        r2++, chord = 1; /* r2 began at -1 */
         foot[0] = v[1][0], foot[1] = v[1][1], foot[2] = v[1][2];
     }
     int32_t x = (int32_t)isqrt32((uint32_t)r2) << (chord ? 15 : 16); /* chord / 2, or sin, in Q30 */
@@ -1134,8 +1136,12 @@ static int32_t cone_margin(const qt_qvol_t *m, const qt_qvol_cone_t *k, int32_t 
         int32_t kk = (int32_t)isqrt32((uint32_t)((1 << 30) - e15 * e15)); /* Q15 */
         int32_t gap;
         if (kk > 0 && cone_swing_in(k, wf * 32768 / kk, af * 32768 / kk, r1 * 32768 / kk, r2 * 32768 / kk, &gap)) best = dt;
-    } else if (ds < 90 * 64) { /* the swing's foot: r turned by the arc from d to d_b, (1 + d . d_b, d x d_b) */
-        int32_t g[4] = {(1 << 14) + ((d[0] * db[0] + d[1] * db[1] + d[2] * db[2]) >> 14), (d[1] * db[2] - d[2] * db[1]) >> 14,
+    }
+    if (!inside_s && ds < 90 * 64) {
+        /* the swing's foot: r turned by the arc from d to d_b, the half-way turn (1 + d . u,
+         * d x u) with u = d_b / |d_b| (a side's foot is d's projection, of length cos arc) */
+        int32_t nb = (int32_t)isqrt32((uint32_t)(db[0] * db[0] + db[1] * db[1] + db[2] * db[2])); /* Q14 */
+        int32_t g[4] = {nb + ((d[0] * db[0] + d[1] * db[1] + d[2] * db[2]) >> 14), (d[1] * db[2] - d[2] * db[1]) >> 14,
                         (d[2] * db[0] - d[0] * db[2]) >> 14, (d[0] * db[1] - d[1] * db[0]) >> 14};
         int32_t gn = (int32_t)isqrt32((uint32_t)dot4(g, g));
         if (gn > 0) {
@@ -1146,8 +1152,8 @@ static int32_t cone_margin(const qt_qvol_t *m, const qt_qvol_cone_t *k, int32_t 
             if (fw < 0) fw = -fw, fa = -fa;
             int32_t flo, fhi;
             cone_twist_e(k, fw, fa, &flo, &fhi);
-            if (flo >= 0 && fhi >= 0) best = ds;
-            side = flo < fhi ? 0 : 1;
+            if (flo >= 0 && fhi >= 0 && ds < best) best = ds;
+            if (inside_t) side = flo < fhi ? 0 : 1;
         }
     }
     if (best > ds && best > dt) { /* no face's foot holds: the edge */

@@ -355,6 +355,19 @@ static void test_cone_margin(void)
     margin_err_t e = margin_errors(&m, 12, 200, sd, 0, 1, "cone");
     CHECK(e.n[1] >= 20 && e.worst[1] <= 2.0, "cone margin inside within 2 deg of the distance (worst %.2f)", e.worst[1]);
     CHECK(e.n[0] >= 20 && e.worst[0] <= 2.0, "cone margin outside within 2 deg of the distance (worst %.2f)", e.worst[0]);
+    /* an eccentric cone with an uneven twist range (swing half-angles 80 and 20 deg about z,
+     * twist in [-30, 50] deg): the nearest point of its ellipse lies far from the pose's own
+     * direction, and the edges' feet matter */
+    int32_t v[8] = {q30(sin(40 * QT_RAD_PER_DEG)), q30(sin(10 * QT_RAD_PER_DEG)), q30(cos(-15 * QT_RAD_PER_DEG)),
+                    q30(sin(-15 * QT_RAD_PER_DEG)), q30(cos(25 * QT_RAD_PER_DEG)), q30(sin(25 * QT_RAD_PER_DEG)), 80 << 16, 20 << 16};
+    for (int k = 0; k < 8; k++) put32(blob + 36 + 4 * k, (uint32_t)v[k]);
+    CHECK(qt_qvol_load(&m, blob, seal(2, 20 + 32)) == QT_OK, "eccentric cone");
+    static const double sd2[3] = {0.9, 0.4, 0.5};
+    e = margin_errors(&m, 13, 300, sd2, 0, 1, "eccentric cone");
+    CHECK(e.n[1] >= 20 && e.worst[1] <= 2.0, "eccentric cone margin inside within 2 deg (worst %.2f)", e.worst[1]);
+    CHECK(e.n[0] >= 20 && e.worst[0] <= 2.0, "eccentric cone margin outside within 2 deg (worst %.2f)", e.worst[0]);
+    len = make_cone();
+    CHECK(qt_qvol_load(&m, blob, len) == QT_OK, "cone");
     /* poses that are not rotations (a NaN from a broken filter, zero, far from unit, the
      * extremes of Q1.30): an answer, outside, with a margin within half a turn (the sanitizers
      * watch the integer margin's arithmetic) */
