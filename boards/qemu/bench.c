@@ -199,7 +199,7 @@ static void two_sensors(int w0, int w1, uint32_t span, uint32_t *tot, uint32_t *
 
 int main(void)
 {
-    static char cmd[384];
+    static char cmd[256]; /* bench IMU.bin MODEL.qvol [POSES.bin]: temporary files (the micro:bit's RAM is full) */
     const char *arg[4] = {0};
     (void)semi_args(cmd, sizeof cmd, arg, 4);
     int fi = arg[1] ? semi_open(arg[1], 0) : -1, fm = arg[2] ? semi_open(arg[2], 0) : -1;

@@ -9,6 +9,7 @@
 
 static int32_t get_i32(const uint8_t *p) { return (int32_t)qt_le_get32(p); }
 static int meta_check(const uint8_t *d);
+static int32_t asin2_64(int32_t x);
 
 static int32_t q15r(int32_t v30) { return (int32_t)(((int64_t)v30 + (1 << 14)) >> 15); }
 
@@ -41,16 +42,35 @@ static void cone_vertices(qt_qvol_t *m, const uint8_t *part, int64_t a1, int64_t
         int64_t c2 = (c * c15 - s * s15 + ((int64_t)1 << 29)) >> 30;
         s = (s * c15 + c * s15 + ((int64_t)1 << 29)) >> 30, c = c2;
     }
-    for (int k = 0; k < QT_QVOL_CONE_K; k++) { /* 1 / sin of the side from vertex k to k + 1, Q8 */
+    for (int k = 0; k < QT_QVOL_CONE_K; k++) {
+        /* 1 / sin of the side from vertex k to k + 1 (Q8) as |a x b| of the stored vertices: the
+         * check makes the side's unit normal from that same cross product */
         const int16_t *a = m->cone.v[k], *b = m->cone.v[(k + 1) % QT_QVOL_CONE_K];
-        int32_t cc = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) >> 14, e2 = 0;
-        for (int j = 0; j < 3; j++) {
-            int32_t e = b[j] - ((cc * a[j]) >> 14);
-            e2 += e * e;
-        }
-        uint32_t sn = (uint32_t)qt_fix_isqrt64((uint64_t)e2); /* Q14 */
+        int64_t n[3] = {(int64_t)a[1] * b[2] - (int64_t)a[2] * b[1], (int64_t)a[2] * b[0] - (int64_t)a[0] * b[2],
+                        (int64_t)a[0] * b[1] - (int64_t)a[1] * b[0]}; /* Q28 */
+        uint32_t sn = qt_fix_isqrt64((uint64_t)(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])) >> 14; /* Q14 */
         uint32_t inv = sn > 0 ? (1u << 22) / sn : 32767u;
         m->cone.v[k][6] = (int16_t)(inv > 32767u ? 32767u : inv);
+    }
+    /* each side's sag: the arc from the curve's point half-way in t to the side's great circle */
+    static const int64_t c75 = 1064555814, s75 = 140151432; /* cos, sin 7.5 deg, Q30 */
+    c = (int64_t)1 << 30, s = 0;
+    for (int k = 0; k < QT_QVOL_CONE_K; k++) {
+        int64_t cm = (c * c75 - s * s75) >> 30, sm = (s * c75 + c * s75) >> 30;
+        int64_t p1 = (a1 * cm) >> 30, p2 = (a2 * sm) >> 30, rho2 = (p1 * p1 + p2 * p2) >> 30;
+        int64_t cb = rho2 >= ((int64_t)1 << 30) ? 0 : (int64_t)qt_fix_isqrt64((uint64_t)(((int64_t)1 << 30) - rho2) << 30);
+        int64_t P[3] = {((int64_t)1 << 30) - 2 * rho2, (2 * cb * p2) >> 30, (-2 * cb * p1) >> 30}; /* Q30 */
+        const int16_t *a = m->cone.v[k], *b = m->cone.v[(k + 1) % QT_QVOL_CONE_K];
+        int64_t n[3] = {(int64_t)a[1] * b[2] - (int64_t)a[2] * b[1], (int64_t)a[2] * b[0] - (int64_t)a[0] * b[2],
+                        (int64_t)a[0] * b[1] - (int64_t)a[1] * b[0]}; /* Q28 */
+        int64_t nl = (int64_t)qt_fix_isqrt64((uint64_t)(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])); /* Q28 */
+        int64_t pn = nl > 0 ? (P[0] * n[0] + P[1] * n[1] + P[2] * n[2]) / nl : 0; /* sin of the sag, Q30 */
+        int32_t sag = asin2_64((int32_t)(pn < 0 ? -pn : pn)) / 2; /* the curve outside the side (a cap within a
+                                                                       hemisphere) reads negative */
+        sag = sag > 32767 ? 32767 : sag;
+        m->cone.v[k][7] = (int16_t)(pn < 0 ? -sag : sag);
+        int64_t c2 = (c * c15 - s * s15 + ((int64_t)1 << 29)) >> 30;
+        s = (s * c15 + c * s15 + ((int64_t)1 << 29)) >> 30, c = c2;
     }
 }
 
@@ -926,41 +946,86 @@ static int32_t angle64(uint32_t aw)
  * edge where the two boundaries meet (docs/limits.md, "The cone's margin"). */
 
 /* 2 asin(x) (1/64 deg) for x = |.| in Q30 (<= 1), in 32 bits (the M0 has no 64-bit multiply
- * or divide): below 1/2 by its series (no root), else as the integer arctangent of
- * x / sqrt(1 - x^2) */
+ * or divide): below 1/2 by its series (no root), above by the half-angle identity */
 static int32_t asin2_64(int32_t x)
 {
     if (x < 0) x = -x;
     if (x >= (1 << 30)) return 180 * 64;
     int32_t x15 = x >> 15; /* Q15 */
-    if (x15 >= (1 << 14)) {
-        int32_t c15 = (int32_t)isqrt32((uint32_t)((1 << 30) - x15 * x15));
-        return c15 > 0 ? 2 * atan_deg64((uint32_t)((x15 << 14) / c15)) : 180 * 64;
+    if (x15 > (1 << 14)) { /* asin x = 90 deg - 2 asin sqrt((1 - x) / 2): the series again, continuous at 1/2 */
+        uint32_t v = (uint32_t)((1 << 30) - x) / 2, y0 = isqrt32(v); /* Q30, Q15 */
+        /* the root to Q30, by one Newton step from its integer part (4 asin magnifies it) */
+        int32_t y = (int32_t)(y0 << 15) + (y0 ? (int32_t)(((v - y0 * y0) << 14) / y0) : 0);
+        return 180 * 64 - 2 * asin2_64(y);
     }
-    int32_t x2 = (x15 * x15) >> 15;
+    x15 = (x + (1 << 14)) >> 15;
+    int32_t x2 = (x15 * x15 + (1 << 14)) >> 15, h = 1 << 14; /* h: rounds each shift by 15 */
     /* asin x = x (1 + x^2/6 + 3x^4/40 + 15x^6/336 + 105x^8/3456 + ...): the terms in Q15 */
-    int32_t s = 32768 + ((x2 * (5461 + ((x2 * (2458 + ((x2 * (1463 + ((x2 * 996) >> 15))) >> 15))) >> 15))) >> 15);
-    return (((x15 * s) >> 15) * 7334) >> 15; /* rad (Q15) x 2 x 3667.1 (1/64 deg a rad) */
+    int32_t s = 32768 + ((x2 * (5461 + ((x2 * (2458 + ((x2 * (1463 + ((x2 * 996 + h) >> 15)) + h) >> 15)) + h) >> 15)) + h) >> 15);
+    return (((x15 * s) >> 12) * 7334 + (1 << 17)) >> 18; /* rad (Q30 >> 12) x 2 x 3667.1 (1/64 deg a rad) */
 }
 
-/* |x - foot|^2 (Q28) of the foot on the side of the swing's polygon from vertex a to b
- * (inv: 1 / sin of the side, Q8), or -1 when the foot falls beyond the side; the foot out.
- * In the orthonormal frame (a, e) of the side's plane (e = b less its part along a, made
- * unit): oblique coordinates would magnify the vertices' rounding by 1 / sin^2 of the side. */
-static int32_t side_foot(const int32_t x[3], const int32_t a[3], const int32_t b[3], int32_t inv, int32_t xa, int32_t *foot)
+/* cos and sin of the vertices' parametric angles, 15 k deg, Q14 */
+static const int16_t cone_c15[QT_QVOL_CONE_K] = {16384,  15826,  14189,  11585,  8192,   4240,   0,      -4240,
+                                                 -8192,  -11585, -14189, -15826, -16384, -15826, -14189, -11585,
+                                                 -8192,  -4240,  0,      4240,   8192,   11585,  14189,  15826};
+static const int16_t cone_s15[QT_QVOL_CONE_K] = {0,     4240,   8192,   11585,  14189,  15826,  16384,  15826,
+                                                 14189, 11585,  8192,   4240,   0,      -4240,  -8192,  -11585,
+                                                 -14189, -15826, -16384, -15826, -14189, -11585, -8192,  -4240};
+
+/* The swing's boundary curve itself at the parametric angle 15 kk deg + dt (dt in rad, Q14,
+ * within a side): p = (a1 cos t, a2 sin t) and its derivative q in t, the swing's cos cb and its
+ * derivative (Q14). 0 where the swing nears 180 deg (cb small: the derivative would not fit). */
+typedef struct {
+    int32_t p1, p2, q1, q2, cb, dcb;
+} cone_pt_t;
+
+static int cone_curve(const qt_qvol_cone_t *k, int kk, int32_t dt, cone_pt_t *o)
 {
-    int32_t c = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) >> 14, xb = (x[0] * b[0] + x[1] * b[1] + x[2] * b[2]) >> 14;
-    if (xa - ((c * xb) >> 14) < 0 || xb - ((c * xa) >> 14) < 0) return -1; /* before a, or past b */
-    int32_t e[3], xe = 0;
-    for (int j = 0; j < 3; j++) e[j] = ((b[j] - ((c * a[j]) >> 14)) * inv) >> 8, xe += x[j] * e[j];
-    xe >>= 14;
-    int32_t r2 = 0;
-    for (int j = 0; j < 3; j++) {
-        foot[j] = (xa * a[j] + xe * e[j]) >> 14;
-        int32_t r = x[j] - foot[j];
-        r2 += r * r;
+    int32_t d2 = (dt * dt) >> 14;
+    int32_t cd = 16384 - (d2 >> 1) + ((d2 * d2) >> 14) / 24, sd = dt - ((dt * d2) >> 14) / 6;
+    int32_t c = (cone_c15[kk] * cd - cone_s15[kk] * sd) >> 14, s = (cone_s15[kk] * cd + cone_c15[kk] * sd) >> 14;
+    o->p1 = (k->a[0] * c) >> 15, o->p2 = (k->a[1] * s) >> 15;
+    o->q1 = -((k->a[0] * s) >> 15), o->q2 = (k->a[1] * c) >> 15;
+    int32_t rho2 = o->p1 * o->p1 + o->p2 * o->p2; /* Q28 */
+    if (rho2 > (1 << 28) - (1 << 24)) return 0;  /* cb below 1/4: a swing past 150 deg */
+    o->cb = (int32_t)isqrt32((uint32_t)((1 << 28) - rho2));
+    int32_t g = (o->p1 * o->q1 + o->p2 * o->q2) >> 14; /* (rho^2)' / 2, Q14 */
+    o->dcb = -(g * 16384) / o->cb;                    /* |.| <= 4 */
+    return 1;
+}
+
+/* where a foot lies along the side from a to b (n components, Q14): its share of the side, Q14 */
+static int32_t side_share(int n, const int32_t *a, const int32_t *b, const int32_t *foot)
+{
+    int32_t num = 0, den = 0;
+    for (int j = 0; j < n; j++) {
+        int32_t e = b[j] - a[j];
+        num += (foot[j] - a[j]) * e, den += e * e;
     }
-    return r2;
+    if ((den >> 14) < 16 || num <= 0) return 0;
+    return num >= den ? 16384 : num / (den >> 14); /* 1% is enough: the share only places a tangent */
+}
+
+/* The foot of x (unit, Q14) on the side of the swing's polygon from vertex a to b (inv: 1 / sin
+ * of the side, Q8), given xa = x . a (Q14): sin of the arc from x to the side's great circle,
+ * signed as x . (a x b) (Q14), or INT32_MIN when the foot falls beyond the side; the foot and
+ * its share of the side out. From the side's normal (the side's own frame, b less its part
+ * along a, made unit, tilts with a's and b's rounding divided by the side's sin). */
+static int32_t side_foot(const int32_t x[3], const int32_t a[3], const int32_t b[3], int32_t inv, int32_t xa, int32_t *foot,
+                         int32_t *share)
+{
+    int32_t c = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + (1 << 13)) >> 14, xb = (x[0] * b[0] + x[1] * b[1] + x[2] * b[2]) >> 14;
+    int32_t al = xa - ((c * xb) >> 14), be = xb - ((c * xa) >> 14);
+    if (al < 0 || be < 0) return INT32_MIN; /* before a, or past b */
+    /* the unit normal (a x b) / sin, made from the products in Q21 (in Q14 their rounding,
+     * divided by the sin of a short side, would tilt it by a tenth of a degree) */
+    int32_t n[3] = {(((a[1] * b[2] - a[2] * b[1]) >> 7) * inv) >> 15, (((a[2] * b[0] - a[0] * b[2]) >> 7) * inv) >> 15,
+                    (((a[0] * b[1] - a[1] * b[0]) >> 7) * inv) >> 15}; /* Q14 */
+    int32_t sn = (x[0] * n[0] + x[1] * n[1] + x[2] * n[2]) >> 14; /* Q14 */
+    for (int j = 0; j < 3; j++) foot[j] = x[j] - ((sn * n[j]) >> 14);
+    *share = ((((be * inv) >> 8) * inv) >> 8); /* b's oblique coordinate, (x.b - c x.a) / sin^2: the foot's angle from a over the side's, to first order (Q14) */
+    return sn;
 }
 
 /* The arc (1/64 deg) from d (unit, Q14, in (e_a, b1, b2)) to the swing's boundary, taken as
@@ -986,22 +1051,31 @@ static int32_t cone_arc(const qt_qvol_t *m, const int32_t d[3], int32_t foot[3])
         const int16_t *p = m->cone.v[(kb + i) % QT_QVOL_CONE_K];
         v[i][0] = p[0], v[i][1] = p[1], v[i][2] = p[2];
     }
-    int32_t xk = bdot >> 14, f[3];
-    int32_t r2 = -1, chord = 0;
+    /* the curve lies off each side by the side's sag (made at load: signed, positive where the
+     * curve bends inside, past a hemisphere) times 4 f (1 - f) at the foot's share f: the signed
+     * distance to the curve is the polygon's, positive inside it, less that (first order;
+     * continuous across the curve, where the polygon's own distance would jump by twice the
+     * sag). Each side's so, and the nearer taken: the least of continuous figures. */
+    int32_t xk = bdot >> 14, f[3], fs, best_d = -1;
     for (int i = 0; i < 3; i += 2) {
-        int32_t q = side_foot(d, v[1], v[i], m->cone.v[i ? best : kb][6], xk, f);
-        if (q >= 0 && (r2 < 0 || q < r2)) r2 = q, foot[0] = f[0], foot[1] = f[1], foot[2] = f[2];
+        int32_t sn = side_foot(d, v[1], v[i], m->cone.v[i ? best : kb][6], xk, f, &fs);
+        if (sn == INT32_MIN) continue;
+        if (!i) sn = -sn; /* as x . (v0 x v1), the vertices' order */
+        int32_t arc = asin2_64((sn < 0 ? -sn : sn) << 16) / 2;
+        int32_t f14 = clamp32(fs, 0, 16384), sag = (m->cone.v[i ? best : kb][7] * ((f14 * (16384 - f14)) >> 14)) >> 12;
+        int32_t sd = (sn >= 0 ? arc : -arc) - sag;
+        if (sd < 0) sd = -sd;
+        if (best_d < 0 || sd < best_d) best_d = sd, foot[0] = f[0], foot[1] = f[1], foot[2] = f[2];
     }
-    if (r2 < 0) { /* the vertex is nearest */
-        r2 = 0, chord = 1;
-        for (int j = 0; j < 3; j++) {
-            int32_t c = d[j] - v[1][j];
-            r2 += c * c;
-        }
-        foot[0] = v[1][0], foot[1] = v[1][1], foot[2] = v[1][2];
+    if (best_d >= 0) return best_d;
+    /* the vertex is nearest (d outside the polygon there, and the curve through the vertex) */
+    int32_t r2 = 0;
+    for (int j = 0; j < 3; j++) {
+        int32_t c = d[j] - v[1][j];
+        r2 += c * c;
+        foot[j] = v[1][j];
     }
-    int32_t x = (int32_t)isqrt32((uint32_t)r2) << (chord ? 15 : 16); /* chord / 2, or sin, in Q30 */
-    return chord ? asin2_64(x) : asin2_64(x) / 2;
+    return asin2_64((int32_t)isqrt32((uint32_t)r2) << 15); /* 2 asin(chord / 2) */
 }
 
 /* the nearest point of a great arc from a to b (unit, Q14, dimension n) to x (unit, Q14),
@@ -1033,7 +1107,7 @@ static int32_t dot4(const int32_t a[4], const int32_t b[4]) { return a[0] * b[0]
 
 /* the edge's point at vertex k: swing(k) twist(bound), (cb ct, cb st, pb1 ct + pb2 st,
  * pb2 ct - pb1 st) in (w, e_a, b1, b2), Q14 */
-static void cone_edge_vertex(const int16_t v[7], int32_t ct, int32_t st, int32_t q[4])
+static void cone_edge_vertex(const int16_t v[8], int32_t ct, int32_t st, int32_t q[4])
 {
     q[0] = (v[3] * ct) >> 14, q[1] = (v[3] * st) >> 14;
     q[2] = (v[4] * ct + v[5] * st) >> 14, q[3] = (v[5] * ct - v[4] * st) >> 14;
@@ -1057,18 +1131,32 @@ static int32_t cone_edge(const qt_qvol_t *m, const int32_t r0[4], int32_t ct, in
     for (int i = 0; i < 3; i++) cone_edge_vertex(m->cone.v[(best + i - 1 + QT_QVOL_CONE_K) % QT_QVOL_CONE_K], ct, st, q[i]);
     int sg = dot4(r0, q[1]) < 0 ? -1 : 1;
     for (int j = 0; j < 4; j++) r[j] = sg * r0[j];
-    int32_t xk = dot4(r, q[1]) >> 14, ang = -1;
+    int32_t xk = dot4(r, q[1]) >> 14, ang = -1, side = 1, ff[4] = {q[1][0], q[1][1], q[1][2], q[1][3]};
     for (int i = 0; i < 3; i += 2) {
         int32_t sn = arc_foot(4, r, q[1], q[i], xk, f);
         if (sn < 0) continue;
         int32_t a = asin2_64(sn << 16); /* 2 asin |r - foot| */
-        if (ang < 0 || a < ang) ang = a;
+        if (ang < 0 || a < ang) ang = a, side = i, ff[0] = f[0], ff[1] = f[1], ff[2] = f[2], ff[3] = f[3];
     }
-    if (ang < 0) {
-        int32_t c[4] = {r[0] - q[1][0], r[1] - q[1][1], r[2] - q[1][2], r[3] - q[1][3]};
-        ang = 2 * asin2_64((int32_t)isqrt32((uint32_t)dot4(c, c)) << 15); /* 4 asin(chord / 2) */
+    /* again to the great circle tangent to the edge itself there (as cone_arc) */
+    cone_pt_t c;
+    int32_t a2 = -1, dt = side == 1 ? 0 : (side == 2 ? 1 : -1) * ((side_share(4, q[1], q[side], ff) * 4289) >> 14);
+    if (cone_curve(&m->cone, best, dt, &c)) {
+        int32_t e[4] = {(c.cb * ct) >> 14, (c.cb * st) >> 14, (c.p1 * ct + c.p2 * st) >> 14, (c.p2 * ct - c.p1 * st) >> 14};
+        int32_t T[4] = {(c.dcb * ct) >> 14, (c.dcb * st) >> 14, (c.q1 * ct + c.q2 * st) >> 14, (c.q2 * ct - c.q1 * st) >> 14};
+        int32_t tl = (int32_t)isqrt32((uint32_t)dot4(T, T));
+        if (tl >= 64) {
+            for (int j = 0; j < 4; j++) T[j] = T[j] * 16384 / tl;
+            int32_t x = dot4(r, e) >> 14, y = dot4(r, T) >> 14, res[4];
+            for (int j = 0; j < 4; j++) res[j] = r[j] - ((x * e[j] + y * T[j]) >> 14);
+            a2 = asin2_64((int32_t)isqrt32((uint32_t)dot4(res, res)) << 16); /* 2 asin |res| */
+        }
     }
-    return ang;
+    /* the nearest vertex lies on the edge: no point of it is farther than that */
+    int32_t cc[4] = {r[0] - q[1][0], r[1] - q[1][1], r[2] - q[1][2], r[3] - q[1][3]};
+    int32_t ub = 2 * asin2_64((int32_t)isqrt32((uint32_t)dot4(cc, cc)) << 15); /* 4 asin(chord / 2) */
+    if (a2 >= 0) ang = a2;
+    return ang < 0 || ang > ub ? ub : ang;
 }
 
 /* r (Q15) made no longer than a unit quaternion (a pose that is none: far-from-unit or
@@ -1093,7 +1181,10 @@ static int cone_swing_in(const qt_qvol_cone_t *k, int32_t w, int32_t ra, int32_t
     if (s1 < 0) s1 = -s1;
     if (s2 < 0) s2 = -s2;
     *gap = INT32_MAX;
-    if (n2 <= 0 || s1 >= k->a[0] << 15 || s2 >= k->a[1] << 15) return 0;
+    /* n below 2^-5 (a swing past 176 deg): the products are noise there (cone_checkx decides
+     * such a pose exactly, by its gap) */
+    if (n2 < (1 << 20)) return *gap = 0, 0;
+    if (s1 >= k->a[0] << 15 || s2 >= k->a[1] << 15) return 0;
     int32_t u = ((s1 >> 15) * k->ia[0]) >> (15 - k->sh[0]), v = ((s2 >> 15) * k->ia[1]) >> (15 - k->sh[1]); /* Q15, below 1 */
     int32_t d = n2 - u * u - v * v; /* Q30 */
     /* d's error comes from the pose's 2^-15 divided by a semi-axis: |d| a is within 2^-13 */
@@ -1124,18 +1215,19 @@ static int32_t cone_margin(const qt_qvol_t *m, const qt_qvol_cone_t *k, int32_t 
         int32_t dt = asin2_64(e), mg = ds < dt ? ds : dt;
         return mg < 1 ? 1 : mg;
     }
-    int32_t dt = asin2_64(e);
-    /* outside: the nearest point lies on a face (the violated boundary's own nearest point,
-     * where it satisfies the other constraint) or on the edge */
-    int32_t best = 180 * 64;
-    int side = elo < ehi ? 0 : 1; /* the twist bound of the edge: the violated one, else the swing foot's */
-    if (!inside_t) { /* the twist's foot: r less its part along nu, made unit again */
-        int32_t e15 = e >> 15, wf, af, cs = k->c[side], sn = k->s[side];
+    /* outside: the nearest point lies on a face (a violated boundary's own nearest point where
+     * it satisfies the other constraint) or on an edge. Both twist bounds are boundaries of the
+     * slab (the excluded twists meet at half a turn), so where the twist is out both are tried. */
+    int32_t best = 180 * 64, dts[2] = {asin2_64(elo), asin2_64(ehi)};
+    int edge[2] = {0, 0}; /* the edges to search */
+    for (int side = 0; side < 2 && !inside_t; side++) { /* the twist's foot: r less its part along nu, made unit */
+        int32_t es = side ? ehi : elo, e15 = es >> 15, wf, af, cs = k->c[side], sn = k->s[side], gap;
+        if (dts[side] >= best) continue;
         if (side == 0) wf = w + ((e15 * sn) >> 15), af = ra - ((e15 * cs) >> 15);
         else wf = w - ((e15 * sn) >> 15), af = ra + ((e15 * cs) >> 15);
         int32_t kk = (int32_t)isqrt32((uint32_t)((1 << 30) - e15 * e15)); /* Q15 */
-        int32_t gap;
-        if (kk > 0 && cone_swing_in(k, wf * 32768 / kk, af * 32768 / kk, r1 * 32768 / kk, r2 * 32768 / kk, &gap)) best = dt;
+        if (kk > 0 && cone_swing_in(k, wf * 32768 / kk, af * 32768 / kk, r1 * 32768 / kk, r2 * 32768 / kk, &gap)) best = dts[side];
+        else edge[side] = 1;
     }
     if (!inside_s && ds < 90 * 64) {
         /* the swing's foot: r turned by the arc from d to d_b, the half-way turn (1 + d . u,
@@ -1152,15 +1244,22 @@ static int32_t cone_margin(const qt_qvol_t *m, const qt_qvol_cone_t *k, int32_t 
             if (fw < 0) fw = -fw, fa = -fa;
             int32_t flo, fhi;
             cone_twist_e(k, fw, fa, &flo, &fhi);
-            if (flo >= 0 && fhi >= 0 && ds < best) best = ds;
-            if (inside_t) side = flo < fhi ? 0 : 1;
+            if (flo >= 0 && fhi >= 0) {
+                if (ds < best) best = ds;
+            } else if (inside_t) {
+                edge[flo < fhi ? 0 : 1] = 1;
+            }
         }
     }
-    if (best > ds && best > dt) { /* no face's foot holds: the edge */
+    for (int side = 0; side < 2; side++) { /* an edge is no nearer than either face's own foot */
+        int32_t lb = ds > dts[side] || inside_t ? ds : dts[side];
+        if (!edge[side] || lb >= best) continue;
         int32_t r14[4] = {w >> 1, ra >> 1, r1 >> 1, r2 >> 1};
         int32_t de = cone_edge(m, r14, k->c[side] >> 1, k->s[side] >> 1);
+        if (de < lb) de = lb; /* the edge lies on both faces: no nearer than either's own foot */
         if (de < best) best = de;
     }
+    if (best == 180 * 64 && !inside_s && inside_t) best = ds; /* a swing past 90 deg: its arc */
     return best < 1 ? -1 : best > 180 * 64 ? -180 * 64 : -best;
 }
 

@@ -94,9 +94,10 @@ typedef struct {
 /* What the cone's check keeps from its part (firmware/core/qvol.c, made at load): Q15 copies for
  * 32-bit products, and its swing boundary as a polygon for the margin */
 typedef struct {
-    int16_t v[QT_QVOL_CONE_K][7]; /* at 15 deg steps of the ellipse's parametric angle: the twist
+    int16_t v[QT_QVOL_CONE_K][8]; /* at 15 deg steps of the ellipse's parametric angle: the twist
                                      axis's image d_b (3), the swing's cos(swing / 2), p1, p2
-                                     (Q14), 1 / sin of the polygon's side to the next (Q8) */
+                                     (Q14); of the polygon's side to the next, 1 / sin (Q8) and
+                                     the sag, how far inside the curve it cuts (1/64 deg) */
     int32_t a[2];                 /* the ellipse's semi-axes, sin of the half-angles, Q15 */
     int32_t ia[2];                /* 1 / a, Q(15 - sh) */
     int32_t c[2], s[2];           /* cos, sin of half the twist bounds (lo, hi), Q15 */

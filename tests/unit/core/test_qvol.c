@@ -366,6 +366,27 @@ static void test_cone_margin(void)
     e = margin_errors(&m, 13, 300, sd2, 0, 1, "eccentric cone");
     CHECK(e.n[1] >= 20 && e.worst[1] <= 2.0, "eccentric cone margin inside within 2 deg (worst %.2f)", e.worst[1]);
     CHECK(e.n[0] >= 20 && e.worst[0] <= 2.0, "eccentric cone margin outside within 2 deg (worst %.2f)", e.worst[0]);
+    /* a distance is 1-Lipschitz: poses a small turn apart (6e-5 a component, about 0.01 deg)
+     * have margins no farther apart than that turn and the 1/64 deg steps, within 32 deg of
+     * the boundary, across it as well (the polygon's own distance stepped by twice its sag
+     * there, and where a face's foot gave way to an edge) */
+    uint64_t rl = 21;
+    double lip = 0;
+    int pairs = 0;
+    for (int it = 0; it < 200000; it++) {
+        qt_quatd_t q = qt_quatd_from_rotvec(qt_vec3d_make(0.9 * qt_rng_gauss(&rl), 0.4 * qt_rng_gauss(&rl), 0.5 * qt_rng_gauss(&rl)));
+        qt_quatd_t q2 = qt_quatd_normalize(qt_quatd_make(q.w + 6e-5 * qt_rng_gauss(&rl), q.x + 6e-5 * qt_rng_gauss(&rl),
+                                                         q.y + 6e-5 * qt_rng_gauss(&rl), q.z + 6e-5 * qt_rng_gauss(&rl)));
+        float m1, m2;
+        (void)qt_qvol_check(&m, qf(q), &m1), (void)qt_qvol_check(&m, qf(q2), &m2);
+        if (fabs(m1) > 32 || fabs(m2) > 32) continue;
+        double turn = 2 * acos(fmin(1.0, fabs(q.w * q2.w + q.x * q2.x + q.y * q2.y + q.z * q2.z))) / QT_RAD_PER_DEG;
+        lip = fmax(lip, fabs(m1 - m2) - turn);
+        pairs++;
+    }
+    CHECK(pairs > 50000 && lip <= 4.0 / 64, "eccentric cone margin 1-Lipschitz within 4/64 deg (worst excess %.3f, %d pairs)",
+          lip, pairs);
+    printf("eccentric cone: margins of %d pose pairs within the turn between them + %.3f deg\n", pairs, lip);
     len = make_cone();
     CHECK(qt_qvol_load(&m, blob, len) == QT_OK, "cone");
     /* poses that are not rotations (a NaN from a broken filter, zero, far from unit, the
