@@ -1251,7 +1251,9 @@ static int32_t cone_margin(const qt_qvol_t *m, const qt_qvol_cone_t *k, int32_t 
             }
         }
     }
-    for (int side = 0; side < 2; side++) { /* an edge is no nearer than either face's own foot */
+    int first = dts[1] < dts[0]; /* the nearer edge first: the other only if it may be nearer still */
+    for (int j = 0; j < 2; j++) { /* an edge is no nearer than either face's own foot */
+        int side = j ? !first : first;
         int32_t lb = ds > dts[side] || inside_t ? ds : dts[side];
         if (!edge[side] || lb >= best) continue;
         int32_t r14[4] = {w >> 1, ra >> 1, r1 >> 1, r2 >> 1};
