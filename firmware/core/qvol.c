@@ -13,12 +13,24 @@ static int32_t asin2_64(int32_t x);
 
 static int32_t q15r(int32_t v30) { return (int32_t)(((int64_t)v30 + (1 << 14)) >> 15); }
 
+/* The swing's boundary point at the parametric angle t (cos, sin in Q30): the swing's cos and
+ * p = (a1 cos t, a2 sin t), and the twist axis's image d_b = (1 - 2 |p|^2) e_a + 2 cb (p2 b1 - p1 b2),
+ * all Q30 */
+static void cone_point(int64_t a1, int64_t a2, int64_t c, int64_t s, int64_t *cb, int64_t p[2], int64_t db[3])
+{
+    p[0] = (a1 * c) >> 30, p[1] = (a2 * s) >> 30;
+    int64_t rho2 = (p[0] * p[0] + p[1] * p[1]) >> 30;
+    *cb = rho2 >= ((int64_t)1 << 30) ? 0 : (int64_t)qt_fix_isqrt64((uint64_t)(((int64_t)1 << 30) - rho2) << 30);
+    db[0] = ((int64_t)1 << 30) - 2 * rho2, db[1] = (2 * *cb * p[1]) >> 30, db[2] = (-2 * *cb * p[0]) >> 30;
+}
+
+static int16_t q14r(int64_t v30) { return (int16_t)((v30 + (1 << 15)) >> 16); }
+
 /* The cone's constants for its check (qt_qvol_cone_t): its part in Q15 with the semi-axes'
  * reciprocals, and the swing's boundary at QT_QVOL_CONE_K parametric angles t (15 deg apart):
- * p = (a1 cos t, a2 sin t), the swing's cos sqrt(1 - |p|^2) and the twist axis's image there
- * d_b, Q14, and 1 / sin of the polygon's side from each to the next (Q8), for the margin
- * (cone_arc, cone_edge) */
-
+ * d_b, the swing's cos and p (Q14), and of each side to the next 1 / sin (Q8) and the sag, the
+ * signed arc from the curve's point half-way in t to the side's great circle (1/64 deg), for the
+ * margin (cone_arc, cone_edge) */
 static void cone_vertices(qt_qvol_t *m, const uint8_t *part, int64_t a1, int64_t a2)
 {
     qt_qvol_cone_t *cn = &m->cone;
@@ -30,47 +42,33 @@ static void cone_vertices(qt_qvol_t *m, const uint8_t *part, int64_t a1, int64_t
         cn->c[j] = q15r(get_i32(part + 8 + 8 * j)), cn->s[j] = q15r(get_i32(part + 12 + 8 * j));
     }
     static const int64_t c15 = 1037154959, s15 = 277904834; /* cos, sin 15 deg, Q30 */
-    int64_t c = (int64_t)1 << 30, s = 0;
+    static const int64_t c75 = 1064555814, s75 = 140151432; /* cos, sin 7.5 deg, Q30 */
+    int64_t c = (int64_t)1 << 30, s = 0, cb, p[2], db[3], mid[3];
     for (int k = 0; k < QT_QVOL_CONE_K; k++) {
-        int64_t p1 = (a1 * c) >> 30, p2 = (a2 * s) >> 30, rho2 = (p1 * p1 + p2 * p2) >> 30;
-        int64_t cb = rho2 >= ((int64_t)1 << 30) ? 0 : (int64_t)qt_fix_isqrt64((uint64_t)(((int64_t)1 << 30) - rho2) << 30);
-        int16_t *v = m->cone.v[k];
-        v[3] = (int16_t)((cb + (1 << 15)) >> 16), v[4] = (int16_t)((p1 + (1 << 15)) >> 16), v[5] = (int16_t)((p2 + (1 << 15)) >> 16);
-        /* d_b = (1 - 2 |p|^2) e_a + 2 cb (p2 b1 - p1 b2) */
-        v[0] = (int16_t)((((int64_t)1 << 30) - 2 * rho2 + (1 << 15)) >> 16);
-        v[1] = (int16_t)((((2 * cb * p2) >> 30) + (1 << 15)) >> 16), v[2] = (int16_t)((((-2 * cb * p1) >> 30) + (1 << 15)) >> 16);
+        int16_t *v = cn->v[k];
+        cone_point(a1, a2, c, s, &cb, p, db);
+        v[0] = q14r(db[0]), v[1] = q14r(db[1]), v[2] = q14r(db[2]), v[3] = q14r(cb), v[4] = q14r(p[0]), v[5] = q14r(p[1]);
         int64_t c2 = (c * c15 - s * s15 + ((int64_t)1 << 29)) >> 30;
         s = (s * c15 + c * s15 + ((int64_t)1 << 29)) >> 30, c = c2;
     }
-    for (int k = 0; k < QT_QVOL_CONE_K; k++) {
-        /* 1 / sin of the side from vertex k to k + 1 (Q8) as |a x b| of the stored vertices: the
-         * check makes the side's unit normal from that same cross product */
-        const int16_t *a = m->cone.v[k], *b = m->cone.v[(k + 1) % QT_QVOL_CONE_K];
-        int64_t n[3] = {(int64_t)a[1] * b[2] - (int64_t)a[2] * b[1], (int64_t)a[2] * b[0] - (int64_t)a[0] * b[2],
-                        (int64_t)a[0] * b[1] - (int64_t)a[1] * b[0]}; /* Q28 */
-        uint32_t sn = qt_fix_isqrt64((uint64_t)(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])) >> 14; /* Q14 */
-        uint32_t inv = sn > 0 ? (1u << 22) / sn : 32767u;
-        m->cone.v[k][6] = (int16_t)(inv > 32767u ? 32767u : inv);
-    }
-    /* each side's sag: the arc from the curve's point half-way in t to the side's great circle */
-    static const int64_t c75 = 1064555814, s75 = 140151432; /* cos, sin 7.5 deg, Q30 */
     c = (int64_t)1 << 30, s = 0;
     for (int k = 0; k < QT_QVOL_CONE_K; k++) {
-        int64_t cm = (c * c75 - s * s75) >> 30, sm = (s * c75 + c * s75) >> 30;
-        int64_t p1 = (a1 * cm) >> 30, p2 = (a2 * sm) >> 30, rho2 = (p1 * p1 + p2 * p2) >> 30;
-        int64_t cb = rho2 >= ((int64_t)1 << 30) ? 0 : (int64_t)qt_fix_isqrt64((uint64_t)(((int64_t)1 << 30) - rho2) << 30);
-        int64_t P[3] = {((int64_t)1 << 30) - 2 * rho2, (2 * cb * p2) >> 30, (-2 * cb * p1) >> 30}; /* Q30 */
-        const int16_t *a = m->cone.v[k], *b = m->cone.v[(k + 1) % QT_QVOL_CONE_K];
+        cone_point(a1, a2, (c * c75 - s * s75) >> 30, (s * c75 + c * s75) >> 30, &cb, p, mid); /* half-way along the side */
+        int64_t c2 = (c * c15 - s * s15 + ((int64_t)1 << 29)) >> 30;
+        s = (s * c15 + c * s15 + ((int64_t)1 << 29)) >> 30, c = c2;
+        /* the side from vertex k to k + 1: 1 / sin as |a x b| of the stored vertices (the check
+         * makes the side's unit normal from that same cross product), and its sag (the curve
+         * outside the side, a cap within a hemisphere, reads negative) */
+        const int16_t *a = cn->v[k], *b = cn->v[(k + 1) % QT_QVOL_CONE_K];
         int64_t n[3] = {(int64_t)a[1] * b[2] - (int64_t)a[2] * b[1], (int64_t)a[2] * b[0] - (int64_t)a[0] * b[2],
                         (int64_t)a[0] * b[1] - (int64_t)a[1] * b[0]}; /* Q28 */
         int64_t nl = (int64_t)qt_fix_isqrt64((uint64_t)(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])); /* Q28 */
-        int64_t pn = nl > 0 ? (P[0] * n[0] + P[1] * n[1] + P[2] * n[2]) / nl : 0; /* sin of the sag, Q30 */
-        int32_t sag = asin2_64((int32_t)(pn < 0 ? -pn : pn)) / 2; /* the curve outside the side (a cap within a
-                                                                       hemisphere) reads negative */
+        uint32_t sn = (uint32_t)(nl >> 14), inv = sn > 0 ? (1u << 22) / sn : 32767u; /* Q14, Q8 */
+        cn->v[k][6] = (int16_t)(inv > 32767u ? 32767u : inv);
+        int64_t pn = nl > 0 ? (mid[0] * n[0] + mid[1] * n[1] + mid[2] * n[2]) / nl : 0; /* sin of the sag, Q30 */
+        int32_t sag = asin2_64((int32_t)(pn < 0 ? -pn : pn)) / 2;
         sag = sag > 32767 ? 32767 : sag;
-        m->cone.v[k][7] = (int16_t)(pn < 0 ? -sag : sag);
-        int64_t c2 = (c * c15 - s * s15 + ((int64_t)1 << 29)) >> 30;
-        s = (s * c15 + c * s15 + ((int64_t)1 << 29)) >> 30, c = c2;
+        cn->v[k][7] = (int16_t)(pn < 0 ? -sag : sag);
     }
 }
 
@@ -1030,10 +1028,11 @@ static int32_t side_foot(const int32_t x[3], const int32_t a[3], const int32_t b
 
 /* The arc (1/64 deg) from d (unit, Q14, in (e_a, b1, b2)) to the swing's boundary, taken as
  * the great-circle polygon through the model's vertices (qt_qvol_t.cone: 15 deg of the
- * ellipse's parametric angle apart), and its nearest point there (Q14, not made unit). The
- * nearest vertex by dot products, then the two sides meeting there: where the foot on a
- * side's great circle lies within the side, the arc is asin |d - foot| (well conditioned near
- * the boundary), else the chord to the vertex gives it. 32-bit only, one root. */
+ * ellipse's parametric angle apart) and corrected by the sides' sags to the curve itself, and
+ * its nearest point there (Q14, not made unit). The nearest vertex by dot products, then the
+ * two sides meeting there: where the foot on a side's great circle lies within the side, the
+ * arc asin |d . n| to it (well conditioned near the boundary), else the chord to the vertex.
+ * 32-bit only. */
 static int32_t cone_arc(const qt_qvol_t *m, const int32_t d[3], int32_t foot[3])
 {
     /* the region is symmetric about the planes (e_a, b1) and (e_a, b2), so the nearest point
