@@ -50,14 +50,15 @@ def callgrind_ir(exe, args, fn="bench_loop"):
     return callgrind_counts(exe, args, [fn])[0]
 
 
-def fusion_sample_cost(bench, mode, rate, n=600):
+def fusion_sample_cost(bench, mode, rate, n=600, corr_rate=None):
     """One sample of the filter as the firmware runs it, the update and the orientation's
     read-out (bench_fusion's bench_sample; the two calls counted, not the loop around them),
     past the start-up (8 s: the bias's motion update runs from 6 s on): mean and worst over n
     samples (whole correction windows)."""
     fns = (["qt_madgwick_update"] if mode.startswith("madgwick") else  # its read-out is its state (inline)
            ["qt_fusionx_update", "qt_fusionx_quat"] if mode.endswith("x") else ["qt_fusion_update", "qt_fusion_quat"])
-    c = callgrind_counts(os.path.join(bench, "bench_fusion"), [mode, rate, str(int(8 * float(rate))), str(n)], fns)
+    opt = ["--corr-rate", corr_rate] if corr_rate else []
+    c = callgrind_counts(os.path.join(bench, "bench_fusion"), opt + [mode, rate, str(int(8 * float(rate))), str(n)], fns)
     return sum(c) / len(c), max(c), c
 
 
@@ -155,6 +156,47 @@ def fusion(build, bench):
     print("  (Madgwick: firmware/core/madgwick.c, the same samples and boundary; the Cortex-M4F's figures are in the\n"
           "   board table below)")
     print("  (the plain integrator, exp scheme: see the table above)")
+    corr_rate_tradeoff(build, bench, data)
+
+
+def corr_rate_tradeoff(build, bench, data):
+    """Why the corrections run at 25 Hz: a sample's cost against the accuracy, at the default correction rate and
+    sparser ones (settings corr_rate; a window holds at most 64 samples). The cost (x86-64 callgrind, the update
+    and its read-out, mean a sample) falls toward the plain sample's ~208; the accuracy (BROAD's two trials as
+    above, the simulator's random motion as above) gets worse."""
+    print("the correction rate's trade-off (settings corr_rate; default 25 Hz): x86-64 mean instructions a sample,\n"
+          "  6D and 9D at 100 / 286 / 1000 Hz; BROAD averages of the two trials (9D total, offset removed / 6D\n"
+          "  inclination); the simulator's random motion, 10 min at 100 Hz (9D total / 6D inclination, as above)")
+    print("  %-9s %-16s %-16s %-15s %-15s %-15s" % ("corr_rate", "6D cost", "9D cost", "BROAD", "sim icm42688",
+                                                    "sim mpu6050"))
+    trials = sorted(f for f in os.listdir(data) if f.endswith(".csv"))
+    with tempfile.TemporaryDirectory() as tmp:
+        sims = []
+        for prof in ["icm42688", "mpu6050"]:
+            sims.append(os.path.join(tmp, prof + ".csv"))
+            run_qt(build, "sim", "random", "--noise", prof, "--duration", "600", "--rate", "100", "--seed", "1",
+                   "-o", sims[-1])
+        est, cfg = os.path.join(tmp, "est.csv"), os.path.join(tmp, "settings.txt")
+        for cr in ["25", "12.5", "8.33", "5"]:
+            with open(cfg, "w") as f:
+                f.write("corr_rate %s\n" % cr)
+            cost = ["/".join("%.0f" % fusion_sample_cost(bench, mode, rate, 300, cr)[0] for rate in ["100", "286", "1000"])
+                    for mode in ["6d", "9d"]]
+            broad = [0.0, 0.0]
+            for t in trials:
+                for i, (mode, k) in enumerate([("9d", "total"), ("6d", "incl")]):
+                    run_qt(build, "fuse", os.path.join(data, t), "--mode", mode, "--settings", cfg, "-o", est)
+                    broad[i] += eval_scores(build, est, os.path.join(data, t))[k] / len(trials)
+            sim = []
+            for rec in sims:
+                fig = []
+                for mode, k in [("9d", "total"), ("6d", "incl")]:
+                    run_qt(build, "fuse", rec, "--mode", mode, "--settings", cfg, "-o", est)
+                    fig.append(eval_scores(build, est, rec, "--from", "10", "--keep-heading-offset")[k])
+                sim.append("%.2f / %.2f" % tuple(fig))
+            print("  %-9s %-16s %-16s %-15s %-15s %-15s" % (cr + " Hz", *cost, "%.3f / %.3f" % tuple(broad), *sim))
+    print("  (a sample's own work is ~208 at any rate; the correction ~2,150 a window in 6D; the 64-sample cap\n"
+          "   holds 6D above ~242 at any rate)")
 
 
 def calibration(build):

@@ -1,9 +1,11 @@
-/* Fusion cost for callgrind: `bench_fusion gyro|6d|9d|gyrox|6dx|9dx|madgwick6d|madgwick9d RATE N [M]`
+/* Fusion cost for callgrind: `bench_fusion [--corr-rate HZ] gyro|6d|9d|gyrox|6dx|9dx|madgwick6d|madgwick9d RATE N [M]`
  * runs N updates (float, fixed point with the x suffix, or Madgwick's filter, madgwick.h, the
  * baseline, measured at the same boundary) on a simulated stream (random motion, icm42688
  * profile, drawn before bench_loop), each followed by the orientation's read-out as the
  * firmware does it (bench_sample: the cost boundary of a sample). With M, M more samples
- * follow, each in its own callgrind dump (the single sample's cost: mean and worst). */
+ * follow, each in its own callgrind dump (the single sample's cost: mean and worst). --corr-rate
+ * sets the corrections' rate (qt_fusion_settings_t corr_rate; the default 25 Hz otherwise), for
+ * the cost side of bench.py's correction-rate trade-off. */
 #include <stdio.h>
 #include <valgrind/callgrind.h>
 #include <stdlib.h>
@@ -41,10 +43,19 @@ __attribute__((noinline)) void bench_sample(qt_fusion_t *f, long k, float dt)
 
 int main(int argc, char **argv)
 {
-    if (argc != 4 && argc != 5) {
-        fprintf(stderr, "usage: bench_fusion gyro|6d|9d|gyrox|6dx|9dx|madgwick6d|madgwick9d RATE N [M]\n");
+    qt_fusion_settings_t set;
+    qt_fusion_defaults(&set);
+    int own = argc > 2 && !strcmp(argv[1], "--corr-rate"); /* else the defaults exactly (NULL) */
+    if (own) {
+        set.corr_rate = (float)atof(argv[2]);
+        argc -= 2, argv += 2;
+    }
+    if ((argc != 4 && argc != 5) || !(set.corr_rate > 0)) {
+        fprintf(stderr, "usage: bench_fusion [--corr-rate HZ] gyro|6d|9d|gyrox|6dx|9dx|madgwick6d|madgwick9d RATE N [M]\n");
         return 2;
     }
+    qt_fusionx_settings_t setx;
+    qt_fusion_settings_fixed(&set, &setx);
     int madg = !strncmp(argv[1], "madgwick", 8);
     if (madg) argv[1] += 8;
     qt_fusion_mode_t mode = !strncmp(argv[1], "gyro", 4) ? QT_FUSION_GYRO : !strncmp(argv[1], "6d", 2) ? QT_FUSION_6D : QT_FUSION_9D;
@@ -79,8 +90,8 @@ int main(int argc, char **argv)
     static qt_madgwick_t mg;
     qt_madgwick_init(&mg, QT_MADGWICK_BETA, mode == QT_FUSION_9D);
     qt_madgwick_align(&mg, a[0], &m[0]);
-    if (fixed) qt_fusionx_init(&fx, mode, NULL), qt_fusionx_align(&fx, ax[0], mx[0]);
-    else qt_fusion_init(&f, mode, NULL), qt_fusion_align(&f, a[0], &m[0]);
+    if (fixed) qt_fusionx_init(&fx, mode, own ? &setx : NULL), qt_fusionx_align(&fx, ax[0], mx[0]);
+    else qt_fusion_init(&f, mode, own ? &set : NULL), qt_fusion_align(&f, a[0], &m[0]);
     for (long k = 0; k < n + per; k++) {
         if (k == n) CALLGRIND_ZERO_STATS; /* the start-up is not counted */
         if (madg) bench_samplem(&mg, k, dt);
