@@ -129,6 +129,8 @@ static void poses_stage(const qt_qvol_t *qv, const char *path, uint32_t ipt100)
  * at the rate asked), then timed sample by sample over whole correction windows: the mean and
  * the dearest sample (to within a SysTick tick). */
 #define FUSION_TIMED (5 * NS) /* 120 samples: whole windows at 100 Hz (4) and 1 kHz (40) */
+#define DT_286 3497u           /* BROAD's rate, where docs/fusion.md's x86-64 figures are taken */
+#define FUSION_TIMED_286 121u  /* whole windows there (11 samples) */
 #if defined(APP_FIXED) && APP_FIXED
 /* a recorded sample in the fixed path's formats (converted outside the timing: no copies of
  * the recording in RAM, which the micro:bit lacks) */
@@ -144,8 +146,8 @@ static void fusion_cost(qt_fusionx_t *f, qt_fusion_mode_t mode, uint32_t dt_us, 
     sample_q(0, g, a, m);
     qt_fusionx_init(f, mode, NULL);
     qt_fusionx_align(f, a, m);
-    uint32_t warm = 8000000u / dt_us, total = 0, worst = 0;
-    for (uint32_t k = 0; k < warm + FUSION_TIMED; k++) {
+    uint32_t warm = 8000000u / dt_us, total = 0, worst = 0, timed = dt_us == DT_286 ? FUSION_TIMED_286 : FUSION_TIMED;
+    for (uint32_t k = 0; k < warm + timed; k++) {
         sample_q(k, g, a, m);
         uint32_t t1 = ticks_now();
         (void)qt_fusionx_update(f, g, a, m, dt_us);
@@ -157,10 +159,10 @@ static void fusion_cost(qt_fusionx_t *f, qt_fusion_mode_t mode, uint32_t dt_us, 
 /* the float filters' samples timed, the same loop for ours (mg NULL) and Madgwick's (f NULL): inlined
  * with the other constant, so the timed span holds the one filter's update and read-out only */
 static inline __attribute__((always_inline)) void float_cost(qt_fusion_t *f, qt_madgwick_t *mg, float dt, uint32_t warm,
-                                                            uint32_t *total, uint32_t *worst)
+                                                            uint32_t timed, uint32_t *total, uint32_t *worst)
 {
     *total = *worst = 0;
-    for (uint32_t k = 0; k < warm + FUSION_TIMED; k++) {
+    for (uint32_t k = 0; k < warm + timed; k++) {
         const hal_imu_sample_t *s = &smp[k % NS];
         qt_vec3_t g = qt_vec3_make(s->g[0], s->g[1], s->g[2]), a = qt_vec3_make(s->a[0], s->a[1], s->a[2]);
         qt_vec3_t m = qt_vec3_make(s->m[0], s->m[1], s->m[2]);
@@ -176,13 +178,13 @@ static void fusion_cost(qt_fusion_t *f, qt_fusion_mode_t mode, uint32_t dt_us, u
     qt_vec3_t a0 = qt_vec3_make(smp[0].a[0], smp[0].a[1], smp[0].a[2]), m0 = qt_vec3_make(smp[0].m[0], smp[0].m[1], smp[0].m[2]);
     qt_fusion_init(f, mode, NULL);
     qt_fusion_align(f, a0, &m0);
-    uint32_t total, worst;
-    float_cost(f, NULL, (float)dt_us * 1e-6f, 8000000u / dt_us, &total, &worst);
+    uint32_t total, worst, timed = dt_us == DT_286 ? FUSION_TIMED_286 : FUSION_TIMED;
+    float_cost(f, NULL, (float)dt_us * 1e-6f, 8000000u / dt_us, timed, &total, &worst);
 #endif
     char what[64];
-    const char *md = mode == QT_FUSION_9D ? "9D" : "6D", *hz = dt_us == 1000u ? "1 kHz" : "100 Hz";
+    const char *md = mode == QT_FUSION_9D ? "9D" : "6D", *hz = dt_us == 1000u ? "1 kHz" : dt_us == DT_286 ? "286 Hz" : "100 Hz";
     strcpy(what, "fusion "), strcat(what, md), strcat(what, " at "), strcat(what, hz), strcat(what, ", a sample");
-    report(what, total, ipt100, FUSION_TIMED);
+    report(what, total, ipt100, timed);
     strcat(what, ", the dearest");
     report(what, worst + 1, ipt100, 1);
 }
@@ -197,7 +199,7 @@ static void madgwick_cost(int mag, uint32_t ipt100)
     qt_madgwick_init(&f, QT_MADGWICK_BETA, mag);
     qt_madgwick_align(&f, a0, &m0);
     uint32_t total, worst;
-    float_cost(NULL, &f, 0.01f, 800, &total, &worst);
+    float_cost(NULL, &f, 0.01f, 800, FUSION_TIMED, &total, &worst);
     report(mag ? "Madgwick 9D, a sample" : "Madgwick 6D, a sample", total, ipt100, FUSION_TIMED);
     report(mag ? "Madgwick 9D, a sample, the dearest" : "Madgwick 6D, a sample, the dearest", worst + 1, ipt100, 1);
 }
@@ -268,6 +270,8 @@ int main(void)
     fusion_cost(&f, QT_FUSION_6D, 10000u, ipt100);
     fusion_cost(&f, QT_FUSION_6D, 1000u, ipt100);
     fusion_cost(&f, QT_FUSION_9D, 1000u, ipt100);
+    fusion_cost(&f, QT_FUSION_6D, DT_286, ipt100);
+    fusion_cost(&f, QT_FUSION_9D, DT_286, ipt100);
     fusion_cost(&f, QT_FUSION_9D, 10000u, ipt100); /* last: the 9D 100 Hz state for the check below */
     static qt_qfix_t qs[NS];
     for (int k = 0; k < NS; k++) {
@@ -294,6 +298,8 @@ int main(void)
     fusion_cost(&f, QT_FUSION_6D, 10000u, ipt100);
     fusion_cost(&f, QT_FUSION_6D, 1000u, ipt100);
     fusion_cost(&f, QT_FUSION_9D, 1000u, ipt100);
+    fusion_cost(&f, QT_FUSION_6D, DT_286, ipt100);
+    fusion_cost(&f, QT_FUSION_9D, DT_286, ipt100);
     fusion_cost(&f, QT_FUSION_9D, 10000u, ipt100); /* last: the 9D 100 Hz state for the check below */
     madgwick_cost(0, ipt100);
     madgwick_cost(1, ipt100);
