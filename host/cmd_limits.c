@@ -65,6 +65,10 @@ static const char learn_help[] =
     "          --fill-share F (0.2975): then fill the notches of the boundary up to this share (0: no)\n"
     "          --cells N (10) per cube-face edge. A field is learned as a grid, then made smooth;\n"
     "          its fill budget is moved by the difference so that the field holds --fill-share\n"
+    "field:    --twist-slope K (0: off): the twist bounds change by at most K degrees of twist a\n"
+    "          degree of the arm's direction (widened where they change faster, the budget above\n"
+    "          kept by a tighter grid): a margin much nearer the distance 5-30 deg inside (K = 1:\n"
+    "          worst 20 -> 5 deg, docs/limits.md) for a little less of a new person held\n"
     "cone:     --coverage F (0.999)\n"
     "implicit: --primitives K (32), --growth F (1.0), --coverage F (0.999)\n";
 
@@ -140,7 +144,7 @@ int cmd_learn(int argc, char **argv)
         HOST_LIST("--reference", ref, 4, 4, &have_ref), HOST_STR("--columns", NULL, &cols_s),
         HOST_STR("--axis", NULL, &axis_s),
         HOST_INT("--cells", &o.grid_n, 1, QT_QVOL_GRID_MAX_N), HOST_NUM("--max-share", &o.max_share, 0, 1),
-        HOST_NUM("--fill-share", &o.fill_share, 0, 1),
+        HOST_NUM("--fill-share", &o.fill_share, 0, 1), HOST_NUM("--twist-slope", &o.twist_slope, 0, 100),
         {.name = "--dilate", .type = HOST_OPT_NUM, .dst = &o.dilate_deg, .lo = 0, .hi = 180, .given = &g_dilate},
         {.name = "--pool", .type = HOST_OPT_NUM, .dst = &o.pool_deg, .lo = 0, .hi = 180, .given = &g_pool},
         {.name = "--twist-margin", .type = HOST_OPT_INT, .dst = &o.twist_margin, .lo = 0, .hi = 16, .given = &g_twist},

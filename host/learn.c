@@ -24,6 +24,7 @@ void host_learn_defaults(host_learn_opts_t *o)
     o->ref = qt_quatd_identity();
     o->max_share = 0.29;
     o->fill_share = 0.2975;
+    o->twist_slope = 0;
     o->grid_n = 10;
     o->dilate_deg = 10;
     o->pool_deg = 19;
@@ -629,9 +630,44 @@ double host_qvol_field_share(const qt_qvol_t *m)
     return sum / (4 * QT_PI);
 }
 
+/* The twist bounds H = c + h and L = c - h held to a slope of k (deg of twist a deg of the
+ * arm's direction) between neighbouring corners, by raising H and lowering L only (the region
+ * grows, no pose it held is lost): H(u) >= H(w) - k angle(u, w) over the corners w of u's cells,
+ * relaxed until none moves (each pass only raises, so it ends). Why: a cell's range comes from its
+ * pooled masks and may sit next to a much wider or narrower one, a wall of the bound within a
+ * cell; the margin's first-order distance to such a bound is wrong by up to 20 deg 10-30 deg
+ * inside (docs/limits.md), and no arm's twist range turns by tens of degrees within 9 deg of its
+ * direction. Corners that allow any twist are left so and do not pull their neighbours. */
+static void field_twist_slope(const field_net_t *t, double *c, double *h, double k)
+{
+    int N = t->N;
+    for (int pass = 0, moved = 1; moved && pass < 1000; pass++) {
+        moved = 0;
+        for (int u = 0; u < t->nu; u++) {
+            if (h[u] >= 180) continue;
+            double hi = c[u] + h[u], lo = c[u] - h[u];
+            for (int a = 0; a < 8 && t->adj[u][a] >= 0; a++) {
+                int cell = t->adj[u][a], f = cell / (N * N), ci = cell / N % N, cj = cell % N;
+                for (int di = 0; di <= 1; di++)
+                    for (int dj = 0; dj <= 1; dj++) {
+                        int w = t->uid[(f * (N + 1) + ci + di) * (N + 1) + cj + dj];
+                        if (w == u || h[w] >= 180) continue;
+                        double run = k * acos(fmax(-1, fmin(1, qt_vec3d_dot(t->dir[u], t->dir[w])))) / QT_RAD_PER_DEG;
+                        double cw = near_turn(c[w], c[u]);
+                        if (cw + h[w] - run > hi + 1e-6) hi = cw + h[w] - run, moved = 1;
+                        if (cw - h[w] + run < lo - 1e-6) lo = cw - h[w] + run, moved = 1;
+                    }
+            }
+            if (hi - lo >= 360) c[u] = 0, h[u] = 180;
+            else c[u] = remainder((hi + lo) / 2, 360.0), h[u] = (hi - lo) / 2;
+        }
+    }
+}
+
 /* The field of grid g's cells into out (its header, common part and corners); 0, or -1 out
  * of memory. */
-static int field_build(const qt_qvol_t *g, const field_net_t *t, qt_quatd_t ref, int axis, uint8_t *out, size_t plen)
+static int field_build(const qt_qvol_t *g, const field_net_t *t, qt_quatd_t ref, int axis, double twist_slope,
+                       uint8_t *out, size_t plen)
 {
     int N = t->N, nu = t->nu, ret = -1;
     double *sd = calloc((size_t)nu, sizeof *sd), *c = calloc((size_t)nu, sizeof *c), *h = calloc((size_t)nu, sizeof *h);
@@ -677,6 +713,7 @@ static int field_build(const qt_qvol_t *g, const field_net_t *t, qt_quatd_t ref,
         for (int u = 0; u < nu; u++)
             if (nxt[u]) set[u] = 1;
     }
+    if (twist_slope > 0) field_twist_slope(t, c, h, twist_slope);
     memset(out, 0, QT_QVOL_HEADER_LEN + plen);
     put_common(out + QT_QVOL_HEADER_LEN, ref, axis, N, 0, 0);
     uint8_t *part = out + QT_QVOL_HEADER_LEN + QT_QVOL_COMMON_LEN;
@@ -726,30 +763,47 @@ static long learn_field(const qt_quatd_t *q, size_t n, int axis, qt_quatd_t ref,
         return QT_EINVAL;
     }
     host_learn_opts_t tg = *o;
-    double target = o->fill_share > 0 ? o->fill_share : o->max_share, share = 0;
-    char grid_msg[240] = "";
+    double target = o->fill_share > 0 ? o->fill_share : o->max_share, share = 0, best = -1, last = -1;
+    char grid_msg[240] = "", best_msg[240] = "";
     long ret = QT_EINVAL;
-    for (int pass = 0; pass < 3; pass++) {
+    size_t blen = QT_QVOL_HEADER_LEN + plen;
+    uint8_t *keep = malloc(blen);
+    if (!keep) {
+        snprintf(msg, msglen, "out of memory");
+        goto done;
+    }
+    for (int pass = 0; pass < 5; pass++) {
         qt_qvol_t g, m;
         long gl = learn_grid(q, n, axis, ref, &tg, grid, gcap, msg, msglen);
         if (gl < 0 || qt_qvol_load(&g, grid, (size_t)gl) != QT_OK) goto done;
         snprintf(grid_msg, sizeof grid_msg, "%s", msg);
-        if (field_build(&g, &t, ref, axis, out, plen)) {
+        if (field_build(&g, &t, ref, axis, o->twist_slope, out, plen)) {
             snprintf(msg, msglen, "out of memory");
             goto done;
         }
-        if (qt_qvol_load(&m, out, QT_QVOL_HEADER_LEN + plen) != QT_OK) goto done;
+        if (qt_qvol_load(&m, out, blen) != QT_OK) goto done;
         share = host_qvol_field_share(&m);
         double excess = share - target;
-        if (!(target > 0) || excess <= 0.0005 || o->max_share <= 0) break;
-        /* from the notches' fill first: lowering max_share may move the schedule a level */
-        if (tg.fill_share > 0 && tg.fill_share - excess > tg.max_share) tg.fill_share -= excess;
-        else tg.max_share -= excess, tg.fill_share = tg.fill_share > 0 ? tg.max_share : 0;
+        /* the largest field within the target is kept (or, when none is, the last) */
+        if (excess <= 0.0005 && share > best)
+            best = share, memcpy(keep, out, blen), snprintf(best_msg, sizeof best_msg, "%s", grid_msg);
+        if (!(target > 0) || o->max_share <= 0 || fabs(excess) <= 0.0005 || share == last) break; /* or nothing moved */
+        last = share;
+        /* the grid's share moved by the field's excess (the slope limit takes share of its own,
+         * the smooth boundary a little more or less than the cells): the notches' fill first, and
+         * the schedule a level tighter when even the unfilled grid is more than that (max_share
+         * follows the fill down, never above what was asked) */
+        double want = host_qvol_grid_share(&g) - excess;
+        if (!(want > 0)) break;
+        tg.fill_share = o->fill_share > 0 ? want : 0;
+        tg.max_share = want < o->max_share ? want : o->max_share;
     }
+    if (best < 0) best = share, memcpy(keep, out, blen), snprintf(best_msg, sizeof best_msg, "%s", grid_msg);
+    memcpy(out, keep, blen), share = best, snprintf(grid_msg, sizeof grid_msg, "%s", best_msg);
     snprintf(msg, msglen, "field from the %s: %.1f%% of rotation space", grid_msg, 100 * share);
     ret = (long)(QT_QVOL_HEADER_LEN + plen);
 done:
-    free(grid);
+    free(grid), free(keep);
     field_net_free(&t);
     return ret;
 }

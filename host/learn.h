@@ -22,6 +22,9 @@ typedef struct {
     double dilate_deg;    /* directions within this of a sample's cell are kept (default 10) */
     double pool_deg;      /* twist ranges are pooled from cells within this (default 19) */
     int twist_margin;     /* twist bins added on each side (default 2) */
+    /* field */
+    double twist_slope;   /* the twist bounds change by at most this many degrees of twist a degree
+                             of the arm's direction (e.g. 1; default 0: as the cells give them) */
     /* cone */
     double coverage;      /* fraction of training samples the cone holds (default 0.999) */
     /* implicit */

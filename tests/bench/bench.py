@@ -277,12 +277,13 @@ def limits(build, bench):
     print("  %-9s %s %8s %8s %9s %9s %13s" % ("kind", " ".join("%15s" % f[2] for f in folds), "bytes", "min TPR",
                                               "ins/float", "ins/fixed", "+margin f/x"))
     margins = []
-    for kind in ["field", "grid", "cone", "implicit"]:
+    for label, kind, opt in [("field", "field", []), ("field k=1", "field", ["--twist-slope", "1"]), ("grid", "grid", []),
+                             ("cone", "cone", []), ("implicit", "implicit", [])]:
         cells, tprs = [], []
         size = 0
         for train, test, name in folds:
-            m = os.path.join(tmp, "%s_%s.qvol" % (kind, name))
-            run_qt(build, "learn", *train, "--kind", kind, "-o", m, *cols)
+            m = os.path.join(tmp, "%s_%s.qvol" % (label.replace(" ", "_"), name))
+            run_qt(build, "learn", *train, "--kind", kind, "-o", m, *cols, *opt)
             out = run_qt(build, "eval-limits", m, *test, "--random", "100000", *cols)
             tpr = float(re.search(r"true-positive rate ([0-9.]+)", out).group(1))
             acc = float(re.search(r"accepted fraction ([0-9.]+)", out).group(1))
@@ -290,24 +291,25 @@ def limits(build, bench):
             cells.append("%.4f / %.3f" % (tpr, acc))
             tprs.append(tpr)
             if kind == "field" or name == folds[0][2]:  # every fold's field, the first fold's other kinds
-                margins.append((kind, name, subprocess.run([os.path.join(bench, "bench_margin"), m,
+                margins.append((label, name, subprocess.run([os.path.join(bench, "bench_margin"), m,
                                                             "400" if kind == "implicit" else "1000"],
                                                            capture_output=True, text=True, check=True).stdout))
-        m = os.path.join(tmp, "%s_all.qvol" % kind)
-        run_qt(build, "learn", *all_files, "--kind", kind, "-o", m, *cols)
+        m = os.path.join(tmp, "%s_all.qvol" % label.replace(" ", "_"))
+        run_qt(build, "learn", *all_files, "--kind", kind, "-o", m, *cols, *opt)
         cost = []
         for prec in ["float-decision", "fixed-decision", "float", "fixed"]:
             exe = os.path.join(bench, "bench_qvol")
             c1 = callgrind_ir(exe, [m, prec, "2000"])
             c2 = callgrind_ir(exe, [m, prec, "4000"])
             cost.append("%.0f" % ((c2 - c1) / 2000))
-        print("  %-9s %s %8d %8.4f %9s %9s %13s" % (kind, " ".join("%15s" % c for c in cells), size, min(tprs),
+        print("  %-9s %s %8d %8.4f %9s %9s %13s" % (label, " ".join("%15s" % c for c in cells), size, min(tprs),
                                                   cost[0], cost[1], "%s / %s" % (cost[2], cost[3])))
     print("  (instructions per check on random rotations, x86-64 -O2, callgrind: the decision alone, float and fixed,"
           " then with the margin; goal: TPR >= 0.99 at <= 0.30, <= 4096 bytes, <= 2000 instructions a decision)")
+    print("  (field k=1: learn --twist-slope 1, the twist bounds held to 1 deg of twist a deg of the arm's direction)")
     print("\nThe margin on the learned models against the geodesic search (tests/unit/qvol_search.h), random\n"
-          "rotations whose margin reads within 32 deg, by band of the searched distance (goal: |error| <= 2 deg\n"
-          "within 30 deg); every fold's field, the other kinds on the first fold:")
+          "rotations, every one searched, by band of the searched distance (goal: |error| <= 2 deg within 30 deg);\n"
+          "every fold's field (as learned, and with --twist-slope 1), the other kinds on the first fold:")
     for kind, name, out in margins:
         print("  %s, %s held out: %s" % (kind, name, out.rstrip().replace("\n", "\n  ")))
 

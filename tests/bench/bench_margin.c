@@ -1,7 +1,8 @@
 /* bench_margin MODEL.qvol [POSES] [SEED]: how close a model's margin is to the geodesic
  * distance to its own boundary (tests/unit/qvol_search.h: a search along geodesics using
- * the model's decisions only), on uniformly random rotations whose margin reads within 32
- * deg, by band of true distance (0-5, 5-10, 10-20, 20-30 deg), inside and outside: count,
+ * the model's decisions only), on uniformly random rotations, each searched, by band of the
+ * searched distance (0-5, 5-10, 10-20, 20-30 deg; what the margin reads does not choose the
+ * poses, so a margin far off still counts), inside and outside: count,
  * mean and worst |error| in degrees, float check; and the fixed check's largest departure
  * from the float one. make bench runs it on learned models (tests/bench/bench.py). */
 #include <stdio.h>
@@ -48,7 +49,6 @@ int main(int argc, char **argv)
         int32_t mx;
         int in = qt_qvol_check(&m, qvs_qf(q), &mg);
         (void)qt_qvol_checkx(&m, q30x(q), &mx);
-        if (fabs(mg) > 32) continue;
         double ref = qvs_distance(&m, q, 31, 1);
         if (ref >= 30) continue;
         int b = 0;

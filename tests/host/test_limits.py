@@ -9,11 +9,14 @@ usage: test_limits.py QTRACK            simulator scenarios and bad model files
                                         geodesic search (tests/bench/bench_margin)
 """
 import glob
+import math
 import os
 import re
+import struct
 import subprocess
 import sys
 import tempfile
+import zlib
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from testlib import check, finish  # noqa: E402
@@ -127,6 +130,61 @@ check(rc == 0 and "field model" in so, "learn sim shoulder (the default kind, a 
 tpr, acc, size, agree = evaluate(model, sims[3:], "rw,rx,ry,rz")
 print("sim shoulder, learn seeds 1-3, check 4-5: TPR %.4f, accepted %.4f, %d bytes" % (tpr, acc, size))
 check(tpr >= 0.995 and acc <= 0.30 and size <= 4096 and agree >= 0.999, "sim shoulder figures")
+
+
+def twist_slope_excess(path, k):
+    """The largest amount (deg) by which a field's twist bounds, H = c + h and L = c - h at the corners
+    (docs/model-format.md), change faster than k deg of twist a deg of the arm's direction between two
+    corners of one cell, less the bytes' rounding (c 1.5 deg, h 0.75 deg: 1.125 deg a bound a corner);
+    corners allowing any twist are left out. Read from the file itself, not from the learner."""
+    b = open(path, "rb").read()
+    n = b[16 + 17]
+    w, nv = n + 1, 6 * (n + 1) ** 2
+    part = 16 + 20
+    c = [struct.unpack_from("b", b, part + nv + i)[0] * 1.5 for i in range(nv)]
+    h = [b[part + 2 * nv + i] * 0.75 for i in range(nv)]
+
+    def direction(f, i, j):
+        d = [0.0, 0.0, 0.0]
+        fa = f // 2
+        d[fa] = 1.0 if f & 1 else -1.0
+        d[(fa + 1) % 3], d[(fa + 2) % 3] = -1 + 2.0 * i / n, -1 + 2.0 * j / n
+        r = math.sqrt(sum(x * x for x in d))
+        return [x / r for x in d]
+
+    worst = -1e9
+    for f in range(6):
+        for i in range(n):
+            for j in range(n):
+                cell = [(i, j), (i, j + 1), (i + 1, j), (i + 1, j + 1)]
+                for a in range(4):
+                    for e in range(a + 1, 4):
+                        (i1, j1), (i2, j2) = cell[a], cell[e]
+                        k1, k2 = (f * w + i1) * w + j1, (f * w + i2) * w + j2
+                        if h[k1] >= 180 or h[k2] >= 180:
+                            continue
+                        d1, d2 = direction(f, i1, j1), direction(f, i2, j2)
+                        ang = math.degrees(math.acos(max(-1.0, min(1.0, sum(x * y for x, y in zip(d1, d2))))))
+                        dc = (c[k2] - c[k1] + 180) % 360 - 180
+                        for sg in (1, -1):  # the upper bound, then the lower
+                            worst = max(worst, abs(dc + sg * (h[k2] - h[k1])) - k * ang - 2 * 1.125)
+    return worst
+
+
+# --twist-slope: the bounds held to the slope asked (read back from the file), at no cost to the goal
+slope_model = os.path.join(tmp, "sh_slope.qvol")
+rc, so, err = run("learn", *sims[:3], "--columns", "rw,rx,ry,rz", "--twist-slope", "1", "-o", slope_model)
+check(rc == 0 and "field model" in so, "learn --twist-slope 1: %s %s" % (so, err))
+tpr, acc, size, agree = evaluate(slope_model, sims[3:], "rw,rx,ry,rz")
+print("sim shoulder, --twist-slope 1: TPR %.4f, accepted %.4f" % (tpr, acc))
+check(tpr >= 0.995 and acc <= 0.30 and size <= 4096 and agree >= 0.999, "sim shoulder figures with --twist-slope 1")
+ex1, ex0 = twist_slope_excess(slope_model, 1), twist_slope_excess(model, 1)
+print("twist bounds' slope beyond 1 deg/deg: %.2f deg with --twist-slope 1, %.2f deg as learned" % (ex1, ex0))
+check(ex1 <= 0, "--twist-slope 1: bounds within the slope (excess %.2f deg)" % ex1)
+check(ex0 > 0, "as learned, the bounds are steeper somewhere (%.2f deg): the check above has teeth" % ex0)
+rc, _, err = run("learn", *sims[:3], "--columns", "rw,rx,ry,rz", "--twist-slope", "-1", "-o", slope_model)
+check(rc == 2 and "--twist-slope" in err, "a negative --twist-slope refused: %s" % err.strip())
+
 # every kind's fixed-point check against its float one, held out and on random rotations
 for kind in ("grid", "cone", "implicit"):
     km = os.path.join(tmp, "sh_%s.qvol" % kind)
@@ -167,8 +225,6 @@ for kind in ["field", "grid", "cone", "implicit"]:
     check(rc == 0, "check --fixed")
 
 # --- self-describing models: what a model checks travels with it (docs/model-format.md) ---
-import struct
-import zlib
 desc = os.path.join(tmp, "desc.qvol")
 rc, so, err = run("learn", *sims[:3], "--columns", "rw,rx,ry,rz", "--name", "sim shoulder, seeds 1-3", "-o", desc)
 check(rc == 0, "learn with a name: %s" % err)
