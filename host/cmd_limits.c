@@ -68,7 +68,7 @@ static const char learn_help[] =
     "field:    --twist-slope K (0: off): the twist bounds change by at most K degrees of twist a\n"
     "          degree of the arm's direction (widened where they change faster, the budget above\n"
     "          kept by a tighter grid): a margin much nearer the distance 5-30 deg inside (K = 1:\n"
-    "          worst 20 -> 5 deg, docs/limits.md) for a little less of a new person held\n"
+    "          worst 21 -> 7 deg, docs/limits.md), a few new poses fewer held (cmu005: 0.9890)\n"
     "cone:     --coverage F (0.999)\n"
     "implicit: --primitives K (32), --growth F (1.0), --coverage F (0.999)\n";
 
