@@ -205,6 +205,10 @@ static void start(qt_fusion_t *f, qt_vec3_t acc, float dt)
     f->acc_lp = acc;
     f->rest_a = acc;
     f->started = 1;
+    /* an accelerometer off gravity's norm by more than a still one may be: the first inclination
+     * is off by the motion's acceleration (mag_judge takes its dip reference again later) */
+    float an = sqrtf(fv_dot(acc, acc)) - (float)QT_FUSION_G;
+    f->mag_settled = !(fabsf(an) > f->set.rest_acc);
 }
 
 void qt_fusion_align(qt_fusion_t *f, qt_vec3_t acc, const qt_vec3_t *mag)
@@ -244,7 +248,18 @@ static int mag_judge(qt_fusion_t *f, qt_vec3_t mb, qt_quat_t qg, float dt, qt_ve
     if (!(norm > 0)) return 0;
     float dip = atan2_fast(-me.z, sqrtf(h2));
     if (!f->mag_ref) f->mag_norm = norm, f->mag_dip = dip, f->mag_ref = 1;
-    int dist = fabsf(norm - f->mag_norm) > s->mag_norm_tol * f->mag_norm || fabsf(dip - f->mag_dip) > s->mag_dip_tol;
+    /* the dip is measured through the inclination: a body accelerating at the start (its first
+     * sample off gravity's norm, start()) gave a first inclination off by tens of degrees, a dip
+     * reference that the field failed by more than the tolerance once the inclination had settled,
+     * and a heading that waited mag_new_time (20 s) for it (sim random, 0.2 m of translation: 9D
+     * 5.8 deg, 33 deg off over the first 30 s). After such a start, while the inclination settles
+     * (3 tau_acc), the reference's dip follows the field's with the inclination's own time
+     * constant and is not judged (the norm still is). A still start keeps its first reference and
+     * judges the dip from the first window: followed, an uncalibrated gyro's drifting tilt would
+     * have been learned into it (the MPU-6050's random run: 7.3 -> 8.0 deg) */
+    int settling = !f->mag_settled && (float)f->nc * dt < 3 * s->tau_acc;
+    if (!f->mag_settled && !settling) f->mag_settled = 1;
+    int dist = fabsf(norm - f->mag_norm) > s->mag_norm_tol * f->mag_norm || (!settling && fabsf(dip - f->mag_dip) > s->mag_dip_tol);
     if (dist) {
         f->mag_disturbed++;
         /* a new, steady field (moved to another room) becomes the reference */
@@ -256,8 +271,8 @@ static int mag_judge(qt_fusion_t *f, qt_vec3_t mb, qt_quat_t qg, float dt, qt_ve
         f->mag_norm = norm, f->mag_dip = dip, f->mag_dist_t = 0;
     } else {
         f->mag_dist_t = 0;
-        float kn = dt / (s->mag_ref_tau + dt);
-        f->mag_norm += (norm - f->mag_norm) * kn, f->mag_dip += (dip - f->mag_dip) * kn;
+        float kn = dt / (s->mag_ref_tau + dt), kd = settling ? dt / (s->tau_acc + dt) : kn;
+        f->mag_norm += (norm - f->mag_norm) * kn, f->mag_dip += (dip - f->mag_dip) * kd;
     }
     *me_out = me;
     return 1;

@@ -245,6 +245,11 @@ static void start(qt_fusionx_t *f, const int32_t *acc)
         f->rest_a[c] = acc[c];
     }
     f->started = 1;
+    /* as the float path's start (fusion.c): off gravity's norm by more than rest_acc, the first
+     * inclination is off by the motion's acceleration */
+    int64_t an = isqrt64((uint64_t)((int64_t)acc[0] * acc[0] + (int64_t)acc[1] * acc[1] + (int64_t)acc[2] * acc[2])) -
+                 642908; /* QT_FUSION_G, Q16.16 */
+    f->mag_settled = !((an < 0 ? -an : an) > f->set.rest_acc_q16);
 }
 
 void qt_fusionx_align(qt_fusionx_t *f, const int32_t raw_acc[3], const int32_t *mag)
@@ -327,7 +332,10 @@ static int mag_judge(qt_fusionx_t *f, qt_vfix_t mb, qt_qfix_t qg, uint32_t dt_us
     if (!f->mag_ref) f->mag_norm = (int32_t)norm, f->mag_dip = (int32_t)dip, f->mag_ref = 1;
     int64_t tol = qt_fix_rshr((int64_t)s->mag_norm_tol_q16 * f->mag_norm, 16);
     int64_t dn = norm - f->mag_norm, dd = dip - f->mag_dip;
-    int dist = (dn < 0 ? -dn : dn) > tol || (dd < 0 ? -dd : dd) > s->mag_dip_tol_q29;
+    /* after a start in motion the dip follows while the inclination settles (fusion.c's mag_judge) */
+    int settling = !f->mag_settled && (int64_t)f->nc * dt_us < 3 * (int64_t)s->tau_acc_us;
+    if (!f->mag_settled && !settling) f->mag_settled = 1;
+    int dist = (dn < 0 ? -dn : dn) > tol || (!settling && (dd < 0 ? -dd : dd) > s->mag_dip_tol_q29);
     if (dist) {
         f->mag_disturbed++;
         int64_t en = norm - f->mag_new_norm, ed = dip - f->mag_new_dip;
@@ -340,7 +348,8 @@ static int mag_judge(qt_fusionx_t *f, qt_vfix_t mb, qt_qfix_t qg, uint32_t dt_us
     } else {
         f->mag_dist_us = 0;
         int64_t kn = divr((int64_t)dt_us << 30, 30000000 + dt_us);
-        f->mag_norm = (int32_t)(f->mag_norm + mul30(dn, kn)), f->mag_dip = (int32_t)(f->mag_dip + mul30(dd, kn));
+        int64_t kd = settling ? divr((int64_t)dt_us << 30, (int64_t)s->tau_acc_us + dt_us) : kn;
+        f->mag_norm = (int32_t)(f->mag_norm + mul30(dn, kn)), f->mag_dip = (int32_t)(f->mag_dip + mul30(dd, kd));
     }
     *me_out = me;
     return 1;

@@ -157,6 +157,8 @@ typedef struct {
     float mag_norm, mag_dip;     /* learned field norm and dip (rad) */
     float mag_dist_t, mag_new_norm, mag_new_dip;
     int mag_ref;                 /* reference learned */
+    int mag_settled;             /* 0 after a start in motion, while the dip reference follows the
+                                    settling inclination (mag_judge) */
     /* residual hard iron (9D): m - hi is the field a world-fixed field turns into */
     qt_vec3_t hi;                /* uT, body */
     float hi_P[6];               /* its covariance, uT^2: xx, yy, zz, xy, xz, yz */
@@ -275,6 +277,7 @@ typedef struct {
     int32_t mag_norm, mag_dip, mag_new_norm, mag_new_dip; /* Q16.16 uT, Q3.29 rad */
     uint32_t mag_dist_us;
     int mag_ref;
+    int mag_settled; /* as the float path's */
     int32_t hi[3];                         /* the residual hard iron, uT Q16.16 (fusion.c) */
     int64_t hi_P[6];                       /* uT^2 Q16 */
     qt_vfix_t hi_m0;                       /* the anchor view, Q16.16 */

@@ -100,17 +100,20 @@ def sim_like_for_like(build):
     print("  %-9s %-9s %18s %18s" % ("profile", "scenario", "qtrack", "Madgwick 0.041"))
     with tempfile.TemporaryDirectory() as tmp:
         sim, est = os.path.join(tmp, "sim.csv"), os.path.join(tmp, "est.csv")
-        for prof in ["ideal", "mpu6050", "icm42688", "bmi270", "lsm6dso"]:
-            for scen in ["random", "shoulder"]:
-                run_qt(build, "sim", scen, "--noise", prof, "--duration", "600", "--rate", "100", "--seed", "1", "-o", sim)
-                row = []
-                for filt in ["qtrack", "madgwick"]:
-                    fig = []
-                    for mode, k in [("9d", "total"), ("6d", "incl")]:
-                        run_qt(build, "fuse", sim, "--filter", filt, "--mode", mode, "-o", est)
-                        fig.append(eval_scores(build, est, sim, "--from", "10", "--keep-heading-offset")[k])
-                    row.append("%.2f / %.2f" % tuple(fig))
-                print("  %-9s %-9s %18s %18s" % (prof, scen, *row))
+        cases = [(p, s, []) for p in ["ideal", "mpu6050", "icm42688", "bmi270", "lsm6dso"] for s in ["random", "shoulder"]]
+        # a start in motion, and strong translation throughout (up to 8 and 20 m/s^2 at 0.2-1 Hz)
+        cases += [("icm42688", "random", ["--translation", tr]) for tr in ["0.2", "0.5"]]
+        for prof, scen, opt in cases:
+            run_qt(build, "sim", scen, "--noise", prof, "--duration", "600", "--rate", "100", "--seed", "1", *opt,
+                   "-o", sim)
+            row = []
+            for filt in ["qtrack", "madgwick"]:
+                fig = []
+                for mode, k in [("9d", "total"), ("6d", "incl")]:
+                    run_qt(build, "fuse", sim, "--filter", filt, "--mode", mode, "-o", est)
+                    fig.append(eval_scores(build, est, sim, "--from", "10", "--keep-heading-offset")[k])
+                row.append("%.2f / %.2f" % tuple(fig))
+            print("  %-9s %-9s %18s %18s" % (prof, scen + (" " + opt[1] + " m" if opt else ""), *row))
 
 
 def run_qt(build, *args):

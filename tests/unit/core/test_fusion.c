@@ -27,6 +27,8 @@ static void err_add(qt_quatd_t est, qt_quatd_t truth, double *si, double *sh, do
     if (inc > *mi) *mi = inc;
 }
 
+static double g_translation = -1; /* m: the random scenario's translation, when >= 0 (else its default) */
+
 /* Simulates scenario name for dur s at rate with profile, fuses in mode; scores after
  * the first 10 s (initial convergence). magnet (uT, body; may be NULL): a magnet fixed to the
  * sensor from dur/2 on, the heading scored on either side of it. */
@@ -36,7 +38,10 @@ static errs_t run(const char *name, const char *profile, qt_fusion_mode_t mode, 
     static sim_scenario_t sc;
     const sim_scenario_info_t *in = sim_scenario_find(name);
     double v[SIM_MAX_PARAMS][3];
-    for (int i = 0; i < in->nparams; i++) memcpy(v[i], in->params[i].def, sizeof v[i]);
+    for (int i = 0; i < in->nparams; i++) {
+        memcpy(v[i], in->params[i].def, sizeof v[i]);
+        if (g_translation >= 0 && !strcmp(in->params[i].name, "translation")) v[i][0] = g_translation;
+    }
     char msg[128];
     if (sim_scenario_build(&sc, in, (const double(*)[3])v, seed, dur, msg, sizeof msg)) {
         fprintf(stderr, "%s\n", msg);
@@ -528,5 +533,18 @@ int main(int argc, char **argv)
                   profiles[p], sc, e.head_after, e.head_before);
         }
     }
+    /* A start in motion: random motion with 0.2 m of translation (up to 8 m/s^2 at 0.2-1 Hz), the
+     * first sample off gravity's norm. Its first inclination is off by tens of degrees, and the
+     * magnetometer's dip reference taken through it made the settled field look disturbed: the
+     * heading waited 20 s for it (0-30 s: 33 deg off; 10-120 s RMSE 13 deg, before mag_judge took
+     * its dip again once the inclination had settled). Bound: the heading of the same run without
+     * the translation (0.05 m, the default), plus 1 deg. */
+    g_translation = 0.2;
+    errs_t mv = run("random", "icm42688", QT_FUSION_9D, 120, 100, 0, 1, NULL);
+    g_translation = -1;
+    errs_t st = run("random", "icm42688", QT_FUSION_9D, 120, 100, 0, 1, NULL);
+    printf("9D heading RMSE (deg), 10-120 s, icm42688 random: moving start (0.2 m translation) %.3f, default %.3f\n",
+           mv.head, st.head);
+    CHECK(mv.head <= st.head + 1.0, "a start in motion: heading %.3f deg against %.3f", mv.head, st.head);
     return check_report("test_fusion");
 }
