@@ -197,6 +197,14 @@ static int usable(const qt_fusion_t *f, qt_vec3_t a)
     return !(x < lo && y < lo && z < lo) && !(x > hi || y > hi || z > hi);
 }
 
+/* an accelerometer off gravity's norm by more than a still one may be: the first inclination is
+ * off by the motion's acceleration (mag_judge follows the field's dip while it settles). Out of
+ * line: start() is inlined where the correction's stages run, which pay for its root otherwise */
+__attribute__((noinline)) static int still_start(const qt_fusion_t *f, qt_vec3_t acc)
+{
+    return !(fabsf(sqrtf(fv_dot(acc, acc)) - (float)QT_FUSION_G) > f->set.rest_acc);
+}
+
 static void start(qt_fusion_t *f, qt_vec3_t acc, float dt)
 {
     if (dt > 0) lp_design(f, dt); /* else at the first update */
@@ -205,10 +213,7 @@ static void start(qt_fusion_t *f, qt_vec3_t acc, float dt)
     f->acc_lp = acc;
     f->rest_a = acc;
     f->started = 1;
-    /* an accelerometer off gravity's norm by more than a still one may be: the first inclination
-     * is off by the motion's acceleration (mag_judge takes its dip reference again later) */
-    float an = sqrtf(fv_dot(acc, acc)) - (float)QT_FUSION_G;
-    f->mag_settled = !(fabsf(an) > f->set.rest_acc);
+    f->mag_settled = still_start(f, acc);
 }
 
 void qt_fusion_align(qt_fusion_t *f, qt_vec3_t acc, const qt_vec3_t *mag)
