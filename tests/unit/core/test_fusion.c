@@ -536,9 +536,9 @@ int main(int argc, char **argv)
     /* A start in motion: random motion with 0.2 m of translation (up to 8 m/s^2 at 0.2-1 Hz), the
      * first sample off gravity's norm. Its first inclination is off by tens of degrees, and the
      * magnetometer's dip reference taken through it made the settled field look disturbed: the
-     * heading waited 20 s for it (0-30 s: 33 deg off; 10-120 s RMSE 13 deg, before mag_judge took
-     * its dip again once the inclination had settled). Bound: the heading of the same run without
-     * the translation (0.05 m, the default), plus 1 deg. */
+     * heading waited 20 s for it (0-30 s: 33 deg off; 10-120 s RMSE 13.1 deg before mag_judge's
+     * reference dip followed the settling inclination after such a start). Bound: the heading of
+     * the same run without the translation (0.05 m, the default), plus 1 deg. */
     g_translation = 0.2;
     errs_t mv = run("random", "icm42688", QT_FUSION_9D, 120, 100, 0, 1, NULL);
     g_translation = -1;
