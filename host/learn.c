@@ -509,6 +509,22 @@ typedef struct {
 
 static void field_net_free(field_net_t *t) { free(t->uid), free(t->first), free(t->dir), free(t->adj); }
 
+/* the distinct corners of distinct corner u's cells other than u, into nb (at most 8 cells of 4
+ * corners; a corner two cells share is listed for each); returns the count */
+static int field_corner_nbrs(const field_net_t *t, int u, int nb[32])
+{
+    int N = t->N, k = 0;
+    for (int a = 0; a < 8 && t->adj[u][a] >= 0; a++) {
+        int cell = t->adj[u][a], f = cell / (N * N), ci = cell / N % N, cj = cell % N;
+        for (int di = 0; di <= 1; di++)
+            for (int dj = 0; dj <= 1; dj++) {
+                int w = t->uid[(f * (N + 1) + ci + di) * (N + 1) + cj + dj];
+                if (w != u) nb[k++] = w;
+            }
+    }
+    return k;
+}
+
 static int field_net(field_net_t *t, int N)
 {
     int W = N + 1, E = 2 * N + 1;
@@ -640,23 +656,19 @@ double host_qvol_field_share(const qt_qvol_t *m)
  * direction. Corners that allow any twist are left so and do not pull their neighbours. */
 static void field_twist_slope(const field_net_t *t, double *c, double *h, double k)
 {
-    int N = t->N;
     for (int pass = 0, moved = 1; moved && pass < 1000; pass++) {
         moved = 0;
         for (int u = 0; u < t->nu; u++) {
             if (h[u] >= 180) continue;
             double hi = c[u] + h[u], lo = c[u] - h[u];
-            for (int a = 0; a < 8 && t->adj[u][a] >= 0; a++) {
-                int cell = t->adj[u][a], f = cell / (N * N), ci = cell / N % N, cj = cell % N;
-                for (int di = 0; di <= 1; di++)
-                    for (int dj = 0; dj <= 1; dj++) {
-                        int w = t->uid[(f * (N + 1) + ci + di) * (N + 1) + cj + dj];
-                        if (w == u || h[w] >= 180) continue;
-                        double run = k * acos(fmax(-1, fmin(1, qt_vec3d_dot(t->dir[u], t->dir[w])))) / QT_RAD_PER_DEG;
-                        double cw = near_turn(c[w], c[u]);
-                        if (cw + h[w] - run > hi + 1e-6) hi = cw + h[w] - run, moved = 1;
-                        if (cw - h[w] + run < lo - 1e-6) lo = cw - h[w] + run, moved = 1;
-                    }
+            int nb[32], nn = field_corner_nbrs(t, u, nb);
+            for (int e = 0; e < nn; e++) {
+                int w = nb[e];
+                if (h[w] >= 180) continue;
+                double run = k * acos(fmax(-1, fmin(1, qt_vec3d_dot(t->dir[u], t->dir[w])))) / QT_RAD_PER_DEG;
+                double cw = near_turn(c[w], c[u]);
+                if (cw + h[w] - run > hi + 1e-6) hi = cw + h[w] - run, moved = 1;
+                if (cw - h[w] + run < lo - 1e-6) lo = cw - h[w] + run, moved = 1;
             }
             if (hi - lo >= 360) c[u] = 0, h[u] = 180;
             else c[u] = remainder((hi + lo) / 2, 360.0), h[u] = (hi - lo) / 2;
@@ -696,17 +708,13 @@ static int field_build(const qt_qvol_t *g, const field_net_t *t, qt_quatd_t ref,
         for (int u = 0; u < nu; u++) {
             nxt[u] = 0;
             if (set[u]) continue;
-            int k = 0;
+            int k = 0, nb[32], nn = field_corner_nbrs(t, u, nb);
             double cs = 0, hs = 0, c0 = 0;
-            for (int a = 0; a < 8 && t->adj[u][a] >= 0; a++) {
-                int cell = t->adj[u][a], f = cell / (N * N), ci = cell / N % N, cj = cell % N;
-                for (int di = 0; di <= 1; di++)
-                    for (int dj = 0; dj <= 1; dj++) {
-                        int w = t->uid[(f * (N + 1) + ci + di) * (N + 1) + cj + dj];
-                        if (w == u || !set[w]) continue;
-                        if (!k) c0 = c[w];
-                        cs += near_turn(c[w], c0), hs += h[w], k++;
-                    }
+            for (int e = 0; e < nn; e++) {
+                int w = nb[e];
+                if (!set[w]) continue;
+                if (!k) c0 = c[w];
+                cs += near_turn(c[w], c0), hs += h[w], k++;
             }
             if (k) c[u] = remainder(cs / k, 360.0), h[u] = hs / k, nxt[u] = 1, changed = 1;
         }

@@ -130,7 +130,8 @@ static void poses_stage(const qt_qvol_t *qv, const char *path, uint32_t ipt100)
  * the dearest sample (to within a SysTick tick). */
 #define FUSION_TIMED (5 * NS) /* 120 samples: whole windows at 100 Hz (4) and 1 kHz (40) */
 #define DT_286 3497u           /* BROAD's rate, where docs/fusion.md's x86-64 figures are taken */
-#define FUSION_TIMED_286 121u  /* whole windows there (11 samples) */
+/* samples timed at a sample interval: whole correction windows (11 samples at 286 Hz) */
+static uint32_t fusion_timed(uint32_t dt_us) { return dt_us == DT_286 ? 121u : FUSION_TIMED; }
 #if defined(APP_FIXED) && APP_FIXED
 /* a recorded sample in the fixed path's formats (converted outside the timing: no copies of
  * the recording in RAM, which the micro:bit lacks) */
@@ -146,7 +147,7 @@ static void fusion_cost(qt_fusionx_t *f, qt_fusion_mode_t mode, uint32_t dt_us, 
     sample_q(0, g, a, m);
     qt_fusionx_init(f, mode, NULL);
     qt_fusionx_align(f, a, m);
-    uint32_t warm = 8000000u / dt_us, total = 0, worst = 0, timed = dt_us == DT_286 ? FUSION_TIMED_286 : FUSION_TIMED;
+    uint32_t warm = 8000000u / dt_us, total = 0, worst = 0, timed = fusion_timed(dt_us);
     for (uint32_t k = 0; k < warm + timed; k++) {
         sample_q(k, g, a, m);
         uint32_t t1 = ticks_now();
@@ -178,7 +179,7 @@ static void fusion_cost(qt_fusion_t *f, qt_fusion_mode_t mode, uint32_t dt_us, u
     qt_vec3_t a0 = qt_vec3_make(smp[0].a[0], smp[0].a[1], smp[0].a[2]), m0 = qt_vec3_make(smp[0].m[0], smp[0].m[1], smp[0].m[2]);
     qt_fusion_init(f, mode, NULL);
     qt_fusion_align(f, a0, &m0);
-    uint32_t total, worst, timed = dt_us == DT_286 ? FUSION_TIMED_286 : FUSION_TIMED;
+    uint32_t total, worst, timed = fusion_timed(dt_us);
     float_cost(f, NULL, (float)dt_us * 1e-6f, 8000000u / dt_us, timed, &total, &worst);
 #endif
     char what[64];

@@ -45,7 +45,7 @@ void qt_fusion_defaults(qt_fusion_settings_t *s)
     s->hi_sigma = 1.0f, s->hi_sigma0 = 0.1f, s->hi_sigma_new = 100.0f, s->hi_turn = 0.35f;
     s->corr_rate = 25.0f;
     s->acc_min = 0.02f, s->acc_max = 8.0f;
-    s->gyro_max = 70.0f;
+    s->gyro_max = (float)QT_FUSION_GYRO_MAX;
     s->mag_calib[3] = s->mag_calib[7] = s->mag_calib[11] = 1.0f; /* soft iron identity */
     s->acc_scale[0] = s->acc_scale[1] = s->acc_scale[2] = 1.0f;
     s->gyro_matrix[0] = s->gyro_matrix[4] = s->gyro_matrix[8] = 1.0f;

@@ -38,7 +38,7 @@ void qt_fusionx_defaults(qt_fusionx_settings_t *s)
     s->mag_new_time_us = 20000000;
     s->corr_interval_us = 40000; /* 25 Hz */
     s->acc_min_q16 = 12858, s->acc_max_q16 = 5143265; /* 0.02 g, 8 g (QT_FUSION_G), Q16.16 */
-    s->gyro_max_q24 = 70 << 24;
+    s->gyro_max_q24 = QT_FUSION_GYRO_MAX << 24;
     s->mag_calib_q16[3] = s->mag_calib_q16[7] = s->mag_calib_q16[11] = 65536;
     s->acc_scale_q30[0] = s->acc_scale_q30[1] = s->acc_scale_q30[2] = 1 << 30;
     s->gyro_matrix_q30[0] = s->gyro_matrix_q30[4] = s->gyro_matrix_q30[8] = 1 << 30;
@@ -248,7 +248,7 @@ static void start(qt_fusionx_t *f, const int32_t *acc)
     /* as the float path's start (fusion.c): off gravity's norm by more than rest_acc, the first
      * inclination is off by the motion's acceleration */
     int64_t an = isqrt64((uint64_t)((int64_t)acc[0] * acc[0] + (int64_t)acc[1] * acc[1] + (int64_t)acc[2] * acc[2])) -
-                 642908; /* QT_FUSION_G, Q16.16 */
+                 QT_FUSION_G_Q16;
     f->mag_settled = !((an < 0 ? -an : an) > f->set.rest_acc_q16);
 }
 

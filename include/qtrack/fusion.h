@@ -40,6 +40,8 @@
 typedef enum { QT_FUSION_GYRO = 0, QT_FUSION_6D, QT_FUSION_9D } qt_fusion_mode_t;
 
 #define QT_FUSION_G 9.81 /* 1 g, m/s^2 (docs/conventions.md): the unit of acc_min and acc_max */
+#define QT_FUSION_G_Q16 642908 /* QT_FUSION_G in Q16.16, for the fixed path */
+#define QT_FUSION_GYRO_MAX 70  /* rad/s, gyro_max's default (4000 deg/s: beyond any MEMS gyro's range) */
 
 typedef struct {
     float tau_acc;          /* s, low-pass of the inertial-frame accelerometer (3) */

@@ -12,6 +12,7 @@
 #ifndef QTRACK_MADGWICK_H
 #define QTRACK_MADGWICK_H
 
+#include "qtrack/fusion.h"
 #include "qtrack/quat.h"
 
 typedef struct {
@@ -23,7 +24,7 @@ typedef struct {
 /* Madgwick's gain for his MARG experiments (beta = sqrt(3/4) times a gyro error of 2.7 deg/s) */
 #define QT_MADGWICK_BETA 0.041f
 
-#define QT_MADGWICK_GYRO_MAX 70.0f /* rad/s, as fusion.h's gyro_max */
+#define QT_MADGWICK_GYRO_MAX ((float)QT_FUSION_GYRO_MAX) /* rad/s, as our filter's default gyro_max */
 
 void qt_madgwick_init(qt_madgwick_t *f, float beta, int mag);
 /* The orientation of the first sample: up from acc (m/s^2, any scale), north from mag (9D,

@@ -70,10 +70,10 @@ def eval_scores(build, est, truth, *opts):
     return dict(zip(["total", "heading", "incl", "worst", "worst_incl"], map(float, m.groups() + w.groups())))
 
 
-def filter_broad(build, data, filt, beta="0.041"):
+def filter_broad(build, data, filt, beta="0.041", fuse_opts=()):
     """A filter (qtrack's, or Madgwick's: firmware/core/madgwick.c) on the BROAD trials of tests/data, through
-    qtrack fuse and eval-orientation: per mode the trials' average total (offset removed), total (kept),
-    inclination, and the worst row's total and inclination."""
+    qtrack fuse (with fuse_opts) and eval-orientation: per mode the trials' average total (offset removed),
+    total (kept), inclination, and the worst row's total and inclination."""
     out = {}
     trials = sorted(f for f in os.listdir(data) if f.endswith(".csv"))
     with tempfile.TemporaryDirectory() as tmp:
@@ -82,13 +82,23 @@ def filter_broad(build, data, filt, beta="0.041"):
             for t in trials:
                 est = os.path.join(tmp, "est.csv")
                 run_qt(build, "fuse", os.path.join(data, t), "--filter", filt, *(["--beta", beta] if filt == "madgwick" else []),
-                       "--mode", mode, "-o", est)
+                       "--mode", mode, *fuse_opts, "-o", est)
                 r = eval_scores(build, est, os.path.join(data, t))
                 k = eval_scores(build, est, os.path.join(data, t), "--keep-heading-offset")
                 for i, v in enumerate([r["total"], k["total"], r["incl"], r["worst"], r["worst_incl"]]):
                     acc[i] += v / len(trials)
             out[mode] = acc
     return out
+
+
+def sim_scores(build, rec, est, *fuse_opts):
+    """A simulated recording fused (qtrack fuse with fuse_opts) and scored after 10 s with the offset kept (the
+    simulator's world is ENU): 9D total and 6D inclination RMSE, deg"""
+    fig = []
+    for mode, k in [("9d", "total"), ("6d", "incl")]:
+        run_qt(build, "fuse", rec, "--mode", mode, *fuse_opts, "-o", est)
+        fig.append(eval_scores(build, est, rec, "--from", "10", "--keep-heading-offset")[k])
+    return tuple(fig)
 
 
 def sim_like_for_like(build):
@@ -106,13 +116,7 @@ def sim_like_for_like(build):
         for prof, scen, opt in cases:
             run_qt(build, "sim", scen, "--noise", prof, "--duration", "600", "--rate", "100", "--seed", "1", *opt,
                    "-o", sim)
-            row = []
-            for filt in ["qtrack", "madgwick"]:
-                fig = []
-                for mode, k in [("9d", "total"), ("6d", "incl")]:
-                    run_qt(build, "fuse", sim, "--filter", filt, "--mode", mode, "-o", est)
-                    fig.append(eval_scores(build, est, sim, "--from", "10", "--keep-heading-offset")[k])
-                row.append("%.2f / %.2f" % tuple(fig))
+            row = ["%.2f / %.2f" % sim_scores(build, sim, est, "--filter", filt) for filt in ["qtrack", "madgwick"]]
             print("  %-9s %-9s %18s %18s" % (prof, scen + (" " + opt[1] + " m" if opt else ""), *row))
 
 
@@ -172,7 +176,6 @@ def corr_rate_tradeoff(build, bench, data):
           "  inclination); the simulator's random motion, 10 min at 100 Hz (9D total / 6D inclination, as above)")
     print("  %-9s %-16s %-16s %-15s %-15s %-15s" % ("corr_rate", "6D cost", "9D cost", "BROAD", "sim icm42688",
                                                     "sim mpu6050"))
-    trials = sorted(f for f in os.listdir(data) if f.endswith(".csv"))
     with tempfile.TemporaryDirectory() as tmp:
         sims = []
         for prof in ["icm42688", "mpu6050"]:
@@ -185,19 +188,9 @@ def corr_rate_tradeoff(build, bench, data):
                 f.write("corr_rate %s\n" % cr)
             cost = ["/".join("%.0f" % fusion_sample_cost(bench, mode, rate, 300, cr)[0] for rate in ["100", "286", "1000"])
                     for mode in ["6d", "9d"]]
-            broad = [0.0, 0.0]
-            for t in trials:
-                for i, (mode, k) in enumerate([("9d", "total"), ("6d", "incl")]):
-                    run_qt(build, "fuse", os.path.join(data, t), "--mode", mode, "--settings", cfg, "-o", est)
-                    broad[i] += eval_scores(build, est, os.path.join(data, t))[k] / len(trials)
-            sim = []
-            for rec in sims:
-                fig = []
-                for mode, k in [("9d", "total"), ("6d", "incl")]:
-                    run_qt(build, "fuse", rec, "--mode", mode, "--settings", cfg, "-o", est)
-                    fig.append(eval_scores(build, est, rec, "--from", "10", "--keep-heading-offset")[k])
-                sim.append("%.2f / %.2f" % tuple(fig))
-            print("  %-9s %-16s %-16s %-15s %-15s %-15s" % (cr + " Hz", *cost, "%.3f / %.3f" % tuple(broad), *sim))
+            b = filter_broad(build, data, "qtrack", fuse_opts=("--settings", cfg))
+            sim = ["%.2f / %.2f" % sim_scores(build, rec, est, "--settings", cfg) for rec in sims]
+            print("  %-9s %-16s %-16s %-15s %-15s %-15s" % (cr + " Hz", *cost, "%.3f / %.3f" % (b["9d"][0], b["6d"][2]), *sim))
     print("  (a sample's own work is ~208 at any rate; the correction ~2,150 a window in 6D; the 64-sample cap\n"
           "   holds 6D above ~242 at any rate)")
 
